@@ -1,0 +1,98 @@
+cmake_minimum_required(VERSION 3.25)
+project(volskin VERSION 0.1.0 LANGUAGES CXX)
+
+option(VOLSKIN_WARNINGS_AS_ERRORS "Treat compiler warnings as errors" OFF)
+option(VOLSKIN_NATIVE "Optimise for the building machine (-march=native)" OFF)
+option(VOLSKIN_BUILD_TESTS "Build the Boost.Test suite" ON)
+option(VOLSKIN_BUILD_BENCH "Build the Google Benchmark binary" ON)
+set(VOLSKIN_DATA_DEFAULT "${CMAKE_CURRENT_SOURCE_DIR}/../shared/data" CACHE PATH
+    "Shared test assets (overridden at run time by the VOLSKIN_DATA environment variable)")
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(TBB REQUIRED)
+find_package(TinyGLTF REQUIRED)
+find_package(nlohmann_json REQUIRED)
+find_package(fmt REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(CGAL REQUIRED)
+find_package(OpenMesh REQUIRED)
+
+add_library(volskin_warnings INTERFACE)
+target_compile_options(volskin_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow -Wconversion
+  -Wno-sign-conversion $<$<BOOL:${VOLSKIN_WARNINGS_AS_ERRORS}>:-Werror>)
+add_library(volskin_flags INTERFACE)
+target_compile_features(volskin_flags INTERFACE cxx_std_20)
+if(VOLSKIN_NATIVE)
+  target_compile_options(volskin_flags INTERFACE -march=native)
+endif()
+
+# volskin::core — maths and per-frame kernels; neither CGAL nor OpenMesh.
+file(GLOB core_sources CONFIGURE_DEPENDS src/*.cpp)
+add_library(volskin_core ${core_sources})
+add_library(volskin::core ALIAS volskin_core)
+target_include_directories(volskin_core PUBLIC include)
+target_link_libraries(volskin_core PUBLIC volskin_flags Eigen3::Eigen TBB::tbb PRIVATE volskin_warnings fmt::fmt)
+
+# volskin::io — glTF (tinygltf, Debian's shared library), PC2, reports.
+file(GLOB io_sources CONFIGURE_DEPENDS src/io/*.cpp)
+add_library(volskin_io ${io_sources})
+add_library(volskin::io ALIAS volskin_io)
+target_link_libraries(volskin_io PUBLIC volskin_core nlohmann_json::nlohmann_json
+  PRIVATE volskin_warnings TinyGLTF::TinyGLTF fmt::fmt)
+
+# volskin::cgal — the only translation units that include CGAL or OpenMesh.
+file(GLOB cgal_sources CONFIGURE_DEPENDS src/cgal/*.cpp src/openmesh/*.cpp)
+add_library(volskin_cgal ${cgal_sources})
+add_library(volskin::cgal ALIAS volskin_cgal)
+target_link_libraries(volskin_cgal PUBLIC volskin_core PRIVATE volskin_warnings CGAL::CGAL OpenMeshCore fmt::fmt)
+target_compile_definitions(volskin_cgal PRIVATE CGAL_DISABLE_ROUNDING_MATH_CHECK=ON)
+set_source_files_properties(${cgal_sources} PROPERTIES COMPILE_OPTIONS "-Wno-conversion;-Wno-shadow;-Wno-pedantic")
+
+# volskin::pipeline — bake, batch and the commands' work, on top of everything else.
+file(GLOB pipeline_sources CONFIGURE_DEPENDS src/pipeline/*.cpp)
+add_library(volskin_pipeline ${pipeline_sources})
+add_library(volskin::pipeline ALIAS volskin_pipeline)
+target_link_libraries(volskin_pipeline PUBLIC volskin_core volskin_io volskin_cgal
+  PRIVATE volskin_warnings fmt::fmt nlohmann_json::nlohmann_json)
+
+file(GLOB app_sources CONFIGURE_DEPENDS apps/volskin/*.cpp)
+add_executable(volskin ${app_sources})
+target_link_libraries(volskin PRIVATE volskin_pipeline volskin_warnings CLI11::CLI11 fmt::fmt nlohmann_json::nlohmann_json)
+
+if(VOLSKIN_BUILD_TESTS)
+  enable_testing()
+  find_package(Boost 1.74 REQUIRED COMPONENTS unit_test_framework)
+  file(GLOB test_sources CONFIGURE_DEPENDS tests/*_test.cpp)
+  file(GLOB test_support CONFIGURE_DEPENDS tests/support/*.cpp)
+  add_library(volskin_test_support STATIC ${test_support})
+  target_include_directories(volskin_test_support PUBLIC tests)
+  target_link_libraries(volskin_test_support PUBLIC volskin_pipeline Boost::unit_test_framework
+    PRIVATE volskin_warnings TinyGLTF::TinyGLTF fmt::fmt)
+  target_compile_definitions(volskin_test_support PUBLIC BOOST_TEST_DYN_LINK
+    VOLSKIN_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}" VOLSKIN_DATA_DEFAULT="${VOLSKIN_DATA_DEFAULT}"
+    VOLSKIN_APP="$<TARGET_FILE:volskin>")
+  foreach(test_source ${test_sources})
+    get_filename_component(test_name ${test_source} NAME_WE)
+    add_executable(${test_name} ${test_source})
+    target_link_libraries(${test_name} PRIVATE volskin_test_support volskin_warnings fmt::fmt
+      nlohmann_json::nlohmann_json)
+    add_dependencies(${test_name} volskin)
+    add_test(NAME ${test_name} COMMAND ${test_name} --log_level=test_suite --report_level=short)
+    set_tests_properties(${test_name} PROPERTIES TIMEOUT 900)
+  endforeach()
+endif()
+
+if(VOLSKIN_BUILD_BENCH)
+  find_package(benchmark REQUIRED)
+  file(GLOB bench_sources CONFIGURE_DEPENDS bench/*.cpp)
+  add_executable(volskin_bench ${bench_sources})
+  target_link_libraries(volskin_bench PRIVATE volskin_pipeline volskin_warnings benchmark::benchmark fmt::fmt)
+  target_compile_definitions(volskin_bench PRIVATE VOLSKIN_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
+    VOLSKIN_DATA_DEFAULT="${VOLSKIN_DATA_DEFAULT}")
+endif()

@@ -1,0 +1,37 @@
+// volskin: restores the volume that linear blend skinning loses, and bakes it into files.
+#include <cstdio>
+#include <exception>
+#include <fmt/core.h>
+
+#include "commands.hpp"
+#include "volskin/error.hpp"
+
+int main(int argc, char** argv) {
+  CLI::App app{"volskin: gives skinned, animated creatures back the volume that linear blend "
+               "skinning loses at their joints, and bakes the corrected animation."};
+  app.require_subcommand(1);
+  app.set_version_flag("--version", "volskin 0.1.0");
+  int exit_code = volskin::exit_ok;
+  volskin::app::add_info_command(app, exit_code);
+  volskin::app::add_check_command(app, exit_code);
+  volskin::app::add_segment_command(app, exit_code);
+  volskin::app::add_bake_command(app, exit_code);
+  volskin::app::add_batch_command(app, exit_code);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int code = app.exit(e);
+    return code == 0 ? volskin::exit_ok : volskin::exit_bad_input;
+  } catch (const volskin::Error& e) {
+    std::fflush(stdout);
+    fmt::print(stderr, "volskin: error: {}\n", e.what());
+    return e.exit_code();
+  } catch (const std::bad_alloc&) {
+    fmt::print(stderr, "volskin: error: out of memory\n");
+    return volskin::exit_internal_error;
+  } catch (const std::exception& e) {
+    fmt::print(stderr, "volskin: internal error: {}\n", e.what());
+    return volskin::exit_internal_error;
+  }
+  return exit_code;
+}

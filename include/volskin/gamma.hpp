@@ -1,0 +1,26 @@
+#pragma once
+// Local weights γ: how freely each vertex may move to restore volume.
+#include <span>
+#include <vector>
+
+#include "volskin/asset.hpp"
+#include "volskin/geometry.hpp"
+
+namespace volskin {
+
+struct GammaOptions {
+  double exponent = 1.0;   ///< γ ← γ^exponent
+  double floor = 0.0;      ///< γ ← max(γ, floor) (after the exponent)
+  int smoothing_steps = 0; ///< uniform Laplacian steps over the welded surface (after the floor)
+  double strength = 1.0;   ///< final scale, γ ← strength·γ (0 disables the correction)
+};
+
+/// γ_i = 1 − max_s w_is for every vertex of `influences` (#V values in [0, 1]).
+std::vector<double> gamma_from_weights(const Influences& influences);
+
+/// Applies exponent, floor, smoothing (each step: γ_i ← mean of γ_i and its neighbours, over the
+/// welded edges of `triangles`) and strength, in that order. gamma has one value per vertex.
+void shape_gamma(std::vector<double>& gamma, std::span<const Triangle> triangles,
+                 const GammaOptions& options);
+
+} // namespace volskin

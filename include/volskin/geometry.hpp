@@ -1,0 +1,35 @@
+#pragma once
+// Flat geometry containers used by every per-frame kernel.
+#include <array>
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+namespace volskin {
+
+/// Structure-of-arrays positions (or displacements): #V doubles per coordinate.
+struct Positions {
+  std::vector<double> x, y, z;
+
+  std::size_t size() const noexcept { return x.size(); }
+  void resize(std::size_t n) { x.resize(n); y.resize(n); z.resize(n); }
+  void assign(std::size_t n, double value) { x.assign(n, value); y.assign(n, value); z.assign(n, value); }
+  std::array<double, 3> operator[](std::size_t i) const { return {x[i], y[i], z[i]}; }
+  void set(std::size_t i, const std::array<double, 3>& p) { x[i] = p[0]; y[i] = p[1]; z[i] = p[2]; }
+  bool operator==(const Positions&) const = default;
+};
+
+/// A triangle as three int32 vertex indices, counter-clockwise seen from outside.
+using Triangle = std::array<std::int32_t, 3>;
+
+/// Compressed sparse rows: the items of row r are items[offsets[r] .. offsets[r+1]).
+struct Csr {
+  std::vector<std::int32_t> offsets{0};
+  std::vector<std::int32_t> items;
+  std::size_t rows() const noexcept { return offsets.size() - 1; }
+};
+
+/// A rigid-or-affine joint transform as a row-major 3×4 matrix [L | t] (12 doubles).
+using Affine = std::array<double, 12>;
+
+} // namespace volskin

@@ -1,0 +1,35 @@
+#!/usr/bin/env bash
+# Installs every Debian package (and the npm glTF validator) that volskin needs.
+# Idempotent: packages already present are left as they are.
+set -euo pipefail
+
+packages=(
+  build-essential cmake pkg-config
+  libcgal-dev libgmp-dev libmpfr-dev libeigen3-dev libopenmesh-dev libtbb-dev
+  libboost-test-dev libtinygltf-dev libcli11-dev nlohmann-json3-dev libfmt-dev
+  libbenchmark-dev
+)
+# Node.js may come from another package (which bundles npm); only ask Debian for it when absent.
+if ! command -v npm >/dev/null 2>&1; then packages+=(nodejs npm); fi
+
+sudo_cmd=()
+if [ "$(id -u)" -ne 0 ]; then sudo_cmd=(sudo); fi
+
+missing=()
+for p in "${packages[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if [ "${#missing[@]}" -gt 0 ]; then
+  echo "volskin: installing ${missing[*]}"
+  "${sudo_cmd[@]}" apt-get update -q
+  DEBIAN_FRONTEND=noninteractive "${sudo_cmd[@]}" apt-get install -y -q --no-install-recommends "${missing[@]}"
+fi
+
+# The Khronos glTF Validator (an npm library) checks written files in the tests. It goes into
+# .deps/validator inside the checkout, where tests/tools/gltf_validate.mjs finds it.
+root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+if [ ! -f "$root/.deps/validator/node_modules/gltf-validator/package.json" ]; then
+  mkdir -p "$root/.deps/validator"
+  npm install --no-fund --no-audit --silent --prefix "$root/.deps/validator" gltf-validator >/dev/null 2>&1 \
+    || echo "volskin: warning: could not install the npm package gltf-validator; validator tests will be skipped" >&2
+fi

@@ -1,0 +1,1 @@
+#include "volskin/check.hpp"

@@ -1,0 +1,48 @@
+#include "support/data.hpp"
+
+#include <array>
+#include <boost/test/unit_test.hpp>
+#include <cstdio>
+#include <cstdlib>
+#include <random>
+#include <sys/wait.h>
+
+namespace volskin::test {
+
+std::filesystem::path data_dir() {
+  const char* env = std::getenv("VOLSKIN_DATA");
+  std::filesystem::path dir = env && *env ? std::filesystem::path(env) : std::filesystem::path(VOLSKIN_DATA_DEFAULT);
+  std::error_code ec;
+  return std::filesystem::is_directory(dir, ec) ? dir : std::filesystem::path{};
+}
+
+std::optional<std::filesystem::path> shared_asset(const std::string& relative) {
+  const auto dir = data_dir();
+  if (!dir.empty() && std::filesystem::exists(dir / relative)) return dir / relative;
+  BOOST_TEST_MESSAGE("skipped: shared asset " << relative << " not found (set VOLSKIN_DATA)");
+  return std::nullopt;
+}
+
+std::filesystem::path temp_dir(const std::string& name) {
+  std::random_device rd;
+  auto dir = std::filesystem::temp_directory_path() /
+             ("volskin-test-" + name + "-" + std::to_string(rd()));
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  return dir;
+}
+
+std::filesystem::path app_path() { return VOLSKIN_APP; }
+
+int run_command(const std::string& command, std::string& output) {
+  output.clear();
+  FILE* pipe = popen((command + " 2>&1").c_str(), "r");
+  if (!pipe) return -1;
+  std::array<char, 4096> buffer{};
+  std::size_t n = 0;
+  while ((n = std::fread(buffer.data(), 1, buffer.size(), pipe)) > 0) output.append(buffer.data(), n);
+  const int status = pclose(pipe);
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+} // namespace volskin::test

@@ -1,0 +1,28 @@
+#pragma once
+// Tiny procedural meshes for invariant tests.
+#include <vector>
+
+#include "volskin/asset.hpp"
+#include "volskin/geometry.hpp"
+
+namespace volskin::test {
+
+struct SurfaceMesh {
+  Positions positions;
+  std::vector<Triangle> triangles;
+};
+
+/// The unit cube [0,1]³, 8 vertices, 12 outward triangles: volume 1.
+SurfaceMesh unit_cube();
+/// A closed cylinder along +y from y = 0 to y = length, `rings` + 1 vertex rings of `segments`
+/// vertices, capped at both ends by a centre vertex. Outward oriented.
+SurfaceMesh cylinder(int rings, int segments, double radius, double length);
+/// An icosphere of radius r (subdivisions ≥ 0), outward oriented.
+SurfaceMesh icosphere(int subdivisions, double radius);
+
+/// A complete two-bone limb asset: the cylinder skinned to joints "upper" (root, at y = 0) and
+/// "lower" (child, at y = length/2) with smooth weights across the middle, and one clip "bend"
+/// rotating "lower" about z from 0 to `bend_radians` over one second (LINEAR, 3 keys).
+Asset two_bone_limb(int rings = 16, int segments = 16, double bend_radians = 1.2);
+
+} // namespace volskin::test
