@@ -21,7 +21,7 @@ find_package(nlohmann_json REQUIRED)
 find_package(fmt REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(CGAL REQUIRED)
-find_package(OpenMesh REQUIRED)
+find_package(OpenMesh REQUIRED CONFIG)
 
 add_library(volskin_warnings INTERFACE)
 target_compile_options(volskin_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow -Wconversion

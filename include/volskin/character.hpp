@@ -1,0 +1,58 @@
+#pragma once
+// A rigged asset prepared for per-frame work: welded topology per skinned node, the bind-shape
+// targets, and a per-thread evaluator that skins any frame.
+#include <memory>
+#include <span>
+#include <vector>
+
+#include "volskin/asset.hpp"
+#include "volskin/pose.hpp"
+#include "volskin/topology.hpp"
+
+namespace volskin {
+
+/// One skinned node of the asset.
+struct CharacterPart {
+  int node = -1, mesh = -1, skin = -1;
+  Topology topology;                 ///< welded across all primitives of the mesh
+  Influences welded_influences;      ///< of each welded vertex's representative render vertex
+  std::vector<double> welded_gamma;  ///< `_VOLSKIN_GAMMA` per welded vertex, empty when absent
+  /// true when every render vertex of a weld group has the same influences and morph deltas, so
+  /// the render positions of a frame are the welded ones scattered (bit for bit).
+  bool weld_consistent = true;
+  double volume_scale = 1.0;         ///< bind_volume_scale(): world volume = scale · stored volume
+  std::vector<double> component_stored_volume; ///< signed volume of each welded component, stored units
+};
+
+struct Character {
+  std::vector<CharacterPart> parts;  ///< Asset::skinned_nodes() order
+  std::vector<int> node_order;       ///< topological_order(asset)
+};
+
+/// Welds and measures every skinned node. \throw InputError for unusable geometry.
+Character build_character(const Asset& asset);
+
+/// Skins frames of one character; one instance per thread (buffers allocated once).
+class FrameEvaluator {
+public:
+  FrameEvaluator(const Asset& asset, const Character& character);
+  ~FrameEvaluator();
+
+  /// Poses the character at time t of clip (nullptr: the file's default pose) and skins every
+  /// part with LBS (dqs = true: dual quaternion skinning) into welded positions, world space.
+  void evaluate(const Clip* clip, double t, bool dqs = false);
+
+  /// World-space welded positions of part p from the last evaluate().
+  const Positions& welded(std::size_t part) const;
+  /// World-space render positions of part p (primitives concatenated): the welded ones scattered
+  /// when weld_consistent, else skinned separately. Computed on first call after evaluate().
+  const Positions& render(std::size_t part);
+  /// Joint matrices of part p's skin from the last evaluate().
+  std::span<const Affine> joints(std::size_t part) const;
+
+private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+} // namespace volskin
