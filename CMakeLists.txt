@@ -86,6 +86,9 @@ if(VOLSKIN_BUILD_TESTS)
     add_test(NAME ${test_name} COMMAND ${test_name} --log_level=test_suite --report_level=short)
     set_tests_properties(${test_name} PROPERTIES TIMEOUT 900)
   endforeach()
+  # Regenerates data/limb.glb, the embedded sample creature (see data/README.md).
+  add_executable(volskin_make_sample data/make_sample.cpp)
+  target_link_libraries(volskin_make_sample PRIVATE volskin_test_support volskin_warnings)
 endif()
 
 if(VOLSKIN_BUILD_BENCH)

@@ -1,10 +1,77 @@
+// volskin bake ASSET -o DIR: one character, every clip.
+#include <fmt/core.h>
+#include <fstream>
+#include <iterator>
+#include <memory>
+#include <nlohmann/json.hpp>
+
+#include "bake_options.hpp"
 #include "commands.hpp"
+#include "volskin/error.hpp"
+#include "volskin/parallel.hpp"
 
 namespace volskin::app {
 
+namespace {
+
+struct BakeCommand {
+  std::string input, output;
+  BakeFlags flags;
+  bool json = false;
+};
+
+void print_summary(const BakeSummary& s, const std::filesystem::path& out_dir) {
+  fmt::print("{}\n", s.input.string());
+  for (const auto& c : s.clips)
+    fmt::print("  clip {:<24} {:>5} frames  LBS volume {:+7.2f}% … {:+7.2f}%  corrected error {:.1e} "
+               "(regions {:.1e})  max displacement {:.4g}{}\n",
+               c.name, c.frames, 100 * (c.lbs_volume_ratio_min - 1), 100 * (c.lbs_volume_ratio_max - 1),
+               c.max_volume_error, c.max_region_volume_error, c.max_displacement,
+               c.frames_not_converged ? fmt::format("  ({} frames did not converge)", c.frames_not_converged) : "");
+  std::size_t corrected = 0;
+  for (const auto& r : s.regions) corrected += r.corrected ? 1 : 0;
+  fmt::print("  {} region(s) corrected", corrected);
+  if (!s.uncorrected.empty()) fmt::print(", {} component(s) left as plain LBS (see report.json)", s.uncorrected.size());
+  fmt::print("\n");
+  for (const auto& r : s.regions)
+    if (!r.corrected) fmt::print("  region {}: {}\n", r.name, r.note);
+  if (s.morph)
+    for (const auto& m : s.morph->meshes)
+      fmt::print("  glTF mesh {}: {} morph targets, max error {:.2e} of the bounding-box diagonal{}\n", m.mesh,
+                 m.targets, m.max_error, m.met_tolerance ? "" : " (tolerance NOT met: raise --max-targets)");
+  for (const auto& w : s.warnings) fmt::print("  warning: {}\n", w);
+  fmt::print("  wrote {} files to {} in {:.2f} s\n", s.written.size(), out_dir.string(), s.seconds);
+}
+
+} // namespace
+
 void add_bake_command(CLI::App& app, int& exit_code) {
-  auto* cmd = app.add_subcommand("bake", "(in progress)");
-  cmd->callback([&exit_code] { exit_code = 4; });
+  auto command = std::make_shared<BakeCommand>();
+  auto* cmd = app.add_subcommand("bake", "Bake one character: skin every frame of every clip, restore its volume, "
+                                         "write glTF morph targets / PC2 caches and reports");
+  cmd->add_option("asset", command->input, "Input .glb or .gltf")->required()->check(CLI::ExistingFile);
+  cmd->add_option("-o,--output", command->output, "Output folder (created if needed)")->required();
+  command->flags.add_to(*cmd);
+  cmd->add_flag("--json", command->json, "Print the summary as JSON (report.json) on stdout");
+  cmd->footer("Writes DIR/<asset>.volskin.glb, DIR/<clip>/<node>.pc2, DIR/report.json, DIR/frames.csv, "
+              "DIR/volume.svg, DIR/timing.json.\nExit codes: 0 done, 2 bad input or option, 3 output not writable.");
+  cmd->callback([command, &exit_code] {
+    BakeOptions options = command->flags.resolve();
+    const ThreadLimit limit(command->flags.threads);
+    const bool show_progress = !command->flags.quiet && stderr_is_terminal();
+    if (show_progress)
+      options.progress = [](std::size_t done, std::size_t total) {
+        if (done == total || done % 8 == 0) fmt::print(stderr, "\rvolskin: frame {}/{}{}", done, total, done == total ? "\n" : "");
+      };
+    const BakeSummary summary = bake(command->input, command->output, options);
+    if (command->json) {
+      std::ifstream in(std::filesystem::path(command->output) / "report.json");
+      fmt::print("{}", std::string(std::istreambuf_iterator<char>(in), {}));
+    } else if (!command->flags.quiet) {
+      print_summary(summary, command->output);
+    }
+    exit_code = exit_ok;
+  });
 }
 
 } // namespace volskin::app

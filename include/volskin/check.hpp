@@ -1,5 +1,11 @@
 #pragma once
-// Mesh validation with exact predicates (CGAL on OpenMesh; implemented in src/cgal/).
+// Mesh validation with exact predicates (CGAL on OpenMesh; implemented in src/cgal/check.cpp).
+//
+// Counts come from the flat triangle arrays (edges grouped by their two vertices); geometric tests
+// (degenerate faces, self-intersections, outward orientation) use CGAL's Epick predicates, which are
+// exact; the exact volume uses exact rational arithmetic (the exact number type behind Epeck).
+#include <array>
+#include <cstdint>
 #include <span>
 #include <string>
 #include <utility>
@@ -15,16 +21,22 @@ struct ComponentCheck {
   int vertices = 0, faces = 0;
   bool closed = false;                 ///< no boundary edge
   bool manifold = false;               ///< no non-manifold edge or vertex
-  bool oriented = false;               ///< consistently oriented
-  bool outward = false;                ///< positive volume (only meaningful when closed and oriented)
-  int boundary_edges = 0, boundary_loops = 0;
-  int nonmanifold_edges = 0, nonmanifold_vertices = 0;
+  bool oriented = false;               ///< consistently oriented (no edge traversed twice the same way)
+  bool outward = false;                ///< closed, manifold and oriented: CGAL is_outward_oriented;
+                                       ///< otherwise: exact volume > 0 (a hint only)
+  int boundary_edges = 0, boundary_loops = 0; ///< loops touching at a vertex count as one
+  int nonmanifold_edges = 0;           ///< edges with more than two faces
+  int nonmanifold_vertices = 0;        ///< vertices whose faces form more than one fan
+  int inconsistent_edges = 0;          ///< two-face edges whose faces traverse it the same way
   int degenerate_faces = 0;            ///< exactly collinear corners (exact predicate)
+  int unchecked_faces = 0;             ///< non-manifold faces OpenMesh refused: not tested for intersections
   int self_intersections = 0;          ///< intersecting face pairs within the component
   std::vector<std::pair<int, int>> intersecting_pairs;  ///< welded face indices, first few
   std::vector<int> nonmanifold_vertex_samples;          ///< welded vertex indices, first few
-  double volume = 0.0;                 ///< double, compensated
-  double volume_exact = 0.0;           ///< Epeck, rounded to double at the end
+  std::vector<std::pair<int, int>> nonmanifold_edge_samples; ///< welded vertex pairs, first few
+  std::vector<int> degenerate_face_samples;             ///< welded face indices, first few
+  double volume = 0.0;                 ///< double, Neumaier-compensated, from the vertex centroid
+  double volume_exact = 0.0;           ///< exact rational sum from the same centroid, rounded once
   bool clean() const noexcept {
     return closed && manifold && oriented && outward && degenerate_faces == 0 && self_intersections == 0;
   }
@@ -33,25 +45,32 @@ struct ComponentCheck {
 struct CheckReport {
   std::vector<ComponentCheck> components;
   int between_components = 0;          ///< intersecting face pairs of different components (reported, not a failure)
+  std::vector<std::pair<int, int>> between_pairs; ///< welded face indices, first few
   bool ok() const noexcept;            ///< every component clean
 };
 
 struct CheckOptions {
   bool exact_volume = true;
-  std::size_t max_listed = 20;          ///< pairs and vertices listed per component
+  bool parallel = false;               ///< CGAL::Parallel_if_available_tag for self-intersections
+                                       ///< (slower than sequential on 2 cores: see bench/check_bench.cpp)
+  std::size_t max_listed = 20;         ///< pairs, vertices, edges and faces listed per component
 };
 
-/// Validates every welded component of `topology` (its rest positions and triangles).
+/// Validates every welded component of `topology` (its rest positions and triangles). Components are
+/// topology.face_component / vertex_component when filled, else computed (faces sharing a vertex).
 CheckReport check_mesh(const Topology& topology, const CheckOptions& options = {});
 
 /// Number of intersecting face pairs within each component of (positions, triangles), e.g. a posed
 /// frame; face_component maps faces to components. Result has `component_count` entries.
+/// Degenerate faces and faces OpenMesh refuses (non-manifold) are not counted.
 std::vector<int> count_self_intersections(const Positions& positions, std::span<const Triangle> triangles,
                                           std::span<const std::int32_t> face_component,
                                           std::size_t component_count);
 
-/// Virtual caps that close every boundary loop of the listed faces, triangulated over the existing
-/// boundary vertices (CGAL hole filling). Caps are used for the volume functional only.
+/// Virtual caps that close every boundary loop of `triangles`, triangulated over the existing
+/// boundary vertices (CGAL triangulate_hole_polyline; a fan where CGAL finds none). Only the extra
+/// triangles are returned, oriented consistently with the faces around each hole, so that
+/// triangles + caps is closed when the input is manifold. Caps are for the volume functional only.
 std::vector<Triangle> cap_holes(const Positions& positions, std::span<const Triangle> triangles);
 
 } // namespace volskin

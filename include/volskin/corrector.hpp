@@ -58,6 +58,9 @@ struct CorrectionResult {
 class VolumeCorrector {
 public:
   struct Scratch; ///< per-thread buffers, allocated once by make_scratch()
+  /// Frees a Scratch (its type is opaque, so callers cannot delete it themselves).
+  struct ScratchDeleter { void operator()(Scratch* scratch) const noexcept; };
+  using ScratchPtr = std::unique_ptr<Scratch, ScratchDeleter>;
 
   VolumeCorrector(std::span<const Triangle> triangles, std::size_t vertex_count,
                   std::span<const double> gamma, std::vector<RegionSpec> regions,
@@ -70,7 +73,7 @@ public:
   std::size_t vertex_count() const noexcept;
   const CorrectorOptions& options() const noexcept;
 
-  std::unique_ptr<Scratch> make_scratch() const;
+  ScratchPtr make_scratch() const;
 
   /// Corrects `positions` (#V, world space) in place so that every region r reaches targets[r]
   /// measured from centers[r]. displacement (optional, #V entries) receives the applied u.

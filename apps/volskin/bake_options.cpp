@@ -1,0 +1,78 @@
+#include "bake_options.hpp"
+
+#include <cstdio>
+#include <fmt/core.h>
+#include <sstream>
+#include <unistd.h>
+
+#include "volskin/error.hpp"
+
+namespace volskin::app {
+
+void BakeFlags::add_to(CLI::App& cmd) {
+  cmd.add_option("--method", method, "Correction: axes (exact x/y/z steps, 'rubber'), normal (along vertex "
+                                      "normals, 'organic') or none (plain LBS)")
+      ->check(CLI::IsMember({"axes", "normal", "none"}))->capture_default_str();
+  cmd.add_option("--fps", fps, "Frames per second at which clips are sampled")->check(CLI::Range(0.001, 10000.0))
+      ->capture_default_str();
+  cmd.add_option("--clip", clips, "Bake only this clip (repeatable; default: all clips)");
+  cmd.add_option("--format", formats, "Comma-separated outputs: glb, gltf, pc2")->capture_default_str();
+  cmd.add_option("--rest", rest, "Target volume: bind (bind shape), default-pose, first-frame (of each clip)")
+      ->check(CLI::IsMember({"bind", "default-pose", "first-frame"}))->capture_default_str();
+  cmd.add_option("--open", open, "Components that are not closed 2-manifolds: skip (plain LBS) or cap "
+                                  "(close holes for the volume only)")
+      ->check(CLI::IsMember({"skip", "cap"}))->capture_default_str();
+  cmd.add_option("--gamma-exponent", gamma.exponent, "gamma <- gamma^e (gamma = 1 - max skin weight)")
+      ->check(CLI::PositiveNumber)->capture_default_str();
+  cmd.add_option("--gamma-floor", gamma.floor, "gamma <- max(gamma, floor): lets rigid parts move a little")
+      ->check(CLI::Range(0.0, 1.0))->capture_default_str();
+  cmd.add_option("--gamma-smooth", gamma.smoothing_steps, "Laplacian smoothing steps of the gamma map")
+      ->check(CLI::Range(0, 1000))->capture_default_str();
+  cmd.add_option("--strength", gamma.strength, "Scale of the gamma map (0 disables the correction)")
+      ->check(CLI::Range(0.0, 1000.0))->capture_default_str();
+  cmd.add_option("--regions", regions_file, "Per-region volumes from a RegionMesh saved by 'volskin segment'")
+      ->check(CLI::ExistingFile);
+  cmd.add_option("--segment", segment, "Segment on the fly and keep each region's volume: sdf or bones")
+      ->check(CLI::IsMember({"sdf", "bones"}));
+  cmd.add_option("--region-settings", region_settings,
+                 "JSON file: {\"regions\": {\"<name>\": {\"strength\": .., \"exponent\": .., \"floor\": .., "
+                 "\"smoothing_steps\": ..}, \"*\": {..}}}")
+      ->check(CLI::ExistingFile);
+  cmd.add_option("--tolerance", tolerance, "glTF morph targets: max vertex error relative to the bounding-box diagonal")
+      ->check(CLI::PositiveNumber)->capture_default_str();
+  cmd.add_option("--max-targets", max_targets, "glTF morph targets: at most this many per mesh")
+      ->check(CLI::Range(1, 256))->capture_default_str();
+  cmd.add_flag("--no-validate", no_validate, "Skip the mesh validation before the bake");
+  cmd.add_option("-j,--threads", threads, "Worker threads (default: all cores)")->check(CLI::Range(0, 1024));
+  cmd.add_flag("-q,--quiet", quiet, "No progress and no summary on the terminal");
+}
+
+BakeOptions BakeFlags::resolve() const {
+  BakeOptions o;
+  o.corrector.method = parse_method(method);
+  o.fps = fps;
+  o.clips = clips;
+  o.formats.clear();
+  std::stringstream list(formats);
+  for (std::string item; std::getline(list, item, ',');) {
+    if (item.empty()) continue;
+    const auto f = parse_format(item);
+    if (std::find(o.formats.begin(), o.formats.end(), f) == o.formats.end()) o.formats.push_back(f);
+  }
+  if (o.formats.empty()) throw OptionError("--format: no output format given (glb, gltf, pc2)");
+  o.rest = parse_rest(rest);
+  o.open = parse_open_policy(open);
+  o.gamma = gamma;
+  if (!segment.empty()) o.segment = segment == "bones" ? SegmentMethod::bones : SegmentMethod::sdf;
+  if (!segment.empty() && !regions_file.empty()) throw OptionError("--segment and --regions exclude each other");
+  o.regions_file = regions_file;
+  o.region_settings = region_settings;
+  o.morph.tolerance = tolerance;
+  o.morph.max_targets = max_targets;
+  o.validate = !no_validate;
+  return o;
+}
+
+bool stderr_is_terminal() { return ::isatty(STDERR_FILENO) == 1; }
+
+} // namespace volskin::app

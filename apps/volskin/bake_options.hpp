@@ -1,0 +1,35 @@
+#pragma once
+// The options shared by `volskin bake` and `volskin batch`.
+#include <CLI/CLI.hpp>
+#include <string>
+#include <vector>
+
+#include "volskin/bake.hpp"
+
+namespace volskin::app {
+
+/// Raw option text before validation; resolve() turns it into BakeOptions.
+struct BakeFlags {
+  std::string method = "axes";
+  std::string formats = "glb";
+  std::string rest = "bind";
+  std::string open = "skip";
+  std::string segment;
+  std::vector<std::string> clips;
+  double fps = 30.0;
+  GammaOptions gamma;
+  double tolerance = 1e-4;
+  int max_targets = 32;
+  std::string regions_file, region_settings;
+  bool no_validate = false;
+  int threads = 0;
+  bool quiet = false;
+
+  void add_to(CLI::App& cmd);
+  BakeOptions resolve() const;  ///< \throw OptionError
+};
+
+/// True when stderr is a terminal (progress is shown only there).
+bool stderr_is_terminal();
+
+} // namespace volskin::app

@@ -1,0 +1,102 @@
+#pragma once
+// Baking one character: every frame of every clip skinned, corrected and written out.
+#include <filesystem>
+#include <functional>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "volskin/corrector.hpp"
+#include "volskin/gamma.hpp"
+#include "volskin/io/gltf_write.hpp"
+#include "volskin/segment.hpp"
+
+namespace volskin {
+
+enum class OutputFormat { glb, gltf, pc2 };
+enum class RestReference { bind, default_pose, first_frame };
+enum class OpenPolicy { skip, cap };
+
+struct BakeOptions {
+  std::vector<std::string> clips;               ///< names to bake; empty: all
+  double fps = 30.0;
+  CorrectorOptions corrector;
+  GammaOptions gamma;
+  std::vector<OutputFormat> formats{OutputFormat::glb};
+  RestReference rest = RestReference::bind;
+  OpenPolicy open = OpenPolicy::skip;
+  std::filesystem::path regions_file;           ///< a saved RegionMesh (.om); empty: none
+  std::optional<SegmentMethod> segment;         ///< segment on the fly
+  std::filesystem::path region_settings;        ///< JSON: per region name strength and γ shaping
+  MorphBakeOptions morph;
+  bool validate = true;                         ///< run check_mesh first and report its findings
+  /// Called after each finished frame with (done, total); from worker threads, serialised.
+  std::function<void(std::size_t, std::size_t)> progress;
+};
+
+/// Per frame and region, as written to frames.csv.
+struct FrameRecord {
+  int clip = 0, frame = 0;
+  double time = 0.0;
+  int part = 0, region = 0;
+  double rest_volume = 0.0, lbs_volume = 0.0, corrected_volume = 0.0;
+  double max_displacement = 0.0;
+  double seconds = 0.0;          ///< correction time of the whole frame (not part of any comparison)
+  Status status = Status::ok;
+};
+
+struct RegionInfo {
+  int part = 0;
+  std::string name;
+  int faces = 0;
+  bool corrected = true;
+  std::string note;              ///< why not corrected, or "γ = 0 everywhere"
+};
+
+struct ComponentNote {
+  int part = 0, component = 0;
+  int faces = 0;
+  std::string reason;            ///< e.g. "open (12 boundary edges): left as plain LBS"
+};
+
+struct ClipSummary {
+  std::string name;
+  int index = 0;
+  int frames = 0;
+  double duration = 0.0;
+  double lbs_volume_ratio_min = 1.0, lbs_volume_ratio_max = 1.0;
+  double corrected_volume_ratio_min = 1.0, corrected_volume_ratio_max = 1.0;
+  double max_volume_error = 0.0;         ///< max over frames of |V/V0 − 1| (all corrected volume)
+  double max_region_volume_error = 0.0;  ///< max over frames and regions
+  double max_displacement = 0.0;
+  int frames_not_converged = 0;
+  double seconds = 0.0;
+};
+
+struct BakeSummary {
+  std::filesystem::path input;
+  std::vector<std::filesystem::path> written;
+  std::vector<ClipSummary> clips;
+  std::vector<RegionInfo> regions;
+  std::vector<ComponentNote> uncorrected;
+  std::vector<FrameRecord> frames;
+  std::vector<std::string> warnings;
+  std::optional<MorphBakeReport> morph;
+  double seconds = 0.0;
+};
+
+/// Bakes `input` into `out_dir` (created if needed; must not contain the input): per format
+/// DIR/<asset>.volskin.glb|gltf, DIR/<clip>/<node>.pc2, and always DIR/report.json,
+/// DIR/frames.csv and DIR/volume.svg. All writes are atomic.
+/// \throw InputError for unusable input or options, OutputError when DIR cannot be written.
+BakeSummary bake(const std::filesystem::path& input, const std::filesystem::path& out_dir,
+                 const BakeOptions& options);
+
+/// Makes a file name out of any string: characters outside [A-Za-z0-9._-] become '_'.
+std::string sanitize_file_name(const std::string& name);
+/// Parses "glb", "gltf", "pc2" (comma-separated lists handled by the caller). \throw OptionError.
+OutputFormat parse_format(const std::string& text);
+RestReference parse_rest(const std::string& text);
+OpenPolicy parse_open_policy(const std::string& text);
+
+} // namespace volskin

@@ -1,0 +1,25 @@
+#pragma once
+// PC2 point caches (Blender's Mesh Cache modifier, 3ds Max): little-endian
+// char[12] "POINTCACHE2\0", int32 version = 1, int32 points, float32 start frame,
+// float32 sample rate, int32 samples, then samples × points × 3 float32.
+#include <cstdint>
+#include <filesystem>
+#include <span>
+#include <vector>
+
+namespace volskin {
+
+struct PointCache {
+  std::int32_t points = 0;
+  std::int32_t samples = 0;
+  float start_frame = 0.0f;
+  float sample_rate = 1.0f;  ///< frames between samples (1: one sample per frame)
+  std::vector<float> positions;  ///< samples × points × 3
+};
+
+/// Writes atomically. \pre positions.size() == samples·points·3. \throw OutputError.
+void write_pc2(const std::filesystem::path& file, const PointCache& cache);
+/// \throw InputError for a missing, truncated or foreign file.
+PointCache read_pc2(const std::filesystem::path& file);
+
+} // namespace volskin

@@ -1,0 +1,224 @@
+#include "volskin/character.hpp"
+
+#include <cassert>
+#include <string>
+
+#include "volskin/error.hpp"
+#include "volskin/skinning.hpp"
+#include "volskin/volume.hpp"
+
+namespace volskin {
+
+namespace {
+
+void validate(const Asset& asset, int node) {
+  const Node& n = asset.nodes[static_cast<std::size_t>(node)];
+  const std::string where = "nodes[" + std::to_string(node) + "]";
+  if (n.mesh < 0 || static_cast<std::size_t>(n.mesh) >= asset.meshes.size())
+    throw InputError(asset.path, where + ": mesh index out of range");
+  if (n.skin < 0 || static_cast<std::size_t>(n.skin) >= asset.skins.size())
+    throw InputError(asset.path, where + ": skin index out of range");
+  const Mesh& mesh = asset.meshes[static_cast<std::size_t>(n.mesh)];
+  const Skin& skin = asset.skins[static_cast<std::size_t>(n.skin)];
+  const std::string mesh_where = "meshes[" + std::to_string(n.mesh) + "]";
+  const std::size_t nv = mesh.positions.size();
+  if (mesh.positions.y.size() != nv || mesh.positions.z.size() != nv)
+    throw InputError(asset.path, mesh_where + ": inconsistent position arrays");
+  for (const Triangle& t : mesh.triangles)
+    for (std::int32_t v : t)
+      if (v < 0 || static_cast<std::size_t>(v) >= nv)
+        throw InputError(asset.path, mesh_where + ": triangle index " + std::to_string(v) + " out of range");
+  const Influences& inf = mesh.influences;
+  if (inf.width <= 0 || inf.size() != nv || inf.joint.size() != inf.weight.size())
+    throw InputError(asset.path, mesh_where + ": skin influences do not match the vertex count");
+  for (std::int32_t j : inf.joint)
+    if (j < 0 || static_cast<std::size_t>(j) >= skin.joints.size())
+      throw InputError(asset.path, mesh_where + ": joint index " + std::to_string(j) + " out of range of skins[" +
+                                       std::to_string(n.skin) + "]");
+  if (skin.inverse_bind.size() != skin.joints.size())
+    throw InputError(asset.path, "skins[" + std::to_string(n.skin) + "]: inverse bind matrix count does not match joints");
+  for (int j : skin.joints)
+    if (j < 0 || static_cast<std::size_t>(j) >= asset.nodes.size())
+      throw InputError(asset.path, "skins[" + std::to_string(n.skin) + "]: joint node out of range");
+  for (const Positions& d : mesh.morph_targets)
+    if (d.size() != nv) throw InputError(asset.path, mesh_where + ": morph target size does not match the vertex count");
+  if (mesh.gamma && mesh.gamma->size() != nv)
+    throw InputError(asset.path, mesh_where + ": _VOLSKIN_GAMMA size does not match the vertex count");
+}
+
+bool weld_is_consistent(const Mesh& mesh, const Topology& topo) {
+  const Influences& inf = mesh.influences;
+  const auto width = static_cast<std::size_t>(inf.width);
+  for (std::size_t r = 0; r < topo.render_to_welded.size(); ++r) {
+    const auto rep = static_cast<std::size_t>(topo.representative[static_cast<std::size_t>(topo.render_to_welded[r])]);
+    if (rep == r) continue;
+    for (std::size_t s = 0; s < width; ++s)
+      if (inf.joint[r * width + s] != inf.joint[rep * width + s] || inf.weight[r * width + s] != inf.weight[rep * width + s])
+        return false;
+    for (const Positions& d : mesh.morph_targets)
+      if (d.x[r] != d.x[rep] || d.y[r] != d.y[rep] || d.z[r] != d.z[rep]) return false;
+  }
+  return true;
+}
+
+Positions gather(const Positions& render, const std::vector<std::int32_t>& representative) {
+  Positions out;
+  out.resize(representative.size());
+  for (std::size_t w = 0; w < representative.size(); ++w) out.set(w, render[static_cast<std::size_t>(representative[w])]);
+  return out;
+}
+
+} // namespace
+
+Character build_character(const Asset& asset) {
+  Character character;
+  character.node_order = topological_order(asset);
+  for (int node : asset.skinned_nodes()) {
+    validate(asset, node);
+    const Node& n = asset.nodes[static_cast<std::size_t>(node)];
+    const Mesh& mesh = asset.meshes[static_cast<std::size_t>(n.mesh)];
+    CharacterPart part;
+    part.node = node;
+    part.mesh = n.mesh;
+    part.skin = n.skin;
+    part.topology = weld(mesh.positions, mesh.triangles);
+    const Topology& topo = part.topology;
+
+    const auto width = static_cast<std::size_t>(mesh.influences.width);
+    part.welded_influences.width = mesh.influences.width;
+    part.welded_influences.joint.resize(topo.vertex_count() * width);
+    part.welded_influences.weight.resize(topo.vertex_count() * width);
+    for (std::size_t w = 0; w < topo.vertex_count(); ++w) {
+      const auto r = static_cast<std::size_t>(topo.representative[w]);
+      for (std::size_t s = 0; s < width; ++s) {
+        part.welded_influences.joint[w * width + s] = mesh.influences.joint[r * width + s];
+        part.welded_influences.weight[w * width + s] = mesh.influences.weight[r * width + s];
+      }
+    }
+    if (mesh.gamma) {
+      part.welded_gamma.resize(topo.vertex_count());
+      for (std::size_t w = 0; w < topo.vertex_count(); ++w)
+        part.welded_gamma[w] = (*mesh.gamma)[static_cast<std::size_t>(topo.representative[w])];
+    }
+    part.weld_consistent = weld_is_consistent(mesh, topo);
+    part.volume_scale = bind_volume_scale(asset, node);
+
+    std::vector<std::vector<std::int32_t>> faces(topo.components.size());
+    for (std::size_t f = 0; f < topo.triangles.size(); ++f)
+      faces[static_cast<std::size_t>(topo.face_component[f])].push_back(static_cast<std::int32_t>(f));
+    part.component_stored_volume.resize(topo.components.size());
+    std::vector<Triangle> tris;
+    for (std::size_t c = 0; c < faces.size(); ++c) {
+      tris.clear();
+      for (std::int32_t f : faces[c]) tris.push_back(topo.triangles[static_cast<std::size_t>(f)]);
+      part.component_stored_volume[c] = signed_volume(topo.rest, tris, vertex_centroid(topo.rest, tris));
+    }
+    character.parts.push_back(std::move(part));
+  }
+  return character;
+}
+
+struct FrameEvaluator::Impl {
+  struct PartState {
+    std::vector<Positions> welded_targets;  ///< morph deltas per welded vertex
+    Positions morphed;                      ///< welded rest + morph deltas
+    Positions welded;                       ///< skinned welded positions
+    Positions render_morphed;
+    Positions render;
+    std::vector<Affine> joints;
+    bool morphs_active = false;
+    bool render_valid = false;
+  };
+
+  const Asset& asset;
+  const Character& character;
+  Pose rest_pose;
+  Pose pose;
+  std::vector<Eigen::Matrix4d> world;
+  std::vector<PartState> parts;
+  bool dqs = false;
+
+  Impl(const Asset& a, const Character& c)
+      : asset(a), character(c), rest_pose(default_pose(a)), pose(rest_pose), world(a.nodes.size()),
+        parts(c.parts.size()) {
+    for (std::size_t p = 0; p < parts.size(); ++p) {
+      const CharacterPart& cp = c.parts[p];
+      const Mesh& mesh = a.meshes[static_cast<std::size_t>(cp.mesh)];
+      PartState& s = parts[p];
+      for (const Positions& d : mesh.morph_targets) s.welded_targets.push_back(gather(d, cp.topology.representative));
+      s.morphed = cp.topology.rest;
+      s.welded.resize(cp.topology.vertex_count());
+      s.render_morphed = mesh.positions;
+      s.render.resize(mesh.positions.size());
+      s.joints.resize(a.skins[static_cast<std::size_t>(cp.skin)].joints.size());
+    }
+  }
+
+  static bool any_nonzero(const std::vector<double>& w) {
+    for (double v : w)
+      if (v != 0.0) return true;
+    return false;
+  }
+
+  void evaluate(const Clip* clip, double t, bool use_dqs) {
+    pose = rest_pose;
+    if (clip) apply_clip(*clip, t, pose);
+    world_matrices(asset, pose, character.node_order, world);
+    dqs = use_dqs;
+    for (std::size_t p = 0; p < parts.size(); ++p) {
+      const CharacterPart& cp = character.parts[p];
+      PartState& s = parts[p];
+      joint_matrices(asset, asset.skins[static_cast<std::size_t>(cp.skin)], world, s.joints);
+      const auto& weights = pose.weights[static_cast<std::size_t>(cp.node)];
+      s.morphs_active = !s.welded_targets.empty() && any_nonzero(weights);
+      const Positions* source = &cp.topology.rest;
+      if (s.morphs_active) {
+        apply_morph_targets(cp.topology.rest, s.welded_targets, weights, s.morphed);
+        source = &s.morphed;
+      }
+      if (dqs)
+        skin_dqs(*source, cp.welded_influences, s.joints, s.welded);
+      else
+        skin_lbs(*source, cp.welded_influences, s.joints, s.welded);
+      s.render_valid = false;
+    }
+  }
+
+  const Positions& render(std::size_t p) {
+    PartState& s = parts[p];
+    if (s.render_valid) return s.render;
+    const CharacterPart& cp = character.parts[p];
+    if (cp.weld_consistent) {
+      scatter_to_render(cp.topology, s.welded, s.render);
+    } else {
+      const Mesh& mesh = asset.meshes[static_cast<std::size_t>(cp.mesh)];
+      const Positions* source = &mesh.positions;
+      if (s.morphs_active) {
+        apply_morph_targets(mesh.positions, mesh.morph_targets, pose.weights[static_cast<std::size_t>(cp.node)],
+                            s.render_morphed);
+        source = &s.render_morphed;
+      }
+      if (dqs)
+        skin_dqs(*source, mesh.influences, s.joints, s.render);
+      else
+        skin_lbs(*source, mesh.influences, s.joints, s.render);
+    }
+    s.render_valid = true;
+    return s.render;
+  }
+};
+
+FrameEvaluator::FrameEvaluator(const Asset& asset, const Character& character)
+    : impl_(std::make_unique<Impl>(asset, character)) {}
+
+FrameEvaluator::~FrameEvaluator() = default;
+
+void FrameEvaluator::evaluate(const Clip* clip, double t, bool dqs) { impl_->evaluate(clip, t, dqs); }
+
+const Positions& FrameEvaluator::welded(std::size_t part) const { return impl_->parts[part].welded; }
+
+const Positions& FrameEvaluator::render(std::size_t part) { return impl_->render(part); }
+
+std::span<const Affine> FrameEvaluator::joints(std::size_t part) const { return impl_->parts[part].joints; }
+
+} // namespace volskin

@@ -1,0 +1,770 @@
+#include "volskin/corrector.hpp"
+
+#include <Eigen/Dense>
+
+#include <algorithm>
+#include <cassert>
+#include <cmath>
+#include <numeric>
+#include <utility>
+
+#include "volskin/error.hpp"
+
+namespace volskin {
+
+namespace {
+
+constexpr double sixth = 1.0 / 6.0;
+constexpr std::size_t sum_block = 256;
+
+/// Neumaier's improved Kahan summation.
+struct CompensatedSum {
+  double sum = 0, compensation = 0;
+  void add(double v) {
+    const double t = sum + v;
+    compensation += std::abs(sum) >= std::abs(v) ? (sum - t) + v : (v - t) + sum;
+    sum = t;
+  }
+  double value() const { return sum + compensation; }
+};
+
+using Center = std::array<double, 3>;
+
+/// Σ over consecutive entries (e_m, e_{m+1}) of a chain of (a_j b_k − b_j a_k), centred.
+inline double chain_cross(const std::int32_t* e, std::int32_t n, const double* a, const double* b, double ca,
+                          double cb) {
+  double a0 = a[e[0]] - ca, b0 = b[e[0]] - cb, g = 0;
+  for (std::int32_t m = 1; m < n; ++m) {
+    const double a1 = a[e[m]] - ca, b1 = b[e[m]] - cb;
+    g += a0 * b1 - b0 * a1;
+    a0 = a1;
+    b0 = b1;
+  }
+  return g;
+}
+
+/// Full cross-product sum of a chain: the three components of 6 ∇_i V for one chain.
+inline void chain_cross3(const std::int32_t* e, std::int32_t n, const double* x, const double* y, const double* z,
+                         const Center& c, double& gx, double& gy, double& gz) {
+  double x0 = x[e[0]] - c[0], y0 = y[e[0]] - c[1], z0 = z[e[0]] - c[2];
+  for (std::int32_t m = 1; m < n; ++m) {
+    const double x1 = x[e[m]] - c[0], y1 = y[e[m]] - c[1], z1 = z[e[m]] - c[2];
+    gx += y0 * z1 - z0 * y1;
+    gy += z0 * x1 - x0 * z1;
+    gz += x0 * y1 - y0 * x1;
+    x0 = x1;
+    y0 = y1;
+    z0 = z1;
+  }
+}
+
+/// Root of k0 + k1 λ + k2 λ² + k3 λ³ nearest 0 on the side −k0/k1 points to (k1 > 0), by
+/// bracketed Newton; falls back to the linear estimate when no sign change is found.
+double cubic_root_near_zero(double k0, double k1, double k2, double k3) {
+  const auto f = [&](double t) { return k0 + t * (k1 + t * (k2 + t * k3)); };
+  const auto df = [&](double t) { return k1 + t * (2 * k2 + t * 3 * k3); };
+  const double linear = -k0 / k1;
+  if (k0 == 0 || !std::isfinite(linear)) return 0;
+  double lo = 0, hi = linear;
+  bool bracketed = false;
+  for (int k = 0; k < 64; ++k) {
+    if ((f(hi) > 0) != (k0 > 0)) {
+      bracketed = true;
+      break;
+    }
+    lo = hi;
+    hi *= 2;
+  }
+  if (!bracketed) return linear;
+  const double flo = f(lo);
+  double t = linear;
+  if (!((t - lo) * (t - hi) <= 0)) t = 0.5 * (lo + hi);
+  for (int k = 0; k < 200; ++k) {
+    const double ft = f(t);
+    if (ft == 0) return t;
+    if ((ft > 0) == (flo > 0)) lo = t;
+    else hi = t;
+    const double d = df(t);
+    double next = t - ft / d;
+    if (!(d != 0) || !((next - lo) * (next - hi) <= 0)) next = 0.5 * (lo + hi);
+    if (std::abs(next - t) <= 4e-16 * std::abs(t)) return next;
+    t = next;
+  }
+  return t;
+}
+
+} // namespace
+
+struct VolumeCorrector::Impl {
+  std::size_t vertex_count = 0;
+  std::size_t region_count = 0;
+  CorrectorOptions options;
+  std::vector<Triangle> triangles;
+  std::vector<RegionSpec> regions;
+  std::vector<double> gamma;
+
+  // Slots: (vertex, region) pairs, grouped by vertex ("groups"). When every vertex has one slot
+  // (independent regions), groups are single slots stored region by region, active (γ > 0) first.
+  bool independent = true;
+  std::vector<std::int32_t> slot_vertex, slot_region;
+  std::vector<double> slot_gamma;
+  std::vector<std::int32_t> slot_chains;   // S + 1 → chain index
+  std::vector<std::int32_t> chain_offsets; // chains + 1 → entry index
+  std::vector<std::int32_t> chain_entries; // opposite-edge vertices, consecutive pairs
+  std::vector<std::int32_t> region_slots;  // independent: R + 1 slot ranges
+  std::vector<std::int32_t> region_active_end; // independent: end of the active slots of r
+  std::vector<std::int32_t> group_slots;   // coupled: G + 1 slot ranges, active groups first
+  std::vector<std::int32_t> group_vertex;  // coupled: G
+  std::size_t active_groups = 0;
+  std::vector<std::int32_t> active_vertices; // γ > 0 in a region that is not skipped
+  std::vector<std::uint8_t> skipped;
+  std::vector<std::uint8_t> region_coupled;  // shares a vertex with another region
+
+  std::size_t slot_count() const { return slot_vertex.size(); }
+
+  double slot_axis_gradient(std::size_t s, const double* a, const double* b, double ca, double cb) const {
+    double g = 0;
+    for (std::int32_t c = slot_chains[s]; c < slot_chains[s + 1]; ++c)
+      g += chain_cross(chain_entries.data() + chain_offsets[c], chain_offsets[c + 1] - chain_offsets[c], a, b, ca,
+                       cb);
+    return g * sixth;
+  }
+  void slot_full_gradient(std::size_t s, const Positions& p, const Center& c, double& gx, double& gy,
+                          double& gz) const {
+    gx = gy = gz = 0;
+    for (std::int32_t k = slot_chains[s]; k < slot_chains[s + 1]; ++k)
+      chain_cross3(chain_entries.data() + chain_offsets[k], chain_offsets[k + 1] - chain_offsets[k], p.x.data(),
+                   p.y.data(), p.z.data(), c, gx, gy, gz);
+    gx *= sixth;
+    gy *= sixth;
+    gz *= sixth;
+  }
+};
+
+struct VolumeCorrector::Scratch {
+  std::vector<double> g;            // S: axis gradient, or x component (normal)
+  std::vector<double> gy, gz, h;    // S: normal method
+  std::vector<double> ux, uy, uz;   // #V: displacement of this frame
+  std::vector<double> nx, ny, nz;   // #V: normal method directions
+  std::vector<double> dx, dy, dz;   // #V: normal method, cubic direction field
+  std::vector<double> volume, rhs, lambda; // R
+  Eigen::MatrixXd gram;
+  Eigen::VectorXd gram_rhs, gram_lambda;
+  Eigen::LDLT<Eigen::MatrixXd> ldlt;
+};
+
+VolumeCorrector::VolumeCorrector(std::span<const Triangle> triangles, std::size_t vertex_count,
+                                 std::span<const double> gamma, std::vector<RegionSpec> regions,
+                                 CorrectorOptions options)
+    : impl_(std::make_unique<Impl>()) {
+  Impl& m = *impl_;
+  assert(gamma.size() == vertex_count);
+  m.vertex_count = vertex_count;
+  m.region_count = regions.size();
+  m.options = options;
+  m.triangles.assign(triangles.begin(), triangles.end());
+  m.regions = std::move(regions);
+  m.gamma.assign(gamma.begin(), gamma.end());
+  const std::size_t R = m.region_count;
+
+  struct Corner {
+    std::int32_t vertex, region, j, k;
+  };
+  std::vector<Corner> corners;
+  for (std::size_t r = 0; r < R; ++r)
+    for (std::int32_t f : m.regions[r].faces) {
+      assert(f >= 0 && static_cast<std::size_t>(f) < m.triangles.size());
+      const Triangle& t = m.triangles[static_cast<std::size_t>(f)];
+      for (int c = 0; c < 3; ++c)
+        corners.push_back({t[c], static_cast<std::int32_t>(r), t[(c + 1) % 3], t[(c + 2) % 3]});
+    }
+  std::stable_sort(corners.begin(), corners.end(), [](const Corner& a, const Corner& b) {
+    return a.vertex != b.vertex ? a.vertex < b.vertex : a.region < b.region;
+  });
+
+  // Slots in vertex order, with their corner ranges.
+  std::vector<std::int32_t> slot_v, slot_r;
+  std::vector<std::size_t> slot_first;
+  for (std::size_t i = 0; i < corners.size(); ++i)
+    if (i == 0 || corners[i].vertex != corners[i - 1].vertex || corners[i].region != corners[i - 1].region) {
+      slot_v.push_back(corners[i].vertex);
+      slot_r.push_back(corners[i].region);
+      slot_first.push_back(i);
+    }
+  slot_first.push_back(corners.size());
+  const std::size_t S = slot_v.size();
+
+  // γ-zero regions and coupling.
+  m.skipped.assign(R, 1);
+  m.region_coupled.assign(R, 0);
+  for (std::size_t s = 0; s < S; ++s) {
+    if (m.gamma[static_cast<std::size_t>(slot_v[s])] > 0) m.skipped[static_cast<std::size_t>(slot_r[s])] = 0;
+    const bool shared = (s > 0 && slot_v[s - 1] == slot_v[s]) || (s + 1 < S && slot_v[s + 1] == slot_v[s]);
+    if (shared) {
+      m.region_coupled[static_cast<std::size_t>(slot_r[s])] = 1;
+      m.independent = false;
+    }
+  }
+  std::vector<std::uint8_t> vertex_active(vertex_count, 0);
+  for (std::size_t s = 0; s < S; ++s) {
+    const auto v = static_cast<std::size_t>(slot_v[s]);
+    if (m.gamma[v] > 0 && !m.skipped[static_cast<std::size_t>(slot_r[s])]) vertex_active[v] = 1;
+  }
+  for (std::size_t v = 0; v < vertex_count; ++v)
+    if (vertex_active[v]) m.active_vertices.push_back(static_cast<std::int32_t>(v));
+
+  // Storage order of the slots.
+  std::vector<std::size_t> order(S);
+  std::iota(order.begin(), order.end(), std::size_t{0});
+  const auto active = [&](std::size_t s) { return vertex_active[static_cast<std::size_t>(slot_v[s])] != 0; };
+  if (m.independent) {
+    std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
+      if (slot_r[a] != slot_r[b]) return slot_r[a] < slot_r[b];
+      return active(a) > active(b);
+    });
+    m.region_slots.assign(R + 1, 0);
+    m.region_active_end.assign(R, 0);
+    for (std::size_t s = 0; s < S; ++s) {
+      ++m.region_slots[static_cast<std::size_t>(slot_r[s]) + 1];
+      if (active(s)) ++m.region_active_end[static_cast<std::size_t>(slot_r[s])];
+    }
+    for (std::size_t r = 0; r < R; ++r) {
+      m.region_slots[r + 1] += m.region_slots[r];
+      m.region_active_end[r] += m.region_slots[r];
+    }
+  } else {
+    // Groups (one vertex, its slots contiguous), active groups first, vertex order within.
+    std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return active(a) > active(b); });
+    m.group_slots.push_back(0);
+    for (std::size_t i = 0; i < S; ++i) {
+      const std::size_t s = order[i];
+      if (i == 0 || slot_v[order[i - 1]] != slot_v[s]) {
+        if (i > 0) m.group_slots.push_back(static_cast<std::int32_t>(i));
+        m.group_vertex.push_back(slot_v[s]);
+        if (active(s)) ++m.active_groups;
+      }
+    }
+    m.group_slots.push_back(static_cast<std::int32_t>(S));
+  }
+
+  // Chains of each slot: its faces' opposite edges (j, k) linked head to tail into fans.
+  m.slot_chains.push_back(0);
+  m.chain_offsets.push_back(0);
+  std::vector<std::pair<std::int32_t, std::int32_t>> pairs;
+  std::vector<std::uint8_t> used;
+  for (std::size_t s : order) {
+    m.slot_vertex.push_back(slot_v[s]);
+    m.slot_region.push_back(slot_r[s]);
+    m.slot_gamma.push_back(m.gamma[static_cast<std::size_t>(slot_v[s])]);
+    pairs.clear();
+    for (std::size_t c = slot_first[s]; c < slot_first[s + 1]; ++c) pairs.emplace_back(corners[c].j, corners[c].k);
+    used.assign(pairs.size(), 0);
+    for (std::size_t left = pairs.size(); left > 0;) {
+      std::size_t start = pairs.size();
+      for (std::size_t p = 0; p < pairs.size() && start == pairs.size(); ++p) {
+        if (used[p]) continue;
+        bool has_predecessor = false;
+        for (std::size_t q = 0; q < pairs.size(); ++q)
+          if (!used[q] && q != p && pairs[q].second == pairs[p].first) has_predecessor = true;
+        if (!has_predecessor) start = p;
+      }
+      if (start == pairs.size())
+        start = static_cast<std::size_t>(std::find(used.begin(), used.end(), 0) - used.begin());
+      used[start] = 1;
+      --left;
+      m.chain_entries.push_back(pairs[start].first);
+      std::int32_t end = pairs[start].second;
+      m.chain_entries.push_back(end);
+      for (bool extended = true; extended;) {
+        extended = false;
+        for (std::size_t p = 0; p < pairs.size(); ++p)
+          if (!used[p] && pairs[p].first == end) {
+            used[p] = 1;
+            --left;
+            end = pairs[p].second;
+            m.chain_entries.push_back(end);
+            extended = true;
+            break;
+          }
+      }
+      m.chain_offsets.push_back(static_cast<std::int32_t>(m.chain_entries.size()));
+    }
+    m.slot_chains.push_back(static_cast<std::int32_t>(m.chain_offsets.size() - 1));
+  }
+}
+
+VolumeCorrector::~VolumeCorrector() = default;
+VolumeCorrector::VolumeCorrector(VolumeCorrector&&) noexcept = default;
+VolumeCorrector& VolumeCorrector::operator=(VolumeCorrector&&) noexcept = default;
+
+std::size_t VolumeCorrector::region_count() const noexcept { return impl_->region_count; }
+std::size_t VolumeCorrector::vertex_count() const noexcept { return impl_->vertex_count; }
+const CorrectorOptions& VolumeCorrector::options() const noexcept { return impl_->options; }
+
+void VolumeCorrector::ScratchDeleter::operator()(Scratch* scratch) const noexcept { delete scratch; }
+
+VolumeCorrector::ScratchPtr VolumeCorrector::make_scratch() const {
+  const Impl& m = *impl_;
+  ScratchPtr s(new Scratch());
+  const std::size_t R = m.region_count, S = m.slot_count(), V = m.vertex_count;
+  s->g.assign(S, 0);
+  s->ux.assign(V, 0);
+  s->uy.assign(V, 0);
+  s->uz.assign(V, 0);
+  if (m.options.method == Method::normal) {
+    s->gy.assign(S, 0);
+    s->gz.assign(S, 0);
+    s->h.assign(S, 0);
+    s->nx.assign(V, 0);
+    s->ny.assign(V, 0);
+    s->nz.assign(V, 0);
+    s->dx.assign(V, 0);
+    s->dy.assign(V, 0);
+    s->dz.assign(V, 0);
+  }
+  s->volume.assign(R, 0);
+  s->rhs.assign(R, 0);
+  s->lambda.assign(R, 0);
+  const auto Ri = static_cast<Eigen::Index>(R);
+  s->gram = Eigen::MatrixXd::Zero(Ri, Ri);
+  s->gram_rhs = Eigen::VectorXd::Zero(Ri);
+  s->gram_lambda = Eigen::VectorXd::Zero(Ri);
+  s->ldlt = Eigen::LDLT<Eigen::MatrixXd>(Ri);
+  return s;
+}
+
+namespace {
+
+/// Solves gram · λ = rhs for the regions; skipped regions and regions with no free gradient get λ = 0.
+void solve_multipliers(const std::vector<std::uint8_t>& skipped, VolumeCorrector::Scratch& s) {
+  const auto R = static_cast<Eigen::Index>(skipped.size());
+  for (Eigen::Index r = 0; r < R; ++r) {
+    s.gram_rhs[r] = s.rhs[static_cast<std::size_t>(r)];
+    if (skipped[static_cast<std::size_t>(r)] || !(s.gram(r, r) > 0)) {
+      s.gram.row(r).setZero();
+      s.gram.col(r).setZero();
+      s.gram(r, r) = 1;
+      s.gram_rhs[r] = 0;
+    }
+  }
+  s.ldlt.compute(s.gram);
+  s.gram_lambda = s.ldlt.solve(s.gram_rhs);
+  for (Eigen::Index r = 0; r < R; ++r) {
+    const double l = s.gram_lambda[r];
+    s.lambda[static_cast<std::size_t>(r)] = std::isfinite(l) ? l : 0.0;
+  }
+}
+
+struct AxisArrays {
+  double* q;        // the coordinate this step moves
+  const double* a;  // the two coordinates the gradient depends on (cyclic order)
+  const double* b;
+  double* u;        // displacement along this axis
+  int iq, ia, ib;   // their indices in a centre
+};
+
+AxisArrays axis_arrays(Positions& p, VolumeCorrector::Scratch& s, int axis) {
+  switch (axis) {
+    case 0: return {p.x.data(), p.y.data(), p.z.data(), s.ux.data(), 0, 1, 2};
+    case 1: return {p.y.data(), p.z.data(), p.x.data(), s.uy.data(), 1, 2, 0};
+    default: return {p.z.data(), p.x.data(), p.y.data(), s.uz.data(), 2, 0, 1};
+  }
+}
+
+} // namespace
+
+void VolumeCorrector::correct(Positions& positions, std::span<const double> targets,
+                              std::span<const std::array<double, 3>> centers, Scratch& scratch,
+                              CorrectionResult& result, Positions* displacement) const {
+  const Impl& m = *impl_;
+  const std::size_t R = m.region_count;
+  assert(positions.size() == m.vertex_count && targets.size() == R && centers.size() == R);
+  Scratch& s = scratch;
+  result.volume_before.resize(R);
+  result.volume_after.resize(R);
+  result.skipped.assign(m.skipped.begin(), m.skipped.end());
+  result.status = Status::ok;
+  result.iterations = 0;
+  result.max_displacement = 0;
+  for (std::int32_t v : m.active_vertices) {
+    const auto i = static_cast<std::size_t>(v);
+    s.ux[i] = s.uy[i] = s.uz[i] = 0;
+  }
+
+  const double* gam = m.slot_gamma.data();
+  const std::int32_t* sv = m.slot_vertex.data();
+  const std::int32_t* sr = m.slot_region.data();
+  double* g = s.g.data();
+
+  // One gather pass along `axis`: per slot gradient, per region volume (V = Σ q·g, exact since V is
+  // linear in q) and the Gram matrix G Γ Gᵀ.
+  const auto axis_pass = [&](int axis) {
+    const AxisArrays ax = axis_arrays(positions, s, axis);
+    if (m.independent) {
+      for (std::size_t r = 0; r < R; ++r) {
+        const Center& c = centers[r];
+        const double cq = c[ax.iq], ca = c[ax.ia], cb = c[ax.ib];
+        const auto begin = static_cast<std::size_t>(m.region_slots[r]);
+        const auto end = static_cast<std::size_t>(m.region_slots[r + 1]);
+        CompensatedSum volume;
+        double gram = 0;
+        for (std::size_t b0 = begin; b0 < end; b0 += sum_block) {
+          const std::size_t b1 = std::min(end, b0 + sum_block);
+          double block = 0;
+          for (std::size_t k = b0; k < b1; ++k) {
+            const double gk = m.slot_axis_gradient(k, ax.a, ax.b, ca, cb);
+            g[k] = gk;
+            block += (ax.q[sv[k]] - cq) * gk;
+            gram += gam[k] * gk * gk;
+          }
+          volume.add(block);
+        }
+        s.volume[r] = volume.value();
+        s.gram(static_cast<Eigen::Index>(r), static_cast<Eigen::Index>(r)) = gram;
+      }
+    } else {
+      s.gram.setZero();
+      for (std::size_t r = 0; r < R; ++r) s.volume[r] = 0;
+      const std::size_t G = m.group_vertex.size();
+      for (std::size_t gi = 0; gi < G; ++gi) {
+        const auto v = static_cast<std::size_t>(m.group_vertex[gi]);
+        const auto b = static_cast<std::size_t>(m.group_slots[gi]), e = static_cast<std::size_t>(m.group_slots[gi + 1]);
+        const double gv = m.gamma[v];
+        for (std::size_t k = b; k < e; ++k) {
+          const auto r = static_cast<std::size_t>(sr[k]);
+          const Center& c = centers[r];
+          const double gk = m.slot_axis_gradient(k, ax.a, ax.b, c[ax.ia], c[ax.ib]);
+          g[k] = gk;
+          s.volume[r] += (ax.q[v] - c[ax.iq]) * gk;
+          const auto ri = static_cast<Eigen::Index>(r);
+          s.gram(ri, ri) += gv * gk * gk;
+          for (std::size_t l = b; l < k; ++l) {
+            const auto rl = static_cast<Eigen::Index>(sr[l]);
+            const double off = gv * gk * g[l];
+            s.gram(ri, rl) += off;
+            s.gram(rl, ri) += off;
+          }
+        }
+      }
+    }
+  };
+
+  // Streaming update u_i = γ_i Σ_s g_s λ_r(s) of the axis coordinate.
+  const auto axis_update = [&](int axis) {
+    const AxisArrays ax = axis_arrays(positions, s, axis);
+    if (m.independent) {
+      for (std::size_t r = 0; r < R; ++r) {
+        const double lambda = s.lambda[r];
+        const auto begin = static_cast<std::size_t>(m.region_slots[r]);
+        const auto end = static_cast<std::size_t>(m.region_active_end[r]);
+        for (std::size_t k = begin; k < end; ++k) {
+          const double uk = gam[k] * g[k] * lambda;
+          ax.q[sv[k]] += uk;
+          ax.u[sv[k]] = uk;
+        }
+      }
+    } else {
+      for (std::size_t gi = 0; gi < m.active_groups; ++gi) {
+        const auto v = static_cast<std::size_t>(m.group_vertex[gi]);
+        double sum = 0;
+        for (auto k = static_cast<std::size_t>(m.group_slots[gi]); k < static_cast<std::size_t>(m.group_slots[gi + 1]);
+             ++k)
+          sum += g[k] * s.lambda[static_cast<std::size_t>(sr[k])];
+        const double uk = m.gamma[v] * sum;
+        ax.q[v] += uk;
+        ax.u[v] = uk;
+      }
+    }
+  };
+
+  // Volumes of the current positions from the last axis pass's gradient (V is linear in that axis).
+  const auto axis_volume = [&](int axis, std::vector<double>& out) {
+    const AxisArrays ax = axis_arrays(positions, s, axis);
+    if (m.independent) {
+      for (std::size_t r = 0; r < R; ++r) {
+        const double cq = centers[r][ax.iq];
+        CompensatedSum volume;
+        const auto begin = static_cast<std::size_t>(m.region_slots[r]);
+        const auto end = static_cast<std::size_t>(m.region_slots[r + 1]);
+        for (std::size_t b0 = begin; b0 < end; b0 += sum_block) {
+          const std::size_t b1 = std::min(end, b0 + sum_block);
+          double block = 0;
+          for (std::size_t k = b0; k < b1; ++k) block += (ax.q[sv[k]] - cq) * g[k];
+          volume.add(block);
+        }
+        out[r] = volume.value();
+      }
+    } else {
+      std::fill(out.begin(), out.end(), 0.0);
+      const std::size_t S = m.slot_count();
+      for (std::size_t k = 0; k < S; ++k) {
+        const auto r = static_cast<std::size_t>(sr[k]);
+        out[r] += (ax.q[sv[k]] - centers[r][ax.iq]) * g[k];
+      }
+    }
+  };
+
+  const auto relative_error = [&](std::size_t r, double v) {
+    return targets[r] != 0 ? std::abs(v / targets[r] - 1) : std::abs(v);
+  };
+
+  const Method method = m.options.method;
+  if (method == Method::none || R == 0) {
+    axis_pass(0);
+    for (std::size_t r = 0; r < R; ++r) result.volume_before[r] = result.volume_after[r] = s.volume[r];
+  } else if (method == Method::axes) {
+    for (int axis = 0; axis < 3; ++axis) {
+      axis_pass(axis);
+      if (axis == 0)
+        for (std::size_t r = 0; r < R; ++r) result.volume_before[r] = s.volume[r];
+      for (std::size_t r = 0; r < R; ++r) s.rhs[r] = (targets[r] - s.volume[r]) / (3 - axis);
+      if (m.independent) {
+        for (std::size_t r = 0; r < R; ++r) {
+          const double gram = s.gram(static_cast<Eigen::Index>(r), static_cast<Eigen::Index>(r));
+          s.lambda[r] = !m.skipped[r] && gram > 0 ? s.rhs[r] / gram : 0.0;
+        }
+      } else {
+        solve_multipliers(m.skipped, s);
+      }
+      axis_update(axis);
+    }
+    axis_volume(2, result.volume_after);
+    result.iterations = 3;
+    for (std::size_t r = 0; r < R; ++r)
+      if (!m.skipped[r] && !(relative_error(r, result.volume_after[r]) <= m.options.tolerance))
+        result.status = Status::not_converged;
+  } else {
+    // Normal method. Full gradient per slot, V_r = (1/3) Σ q·∇V (V_r is homogeneous of degree 3 in q).
+    double* gx = s.g.data();
+    double* gy = s.gy.data();
+    double* gz = s.gz.data();
+    const std::size_t S = m.slot_count();
+    const auto full_pass = [&](std::vector<double>& volume) {
+      std::fill(volume.begin(), volume.end(), 0.0);
+      if (m.independent) {
+        for (std::size_t r = 0; r < R; ++r) {
+          const Center& c = centers[r];
+          CompensatedSum sum;
+          const auto begin = static_cast<std::size_t>(m.region_slots[r]);
+          const auto end = static_cast<std::size_t>(m.region_slots[r + 1]);
+          for (std::size_t b0 = begin; b0 < end; b0 += sum_block) {
+            const std::size_t b1 = std::min(end, b0 + sum_block);
+            double block = 0;
+            for (std::size_t k = b0; k < b1; ++k) {
+              m.slot_full_gradient(k, positions, c, gx[k], gy[k], gz[k]);
+              const auto v = static_cast<std::size_t>(sv[k]);
+              block += (positions.x[v] - c[0]) * gx[k] + (positions.y[v] - c[1]) * gy[k] +
+                       (positions.z[v] - c[2]) * gz[k];
+            }
+            sum.add(block);
+          }
+          volume[r] = sum.value() / 3;
+        }
+      } else {
+        for (std::size_t k = 0; k < S; ++k) {
+          const auto r = static_cast<std::size_t>(sr[k]);
+          const Center& c = centers[r];
+          m.slot_full_gradient(k, positions, c, gx[k], gy[k], gz[k]);
+          const auto v = static_cast<std::size_t>(sv[k]);
+          volume[r] += ((positions.x[v] - c[0]) * gx[k] + (positions.y[v] - c[1]) * gy[k] +
+                     (positions.z[v] - c[2]) * gz[k]) / 3;
+        }
+      }
+    };
+    const auto h_pass = [&] {
+      for (std::size_t k = 0; k < S; ++k) {
+        const auto v = static_cast<std::size_t>(sv[k]);
+        s.h[k] = gx[k] * s.nx[v] + gy[k] * s.ny[v] + gz[k] * s.nz[v];
+      }
+    };
+    const auto converged = [&](const std::vector<double>& volume) {
+      for (std::size_t r = 0; r < R; ++r)
+        if (!m.skipped[r] && !(relative_error(r, volume[r]) <= m.options.tolerance)) return false;
+      return true;
+    };
+
+    full_pass(result.volume_before);
+    // Normals: the full volume gradient of the input frame, normalised.
+    for (std::int32_t v : m.active_vertices) {
+      const auto i = static_cast<std::size_t>(v);
+      s.nx[i] = s.ny[i] = s.nz[i] = 0;
+    }
+    for (std::size_t k = 0; k < S; ++k) {
+      const auto v = static_cast<std::size_t>(sv[k]);
+      s.nx[v] += gx[k];
+      s.ny[v] += gy[k];
+      s.nz[v] += gz[k];
+    }
+    for (std::int32_t v : m.active_vertices) {
+      const auto i = static_cast<std::size_t>(v);
+      const double len = std::sqrt(s.nx[i] * s.nx[i] + s.ny[i] * s.ny[i] + s.nz[i] * s.nz[i]);
+      const double inv = len > 0 ? 1 / len : 0;
+      s.nx[i] *= inv;
+      s.ny[i] *= inv;
+      s.nz[i] *= inv;
+    }
+    h_pass();
+    std::vector<double>& volume = s.volume;
+    std::copy(result.volume_before.begin(), result.volume_before.end(), volume.begin());
+
+    // Exact cubic for every region that shares no vertex: V_r(p + λ d) with d_i = γ_i h_i n_i.
+    bool any_cubic = false;
+    for (std::size_t r = 0; r < R; ++r) any_cubic = any_cubic || (!m.skipped[r] && !m.region_coupled[r]);
+    if (any_cubic) {
+      for (std::size_t k = 0; k < S; ++k) {
+        const auto r = static_cast<std::size_t>(sr[k]);
+        if (m.skipped[r] || m.region_coupled[r]) continue;
+        const auto v = static_cast<std::size_t>(sv[k]);
+        const double w = gam[k] * s.h[k];
+        s.dx[v] = w * s.nx[v];
+        s.dy[v] = w * s.ny[v];
+        s.dz[v] = w * s.nz[v];
+      }
+      const Positions& p = positions;
+      for (std::size_t r = 0; r < R; ++r) {
+        if (m.skipped[r] || m.region_coupled[r]) continue;
+        const Center& c = centers[r];
+        CompensatedSum k0;
+        double k1 = 0, k2 = 0, k3 = 0;
+        for (std::int32_t f : m.regions[r].faces) {
+          const Triangle& t = m.triangles[static_cast<std::size_t>(f)];
+          const auto ia = static_cast<std::size_t>(t[0]), ib = static_cast<std::size_t>(t[1]),
+                     ic = static_cast<std::size_t>(t[2]);
+          const Eigen::Vector3d a(p.x[ia] - c[0], p.y[ia] - c[1], p.z[ia] - c[2]);
+          const Eigen::Vector3d b(p.x[ib] - c[0], p.y[ib] - c[1], p.z[ib] - c[2]);
+          const Eigen::Vector3d cc(p.x[ic] - c[0], p.y[ic] - c[1], p.z[ic] - c[2]);
+          const Eigen::Vector3d da(s.dx[ia], s.dy[ia], s.dz[ia]);
+          const Eigen::Vector3d db(s.dx[ib], s.dy[ib], s.dz[ib]);
+          const Eigen::Vector3d dc(s.dx[ic], s.dy[ic], s.dz[ic]);
+          const Eigen::Vector3d bc = b.cross(cc), mixed = db.cross(cc) + b.cross(dc), dbdc = db.cross(dc);
+          k0.add(a.dot(bc));
+          k1 += da.dot(bc) + a.dot(mixed);
+          k2 += a.dot(dbdc) + da.dot(mixed);
+          k3 += da.dot(dbdc);
+        }
+        s.lambda[r] = k1 > 0 ? cubic_root_near_zero(k0.value() - 6 * targets[r], k1, k2, k3) : 0.0;
+      }
+      for (std::size_t k = 0; k < S; ++k) {
+        const auto r = static_cast<std::size_t>(sr[k]);
+        if (m.skipped[r] || m.region_coupled[r] || !(gam[k] > 0)) continue;
+        const auto v = static_cast<std::size_t>(sv[k]);
+        const double lambda = s.lambda[r];
+        const double ux = lambda * s.dx[v], uy = lambda * s.dy[v], uz = lambda * s.dz[v];
+        positions.x[v] += ux;
+        positions.y[v] += uy;
+        positions.z[v] += uz;
+        s.ux[v] += ux;
+        s.uy[v] += uy;
+        s.uz[v] += uz;
+      }
+      result.iterations = 1;
+      full_pass(volume);
+    }
+    // Newton on the Lagrange multipliers: J δλ = V0 − V with J_rs = Σ_i γ_i h_ri h_si.
+    while (!converged(volume)) {
+      if (result.iterations >= m.options.max_iterations) {
+        result.status = Status::not_converged;
+        break;
+      }
+      h_pass();
+      s.gram.setZero();
+      for (std::size_t k = 0; k < S;) {
+        const auto v = sv[k];
+        std::size_t e = k + 1;
+        while (e < S && sv[e] == v) ++e;
+        for (std::size_t a = k; a < e; ++a) {
+          const auto ra = static_cast<Eigen::Index>(sr[a]);
+          for (std::size_t b = k; b < e; ++b)
+            s.gram(ra, static_cast<Eigen::Index>(sr[b])) += gam[a] * s.h[a] * s.h[b];
+        }
+        k = e;
+      }
+      for (std::size_t r = 0; r < R; ++r) s.rhs[r] = targets[r] - volume[r];
+      solve_multipliers(m.skipped, s);
+      for (std::size_t k = 0; k < S;) {
+        const auto v = static_cast<std::size_t>(sv[k]);
+        double rho = 0;
+        std::size_t e = k;
+        for (; e < S && static_cast<std::size_t>(sv[e]) == v; ++e) rho += s.h[e] * s.lambda[static_cast<std::size_t>(sr[e])];
+        rho *= gam[k];
+        if (rho != 0) {
+          const double ux = rho * s.nx[v], uy = rho * s.ny[v], uz = rho * s.nz[v];
+          positions.x[v] += ux;
+          positions.y[v] += uy;
+          positions.z[v] += uz;
+          s.ux[v] += ux;
+          s.uy[v] += uy;
+          s.uz[v] += uz;
+        }
+        k = e;
+      }
+      ++result.iterations;
+      full_pass(volume);
+    }
+    std::copy(volume.begin(), volume.end(), result.volume_after.begin());
+  }
+
+  for (std::size_t r = 0; r < R; ++r)
+    if (m.skipped[r] && result.status == Status::ok) result.status = Status::gamma_zero;
+  double max_sq = 0;
+  for (std::int32_t v : m.active_vertices) {
+    const auto i = static_cast<std::size_t>(v);
+    max_sq = std::max(max_sq, s.ux[i] * s.ux[i] + s.uy[i] * s.uy[i] + s.uz[i] * s.uz[i]);
+  }
+  result.max_displacement = std::sqrt(max_sq);
+  if (displacement) {
+    displacement->resize(m.vertex_count);
+    std::copy(s.ux.begin(), s.ux.end(), displacement->x.begin());
+    std::copy(s.uy.begin(), s.uy.end(), displacement->y.begin());
+    std::copy(s.uz.begin(), s.uz.end(), displacement->z.begin());
+  }
+}
+
+std::vector<double> VolumeCorrector::region_volumes(const Positions& positions,
+                                                    std::span<const std::array<double, 3>> centers) const {
+  const Impl& m = *impl_;
+  assert(centers.size() == m.region_count);
+  std::vector<double> out(m.region_count, 0.0);
+  for (std::size_t r = 0; r < m.region_count; ++r) {
+    const Center& c = centers[r];
+    CompensatedSum sum;
+    for (std::int32_t f : m.regions[r].faces) {
+      const Triangle& t = m.triangles[static_cast<std::size_t>(f)];
+      const auto a = static_cast<std::size_t>(t[0]), b = static_cast<std::size_t>(t[1]),
+                 d = static_cast<std::size_t>(t[2]);
+      const double ax = positions.x[a] - c[0], ay = positions.y[a] - c[1], az = positions.z[a] - c[2];
+      const double bx = positions.x[b] - c[0], by = positions.y[b] - c[1], bz = positions.z[b] - c[2];
+      const double dx = positions.x[d] - c[0], dy = positions.y[d] - c[1], dz = positions.z[d] - c[2];
+      sum.add(ax * (by * dz - bz * dy) + ay * (bz * dx - bx * dz) + az * (bx * dy - by * dx));
+    }
+    out[r] = sum.value() * sixth;
+  }
+  return out;
+}
+
+std::string to_string(Method method) {
+  switch (method) {
+    case Method::none: return "none";
+    case Method::axes: return "axes";
+    case Method::normal: return "normal";
+  }
+  return "unknown";
+}
+
+std::string to_string(Status status) {
+  switch (status) {
+    case Status::ok: return "ok";
+    case Status::gamma_zero: return "gamma_zero";
+    case Status::not_converged: return "not_converged";
+  }
+  return "unknown";
+}
+
+Method parse_method(const std::string& text) {
+  if (text == "none") return Method::none;
+  if (text == "axes") return Method::axes;
+  if (text == "normal") return Method::normal;
+  throw OptionError("unknown correction method '" + text + "' (expected none, axes or normal)");
+}
+
+} // namespace volskin

@@ -1,0 +1,122 @@
+#pragma once
+// Internal: flat arrays → OpenMesh triangle meshes with double points (volskin::cgal only).
+// Define VOLSKIN_ADAPTER_CGAL before including to also get the CGAL point map.
+#include <cstdint>
+#include <span>
+#include <vector>
+
+#include <OpenMesh/Core/Mesh/TriMesh_ArrayKernelT.hh>
+#include <OpenMesh/Core/System/omstream.hh>
+
+#include "volskin/geometry.hpp"
+
+namespace volskin::om {
+
+struct Traits : OpenMesh::DefaultTraits {
+  typedef OpenMesh::Vec3d Point;
+  typedef OpenMesh::Vec3d Normal;
+};
+using TriMesh = OpenMesh::TriMesh_ArrayKernelT<Traits>;
+
+/// A mesh built from a subset of flat triangles. OpenMesh refuses complex (non-manifold) faces:
+/// they are listed in `refused` and absent from the mesh.
+struct BuiltMesh {
+  TriMesh mesh;
+  std::vector<std::int32_t> face_source;   ///< mesh face → index into the input triangles
+  std::vector<std::int32_t> vertex_source; ///< mesh vertex → index into the input positions
+  std::vector<std::int32_t> refused;       ///< input triangle indices OpenMesh did not accept
+};
+
+/// Silences OpenMesh's complaints on std::cerr ("complex edge") while alive.
+class QuietOpenMesh {
+public:
+  QuietOpenMesh() { omerr().disable(); }
+  ~QuietOpenMesh() { omerr().enable(); }
+  QuietOpenMesh(const QuietOpenMesh&) = delete;
+  QuietOpenMesh& operator=(const QuietOpenMesh&) = delete;
+};
+
+namespace detail {
+inline BuiltMesh build_mesh_once(const Positions& positions, std::span<const Triangle> triangles,
+                            std::span<const std::int32_t> faces = {}, bool compact = true) {
+  QuietOpenMesh quiet;
+  BuiltMesh out;
+  const std::size_t face_total = faces.empty() ? triangles.size() : faces.size();
+  std::vector<OpenMesh::VertexHandle> handle(compact ? positions.size() : 0);
+  if (!compact) {
+    out.mesh.reserve(positions.size(), 3 * face_total / 2, face_total);
+    for (std::size_t v = 0; v < positions.size(); ++v) {
+      out.mesh.add_vertex(TriMesh::Point(positions.x[v], positions.y[v], positions.z[v]));
+      out.vertex_source.push_back(static_cast<std::int32_t>(v));
+    }
+  }
+  auto vertex = [&](std::int32_t v) {
+    if (!compact) return OpenMesh::VertexHandle(v);
+    if (!handle[v].is_valid()) {
+      handle[v] = out.mesh.add_vertex(TriMesh::Point(positions.x[v], positions.y[v], positions.z[v]));
+      out.vertex_source.push_back(v);
+    }
+    return handle[v];
+  };
+  for (std::size_t i = 0; i < face_total; ++i) {
+    const auto f = faces.empty() ? static_cast<std::int32_t>(i) : faces[i];
+    const Triangle& t = triangles[f];
+    const auto a = vertex(t[0]), b = vertex(t[1]), c = vertex(t[2]);
+    if (a == b || b == c || c == a || !out.mesh.add_face(a, b, c).is_valid())
+      out.refused.push_back(f);
+    else
+      out.face_source.push_back(f);
+  }
+  return out;
+}
+} // namespace detail
+
+/// Builds a mesh from `faces` (indices into triangles; every triangle when empty).
+/// compact: only the vertices the accepted faces use, in order of first use (no isolated vertex);
+/// otherwise mesh vertex i is input vertex i (isolated vertices included).
+inline BuiltMesh build_mesh(const Positions& positions, std::span<const Triangle> triangles,
+                            std::span<const std::int32_t> faces = {}, bool compact = true) {
+  BuiltMesh out = detail::build_mesh_once(positions, triangles, faces, compact);
+  if (compact && !out.refused.empty()) {
+    std::vector<std::int32_t> refused = std::move(out.refused);
+    std::vector<std::int32_t> accepted = std::move(out.face_source);
+    if (accepted.empty())
+      out = BuiltMesh{};
+    else
+      out = detail::build_mesh_once(positions, triangles, accepted, true);
+    out.refused = std::move(refused);  // the accepted faces do not depend on the refused ones
+  }
+  return out;
+}
+
+} // namespace volskin::om
+
+#ifdef VOLSKIN_ADAPTER_CGAL
+#include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
+#include <CGAL/boost/graph/graph_traits_TriMesh_ArrayKernelT.h>
+
+namespace volskin::om {
+
+using Kernel = CGAL::Exact_predicates_inexact_constructions_kernel;
+
+/// Vertex point map Vec3d ↔ Epick::Point_3 in double (CGAL's own OpenMesh map writes floats).
+struct PointMap {
+  using key_type = boost::graph_traits<TriMesh>::vertex_descriptor;
+  using value_type = Kernel::Point_3;
+  using reference = value_type;
+  using category = boost::read_write_property_map_tag;
+  TriMesh* mesh = nullptr;
+
+  friend value_type get(const PointMap& map, key_type v) {
+    const auto& p = map.mesh->point(v);
+    return {p[0], p[1], p[2]};
+  }
+  friend void put(const PointMap& map, key_type v, const value_type& p) {
+    map.mesh->set_point(v, TriMesh::Point(p.x(), p.y(), p.z()));
+  }
+};
+
+inline PointMap point_map(const TriMesh& mesh) { return PointMap{const_cast<TriMesh*>(&mesh)}; }
+
+} // namespace volskin::om
+#endif

@@ -1,0 +1,426 @@
+#include "volskin/bake.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <fmt/core.h>
+#include <mutex>
+#include <tbb/enumerable_thread_specific.h>
+
+#include "part_model.hpp"
+#include "volskin/character.hpp"
+#include "volskin/check.hpp"
+#include "volskin/error.hpp"
+#include "volskin/io/gltf.hpp"
+#include "volskin/io/pc2.hpp"
+#include "volskin/parallel.hpp"
+#include "volskin/skinning.hpp"
+
+namespace volskin {
+
+std::string sanitize_file_name(const std::string& name) {
+  std::string out = name;
+  for (char& c : out)
+    if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '.' || c == '_' || c == '-')) c = '_';
+  if (out.empty() || out == "." || out == "..") out = "_" + out;
+  return out;
+}
+
+OutputFormat parse_format(const std::string& text) {
+  if (text == "glb") return OutputFormat::glb;
+  if (text == "gltf") return OutputFormat::gltf;
+  if (text == "pc2") return OutputFormat::pc2;
+  throw OptionError(fmt::format("unknown output format '{}' (glb, gltf, pc2)", text));
+}
+
+RestReference parse_rest(const std::string& text) {
+  if (text == "bind") return RestReference::bind;
+  if (text == "default-pose") return RestReference::default_pose;
+  if (text == "first-frame") return RestReference::first_frame;
+  throw OptionError(fmt::format("unknown rest reference '{}' (bind, default-pose, first-frame)", text));
+}
+
+OpenPolicy parse_open_policy(const std::string& text) {
+  if (text == "skip") return OpenPolicy::skip;
+  if (text == "cap") return OpenPolicy::cap;
+  throw OptionError(fmt::format("unknown open-component policy '{}' (skip, cap)", text));
+}
+
+namespace {
+
+using Vec3 = std::array<double, 3>;
+using Clock = std::chrono::steady_clock;
+
+struct ClipPlan {
+  int clip = 0;
+  std::vector<double> times;
+  std::size_t first_task = 0;
+  std::vector<std::vector<double>> targets;  ///< per part, per region
+};
+
+/// Per-thread buffers, allocated once.
+struct Worker {
+  Worker(const Asset& asset, const Character& character, const std::vector<detail::PartModel>& models)
+      : evaluator(asset, character) {
+    for (std::size_t p = 0; p < models.size(); ++p) {
+      scratch.push_back(models[p].corrector->make_scratch());
+      const auto n = character.parts[p].topology.vertex_count();
+      work.emplace_back();
+      work.back().resize(n);
+      displacement.emplace_back();
+      displacement.back().resize(n);
+      results.emplace_back();
+      centers.emplace_back();
+    }
+  }
+  FrameEvaluator evaluator;
+  std::vector<VolumeCorrector::ScratchPtr> scratch;
+  std::vector<Positions> work, displacement;
+  std::vector<CorrectionResult> results;
+  std::vector<std::vector<Vec3>> centers;
+  std::vector<double> blended;
+};
+
+std::vector<int> select_clips(const Asset& asset, const BakeOptions& options) {
+  std::vector<int> selected;
+  if (options.clips.empty()) {
+    for (std::size_t c = 0; c < asset.clips.size(); ++c) selected.push_back(static_cast<int>(c));
+    return selected;
+  }
+  for (const auto& name : options.clips) {
+    bool found = false;
+    for (std::size_t c = 0; c < asset.clips.size(); ++c)
+      if (clip_display_name(asset, c) == name) {
+        if (std::find(selected.begin(), selected.end(), static_cast<int>(c)) == selected.end())
+          selected.push_back(static_cast<int>(c));
+        found = true;
+      }
+    if (!found) {
+      std::string available;
+      for (std::size_t c = 0; c < asset.clips.size(); ++c)
+        available += (c ? ", " : "") + clip_display_name(asset, c);
+      throw InputError(asset.path, fmt::format("no clip named '{}' (clips: {})", name,
+                                               available.empty() ? "none" : available));
+    }
+  }
+  return selected;
+}
+
+/// Region volumes of the current evaluator frame for part p (LBS, uncorrected).
+std::vector<double> frame_region_volumes(Worker& worker, const detail::PartModel& model, std::size_t p) {
+  detail::pose_centers(model, worker.evaluator.joints(p), worker.centers[p]);
+  return model.corrector->region_volumes(worker.evaluator.welded(p), worker.centers[p]);
+}
+
+/// Maps a world-space displacement back to bind space: δ = A⁻¹ d with A = Σ w L. Returns false
+/// (δ = 0) where A is near-singular.
+bool to_bind_space(const double* a, double dx, double dy, double dz, double& ox, double& oy, double& oz) {
+  const double c00 = a[4] * a[8] - a[5] * a[7], c01 = a[5] * a[6] - a[3] * a[8], c02 = a[3] * a[7] - a[4] * a[6];
+  const double det = a[0] * c00 + a[1] * c01 + a[2] * c02;
+  double norm = 0;
+  for (int i = 0; i < 9; ++i) norm = std::max(norm, std::abs(a[i]));
+  if (!(std::abs(det) > 1e-9 * norm * norm * norm)) {
+    ox = oy = oz = 0;
+    return false;
+  }
+  const double inv = 1.0 / det;
+  const double i00 = c00 * inv, i01 = (a[2] * a[7] - a[1] * a[8]) * inv, i02 = (a[1] * a[5] - a[2] * a[4]) * inv;
+  const double i10 = c01 * inv, i11 = (a[0] * a[8] - a[2] * a[6]) * inv, i12 = (a[2] * a[3] - a[0] * a[5]) * inv;
+  const double i20 = c02 * inv, i21 = (a[1] * a[6] - a[0] * a[7]) * inv, i22 = (a[0] * a[4] - a[1] * a[3]) * inv;
+  ox = i00 * dx + i01 * dy + i02 * dz;
+  oy = i10 * dx + i11 * dy + i12 * dz;
+  oz = i20 * dx + i21 * dy + i22 * dz;
+  return true;
+}
+
+bool wants(const BakeOptions& options, OutputFormat format) {
+  return std::find(options.formats.begin(), options.formats.end(), format) != options.formats.end();
+}
+
+} // namespace
+
+BakeSummary bake(const std::filesystem::path& input, const std::filesystem::path& out_dir,
+                 const BakeOptions& options) {
+  const auto started = Clock::now();
+  if (!(options.fps > 0) || !std::isfinite(options.fps) || options.fps > 10000)
+    throw OptionError(fmt::format("--fps must be a positive number up to 10000 (got {})", options.fps));
+  if (options.formats.empty()) throw OptionError("no output format given");
+  BakeSummary summary;
+  summary.input = input;
+  const Asset asset = load_gltf(input);
+  summary.warnings = asset.warnings;
+  const Character character = build_character(asset);
+  if (character.parts.empty()) throw InputError(input, "no skinned mesh with triangles: nothing to bake");
+  const std::vector<int> clips = select_clips(asset, options);
+
+  if (options.validate)
+    for (std::size_t p = 0; p < character.parts.size(); ++p) {
+      const CheckReport report = check_mesh(character.parts[p].topology, {.exact_volume = false});
+      for (const auto& c : report.components)
+        if (c.closed && c.manifold && c.self_intersections > 0)
+          summary.warnings.push_back(fmt::format("node '{}' component {}: {} self-intersecting face pairs in the rest pose",
+                                                 node_display_name(asset, character.parts[p].node), c.index,
+                                                 c.self_intersections));
+    }
+
+  std::vector<detail::PartModel> models;
+  for (std::size_t p = 0; p < character.parts.size(); ++p)
+    models.push_back(detail::build_part_model(asset, character.parts[p], static_cast<int>(p), options, summary));
+
+  std::vector<std::vector<std::vector<std::int32_t>>> region_vertices(models.size());
+  for (std::size_t p = 0; p < models.size(); ++p) {
+    const auto n = character.parts[p].topology.vertex_count();
+    for (const auto& region : models[p].regions) {
+      std::vector<std::uint8_t> seen(n, 0);
+      std::vector<std::int32_t> vertices;
+      for (const auto f : region.faces)
+        for (const auto v : models[p].triangles[f])
+          if (!seen[v]) { seen[v] = 1; vertices.push_back(v); }
+      std::sort(vertices.begin(), vertices.end());
+      region_vertices[p].push_back(std::move(vertices));
+    }
+  }
+
+  tbb::enumerable_thread_specific<Worker> workers([&] { return Worker(asset, character, models); });
+
+  std::vector<ClipPlan> plans;
+  std::size_t tasks = 0;
+  for (const int c : clips) {
+    ClipPlan plan;
+    plan.clip = c;
+    plan.times = frame_times(asset.clips[c], options.fps);
+    plan.first_task = tasks;
+    tasks += plan.times.size();
+    plans.push_back(std::move(plan));
+  }
+  {
+    Worker& worker = workers.local();
+    std::vector<std::vector<double>> fixed(models.size());
+    if (options.rest == RestReference::default_pose) worker.evaluator.evaluate(nullptr, 0.0);
+    for (std::size_t p = 0; p < models.size(); ++p) {
+      if (options.rest == RestReference::bind) {
+        for (const double v : models[p].stored_volumes) fixed[p].push_back(character.parts[p].volume_scale * v);
+      } else if (options.rest == RestReference::default_pose) {
+        fixed[p] = frame_region_volumes(worker, models[p], p);
+      }
+    }
+    for (auto& plan : plans) {
+      if (options.rest != RestReference::first_frame) {
+        plan.targets = fixed;
+        continue;
+      }
+      worker.evaluator.evaluate(&asset.clips[plan.clip], plan.times.front());
+      for (std::size_t p = 0; p < models.size(); ++p) plan.targets.push_back(frame_region_volumes(worker, models[p], p));
+    }
+  }
+
+  std::size_t regions_total = 0;
+  std::vector<std::size_t> region_offset;
+  for (const auto& m : models) {
+    region_offset.push_back(regions_total);
+    regions_total += m.regions.size();
+  }
+  summary.frames.resize(tasks * regions_total);
+
+  const bool want_pc2 = wants(options, OutputFormat::pc2);
+  const bool want_gltf = wants(options, OutputFormat::glb) || wants(options, OutputFormat::gltf);
+  std::vector<std::vector<std::vector<float>>> caches(plans.size());  // [clip][part] frames × render × 3
+  if (want_pc2)
+    for (std::size_t ci = 0; ci < plans.size(); ++ci)
+      for (std::size_t p = 0; p < models.size(); ++p)
+        caches[ci].emplace_back(plans[ci].times.size() * asset.meshes[character.parts[p].mesh].positions.size() * 3);
+  std::vector<CorrectiveFrames> corrective(models.size());
+  std::vector<std::vector<std::size_t>> singular(models.size(), std::vector<std::size_t>(tasks, 0));
+  if (want_gltf)
+    for (std::size_t p = 0; p < models.size(); ++p) {
+      const CharacterPart& part = character.parts[p];
+      corrective[p].node = part.node;
+      corrective[p].mesh = part.mesh;
+      corrective[p].render_to_welded = part.topology.render_to_welded;
+      const Positions& rest = part.topology.rest;
+      const auto [xmin, xmax] = std::minmax_element(rest.x.begin(), rest.x.end());
+      const auto [ymin, ymax] = std::minmax_element(rest.y.begin(), rest.y.end());
+      const auto [zmin, zmax] = std::minmax_element(rest.z.begin(), rest.z.end());
+      corrective[p].scale = std::hypot(*xmax - *xmin, *ymax - *ymin, *zmax - *zmin);
+      for (const auto& plan : plans) {
+        CorrectiveFrames::ClipFrames frames;
+        frames.clip = plan.clip;
+        frames.times = plan.times;
+        frames.deltas.resize(plan.times.size());
+        corrective[p].clips.push_back(std::move(frames));
+      }
+    }
+
+  std::vector<std::pair<std::size_t, std::size_t>> task_frames(tasks);
+  for (std::size_t ci = 0; ci < plans.size(); ++ci)
+    for (std::size_t f = 0; f < plans[ci].times.size(); ++f) task_frames[plans[ci].first_task + f] = {ci, f};
+
+  std::mutex progress_mutex;
+  std::size_t done = 0;
+  parallel_for_each(tasks, [&](std::size_t task) {
+    const auto [ci, f] = task_frames[task];
+    const ClipPlan& plan = plans[ci];
+    Worker& worker = workers.local();
+    const auto frame_start = Clock::now();
+    worker.evaluator.evaluate(&asset.clips[plan.clip], plan.times[f]);
+    for (std::size_t p = 0; p < models.size(); ++p) {
+      const detail::PartModel& model = models[p];
+      Positions& work = worker.work[p];
+      Positions& u = worker.displacement[p];
+      const Positions& lbs = worker.evaluator.welded(p);
+      std::copy(lbs.x.begin(), lbs.x.end(), work.x.begin());
+      std::copy(lbs.y.begin(), lbs.y.end(), work.y.begin());
+      std::copy(lbs.z.begin(), lbs.z.end(), work.z.begin());
+      std::fill(u.x.begin(), u.x.end(), 0.0);
+      std::fill(u.y.begin(), u.y.end(), 0.0);
+      std::fill(u.z.begin(), u.z.end(), 0.0);
+      detail::pose_centers(model, worker.evaluator.joints(p), worker.centers[p]);
+      CorrectionResult& result = worker.results[p];
+      model.corrector->correct(work, plan.targets[p], worker.centers[p], *worker.scratch[p], result, &u);
+      const std::vector<double> after = model.corrector->region_volumes(work, worker.centers[p]);
+      for (std::size_t r = 0; r < model.regions.size(); ++r) {
+        double max_u = 0;
+        for (const auto v : region_vertices[p][r])
+          max_u = std::max(max_u, u.x[v] * u.x[v] + u.y[v] * u.y[v] + u.z[v] * u.z[v]);
+        FrameRecord& record = summary.frames[task * regions_total + region_offset[p] + r];
+        record = {static_cast<int>(plan.clip), static_cast<int>(f), plan.times[f], static_cast<int>(p),
+                  static_cast<int>(r), plan.targets[p][r], result.volume_before[r], after[r], std::sqrt(max_u),
+                  0.0, result.skipped[r] ? Status::gamma_zero : result.status};
+      }
+      if (want_pc2) {
+        const Positions& render = worker.evaluator.render(p);
+        const auto& map = character.parts[p].topology.render_to_welded;
+        float* out = caches[ci][p].data() + f * render.size() * 3;
+        for (std::size_t i = 0; i < render.size(); ++i) {
+          const auto w = map[i];
+          out[3 * i] = static_cast<float>(render.x[i] + u.x[w]);
+          out[3 * i + 1] = static_cast<float>(render.y[i] + u.y[w]);
+          out[3 * i + 2] = static_cast<float>(render.z[i] + u.z[w]);
+        }
+      }
+      if (want_gltf) {
+        blended_linear(character.parts[p].welded_influences, worker.evaluator.joints(p), worker.blended);
+        Positions& delta = corrective[p].clips[ci].deltas[f];
+        delta.resize(u.size());
+        std::size_t near_singular = 0;
+        for (std::size_t i = 0; i < u.size(); ++i) {
+          if (u.x[i] == 0 && u.y[i] == 0 && u.z[i] == 0) {
+            delta.x[i] = delta.y[i] = delta.z[i] = 0;
+            continue;
+          }
+          if (!to_bind_space(worker.blended.data() + 9 * i, u.x[i], u.y[i], u.z[i], delta.x[i], delta.y[i], delta.z[i]))
+            ++near_singular;
+        }
+        singular[p][task] = near_singular;
+      }
+    }
+    const double seconds = std::chrono::duration<double>(Clock::now() - frame_start).count();
+    for (std::size_t r = 0; r < regions_total; ++r) summary.frames[task * regions_total + r].seconds = seconds;
+    if (options.progress) {
+      std::lock_guard lock(progress_mutex);
+      options.progress(++done, tasks);
+    }
+  });
+
+  for (std::size_t p = 0; p < models.size(); ++p) {
+    std::size_t total = 0;
+    for (const auto s : singular[p]) total += s;
+    if (total > 0)
+      summary.warnings.push_back(fmt::format("node '{}': {} vertex-frames with a near-singular blended joint matrix; "
+                                             "their glTF correction is left at zero",
+                                             node_display_name(asset, character.parts[p].node), total));
+  }
+
+  for (std::size_t ci = 0; ci < plans.size(); ++ci) {
+    const ClipPlan& plan = plans[ci];
+    ClipSummary clip;
+    clip.index = plan.clip;
+    clip.name = clip_display_name(asset, plan.clip);
+    clip.frames = static_cast<int>(plan.times.size());
+    clip.duration = asset.clips[plan.clip].duration();
+    bool first = true;
+    for (std::size_t f = 0; f < plan.times.size(); ++f) {
+      const std::size_t task = plan.first_task + f;
+      double v0 = 0, lbs = 0, corrected = 0;
+      bool not_converged = false;
+      for (std::size_t r = 0; r < regions_total; ++r) {
+        const FrameRecord& record = summary.frames[task * regions_total + r];
+        v0 += record.rest_volume;
+        lbs += record.lbs_volume;
+        corrected += record.corrected_volume;
+        clip.seconds += record.seconds / static_cast<double>(regions_total);
+        clip.max_displacement = std::max(clip.max_displacement, record.max_displacement);
+        if (record.status != Status::gamma_zero && record.rest_volume != 0)
+          clip.max_region_volume_error = std::max(clip.max_region_volume_error,
+                                                  std::abs(record.corrected_volume / record.rest_volume - 1));
+        not_converged = not_converged || record.status == Status::not_converged;
+      }
+      if (regions_total == 0 || v0 == 0) continue;
+      const double lbs_ratio = lbs / v0, corrected_ratio = corrected / v0;
+      clip.lbs_volume_ratio_min = first ? lbs_ratio : std::min(clip.lbs_volume_ratio_min, lbs_ratio);
+      clip.lbs_volume_ratio_max = first ? lbs_ratio : std::max(clip.lbs_volume_ratio_max, lbs_ratio);
+      clip.corrected_volume_ratio_min = first ? corrected_ratio : std::min(clip.corrected_volume_ratio_min, corrected_ratio);
+      clip.corrected_volume_ratio_max = first ? corrected_ratio : std::max(clip.corrected_volume_ratio_max, corrected_ratio);
+      clip.max_volume_error = std::max(clip.max_volume_error, std::abs(corrected_ratio - 1));
+      clip.frames_not_converged += not_converged ? 1 : 0;
+      first = false;
+    }
+    summary.clips.push_back(clip);
+  }
+  if (tasks > 0)
+    for (std::size_t p = 0, g = 0; p < models.size(); ++p)
+      for (std::size_t r = 0; r < models[p].regions.size(); ++r, ++g)
+        if (summary.frames[g].status == Status::gamma_zero) {
+          summary.regions[g].corrected = false;
+          summary.regions[g].note = "gamma is 0 on every vertex: nothing may move, left as plain LBS";
+        }
+
+  std::error_code ec;
+  const bool existed = std::filesystem::exists(out_dir, ec);
+  std::filesystem::create_directories(out_dir, ec);
+  if (ec || !std::filesystem::is_directory(out_dir))
+    throw OutputError(out_dir, ec ? "cannot create output directory: " + ec.message() : "not a directory");
+  try {
+    if (want_pc2) {
+      std::vector<std::string> used;
+      for (std::size_t ci = 0; ci < plans.size(); ++ci) {
+        std::string folder = sanitize_file_name(clip_display_name(asset, plans[ci].clip));
+        if (std::find(used.begin(), used.end(), folder) != used.end()) folder += fmt::format("_{}", plans[ci].clip);
+        used.push_back(folder);
+        const auto dir = out_dir / folder;
+        std::filesystem::create_directories(dir, ec);
+        if (ec) throw OutputError(dir, "cannot create directory: " + ec.message());
+        for (std::size_t p = 0; p < models.size(); ++p) {
+          const auto file = dir / (sanitize_file_name(node_display_name(asset, character.parts[p].node)) + ".pc2");
+          PointCache cache;
+          cache.points = static_cast<std::int32_t>(asset.meshes[character.parts[p].mesh].positions.size());
+          cache.samples = static_cast<std::int32_t>(plans[ci].times.size());
+          cache.start_frame = static_cast<float>(asset.clips[plans[ci].clip].start * options.fps);
+          cache.sample_rate = static_cast<float>(options.fps);
+          cache.positions = std::move(caches[ci][p]);
+          write_pc2(file, cache);
+          summary.written.push_back(file);
+        }
+      }
+    }
+    if (want_gltf) {
+      const std::string stem = input.stem().string() + ".volskin";
+      for (const auto format : {OutputFormat::glb, OutputFormat::gltf}) {
+        if (!wants(options, format)) continue;
+        const auto file = out_dir / (stem + (format == OutputFormat::glb ? ".glb" : ".gltf"));
+        if (std::filesystem::exists(file, ec) && std::filesystem::equivalent(file, input, ec))
+          throw OutputError(file, "would overwrite the input file");
+        summary.morph = write_corrective_gltf(input, file, corrective, options.morph);
+        summary.written.push_back(file);
+      }
+    }
+    summary.seconds = std::chrono::duration<double>(Clock::now() - started).count();
+    detail::write_reports(summary, options, out_dir, summary.written);
+  } catch (...) {
+    if (!existed && std::filesystem::is_empty(out_dir, ec)) std::filesystem::remove(out_dir, ec);
+    throw;
+  }
+  return summary;
+}
+
+} // namespace volskin

@@ -1,1 +1,0 @@
-#include "volskin/asset.hpp"

@@ -1,0 +1,230 @@
+#include <algorithm>
+#include <cmath>
+#include <fmt/core.h>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "part_model.hpp"
+#include "volskin/io/atomic_file.hpp"
+
+namespace volskin::detail {
+
+namespace {
+
+std::string format_name(OutputFormat f) {
+  switch (f) {
+  case OutputFormat::glb: return "glb";
+  case OutputFormat::gltf: return "gltf";
+  case OutputFormat::pc2: return "pc2";
+  }
+  return "?";
+}
+
+std::string rest_name(RestReference r) {
+  switch (r) {
+  case RestReference::bind: return "bind";
+  case RestReference::default_pose: return "default-pose";
+  case RestReference::first_frame: return "first-frame";
+  }
+  return "?";
+}
+
+/// Shortest round-trip text of a double, for deterministic reports.
+std::string num(double v) { return fmt::format("{}", v); }
+
+nlohmann::json report_json(const BakeSummary& s, const BakeOptions& options,
+                           const std::vector<std::filesystem::path>& written, const std::filesystem::path& out_dir) {
+  nlohmann::json j;
+  j["volskin"] = "0.1.0";
+  j["input"] = s.input.string();
+  nlohmann::json settings;
+  settings["method"] = to_string(options.corrector.method);
+  settings["fps"] = options.fps;
+  settings["rest"] = rest_name(options.rest);
+  settings["open"] = options.open == OpenPolicy::cap ? "cap" : "skip";
+  settings["gamma"] = {{"exponent", options.gamma.exponent}, {"floor", options.gamma.floor},
+                       {"smoothing_steps", options.gamma.smoothing_steps}, {"strength", options.gamma.strength}};
+  nlohmann::json formats = nlohmann::json::array();
+  for (const auto f : options.formats) formats.push_back(format_name(f));
+  settings["formats"] = formats;
+  j["settings"] = settings;
+  nlohmann::json clips = nlohmann::json::array();
+  for (const auto& c : s.clips)
+    clips.push_back({{"name", c.name}, {"index", c.index}, {"frames", c.frames}, {"duration", c.duration},
+                     {"lbs_volume_ratio_min", c.lbs_volume_ratio_min}, {"lbs_volume_ratio_max", c.lbs_volume_ratio_max},
+                     {"corrected_volume_ratio_min", c.corrected_volume_ratio_min},
+                     {"corrected_volume_ratio_max", c.corrected_volume_ratio_max},
+                     {"max_volume_error", c.max_volume_error}, {"max_region_volume_error", c.max_region_volume_error},
+                     {"max_displacement", c.max_displacement}, {"frames_not_converged", c.frames_not_converged}});
+  j["clips"] = clips;
+  nlohmann::json regions = nlohmann::json::array();
+  for (const auto& r : s.regions) {
+    nlohmann::json region = {{"part", r.part}, {"name", r.name}, {"faces", r.faces}, {"corrected", r.corrected}};
+    if (!r.note.empty()) region["note"] = r.note;
+    regions.push_back(region);
+  }
+  j["regions"] = regions;
+  nlohmann::json uncorrected = nlohmann::json::array();
+  for (const auto& u : s.uncorrected)
+    uncorrected.push_back({{"part", u.part}, {"component", u.component}, {"faces", u.faces}, {"reason", u.reason}});
+  j["uncorrected_components"] = uncorrected;
+  if (s.morph) {
+    nlohmann::json meshes = nlohmann::json::array();
+    for (const auto& m : s.morph->meshes)
+      meshes.push_back({{"node", m.node}, {"mesh", m.mesh}, {"targets", m.targets}, {"max_error", m.max_error},
+                        {"met_tolerance", m.met_tolerance}});
+    j["morph_targets"] = {{"tolerance", options.morph.tolerance}, {"max_targets", options.morph.max_targets},
+                          {"meshes", meshes}, {"file_size", s.morph->file_size}};
+  }
+  nlohmann::json files = nlohmann::json::array();
+  for (const auto& w : written) files.push_back(std::filesystem::relative(w, out_dir).generic_string());
+  j["written"] = files;
+  j["warnings"] = s.warnings;
+  return j;
+}
+
+std::string frames_csv(const BakeSummary& s) {
+  std::string out = "clip,frame,time,part,region,rest_volume,lbs_volume,corrected_volume,"
+                    "lbs_ratio,corrected_relative_error,max_displacement,status\n";
+  for (const auto& f : s.frames) {
+    const auto clip = std::find_if(s.clips.begin(), s.clips.end(), [&](const ClipSummary& c) { return c.index == f.clip; });
+    std::size_t region = 0;
+    for (std::size_t g = 0; g < s.regions.size(); ++g)
+      if (s.regions[g].part == f.part) { region = g + f.region; break; }
+    const double error = f.rest_volume != 0 ? f.corrected_volume / f.rest_volume - 1 : 0.0;
+    out += fmt::format("{},{},{},{},{},{},{},{},{},{},{},{}\n", clip != s.clips.end() ? clip->name : "", f.frame,
+                       num(f.time), f.part, region < s.regions.size() ? s.regions[region].name : "",
+                       num(f.rest_volume), num(f.lbs_volume), num(f.corrected_volume),
+                       num(f.rest_volume != 0 ? f.lbs_volume / f.rest_volume : 0.0), num(error),
+                       num(f.max_displacement), to_string(f.status));
+  }
+  return out;
+}
+
+std::string svg_escape(const std::string& text) {
+  std::string out;
+  for (const char c : text) {
+    switch (c) {
+    case '<': out += "&lt;"; break;
+    case '>': out += "&gt;"; break;
+    case '&': out += "&amp;"; break;
+    case '"': out += "&quot;"; break;
+    default: out += c;
+    }
+  }
+  return out;
+}
+
+/// "Nice" tick step for a range: 1, 2 or 5 times a power of ten.
+double tick_step(double range, int ticks) {
+  const double raw = range / std::max(ticks, 1);
+  const double power = std::pow(10.0, std::floor(std::log10(raw)));
+  for (const double m : {1.0, 2.0, 5.0, 10.0})
+    if (m * power >= raw) return m * power;
+  return 10 * power;
+}
+
+/// One panel per clip: volume change in percent of V0 over time, LBS against corrected.
+std::string volume_svg(const BakeSummary& s) {
+  const int width = 820, panel = 260, left = 70, right = 20, top = 40, bottom = 40;
+  const int height = static_cast<int>(std::max<std::size_t>(s.clips.size(), 1)) * panel + 40;
+  std::ostringstream svg;
+  svg << fmt::format("<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{}\" height=\"{}\" viewBox=\"0 0 {} {}\" "
+                     "font-family=\"sans-serif\" font-size=\"12\">\n", width, height, width, height);
+  svg << "<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n";
+  svg << fmt::format("<text x=\"{}\" y=\"22\" font-size=\"15\" font-weight=\"bold\">Volume over time: {}</text>\n", left,
+                     svg_escape(s.input.filename().string()));
+  if (s.clips.empty()) svg << fmt::format("<text x=\"{}\" y=\"60\">no clip baked</text>\n", left);
+  for (std::size_t ci = 0; ci < s.clips.size(); ++ci) {
+    const ClipSummary& clip = s.clips[ci];
+    std::vector<double> t, lbs, corrected;
+    std::vector<double> v0s;
+    for (const auto& f : s.frames) {
+      if (f.clip != clip.index) continue;
+      if (t.empty() || f.frame >= static_cast<int>(t.size())) {
+        t.push_back(f.time);
+        lbs.push_back(0);
+        corrected.push_back(0);
+        v0s.push_back(0);
+      }
+      lbs[f.frame] += f.lbs_volume;
+      corrected[f.frame] += f.corrected_volume;
+      v0s[f.frame] += f.rest_volume;
+    }
+    for (std::size_t i = 0; i < t.size(); ++i) {
+      lbs[i] = v0s[i] != 0 ? 100 * (lbs[i] / v0s[i] - 1) : 0;
+      corrected[i] = v0s[i] != 0 ? 100 * (corrected[i] / v0s[i] - 1) : 0;
+    }
+    const double y0 = top + static_cast<double>(ci) * panel + 20, plot_h = panel - top - bottom;
+    const double x0 = left, plot_w = width - left - right;
+    double lo = 0, hi = 0;
+    for (const double v : lbs) { lo = std::min(lo, v); hi = std::max(hi, v); }
+    for (const double v : corrected) { lo = std::min(lo, v); hi = std::max(hi, v); }
+    if (hi - lo < 1e-9) { lo -= 1; hi += 1; }
+    const double step = tick_step(hi - lo, 5);
+    lo = std::floor(lo / step) * step;
+    hi = std::ceil(hi / step) * step;
+    const double t_lo = t.empty() ? 0 : t.front();
+    const double t_hi = t.empty() || t.back() <= t_lo ? t_lo + 1 : t.back();
+    auto px = [&](double time) { return x0 + (time - t_lo) / (t_hi - t_lo) * plot_w; };
+    auto py = [&](double v) { return y0 + (hi - v) / (hi - lo) * plot_h; };
+    svg << fmt::format("<text x=\"{}\" y=\"{:.1f}\" font-weight=\"bold\">{} ({} frames)</text>\n", x0, y0 - 6,
+                       svg_escape(clip.name), clip.frames);
+    svg << fmt::format("<rect x=\"{}\" y=\"{:.1f}\" width=\"{}\" height=\"{:.1f}\" fill=\"none\" stroke=\"#888\"/>\n",
+                       x0, y0, plot_w, plot_h);
+    for (double v = lo; v <= hi + step / 2; v += step) {
+      svg << fmt::format("<line x1=\"{}\" x2=\"{}\" y1=\"{:.1f}\" y2=\"{:.1f}\" stroke=\"#ddd\"/>"
+                         "<text x=\"{}\" y=\"{:.1f}\" text-anchor=\"end\">{:g}%</text>\n",
+                         x0, x0 + plot_w, py(v), py(v), x0 - 6, py(v) + 4, std::abs(v) < step / 2 ? 0.0 : v);
+    }
+    const double t_step = tick_step(t_hi - t_lo, 8);
+    for (double time = std::ceil(t_lo / t_step) * t_step; time <= t_hi + t_step / 100; time += t_step)
+      svg << fmt::format("<text x=\"{:.1f}\" y=\"{:.1f}\" text-anchor=\"middle\">{:g} s</text>\n", px(time),
+                         y0 + plot_h + 16, time);
+    auto polyline = [&](const std::vector<double>& v, const char* colour, const char* dash) {
+      svg << fmt::format("<polyline fill=\"none\" stroke=\"{}\" stroke-width=\"2\" stroke-dasharray=\"{}\" points=\"", colour, dash);
+      for (std::size_t i = 0; i < v.size(); ++i) svg << fmt::format("{:.1f},{:.1f} ", px(t[i]), py(v[i]));
+      svg << "\"/>\n";
+    };
+    polyline(lbs, "#d62728", "");
+    polyline(corrected, "#1f77b4", "6 3");
+    const double lx = x0 + plot_w - 230, ly = y0 + 14;
+    svg << fmt::format("<rect x=\"{:.1f}\" y=\"{:.1f}\" width=\"222\" height=\"40\" fill=\"white\" stroke=\"#ccc\"/>\n", lx - 6, ly - 12);
+    svg << fmt::format("<line x1=\"{:.1f}\" x2=\"{:.1f}\" y1=\"{:.1f}\" y2=\"{:.1f}\" stroke=\"#d62728\" stroke-width=\"2\"/>"
+                       "<text x=\"{:.1f}\" y=\"{:.1f}\">LBS {:+.2f}% … {:+.2f}%</text>\n",
+                       lx, lx + 24, ly - 4, ly - 4, lx + 30, ly, 100 * (clip.lbs_volume_ratio_min - 1),
+                       100 * (clip.lbs_volume_ratio_max - 1));
+    svg << fmt::format("<line x1=\"{:.1f}\" x2=\"{:.1f}\" y1=\"{:.1f}\" y2=\"{:.1f}\" stroke=\"#1f77b4\" stroke-width=\"2\" "
+                       "stroke-dasharray=\"6 3\"/><text x=\"{:.1f}\" y=\"{:.1f}\">corrected (max error {:.1e})</text>\n",
+                       lx, lx + 24, ly + 14, ly + 14, lx + 30, ly + 18, clip.max_volume_error);
+    svg << fmt::format("<text x=\"14\" y=\"{:.1f}\" transform=\"rotate(-90 14 {:.1f})\" text-anchor=\"middle\">"
+                       "volume change (% of V0)</text>\n", y0 + plot_h / 2, y0 + plot_h / 2);
+  }
+  svg << "</svg>\n";
+  return svg.str();
+}
+
+} // namespace
+
+void write_reports(const BakeSummary& summary, const BakeOptions& options, const std::filesystem::path& out_dir,
+                   std::vector<std::filesystem::path>& written) {
+  const auto csv = out_dir / "frames.csv";
+  write_file_atomically(csv, frames_csv(summary));
+  written.push_back(csv);
+  const auto svg = out_dir / "volume.svg";
+  write_file_atomically(svg, volume_svg(summary));
+  written.push_back(svg);
+  nlohmann::json timing = {{"seconds", summary.seconds}};
+  nlohmann::json clips = nlohmann::json::array();
+  for (const auto& c : summary.clips)
+    clips.push_back({{"name", c.name}, {"frames", c.frames}, {"correction_seconds", c.seconds}});
+  timing["clips"] = clips;
+  const auto timing_file = out_dir / "timing.json";
+  write_file_atomically(timing_file, timing.dump(2) + "\n");
+  written.push_back(timing_file);
+  const auto report = out_dir / "report.json";
+  written.push_back(report);
+  write_file_atomically(report, report_json(summary, options, written, out_dir).dump(2) + "\n");
+}
+
+} // namespace volskin::detail
