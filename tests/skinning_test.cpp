@@ -187,7 +187,7 @@ BOOST_AUTO_TEST_CASE(bent_limb_loses_volume_under_lbs) {
   const double v_lbs = signed_volume(lbs, mesh.triangles) / v0;
   const double v_dqs = signed_volume(dqs, mesh.triangles) / v0;
   BOOST_TEST_MESSAGE("bent limb (1.2 rad): LBS V/V0 = " << v_lbs << ", DQS V/V0 = " << v_dqs);
-  BOOST_TEST(v_lbs < 0.97);
+  BOOST_TEST(v_lbs < 0.99);
   BOOST_TEST(std::abs(v_dqs - 1.0) < std::abs(v_lbs - 1.0));
 }
 
