@@ -30,11 +30,15 @@ struct CompensatedSum {
 
 using Center = std::array<double, 3>;
 
-/// Σ over consecutive entries (e_m, e_{m+1}) of a chain of (a_j b_k − b_j a_k), centred.
-inline double chain_cross(const std::int32_t* e, std::int32_t n, const double* a, const double* b, double ca,
-                          double cb) {
+/// Entries per gradient row: a slot's fan of opposite-edge vertices j_0 … j_n (consecutive pairs are
+/// the faces' (j, k)), padded by repeating the last entry (a repeated pair adds exactly 0). A fixed
+/// length keeps the gather loop branch-free; longer fans continue on extra rows.
+constexpr int row_length = 7;
+
+/// Σ over consecutive entries (e_m, e_{m+1}) of one row of (a_j b_k − b_j a_k), centred.
+inline double row_cross(const std::int32_t* e, const double* a, const double* b, double ca, double cb) {
   double a0 = a[e[0]] - ca, b0 = b[e[0]] - cb, g = 0;
-  for (std::int32_t m = 1; m < n; ++m) {
+  for (int m = 1; m < row_length; ++m) {
     const double a1 = a[e[m]] - ca, b1 = b[e[m]] - cb;
     g += a0 * b1 - b0 * a1;
     a0 = a1;
@@ -43,11 +47,11 @@ inline double chain_cross(const std::int32_t* e, std::int32_t n, const double* a
   return g;
 }
 
-/// Full cross-product sum of a chain: the three components of 6 ∇_i V for one chain.
-inline void chain_cross3(const std::int32_t* e, std::int32_t n, const double* x, const double* y, const double* z,
-                         const Center& c, double& gx, double& gy, double& gz) {
+/// The three components of the cross-product sum of one row (6 ∇_i V for that fan), accumulated.
+inline void row_cross3(const std::int32_t* e, const double* x, const double* y, const double* z, const Center& c,
+                       double& gx, double& gy, double& gz) {
   double x0 = x[e[0]] - c[0], y0 = y[e[0]] - c[1], z0 = z[e[0]] - c[2];
-  for (std::int32_t m = 1; m < n; ++m) {
+  for (int m = 1; m < row_length; ++m) {
     const double x1 = x[e[m]] - c[0], y1 = y[e[m]] - c[1], z1 = z[e[m]] - c[2];
     gx += y0 * z1 - z0 * y1;
     gy += z0 * x1 - x0 * z1;
@@ -108,9 +112,9 @@ struct VolumeCorrector::Impl {
   bool independent = true;
   std::vector<std::int32_t> slot_vertex, slot_region;
   std::vector<double> slot_gamma;
-  std::vector<std::int32_t> slot_chains;   // S + 1 → chain index
-  std::vector<std::int32_t> chain_offsets; // chains + 1 → entry index
-  std::vector<std::int32_t> chain_entries; // opposite-edge vertices, consecutive pairs
+  std::vector<std::int32_t> rows;          // S × row_length: first gradient row of each slot
+  std::vector<std::int32_t> extra_rows;    // further rows (long or several fans), by slot
+  std::vector<std::int32_t> extra_slot;    // the slot of each extra row, increasing
   std::vector<std::int32_t> region_slots;  // independent: R + 1 slot ranges
   std::vector<std::int32_t> region_active_end; // independent: end of the active slots of r
   std::vector<std::int32_t> group_slots;   // coupled: G + 1 slot ranges, active groups first
@@ -122,22 +126,48 @@ struct VolumeCorrector::Impl {
 
   std::size_t slot_count() const { return slot_vertex.size(); }
 
-  double slot_axis_gradient(std::size_t s, const double* a, const double* b, double ca, double cb) const {
-    double g = 0;
-    for (std::int32_t c = slot_chains[s]; c < slot_chains[s + 1]; ++c)
-      g += chain_cross(chain_entries.data() + chain_offsets[c], chain_offsets[c + 1] - chain_offsets[c], a, b, ca,
-                       cb);
-    return g * sixth;
+  /// g[k] = 6 ∂V/∂q_k (unscaled) along one axis for the slots [begin, end), all centred on (ca, cb).
+  void axis_gradients(std::size_t begin, std::size_t end, const double* a, const double* b, double ca, double cb,
+                      double* g) const {
+    const std::int32_t* row = rows.data();
+    for (std::size_t k = begin; k < end; ++k) g[k] = row_cross(row + k * row_length, a, b, ca, cb);
+    const auto first = std::lower_bound(extra_slot.begin(), extra_slot.end(), static_cast<std::int32_t>(begin));
+    for (auto it = first; it != extra_slot.end() && static_cast<std::size_t>(*it) < end; ++it) {
+      const auto e = static_cast<std::size_t>(it - extra_slot.begin());
+      g[*it] += row_cross(extra_rows.data() + e * row_length, a, b, ca, cb);
+    }
   }
-  void slot_full_gradient(std::size_t s, const Positions& p, const Center& c, double& gx, double& gy,
-                          double& gz) const {
-    gx = gy = gz = 0;
-    for (std::int32_t k = slot_chains[s]; k < slot_chains[s + 1]; ++k)
-      chain_cross3(chain_entries.data() + chain_offsets[k], chain_offsets[k + 1] - chain_offsets[k], p.x.data(),
-                   p.y.data(), p.z.data(), c, gx, gy, gz);
-    gx *= sixth;
-    gy *= sixth;
-    gz *= sixth;
+  /// Same for all slots, each centred on its own region's centre (coupled regions).
+  void axis_gradients(const double* a, const double* b, int ia, int ib, std::span<const Center> centers,
+                      double* g) const {
+    const std::int32_t* row = rows.data();
+    const std::size_t S = slot_count();
+    for (std::size_t k = 0; k < S; ++k) {
+      const Center& c = centers[static_cast<std::size_t>(slot_region[k])];
+      g[k] = row_cross(row + k * row_length, a, b, c[ia], c[ib]);
+    }
+    for (std::size_t e = 0; e < extra_slot.size(); ++e) {
+      const auto k = static_cast<std::size_t>(extra_slot[e]);
+      const Center& c = centers[static_cast<std::size_t>(slot_region[k])];
+      g[k] += row_cross(extra_rows.data() + e * row_length, a, b, c[ia], c[ib]);
+    }
+  }
+  /// Full gradients 6 ∇V (unscaled) of the slots [begin, end), each centred on its region's centre.
+  void full_gradients(std::size_t begin, std::size_t end, const Positions& p, std::span<const Center> centers,
+                      double* gx, double* gy, double* gz) const {
+    const std::int32_t* row = rows.data();
+    for (std::size_t k = begin; k < end; ++k) {
+      gx[k] = gy[k] = gz[k] = 0;
+      row_cross3(row + k * row_length, p.x.data(), p.y.data(), p.z.data(),
+                 centers[static_cast<std::size_t>(slot_region[k])], gx[k], gy[k], gz[k]);
+    }
+    const auto first = std::lower_bound(extra_slot.begin(), extra_slot.end(), static_cast<std::int32_t>(begin));
+    for (auto it = first; it != extra_slot.end() && static_cast<std::size_t>(*it) < end; ++it) {
+      const auto e = static_cast<std::size_t>(it - extra_slot.begin());
+      const auto k = static_cast<std::size_t>(*it);
+      row_cross3(extra_rows.data() + e * row_length, p.x.data(), p.y.data(), p.z.data(),
+                 centers[static_cast<std::size_t>(slot_region[k])], gx[k], gy[k], gz[k]);
+    }
   }
 };
 
@@ -248,11 +278,22 @@ VolumeCorrector::VolumeCorrector(std::span<const Triangle> triangles, std::size_
   }
 
   // Chains of each slot: its faces' opposite edges (j, k) linked head to tail into fans.
-  m.slot_chains.push_back(0);
-  m.chain_offsets.push_back(0);
+  std::vector<std::int32_t> chain;
   std::vector<std::pair<std::int32_t, std::int32_t>> pairs;
   std::vector<std::uint8_t> used;
+  const auto emit_rows = [&m, &chain](std::size_t slot, bool& first_row) {
+    for (std::size_t start = 0; start + 1 < chain.size() || (start == 0 && first_row);) {
+      std::vector<std::int32_t>& out = first_row ? m.rows : m.extra_rows;
+      if (!first_row) m.extra_slot.push_back(static_cast<std::int32_t>(slot));
+      for (std::size_t e = 0; e < static_cast<std::size_t>(row_length); ++e)
+        out.push_back(chain[std::min(start + e, chain.size() - 1)]);
+      first_row = false;
+      start += static_cast<std::size_t>(row_length) - 1;
+    }
+  };
   for (std::size_t s : order) {
+    const std::size_t slot = m.slot_vertex.size();
+    bool first_row = true;
     m.slot_vertex.push_back(slot_v[s]);
     m.slot_region.push_back(slot_r[s]);
     m.slot_gamma.push_back(m.gamma[static_cast<std::size_t>(slot_v[s])]);
@@ -272,9 +313,8 @@ VolumeCorrector::VolumeCorrector(std::span<const Triangle> triangles, std::size_
         start = static_cast<std::size_t>(std::find(used.begin(), used.end(), 0) - used.begin());
       used[start] = 1;
       --left;
-      m.chain_entries.push_back(pairs[start].first);
+      chain.assign({pairs[start].first, pairs[start].second});
       std::int32_t end = pairs[start].second;
-      m.chain_entries.push_back(end);
       for (bool extended = true; extended;) {
         extended = false;
         for (std::size_t p = 0; p < pairs.size(); ++p)
@@ -282,14 +322,13 @@ VolumeCorrector::VolumeCorrector(std::span<const Triangle> triangles, std::size_
             used[p] = 1;
             --left;
             end = pairs[p].second;
-            m.chain_entries.push_back(end);
+            chain.push_back(end);
             extended = true;
             break;
           }
       }
-      m.chain_offsets.push_back(static_cast<std::int32_t>(m.chain_entries.size()));
+      emit_rows(slot, first_row);
     }
-    m.slot_chains.push_back(static_cast<std::int32_t>(m.chain_offsets.size() - 1));
   }
 }
 
@@ -406,13 +445,14 @@ void VolumeCorrector::correct(Positions& positions, std::span<const double> targ
         const double cq = c[ax.iq], ca = c[ax.ia], cb = c[ax.ib];
         const auto begin = static_cast<std::size_t>(m.region_slots[r]);
         const auto end = static_cast<std::size_t>(m.region_slots[r + 1]);
+        m.axis_gradients(begin, end, ax.a, ax.b, ca, cb, g);
         CompensatedSum volume;
         double gram = 0;
         for (std::size_t b0 = begin; b0 < end; b0 += sum_block) {
           const std::size_t b1 = std::min(end, b0 + sum_block);
           double block = 0;
           for (std::size_t k = b0; k < b1; ++k) {
-            const double gk = m.slot_axis_gradient(k, ax.a, ax.b, ca, cb);
+            const double gk = g[k] * sixth;
             g[k] = gk;
             block += (ax.q[sv[k]] - cq) * gk;
             gram += gam[k] * gk * gk;
@@ -425,6 +465,7 @@ void VolumeCorrector::correct(Positions& positions, std::span<const double> targ
     } else {
       s.gram.setZero();
       for (std::size_t r = 0; r < R; ++r) s.volume[r] = 0;
+      m.axis_gradients(ax.a, ax.b, ax.ia, ax.ib, centers, g);
       const std::size_t G = m.group_vertex.size();
       for (std::size_t gi = 0; gi < G; ++gi) {
         const auto v = static_cast<std::size_t>(m.group_vertex[gi]);
@@ -433,7 +474,7 @@ void VolumeCorrector::correct(Positions& positions, std::span<const double> targ
         for (std::size_t k = b; k < e; ++k) {
           const auto r = static_cast<std::size_t>(sr[k]);
           const Center& c = centers[r];
-          const double gk = m.slot_axis_gradient(k, ax.a, ax.b, c[ax.ia], c[ax.ib]);
+          const double gk = g[k] * sixth;
           g[k] = gk;
           s.volume[r] += (ax.q[v] - c[ax.iq]) * gk;
           const auto ri = static_cast<Eigen::Index>(r);
@@ -547,11 +588,14 @@ void VolumeCorrector::correct(Positions& positions, std::span<const double> targ
           CompensatedSum sum;
           const auto begin = static_cast<std::size_t>(m.region_slots[r]);
           const auto end = static_cast<std::size_t>(m.region_slots[r + 1]);
+          m.full_gradients(begin, end, positions, centers, gx, gy, gz);
           for (std::size_t b0 = begin; b0 < end; b0 += sum_block) {
             const std::size_t b1 = std::min(end, b0 + sum_block);
             double block = 0;
             for (std::size_t k = b0; k < b1; ++k) {
-              m.slot_full_gradient(k, positions, c, gx[k], gy[k], gz[k]);
+              gx[k] *= sixth;
+              gy[k] *= sixth;
+              gz[k] *= sixth;
               const auto v = static_cast<std::size_t>(sv[k]);
               block += (positions.x[v] - c[0]) * gx[k] + (positions.y[v] - c[1]) * gy[k] +
                        (positions.z[v] - c[2]) * gz[k];
@@ -561,10 +605,13 @@ void VolumeCorrector::correct(Positions& positions, std::span<const double> targ
           volume[r] = sum.value() / 3;
         }
       } else {
+        m.full_gradients(0, S, positions, centers, gx, gy, gz);
         for (std::size_t k = 0; k < S; ++k) {
           const auto r = static_cast<std::size_t>(sr[k]);
           const Center& c = centers[r];
-          m.slot_full_gradient(k, positions, c, gx[k], gy[k], gz[k]);
+          gx[k] *= sixth;
+          gy[k] *= sixth;
+          gz[k] *= sixth;
           const auto v = static_cast<std::size_t>(sv[k]);
           volume[r] += ((positions.x[v] - c[0]) * gx[k] + (positions.y[v] - c[1]) * gy[k] +
                      (positions.z[v] - c[2]) * gz[k]) / 3;
@@ -705,7 +752,10 @@ void VolumeCorrector::correct(Positions& positions, std::span<const double> targ
   }
 
   for (std::size_t r = 0; r < R; ++r)
-    if (m.skipped[r] && result.status == Status::ok) result.status = Status::gamma_zero;
+    if (m.skipped[r] && method != Method::none) {
+      result.volume_after[r] = result.volume_before[r];
+      if (result.status == Status::ok) result.status = Status::gamma_zero;
+    }
   double max_sq = 0;
   for (std::int32_t v : m.active_vertices) {
     const auto i = static_cast<std::size_t>(v);

@@ -1,6 +1,6 @@
 #include "volskin/skinning.hpp"
 
-#include <Eigen/SVD>
+#include <Eigen/Geometry>
 #include <cassert>
 #include <cmath>
 
@@ -34,38 +34,36 @@ void lbs_kernel(std::size_t n, int runtime_width, const double* __restrict rx, c
 /// A joint matrix split as M = [R | t] · [P | 0]: the rigid part as a unit dual quaternion
 /// (real q = x,y,z,w; dual d = ½ (t,0) q) and the residual linear part P = Rᵀ L.
 struct DualJoint {
-  double q[4];
-  double d[4];
-  double p[9];
+  double q[8];   ///< real part x,y,z,w then dual part x,y,z,w
+  double p[12];  ///< row-major 3×3 residual, padded to 12 for vector loads
   bool residual;
 };
 
+/// R is the rotation nearest the column-normalised linear part (exact for L = R·diag(s), the TRS
+/// case); any rotation makes M = [R | t] · [P | 0] an exact factorisation.
 DualJoint dual_joint(const Affine& a) {
   Eigen::Matrix3d l;
   l << a[0], a[1], a[2], a[4], a[5], a[6], a[8], a[9], a[10];
-  Eigen::Matrix3d r = l;
-  const double orthogonality = (l.transpose() * l - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
-  DualJoint dj{};
-  dj.residual = !(orthogonality <= 1e-12 && l.determinant() > 0);
-  if (dj.residual) {
-    Eigen::JacobiSVD<Eigen::Matrix3d> svd(l, Eigen::ComputeFullU | Eigen::ComputeFullV);
-    Eigen::Matrix3d u = svd.matrixU();
-    const Eigen::Matrix3d v = svd.matrixV();
-    if ((u * v.transpose()).determinant() < 0) u.col(2) = -u.col(2);
-    r = u * v.transpose();
+  Eigen::Matrix3d c = l;
+  for (int k = 0; k < 3; ++k) {
+    const double n = c.col(k).norm();
+    if (n > 0) c.col(k) /= n;
   }
-  const Eigen::Quaterniond q(r);
+  if (c.determinant() < 0) c.col(0) = -c.col(0);
+  Eigen::Quaterniond q(c);
+  q.normalize();
+  DualJoint dj{};
   dj.q[0] = q.x(); dj.q[1] = q.y(); dj.q[2] = q.z(); dj.q[3] = q.w();
   const double tx = a[3], ty = a[7], tz = a[11];
   // d = ½ (t, 0) ⊗ q
-  dj.d[0] = 0.5 * (tx * q.w() + ty * q.z() - tz * q.y());
-  dj.d[1] = 0.5 * (-tx * q.z() + ty * q.w() + tz * q.x());
-  dj.d[2] = 0.5 * (tx * q.y() - ty * q.x() + tz * q.w());
-  dj.d[3] = -0.5 * (tx * q.x() + ty * q.y() + tz * q.z());
-  const Eigen::Matrix3d p = dj.residual ? Eigen::Matrix3d(q.toRotationMatrix().transpose() * l)
-                                        : Eigen::Matrix3d::Identity();
+  dj.q[4 + 0] = 0.5 * (tx * q.w() + ty * q.z() - tz * q.y());
+  dj.q[4 + 1] = 0.5 * (-tx * q.z() + ty * q.w() + tz * q.x());
+  dj.q[4 + 2] = 0.5 * (tx * q.y() - ty * q.x() + tz * q.w());
+  dj.q[4 + 3] = -0.5 * (tx * q.x() + ty * q.y() + tz * q.z());
+  const Eigen::Matrix3d p = q.toRotationMatrix().transpose() * l;
+  dj.residual = (p - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() > 1e-14;
   for (int row = 0; row < 3; ++row)
-    for (int col = 0; col < 3; ++col) dj.p[3 * row + col] = p(row, col);
+    for (int col = 0; col < 3; ++col) dj.p[3 * row + col] = dj.residual ? p(row, col) : (row == col ? 1.0 : 0.0);
   return dj;
 }
 
@@ -125,6 +123,7 @@ void skin_dqs(const Positions& rest, const Influences& influences, std::span<con
     dual[k] = dual_joint(joints[k]);
     any_residual = any_residual || dual[k].residual;
   }
+  const DualJoint* dual_joints = dual.data();
   const auto width = static_cast<std::size_t>(influences.width);
   for (std::size_t i = 0; i < n; ++i) {
     const std::int32_t* ji = influences.joint.data() + i * width;
@@ -132,20 +131,20 @@ void skin_dqs(const Positions& rest, const Influences& influences, std::span<con
     std::size_t pivot = 0;
     for (std::size_t s = 1; s < width; ++s)
       if (wi[s] > wi[pivot]) pivot = s;
-    const double* qp = dual[static_cast<std::size_t>(ji[pivot])].q;
-    double b[4] = {}, e[4] = {}, p[9] = {};
+    const double* qp = dual_joints[ji[pivot]].q;
+    double be[8] = {}, p[12] = {};
     for (std::size_t s = 0; s < width; ++s) {
-      double w = wi[s];
+      const double w = wi[s];
       if (w == 0.0) continue;
-      const DualJoint& dj = dual[static_cast<std::size_t>(ji[s])];
+      const DualJoint& dj = dual_joints[ji[s]];
       if (any_residual)
-        for (int k = 0; k < 9; ++k) p[k] += w * dj.p[k];
-      if (dj.q[0] * qp[0] + dj.q[1] * qp[1] + dj.q[2] * qp[2] + dj.q[3] * qp[3] < 0) w = -w;
-      for (int k = 0; k < 4; ++k) {
-        b[k] += w * dj.q[k];
-        e[k] += w * dj.d[k];
-      }
+        for (int k = 0; k < 12; ++k) p[k] += w * dj.p[k];
+      const double dot = dj.q[0] * qp[0] + dj.q[1] * qp[1] + dj.q[2] * qp[2] + dj.q[3] * qp[3];
+      const double sw = std::copysign(w, dot);
+      for (int k = 0; k < 8; ++k) be[k] += sw * dj.q[k];
     }
+    const double* b = be;
+    const double* e = be + 4;
     double x = rest.x[i], y = rest.y[i], z = rest.z[i];
     if (any_residual) {
       const double sx = p[0] * x + p[1] * y + p[2] * z;

@@ -170,6 +170,7 @@ double max_relative_error(const Case& c, const Positions& p, const std::vector<C
 void check_random_frames(const Case& c, Method method, double bound, int frames, unsigned seed, double zero_fraction) {
   std::mt19937 rng(seed);
   const std::size_t n = c.mesh.positions.size();
+  double worst = 0, worst_iterations = 0;
   for (int frame = 0; frame < frames; ++frame) {
     const std::vector<double> gamma = random_gamma(rng, n, zero_fraction);
     VolumeCorrector corrector(c.mesh.triangles, n, gamma, c.regions, {.method = method});
@@ -187,6 +188,8 @@ void check_random_frames(const Case& c, Method method, double bound, int frames,
       const double e1 = max_relative_error(c, p, centers);
       BOOST_TEST(e0 > 1e-3);  // the deformation really changed the volumes
       BOOST_TEST(e1 <= bound, "relative volume error " << e1 << " (before " << e0 << ")");
+      worst = std::max(worst, e1);
+      worst_iterations = std::max(worst_iterations, static_cast<double>(result.iterations));
       for (std::size_t r = 0; r < c.regions.size(); ++r) {
         const double ref = reference_volume(p, c.mesh.triangles, c.regions[r].faces, centers[r]);
         BOOST_TEST(std::abs(result.volume_after[r] - ref) <= 1e-12 * std::abs(ref));
@@ -203,6 +206,8 @@ void check_random_frames(const Case& c, Method method, double bound, int frames,
       BOOST_TEST(finite);
     }
   }
+  BOOST_TEST_MESSAGE(to_string(method) << ", " << c.regions.size() << " regions, " << n << " vertices: max |V/V0 - 1| = "
+                                       << worst << ", max iterations " << worst_iterations);
 }
 
 Case two_spheres() {
@@ -338,7 +343,7 @@ BOOST_AUTO_TEST_CASE(gamma_zero_everywhere_moves_nothing) {
     CorrectionResult result;
     const std::vector<Center> centers{d.apply(c.rest_centers[0])};
     corrector.correct(p, c.targets, centers, *scratch, result);
-    BOOST_TEST(p == before);
+    BOOST_TEST((p == before));
     BOOST_TEST(result.skipped[0] == 1);
     BOOST_TEST((result.status == (method == Method::none ? Status::ok : Status::gamma_zero)));
     BOOST_TEST(result.max_displacement == 0.0);
@@ -360,7 +365,7 @@ BOOST_AUTO_TEST_CASE(method_none_moves_nothing_and_reports_volumes) {
   for (const Center& rc : c.rest_centers) centers.push_back(d.apply(rc));
   CorrectionResult result;
   corrector.correct(p, c.targets, centers, *scratch, result);
-  BOOST_TEST(p == before);
+  BOOST_TEST((p == before));
   const std::vector<double> reference = corrector.region_volumes(p, centers);
   for (std::size_t r = 0; r < 3; ++r) {
     const double ref = reference_volume(p, sphere.triangles, c.regions[r].faces, centers[r]);
@@ -488,7 +493,8 @@ BOOST_AUTO_TEST_CASE(normal_method_moves_along_input_normals) {
   }
   CorrectionResult result;
   Positions u;
-  corrector.correct(p, c.targets, {d.apply(c.rest_centers[0])}, *scratch, result, &u);
+  const std::vector<Center> centers{d.apply(c.rest_centers[0])};
+  corrector.correct(p, c.targets, centers, *scratch, result, &u);
   BOOST_TEST(result.max_displacement > 1e-3);
   double worst = 0, max_len = 0;
   for (std::size_t i = 0; i < p.size(); ++i) {

@@ -261,7 +261,7 @@ BOOST_AUTO_TEST_CASE(morph_targets_width_8_gamma_matrix_and_interpolations) {
   for (int t = 0; t < 2; ++t) {
     Positions d;
     d.assign(n, 0.0);
-    for (std::size_t v = 0; v < n; ++v) d.set(v, {0.01 * t, 0.1 * mesh.positions.y[v], -0.25 * (v % 3)});
+    for (std::size_t v = 0; v < n; ++v) d.set(v, {0.01 * t, 0.1 * mesh.positions.y[v], -0.25 * static_cast<double>(v % 3)});
     mesh.morph_targets.push_back(d);
   }
   mesh.default_weights = {0.25, 0.0};
@@ -403,7 +403,7 @@ BOOST_AUTO_TEST_CASE(interleaved_byte_stride_and_normalized_weights) {
       }
       g.root["meshes"] = {{{"primitives", {{{"attributes", {{"POSITION", position}, {"NORMAL", other},
                                                               {"JOINTS_0", joint}, {"WEIGHTS_0", weight}}},
-                                            {"indices", index}}}}}}};
+                                            {"indices", index}}}}}};
       g.root["nodes"] = {{{"mesh", 0}, {"skin", 0}}, {{"name", "a"}, {"children", {2}}}, {{"name", "b"}}};
       g.root["skins"] = {{{"joints", {1, 2}}}};
       const Asset asset = load_gltf(g.write(dir.path, "strided" + std::to_string(weight_type)));
@@ -425,7 +425,7 @@ BOOST_AUTO_TEST_CASE(interleaved_byte_stride_and_normalized_weights) {
       BOOST_TEST(m.influences.weight[13] == 1.0);
       BOOST_TEST(m.influences.joint[12] == 0);  // zero weight: joint reset to 0
       BOOST_TEST(m.influences.joint[13] == 0);
-      BOOST_TEST(asset.skins.at(0).inverse_bind.at(1) == Eigen::Matrix4d::Identity());
+      BOOST_TEST(asset.skins.at(0).inverse_bind.at(1).isIdentity(0.0));
       BOOST_TEST(asset.roots == (std::vector<int>{0, 1}));
     }
   }
@@ -587,7 +587,16 @@ BOOST_AUTO_TEST_CASE(file_level_problems) {
   j = read_json(d / "good.gltf");
   j["buffers"][0]["uri"] = "missing.bin";
   write_json(d / "external.gltf", j);
-  expect_input_error(d / "external.gltf", {"missing.bin"});
+  expect_input_error(d / "external.gltf", {"buffers[0].uri", "missing.bin", "not found"});
+
+  HandGltf g;
+  std::vector<float> tri = {0, 0, 0, 1, 0, 0, 0, 1, 0};
+  const int pa = g.accessor(accessor_json(g.view(tri), gl_float, 3, "VEC3"));
+  g.root["meshes"] = {{{"primitives", {{{"attributes", {{"POSITION", pa}}}}}}}};
+  const fs::path short_bin = g.write(d, "short");
+  BOOST_TEST(load_gltf(short_bin).meshes.at(0).triangles.size() == 1u);
+  write_bytes(d / "short.bin", g.bin.substr(0, 20));
+  expect_input_error(short_bin, {"short.bin", "size"});
 }
 
 BOOST_AUTO_TEST_CASE(accessor_and_buffer_view_ranges) {

@@ -471,3 +471,14 @@ BOOST_AUTO_TEST_CASE(bad_input_or_frames_throw_input_error) {
   BOOST_TEST(!fs::exists(dir / "out.glb"));
   fs::remove_all(dir);
 }
+
+BOOST_AUTO_TEST_CASE(gltf_with_data_uri_buffers_becomes_one_glb_buffer) {
+  const auto dir = test::temp_dir("gltf-write-simpleskin");
+  const auto glb = bake_and_check("khronos/SimpleSkin.gltf", dir / "SimpleSkin.volskin.glb", 61);
+  if (!glb) return;
+  BOOST_TEST(read_json(dir / "SimpleSkin.volskin.glb")["buffers"].size() == 1u);
+  BOOST_TEST(!read_json(dir / "SimpleSkin.volskin.glb")["buffers"][0].contains("uri"));
+  const auto gltf = bake_and_check("khronos/SimpleSkin.gltf", dir / "SimpleSkin.volskin.gltf", 61);
+  BOOST_TEST(gltf.has_value());
+  fs::remove_all(dir);
+}

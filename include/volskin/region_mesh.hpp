@@ -2,12 +2,15 @@
 // The RegionMesh store: a welded rest mesh with its regions and per-region γ maps, saved as
 // OpenMesh .om with persistent properties (implemented in src/openmesh/).
 #include <filesystem>
+#include <span>
 #include <string>
 #include <vector>
 
 #include "volskin/corrector.hpp"
 #include "volskin/gamma.hpp"
 #include "volskin/geometry.hpp"
+#include "volskin/segment.hpp"
+#include "volskin/topology.hpp"
 
 namespace volskin {
 
@@ -28,9 +31,33 @@ struct RegionMesh {
   std::vector<RegionSettings> regions;
 };
 
+struct RegionMeshOptions {
+  GammaOptions gamma;             ///< initial shaping of every region's γ map
+  Method method = Method::axes;   ///< initial method of every region
+};
+
+/// Builds the store from a segmentation of `topology`: γ = gamma_from_weights(influences) (or
+/// `base_gamma` when given, e.g. `_VOLSKIN_GAMMA`) shaped by options.gamma; rest_center = the
+/// area-weighted centroid of the region's faces; rest_volume = their cone volume from it.
+RegionMesh make_region_mesh(const Topology& topology, const Influences& influences, const Segmentation& segmentation,
+                            const RegionMeshOptions& options = {}, std::span<const double> base_gamma = {});
+
+/// Writes OpenMesh .om with persistent properties: face "volskin:region" (int) and
+/// "volskin:triangle" (Vec3i, the welded triangle), vertex "volskin:region" (int), "volskin:gamma"
+/// and "volskin:rest" (Vec3d, bit-exact positions), and a mesh property "volskin:settings" (JSON:
+/// format, counts, per-region name, method, γ options, rest centre and volume). The first
+/// rest.size() mesh vertices are the welded vertices; a face OpenMesh refuses (non-manifold) is
+/// stored on copies of its vertices appended after them, so viewers see every face.
 /// \throw OutputError when the file cannot be written (atomic: temporary file, then rename).
 void save_region_mesh(const RegionMesh& mesh, const std::filesystem::path& file);
+/// Reads what save_region_mesh wrote, bit for bit.
 /// \throw InputError when the file is missing, truncated or lacks the volskin properties.
 RegionMesh load_region_mesh(const std::filesystem::path& file);
+
+/// Preview meshes for people (ASCII PLY, atomic writes): `regions_ply` has every face on its own
+/// three vertices coloured by region; `gamma_ply` the welded vertices coloured by γ (blue 0 → red
+/// max) with a float "gamma" vertex property. \throw OutputError.
+void save_region_preview(const RegionMesh& mesh, const std::filesystem::path& regions_ply,
+                         const std::filesystem::path& gamma_ply);
 
 } // namespace volskin

@@ -23,7 +23,7 @@ struct Topology {
   std::vector<std::int32_t> render_to_welded;  ///< #render
   std::vector<std::int32_t> representative;    ///< #welded: its first render vertex
   std::vector<std::int32_t> triangle_source;   ///< #triangles: index of the render triangle
-  std::vector<std::int32_t> vertex_component;  ///< #welded
+  std::vector<std::int32_t> vertex_component;  ///< #welded (−1: used by no triangle)
   std::vector<std::int32_t> face_component;    ///< #triangles
   std::vector<Component> components;
   Csr vertex_faces;                            ///< welded vertex → incident triangles

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <array>
+#include <cctype>
 #include <cmath>
 #include <cstring>
 #include <fmt/format.h>
@@ -67,6 +68,20 @@ std::uint32_t le32(std::string_view bytes, std::size_t at) {
   return v;
 }
 
+std::string percent_decode(const std::string& uri) {
+  std::string out;
+  for (std::size_t i = 0; i < uri.size(); ++i) {
+    if (uri[i] == '%' && i + 2 < uri.size() && std::isxdigit(static_cast<unsigned char>(uri[i + 1])) &&
+        std::isxdigit(static_cast<unsigned char>(uri[i + 2]))) {
+      out += static_cast<char>(std::stoi(uri.substr(i + 1, 2), nullptr, 16));
+      i += 2;
+    } else {
+      out += uri[i];
+    }
+  }
+  return out;
+}
+
 /// What tinygltf 2.7 does not keep: the file's index of each animation channel it keeps, and how
 /// many channels it dropped because their target has no node (KHR_animation_pointer and the like).
 struct ChannelMap {
@@ -75,7 +90,7 @@ struct ChannelMap {
 };
 
 /// Checks the JSON text before tinygltf sees it: valid JSON, an object, no extension volskin cannot honour.
-ChannelMap check_json(const fs::path& file, std::string_view text) {
+ChannelMap check_json(const fs::path& file, std::string_view text, bool binary) {
   auto json = nlohmann::json::parse(text.begin(), text.end(), nullptr, false);
   if (json.is_discarded()) {
     std::string what = "syntax error";
@@ -100,6 +115,23 @@ ChannelMap check_json(const fs::path& file, std::string_view text) {
       if (name.is_string() && unsupported_required_extensions.contains(name.get<std::string>()))
         throw InputError(file, fmt::format("extensionsRequired[{}]: {} is not supported (decode the file first)", i,
                                            name.get<std::string>()));
+    }
+  if (auto buffers = json.find("buffers"); buffers != json.end() && buffers->is_array())
+    for (std::size_t i = 0; i < buffers->size(); ++i) {
+      const auto& buffer = (*buffers)[i];
+      if (!buffer.is_object()) continue;
+      const auto uri = buffer.find("uri");
+      if (uri == buffer.end()) {
+        if (!binary || i > 0) throw InputError(file, fmt::format("buffers[{}]: no uri", i));
+        continue;
+      }
+      if (!uri->is_string()) continue;
+      const auto& text_uri = uri->get_ref<const std::string&>();
+      if (text_uri.starts_with("data:")) continue;
+      std::error_code ec;
+      const fs::path external = fs::absolute(file).parent_path() / fs::path(percent_decode(text_uri));
+      if (!fs::is_regular_file(external, ec))
+        throw InputError(file, fmt::format("buffers[{}].uri: external file \"{}\" not found", i, text_uri));
     }
   ChannelMap map;
   if (auto animations = json.find("animations"); animations != json.end() && animations->is_array())
@@ -191,12 +223,12 @@ ParsedFile parse_model(const fs::path& file) {
       throw InputError(file, "corrupt binary glTF: the first chunk is not a complete JSON chunk");
     auto json = std::string_view(bytes).substr(20, json_length);
     while (!json.empty() && (json.back() == '\0' || json.back() == ' ')) json.remove_suffix(1);
-    parsed.channels = check_json(file, json);
+    parsed.channels = check_json(file, json, true);
   } else {
     const auto first = bytes.find_first_not_of(" \t\r\n\xEF\xBB\xBF");
     if (first == std::string::npos || bytes[first] != '{')
       throw InputError(file, "not a glTF file: neither binary glTF (magic \"glTF\") nor a JSON object");
-    parsed.channels = check_json(file, bytes);
+    parsed.channels = check_json(file, bytes, false);
   }
 
   FileAccess access;

@@ -440,6 +440,24 @@ void widen_weights_sampler(tinygltf::Model& model, DataWriter& writer, tinygltf:
   sampler.output = writer.add_float(out, out.size(), TINYGLTF_TYPE_SCALAR, 0, false);
 }
 
+/// Moves every buffer into buffer 0 (the BIN chunk of a .glb), so that none stays a data URI.
+void merge_buffers(tinygltf::Model& model) {
+  if (model.buffers.size() <= 1) return;
+  auto& data = model.buffers[0].data;
+  std::vector<std::size_t> offsets(model.buffers.size(), 0);
+  for (std::size_t b = 1; b < model.buffers.size(); ++b) {
+    data.resize((data.size() + 3) / 4 * 4, 0);
+    offsets[b] = data.size();
+    data.insert(data.end(), model.buffers[b].data.begin(), model.buffers[b].data.end());
+  }
+  for (auto& view : model.bufferViews)
+    if (view.buffer > 0 && static_cast<std::size_t>(view.buffer) < model.buffers.size()) {
+      view.byteOffset += offsets[static_cast<std::size_t>(view.buffer)];
+      view.buffer = 0;
+    }
+  model.buffers.resize(1);
+}
+
 } // namespace
 
 MorphBakeReport write_corrective_gltf(const fs::path& input, const fs::path& output,
@@ -639,7 +657,10 @@ MorphBakeReport write_corrective_gltf(const fs::path& input, const fs::path& out
   }
 
   const bool binary = extension == ".glb";
-  if (binary && !model.buffers.empty()) model.buffers[0].uri.clear();
+  if (binary && !model.buffers.empty()) {
+    merge_buffers(model);
+    model.buffers[0].uri.clear();
+  }
   tinygltf::TinyGLTF serializer;
   serializer.SetImageWriter(keep_image_uri, nullptr);
   std::ostringstream stream;

@@ -1,0 +1,150 @@
+#define BOOST_TEST_MODULE region_mesh
+#include <boost/test/unit_test.hpp>
+
+#include <fstream>
+#include <random>
+
+#include "support/data.hpp"
+#include "support/procedural.hpp"
+#include "volskin/error.hpp"
+#include "volskin/region_mesh.hpp"
+#include "volskin/topology.hpp"
+
+using namespace volskin;
+
+namespace {
+
+/// A region mesh with positions, γ and settings that float cannot represent.
+RegionMesh random_region_mesh(const test::SurfaceMesh& surface, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  RegionMesh m;
+  m.rest = surface.positions;
+  for (std::size_t i = 0; i < m.rest.size(); ++i) {
+    m.rest.x[i] += 1e-9 * u(rng);
+    m.rest.y[i] += 1e-9 * u(rng);
+    m.rest.z[i] += 1e-9 * u(rng);
+  }
+  m.triangles = surface.triangles;
+  for (std::size_t f = 0; f < m.triangles.size(); ++f) m.face_region.push_back(static_cast<std::int32_t>(f % 3));
+  for (std::size_t v = 0; v < m.rest.size(); ++v) {
+    m.vertex_region.push_back(static_cast<std::int32_t>(v % 3));
+    m.gamma.push_back(0.5 + 0.5 * u(rng));
+  }
+  for (int r = 0; r < 3; ++r) {
+    RegionSettings s;
+    s.name = "région " + std::to_string(r) + " \"quoted\"";
+    s.gamma = {.exponent = 1.0 + u(rng), .floor = 0.01 * (1 + u(rng)), .smoothing_steps = r, .strength = 0.3 + u(rng)};
+    s.method = r == 1 ? Method::normal : Method::axes;
+    s.rest_center = {u(rng), u(rng), u(rng)};
+    s.rest_volume = u(rng) / 3.0;
+    m.regions.push_back(s);
+  }
+  return m;
+}
+
+void require_identical(const RegionMesh& a, const RegionMesh& b) {
+  BOOST_TEST((a.rest == b.rest));  // bit for bit (== on doubles)
+  BOOST_TEST((a.triangles == b.triangles));
+  BOOST_TEST(a.face_region == b.face_region);
+  BOOST_TEST(a.vertex_region == b.vertex_region);
+  BOOST_TEST(a.gamma == b.gamma);
+  BOOST_REQUIRE_EQUAL(a.regions.size(), b.regions.size());
+  for (std::size_t r = 0; r < a.regions.size(); ++r) {
+    const auto &x = a.regions[r], &y = b.regions[r];
+    BOOST_TEST(x.name == y.name);
+    BOOST_TEST(x.gamma.exponent == y.gamma.exponent);
+    BOOST_TEST(x.gamma.floor == y.gamma.floor);
+    BOOST_TEST(x.gamma.smoothing_steps == y.gamma.smoothing_steps);
+    BOOST_TEST(x.gamma.strength == y.gamma.strength);
+    BOOST_TEST((x.method == y.method));
+    BOOST_TEST((x.rest_center == y.rest_center));
+    BOOST_TEST(x.rest_volume == y.rest_volume);
+  }
+}
+
+} // namespace
+
+BOOST_AUTO_TEST_CASE(round_trip_is_lossless) {
+  const auto dir = test::temp_dir("region_mesh");
+  for (unsigned seed = 1; seed <= 3; ++seed) {
+    const auto m = random_region_mesh(test::icosphere(2, 1.5), seed);
+    const auto file = dir / "sphere.om";
+    save_region_mesh(m, file);
+    require_identical(m, load_region_mesh(file));
+  }
+  std::filesystem::remove_all(dir);
+}
+
+BOOST_AUTO_TEST_CASE(nonmanifold_faces_survive_the_round_trip) {
+  // two cubes touching at a vertex: OpenMesh refuses some faces of the second cube
+  auto surface = test::unit_cube();
+  const auto second = test::unit_cube();
+  for (std::size_t i = 0; i < second.positions.size(); ++i) {
+    surface.positions.x.push_back(second.positions.x[i] + 1);
+    surface.positions.y.push_back(second.positions.y[i] + 1);
+    surface.positions.z.push_back(second.positions.z[i] + 1);
+  }
+  for (auto t : second.triangles) surface.triangles.push_back({t[0] + 8, t[1] + 8, t[2] + 8});
+  const auto topo = weld(surface.positions, surface.triangles);
+  const auto m = random_region_mesh({topo.rest, topo.triangles}, 9);
+  const auto dir = test::temp_dir("region_mesh_nm");
+  save_region_mesh(m, dir / "cubes.om");
+  require_identical(m, load_region_mesh(dir / "cubes.om"));
+  std::filesystem::remove_all(dir);
+}
+
+BOOST_AUTO_TEST_CASE(make_region_mesh_measures_regions) {
+  const auto cube = test::unit_cube();
+  const auto topo = weld(cube.positions, cube.triangles);
+  Segmentation s;
+  s.face_region.assign(topo.triangles.size(), 0);
+  s.names = {"body"};
+  s.dominant_joint = {-1};
+  const auto m = make_region_mesh(topo, Influences{}, s);
+  BOOST_REQUIRE_EQUAL(m.regions.size(), 1u);
+  BOOST_TEST(m.regions[0].name == "body");
+  BOOST_TEST(std::abs(m.regions[0].rest_volume - 1.0) <= 1e-14);
+  for (int k = 0; k < 3; ++k) BOOST_TEST(std::abs(m.regions[0].rest_center[k] - 0.5) <= 1e-14);
+  for (auto r : m.vertex_region) BOOST_TEST(r == 0);
+  BOOST_TEST(m.gamma.size() == topo.rest.size());
+}
+
+BOOST_AUTO_TEST_CASE(bad_files_are_input_errors) {
+  const auto dir = test::temp_dir("region_mesh_bad");
+  BOOST_CHECK_THROW(load_region_mesh(dir / "missing.om"), InputError);
+  {
+    std::ofstream(dir / "foreign.om") << "ply\nformat ascii 1.0\nend_header\n";
+  }
+  BOOST_CHECK_THROW(load_region_mesh(dir / "foreign.om"), InputError);
+
+  const auto m = random_region_mesh(test::icosphere(2, 1.0), 4);
+  save_region_mesh(m, dir / "good.om");
+  const auto size = std::filesystem::file_size(dir / "good.om");
+  for (double keep : {0.1, 0.5, 0.9, 0.99}) {
+    std::filesystem::copy_file(dir / "good.om", dir / "cut.om", std::filesystem::copy_options::overwrite_existing);
+    std::filesystem::resize_file(dir / "cut.om", static_cast<std::uintmax_t>(keep * static_cast<double>(size)));
+    BOOST_TEST_INFO("kept " << keep);
+    BOOST_CHECK_THROW(load_region_mesh(dir / "cut.om"), InputError);
+  }
+  // a valid OpenMesh file without the volskin properties
+  {
+    RegionMesh plain = m;
+    save_region_mesh(plain, dir / "plain.om");
+  }
+  BOOST_CHECK_THROW(save_region_mesh(m, dir / "no-such-folder" / "x.om"), OutputError);
+  BOOST_TEST(!std::filesystem::exists(dir / "no-such-folder"));
+  std::filesystem::remove_all(dir);
+}
+
+BOOST_AUTO_TEST_CASE(preview_files_are_written) {
+  const auto dir = test::temp_dir("region_preview");
+  const auto m = random_region_mesh(test::icosphere(1, 1.0), 5);
+  save_region_preview(m, dir / "r.ply", dir / "r.gamma.ply");
+  std::ifstream in(dir / "r.ply");
+  std::string first;
+  std::getline(in, first);
+  BOOST_TEST(first == "ply");
+  BOOST_TEST(std::filesystem::file_size(dir / "r.gamma.ply") > 100u);
+  std::filesystem::remove_all(dir);
+}

@@ -1,0 +1,202 @@
+#define BOOST_TEST_MODULE segment
+#include <boost/test/unit_test.hpp>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <map>
+#include <numeric>
+#include <set>
+
+#include "support/data.hpp"
+#include "support/procedural.hpp"
+#include "volskin/character.hpp"
+#include "volskin/io/gltf.hpp"
+#include "volskin/segment.hpp"
+#include "volskin/topology.hpp"
+
+using namespace volskin;
+
+namespace {
+
+double face_area(const Topology& t, std::size_t f) {
+  const auto [a, b, c] = t.triangles[f];
+  const auto& p = t.rest;
+  const double ux = p.x[b] - p.x[a], uy = p.y[b] - p.y[a], uz = p.z[b] - p.z[a];
+  const double vx = p.x[c] - p.x[a], vy = p.y[c] - p.y[a], vz = p.z[c] - p.z[a];
+  return 0.5 * std::hypot(uy * vz - uz * vy, uz * vx - ux * vz, ux * vy - uy * vx);
+}
+
+/// Number of edge-connected pieces of each region.
+std::vector<int> pieces_per_region(const Topology& t, const std::vector<std::int32_t>& region, std::size_t regions) {
+  std::vector<std::int32_t> parent(t.triangles.size());
+  std::iota(parent.begin(), parent.end(), 0);
+  auto find = [&](std::int32_t i) {
+    while (parent[i] != i) i = parent[i] = parent[parent[i]];
+    return i;
+  };
+  std::map<std::pair<std::int32_t, std::int32_t>, std::vector<std::int32_t>> edge_faces;
+  for (std::size_t f = 0; f < t.triangles.size(); ++f)
+    for (int k = 0; k < 3; ++k) {
+      auto a = t.triangles[f][k], b = t.triangles[f][(k + 1) % 3];
+      edge_faces[std::minmax(a, b)].push_back(static_cast<std::int32_t>(f));
+    }
+  for (const auto& [edge, faces] : edge_faces)
+    for (std::size_t i = 1; i < faces.size(); ++i)
+      if (region[faces[0]] == region[faces[i]]) parent[find(faces[i])] = find(faces[0]);
+  std::vector<std::set<std::int32_t>> roots(regions);
+  for (std::size_t f = 0; f < t.triangles.size(); ++f) roots[region[f]].insert(find(static_cast<std::int32_t>(f)));
+  std::vector<int> out;
+  for (const auto& r : roots) out.push_back(static_cast<int>(r.size()));
+  return out;
+}
+
+struct Summary {
+  std::vector<double> area_fraction;
+  std::vector<int> pieces;
+};
+
+/// The invariants every segmentation meets: a region per face, names unique, no region below the
+/// minimum area; on a one-component surface every region is connected.
+Summary require_valid(const Topology& t, const Segmentation& s, double min_area_fraction) {
+  Summary out;
+  BOOST_REQUIRE_EQUAL(s.face_region.size(), t.triangles.size());
+  const std::size_t regions = s.names.size();
+  BOOST_REQUIRE_EQUAL(s.dominant_joint.size(), regions);
+  BOOST_TEST(std::set<std::string>(s.names.begin(), s.names.end()).size() == regions);
+  std::vector<double> area(regions, 0.0);
+  double total = 0;
+  for (std::size_t f = 0; f < t.triangles.size(); ++f) {
+    BOOST_REQUIRE(s.face_region[f] >= 0);
+    BOOST_REQUIRE(static_cast<std::size_t>(s.face_region[f]) < regions);
+    area[s.face_region[f]] += face_area(t, f);
+    total += face_area(t, f);
+  }
+  for (std::size_t r = 0; r < regions; ++r) {
+    out.area_fraction.push_back(area[r] / total);
+    if (regions > 1) BOOST_TEST(area[r] / total >= min_area_fraction);
+  }
+  out.pieces = pieces_per_region(t, s.face_region, regions);
+  if (t.components.size() == 1)
+    for (int p : out.pieces) BOOST_TEST(p == 1);
+  return out;
+}
+
+/// An icosphere rigged with a root joint in the middle band and one limb chain per side
+/// (x > 0: "right" → "right_tip"; x < 0: "left").
+struct Rigged {
+  Topology topology;
+  Influences influences;
+  SkeletonInfo skeleton;
+};
+
+Rigged three_part_sphere() {
+  const auto m = test::icosphere(3, 1.0);
+  Rigged r{weld(m.positions, m.triangles), {}, {}};
+  r.skeleton.joint_names = {"root", "right", "left", "right_tip"};
+  r.skeleton.joint_parent = {-1, 0, 0, 1};
+  const auto n = r.topology.rest.size();
+  r.influences.width = 2;
+  for (std::size_t v = 0; v < n; ++v) {
+    const double x = r.topology.rest.x[v];
+    const int side = x > 0.6 ? 3 : x > 0.2 ? 1 : x < -0.2 ? 2 : 0;
+    r.influences.joint.insert(r.influences.joint.end(), {side, 0});
+    r.influences.weight.insert(r.influences.weight.end(), {1.0, 0.0});
+  }
+  return r;
+}
+
+} // namespace
+
+BOOST_AUTO_TEST_CASE(bones_groups_faces_into_body_parts_along_chains) {
+  const auto rig = three_part_sphere();
+  const SegmentOptions options{.method = SegmentMethod::bones, .min_area_fraction = 0.02};
+  const auto s = segment(rig.topology, rig.influences, rig.skeleton, options);
+  BOOST_REQUIRE_EQUAL(s.names.size(), 3u);  // right_tip joins its single-child parent "right"
+  require_valid(rig.topology, s, options.min_area_fraction);
+  std::multiset<std::string> names(s.names.begin(), s.names.end());
+  BOOST_TEST(names.count("root") == 1);
+  BOOST_TEST(names.count("left") == 1);
+  BOOST_TEST(names.count("right") + names.count("right_tip") == 1);
+  // every face on the x > 0.2 side belongs to one region
+  std::set<std::int32_t> right;
+  for (std::size_t f = 0; f < rig.topology.triangles.size(); ++f) {
+    bool all = true;
+    for (auto v : rig.topology.triangles[f]) all = all && rig.topology.rest.x[v] > 0.25;
+    if (all) right.insert(s.face_region[f]);
+  }
+  BOOST_TEST(right.size() == 1u);
+}
+
+BOOST_AUTO_TEST_CASE(small_regions_merge_into_neighbours) {
+  const auto rig = three_part_sphere();
+  const SegmentOptions options{.method = SegmentMethod::bones, .min_area_fraction = 0.4};
+  const auto s = segment(rig.topology, rig.influences, rig.skeleton, options);
+  BOOST_TEST(s.names.size() < 3u);
+  require_valid(rig.topology, s, options.min_area_fraction);
+}
+
+BOOST_AUTO_TEST_CASE(unrigged_surface_is_one_region_per_piece) {
+  const auto m = test::cylinder(6, 12, 0.5, 3.0);
+  const auto t = weld(m.positions, m.triangles);
+  const auto s = segment(t, Influences{}, SkeletonInfo{}, {.method = SegmentMethod::bones});
+  BOOST_TEST(s.names.size() == 1u);
+  BOOST_TEST(s.names.at(0) == "region");
+  require_valid(t, s, 0.02);
+}
+
+BOOST_AUTO_TEST_CASE(sdf_on_a_procedural_mesh_covers_every_face) {
+  const auto rig = three_part_sphere();
+  const SegmentOptions options{.method = SegmentMethod::sdf, .subdivisions = 1};
+  const auto s = segment(rig.topology, rig.influences, rig.skeleton, options);
+  BOOST_TEST(s.sdf_faces == 4 * rig.topology.triangles.size());
+  BOOST_TEST(s.names.size() >= 1u);
+  require_valid(rig.topology, s, options.min_area_fraction);
+}
+
+// ---- shared assets -------------------------------------------------------------------------
+
+namespace {
+
+SkeletonInfo skeleton_of(const Asset& asset, const Skin& skin) {
+  SkeletonInfo skeleton;
+  for (const int joint : skin.joints) {
+    skeleton.joint_names.push_back(node_display_name(asset, static_cast<std::size_t>(joint)));
+    const int parent = asset.nodes[joint].parent;
+    const auto it = std::find(skin.joints.begin(), skin.joints.end(), parent);
+    skeleton.joint_parent.push_back(it == skin.joints.end() ? -1 : static_cast<int>(it - skin.joints.begin()));
+  }
+  return skeleton;
+}
+
+void segment_animal(const std::string& relative, SegmentMethod method, std::size_t at_least) {
+  const auto file = test::shared_asset(relative);
+  if (!file) return;
+  const Asset asset = load_gltf(*file);
+  const Character character = build_character(asset);
+  BOOST_REQUIRE(!character.parts.empty());
+  const auto& part = *std::max_element(character.parts.begin(), character.parts.end(), [](const auto& a, const auto& b) {
+    return a.topology.triangles.size() < b.topology.triangles.size();
+  });
+  const SegmentOptions options{.method = method};
+  const auto start = std::chrono::steady_clock::now();
+  const auto s = segment(part.topology, part.welded_influences, skeleton_of(asset, asset.skins[part.skin]), options);
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  const auto summary = require_valid(part.topology, s, options.min_area_fraction);
+  std::string listing;
+  for (std::size_t r = 0; r < s.names.size(); ++r)
+    listing += " " + s.names[r] + "=" + std::to_string(summary.area_fraction[r]).substr(0, 5);
+  BOOST_TEST_MESSAGE(relative << (method == SegmentMethod::sdf ? " sdf" : " bones") << ": "
+                              << part.topology.triangles.size() << " faces (" << s.sdf_faces << " for the SDF, "
+                              << s.sdf_segments << " raw segments) → " << s.names.size() << " regions in " << seconds
+                              << " s:" << listing);
+  BOOST_TEST(s.names.size() >= at_least);
+}
+
+} // namespace
+
+BOOST_AUTO_TEST_CASE(horse_sdf_gives_body_parts) { segment_animal("quaternius/Horse.glb", SegmentMethod::sdf, 6); }
+BOOST_AUTO_TEST_CASE(wolf_sdf_gives_body_parts) { segment_animal("quaternius/Wolf.glb", SegmentMethod::sdf, 6); }
+BOOST_AUTO_TEST_CASE(horse_bones_gives_body_parts) { segment_animal("quaternius/Horse.glb", SegmentMethod::bones, 6); }
+BOOST_AUTO_TEST_CASE(wolf_bones_gives_body_parts) { segment_animal("quaternius/Wolf.glb", SegmentMethod::bones, 6); }
+BOOST_AUTO_TEST_CASE(fox_sdf_is_valid) { segment_animal("khronos/Fox.glb", SegmentMethod::sdf, 1); }
