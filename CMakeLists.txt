@@ -25,7 +25,7 @@ find_package(OpenMesh REQUIRED CONFIG)
 
 add_library(volskin_warnings INTERFACE)
 target_compile_options(volskin_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow -Wconversion
-  -Wno-sign-conversion $<$<BOOL:${VOLSKIN_WARNINGS_AS_ERRORS}>:-Werror>)
+  -Wno-sign-conversion $<$<CXX_COMPILER_ID:GNU>:-Wno-restrict> $<$<BOOL:${VOLSKIN_WARNINGS_AS_ERRORS}>:-Werror>)
 add_library(volskin_flags INTERFACE)
 target_compile_features(volskin_flags INTERFACE cxx_std_20)
 if(VOLSKIN_NATIVE)

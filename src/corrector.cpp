@@ -35,11 +35,14 @@ using Center = std::array<double, 3>;
 /// length keeps the gather loop branch-free; longer fans continue on extra rows.
 constexpr int row_length = 7;
 
-/// Σ over consecutive entries (e_m, e_{m+1}) of one row of (a_j b_k − b_j a_k), centred.
+/// Σ over consecutive entries (e_m, e_{m+1}) of one row of (a_j b_k − b_j a_k), centred on (ca, cb)
+/// (Centred = false: a and b are centred already).
+template <bool Centred = true>
 inline double row_cross(const std::int32_t* e, const double* a, const double* b, double ca, double cb) {
-  double a0 = a[e[0]] - ca, b0 = b[e[0]] - cb, g = 0;
+  const auto at = [&](const double* c, std::int32_t i, double o) { return Centred ? c[i] - o : c[i]; };
+  double a0 = at(a, e[0], ca), b0 = at(b, e[0], cb), g = 0;
   for (int m = 1; m < row_length; ++m) {
-    const double a1 = a[e[m]] - ca, b1 = b[e[m]] - cb;
+    const double a1 = at(a, e[m], ca), b1 = at(b, e[m], cb);
     g += a0 * b1 - b0 * a1;
     a0 = a1;
     b0 = b1;
@@ -127,14 +130,16 @@ struct VolumeCorrector::Impl {
   std::size_t slot_count() const { return slot_vertex.size(); }
 
   /// g[k] = 6 ∂V/∂q_k (unscaled) along one axis for the slots [begin, end), all centred on (ca, cb).
+  /// Centred = false: a and b hold coordinates relative to the centre already.
+  template <bool Centred>
   void axis_gradients(std::size_t begin, std::size_t end, const double* a, const double* b, double ca, double cb,
                       double* g) const {
     const std::int32_t* row = rows.data();
-    for (std::size_t k = begin; k < end; ++k) g[k] = row_cross(row + k * row_length, a, b, ca, cb);
+    for (std::size_t k = begin; k < end; ++k) g[k] = row_cross<Centred>(row + k * row_length, a, b, ca, cb);
     const auto first = std::lower_bound(extra_slot.begin(), extra_slot.end(), static_cast<std::int32_t>(begin));
     for (auto it = first; it != extra_slot.end() && static_cast<std::size_t>(*it) < end; ++it) {
       const auto e = static_cast<std::size_t>(it - extra_slot.begin());
-      g[*it] += row_cross(extra_rows.data() + e * row_length, a, b, ca, cb);
+      g[*it] += row_cross<Centred>(extra_rows.data() + e * row_length, a, b, ca, cb);
     }
   }
   /// Same for all slots, each centred on its own region's centre (coupled regions).
@@ -175,6 +180,7 @@ struct VolumeCorrector::Scratch {
   std::vector<double> g;            // S: axis gradient, or x component (normal)
   std::vector<double> gy, gz, h;    // S: normal method
   std::vector<double> ux, uy, uz;   // #V: displacement of this frame
+  std::vector<double> qx, qy, qz;   // #V: axes, independent regions: positions relative to their region's centre
   std::vector<double> nx, ny, nz;   // #V: normal method directions
   std::vector<double> dx, dy, dz;   // #V: normal method, cubic direction field
   std::vector<double> volume, rhs, lambda; // R
@@ -350,6 +356,11 @@ VolumeCorrector::ScratchPtr VolumeCorrector::make_scratch() const {
   s->ux.assign(V, 0);
   s->uy.assign(V, 0);
   s->uz.assign(V, 0);
+  if (m.options.method == Method::axes && m.independent) {
+    s->qx.assign(V, 0);
+    s->qy.assign(V, 0);
+    s->qz.assign(V, 0);
+  }
   if (m.options.method == Method::normal) {
     s->gy.assign(S, 0);
     s->gz.assign(S, 0);
@@ -410,6 +421,15 @@ AxisArrays axis_arrays(Positions& p, VolumeCorrector::Scratch& s, int axis) {
   }
 }
 
+/// The scratch's centred copy, in the same roles as axis_arrays().
+AxisArrays centred_arrays(VolumeCorrector::Scratch& s, int axis) {
+  switch (axis) {
+    case 0: return {s.qx.data(), s.qy.data(), s.qz.data(), s.ux.data(), 0, 1, 2};
+    case 1: return {s.qy.data(), s.qz.data(), s.qx.data(), s.uy.data(), 1, 2, 0};
+    default: return {s.qz.data(), s.qx.data(), s.qy.data(), s.uz.data(), 2, 0, 1};
+  }
+}
+
 } // namespace
 
 void VolumeCorrector::correct(Positions& positions, std::span<const double> targets,
@@ -437,15 +457,32 @@ void VolumeCorrector::correct(Positions& positions, std::span<const double> targ
 
   // One gather pass along `axis`: per slot gradient, per region volume (V = Σ q·g, exact since V is
   // linear in q) and the Gram matrix G Γ Gᵀ.
+  // Axes on independent regions gather from a copy centred on each vertex's region centre.
+  const bool centred_copy = m.options.method == Method::axes && m.independent;
+  if (centred_copy)
+    for (std::size_t r = 0; r < R; ++r) {
+      const Center& c = centers[r];
+      for (auto k = static_cast<std::size_t>(m.region_slots[r]); k < static_cast<std::size_t>(m.region_slots[r + 1]); ++k) {
+        const auto v = static_cast<std::size_t>(sv[k]);
+        s.qx[v] = positions.x[v] - c[0];
+        s.qy[v] = positions.y[v] - c[1];
+        s.qz[v] = positions.z[v] - c[2];
+      }
+    }
+
   const auto axis_pass = [&](int axis) {
     const AxisArrays ax = axis_arrays(positions, s, axis);
+    const AxisArrays cq_ax = centred_copy ? centred_arrays(s, axis) : ax;
     if (m.independent) {
       for (std::size_t r = 0; r < R; ++r) {
         const Center& c = centers[r];
         const double cq = c[ax.iq], ca = c[ax.ia], cb = c[ax.ib];
         const auto begin = static_cast<std::size_t>(m.region_slots[r]);
         const auto end = static_cast<std::size_t>(m.region_slots[r + 1]);
-        m.axis_gradients(begin, end, ax.a, ax.b, ca, cb, g);
+        if (centred_copy) m.axis_gradients<false>(begin, end, cq_ax.a, cq_ax.b, 0.0, 0.0, g);
+        else m.axis_gradients<true>(begin, end, ax.a, ax.b, ca, cb, g);
+        const double* q = centred_copy ? cq_ax.q : ax.q;
+        const double q0 = centred_copy ? 0.0 : cq;
         CompensatedSum volume;
         double gram = 0;
         for (std::size_t b0 = begin; b0 < end; b0 += sum_block) {
@@ -454,7 +491,7 @@ void VolumeCorrector::correct(Positions& positions, std::span<const double> targ
           for (std::size_t k = b0; k < b1; ++k) {
             const double gk = g[k] * sixth;
             g[k] = gk;
-            block += (ax.q[sv[k]] - cq) * gk;
+            block += (q[sv[k]] - q0) * gk;
             gram += gam[k] * gk * gk;
           }
           volume.add(block);
@@ -498,10 +535,20 @@ void VolumeCorrector::correct(Positions& positions, std::span<const double> targ
         const double lambda = s.lambda[r];
         const auto begin = static_cast<std::size_t>(m.region_slots[r]);
         const auto end = static_cast<std::size_t>(m.region_active_end[r]);
-        for (std::size_t k = begin; k < end; ++k) {
-          const double uk = gam[k] * g[k] * lambda;
-          ax.q[sv[k]] += uk;
-          ax.u[sv[k]] = uk;
+        if (centred_copy) {
+          double* q = centred_arrays(s, axis).q;
+          for (std::size_t k = begin; k < end; ++k) {
+            const double uk = gam[k] * g[k] * lambda;
+            ax.q[sv[k]] += uk;
+            q[sv[k]] += uk;
+            ax.u[sv[k]] = uk;
+          }
+        } else {
+          for (std::size_t k = begin; k < end; ++k) {
+            const double uk = gam[k] * g[k] * lambda;
+            ax.q[sv[k]] += uk;
+            ax.u[sv[k]] = uk;
+          }
         }
       }
     } else {

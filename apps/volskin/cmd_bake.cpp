@@ -1,5 +1,6 @@
 // volskin bake ASSET -o DIR: one character, every clip.
 #include <fmt/core.h>
+#include <algorithm>
 #include <fstream>
 #include <iterator>
 #include <memory>
@@ -33,8 +34,9 @@ void print_summary(const BakeSummary& s, const std::filesystem::path& out_dir) {
   fmt::print("  {} region(s) corrected", corrected);
   if (!s.uncorrected.empty()) fmt::print(", {} component(s) left as plain LBS (see report.json)", s.uncorrected.size());
   fmt::print("\n");
-  for (const auto& r : s.regions)
-    if (!r.corrected) fmt::print("  region {}: {}\n", r.name, r.note);
+  const auto idle = static_cast<std::size_t>(std::count_if(s.regions.begin(), s.regions.end(),
+                                                          [](const RegionInfo& r) { return !r.corrected; }));
+  if (idle > 0) fmt::print("  {} region(s) have gamma = 0 on every vertex: nothing may move there (plain LBS)\n", idle);
   if (s.morph)
     for (const auto& m : s.morph->meshes)
       fmt::print("  glTF mesh {}: {} morph targets, max error {:.2e} of the bounding-box diagonal{}\n", m.mesh,

@@ -1,10 +1,129 @@
+// volskin segment ASSET -o FILE.om: whole-animal segmentation into regions with per-region γ maps.
+// With several skinned parts, the part with the most faces is segmented (reported by name).
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <fmt/core.h>
+#include <memory>
+#include <nlohmann/json.hpp>
+
 #include "commands.hpp"
+#include "volskin/character.hpp"
+#include "volskin/error.hpp"
+#include "volskin/io/gltf.hpp"
+#include "volskin/region_mesh.hpp"
+#include "volskin/segment.hpp"
 
 namespace volskin::app {
 
+namespace {
+
+struct SegmentCommand {
+  std::string input, output, preview, method = "sdf";
+  int regions = 5;
+  double min_area = 0.02;
+  bool json = false;
+};
+
+void run_segment(const SegmentCommand& command, int& exit_code) {
+  if (command.method != "sdf" && command.method != "bones")
+    throw OptionError("--method must be sdf or bones, not '" + command.method + "'");
+  if (command.regions < 1) throw OptionError("--regions must be at least 1");
+  if (!(command.min_area >= 0 && command.min_area < 1)) throw OptionError("--min-area must be in [0, 1)");
+  const Asset asset = load_gltf(command.input);
+  const Character character = build_character(asset);
+  if (character.parts.empty()) throw InputError(command.input, "no skinned mesh to segment");
+  const auto it = std::max_element(character.parts.begin(), character.parts.end(), [](const auto& a, const auto& b) {
+    return a.topology.triangles.size() < b.topology.triangles.size();
+  });
+  const std::size_t part_index = static_cast<std::size_t>(it - character.parts.begin());
+  const CharacterPart& part = *it;
+
+  const Skin& skin = asset.skins[static_cast<std::size_t>(part.skin)];
+  SkeletonInfo skeleton;
+  for (const int joint : skin.joints) {
+    skeleton.joint_names.push_back(node_display_name(asset, static_cast<std::size_t>(joint)));
+    const int parent = asset.nodes[static_cast<std::size_t>(joint)].parent;
+    const auto found = std::find(skin.joints.begin(), skin.joints.end(), parent);
+    skeleton.joint_parent.push_back(found == skin.joints.end() ? -1 : static_cast<int>(found - skin.joints.begin()));
+  }
+  SegmentOptions options;
+  options.method = command.method == "sdf" ? SegmentMethod::sdf : SegmentMethod::bones;
+  options.clusters = command.regions;
+  options.min_area_fraction = command.min_area;
+  const auto start = std::chrono::steady_clock::now();
+  const Segmentation segmentation = segment(part.topology, part.welded_influences, skeleton, options);
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+
+  const RegionMesh mesh = make_region_mesh(part.topology, part.welded_influences, segmentation, {}, part.welded_gamma);
+  save_region_mesh(mesh, command.output);
+  std::string gamma_preview;
+  if (!command.preview.empty()) {
+    std::filesystem::path p(command.preview);
+    gamma_preview = (p.parent_path() / (p.stem().string() + ".gamma" + p.extension().string())).string();
+    save_region_preview(mesh, p, gamma_preview);
+  }
+
+  std::vector<double> area(segmentation.names.size(), 0.0);
+  std::vector<std::size_t> faces(segmentation.names.size(), 0);
+  double total = 0;
+  const auto& p = part.topology.rest;
+  for (std::size_t f = 0; f < part.topology.triangles.size(); ++f) {
+    const auto [a, b, c] = part.topology.triangles[f];
+    const double ux = p.x[b] - p.x[a], uy = p.y[b] - p.y[a], uz = p.z[b] - p.z[a];
+    const double vx = p.x[c] - p.x[a], vy = p.y[c] - p.y[a], vz = p.z[c] - p.z[a];
+    const double w = 0.5 * std::hypot(uy * vz - uz * vy, uz * vx - ux * vz, ux * vy - uy * vx);
+    const auto r = static_cast<std::size_t>(segmentation.face_region[f]);
+    area[r] += w, total += w, ++faces[r];
+  }
+  const std::string part_name = node_display_name(asset, static_cast<std::size_t>(part.node));
+  if (command.json) {
+    nlohmann::json j;
+    j["file"] = asset.path.string();
+    j["output"] = command.output;
+    j["method"] = command.method;
+    j["part"] = {{"index", part_index}, {"node", part.node}, {"name", part_name},
+                 {"faces", part.topology.triangles.size()}, {"parts_in_asset", character.parts.size()}};
+    j["seconds"] = seconds;
+    if (options.method == SegmentMethod::sdf) j["sdf"] = {{"faces", segmentation.sdf_faces}, {"segments", segmentation.sdf_segments}};
+    j["regions"] = nlohmann::json::array();
+    for (std::size_t r = 0; r < segmentation.names.size(); ++r)
+      j["regions"].push_back({{"name", segmentation.names[r]}, {"faces", faces[r]},
+                              {"area_fraction", total > 0 ? area[r] / total : 0.0},
+                              {"rest_volume", mesh.regions[r].rest_volume}});
+    if (!command.preview.empty()) j["preview"] = {command.preview, gamma_preview};
+    fmt::print("{}\n", j.dump(2));
+  } else {
+    fmt::print("{}: part {} '{}' ({} faces{}), {} segmentation in {:.2f} s: {} regions\n", asset.path.string(),
+               part_index, part_name, part.topology.triangles.size(),
+               character.parts.size() > 1 ? fmt::format(", the largest of {} parts", character.parts.size()) : "",
+               command.method, seconds, segmentation.names.size());
+    for (std::size_t r = 0; r < segmentation.names.size(); ++r)
+      fmt::print("  {:>3} {:<24} {:>6} faces {:>6.1f} % of the area\n", r, segmentation.names[r], faces[r],
+                 total > 0 ? 100 * area[r] / total : 0.0);
+    fmt::print("wrote {}\n", command.output);
+    if (!command.preview.empty()) fmt::print("wrote {} and {}\n", command.preview, gamma_preview);
+  }
+  exit_code = exit_ok;
+}
+
+} // namespace
+
 void add_segment_command(CLI::App& app, int& exit_code) {
-  auto* cmd = app.add_subcommand("segment", "(in progress)");
-  cmd->callback([&exit_code] { exit_code = 4; });
+  auto command = std::make_shared<SegmentCommand>();
+  auto* cmd = app.add_subcommand("segment", "Segment the largest skinned part into body regions with their own "
+                                            "γ maps, saved as an OpenMesh .om RegionMesh.");
+  cmd->add_option("asset", command->input, "glTF file (.gltf or .glb)")->required();
+  cmd->add_option("-o,--output", command->output, "RegionMesh file to write (.om)")->required();
+  cmd->add_option("--method", command->method, "sdf (shape diameter function, skeleton-guided) or bones")
+      ->capture_default_str();
+  cmd->add_option("--regions", command->regions, "clusters k of the SDF segmentation")->capture_default_str();
+  cmd->add_option("--min-area", command->min_area, "regions below this fraction of the area are merged")
+      ->capture_default_str();
+  cmd->add_option("--preview", command->preview,
+                  "also write a PLY coloured by region, and FILE.gamma.ply coloured by γ");
+  cmd->add_flag("--json", command->json, "machine-readable summary: \"regions\": [{name, faces, area_fraction}]");
+  cmd->callback([command, &exit_code] { run_segment(*command, exit_code); });
 }
 
 } // namespace volskin::app

@@ -66,7 +66,7 @@ struct ClipSummary {
   double duration = 0.0;
   double lbs_volume_ratio_min = 1.0, lbs_volume_ratio_max = 1.0;
   double corrected_volume_ratio_min = 1.0, corrected_volume_ratio_max = 1.0;
-  double max_volume_error = 0.0;         ///< max over frames of |V/V0 − 1| (all corrected volume)
+  double max_volume_error = 0.0;         ///< max over frames of |V/V0 − 1| of all corrected regions together
   double max_region_volume_error = 0.0;  ///< max over frames and regions
   double max_displacement = 0.0;
   int frames_not_converged = 0;

@@ -178,7 +178,7 @@ struct Surface {
 };
 
 Surface describe(const Topology& topology, const Influences& influences, const SkeletonInfo& skeleton) {
-  Surface s{topology, influences};
+  Surface s{topology, influences, 0, {}, {}, {}, {}, {}};
   const auto& p = topology.rest;
   const auto& tris = topology.triangles;
   const std::size_t nf = tris.size();

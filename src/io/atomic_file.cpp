@@ -12,8 +12,13 @@ namespace volskin {
 namespace {
 std::filesystem::path temporary_name(const std::filesystem::path& target) {
   static std::atomic<unsigned> counter{0};
-  return target.parent_path() / ("." + target.filename().string() + ".tmp-" + std::to_string(::getpid()) +
-                                 "-" + std::to_string(counter++));
+  std::string name(".");
+  name.append(target.filename().string());
+  name.append(".tmp-");
+  name.append(std::to_string(::getpid()));
+  name.push_back('-');
+  name.append(std::to_string(counter++));
+  return target.parent_path() / name;
 }
 } // namespace
 

@@ -430,7 +430,6 @@ private:
       }
     } else {
       constexpr std::size_t max_zero_values = std::size_t{1} << 28;
-      if (!accessor.sparse.isSparse) fail(element, name + " has neither a bufferView nor sparse values");
       if (count > max_zero_values / static_cast<std::size_t>(components))
         fail(element, fmt::format("{} declares {} elements without any data", name, count));
       out.values.assign(count * static_cast<std::size_t>(components), 0.0);

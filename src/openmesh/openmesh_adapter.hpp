@@ -27,11 +27,11 @@ struct BuiltMesh {
   std::vector<std::int32_t> refused;       ///< input triangle indices OpenMesh did not accept
 };
 
-/// Silences OpenMesh's complaints on std::cerr ("complex edge") while alive.
+/// Silences OpenMesh's chatter ("complex edge", "#bytes written") while alive.
 class QuietOpenMesh {
 public:
-  QuietOpenMesh() { omerr().disable(); }
-  ~QuietOpenMesh() { omerr().enable(); }
+  QuietOpenMesh() { omerr().disable(), omlog().disable(), omout().disable(); }
+  ~QuietOpenMesh() { omerr().enable(), omlog().enable(), omout().enable(); }
   QuietOpenMesh(const QuietOpenMesh&) = delete;
   QuietOpenMesh& operator=(const QuietOpenMesh&) = delete;
 };

@@ -341,13 +341,16 @@ BakeSummary bake(const std::filesystem::path& input, const std::filesystem::path
     bool first = true;
     for (std::size_t f = 0; f < plan.times.size(); ++f) {
       const std::size_t task = plan.first_task + f;
-      double v0 = 0, lbs = 0, corrected = 0;
+      double v0 = 0, lbs = 0, v0_corrected = 0, corrected = 0;
       bool not_converged = false;
       for (std::size_t r = 0; r < regions_total; ++r) {
         const FrameRecord& record = summary.frames[task * regions_total + r];
         v0 += record.rest_volume;
         lbs += record.lbs_volume;
-        corrected += record.corrected_volume;
+        if (record.status != Status::gamma_zero) {
+          v0_corrected += record.rest_volume;
+          corrected += record.corrected_volume;
+        }
         clip.seconds += record.seconds / static_cast<double>(regions_total);
         clip.max_displacement = std::max(clip.max_displacement, record.max_displacement);
         if (record.status != Status::gamma_zero && record.rest_volume != 0)
@@ -356,7 +359,8 @@ BakeSummary bake(const std::filesystem::path& input, const std::filesystem::path
         not_converged = not_converged || record.status == Status::not_converged;
       }
       if (regions_total == 0 || v0 == 0) continue;
-      const double lbs_ratio = lbs / v0, corrected_ratio = corrected / v0;
+      const double lbs_ratio = lbs / v0;
+      const double corrected_ratio = v0_corrected != 0 ? corrected / v0_corrected : 1.0;
       clip.lbs_volume_ratio_min = first ? lbs_ratio : std::min(clip.lbs_volume_ratio_min, lbs_ratio);
       clip.lbs_volume_ratio_max = first ? lbs_ratio : std::max(clip.lbs_volume_ratio_max, lbs_ratio);
       clip.corrected_volume_ratio_min = first ? corrected_ratio : std::min(clip.corrected_volume_ratio_min, corrected_ratio);

@@ -1,0 +1,60 @@
+#define BOOST_TEST_MODULE bake_regions
+#include <boost/test/unit_test.hpp>
+
+#include "support/data.hpp"
+#include "volskin/bake.hpp"
+#include "volskin/character.hpp"
+#include "volskin/io/gltf.hpp"
+#include "volskin/region_mesh.hpp"
+
+using namespace volskin;
+namespace fs = std::filesystem;
+
+namespace {
+
+void bake_with_regions(const char* relative, SegmentMethod method) {
+  const auto input = test::shared_asset(relative);
+  if (!input) return;
+  const auto dir = test::temp_dir("bake-regions");
+  for (const Method correction : {Method::axes, Method::normal}) {
+    BakeOptions options;
+    options.formats = {OutputFormat::pc2};
+    options.segment = method;
+    options.corrector.method = correction;
+    const BakeSummary s = bake(*input, dir, options);
+    BOOST_TEST(s.regions.size() >= 6u);
+    for (const auto& clip : s.clips) {
+      BOOST_TEST_INFO(relative << " " << clip.name << " " << to_string(correction));
+      BOOST_TEST(clip.max_region_volume_error <= 1e-10);
+      BOOST_TEST(clip.frames_not_converged == 0);
+    }
+    double worst = 0;
+    for (const auto& f : s.frames) worst = std::max(worst, std::abs(f.corrected_volume / f.rest_volume - 1));
+    BOOST_TEST_MESSAGE(relative << " " << to_string(correction) << ": " << s.regions.size()
+                                << " regions, worst region error " << worst);
+  }
+  fs::remove_all(dir);
+}
+
+} // namespace
+
+BOOST_AUTO_TEST_CASE(horse_regions_keep_their_volumes) { bake_with_regions("quaternius/Horse.glb", SegmentMethod::bones); }
+BOOST_AUTO_TEST_CASE(wolf_regions_keep_their_volumes) { bake_with_regions("quaternius/Wolf.glb", SegmentMethod::bones); }
+
+BOOST_AUTO_TEST_CASE(saved_sdf_regions_are_used_by_bake) {
+  const auto input = test::shared_asset("quaternius/Horse.glb");
+  if (!input) return;
+  const auto dir = test::temp_dir("bake-om");
+  const Asset asset = load_gltf(*input);
+  const Character character = build_character(asset);
+  std::string out;
+  BOOST_REQUIRE(test::run_command(test::app_path().string() + " segment " + input->string() + " -o " +
+                                      (dir / "horse.om").string() + " --method sdf", out) == 0);
+  BakeOptions options;
+  options.formats = {OutputFormat::pc2};
+  options.regions_file = dir / "horse.om";
+  const BakeSummary s = bake(*input, dir / "out", options);
+  BOOST_TEST(s.regions.size() >= 6u);
+  for (const auto& clip : s.clips) BOOST_TEST(clip.max_region_volume_error <= 1e-10);
+  fs::remove_all(dir);
+}
