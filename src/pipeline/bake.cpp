@@ -285,7 +285,8 @@ BakeSummary bake(const std::filesystem::path& input, const std::filesystem::path
         FrameRecord& record = summary.frames[task * regions_total + region_offset[p] + r];
         record = {static_cast<int>(plan.clip), static_cast<int>(f), plan.times[f], static_cast<int>(p),
                   static_cast<int>(r), plan.targets[p][r], result.volume_before[r], after[r], std::sqrt(max_u),
-                  0.0, result.skipped[r] ? Status::gamma_zero : result.status};
+                  0.0, result.skipped[r] ? Status::gamma_zero
+                  : result.status == Status::not_converged ? Status::not_converged : Status::ok};
       }
       if (want_pc2) {
         const Positions& render = worker.evaluator.render(p);
