@@ -1,4 +1,5 @@
 #include "volskin/volume.hpp"
+#include "detail/compensated_sum.hpp"
 
 #include <cmath>
 #include <vector>
@@ -7,16 +8,7 @@ namespace volskin {
 
 namespace {
 
-/// Neumaier's improved Kahan summation.
-struct CompensatedSum {
-  double sum = 0, compensation = 0;
-  void add(double v) {
-    const double t = sum + v;
-    compensation += std::abs(sum) >= std::abs(v) ? (sum - t) + v : (v - t) + sum;
-    sum = t;
-  }
-  double value() const { return sum + compensation; }
-};
+using detail::CompensatedSum;
 
 inline double cone_det(const Positions& p, const Triangle& t, const std::array<double, 3>& c) {
   const auto a = static_cast<std::size_t>(t[0]), b = static_cast<std::size_t>(t[1]), d = static_cast<std::size_t>(t[2]);

@@ -23,7 +23,11 @@ struct BakeCommand {
 
 void print_summary(const BakeSummary& s, const std::filesystem::path& out_dir) {
   fmt::print("{}\n", s.input.string());
+  const bool any_volume = std::any_of(s.regions.begin(), s.regions.end(), [](const RegionInfo& r) { return r.corrected; });
   for (const auto& c : s.clips)
+    if (!any_volume)
+      fmt::print("  clip {:<24} {:>5} frames  volume undefined: no closed component to correct (plain LBS)\n", c.name, c.frames);
+    else
     fmt::print("  clip {:<24} {:>5} frames  LBS volume {:+7.2f}% … {:+7.2f}%  corrected error {:.1e} "
                "(regions {:.1e})  max displacement {:.4g}{}\n",
                c.name, c.frames, 100 * (c.lbs_volume_ratio_min - 1), 100 * (c.lbs_volume_ratio_max - 1),

@@ -71,6 +71,15 @@ PartCorrection part_correction(const CharacterPart& part) {
   return out;
 }
 
+/// frame_times, naming the file when a clip is too long for the frame rate.
+std::vector<double> clip_frame_times(const Asset& asset, const Clip& clip, double fps) {
+  try {
+    return frame_times(clip, fps);
+  } catch (const OptionError& e) {
+    throw InputError(asset.path, e.what());
+  }
+}
+
 std::vector<PoseSummary> check_poses(const Asset& asset, const Character& character, double fps) {
   std::vector<PoseSummary> out;
   std::vector<PartCorrection> corrections;
@@ -78,7 +87,7 @@ std::vector<PoseSummary> check_poses(const Asset& asset, const Character& charac
   tbb::enumerable_thread_specific<std::unique_ptr<FrameEvaluator>> evaluators;
   for (std::size_t clip = 0; clip < asset.clips.size(); ++clip) {
     const Clip& c = asset.clips[clip];
-    const std::vector<double> times = frame_times(c, fps);
+    const std::vector<double> times = clip_frame_times(asset, c, fps);
     struct Frame {
       std::vector<std::vector<int>> lbs, corrected;  // per part, per component
     };
@@ -267,7 +276,8 @@ void add_check_command(CLI::App& app, int& exit_code) {
   cmd->add_flag("--json", command->json, "machine-readable report on stdout (top-level \"ok\", one entry per component)");
   cmd->add_flag("--poses", command->poses,
                 "also count self-intersections on sampled frames of every clip, for LBS and after the volume correction");
-  cmd->add_option("--fps", command->fps, "sampling rate for --poses")->capture_default_str();
+  cmd->add_option("--fps", command->fps, "sampling rate for --poses")->capture_default_str()
+      ->check(CLI::Range(0.001, 10000.0));
   cmd->callback([command, &exit_code] { run_check(*command, exit_code); });
 }
 

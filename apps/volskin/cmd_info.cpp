@@ -87,11 +87,20 @@ struct ClipVolume {
   double time_of_min = 0;
 };
 
+/// frame_times, naming the file when a clip is too long for the frame rate.
+std::vector<double> clip_frame_times(const Asset& asset, const Clip& clip, double fps) {
+  try {
+    return frame_times(clip, fps);
+  } catch (const OptionError& e) {
+    throw InputError(asset.path, e.what());
+  }
+}
+
 ClipVolume clip_volume(const Asset& asset, const Character& character, const VolumeModel& model, std::size_t clip,
                        double fps) {
   const Clip& c = asset.clips[clip];
   ClipVolume result{clip_display_name(asset, clip), c.duration(), c.key_count(), 0, {}, {}, 0, 0};
-  const std::vector<double> times = frame_times(c, fps);
+  const std::vector<double> times = clip_frame_times(asset, c, fps);
   result.frames = times.size();
   if (model.closed.empty() || !(model.v0 != 0.0)) return result;
   std::vector<double> volume(times.size());
@@ -102,6 +111,8 @@ ClipVolume clip_volume(const Asset& asset, const Character& character, const Vol
     evaluator->evaluate(&c, times[f]);
     volume[f] = frame_volume(character, model, *evaluator);
   });
+  // Ratios, not volumes: V0 is negative when the skinned node mirrors the mesh (a negative scale).
+  for (double& v : volume) v /= model.v0;
   double lo = volume[0], hi = volume[0];
   for (std::size_t f = 0; f < volume.size(); ++f) {
     if (volume[f] < lo) {
@@ -110,8 +121,8 @@ ClipVolume clip_volume(const Asset& asset, const Character& character, const Vol
     }
     hi = std::max(hi, volume[f]);
   }
-  result.ratio_min = lo / model.v0;
-  result.ratio_max = hi / model.v0;
+  result.ratio_min = lo;
+  result.ratio_max = hi;
   result.time_of_min = times[result.frame_of_min];
   return result;
 }
@@ -261,7 +272,7 @@ void add_info_command(CLI::App& app, int& exit_code) {
   cmd->add_flag("--json", command->json, "Print one JSON object on stdout");
   cmd->add_option("--fps", command->fps, "Frame rate at which clips are sampled")
       ->capture_default_str()
-      ->check(CLI::PositiveNumber);
+      ->check(CLI::Range(0.001, 10000.0));
   cmd->callback([command, &exit_code] {
     run_info(*command);
     exit_code = exit_ok;

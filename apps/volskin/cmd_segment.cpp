@@ -25,10 +25,14 @@ struct SegmentCommand {
   bool json = false;
 };
 
+/// More SDF clusters than this take CGAL minutes to hours and give regions too small to keep a volume.
+constexpr int max_regions = 64;
+
 void run_segment(const SegmentCommand& command, int& exit_code) {
   if (command.method != "sdf" && command.method != "bones")
     throw OptionError("--method must be sdf or bones, not '" + command.method + "'");
-  if (command.regions < 1) throw OptionError("--regions must be at least 1");
+  if (command.regions < 1 || command.regions > max_regions)
+    throw OptionError(fmt::format("--regions must be between 1 and {}, got {}", max_regions, command.regions));
   if (!(command.min_area >= 0 && command.min_area < 1)) throw OptionError("--min-area must be in [0, 1)");
   const Asset asset = load_gltf(command.input);
   const Character character = build_character(asset);

@@ -1,5 +1,7 @@
 // volskin: restores the volume that linear blend skinning loses, and bakes it into files.
+#include <algorithm>
 #include <cstdio>
+#include <string>
 #include <exception>
 #include <fmt/core.h>
 
@@ -20,8 +22,15 @@ int main(int argc, char** argv) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    const int code = app.exit(e);
-    return code == 0 ? volskin::exit_ok : volskin::exit_bad_input;
+    if (e.get_exit_code() == 0) {  // --help, --version
+      app.exit(e);
+      return volskin::exit_ok;
+    }
+    // One line, like every other error (CLI11 would add a second "Run with --help" line).
+    std::string what = e.what();
+    std::replace(what.begin(), what.end(), '\n', ' ');
+    fmt::print(stderr, "volskin: error: {} (see --help)\n", what);
+    return volskin::exit_bad_input;
   } catch (const volskin::Error& e) {
     std::fflush(stdout);
     fmt::print(stderr, "volskin: error: {}\n", e.what());

@@ -40,7 +40,11 @@ struct CorrectionResult {
   Status status = Status::ok;
   int iterations = 0;                 ///< Newton steps (normal), 3 (axes), 0 (none)
   std::vector<double> volume_before;  ///< per region, V_r of the input frame
-  std::vector<double> volume_after;   ///< per region, as predicted by the last gradient pass
+  /// Per region, V_r of the returned positions up to round-off, predicted rather than re-measured:
+  /// axes: V_r + Σ_steps g·U (each step's change is exact since V_r is linear in the coordinate it
+  /// moves; g·U = λ gᵀΓg); normal: the cubic V_r(p + λ d) at its root, or, after Newton steps, the
+  /// last face pass.
+  std::vector<double> volume_after;
   std::vector<std::uint8_t> skipped;  ///< per region: 1 when γ = 0 on all its vertices
   double max_displacement = 0.0;      ///< max_i |u_i|
 };
@@ -53,7 +57,8 @@ struct CorrectionResult {
 ///
 /// axes: for each axis in turn, the minimal Σ u_i²/γ_i displacement meeting all region constraints
 /// is U = Γ Gᵀλ with (G Γ Gᵀ) λ = ΔV/(axes left); the last axis takes the exact remainder, so the
-/// result meets every target up to round-off (≤ 1e-12 relative).
+/// result meets every target up to round-off (≤ 1e-12 relative). Only the first step measures V_r
+/// (one gradient pass over all vertices); the y and z gradients are gathered at γ > 0 vertices only.
 /// Thread safety: correct() is const and uses caller-owned scratch; call it from many threads.
 class VolumeCorrector {
 public:

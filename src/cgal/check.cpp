@@ -3,6 +3,7 @@
 #define CGAL_LINKED_WITH_TBB  // TBB is linked through volskin::core; lets CGAL honour Parallel_tag
 #endif
 #include "volskin/check.hpp"
+#include "../detail/union_find.hpp"
 
 #define VOLSKIN_ADAPTER_CGAL
 #include "../openmesh/openmesh_adapter.hpp"
@@ -24,20 +25,7 @@ namespace {
 namespace PMP = CGAL::Polygon_mesh_processing;
 using Point = om::Kernel::Point_3;
 
-class UnionFind {
-public:
-  explicit UnionFind(std::size_t n) : parent_(n) { std::iota(parent_.begin(), parent_.end(), 0); }
-  std::size_t find(std::size_t i) {
-    while (parent_[i] != i) i = parent_[i] = parent_[parent_[i]];
-    return i;
-  }
-  void unite(std::size_t a, std::size_t b) {
-    a = find(a), b = find(b);
-    if (a != b) parent_[std::max(a, b)] = std::min(a, b);
-  }
-private:
-  std::vector<std::size_t> parent_;
-};
+using detail::UnionFind;
 
 Point point(const Positions& p, std::int32_t v) { return {p.x[v], p.y[v], p.z[v]}; }
 

@@ -1,6 +1,7 @@
 // Whole-animal segmentation: SDF (CGAL on a Loop-subdivided OpenMesh copy) or bones, then a
 // connectivity / skeleton / minimum-area post-process on the welded faces.
 #include "volskin/segment.hpp"
+#include "../detail/union_find.hpp"
 
 #define VOLSKIN_ADAPTER_CGAL
 #include "../openmesh/openmesh_adapter.hpp"
@@ -36,20 +37,7 @@ struct FaceVectorMap {
   friend void put(const FaceVectorMap& m, key_type f, const T& v) { (*m.values)[f.idx()] = v; }
 };
 
-class UnionFind {
-public:
-  explicit UnionFind(std::size_t n) : parent_(n) { std::iota(parent_.begin(), parent_.end(), 0); }
-  std::size_t find(std::size_t i) {
-    while (parent_[i] != i) i = parent_[i] = parent_[parent_[i]];
-    return i;
-  }
-  void unite(std::size_t a, std::size_t b) {
-    a = find(a), b = find(b);
-    if (a != b) parent_[std::max(a, b)] = std::min(a, b);
-  }
-private:
-  std::vector<std::size_t> parent_;
-};
+using detail::UnionFind;
 
 std::uint64_t triple_key(std::array<std::int32_t, 3> v) {
   std::sort(v.begin(), v.end());
@@ -141,9 +129,24 @@ SdfLabels sdf_labels(const Topology& topology, const SegmentOptions& options) {
   const auto points = om::point_map(mesh);
   CGAL::sdf_values(mesh, FaceVectorMap<double>{&sdf}, 2.0 / 3.0 * CGAL_PI, static_cast<std::size_t>(options.rays),
                    true, points);
-  out.segments = static_cast<int>(CGAL::segmentation_from_sdf_values(
-      mesh, FaceVectorMap<double>{&sdf}, FaceVectorMap<std::size_t>{&segment_id},
-      static_cast<std::size_t>(std::max(options.clusters, 1)), options.smoothing, false, points));
+  // CGAL's k-means++ initialisation never returns (or recurses until the stack overflows) when the
+  // SDF values are not finite or have fewer distinct values than clusters (flat or tiny meshes):
+  // leave such meshes unlabelled (one region), and never ask for more clusters than distinct values.
+  if (!std::all_of(sdf.begin(), sdf.end(), [](double v) { return std::isfinite(v); })) return out;
+  std::vector<double> distinct = sdf;
+  std::sort(distinct.begin(), distinct.end());
+  const double spread = distinct.back() - distinct.front();
+  distinct.erase(std::unique(distinct.begin(), distinct.end(),
+                             [spread](double a, double b) { return b - a <= 1e-9 * spread; }),
+                 distinct.end());
+  const std::size_t clusters = std::min(static_cast<std::size_t>(std::max(options.clusters, 1)), distinct.size());
+  if (!(spread > 0) || clusters < 2) {
+    out.segments = 1;
+  } else {
+    out.segments = static_cast<int>(CGAL::segmentation_from_sdf_values(
+        mesh, FaceVectorMap<double>{&sdf}, FaceVectorMap<std::size_t>{&segment_id}, clusters, options.smoothing,
+        false, points));
+  }
 
   // majority label of each original face's children (ties: the smaller label)
   std::vector<std::vector<std::pair<std::size_t, int>>> votes(built.face_source.size());

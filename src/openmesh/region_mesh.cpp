@@ -233,7 +233,8 @@ void save_region_mesh(const RegionMesh& mesh, const std::filesystem::path& file)
 
 RegionMesh load_region_mesh(const std::filesystem::path& file) {
   std::error_code ec;
-  if (!std::filesystem::is_regular_file(file, ec)) throw InputError(file, "no such file");
+  if (!std::filesystem::exists(file, ec)) throw InputError(file, "no such file");
+  if (!std::filesystem::is_regular_file(file, ec)) throw InputError(file, "not a regular file");
   std::ifstream in(file, std::ios::binary);
   if (!in) throw InputError(file, "cannot be opened");
   char magic[2] = {0, 0};

@@ -6,6 +6,7 @@
 #include <fmt/core.h>
 #include <mutex>
 #include <tbb/enumerable_thread_specific.h>
+#include <unistd.h>
 
 #include "part_model.hpp"
 #include "volskin/character.hpp"
@@ -23,6 +24,14 @@ std::string sanitize_file_name(const std::string& name) {
   for (char& c : out)
     if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '.' || c == '_' || c == '-')) c = '_';
   if (out.empty() || out == "." || out == "..") out = "_" + out;
+  if (out.front() == '.') out.front() = '_';  // no hidden files or folders ("../x" gives "__._x")
+  // File systems take at most 255 bytes per name: long names keep a prefix and a hash of the whole.
+  constexpr std::size_t max_length = 120;
+  if (out.size() > max_length) {
+    std::uint32_t hash = 2166136261u;  // FNV-1a of the original name
+    for (const char c : name) hash = (hash ^ static_cast<unsigned char>(c)) * 16777619u;
+    out = fmt::format("{}_{:08x}", out.substr(0, max_length - 9), hash);
+  }
   return out;
 }
 
@@ -188,7 +197,11 @@ BakeSummary bake(const std::filesystem::path& input, const std::filesystem::path
   for (const int c : clips) {
     ClipPlan plan;
     plan.clip = c;
-    plan.times = frame_times(asset.clips[c], options.fps);
+    try {
+      plan.times = frame_times(asset.clips[c], options.fps);
+    } catch (const OptionError& e) {
+      throw InputError(input, e.what());
+    }
     plan.first_task = tasks;
     tasks += plan.times.size();
     plans.push_back(std::move(plan));
@@ -214,16 +227,42 @@ BakeSummary bake(const std::filesystem::path& input, const std::filesystem::path
     }
   }
 
+  for (const auto& plan : plans) {
+    for (std::size_t p = 0; p < models.size(); ++p)
+      for (std::size_t r = 0; r < plan.targets[p].size(); ++r)
+        if (!(plan.targets[p][r] != 0) || !std::isfinite(plan.targets[p][r]))
+          summary.warnings.push_back(fmt::format("node '{}' region '{}': the target volume V0 is {} (a collapsed bind "
+                                                 "shape or rest pose?): its volume cannot be kept", 
+                                                 node_display_name(asset, character.parts[p].node),
+                                                 models[p].names[r], plan.targets[p][r]));
+    if (options.rest != RestReference::first_frame) break;  // the same targets for every clip
+  }
+
   std::size_t regions_total = 0;
   std::vector<std::size_t> region_offset;
   for (const auto& m : models) {
     region_offset.push_back(regions_total);
     regions_total += m.regions.size();
   }
-  summary.frames.resize(tasks * regions_total);
-
   const bool want_pc2 = wants(options, OutputFormat::pc2);
   const bool want_gltf = wants(options, OutputFormat::glb) || wants(options, OutputFormat::gltf);
+  {
+    // Everything below is kept for every frame: refuse up front what cannot fit in memory (a high
+    // --fps on a long clip) instead of dying of bad_alloc or the OOM killer half-way.
+    double per_frame = static_cast<double>(regions_total * sizeof(FrameRecord));
+    for (std::size_t p = 0; p < models.size(); ++p) {
+      if (want_gltf) per_frame += 3.0 * sizeof(double) * static_cast<double>(character.parts[p].topology.vertex_count());
+      if (want_pc2) per_frame += 3.0 * sizeof(float) * static_cast<double>(asset.meshes[character.parts[p].mesh].positions.size());
+    }
+    const double needed = per_frame * static_cast<double>(tasks);
+    const long pages = ::sysconf(_SC_PHYS_PAGES), page_size = ::sysconf(_SC_PAGE_SIZE);
+    const double available = pages > 0 && page_size > 0 ? 0.8 * static_cast<double>(pages) * static_cast<double>(page_size) : 64e9;
+    if (needed > available)
+      throw OptionError(fmt::format("{} frames at {:g} fps need about {:.1f} GiB of memory, more than this machine "
+                                    "has ({:.1f} GiB): lower --fps or bake fewer clips (--clip)",
+                                    tasks, options.fps, needed / (1u << 30), available / 0.8 / (1u << 30)));
+  }
+  summary.frames.resize(tasks * regions_total);
   std::vector<std::vector<std::vector<float>>> caches(plans.size());  // [clip][part] frames × render × 3
   if (want_pc2)
     for (std::size_t ci = 0; ci < plans.size(); ++ci)
@@ -385,6 +424,7 @@ BakeSummary bake(const std::filesystem::path& input, const std::filesystem::path
   std::filesystem::create_directories(out_dir, ec);
   if (ec || !std::filesystem::is_directory(out_dir))
     throw OutputError(out_dir, ec ? "cannot create output directory: " + ec.message() : "not a directory");
+  std::vector<std::filesystem::path> created_dirs;
   try {
     if (want_pc2) {
       std::vector<std::string> used;
@@ -393,6 +433,7 @@ BakeSummary bake(const std::filesystem::path& input, const std::filesystem::path
         if (std::find(used.begin(), used.end(), folder) != used.end()) folder += fmt::format("_{}", plans[ci].clip);
         used.push_back(folder);
         const auto dir = out_dir / folder;
+        if (!std::filesystem::exists(dir, ec)) created_dirs.push_back(dir);
         std::filesystem::create_directories(dir, ec);
         if (ec) throw OutputError(dir, "cannot create directory: " + ec.message());
         for (std::size_t p = 0; p < models.size(); ++p) {
@@ -422,6 +463,12 @@ BakeSummary bake(const std::filesystem::path& input, const std::filesystem::path
     summary.seconds = std::chrono::duration<double>(Clock::now() - started).count();
     detail::write_reports(summary, options, out_dir, summary.written);
   } catch (...) {
+    // Nothing partial: remove what this run wrote (each file was written atomically, so a failed
+    // write left nothing), then the folders it created when they are empty.
+    for (const auto& file : summary.written)
+      if (std::filesystem::is_regular_file(file, ec)) std::filesystem::remove(file, ec);
+    for (const auto& dir : created_dirs)
+      if (std::filesystem::is_empty(dir, ec)) std::filesystem::remove(dir, ec);
     if (!existed && std::filesystem::is_empty(out_dir, ec)) std::filesystem::remove(out_dir, ec);
     throw;
   }

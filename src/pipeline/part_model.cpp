@@ -1,6 +1,7 @@
 #include "part_model.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <fmt/core.h>
 #include <fstream>
 #include <map>
@@ -113,10 +114,16 @@ GammaOptions parse_gamma_settings(const nlohmann::json& j, GammaOptions base, co
   if (!j.is_object()) throw InputError(file, fmt::format("regions.{}: expected an object", region));
   for (auto& [key, value] : j.items()) {
     if (!value.is_number()) throw InputError(file, fmt::format("regions.{}.{}: expected a number", region, key));
-    if (key == "strength") base.strength = value.get<double>();
-    else if (key == "exponent") base.exponent = value.get<double>();
-    else if (key == "floor") base.floor = value.get<double>();
-    else if (key == "smoothing_steps") base.smoothing_steps = value.get<int>();
+    const double v = value.get<double>();
+    // The same ranges as the command-line options --strength, --gamma-exponent, --gamma-floor, --gamma-smooth.
+    auto require = [&](bool ok, const char* range) {
+      if (!ok) throw InputError(file, fmt::format("regions.{}.{}: {} is out of range ({})", region, key, value.dump(), range));
+    };
+    if (key == "strength") require(v >= 0 && v <= 1000, "0 to 1000"), base.strength = v;
+    else if (key == "exponent") require(v > 0 && v <= 1e6, "a positive number"), base.exponent = v;
+    else if (key == "floor") require(v >= 0 && v <= 1, "0 to 1"), base.floor = v;
+    else if (key == "smoothing_steps")
+      require(v >= 0 && v <= 1000 && v == std::floor(v), "a whole number from 0 to 1000"), base.smoothing_steps = static_cast<int>(v);
     else throw InputError(file, fmt::format("regions.{}: unknown setting '{}' (strength, exponent, floor, smoothing_steps)", region, key));
   }
   return base;
@@ -132,7 +139,10 @@ std::map<std::string, GammaOptions> load_region_settings(const std::filesystem::
   try {
     in >> j;
   } catch (const nlohmann::json::exception& e) {
-    throw InputError(file, fmt::format("invalid JSON: {}", e.what()));
+    std::string what = e.what();  // "[json.exception.parse_error.101] parse error at …"
+    if (const auto close = what.find("] "); what.starts_with("[json.exception") && close != std::string::npos)
+      what = what.substr(close + 2);
+    throw InputError(file, fmt::format("invalid JSON: {}", what));
   }
   if (!j.is_object() || !j.contains("regions") || !j["regions"].is_object())
     throw InputError(file, "expected an object with a \"regions\" object");
