@@ -1,12 +1,19 @@
 #include "volskin/corrector.hpp"
+#include "detail/compensated_sum.hpp"
 
 #include <Eigen/Dense>
 
 #include <algorithm>
 #include <cassert>
 #include <cmath>
+#include <cstdint>
+#include <limits>
 #include <numeric>
 #include <utility>
+
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 
 #include "volskin/error.hpp"
 
@@ -17,16 +24,7 @@ namespace {
 constexpr double sixth = 1.0 / 6.0;
 constexpr std::size_t sum_block = 256;
 
-/// Neumaier's improved Kahan summation.
-struct CompensatedSum {
-  double sum = 0, compensation = 0;
-  void add(double v) {
-    const double t = sum + v;
-    compensation += std::abs(sum) >= std::abs(v) ? (sum - t) + v : (v - t) + sum;
-    sum = t;
-  }
-  double value() const { return sum + compensation; }
-};
+using detail::CompensatedSum;
 
 using Center = std::array<double, 3>;
 
@@ -48,6 +46,43 @@ inline double row_cross(const std::int32_t* e, const double* a, const double* b,
     b0 = b1;
   }
   return g;
+}
+
+/// Record of one slot in the packed centred copy: [x, y, z, x] relative to its region's centre, so
+/// that the two coordinates each axis gradient depends on, (y, z), (z, x), (x, y), are adjacent.
+constexpr std::size_t record = 4;
+/// Offset in a record of the pair the gradient along each axis depends on.
+constexpr std::array<std::size_t, 3> pair_offset = {1, 2, 0};
+
+/// Σ over consecutive entries (e_m, e_{m+1}) of one row of (a_j b_k − b_j a_k), entries being offsets
+/// (record × slot) into the packed copy and `ab` pointing to the pair (a, b) of the first record. Accumulated as
+/// Σ a_j b_k − Σ b_j a_k (two lanes, two partial sums each).
+inline double packed_row_cross(const std::int32_t* e, const double* ab) {
+#if defined(__SSE2__)
+  __m128d p0 = _mm_loadu_pd(ab + e[0]);
+  __m128d even = _mm_setzero_pd(), odd = _mm_setzero_pd();
+  for (int m = 1; m < row_length; ++m) {
+    const __m128d p1 = _mm_loadu_pd(ab + e[m]);
+    const __m128d t = _mm_mul_pd(p0, _mm_shuffle_pd(p1, p1, 1));
+    if (m % 2) odd = _mm_add_pd(odd, t);
+    else even = _mm_add_pd(even, t);
+    p0 = p1;
+  }
+  const __m128d sum = _mm_add_pd(odd, even);
+  return _mm_cvtsd_f64(sum) - _mm_cvtsd_f64(_mm_unpackhi_pd(sum, sum));
+#else
+  const double* q0 = ab + e[0];
+  double a0 = q0[0], b0 = q0[1], even_ab = 0, even_ba = 0, odd_ab = 0, odd_ba = 0;
+  for (int m = 1; m < row_length; ++m) {
+    const double* q1 = ab + e[m];
+    const double a1 = q1[0], b1 = q1[1];
+    if (m % 2) odd_ab += a0 * b1, odd_ba += b0 * a1;
+    else even_ab += a0 * b1, even_ba += b0 * a1;
+    a0 = a1;
+    b0 = b1;
+  }
+  return (odd_ab + even_ab) - (odd_ba + even_ba);
+#endif
 }
 
 /// The three components of the cross-product sum of one row (6 ∇_i V for that fan), accumulated.
@@ -127,7 +162,57 @@ struct VolumeCorrector::Impl {
   std::vector<std::uint8_t> skipped;
   std::vector<std::uint8_t> region_coupled;  // shares a vertex with another region
 
+  // Axes on independent regions: rows and extra rows with entries as offsets record × slot into the
+  // packed copy.
+  std::vector<std::int32_t> packed_rows, packed_extra_rows;
+
   std::size_t slot_count() const { return slot_vertex.size(); }
+
+  /// g[k] = 6 ∂V/∂q_k along `axis` for the slots [begin, end) from the packed centred copy; returns
+  /// Σ γ_k g_k² over [begin, active_end) (active_end ≤ end).
+  double packed_gradients(std::size_t begin, std::size_t active_end, std::size_t end, const double* packed,
+                          int axis, double* g) const {
+    const double* ab = packed + pair_offset[static_cast<std::size_t>(axis)];
+    const std::int32_t* row = packed_rows.data();
+    const double* gam = slot_gamma.data();
+    double gram = 0;
+    for (std::size_t k = begin; k < active_end; ++k) {
+      const double gk = packed_row_cross(row + k * row_length, ab);
+      g[k] = gk;
+      gram += gam[k] * gk * gk;
+    }
+    for (std::size_t k = active_end; k < end; ++k) g[k] = packed_row_cross(row + k * row_length, ab);
+    const auto first = std::lower_bound(extra_slot.begin(), extra_slot.end(), static_cast<std::int32_t>(begin));
+    if (first == extra_slot.end() || static_cast<std::size_t>(*first) >= end) return gram;
+    for (auto it = first; it != extra_slot.end() && static_cast<std::size_t>(*it) < end; ++it) {
+      const auto e = static_cast<std::size_t>(it - extra_slot.begin());
+      g[*it] += packed_row_cross(packed_extra_rows.data() + e * row_length, ab);
+    }
+    gram = 0;
+    for (std::size_t k = begin; k < active_end; ++k) gram += gam[k] * g[k] * g[k];
+    return gram;
+  }
+
+  /// Moves the active slots [begin, end) of one region along `Axis` by u_k = γ_k g_k λ: the packed copy,
+  /// the positions p (#V) and the displacement u (#V).
+  template <int Axis>
+  void packed_update(std::size_t begin, std::size_t end, const double* g, double lambda, double* packed, double* p,
+                     double* u) const {
+    const double* gam = slot_gamma.data();
+    const std::int32_t* sv = slot_vertex.data();
+    for (std::size_t k = begin; k < end; ++k) {
+      const auto v = static_cast<std::size_t>(sv[k]);
+      const double uk = gam[k] * g[k] * lambda;
+      double* q = packed + record * k;
+      q[Axis] += uk;
+      if constexpr (Axis == 0) q[3] = q[0];
+      p[v] += uk;
+      u[v] = uk;
+    }
+  }
+
+  void correct_axes_independent(Positions& positions, std::span<const double> targets,
+                                std::span<const Center> centers, Scratch& s, CorrectionResult& result) const;
 
   /// g[k] = 6 ∂V/∂q_k (unscaled) along one axis for the slots [begin, end), all centred on (ca, cb).
   /// Centred = false: a and b hold coordinates relative to the centre already.
@@ -142,16 +227,15 @@ struct VolumeCorrector::Impl {
       g[*it] += row_cross<Centred>(extra_rows.data() + e * row_length, a, b, ca, cb);
     }
   }
-  /// Same for all slots, each centred on its own region's centre (coupled regions).
-  void axis_gradients(const double* a, const double* b, int ia, int ib, std::span<const Center> centers,
-                      double* g) const {
+  /// Same for the slots [0, end), each centred on its own region's centre (coupled regions).
+  void axis_gradients(std::size_t end, const double* a, const double* b, int ia, int ib,
+                      std::span<const Center> centers, double* g) const {
     const std::int32_t* row = rows.data();
-    const std::size_t S = slot_count();
-    for (std::size_t k = 0; k < S; ++k) {
+    for (std::size_t k = 0; k < end; ++k) {
       const Center& c = centers[static_cast<std::size_t>(slot_region[k])];
       g[k] = row_cross(row + k * row_length, a, b, c[ia], c[ib]);
     }
-    for (std::size_t e = 0; e < extra_slot.size(); ++e) {
+    for (std::size_t e = 0; e < extra_slot.size() && static_cast<std::size_t>(extra_slot[e]) < end; ++e) {
       const auto k = static_cast<std::size_t>(extra_slot[e]);
       const Center& c = centers[static_cast<std::size_t>(slot_region[k])];
       g[k] += row_cross(extra_rows.data() + e * row_length, a, b, c[ia], c[ib]);
@@ -180,7 +264,7 @@ struct VolumeCorrector::Scratch {
   std::vector<double> g;            // S: axis gradient, or x component (normal)
   std::vector<double> gy, gz, h;    // S: normal method
   std::vector<double> ux, uy, uz;   // #V: displacement of this frame
-  std::vector<double> qx, qy, qz;   // #V: axes, independent regions: positions relative to their region's centre
+  std::vector<double> packed;       // axes, independent regions: S records (+ alignment), see `record`
   std::vector<double> nx, ny, nz;   // #V: normal method directions
   std::vector<double> dx, dy, dz;   // #V: normal method, cubic direction field
   std::vector<double> volume, rhs, lambda; // R
@@ -254,9 +338,41 @@ VolumeCorrector::VolumeCorrector(std::span<const Triangle> triangles, std::size_
   std::iota(order.begin(), order.end(), std::size_t{0});
   const auto active = [&](std::size_t s) { return vertex_active[static_cast<std::size_t>(slot_v[s])] != 0; };
   if (m.independent) {
+    // Axes: breadth-first rank of each vertex over the regions' edges, so that neighbouring slots stay
+    // close in the packed copy and the gather passes find the fans' records in cache (other methods
+    // gather from the caller's vertex order and keep it).
+    std::vector<std::int32_t> rank(vertex_count, 0);
+    if (m.options.method == Method::axes) {
+      std::fill(rank.begin(), rank.end(), -1);
+      std::vector<std::int32_t> adjacency_offsets(vertex_count + 1, 0), adjacency;
+      for (const Corner& c : corners) ++adjacency_offsets[static_cast<std::size_t>(c.vertex) + 1];
+      for (std::size_t v = 0; v < vertex_count; ++v) adjacency_offsets[v + 1] += adjacency_offsets[v];
+      adjacency.resize(corners.size());
+      for (std::size_t i = 0; i < corners.size(); ++i) adjacency[i] = corners[i].j;  // corners sorted by vertex
+      std::vector<std::int32_t> queue;
+      queue.reserve(vertex_count);
+      std::int32_t next = 0;
+      for (std::size_t seed = 0; seed < vertex_count; ++seed) {
+        if (rank[seed] >= 0 || adjacency_offsets[seed] == adjacency_offsets[seed + 1]) continue;
+        queue.clear();
+        queue.push_back(static_cast<std::int32_t>(seed));
+        rank[seed] = next++;
+        for (std::size_t head = 0; head < queue.size(); ++head) {
+          const auto v = static_cast<std::size_t>(queue[head]);
+          for (auto e = static_cast<std::size_t>(adjacency_offsets[v]); e < static_cast<std::size_t>(adjacency_offsets[v + 1]); ++e) {
+            const auto w = static_cast<std::size_t>(adjacency[e]);
+            if (rank[w] < 0) {
+              rank[w] = next++;
+              queue.push_back(static_cast<std::int32_t>(w));
+            }
+          }
+        }
+      }
+    }
     std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
       if (slot_r[a] != slot_r[b]) return slot_r[a] < slot_r[b];
-      return active(a) > active(b);
+      if (active(a) != active(b)) return active(a);
+      return rank[static_cast<std::size_t>(slot_v[a])] < rank[static_cast<std::size_t>(slot_v[b])];
     });
     m.region_slots.assign(R + 1, 0);
     m.region_active_end.assign(R, 0);
@@ -336,6 +452,19 @@ VolumeCorrector::VolumeCorrector(std::span<const Triangle> triangles, std::size_
       emit_rows(slot, first_row);
     }
   }
+
+  if (m.independent && m.options.method == Method::axes) {
+    assert(record * m.slot_count() <= static_cast<std::size_t>(std::numeric_limits<std::int32_t>::max()));
+    std::vector<std::int32_t> slot_of(vertex_count, 0);
+    for (std::size_t k = 0; k < m.slot_count(); ++k)
+      slot_of[static_cast<std::size_t>(m.slot_vertex[k])] = static_cast<std::int32_t>(k);
+    const auto to_slots = [&slot_of](const std::vector<std::int32_t>& in, std::vector<std::int32_t>& out) {
+      out.resize(in.size());
+      for (std::size_t e = 0; e < in.size(); ++e) out[e] = static_cast<std::int32_t>(record) * slot_of[static_cast<std::size_t>(in[e])];
+    };
+    to_slots(m.rows, m.packed_rows);
+    to_slots(m.extra_rows, m.packed_extra_rows);
+  }
 }
 
 VolumeCorrector::~VolumeCorrector() = default;
@@ -357,9 +486,7 @@ VolumeCorrector::ScratchPtr VolumeCorrector::make_scratch() const {
   s->uy.assign(V, 0);
   s->uz.assign(V, 0);
   if (m.options.method == Method::axes && m.independent) {
-    s->qx.assign(V, 0);
-    s->qy.assign(V, 0);
-    s->qz.assign(V, 0);
+    s->packed.assign(record * S + 8, 0);
   }
   if (m.options.method == Method::normal) {
     s->gy.assign(S, 0);
@@ -421,16 +548,65 @@ AxisArrays axis_arrays(Positions& p, VolumeCorrector::Scratch& s, int axis) {
   }
 }
 
-/// The scratch's centred copy, in the same roles as axis_arrays().
-AxisArrays centred_arrays(VolumeCorrector::Scratch& s, int axis) {
-  switch (axis) {
-    case 0: return {s.qx.data(), s.qy.data(), s.qz.data(), s.ux.data(), 0, 1, 2};
-    case 1: return {s.qy.data(), s.qz.data(), s.qx.data(), s.uy.data(), 1, 2, 0};
-    default: return {s.qz.data(), s.qx.data(), s.qy.data(), s.uz.data(), 2, 0, 1};
+} // namespace
+
+void VolumeCorrector::Impl::correct_axes_independent(Positions& positions, std::span<const double> targets,
+                                                     std::span<const Center> centers, Scratch& s,
+                                                     CorrectionResult& result) const {
+  const std::size_t R = region_count;
+  const std::int32_t* sv = slot_vertex.data();
+  double* g = s.g.data();
+  double* packed = s.packed.data();
+  packed += (64 - reinterpret_cast<std::uintptr_t>(packed) % 64) % 64 / sizeof(double);
+  double* p[3] = {positions.x.data(), positions.y.data(), positions.z.data()};
+  double* u[3] = {s.ux.data(), s.uy.data(), s.uz.data()};
+
+  for (std::size_t r = 0; r < R; ++r) {
+    const Center& c = centers[r];
+    for (auto k = static_cast<std::size_t>(region_slots[r]); k < static_cast<std::size_t>(region_slots[r + 1]); ++k) {
+      const auto v = static_cast<std::size_t>(sv[k]);
+      double* q = packed + record * k;
+      q[0] = q[3] = p[0][v] - c[0];
+      q[1] = p[1][v] - c[1];
+      q[2] = p[2][v] - c[2];
+    }
+  }
+  // g holds 6 ∂V/∂q, so λ carries the factor: u = γ g (6 ΔV / Σ γ g²), and g·u = ΔV.
+  for (int axis = 0; axis < 3; ++axis) {
+    const auto a = static_cast<std::size_t>(axis);
+    for (std::size_t r = 0; r < R; ++r) {
+      const auto begin = static_cast<std::size_t>(region_slots[r]);
+      const auto active_end = static_cast<std::size_t>(region_active_end[r]);
+      const auto end = static_cast<std::size_t>(region_slots[r + 1]);
+      const double gram = packed_gradients(begin, active_end, axis == 0 ? end : active_end, packed, axis, g);
+      if (axis == 0) {
+        CompensatedSum volume;
+        for (std::size_t b0 = begin; b0 < end; b0 += sum_block) {
+          const std::size_t b1 = std::min(end, b0 + sum_block);
+          double block = 0;
+          for (std::size_t k = b0; k < b1; ++k) block += packed[record * k] * g[k];
+          volume.add(block);
+        }
+        s.volume[r] = result.volume_before[r] = volume.value() * sixth;
+      }
+      const double rhs = (targets[r] - s.volume[r]) / (3 - axis);
+      const double lambda = !skipped[r] && gram > 0 ? 6 * rhs / gram : 0.0;
+      switch (axis) {
+        case 0: packed_update<0>(begin, active_end, g, lambda, packed, p[a], u[a]); break;
+        case 1: packed_update<1>(begin, active_end, g, lambda, packed, p[a], u[a]); break;
+        default: packed_update<2>(begin, active_end, g, lambda, packed, p[a], u[a]); break;
+      }
+      s.volume[r] += lambda * gram * sixth;
+    }
+  }
+  std::copy(s.volume.begin(), s.volume.end(), result.volume_after.begin());
+  result.iterations = 3;
+  for (std::size_t r = 0; r < R; ++r) {
+    const double error = targets[r] != 0 ? std::abs(result.volume_after[r] / targets[r] - 1)
+                                         : std::abs(result.volume_after[r]);
+    if (!skipped[r] && !(error <= options.tolerance)) result.status = Status::not_converged;
   }
 }
-
-} // namespace
 
 void VolumeCorrector::correct(Positions& positions, std::span<const double> targets,
                               std::span<const std::array<double, 3>> centers, Scratch& scratch,
@@ -457,53 +633,46 @@ void VolumeCorrector::correct(Positions& positions, std::span<const double> targ
 
   // One gather pass along `axis`: per slot gradient, per region volume (V = Σ q·g, exact since V is
   // linear in q) and the Gram matrix G Γ Gᵀ.
-  // Axes on independent regions gather from a copy centred on each vertex's region centre.
-  const bool centred_copy = m.options.method == Method::axes && m.independent;
-  if (centred_copy)
-    for (std::size_t r = 0; r < R; ++r) {
-      const Center& c = centers[r];
-      for (auto k = static_cast<std::size_t>(m.region_slots[r]); k < static_cast<std::size_t>(m.region_slots[r + 1]); ++k) {
-        const auto v = static_cast<std::size_t>(sv[k]);
-        s.qx[v] = positions.x[v] - c[0];
-        s.qy[v] = positions.y[v] - c[1];
-        s.qz[v] = positions.z[v] - c[2];
-      }
-    }
-
-  const auto axis_pass = [&](int axis) {
+  // `measure`: also the region volumes V_r = Σ q·g over all slots (exact, V is linear in q); otherwise
+  // the gradient is needed, and computed, only where γ > 0, and s.volume holds the prediction
+  // carried by axis_update().
+  const auto axis_pass = [&](int axis, bool measure) {
     const AxisArrays ax = axis_arrays(positions, s, axis);
-    const AxisArrays cq_ax = centred_copy ? centred_arrays(s, axis) : ax;
     if (m.independent) {
       for (std::size_t r = 0; r < R; ++r) {
         const Center& c = centers[r];
         const double cq = c[ax.iq], ca = c[ax.ia], cb = c[ax.ib];
         const auto begin = static_cast<std::size_t>(m.region_slots[r]);
-        const auto end = static_cast<std::size_t>(m.region_slots[r + 1]);
-        if (centred_copy) m.axis_gradients<false>(begin, end, cq_ax.a, cq_ax.b, 0.0, 0.0, g);
-        else m.axis_gradients<true>(begin, end, ax.a, ax.b, ca, cb, g);
-        const double* q = centred_copy ? cq_ax.q : ax.q;
-        const double q0 = centred_copy ? 0.0 : cq;
-        CompensatedSum volume;
+        const auto active_end = static_cast<std::size_t>(m.region_active_end[r]);
+        const auto end = measure ? static_cast<std::size_t>(m.region_slots[r + 1]) : active_end;
+        m.axis_gradients<true>(begin, end, ax.a, ax.b, ca, cb, g);
         double gram = 0;
+        for (std::size_t k = begin; k < active_end; ++k) {
+          const double gk = g[k] * sixth;
+          g[k] = gk;
+          gram += gam[k] * gk * gk;
+        }
+        s.gram(static_cast<Eigen::Index>(r), static_cast<Eigen::Index>(r)) = gram;
+        if (!measure) continue;
+        for (std::size_t k = active_end; k < end; ++k) g[k] *= sixth;
+        const double* q = ax.q;
+        const double q0 = cq;
+        CompensatedSum volume;
         for (std::size_t b0 = begin; b0 < end; b0 += sum_block) {
           const std::size_t b1 = std::min(end, b0 + sum_block);
           double block = 0;
-          for (std::size_t k = b0; k < b1; ++k) {
-            const double gk = g[k] * sixth;
-            g[k] = gk;
-            block += (q[sv[k]] - q0) * gk;
-            gram += gam[k] * gk * gk;
-          }
+          for (std::size_t k = b0; k < b1; ++k) block += (q[sv[k]] - q0) * g[k];
           volume.add(block);
         }
         s.volume[r] = volume.value();
-        s.gram(static_cast<Eigen::Index>(r), static_cast<Eigen::Index>(r)) = gram;
       }
     } else {
       s.gram.setZero();
-      for (std::size_t r = 0; r < R; ++r) s.volume[r] = 0;
-      m.axis_gradients(ax.a, ax.b, ax.ia, ax.ib, centers, g);
-      const std::size_t G = m.group_vertex.size();
+      const std::size_t G = measure ? m.group_vertex.size() : m.active_groups;
+      const auto end = static_cast<std::size_t>(m.group_slots[G]);
+      if (measure)
+        for (std::size_t r = 0; r < R; ++r) s.volume[r] = 0;
+      m.axis_gradients(end, ax.a, ax.b, ax.ia, ax.ib, centers, g);
       for (std::size_t gi = 0; gi < G; ++gi) {
         const auto v = static_cast<std::size_t>(m.group_vertex[gi]);
         const auto b = static_cast<std::size_t>(m.group_slots[gi]), e = static_cast<std::size_t>(m.group_slots[gi + 1]);
@@ -513,7 +682,7 @@ void VolumeCorrector::correct(Positions& positions, std::span<const double> targ
           const Center& c = centers[r];
           const double gk = g[k] * sixth;
           g[k] = gk;
-          s.volume[r] += (ax.q[v] - c[ax.iq]) * gk;
+          if (measure) s.volume[r] += (ax.q[v] - c[ax.iq]) * gk;
           const auto ri = static_cast<Eigen::Index>(r);
           s.gram(ri, ri) += gv * gk * gk;
           for (std::size_t l = b; l < k; ++l) {
@@ -527,7 +696,9 @@ void VolumeCorrector::correct(Positions& positions, std::span<const double> targ
     }
   };
 
-  // Streaming update u_i = γ_i Σ_s g_s λ_r(s) of the axis coordinate.
+  // Streaming update u_i = γ_i Σ_s g_s λ_r(s) of the axis coordinate. Since V_r is linear in that
+  // coordinate, it also advances s.volume[r] by Σ_s g_s (q_new − q_old), the exact change for the
+  // rounded positions written.
   const auto axis_update = [&](int axis) {
     const AxisArrays ax = axis_arrays(positions, s, axis);
     if (m.independent) {
@@ -535,59 +706,29 @@ void VolumeCorrector::correct(Positions& positions, std::span<const double> targ
         const double lambda = s.lambda[r];
         const auto begin = static_cast<std::size_t>(m.region_slots[r]);
         const auto end = static_cast<std::size_t>(m.region_active_end[r]);
-        if (centred_copy) {
-          double* q = centred_arrays(s, axis).q;
-          for (std::size_t k = begin; k < end; ++k) {
-            const double uk = gam[k] * g[k] * lambda;
-            ax.q[sv[k]] += uk;
-            q[sv[k]] += uk;
-            ax.u[sv[k]] = uk;
-          }
-        } else {
-          for (std::size_t k = begin; k < end; ++k) {
-            const double uk = gam[k] * g[k] * lambda;
-            ax.q[sv[k]] += uk;
-            ax.u[sv[k]] = uk;
-          }
+        double change = 0;
+        for (std::size_t k = begin; k < end; ++k) {
+          const auto v = static_cast<std::size_t>(sv[k]);
+          const double uk = gam[k] * g[k] * lambda;
+          const double old = ax.q[v];
+          ax.q[v] = old + uk;
+          ax.u[v] = uk;
+          change += g[k] * (ax.q[v] - old);
         }
+        s.volume[r] += change;
       }
     } else {
       for (std::size_t gi = 0; gi < m.active_groups; ++gi) {
         const auto v = static_cast<std::size_t>(m.group_vertex[gi]);
+        const auto b = static_cast<std::size_t>(m.group_slots[gi]), e = static_cast<std::size_t>(m.group_slots[gi + 1]);
         double sum = 0;
-        for (auto k = static_cast<std::size_t>(m.group_slots[gi]); k < static_cast<std::size_t>(m.group_slots[gi + 1]);
-             ++k)
-          sum += g[k] * s.lambda[static_cast<std::size_t>(sr[k])];
+        for (std::size_t k = b; k < e; ++k) sum += g[k] * s.lambda[static_cast<std::size_t>(sr[k])];
         const double uk = m.gamma[v] * sum;
-        ax.q[v] += uk;
+        const double old = ax.q[v];
+        ax.q[v] = old + uk;
         ax.u[v] = uk;
-      }
-    }
-  };
-
-  // Volumes of the current positions from the last axis pass's gradient (V is linear in that axis).
-  const auto axis_volume = [&](int axis, std::vector<double>& out) {
-    const AxisArrays ax = axis_arrays(positions, s, axis);
-    if (m.independent) {
-      for (std::size_t r = 0; r < R; ++r) {
-        const double cq = centers[r][ax.iq];
-        CompensatedSum volume;
-        const auto begin = static_cast<std::size_t>(m.region_slots[r]);
-        const auto end = static_cast<std::size_t>(m.region_slots[r + 1]);
-        for (std::size_t b0 = begin; b0 < end; b0 += sum_block) {
-          const std::size_t b1 = std::min(end, b0 + sum_block);
-          double block = 0;
-          for (std::size_t k = b0; k < b1; ++k) block += (ax.q[sv[k]] - cq) * g[k];
-          volume.add(block);
-        }
-        out[r] = volume.value();
-      }
-    } else {
-      std::fill(out.begin(), out.end(), 0.0);
-      const std::size_t S = m.slot_count();
-      for (std::size_t k = 0; k < S; ++k) {
-        const auto r = static_cast<std::size_t>(sr[k]);
-        out[r] += (ax.q[sv[k]] - centers[r][ax.iq]) * g[k];
+        const double moved = ax.q[v] - old;
+        for (std::size_t k = b; k < e; ++k) s.volume[static_cast<std::size_t>(sr[k])] += g[k] * moved;
       }
     }
   };
@@ -598,11 +739,13 @@ void VolumeCorrector::correct(Positions& positions, std::span<const double> targ
 
   const Method method = m.options.method;
   if (method == Method::none || R == 0) {
-    axis_pass(0);
+    axis_pass(0, true);
     for (std::size_t r = 0; r < R; ++r) result.volume_before[r] = result.volume_after[r] = s.volume[r];
+  } else if (method == Method::axes && m.independent) {
+    m.correct_axes_independent(positions, targets, centers, s, result);
   } else if (method == Method::axes) {
     for (int axis = 0; axis < 3; ++axis) {
-      axis_pass(axis);
+      axis_pass(axis, axis == 0);
       if (axis == 0)
         for (std::size_t r = 0; r < R; ++r) result.volume_before[r] = s.volume[r];
       for (std::size_t r = 0; r < R; ++r) s.rhs[r] = (targets[r] - s.volume[r]) / (3 - axis);
@@ -616,7 +759,7 @@ void VolumeCorrector::correct(Positions& positions, std::span<const double> targ
       }
       axis_update(axis);
     }
-    axis_volume(2, result.volume_after);
+    std::copy(s.volume.begin(), s.volume.end(), result.volume_after.begin());
     result.iterations = 3;
     for (std::size_t r = 0; r < R; ++r)
       if (!m.skipped[r] && !(relative_error(r, result.volume_after[r]) <= m.options.tolerance))
@@ -724,19 +867,25 @@ void VolumeCorrector::correct(Positions& positions, std::span<const double> targ
           const Triangle& t = m.triangles[static_cast<std::size_t>(f)];
           const auto ia = static_cast<std::size_t>(t[0]), ib = static_cast<std::size_t>(t[1]),
                      ic = static_cast<std::size_t>(t[2]);
-          const Eigen::Vector3d a(p.x[ia] - c[0], p.y[ia] - c[1], p.z[ia] - c[2]);
-          const Eigen::Vector3d b(p.x[ib] - c[0], p.y[ib] - c[1], p.z[ib] - c[2]);
-          const Eigen::Vector3d cc(p.x[ic] - c[0], p.y[ic] - c[1], p.z[ic] - c[2]);
-          const Eigen::Vector3d da(s.dx[ia], s.dy[ia], s.dz[ia]);
-          const Eigen::Vector3d db(s.dx[ib], s.dy[ib], s.dz[ib]);
-          const Eigen::Vector3d dc(s.dx[ic], s.dy[ic], s.dz[ic]);
-          const Eigen::Vector3d bc = b.cross(cc), mixed = db.cross(cc) + b.cross(dc), dbdc = db.cross(dc);
-          k0.add(a.dot(bc));
-          k1 += da.dot(bc) + a.dot(mixed);
-          k2 += a.dot(dbdc) + da.dot(mixed);
-          k3 += da.dot(dbdc);
+          const double ax = p.x[ia] - c[0], ay = p.y[ia] - c[1], az = p.z[ia] - c[2];
+          const double bx = p.x[ib] - c[0], by = p.y[ib] - c[1], bz = p.z[ib] - c[2];
+          const double cx = p.x[ic] - c[0], cy = p.y[ic] - c[1], cz = p.z[ic] - c[2];
+          const double dax = s.dx[ia], day = s.dy[ia], daz = s.dz[ia];
+          const double dbx = s.dx[ib], dby = s.dy[ib], dbz = s.dz[ib];
+          const double dcx = s.dx[ic], dcy = s.dy[ic], dcz = s.dz[ic];
+          const double bcx = by * cz - bz * cy, bcy = bz * cx - bx * cz, bcz = bx * cy - by * cx;
+          const double mx = (dby * cz - dbz * cy) + (by * dcz - bz * dcy);
+          const double my = (dbz * cx - dbx * cz) + (bz * dcx - bx * dcz);
+          const double mz = (dbx * cy - dby * cx) + (bx * dcy - by * dcx);
+          const double ddx = dby * dcz - dbz * dcy, ddy = dbz * dcx - dbx * dcz, ddz = dbx * dcy - dby * dcx;
+          k0.add(ax * bcx + ay * bcy + az * bcz);
+          k1 += (dax * bcx + day * bcy + daz * bcz) + (ax * mx + ay * my + az * mz);
+          k2 += (ax * ddx + ay * ddy + az * ddz) + (dax * mx + day * my + daz * mz);
+          k3 += dax * ddx + day * ddy + daz * ddz;
         }
-        s.lambda[r] = k1 > 0 ? cubic_root_near_zero(k0.value() - 6 * targets[r], k1, k2, k3) : 0.0;
+        const double lambda = k1 > 0 ? cubic_root_near_zero(k0.value() - 6 * targets[r], k1, k2, k3) : 0.0;
+        s.lambda[r] = lambda;
+        s.rhs[r] = (k0.value() + lambda * (k1 + lambda * (k2 + lambda * k3))) * sixth;
       }
       for (std::size_t k = 0; k < S; ++k) {
         const auto r = static_cast<std::size_t>(sr[k]);
@@ -752,7 +901,18 @@ void VolumeCorrector::correct(Positions& positions, std::span<const double> targ
         s.uz[v] += uz;
       }
       result.iterations = 1;
-      full_pass(volume);
+      // V_r(p + λ d) is the cubic itself: when every corrected region is a cubic one and the roots meet
+      // the tolerance, the cubics' values are the volumes, and no further face pass is needed.
+      bool predicted = true;
+      for (std::size_t r = 0; r < R; ++r)
+        if (!m.skipped[r])
+          predicted = predicted && !m.region_coupled[r] && relative_error(r, s.rhs[r]) <= m.options.tolerance;
+      if (predicted)
+        for (std::size_t r = 0; r < R; ++r) {
+          if (!m.skipped[r]) volume[r] = s.rhs[r];
+        }
+      else
+        full_pass(volume);
     }
     // Newton on the Lagrange multipliers: J δλ = V0 − V with J_rs = Σ_i γ_i h_ri h_si.
     while (!converged(volume)) {

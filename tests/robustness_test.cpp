@@ -149,7 +149,7 @@ BOOST_AUTO_TEST_CASE(region_settings_out_of_range_are_bad_input) {
   save_gltf(test::two_bone_limb(8, 8), dir / "limb.glb");
   std::string out;
   int k = 0;
-  for (const std::string settings : std::vector<std::string>{R"({"regions": {"*": {"strength": -1}}})", R"({"regions": {"*": {"exponent": 0}}})",
+  for (const std::string& settings : std::vector<std::string>{R"({"regions": {"*": {"strength": -1}}})", R"({"regions": {"*": {"exponent": 0}}})",
                                      R"({"regions": {"*": {"floor": 2}}})", R"({"regions": {"*": {"smoothing_steps": 1e12}}})",
                                      R"({"regions": {"*": {"smoothing_steps": 2.5}}})", R"({"regions": )"}) {
     const auto file = dir / fmt::format("settings{}.json", k++);
