@@ -31,20 +31,22 @@ T get(const char* data) {
 }
 } // namespace
 
-void write_pc2(const std::filesystem::path& file, const PointCache& cache) {
-  assert(cache.positions.size() == static_cast<std::size_t>(cache.samples) * cache.points * 3);
-  std::string header(magic.data(), magic.size());
-  put<std::int32_t>(header, 1);
-  put<std::int32_t>(header, cache.points);
-  put<float>(header, cache.start_frame);
-  put<float>(header, cache.sample_rate);
-  put<std::int32_t>(header, cache.samples);
+void write_pc2(const std::filesystem::path& file, const Pc2Header& header, std::span<const float> positions) {
+  assert(positions.size() == static_cast<std::size_t>(header.samples) * header.points * 3);
+  std::string bytes(magic.data(), magic.size());
+  put<std::int32_t>(bytes, 1);
+  put<std::int32_t>(bytes, header.points);
+  put<float>(bytes, header.start_frame);
+  put<float>(bytes, header.sample_rate);
+  put<std::int32_t>(bytes, header.samples);
   AtomicFile out(file);
-  out.stream().write(header.data(), static_cast<std::streamsize>(header.size()));
-  out.stream().write(reinterpret_cast<const char*>(cache.positions.data()),
-                     static_cast<std::streamsize>(cache.positions.size() * sizeof(float)));
+  out.stream().write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+  out.stream().write(reinterpret_cast<const char*>(positions.data()),
+                     static_cast<std::streamsize>(positions.size() * sizeof(float)));
   out.commit();
 }
+
+void write_pc2(const std::filesystem::path& file, const PointCache& cache) { write_pc2(file, cache, cache.positions); }
 
 PointCache read_pc2(const std::filesystem::path& file) {
   std::ifstream in(file, std::ios::binary);

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <memory>
 #include <cmath>
 #include <fmt/core.h>
 #include <mutex>
@@ -263,11 +264,13 @@ BakeSummary bake(const std::filesystem::path& input, const std::filesystem::path
                                     tasks, options.fps, needed / (1u << 30), available / 0.8 / (1u << 30)));
   }
   summary.frames.resize(tasks * regions_total);
-  std::vector<std::vector<std::vector<float>>> caches(plans.size());  // [clip][part] frames × render × 3
+  // [clip][part]: frames × render vertices × 3, every value written by its frame's task.
+  std::vector<std::vector<std::unique_ptr<float[]>>> caches(plans.size());
   if (want_pc2)
     for (std::size_t ci = 0; ci < plans.size(); ++ci)
       for (std::size_t p = 0; p < models.size(); ++p)
-        caches[ci].emplace_back(plans[ci].times.size() * asset.meshes[character.parts[p].mesh].positions.size() * 3);
+        caches[ci].push_back(std::make_unique_for_overwrite<float[]>(
+            plans[ci].times.size() * asset.meshes[character.parts[p].mesh].positions.size() * 3));
   std::vector<CorrectiveFrames> corrective(models.size());
   std::vector<std::vector<std::size_t>> singular(models.size(), std::vector<std::size_t>(tasks, 0));
   if (want_gltf)
@@ -330,7 +333,7 @@ BakeSummary bake(const std::filesystem::path& input, const std::filesystem::path
       if (want_pc2) {
         const Positions& render = worker.evaluator.render(p);
         const auto& map = character.parts[p].topology.render_to_welded;
-        float* out = caches[ci][p].data() + f * render.size() * 3;
+        float* out = caches[ci][p].get() + f * render.size() * 3;
         for (std::size_t i = 0; i < render.size(); ++i) {
           const auto w = map[i];
           out[3 * i] = static_cast<float>(render.x[i] + u.x[w]);
@@ -427,6 +430,8 @@ BakeSummary bake(const std::filesystem::path& input, const std::filesystem::path
   std::vector<std::filesystem::path> created_dirs;
   try {
     if (want_pc2) {
+      struct Pc2Job { std::filesystem::path file; std::size_t clip, part; };
+      std::vector<Pc2Job> jobs;
       std::vector<std::string> used;
       for (std::size_t ci = 0; ci < plans.size(); ++ci) {
         std::string folder = sanitize_file_name(clip_display_name(asset, plans[ci].clip));
@@ -437,17 +442,21 @@ BakeSummary bake(const std::filesystem::path& input, const std::filesystem::path
         std::filesystem::create_directories(dir, ec);
         if (ec) throw OutputError(dir, "cannot create directory: " + ec.message());
         for (std::size_t p = 0; p < models.size(); ++p) {
-          const auto file = dir / (sanitize_file_name(node_display_name(asset, character.parts[p].node)) + ".pc2");
-          PointCache cache;
-          cache.points = static_cast<std::int32_t>(asset.meshes[character.parts[p].mesh].positions.size());
-          cache.samples = static_cast<std::int32_t>(plans[ci].times.size());
-          cache.start_frame = static_cast<float>(asset.clips[plans[ci].clip].start * options.fps);
-          cache.sample_rate = static_cast<float>(options.fps);
-          cache.positions = std::move(caches[ci][p]);
-          write_pc2(file, cache);
-          summary.written.push_back(file);
+          jobs.push_back({dir / (sanitize_file_name(node_display_name(asset, character.parts[p].node)) + ".pc2"), ci, p});
+          summary.written.push_back(jobs.back().file);
         }
       }
+      parallel_for_each(jobs.size(), [&](std::size_t j) {
+        const Pc2Job& job = jobs[j];
+        Pc2Header header;
+        header.points = static_cast<std::int32_t>(asset.meshes[character.parts[job.part].mesh].positions.size());
+        header.samples = static_cast<std::int32_t>(plans[job.clip].times.size());
+        header.start_frame = static_cast<float>(asset.clips[plans[job.clip].clip].start * options.fps);
+        header.sample_rate = static_cast<float>(options.fps);
+        const std::size_t count = static_cast<std::size_t>(header.points) * static_cast<std::size_t>(header.samples) * 3;
+        write_pc2(job.file, header, {caches[job.clip][job.part].get(), count});
+        caches[job.clip][job.part].reset();
+      });
     }
     if (want_gltf) {
       const std::string stem = input.stem().string() + ".volskin";

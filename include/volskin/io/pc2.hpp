@@ -9,15 +9,19 @@
 
 namespace volskin {
 
-struct PointCache {
+struct Pc2Header {
   std::int32_t points = 0;
   std::int32_t samples = 0;
   float start_frame = 0.0f;
-  float sample_rate = 1.0f;  ///< frames between samples (1: one sample per frame)
+  float sample_rate = 1.0f;  ///< the header's sampling field
+};
+
+struct PointCache : Pc2Header {
   std::vector<float> positions;  ///< samples × points × 3
 };
 
 /// Writes atomically. \pre positions.size() == samples·points·3. \throw OutputError.
+void write_pc2(const std::filesystem::path& file, const Pc2Header& header, std::span<const float> positions);
 void write_pc2(const std::filesystem::path& file, const PointCache& cache);
 /// \throw InputError for a missing, truncated or foreign file.
 PointCache read_pc2(const std::filesystem::path& file);
