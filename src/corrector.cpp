@@ -16,6 +16,7 @@
 #endif
 
 #include "volskin/error.hpp"
+#include "volskin/volume.hpp"
 
 namespace volskin {
 
@@ -982,20 +983,8 @@ std::vector<double> VolumeCorrector::region_volumes(const Positions& positions,
   const Impl& m = *impl_;
   assert(centers.size() == m.region_count);
   std::vector<double> out(m.region_count, 0.0);
-  for (std::size_t r = 0; r < m.region_count; ++r) {
-    const Center& c = centers[r];
-    CompensatedSum sum;
-    for (std::int32_t f : m.regions[r].faces) {
-      const Triangle& t = m.triangles[static_cast<std::size_t>(f)];
-      const auto a = static_cast<std::size_t>(t[0]), b = static_cast<std::size_t>(t[1]),
-                 d = static_cast<std::size_t>(t[2]);
-      const double ax = positions.x[a] - c[0], ay = positions.y[a] - c[1], az = positions.z[a] - c[2];
-      const double bx = positions.x[b] - c[0], by = positions.y[b] - c[1], bz = positions.z[b] - c[2];
-      const double dx = positions.x[d] - c[0], dy = positions.y[d] - c[1], dz = positions.z[d] - c[2];
-      sum.add(ax * (by * dz - bz * dy) + ay * (bz * dx - bx * dz) + az * (bx * dy - by * dx));
-    }
-    out[r] = sum.value() * sixth;
-  }
+  for (std::size_t r = 0; r < m.region_count; ++r)
+    out[r] = signed_volume(positions, m.triangles, m.regions[r].faces, centers[r]);
   return out;
 }
 
