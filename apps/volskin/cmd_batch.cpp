@@ -57,8 +57,7 @@ void add_batch_command(CLI::App& app, int& exit_code) {
     const bool terminal = stderr_is_terminal();
     if (!quiet)
       options.progress = [terminal](std::size_t done, std::size_t total, const std::string& line) {
-        if (terminal || line.find("FAILED") != std::string::npos)
-          fmt::print(stderr, "volskin: [{}/{}] {}\n", done, total, line);
+        if (terminal) fmt::print(stderr, "volskin: [{}/{}] {}\n", done, total, line);
       };
     const BatchSummary summary = run_batch(command->library, command->output, options);
     std::size_t baked = 0, resumed = 0;
@@ -69,8 +68,9 @@ void add_batch_command(CLI::App& app, int& exit_code) {
     if (!quiet)
       fmt::print("{} files: {} baked, {} up to date, {} failed (details in {}/batch.json)\n", summary.items.size(), baked,
                  resumed, summary.failed(), command->output);
-    for (const auto& item : summary.items)
-      if (item.state == BatchItem::State::failed) fmt::print(stderr, "volskin: failed: {}\n", item.error);
+    if (quiet || !terminal)
+      for (const auto& item : summary.items)
+        if (item.state == BatchItem::State::failed) fmt::print(stderr, "volskin: failed: {}\n", item.error);
     exit_code = summary.failed() > 0 ? exit_problems : exit_ok;
   });
 }
