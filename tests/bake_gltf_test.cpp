@@ -18,10 +18,7 @@ namespace fs = std::filesystem;
 
 namespace {
 
-std::string read_bytes(const fs::path& file) {
-  std::ifstream in(file, std::ios::binary);
-  return {std::istreambuf_iterator<char>(in), {}};
-}
+using test::read_bytes;
 
 /// Bakes glb + pc2, then replays the written glb with volskin's own loader and skinning
 /// (morph targets before skinning) and compares every baked frame with the exact PC2 positions.

@@ -4,6 +4,8 @@
 #include <boost/test/unit_test.hpp>
 #include <cstdio>
 #include <cstdlib>
+#include <fstream>
+#include <iterator>
 #include <random>
 #include <sys/wait.h>
 
@@ -33,6 +35,11 @@ std::filesystem::path temp_dir(const std::string& name) {
 }
 
 std::filesystem::path app_path() { return VOLSKIN_APP; }
+
+std::string read_bytes(const std::filesystem::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), {}};
+}
 
 int run_command(const std::string& command, std::string& output) {
   output.clear();

@@ -14,6 +14,8 @@ std::optional<std::filesystem::path> shared_asset(const std::string& relative);
 std::filesystem::path temp_dir(const std::string& name);
 /// The volskin executable built beside the tests.
 std::filesystem::path app_path();
+/// The whole content of a file (empty when it cannot be read).
+std::string read_bytes(const std::filesystem::path& file);
 /// Runs a shell command, returns its exit status; stdout+stderr captured into output.
 int run_command(const std::string& command, std::string& output);
 
