@@ -68,6 +68,21 @@ Positions gather(const Positions& render, const std::vector<std::int32_t>& repre
   return out;
 }
 
+/// Morph targets (when active, into the scratch `morphed`), then LBS or DQS of rest into out.
+void skin_frame(const Positions& rest, std::span<const Positions> targets, std::span<const double> weights,
+                bool morphs_active, const Influences& influences, std::span<const Affine> joints, bool dqs,
+                Positions& morphed, Positions& out) {
+  const Positions* source = &rest;
+  if (morphs_active) {
+    apply_morph_targets(rest, targets, weights, morphed);
+    source = &morphed;
+  }
+  if (dqs)
+    skin_dqs(*source, influences, joints, out);
+  else
+    skin_lbs(*source, influences, joints, out);
+}
+
 } // namespace
 
 Character build_character(const Asset& asset) {
@@ -171,15 +186,8 @@ struct FrameEvaluator::Impl {
       joint_matrices(asset, asset.skins[static_cast<std::size_t>(cp.skin)], world, s.joints);
       const auto& weights = pose.weights[static_cast<std::size_t>(cp.node)];
       s.morphs_active = !s.welded_targets.empty() && any_nonzero(weights);
-      const Positions* source = &cp.topology.rest;
-      if (s.morphs_active) {
-        apply_morph_targets(cp.topology.rest, s.welded_targets, weights, s.morphed);
-        source = &s.morphed;
-      }
-      if (dqs)
-        skin_dqs(*source, cp.welded_influences, s.joints, s.welded);
-      else
-        skin_lbs(*source, cp.welded_influences, s.joints, s.welded);
+      skin_frame(cp.topology.rest, s.welded_targets, weights, s.morphs_active, cp.welded_influences, s.joints, dqs,
+                 s.morphed, s.welded);
       s.render_valid = false;
     }
   }
@@ -192,16 +200,8 @@ struct FrameEvaluator::Impl {
       scatter_to_render(cp.topology, s.welded, s.render);
     } else {
       const Mesh& mesh = asset.meshes[static_cast<std::size_t>(cp.mesh)];
-      const Positions* source = &mesh.positions;
-      if (s.morphs_active) {
-        apply_morph_targets(mesh.positions, mesh.morph_targets, pose.weights[static_cast<std::size_t>(cp.node)],
-                            s.render_morphed);
-        source = &s.render_morphed;
-      }
-      if (dqs)
-        skin_dqs(*source, mesh.influences, s.joints, s.render);
-      else
-        skin_lbs(*source, mesh.influences, s.joints, s.render);
+      skin_frame(mesh.positions, mesh.morph_targets, pose.weights[static_cast<std::size_t>(cp.node)], s.morphs_active,
+                 mesh.influences, s.joints, dqs, s.render_morphed, s.render);
     }
     s.render_valid = true;
     return s.render;

@@ -815,6 +815,15 @@ void VolumeCorrector::correct(Positions& positions, std::span<const double> targ
         s.h[k] = gx[k] * s.nx[v] + gy[k] * s.ny[v] + gz[k] * s.nz[v];
       }
     };
+    /// Moves vertex v by u, and accumulates u into the frame's displacement.
+    const auto move = [&](std::size_t v, double ux, double uy, double uz) {
+      positions.x[v] += ux;
+      positions.y[v] += uy;
+      positions.z[v] += uz;
+      s.ux[v] += ux;
+      s.uy[v] += uy;
+      s.uz[v] += uz;
+    };
     const auto converged = [&](const std::vector<double>& volume) {
       for (std::size_t r = 0; r < R; ++r)
         if (!m.skipped[r] && !(relative_error(r, volume[r]) <= m.options.tolerance)) return false;
@@ -893,13 +902,7 @@ void VolumeCorrector::correct(Positions& positions, std::span<const double> targ
         if (m.skipped[r] || m.region_coupled[r] || !(gam[k] > 0)) continue;
         const auto v = static_cast<std::size_t>(sv[k]);
         const double lambda = s.lambda[r];
-        const double ux = lambda * s.dx[v], uy = lambda * s.dy[v], uz = lambda * s.dz[v];
-        positions.x[v] += ux;
-        positions.y[v] += uy;
-        positions.z[v] += uz;
-        s.ux[v] += ux;
-        s.uy[v] += uy;
-        s.uz[v] += uz;
+        move(v, lambda * s.dx[v], lambda * s.dy[v], lambda * s.dz[v]);
       }
       result.iterations = 1;
       // V_r(p + λ d) is the cubic itself: when every corrected region is a cubic one and the roots meet
@@ -943,13 +946,7 @@ void VolumeCorrector::correct(Positions& positions, std::span<const double> targ
         for (; e < S && static_cast<std::size_t>(sv[e]) == v; ++e) rho += s.h[e] * s.lambda[static_cast<std::size_t>(sr[e])];
         rho *= gam[k];
         if (rho != 0) {
-          const double ux = rho * s.nx[v], uy = rho * s.ny[v], uz = rho * s.nz[v];
-          positions.x[v] += ux;
-          positions.y[v] += uy;
-          positions.z[v] += uz;
-          s.ux[v] += ux;
-          s.uy[v] += uy;
-          s.uz[v] += uz;
+          move(v, rho * s.nx[v], rho * s.ny[v], rho * s.nz[v]);
         }
         k = e;
       }

@@ -313,9 +313,6 @@ BakeSummary bake(const std::filesystem::path& input, const std::filesystem::path
       std::copy(lbs.x.begin(), lbs.x.end(), work.x.begin());
       std::copy(lbs.y.begin(), lbs.y.end(), work.y.begin());
       std::copy(lbs.z.begin(), lbs.z.end(), work.z.begin());
-      std::fill(u.x.begin(), u.x.end(), 0.0);
-      std::fill(u.y.begin(), u.y.end(), 0.0);
-      std::fill(u.z.begin(), u.z.end(), 0.0);
       detail::pose_centers(model, worker.evaluator.joints(p), worker.centers[p]);
       CorrectionResult& result = worker.results[p];
       model.corrector->correct(work, plan.targets[p], worker.centers[p], *worker.scratch[p], result, &u);
