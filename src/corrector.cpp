@@ -261,10 +261,17 @@ struct VolumeCorrector::Impl {
   }
 };
 
+/// True when `volume` already equals `target` to round-off (a few ulps): such a region is left as it
+/// is, since an axis with a near-zero gradient would turn a round-off difference into a large step.
+static bool already_at_target(double target, double volume) {
+  return std::abs(target - volume) <= 8 * std::numeric_limits<double>::epsilon() * std::abs(target);
+}
+
 struct VolumeCorrector::Scratch {
   std::vector<double> g;            // S: axis gradient, or x component (normal)
   std::vector<double> gy, gz, h;    // S: normal method
   std::vector<double> ux, uy, uz;   // #V: displacement of this frame
+  std::vector<std::uint8_t> settled; // #R: already at its target to round-off when the frame came in
   std::vector<double> packed;       // axes, independent regions: S records (+ alignment), see `record`
   std::vector<double> nx, ny, nz;   // #V: normal method directions
   std::vector<double> dx, dy, dz;   // #V: normal method, cubic direction field
@@ -502,6 +509,7 @@ VolumeCorrector::ScratchPtr VolumeCorrector::make_scratch() const {
   }
   s->volume.assign(R, 0);
   s->rhs.assign(R, 0);
+  s->settled.assign(R, 0);
   s->lambda.assign(R, 0);
   const auto Ri = static_cast<Eigen::Index>(R);
   s->gram = Eigen::MatrixXd::Zero(Ri, Ri);
@@ -589,9 +597,10 @@ void VolumeCorrector::Impl::correct_axes_independent(Positions& positions, std::
           volume.add(block);
         }
         s.volume[r] = result.volume_before[r] = volume.value() * sixth;
+        s.settled[r] = already_at_target(targets[r], s.volume[r]);
       }
       const double rhs = (targets[r] - s.volume[r]) / (3 - axis);
-      const double lambda = !skipped[r] && gram > 0 ? 6 * rhs / gram : 0.0;
+      const double lambda = !skipped[r] && !s.settled[r] && gram > 0 ? 6 * rhs / gram : 0.0;
       switch (axis) {
         case 0: packed_update<0>(begin, active_end, g, lambda, packed, p[a], u[a]); break;
         case 1: packed_update<1>(begin, active_end, g, lambda, packed, p[a], u[a]); break;
@@ -748,8 +757,11 @@ void VolumeCorrector::correct(Positions& positions, std::span<const double> targ
     for (int axis = 0; axis < 3; ++axis) {
       axis_pass(axis, axis == 0);
       if (axis == 0)
-        for (std::size_t r = 0; r < R; ++r) result.volume_before[r] = s.volume[r];
-      for (std::size_t r = 0; r < R; ++r) s.rhs[r] = (targets[r] - s.volume[r]) / (3 - axis);
+        for (std::size_t r = 0; r < R; ++r) {
+          result.volume_before[r] = s.volume[r];
+          s.settled[r] = already_at_target(targets[r], s.volume[r]);
+        }
+      for (std::size_t r = 0; r < R; ++r) s.rhs[r] = s.settled[r] ? 0.0 : (targets[r] - s.volume[r]) / (3 - axis);
       if (m.independent) {
         for (std::size_t r = 0; r < R; ++r) {
           const double gram = s.gram(static_cast<Eigen::Index>(r), static_cast<Eigen::Index>(r));

@@ -183,3 +183,14 @@ BOOST_AUTO_TEST_CASE(closed_shared_assets_meet_the_targets_every_frame) {
     fs::remove_all(dir);
   }
 }
+
+BOOST_AUTO_TEST_CASE(a_frame_already_at_its_volume_is_not_moved) {
+  // data/limb.glb is straight at frame 0 of "bend": its LBS volume equals V0 up to an ulp, and the
+  // y gradient of its cylinder side is nearly zero, so a naive y step would blow that ulp up.
+  const auto dir = test::temp_dir("bake-rest");
+  const BakeSummary s = bake(fs::path(VOLSKIN_SOURCE_DIR) / "data/limb.glb", dir, pc2_options());
+  for (const auto& f : s.frames)
+    if (f.frame == 0 && std::abs(f.lbs_volume / f.rest_volume - 1) < 1e-15) BOOST_TEST(f.max_displacement <= 1e-12);
+  BOOST_TEST(s.frames.front().max_displacement <= 1e-12);
+  fs::remove_all(dir);
+}
