@@ -37,7 +37,8 @@ file(GLOB core_sources CONFIGURE_DEPENDS src/*.cpp)
 add_library(volskin_core ${core_sources})
 add_library(volskin::core ALIAS volskin_core)
 target_include_directories(volskin_core PUBLIC include)
-target_link_libraries(volskin_core PUBLIC volskin_flags Eigen3::Eigen TBB::tbb PRIVATE volskin_warnings fmt::fmt)
+target_link_libraries(volskin_core PUBLIC volskin_flags Eigen3::Eigen TBB::tbb nlohmann_json::nlohmann_json
+  PRIVATE volskin_warnings fmt::fmt)
 
 # volskin::io — glTF (tinygltf, Debian's shared library), PC2, reports.
 file(GLOB io_sources CONFIGURE_DEPENDS src/io/*.cpp)

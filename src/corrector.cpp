@@ -496,7 +496,7 @@ VolumeCorrector::ScratchPtr VolumeCorrector::make_scratch() const {
   if (m.options.method == Method::axes && m.independent) {
     s->packed.assign(record * S + 8, 0);
   }
-  if (m.options.method == Method::normal) {
+  if (m.options.method == Method::normal || m.options.method == Method::gradient) {
     s->gy.assign(S, 0);
     s->gz.assign(S, 0);
     s->h.assign(S, 0);
@@ -1001,6 +1001,7 @@ std::string to_string(Method method) {
   switch (method) {
     case Method::none: return "none";
     case Method::axes: return "axes";
+    case Method::gradient: return "gradient";
     case Method::normal: return "normal";
   }
   return "unknown";
@@ -1018,8 +1019,9 @@ std::string to_string(Status status) {
 Method parse_method(const std::string& text) {
   if (text == "none") return Method::none;
   if (text == "axes") return Method::axes;
+  if (text == "gradient") return Method::gradient;
   if (text == "normal") return Method::normal;
-  throw OptionError("unknown correction method '" + text + "' (expected none, axes or normal)");
+  throw OptionError("unknown correction method '" + text + "' (expected none, axes, gradient or normal)");
 }
 
 } // namespace volskin

@@ -13,6 +13,7 @@ namespace volskin {
 enum class Method {
   none,   ///< plain LBS, nothing moves
   axes,   ///< exact three-step correction along x, y, z ("rubber")
+  gradient, ///< along the γ-weighted volume gradient (for now the normal method's solver)
   normal, ///< along the skinned frame's vertex normals ("organic"): exact cubic for one region,
           ///< Newton on the Lagrange multipliers for coupled regions
 };
@@ -99,7 +100,7 @@ private:
 
 std::string to_string(Method method);
 std::string to_string(Status status);
-/// Parses "none", "axes", "normal". \throw OptionError otherwise.
+/// Parses "none", "axes", "gradient", "normal". \throw OptionError otherwise.
 Method parse_method(const std::string& text);
 
 } // namespace volskin

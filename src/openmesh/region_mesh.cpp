@@ -27,6 +27,7 @@ const char* method_name(Method m) {
   switch (m) {
     case Method::none: return "none";
     case Method::axes: return "axes";
+    case Method::gradient: return "gradient";
     case Method::normal: return "normal";
   }
   return "axes";
@@ -269,7 +270,8 @@ RegionMesh load_region_mesh(const std::filesystem::path& file) {
       RegionSettings s;
       s.name = r.at("name").get<std::string>();
       const auto method = r.at("method").get<std::string>();
-      s.method = method == "none" ? Method::none : method == "normal" ? Method::normal : Method::axes;
+      s.method = method == "none" ? Method::none : method == "normal" ? Method::normal
+                 : method == "gradient" ? Method::gradient : Method::axes;
       if (method != "none" && method != "normal" && method != "axes")
         throw InputError(file, fmt::format("region '{}': unknown method '{}'", s.name, method));
       const auto& g = r.at("gamma");

@@ -1,0 +1,44 @@
+#pragma once
+// Per-region correction settings: what an artist may tune for one body region.
+#include <filesystem>
+#include <map>
+#include <optional>
+#include <string>
+
+#include <nlohmann/json_fwd.hpp>
+
+#include "volskin/corrector.hpp"
+
+namespace volskin {
+
+/// Settings of one region; every field is optional and an unset field inherits.
+///
+/// Precedence, later wins: built-in defaults < settings stored in a RegionMesh (.om) < a
+/// `--region-settings` file (its "*" entry, then the region's own entry) < options given
+/// explicitly on the command line (they apply to every region).
+struct RegionSettings {
+  std::optional<Method> method{};
+  std::optional<double> strength{};      ///< fraction of the LBS volume change restored (0 … 1000)
+  std::optional<double> exponent{};      ///< γ ← γ^exponent (> 0)
+  std::optional<double> floor{};         ///< γ ← max(γ, floor), 0 … 1
+  std::optional<int> smoothing_steps{};    ///< Laplacian smoothing steps of γ, 0 … 1000
+
+  /// Every field set in `over` replaces this one's.
+  RegionSettings& merge(const RegionSettings& over);
+  bool empty() const noexcept;
+  bool operator==(const RegionSettings&) const = default;
+};
+
+/// JSON object with the set fields only: {"method": "gradient", "strength": 0.5, "exponent": 2,
+/// "floor": 0, "smoothing_steps": 2}.
+nlohmann::json to_json(const RegionSettings& settings);
+/// Parses such an object; `context` names it in errors ("regions.leg_L").
+/// \throw InputError(file, "<context>.<key>: …") for unknown keys, wrong types, values out of range.
+RegionSettings region_settings_from_json(const nlohmann::json& object, const std::filesystem::path& file,
+                                         const std::string& context);
+
+/// Reads a `--region-settings` file: {"regions": {"<region name>": {…}, "*": {…}}}.
+/// \throw InputError naming the file for unreadable files, invalid JSON and bad settings.
+std::map<std::string, RegionSettings> load_region_settings(const std::filesystem::path& file);
+
+} // namespace volskin

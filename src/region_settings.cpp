@@ -1,0 +1,89 @@
+#include "volskin/region_settings.hpp"
+
+#include <cmath>
+#include <fmt/core.h>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "volskin/error.hpp"
+
+namespace volskin {
+
+RegionSettings& RegionSettings::merge(const RegionSettings& over) {
+  if (over.method) method = over.method;
+  if (over.strength) strength = over.strength;
+  if (over.exponent) exponent = over.exponent;
+  if (over.floor) floor = over.floor;
+  if (over.smoothing_steps) smoothing_steps = over.smoothing_steps;
+  return *this;
+}
+
+bool RegionSettings::empty() const noexcept {
+  return !method && !strength && !exponent && !floor && !smoothing_steps;
+}
+
+nlohmann::json to_json(const RegionSettings& s) {
+  nlohmann::json j = nlohmann::json::object();
+  if (s.method) j["method"] = to_string(*s.method);
+  if (s.strength) j["strength"] = *s.strength;
+  if (s.exponent) j["exponent"] = *s.exponent;
+  if (s.floor) j["floor"] = *s.floor;
+  if (s.smoothing_steps) j["smoothing_steps"] = *s.smoothing_steps;
+  return j;
+}
+
+RegionSettings region_settings_from_json(const nlohmann::json& j, const std::filesystem::path& file,
+                                         const std::string& context) {
+  if (!j.is_object()) throw InputError(file, fmt::format("{}: expected an object", context));
+  RegionSettings s;
+  for (const auto& [key, value] : j.items()) {
+    const auto fail = [&](const std::string& problem) {
+      throw InputError(file, fmt::format("{}.{}: {}", context, key, problem));
+    };
+    if (key == "method") {
+      if (!value.is_string()) fail("expected a string (none, axes, gradient, normal)");
+      try {
+        s.method = parse_method(value.get<std::string>());
+      } catch (const OptionError& e) {
+        fail(e.what());
+      }
+      continue;
+    }
+    if (!value.is_number()) fail("expected a number");
+    const double v = value.get<double>();
+    // The same ranges as the command-line options --strength, --gamma-exponent, --gamma-floor, --gamma-smooth.
+    const auto require = [&](bool ok, const char* range) {
+      if (!ok) fail(fmt::format("{} is out of range ({})", value.dump(), range));
+    };
+    if (key == "strength") require(v >= 0 && v <= 1000, "0 to 1000"), s.strength = v;
+    else if (key == "exponent") require(v > 0 && v <= 1e6, "a positive number"), s.exponent = v;
+    else if (key == "floor") require(v >= 0 && v <= 1, "0 to 1"), s.floor = v;
+    else if (key == "smoothing_steps")
+      require(v >= 0 && v <= 1000 && v == std::floor(v), "a whole number from 0 to 1000"),
+          s.smoothing_steps = static_cast<int>(v);
+    else fail("unknown setting (method, strength, exponent, floor, smoothing_steps)");
+  }
+  return s;
+}
+
+std::map<std::string, RegionSettings> load_region_settings(const std::filesystem::path& file) {
+  std::ifstream in(file);
+  if (!in) throw InputError(file, "cannot open region settings");
+  nlohmann::json j;
+  try {
+    in >> j;
+  } catch (const nlohmann::json::exception& e) {
+    std::string what = e.what();  // "[json.exception.parse_error.101] parse error at …"
+    if (const auto close = what.find("] "); what.starts_with("[json.exception") && close != std::string::npos)
+      what = what.substr(close + 2);
+    throw InputError(file, fmt::format("invalid JSON: {}", what));
+  }
+  if (!j.is_object() || !j.contains("regions") || !j["regions"].is_object())
+    throw InputError(file, "expected an object with a \"regions\" object");
+  std::map<std::string, RegionSettings> settings;
+  for (const auto& [name, value] : j["regions"].items())
+    settings[name] = region_settings_from_json(value, file, "regions." + name);
+  return settings;
+}
+
+} // namespace volskin
