@@ -61,6 +61,17 @@ add_library(volskin_pipeline ${pipeline_sources})
 add_library(volskin::pipeline ALIAS volskin_pipeline)
 target_link_libraries(volskin_pipeline PUBLIC volskin_core volskin_io volskin_cgal
   PRIVATE volskin_warnings fmt::fmt nlohmann_json::nlohmann_json)
+# The preview page (preview/index.html, preview/app.js) is embedded into the library; the
+# checkout's folder is where find_three() looks for .deps/three.
+set(preview_page_cpp ${CMAKE_CURRENT_BINARY_DIR}/generated/preview_page.cpp)
+add_custom_command(OUTPUT ${preview_page_cpp}
+  COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR}/preview -DOUTPUT=${preview_page_cpp}
+    -P ${CMAKE_CURRENT_SOURCE_DIR}/preview/embed.cmake
+  DEPENDS preview/embed.cmake preview/index.html preview/app.js VERBATIM)
+target_sources(volskin_pipeline PRIVATE ${preview_page_cpp})
+target_include_directories(volskin_pipeline PRIVATE src/pipeline)
+set_source_files_properties(src/pipeline/preview.cpp PROPERTIES
+  COMPILE_DEFINITIONS VOLSKIN_CHECKOUT_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
 
 file(GLOB app_sources CONFIGURE_DEPENDS apps/volskin/*.cpp)
 add_executable(volskin ${app_sources})

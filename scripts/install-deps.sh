@@ -8,6 +8,7 @@ packages=(
   libcgal-dev libgmp-dev libmpfr-dev libeigen3-dev libopenmesh-dev libtbb-dev
   libboost-test-dev libtinygltf-dev libcli11-dev nlohmann-json3-dev libfmt-dev
   libbenchmark-dev
+  chromium
 )
 # Node.js may come from another package (which bundles npm); only ask Debian for it when absent.
 if ! command -v npm >/dev/null 2>&1; then packages+=(nodejs npm); fi
@@ -33,3 +34,17 @@ if [ ! -f "$root/.deps/validator/node_modules/gltf-validator/package.json" ]; th
   npm install --no-fund --no-audit --silent --prefix "$root/.deps/validator" gltf-validator >/dev/null 2>&1 \
     || echo "volskin: warning: could not install the npm package gltf-validator; validator tests will be skipped" >&2
 fi
+
+# The preview page (volskin preview, bake --preview) plays the bake with three.js, which volskin
+# copies into each preview folder from .deps/three (never into the repository). Its browser test
+# drives Debian's chromium (installed above) with puppeteer-core from .deps/browser; puppeteer-core
+# never downloads a browser of its own.
+npm_install() {  # folder package marker
+  if [ ! -f "$root/.deps/$1/node_modules/$3/package.json" ]; then
+    mkdir -p "$root/.deps/$1"
+    npm install --no-fund --no-audit --silent --prefix "$root/.deps/$1" "$2" >/dev/null 2>&1 \
+      || echo "volskin: warning: could not install the npm package $2; the preview tests will be skipped" >&2
+  fi
+}
+npm_install three three@0.187 three
+npm_install browser puppeteer-core@24 puppeteer-core

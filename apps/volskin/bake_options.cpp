@@ -47,6 +47,11 @@ void BakeFlags::add_to(CLI::App& cmd) {
   cmd.add_flag("-q,--quiet", quiet, "No progress and no summary on the terminal");
 }
 
+void BakeFlags::add_preview_flag(CLI::App& cmd) {
+  cmd.add_flag("--preview", preview, "Also write DIR/index.html, a page that plays the bake in a browser "
+                                     "(adds glb to --format when neither glb nor gltf is asked for)");
+}
+
 BakeOptions BakeFlags::resolve() const {
   BakeOptions o;
   o.corrector.method = parse_method(method);

@@ -24,8 +24,10 @@ struct BakeFlags {
   bool no_validate = false;
   int threads = 0;
   bool quiet = false;
+  bool preview = false;  ///< bake only: also write the preview page
 
   void add_to(CLI::App& cmd);
+  void add_preview_flag(CLI::App& cmd);  ///< --preview (bake, not batch)
   BakeOptions resolve() const;  ///< \throw OptionError
 };
 

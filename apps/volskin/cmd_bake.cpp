@@ -10,6 +10,7 @@
 #include "commands.hpp"
 #include "volskin/error.hpp"
 #include "volskin/parallel.hpp"
+#include "volskin/preview.hpp"
 
 namespace volskin::app {
 
@@ -58,11 +59,17 @@ void add_bake_command(CLI::App& app, int& exit_code) {
   cmd->add_option("asset", command->input, "Input .glb or .gltf")->required()->check(CLI::ExistingFile);
   cmd->add_option("-o,--output", command->output, "Output folder (created if needed)")->required();
   command->flags.add_to(*cmd);
+  command->flags.add_preview_flag(*cmd);
   cmd->add_flag("--json", command->json, "Print the summary as JSON (report.json) on stdout");
   cmd->footer("Writes DIR/<asset>.volskin.glb, DIR/<clip>/<node>.pc2, DIR/report.json, DIR/frames.csv, "
               "DIR/volume.svg, DIR/timing.json.\nExit codes: 0 done, 2 bad input or option, 3 output not writable.");
   cmd->callback([command, &exit_code] {
     BakeOptions options = command->flags.resolve();
+    std::filesystem::path three;
+    if (command->flags.preview) {
+      require_gltf_output(options);
+      three = find_three();
+    }
     const ThreadLimit limit(command->flags.threads);
     const bool show_progress = !command->flags.quiet && stderr_is_terminal();
     if (show_progress)
@@ -70,11 +77,13 @@ void add_bake_command(CLI::App& app, int& exit_code) {
         if (done == total || done % 8 == 0) fmt::print(stderr, "\rvolskin: frame {}/{}{}", done, total, done == total ? "\n" : "");
       };
     const BakeSummary summary = bake(command->input, command->output, options);
+    if (command->flags.preview) write_preview(summary, command->output, {.three = three});
     if (command->json) {
       std::ifstream in(std::filesystem::path(command->output) / "report.json");
       fmt::print("{}", std::string(std::istreambuf_iterator<char>(in), {}));
     } else if (!command->flags.quiet) {
       print_summary(summary, command->output);
+      if (command->flags.preview) fmt::print("  preview: open {} in a browser\n", (std::filesystem::path(command->output) / "index.html").string());
     }
     exit_code = exit_ok;
   });

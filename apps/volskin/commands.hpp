@@ -11,5 +11,6 @@ void add_check_command(CLI::App& app, int& exit_code);
 void add_segment_command(CLI::App& app, int& exit_code);
 void add_bake_command(CLI::App& app, int& exit_code);
 void add_batch_command(CLI::App& app, int& exit_code);
+void add_preview_command(CLI::App& app, int& exit_code);
 
 } // namespace volskin::app

@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "volskin/asset.hpp"
 #include "volskin/corrector.hpp"
 #include "volskin/gamma.hpp"
 #include "volskin/io/gltf_write.hpp"
@@ -73,6 +74,20 @@ struct ClipSummary {
   double seconds = 0.0;
 };
 
+/// What viewers need per skinned part beyond the baked glTF (`volskin preview`). Render vertices
+/// are the mesh's triangle primitives concatenated (Mesh::positions order).
+struct PartVertexData {
+  int node = -1, mesh = -1;
+  std::vector<PrimitiveRange> primitives;  ///< where each file primitive's vertices start
+  std::vector<float> gamma;                ///< per render vertex: the γ the corrector used
+  std::vector<std::int32_t> region;        ///< per render vertex: index into BakeSummary::regions, −1 when
+                                           ///< in no region (left as plain LBS); first region wins at borders
+  /// Render-vertex triangles (welded faces of every region, plus virtual caps, each welded vertex
+  /// by its first render vertex) whose signed volume Σ det/6 is the sum of the part's region
+  /// volumes (FrameRecord::rest/lbs/corrected_volume) — how a viewer measures the drawn mesh.
+  std::vector<Triangle> volume_triangles;
+};
+
 struct BakeSummary {
   std::filesystem::path input;
   std::vector<std::filesystem::path> written;
@@ -83,6 +98,7 @@ struct BakeSummary {
   std::vector<std::string> warnings;
   std::optional<MorphBakeReport> morph;
   double seconds = 0.0;
+  std::vector<PartVertexData> vertex_data;  ///< one per skinned part, in FrameRecord::part order
 };
 
 /// Bakes `input` into `out_dir` (created if needed; must not contain the input): per format

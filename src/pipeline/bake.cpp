@@ -10,6 +10,7 @@
 #include <unistd.h>
 
 #include "part_model.hpp"
+#include "vertex_data.hpp"
 #include "volskin/character.hpp"
 #include "volskin/check.hpp"
 #include "volskin/error.hpp"
@@ -176,6 +177,8 @@ BakeSummary bake(const std::filesystem::path& input, const std::filesystem::path
   std::vector<detail::PartModel> models;
   for (std::size_t p = 0; p < character.parts.size(); ++p)
     models.push_back(detail::build_part_model(asset, character.parts[p], static_cast<int>(p), options, summary));
+  for (std::size_t p = 0, first = 0; p < models.size(); first += models[p].regions.size(), ++p)  // for viewers
+    summary.vertex_data.push_back(detail::make_vertex_data(asset, character.parts[p], models[p], static_cast<int>(first)));
 
   std::vector<std::vector<std::vector<std::int32_t>>> region_vertices(models.size());
   for (std::size_t p = 0; p < models.size(); ++p) {

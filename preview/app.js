@@ -1,0 +1,732 @@
+// volskin preview: plays the baked glTF with three.js, plain LBS (the same file with the corrective
+// morph weights held at 0) beside the corrected creature, and measures the volume of the drawn
+// mesh on every baked frame of every clip.
+//
+// A classic script on purpose: a page opened from file:// may not load ES modules or fetch files,
+// so three.js arrives as module sources in preview/three.js (loaded here through blob: URLs), the
+// data in preview/data.js and the glTF, base64, in preview/model.js.
+'use strict';
+
+(function () {
+  const $ = (id) => document.getElementById(id);
+  const data = window.VOLSKIN_PREVIEW;
+  const statusEl = $('status');
+
+  // --- three.js from its module sources -----------------------------------------------------
+
+  /** Imports three.js and its add-ons from window.VOLSKIN_THREE.modules (path in the npm package →
+   *  source): each module becomes a blob: URL once its imports are rewritten to theirs. */
+  async function loadThree() {
+    const sources = window.VOLSKIN_THREE.modules;
+    const urls = new Map();
+    const visiting = new Set();
+    const resolve = (spec, from) => {
+      if (spec === 'three') return 'build/three.module.js';
+      if (spec.startsWith('three/addons/')) return 'examples/jsm/' + spec.slice('three/addons/'.length);
+      if (!spec.startsWith('./') && !spec.startsWith('../')) return null;
+      const parts = from.split('/');
+      parts.pop();
+      for (const piece of spec.split('/')) {
+        if (piece === '..') parts.pop();
+        else if (piece !== '.' && piece !== '') parts.push(piece);
+      }
+      return parts.join('/');
+    };
+    const pattern = /(\bfrom\s*|\bimport\s*\(?\s*)(['"])([^'"\n]+)\2/g;
+    // A specifier met again while its module is being rewritten (a doc comment naming its own
+    // module: "@three_import import … from 'three/addons/…'") is left as it is.
+    const urlOf = (key) => {
+      if (urls.has(key)) return urls.get(key);
+      visiting.add(key);
+      const text = sources[key].replace(pattern, (match, head, quote, spec) => {
+        const dependency = resolve(spec, key);
+        const known = dependency !== null && dependency in sources && !visiting.has(dependency);
+        return known ? head + quote + urlOf(dependency) + quote : match;
+      });
+      visiting.delete(key);
+      const url = URL.createObjectURL(new Blob([text, '\n//# sourceURL=three/' + key], {type: 'text/javascript'}));
+      urls.set(key, url);
+      return url;
+    };
+    // Keep in step with three_entries in src/pipeline/preview.cpp.
+    const [core, gltf, orbit] = await Promise.all([
+      import(urlOf('build/three.module.js')),
+      import(urlOf('examples/jsm/loaders/GLTFLoader.js')),
+      import(urlOf('examples/jsm/controls/OrbitControls.js')),
+    ]);
+    return Object.assign({}, core, {GLTFLoader: gltf.GLTFLoader, OrbitControls: orbit.OrbitControls});
+  }
+
+  function decodeBase64(text) {
+    const binary = atob(text);
+    const bytes = new Uint8Array(binary.length);
+    for (let i = 0; i < binary.length; ++i) bytes[i] = binary.charCodeAt(i);
+    return bytes.buffer;
+  }
+
+  // --- colours ------------------------------------------------------------------------------
+
+  const heatStops = ['#30123b', '#4662d7', '#36aaf9', '#1ae4b6', '#72fe5e', '#c8ef34', '#faba39', '#f66b19', '#ca2a04', '#7a0403'];
+  const regionPalette = ['#4e79a7', '#f28e2b', '#e15759', '#76b7b2', '#59a14f', '#edc948', '#b07aa1', '#ff9da7',
+                         '#9c755f', '#bab0ac', '#1f77b4', '#aec7e8', '#ffbb78', '#98df8a', '#c5b0d5', '#c49c94'];
+  const uncorrectedColour = '#7a7f86';
+
+  // --- the page -----------------------------------------------------------------------------
+
+  async function main() {
+    const THREE = await loadThree();
+    const model = window.VOLSKIN_MODEL;
+    const buffer = decodeBase64(model.base64);
+    // Images through <img> elements (TextureLoader) rather than ImageBitmapLoader: the same
+    // pixels, and a headless Chromium run with --virtual-time-budget waits for them.
+    const imageLoader = new THREE.TextureLoader();
+    const parse = () => new Promise((resolve, reject) => {
+      const loader = new THREE.GLTFLoader();
+      loader.register((parser) => ({
+        name: 'volskin_image_elements',
+        loadTexture(textureIndex) {
+          const texture = parser.json.textures[textureIndex];
+          return texture.source === undefined ? null : parser.loadTextureImage(textureIndex, texture.source, imageLoader);
+        },
+      }));
+      loader.parse(buffer.slice(0), '', resolve, reject);
+    });
+    const [lbsGltf, correctedGltf] = await Promise.all([parse(), parse()]);
+
+    const heat = heatStops.map((c) => new THREE.Color(c));
+    const heatColour = (v, out) => {
+      const x = Math.min(Math.max(v, 0), 1) * (heat.length - 1);
+      const i = Math.min(Math.floor(x), heat.length - 2);
+      return out.copy(heat[i]).lerp(heat[i + 1], x - i);
+    };
+    const regionColour = (g) => (g < 0 || !data.regions[g].corrected ? uncorrectedColour : regionPalette[g % regionPalette.length]);
+    const regionColours = data.regions.map((r, g) => new THREE.Color(regionColour(g)));
+    const greyColour = new THREE.Color(uncorrectedColour);
+
+    /** One skinned part of a loaded glTF: its three.js meshes (one per primitive) and where each
+     *  render vertex lives. */
+    function bindPart(gltf, part) {
+      const associations = gltf.parser.associations;
+      const meshes = [];
+      gltf.scene.traverse((object) => {
+        if (!object.isMesh) return;
+        const mesh = associations.get(object);
+        if (!mesh || mesh.meshes !== part.mesh) return;
+        const node = associations.get(mesh.nodes !== undefined ? object : object.parent);
+        if (!node || node.nodes !== part.node) return;
+        const range = part.primitives.find((p) => p.primitive === mesh.primitives);
+        if (!range) return;
+        if (object.geometry.attributes.position.count !== range.count)
+          throw new Error(`node ${part.node} primitive ${range.primitive}: three.js has ${object.geometry.attributes.position.count} vertices, the bake ${range.count}`);
+        object.frustumCulled = false;  // skinned bounds do not follow the animation
+        meshes.push({object, first: range.first, count: range.count, material: object.material,
+                     colours: null, originalColours: object.geometry.getAttribute('color')});
+      });
+      const total = part.gamma.length;
+      const owner = new Int32Array(total).fill(-1);
+      for (let m = 0; m < meshes.length; ++m) owner.fill(m, meshes[m].first, meshes[m].first + meshes[m].count);
+      const used = [...new Set(part.triangles)].sort((a, b) => a - b);
+      const compact = new Map(used.map((r, i) => [r, i]));
+      const triangles = Int32Array.from(part.triangles, (r) => compact.get(r));
+      for (const r of used) if (owner[r] < 0) throw new Error(`node ${part.node}: render vertex ${r} is in no primitive three.js loaded`);
+      return {data: part, meshes, owner, used: Int32Array.from(used), triangles, points: new Float64Array(3 * used.length),
+              targets: part.targets};
+    }
+
+    class Model {
+      constructor(gltf, corrective) {
+        this.gltf = gltf;
+        this.corrective = corrective;
+        this.holder = new THREE.Group();
+        this.holder.add(gltf.scene);
+        this.mixer = new THREE.AnimationMixer(gltf.scene);
+        this.actions = data.clips.map((c) => this.mixer.clipAction(gltf.animations[c.index]));
+        this.current = -1;
+        this.parts = data.parts.map((p) => bindPart(gltf, p));
+        this.vertex = new THREE.Vector3();
+      }
+      /** The pose at time t (seconds, the file's clock) of clip c, as an engine draws it. */
+      pose(c, t) {
+        if (c !== this.current) {
+          this.mixer.stopAllAction();
+          this.actions[c].reset().play();
+          this.current = c;
+        }
+        this.actions[c].time = t;
+        this.mixer.update(0);
+        if (!this.corrective)
+          for (const part of this.parts)
+            for (const m of part.meshes) {
+              const influences = m.object.morphTargetInfluences;
+              if (influences) for (let k = influences.length - part.targets; k < influences.length; ++k) influences[k] = 0;
+            }
+        this.holder.updateMatrixWorld(true);
+      }
+      /** World position of render vertex r of part p, relative to this model's holder. */
+      position(part, r, out) {
+        const m = part.meshes[part.owner[r]];
+        m.object.getVertexPosition(r - m.first, out).applyMatrix4(m.object.matrixWorld);
+        return out.sub(this.holder.position);
+      }
+      /** Volume of the drawn mesh: Σ det/6 over the volume triangles (relative to their centroid). */
+      volume() {
+        let total = 0;
+        for (const part of this.parts) {
+          const p = part.points;
+          let cx = 0, cy = 0, cz = 0;
+          for (let i = 0; i < part.used.length; ++i) {
+            const v = this.position(part, part.used[i], this.vertex);
+            p[3 * i] = v.x; p[3 * i + 1] = v.y; p[3 * i + 2] = v.z;
+            cx += v.x; cy += v.y; cz += v.z;
+          }
+          const n = Math.max(part.used.length, 1);
+          cx /= n; cy /= n; cz /= n;
+          const t = part.triangles;
+          let sum = 0;
+          for (let f = 0; f < t.length; f += 3) {
+            const a = 3 * t[f], b = 3 * t[f + 1], c = 3 * t[f + 2];
+            const ax = p[a] - cx, ay = p[a + 1] - cy, az = p[a + 2] - cz;
+            const bx = p[b] - cx, by = p[b + 1] - cy, bz = p[b + 2] - cz;
+            const qx = p[c] - cx, qy = p[c + 1] - cy, qz = p[c + 2] - cz;
+            sum += ax * (by * qz - bz * qy) + ay * (bz * qx - bx * qz) + az * (bx * qy - by * qx);
+          }
+          total += sum / 6;
+        }
+        return total;
+      }
+    }
+
+    const lbs = new Model(lbsGltf, false);
+    const corrected = new Model(correctedGltf, true);
+    const models = [lbs, corrected];
+
+    // --- scene ---
+    const view = $('view');
+    const scene = new THREE.Scene();
+    scene.background = new THREE.Color('#1d2126');
+    scene.add(new THREE.HemisphereLight('#ffffff', '#3b3f45', 2.2));
+    const sun = new THREE.DirectionalLight('#ffffff', 2.2);
+    scene.add(sun);
+    scene.add(lbs.holder, corrected.holder);
+    const camera = new THREE.PerspectiveCamera(35, 1, 0.01, 1000);
+    let renderer = null;
+    try {
+      renderer = new THREE.WebGLRenderer({antialias: true, preserveDrawingBuffer: true});
+      renderer.setPixelRatio(Math.min(window.devicePixelRatio || 1, 2));
+      view.prepend(renderer.domElement);
+    } catch (error) {
+      $('message').textContent = 'WebGL is not available in this browser: the volumes are still measured below.';
+    }
+    const controls = renderer ? new THREE.OrbitControls(camera, renderer.domElement) : null;
+
+    state.clip = 0;
+    state.frame = 0;
+    state.time = data.clips.length ? data.clips[0].times[0] : 0;
+    for (const m of models) if (data.clips.length) m.pose(0, state.time);
+    // The creature's extent (first frame; after the measurements, every baked frame) decides the
+    // gap between the two copies and the camera: it is looked at from its side.
+    const box = new THREE.Box3().setFromObject(corrected.gltf.scene, true);
+    if (box.isEmpty()) box.set(new THREE.Vector3(-1, -1, -1), new THREE.Vector3(1, 1, 1));
+    const size = new THREE.Vector3(), centre = new THREE.Vector3();
+    const screenRight = new THREE.Vector3(), viewDirection = new THREE.Vector3();
+    let diagonal = 1, alongX = true, gap = 1;
+    function fitTo(extent) {
+      box.copy(extent);
+      box.getSize(size);
+      box.getCenter(centre);
+      diagonal = size.length() || 1;
+      alongX = size.x >= size.z;
+      gap = (alongX ? size.x : size.z) * 1.1 + 0.05 * diagonal;
+      screenRight.set(alongX ? 1 : 0, 0, alongX ? 0 : -1);
+      viewDirection.set(alongX ? 0 : 1, 0.28, alongX ? 1 : 0).addScaledVector(screenRight, -0.12).normalize();
+    }
+    fitTo(box);
+    const extent = box.clone();
+
+    function layout() {
+      const side = state.layout === 'side';
+      lbs.holder.position.copy(centre).setY(0).negate();
+      corrected.holder.position.copy(lbs.holder.position);
+      if (side) {
+        lbs.holder.position.addScaledVector(screenRight, -gap / 2);
+        corrected.holder.position.addScaledVector(screenRight, gap / 2);
+      }
+      lbs.holder.visible = side || !state.showCorrected;
+      corrected.holder.visible = side || state.showCorrected;
+      $('swap').hidden = side;
+      $('swap').textContent = state.showCorrected ? 'showing corrected' : 'showing plain LBS';
+      for (const m of models) m.holder.updateMatrixWorld(true);
+      requestRender();
+    }
+
+    function frameCamera() {
+      const width = (state.layout === 'side' ? gap : 0) + (alongX ? size.x : size.z);
+      const depth = alongX ? size.z : size.x;
+      const tanHalf = Math.tan(THREE.MathUtils.degToRad(camera.fov / 2));
+      const distance = 1.08 * Math.max(size.y / 2 / tanHalf, width / 2 / (tanHalf * camera.aspect)) + depth / 2;
+      const target = new THREE.Vector3(0, centre.y, 0);
+      camera.position.copy(target).addScaledVector(viewDirection, distance);
+      camera.near = distance / 100;
+      camera.far = distance * 100;
+      camera.updateProjectionMatrix();
+      if (controls) {
+        controls.target.copy(target);
+        controls.update();
+      }
+      sun.position.copy(camera.position).add(new THREE.Vector3(0, distance, 0));
+      requestRender();
+    }
+
+    function resize() {
+      const width = view.clientWidth, height = view.clientHeight;
+      if (renderer) renderer.setSize(width, height);
+      camera.aspect = width / Math.max(height, 1);
+      camera.updateProjectionMatrix();
+      requestRender();
+    }
+
+    // --- colours on the meshes ---
+    const colour = new THREE.Color();
+    const materials = new Map();
+    function colourMaterial(original) {
+      if (!materials.has(original))
+        materials.set(original, new THREE.MeshLambertMaterial({vertexColors: true, flatShading: !!original.flatShading,
+                                                               side: original.side}));
+      return materials.get(original);
+    }
+    function applyColourMode() {
+      for (const model of models)
+        for (const part of model.parts)
+          for (const m of part.meshes) {
+            const geometry = m.object.geometry;
+            if (state.colour === 'material') {
+              m.object.material = m.material;
+              if (m.originalColours) geometry.setAttribute('color', m.originalColours);
+              else geometry.deleteAttribute('color');
+              continue;
+            }
+            if (!m.colours) m.colours = new THREE.BufferAttribute(new Float32Array(3 * m.count), 3);
+            geometry.setAttribute('color', m.colours);
+            m.object.material = Array.isArray(m.material) ? m.material.map(colourMaterial) : colourMaterial(m.material);
+            const a = m.colours.array;
+            for (let i = 0; i < m.count; ++i) {
+              const r = m.first + i;
+              if (state.colour === 'gamma') heatColour(part.data.gamma[r], colour);
+              else if (state.colour === 'region') colour.copy(part.data.region[r] < 0 ? greyColour : regionColours[part.data.region[r]]);
+              else colour.setRGB(0, 0, 0);
+              a[3 * i] = colour.r; a[3 * i + 1] = colour.g; a[3 * i + 2] = colour.b;
+            }
+            m.colours.needsUpdate = true;
+          }
+      if (state.colour === 'displacement') updateDisplacement();
+      drawLegend();
+      requestRender();
+    }
+    const displacementScale = data.maxDisplacement > 0 ? data.maxDisplacement : 1;
+    const pc = new THREE.Vector3(), pl = new THREE.Vector3();
+    /** Colours both meshes by |corrected − LBS| of each render vertex, world units. */
+    function updateDisplacement() {
+      for (let p = 0; p < corrected.parts.length; ++p) {
+        const cp = corrected.parts[p], lp = lbs.parts[p];
+        for (let k = 0; k < cp.meshes.length; ++k) {
+          const m = cp.meshes[k];
+          const a = m.colours.array;
+          for (let i = 0; i < m.count; ++i) {
+            const r = m.first + i;
+            const d = corrected.position(cp, r, pc).distanceTo(lbs.position(lp, r, pl));
+            heatColour(d / displacementScale, colour);
+            a[3 * i] = colour.r; a[3 * i + 1] = colour.g; a[3 * i + 2] = colour.b;
+          }
+          m.colours.needsUpdate = true;
+          const twin = lp.meshes[k];
+          twin.colours.array.set(a);
+          twin.colours.needsUpdate = true;
+        }
+      }
+    }
+
+    function drawLegend() {
+      const legend = $('legend');
+      const gradient = `linear-gradient(to right, ${heatStops.join(', ')})`;
+      if (state.colour === 'gamma') {
+        legend.innerHTML = `<div>&gamma; = how freely a vertex may move (1 &minus; max skin weight, shaped)</div>
+          <div class="bar" style="background:${gradient}"></div><div class="ends"><span>0 (rigid)</span><span>0.5</span><span>1</span></div>`;
+      } else if (state.colour === 'displacement') {
+        const unit = (v) => v.toPrecision(3);
+        legend.innerHTML = `<div>displacement |corrected &minus; LBS| (world units)</div>
+          <div class="bar" style="background:${gradient}"></div>
+          <div class="ends"><span>0</span><span>${unit(displacementScale / 2)}</span><span>${unit(displacementScale)}
+          (${(100 * displacementScale / diagonal).toFixed(2)} % of the diagonal)</span></div>`;
+      } else if (state.colour === 'region') {
+        const items = data.regions.slice(0, 24).map((r, g) =>
+          `<span class="item"><span class="swatch" style="background:${regionColour(g)}"></span>${escapeHtml(r.name)}</span>`);
+        if (data.regions.length > 24) items.push(`<span class="item">&hellip; ${data.regions.length - 24} more</span>`);
+        items.push(`<span class="item"><span class="swatch" style="background:${uncorrectedColour}"></span>plain LBS</span>`);
+        legend.innerHTML = `<div>regions (each keeps its own volume)</div><div>${items.join(' ')}</div>`;
+      } else {
+        legend.innerHTML = '';
+      }
+    }
+
+    // --- render ---
+    let renderPending = false;
+    function requestRender() {
+      if (renderPending || !renderer) return;
+      renderPending = true;
+      requestAnimationFrame(() => {
+        renderPending = false;
+        render();
+      });
+    }
+    const tagPoint = new THREE.Vector3();
+    function render() {
+      if (!renderer) return;
+      renderer.render(scene, camera);
+      for (const [model, id] of [[lbs, 'tag-lbs'], [corrected, 'tag-corrected']]) {
+        const tag = $(id);
+        tag.style.display = model.holder.visible ? '' : 'none';
+        tagPoint.copy(centre).setY(box.max.y + 0.04 * diagonal).add(model.holder.position).project(camera);
+        tag.style.left = `${(tagPoint.x + 1) / 2 * view.clientWidth}px`;
+        tag.style.top = `${(1 - tagPoint.y) / 2 * view.clientHeight}px`;
+      }
+    }
+
+    // --- playback ---
+    function setPose(c, t) {
+      for (const m of models) m.pose(c, t);
+      if (state.colour === 'displacement') updateDisplacement();
+    }
+    function showFrame() {
+      const clip = data.clips[state.clip];
+      if (!clip) return;
+      setPose(state.clip, state.time);
+      $('timeline').value = String(state.frame);
+      $('time').textContent = `t = ${state.time.toFixed(3)} s  frame ${state.frame + 1} / ${clip.times.length}`;
+      drawCurve();
+      requestRender();
+    }
+    function nearestFrame(clip, t) {
+      let best = 0;
+      for (let f = 1; f < clip.times.length; ++f) if (Math.abs(clip.times[f] - t) < Math.abs(clip.times[best] - t)) best = f;
+      return best;
+    }
+    /** The frame where plain LBS changes the volume most. */
+    function worstFrame(clip) {
+      let worst = 0;
+      if (clip)
+        for (let f = 0; f < clip.times.length; ++f)
+          if (Math.abs(clip.lbs[f] / clip.rest[f] - 1) > Math.abs(clip.lbs[worst] / clip.rest[worst] - 1)) worst = f;
+      return worst;
+    }
+    function setClip(c) {
+      if (!data.clips[c]) return;
+      state.clip = c;
+      $('clip').value = String(c);
+      $('timeline').max = String(data.clips[c].times.length - 1);
+      for (const row of document.querySelectorAll('tr.clip')) row.classList.toggle('current', Number(row.dataset.clip) === c);
+      setFrame(0);
+    }
+    function setFrame(f) {
+      const clip = data.clips[state.clip];
+      if (!clip) return;
+      state.frame = Math.min(Math.max(Math.round(f), 0), clip.times.length - 1);
+      state.time = clip.times[state.frame];
+      showFrame();
+    }
+    function setPlaying(on) {
+      state.playing = on && !!data.clips.length;
+      $('play').textContent = state.playing ? 'pause' : 'play';
+      lastTick = performance.now();
+    }
+    let lastTick = performance.now();
+    function tick(now) {
+      const dt = Math.min((now - lastTick) / 1000, 0.1);
+      lastTick = now;
+      const clip = data.clips[state.clip];
+      if (state.playing && !state.measuring && clip) {
+        const start = clip.times[0], end = clip.times[clip.times.length - 1];
+        state.time += dt;
+        if (state.time > end) state.time = end > start ? start + (state.time - end) % (end - start) : start;
+        state.frame = nearestFrame(clip, state.time);
+        showFrame();
+      }
+      requestAnimationFrame(tick);
+    }
+
+    // --- volume curve ---
+    const curve = $('curve');
+    function drawCurve() {
+      const clip = data.clips[state.clip];
+      const ratio = curve.clientWidth ? window.devicePixelRatio || 1 : 1;
+      const width = curve.clientWidth, height = curve.clientHeight;
+      if (curve.width !== Math.round(width * ratio) || curve.height !== Math.round(height * ratio)) {
+        curve.width = Math.round(width * ratio);
+        curve.height = Math.round(height * ratio);
+      }
+      const g = curve.getContext('2d');
+      g.setTransform(ratio, 0, 0, ratio, 0, 0);
+      g.clearRect(0, 0, width, height);
+      if (!clip || clip.times.length === 0) return;
+      const region = state.curveRegion;
+      const series = (key) => clip.times.map((t, f) => region < 0
+        ? (clip.rest[f] ? 100 * (clip[key][f] / clip.rest[f] - 1) : 0)
+        : 100 * (clip.regions[region][key][f] - 1));
+      const lbsSeries = series('lbs'), correctedSeries = series('corrected');
+      const measured = region < 0 ? state.measured[state.clip] : null;
+      let lo = Math.min(0, ...lbsSeries, ...correctedSeries), hi = Math.max(0, ...lbsSeries, ...correctedSeries);
+      if (hi - lo < 0.2) { lo -= 0.1; hi += 0.1; }
+      const pad = 0.08 * (hi - lo);
+      lo -= pad; hi += pad;
+      const left = 58, right = 14, top = 24, bottom = 22;
+      const t0 = clip.times[0], t1 = clip.times[clip.times.length - 1];
+      const x = (t) => left + (t1 > t0 ? (t - t0) / (t1 - t0) : 0.5) * (width - left - right);
+      const y = (v) => top + (hi - v) / (hi - lo) * (height - top - bottom);
+      g.font = '11px system-ui, sans-serif';
+      g.strokeStyle = '#3a4149';
+      g.fillStyle = '#8d97a1';
+      g.lineWidth = 1;
+      const step = niceStep((hi - lo) / 4);
+      g.textAlign = 'right';
+      g.textBaseline = 'middle';
+      for (let v = Math.ceil(lo / step) * step; v <= hi; v += step) {
+        g.beginPath(); g.moveTo(left, y(v)); g.lineTo(width - right, y(v)); g.stroke();
+        g.fillText(`${+v.toFixed(6)} %`, left - 6, y(v));
+      }
+      g.textAlign = 'center';
+      g.textBaseline = 'top';
+      const tstep = niceStep((t1 - t0) / 8 || 1);
+      for (let t = Math.ceil(t0 / tstep) * tstep; t <= t1 + 1e-9; t += tstep) g.fillText(`${+t.toFixed(3)} s`, x(t), height - bottom + 5);
+      g.strokeStyle = '#6b747d';
+      g.beginPath(); g.moveTo(left, y(0)); g.lineTo(width - right, y(0)); g.stroke();
+      const line = (values, style, widthPx) => {
+        g.strokeStyle = style; g.lineWidth = widthPx;
+        g.beginPath();
+        values.forEach((v, f) => (f ? g.lineTo(x(clip.times[f]), y(v)) : g.moveTo(x(clip.times[f]), y(v))));
+        g.stroke();
+      };
+      line(lbsSeries, '#f0883e', 2);
+      line(correctedSeries, '#3fb6a8', 2);
+      if (measured) {
+        g.fillStyle = '#e6edf3';
+        for (let f = 0; f < measured.length; ++f)
+          if (measured[f] !== undefined) g.fillRect(x(clip.times[f]) - 1, y(100 * measured[f]) - 1, 2, 2);
+      }
+      const px = x(state.time);
+      g.strokeStyle = '#e6edf3'; g.lineWidth = 1;
+      g.beginPath(); g.moveTo(px, top - 4); g.lineTo(px, height - bottom); g.stroke();
+      const f = state.frame;
+      g.textAlign = 'left';
+      g.textBaseline = 'top';
+      const title = region < 0 ? 'volume of the whole creature' : `volume of region ${data.regions[region].name}`;
+      const parts = [[`${title}, change from V0 in %:`, '#8d97a1'],
+                     [`plain LBS ${lbsSeries[f] >= 0 ? '+' : ''}${lbsSeries[f].toFixed(3)} %`, '#f0883e'],
+                     [`corrected ${correctedSeries[f] >= 0 ? '+' : ''}${correctedSeries[f].toFixed(6)} %`, '#3fb6a8']];
+      if (measured) parts.push(['dots: corrected as drawn here', '#e6edf3']);
+      let tx = left;
+      for (const [text, style] of parts) {
+        g.fillStyle = style;
+        g.fillText(text, tx, 5);
+        tx += g.measureText(text).width + 14;
+      }
+    }
+    function niceStep(raw) {
+      if (!(raw > 0)) return 1;
+      const p = Math.pow(10, Math.floor(Math.log10(raw)));
+      const m = raw / p;
+      return (m < 1.5 ? 1 : m < 3.5 ? 2 : m < 7.5 ? 5 : 10) * p;
+    }
+    function seekOnCurve(event) {
+      const clip = data.clips[state.clip];
+      if (!clip || state.measuring) return;
+      const rect = curve.getBoundingClientRect();
+      const left = 58, right = 14;
+      const u = (event.clientX - rect.left - left) / Math.max(rect.width - left - right, 1);
+      const t0 = clip.times[0], t1 = clip.times[clip.times.length - 1];
+      setPlaying(false);
+      setFrame(nearestFrame(clip, t0 + Math.min(Math.max(u, 0), 1) * (t1 - t0)));
+    }
+
+    // --- the report's figures ---
+    function fillReport() {
+      const report = data.report;
+      const settings = report.settings || {};
+      const facts = [['input', data.input], ['baked glTF', data.gltf], ['method', settings.method],
+                     ['fps', settings.fps], ['rest volume', settings.rest]];
+      if (data.clips.length && data.clips[0].rest.length) facts.push(['V0', `${data.clips[0].rest[0].toPrecision(6)} (world units³)`]);
+      if (report.morph_targets)
+        for (const m of report.morph_targets.meshes)
+          facts.push([`morph targets, mesh ${m.mesh}`, `${m.targets}, max error ${m.max_error.toExponential(2)} of the diagonal` +
+                      (m.met_tolerance ? '' : ' (tolerance not met)')]);
+      $('facts').innerHTML = facts.map(([k, v]) => `<dt>${escapeHtml(k)}</dt><dd>${escapeHtml(String(v))}</dd>`).join('');
+      const pct = (r) => `${r >= 1 ? '+' : ''}${(100 * (r - 1)).toFixed(2)}`;
+      const rows = (report.clips || []).map((c, i) => {
+        const measured = state.results ? state.results.perClip[i] : null;
+        return `<tr class="clip" data-clip="${i}"><td title="${escapeHtml(c.name)}">${escapeHtml(c.name)}</td><td>${c.frames}</td>
+          <td>${pct(c.lbs_volume_ratio_min)} / ${pct(c.lbs_volume_ratio_max)}</td>
+          <td>${c.max_volume_error.toExponential(1)}</td>
+          <td>${measured && measured.maxVolumeError !== null ? measured.maxVolumeError.toExponential(1) : '&hellip;'}</td>
+          <td>${c.max_displacement.toPrecision(3)}</td></tr>`;
+      });
+      $('clips').innerHTML = `<tr><th>clip</th><th>frames</th><th title="smallest / largest change of the volume under plain LBS">LBS %</th><th title="max |V/V0 − 1| after correction, in double precision (report.json)">error</th>
+        <th title="max |V/V0 − 1| of the corrected mesh as three.js draws it (float32 morph targets and skinning)">as drawn</th>
+        <th title="largest vertex displacement (world units)">max disp.</th></tr>` + rows.join('');
+      for (const row of document.querySelectorAll('tr.clip')) {
+        row.addEventListener('click', () => { if (!state.measuring) setClip(Number(row.dataset.clip)); });
+        row.classList.toggle('current', Number(row.dataset.clip) === state.clip);
+      }
+      $('regions').innerHTML = data.regions.map((r, g) =>
+        `<li><span class="swatch" style="display:inline-block;width:10px;height:10px;border-radius:2px;background:${regionColour(g)}"></span>
+         ${escapeHtml(r.name)}${r.corrected ? '' : ' <span class="warn">(not corrected)</span>'}</li>`).join('') || '<li>none: nothing corrected</li>';
+      const notes = [];
+      for (const u of report.uncorrected_components || []) notes.push(`part ${u.part} component ${u.component} (${u.faces} faces): ${u.reason}`);
+      for (const w of report.warnings || []) notes.push(w);
+      $('notes').innerHTML = notes.length ? '<h2>Notes</h2><ul>' + notes.map((n) => `<li class="warn">${escapeHtml(n)}</li>`).join('') + '</ul>' : '';
+    }
+
+    // --- measure every baked frame of every clip, then publish ---
+    async function measureAll() {
+      state.measuring = true;
+      const started = performance.now();
+      const perClip = [];
+      let frames = 0, maxError = 0, maxLbsChange = 0, maxLbsMismatch = 0, measurable = 0;
+      let slice = performance.now();
+      for (let c = 0; c < data.clips.length; ++c) {
+        const clip = data.clips[c];
+        const result = {name: clip.name, frames: clip.times.length, maxVolumeError: null, maxLbsVolumeChange: null};
+        state.measured[c] = [];
+        setClip(c);
+        for (let f = 0; f < clip.times.length; ++f) {
+          corrected.pose(c, clip.times[f]);
+          lbs.pose(c, clip.times[f]);
+          const v0 = clip.rest[f];
+          if (v0) {
+            const change = corrected.volume() / v0 - 1;
+            for (const part of corrected.parts)
+              for (let i = 0; i < part.points.length; i += 3)
+                extent.expandByPoint(corrected.vertex.set(part.points[i], part.points[i + 1], part.points[i + 2]));
+            const error = Math.abs(change);
+            const lbsVolume = lbs.volume();
+            const lbsChange = Math.abs(lbsVolume / v0 - 1);
+            state.measured[c][f] = change;
+            result.maxVolumeError = Math.max(result.maxVolumeError || 0, error);
+            result.maxLbsVolumeChange = Math.max(result.maxLbsVolumeChange || 0, lbsChange);
+            maxError = Math.max(maxError, error);
+            maxLbsChange = Math.max(maxLbsChange, lbsChange);
+            if (clip.lbs[f]) maxLbsMismatch = Math.max(maxLbsMismatch, Math.abs(lbsVolume / clip.lbs[f] - 1));
+            ++measurable;
+          }
+          ++frames;
+          if (performance.now() - slice > 40) {
+            state.frame = f;
+            state.time = clip.times[f];
+            showFrame();
+            render();
+            $('progress').textContent = `measuring the volume as drawn: clip ${c + 1} / ${data.clips.length}, frame ${f + 1} / ${clip.times.length}`;
+            await new Promise((resolve) => setTimeout(resolve, 0));
+            slice = performance.now();
+          }
+        }
+        perClip.push(result);
+      }
+      state.measuring = false;
+      $('progress').textContent = '';
+      fitTo(extent);
+      layout();
+      if (!state.userMoved) frameCamera();
+      if (state.colour !== 'material') drawLegend();
+      state.results = {
+        clips: data.clips.length,
+        frames,
+        maxVolumeError: measurable ? maxError : null,
+        maxLbsVolumeChange: measurable ? maxLbsChange : null,
+        maxLbsMismatch: measurable ? maxLbsMismatch : null,
+        perClip,
+        webgl: !!renderer,
+        three: window.VOLSKIN_THREE.version,
+        seconds: +((performance.now() - started) / 1000).toFixed(3),
+      };
+      if (!measurable) state.results.note = 'no corrected region: there is no volume to measure';
+      statusEl.textContent = JSON.stringify(state.results);
+      $('measured').textContent = measurable
+        ? `Every baked frame of the ${data.clips.length} clip(s), ${frames} frames, as three.js draws it: the corrected ` +
+          `volume stays within ${maxError.toExponential(1)} of V0 (plain LBS: up to ${(100 * maxLbsChange).toFixed(2)} %).`
+        : state.results.note;
+      fillReport();
+    }
+
+    // --- wiring ---
+    $('asset').textContent = data.input;
+    document.title = `volskin preview: ${data.input}`;
+    $('clip').innerHTML = data.clips.map((c, i) => `<option value="${i}">${escapeHtml(c.name)} (${c.times.length} frames)</option>`).join('');
+    $('clip').addEventListener('change', (e) => setClip(Number(e.target.value)));
+    $('timeline').addEventListener('input', (e) => { setPlaying(false); setFrame(Number(e.target.value)); });
+    $('play').addEventListener('click', () => setPlaying(!state.playing));
+    $('colour').addEventListener('change', (e) => { state.colour = e.target.value; applyColourMode(); });
+    $('layout').addEventListener('change', (e) => { state.layout = e.target.value; layout(); frameCamera(); });
+    $('swap').addEventListener('click', () => { state.showCorrected = !state.showCorrected; layout(); });
+    if (data.regions.length > 1) {
+      $('curve-region').hidden = false;
+      $('curve-region').innerHTML = '<option value="-1">whole creature</option>' +
+        data.regions.map((r, g) => `<option value="${g}">region ${escapeHtml(r.name)}</option>`).join('');
+      $('curve-region').addEventListener('change', (e) => { state.curveRegion = Number(e.target.value); drawCurve(); });
+    }
+    curve.addEventListener('pointerdown', (e) => { seekOnCurve(e); curve.setPointerCapture(e.pointerId); });
+    curve.addEventListener('pointermove', (e) => { if (e.buttons) seekOnCurve(e); });
+    window.addEventListener('keydown', (e) => {
+      if (e.target instanceof HTMLSelectElement || state.measuring) return;
+      if (e.key === ' ') { setPlaying(!state.playing); e.preventDefault(); }
+      else if (e.key === 'ArrowRight' || e.key === 'ArrowLeft') { setPlaying(false); setFrame(state.frame + (e.key === 'ArrowRight' ? 1 : -1)); e.preventDefault(); }
+      else if (e.key === 't' || e.key === 'T') { state.showCorrected = !state.showCorrected; layout(); }
+    });
+    if (controls) {
+      controls.addEventListener('change', requestRender);
+      controls.addEventListener('start', () => { state.userMoved = true; });
+    }
+    new ResizeObserver(() => { resize(); if (!state.userMoved) frameCamera(); drawCurve(); }).observe(view);
+    new ResizeObserver(drawCurve).observe(curve);
+
+    $('message').textContent = '';
+    fillReport();
+    layout();
+    resize();
+    frameCamera();
+    await measureAll();
+
+    // The state asked for in the address (#clip=Run&frame=12|worst&colour=displacement&view=overlay&paused), else
+    // play the first clip.
+    const hash = new URLSearchParams(location.hash.slice(1));
+    const clipByName = data.clips.findIndex((c) => c.name === hash.get('clip'));
+    setClip(clipByName >= 0 ? clipByName : Math.min(Number(hash.get('clip')) || 0, Math.max(data.clips.length - 1, 0)));
+    if (hash.get('frame') === 'worst') setFrame(worstFrame(data.clips[state.clip]));
+    else if (hash.has('frame')) setFrame(Number(hash.get('frame')));
+    if (['material', 'gamma', 'region', 'displacement'].includes(hash.get('colour'))) {
+      state.colour = hash.get('colour');
+      $('colour').value = state.colour;
+      applyColourMode();
+    }
+    if (['side', 'overlay'].includes(hash.get('view'))) {
+      state.layout = hash.get('view');
+      $('layout').value = state.layout;
+      layout();
+      frameCamera();
+    }
+    setPlaying(!hash.has('paused') && !hash.has('frame'));
+    window.volskinPreview = {setClip, setFrame, setPlaying, state,
+                             setColour: (mode) => { state.colour = mode; $('colour').value = mode; applyColourMode(); }};
+    requestAnimationFrame(tick);
+  }
+
+  const state = {clip: 0, frame: 0, time: 0, playing: false, measuring: false, colour: 'material', layout: 'side',
+                 showCorrected: true, curveRegion: -1, measured: [], results: null};
+
+  function escapeHtml(text) {
+    return String(text).replace(/[&<>"']/g, (c) => ({'&': '&amp;', '<': '&lt;', '>': '&gt;', '"': '&quot;', "'": '&#39;'}[c]));
+  }
+
+  main().catch((error) => {
+    console.error(error);
+    const message = error && error.message ? error.message : String(error);
+    statusEl.textContent = JSON.stringify({error: message});
+    $('message').textContent = 'volskin preview failed: ' + message;
+  });
+})();
