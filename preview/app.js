@@ -77,8 +77,10 @@
     const THREE = await loadThree();
     const model = window.VOLSKIN_MODEL;
     const buffer = decodeBase64(model.base64);
+    const externalImages = new Set();
     // Images through <img> elements (TextureLoader) rather than ImageBitmapLoader: the same
-    // pixels, and a headless Chromium run with --virtual-time-budget waits for them.
+    // pixels, and a headless Chromium run with --virtual-time-budget waits for them. Images in
+    // files of their own cannot be read by a page opened from disk: they are left out (noted).
     const imageLoader = new THREE.TextureLoader();
     const parse = () => new Promise((resolve, reject) => {
       const loader = new THREE.GLTFLoader();
@@ -86,7 +88,13 @@
         name: 'volskin_image_elements',
         loadTexture(textureIndex) {
           const texture = parser.json.textures[textureIndex];
-          return texture.source === undefined ? null : parser.loadTextureImage(textureIndex, texture.source, imageLoader);
+          if (texture.source === undefined) return null;
+          const uri = (parser.json.images[texture.source] || {}).uri;
+          if (uri && !uri.startsWith('data:')) {
+            externalImages.add(uri);
+            return Promise.resolve(null);
+          }
+          return parser.loadTextureImage(textureIndex, texture.source, imageLoader);
         },
       }));
       loader.parse(buffer.slice(0), '', resolve, reject);
@@ -203,7 +211,7 @@
     // --- scene ---
     const view = $('view');
     const scene = new THREE.Scene();
-    scene.background = new THREE.Color('#1d2126');
+    scene.background = new THREE.Color('#3a4048');
     scene.add(new THREE.HemisphereLight('#ffffff', '#3b3f45', 2.2));
     const sun = new THREE.DirectionalLight('#ffffff', 2.2);
     scene.add(sun);
@@ -473,7 +481,8 @@
         : 100 * (clip.regions[region][key][f] - 1));
       const lbsSeries = series('lbs'), correctedSeries = series('corrected');
       const measured = region < 0 ? state.measured[state.clip] : null;
-      let lo = Math.min(0, ...lbsSeries, ...correctedSeries), hi = Math.max(0, ...lbsSeries, ...correctedSeries);
+      const drawn = measured ? measured.filter((v) => v !== undefined).map((v) => 100 * v) : [];
+      let lo = Math.min(0, ...lbsSeries, ...correctedSeries, ...drawn), hi = Math.max(0, ...lbsSeries, ...correctedSeries, ...drawn);
       if (hi - lo < 0.2) { lo -= 0.1; hi += 0.1; }
       const pad = 0.08 * (hi - lo);
       lo -= pad; hi += pad;
@@ -517,12 +526,12 @@
       const f = state.frame;
       g.textAlign = 'left';
       g.textBaseline = 'top';
-      const title = region < 0 ? 'volume of the whole creature' : `volume of region ${data.regions[region].name}`;
-      const parts = [[`${title}, change from V0 in %:`, '#8d97a1'],
+      const curveControls = $('curve-controls');
+      const parts = [['change from V0:', '#8d97a1'],
                      [`plain LBS ${lbsSeries[f] >= 0 ? '+' : ''}${lbsSeries[f].toFixed(3)} %`, '#f0883e'],
                      [`corrected ${correctedSeries[f] >= 0 ? '+' : ''}${correctedSeries[f].toFixed(6)} %`, '#3fb6a8']];
       if (measured) parts.push(['dots: corrected as drawn here', '#e6edf3']);
-      let tx = left;
+      let tx = curveControls.offsetLeft + curveControls.offsetWidth + 10;
       for (const [text, style] of parts) {
         g.fillStyle = style;
         g.fillText(text, tx, 5);
@@ -558,10 +567,10 @@
           facts.push([`morph targets, mesh ${m.mesh}`, `${m.targets}, max error ${m.max_error.toExponential(2)} of the diagonal` +
                       (m.met_tolerance ? '' : ' (tolerance not met)')]);
       $('facts').innerHTML = facts.map(([k, v]) => `<dt>${escapeHtml(k)}</dt><dd>${escapeHtml(String(v))}</dd>`).join('');
-      const pct = (r) => `${r >= 1 ? '+' : ''}${(100 * (r - 1)).toFixed(2)}`;
+      const pct = (r) => `${r >= 1 ? '+' : ''}${(100 * (r - 1)).toFixed(1)}`;
       const rows = (report.clips || []).map((c, i) => {
         const measured = state.results ? state.results.perClip[i] : null;
-        return `<tr class="clip" data-clip="${i}"><td title="${escapeHtml(c.name)}">${escapeHtml(c.name)}</td><td>${c.frames}</td>
+        return `<tr class="clip" data-clip="${i}"><td title="${escapeHtml(c.name)}">${escapeHtml(shortName(c.name))}</td><td>${c.frames}</td>
           <td>${pct(c.lbs_volume_ratio_min)} / ${pct(c.lbs_volume_ratio_max)}</td>
           <td>${c.max_volume_error.toExponential(1)}</td>
           <td>${measured && measured.maxVolumeError !== null ? measured.maxVolumeError.toExponential(1) : '&hellip;'}</td>
@@ -580,10 +589,18 @@
       const notes = [];
       for (const u of report.uncorrected_components || []) notes.push(`part ${u.part} component ${u.component} (${u.faces} faces): ${u.reason}`);
       for (const w of report.warnings || []) notes.push(w);
+      if (externalImages.size)
+        notes.push(`${externalImages.size} image(s) the glTF keeps in files of their own (${[...externalImages].slice(0, 3).join(', ')}` +
+                   `${externalImages.size > 3 ? ', …' : ''}) are not shown: a page opened from disk cannot read them`);
       $('notes').innerHTML = notes.length ? '<h2>Notes</h2><ul>' + notes.map((n) => `<li class="warn">${escapeHtml(n)}</li>`).join('') + '</ul>' : '';
     }
 
     // --- measure every baked frame of every clip, then publish ---
+    // V0 of the whole creature: its bind volume (world units) with --rest bind, else the sum of the
+    // regions' targets in the report (the same whenever the regions add up to the whole).
+    const bindVolume = data.parts.reduce((sum, part) => sum + part.bindVolume, 0);
+    const restVolume = (clip, f) => ((data.report.settings || {}).rest === 'bind' ? bindVolume : clip.rest[f]);
+
     async function measureAll() {
       state.measuring = true;
       const started = performance.now();
@@ -598,7 +615,7 @@
         for (let f = 0; f < clip.times.length; ++f) {
           corrected.pose(c, clip.times[f]);
           lbs.pose(c, clip.times[f]);
-          const v0 = clip.rest[f];
+          const v0 = restVolume(clip, f);
           if (v0) {
             const change = corrected.volume() / v0 - 1;
             for (const part of corrected.parts)
@@ -646,10 +663,13 @@
         seconds: +((performance.now() - started) / 1000).toFixed(3),
       };
       if (!measurable) state.results.note = 'no corrected region: there is no volume to measure';
+      else if (maxLbsMismatch > 1e-4)
+        state.results.note = "the report's region volumes do not add up to the volume of the whole creature as drawn";
       statusEl.textContent = JSON.stringify(state.results);
       $('measured').textContent = measurable
         ? `Every baked frame of the ${data.clips.length} clip(s), ${frames} frames, as three.js draws it: the corrected ` +
-          `volume stays within ${maxError.toExponential(1)} of V0 (plain LBS: up to ${(100 * maxLbsChange).toFixed(2)} %).`
+          `volume stays within ${maxError.toExponential(1)} of V0 (plain LBS: up to ${(100 * maxLbsChange).toFixed(2)} %).` +
+          (state.results.note ? ` Note: ${state.results.note}.` : '')
         : state.results.note;
       fillReport();
     }
@@ -657,19 +677,19 @@
     // --- wiring ---
     $('asset').textContent = data.input;
     document.title = `volskin preview: ${data.input}`;
-    $('clip').innerHTML = data.clips.map((c, i) => `<option value="${i}">${escapeHtml(c.name)} (${c.times.length} frames)</option>`).join('');
+    $('clip').innerHTML = data.clips.map((c, i) =>
+      `<option value="${i}" title="${escapeHtml(c.name)}">${escapeHtml(shortName(c.name))} (${c.times.length} frames)</option>`).join('');
     $('clip').addEventListener('change', (e) => setClip(Number(e.target.value)));
     $('timeline').addEventListener('input', (e) => { setPlaying(false); setFrame(Number(e.target.value)); });
     $('play').addEventListener('click', () => setPlaying(!state.playing));
     $('colour').addEventListener('change', (e) => { state.colour = e.target.value; applyColourMode(); });
     $('layout').addEventListener('change', (e) => { state.layout = e.target.value; layout(); frameCamera(); });
     $('swap').addEventListener('click', () => { state.showCorrected = !state.showCorrected; layout(); });
-    if (data.regions.length > 1) {
-      $('curve-region').hidden = false;
-      $('curve-region').innerHTML = '<option value="-1">whole creature</option>' +
-        data.regions.map((r, g) => `<option value="${g}">region ${escapeHtml(r.name)}</option>`).join('');
-      $('curve-region').addEventListener('change', (e) => { state.curveRegion = Number(e.target.value); drawCurve(); });
-    }
+    const whole = (data.report.uncorrected_components || []).length ? 'all corrected regions' : 'the whole creature';
+    $('curve-region').innerHTML = `<option value="-1">volume of ${whole}</option>` + (data.regions.length > 1
+      ? data.regions.map((r, g) => `<option value="${g}">volume of region ${escapeHtml(r.name)}</option>`).join('') : '');
+    $('curve-region').disabled = data.regions.length < 2;
+    $('curve-region').addEventListener('change', (e) => { state.curveRegion = Number(e.target.value); drawCurve(); });
     curve.addEventListener('pointerdown', (e) => { seekOnCurve(e); curve.setPointerCapture(e.pointerId); });
     curve.addEventListener('pointermove', (e) => { if (e.buttons) seekOnCurve(e); });
     window.addEventListener('keydown', (e) => {
@@ -695,7 +715,7 @@
     // The state asked for in the address (#clip=Run&frame=12|worst&colour=displacement&view=overlay&paused), else
     // play the first clip.
     const hash = new URLSearchParams(location.hash.slice(1));
-    const clipByName = data.clips.findIndex((c) => c.name === hash.get('clip'));
+    const clipByName = data.clips.findIndex((c) => c.name === hash.get('clip') || shortName(c.name) === hash.get('clip'));
     setClip(clipByName >= 0 ? clipByName : Math.min(Number(hash.get('clip')) || 0, Math.max(data.clips.length - 1, 0)));
     if (hash.get('frame') === 'worst') setFrame(worstFrame(data.clips[state.clip]));
     else if (hash.has('frame')) setFrame(Number(hash.get('frame')));
@@ -718,6 +738,13 @@
 
   const state = {clip: 0, frame: 0, time: 0, playing: false, measuring: false, colour: 'material', layout: 'side',
                  showCorrected: true, curveRegion: -1, measured: [], results: null};
+
+  /** A clip's name without the "Armature|" that every clip name of the file starts with, if any. */
+  function shortName(name) {
+    const clips = window.VOLSKIN_PREVIEW.clips;
+    const prefix = clips.length > 1 && name.includes('|') ? name.slice(0, name.indexOf('|') + 1) : '';
+    return prefix && clips.every((c) => c.name.startsWith(prefix) && c.name.length > prefix.length) ? name.slice(prefix.length) : name;
+  }
 
   function escapeHtml(text) {
     return String(text).replace(/[&<>"']/g, (c) => ({'&': '&amp;', '<': '&lt;', '>': '&gt;', '"': '&quot;', "'": '&#39;'}[c]));

@@ -6,6 +6,7 @@
 #include <cstring>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <set>
 
 #include "support/data.hpp"
 #include "volskin/bake.hpp"
@@ -127,7 +128,32 @@ BOOST_AUTO_TEST_CASE(vertex_data_gives_gamma_regions_and_the_volume_of_the_regio
       if (f.clip == summary.clips.front().index && f.frame == 0 && f.part == static_cast<int>(p)) rest += f.rest_volume;
     BOOST_TEST(rest > 0);
     BOOST_TEST(character.parts[p].volume_scale * volume == rest, boost::test_tools::tolerance(1e-12));
+    BOOST_TEST(data.bind_volume == rest, boost::test_tools::tolerance(1e-12));
   }
+  fs::remove_all(dir);
+}
+
+BOOST_AUTO_TEST_CASE(volume_triangles_of_segmented_regions_are_the_whole_surface) {
+  const auto fox = test::shared_asset("khronos/Fox.glb");
+  if (!fox) return;
+  const auto dir = test::temp_dir("preview-vertex-regions");
+  const fs::path input = *fox;
+  BakeOptions options;
+  options.clips = {"Walk"};
+  options.formats = {OutputFormat::pc2};
+  options.segment = SegmentMethod::bones;
+  const BakeSummary summary = bake(input, dir, options);
+  const Character character = build_character(load_gltf(input));
+  BOOST_REQUIRE(summary.regions.size() > 1u);
+  const PartVertexData& data = summary.vertex_data.at(0);
+  const CharacterPart& part = character.parts.at(0);
+  BOOST_TEST(data.volume_triangles.size() == part.topology.triangles.size());
+  double whole = 0;
+  for (const double v : part.component_stored_volume) whole += v;
+  BOOST_TEST(data.bind_volume == part.volume_scale * whole, boost::test_tools::tolerance(1e-12));
+  std::set<std::int32_t> regions(data.region.begin(), data.region.end());
+  BOOST_TEST(regions.size() == summary.regions.size());  // every render vertex in a region, every region used
+  BOOST_TEST(*regions.begin() == 0);
   fs::remove_all(dir);
 }
 

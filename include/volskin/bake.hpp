@@ -82,10 +82,11 @@ struct PartVertexData {
   std::vector<float> gamma;                ///< per render vertex: the γ the corrector used
   std::vector<std::int32_t> region;        ///< per render vertex: index into BakeSummary::regions, −1 when
                                            ///< in no region (left as plain LBS); first region wins at borders
-  /// Render-vertex triangles (welded faces of every region, plus virtual caps, each welded vertex
-  /// by its first render vertex) whose signed volume Σ det/6 is the sum of the part's region
-  /// volumes (FrameRecord::rest/lbs/corrected_volume) — how a viewer measures the drawn mesh.
+  /// Render-vertex triangles (the welded faces of every region and the virtual caps of open
+  /// components, each welded vertex by its first render vertex; caps through points that are not
+  /// vertices are left out): Σ det/6 over them is the volume of the corrected components as drawn.
   std::vector<Triangle> volume_triangles;
+  double bind_volume = 0.0;  ///< their volume in the bind shape, world units (V0 of --rest bind)
 };
 
 struct BakeSummary {

@@ -151,7 +151,7 @@ json part_json(const PartVertexData& part, const BakeSummary& summary) {
   triangles.reserve(3 * part.volume_triangles.size());
   for (const auto& t : part.volume_triangles) triangles.insert(triangles.end(), t.begin(), t.end());
   return {{"node", part.node}, {"mesh", part.mesh}, {"targets", targets}, {"primitives", primitives},
-          {"gamma", gamma}, {"region", part.region}, {"triangles", triangles}};
+          {"gamma", gamma}, {"region", part.region}, {"triangles", triangles}, {"bindVolume", part.bind_volume}};
 }
 
 json clips_json(const BakeSummary& summary) {
