@@ -99,7 +99,8 @@
       }));
       loader.parse(buffer.slice(0), '', resolve, reject);
     });
-    const [lbsGltf, correctedGltf] = await Promise.all([parse(), parse()]);
+    // Two copies on screen, two more that the measurements pose, so that the page stays usable meanwhile.
+    const [lbsGltf, correctedGltf, lbsProbeGltf, correctedProbeGltf] = await Promise.all([parse(), parse(), parse(), parse()]);
 
     const heat = heatStops.map((c) => new THREE.Color(c));
     const heatColour = (v, out) => {
@@ -207,6 +208,7 @@
     const lbs = new Model(lbsGltf, false);
     const corrected = new Model(correctedGltf, true);
     const models = [lbs, corrected];
+    const probe = {lbs: new Model(lbsProbeGltf, false), corrected: new Model(correctedProbeGltf, true)};
 
     // --- scene ---
     const view = $('view');
@@ -451,7 +453,7 @@
       const dt = Math.min((now - lastTick) / 1000, 0.1);
       lastTick = now;
       const clip = data.clips[state.clip];
-      if (state.playing && !state.measuring && clip) {
+      if (state.playing && clip) {
         const start = clip.times[0], end = clip.times[clip.times.length - 1];
         state.time += dt;
         if (state.time > end) state.time = end > start ? start + (state.time - end) % (end - start) : start;
@@ -546,7 +548,7 @@
     }
     function seekOnCurve(event) {
       const clip = data.clips[state.clip];
-      if (!clip || state.measuring) return;
+      if (!clip) return;
       const rect = curve.getBoundingClientRect();
       const left = 58, right = 14;
       const u = (event.clientX - rect.left - left) / Math.max(rect.width - left - right, 1);
@@ -580,7 +582,7 @@
         <th title="max |V/V0 − 1| of the corrected mesh as three.js draws it (float32 morph targets and skinning)">as drawn</th>
         <th title="largest vertex displacement (world units)">max disp.</th></tr>` + rows.join('');
       for (const row of document.querySelectorAll('tr.clip')) {
-        row.addEventListener('click', () => { if (!state.measuring) setClip(Number(row.dataset.clip)); });
+        row.addEventListener('click', () => setClip(Number(row.dataset.clip)));
         row.classList.toggle('current', Number(row.dataset.clip) === state.clip);
       }
       $('regions').innerHTML = data.regions.map((r, g) =>
@@ -603,6 +605,7 @@
 
     async function measureAll() {
       state.measuring = true;
+      const {lbs, corrected} = probe;
       const started = performance.now();
       const perClip = [];
       let frames = 0, maxError = 0, maxLbsChange = 0, maxLbsMismatch = 0, measurable = 0;
@@ -611,7 +614,6 @@
         const clip = data.clips[c];
         const result = {name: clip.name, frames: clip.times.length, maxVolumeError: null, maxLbsVolumeChange: null};
         state.measured[c] = [];
-        setClip(c);
         for (let f = 0; f < clip.times.length; ++f) {
           corrected.pose(c, clip.times[f]);
           lbs.pose(c, clip.times[f]);
@@ -633,11 +635,8 @@
             ++measurable;
           }
           ++frames;
-          if (performance.now() - slice > 40) {
-            state.frame = f;
-            state.time = clip.times[f];
-            showFrame();
-            render();
+          if (performance.now() - slice > 30) {
+            if (c === state.clip) drawCurve();
             $('progress').textContent = `measuring the volume as drawn: clip ${c + 1} / ${data.clips.length}, frame ${f + 1} / ${clip.times.length}`;
             await new Promise((resolve) => setTimeout(resolve, 0));
             slice = performance.now();
@@ -693,7 +692,7 @@
     curve.addEventListener('pointerdown', (e) => { seekOnCurve(e); curve.setPointerCapture(e.pointerId); });
     curve.addEventListener('pointermove', (e) => { if (e.buttons) seekOnCurve(e); });
     window.addEventListener('keydown', (e) => {
-      if (e.target instanceof HTMLSelectElement || state.measuring) return;
+      if (e.target instanceof HTMLSelectElement) return;
       if (e.key === ' ') { setPlaying(!state.playing); e.preventDefault(); }
       else if (e.key === 'ArrowRight' || e.key === 'ArrowLeft') { setPlaying(false); setFrame(state.frame + (e.key === 'ArrowRight' ? 1 : -1)); e.preventDefault(); }
       else if (e.key === 't' || e.key === 'T') { state.showCorrected = !state.showCorrected; layout(); }
@@ -710,10 +709,8 @@
     layout();
     resize();
     frameCamera();
-    await measureAll();
-
     // The state asked for in the address (#clip=Run&frame=12|worst&colour=displacement&view=overlay&paused), else
-    // play the first clip.
+    // play the first clip; meanwhile every baked frame is measured.
     const hash = new URLSearchParams(location.hash.slice(1));
     const clipByName = data.clips.findIndex((c) => c.name === hash.get('clip') || shortName(c.name) === hash.get('clip'));
     setClip(clipByName >= 0 ? clipByName : Math.min(Number(hash.get('clip')) || 0, Math.max(data.clips.length - 1, 0)));
@@ -734,6 +731,9 @@
     window.volskinPreview = {setClip, setFrame, setPlaying, state,
                              setColour: (mode) => { state.colour = mode; $('colour').value = mode; applyColourMode(); }};
     requestAnimationFrame(tick);
+    await measureAll();
+    drawCurve();
+
   }
 
   const state = {clip: 0, frame: 0, time: 0, playing: false, measuring: false, colour: 'material', layout: 'side',
