@@ -72,6 +72,7 @@ target_sources(volskin_pipeline PRIVATE ${preview_page_cpp})
 target_include_directories(volskin_pipeline PRIVATE src/pipeline)
 set_source_files_properties(src/pipeline/preview.cpp PROPERTIES
   COMPILE_DEFINITIONS VOLSKIN_CHECKOUT_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
+target_compile_definitions(volskin_pipeline PRIVATE VOLSKIN_VERSION="${PROJECT_VERSION}")
 
 file(GLOB app_sources CONFIGURE_DEPENDS apps/volskin/*.cpp)
 add_executable(volskin ${app_sources})

@@ -1,7 +1,13 @@
-// volskin batch LIBRARY -o OUT: every asset of a folder, in parallel, resumable, shardable.
+// volskin batch LIBRARY -o OUT: every asset of a folder, in parallel, resumable, shardable;
+// volskin batch --merge OUT: the shards of one run into OUT/batch.json.
+#include <atomic>
 #include <charconv>
+#include <chrono>
+#include <csignal>
+#include <cstdio>
 #include <fmt/core.h>
 #include <memory>
+#include <mutex>
 
 #include "bake_options.hpp"
 #include "commands.hpp"
@@ -14,7 +20,7 @@ namespace volskin::app {
 namespace {
 
 struct BatchCommand {
-  std::string library, output, shard = "1/1";
+  std::string library, output, shard = "1/1", merge;
   BakeFlags flags;
   bool no_resume = false;
 };
@@ -33,44 +39,163 @@ std::pair<int, int> parse_shard(const std::string& text) {
   throw OptionError(fmt::format("--shard '{}': expected I/N with 1 <= I <= N, e.g. 3/16", text));
 }
 
+// SIGINT/SIGTERM: the first one asks the batch to stop (it finishes cleanly, then exits 128 + signal);
+// the handler then gives the signal back its default action, so a second one stops at once.
+std::atomic<bool> stop_requested{false};
+volatile std::sig_atomic_t stop_signal = 0;
+static_assert(std::atomic<bool>::is_always_lock_free);
+
+extern "C" void on_stop_signal(int signal) {
+  stop_signal = signal;
+  stop_requested.store(true);
+  std::signal(signal, SIG_DFL);
+}
+
+/// Installs the handlers while alive and restores the previous ones afterwards.
+class StopSignals {
+public:
+  StopSignals() {
+    previous_int_ = std::signal(SIGINT, on_stop_signal);
+    previous_term_ = std::signal(SIGTERM, on_stop_signal);
+  }
+  ~StopSignals() {
+    std::signal(SIGINT, previous_int_);
+    std::signal(SIGTERM, previous_term_);
+  }
+  StopSignals(const StopSignals&) = delete;
+  StopSignals& operator=(const StopSignals&) = delete;
+private:
+  void (*previous_int_)(int) = SIG_DFL;
+  void (*previous_term_)(int) = SIG_DFL;
+};
+
+std::string duration_text(double seconds) {
+  const auto s = static_cast<long>(seconds + 0.5);
+  return s >= 3600 ? fmt::format("{}:{:02}:{:02}", s / 3600, s / 60 % 60, s % 60) : fmt::format("{}:{:02}", s / 60, s % 60);
+}
+
+/// The one progress line on a terminal: rewritten in place at most ten times a second; file events
+/// are printed above it.
+class ProgressLine {
+public:
+  void update(const BatchProgress& p, bool force) {
+    const auto now = std::chrono::steady_clock::now();
+    if (!force && shown_ && now - last_ < std::chrono::milliseconds(100)) return;
+    last_ = now;
+    shown_ = true;
+    const std::string eta = p.eta_seconds >= 0 ? duration_text(p.eta_seconds) : std::string("?");
+    fmt::print(stderr, "\r\33[Kvolskin: {}/{} files, {}/{} frames, {} elapsed, ETA {}", p.files_done, p.files_total,
+               p.frames_done, p.frames_total, duration_text(p.elapsed_seconds), eta);
+    std::fflush(stderr);
+  }
+  void event(const std::string& line) {
+    fmt::print(stderr, "\r\33[Kvolskin: {}\n", line);
+    shown_ = false;
+  }
+  void finish() {
+    if (shown_) fmt::print(stderr, "\n");
+    shown_ = false;
+  }
+private:
+  std::chrono::steady_clock::time_point last_{};
+  bool shown_ = false;
+};
+
+const char* state_text(BatchItem::State s) {
+  switch (s) {
+  case BatchItem::State::baked: return "baked";
+  case BatchItem::State::resumed: return "up to date";
+  case BatchItem::State::failed: return "FAILED";
+  case BatchItem::State::interrupted: return "interrupted";
+  }
+  return "?";
+}
+
+void print_summary(const BatchSummary& summary, const std::string& report, bool quiet, bool terminal) {
+  std::size_t baked = 0, resumed = 0, interrupted = 0, swept = 0;
+  for (const auto& item : summary.items) {
+    baked += item.state == BatchItem::State::baked;
+    resumed += item.state == BatchItem::State::resumed;
+    interrupted += item.state == BatchItem::State::interrupted;
+    swept += item.swept_temporaries;
+  }
+  if (!quiet) {
+    fmt::print("{} files: {} baked, {} up to date, {} failed{} (details in {})\n", summary.items.size(), baked,
+               resumed, summary.failed(), interrupted ? fmt::format(", {} interrupted", interrupted) : "", report);
+    if (swept) fmt::print("removed {} temporary files left by an earlier interrupted run\n", swept);
+  }
+  if (quiet || !terminal)
+    for (const auto& item : summary.items)
+      if (item.state == BatchItem::State::failed) fmt::print(stderr, "volskin: failed: {}\n", item.error);
+}
+
 } // namespace
 
 void add_batch_command(CLI::App& app, int& exit_code) {
   auto command = std::make_shared<BatchCommand>();
   auto* cmd = app.add_subcommand("batch", "Bake every .glb/.gltf below a folder, in parallel; resumable and shardable");
-  cmd->add_option("library", command->library, "Folder of assets (searched recursively)")->required()
-      ->check(CLI::ExistingDirectory);
-  cmd->add_option("-o,--output", command->output, "Output folder: one subfolder per asset")->required();
+  auto* library = cmd->add_option("library", command->library, "Folder of assets (searched recursively)")
+                      ->check(CLI::ExistingDirectory);
+  auto* output = cmd->add_option("-o,--output", command->output, "Output folder: one subfolder per asset");
   cmd->add_option("--shard", command->shard, "Process only shard I of N (files dealt round-robin in sorted order)")
       ->capture_default_str();
-  cmd->add_flag("--no-resume", command->no_resume, "Bake again even when an earlier run finished a file");
+  cmd->add_flag("--no-resume", command->no_resume, "Bake again even when an earlier run finished a file unchanged");
+  auto* merge = cmd->add_option("--merge", command->merge,
+                                "Merge the shard reports OUT/batch-<i>of<n>.json of a sharded run into OUT/batch.json, "
+                                "checking that every asset of the library was done exactly once");
+  merge->excludes(output);
   command->flags.add_to(*cmd);
   cmd->footer("Writes OUT/<relative path>/… per asset (see 'volskin bake --help') and OUT/batch.json.\n"
-              "Exit codes: 0 all files baked, 1 some files failed (listed), 2 bad option, 3 OUT not writable.");
-  cmd->callback([command, &exit_code] {
+              "Per-asset settings: LIB/x/fox.regions.om and LIB/x/fox.region-settings.json beside fox.glb replace\n"
+              "--regions and --region-settings for that asset.\n"
+              "SIGINT/SIGTERM stop cleanly (batch.json written, no temporary left); a second one stops at once.\n"
+              "Exit codes: 0 all files baked, 1 some files failed (listed), 2 bad option or (--merge) shards\n"
+              "incomplete, 3 OUT not writable, 130/143 stopped by SIGINT/SIGTERM.");
+  cmd->callback([command, library, &exit_code] {
+    if (!command->merge.empty()) {
+      const BatchSummary summary = merge_batch(command->merge, command->library);
+      if (!command->flags.quiet)
+        fmt::print("{} files merged into {}/batch.json, {} failed\n", summary.items.size(), command->merge, summary.failed());
+      for (const auto& item : summary.items)
+        if (item.state == BatchItem::State::failed) fmt::print(stderr, "volskin: failed: {}\n", item.error);
+      exit_code = summary.failed() > 0 ? exit_problems : exit_ok;
+      return;
+    }
+    if (library->count() == 0 || command->output.empty())
+      throw OptionError("batch: give LIBRARY and -o OUT (or --merge OUT)");
     BatchOptions options;
     options.bake = command->flags.resolve();
     std::tie(options.shard_index, options.shard_count) = parse_shard(command->shard);
     options.resume = !command->no_resume;
+    options.cancel = &stop_requested;
     const ThreadLimit limit(command->flags.threads);
     const bool quiet = command->flags.quiet;
     const bool terminal = stderr_is_terminal();
-    if (!quiet)
-      options.progress = [terminal](std::size_t done, std::size_t total, const std::string& line) {
-        if (terminal) fmt::print(stderr, "volskin: [{}/{}] {}\n", done, total, line);
+    auto line = std::make_shared<ProgressLine>();
+    if (!quiet && terminal) {
+      options.progress = [line](const BatchProgress& p) { line->update(p, false); };
+      options.finished = [line](const BatchItem& item, const BatchProgress& p) {
+        line->event(fmt::format("{} {}{}", item.input.generic_string(), state_text(item.state),
+                                item.state == BatchItem::State::failed ? ": " + item.error : ""));
+        line->update(p, true);
       };
-    const BatchSummary summary = run_batch(command->library, command->output, options);
-    std::size_t baked = 0, resumed = 0;
-    for (const auto& item : summary.items) {
-      baked += item.state == BatchItem::State::baked;
-      resumed += item.state == BatchItem::State::resumed;
     }
-    if (!quiet)
-      fmt::print("{} files: {} baked, {} up to date, {} failed (details in {}/batch.json)\n", summary.items.size(), baked,
-                 resumed, summary.failed(), command->output);
-    if (quiet || !terminal)
-      for (const auto& item : summary.items)
-        if (item.state == BatchItem::State::failed) fmt::print(stderr, "volskin: failed: {}\n", item.error);
+    BatchSummary summary;
+    {
+      const StopSignals signals;
+      summary = run_batch(command->library, command->output, options);
+    }
+    line->finish();
+    const std::string report = (std::filesystem::path(command->output) /
+                                (options.shard_count > 1 ? fmt::format("batch-{}of{}.json", options.shard_index + 1,
+                                                                       options.shard_count) : std::string("batch.json"))).string();
+    print_summary(summary, report, quiet, terminal);
+    if (stop_requested.load()) {
+      fmt::print(stderr, "volskin: stopped by {}: {} lists what was done; run again to resume\n",
+                 stop_signal == SIGINT ? "SIGINT" : "SIGTERM", report);
+      exit_code = 128 + static_cast<int>(stop_signal);
+      return;
+    }
     exit_code = summary.failed() > 0 ? exit_problems : exit_ok;
   });
 }

@@ -1,8 +1,10 @@
 #pragma once
 // Baking one character: every frame of every clip skinned, corrected and written out.
+#include <atomic>
 #include <filesystem>
 #include <functional>
 #include <optional>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -33,6 +35,15 @@ struct BakeOptions {
   bool validate = true;                         ///< run check_mesh first and report its findings
   /// Called after each finished frame with (done, total); from worker threads, serialised.
   std::function<void(std::size_t, std::size_t)> progress;
+  /// When set and true (a batch being stopped by a signal): the remaining frames are skipped and,
+  /// before anything is written, bake() throws BakeCancelled; checked between frames and before writing.
+  const std::atomic<bool>* cancel = nullptr;
+};
+
+/// Thrown by bake() when BakeOptions::cancel was set; nothing of the bake is left in the output.
+class BakeCancelled : public std::runtime_error {
+public:
+  BakeCancelled() : std::runtime_error("bake cancelled") {}
 };
 
 /// Per frame and region, as written to frames.csv.

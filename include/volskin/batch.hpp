@@ -1,8 +1,20 @@
 #pragma once
-// Baking whole animation libraries: every .glb/.gltf below a folder, in parallel, resumable,
-// shardable across machines. One bad file never stops the others.
+// Baking whole animation libraries: every .glb/.gltf below a folder, in parallel, resumable by
+// content, shardable across machines (one shard per Slurm array task, then merge_batch). One bad
+// file never stops the others.
+//
+// Resume: each finished asset folder holds a stamp (.volskin-stamp, JSON) with the SHA-256 of the
+// input file, of every file it references (external buffers, images), of the --regions and
+// --region-settings files, and the bake options and volskin version. A later run bakes an asset
+// again exactly when one of them differs (or an output listed in the stamp is gone), and says why.
+//
+// Temporaries: atomic writes go through hidden ".<name>.tmp-<pid>-<n>" files (io/atomic_file.hpp).
+// Before touching an asset, a run removes such files left in that asset's folder by an earlier,
+// killed run (an asset belongs to exactly one shard, so no other live process writes there).
+#include <atomic>
 #include <filesystem>
 #include <functional>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -10,38 +22,77 @@
 
 namespace volskin {
 
+/// Whole-batch progress, reported after each baked frame and each finished file.
+struct BatchProgress {
+  std::size_t files_done = 0, files_total = 0;    ///< files of this run (up-to-date ones count as done)
+  std::size_t frames_done = 0, frames_total = 0;  ///< frames to bake; the total of files not started yet
+                                                  ///< is estimated from their glTF animation accessors
+  double elapsed_seconds = 0.0;
+  double eta_seconds = -1.0;                      ///< remaining, by vertex-frames; negative: unknown yet
+};
+
+struct BatchItem;
+
 struct BatchOptions {
-  BakeOptions bake;             ///< applied to every file (its progress callback is ignored)
+  BakeOptions bake;             ///< applied to every file (its progress and cancel members are ignored)
   int shard_index = 0;          ///< this shard, 0-based
   int shard_count = 1;          ///< files are dealt round-robin in sorted order
-  bool resume = true;           ///< skip files whose stamp says they were baked with the same settings
-  std::function<void(std::size_t done, std::size_t total, const std::string& line)> progress;
+  bool resume = true;           ///< skip files whose stamp matches their content and these settings
+  /// When set and true (e.g. by a SIGINT/SIGTERM handler): no new file is started, running bakes
+  /// are abandoned (their temporaries removed), batch.json is still written.
+  const std::atomic<bool>* cancel = nullptr;
+  /// Called from worker threads, serialised (never two at a time).
+  std::function<void(const BatchProgress&)> progress;
+  std::function<void(const BatchItem&, const BatchProgress&)> finished;
+};
+
+/// One clip of a baked asset, as its report.json gives it.
+struct BatchClip {
+  std::string name;
+  int frames = 0;
+  double max_volume_error = 0.0;
+  std::optional<double> efficiency;  ///< report.json clips[].efficiency when the bake reports it
 };
 
 struct BatchItem {
   std::filesystem::path input;       ///< relative to the library folder
   std::filesystem::path output_dir;  ///< absolute
-  enum class State { baked, resumed, failed } state = State::failed;
-  std::string error;                 ///< one line, for failed items
+  enum class State { baked, resumed, failed, interrupted } state = State::failed;
+  std::string reason;                ///< why it was baked ("input changed", "no earlier bake", …)
+  std::string error;                 ///< one line, for failed and interrupted items
   int exit_code = 0;
   double seconds = 0.0;
+  std::string key;                   ///< SHA-256 of the stamp (content + settings); empty when failed early
+  std::size_t swept_temporaries = 0; ///< stale temporaries of killed runs removed from its folder
+  std::vector<BatchClip> clips;      ///< baked and resumed items: from report.json
   std::size_t frames = 0;
   double max_volume_error = 0.0;
+  std::optional<double> efficiency;  ///< worst over clips; empty when the bake does not report it
 };
 
 struct BatchSummary {
   std::vector<BatchItem> items;
+  bool interrupted = false;          ///< options.cancel was set before every file was done
   std::size_t failed() const noexcept;
 };
 
 /// All .glb/.gltf files below `library` (sorted, outputs of volskin excluded), this shard's share.
-/// \throw InputError when library is not a readable folder.
+/// \throw InputError when library is not a readable folder, OptionError for an invalid shard.
 std::vector<std::filesystem::path> find_assets(const std::filesystem::path& library, const std::filesystem::path& out_dir,
                                                int shard_index, int shard_count);
 
 /// Bakes each asset into out_dir/<relative path without extension>/ and writes
-/// out_dir/batch.json (batch-<i>of<n>.json when sharded).
+/// out_dir/batch.json (batch-<i>of<n>.json when sharded), also when interrupted.
+/// \throw InputError, OptionError as find_assets; OutputError when out_dir cannot be written.
 BatchSummary run_batch(const std::filesystem::path& library, const std::filesystem::path& out_dir,
                        const BatchOptions& options);
+
+/// Merges the shard reports out_dir/batch-<i>of<n>.json of one sharded run into out_dir/batch.json
+/// (the same content as an unsharded run's, listed in library order). Checks that every shard 1…n
+/// reported with the same settings, that every asset of the library (found again below `library`,
+/// or below the library the reports name when it is empty) is in exactly one shard, and that each
+/// asset's folder holds the stamp its shard reported. Failed assets are merged as failed.
+/// \throw InputError naming what is missing or inconsistent; OutputError when batch.json cannot be written.
+BatchSummary merge_batch(const std::filesystem::path& out_dir, const std::filesystem::path& library = {});
 
 } // namespace volskin

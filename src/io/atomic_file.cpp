@@ -1,6 +1,8 @@
 #include "volskin/io/atomic_file.hpp"
 
+#include <algorithm>
 #include <atomic>
+#include <cctype>
 #include <cerrno>
 #include <cstring>
 #include <unistd.h>
@@ -21,6 +23,18 @@ std::filesystem::path temporary_name(const std::filesystem::path& target) {
   return target.parent_path() / name;
 }
 } // namespace
+
+bool is_atomic_temporary(const std::filesystem::path& file) {
+  const std::string name = file.filename().string();
+  const auto tmp = name.rfind(".tmp-");
+  if (name.size() < 2 || name[0] != '.' || tmp == std::string::npos || tmp < 2) return false;
+  const auto dash = name.find('-', tmp + 5);
+  auto digits = [&](std::size_t from, std::size_t to) {
+    return to > from && std::all_of(name.begin() + static_cast<std::ptrdiff_t>(from), name.begin() + static_cast<std::ptrdiff_t>(to),
+                                    [](unsigned char c) { return std::isdigit(c) != 0; });
+  };
+  return dash != std::string::npos && digits(tmp + 5, dash) && digits(dash + 1, name.size());
+}
 
 AtomicFile::AtomicFile(std::filesystem::path target)
     : target_(std::move(target)), temporary_(temporary_name(target_)) {

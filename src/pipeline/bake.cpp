@@ -144,6 +144,8 @@ bool to_bind_space(const double* a, double dx, double dy, double dz, double& ox,
   return true;
 }
 
+bool cancelled(const BakeOptions& options) { return options.cancel && options.cancel->load(std::memory_order_relaxed); }
+
 bool wants(const BakeOptions& options, OutputFormat format) {
   return std::find(options.formats.begin(), options.formats.end(), format) != options.formats.end();
 }
@@ -303,6 +305,7 @@ BakeSummary bake(const std::filesystem::path& input, const std::filesystem::path
   std::mutex progress_mutex;
   std::size_t done = 0;
   parallel_for_each(tasks, [&](std::size_t task) {
+    if (cancelled(options)) return;
     const auto [ci, f] = task_frames[task];
     const ClipPlan& plan = plans[ci];
     Worker& worker = workers.local();
@@ -422,6 +425,7 @@ BakeSummary bake(const std::filesystem::path& input, const std::filesystem::path
           summary.regions[g].note = "gamma is 0 on every vertex: nothing may move, left as plain LBS";
         }
 
+  if (cancelled(options)) throw BakeCancelled();
   std::error_code ec;
   const bool existed = std::filesystem::exists(out_dir, ec);
   std::filesystem::create_directories(out_dir, ec);

@@ -2,14 +2,24 @@
 
 #include <algorithm>
 #include <chrono>
-#include <fmt/core.h>
+#include <cmath>
+#include <cstring>
+#include <fmt/format.h>
 #include <fstream>
+#include <iterator>
+#include <map>
 #include <mutex>
 #include <nlohmann/json.hpp>
+#include <set>
 
 #include "volskin/error.hpp"
 #include "volskin/io/atomic_file.hpp"
 #include "volskin/parallel.hpp"
+#include "volskin/sha256.hpp"
+
+#ifndef VOLSKIN_VERSION
+#error "VOLSKIN_VERSION must be defined by the build"
+#endif
 
 namespace volskin {
 
@@ -20,50 +30,420 @@ std::size_t BatchSummary::failed() const noexcept {
 
 namespace {
 
+namespace fs = std::filesystem;
+using Json = nlohmann::json;
+using Clock = std::chrono::steady_clock;
+
+constexpr const char* stamp_name = ".volskin-stamp";
+
 std::string lower(std::string s) {
   std::transform(s.begin(), s.end(), s.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
   return s;
 }
 
-bool inside(const std::filesystem::path& path, const std::filesystem::path& dir) {
-  const auto p = std::filesystem::weakly_canonical(path), d = std::filesystem::weakly_canonical(dir);
+bool inside(const fs::path& path, const fs::path& dir) {
+  const auto p = fs::weakly_canonical(path), d = fs::weakly_canonical(dir);
   auto [end, ignored] = std::mismatch(d.begin(), d.end(), p.begin(), p.end());
   return end == d.end();
 }
 
-/// What a finished bake of `input` with these settings looks like; resume compares it.
-std::string stamp_of(const std::filesystem::path& input, const BakeOptions& o) {
-  std::error_code ec;
-  const auto size = std::filesystem::file_size(input, ec);
-  const auto mtime = std::filesystem::last_write_time(input, ec).time_since_epoch().count();
-  nlohmann::json j = {{"size", size}, {"mtime", mtime}, {"method", to_string(o.corrector.method)}, {"fps", o.fps},
-                      {"rest", static_cast<int>(o.rest)}, {"open", static_cast<int>(o.open)},
-                      {"gamma", {o.gamma.exponent, o.gamma.floor, o.gamma.smoothing_steps, o.gamma.strength}},
-                      {"clips", o.clips}, {"regions", o.regions_file.string()},
-                      {"segment", o.segment ? static_cast<int>(*o.segment) : -1},
-                      {"region_settings", o.region_settings.string()},
-                      {"morph", {o.morph.tolerance, o.morph.max_targets}}};
-  nlohmann::json formats = nlohmann::json::array();
+std::optional<std::string> read_whole(const fs::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  if (!in) return std::nullopt;
+  std::string bytes{std::istreambuf_iterator<char>(in), {}};
+  if (in.bad()) return std::nullopt;
+  return bytes;
+}
+
+const char* state_name(BatchItem::State s) {
+  switch (s) {
+  case BatchItem::State::baked: return "baked";
+  case BatchItem::State::resumed: return "resumed";
+  case BatchItem::State::failed: return "failed";
+  case BatchItem::State::interrupted: return "interrupted";
+  }
+  return "?";
+}
+
+BatchItem::State parse_state(const std::string& s) {
+  if (s == "baked") return BatchItem::State::baked;
+  if (s == "resumed") return BatchItem::State::resumed;
+  if (s == "interrupted") return BatchItem::State::interrupted;
+  return BatchItem::State::failed;
+}
+
+fs::path output_dir_of(const fs::path& out_dir, fs::path relative_input) {
+  relative_input.replace_extension();
+  return fs::absolute(out_dir / relative_input);
+}
+
+// ---- what a glTF file references, read from its JSON without loading buffers ----
+
+std::string percent_decoded(const std::string& uri) {
+  std::string out;
+  for (std::size_t i = 0; i < uri.size(); ++i) {
+    unsigned value = 0;
+    const bool escape = uri[i] == '%' && i + 2 < uri.size() &&
+                        std::sscanf(uri.substr(i + 1, 2).c_str(), "%2x", &value) == 1 &&
+                        std::isxdigit(static_cast<unsigned char>(uri[i + 2]));
+    out += escape ? static_cast<char>(value) : uri[i];
+    if (escape) i += 2;
+  }
+  return out;
+}
+
+/// The JSON of a .gltf file, or the JSON chunk of a .glb; discarded when unparsable (the bake then
+/// reports the problem).
+Json gltf_json(const std::string& bytes) {
+  std::string_view text = bytes;
+  if (bytes.size() >= 20 && bytes.compare(0, 4, "glTF") == 0) {
+    std::uint32_t length = 0;
+    std::memcpy(&length, bytes.data() + 12, 4);
+    if (length > bytes.size() - 20) return Json();
+    text = std::string_view(bytes).substr(20, length);
+  }
+  Json j = Json::parse(text.begin(), text.end(), nullptr, false);
+  return j.is_object() ? j : Json();
+}
+
+struct AssetScan {
+  std::vector<std::string> references;  ///< percent-decoded uris of external buffers and images
+  double work = 0;                      ///< estimated vertex-frames to bake
+  std::size_t frames = 0;               ///< estimated frames to bake (0 when unknown)
+};
+
+AssetScan scan_gltf(const Json& j, const BakeOptions& options) {
+  AssetScan scan;
+  if (!j.is_object()) return scan;
+  for (const char* key : {"buffers", "images"})
+    if (const auto list = j.find(key); list != j.end() && list->is_array())
+      for (const auto& element : *list)
+        if (element.is_object() && element.contains("uri") && element["uri"].is_string()) {
+          const auto& uri = element["uri"].get_ref<const std::string&>();
+          if (!uri.starts_with("data:")) scan.references.push_back(percent_decoded(uri));
+        }
+  std::sort(scan.references.begin(), scan.references.end());
+  scan.references.erase(std::unique(scan.references.begin(), scan.references.end()), scan.references.end());
+
+  const Json empty = Json::array();
+  auto list = [&](const char* key) -> const Json& {
+    const auto it = j.find(key);
+    return it != j.end() && it->is_array() ? *it : empty;
+  };
+  const Json& accessors = list("accessors");
+  auto accessor_number = [&](const Json& index, const char* field, std::size_t component) -> std::optional<double> {
+    if (!index.is_number_unsigned() || index.get<std::size_t>() >= accessors.size()) return std::nullopt;
+    const Json& a = accessors[index.get<std::size_t>()];
+    if (!a.is_object() || !a.contains(field)) return std::nullopt;
+    const Json& v = a[field];
+    if (v.is_number()) return v.get<double>();
+    if (v.is_array() && v.size() > component && v[component].is_number()) return v[component].get<double>();
+    return std::nullopt;
+  };
+  double vertices = 0;
+  const Json& meshes = list("meshes");
+  for (const auto& node : list("nodes")) {
+    if (!node.is_object() || !node.contains("skin") || !node.contains("mesh") || !node["mesh"].is_number_unsigned()) continue;
+    const auto m = node["mesh"].get<std::size_t>();
+    if (m >= meshes.size() || !meshes[m].is_object() || !meshes[m].contains("primitives")) continue;
+    for (const auto& primitive : meshes[m]["primitives"])
+      if (primitive.is_object() && primitive.contains("attributes") && primitive["attributes"].contains("POSITION"))
+        vertices += accessor_number(primitive["attributes"]["POSITION"], "count", 0).value_or(0);
+  }
+  const Json& animations = list("animations");
+  for (std::size_t a = 0; a < animations.size(); ++a) {
+    const Json& animation = animations[a];
+    if (!animation.is_object()) continue;
+    const std::string name = animation.contains("name") && animation["name"].is_string() &&
+                                     !animation["name"].get_ref<const std::string&>().empty()
+                                 ? animation["name"].get<std::string>()
+                                 : fmt::format("animation_{}", a);
+    if (!options.clips.empty() && std::find(options.clips.begin(), options.clips.end(), name) == options.clips.end())
+      continue;
+    double start = INFINITY, end = -INFINITY;
+    if (animation.contains("samplers") && animation["samplers"].is_array())
+      for (const auto& sampler : animation["samplers"]) {
+        if (!sampler.is_object() || !sampler.contains("input")) continue;
+        start = std::min(start, accessor_number(sampler["input"], "min", 0).value_or(INFINITY));
+        end = std::max(end, accessor_number(sampler["input"], "max", 0).value_or(-INFINITY));
+      }
+    if (!(end >= start) || !std::isfinite(end - start)) continue;
+    const double frames = std::round((end - start) * options.fps) + 1;
+    if (frames > 0 && frames < 1e9) scan.frames += static_cast<std::size_t>(frames);
+  }
+  scan.work = static_cast<double>(scan.frames) * std::max(vertices, 1.0);
+  return scan;
+}
+
+// ---- the stamp: what a finished bake depended on ----
+
+Json options_json(const BakeOptions& o) {
+  Json formats = Json::array();
   for (const auto f : o.formats) formats.push_back(static_cast<int>(f));
-  j["formats"] = formats;
-  return j.dump();
+  return {{"method", to_string(o.corrector.method)},
+          {"corrector", {{"tolerance", o.corrector.tolerance}, {"max_iterations", o.corrector.max_iterations}}},
+          {"fps", o.fps},
+          {"rest", static_cast<int>(o.rest)},
+          {"open", static_cast<int>(o.open)},
+          {"gamma", {{"exponent", o.gamma.exponent}, {"floor", o.gamma.floor},
+                     {"smoothing_steps", o.gamma.smoothing_steps}, {"strength", o.gamma.strength}}},
+          {"clips", o.clips},
+          {"segment", o.segment ? static_cast<int>(*o.segment) : -1},
+          {"morph", {{"tolerance", o.morph.tolerance}, {"max_targets", o.morph.max_targets}}},
+          {"validate", o.validate},
+          {"formats", formats}};
+}
+
+/// {"sha256": …} of a settings or regions file, null when there is none.
+/// \throw InputError when it cannot be read.
+Json file_digest(const fs::path& file) {
+  if (file.empty()) return nullptr;
+  const auto bytes = read_whole(file);
+  if (!bytes) throw InputError(file, "cannot read file");
+  return {{"sha256", sha256_hex(*bytes)}};
+}
+
+/// Per-asset settings beside the asset: LIB/x/fox.regions.om and LIB/x/fox.region-settings.json
+/// replace the batch-wide --regions and --region-settings for fox.glb.
+BakeOptions options_for(const fs::path& input, const BakeOptions& batch_wide) {
+  BakeOptions o = batch_wide;
+  std::error_code ec;
+  const auto base = input.parent_path() / input.stem();
+  if (auto regions = fs::path(base.string() + ".regions.om"); fs::is_regular_file(regions, ec)) {
+    o.regions_file = regions;
+    o.segment.reset();
+  }
+  if (auto settings = fs::path(base.string() + ".region-settings.json"); fs::is_regular_file(settings, ec))
+    o.region_settings = settings;
+  return o;
+}
+
+/// The stamp without its outputs: SHA-256 of everything the bake's result depends on.
+Json make_stamp(const fs::path& input, const std::string& bytes, const AssetScan& scan, const BakeOptions& o) {
+  Json references = Json::array();
+  for (const auto& uri : scan.references) {
+    const auto content = read_whole(input.parent_path() / uri);
+    references.push_back({{"uri", uri}, {"sha256", content ? Json(sha256_hex(*content)) : Json(nullptr)}});
+  }
+  return {{"volskin", VOLSKIN_VERSION},
+          {"options", options_json(o)},
+          {"input", {{"sha256", sha256_hex(bytes)}}},
+          {"references", references},
+          {"regions", file_digest(o.regions_file)},
+          {"region_settings", file_digest(o.region_settings)}};
+}
+
+/// Why an asset whose previous stamp is `before` must be baked again for `now`; empty: it need not.
+std::string rebake_reason(const Json& before, const Json& now, const fs::path& output_dir) {
+  std::vector<std::string> reasons;
+  if (before.value("volskin", "") != now["volskin"])
+    reasons.push_back(fmt::format("volskin version changed ({} -> {})", before.value("volskin", "?"),
+                                  now["volskin"].get<std::string>()));
+  if (before.value("options", Json()) != now["options"]) {
+    std::vector<std::string> keys;
+    const Json old = before.value("options", Json::object());
+    for (const auto& [key, value] : now["options"].items())
+      if (!old.is_object() || !old.contains(key) || old[key] != value) keys.push_back(key);
+    reasons.push_back(fmt::format("bake options changed ({})", fmt::join(keys, ", ")));
+  }
+  if (before.value("input", Json()) != now["input"]) reasons.push_back("input file changed");
+  if (before.value("references", Json()) != now["references"]) {
+    std::map<std::string, Json> old;
+    if (before.contains("references") && before["references"].is_array())
+      for (const auto& r : before["references"])
+        if (r.is_object()) old[r.value("uri", "")] = r.value("sha256", Json());
+    for (const auto& r : now["references"]) {
+      const auto uri = r["uri"].get<std::string>();
+      const auto it = old.find(uri);
+      if (it == old.end()) reasons.push_back(fmt::format("new referenced file {}", uri));
+      else if (it->second != r["sha256"])
+        reasons.push_back(fmt::format("referenced file {} {}", uri, r["sha256"].is_null() ? "missing" : "changed"));
+      if (it != old.end()) old.erase(it);
+    }
+    for (const auto& [uri, ignored] : old) reasons.push_back(fmt::format("no longer references {}", uri));
+  }
+  for (const auto& [key, what] : {std::pair{"regions", "regions file"}, std::pair{"region_settings", "region settings file"}}) {
+    const Json old = before.value(key, Json());
+    if (old == now[key]) continue;
+    reasons.push_back(fmt::format("{} {}", what, old.is_null() ? "added" : now[key].is_null() ? "removed" : "changed"));
+  }
+  if (reasons.empty()) {
+    std::error_code ec;
+    if (before.contains("outputs") && before["outputs"].is_array())
+      for (const auto& file : before["outputs"])
+        if (!file.is_string() || !fs::is_regular_file(output_dir / file.get<std::string>(), ec)) {
+          reasons.push_back(fmt::format("output {} missing", file.is_string() ? file.get<std::string>() : "?"));
+          break;
+        }
+  }
+  return fmt::format("{}", fmt::join(reasons, "; "));
+}
+
+// ---- per-asset summary, from the report a bake wrote ----
+
+std::optional<double> efficiency_of(const Json& clip) {
+  const auto it = clip.find("efficiency");
+  if (it == clip.end()) return std::nullopt;
+  if (it->is_number()) return it->get<double>();
+  if (it->is_object() && it->contains("max") && (*it)["max"].is_number()) return (*it)["max"].get<double>();
+  return std::nullopt;
+}
+
+/// Fills clips, frames, worst volume error and efficiency from output_dir/report.json.
+bool read_report(BatchItem& item) {
+  const auto text = read_whole(item.output_dir / "report.json");
+  if (!text) return false;
+  const Json report = Json::parse(*text, nullptr, false);
+  if (!report.is_object() || !report.contains("clips") || !report["clips"].is_array()) return false;
+  item.clips.clear();
+  item.frames = 0;
+  item.max_volume_error = 0;
+  item.efficiency.reset();
+  for (const auto& c : report["clips"]) {
+    BatchClip clip;
+    clip.name = c.value("name", "");
+    clip.frames = c.value("frames", 0);
+    clip.max_volume_error = c.value("max_volume_error", 0.0);
+    clip.efficiency = efficiency_of(c);
+    item.frames += static_cast<std::size_t>(std::max(clip.frames, 0));
+    item.max_volume_error = std::max(item.max_volume_error, clip.max_volume_error);
+    if (clip.efficiency) item.efficiency = std::max(item.efficiency.value_or(*clip.efficiency), *clip.efficiency);
+    item.clips.push_back(std::move(clip));
+  }
+  return true;
+}
+
+// ---- batch.json ----
+
+Json optional_number(const std::optional<double>& v) { return v ? Json(*v) : Json(nullptr); }
+
+Json item_json(const BatchItem& item, const fs::path& out_dir) {
+  Json j = {{"input", item.input.generic_string()},
+            {"output", fs::relative(item.output_dir, fs::absolute(out_dir)).generic_string()},
+            {"state", state_name(item.state)},
+            {"reason", item.reason},
+            {"key", item.key},
+            {"seconds", item.seconds},
+            {"swept_temporaries", item.swept_temporaries}};
+  if (item.state == BatchItem::State::failed || item.state == BatchItem::State::interrupted) {
+    j["error"] = item.error;
+    j["exit_code"] = item.exit_code;
+  }
+  if (item.state == BatchItem::State::baked || item.state == BatchItem::State::resumed) {
+    Json clips = Json::array();
+    for (const auto& c : item.clips)
+      clips.push_back({{"name", c.name}, {"frames", c.frames}, {"max_volume_error", c.max_volume_error},
+                       {"efficiency", optional_number(c.efficiency)}});
+    j["clips"] = clips;
+    j["frames"] = item.frames;
+    j["max_volume_error"] = item.max_volume_error;
+    j["efficiency"] = optional_number(item.efficiency);
+  }
+  return j;
+}
+
+BatchItem item_from_json(const Json& j, const fs::path& out_dir) {
+  BatchItem item;
+  item.input = j.value("input", "");
+  item.output_dir = fs::absolute(out_dir / j.value("output", ""));
+  item.state = parse_state(j.value("state", ""));
+  item.reason = j.value("reason", "");
+  item.key = j.value("key", "");
+  item.seconds = j.value("seconds", 0.0);
+  item.swept_temporaries = j.value("swept_temporaries", std::size_t{0});
+  item.error = j.value("error", "");
+  item.exit_code = j.value("exit_code", 0);
+  item.frames = j.value("frames", std::size_t{0});
+  item.max_volume_error = j.value("max_volume_error", 0.0);
+  if (j.contains("efficiency") && j["efficiency"].is_number()) item.efficiency = j["efficiency"].get<double>();
+  if (j.contains("clips") && j["clips"].is_array())
+    for (const auto& c : j["clips"]) {
+      BatchClip clip{c.value("name", ""), c.value("frames", 0), c.value("max_volume_error", 0.0), std::nullopt};
+      if (c.contains("efficiency") && c["efficiency"].is_number()) clip.efficiency = c["efficiency"].get<double>();
+      item.clips.push_back(std::move(clip));
+    }
+  return item;
+}
+
+/// The hash that every shard of one run shares: the batch-wide options and files.
+std::string settings_key(const BakeOptions& o) {
+  const Json j = {{"volskin", VOLSKIN_VERSION}, {"options", options_json(o)},
+                  {"regions", file_digest(o.regions_file)}, {"region_settings", file_digest(o.region_settings)},
+                  {"segment_on_the_fly", o.segment.has_value()}};
+  return sha256_hex(j.dump());
+}
+
+void write_batch_json(const fs::path& out_dir, const fs::path& library, int shard, int shards,
+                      const std::string& settings, const BatchSummary& summary, const std::string& name) {
+  Json items = Json::array();
+  std::size_t counts[4] = {0, 0, 0, 0}, frames = 0;
+  double worst = 0, seconds = 0;
+  std::optional<double> efficiency;
+  for (const auto& item : summary.items) {
+    items.push_back(item_json(item, out_dir));
+    ++counts[static_cast<int>(item.state)];
+    frames += item.frames;
+    worst = std::max(worst, item.max_volume_error);
+    seconds += item.seconds;
+    if (item.efficiency) efficiency = std::max(efficiency.value_or(*item.efficiency), *item.efficiency);
+  }
+  const Json report = {{"volskin", VOLSKIN_VERSION},
+                       {"library", library.string()},
+                       {"shard", shard},
+                       {"shards", shards},
+                       {"settings_key", settings},
+                       {"interrupted", summary.interrupted},
+                       {"files", items},
+                       {"totals", {{"files", summary.items.size()},
+                                   {"baked", counts[static_cast<int>(BatchItem::State::baked)]},
+                                   {"resumed", counts[static_cast<int>(BatchItem::State::resumed)]},
+                                   {"failed", counts[static_cast<int>(BatchItem::State::failed)]},
+                                   {"interrupted", counts[static_cast<int>(BatchItem::State::interrupted)]},
+                                   {"frames", frames},
+                                   {"max_volume_error", worst},
+                                   {"efficiency", optional_number(efficiency)},
+                                   {"seconds", seconds}}},
+                       {"failed", summary.failed()}};
+  write_file_atomically(out_dir / name, report.dump(2) + "\n");
+}
+
+std::string shard_report_name(int shard_index, int shard_count) {
+  return shard_count > 1 ? fmt::format("batch-{}of{}.json", shard_index + 1, shard_count) : std::string("batch.json");
+}
+
+/// Removes what killed runs left in an asset's folder: AtomicFile temporaries at its top level and
+/// in its clip folders (not in folders that are other assets' outputs).
+std::size_t sweep_temporaries(const fs::path& output_dir, const std::set<fs::path>& asset_dirs) {
+  std::size_t removed = 0;
+  std::error_code ec;
+  auto sweep = [&](const fs::path& dir, bool descend, auto& self) -> void {
+    for (auto it = fs::directory_iterator(dir, ec); !ec && it != fs::directory_iterator(); it.increment(ec)) {
+      const fs::path path = it->path();
+      std::error_code type_ec;
+      if (it->is_directory(type_ec)) {
+        if (descend && !asset_dirs.contains(path)) self(path, false, self);
+      } else if (is_atomic_temporary(path) && fs::remove(path, type_ec)) {
+        ++removed;
+      }
+    }
+  };
+  if (fs::is_directory(output_dir, ec)) sweep(output_dir, true, sweep);
+  return removed;
 }
 
 } // namespace
 
-std::vector<std::filesystem::path> find_assets(const std::filesystem::path& library, const std::filesystem::path& out_dir,
-                                               int shard_index, int shard_count) {
+std::vector<fs::path> find_assets(const fs::path& library, const fs::path& out_dir, int shard_index, int shard_count) {
   std::error_code ec;
-  if (!std::filesystem::is_directory(library, ec)) throw InputError(library, "not a folder");
+  if (!fs::is_directory(library, ec)) throw InputError(library, "not a folder");
   if (shard_count < 1 || shard_index < 0 || shard_index >= shard_count)
     throw OptionError(fmt::format("invalid shard {}/{}", shard_index + 1, shard_count));
-  std::vector<std::filesystem::path> all;
-  const bool out_inside = !out_dir.empty() && std::filesystem::exists(out_dir, ec) && inside(out_dir, library);
-  for (auto it = std::filesystem::recursive_directory_iterator(
-           library, std::filesystem::directory_options::skip_permission_denied, ec);
-       it != std::filesystem::recursive_directory_iterator(); it.increment(ec)) {
+  std::vector<fs::path> all;
+  const bool out_inside = !out_dir.empty() && fs::exists(out_dir, ec) && inside(out_dir, library);
+  for (auto it = fs::recursive_directory_iterator(library, fs::directory_options::skip_permission_denied, ec);
+       it != fs::recursive_directory_iterator(); it.increment(ec)) {
     if (ec) throw InputError(library, "cannot list folder: " + ec.message());
-    if (it->is_directory(ec) && out_inside && std::filesystem::equivalent(it->path(), out_dir, ec)) {
+    if (it->is_directory(ec) && out_inside && fs::equivalent(it->path(), out_dir, ec)) {
       it.disable_recursion_pending();
       continue;
     }
@@ -72,97 +452,235 @@ std::vector<std::filesystem::path> find_assets(const std::filesystem::path& libr
     const std::string ext = lower(it->path().extension().string());
     if (ext != ".glb" && ext != ".gltf") continue;
     if (name.ends_with(".volskin.glb") || name.ends_with(".volskin.gltf")) continue;
-    all.push_back(std::filesystem::relative(it->path(), library));
+    all.push_back(fs::relative(it->path(), library));
   }
   std::sort(all.begin(), all.end());
-  std::vector<std::filesystem::path> mine;
+  std::vector<fs::path> mine;
   for (std::size_t i = 0; i < all.size(); ++i)
     if (static_cast<int>(i % shard_count) == shard_index) mine.push_back(all[i]);
   return mine;
 }
 
-BatchSummary run_batch(const std::filesystem::path& library, const std::filesystem::path& out_dir,
-                       const BatchOptions& options) {
+BatchSummary run_batch(const fs::path& library, const fs::path& out_dir, const BatchOptions& options) {
+  const auto started = Clock::now();
   const auto files = find_assets(library, out_dir, options.shard_index, options.shard_count);
+  std::set<fs::path> asset_dirs;
+  for (const auto& f : find_assets(library, out_dir, 0, 1)) asset_dirs.insert(output_dir_of(out_dir, f));
+  const std::string settings = settings_key(options.bake);
   std::error_code ec;
-  std::filesystem::create_directories(out_dir, ec);
-  if (ec || !std::filesystem::is_directory(out_dir)) throw OutputError(out_dir, "cannot create output directory");
+  fs::create_directories(out_dir, ec);
+  if (ec || !fs::is_directory(out_dir)) throw OutputError(out_dir, "cannot create output directory");
+  const std::string report_name = shard_report_name(options.shard_index, options.shard_count);
+  for (auto it = fs::directory_iterator(out_dir, ec); !ec && it != fs::directory_iterator(); it.increment(ec)) {
+    const std::string name = it->path().filename().string();
+    std::error_code remove_ec;
+    if (is_atomic_temporary(it->path()) && name.starts_with("." + report_name + ".")) fs::remove(it->path(), remove_ec);
+  }
+
+  auto cancelled = [&] { return options.cancel && options.cancel->load(std::memory_order_relaxed); };
+
+  // Scan every file first (its JSON only): references to hash, and the work to expect for the ETA.
   BatchSummary summary;
   summary.items.resize(files.size());
-  std::mutex mutex;
-  std::size_t done = 0;
+  std::vector<AssetScan> scans(files.size());
+  std::vector<std::optional<std::string>> contents(files.size());
   parallel_for_each(files.size(), [&](std::size_t i) {
+    contents[i] = read_whole(library / files[i]);
+    if (contents[i]) scans[i] = scan_gltf(gltf_json(*contents[i]), options.bake);
+  });
+  std::vector<std::size_t> order(files.size());
+  for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
+  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return scans[a].work > scans[b].work; });
+
+  struct Progress {
+    std::mutex mutex;
+    BatchProgress state;
+    std::vector<std::size_t> frames_done, frames_total;
+    std::vector<double> work_per_frame;
+    double work_total = 0, work_done = 0;
+  } progress;
+  progress.state.files_total = files.size();
+  progress.frames_done.assign(files.size(), 0);
+  progress.frames_total.assign(files.size(), 0);
+  for (std::size_t i = 0; i < files.size(); ++i) {
+    progress.frames_total[i] = scans[i].frames;
+    progress.work_per_frame.push_back(scans[i].frames ? scans[i].work / static_cast<double>(scans[i].frames) : 1.0);
+    progress.work_total += scans[i].work;
+    progress.state.frames_total += scans[i].frames;
+  }
+  auto refresh = [&] {  // under progress.mutex
+    progress.state.elapsed_seconds = std::chrono::duration<double>(Clock::now() - started).count();
+    progress.state.eta_seconds = progress.work_done > 0 && progress.work_total >= progress.work_done
+                                     ? progress.state.elapsed_seconds * (progress.work_total - progress.work_done) / progress.work_done
+                                     : -1.0;
+  };
+  auto set_frames = [&](std::size_t i, std::size_t done, std::size_t total) {  // under progress.mutex
+    progress.state.frames_total += total - progress.frames_total[i];
+    progress.work_total += (static_cast<double>(total) - static_cast<double>(progress.frames_total[i])) * progress.work_per_frame[i];
+    progress.state.frames_done += done - progress.frames_done[i];
+    progress.work_done += (static_cast<double>(done) - static_cast<double>(progress.frames_done[i])) * progress.work_per_frame[i];
+    progress.frames_done[i] = done;
+    progress.frames_total[i] = total;
+  };
+
+  std::atomic<std::size_t> next{0};
+  parallel_for_each(files.size(), [&](std::size_t) {
+    const std::size_t i = order[next.fetch_add(1)];
     BatchItem& item = summary.items[i];
     item.input = files[i];
-    auto relative = files[i];
-    relative.replace_extension();
-    item.output_dir = std::filesystem::absolute(out_dir / relative);
+    item.output_dir = output_dir_of(out_dir, files[i]);
     const auto input = library / files[i];
-    const auto start = std::chrono::steady_clock::now();
-    BakeOptions bake_options = options.bake;
-    bake_options.progress = nullptr;
-    const std::string stamp = stamp_of(input, bake_options);
-    const auto stamp_file = item.output_dir / ".volskin-stamp";
-    std::string previous;
-    if (options.resume) {
-      std::ifstream in(stamp_file);
-      std::getline(in, previous);
-    }
-    if (options.resume && previous == stamp) {
-      item.state = BatchItem::State::resumed;
-    } else {
-      try {
-        std::error_code remove_ec;
-        std::filesystem::remove(stamp_file, remove_ec);
-        const BakeSummary baked = bake(input, item.output_dir, bake_options);
-        for (const auto& c : baked.clips) {
-          item.frames += static_cast<std::size_t>(c.frames);
-          item.max_volume_error = std::max(item.max_volume_error, c.max_volume_error);
+    const auto start = Clock::now();
+    const auto stamp_file = item.output_dir / stamp_name;
+    bool baking = false;
+    try {
+      if (cancelled()) {
+        item.state = BatchItem::State::interrupted;
+        item.error = fmt::format("{}: not started (batch interrupted)", input.string());
+        item.exit_code = exit_problems;
+      } else {
+        item.swept_temporaries = sweep_temporaries(item.output_dir, asset_dirs);
+        if (!contents[i]) throw InputError(input, "cannot read file");
+        BakeOptions bake_options = options_for(input, options.bake);
+        bake_options.cancel = options.cancel;
+        Json stamp = make_stamp(input, *contents[i], scans[i], bake_options);
+        item.key = sha256_hex(stamp.dump());
+        contents[i].reset();
+        Json previous;
+        std::error_code exists_ec;
+        if (options.resume)
+          if (const auto text = read_whole(stamp_file)) previous = Json::parse(*text, nullptr, false);
+        if (!options.resume) item.reason = "--no-resume";
+        else if (!previous.is_object()) item.reason = fs::exists(item.output_dir, exists_ec) ? "no finished earlier bake" : "no earlier bake";
+        else item.reason = rebake_reason(previous, stamp, item.output_dir);
+        if (item.reason.empty() && !read_report(item)) item.reason = "report.json of the earlier bake unreadable";
+        if (item.reason.empty()) {
+          item.state = BatchItem::State::resumed;
+          item.reason = "unchanged";
+        } else {
+          baking = true;
+          std::error_code remove_ec;
+          fs::remove(stamp_file, remove_ec);
+          bake_options.progress = [&, i](std::size_t done, std::size_t total) {
+            std::lock_guard lock(progress.mutex);
+            set_frames(i, done, total);
+            refresh();
+            if (options.progress) options.progress(progress.state);
+          };
+          const BakeSummary baked = bake(input, item.output_dir, bake_options);
+          Json outputs = Json::array();
+          for (const auto& w : baked.written) outputs.push_back(fs::relative(w, item.output_dir).generic_string());
+          stamp["outputs"] = outputs;
+          stamp["key"] = item.key;
+          write_file_atomically(stamp_file, stamp.dump(2) + "\n");
+          if (!read_report(item)) throw OutputError(item.output_dir / "report.json", "cannot read back the report");
+          item.state = BatchItem::State::baked;
         }
-        write_file_atomically(stamp_file, stamp + "\n");
-        item.state = BatchItem::State::baked;
-      } catch (const Error& e) {
-        item.state = BatchItem::State::failed;
-        item.error = e.what();
-        item.exit_code = e.exit_code();
-      } catch (const std::exception& e) {
-        item.state = BatchItem::State::failed;
-        item.error = fmt::format("{}: internal error: {}", input.string(), e.what());
-        item.exit_code = exit_internal_error;
       }
+    } catch (const BakeCancelled&) {
+      item.state = BatchItem::State::interrupted;
+      item.error = fmt::format("{}: bake abandoned (batch interrupted)", input.string());
+      item.exit_code = exit_problems;
+    } catch (const Error& e) {
+      item.state = BatchItem::State::failed;
+      item.error = e.what();
+      item.exit_code = e.exit_code();
+    } catch (const std::exception& e) {
+      item.state = BatchItem::State::failed;
+      item.error = fmt::format("{}: internal error: {}", input.string(), e.what());
+      item.exit_code = exit_internal_error;
     }
-    item.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    if (options.progress) {
-      std::lock_guard lock(mutex);
-      const char* state = item.state == BatchItem::State::baked ? "baked" :
-                          item.state == BatchItem::State::resumed ? "up to date" : "FAILED";
-      options.progress(++done, files.size(),
-                       fmt::format("{} {}{}", files[i].generic_string(), state,
-                                   item.state == BatchItem::State::failed ? ": " + item.error : ""));
-    }
+    item.seconds = std::chrono::duration<double>(Clock::now() - start).count();
+    std::lock_guard lock(progress.mutex);
+    if (item.state == BatchItem::State::baked) set_frames(i, item.frames, item.frames);
+    else set_frames(i, baking ? progress.frames_done[i] : 0, baking ? progress.frames_done[i] : 0);
+    ++progress.state.files_done;
+    refresh();
+    if (options.finished) options.finished(item, progress.state);
+    if (options.progress) options.progress(progress.state);
   });
 
-  nlohmann::json items = nlohmann::json::array();
-  for (const auto& item : summary.items) {
-    nlohmann::json j = {{"input", item.input.generic_string()},
-                        {"output", std::filesystem::relative(item.output_dir, std::filesystem::absolute(out_dir)).generic_string()},
-                        {"state", item.state == BatchItem::State::baked ? "baked" :
-                                  item.state == BatchItem::State::resumed ? "resumed" : "failed"}};
-    if (item.state == BatchItem::State::failed) {
-      j["error"] = item.error;
-      j["exit_code"] = item.exit_code;
-    } else if (item.state == BatchItem::State::baked) {
-      j["frames"] = item.frames;
-      j["max_volume_error"] = item.max_volume_error;
-    }
-    items.push_back(j);
+  summary.interrupted = cancelled() && std::any_of(summary.items.begin(), summary.items.end(), [](const BatchItem& i) {
+                          return i.state == BatchItem::State::interrupted;
+                        });
+  write_batch_json(out_dir, library, options.shard_index + 1, options.shard_count, settings, summary, report_name);
+  return summary;
+}
+
+BatchSummary merge_batch(const fs::path& out_dir, const fs::path& library_override) {
+  std::error_code ec;
+  if (!fs::is_directory(out_dir, ec)) throw InputError(out_dir, "not a folder");
+  std::map<int, Json> shards;
+  int count = 0;
+  for (auto it = fs::directory_iterator(out_dir, ec); !ec && it != fs::directory_iterator(); it.increment(ec)) {
+    int i = 0, n = 0;
+    char tail = 0;
+    const std::string name = it->path().filename().string();
+    if (std::sscanf(name.c_str(), "batch-%dof%d.jso%c", &i, &n, &tail) != 3 || tail != 'n' ||
+        name != fmt::format("batch-{}of{}.json", i, n))
+      continue;
+    if (count != 0 && n != count)
+      throw InputError(out_dir, fmt::format("shard reports of different runs ({} and {} shards): remove the stale ones",
+                                            count, n));
+    count = n;
+    const auto text = read_whole(it->path());
+    Json j = text ? Json::parse(*text, nullptr, false) : Json();
+    if (!j.is_object() || !j.contains("files") || !j["files"].is_array())
+      throw InputError(it->path(), "not a batch report");
+    shards[i] = std::move(j);
   }
-  nlohmann::json report = {{"library", library.string()}, {"shard", options.shard_index + 1},
-                           {"shards", options.shard_count}, {"files", items}, {"failed", summary.failed()}};
-  const auto name = options.shard_count > 1
-                        ? fmt::format("batch-{}of{}.json", options.shard_index + 1, options.shard_count)
-                        : std::string("batch.json");
-  write_file_atomically(out_dir / name, report.dump(2) + "\n");
+  if (count == 0) throw InputError(out_dir, "no shard reports (batch-<i>of<n>.json) to merge");
+  std::vector<std::string> missing;
+  for (int i = 1; i <= count; ++i)
+    if (!shards.contains(i)) missing.push_back(fmt::format("{}/{}", i, count));
+  if (!missing.empty())
+    throw InputError(out_dir, fmt::format("shard {} did not report (no batch-<i>of{}.json)", fmt::join(missing, ", "), count));
+  const Json& first = shards.begin()->second;
+  for (const auto& [i, j] : shards) {
+    if (j.value("settings_key", "") != first.value("settings_key", "") || j.value("volskin", "") != first.value("volskin", ""))
+      throw InputError(out_dir / fmt::format("batch-{}of{}.json", i, count),
+                       "baked with other settings or another volskin than shard 1: bake it again");
+    if (j.value("library", "") != first.value("library", ""))
+      throw InputError(out_dir / fmt::format("batch-{}of{}.json", i, count), "reports another library than shard 1");
+  }
+  const fs::path library = library_override.empty() ? fs::path(first.value("library", "")) : library_override;
+  const auto assets = find_assets(library, out_dir, 0, 1);
+
+  std::map<std::string, std::pair<int, Json>> reported;
+  std::vector<std::string> problems;
+  for (const auto& [i, j] : shards)
+    for (const auto& f : j["files"]) {
+      const std::string input = f.value("input", "");
+      if (const auto it = reported.find(input); it != reported.end())
+        problems.push_back(fmt::format("{} in shards {} and {}", input, it->second.first, i));
+      else reported.emplace(input, std::pair{i, f});
+    }
+  BatchSummary summary;
+  for (const auto& asset : assets) {
+    const std::string input = asset.generic_string();
+    const auto it = reported.find(input);
+    if (it == reported.end()) {
+      problems.push_back(fmt::format("{} in no shard", input));
+      continue;
+    }
+    BatchItem item = item_from_json(it->second.second, out_dir);
+    if (item.state == BatchItem::State::interrupted)
+      problems.push_back(fmt::format("{} interrupted in shard {}", input, it->second.first));
+    if (item.state == BatchItem::State::baked || item.state == BatchItem::State::resumed) {
+      const auto text = read_whole(item.output_dir / stamp_name);
+      const Json stamp = text ? Json::parse(*text, nullptr, false) : Json();
+      if (!stamp.is_object() || stamp.value("key", "") != item.key)
+        problems.push_back(fmt::format("{}: its folder does not hold the bake shard {} reported", input, it->second.first));
+    }
+    summary.items.push_back(std::move(item));
+    reported.erase(it);
+  }
+  for (const auto& [input, where] : reported) problems.push_back(fmt::format("{} (shard {}) is not in the library", input, where.first));
+  if (!problems.empty())
+    throw InputError(out_dir, fmt::format("cannot merge {} shards: {}{}", count,
+                                          fmt::join(problems.begin(), problems.begin() + std::min<std::size_t>(problems.size(), 5), "; "),
+                                          problems.size() > 5 ? fmt::format(" (and {} more)", problems.size() - 5) : ""));
+  write_batch_json(out_dir, library, 1, 1, first.value("settings_key", ""), summary, "batch.json");
   return summary;
 }
 

@@ -25,6 +25,10 @@ private:
   bool committed_ = false;
 };
 
+/// True when `file` is named as an AtomicFile temporary is: ".<target name>.tmp-<pid>-<n>" (beside
+/// the target). What a killed process left behind; a caller that owns a folder may remove them.
+bool is_atomic_temporary(const std::filesystem::path& file);
+
 /// Writes `bytes` to `file` atomically. \throw OutputError.
 void write_file_atomically(const std::filesystem::path& file, std::string_view bytes);
 

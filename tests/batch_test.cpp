@@ -1,0 +1,338 @@
+#define BOOST_TEST_MODULE batch
+#include <boost/test/unit_test.hpp>
+
+#include <chrono>
+#include <csignal>
+#include <fcntl.h>
+#include <cstring>
+#include <fstream>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <thread>
+
+#include "support/batch_outputs.hpp"
+#include "support/data.hpp"
+#include "support/procedural.hpp"
+#include "volskin/batch.hpp"
+#include "volskin/io/atomic_file.hpp"
+#include "volskin/io/gltf_save.hpp"
+
+extern char** environ;
+
+using namespace volskin;
+namespace fs = std::filesystem;
+using Json = nlohmann::json;
+
+namespace {
+
+std::string app() { return test::app_path().string(); }
+
+int run(const std::string& args, std::string& output) { return test::run_command(app() + " " + args, output); }
+
+Json read_json(const fs::path& file) { return Json::parse(test::read_bytes(file)); }
+
+std::vector<std::string> temporaries(const fs::path& dir) {
+  std::vector<std::string> found;
+  for (const auto& entry : fs::recursive_directory_iterator(dir))
+    if (is_atomic_temporary(entry.path())) found.push_back(entry.path().string());
+  return found;
+}
+
+std::map<std::string, Json> files_by_input(const Json& report) {
+  std::map<std::string, Json> out;
+  for (const auto& f : report["files"]) out[f["input"].get<std::string>()] = f;
+  return out;
+}
+
+/// A .gltf whose buffer is an external file beside it (made from a .glb's BIN chunk).
+void save_with_external_buffer(const Asset& asset, const fs::path& gltf, const std::string& bin_name) {
+  const auto glb = gltf.parent_path() / (gltf.stem().string() + ".tmp-build.glb");
+  save_gltf(asset, glb);
+  const std::string bytes = test::read_bytes(glb);
+  fs::remove(glb);
+  std::uint32_t json_length = 0, bin_length = 0;
+  std::memcpy(&json_length, bytes.data() + 12, 4);
+  std::memcpy(&bin_length, bytes.data() + 20 + json_length, 4);
+  Json j = Json::parse(bytes.substr(20, json_length));
+  j["buffers"][0]["uri"] = bin_name;
+  std::ofstream(gltf, std::ios::binary) << j.dump();
+  std::ofstream(gltf.parent_path() / bin_name, std::ios::binary) << bytes.substr(28 + json_length, bin_length);
+}
+
+/// Starts the volskin tool with these arguments (stdout and stderr to /dev/null); returns its pid.
+pid_t spawn(const std::vector<std::string>& args) {
+  std::vector<std::string> all{app()};
+  all.insert(all.end(), args.begin(), args.end());
+  std::vector<char*> argv;
+  for (auto& a : all) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  posix_spawn_file_actions_addopen(&actions, 1, "/dev/null", O_WRONLY, 0);
+  posix_spawn_file_actions_addopen(&actions, 2, "/dev/null", O_WRONLY, 0);
+  pid_t pid = -1;
+  const int rc = posix_spawn(&pid, argv[0], &actions, nullptr, argv.data(), environ);
+  posix_spawn_file_actions_destroy(&actions);
+  return rc == 0 ? pid : -1;
+}
+
+/// Waits until `ready` holds (polling) or 120 s pass.
+template <class Ready>
+bool wait_for(Ready ready) {
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(120);
+  while (!ready()) {
+    if (std::chrono::steady_clock::now() > deadline) return false;
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  return true;
+}
+
+int wait_exit(pid_t pid) {
+  int status = 0;
+  if (waitpid(pid, &status, 0) != pid) return -1;
+  return WIFEXITED(status) ? WEXITSTATUS(status) : WIFSIGNALED(status) ? 128 + WTERMSIG(status) : -1;
+}
+
+} // namespace
+
+BOOST_AUTO_TEST_CASE(temporary_names_are_recognised) {
+  BOOST_TEST(is_atomic_temporary("out/.limb.pc2.tmp-1234-0"));
+  BOOST_TEST(is_atomic_temporary(".report.json.tmp-1-17"));
+  BOOST_TEST(!is_atomic_temporary("out/limb.pc2"));
+  BOOST_TEST(!is_atomic_temporary("out/.limb.pc2.tmp-12a-0"));
+  BOOST_TEST(!is_atomic_temporary("out/limb.pc2.tmp-1-0"));
+  BOOST_TEST(!is_atomic_temporary("out/.tmp-1-0"));
+  BOOST_TEST(!is_atomic_temporary(".volskin-stamp"));
+  // What AtomicFile really leaves while writing is recognised.
+  const auto dir = test::temp_dir("batch-tmpname");
+  {
+    AtomicFile file(dir / "x.json");
+    BOOST_TEST(temporaries(dir).size() == 1u);
+  }
+  BOOST_TEST(temporaries(dir).empty());
+  fs::remove_all(dir);
+}
+
+BOOST_AUTO_TEST_CASE(resume_follows_content_and_rebakes_exactly_the_assets_that_use_a_settings_file) {
+  const auto dir = test::temp_dir("batch-content");
+  const auto lib = dir / "lib", out = dir / "out";
+  fs::create_directories(lib / "sub");
+  save_gltf(test::two_bone_limb(), lib / "a.glb");
+  save_gltf(test::two_bone_limb(10, 12, 0.9), lib / "b.glb");
+  save_with_external_buffer(test::two_bone_limb(12, 10, 1.0), lib / "sub" / "c.gltf", "c-data.bin");
+  std::ofstream(lib / "a.region-settings.json") << R"({"regions": {"*": {"exponent": 2}}})";
+  std::ofstream(dir / "all.json") << R"({"regions": {"*": {"exponent": 1.5}}})";
+  const std::string base = "batch " + lib.string() + " -o " + out.string() + " --format pc2,glb -j 2 --region-settings " +
+                           (dir / "all.json").string();
+  auto states = [&] {
+    std::map<std::string, std::string> s;
+    for (const auto& [input, f] : files_by_input(read_json(out / "batch.json")))
+      s[input] = f["state"].get<std::string>() + ": " + f["reason"].get<std::string>();
+    return s;
+  };
+  std::string log;
+  BOOST_REQUIRE_MESSAGE(run(base, log) == 0, log);
+  auto s = states();
+  BOOST_TEST(s["a.glb"] == "baked: no earlier bake");
+  BOOST_TEST(s["sub/c.gltf"] == "baked: no earlier bake");
+  const Json first = read_json(out / "batch.json");
+  for (const auto& f : first["files"]) {
+    BOOST_TEST(f["frames"].get<int>() == 31);  // one 1 s clip at 30 fps
+    BOOST_TEST(f["clips"].size() == 1u);
+    BOOST_TEST(f["max_volume_error"].get<double>() <= 1e-12);
+    BOOST_TEST(f.contains("efficiency"));  // a number once bakes report it, null before
+    BOOST_TEST(f["key"].get<std::string>().size() == 64u);
+  }
+  BOOST_TEST(first["totals"]["frames"].get<int>() == 93);
+  const auto a_report = test::read_bytes(out / "a" / "report.json");
+  const auto b_pc2 = test::read_bytes(out / "b" / "bend" / "limb.pc2");
+
+  // Unchanged (only touched): nothing is baked again.
+  fs::last_write_time(lib / "a.glb", fs::file_time_type::clock::now());
+  BOOST_REQUIRE_MESSAGE(run(base, log) == 0, log);
+  for (const auto& [input, state] : states()) BOOST_TEST(state == "resumed: unchanged");
+  BOOST_TEST(read_json(out / "batch.json")["files"][0]["clips"] == first["files"][0]["clips"]);
+
+  // The per-asset settings file of a: only a.
+  std::ofstream(lib / "a.region-settings.json") << R"({"regions": {"*": {"exponent": 3}}})";
+  BOOST_REQUIRE_MESSAGE(run(base, log) == 0, log);
+  s = states();
+  BOOST_TEST(s["a.glb"] == "baked: region settings file changed");
+  BOOST_TEST(s["b.glb"] == "resumed: unchanged");
+  BOOST_TEST(s["sub/c.gltf"] == "resumed: unchanged");
+  BOOST_TEST(test::read_bytes(out / "a" / "report.json") != a_report);
+
+  // The batch-wide settings file: every asset but a, whose own file replaces it.
+  std::ofstream(dir / "all.json") << R"({"regions": {"*": {"exponent": 2.5}}})";
+  BOOST_REQUIRE_MESSAGE(run(base, log) == 0, log);
+  s = states();
+  BOOST_TEST(s["a.glb"] == "resumed: unchanged");
+  BOOST_TEST(s["b.glb"] == "baked: region settings file changed");
+  BOOST_TEST(s["sub/c.gltf"] == "baked: region settings file changed");
+  BOOST_TEST(test::read_bytes(out / "b" / "bend" / "limb.pc2") != b_pc2);
+
+  // An external buffer is part of the asset's content; so are the bake options.
+  {
+    std::string bin = test::read_bytes(lib / "sub" / "c-data.bin");
+    std::ofstream(lib / "sub" / "c-data.bin", std::ios::binary) << bin;  // same bytes
+  }
+  BOOST_REQUIRE_MESSAGE(run(base, log) == 0, log);
+  BOOST_TEST(states()["sub/c.gltf"] == "resumed: unchanged");
+  save_with_external_buffer(test::two_bone_limb(12, 10, 1.1), lib / "sub" / "c.gltf", "c-data.bin");
+  BOOST_REQUIRE_MESSAGE(run(base, log) == 0, log);
+  s = states();
+  BOOST_TEST(s["sub/c.gltf"] == "baked: referenced file c-data.bin changed");
+  BOOST_TEST(s["b.glb"] == "resumed: unchanged");
+  BOOST_REQUIRE_MESSAGE(run(base + " --fps 24", log) == 0, log);
+  for (const auto& [input, state] : states()) BOOST_TEST(state == "baked: bake options changed (fps)");
+
+  // An output removed by hand is made again.
+  fs::remove(out / "b" / "bend" / "limb.pc2");
+  BOOST_REQUIRE_MESSAGE(run(base + " --fps 24", log) == 0, log);
+  BOOST_TEST(states()["b.glb"] == "baked: output bend/limb.pc2 missing");
+  BOOST_TEST(fs::exists(out / "b" / "bend" / "limb.pc2"));
+  fs::remove_all(dir);
+}
+
+BOOST_AUTO_TEST_CASE(a_batch_stopped_by_sigterm_leaves_no_temporary_and_resumes_to_the_same_bytes) {
+  const auto dir = test::temp_dir("batch-sigterm");
+  const auto lib = dir / "lib";
+  fs::create_directories(lib);
+  for (int i = 0; i < 6; ++i) save_gltf(test::two_bone_limb(32, 32, 0.6 + 0.1 * i), lib / ("limb" + std::to_string(i) + ".glb"));
+  const std::vector<std::string> options{"--format", "pc2", "--fps", "1000", "-j", "1"};
+  auto args = [&](const fs::path& out) {
+    std::vector<std::string> a{"batch", lib.string(), "-o", out.string()};
+    a.insert(a.end(), options.begin(), options.end());
+    return a;
+  };
+  std::string log;
+  std::string common;
+  for (const auto& o : options) common += " " + o;
+  BOOST_REQUIRE_MESSAGE(run("batch " + lib.string() + " -o " + (dir / "whole").string() + common, log) == 0, log);
+
+  for (const int signal : {SIGTERM, SIGINT}) {
+    BOOST_TEST_CONTEXT("signal " << signal) {
+      const auto out = dir / ("stopped-" + std::to_string(signal));
+      const pid_t pid = spawn(args(out));
+      BOOST_REQUIRE(pid > 0);
+      // Stop it once the first asset is finished: the others are then running or not started.
+      const bool started = wait_for([&] { return fs::exists(out / "limb0" / ".volskin-stamp"); });
+      ::kill(pid, signal);
+      BOOST_TEST(started);
+      BOOST_TEST(wait_exit(pid) == 128 + signal);
+      BOOST_TEST(temporaries(out).empty());
+      const Json report = read_json(out / "batch.json");
+      BOOST_TEST(report["interrupted"].get<bool>());
+      int interrupted = 0;
+      for (const auto& f : report["files"]) interrupted += f["state"] == "interrupted";
+      BOOST_TEST(interrupted >= 1);
+      BOOST_TEST(report["totals"]["interrupted"].get<int>() == interrupted);
+
+      BOOST_REQUIRE_MESSAGE(run("batch " + lib.string() + " -o " + out.string() + common, log) == 0, log);
+      int resumed = 0;
+      const Json resumed_report = read_json(out / "batch.json");
+      for (const auto& f : resumed_report["files"]) resumed += f["state"] == "resumed";
+      BOOST_TEST(resumed >= 1);
+      test::check_same_outputs(out, dir / "whole");
+    }
+  }
+
+  // kill -9 cannot clean up: at worst hidden temporaries stay, and the next run removes them.
+  const auto out = dir / "killed";
+  const pid_t pid = spawn(args(out));
+  BOOST_REQUIRE(pid > 0);
+  wait_for([&] { return fs::exists(out / "limb0" / ".volskin-stamp"); });
+  ::kill(pid, SIGKILL);
+  wait_exit(pid);
+  fs::create_directories(out / "limb2" / "bend");
+  std::ofstream(out / "limb2" / "bend" / ".limb.pc2.tmp-999999-7") << "left by a killed run";
+  std::ofstream(out / ".batch.json.tmp-999999-8") << "left by a killed run";
+  std::ofstream(out / "limb2" / "notes.txt") << "not ours";
+  BOOST_REQUIRE_MESSAGE(run("batch " + lib.string() + " -o " + out.string() + common, log) == 0, log);
+  BOOST_TEST(temporaries(out).empty());
+  BOOST_TEST(fs::exists(out / "limb2" / "notes.txt"));
+  std::size_t swept = 0;
+  const Json swept_report = read_json(out / "batch.json");
+  for (const auto& f : swept_report["files"]) swept += f["swept_temporaries"].get<std::size_t>();
+  BOOST_TEST(swept >= 1u);
+  BOOST_TEST(log.find("temporary files left by an earlier interrupted run") != std::string::npos);
+  fs::remove(out / "limb2" / "notes.txt");
+  test::check_same_outputs(out, dir / "whole");
+  fs::remove_all(dir);
+}
+
+BOOST_AUTO_TEST_CASE(the_union_of_shards_equals_the_whole_run_and_merges_into_its_report) {
+  const auto dir = test::temp_dir("batch-shards");
+  const auto lib = dir / "lib";
+  fs::create_directories(lib / "deep" / "er");
+  save_gltf(test::two_bone_limb(), lib / "a.glb");
+  save_gltf(test::two_bone_limb(8, 8, 0.8), lib / "b.gltf");
+  save_gltf(test::two_bone_limb(10, 8, 1.0), lib / "deep" / "c.glb");
+  save_gltf(test::two_bone_limb(8, 10, 0.7), lib / "deep" / "er" / "d.glb");
+  std::ofstream(lib / "deep" / "broken.glb") << "glTF broken";
+  const std::string options = " --format pc2,glb -j 2";
+  std::string log;
+  BOOST_TEST(run("batch " + lib.string() + " -o " + (dir / "whole").string() + options, log) == 1);
+
+  const auto out = dir / "sharded";
+  std::map<std::string, int> shard_of;
+  for (int i = 1; i <= 3; ++i) {
+    BOOST_TEST(run("batch " + lib.string() + " -o " + out.string() + options + " --shard " + std::to_string(i) + "/3", log) <= 1);
+    const Json shard = read_json(out / ("batch-" + std::to_string(i) + "of3.json"));
+    for (const auto& f : shard["files"]) {
+      const bool first_time = shard_of.emplace(f["input"].get<std::string>(), i).second;
+      BOOST_TEST_INFO(f["input"] << " in one shard only");
+      BOOST_TEST(first_time);
+    }
+  }
+  BOOST_TEST(shard_of.size() == 5u);
+  BOOST_TEST(run("batch --merge " + out.string(), log) == 1);  // the broken file failed, in both runs
+  BOOST_TEST(log.find("broken.glb") != std::string::npos);
+  test::check_same_outputs(out, dir / "whole");
+  BOOST_TEST(test::comparable_batch_report(read_json(out / "batch.json")) ==
+             test::comparable_batch_report(read_json(dir / "whole" / "batch.json")));
+
+  // Merging refuses incomplete or inconsistent shards, naming what is wrong.
+  const auto third = test::read_bytes(out / "batch-3of3.json");
+  fs::remove(out / "batch-3of3.json");
+  BOOST_TEST(run("batch --merge " + out.string(), log) == 2);
+  BOOST_TEST(log.find("shard 3/3") != std::string::npos);
+  std::ofstream(out / "batch-3of3.json") << third;
+  BOOST_TEST(run("batch " + lib.string() + " -o " + out.string() + " --format pc2 -j 2 --shard 2/3", log) <= 1);
+  BOOST_TEST(run("batch --merge " + out.string(), log) == 2);
+  BOOST_TEST(log.find("other settings") != std::string::npos);
+  BOOST_TEST(run("batch " + lib.string() + " -o " + out.string() + options + " --shard 2/3", log) <= 1);
+  save_gltf(test::two_bone_limb(), lib / "new.glb");
+  BOOST_TEST(run("batch --merge " + out.string(), log) == 2);
+  BOOST_TEST(log.find("new.glb in no shard") != std::string::npos);
+  fs::remove(lib / "new.glb");
+  BOOST_TEST(run("batch --merge " + out.string(), log) == 1);
+  fs::remove_all(dir);
+}
+
+BOOST_AUTO_TEST_CASE(progress_is_quiet_in_pipes_and_a_line_on_a_terminal) {
+  const auto dir = test::temp_dir("batch-progress");
+  fs::create_directories(dir / "lib");
+  save_gltf(test::two_bone_limb(), dir / "lib" / "a.glb");
+  save_gltf(test::two_bone_limb(8, 8, 0.8), dir / "lib" / "b.glb");
+  const std::string command = app() + " batch " + (dir / "lib").string() + " -o " + (dir / "out").string() + " --format pc2";
+  std::string log;
+  BOOST_REQUIRE(test::run_command(command, log) == 0);
+  BOOST_TEST(log.find("ETA") == std::string::npos);
+  BOOST_TEST(log.find('\r') == std::string::npos);
+  BOOST_TEST(log.find("2 files: 2 baked") != std::string::npos);
+  // `script` gives the command a terminal, when util-linux has it.
+  std::string ignored;
+  if (test::run_command("script --version", ignored) != 0) {
+    BOOST_TEST_MESSAGE("skipped: no 'script' command to provide a terminal");
+  } else {
+    BOOST_REQUIRE(test::run_command("script -qec '" + command + " --no-resume' /dev/null", log) == 0);
+    BOOST_TEST_INFO(log);
+    BOOST_TEST(log.find("2/2 files, 62/62 frames") != std::string::npos);
+    BOOST_TEST(log.find("ETA") != std::string::npos);
+    BOOST_TEST(log.find("a.glb baked") != std::string::npos);
+  }
+  fs::remove_all(dir);
+}
