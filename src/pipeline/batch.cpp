@@ -431,6 +431,16 @@ std::size_t sweep_temporaries(const fs::path& output_dir, const std::set<fs::pat
   return removed;
 }
 
+/// Removes temporaries of out_dir/<report_name> that a killed run left.
+void sweep_report_temporaries(const fs::path& out_dir, const std::string& report_name) {
+  std::error_code ec;
+  for (auto it = fs::directory_iterator(out_dir, ec); !ec && it != fs::directory_iterator(); it.increment(ec)) {
+    std::error_code remove_ec;
+    if (is_atomic_temporary(it->path()) && it->path().filename().string().starts_with("." + report_name + "."))
+      fs::remove(it->path(), remove_ec);
+  }
+}
+
 } // namespace
 
 std::vector<fs::path> find_assets(const fs::path& library, const fs::path& out_dir, int shard_index, int shard_count) {
@@ -471,11 +481,7 @@ BatchSummary run_batch(const fs::path& library, const fs::path& out_dir, const B
   fs::create_directories(out_dir, ec);
   if (ec || !fs::is_directory(out_dir)) throw OutputError(out_dir, "cannot create output directory");
   const std::string report_name = shard_report_name(options.shard_index, options.shard_count);
-  for (auto it = fs::directory_iterator(out_dir, ec); !ec && it != fs::directory_iterator(); it.increment(ec)) {
-    const std::string name = it->path().filename().string();
-    std::error_code remove_ec;
-    if (is_atomic_temporary(it->path()) && name.starts_with("." + report_name + ".")) fs::remove(it->path(), remove_ec);
-  }
+  sweep_report_temporaries(out_dir, report_name);
 
   auto cancelled = [&] { return options.cancel && options.cancel->load(std::memory_order_relaxed); };
 
@@ -680,6 +686,7 @@ BatchSummary merge_batch(const fs::path& out_dir, const fs::path& library_overri
     throw InputError(out_dir, fmt::format("cannot merge {} shards: {}{}", count,
                                           fmt::join(problems.begin(), problems.begin() + std::min<std::size_t>(problems.size(), 5), "; "),
                                           problems.size() > 5 ? fmt::format(" (and {} more)", problems.size() - 5) : ""));
+  sweep_report_temporaries(out_dir, "batch.json");
   write_batch_json(out_dir, library, 1, 1, first.value("settings_key", ""), summary, "batch.json");
   return summary;
 }
