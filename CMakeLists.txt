@@ -51,7 +51,7 @@ target_link_libraries(volskin_io PUBLIC volskin_core nlohmann_json::nlohmann_jso
 file(GLOB cgal_sources CONFIGURE_DEPENDS src/cgal/*.cpp src/openmesh/*.cpp)
 add_library(volskin_cgal ${cgal_sources})
 add_library(volskin::cgal ALIAS volskin_cgal)
-target_link_libraries(volskin_cgal PUBLIC volskin_core PRIVATE volskin_warnings CGAL::CGAL OpenMeshCore fmt::fmt)
+target_link_libraries(volskin_cgal PUBLIC volskin_core PRIVATE volskin_io volskin_warnings CGAL::CGAL OpenMeshCore fmt::fmt)
 target_compile_definitions(volskin_cgal PRIVATE CGAL_DISABLE_ROUNDING_MATH_CHECK=ON)
 set_source_files_properties(${cgal_sources} PROPERTIES COMPILE_OPTIONS "-Wno-conversion;-Wno-shadow;-Wno-pedantic")
 

@@ -158,14 +158,16 @@ void apply_clip(const Clip& clip, double t, Pose& pose) {
   }
 }
 
-std::vector<double> frame_times(const Clip& clip, double fps) {
+std::vector<double> frame_times(const Asset& asset, std::size_t clip_index, double fps) {
   if (!(fps > 0) || !std::isfinite(fps)) throw OptionError("frame rate must be positive, got " + std::to_string(fps));
+  assert(clip_index < asset.clips.size());
+  const Clip& clip = asset.clips[clip_index];
   const double duration = std::max(0.0, clip.duration());
   // A key time of 1e9 s (or 1e30) would otherwise ask for billions of frames (or overflow llround).
-  constexpr double max_frames = 1e6;
-  if (!(duration * fps < max_frames))
-    throw OptionError(fmt::format("clip '{}' lasts {:g} s: {:.3g} frames at {:g} fps, more than the limit of {:g} frames "
-                                  "per clip (lower --fps)", clip.name, duration, duration * fps, fps, max_frames));
+  if (!(duration * fps < max_frames_per_clip))
+    throw InputError(asset.path, fmt::format("animations[{}] ('{}') lasts {:g} s: {:.3g} frames at {:g} fps, more than "
+                                             "the limit of {:g} frames per clip (lower --fps)",
+                                             clip_index, clip.name, duration, duration * fps, fps, max_frames_per_clip));
   const auto last = static_cast<std::size_t>(std::llround(duration * fps));
   std::vector<double> times(last + 1);
   for (std::size_t f = 0; f <= last; ++f)

@@ -60,7 +60,7 @@ void replay(const char* relative, int max_targets) {
   FrameEvaluator evaluator(baked, character);
   const Character original_character = build_character(original);
   for (const auto& clip : summary.clips) {
-    const auto times = frame_times(baked.clips[clip.index], options.fps);
+    const auto times = frame_times(baked, static_cast<std::size_t>(clip.index), options.fps);
     BOOST_REQUIRE_EQUAL(static_cast<int>(times.size()), clip.frames);
     double worst_position = 0, worst_volume = 0;
     for (std::size_t p = 0; p < character.parts.size(); ++p) {

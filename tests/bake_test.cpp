@@ -90,7 +90,7 @@ BOOST_AUTO_TEST_CASE(pc2_matches_the_evaluated_frames_and_gamma_zero_vertices_st
   const Asset asset = load_gltf(input);
   const Character character = build_character(asset);
   FrameEvaluator evaluator(asset, character);
-  const auto times = frame_times(asset.clips[0], 30.0);
+  const auto times = frame_times(asset, 0, 30.0);
   const auto gamma = gamma_from_weights(asset.meshes[0].influences);
   std::size_t rigid = 0, moved = 0;
   for (std::size_t f = 0; f < times.size(); ++f) {

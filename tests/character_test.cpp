@@ -76,7 +76,7 @@ Range lbs_range(const Asset& asset, const Character& character, const std::strin
   const double v0 = closed_v0(character);
   FrameEvaluator evaluator(asset, character);
   Range r;
-  for (double t : frame_times(*clip, fps)) {
+  for (double t : frame_times(asset, static_cast<std::size_t>(clip - asset.clips.data()), fps)) {
     evaluator.evaluate(clip, t);
     const double ratio = 100 * (closed_volume(character, evaluator) / v0 - 1);
     r.min = std::min(r.min, ratio);
@@ -222,7 +222,7 @@ BOOST_AUTO_TEST_CASE(parallel_frames_equal_serial_frames) {
   if (!asset) return;
   const Character character = build_character(*asset);
   const Clip& clip = asset->clips.back();
-  const auto times = frame_times(clip, 30);
+  const auto times = frame_times(*asset, asset->clips.size() - 1, 30);
   std::vector<Positions> serial(times.size()), parallel(times.size());
   FrameEvaluator evaluator(*asset, character);
   for (std::size_t f = 0; f < times.size(); ++f) {

@@ -14,10 +14,11 @@
 #include <set>
 
 #include "support/data.hpp"
+#include "support/procedural.hpp"
 #include "support/validator.hpp"
 #include "volskin/error.hpp"
 #include "volskin/io/gltf.hpp"
-#include "volskin/io/gltf_write.hpp"
+#include "volskin/morph_targets.hpp"
 #include "volskin/topology.hpp"
 
 using namespace volskin;
@@ -26,6 +27,13 @@ namespace fs = std::filesystem;
 namespace {
 
 using test::read_bytes;
+
+/// What a bake does: compress the corrections into targets, then write them into the loaded asset.
+MorphBakeReport write_corrections(const Asset& asset, const fs::path& output, const std::vector<CorrectiveFrames>& frames,
+                                  const MorphBakeOptions& options = {}) {
+  const CompressedCorrections compressed = compress_corrections(frames, options);
+  return {compressed.meshes, write_corrective_gltf(asset, output, compressed.targets).file_size};
+}
 
 /// The JSON part of a .gltf or .glb file.
 nlohmann::json read_json(const fs::path& file) {
@@ -247,7 +255,7 @@ std::optional<Baked> bake_and_check(const std::string& relative, const fs::path&
     if (meshes.insert(baked.in.nodes[static_cast<std::size_t>(node)].mesh).second)
       baked.frames.push_back(synthetic_frames(baked.in, node, seed++));
   BOOST_TEST_REQUIRE(!baked.frames.empty());
-  baked.report = write_corrective_gltf(*input, output, baked.frames, options);
+  baked.report = write_corrections(baked.in, output, baked.frames, options);
 
   BOOST_TEST((read_bytes(*input) == original), "the input was modified");
   BOOST_TEST(fs::exists(output));
@@ -291,7 +299,7 @@ BOOST_AUTO_TEST_CASE(fox_gains_targets_that_replay_the_corrections) {
   if (!baked) return;
   // A clip that is not baked keeps its channels and gains no weights channel.
   const auto extra = synthetic_frames(baked->in, baked->frames[0].node, 5, 1);
-  const auto report = write_corrective_gltf(*test::shared_asset("khronos/Fox.glb"), dir / "one_clip.glb", {extra});
+  const auto report = write_corrections(baked->in, dir / "one_clip.glb", {extra});
   const Asset out = load_gltf(dir / "one_clip.glb");
   BOOST_TEST(weights_channel(out.clips[0], extra.node) != nullptr);
   for (std::size_t c = 1; c < out.clips.size(); ++c) BOOST_TEST(weights_channel(out.clips[c], extra.node) == nullptr);
@@ -343,7 +351,7 @@ BOOST_AUTO_TEST_CASE(existing_targets_and_weights_channels_are_kept) {
   Asset in = first->out;
   std::vector<CorrectiveFrames> frames;
   frames.push_back(synthetic_frames(in, first->frames[0].node, 77, 2));
-  const auto report = write_corrective_gltf(dir / "first.glb", dir / "second.glb", frames);
+  const auto report = write_corrections(in, dir / "second.glb", frames);
   expect_no_new_issues(dir / "first.glb", dir / "second.glb");
   const Asset out = load_gltf(dir / "second.glb");
   expect_kept(dir / "first.glb", dir / "second.glb", in, out);
@@ -381,7 +389,7 @@ BOOST_AUTO_TEST_CASE(sketchfab_gltf_with_missing_textures_keeps_their_uris) {
   for (const int node : in.skinned_nodes())
     if (meshes.insert(in.nodes[static_cast<std::size_t>(node)].mesh).second)
       frames.push_back(synthetic_frames(in, node, 51, 1, 20));
-  const auto report = write_corrective_gltf(*input, dir / "wolf.glb", frames);
+  const auto report = write_corrections(in, dir / "wolf.glb", frames);
   BOOST_TEST(report.meshes.size() == frames.size());
   for (const auto& r : report.meshes) BOOST_TEST(r.met_tolerance);
   const Asset out = load_gltf(dir / "wolf.glb");
@@ -398,7 +406,7 @@ BOOST_AUTO_TEST_CASE(zero_corrections_add_nothing) {
   auto cf = synthetic_frames(in, in.skinned_nodes().at(0), 3);
   for (auto& clip : cf.clips)
     for (auto& delta : clip.deltas) delta.assign(delta.size(), 0.0);
-  const auto report = write_corrective_gltf(*input, dir / "zero.glb", {cf});
+  const auto report = write_corrections(in, dir / "zero.glb", {cf});
   BOOST_TEST(report.meshes.at(0).targets == 0);
   BOOST_TEST(report.meshes.at(0).met_tolerance);
   BOOST_TEST(report.meshes.at(0).max_error == 0.0);
@@ -415,7 +423,7 @@ BOOST_AUTO_TEST_CASE(cap_on_targets_is_reported) {
   const auto dir = test::temp_dir("gltf-write-cap");
   const Asset in = load_gltf(*input);
   const auto cf = synthetic_frames(in, in.skinned_nodes().at(0), 3);
-  const auto report = write_corrective_gltf(*input, dir / "capped.glb", {cf}, {.tolerance = 1e-9, .max_targets = 2});
+  const auto report = write_corrections(in, dir / "capped.glb", {cf}, {.tolerance = 1e-9, .max_targets = 2});
   BOOST_TEST(report.meshes.at(0).targets == 2);
   BOOST_TEST(!report.meshes.at(0).met_tolerance);
   BOOST_TEST(report.meshes.at(0).max_error > 1e-9);
@@ -431,10 +439,10 @@ BOOST_AUTO_TEST_CASE(unwritable_output_throws_and_leaves_nothing) {
   const Asset in = load_gltf(*input);
   const auto cf = synthetic_frames(in, in.skinned_nodes().at(0), 3, 1, 10);
   { std::ofstream(dir / "not_a_directory") << "x"; }
-  BOOST_CHECK_THROW(write_corrective_gltf(*input, dir / "not_a_directory" / "out.glb", {cf}), OutputError);
-  BOOST_CHECK_THROW(write_corrective_gltf(*input, dir / "missing" / "out.glb", {cf}), OutputError);
-  BOOST_CHECK_THROW(write_corrective_gltf(*input, dir / "out.obj", {cf}), OutputError);
-  BOOST_CHECK_THROW(write_corrective_gltf(*input, *input, {cf}), OutputError);
+  BOOST_CHECK_THROW(write_corrections(in, dir / "not_a_directory" / "out.glb", {cf}), OutputError);
+  BOOST_CHECK_THROW(write_corrections(in, dir / "missing" / "out.glb", {cf}), OutputError);
+  BOOST_CHECK_THROW(write_corrections(in, dir / "out.obj", {cf}), OutputError);
+  BOOST_CHECK_THROW(write_corrections(in, *input, {cf}), OutputError);
   std::size_t entries = 0;
   for ([[maybe_unused]] const auto& entry : fs::directory_iterator(dir)) ++entries;
   BOOST_TEST(entries == 1u);
@@ -444,28 +452,53 @@ BOOST_AUTO_TEST_CASE(unwritable_output_throws_and_leaves_nothing) {
 
 BOOST_AUTO_TEST_CASE(bad_input_or_frames_throw_input_error) {
   const auto dir = test::temp_dir("gltf-write-bad");
-  BOOST_CHECK_THROW(write_corrective_gltf(dir / "absent.glb", dir / "out.glb", {}), InputError);
-  { std::ofstream(dir / "garbage.glb") << "glTF this is not a glb file"; }
-  BOOST_CHECK_THROW(write_corrective_gltf(dir / "garbage.glb", dir / "out.glb", {}), InputError);
+  // An asset built in memory has no document to add targets to.
+  Asset in_memory = test::two_bone_limb(4, 4);
+  in_memory.path = dir / "in_memory.glb";
+  try {
+    (void)write_corrective_gltf(in_memory, dir / "out.glb", {});
+    BOOST_ERROR("no InputError for an asset built in memory");
+  } catch (const InputError& e) {
+    BOOST_TEST(std::string(e.what()).starts_with(in_memory.path.string()), e.what());
+  }
   const auto input = test::shared_asset("khronos/Fox.glb");
   if (input) {
     const Asset in = load_gltf(*input);
     const auto good = synthetic_frames(in, in.skinned_nodes().at(0), 3, 1, 10);
     auto wrong_mesh = good;
     wrong_mesh.mesh = wrong_mesh.mesh + 1;
-    BOOST_CHECK_THROW(write_corrective_gltf(*input, dir / "out.glb", {wrong_mesh}), InputError);
+    BOOST_CHECK_THROW(write_corrections(in, dir / "out.glb", {wrong_mesh}), InputError);
     auto wrong_count = good;
     wrong_count.render_to_welded.pop_back();
-    BOOST_CHECK_THROW(write_corrective_gltf(*input, dir / "out.glb", {wrong_count}), InputError);
+    BOOST_CHECK_THROW(write_corrections(in, dir / "out.glb", {wrong_count}), InputError);
     auto wrong_clip = good;
     wrong_clip.clips[0].clip = 99;
-    BOOST_CHECK_THROW(write_corrective_gltf(*input, dir / "out.glb", {wrong_clip}), InputError);
+    BOOST_CHECK_THROW(write_corrections(in, dir / "out.glb", {wrong_clip}), InputError);
     auto unordered = good;
     std::swap(unordered.clips[0].times[0], unordered.clips[0].times[1]);
-    BOOST_CHECK_THROW(write_corrective_gltf(*input, dir / "out.glb", {unordered}), InputError);
-    BOOST_CHECK_THROW(write_corrective_gltf(*input, dir / "out.glb", {good, good}), InputError);
+    BOOST_CHECK_THROW(write_corrections(in, dir / "out.glb", {unordered}), InputError);
+    BOOST_CHECK_THROW(write_corrections(in, dir / "out.glb", {good, good}), InputError);
+    auto targets = compress_corrections(std::vector<CorrectiveFrames>{good}, {}).targets;
+    BOOST_TEST_REQUIRE(!targets.at(0).targets.empty());
+    targets[0].clips[0].weights[0].pop_back();
+    BOOST_CHECK_THROW(write_corrective_gltf(in, dir / "out.glb", targets), InputError);
   }
   BOOST_TEST(!fs::exists(dir / "out.glb"));
+  fs::remove_all(dir);
+}
+
+BOOST_AUTO_TEST_CASE(the_writer_never_reads_the_input_again) {
+  const auto input = test::shared_asset("khronos/Fox.glb");
+  if (!input) return;
+  const auto dir = test::temp_dir("gltf-write-once");
+  fs::copy_file(*input, dir / "fox.glb");
+  const Asset in = load_gltf(dir / "fox.glb");
+  const auto cf = synthetic_frames(in, in.skinned_nodes().at(0), 7, 2, 12);
+  write_corrections(in, dir / "present.glb", {cf});
+  fs::remove(dir / "fox.glb");
+  const auto report = write_corrections(in, dir / "absent.glb", {cf});
+  BOOST_TEST(report.meshes.at(0).targets > 0);
+  BOOST_TEST((read_bytes(dir / "absent.glb") == read_bytes(dir / "present.glb")));
   fs::remove_all(dir);
 }
 

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <random>
 
+#include "volskin/morph_targets.hpp"
 #include "volskin/pca.hpp"
 
 using namespace volskin;
@@ -183,4 +184,52 @@ BOOST_AUTO_TEST_CASE(gathered_frames_equal_contiguous_frames_bit_for_bit) {
   BOOST_TEST((a.coefficients == b.coefficients));
   BOOST_TEST((a.basis == c.basis));
   BOOST_TEST(a.max_error == c.max_error);
+}
+
+BOOST_AUTO_TEST_CASE(compressed_corrections_keep_weights_in_unit_range_and_report_their_float_error) {
+  std::mt19937 rng(19);
+  constexpr std::size_t welded = 300;
+  std::vector<Positions> fields{random_field(welded, rng, 0.01), random_field(welded, rng, 0.01),
+                                random_field(welded, rng, 0.01)};
+  CorrectiveFrames cf{.node = 2, .mesh = 1, .render_to_welded = {}, .scale = 1.5, .clips = {}};
+  for (std::size_t r = 0; r < 2 * welded; ++r) cf.render_to_welded.push_back(static_cast<std::int32_t>(r % welded));
+  for (int c = 0; c < 2; ++c) {
+    auto& clip = cf.clips.emplace_back();
+    clip.clip = c;
+    clip.deltas = combine(fields, 20 + 5 * static_cast<std::size_t>(c), rng, {3.0, 1.0, 0.2});
+    for (std::size_t f = 0; f < clip.deltas.size(); ++f) clip.times.push_back(static_cast<double>(f) / 30);
+  }
+  const MorphBakeOptions options{.tolerance = 1e-5, .max_targets = 8};
+  const auto compressed = compress_corrections(std::vector<CorrectiveFrames>{cf}, options);
+  BOOST_TEST_REQUIRE(compressed.targets.size() == 1u);
+  const MorphTargets& mt = compressed.targets[0];
+  const MorphMeshReport& report = compressed.meshes[0];
+  BOOST_TEST(report.targets == 3);
+  BOOST_TEST(report.met_tolerance);
+  BOOST_TEST((mt.node == 2 && mt.mesh == 1 && mt.render_to_welded == cf.render_to_welded));
+  BOOST_TEST_REQUIRE(mt.targets.size() == 3u);
+  for (const auto& target : mt.targets) BOOST_TEST(target.size() == 3 * welded);
+  BOOST_TEST_REQUIRE(mt.clips.size() == 2u);
+  double worst = 0.0, largest_weight = 0.0;
+  for (std::size_t c = 0; c < 2; ++c) {
+    BOOST_TEST(mt.clips[c].clip == cf.clips[c].clip);
+    BOOST_TEST((mt.clips[c].times == cf.clips[c].times));
+    BOOST_TEST_REQUIRE(mt.clips[c].weights.size() == cf.clips[c].deltas.size());
+    for (std::size_t f = 0; f < mt.clips[c].weights.size(); ++f) {
+      const auto& w = mt.clips[c].weights[f];
+      BOOST_TEST_REQUIRE(w.size() == 3u);
+      for (const float x : w) largest_weight = std::max(largest_weight, static_cast<double>(std::abs(x)));
+      const Positions& delta = cf.clips[c].deltas[f];
+      for (std::size_t i = 0; i < welded; ++i) {
+        double d[3] = {delta.x[i], delta.y[i], delta.z[i]};
+        for (std::size_t k = 0; k < 3; ++k)
+          for (std::size_t a = 0; a < 3; ++a) d[a] -= static_cast<double>(w[k]) * static_cast<double>(mt.targets[k][3 * i + a]);
+        worst = std::max(worst, std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]));
+      }
+    }
+  }
+  BOOST_TEST(largest_weight <= 1.0);
+  BOOST_TEST(largest_weight >= 0.999);  // each target is scaled so that its largest weight is ±1
+  BOOST_TEST(report.max_error == worst / cf.scale);
+  BOOST_TEST(report.max_error <= options.tolerance);
 }

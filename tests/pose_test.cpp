@@ -115,22 +115,44 @@ BOOST_AUTO_TEST_CASE(cubic_spline_rotation_is_normalised) {
 }
 
 BOOST_AUTO_TEST_CASE(frame_times_cover_the_clip) {
-  Clip clip;
+  Asset asset;
+  asset.path = "clips.glb";
+  Clip& clip = asset.clips.emplace_back();
+  clip.name = "walk";
   clip.start = 0.5;
   clip.end = 1.5;
-  const auto t = frame_times(clip, 30);
+  const auto t = frame_times(asset, 0, 30);
   BOOST_TEST(t.size() == 31u);
   BOOST_TEST(t.front() == 0.5);
   BOOST_TEST(t.back() <= 1.5);
   BOOST_TEST(std::abs(t.back() - 1.5) < 1e-12);
   BOOST_TEST(std::abs(t[3] - (0.5 + 3.0 / 30)) < 1e-15);
   clip.end = 0.5;
-  BOOST_TEST(frame_times(clip, 30).size() == 1u);
+  BOOST_TEST(frame_times(asset, 0, 30).size() == 1u);
   clip.end = 0.5 + 1.02;  // 30.6 frames → 31 intervals, the last clamped to the end
-  const auto u = frame_times(clip, 30);
+  const auto u = frame_times(asset, 0, 30);
   BOOST_TEST(u.size() == 32u);
   BOOST_TEST(u.back() == clip.end);
-  BOOST_CHECK_THROW(frame_times(clip, 0), Error);
+  BOOST_CHECK_THROW(frame_times(asset, 0, 0), OptionError);
+}
+
+BOOST_AUTO_TEST_CASE(a_clip_with_too_many_frames_is_bad_input_naming_the_file) {
+  Asset asset;
+  asset.path = "long.glb";
+  asset.clips.emplace_back();
+  Clip& clip = asset.clips.emplace_back();
+  clip.name = "forever";
+  clip.end = max_frames_per_clip / 30.0;
+  try {
+    (void)frame_times(asset, 1, 30);
+    BOOST_ERROR("no InputError");
+  } catch (const InputError& e) {
+    const std::string message = e.what();
+    BOOST_TEST(message.starts_with("long.glb: animations[1] ('forever')"), message);
+    BOOST_TEST(e.file() == asset.path);
+  }
+  clip.end = 0.999 * max_frames_per_clip / 30.0;
+  BOOST_TEST(frame_times(asset, 1, 30).size() > 900000u);
 }
 
 BOOST_AUTO_TEST_CASE(world_and_joint_matrices_of_the_limb) {

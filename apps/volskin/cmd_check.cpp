@@ -71,15 +71,6 @@ PartCorrection part_correction(const CharacterPart& part) {
   return out;
 }
 
-/// frame_times, naming the file when a clip is too long for the frame rate.
-std::vector<double> clip_frame_times(const Asset& asset, const Clip& clip, double fps) {
-  try {
-    return frame_times(clip, fps);
-  } catch (const OptionError& e) {
-    throw InputError(asset.path, e.what());
-  }
-}
-
 std::vector<PoseSummary> check_poses(const Asset& asset, const Character& character, double fps) {
   std::vector<PoseSummary> out;
   std::vector<PartCorrection> corrections;
@@ -87,7 +78,7 @@ std::vector<PoseSummary> check_poses(const Asset& asset, const Character& charac
   tbb::enumerable_thread_specific<std::unique_ptr<FrameEvaluator>> evaluators;
   for (std::size_t clip = 0; clip < asset.clips.size(); ++clip) {
     const Clip& c = asset.clips[clip];
-    const std::vector<double> times = clip_frame_times(asset, c, fps);
+    const std::vector<double> times = frame_times(asset, clip, fps);
     struct Frame {
       std::vector<std::vector<int>> lbs, corrected;  // per part, per component
     };

@@ -87,20 +87,11 @@ struct ClipVolume {
   double time_of_min = 0;
 };
 
-/// frame_times, naming the file when a clip is too long for the frame rate.
-std::vector<double> clip_frame_times(const Asset& asset, const Clip& clip, double fps) {
-  try {
-    return frame_times(clip, fps);
-  } catch (const OptionError& e) {
-    throw InputError(asset.path, e.what());
-  }
-}
-
 ClipVolume clip_volume(const Asset& asset, const Character& character, const VolumeModel& model, std::size_t clip,
                        double fps) {
   const Clip& c = asset.clips[clip];
   ClipVolume result{clip_display_name(asset, clip), c.duration(), c.key_count(), 0, {}, {}, 0, 0};
-  const std::vector<double> times = clip_frame_times(asset, c, fps);
+  const std::vector<double> times = frame_times(asset, clip, fps);
   result.frames = times.size();
   if (model.closed.empty() || !(model.v0 != 0.0)) return result;
   std::vector<double> volume(times.size());

@@ -4,6 +4,7 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <filesystem>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -86,6 +87,9 @@ struct Clip {
   std::size_t key_count() const noexcept;
 };
 
+/// The parsed document of a loaded file; defined inside volskin::io (opaque elsewhere).
+struct GltfSource;
+
 struct Asset {
   std::filesystem::path path;
   std::vector<Node> nodes;
@@ -94,6 +98,9 @@ struct Asset {
   std::vector<Clip> clips;
   std::vector<int> roots;             ///< root nodes in node order (every parentless node)
   std::vector<std::string> warnings;  ///< things loaded but not honoured (one line each)
+  /// The document load_gltf parsed, shared by copies of the Asset, so that the glTF writer edits
+  /// the file as read instead of reading it again. Null for assets built in memory.
+  std::shared_ptr<const GltfSource> source;
 
   /// Nodes that have both a mesh with triangles and a skin, in node order.
   std::vector<int> skinned_nodes() const;

@@ -11,7 +11,7 @@
 #include "volskin/asset.hpp"
 #include "volskin/corrector.hpp"
 #include "volskin/gamma.hpp"
-#include "volskin/io/gltf_write.hpp"
+#include "volskin/morph_targets.hpp"
 #include "volskin/segment.hpp"
 
 namespace volskin {

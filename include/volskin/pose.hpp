@@ -27,9 +27,14 @@ void sample_channel(const Channel& channel, double t, std::span<double> out);
 /// Overwrites the animated properties of `pose` with clip's values at time t.
 void apply_clip(const Clip& clip, double t, Pose& pose);
 
-/// The times at which a clip is baked: t_f = start + f/fps for f = 0 … round(duration·fps),
-/// the last clamped to the clip's end.
-std::vector<double> frame_times(const Clip& clip, double fps);
+/// Most frames one clip may have at a given frame rate.
+inline constexpr double max_frames_per_clip = 1e6;
+
+/// The times at which asset.clips[clip] is baked: t_f = start + f/fps for f = 0 … round(duration·fps),
+/// the last clamped to the clip's end. \pre clip < asset.clips.size().
+/// \throw OptionError when fps is not a positive finite number; InputError naming asset.path and the
+///        clip when it would have max_frames_per_clip frames or more at this rate.
+std::vector<double> frame_times(const Asset& asset, std::size_t clip, double fps);
 
 /// Evaluates world matrices of all nodes (parents before children). Size = asset.nodes.size().
 /// `order` is topological_order(asset).

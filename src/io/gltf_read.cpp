@@ -1,20 +1,13 @@
 #include "volskin/io/gltf.hpp"
 
-#include <tiny_gltf.h>
-
 #include <algorithm>
-#include <array>
-#include <cctype>
 #include <cmath>
-#include <cstring>
 #include <fmt/format.h>
-#include <fstream>
 #include <limits>
-#include <map>
-#include <nlohmann/json.hpp>
-#include <set>
 #include <string_view>
 
+#include "gltf_encoding.hpp"
+#include "gltf_source.hpp"
 #include "volskin/error.hpp"
 
 namespace volskin {
@@ -23,317 +16,15 @@ namespace {
 
 namespace fs = std::filesystem;
 
-constexpr int ubyte = TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE;
-constexpr int ushort = TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT;
-constexpr int uint = TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT;
-constexpr int sbyte = TINYGLTF_COMPONENT_TYPE_BYTE;
-constexpr int sshort = TINYGLTF_COMPONENT_TYPE_SHORT;
-constexpr int float32 = TINYGLTF_COMPONENT_TYPE_FLOAT;
-
-/// Extensions that change how geometry or animation data is stored; volskin reads none of them.
-const std::set<std::string, std::less<>> unsupported_required_extensions = {
-    "KHR_draco_mesh_compression", "EXT_meshopt_compression", "KHR_meshopt_compression",
-    "EXT_mesh_gpu_instancing", "KHR_animation_pointer"};
-
-std::string one_line(std::string text) {
-  std::string out;
-  bool pending_separator = false;
-  for (char c : text) {
-    if (c == '\n' || c == '\r') {
-      pending_separator = !out.empty();
-      continue;
-    }
-    if (pending_separator) out += "; ";
-    pending_separator = false;
-    out += c;
-  }
-  while (!out.empty() && (out.back() == ' ' || out.back() == ';' || out.back() == '.')) out.pop_back();
-  return out;
-}
-
-std::string read_bytes(const fs::path& file) {
-  std::error_code ec;
-  if (!fs::exists(file, ec)) throw InputError(file, "no such file");
-  if (!fs::is_regular_file(file, ec)) throw InputError(file, "not a regular file");
-  std::ifstream in(file, std::ios::binary);
-  if (!in) throw InputError(file, "cannot open file for reading");
-  std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  if (in.bad()) throw InputError(file, "read error");
-  return bytes;
-}
-
-std::uint32_t le32(std::string_view bytes, std::size_t at) {
-  std::uint32_t v = 0;
-  for (std::size_t i = 0; i < 4; ++i) v |= static_cast<std::uint32_t>(static_cast<unsigned char>(bytes[at + i])) << (8 * i);
-  return v;
-}
-
-std::string percent_decode(const std::string& uri) {
-  std::string out;
-  for (std::size_t i = 0; i < uri.size(); ++i) {
-    if (uri[i] == '%' && i + 2 < uri.size() && std::isxdigit(static_cast<unsigned char>(uri[i + 1])) &&
-        std::isxdigit(static_cast<unsigned char>(uri[i + 2]))) {
-      out += static_cast<char>(std::stoi(uri.substr(i + 1, 2), nullptr, 16));
-      i += 2;
-    } else {
-      out += uri[i];
-    }
-  }
-  return out;
-}
-
-/// What tinygltf 2.7 does not keep: the file's index of each animation channel it keeps, and how
-/// many channels it dropped because their target has no node (KHR_animation_pointer and the like).
-struct ChannelMap {
-  std::vector<std::vector<int>> kept;
-  std::vector<int> without_node;
-};
-
-/// Checks the JSON text before tinygltf sees it: valid JSON, an object, no extension volskin cannot honour.
-ChannelMap check_json(const fs::path& file, std::string_view text, bool binary) {
-  auto json = nlohmann::json::parse(text.begin(), text.end(), nullptr, false);
-  if (json.is_discarded()) {
-    std::string what = "syntax error";
-    try {
-      [[maybe_unused]] const auto rethrown = nlohmann::json::parse(text.begin(), text.end());
-    } catch (const nlohmann::json::exception& e) {
-      what = e.what();
-      if (auto close = what.find("] "); what.starts_with("[json.exception") && close != std::string::npos)
-        what = what.substr(close + 2);
-    }
-    throw InputError(file, "invalid JSON: " + one_line(what));
-  }
-  if (!json.is_object()) throw InputError(file, "not a glTF file: the JSON root is not an object");
-  auto asset = json.find("asset");
-  if (asset == json.end() || !asset->is_object() || !asset->contains("version"))
-    throw InputError(file, "not a glTF file: no asset.version");
-  if (const auto& version = (*asset)["version"]; !version.is_string() || !version.get<std::string>().starts_with("2"))
-    throw InputError(file, "asset.version: only glTF 2.0 is supported, got " + version.dump());
-  if (auto required = json.find("extensionsRequired"); required != json.end() && required->is_array())
-    for (std::size_t i = 0; i < required->size(); ++i) {
-      const auto& name = (*required)[i];
-      if (name.is_string() && unsupported_required_extensions.contains(name.get<std::string>()))
-        throw InputError(file, fmt::format("extensionsRequired[{}]: {} is not supported (decode the file first)", i,
-                                           name.get<std::string>()));
-    }
-  if (auto buffers = json.find("buffers"); buffers != json.end() && buffers->is_array())
-    for (std::size_t i = 0; i < buffers->size(); ++i) {
-      const auto& buffer = (*buffers)[i];
-      if (!buffer.is_object()) continue;
-      const auto uri = buffer.find("uri");
-      if (uri == buffer.end()) {
-        if (!binary || i > 0) throw InputError(file, fmt::format("buffers[{}]: no uri", i));
-        continue;
-      }
-      if (!uri->is_string()) continue;
-      const auto& text_uri = uri->get_ref<const std::string&>();
-      if (text_uri.starts_with("data:")) continue;
-      std::error_code ec;
-      const fs::path external = fs::absolute(file).parent_path() / fs::path(percent_decode(text_uri));
-      if (!fs::is_regular_file(external, ec))
-        throw InputError(file, fmt::format("buffers[{}].uri: external file \"{}\" not found", i, text_uri));
-    }
-  ChannelMap map;
-  if (auto animations = json.find("animations"); animations != json.end() && animations->is_array())
-    for (const auto& animation : *animations) {
-      auto& kept = map.kept.emplace_back();
-      int& without_node = map.without_node.emplace_back(0);
-      const auto channels = animation.is_object() ? animation.find("channels") : animation.end();
-      if (!animation.is_object() || channels == animation.end() || !channels->is_array()) continue;
-      for (std::size_t c = 0; c < channels->size(); ++c) {
-        const auto& channel = (*channels)[c];
-        if (!channel.is_object() || !channel.contains("sampler") || !channel["sampler"].is_number_integer()) continue;
-        const auto target = channel.find("target");
-        if (target != channel.end() && target->is_object()) {
-          if (!target->contains("node")) {
-            ++without_node;
-            continue;
-          }
-          if (!(*target)["node"].is_number_integer() || !target->contains("path") || !(*target)["path"].is_string()) continue;
-        }
-        kept.push_back(static_cast<int>(c));
-      }
-    }
-  return map;
-}
-
-bool accept_image(tinygltf::Image*, const int, std::string*, std::string*, int, int, const unsigned char*, int,
-                  void*) {
-  return true;
-}
-
-/// File-system callbacks: never read image files (volskin needs no pixels), count the missing ones,
-/// and resolve external files only relative to the glTF file (not the working directory).
-struct FileAccess {
-  int images_skipped = 0;
-  int images_missing = 0;
-};
-
-bool is_image_path(const std::string& path) {
-  std::string ext = fs::path(path).extension().string();
-  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
-  static const std::set<std::string, std::less<>> image_extensions = {
-      ".png", ".jpg", ".jpeg", ".webp", ".ktx", ".ktx2", ".basis", ".gif", ".bmp", ".tga", ".dds", ".hdr", ".exr"};
-  return image_extensions.contains(ext);
-}
-
-bool file_exists(const std::string& path, void* user) {
-  if (!fs::path(path).is_absolute()) return false;
-  if (is_image_path(path)) {
-    auto& access = *static_cast<FileAccess*>(user);
-    std::error_code ec;
-    ++access.images_skipped;
-    if (!fs::exists(path, ec)) ++access.images_missing;
-    return false;
-  }
-  return tinygltf::FileExists(path, nullptr);
-}
-
-std::string expand_file_path(const std::string& path, void*) { return path; }
-
-bool read_whole_file(std::vector<unsigned char>* out, std::string* err, const std::string& path, void*) {
-  return tinygltf::ReadWholeFile(out, err, path, nullptr);
-}
-
-bool refuse_write(std::string* err, const std::string&, const std::vector<unsigned char>&, void*) {
-  if (err) *err += "volskin never writes through the glTF loader";
-  return false;
-}
-
-struct ParsedFile {
-  tinygltf::Model model;
-  ChannelMap channels;
-  std::vector<std::string> warnings;
-};
-
-ParsedFile parse_model(const fs::path& file) {
-  ParsedFile parsed;
-  const std::string bytes = read_bytes(file);
-  if (bytes.empty()) throw InputError(file, "empty file");
-  if (bytes.size() > std::numeric_limits<unsigned int>::max()) throw InputError(file, "file larger than 4 GiB");
-  const bool binary = bytes.size() >= 4 && bytes.compare(0, 4, "glTF") == 0;
-  if (binary) {
-    if (bytes.size() < 20) throw InputError(file, fmt::format("truncated binary glTF: {} bytes, header needs 20", bytes.size()));
-    if (const auto version = le32(bytes, 4); version != 2)
-      throw InputError(file, fmt::format("binary glTF version {} is not supported (only 2)", version));
-    if (const auto length = le32(bytes, 8); length > bytes.size())
-      throw InputError(file, fmt::format("truncated binary glTF: header declares {} bytes, file has {}", length, bytes.size()));
-    const auto json_length = le32(bytes, 12);
-    if (le32(bytes, 16) != 0x4E4F534Au || 20ull + json_length > bytes.size())
-      throw InputError(file, "corrupt binary glTF: the first chunk is not a complete JSON chunk");
-    auto json = std::string_view(bytes).substr(20, json_length);
-    while (!json.empty() && (json.back() == '\0' || json.back() == ' ')) json.remove_suffix(1);
-    parsed.channels = check_json(file, json, true);
-  } else {
-    const auto first = bytes.find_first_not_of(" \t\r\n\xEF\xBB\xBF");
-    if (first == std::string::npos || bytes[first] != '{')
-      throw InputError(file, "not a glTF file: neither binary glTF (magic \"glTF\") nor a JSON object");
-    parsed.channels = check_json(file, bytes, false);
-  }
-
-  FileAccess access;
-  tinygltf::TinyGLTF loader;
-  loader.SetImageLoader(&accept_image, nullptr);
-  loader.SetFsCallbacks({&file_exists, &expand_file_path, &read_whole_file, &refuse_write, &access});
-  tinygltf::Model& model = parsed.model;
-  std::string err, warn;
-  const std::string base_dir = fs::absolute(file).parent_path().string();
-  const bool ok = binary ? loader.LoadBinaryFromMemory(&model, &err, &warn, reinterpret_cast<const unsigned char*>(bytes.data()),
-                                                       static_cast<unsigned int>(bytes.size()), base_dir)
-                         : loader.LoadASCIIFromString(&model, &err, &warn, bytes.data(),
-                                                      static_cast<unsigned int>(bytes.size()), base_dir);
-  if (!ok) throw InputError(file, "not a valid glTF file: " + one_line(err.empty() ? "unknown tinygltf error" : err));
-  if (access.images_missing > 0)
-    parsed.warnings.push_back(fmt::format("images: {} of {} external image files are missing (ignored: volskin reads no pixels)",
-                                   access.images_missing, access.images_skipped));
-  for (const auto& name : model.extensionsRequired)
-    if (unsupported_required_extensions.contains(name))
-      throw InputError(file, "extensionsRequired: " + name + " is not supported (decode the file first)");
-  return parsed;
-}
-
-int type_components(int type) {
-  switch (type) {
-    case TINYGLTF_TYPE_SCALAR: return 1;
-    case TINYGLTF_TYPE_VEC2: return 2;
-    case TINYGLTF_TYPE_VEC3: return 3;
-    case TINYGLTF_TYPE_VEC4: return 4;
-    case TINYGLTF_TYPE_MAT2: return 4;
-    case TINYGLTF_TYPE_MAT3: return 9;
-    case TINYGLTF_TYPE_MAT4: return 16;
-    default: return 0;
-  }
-}
-
-int type_columns(int type) {
-  switch (type) {
-    case TINYGLTF_TYPE_MAT2: return 2;
-    case TINYGLTF_TYPE_MAT3: return 3;
-    case TINYGLTF_TYPE_MAT4: return 4;
-    default: return 1;
-  }
-}
-
-std::string type_name(int components) {
-  switch (components) {
-    case 1: return "SCALAR";
-    case 2: return "VEC2";
-    case 3: return "VEC3";
-    case 4: return "VEC4";
-    case 16: return "MAT4";
-    default: return std::to_string(components) + " components";
-  }
-}
-
-std::size_t component_bytes(int component_type) {
-  switch (component_type) {
-    case sbyte: case ubyte: return 1;
-    case sshort: case ushort: return 2;
-    case TINYGLTF_COMPONENT_TYPE_INT: case uint: case float32: return 4;
-    case TINYGLTF_COMPONENT_TYPE_DOUBLE: return 8;
-    default: return 0;
-  }
-}
-
-template <class T>
-T load(const unsigned char* p) {
-  T v;
-  std::memcpy(&v, p, sizeof(T));
-  return v;
-}
-
-double decode(const unsigned char* p, int component_type, bool normalized) {
-  switch (component_type) {
-    case sbyte: { const auto v = load<std::int8_t>(p); return normalized ? std::max(v / 127.0, -1.0) : v; }
-    case ubyte: { const auto v = load<std::uint8_t>(p); return normalized ? v / 255.0 : v; }
-    case sshort: { const auto v = load<std::int16_t>(p); return normalized ? std::max(v / 32767.0, -1.0) : v; }
-    case ushort: { const auto v = load<std::uint16_t>(p); return normalized ? v / 65535.0 : v; }
-    case TINYGLTF_COMPONENT_TYPE_INT: { const auto v = load<std::int32_t>(p); return normalized ? std::max(v / 2147483647.0, -1.0) : v; }
-    case uint: { const auto v = load<std::uint32_t>(p); return normalized ? v / 4294967295.0 : v; }
-    case float32: return load<float>(p);
-    case TINYGLTF_COMPONENT_TYPE_DOUBLE: return load<double>(p);
-    default: return 0.0;
-  }
-}
-
-/// How integer components become doubles.
-enum class Normalize { as_file, integers };
-
-struct AccessorRequest {
-  std::vector<int> components;       ///< allowed component counts per element
-  std::vector<int> component_types;  ///< allowed component types (empty: any)
-  Normalize normalize = Normalize::as_file;
-};
-
-struct AccessorData {
-  std::vector<double> values;  ///< count × components
-  int components = 0;
-  std::size_t count = 0;
-};
+using gltf::float32, gltf::sbyte, gltf::sshort, gltf::ubyte, gltf::uint, gltf::ushort;
+using gltf::AccessorData;
+using gltf::AccessorRequest;
+using gltf::Normalize;
 
 class Reader {
 public:
-  Reader(const ParsedFile& parsed, fs::path file) : model_(parsed.model), channels_(parsed.channels), file_(std::move(file)) {}
+  Reader(const gltf::ParsedFile& parsed, fs::path file)
+      : model_(parsed.source->model), channels_(parsed.channels), file_(std::move(file)) {}
 
   Asset read() {
     asset_.path = file_;
@@ -351,118 +42,8 @@ private:
   }
   void warn(const std::string& element, const std::string& problem) { asset_.warnings.push_back(element + ": " + problem); }
 
-  /// The bytes [offset, offset + length) of buffer view `index`, validated against its buffer.
-  const unsigned char* view_bytes(int index, const std::string& element, const std::string& accessor_name,
-                                  std::size_t& length, std::size_t& stride) const {
-    if (index < 0 || static_cast<std::size_t>(index) >= model_.bufferViews.size())
-      fail(element, fmt::format("{} refers to bufferViews[{}], but the file has {} buffer views", accessor_name, index,
-                                model_.bufferViews.size()));
-    const auto& view = model_.bufferViews[static_cast<std::size_t>(index)];
-    if (view.buffer < 0 || static_cast<std::size_t>(view.buffer) >= model_.buffers.size())
-      fail(element, fmt::format("{}: bufferViews[{}] refers to buffers[{}], but the file has {} buffers", accessor_name,
-                                index, view.buffer, model_.buffers.size()));
-    const auto& buffer = model_.buffers[static_cast<std::size_t>(view.buffer)];
-    if (view.byteOffset > buffer.data.size() || view.byteLength > buffer.data.size() - view.byteOffset)
-      fail(element, fmt::format("{}: bufferViews[{}] (bytes {} … {}) extends beyond buffers[{}] ({} bytes)", accessor_name,
-                                index, view.byteOffset, view.byteOffset + view.byteLength, view.buffer,
-                                buffer.data.size()));
-    length = view.byteLength;
-    stride = view.byteStride;
-    return buffer.data.data() + view.byteOffset;
-  }
-
   AccessorData read_accessor(int index, const std::string& element, const AccessorRequest& request) const {
-    if (index < 0 || static_cast<std::size_t>(index) >= model_.accessors.size())
-      fail(element, fmt::format("accessor {} out of range (the file has {} accessors)", index, model_.accessors.size()));
-    const auto& accessor = model_.accessors[static_cast<std::size_t>(index)];
-    const std::string name = fmt::format("accessors[{}]", index);
-    const int components = type_components(accessor.type);
-    if (std::find(request.components.begin(), request.components.end(), components) == request.components.end()) {
-      std::string expected;
-      for (int c : request.components) expected += (expected.empty() ? "" : " or ") + type_name(c);
-      fail(element, fmt::format("{} has type {}, expected {}", name, type_name(components), expected));
-    }
-    const std::size_t size = component_bytes(accessor.componentType);
-    if (size == 0 || (request.component_types.size() > 0 &&
-                      std::find(request.component_types.begin(), request.component_types.end(),
-                                accessor.componentType) == request.component_types.end()))
-      fail(element, fmt::format("{} has unsupported componentType {}", name, accessor.componentType));
-    const bool normalized = accessor.componentType != float32 && accessor.componentType != TINYGLTF_COMPONENT_TYPE_DOUBLE &&
-                            (accessor.normalized || request.normalize == Normalize::integers);
-
-    const int columns = type_columns(accessor.type);
-    const int rows = components / columns;
-    std::size_t column_bytes = static_cast<std::size_t>(rows) * size;
-    if (columns > 1) column_bytes = (column_bytes + 3) / 4 * 4;
-    const std::size_t element_bytes = column_bytes * static_cast<std::size_t>(columns);
-    const std::size_t count = accessor.count;
-
-    AccessorData out;
-    out.components = components;
-    out.count = count;
-    auto decode_element = [&](const unsigned char* p, double* dst) {
-      for (int c = 0; c < columns; ++c)
-        for (int r = 0; r < rows; ++r)
-          dst[c * rows + r] = decode(p + static_cast<std::size_t>(c) * column_bytes + static_cast<std::size_t>(r) * size,
-                                     accessor.componentType, normalized);
-    };
-
-    if (accessor.bufferView >= 0) {
-      std::size_t length = 0, stride = 0;
-      const unsigned char* base = view_bytes(accessor.bufferView, element, name, length, stride);
-      if (stride == 0) stride = element_bytes;
-      if (stride < element_bytes)
-        fail(element, fmt::format("{}: byteStride {} of bufferViews[{}] is smaller than one element ({} bytes)", name,
-                                  stride, accessor.bufferView, element_bytes));
-      if (count > 0 && (accessor.byteOffset > length || element_bytes > length - accessor.byteOffset ||
-                        (count - 1) > (length - accessor.byteOffset - element_bytes) / stride))
-        fail(element, fmt::format("{} ({} elements of {} bytes from byte {}, stride {}) extends beyond bufferViews[{}] "
-                                  "({} bytes)", name, count, element_bytes, accessor.byteOffset, stride,
-                                  accessor.bufferView, length));
-      out.values.resize(count * static_cast<std::size_t>(components));
-      const unsigned char* p = base + accessor.byteOffset;
-      double* dst = out.values.data();
-      if (accessor.componentType == float32 && columns == 1) {
-        for (std::size_t i = 0; i < count; ++i, p += stride)
-          for (int c = 0; c < components; ++c) *dst++ = load<float>(p + static_cast<std::size_t>(c) * 4);
-      } else {
-        for (std::size_t i = 0; i < count; ++i, p += stride, dst += components) decode_element(p, dst);
-      }
-    } else {
-      constexpr std::size_t max_zero_values = std::size_t{1} << 28;
-      if (count > max_zero_values / static_cast<std::size_t>(components))
-        fail(element, fmt::format("{} declares {} elements without any data", name, count));
-      out.values.assign(count * static_cast<std::size_t>(components), 0.0);
-    }
-
-    if (accessor.sparse.isSparse) {
-      const std::string sparse = name + ".sparse";
-      const auto& sp = accessor.sparse;
-      if (sp.count < 0 || static_cast<std::size_t>(sp.count) > count)
-        fail(element, fmt::format("{}.count {} exceeds the accessor count {}", sparse, sp.count, count));
-      const auto n = static_cast<std::size_t>(sp.count);
-      const std::size_t index_size = component_bytes(sp.indices.componentType);
-      if (sp.indices.componentType != ubyte && sp.indices.componentType != ushort && sp.indices.componentType != uint)
-        fail(element, fmt::format("{}.indices has unsupported componentType {}", sparse, sp.indices.componentType));
-      std::size_t index_length = 0, value_length = 0, unused_stride = 0;
-      const unsigned char* indices = view_bytes(sp.indices.bufferView, element, sparse + ".indices", index_length, unused_stride);
-      const unsigned char* values = view_bytes(sp.values.bufferView, element, sparse + ".values", value_length, unused_stride);
-      const auto index_offset = static_cast<std::size_t>(std::max(sp.indices.byteOffset, 0));
-      const auto value_offset = static_cast<std::size_t>(std::max(sp.values.byteOffset, 0));
-      if (index_offset > index_length || n > (index_length - index_offset) / index_size)
-        fail(element, fmt::format("{}.indices ({} indices from byte {}) extends beyond bufferViews[{}] ({} bytes)", sparse,
-                                  n, index_offset, sp.indices.bufferView, index_length));
-      if (value_offset > value_length || n > (value_length - value_offset) / element_bytes)
-        fail(element, fmt::format("{}.values ({} elements from byte {}) extends beyond bufferViews[{}] ({} bytes)", sparse,
-                                  n, value_offset, sp.values.bufferView, value_length));
-      for (std::size_t k = 0; k < n; ++k) {
-        const auto target = static_cast<std::size_t>(decode(indices + index_offset + k * index_size, sp.indices.componentType, false));
-        if (target >= count)
-          fail(element, fmt::format("{}.indices[{}] = {} is out of range (count {})", sparse, k, target, count));
-        decode_element(values + value_offset + k * element_bytes, out.values.data() + target * static_cast<std::size_t>(components));
-      }
-    }
-    return out;
+    return gltf::read_accessor(model_, index, file_, element, request);
   }
 
   void require_finite(const std::vector<double>& values, int components, const std::string& element,
@@ -906,7 +487,7 @@ private:
   }
 
   const tinygltf::Model& model_;
-  const ChannelMap& channels_;
+  const gltf::ChannelMap& channels_;
   fs::path file_;
   Asset asset_;
   std::vector<int> mesh_skinned_by_;
@@ -917,9 +498,10 @@ private:
 } // namespace
 
 Asset load_gltf(const std::filesystem::path& file) {
-  ParsedFile parsed = parse_model(file);
+  gltf::ParsedFile parsed = gltf::parse_file(file);
   Asset asset = Reader(parsed, file).read();
   asset.warnings.insert(asset.warnings.begin(), parsed.warnings.begin(), parsed.warnings.end());
+  asset.source = std::move(parsed.source);
   return asset;
 }
 

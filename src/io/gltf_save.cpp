@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
+#include "gltf_encoding.hpp"
 #include "volskin/error.hpp"
 #include "volskin/io/atomic_file.hpp"
 
@@ -22,41 +23,8 @@ constexpr int gl_float = 5126;
 constexpr int gl_array_buffer = 34962;
 constexpr int gl_element_array_buffer = 34963;
 
-std::string base64(std::string_view bytes) {
-  static constexpr char alphabet[] = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-  std::string out;
-  out.reserve((bytes.size() + 2) / 3 * 4);
-  std::size_t i = 0;
-  for (; i + 2 < bytes.size(); i += 3) {
-    const auto n = static_cast<std::uint32_t>(static_cast<unsigned char>(bytes[i])) << 16 |
-                   static_cast<std::uint32_t>(static_cast<unsigned char>(bytes[i + 1])) << 8 |
-                   static_cast<std::uint32_t>(static_cast<unsigned char>(bytes[i + 2]));
-    for (int s = 18; s >= 0; s -= 6) out += alphabet[(n >> s) & 63u];
-  }
-  if (const std::size_t rest = bytes.size() - i; rest > 0) {
-    std::uint32_t n = static_cast<std::uint32_t>(static_cast<unsigned char>(bytes[i])) << 16;
-    if (rest == 2) n |= static_cast<std::uint32_t>(static_cast<unsigned char>(bytes[i + 1])) << 8;
-    out += alphabet[(n >> 18) & 63u];
-    out += alphabet[(n >> 12) & 63u];
-    out += rest == 2 ? alphabet[(n >> 6) & 63u] : '=';
-    out += '=';
-  }
-  return out;
-}
-
 void append_u32(std::string& out, std::uint32_t v) {
   for (int i = 0; i < 4; ++i) out += static_cast<char>((v >> (8 * i)) & 0xFFu);
-}
-
-const char* type_name(int components) {
-  switch (components) {
-    case 1: return "SCALAR";
-    case 2: return "VEC2";
-    case 3: return "VEC3";
-    case 4: return "VEC4";
-    case 16: return "MAT4";
-    default: return "SCALAR";
-  }
 }
 
 /// Accumulates the binary buffer, its buffer views and accessors.
@@ -69,7 +37,7 @@ public:
   int floats(const std::vector<float>& values, int components, bool bounds, int target = 0) {
     const int view = add_view(values.data(), values.size() * sizeof(float), target);
     json accessor = {{"bufferView", view}, {"componentType", gl_float},
-                     {"count", values.size() / static_cast<std::size_t>(components)}, {"type", type_name(components)}};
+                     {"count", values.size() / static_cast<std::size_t>(components)}, {"type", gltf::type_name(components)}};
     if (bounds) add_bounds(accessor, values, components);
     return add_accessor(std::move(accessor));
   }
@@ -277,7 +245,7 @@ void save_gltf(const Asset& asset, const std::filesystem::path& file) {
   while (buffers.bin.size() % 4 != 0) buffers.bin += '\0';
   if (!buffers.bin.empty()) {
     json buffer = {{"byteLength", buffers.bin.size()}};
-    if (!binary) buffer["uri"] = "data:application/octet-stream;base64," + base64(buffers.bin);
+    if (!binary) buffer["uri"] = "data:application/octet-stream;base64," + gltf::base64(std::string_view(buffers.bin));
     root["buffers"] = json::array({buffer});
     root["bufferViews"] = buffers.views;
     root["accessors"] = buffers.accessors;

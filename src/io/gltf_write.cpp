@@ -1,21 +1,20 @@
 #include "volskin/io/gltf_write.hpp"
 
-#include <tiny_gltf.h>
-
 #include <algorithm>
 #include <array>
+#include <cctype>
 #include <cmath>
-#include <cstring>
-#include <fstream>
 #include <limits>
 #include <map>
 #include <set>
 #include <sstream>
 #include <system_error>
 
+#include "gltf_encoding.hpp"
+#include "gltf_source.hpp"
 #include "volskin/error.hpp"
 #include "volskin/io/atomic_file.hpp"
-#include "volskin/pca.hpp"
+#include "volskin/pose.hpp"
 
 namespace volskin {
 
@@ -29,36 +28,7 @@ std::string element(const char* kind, std::size_t index) {
   return std::string(kind) + "[" + std::to_string(index) + "]";
 }
 
-std::string first_line(const std::string& text) {
-  const auto end = text.find('\n');
-  return end == std::string::npos ? text : text.substr(0, end);
-}
-
 // ---- images: never decoded, written back exactly as they came ---------------------------------
-
-bool keep_encoded_image(tinygltf::Image* image, const int, std::string*, std::string*, int, int,
-                        const unsigned char* bytes, int size, void*) {
-  image->image.assign(bytes, bytes + size);
-  image->as_is = true;
-  return true;
-}
-
-std::string base64(const std::vector<unsigned char>& data) {
-  static constexpr char alphabet[] = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-  std::string out;
-  out.reserve((data.size() + 2) / 3 * 4);
-  for (std::size_t i = 0; i < data.size(); i += 3) {
-    const std::uint32_t a = data[i];
-    const std::uint32_t b = i + 1 < data.size() ? data[i + 1] : 0u;
-    const std::uint32_t c = i + 2 < data.size() ? data[i + 2] : 0u;
-    const std::uint32_t triple = (a << 16) | (b << 8) | c;
-    out += alphabet[(triple >> 18) & 63];
-    out += alphabet[(triple >> 12) & 63];
-    out += i + 1 < data.size() ? alphabet[(triple >> 6) & 63] : '=';
-    out += i + 2 < data.size() ? alphabet[triple & 63] : '=';
-  }
-  return out;
-}
 
 std::string sniff_mime(const std::vector<unsigned char>& bytes) {
   if (bytes.size() >= 4 && bytes[0] == 0x89 && bytes[1] == 'P' && bytes[2] == 'N' && bytes[3] == 'G')
@@ -73,157 +43,8 @@ bool keep_image_uri(const std::string*, const std::string*, const tinygltf::Imag
                     std::string* out_uri, void*) {
   if (!image->uri.empty() || image->bufferView >= 0 || image->image.empty()) return false;
   const std::string mime = image->mimeType.empty() ? sniff_mime(image->image) : image->mimeType;
-  *out_uri = "data:" + mime + ";base64," + base64(image->image);
+  *out_uri = "data:" + mime + ";base64," + gltf::base64(image->image);
   return true;
-}
-
-// ---- reading -----------------------------------------------------------------------------------
-
-bool is_glb_file(const fs::path& file) {
-  std::ifstream in(file, std::ios::binary);
-  std::array<char, 4> magic{};
-  in.read(magic.data(), magic.size());
-  return in.gcount() == 4 && std::memcmp(magic.data(), "glTF", 4) == 0;
-}
-
-tinygltf::Model load_model(const fs::path& input) {
-  std::error_code ec;
-  if (!fs::is_regular_file(input, ec)) throw InputError(input, "no such file");
-  tinygltf::TinyGLTF loader;
-  loader.SetImageLoader(keep_encoded_image, nullptr);
-  tinygltf::Model model;
-  std::string err, warn;
-  const bool ok = is_glb_file(input) ? loader.LoadBinaryFromFile(&model, &err, &warn, input.string())
-                                     : loader.LoadASCIIFromFile(&model, &err, &warn, input.string());
-  if (!ok) throw InputError(input, err.empty() ? "not a readable glTF file" : first_line(err));
-  return model;
-}
-
-double normalized_value(const unsigned char* p, int component_type, bool normalized) {
-  switch (component_type) {
-    case TINYGLTF_COMPONENT_TYPE_FLOAT: { float v; std::memcpy(&v, p, 4); return v; }
-    case TINYGLTF_COMPONENT_TYPE_DOUBLE: { double v; std::memcpy(&v, p, 8); return v; }
-    case TINYGLTF_COMPONENT_TYPE_BYTE: {
-      const auto v = static_cast<double>(static_cast<std::int8_t>(*p));
-      return normalized ? std::max(v / 127.0, -1.0) : v;
-    }
-    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE: {
-      const auto v = static_cast<double>(*p);
-      return normalized ? v / 255.0 : v;
-    }
-    case TINYGLTF_COMPONENT_TYPE_SHORT: {
-      std::int16_t v; std::memcpy(&v, p, 2);
-      return normalized ? std::max(v / 32767.0, -1.0) : v;
-    }
-    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT: {
-      std::uint16_t v; std::memcpy(&v, p, 2);
-      return normalized ? v / 65535.0 : v;
-    }
-    case TINYGLTF_COMPONENT_TYPE_INT: { std::int32_t v; std::memcpy(&v, p, 4); return v; }
-    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT: { std::uint32_t v; std::memcpy(&v, p, 4); return v; }
-    default: return 0.0;
-  }
-}
-
-std::size_t index_value(const unsigned char* p, int component_type) {
-  return static_cast<std::size_t>(normalized_value(p, component_type, false));
-}
-
-/// Reads a buffer view range; throws InputError when it leaves its buffer.
-const unsigned char* view_data(const tinygltf::Model& model, int view_index, std::size_t offset,
-                               std::size_t needed, const fs::path& input, const std::string& what) {
-  if (view_index < 0 || static_cast<std::size_t>(view_index) >= model.bufferViews.size())
-    throw InputError(input, what + ": buffer view out of range");
-  const auto& view = model.bufferViews[static_cast<std::size_t>(view_index)];
-  if (view.buffer < 0 || static_cast<std::size_t>(view.buffer) >= model.buffers.size())
-    throw InputError(input, what + ": buffer out of range");
-  const auto& buffer = model.buffers[static_cast<std::size_t>(view.buffer)];
-  if (offset + needed > view.byteLength || view.byteOffset + view.byteLength > buffer.data.size())
-    throw InputError(input, what + ": data out of range of its buffer view");
-  return buffer.data.data() + view.byteOffset + offset;
-}
-
-/// All values of an accessor as doubles (count × components), sparse substitution applied.
-std::vector<double> read_accessor(const tinygltf::Model& model, int index, const fs::path& input) {
-  if (index < 0 || static_cast<std::size_t>(index) >= model.accessors.size())
-    throw InputError(input, "accessor index " + std::to_string(index) + " out of range");
-  const auto& accessor = model.accessors[static_cast<std::size_t>(index)];
-  const std::string what = element("accessors", static_cast<std::size_t>(index));
-  const int components = tinygltf::GetNumComponentsInType(static_cast<std::uint32_t>(accessor.type));
-  const int size = tinygltf::GetComponentSizeInBytes(static_cast<std::uint32_t>(accessor.componentType));
-  if (components <= 0 || size <= 0) throw InputError(input, what + ": unknown type");
-  const auto width = static_cast<std::size_t>(components);
-  const auto component_size = static_cast<std::size_t>(size);
-  std::vector<double> values(accessor.count * width, 0.0);
-  if (accessor.bufferView >= 0 && accessor.count > 0) {
-    const auto& view = model.bufferViews[static_cast<std::size_t>(accessor.bufferView)];
-    const std::size_t stride = view.byteStride > 0 ? view.byteStride : width * component_size;
-    const unsigned char* base = view_data(model, accessor.bufferView, accessor.byteOffset,
-                                          (accessor.count - 1) * stride + width * component_size, input, what);
-    for (std::size_t i = 0; i < accessor.count; ++i)
-      for (std::size_t c = 0; c < width; ++c)
-        values[i * width + c] = normalized_value(base + i * stride + c * component_size,
-                                                 accessor.componentType, accessor.normalized);
-  }
-  if (accessor.sparse.isSparse && accessor.sparse.count > 0) {
-    const auto count = static_cast<std::size_t>(accessor.sparse.count);
-    const int index_type = accessor.sparse.indices.componentType;
-    const auto index_size = static_cast<std::size_t>(tinygltf::GetComponentSizeInBytes(static_cast<std::uint32_t>(index_type)));
-    const unsigned char* indices = view_data(model, accessor.sparse.indices.bufferView,
-                                             static_cast<std::size_t>(accessor.sparse.indices.byteOffset),
-                                             count * index_size, input, what + ".sparse.indices");
-    const unsigned char* data = view_data(model, accessor.sparse.values.bufferView,
-                                          static_cast<std::size_t>(accessor.sparse.values.byteOffset),
-                                          count * width * component_size, input, what + ".sparse.values");
-    for (std::size_t s = 0; s < count; ++s) {
-      const std::size_t i = index_value(indices + s * index_size, index_type);
-      if (i >= accessor.count) throw InputError(input, what + ": sparse index out of range");
-      for (std::size_t c = 0; c < width; ++c)
-        values[i * width + c] = normalized_value(data + (s * width + c) * component_size,
-                                                 accessor.componentType, accessor.normalized);
-    }
-  }
-  return values;
-}
-
-// ---- animation sampling ------------------------------------------------------------------------
-
-/// Existing weights of one channel (`width` per key) at time t, with the sampler's interpolation.
-std::vector<double> sample_weights(const std::vector<double>& times, const std::vector<double>& values,
-                                   const std::string& interpolation, std::size_t width, double t) {
-  const bool cubic = interpolation == "CUBICSPLINE";
-  const std::size_t per_key = cubic ? 3 * width : width;
-  auto value = [&](std::size_t key, std::size_t c) { return values[key * per_key + (cubic ? width : 0) + c]; };
-  std::vector<double> out(width, 0.0);
-  if (times.empty()) return out;
-  const std::size_t keys = std::min(times.size(), values.size() / std::max<std::size_t>(per_key, 1));
-  if (keys == 0) return out;
-  if (t <= times.front() || keys == 1) {
-    for (std::size_t c = 0; c < width; ++c) out[c] = value(0, c);
-    return out;
-  }
-  if (t >= times[keys - 1]) {
-    for (std::size_t c = 0; c < width; ++c) out[c] = value(keys - 1, c);
-    return out;
-  }
-  const auto upper = static_cast<std::size_t>(std::upper_bound(times.begin(), times.begin() + static_cast<std::ptrdiff_t>(keys), t) - times.begin());
-  const std::size_t k0 = upper - 1, k1 = upper;
-  const double dt = times[k1] - times[k0];
-  const double s = dt > 0 ? (t - times[k0]) / dt : 0.0;
-  for (std::size_t c = 0; c < width; ++c) {
-    if (interpolation == "STEP") {
-      out[c] = value(k0, c);
-    } else if (cubic) {
-      const double p0 = value(k0, c), p1 = value(k1, c);
-      const double m0 = dt * values[k0 * per_key + 2 * width + c];  // out-tangent of k0
-      const double m1 = dt * values[k1 * per_key + c];              // in-tangent of k1
-      const double s2 = s * s, s3 = s2 * s;
-      out[c] = (2 * s3 - 3 * s2 + 1) * p0 + (s3 - 2 * s2 + s) * m0 + (-2 * s3 + 3 * s2) * p1 + (s3 - s2) * m1;
-    } else {
-      out[c] = (1 - s) * value(k0, c) + s * value(k1, c);
-    }
-  }
-  return out;
 }
 
 // ---- writing new data --------------------------------------------------------------------------
@@ -344,74 +165,65 @@ struct PrimitiveSlice {
   bool triangles = false;
 };
 
-/// Where each primitive's vertices sit among the render vertices (triangle primitives, in order).
-std::vector<PrimitiveSlice> render_layout(const tinygltf::Model& model, const tinygltf::Mesh& mesh,
-                                          std::size_t render_count, const fs::path& input,
-                                          const std::string& what) {
-  auto vertex_count = [&](const tinygltf::Primitive& p) -> std::size_t {
+/// Where each primitive's vertices sit among the mesh's render vertices (the loader's ranges);
+/// primitives the loader skipped keep their POSITION count for zero targets.
+std::vector<PrimitiveSlice> render_layout(const tinygltf::Model& model, const tinygltf::Mesh& source, const Mesh& mesh) {
+  std::vector<PrimitiveSlice> slices;
+  for (const auto& p : source.primitives) {
     const auto it = p.attributes.find("POSITION");
-    if (it == p.attributes.end() || it->second < 0 || static_cast<std::size_t>(it->second) >= model.accessors.size())
-      return 0;
-    return model.accessors[static_cast<std::size_t>(it->second)].count;
-  };
-  for (const bool strips_and_fans : {true, false}) {
-    std::vector<PrimitiveSlice> slices;
-    std::size_t total = 0;
-    for (const auto& p : mesh.primitives) {
-      const bool triangles = p.mode == TINYGLTF_MODE_TRIANGLES ||
-                             (strips_and_fans && (p.mode == TINYGLTF_MODE_TRIANGLE_STRIP || p.mode == TINYGLTF_MODE_TRIANGLE_FAN));
-      const std::size_t count = vertex_count(p);
-      slices.push_back({total, count, triangles && count > 0});
-      if (triangles) total += count;
-    }
-    if (total == render_count) return slices;
+    const bool valid = it != p.attributes.end() && it->second >= 0 &&
+                       static_cast<std::size_t>(it->second) < model.accessors.size();
+    slices.push_back({0, valid ? model.accessors[static_cast<std::size_t>(it->second)].count : 0, false});
   }
-  throw InputError(input, what + ": render_to_welded has " + std::to_string(render_count) +
-                              " vertices, which does not match the mesh's triangle primitives");
+  for (const PrimitiveRange& range : mesh.primitives)
+    if (static_cast<std::size_t>(range.primitive) < slices.size())
+      slices[static_cast<std::size_t>(range.primitive)] = {range.first_vertex, range.vertex_count, range.vertex_count > 0};
+  return slices;
 }
 
-struct MeshEdit {
-  const CorrectiveFrames* frames = nullptr;
-  std::size_t existing_targets = 0;
-  std::size_t added = 0;
-  std::vector<std::vector<float>> weights;  ///< per baked frame (all clips in order), K scaled weights
-};
-
-void check_frames(const tinygltf::Model& model, const CorrectiveFrames& cf, const fs::path& input,
-                  std::size_t& welded_count) {
-  const std::string what = element("nodes", static_cast<std::size_t>(std::max(cf.node, 0)));
-  if (cf.node < 0 || static_cast<std::size_t>(cf.node) >= model.nodes.size())
-    throw InputError(input, "corrective frames name node " + std::to_string(cf.node) + ", which does not exist");
-  if (cf.mesh < 0 || static_cast<std::size_t>(cf.mesh) >= model.meshes.size() ||
-      model.nodes[static_cast<std::size_t>(cf.node)].mesh != cf.mesh)
-    throw InputError(input, what + " does not hold meshes[" + std::to_string(cf.mesh) + "]");
-  if (!(cf.scale > 0.0) || !std::isfinite(cf.scale))
-    throw InputError(input, what + ": corrective scale must be positive");
-  welded_count = 0;
-  for (const auto w : cf.render_to_welded) {
+/// Checks that `targets` fit the asset; returns the number of welded vertices.
+std::size_t check_targets(const Asset& asset, const MorphTargets& targets) {
+  const fs::path& input = asset.path;
+  const std::string what = element("nodes", static_cast<std::size_t>(std::max(targets.node, 0)));
+  if (targets.node < 0 || static_cast<std::size_t>(targets.node) >= asset.nodes.size())
+    throw InputError(input, "corrective targets name node " + std::to_string(targets.node) + ", which does not exist");
+  if (targets.mesh < 0 || static_cast<std::size_t>(targets.mesh) >= asset.meshes.size() ||
+      asset.nodes[static_cast<std::size_t>(targets.node)].mesh != targets.mesh)
+    throw InputError(input, what + " does not hold meshes[" + std::to_string(targets.mesh) + "]");
+  const std::size_t render_count = asset.meshes[static_cast<std::size_t>(targets.mesh)].positions.size();
+  if (targets.render_to_welded.size() != render_count)
+    throw InputError(input, element("meshes", static_cast<std::size_t>(targets.mesh)) + ": render_to_welded has " +
+                                std::to_string(targets.render_to_welded.size()) +
+                                " vertices, which does not match the mesh's triangle primitives");
+  std::size_t welded_count = 0;
+  for (const auto w : targets.render_to_welded) {
     if (w < 0) throw InputError(input, what + ": negative welded index");
     welded_count = std::max(welded_count, static_cast<std::size_t>(w) + 1);
   }
+  for (const auto& target : targets.targets)
+    if (target.size() != 3 * welded_count)
+      throw InputError(input, what + ": a morph target has " + std::to_string(target.size()) + " values for " +
+                                  std::to_string(welded_count) + " welded vertices");
   std::set<int> clips;
-  for (const auto& clip : cf.clips) {
-    if (clip.clip < 0 || static_cast<std::size_t>(clip.clip) >= model.animations.size())
-      throw InputError(input, what + ": baked clip " + std::to_string(clip.clip) + " does not exist");
-    if (!clips.insert(clip.clip).second)
-      throw InputError(input, what + ": clip " + std::to_string(clip.clip) + " baked twice");
-    if (clip.times.size() != clip.deltas.size())
-      throw InputError(input, what + ": clip " + std::to_string(clip.clip) + " has " +
-                                  std::to_string(clip.times.size()) + " times but " +
-                                  std::to_string(clip.deltas.size()) + " frames");
+  for (const auto& clip : targets.clips) {
+    const std::string name = "clip " + std::to_string(clip.clip);
+    if (clip.clip < 0 || static_cast<std::size_t>(clip.clip) >= asset.clips.size())
+      throw InputError(input, what + ": baked " + name + " does not exist");
+    if (!clips.insert(clip.clip).second) throw InputError(input, what + ": " + name + " baked twice");
+    if (clip.times.size() != clip.weights.size())
+      throw InputError(input, what + ": " + name + " has " + std::to_string(clip.times.size()) + " times but " +
+                                  std::to_string(clip.weights.size()) + " frames");
     for (std::size_t f = 0; f < clip.times.size(); ++f) {
-      if (clip.deltas[f].size() < welded_count)
-        throw InputError(input, what + ": clip " + std::to_string(clip.clip) + " frame " +
-                                    std::to_string(f) + " has fewer deltas than welded vertices");
+      if (clip.weights[f].size() != targets.targets.size())
+        throw InputError(input, what + ": " + name + " frame " + std::to_string(f) + " has " +
+                                    std::to_string(clip.weights[f].size()) + " weights for " +
+                                    std::to_string(targets.targets.size()) + " targets");
       if (!std::isfinite(clip.times[f]) ||
           (f > 0 && !(static_cast<float>(clip.times[f]) > static_cast<float>(clip.times[f - 1]))))
-        throw InputError(input, what + ": clip " + std::to_string(clip.clip) +
-                                    " frame times must be finite and strictly increase (as float)");
+        throw InputError(input, what + ": " + name + " frame times must be finite and strictly increase (as float)");
     }
   }
+  return welded_count;
 }
 
 /// The default morph weights a node shows when no channel animates them (node, then mesh).
@@ -422,12 +234,12 @@ std::vector<double> default_weights(const tinygltf::Node& node, const tinygltf::
 }
 
 /// Rewrites a weights sampler's output with `added` zero weights appended to every key.
-void widen_weights_sampler(tinygltf::Model& model, DataWriter& writer, tinygltf::AnimationSampler& sampler,
-                           std::size_t existing, std::size_t added, const fs::path& input) {
-  const auto times = read_accessor(model, sampler.input, input);
-  const auto values = read_accessor(model, sampler.output, input);
+void widen_weights_sampler(const tinygltf::Model& model, DataWriter& writer, tinygltf::AnimationSampler& sampler,
+                           std::size_t existing, std::size_t added, const fs::path& input, const std::string& what) {
+  const auto times = gltf::read_accessor(model, sampler.input, input, what + ".input", {});
+  const auto values = gltf::read_accessor(model, sampler.output, input, what + ".output", {}).values;
   const std::size_t groups = sampler.interpolation == "CUBICSPLINE" ? 3 : 1;
-  const std::size_t keys = times.size();
+  const std::size_t keys = times.values.size();
   std::vector<float> out;
   out.reserve(keys * groups * (existing + added));
   for (std::size_t g = 0; g < keys * groups; ++g) {
@@ -438,6 +250,136 @@ void widen_weights_sampler(tinygltf::Model& model, DataWriter& writer, tinygltf:
     out.insert(out.end(), added, 0.0f);
   }
   sampler.output = writer.add_float(out, out.size(), TINYGLTF_TYPE_SCALAR, 0, false);
+}
+
+/// The loaded weights channel of `node` in `clip` (the last one, as in the file), if any.
+const Channel* weights_channel(const Clip& clip, int node) {
+  const Channel* found = nullptr;
+  for (const Channel& channel : clip.channels)
+    if (channel.node == node && channel.path == ChannelPath::weights) found = &channel;
+  return found;
+}
+
+/// Points a channel at `sampler`: in place when no other channel shares its old sampler.
+void set_sampler(tinygltf::Animation& animation, std::size_t channel_index, const tinygltf::AnimationSampler& sampler) {
+  auto& channel = animation.channels[channel_index];
+  const int old = channel.sampler;
+  const bool shared = std::count_if(animation.channels.begin(), animation.channels.end(),
+                                    [&](const auto& other) { return other.sampler == old; }) > 1;
+  if (shared) {
+    animation.samplers.push_back(sampler);
+    channel.sampler = static_cast<int>(animation.samplers.size() - 1);
+  } else {
+    animation.samplers[static_cast<std::size_t>(old)] = sampler;
+  }
+}
+
+/// Adds one node's K targets to every primitive of its mesh and its weights to every animation.
+void add_targets(const Asset& asset, const MorphTargets& mt, tinygltf::Model& model, DataWriter& writer) {
+  const fs::path& input = asset.path;
+  auto& mesh = model.meshes[static_cast<std::size_t>(mt.mesh)];
+  const auto layout = render_layout(model, mesh, asset.meshes[static_cast<std::size_t>(mt.mesh)]);
+  const std::size_t k_count = mt.targets.size();
+
+  // Morph targets on every primitive, after the existing ones.
+  const std::size_t existing = mesh.primitives.empty() ? 0 : mesh.primitives[0].targets.size();
+  for (std::size_t p = 0; p < mesh.primitives.size(); ++p) {
+    auto& primitive = mesh.primitives[p];
+    const PrimitiveSlice& slice = layout[p];
+    for (std::size_t k = 0; k < k_count; ++k) {
+      int accessor = -1;
+      if (slice.triangles) {
+        std::vector<float> values(3 * slice.count);
+        for (std::size_t v = 0; v < slice.count; ++v) {
+          const auto w = static_cast<std::size_t>(mt.render_to_welded[slice.first + v]);
+          std::copy_n(mt.targets[k].begin() + static_cast<std::ptrdiff_t>(3 * w), 3,
+                      values.begin() + static_cast<std::ptrdiff_t>(3 * v));
+        }
+        accessor = writer.add_vec3(values);
+      } else {
+        accessor = writer.zero_vec3(std::max<std::size_t>(slice.count, 1));
+      }
+      primitive.targets.push_back({{"POSITION", accessor}});
+    }
+  }
+  const std::size_t total = existing + k_count;
+  const auto defaults = default_weights(model.nodes[static_cast<std::size_t>(mt.node)], mesh, existing);
+  mesh.weights.resize(existing, 0.0);
+  mesh.weights.resize(total, 0.0);
+  for (auto& node : model.nodes)
+    if (node.mesh == mt.mesh && !node.weights.empty()) {
+      node.weights.resize(existing, 0.0);
+      node.weights.resize(total, 0.0);
+    }
+
+  // Animations: baked clips get the node's weights channel; others only widen existing ones.
+  std::map<int, const MorphTargets::ClipWeights*> baked;  // animation → its baked weights
+  for (const auto& clip : mt.clips)
+    if (!clip.times.empty()) baked.emplace(clip.clip, &clip);
+  for (std::size_t a = 0; a < model.animations.size(); ++a) {
+    auto& animation = model.animations[a];
+    const auto baked_it = baked.find(static_cast<int>(a));
+    int own_channel = -1;
+    std::map<int, std::vector<std::size_t>> widen;  // sampler → channels of this mesh's nodes
+    for (std::size_t ch = 0; ch < animation.channels.size(); ++ch) {
+      const auto& channel = animation.channels[ch];
+      if (channel.target_path != "weights" || channel.target_node < 0 ||
+          static_cast<std::size_t>(channel.target_node) >= model.nodes.size() ||
+          model.nodes[static_cast<std::size_t>(channel.target_node)].mesh != mt.mesh)
+        continue;
+      if (baked_it != baked.end() && channel.target_node == mt.node) own_channel = static_cast<int>(ch);
+      else widen[channel.sampler].push_back(ch);
+    }
+    for (const auto& [sampler_index, channels] : widen) {
+      if (sampler_index < 0 || static_cast<std::size_t>(sampler_index) >= animation.samplers.size())
+        throw InputError(input, element("animations", a) + ": sampler out of range");
+      bool shared = false;
+      for (std::size_t ch = 0; ch < animation.channels.size(); ++ch)
+        if (animation.channels[ch].sampler == sampler_index &&
+            std::find(channels.begin(), channels.end(), ch) == channels.end())
+          shared = true;
+      tinygltf::AnimationSampler sampler = animation.samplers[static_cast<std::size_t>(sampler_index)];
+      widen_weights_sampler(model, writer, sampler, existing, k_count, input,
+                            element("animations", a) + "." + element("samplers", static_cast<std::size_t>(sampler_index)));
+      if (shared) {
+        animation.samplers.push_back(sampler);
+        for (const auto ch : channels) animation.channels[ch].sampler = static_cast<int>(animation.samplers.size() - 1);
+      } else {
+        animation.samplers[static_cast<std::size_t>(sampler_index)] = sampler;
+      }
+    }
+    if (baked_it == baked.end()) continue;
+
+    const MorphTargets::ClipWeights& clip = *baked_it->second;
+    // The existing targets' weights: the clip's own channel sampled (zero when it has no keys), else the defaults.
+    const Channel* existing_channel = own_channel >= 0 ? weights_channel(asset.clips[a], mt.node) : nullptr;
+    std::vector<double> sampled = own_channel >= 0 ? std::vector<double>(existing, 0.0) : defaults;
+    std::vector<float> times(clip.times.begin(), clip.times.end());
+    std::vector<float> values;
+    values.reserve(times.size() * total);
+    for (std::size_t f = 0; f < times.size(); ++f) {
+      if (existing > 0) {
+        if (existing_channel && static_cast<std::size_t>(existing_channel->components) == existing)
+          sample_channel(*existing_channel, clip.times[f], sampled);
+        for (const double w : sampled) values.push_back(static_cast<float>(w));
+      }
+      values.insert(values.end(), clip.weights[f].begin(), clip.weights[f].end());
+    }
+    tinygltf::AnimationSampler sampler;
+    sampler.interpolation = "LINEAR";
+    sampler.input = writer.add_float(times, times.size(), TINYGLTF_TYPE_SCALAR, 0, true);
+    sampler.output = writer.add_float(values, values.size(), TINYGLTF_TYPE_SCALAR, 0, false);
+    if (own_channel >= 0) {
+      set_sampler(animation, static_cast<std::size_t>(own_channel), sampler);
+    } else {
+      animation.samplers.push_back(sampler);
+      tinygltf::AnimationChannel channel;
+      channel.sampler = static_cast<int>(animation.samplers.size() - 1);
+      channel.target_node = mt.node;
+      channel.target_path = "weights";
+      animation.channels.push_back(channel);
+    }
+  }
 }
 
 /// Moves every buffer into buffer 0 (the BIN chunk of a .glb), so that none stays a data URI.
@@ -460,200 +402,25 @@ void merge_buffers(tinygltf::Model& model) {
 
 } // namespace
 
-MorphBakeReport write_corrective_gltf(const fs::path& input, const fs::path& output,
-                                      const std::vector<CorrectiveFrames>& frames,
-                                      const MorphBakeOptions& options) {
+GltfWriteReport write_corrective_gltf(const Asset& asset, const fs::path& output, std::span<const MorphTargets> targets) {
   std::string extension = output.extension().string();
   std::transform(extension.begin(), extension.end(), extension.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
   if (extension != ".glb" && extension != ".gltf")
     throw OutputError(output, "unknown glTF extension (expected .glb or .gltf)");
   {
     std::error_code ec;
-    if (fs::exists(output, ec) && fs::equivalent(input, output, ec))
+    if (fs::exists(output, ec) && fs::equivalent(asset.path, output, ec))
       throw OutputError(output, "refusing to overwrite the input file");
   }
-  tinygltf::Model model = load_model(input);
+  tinygltf::Model model = gltf::source_model(asset);
   DataWriter writer(model);
-  MorphBakeReport report;
 
   std::set<int> meshes_done;
-  for (const CorrectiveFrames& cf : frames) {
-    std::size_t welded_count = 0;
-    check_frames(model, cf, input, welded_count);
-    const std::string what = element("meshes", static_cast<std::size_t>(cf.mesh));
-    if (!meshes_done.insert(cf.mesh).second)
-      throw InputError(input, what + " has corrective frames twice");
-    auto& mesh = model.meshes[static_cast<std::size_t>(cf.mesh)];
-    const auto layout = render_layout(model, mesh, cf.render_to_welded.size(), input, what);
-
-    std::vector<const Positions*> all_frames;
-    for (const auto& clip : cf.clips)
-      for (const auto& delta : clip.deltas) all_frames.push_back(&delta);
-    // A little headroom for storing the result as float32.
-    const PcaResult pca = compress_frames(std::span<const Positions* const>(all_frames),
-                                          {.tolerance = options.tolerance * (1.0 - 1e-3),
-                                           .scale = cf.scale,
-                                           .max_components = options.max_targets});
-    MorphMeshReport mesh_report{.node = cf.node, .mesh = cf.mesh};
-    const std::size_t k_count = pca.basis.size();
-    mesh_report.targets = static_cast<int>(k_count);
-    if (k_count == 0) {
-      mesh_report.max_error = pca.max_error / cf.scale;
-      mesh_report.met_tolerance = mesh_report.max_error <= options.tolerance;
-      report.meshes.push_back(mesh_report);
-      continue;
-    }
-
-    // Targets scaled so that every weight stays within [-1, 1].
-    std::vector<double> target_scale(k_count, 0.0);
-    for (const auto& c : pca.coefficients)
-      for (std::size_t k = 0; k < k_count; ++k) target_scale[k] = std::max(target_scale[k], std::abs(c[k]));
-    for (auto& s : target_scale) if (!(s > 0.0)) s = 1.0;
-    std::vector<std::vector<float>> welded_targets(k_count, std::vector<float>(3 * welded_count));
-    for (std::size_t k = 0; k < k_count; ++k)
-      for (std::size_t w = 0; w < welded_count; ++w) {
-        welded_targets[k][3 * w] = static_cast<float>(pca.basis[k].x[w] * target_scale[k]);
-        welded_targets[k][3 * w + 1] = static_cast<float>(pca.basis[k].y[w] * target_scale[k]);
-        welded_targets[k][3 * w + 2] = static_cast<float>(pca.basis[k].z[w] * target_scale[k]);
-      }
-    std::vector<std::vector<float>> weights(all_frames.size(), std::vector<float>(k_count));
-    for (std::size_t f = 0; f < all_frames.size(); ++f)
-      for (std::size_t k = 0; k < k_count; ++k)
-        weights[f][k] = static_cast<float>(pca.coefficients[f][k] / target_scale[k]);
-
-    // The error as a viewer will see it: float targets, float weights.
-    double worst = 0.0;
-    for (std::size_t f = 0; f < all_frames.size(); ++f) {
-      const Positions& delta = *all_frames[f];
-      for (std::size_t w = 0; w < welded_count; ++w) {
-        std::array<double, 3> r = {delta.x[w], delta.y[w], delta.z[w]};
-        for (std::size_t k = 0; k < k_count; ++k)
-          for (std::size_t c = 0; c < 3; ++c)
-            r[c] -= static_cast<double>(weights[f][k]) * static_cast<double>(welded_targets[k][3 * w + c]);
-        worst = std::max(worst, std::sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2]));
-      }
-    }
-    mesh_report.max_error = worst / cf.scale;
-    mesh_report.met_tolerance = mesh_report.max_error <= options.tolerance;
-    report.meshes.push_back(mesh_report);
-
-    // Morph targets on every primitive, after the existing ones.
-    const std::size_t existing = mesh.primitives.empty() ? 0 : mesh.primitives[0].targets.size();
-    for (std::size_t p = 0; p < mesh.primitives.size(); ++p) {
-      auto& primitive = mesh.primitives[p];
-      const PrimitiveSlice& slice = layout[p];
-      for (std::size_t k = 0; k < k_count; ++k) {
-        int accessor = -1;
-        if (slice.triangles) {
-          std::vector<float> values(3 * slice.count);
-          for (std::size_t v = 0; v < slice.count; ++v) {
-            const auto w = static_cast<std::size_t>(cf.render_to_welded[slice.first + v]);
-            std::copy_n(welded_targets[k].begin() + static_cast<std::ptrdiff_t>(3 * w), 3,
-                        values.begin() + static_cast<std::ptrdiff_t>(3 * v));
-          }
-          accessor = writer.add_vec3(values);
-        } else {
-          accessor = writer.zero_vec3(std::max<std::size_t>(slice.count, 1));
-        }
-        primitive.targets.push_back({{"POSITION", accessor}});
-      }
-    }
-    const std::size_t total = existing + k_count;
-    const auto defaults = default_weights(model.nodes[static_cast<std::size_t>(cf.node)], mesh, existing);
-    mesh.weights.resize(existing, 0.0);
-    mesh.weights.resize(total, 0.0);
-    for (auto& node : model.nodes)
-      if (node.mesh == cf.mesh && !node.weights.empty()) {
-        node.weights.resize(existing, 0.0);
-        node.weights.resize(total, 0.0);
-      }
-
-    // Animations: baked clips get the node's weights channel; others only widen existing ones.
-    std::map<int, std::size_t> baked;  // animation → index in cf.clips
-    for (std::size_t c = 0; c < cf.clips.size(); ++c)
-      if (!cf.clips[c].times.empty()) baked.emplace(cf.clips[c].clip, c);
-    std::vector<std::size_t> first_frame(cf.clips.size(), 0);
-    for (std::size_t c = 1; c < cf.clips.size(); ++c) first_frame[c] = first_frame[c - 1] + cf.clips[c - 1].deltas.size();
-
-    for (std::size_t a = 0; a < model.animations.size(); ++a) {
-      auto& animation = model.animations[a];
-      const auto baked_it = baked.find(static_cast<int>(a));
-      int own_channel = -1;
-      std::map<int, std::vector<std::size_t>> widen;  // sampler → channels of this mesh's nodes
-      for (std::size_t ch = 0; ch < animation.channels.size(); ++ch) {
-        const auto& channel = animation.channels[ch];
-        if (channel.target_path != "weights" || channel.target_node < 0 ||
-            static_cast<std::size_t>(channel.target_node) >= model.nodes.size() ||
-            model.nodes[static_cast<std::size_t>(channel.target_node)].mesh != cf.mesh)
-          continue;
-        if (baked_it != baked.end() && channel.target_node == cf.node) own_channel = static_cast<int>(ch);
-        else widen[channel.sampler].push_back(ch);
-      }
-      for (const auto& [sampler_index, channels] : widen) {
-        if (sampler_index < 0 || static_cast<std::size_t>(sampler_index) >= animation.samplers.size())
-          throw InputError(input, element("animations", a) + ": sampler out of range");
-        bool shared = false;
-        for (std::size_t ch = 0; ch < animation.channels.size(); ++ch)
-          if (animation.channels[ch].sampler == sampler_index &&
-              std::find(channels.begin(), channels.end(), ch) == channels.end())
-            shared = true;
-        tinygltf::AnimationSampler sampler = animation.samplers[static_cast<std::size_t>(sampler_index)];
-        widen_weights_sampler(model, writer, sampler, existing, k_count, input);
-        if (shared) {
-          animation.samplers.push_back(sampler);
-          for (const auto ch : channels) animation.channels[ch].sampler = static_cast<int>(animation.samplers.size() - 1);
-        } else {
-          animation.samplers[static_cast<std::size_t>(sampler_index)] = sampler;
-        }
-      }
-      if (baked_it == baked.end()) continue;
-
-      const auto& clip = cf.clips[baked_it->second];
-      std::vector<double> existing_times, existing_values;
-      std::string existing_interpolation = "LINEAR";
-      if (own_channel >= 0) {
-        const auto& sampler = animation.samplers.at(static_cast<std::size_t>(animation.channels[static_cast<std::size_t>(own_channel)].sampler));
-        existing_times = read_accessor(model, sampler.input, input);
-        existing_values = read_accessor(model, sampler.output, input);
-        existing_interpolation = sampler.interpolation;
-      }
-      std::vector<float> times(clip.times.begin(), clip.times.end());
-      std::vector<float> values;
-      values.reserve(times.size() * total);
-      for (std::size_t f = 0; f < times.size(); ++f) {
-        if (existing > 0) {
-          const auto sampled = own_channel >= 0
-                                   ? sample_weights(existing_times, existing_values, existing_interpolation, existing, clip.times[f])
-                                   : defaults;
-          for (const double w : sampled) values.push_back(static_cast<float>(w));
-        }
-        const auto& w = weights[first_frame[baked_it->second] + f];
-        values.insert(values.end(), w.begin(), w.end());
-      }
-      tinygltf::AnimationSampler sampler;
-      sampler.interpolation = "LINEAR";
-      sampler.input = writer.add_float(times, times.size(), TINYGLTF_TYPE_SCALAR, 0, true);
-      sampler.output = writer.add_float(values, values.size(), TINYGLTF_TYPE_SCALAR, 0, false);
-      if (own_channel >= 0) {
-        auto& channel = animation.channels[static_cast<std::size_t>(own_channel)];
-        const int old = channel.sampler;
-        const bool shared = std::count_if(animation.channels.begin(), animation.channels.end(),
-                                          [&](const auto& other) { return other.sampler == old; }) > 1;
-        if (shared) {
-          animation.samplers.push_back(sampler);
-          channel.sampler = static_cast<int>(animation.samplers.size() - 1);
-        } else {
-          animation.samplers[static_cast<std::size_t>(old)] = sampler;
-        }
-      } else {
-        animation.samplers.push_back(sampler);
-        tinygltf::AnimationChannel channel;
-        channel.sampler = static_cast<int>(animation.samplers.size() - 1);
-        channel.target_node = cf.node;
-        channel.target_path = "weights";
-        animation.channels.push_back(channel);
-      }
-    }
+  for (const MorphTargets& mt : targets) {
+    check_targets(asset, mt);
+    if (!meshes_done.insert(mt.mesh).second)
+      throw InputError(asset.path, element("meshes", static_cast<std::size_t>(mt.mesh)) + " has corrective frames twice");
+    if (!mt.targets.empty()) add_targets(asset, mt, model, writer);
   }
 
   const bool binary = extension == ".glb";
@@ -669,6 +436,7 @@ MorphBakeReport write_corrective_gltf(const fs::path& input, const fs::path& out
   const std::string bytes = std::move(stream).str();
 
   write_file_atomically(output, bytes);
+  GltfWriteReport report;
   std::error_code ec;
   report.file_size = fs::file_size(output, ec);
   return report;

@@ -11,11 +11,10 @@
 #include <cmath>
 #include <fstream>
 #include <map>
-#include <random>
 #include <sstream>
-#include <unistd.h>
 
 #include "volskin/error.hpp"
+#include "volskin/io/atomic_file.hpp"
 
 namespace volskin {
 namespace {
@@ -82,31 +81,6 @@ void check_consistent(const RegionMesh& m) {
   assert(m.face_region.size() == m.triangles.size());
   assert(m.vertex_region.size() == n && m.gamma.size() == n);
   (void)n, (void)m;
-}
-
-/// Writes bytes to a temporary file beside `file`, then renames it over `file`.
-void write_atomically(const std::filesystem::path& file, const std::string& bytes) {
-  std::error_code ec;
-  const auto dir = file.has_parent_path() ? file.parent_path() : std::filesystem::path(".");
-  if (!std::filesystem::is_directory(dir, ec)) throw OutputError(file, "folder does not exist");
-  std::random_device rd;
-  const auto temporary = dir / fmt::format(".{}.{}-{:x}.tmp", file.filename().string(), ::getpid(), rd());
-  {
-    std::ofstream out(temporary, std::ios::binary | std::ios::trunc);
-    if (!out) throw OutputError(file, "cannot create a temporary file");
-    out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
-    out.flush();
-    if (!out) {
-      out.close();
-      std::filesystem::remove(temporary, ec);
-      throw OutputError(file, "write failed (disk full?)");
-    }
-  }
-  std::filesystem::rename(temporary, file, ec);
-  if (ec) {
-    std::filesystem::remove(temporary, ec);
-    throw OutputError(file, "cannot rename the temporary file: " + ec.message());
-  }
 }
 
 std::array<int, 3> region_colour(std::size_t r) {
@@ -229,7 +203,7 @@ void save_region_mesh(const RegionMesh& mesh, const std::filesystem::path& file)
   std::ostringstream bytes(std::ios::binary);
   OpenMesh::IO::Options options(OpenMesh::IO::Options::Binary);
   if (!OpenMesh::IO::write_mesh(out, bytes, ".om", options)) throw OutputError(file, "OpenMesh could not encode the mesh");
-  write_atomically(file, bytes.str());
+  write_file_atomically(file, bytes.str());
 }
 
 RegionMesh load_region_mesh(const std::filesystem::path& file) {
@@ -334,7 +308,7 @@ void save_region_preview(const RegionMesh& mesh, const std::filesystem::path& re
         out += fmt::format("{} {} {} {} {} {} {}\n", p.x[v], p.y[v], p.z[v], c[0], c[1], c[2], mesh.face_region[f]);
     }
     for (std::size_t f = 0; f < nf; ++f) out += fmt::format("3 {} {} {}\n", 3 * f, 3 * f + 1, 3 * f + 2);
-    write_atomically(regions_ply, out);
+    write_file_atomically(regions_ply, out);
   }
   {
     const double top = mesh.gamma.empty() ? 1.0 : std::max(1e-300, *std::max_element(mesh.gamma.begin(), mesh.gamma.end()));
@@ -351,7 +325,7 @@ void save_region_preview(const RegionMesh& mesh, const std::filesystem::path& re
       out += fmt::format("{} {} {} {} {} {} {}\n", p.x[v], p.y[v], p.z[v], red, green, blue, mesh.gamma[v]);
     }
     for (const auto& t : mesh.triangles) out += fmt::format("3 {} {} {}\n", t[0], t[1], t[2]);
-    write_atomically(gamma_ply, out);
+    write_file_atomically(gamma_ply, out);
   }
 }
 

@@ -203,11 +203,7 @@ BakeSummary bake(const std::filesystem::path& input, const std::filesystem::path
   for (const int c : clips) {
     ClipPlan plan;
     plan.clip = c;
-    try {
-      plan.times = frame_times(asset.clips[c], options.fps);
-    } catch (const OptionError& e) {
-      throw InputError(input, e.what());
-    }
+    plan.times = frame_times(asset, static_cast<std::size_t>(c), options.fps);
     plan.first_task = tasks;
     tasks += plan.times.size();
     plans.push_back(std::move(plan));
@@ -463,13 +459,14 @@ BakeSummary bake(const std::filesystem::path& input, const std::filesystem::path
       });
     }
     if (want_gltf) {
+      const CompressedCorrections compressed = compress_corrections(corrective, options.morph);
       const std::string stem = input.stem().string() + ".volskin";
       for (const auto format : {OutputFormat::glb, OutputFormat::gltf}) {
         if (!wants(options, format)) continue;
         const auto file = out_dir / (stem + (format == OutputFormat::glb ? ".glb" : ".gltf"));
         if (std::filesystem::exists(file, ec) && std::filesystem::equivalent(file, input, ec))
           throw OutputError(file, "would overwrite the input file");
-        summary.morph = write_corrective_gltf(input, file, corrective, options.morph);
+        summary.morph = MorphBakeReport{compressed.meshes, write_corrective_gltf(asset, file, compressed.targets).file_size};
         summary.written.push_back(file);
       }
     }

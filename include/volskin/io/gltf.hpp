@@ -6,7 +6,8 @@
 
 namespace volskin {
 
-/// Loads the geometry, skins, node tree and animations of a glTF file.
+/// Loads the geometry, skins, node tree and animations of a glTF file, reading it once; the parsed
+/// document stays in Asset::source for write_corrective_gltf (io/gltf_write.hpp).
 /// Images are never decoded; missing images, materials and unknown extensions that geometry does
 /// not need are ignored (recorded in Asset::warnings when volskin cannot honour them).
 /// \throw InputError naming the file, the element ("meshes[2].primitives[0]") and the problem:

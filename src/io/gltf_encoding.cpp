@@ -1,0 +1,252 @@
+#include "gltf_encoding.hpp"
+
+#include <algorithm>
+#include <cctype>
+#include <cstdint>
+#include <cstring>
+#include <fmt/format.h>
+
+#include "volskin/error.hpp"
+
+namespace volskin::gltf {
+
+namespace {
+
+namespace fs = std::filesystem;
+
+int type_columns(int type) {
+  switch (type) {
+    case TINYGLTF_TYPE_MAT2: return 2;
+    case TINYGLTF_TYPE_MAT3: return 3;
+    case TINYGLTF_TYPE_MAT4: return 4;
+    default: return 1;
+  }
+}
+
+std::size_t component_bytes(int component_type) {
+  switch (component_type) {
+    case sbyte: case ubyte: return 1;
+    case sshort: case ushort: return 2;
+    case sint: case uint: case float32: return 4;
+    case float64: return 8;
+    default: return 0;
+  }
+}
+
+template <class T>
+T load(const unsigned char* p) {
+  T v;
+  std::memcpy(&v, p, sizeof(T));
+  return v;
+}
+
+double decode(const unsigned char* p, int component_type, bool normalized) {
+  switch (component_type) {
+    case sbyte: { const auto v = load<std::int8_t>(p); return normalized ? std::max(v / 127.0, -1.0) : v; }
+    case ubyte: { const auto v = load<std::uint8_t>(p); return normalized ? v / 255.0 : v; }
+    case sshort: { const auto v = load<std::int16_t>(p); return normalized ? std::max(v / 32767.0, -1.0) : v; }
+    case ushort: { const auto v = load<std::uint16_t>(p); return normalized ? v / 65535.0 : v; }
+    case sint: { const auto v = load<std::int32_t>(p); return normalized ? std::max(v / 2147483647.0, -1.0) : v; }
+    case uint: { const auto v = load<std::uint32_t>(p); return normalized ? v / 4294967295.0 : v; }
+    case float32: return load<float>(p);
+    case float64: return load<double>(p);
+    default: return 0.0;
+  }
+}
+
+/// Reads one accessor of one model, failing with "file: element: …".
+class AccessorReader {
+public:
+  AccessorReader(const tinygltf::Model& model, const fs::path& file, const std::string& element)
+      : model_(model), file_(file), element_(element) {}
+
+  AccessorData read(int index, const AccessorRequest& request) const {
+    if (index < 0 || static_cast<std::size_t>(index) >= model_.accessors.size())
+      fail(fmt::format("accessor {} out of range (the file has {} accessors)", index, model_.accessors.size()));
+    const auto& accessor = model_.accessors[static_cast<std::size_t>(index)];
+    const std::string name = fmt::format("accessors[{}]", index);
+    const int components = type_components(accessor.type);
+    if (components == 0 || (!request.components.empty() &&
+                            std::find(request.components.begin(), request.components.end(), components) ==
+                                request.components.end())) {
+      std::string expected;
+      for (int c : request.components) expected += (expected.empty() ? "" : " or ") + type_name(c);
+      fail(fmt::format("{} has type {}, expected {}", name, type_name(components), expected.empty() ? "a known type" : expected));
+    }
+    const std::size_t size = component_bytes(accessor.componentType);
+    if (size == 0 || (!request.component_types.empty() &&
+                      std::find(request.component_types.begin(), request.component_types.end(),
+                                accessor.componentType) == request.component_types.end()))
+      fail(fmt::format("{} has unsupported componentType {}", name, accessor.componentType));
+    const bool normalized = accessor.componentType != float32 && accessor.componentType != float64 &&
+                            (accessor.normalized || request.normalize == Normalize::integers);
+
+    const int columns = type_columns(accessor.type);
+    const int rows = components / columns;
+    std::size_t column_bytes = static_cast<std::size_t>(rows) * size;
+    if (columns > 1) column_bytes = (column_bytes + 3) / 4 * 4;
+    const std::size_t element_bytes = column_bytes * static_cast<std::size_t>(columns);
+    const std::size_t count = accessor.count;
+
+    AccessorData out;
+    out.components = components;
+    out.count = count;
+    auto decode_element = [&](const unsigned char* p, double* dst) {
+      for (int c = 0; c < columns; ++c)
+        for (int r = 0; r < rows; ++r)
+          dst[c * rows + r] = decode(p + static_cast<std::size_t>(c) * column_bytes + static_cast<std::size_t>(r) * size,
+                                     accessor.componentType, normalized);
+    };
+
+    if (accessor.bufferView >= 0) {
+      std::size_t length = 0, stride = 0;
+      const unsigned char* base = view_bytes(accessor.bufferView, name, length, stride);
+      if (stride == 0) stride = element_bytes;
+      if (stride < element_bytes)
+        fail(fmt::format("{}: byteStride {} of bufferViews[{}] is smaller than one element ({} bytes)", name, stride,
+                         accessor.bufferView, element_bytes));
+      if (count > 0 && (accessor.byteOffset > length || element_bytes > length - accessor.byteOffset ||
+                        (count - 1) > (length - accessor.byteOffset - element_bytes) / stride))
+        fail(fmt::format("{} ({} elements of {} bytes from byte {}, stride {}) extends beyond bufferViews[{}] "
+                         "({} bytes)", name, count, element_bytes, accessor.byteOffset, stride, accessor.bufferView,
+                         length));
+      out.values.resize(count * static_cast<std::size_t>(components));
+      const unsigned char* p = base + accessor.byteOffset;
+      double* dst = out.values.data();
+      if (accessor.componentType == float32 && columns == 1) {
+        for (std::size_t i = 0; i < count; ++i, p += stride)
+          for (int c = 0; c < components; ++c) *dst++ = load<float>(p + static_cast<std::size_t>(c) * 4);
+      } else {
+        for (std::size_t i = 0; i < count; ++i, p += stride, dst += components) decode_element(p, dst);
+      }
+    } else {
+      constexpr std::size_t max_zero_values = std::size_t{1} << 28;
+      if (count > max_zero_values / static_cast<std::size_t>(components))
+        fail(fmt::format("{} declares {} elements without any data", name, count));
+      out.values.assign(count * static_cast<std::size_t>(components), 0.0);
+    }
+
+    if (accessor.sparse.isSparse) {
+      const std::string sparse = name + ".sparse";
+      const auto& sp = accessor.sparse;
+      if (sp.count < 0 || static_cast<std::size_t>(sp.count) > count)
+        fail(fmt::format("{}.count {} exceeds the accessor count {}", sparse, sp.count, count));
+      const auto n = static_cast<std::size_t>(sp.count);
+      const std::size_t index_size = component_bytes(sp.indices.componentType);
+      if (sp.indices.componentType != ubyte && sp.indices.componentType != ushort && sp.indices.componentType != uint)
+        fail(fmt::format("{}.indices has unsupported componentType {}", sparse, sp.indices.componentType));
+      std::size_t index_length = 0, value_length = 0, unused_stride = 0;
+      const unsigned char* indices = view_bytes(sp.indices.bufferView, sparse + ".indices", index_length, unused_stride);
+      const unsigned char* values = view_bytes(sp.values.bufferView, sparse + ".values", value_length, unused_stride);
+      const auto index_offset = static_cast<std::size_t>(std::max(sp.indices.byteOffset, 0));
+      const auto value_offset = static_cast<std::size_t>(std::max(sp.values.byteOffset, 0));
+      if (index_offset > index_length || n > (index_length - index_offset) / index_size)
+        fail(fmt::format("{}.indices ({} indices from byte {}) extends beyond bufferViews[{}] ({} bytes)", sparse, n,
+                         index_offset, sp.indices.bufferView, index_length));
+      if (value_offset > value_length || n > (value_length - value_offset) / element_bytes)
+        fail(fmt::format("{}.values ({} elements from byte {}) extends beyond bufferViews[{}] ({} bytes)", sparse, n,
+                         value_offset, sp.values.bufferView, value_length));
+      for (std::size_t k = 0; k < n; ++k) {
+        const auto target = static_cast<std::size_t>(decode(indices + index_offset + k * index_size, sp.indices.componentType, false));
+        if (target >= count) fail(fmt::format("{}.indices[{}] = {} is out of range (count {})", sparse, k, target, count));
+        decode_element(values + value_offset + k * element_bytes, out.values.data() + target * static_cast<std::size_t>(components));
+      }
+    }
+    return out;
+  }
+
+private:
+  [[noreturn]] void fail(const std::string& problem) const { throw InputError(file_, element_ + ": " + problem); }
+
+  /// The bytes of buffer view `index`, validated against its buffer.
+  const unsigned char* view_bytes(int index, const std::string& accessor_name, std::size_t& length,
+                                  std::size_t& stride) const {
+    if (index < 0 || static_cast<std::size_t>(index) >= model_.bufferViews.size())
+      fail(fmt::format("{} refers to bufferViews[{}], but the file has {} buffer views", accessor_name, index,
+                       model_.bufferViews.size()));
+    const auto& view = model_.bufferViews[static_cast<std::size_t>(index)];
+    if (view.buffer < 0 || static_cast<std::size_t>(view.buffer) >= model_.buffers.size())
+      fail(fmt::format("{}: bufferViews[{}] refers to buffers[{}], but the file has {} buffers", accessor_name, index,
+                       view.buffer, model_.buffers.size()));
+    const auto& buffer = model_.buffers[static_cast<std::size_t>(view.buffer)];
+    if (view.byteOffset > buffer.data.size() || view.byteLength > buffer.data.size() - view.byteOffset)
+      fail(fmt::format("{}: bufferViews[{}] (bytes {} … {}) extends beyond buffers[{}] ({} bytes)", accessor_name, index,
+                       view.byteOffset, view.byteOffset + view.byteLength, view.buffer, buffer.data.size()));
+    length = view.byteLength;
+    stride = view.byteStride;
+    return buffer.data.data() + view.byteOffset;
+  }
+
+  const tinygltf::Model& model_;
+  const fs::path& file_;
+  const std::string& element_;
+};
+
+} // namespace
+
+AccessorData read_accessor(const tinygltf::Model& model, int index, const fs::path& file, const std::string& element,
+                           const AccessorRequest& request) {
+  return AccessorReader(model, file, element).read(index, request);
+}
+
+int type_components(int type) {
+  switch (type) {
+    case TINYGLTF_TYPE_SCALAR: return 1;
+    case TINYGLTF_TYPE_VEC2: return 2;
+    case TINYGLTF_TYPE_VEC3: return 3;
+    case TINYGLTF_TYPE_VEC4: return 4;
+    case TINYGLTF_TYPE_MAT2: return 4;
+    case TINYGLTF_TYPE_MAT3: return 9;
+    case TINYGLTF_TYPE_MAT4: return 16;
+    default: return 0;
+  }
+}
+
+std::string type_name(int components) {
+  switch (components) {
+    case 1: return "SCALAR";
+    case 2: return "VEC2";
+    case 3: return "VEC3";
+    case 4: return "VEC4";
+    case 16: return "MAT4";
+    default: return std::to_string(components) + " components";
+  }
+}
+
+std::string base64(std::span<const unsigned char> bytes) {
+  static constexpr char alphabet[] = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+  std::string out;
+  out.reserve((bytes.size() + 2) / 3 * 4);
+  for (std::size_t i = 0; i < bytes.size(); i += 3) {
+    const std::uint32_t a = bytes[i];
+    const std::uint32_t b = i + 1 < bytes.size() ? bytes[i + 1] : 0u;
+    const std::uint32_t c = i + 2 < bytes.size() ? bytes[i + 2] : 0u;
+    const std::uint32_t triple = (a << 16) | (b << 8) | c;
+    out += alphabet[(triple >> 18) & 63];
+    out += alphabet[(triple >> 12) & 63];
+    out += i + 1 < bytes.size() ? alphabet[(triple >> 6) & 63] : '=';
+    out += i + 2 < bytes.size() ? alphabet[triple & 63] : '=';
+  }
+  return out;
+}
+
+std::string base64(std::string_view bytes) {
+  return base64(std::span(reinterpret_cast<const unsigned char*>(bytes.data()), bytes.size()));
+}
+
+std::string percent_decode(std::string_view uri) {
+  auto hex = [](char c) { return std::isxdigit(static_cast<unsigned char>(c)) != 0; };
+  auto value = [](char c) { return std::isdigit(static_cast<unsigned char>(c)) ? c - '0' : std::tolower(c) - 'a' + 10; };
+  std::string out;
+  for (std::size_t i = 0; i < uri.size(); ++i) {
+    if (uri[i] == '%' && i + 2 < uri.size() && hex(uri[i + 1]) && hex(uri[i + 2])) {
+      out += static_cast<char>(16 * value(uri[i + 1]) + value(uri[i + 2]));
+      i += 2;
+    } else {
+      out += uri[i];
+    }
+  }
+  return out;
+}
+
+} // namespace volskin::gltf
