@@ -28,7 +28,7 @@ void gather_block(std::span<const Positions* const> frames, std::size_t first, s
   }
 }
 
-double max_vertex_norm(const Eigen::MatrixXd& block) {
+double max_vertex_norm(const Eigen::Ref<const Eigen::MatrixXd>& block) {
   double worst = 0.0;
   for (Eigen::Index f = 0; f < block.cols(); ++f) {
     const double* column = block.col(f).data();
@@ -54,6 +54,88 @@ Eigen::Index truncated_cholesky(const Eigen::MatrixXd& m, Eigen::MatrixXd& l) {
       l(i, j) = (m(i, j) - l.row(i).head(j).dot(l.row(j).head(j))) / l(j, j);
   }
   return n;
+}
+
+constexpr int minimax_rounds = 8;
+
+/// An orthonormal basis (3N × K, K ≤ max_k) of the frames' span, the top directions of the Gram
+/// matrix weighted per frame, diag(√w) G diag(√w) (eigenvalues ≤ F·ε·λ_max dropped), and the
+/// projections (K × F) of the unweighted frames onto it. `gram` holds its lower triangle.
+struct Subspace {
+  Eigen::MatrixXd basis, coefficients;
+};
+
+Subspace weighted_subspace(std::span<const Positions* const> frames, const Eigen::MatrixXd& gram,
+                           const Eigen::VectorXd& weight, Eigen::Index max_k) {
+  const std::size_t n = frames.empty() ? 0 : frames[0]->size();
+  const Eigen::Index columns = gram.cols();
+  const Eigen::VectorXd root = weight.cwiseSqrt();
+  const Eigen::MatrixXd weighted = root.asDiagonal() * gram * root.asDiagonal();  // lower triangle is what counts
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eigen(weighted, Eigen::ComputeEigenvectors);
+  const Eigen::VectorXd& values = eigen.eigenvalues();  // ascending
+  const double cutoff = values(columns - 1) * static_cast<double>(std::max<Eigen::Index>(columns, 1)) *
+                        std::numeric_limits<double>::epsilon();
+  Eigen::Index rank = 0;
+  while (rank < columns && rank < max_k && values(columns - 1 - rank) > cutoff) ++rank;
+  Subspace out;
+  if (rank == 0) return out;
+
+  // Raw basis U = D √W V Σ⁻¹ and raw projections Uᵀ D, then re-orthonormalised by U ← U L⁻ᵀ.
+  Eigen::MatrixXd directions(columns, rank);
+  for (Eigen::Index k = 0; k < rank; ++k)
+    directions.col(k) = root.cwiseProduct(eigen.eigenvectors().col(columns - 1 - k)) / std::sqrt(values(columns - 1 - k));
+  Eigen::MatrixXd basis(static_cast<Eigen::Index>(3 * n), rank);
+  Eigen::MatrixXd projections = Eigen::MatrixXd::Zero(rank, columns);
+  Eigen::MatrixXd block;
+  for (std::size_t first = 0; first < n; first += block_vertices) {
+    const std::size_t count = std::min(block_vertices, n - first);
+    gather_block(frames, first, count, block);
+    auto rows = basis.middleRows(static_cast<Eigen::Index>(3 * first), static_cast<Eigen::Index>(3 * count));
+    rows.noalias() = block * directions;
+    projections.noalias() += rows.transpose() * block;
+  }
+  Eigen::MatrixXd l;
+  const Eigen::Index kept = truncated_cholesky(basis.transpose() * basis, l);
+  if (kept == 0) return out;
+  const auto lower = l.topLeftCorner(kept, kept).triangularView<Eigen::Lower>();
+  out.basis = lower.solve(basis.leftCols(kept).transpose()).transpose();
+  out.coefficients = lower.solve(projections.topRows(kept));
+  return out;
+}
+
+struct SubspaceErrors {
+  std::vector<double> nested;  ///< [k]: max vertex error with the first k basis vectors (k = 0 … K)
+  Eigen::VectorXd per_frame;   ///< max vertex error of each frame with all K
+};
+
+/// The reconstruction errors of `subspace`, measured exactly block by block.
+SubspaceErrors subspace_errors(std::span<const Positions* const> frames, const Subspace& subspace, double max_norm) {
+  const std::size_t n = frames.empty() ? 0 : frames[0]->size();
+  const Eigen::Index kept = subspace.basis.cols();
+  SubspaceErrors out;
+  out.nested.assign(static_cast<std::size_t>(kept) + 1, 0.0);
+  out.nested[0] = max_norm;
+  out.per_frame = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(frames.size()));
+  Eigen::MatrixXd block;
+  for (std::size_t first = 0; first < n; first += block_vertices) {
+    const std::size_t count = std::min(block_vertices, n - first);
+    gather_block(frames, first, count, block);
+    const auto rows = subspace.basis.middleRows(static_cast<Eigen::Index>(3 * first), static_cast<Eigen::Index>(3 * count));
+    for (Eigen::Index k = 0; k < kept; ++k) {
+      block.noalias() -= rows.col(k) * subspace.coefficients.row(k);
+      auto& error = out.nested[static_cast<std::size_t>(k) + 1];
+      error = std::max(error, max_vertex_norm(block));
+    }
+    for (Eigen::Index f = 0; f < block.cols(); ++f) out.per_frame(f) = std::max(out.per_frame(f), max_vertex_norm(block.col(f)));
+  }
+  return out;
+}
+
+/// The smallest k ≥ 1 whose error meets the bound, else the largest.
+std::size_t smallest_meeting(const std::vector<double>& nested, double bound) {
+  for (std::size_t k = 1; k < nested.size(); ++k)
+    if (nested[k] <= bound) return k;
+  return nested.size() - 1;
 }
 
 } // namespace
@@ -88,60 +170,43 @@ PcaResult compress_frames(std::span<const Positions* const> frames, const PcaOpt
   result.met_tolerance = max_norm <= bound;
   if (result.met_tolerance || max_norm == 0.0 || options.max_components == 0) return result;
 
-  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eigen(gram, Eigen::ComputeEigenvectors);
-  const Eigen::VectorXd& values = eigen.eigenvalues();  // ascending
-  const double largest = values(columns - 1);
-  const double cutoff = largest * static_cast<double>(std::max<std::size_t>(frame_count, 1)) *
-                        std::numeric_limits<double>::epsilon();
-  Eigen::Index rank = 0;
-  while (rank < columns && rank < options.max_components && values(columns - 1 - rank) > cutoff) ++rank;
-  if (rank == 0) return result;
+  Eigen::VectorXd weight = Eigen::VectorXd::Ones(columns);
+  Subspace subspace = weighted_subspace(frames, gram, weight, options.max_components);
+  if (subspace.basis.cols() == 0) return result;
+  SubspaceErrors errors = subspace_errors(frames, subspace, max_norm);
+  std::size_t chosen = smallest_meeting(errors.nested, bound);
 
-  // Raw basis U = D V Σ⁻¹ and raw projections Uᵀ D, then re-orthonormalised by U ← U L⁻ᵀ.
-  Eigen::MatrixXd directions(columns, rank);
-  for (Eigen::Index k = 0; k < rank; ++k)
-    directions.col(k) = eigen.eigenvectors().col(columns - 1 - k) / std::sqrt(values(columns - 1 - k));
-  Eigen::MatrixXd basis(static_cast<Eigen::Index>(3 * n), rank);
-  Eigen::MatrixXd projections = Eigen::MatrixXd::Zero(rank, columns);
-  for (std::size_t first = 0; first < n; first += block_vertices) {
-    const std::size_t count = std::min(block_vertices, n - first);
-    gather_block(frames, first, count, block);
-    auto rows = basis.middleRows(static_cast<Eigen::Index>(3 * first), static_cast<Eigen::Index>(3 * count));
-    rows.noalias() = block * directions;
-    projections.noalias() += rows.transpose() * block;
-  }
-  Eigen::MatrixXd l;
-  const Eigen::Index kept = truncated_cholesky(basis.transpose() * basis, l);
-  if (kept == 0) return result;
-  const auto lower = l.topLeftCorner(kept, kept).triangularView<Eigen::Lower>();
-  Eigen::MatrixXd orthonormal = lower.solve(basis.leftCols(kept).transpose()).transpose();
-  Eigen::MatrixXd coefficients = lower.solve(projections.topRows(kept));
-
-  // errors[k]: max vertex error using the first k components, measured exactly block by block.
-  std::vector<double> errors(static_cast<std::size_t>(kept) + 1, 0.0);
-  errors[0] = max_norm;
-  for (std::size_t first = 0; first < n; first += block_vertices) {
-    const std::size_t count = std::min(block_vertices, n - first);
-    gather_block(frames, first, count, block);
-    const auto rows = orthonormal.middleRows(static_cast<Eigen::Index>(3 * first), static_cast<Eigen::Index>(3 * count));
-    for (Eigen::Index k = 0; k < kept; ++k) {
-      block.noalias() -= rows.col(k) * coefficients.row(k);
-      auto& error = errors[static_cast<std::size_t>(k) + 1];
-      error = std::max(error, max_vertex_norm(block));
+  // The cap binds: reweight the frames towards the worst ones (Lawson's iteration for a minimax
+  // error) and take the first weighted basis that meets the tolerance, else the best one.
+  const auto full = static_cast<std::size_t>(subspace.basis.cols());
+  if (errors.nested[chosen] > bound && full == static_cast<std::size_t>(options.max_components)) {
+    Eigen::VectorXd last = errors.per_frame;
+    for (int round = 0; round < minimax_rounds; ++round) {
+      const double worst = last.maxCoeff();
+      if (!(worst > 0.0)) break;
+      for (Eigen::Index f = 0; f < columns; ++f) weight(f) = std::max(weight(f) * std::sqrt(last(f) / worst), 1e-9);
+      weight /= weight.mean();
+      Subspace candidate = weighted_subspace(frames, gram, weight, options.max_components);
+      if (candidate.basis.cols() == 0) break;
+      SubspaceErrors candidate_errors = subspace_errors(frames, candidate, max_norm);
+      const std::size_t k = smallest_meeting(candidate_errors.nested, bound);
+      last = candidate_errors.per_frame;
+      if (candidate_errors.nested[k] < errors.nested[chosen]) {
+        subspace = std::move(candidate);
+        errors = std::move(candidate_errors);
+        chosen = k;
+      }
+      if (errors.nested[chosen] <= bound) break;
     }
   }
-
-  std::size_t chosen = static_cast<std::size_t>(kept);
-  for (std::size_t k = 1; k <= static_cast<std::size_t>(kept); ++k)
-    if (errors[k] <= bound) { chosen = k; break; }
-  result.max_error = errors[chosen];
-  result.met_tolerance = errors[chosen] <= bound;
+  result.max_error = errors.nested[chosen];
+  result.met_tolerance = errors.nested[chosen] <= bound;
 
   result.basis.resize(chosen);
   for (std::size_t k = 0; k < chosen; ++k) {
     Positions& field = result.basis[k];
     field.resize(n);
-    const double* column = orthonormal.col(static_cast<Eigen::Index>(k)).data();
+    const double* column = subspace.basis.col(static_cast<Eigen::Index>(k)).data();
     for (std::size_t i = 0; i < n; ++i) {
       field.x[i] = column[3 * i];
       field.y[i] = column[3 * i + 1];
@@ -152,7 +217,7 @@ PcaResult compress_frames(std::span<const Positions* const> frames, const PcaOpt
     auto& c = result.coefficients[f];
     c.resize(chosen);
     for (std::size_t k = 0; k < chosen; ++k)
-      c[k] = coefficients(static_cast<Eigen::Index>(k), static_cast<Eigen::Index>(f));
+      c[k] = subspace.coefficients(static_cast<Eigen::Index>(k), static_cast<Eigen::Index>(f));
   }
   return result;
 }

@@ -70,7 +70,7 @@ BOOST_AUTO_TEST_CASE(limb_axes_restores_volume_and_writes_pc2) {
   const Character character = build_character(asset);
   BOOST_TEST(cache.points == static_cast<int>(asset.meshes[0].positions.size()));
   BOOST_TEST(cache.samples == 31);
-  BOOST_TEST(cache.sample_rate == 30.0f);
+  BOOST_TEST(cache.sample_rate == 1.0f);  // frames per sample: one sample every frame at the bake fps
   const double v0 = character.parts[0].volume_scale * character.parts[0].component_stored_volume[0];
   for (int f = 0; f < cache.samples; ++f) BOOST_TEST(std::abs(pc2_volume(cache, f, character.parts[0]) / v0 - 1) < 2e-6);
   for (const char* name : {"report.json", "frames.csv", "volume.svg", "timing.json"}) BOOST_TEST(fs::exists(dir / "out" / name));

@@ -1,6 +1,7 @@
 #define BOOST_TEST_MODULE pca
 #include <boost/test/unit_test.hpp>
 
+#include <Eigen/SVD>
 #include <cmath>
 #include <random>
 
@@ -56,6 +57,23 @@ double reconstruction_error(const std::vector<Positions>& frames, const PcaResul
   return worst;
 }
 
+/// Max vertex error of the best unweighted k-dimensional basis (leading left singular vectors of
+/// the frames, computed independently of compress_frames).
+double unweighted_error(const std::vector<Positions>& frames, std::size_t k) {
+  const std::size_t n = frames.front().size();
+  Eigen::MatrixXd d(static_cast<Eigen::Index>(3 * n), static_cast<Eigen::Index>(frames.size()));
+  for (std::size_t f = 0; f < frames.size(); ++f)
+    for (std::size_t i = 0; i < n; ++i)
+      for (int c = 0; c < 3; ++c) d(static_cast<Eigen::Index>(3 * i + c), static_cast<Eigen::Index>(f)) = frames[f][i][static_cast<std::size_t>(c)];
+  const Eigen::JacobiSVD<Eigen::MatrixXd> svd(d, Eigen::ComputeThinU);
+  const Eigen::MatrixXd u = svd.matrixU().leftCols(static_cast<Eigen::Index>(k));
+  const Eigen::MatrixXd residual = d - u * (u.transpose() * d);
+  double worst = 0.0;
+  for (Eigen::Index f = 0; f < residual.cols(); ++f)
+    for (Eigen::Index r = 0; r < residual.rows(); r += 3) worst = std::max(worst, residual.col(f).segment(r, 3).norm());
+  return worst;
+}
+
 double dot(const Positions& a, const Positions& b) {
   double s = 0.0;
   for (std::size_t i = 0; i < a.size(); ++i) s += a.x[i] * b.x[i] + a.y[i] * b.y[i] + a.z[i] * b.z[i];
@@ -101,11 +119,16 @@ BOOST_AUTO_TEST_CASE(tolerance_is_respected_with_the_smallest_k) {
     const double error = reconstruction_error(frames, pca);
     BOOST_TEST(error <= tolerance * options.scale);
     BOOST_TEST(std::abs(error - pca.max_error) <= 1e-9 * (1 + error));
+    // K is the smallest for the unweighted basis; with one fewer the cap binds and the reweighted
+    // basis is tried: whatever it reaches is reported exactly.
+    BOOST_TEST(unweighted_error(frames, pca.basis.size() - 1) > tolerance * options.scale);
     auto fewer = options;
     fewer.max_components = static_cast<int>(pca.basis.size()) - 1;
     const auto smaller = compress_frames(frames, fewer);
-    BOOST_TEST(!smaller.met_tolerance);
-    BOOST_TEST(smaller.max_error > tolerance * options.scale);
+    BOOST_TEST(smaller.basis.size() <= pca.basis.size() - 1);
+    BOOST_TEST(std::abs(reconstruction_error(frames, smaller) - smaller.max_error) <= 1e-9 * (1 + smaller.max_error));
+    BOOST_TEST(smaller.met_tolerance == (smaller.max_error <= tolerance * options.scale));
+    BOOST_TEST(smaller.max_error <= unweighted_error(frames, pca.basis.size() - 1) * (1 + 1e-9));
   }
 }
 
@@ -232,4 +255,32 @@ BOOST_AUTO_TEST_CASE(compressed_corrections_keep_weights_in_unit_range_and_repor
   BOOST_TEST(largest_weight >= 0.999);  // each target is scaled so that its largest weight is ±1
   BOOST_TEST(report.max_error == worst / cf.scale);
   BOOST_TEST(report.max_error <= options.tolerance);
+}
+
+BOOST_AUTO_TEST_CASE(a_binding_cap_reweights_towards_the_worst_frames_and_never_does_worse) {
+  // Many frames of a smooth low-rank field plus a few frames each with its own localised bump:
+  // plain PCA spends its components on the bulk, the minimax reweighting on the outliers.
+  std::mt19937 rng(23);
+  constexpr std::size_t n = 400;
+  std::vector<Positions> fields;
+  for (int r = 0; r < 6; ++r) fields.push_back(random_field(n, rng));
+  auto frames = combine(fields, 60, rng, {1.0, 0.5, 0.25, 0.12, 0.06, 0.03});
+  for (std::size_t f = 0; f < 6; ++f) {
+    Positions bump;
+    bump.assign(n, 0.0);
+    for (std::size_t i = 40 * f; i < 40 * f + 8; ++i) bump.set(i, {0.4, -0.3, 0.2});
+    frames.push_back(bump);
+  }
+  constexpr int cap = 6;
+  const PcaOptions options{.tolerance = 1e-6, .scale = 1.0, .max_components = cap};
+  const auto pca = compress_frames(frames, options);
+  BOOST_TEST(pca.basis.size() == static_cast<std::size_t>(cap));
+  BOOST_TEST(!pca.met_tolerance);
+  BOOST_TEST(std::abs(reconstruction_error(frames, pca) - pca.max_error) <= 1e-12);
+  for (std::size_t a = 0; a < pca.basis.size(); ++a)
+    for (std::size_t b = 0; b < pca.basis.size(); ++b) BOOST_TEST(std::abs(dot(pca.basis[a], pca.basis[b]) - (a == b)) <= 1e-10);
+
+  const double plain = unweighted_error(frames, cap);
+  BOOST_TEST_MESSAGE("cap " << cap << ": unweighted max error " << plain << ", reweighted " << pca.max_error);
+  BOOST_TEST(pca.max_error < plain);
 }

@@ -42,6 +42,8 @@ void BakeFlags::add_to(CLI::App& cmd) {
       ->check(CLI::PositiveNumber)->capture_default_str();
   cmd.add_option("--max-targets", max_targets, "glTF morph targets: at most this many per mesh")
       ->check(CLI::Range(1, 256))->capture_default_str();
+  cmd.add_flag("--embed", embed, "A .gltf output embeds the input's external images as data URIs (default: copies "
+                                 "them beside it; a .glb always embeds them)");
   cmd.add_flag("--no-validate", no_validate, "Skip the mesh validation before the bake");
   cmd.add_option("-j,--threads", threads, "Worker threads (default: all cores)")->check(CLI::Range(0, 1024));
   cmd.add_flag("-q,--quiet", quiet, "No progress and no summary on the terminal");
@@ -73,6 +75,7 @@ BakeOptions BakeFlags::resolve() const {
   o.regions_file = regions_file;
   o.region_settings = region_settings;
   o.morph.tolerance = tolerance;
+  o.gltf.embed_images = embed;
   o.morph.max_targets = max_targets;
   o.validate = !no_validate;
   return o;

@@ -19,9 +19,10 @@ struct BakeFlags {
   double fps = 30.0;
   GammaOptions gamma;
   double tolerance = 1e-4;
-  int max_targets = 32;
+  int max_targets = 64;
   std::string regions_file, region_settings;
   bool no_validate = false;
+  bool embed = false;    ///< a .gltf output embeds its external images
   int threads = 0;
   bool quiet = false;
   bool preview = false;  ///< bake only: also write the preview page

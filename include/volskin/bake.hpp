@@ -32,6 +32,7 @@ struct BakeOptions {
   std::optional<SegmentMethod> segment;         ///< segment on the fly
   std::filesystem::path region_settings;        ///< JSON: per region name strength and γ shaping
   MorphBakeOptions morph;
+  GltfWriteOptions gltf;                        ///< how a .gltf output carries external images
   bool validate = true;                         ///< run check_mesh first and report its findings
   /// Called after each finished frame with (done, total); from worker threads, serialised.
   std::function<void(std::size_t, std::size_t)> progress;

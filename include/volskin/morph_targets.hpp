@@ -3,6 +3,7 @@
 // targets and their weights, ready for the glTF writer (volskin/io/gltf_write.hpp).
 #include <cstdint>
 #include <span>
+#include <string>
 #include <vector>
 
 #include "volskin/geometry.hpp"
@@ -26,7 +27,7 @@ struct CorrectiveFrames {
 
 struct MorphBakeOptions {
   double tolerance = 1e-4;  ///< max vertex error relative to `scale`
-  int max_targets = 32;
+  int max_targets = 64;     ///< Bevy plays 64; above 128 the report warns (viewer limits in the README)
 };
 
 struct MorphMeshReport {
@@ -44,14 +45,20 @@ struct MorphBakeReport {
 struct CompressedCorrections {
   std::vector<MorphTargets> targets;   ///< one per CorrectiveFrames, in order
   std::vector<MorphMeshReport> meshes; ///< likewise
+  std::vector<std::string> warnings;   ///< a cap above 128 targets (some viewers play fewer)
 };
+
+/// Above this many morph targets some viewers fail (the Khronos Sample Viewer plays about 128 with
+/// POSITION+NORMAL, three.js on some mobile GPUs fails beyond ~240): a larger cap is warned about.
+inline constexpr int portable_max_targets = 128;
 
 /// For each CorrectiveFrames: compress_frames over the frames of all its clips jointly (tolerance
 /// relative to `scale`, less 0.1 % headroom for float32, at most max_targets components) gives K
 /// targets; they are scaled so that every weight stays within [-1, 1] and rounded to float32, and
 /// the report gives the max vertex error of those floats (targets × weights) over every frame,
 /// relative to `scale`. K = 0 when the corrections are all zero or met the tolerance without targets.
-/// A mesh without extent (scale ≤ 0) measures errors in mesh units.
+/// A mesh without extent (scale ≤ 0) measures errors in mesh units. Targets are POSITION only
+/// (normals are not corrected).
 /// \pre every clip has as many times as deltas; every delta covers every welded vertex of
 ///      render_to_welded; tolerance ≥ 0, max_targets ≥ 0.
 CompressedCorrections compress_corrections(std::span<const CorrectiveFrames> frames, const MorphBakeOptions& options);

@@ -5,11 +5,13 @@
 #include <fmt/format.h>
 #include <fstream>
 #include <limits>
+#include <optional>
 #include <nlohmann/json.hpp>
 #include <set>
 #include <string_view>
 
 #include "gltf_encoding.hpp"
+#include "gltf_images.hpp"
 #include "volskin/error.hpp"
 
 namespace volskin::gltf {
@@ -133,12 +135,8 @@ bool keep_data_uri_image(tinygltf::Image* image, const int, std::string*, std::s
   return true;
 }
 
-/// File-system callbacks: never read image files (volskin needs no pixels), count the missing ones,
-/// and resolve external files only relative to the glTF file (not the working directory).
-struct FileAccess {
-  int images_skipped = 0;
-  int images_missing = 0;
-};
+/// File-system callbacks: never read image files (volskin needs no pixels), and resolve external
+/// files only relative to the glTF file (not the working directory).
 
 bool is_image_path(const std::string& path) {
   std::string ext = fs::path(path).extension().string();
@@ -148,16 +146,27 @@ bool is_image_path(const std::string& path) {
   return image_extensions.contains(ext);
 }
 
-bool file_exists(const std::string& path, void* user) {
-  if (!fs::path(path).is_absolute()) return false;
-  if (is_image_path(path)) {
-    auto& access = *static_cast<FileAccess*>(user);
-    std::error_code ec;
-    ++access.images_skipped;
-    if (!fs::exists(path, ec)) ++access.images_missing;
-    return false;
-  }
+bool file_exists(const std::string& path, void*) {
+  if (!fs::path(path).is_absolute() || is_image_path(path)) return false;
   return tinygltf::FileExists(path, nullptr);
+}
+
+/// "images: …" when external image files are missing (the baked files will miss them too).
+std::optional<std::string> missing_images_warning(const tinygltf::Model& model, const fs::path& file) {
+  std::size_t external = 0;
+  std::vector<std::string> missing;
+  for (const auto& image : model.images)
+    if (const auto path = image_file(image, file)) {
+      ++external;
+      std::error_code ec;
+      if (!fs::is_regular_file(*path, ec)) missing.push_back(image.uri);
+    }
+  if (missing.empty()) return std::nullopt;
+  std::string names;
+  for (std::size_t i = 0; i < std::min<std::size_t>(missing.size(), 3); ++i) names += (i ? ", " : "") + missing[i];
+  if (missing.size() > 3) names += ", …";
+  return fmt::format("images: {} of {} external image files are missing ({}): baked files keep their uri, which will "
+                     "not resolve there either", missing.size(), external, names);
 }
 
 std::string expand_file_path(const std::string& path, void*) { return path; }
@@ -199,10 +208,9 @@ ParsedFile parse_file(const fs::path& file) {
     parsed.channels = check_json(file, bytes, false);
   }
 
-  FileAccess access;
   tinygltf::TinyGLTF loader;
   loader.SetImageLoader(&keep_data_uri_image, nullptr);
-  loader.SetFsCallbacks({&file_exists, &expand_file_path, &read_whole_file, &refuse_write, &access});
+  loader.SetFsCallbacks({&file_exists, &expand_file_path, &read_whole_file, &refuse_write, nullptr});
   tinygltf::Model& model = parsed.source->model;
   std::string err, warn;
   const std::string base_dir = fs::absolute(file).parent_path().string();
@@ -211,9 +219,7 @@ ParsedFile parse_file(const fs::path& file) {
                          : loader.LoadASCIIFromString(&model, &err, &warn, bytes.data(),
                                                       static_cast<unsigned int>(bytes.size()), base_dir);
   if (!ok) throw InputError(file, "not a valid glTF file: " + one_line(err.empty() ? "unknown tinygltf error" : err));
-  if (access.images_missing > 0)
-    parsed.warnings.push_back(fmt::format("images: {} of {} external image files are missing (ignored: volskin reads no pixels)",
-                                   access.images_missing, access.images_skipped));
+  if (auto warning = missing_images_warning(model, file)) parsed.warnings.push_back(std::move(*warning));
   for (const auto& name : model.extensionsRequired)
     if (unsupported_required_extensions.contains(name))
       throw InputError(file, "extensionsRequired: " + name + " is not supported (decode the file first)");

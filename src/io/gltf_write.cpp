@@ -11,6 +11,7 @@
 #include <system_error>
 
 #include "gltf_encoding.hpp"
+#include "gltf_images.hpp"
 #include "gltf_source.hpp"
 #include "volskin/error.hpp"
 #include "volskin/io/atomic_file.hpp"
@@ -26,25 +27,6 @@ constexpr int component_float = TINYGLTF_COMPONENT_TYPE_FLOAT;
 
 std::string element(const char* kind, std::size_t index) {
   return std::string(kind) + "[" + std::to_string(index) + "]";
-}
-
-// ---- images: never decoded, written back exactly as they came ---------------------------------
-
-std::string sniff_mime(const std::vector<unsigned char>& bytes) {
-  if (bytes.size() >= 4 && bytes[0] == 0x89 && bytes[1] == 'P' && bytes[2] == 'N' && bytes[3] == 'G')
-    return "image/png";
-  if (bytes.size() >= 3 && bytes[0] == 0xFF && bytes[1] == 0xD8 && bytes[2] == 0xFF) return "image/jpeg";
-  return "application/octet-stream";
-}
-
-/// External images keep their uri and buffer-view images their view (tinygltf does both when this
-/// returns false); only images that came as data URIs are embedded again, byte for byte.
-bool keep_image_uri(const std::string*, const std::string*, const tinygltf::Image* image, bool,
-                    std::string* out_uri, void*) {
-  if (!image->uri.empty() || image->bufferView >= 0 || image->image.empty()) return false;
-  const std::string mime = image->mimeType.empty() ? sniff_mime(image->image) : image->mimeType;
-  *out_uri = "data:" + mime + ";base64," + gltf::base64(image->image);
-  return true;
 }
 
 // ---- writing new data --------------------------------------------------------------------------
@@ -402,7 +384,8 @@ void merge_buffers(tinygltf::Model& model) {
 
 } // namespace
 
-GltfWriteReport write_corrective_gltf(const Asset& asset, const fs::path& output, std::span<const MorphTargets> targets) {
+GltfWriteReport write_corrective_gltf(const Asset& asset, const fs::path& output, std::span<const MorphTargets> targets,
+                                      const GltfWriteOptions& options) {
   std::string extension = output.extension().string();
   std::transform(extension.begin(), extension.end(), extension.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
   if (extension != ".glb" && extension != ".gltf")
@@ -424,19 +407,31 @@ GltfWriteReport write_corrective_gltf(const Asset& asset, const fs::path& output
   }
 
   const bool binary = extension == ".glb";
-  if (binary && !model.buffers.empty()) {
+  std::vector<gltf::Companion> companions;
+  if (binary) {
+    gltf::embed_images_in_buffers(model, asset.path, [&](std::span<const unsigned char> bytes) {
+      return writer.add_view(bytes.data(), bytes.size(), 0);
+    });
     merge_buffers(model);
     model.buffers[0].uri.clear();
+  } else {
+    companions = gltf::place_external_images(model, asset.path, output, options.embed_images);
   }
   tinygltf::TinyGLTF serializer;
-  serializer.SetImageWriter(keep_image_uri, nullptr);
+  serializer.SetImageWriter(gltf::write_image_uri, nullptr);
   std::ostringstream stream;
   if (!serializer.WriteGltfSceneToStream(&model, stream, !binary, binary))
     throw OutputError(output, "tinygltf could not serialise the model");
   const std::string bytes = std::move(stream).str();
 
-  write_file_atomically(output, bytes);
-  GltfWriteReport report;
+  const gltf::WrittenCompanions written = gltf::write_companions(companions);
+  try {
+    write_file_atomically(output, bytes);
+  } catch (...) {
+    gltf::remove_companions(written);
+    throw;
+  }
+  GltfWriteReport report{.file_size = 0, .companions = written.files, .directories = written.directories};
   std::error_code ec;
   report.file_size = fs::file_size(output, ec);
   return report;

@@ -452,7 +452,7 @@ BakeSummary bake(const std::filesystem::path& input, const std::filesystem::path
         header.points = static_cast<std::int32_t>(asset.meshes[character.parts[job.part].mesh].positions.size());
         header.samples = static_cast<std::int32_t>(plans[job.clip].times.size());
         header.start_frame = static_cast<float>(asset.clips[plans[job.clip].clip].start * options.fps);
-        header.sample_rate = static_cast<float>(options.fps);
+        header.sample_rate = 1.0f;  // one sample per frame at the bake fps
         const std::size_t count = static_cast<std::size_t>(header.points) * static_cast<std::size_t>(header.samples) * 3;
         write_pc2(job.file, header, {caches[job.clip][job.part].get(), count});
         caches[job.clip][job.part].reset();
@@ -460,14 +460,18 @@ BakeSummary bake(const std::filesystem::path& input, const std::filesystem::path
     }
     if (want_gltf) {
       const CompressedCorrections compressed = compress_corrections(corrective, options.morph);
+      summary.warnings.insert(summary.warnings.end(), compressed.warnings.begin(), compressed.warnings.end());
       const std::string stem = input.stem().string() + ".volskin";
       for (const auto format : {OutputFormat::glb, OutputFormat::gltf}) {
         if (!wants(options, format)) continue;
         const auto file = out_dir / (stem + (format == OutputFormat::glb ? ".glb" : ".gltf"));
         if (std::filesystem::exists(file, ec) && std::filesystem::equivalent(file, input, ec))
           throw OutputError(file, "would overwrite the input file");
-        summary.morph = MorphBakeReport{compressed.meshes, write_corrective_gltf(asset, file, compressed.targets).file_size};
+        const GltfWriteReport written = write_corrective_gltf(asset, file, compressed.targets, options.gltf);
+        summary.morph = MorphBakeReport{compressed.meshes, written.file_size};
         summary.written.push_back(file);
+        summary.written.insert(summary.written.end(), written.companions.begin(), written.companions.end());
+        created_dirs.insert(created_dirs.begin(), written.directories.begin(), written.directories.end());
       }
     }
     summary.seconds = std::chrono::duration<double>(Clock::now() - started).count();

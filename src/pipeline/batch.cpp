@@ -190,6 +190,7 @@ Json options_json(const BakeOptions& o) {
           {"clips", o.clips},
           {"segment", o.segment ? static_cast<int>(*o.segment) : -1},
           {"morph", {{"tolerance", o.morph.tolerance}, {"max_targets", o.morph.max_targets}}},
+          {"gltf", {{"embed_images", o.gltf.embed_images}}},
           {"validate", o.validate},
           {"formats", formats}};
 }

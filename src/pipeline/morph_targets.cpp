@@ -4,6 +4,7 @@
 #include <array>
 #include <cassert>
 #include <cmath>
+#include <fmt/format.h>
 
 #include "volskin/pca.hpp"
 
@@ -94,7 +95,15 @@ MorphMeshReport compress(const CorrectiveFrames& cf, const MorphBakeOptions& opt
 CompressedCorrections compress_corrections(std::span<const CorrectiveFrames> frames, const MorphBakeOptions& options) {
   CompressedCorrections out;
   out.targets.resize(frames.size());
-  for (std::size_t i = 0; i < frames.size(); ++i) out.meshes.push_back(compress(frames[i], options, out.targets[i]));
+  int largest = 0;
+  for (std::size_t i = 0; i < frames.size(); ++i) {
+    out.meshes.push_back(compress(frames[i], options, out.targets[i]));
+    largest = std::max(largest, out.meshes.back().targets);
+  }
+  if (options.max_targets > portable_max_targets)
+    out.warnings.push_back(fmt::format("morph targets: the cap of {} targets is above {} (this bake uses up to {}): the "
+                                       "Khronos Sample Viewer plays about 128, three.js on some mobile GPUs fails beyond "
+                                       "~240, Bevy plays 64", options.max_targets, portable_max_targets, largest));
   return out;
 }
 

@@ -24,8 +24,14 @@ struct MorphTargets {
   std::vector<ClipWeights> clips;
 };
 
+struct GltfWriteOptions {
+  bool embed_images = false;  ///< a .gltf output embeds external images as data URIs instead of copying them
+};
+
 struct GltfWriteReport {
   std::uintmax_t file_size = 0;
+  std::vector<std::filesystem::path> companions;   ///< image files copied beside a .gltf output
+  std::vector<std::filesystem::path> directories;  ///< folders created for them, deepest first
 };
 
 /// Writes the document `asset` was loaded from (Asset::source: the file is not read again) with
@@ -41,16 +47,22 @@ struct GltfWriteReport {
 ///    existing targets' weights (the clip's existing weights channel sampled with sample_channel,
 ///    else node/mesh defaults) followed by the K weights; it replaces an existing weights channel
 ///    of that node. Other weights channels of nodes using the mesh are widened with zero weights.
-/// New data goes to buffer 0 (created when missing). A .glb output stores buffer 0 as its BIN
-/// chunk and other buffers merged into it; a .gltf output embeds every buffer as a data URI.
-/// Images: buffer-view images keep their view, data-URI images are embedded again byte for byte,
-/// external images keep their uri. The output is written atomically.
+/// New data goes to buffer 0 (created when missing). The output stands alone, whatever folder it
+/// is moved to (images are never decoded; their bytes are kept as they are):
+///  - a .glb stores every buffer in its BIN chunk, and every image that is not in a buffer view
+///    (an external file beside the input, or a data URI) moves into one, with its mimeType;
+///  - a .gltf embeds every buffer as a data URI; data-URI and buffer-view images stay as they are;
+///    external images are copied beside the output (companions: a uri that stays inside the
+///    output's folder keeps its relative path, others go to `images/<name>` with the uri
+///    rewritten), or embedded as data URIs with `embed_images`.
+/// An external image whose file is missing keeps its uri (the loader warned about it). Companions
+/// are written first, then the output, all atomically; on failure nothing is left behind.
 /// \throw InputError naming asset.path when the asset was not loaded by load_gltf or `targets` do
 ///        not fit it (node/mesh mismatch, render vertex count, target size, unknown or repeated
 ///        clip, times not finite and strictly increasing as float, weights per frame ≠ K, a mesh
-///        twice); OutputError when output is the input, has another extension than .glb/.gltf, or
-///        cannot be written (nothing is left behind).
+///        twice) or an image file cannot be read; OutputError when output is the input, has another
+///        extension than .glb/.gltf, or cannot be written.
 GltfWriteReport write_corrective_gltf(const Asset& asset, const std::filesystem::path& output,
-                                      std::span<const MorphTargets> targets);
+                                      std::span<const MorphTargets> targets, const GltfWriteOptions& options = {});
 
 } // namespace volskin

@@ -1,5 +1,5 @@
 #pragma once
-// PC2 point caches (Blender's Mesh Cache modifier, 3ds Max): little-endian
+// PC2 point caches (Blender's Mesh Cache modifier, 3ds Max's Point Cache): little-endian
 // char[12] "POINTCACHE2\0", int32 version = 1, int32 points, float32 start frame,
 // float32 sample rate, int32 samples, then samples × points × 3 float32.
 #include <cstdint>
@@ -12,8 +12,8 @@ namespace volskin {
 struct Pc2Header {
   std::int32_t points = 0;
   std::int32_t samples = 0;
-  float start_frame = 0.0f;
-  float sample_rate = 1.0f;  ///< the header's sampling field
+  float start_frame = 0.0f;  ///< frame number of the first sample (a bake writes clip start × fps)
+  float sample_rate = 1.0f;  ///< frames per sample, as 3ds Max and Blender read it (1 = one sample every frame)
 };
 
 struct PointCache : Pc2Header {
