@@ -109,6 +109,7 @@ if(VOLSKIN_BUILD_BENCH)
   file(GLOB bench_sources CONFIGURE_DEPENDS bench/*.cpp)
   add_executable(volskin_bench ${bench_sources})
   target_link_libraries(volskin_bench PRIVATE volskin_pipeline volskin_warnings benchmark::benchmark fmt::fmt)
+  target_include_directories(volskin_bench PRIVATE src)
   target_compile_definitions(volskin_bench PRIVATE VOLSKIN_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
     VOLSKIN_DATA_DEFAULT="${VOLSKIN_DATA_DEFAULT}")
 endif()

@@ -1,80 +1,90 @@
-// Volume correction throughput: correct_axes/<mesh>, correct_normal/<mesh>, lbs_plus_axes/<mesh>, in
-// welded vertex-frames per second. frame_copy/<mesh> is the copy of the LBS frame into the working
-// positions that each correct_* iteration includes: subtract it to get the correction alone.
+// Volume correction throughput: correct_<method>/<mesh> for every method (correct_default/<mesh> is
+// the bake's default), lbs_plus_default/<mesh>, and correct_regions_<method>/<mesh> with the surface
+// cut into bone regions; welded vertex-frames per second. frame_copy/<mesh> is the copy of the LBS
+// frame into the working positions that each correct_* iteration includes.
 #include <benchmark/benchmark.h>
 
 #include <numeric>
 
 #include "bench_assets.hpp"
+#include "detail/union_find.hpp"
 #include "volskin/corrector.hpp"
 #include "volskin/gamma.hpp"
+#include "volskin/regions.hpp"
 #include "volskin/skinning.hpp"
 
 namespace {
 
 using volskin::bench::BenchCase;
-using Center = std::array<double, 3>;
 
-/// One region per connected component of the welded triangles.
-std::vector<volskin::RegionSpec> component_regions(const BenchCase& c) {
-  std::vector<std::int32_t> parent(c.rest.size());
-  std::iota(parent.begin(), parent.end(), 0);
-  const auto find = [&](std::int32_t v) {
-    while (parent[static_cast<std::size_t>(v)] != v) v = parent[static_cast<std::size_t>(v)] = parent[static_cast<std::size_t>(parent[static_cast<std::size_t>(v)])];
-    return v;
-  };
+/// Per face: its welded component (regions = false) or its dominant joint (regions = true).
+std::vector<std::int32_t> face_labels(const BenchCase& c, bool regions, std::vector<std::int32_t>& component) {
+  volskin::detail::UnionFind sets(c.rest.size());
   for (const volskin::Triangle& t : c.triangles) {
-    parent[static_cast<std::size_t>(find(t[1]))] = find(t[0]);
-    parent[static_cast<std::size_t>(find(t[2]))] = find(t[0]);
+    sets.unite(static_cast<std::size_t>(t[0]), static_cast<std::size_t>(t[1]));
+    sets.unite(static_cast<std::size_t>(t[0]), static_cast<std::size_t>(t[2]));
   }
-  std::vector<std::int32_t> region_of(c.rest.size(), -1);
-  std::vector<volskin::RegionSpec> regions;
-  for (std::size_t f = 0; f < c.triangles.size(); ++f) {
-    const auto root = static_cast<std::size_t>(find(c.triangles[f][0]));
-    if (region_of[root] < 0) {
-      region_of[root] = static_cast<std::int32_t>(regions.size());
-      regions.emplace_back();
+  std::vector<std::int32_t> labels;
+  component.clear();
+  for (const volskin::Triangle& t : c.triangles) {
+    component.push_back(static_cast<std::int32_t>(sets.find(static_cast<std::size_t>(t[0]))));
+    if (!regions) {
+      labels.push_back(component.back());
+      continue;
     }
-    regions[static_cast<std::size_t>(region_of[root])].faces.push_back(static_cast<std::int32_t>(f));
+    std::vector<double> sum(c.joints.size(), 0.0);
+    const auto width = static_cast<std::size_t>(c.influences.width);
+    for (const auto v : t)
+      for (std::size_t s = 0; s < width; ++s)
+        sum[static_cast<std::size_t>(c.influences.joint[static_cast<std::size_t>(v) * width + s])] +=
+            c.influences.weight[static_cast<std::size_t>(v) * width + s];
+    labels.push_back(static_cast<std::int32_t>(std::max_element(sum.begin(), sum.end()) - sum.begin()));
   }
-  return regions;
-}
-
-std::vector<Center> centroids(const volskin::Positions& p, const BenchCase& c,
-                              const std::vector<volskin::RegionSpec>& regions) {
-  std::vector<Center> out;
-  for (const auto& r : regions) {
-    Center s{0, 0, 0};
-    for (std::int32_t f : r.faces)
-      for (std::int32_t v : c.triangles[static_cast<std::size_t>(f)]) {
-        s[0] += p.x[static_cast<std::size_t>(v)];
-        s[1] += p.y[static_cast<std::size_t>(v)];
-        s[2] += p.z[static_cast<std::size_t>(v)];
-      }
-    for (double& v : s) v /= 3.0 * static_cast<double>(r.faces.size());
-    out.push_back(s);
+  // Compact to 0 … R−1.
+  std::vector<std::int32_t> ids(std::max(c.rest.size(), c.joints.size()), -1);
+  std::int32_t next = 0;
+  for (auto& l : labels) {
+    if (ids[static_cast<std::size_t>(l)] < 0) ids[static_cast<std::size_t>(l)] = next++;
+    l = ids[static_cast<std::size_t>(l)];
   }
-  return out;
+  std::vector<std::int32_t> cids(c.rest.size(), -1);
+  next = 0;
+  for (auto& k : component) {
+    if (cids[static_cast<std::size_t>(k)] < 0) cids[static_cast<std::size_t>(k)] = next++;
+    k = cids[static_cast<std::size_t>(k)];
+  }
+  return labels;
 }
 
 struct Setup {
   const BenchCase* c = nullptr;
   volskin::Positions frame;
-  std::vector<Center> centers;
+  volskin::VolumeLayout layout;
+  std::vector<std::array<double, 3>> anchors;
   std::vector<double> targets;
   std::unique_ptr<volskin::VolumeCorrector> corrector;
 };
 
-Setup make_setup(const std::string& mesh, volskin::Method method) {
+Setup make_setup(const std::string& mesh, volskin::Method method, bool regions) {
   Setup s;
   s.c = volskin::bench::find_bench_case(mesh);
   if (!s.c) return s;
-  const auto regions = component_regions(*s.c);
+  std::vector<std::int32_t> component;
+  const auto labels = face_labels(*s.c, regions, component);
+  const std::size_t R = static_cast<std::size_t>(*std::max_element(labels.begin(), labels.end()) + 1);
+  s.layout = volskin::build_volume_layout(s.c->rest, s.c->triangles, labels, component, R);
   const std::vector<double> gamma = volskin::gamma_from_weights(s.c->influences);
-  s.corrector = std::make_unique<volskin::VolumeCorrector>(s.c->triangles, s.c->rest.size(), gamma, regions,
-                                                           volskin::CorrectorOptions{.method = method});
-  s.targets = s.corrector->region_volumes(s.c->rest, centroids(s.c->rest, *s.c, regions));
-  // Bind-shape targets in world units: scaled by the weighted mean det of the joints' linear parts.
+  s.corrector = std::make_unique<volskin::VolumeCorrector>(s.layout, s.c->rest, gamma,
+                                                           std::vector<volskin::RegionMethod>(R, {method}),
+                                                           volskin::CorrectorOptions{.max_step = 0, .measure_efficiency = false});
+  // Anchors at the rest mesh's centroid; the bind-shape targets in world units: scaled by the
+  // weighted mean det of the joints' linear parts (translations keep anchors inside).
+  std::array<double, 3> centre{0, 0, 0};
+  for (std::size_t i = 0; i < s.c->rest.size(); ++i)
+    centre[0] += s.c->rest.x[i], centre[1] += s.c->rest.y[i], centre[2] += s.c->rest.z[i];
+  for (double& v : centre) v /= static_cast<double>(s.c->rest.size());
+  s.anchors.assign(s.layout.anchor_component.size(), centre);
+  s.targets = s.corrector->region_volumes(s.c->rest, s.anchors, centre);
   double det_sum = 0, weight_sum = 0;
   for (std::size_t i = 0; i < s.c->influences.weight.size(); ++i) {
     const double w = s.c->influences.weight[i];
@@ -86,7 +96,16 @@ Setup make_setup(const std::string& mesh, volskin::Method method) {
   for (double& t : s.targets) t *= det_sum / weight_sum;
   s.frame.resize(s.c->rest.size());
   volskin::skin_lbs(s.c->rest, s.c->influences, s.c->joints, s.frame);
-  s.centers = centroids(s.frame, *s.c, regions);
+  volskin::Positions posed_centre;
+  posed_centre.resize(1);
+  posed_centre.set(0, centre);
+  for (auto& a : s.anchors) {
+    // The frame's mean as every anchor: inside the posed mesh.
+    std::array<double, 3> m{0, 0, 0};
+    for (std::size_t i = 0; i < s.frame.size(); ++i) m[0] += s.frame.x[i], m[1] += s.frame.y[i], m[2] += s.frame.z[i];
+    for (double& v : m) v /= static_cast<double>(s.frame.size());
+    a = m;
+  }
   return s;
 }
 
@@ -97,8 +116,8 @@ void set_counters(benchmark::State& state, const Setup& s) {
   state.counters["regions"] = static_cast<double>(s.corrector->region_count());
 }
 
-void correct(benchmark::State& state, const std::string& mesh, volskin::Method method) {
-  const Setup s = make_setup(mesh, method);
+void correct(benchmark::State& state, const std::string& mesh, volskin::Method method, bool regions) {
+  const Setup s = make_setup(mesh, method, regions);
   if (!s.c) {
     state.SkipWithError(("mesh " + mesh + " not available").c_str());
     return;
@@ -106,20 +125,21 @@ void correct(benchmark::State& state, const std::string& mesh, volskin::Method m
   auto scratch = s.corrector->make_scratch();
   volskin::CorrectionResult result;
   volskin::Positions work = s.frame;
-  double error = 0;
+  const std::array<double, 3> origin = s.anchors.empty() ? std::array<double, 3>{0, 0, 0} : s.anchors.front();
   for (auto _ : state) {
     std::copy(s.frame.x.begin(), s.frame.x.end(), work.x.begin());
     std::copy(s.frame.y.begin(), s.frame.y.end(), work.y.begin());
     std::copy(s.frame.z.begin(), s.frame.z.end(), work.z.begin());
-    s.corrector->correct(work, s.targets, s.centers, *scratch, result);
+    s.corrector->correct({.positions = &work, .anchors = s.anchors, .targets = s.targets, .origin = origin}, *scratch, result);
     benchmark::DoNotOptimize(work.x.data());
     benchmark::ClobberMemory();
   }
-  const auto after = s.corrector->region_volumes(work, s.centers);
+  const auto after = s.corrector->region_volumes(work, s.anchors, origin);
+  double error = 0;
   for (std::size_t r = 0; r < after.size(); ++r) error = std::max(error, std::abs(after[r] / s.targets[r] - 1));
   set_counters(state, s);
   state.counters["max_rel_volume_error"] = error;
-  state.counters["iterations"] = result.iterations;
+  state.counters["face_passes"] = 1 + result.iterations;
 }
 
 void frame_copy(benchmark::State& state, const std::string& mesh) {
@@ -141,8 +161,8 @@ void frame_copy(benchmark::State& state, const std::string& mesh) {
       benchmark::Counter(static_cast<double>(c->rest.size()), benchmark::Counter::kIsIterationInvariantRate);
 }
 
-void lbs_plus_axes(benchmark::State& state, const std::string& mesh) {
-  const Setup s = make_setup(mesh, volskin::Method::axes);
+void lbs_plus_correction(benchmark::State& state, const std::string& mesh, volskin::Method method) {
+  const Setup s = make_setup(mesh, method, false);
   if (!s.c) {
     state.SkipWithError(("mesh " + mesh + " not available").c_str());
     return;
@@ -152,20 +172,27 @@ void lbs_plus_axes(benchmark::State& state, const std::string& mesh) {
   volskin::Positions work = s.frame;
   for (auto _ : state) {
     volskin::skin_lbs(s.c->rest, s.c->influences, s.c->joints, work);
-    s.corrector->correct(work, s.targets, s.centers, *scratch, result);
+    s.corrector->correct({.positions = &work, .anchors = s.anchors, .targets = s.targets}, *scratch, result);
     benchmark::DoNotOptimize(work.x.data());
     benchmark::ClobberMemory();
   }
   set_counters(state, s);
 }
 
+/// The bake's default method (ModelOptions::defaults).
+constexpr volskin::Method default_method = volskin::Method::gradient;
+
 const bool registered = [] {
   for (const char* mesh : {"fox", "horse", "large"}) {
     const std::string m = mesh;
     benchmark::RegisterBenchmark(("frame_copy/" + m).c_str(), frame_copy, m);
-    benchmark::RegisterBenchmark(("correct_axes/" + m).c_str(), correct, m, volskin::Method::axes);
-    benchmark::RegisterBenchmark(("correct_normal/" + m).c_str(), correct, m, volskin::Method::normal);
-    benchmark::RegisterBenchmark(("lbs_plus_axes/" + m).c_str(), lbs_plus_axes, m);
+    benchmark::RegisterBenchmark(("correct_default/" + m).c_str(), correct, m, default_method, false);
+    for (const auto method : {volskin::Method::axes, volskin::Method::gradient, volskin::Method::normal}) {
+      const std::string name = volskin::to_string(method);
+      benchmark::RegisterBenchmark(("correct_" + name + "/" + m).c_str(), correct, m, method, false);
+      benchmark::RegisterBenchmark(("correct_regions_" + name + "/" + m).c_str(), correct, m, method, true);
+    }
+    benchmark::RegisterBenchmark(("lbs_plus_default/" + m).c_str(), lbs_plus_correction, m, default_method);
   }
   return true;
 }();

@@ -221,4 +221,13 @@ const Positions& FrameEvaluator::render(std::size_t part) { return impl_->render
 
 std::span<const Affine> FrameEvaluator::joints(std::size_t part) const { return impl_->parts[part].joints; }
 
+void FrameEvaluator::skin_welded(std::size_t part, bool dqs, Positions& out) {
+  auto& s = impl_->parts[part];
+  const CharacterPart& cp = impl_->character.parts[part];
+  out.resize(cp.topology.vertex_count());
+  const Positions& source = s.morphs_active ? s.morphed : cp.topology.rest;
+  if (dqs) skin_dqs(source, cp.welded_influences, s.joints, out);
+  else skin_lbs(source, cp.welded_influences, s.joints, out);
+}
+
 } // namespace volskin

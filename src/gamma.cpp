@@ -67,8 +67,6 @@ void shape_gamma(std::vector<double>& gamma, std::span<const Triangle> triangles
       gamma.swap(next);
     }
   }
-  if (options.strength != 1.0)
-    for (double& g : gamma) g *= options.strength;
 }
 
 } // namespace volskin

@@ -30,10 +30,10 @@ fs::path limb_file(const fs::path& dir) {
   return file;
 }
 
-BakeOptions pc2_options(Method method = Method::axes) {
+BakeOptions pc2_options(Method method = Method::gradient) {
   BakeOptions o;
   o.formats = {OutputFormat::pc2};
-  o.corrector.method = method;
+  o.model.defaults.method = method;
   return o;
 }
 
@@ -118,7 +118,7 @@ BOOST_AUTO_TEST_CASE(pc2_matches_the_evaluated_frames_and_gamma_zero_vertices_st
 BOOST_AUTO_TEST_CASE(outputs_are_identical_for_one_and_two_threads) {
   const auto dir = test::temp_dir("bake-threads");
   const auto input = limb_file(dir);
-  for (const Method method : {Method::axes, Method::normal}) {
+  for (const Method method : {Method::axes, Method::gradient, Method::normal}) {
     BakeOptions o = pc2_options(method);
     {
       ThreadLimit one(1);
@@ -161,13 +161,13 @@ BOOST_AUTO_TEST_CASE(bad_outputs_and_options_are_clear_errors) {
 }
 
 BOOST_AUTO_TEST_CASE(closed_shared_assets_meet_the_targets_every_frame) {
-  struct Case { const char* file; double axes, normal; };
-  for (const Case c : {Case{"khronos/Fox.glb", 1e-12, 1e-10}, Case{"quaternius/Horse.glb", 1e-12, 1e-10},
-                       Case{"quaternius/Wolf.glb", 1e-12, 1e-10}, Case{"quaternius/Trex.glb", 1e-12, 1e-10}}) {
+  struct Case { const char* file; };
+  for (const Case c : {Case{"khronos/Fox.glb"}, Case{"khronos/CesiumMan.gltf"}, Case{"quaternius/Horse.glb"},
+                       Case{"quaternius/Wolf.glb"}, Case{"quaternius/Trex.glb"}}) {
     const auto file = test::shared_asset(c.file);
     if (!file) continue;
     const auto dir = test::temp_dir("bake-shared");
-    for (const Method method : {Method::axes, Method::normal}) {
+    for (const Method method : {Method::axes, Method::gradient, Method::normal}) {
       BakeOptions o = pc2_options(method);
       o.validate = false;
       const BakeSummary s = bake(*file, dir, o);
@@ -175,9 +175,11 @@ BOOST_AUTO_TEST_CASE(closed_shared_assets_meet_the_targets_every_frame) {
       BOOST_TEST(!s.clips.empty());
       for (const auto& clip : s.clips) {
         BOOST_TEST_INFO(c.file << " clip " << clip.name << " " << to_string(method));
-        BOOST_TEST(clip.max_region_volume_error <= (method == Method::axes ? c.axes : c.normal));
-        BOOST_TEST(clip.max_volume_error <= (method == Method::axes ? c.axes : c.normal));
+        BOOST_TEST(clip.max_region_volume_error <= 1e-12);
+        BOOST_TEST(clip.max_volume_error <= 1e-12);
         BOOST_TEST(clip.frames_not_converged == 0);
+        // The shape measure of the shape-quality goal: within 10 % of the first-order optimum.
+        BOOST_TEST(clip.max_efficiency <= 1.1);
       }
     }
     fs::remove_all(dir);

@@ -44,15 +44,15 @@ BOOST_AUTO_TEST_CASE(shaping_preserves_unit_interval) {
   std::uniform_real_distribution<double> u(0, 1);
   for (int repeat = 0; repeat < 20; ++repeat) {
     const GammaOptions options{.exponent = 0.25 + 3 * u(rng), .floor = 0.2 * u(rng),
-                               .smoothing_steps = static_cast<int>(u(rng) * 5), .strength = u(rng)};
+                               .smoothing_steps = static_cast<int>(u(rng) * 5)};
     std::vector<double> g = random_unit(rng, sphere.positions.size());
     const std::vector<double> input = g;
     shape_gamma(g, sphere.triangles, options);
     BOOST_TEST(in_unit_interval(g));
-    BOOST_TEST(*std::min_element(g.begin(), g.end()) >= options.strength * options.floor - 1e-15);
+    BOOST_TEST(*std::min_element(g.begin(), g.end()) >= options.floor - 1e-15);
     if (options.smoothing_steps == 0)
       for (std::size_t i = 0; i < g.size(); ++i)
-        BOOST_TEST(g[i] == options.strength * std::max(std::pow(input[i], options.exponent), options.floor),
+        BOOST_TEST(g[i] == std::max(std::pow(input[i], options.exponent), options.floor),
                    boost::test_tools::tolerance(1e-14));
   }
 }
@@ -91,12 +91,4 @@ BOOST_AUTO_TEST_CASE(smoothing_averages_with_neighbours) {
   shape_gamma(many, cube.triangles, {.smoothing_steps = 50});
   const auto [lo, hi] = std::minmax_element(many.begin(), many.end());
   BOOST_TEST(*hi - *lo < 1e-6);
-}
-
-BOOST_AUTO_TEST_CASE(strength_zero_disables) {
-  const test::SurfaceMesh sphere = test::icosphere(1, 1.0);
-  std::mt19937 rng(7);
-  std::vector<double> g = random_unit(rng, sphere.positions.size());
-  shape_gamma(g, sphere.triangles, {.floor = 0.3, .smoothing_steps = 2, .strength = 0.0});
-  BOOST_TEST(std::all_of(g.begin(), g.end(), [](double v) { return v == 0.0; }));
 }

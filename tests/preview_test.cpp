@@ -141,7 +141,7 @@ BOOST_AUTO_TEST_CASE(volume_triangles_of_segmented_regions_are_the_whole_surface
   BakeOptions options;
   options.clips = {"Walk"};
   options.formats = {OutputFormat::pc2};
-  options.segment = SegmentMethod::bones;
+  options.model.segment = SegmentMethod::bones;
   const BakeSummary summary = bake(input, dir, options);
   const Character character = build_character(load_gltf(input));
   BOOST_REQUIRE(summary.regions.size() > 1u);

@@ -32,9 +32,9 @@ RegionMesh random_region_mesh(const test::SurfaceMesh& surface, unsigned seed) {
     m.gamma.push_back(0.5 + 0.5 * u(rng));
   }
   for (int r = 0; r < 3; ++r) {
-    RegionSettings s;
+    RegionRecord s;
     s.name = "région " + std::to_string(r) + " \"quoted\"";
-    s.gamma = {.exponent = 1.0 + u(rng), .floor = 0.01 * (1 + u(rng)), .smoothing_steps = r, .strength = 0.3 + u(rng)};
+    s.gamma = {.exponent = 1.0 + u(rng), .floor = 0.01 * (1 + u(rng)), .smoothing_steps = r};
     s.method = r == 1 ? Method::normal : Method::axes;
     s.rest_center = {u(rng), u(rng), u(rng)};
     s.rest_volume = u(rng) / 3.0;
@@ -56,7 +56,6 @@ void require_identical(const RegionMesh& a, const RegionMesh& b) {
     BOOST_TEST(x.gamma.exponent == y.gamma.exponent);
     BOOST_TEST(x.gamma.floor == y.gamma.floor);
     BOOST_TEST(x.gamma.smoothing_steps == y.gamma.smoothing_steps);
-    BOOST_TEST(x.gamma.strength == y.gamma.strength);
     BOOST_TEST((x.method == y.method));
     BOOST_TEST((x.rest_center == y.rest_center));
     BOOST_TEST(x.rest_volume == y.rest_volume);

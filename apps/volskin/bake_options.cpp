@@ -10,33 +10,46 @@
 namespace volskin::app {
 
 void BakeFlags::add_to(CLI::App& cmd) {
-  cmd.add_option("--method", method, "Correction: axes (exact x/y/z steps, 'rubber'), normal (along vertex "
-                                      "normals, 'organic') or none (plain LBS)")
-      ->check(CLI::IsMember({"axes", "normal", "none"}))->capture_default_str();
+  method_option = cmd.add_option("--method", method,
+                                 "Correction: gradient (along the gamma-weighted volume gradient, the optimal step), "
+                                 "axes (exact x/y/z steps, 'rubber'), normal (along vertex normals, 'organic') or "
+                                 "none (plain LBS). Given explicitly, it applies to every region")
+                      ->check(CLI::IsMember({"gradient", "axes", "normal", "none"}))->capture_default_str();
+  cmd.add_option("--axes-split", axes_split, "axes: share each region's change by the axes' Gram values (gram) or "
+                                             "the seed's literal thirds (equal, for comparison)")
+      ->check(CLI::IsMember({"gram", "equal"}))->capture_default_str();
+  cmd.add_option("--skinning", skinning, "Skinning the correction starts from: lbs or dqs (dual quaternions)")
+      ->check(CLI::IsMember({"lbs", "dqs"}))->capture_default_str();
   cmd.add_option("--fps", fps, "Frames per second at which clips are sampled")->check(CLI::Range(0.001, 10000.0))
       ->capture_default_str();
   cmd.add_option("--clip", clips, "Bake only this clip (repeatable; default: all clips)");
   cmd.add_option("--format", formats, "Comma-separated outputs: glb, gltf, pc2")->capture_default_str();
   cmd.add_option("--rest", rest, "Target volume: bind (bind shape), default-pose, first-frame (of each clip)")
       ->check(CLI::IsMember({"bind", "default-pose", "first-frame"}))->capture_default_str();
-  cmd.add_option("--open", open, "Components that are not closed 2-manifolds: skip (plain LBS) or cap "
-                                  "(close holes for the volume only)")
-      ->check(CLI::IsMember({"skip", "cap"}))->capture_default_str();
-  cmd.add_option("--gamma-exponent", gamma.exponent, "gamma <- gamma^e (gamma = 1 - max skin weight)")
-      ->check(CLI::PositiveNumber)->capture_default_str();
-  cmd.add_option("--gamma-floor", gamma.floor, "gamma <- max(gamma, floor): lets rigid parts move a little")
+  cmd.add_option("--open", open, "Components that are not closed, consistently oriented surfaces: auto (cap small "
+                                  "holes for the volume, skip large openings), cap (always), skip (plain LBS)")
+      ->check(CLI::IsMember({"auto", "cap", "skip"}))->capture_default_str();
+  cmd.add_option("--max-cap", max_cap, "--open auto: largest cap area, as a fraction of the component's surface")
       ->check(CLI::Range(0.0, 1.0))->capture_default_str();
-  cmd.add_option("--gamma-smooth", gamma.smoothing_steps, "Laplacian smoothing steps of the gamma map")
-      ->check(CLI::Range(0, 1000))->capture_default_str();
-  cmd.add_option("--strength", gamma.strength, "Scale of the gamma map (0 disables the correction)")
-      ->check(CLI::Range(0.0, 1000.0))->capture_default_str();
+  cmd.add_option("--max-step", max_step, "No vertex moves more than this fraction of its region's size (bounding-box "
+                                          "diagonal); a frame that needs more is scaled back and reported (0: no bound)")
+      ->check(CLI::Range(0.0, 100.0))->capture_default_str();
+  strength_option = cmd.add_option("--strength", strength, "Fraction of the LBS volume change restored: 1 exact, "
+                                                           "0.5 half, 0 plain LBS, above 1 overshoots")
+                        ->check(CLI::Range(0.0, 1000.0))->capture_default_str();
+  exponent_option = cmd.add_option("--gamma-exponent", gamma_exponent, "gamma <- gamma^e (gamma = 1 - max skin weight)")
+                        ->check(CLI::PositiveNumber)->capture_default_str();
+  floor_option = cmd.add_option("--gamma-floor", gamma_floor, "gamma <- max(gamma, floor): lets rigid parts move a little")
+                     ->check(CLI::Range(0.0, 1.0))->capture_default_str();
+  smooth_option = cmd.add_option("--gamma-smooth", gamma_smooth, "Laplacian smoothing steps of the gamma map")
+                      ->check(CLI::Range(0, 1000))->capture_default_str();
   cmd.add_option("--regions", regions_file, "Per-region volumes from a RegionMesh saved by 'volskin segment'")
       ->check(CLI::ExistingFile);
   cmd.add_option("--segment", segment, "Segment on the fly and keep each region's volume: sdf or bones")
       ->check(CLI::IsMember({"sdf", "bones"}));
   cmd.add_option("--region-settings", region_settings,
-                 "JSON file: {\"regions\": {\"<name>\": {\"strength\": .., \"exponent\": .., \"floor\": .., "
-                 "\"smoothing_steps\": ..}, \"*\": {..}}}")
+                 "JSON file: {\"regions\": {\"<name>\": {\"method\": .., \"strength\": .., \"exponent\": .., "
+                 "\"floor\": .., \"smoothing_steps\": ..}, \"*\": {..}}}")
       ->check(CLI::ExistingFile);
   cmd.add_option("--tolerance", tolerance, "glTF morph targets: max vertex error relative to the bounding-box diagonal")
       ->check(CLI::PositiveNumber)->capture_default_str();
@@ -56,7 +69,24 @@ void BakeFlags::add_preview_flag(CLI::App& cmd) {
 
 BakeOptions BakeFlags::resolve() const {
   BakeOptions o;
-  o.corrector.method = parse_method(method);
+  const auto given = [](const CLI::Option* option) { return option && option->count() > 0; };
+  ModelOptions& m = o.model;
+  m.defaults = {.method = parse_method(method), .strength = strength, .exponent = gamma_exponent,
+                .floor = gamma_floor, .smoothing_steps = gamma_smooth};
+  if (given(method_option)) m.overrides.method = m.defaults.method;
+  if (given(strength_option)) m.overrides.strength = strength;
+  if (given(exponent_option)) m.overrides.exponent = gamma_exponent;
+  if (given(floor_option)) m.overrides.floor = gamma_floor;
+  if (given(smooth_option)) m.overrides.smoothing_steps = gamma_smooth;
+  m.corrector.axes_split = parse_axes_split(axes_split);
+  m.corrector.max_step = max_step;
+  m.open = parse_open_policy(open);
+  m.max_cap_fraction = max_cap;
+  if (!segment.empty()) m.segment = segment == "bones" ? SegmentMethod::bones : SegmentMethod::sdf;
+  if (!segment.empty() && !regions_file.empty()) throw OptionError("--segment and --regions exclude each other");
+  m.regions_file = regions_file;
+  m.region_settings = region_settings;
+  o.skinning = parse_skinning(skinning);
   o.fps = fps;
   o.clips = clips;
   o.formats.clear();
@@ -68,12 +98,6 @@ BakeOptions BakeFlags::resolve() const {
   }
   if (o.formats.empty()) throw OptionError("--format: no output format given (glb, gltf, pc2)");
   o.rest = parse_rest(rest);
-  o.open = parse_open_policy(open);
-  o.gamma = gamma;
-  if (!segment.empty()) o.segment = segment == "bones" ? SegmentMethod::bones : SegmentMethod::sdf;
-  if (!segment.empty() && !regions_file.empty()) throw OptionError("--segment and --regions exclude each other");
-  o.regions_file = regions_file;
-  o.region_settings = region_settings;
   o.morph.tolerance = tolerance;
   o.gltf.embed_images = embed;
   o.morph.max_targets = max_targets;

@@ -10,14 +10,18 @@ namespace volskin::app {
 
 /// Raw option text before validation; resolve() turns it into BakeOptions.
 struct BakeFlags {
-  std::string method = "axes";
+  std::string method = "gradient";
+  std::string axes_split = "gram";
+  std::string skinning = "lbs";
   std::string formats = "glb";
   std::string rest = "bind";
-  std::string open = "skip";
+  std::string open = "auto";
   std::string segment;
   std::vector<std::string> clips;
   double fps = 30.0;
-  GammaOptions gamma;
+  double strength = 1.0, gamma_exponent = 1.0, gamma_floor = 0.0;
+  int gamma_smooth = 0;
+  double max_cap = 0.05, max_step = 0.25;
   double tolerance = 1e-4;
   int max_targets = 64;
   std::string regions_file, region_settings;
@@ -30,6 +34,11 @@ struct BakeFlags {
   void add_to(CLI::App& cmd);
   void add_preview_flag(CLI::App& cmd);  ///< --preview (bake, not batch)
   BakeOptions resolve() const;  ///< \throw OptionError
+
+private:
+  /// The options whose explicit use overrides stored and file region settings.
+  CLI::Option *method_option = nullptr, *strength_option = nullptr, *exponent_option = nullptr,
+              *floor_option = nullptr, *smooth_option = nullptr;
 };
 
 /// True when stderr is a terminal (progress is shown only there).

@@ -25,22 +25,26 @@ struct BakeCommand {
 void print_summary(const BakeSummary& s, const std::filesystem::path& out_dir) {
   fmt::print("{}\n", s.input.string());
   const bool any_volume = std::any_of(s.regions.begin(), s.regions.end(), [](const RegionInfo& r) { return r.corrected; });
-  for (const auto& c : s.clips)
-    if (!any_volume)
+  for (const auto& c : s.clips) {
+    if (!any_volume) {
       fmt::print("  clip {:<24} {:>5} frames  volume undefined: no closed component to correct (plain LBS)\n", c.name, c.frames);
-    else
-    fmt::print("  clip {:<24} {:>5} frames  LBS volume {:+7.2f}% … {:+7.2f}%  corrected error {:.1e} "
-               "(regions {:.1e})  max displacement {:.4g}{}\n",
+      continue;
+    }
+    std::string notes;
+    if (c.frames_step_limited) notes += fmt::format("  ({} frames step-limited)", c.frames_step_limited);
+    else if (c.frames_not_converged) notes += fmt::format("  ({} frames missed the target)", c.frames_not_converged);
+    fmt::print("  clip {:<24} {:>5} frames  LBS volume {:+7.2f}% … {:+7.2f}%  corrected error {:.1e} (regions {:.1e})  "
+               "largest step {:.2f}% of the diagonal  efficiency {:.3f}{}\n",
                c.name, c.frames, 100 * (c.lbs_volume_ratio_min - 1), 100 * (c.lbs_volume_ratio_max - 1),
-               c.max_volume_error, c.max_region_volume_error, c.max_displacement,
-               c.frames_not_converged ? fmt::format("  ({} frames did not converge)", c.frames_not_converged) : "");
+               c.max_volume_error, c.max_region_volume_error, 100 * c.max_displacement_fraction, c.max_efficiency, notes);
+  }
   std::size_t corrected = 0;
   for (const auto& r : s.regions) corrected += r.corrected ? 1 : 0;
+  const auto skipped = std::count_if(s.components.begin(), s.components.end(), [](const ComponentNote& c) { return !c.corrected; });
   fmt::print("  {} region(s) corrected", corrected);
-  if (!s.uncorrected.empty()) fmt::print(", {} component(s) left as plain LBS (see report.json)", s.uncorrected.size());
+  if (skipped > 0) fmt::print(", {} component(s) left as plain LBS (see report.json)", skipped);
   fmt::print("\n");
-  const auto idle = static_cast<std::size_t>(std::count_if(s.regions.begin(), s.regions.end(),
-                                                          [](const RegionInfo& r) { return !r.corrected; }));
+  const auto idle = std::count_if(s.regions.begin(), s.regions.end(), [](const RegionInfo& r) { return !r.corrected; });
   if (idle > 0) fmt::print("  {} region(s) have gamma = 0 on every vertex: nothing may move there (plain LBS)\n", idle);
   if (s.morph)
     for (const auto& m : s.morph->meshes)

@@ -6,14 +6,14 @@
 #include <nlohmann/json.hpp>
 #include <tbb/enumerable_thread_specific.h>
 
+#include "bake_options.hpp"
 #include "commands.hpp"
 #include "volskin/character.hpp"
 #include "volskin/check.hpp"
-#include "volskin/corrector.hpp"
 #include "volskin/error.hpp"
-#include "volskin/gamma.hpp"
 #include "volskin/io/gltf.hpp"
 #include "volskin/parallel.hpp"
+#include "volskin/pose_check.hpp"
 
 namespace volskin::app {
 
@@ -23,113 +23,8 @@ struct CheckCommand {
   std::string input;
   bool json = false;
   bool poses = false;
-  double fps = 30.0;
+  BakeFlags flags;  ///< --poses corrects each frame as `bake` would with these options
 };
-
-/// Self-intersections over the sampled frames of one clip, for one part.
-struct PoseSummary {
-  std::size_t part = 0, clip = 0, frames = 0;
-  std::size_t lbs_frames = 0, corrected_frames = 0;  ///< frames with any intersecting pair
-  int lbs_max = 0, corrected_max = 0;                ///< most pairs in one frame
-  std::size_t introduced_frames = 0;                 ///< frames where a component has more pairs after correction
-  double worst_time = 0.0;                           ///< a time with the most pairs after correction
-};
-
-/// The corrector of one part: one region per closed component, γ from the weights.
-struct PartCorrection {
-  std::vector<std::size_t> components;          ///< closed component of each region
-  std::vector<std::vector<std::int32_t>> vertices;
-  std::vector<double> targets;
-  std::unique_ptr<VolumeCorrector> corrector;
-};
-
-PartCorrection part_correction(const CharacterPart& part) {
-  PartCorrection out;
-  const Topology& topo = part.topology;
-  std::vector<RegionSpec> regions;
-  std::vector<int> slot(topo.components.size(), -1);
-  for (std::size_t c = 0; c < topo.components.size(); ++c)
-    if (topo.components[c].closed()) {
-      slot[c] = static_cast<int>(regions.size());
-      regions.emplace_back();
-      out.components.push_back(c);
-      out.targets.push_back(part.volume_scale * part.component_stored_volume[c]);
-    }
-  if (regions.empty()) return out;
-  out.vertices.resize(regions.size());
-  for (std::size_t f = 0; f < topo.triangles.size(); ++f)
-    if (const int s = slot[static_cast<std::size_t>(topo.face_component[f])]; s >= 0)
-      regions[static_cast<std::size_t>(s)].faces.push_back(static_cast<std::int32_t>(f));
-  for (std::size_t v = 0; v < topo.vertex_count(); ++v)
-    if (topo.vertex_component[v] >= 0)
-      if (const int s = slot[static_cast<std::size_t>(topo.vertex_component[v])]; s >= 0)
-        out.vertices[static_cast<std::size_t>(s)].push_back(static_cast<std::int32_t>(v));
-  const std::vector<double> gamma = part.welded_gamma.empty() ? gamma_from_weights(part.welded_influences)
-                                                              : part.welded_gamma;
-  out.corrector = std::make_unique<VolumeCorrector>(topo.triangles, topo.vertex_count(), gamma, std::move(regions),
-                                                    CorrectorOptions{.method = Method::axes});
-  return out;
-}
-
-std::vector<PoseSummary> check_poses(const Asset& asset, const Character& character, double fps) {
-  std::vector<PoseSummary> out;
-  std::vector<PartCorrection> corrections;
-  for (const auto& part : character.parts) corrections.push_back(part_correction(part));
-  tbb::enumerable_thread_specific<std::unique_ptr<FrameEvaluator>> evaluators;
-  for (std::size_t clip = 0; clip < asset.clips.size(); ++clip) {
-    const Clip& c = asset.clips[clip];
-    const std::vector<double> times = frame_times(asset, clip, fps);
-    struct Frame {
-      std::vector<std::vector<int>> lbs, corrected;  // per part, per component
-    };
-    std::vector<Frame> frames(times.size());
-    parallel_for_each(times.size(), [&](std::size_t f) {
-      auto& evaluator = evaluators.local();
-      if (!evaluator) evaluator = std::make_unique<FrameEvaluator>(asset, character);
-      evaluator->evaluate(&c, times[f]);
-      for (std::size_t p = 0; p < character.parts.size(); ++p) {
-        const Topology& topo = character.parts[p].topology;
-        Positions positions = evaluator->welded(p);
-        frames[f].lbs.push_back(
-            count_self_intersections(positions, topo.triangles, topo.face_component, topo.components.size()));
-        const PartCorrection& pc = corrections[p];
-        if (pc.corrector) {
-          std::vector<std::array<double, 3>> centres;
-          for (const auto& vs : pc.vertices) {
-            std::array<double, 3> m{0, 0, 0};
-            for (auto v : vs) m[0] += positions.x[v], m[1] += positions.y[v], m[2] += positions.z[v];
-            for (auto& x : m) x /= static_cast<double>(std::max<std::size_t>(vs.size(), 1));
-            centres.push_back(m);
-          }
-          auto scratch = pc.corrector->make_scratch();
-          CorrectionResult result;
-          pc.corrector->correct(positions, pc.targets, centres, *scratch, result);
-        }
-        frames[f].corrected.push_back(
-            count_self_intersections(positions, topo.triangles, topo.face_component, topo.components.size()));
-      }
-    });
-    for (std::size_t p = 0; p < character.parts.size(); ++p) {
-      PoseSummary s{p, clip, times.size()};
-      for (std::size_t f = 0; f < times.size(); ++f) {
-        int lbs = 0, corrected = 0;
-        bool introduced = false;
-        for (std::size_t k = 0; k < frames[f].lbs[p].size(); ++k) {
-          lbs += frames[f].lbs[p][k];
-          corrected += frames[f].corrected[p][k];
-          introduced = introduced || frames[f].corrected[p][k] > frames[f].lbs[p][k];
-        }
-        s.lbs_frames += lbs > 0;
-        s.corrected_frames += corrected > 0;
-        s.introduced_frames += introduced;
-        s.lbs_max = std::max(s.lbs_max, lbs);
-        if (corrected > s.corrected_max) s.corrected_max = corrected, s.worst_time = times[f];
-      }
-      out.push_back(s);
-    }
-  }
-  return out;
-}
 
 std::string component_summary(const ComponentCheck& c, const Positions& rest) {
   if (c.clean())
@@ -185,16 +80,16 @@ nlohmann::json component_json(const ComponentCheck& c, std::size_t part) {
 }
 
 void run_check(const CheckCommand& command, int& exit_code) {
-  if (!(command.fps > 0)) throw OptionError("--fps must be positive");
+  const BakeOptions options = command.flags.resolve();
+  const ThreadLimit limit(command.flags.threads);
   const Asset asset = load_gltf(command.input);
   const Character character = build_character(asset);
   std::vector<CheckReport> reports;
   for (const auto& part : character.parts) reports.push_back(check_mesh(part.topology));
-  const std::vector<PoseSummary> poses = command.poses ? check_poses(asset, character, command.fps)
-                                                       : std::vector<PoseSummary>{};
-  bool ok = true, poses_ok = true;
+  const PoseCheck poses = command.poses ? check_poses(asset, character, options) : PoseCheck{};
+  bool ok = true;
   for (const auto& r : reports) ok = ok && r.ok();
-  for (const auto& s : poses) poses_ok = poses_ok && s.introduced_frames == 0;
+  const bool poses_ok = poses.ok();
 
   if (command.json) {
     nlohmann::json j;
@@ -215,14 +110,17 @@ void run_check(const CheckCommand& command, int& exit_code) {
     }
     if (command.poses) {
       j["poses_ok"] = poses_ok;
-      j["fps"] = command.fps;
+      j["fps"] = options.fps;
+      j["method"] = to_string(*options.model.defaults.method);
+      j["skinning"] = to_string(options.skinning);
       j["poses"] = nlohmann::json::array();
-      for (const auto& s : poses)
-        j["poses"].push_back({{"part", s.part}, {"clip", clip_display_name(asset, s.clip)}, {"frames", s.frames},
+      for (const auto& s : poses.clips)
+        j["poses"].push_back({{"part", s.part}, {"clip", s.name}, {"frames", s.frames},
                               {"lbs_frames_with_intersections", s.lbs_frames}, {"lbs_max_pairs", s.lbs_max},
                               {"corrected_frames_with_intersections", s.corrected_frames},
-                              {"corrected_max_pairs", s.corrected_max}, {"introduced_frames", s.introduced_frames},
-                              {"worst_time", s.worst_time}});
+                              {"corrected_max_pairs", s.corrected_max}, {"introduced_frames", s.added_frames},
+                              {"worst_time", s.worst_time}, {"max_region_volume_error", s.max_region_volume_error}});
+      j["warnings"] = poses.warnings;
     }
     fmt::print("{}\n", j.dump(2));
   } else {
@@ -243,13 +141,14 @@ void run_check(const CheckCommand& command, int& exit_code) {
                    r.between_components);
     }
     if (command.poses) {
-      fmt::print("poses at {} fps (self-intersections within components; corrected = axes, one region per closed component):\n",
-                 command.fps);
-      for (const auto& s : poses)
-        fmt::print("  part {} clip '{}': {} frames; LBS: {} frames with intersections (max {} pairs); corrected: {} "
-                   "(max {}); the correction adds some in {} frames\n",
-                   s.part, clip_display_name(asset, s.clip), s.frames, s.lbs_frames, s.lbs_max, s.corrected_frames,
-                   s.corrected_max, s.introduced_frames);
+      fmt::print("poses at {} fps, corrected as `bake` would ({}, {} base): self-intersections within components\n",
+                 options.fps, to_string(*options.model.defaults.method), to_string(options.skinning));
+      for (const auto& s : poses.clips)
+        fmt::print("  part {} clip '{}': {} frames; {}: {} frames with intersections (max {} pairs); corrected: {} "
+                   "(max {}); the correction adds some in {} frames; volume error {:.1e}\n",
+                   s.part, s.name, s.frames, to_string(options.skinning), s.lbs_frames, s.lbs_max, s.corrected_frames,
+                   s.corrected_max, s.added_frames, s.max_region_volume_error);
+      for (const auto& w : poses.warnings) fmt::print("  warning: {}\n", w);
     }
     fmt::print("{}\n", ok && poses_ok ? "ok" : ok ? "problems: the correction introduces self-intersections"
                                                   : "problems found");
@@ -267,8 +166,9 @@ void add_check_command(CLI::App& app, int& exit_code) {
   cmd->add_flag("--json", command->json, "machine-readable report on stdout (top-level \"ok\", one entry per component)");
   cmd->add_flag("--poses", command->poses,
                 "also count self-intersections on sampled frames of every clip, for LBS and after the volume correction");
-  cmd->add_option("--fps", command->fps, "sampling rate for --poses")->capture_default_str()
-      ->check(CLI::Range(0.001, 10000.0));
+  command->flags.add_to(*cmd);
+  cmd->footer("--poses samples and corrects every frame exactly as `bake` with the same options would (the bake "
+              "options above), without writing anything.");
   cmd->callback([command, &exit_code] { run_check(*command, exit_code); });
 }
 

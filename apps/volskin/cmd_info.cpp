@@ -9,6 +9,7 @@
 
 #include "commands.hpp"
 #include "volskin/character.hpp"
+#include "volskin/correction_model.hpp"
 #include "volskin/error.hpp"
 #include "volskin/io/gltf.hpp"
 #include "volskin/parallel.hpp"
@@ -24,97 +25,79 @@ struct InfoCommand {
   double fps = 30.0;
 };
 
-/// The faces and vertices of one closed welded component of a character part.
-struct ClosedComponent {
-  std::size_t part = 0;
-  std::vector<std::int32_t> faces, vertices;
-};
-
+/// What `bake` would correct: the models of every part with default options.
 struct VolumeModel {
-  std::vector<ClosedComponent> closed;
-  std::size_t component_count = 0;
-  double v0 = 0.0;  ///< Σ volume_scale · stored volume over closed components
+  std::vector<CorrectionModel> models;
+  std::size_t corrected_components = 0, component_count = 0;
+  double v0 = 0.0;  ///< Σ bind-shape volumes of the corrected components (world units)
+  std::vector<std::string> warnings;
 };
 
-VolumeModel volume_model(const Character& character) {
+VolumeModel volume_model(const Asset& asset, const Character& character) {
   VolumeModel model;
-  for (std::size_t p = 0; p < character.parts.size(); ++p) {
-    const CharacterPart& part = character.parts[p];
-    const Topology& topo = part.topology;
-    model.component_count += topo.components.size();
-    std::vector<std::optional<std::size_t>> slot(topo.components.size());
-    for (std::size_t c = 0; c < topo.components.size(); ++c)
-      if (topo.components[c].closed()) {
-        slot[c] = model.closed.size();
-        model.closed.push_back({p, {}, {}});
-        model.v0 += part.volume_scale * part.component_stored_volume[c];
-      }
-    for (std::size_t f = 0; f < topo.triangles.size(); ++f)
-      if (const auto s = slot[static_cast<std::size_t>(topo.face_component[f])])
-        model.closed[*s].faces.push_back(static_cast<std::int32_t>(f));
-    for (std::size_t v = 0; v < topo.vertex_count(); ++v) {
-      const std::int32_t c = topo.vertex_component[v];
-      if (c < 0) continue;
-      if (const auto s = slot[static_cast<std::size_t>(c)]) model.closed[*s].vertices.push_back(static_cast<std::int32_t>(v));
+  model.models = build_models(asset, character, {}, model.warnings);
+  for (const auto& m : model.models) {
+    for (const double v : m.bind_volumes()) model.v0 += v;
+    for (const auto& c : m.components()) {
+      ++model.component_count;
+      model.corrected_components += c.corrected;
     }
   }
   return model;
 }
 
-/// World-space volume of the closed components of the last evaluated frame.
-double frame_volume(const Character& character, const VolumeModel& model, const FrameEvaluator& evaluator) {
-  double total = 0.0;
-  for (const ClosedComponent& c : model.closed) {
-    const Positions& p = evaluator.welded(c.part);
-    std::array<double, 3> centre{0, 0, 0};
-    for (std::int32_t v : c.vertices) {
-      centre[0] += p.x[static_cast<std::size_t>(v)];
-      centre[1] += p.y[static_cast<std::size_t>(v)];
-      centre[2] += p.z[static_cast<std::size_t>(v)];
-    }
-    for (double& x : centre) x /= static_cast<double>(std::max<std::size_t>(c.vertices.size(), 1));
-    total += signed_volume(p, character.parts[c.part].topology.triangles, c.faces, centre);
-  }
-  return total;
-}
+/// V/V0 range of one skinning method over a clip's frames.
+struct VolumeRange {
+  std::optional<double> min, max;  ///< no value: undefined
+  std::size_t frame_of_min = 0;
+  double time_of_min = 0;
+};
 
 struct ClipVolume {
   std::string name;
   double duration = 0;
   std::size_t keys = 0, frames = 0;
-  std::optional<double> ratio_min, ratio_max;  ///< V/V0 (no value: undefined)
-  std::size_t frame_of_min = 0;
-  double time_of_min = 0;
+  VolumeRange lbs, dqs;
 };
 
 ClipVolume clip_volume(const Asset& asset, const Character& character, const VolumeModel& model, std::size_t clip,
                        double fps) {
   const Clip& c = asset.clips[clip];
-  ClipVolume result{clip_display_name(asset, clip), c.duration(), c.key_count(), 0, {}, {}, 0, 0};
+  ClipVolume result{clip_display_name(asset, clip), c.duration(), c.key_count(), 0, {}, {}};
   const std::vector<double> times = frame_times(asset, clip, fps);
   result.frames = times.size();
-  if (model.closed.empty() || !(model.v0 != 0.0)) return result;
-  std::vector<double> volume(times.size());
-  tbb::enumerable_thread_specific<std::unique_ptr<FrameEvaluator>> evaluators;
+  if (model.corrected_components == 0 || !(model.v0 != 0.0)) return result;
+  std::vector<double> lbs(times.size()), dqs(times.size());
+  tbb::enumerable_thread_specific<std::unique_ptr<FramePipeline>> pipelines;
   parallel_for_each(times.size(), [&](std::size_t f) {
-    auto& evaluator = evaluators.local();
-    if (!evaluator) evaluator = std::make_unique<FrameEvaluator>(asset, character);
-    evaluator->evaluate(&c, times[f]);
-    volume[f] = frame_volume(character, model, *evaluator);
+    auto& pipeline = pipelines.local();
+    if (!pipeline) pipeline = std::make_unique<FramePipeline>(asset, character, model.models);
+    for (const Skinning skinning : {Skinning::lbs, Skinning::dqs}) {
+      pipeline->run(&c, times[f], skinning);
+      double total = 0;
+      for (std::size_t p = 0; p < model.models.size(); ++p) {
+        const PartFrame frame = pipeline->part(p);
+        if (frame.corrected_any)
+          for (const double v : frame.result->volume_before) total += v;
+      }
+      (skinning == Skinning::lbs ? lbs : dqs)[f] = total / model.v0;
+    }
   });
   // Ratios, not volumes: V0 is negative when the skinned node mirrors the mesh (a negative scale).
-  for (double& v : volume) v /= model.v0;
-  double lo = volume[0], hi = volume[0];
-  for (std::size_t f = 0; f < volume.size(); ++f) {
-    if (volume[f] < lo) {
-      lo = volume[f];
-      result.frame_of_min = f;
+  const auto range = [&](const std::vector<double>& ratio) {
+    VolumeRange r;
+    double lo = ratio[0], hi = ratio[0];
+    for (std::size_t f = 0; f < ratio.size(); ++f) {
+      if (ratio[f] < lo) lo = ratio[f], r.frame_of_min = f;
+      hi = std::max(hi, ratio[f]);
     }
-    hi = std::max(hi, volume[f]);
-  }
-  result.ratio_min = lo;
-  result.ratio_max = hi;
-  result.time_of_min = times[result.frame_of_min];
+    r.min = lo;
+    r.max = hi;
+    r.time_of_min = times[r.frame_of_min];
+    return r;
+  };
+  result.lbs = range(lbs);
+  result.dqs = range(dqs);
   return result;
 }
 
@@ -133,7 +116,7 @@ nlohmann::json json_ratio(const std::optional<double>& r) { return r ? nlohmann:
 void run_info(const InfoCommand& command) {
   const Asset asset = load_gltf(command.input);
   const Character character = build_character(asset);
-  const VolumeModel model = volume_model(character);
+  const VolumeModel model = volume_model(asset, character);
 
   // Welded topology of every mesh: the skinned part's when there is one, else welded here.
   std::vector<std::optional<Topology>> mesh_topology(asset.meshes.size());
@@ -190,16 +173,19 @@ void run_info(const InfoCommand& command) {
                        {"mesh", p.mesh}, {"skin", p.skin}, {"volume_scale", p.volume_scale},
                        {"weld_consistent", p.weld_consistent}});
     j["skinned_nodes"] = parts;
-    j["volume"] = {{"closed_components", model.closed.size()},
+    j["volume"] = {{"corrected_components", model.corrected_components},
                    {"components", model.component_count},
-                   {"v0", model.closed.empty() ? nlohmann::json(nullptr) : nlohmann::json(model.v0)}};
+                   {"v0", model.corrected_components == 0 ? nlohmann::json(nullptr) : nlohmann::json(model.v0)}};
     j["clips"] = nlohmann::json::array();
     for (const ClipVolume& c : clips)
       j["clips"].push_back({{"name", c.name}, {"duration", c.duration}, {"keys", c.keys}, {"frames", c.frames},
-                            {"volume_ratio_min", json_ratio(c.ratio_min)}, {"volume_ratio_max", json_ratio(c.ratio_max)},
-                            {"frame_of_min", c.ratio_min ? nlohmann::json(c.frame_of_min) : nlohmann::json(nullptr)},
-                            {"time_of_min", c.ratio_min ? nlohmann::json(c.time_of_min) : nlohmann::json(nullptr)}});
-    j["warnings"] = asset.warnings;
+                            {"volume_ratio_min", json_ratio(c.lbs.min)}, {"volume_ratio_max", json_ratio(c.lbs.max)},
+                            {"frame_of_min", c.lbs.min ? nlohmann::json(c.lbs.frame_of_min) : nlohmann::json(nullptr)},
+                            {"time_of_min", c.lbs.min ? nlohmann::json(c.lbs.time_of_min) : nlohmann::json(nullptr)},
+                            {"dqs_volume_ratio_min", json_ratio(c.dqs.min)}, {"dqs_volume_ratio_max", json_ratio(c.dqs.max)}});
+    std::vector<std::string> warnings = asset.warnings;
+    warnings.insert(warnings.end(), model.warnings.begin(), model.warnings.end());
+    j["warnings"] = warnings;
     fmt::print("{}\n", j.dump(2));
     return;
   }
@@ -237,20 +223,22 @@ void run_info(const InfoCommand& command) {
                node_display_name(asset, static_cast<std::size_t>(p.node)), p.mesh, p.skin, p.volume_scale,
                p.weld_consistent ? "" : ", weld groups differ in influences (render vertices skinned separately)");
   fmt::print("clips: {} (frames at {:g} fps)\n", asset.clips.size(), command.fps);
-  if (model.closed.empty())
-    fmt::print("  volume range undefined: no closed skinned component\n");
+  if (model.corrected_components == 0)
+    fmt::print("  volume range undefined: no skinned component that bake would correct\n");
   else
-    fmt::print("  LBS volume V/V0 − 1 over the {} closed skinned component(s) of {} (open ones have no volume), "
-               "V0 = {:.6g}\n", model.closed.size(), model.component_count, model.v0);
+    fmt::print("  volume V/V0 − 1 over the {} skinned component(s) of {} that bake corrects (see bake --open), "
+               "V0 = {:.6g}\n", model.corrected_components, model.component_count, model.v0);
   for (const ClipVolume& c : clips) {
     fmt::print("  clip \"{}\": {:.3f} s, {} keys, {} frames", c.name, c.duration, c.keys, c.frames);
-    if (c.ratio_min)
-      fmt::print(", LBS volume {:+.2f}% … {:+.2f}% (min at frame {}, t = {:.3f} s)\n", 100 * (*c.ratio_min - 1),
-                 100 * (*c.ratio_max - 1), c.frame_of_min, c.time_of_min);
+    if (c.lbs.min)
+      fmt::print(", LBS volume {:+.2f}% … {:+.2f}% (min at frame {}, t = {:.3f} s), DQS {:+.2f}% … {:+.2f}%\n",
+                 100 * (*c.lbs.min - 1), 100 * (*c.lbs.max - 1), c.lbs.frame_of_min, c.lbs.time_of_min,
+                 100 * (*c.dqs.min - 1), 100 * (*c.dqs.max - 1));
     else
-      fmt::print(", LBS volume range undefined\n");
+      fmt::print(", volume range undefined\n");
   }
   for (const std::string& w : asset.warnings) fmt::print("warning: {}\n", w);
+  for (const std::string& w : model.warnings) fmt::print("warning: {}\n", w);
 }
 
 } // namespace

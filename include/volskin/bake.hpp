@@ -2,6 +2,7 @@
 // Baking one character: every frame of every clip skinned, corrected and written out.
 #include <atomic>
 #include <filesystem>
+#include <nlohmann/json_fwd.hpp>
 #include <functional>
 #include <optional>
 #include <stdexcept>
@@ -9,28 +10,24 @@
 #include <vector>
 
 #include "volskin/asset.hpp"
+#include "volskin/correction_model.hpp"
 #include "volskin/corrector.hpp"
-#include "volskin/gamma.hpp"
+#include "volskin/io/gltf_write.hpp"
 #include "volskin/morph_targets.hpp"
-#include "volskin/segment.hpp"
+#include "volskin/region_settings.hpp"
 
 namespace volskin {
 
 enum class OutputFormat { glb, gltf, pc2 };
 enum class RestReference { bind, default_pose, first_frame };
-enum class OpenPolicy { skip, cap };
 
 struct BakeOptions {
   std::vector<std::string> clips;               ///< names to bake; empty: all
   double fps = 30.0;
-  CorrectorOptions corrector;
-  GammaOptions gamma;
+  ModelOptions model;                           ///< components, regions, γ, settings, corrector
+  Skinning skinning = Skinning::lbs;            ///< the base the correction starts from
   std::vector<OutputFormat> formats{OutputFormat::glb};
   RestReference rest = RestReference::bind;
-  OpenPolicy open = OpenPolicy::skip;
-  std::filesystem::path regions_file;           ///< a saved RegionMesh (.om); empty: none
-  std::optional<SegmentMethod> segment;         ///< segment on the fly
-  std::filesystem::path region_settings;        ///< JSON: per region name strength and γ shaping
   MorphBakeOptions morph;
   GltfWriteOptions gltf;                        ///< how a .gltf output carries external images
   bool validate = true;                         ///< run check_mesh first and report its findings
@@ -52,9 +49,13 @@ struct FrameRecord {
   int clip = 0, frame = 0;
   double time = 0.0;
   int part = 0, region = 0;
-  double rest_volume = 0.0, lbs_volume = 0.0, corrected_volume = 0.0;
-  double max_displacement = 0.0;
-  double seconds = 0.0;          ///< correction time of the whole frame (not part of any comparison)
+  double rest_volume = 0.0;       ///< V0_r
+  double target_volume = 0.0;     ///< T_r = V_lbs + S (V0 − V_lbs)
+  double lbs_volume = 0.0, corrected_volume = 0.0;
+  double max_displacement = 0.0;  ///< over the region's vertices, world units
+  double displacement_fraction = 0.0; ///< max_displacement / the part's bounding-box diagonal
+  double efficiency = 0.0;        ///< of the part's correction in this frame (NaN: nothing moved)
+  double seconds = 0.0;           ///< correction time of the whole frame (not part of any comparison)
   Status status = Status::ok;
 };
 
@@ -63,13 +64,20 @@ struct RegionInfo {
   std::string name;
   int faces = 0;
   bool corrected = true;
-  std::string note;              ///< why not corrected, or "γ = 0 everywhere"
+  std::string note;               ///< why not corrected, or "γ = 0 everywhere"
+  RegionSettings settings;        ///< the settings it was corrected with (every field set)
+  double rest_volume = 0.0;       ///< V0_r, world units (bind shape)
+  double cut_area_fraction = 0.0; ///< area of the caps over its cuts / its surface area
+  int cuts = 0;
+  double movable_share = 0.0;     ///< vertices with γ > 0
+  double max_displacement = 0.0;  ///< over every baked frame, world units
 };
 
 struct ComponentNote {
   int part = 0, component = 0;
   int faces = 0;
-  std::string reason;            ///< e.g. "open (12 boundary edges): left as plain LBS"
+  bool corrected = false;
+  std::string reason;             ///< why not corrected, or how it is closed for the volume
 };
 
 struct ClipSummary {
@@ -77,12 +85,16 @@ struct ClipSummary {
   int index = 0;
   int frames = 0;
   double duration = 0.0;
-  double lbs_volume_ratio_min = 1.0, lbs_volume_ratio_max = 1.0;
+  double lbs_volume_ratio_min = 1.0, lbs_volume_ratio_max = 1.0;        ///< whole creature V/V0
   double corrected_volume_ratio_min = 1.0, corrected_volume_ratio_max = 1.0;
-  double max_volume_error = 0.0;         ///< max over frames of |V/V0 − 1| of all corrected regions together
-  double max_region_volume_error = 0.0;  ///< max over frames and regions
-  double max_displacement = 0.0;
-  int frames_not_converged = 0;
+  double max_volume_error = 0.0;         ///< max over frames of |ΣV/ΣT − 1| over every corrected region: the whole creature
+  double max_region_volume_error = 0.0;  ///< max over frames and regions of |V_r/T_r − 1|
+  double max_displacement = 0.0;         ///< world units
+  double max_displacement_fraction = 0.0;///< relative to the bind shape's bounding-box diagonal
+  double max_efficiency = 0.0;           ///< over frames that moved (1 = the first-order optimum)
+  double mean_efficiency = 0.0;
+  int frames_not_converged = 0;          ///< frames with a region not at its target (any reason)
+  int frames_step_limited = 0;
   double seconds = 0.0;
 };
 
@@ -106,7 +118,7 @@ struct BakeSummary {
   std::vector<std::filesystem::path> written;
   std::vector<ClipSummary> clips;
   std::vector<RegionInfo> regions;
-  std::vector<ComponentNote> uncorrected;
+  std::vector<ComponentNote> components;  ///< every welded component of every part
   std::vector<FrameRecord> frames;
   std::vector<std::string> warnings;
   std::optional<MorphBakeReport> morph;
@@ -117,15 +129,21 @@ struct BakeSummary {
 /// Bakes `input` into `out_dir` (created if needed; must not contain the input): per format
 /// DIR/<asset>.volskin.glb|gltf, DIR/<clip>/<node>.pc2, and always DIR/report.json,
 /// DIR/frames.csv and DIR/volume.svg. All writes are atomic.
-/// \throw InputError for unusable input or options, OutputError when DIR cannot be written.
+/// \throw InputError for unusable input, OptionError for invalid options, OutputError when DIR
+///        cannot be written (nothing partial is left behind).
 BakeSummary bake(const std::filesystem::path& input, const std::filesystem::path& out_dir,
                  const BakeOptions& options);
+
+/// Every bake option that changes what a bake writes, as JSON (report.json's "settings", batch's
+/// resume key). Region and settings files appear by path only; callers that need their content hash it.
+nlohmann::json bake_options_json(const BakeOptions& options);
 
 /// Makes a file name out of any string: characters outside [A-Za-z0-9._-] become '_'.
 std::string sanitize_file_name(const std::string& name);
 /// Parses "glb", "gltf", "pc2" (comma-separated lists handled by the caller). \throw OptionError.
 OutputFormat parse_format(const std::string& text);
 RestReference parse_rest(const std::string& text);
-OpenPolicy parse_open_policy(const std::string& text);
+std::string to_string(RestReference rest);
+std::string to_string(OutputFormat format);
 
 } // namespace volskin

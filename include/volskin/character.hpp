@@ -49,6 +49,9 @@ public:
   const Positions& render(std::size_t part);
   /// Joint matrices of part p's skin from the last evaluate().
   std::span<const Affine> joints(std::size_t part) const;
+  /// Skins part p's welded vertices again at the last evaluate()'s pose with the other method (e.g.
+  /// LBS when the frame was evaluated with DQS) into out (resized).
+  void skin_welded(std::size_t part, bool dqs, Positions& out);
 
 private:
   struct Impl;

@@ -7,70 +7,108 @@
 #include <vector>
 
 #include "volskin/geometry.hpp"
+#include "volskin/regions.hpp"
 
 namespace volskin {
 
+namespace corrector_detail { struct GroupSolver; }
+
 enum class Method {
-  none,   ///< plain LBS, nothing moves
-  axes,   ///< exact three-step correction along x, y, z ("rubber")
-  gradient, ///< along the γ-weighted volume gradient (for now the normal method's solver)
-  normal, ///< along the skinned frame's vertex normals ("organic"): exact cubic for one region,
-          ///< Newton on the Lagrange multipliers for coupled regions
+  none,     ///< plain LBS, nothing moves
+  axes,     ///< exact three-step correction along x, y, z ("rubber")
+  gradient, ///< along the γ-weighted volume gradient: the first-order optimum, made exact
+  normal,   ///< along the skinned frame's vertex normals ("organic")
 };
 
+/// How the axes method shares a region's volume change between x, y and z.
+enum class AxesSplit {
+  gram,   ///< in proportion to each axis' γ-weighted Gram value Σ γ g_a², largest axis last
+  equal,  ///< ΔV/3 on x, then half the rest on y, the rest on z (the seed's literal split)
+};
+
+/// Outcome of one region in one frame, worst first in the order the report ranks them.
 enum class Status {
-  ok,             ///< every region within tolerance
-  gamma_zero,     ///< some region has γ = 0 on all its vertices: left as it is
-  not_converged,  ///< normal method: some region missed the tolerance after max_iterations
-};
-
-/// One volume constraint: a set of faces whose cone volume from a reference point must stay at
-/// its target. A closed component without regions is one constraint (its volume does not depend
-/// on the reference point).
-struct RegionSpec {
-  std::vector<std::int32_t> faces;  ///< indices into the topology's triangles
+  ok,             ///< the region meets its target to the tolerance
+  gamma_zero,     ///< γ = 0 on every vertex of the region: nothing may move, left as it is
+  no_gradient,    ///< the γ-weighted volume gradient vanishes: no direction changes the volume
+  step_limited,   ///< meeting the target needed a larger step than max_step allows: scaled back
+  not_converged,  ///< the iteration missed the tolerance after max_iterations
+  non_finite,     ///< the frame's positions are not finite: left as they are
 };
 
 struct CorrectorOptions {
-  Method method = Method::axes;
-  double tolerance = 1e-12;   ///< normal method: stop when max_r |V_r/V0_r − 1| ≤ tolerance
-  int max_iterations = 16;    ///< normal method: Newton steps at most
+  double tolerance = 1e-12;   ///< success: max_r |V_r/T_r − 1| ≤ tolerance
+  int max_iterations = 16;    ///< Newton steps at most (coupled regions, gradient and normal)
+  AxesSplit axes_split = AxesSplit::gram;
+  /// No vertex moves more than max_step × the rest bounding-box diagonal of its region (the
+  /// smallest of its regions); a frame that would need more is scaled back and reported
+  /// (step_limited). 0 or less: unbounded.
+  double max_step = 0.25;
+  /// Also compute the first-order optimum of the frame (one extra face pass for axes with the
+  /// equal split; free otherwise) for CorrectionResult::efficiency.
+  bool measure_efficiency = true;
+};
+
+/// One region of the corrector: how its vertices move. Regions that share mesh vertices are
+/// solved together; within such a coupled group, axes cannot be mixed with the other methods.
+struct RegionMethod {
+  Method method = Method::gradient;  ///< axes, gradient or normal (none: give the region's LBS volume as target)
 };
 
 struct CorrectionResult {
-  Status status = Status::ok;
-  int iterations = 0;                 ///< Newton steps (normal), 3 (axes), 0 (none)
+  std::vector<Status> status;         ///< per region
+  std::vector<double> target;         ///< per region, T_r
   std::vector<double> volume_before;  ///< per region, V_r of the input frame
-  /// Per region, V_r of the returned positions up to round-off, predicted rather than re-measured:
-  /// axes: V_r + Σ_steps g·U (each step's change is exact since V_r is linear in the coordinate it
-  /// moves; g·U = λ gᵀΓg); normal: the cubic V_r(p + λ d) at its root, or, after Newton steps, the
-  /// last face pass.
+  /// Per region, V_r of the returned positions: predicted by the exact identities (axes: V_r is
+  /// linear in the coordinate each step moves; gradient/normal on an independent region: the cubic
+  /// V_r(p + t d) at its root), or measured by the last face pass (Newton, scaled steps).
   std::vector<double> volume_after;
-  std::vector<std::uint8_t> skipped;  ///< per region: 1 when γ = 0 on all its vertices
+  int iterations = 0;                 ///< face passes after the first
   double max_displacement = 0.0;      ///< max_i |u_i|
+  /// ‖u‖_γ / ‖u*‖_γ with ‖u‖²_γ = Σ_i |u_i|²/γ_i and u* the first-order optimum
+  /// (min ‖u‖_γ subject to G u = ΔV at the input frame): 1 is optimal. NaN when nothing had to move
+  /// or measure_efficiency is off.
+  double efficiency = 0.0;
+  double optimal_max_displacement = 0.0;  ///< max_i |u*_i| (with measure_efficiency)
+  Status worst() const noexcept;
+};
+
+/// The input of one correction. Region r aims at T_r = V_r + S_r (V0_r − V_r): V0_r = targets[r],
+/// V_r its volume in the input frame, S_r = strength[r] (1 when `strength` is empty: T_r = V0_r).
+/// `origin` is a point near the part (round-off only: closed pieces' volumes do not depend on it).
+struct CorrectionFrame {
+  Positions* positions = nullptr;                   ///< #V mesh vertices, world space; corrected in place
+  std::span<const std::array<double, 3>> anchors{}; ///< one per layout anchor
+  std::span<const double> targets{};                ///< V0_r per region
+  std::span<const double> strength{};               ///< S_r per region, or empty
+  std::array<double, 3> origin{0, 0, 0};
+  Positions* displacement = nullptr;                ///< optional: receives u (#V)
+  bool measure_only = false;                        ///< only volume_before (= volume_after); nothing moves
 };
 
 /// Precompute once, correct every frame (libigl's precomputation/solve split).
 ///
-/// Built from the welded triangles (consistently oriented outward), #V vertices, one γ per vertex
-/// (γ ≥ 0; γ = 0 never moves) and the regions. Each region's volume is measured as
-/// V_r = (1/6) Σ_{f∈r} det[p_a − c_r, p_b − c_r, p_c − c_r], with c_r given per frame.
-///
-/// axes: for each axis in turn, the minimal Σ u_i²/γ_i displacement meeting all region constraints
-/// is U = Γ Gᵀλ with (G Γ Gᵀ) λ = ΔV/(axes left); the last axis takes the exact remainder, so the
-/// result meets every target up to round-off (≤ 1e-12 relative). Only the first step measures V_r
-/// (one gradient pass over all vertices); the y and z gradients are gathered at γ > 0 vertices only.
-/// Thread safety: correct() is const and uses caller-owned scratch; call it from many threads.
+/// Built from a VolumeLayout (closed pieces over mesh vertices, centroids and anchors), one γ per
+/// mesh vertex (γ ≥ 0; γ = 0 never moves) and one method per region. For each coupled group of
+/// regions (regions sharing mesh vertices) it solves min Σ_i |u_i|²/γ_i subject to V_r(p + u) = T_r:
+///  - axes: for each axis in turn U = Γ Gᵀλ with (G Γ Gᵀ) λ = the axis' share of T − V; V_r is
+///    linear in the coordinate moved, and the last axis takes the exact remainder;
+///  - gradient: along d = Γ ∇V_r; one region: V_r(p + t d) is an exact cubic in t, solved for its
+///    root nearest 0; coupled regions: Newton on the multipliers of the directions Γ ∇V_r;
+///  - normal: the same with d_i = γ_i (∇_i V_r · n_i) n_i, n_i the unit volume gradient of the whole
+///    surface at i (the area-weighted vertex normal).
+/// Results are exact to round-off (|V_r/T_r − 1| ≤ 1e-12) and bit-identical whatever the threads.
+/// Thread safety: correct() is const and uses caller-owned scratch.
 class VolumeCorrector {
 public:
   struct Scratch; ///< per-thread buffers, allocated once by make_scratch()
-  /// Frees a Scratch (its type is opaque, so callers cannot delete it themselves).
   struct ScratchDeleter { void operator()(Scratch* scratch) const noexcept; };
   using ScratchPtr = std::unique_ptr<Scratch, ScratchDeleter>;
 
-  VolumeCorrector(std::span<const Triangle> triangles, std::size_t vertex_count,
-                  std::span<const double> gamma, std::vector<RegionSpec> regions,
-                  CorrectorOptions options = {});
+  /// \param rest  the rest positions of the mesh vertices (for each region's size: max_step)
+  /// \throw OptionError when axes is mixed with other methods in one coupled group.
+  VolumeCorrector(const VolumeLayout& layout, const Positions& rest, std::span<const double> gamma,
+                  std::span<const RegionMethod> methods, CorrectorOptions options = {});
   ~VolumeCorrector();
   VolumeCorrector(VolumeCorrector&&) noexcept;
   VolumeCorrector& operator=(VolumeCorrector&&) noexcept;
@@ -78,29 +116,31 @@ public:
   std::size_t region_count() const noexcept;
   std::size_t vertex_count() const noexcept;
   const CorrectorOptions& options() const noexcept;
+  const VolumeLayout& layout() const noexcept;
+  /// Per region: mesh vertices with γ > 0 over all its mesh vertices.
+  std::span<const double> movable_share() const noexcept;
 
   ScratchPtr make_scratch() const;
 
-  /// Corrects `positions` (#V, world space) in place so that every region r reaches targets[r]
-  /// measured from centers[r]. displacement (optional, #V entries) receives the applied u.
-  /// result's vectors are resized to region_count() (no allocation once they have that size);
-  /// scratch comes from make_scratch(): no allocation per frame.
-  void correct(Positions& positions, std::span<const double> targets,
-               std::span<const std::array<double, 3>> centers, Scratch& scratch,
-               CorrectionResult& result, Positions* displacement = nullptr) const;
+  /// Corrects frame.positions in place (no allocation once `result` has region_count() entries).
+  void correct(const CorrectionFrame& frame, Scratch& scratch, CorrectionResult& result) const;
 
-  /// Region volumes of `positions` from `centers`, with compensated summation.
-  std::vector<double> region_volumes(const Positions& positions,
-                                     std::span<const std::array<double, 3>> centers) const;
+  /// V_r of every region for mesh positions and anchors (no correction), compensated sums.
+  std::vector<double> region_volumes(const Positions& positions, std::span<const std::array<double, 3>> anchors,
+                                     const std::array<double, 3>& origin) const;
 
 private:
+  friend struct corrector_detail::GroupSolver;
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };
 
 std::string to_string(Method method);
+std::string to_string(AxesSplit split);
 std::string to_string(Status status);
 /// Parses "none", "axes", "gradient", "normal". \throw OptionError otherwise.
 Method parse_method(const std::string& text);
+/// Parses "gram", "equal". \throw OptionError otherwise.
+AxesSplit parse_axes_split(const std::string& text);
 
 } // namespace volskin

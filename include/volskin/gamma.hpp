@@ -12,14 +12,15 @@ struct GammaOptions {
   double exponent = 1.0;   ///< γ ← γ^exponent
   double floor = 0.0;      ///< γ ← max(γ, floor) (after the exponent)
   int smoothing_steps = 0; ///< uniform Laplacian steps over the welded surface (after the floor)
-  double strength = 1.0;   ///< final scale, γ ← strength·γ (0 disables the correction)
 };
 
 /// γ_i = 1 − max_s w_is for every vertex of `influences` (#V values in [0, 1]).
 std::vector<double> gamma_from_weights(const Influences& influences);
 
-/// Applies exponent, floor, smoothing (each step: γ_i ← mean of γ_i and its neighbours, over the
-/// welded edges of `triangles`) and strength, in that order. gamma has one value per vertex.
+/// Applies exponent, floor and smoothing (each step: γ_i ← mean of γ_i and its neighbours, over the
+/// welded edges of `triangles`), in that order. gamma has one value per vertex. (A uniform scale of
+/// γ would change nothing: the minimal-norm correction does not depend on it; the strength of the
+/// correction is the fraction of the volume change restored, a region setting.)
 void shape_gamma(std::vector<double>& gamma, std::span<const Triangle> triangles,
                  const GammaOptions& options);
 

@@ -14,7 +14,7 @@
 
 namespace volskin {
 
-struct RegionSettings {
+struct RegionRecord {
   std::string name;
   GammaOptions gamma;                  ///< shaping of this region's γ map
   Method method = Method::axes;
@@ -28,7 +28,7 @@ struct RegionMesh {
   std::vector<std::int32_t> face_region;
   std::vector<std::int32_t> vertex_region; ///< the region of most of the vertex's faces
   std::vector<double> gamma;               ///< per vertex, the shaped map of its region
-  std::vector<RegionSettings> regions;
+  std::vector<RegionRecord> regions;
 };
 
 struct RegionMeshOptions {

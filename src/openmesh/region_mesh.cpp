@@ -64,8 +64,7 @@ nlohmann::json settings_json(const RegionMesh& mesh) {
                        {"gamma",
                         {{"exponent", r.gamma.exponent},
                          {"floor", r.gamma.floor},
-                         {"smoothing_steps", r.gamma.smoothing_steps},
-                         {"strength", r.gamma.strength}}},
+                         {"smoothing_steps", r.gamma.smoothing_steps}}},
                        {"rest_center", r.rest_center},
                        {"rest_volume", r.rest_volume}});
   return {{"format", format_name},
@@ -241,18 +240,17 @@ RegionMesh load_region_mesh(const std::filesystem::path& file) {
       throw InputError(file, fmt::format("has {} vertices and {} faces, its settings say {} and {} (truncated?)",
                                          mesh.n_vertices(), mesh.n_faces(), n, nf));
     for (const auto& r : settings.at("regions")) {
-      RegionSettings s;
+      RegionRecord s;
       s.name = r.at("name").get<std::string>();
       const auto method = r.at("method").get<std::string>();
       s.method = method == "none" ? Method::none : method == "normal" ? Method::normal
                  : method == "gradient" ? Method::gradient : Method::axes;
-      if (method != "none" && method != "normal" && method != "axes")
+      if (method != "none" && method != "normal" && method != "axes" && method != "gradient")
         throw InputError(file, fmt::format("region '{}': unknown method '{}'", s.name, method));
       const auto& g = r.at("gamma");
       s.gamma.exponent = g.at("exponent").get<double>();
       s.gamma.floor = g.at("floor").get<double>();
       s.gamma.smoothing_steps = g.at("smoothing_steps").get<int>();
-      s.gamma.strength = g.at("strength").get<double>();
       s.rest_center = r.at("rest_center").get<std::array<double, 3>>();
       s.rest_volume = r.at("rest_volume").get<double>();
       m.regions.push_back(std::move(s));

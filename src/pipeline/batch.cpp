@@ -177,23 +177,7 @@ AssetScan scan_gltf(const Json& j, const BakeOptions& options) {
 
 // ---- the stamp: what a finished bake depended on ----
 
-Json options_json(const BakeOptions& o) {
-  Json formats = Json::array();
-  for (const auto f : o.formats) formats.push_back(static_cast<int>(f));
-  return {{"method", to_string(o.corrector.method)},
-          {"corrector", {{"tolerance", o.corrector.tolerance}, {"max_iterations", o.corrector.max_iterations}}},
-          {"fps", o.fps},
-          {"rest", static_cast<int>(o.rest)},
-          {"open", static_cast<int>(o.open)},
-          {"gamma", {{"exponent", o.gamma.exponent}, {"floor", o.gamma.floor},
-                     {"smoothing_steps", o.gamma.smoothing_steps}, {"strength", o.gamma.strength}}},
-          {"clips", o.clips},
-          {"segment", o.segment ? static_cast<int>(*o.segment) : -1},
-          {"morph", {{"tolerance", o.morph.tolerance}, {"max_targets", o.morph.max_targets}}},
-          {"gltf", {{"embed_images", o.gltf.embed_images}}},
-          {"validate", o.validate},
-          {"formats", formats}};
-}
+Json options_json(const BakeOptions& o) { return bake_options_json(o); }
 
 /// {"sha256": …} of a settings or regions file, null when there is none.
 /// \throw InputError when it cannot be read.
@@ -211,11 +195,11 @@ BakeOptions options_for(const fs::path& input, const BakeOptions& batch_wide) {
   std::error_code ec;
   const auto base = input.parent_path() / input.stem();
   if (auto regions = fs::path(base.string() + ".regions.om"); fs::is_regular_file(regions, ec)) {
-    o.regions_file = regions;
-    o.segment.reset();
+    o.model.regions_file = regions;
+    o.model.segment.reset();
   }
   if (auto settings = fs::path(base.string() + ".region-settings.json"); fs::is_regular_file(settings, ec))
-    o.region_settings = settings;
+    o.model.region_settings = settings;
   return o;
 }
 
@@ -230,8 +214,8 @@ Json make_stamp(const fs::path& input, const std::string& bytes, const AssetScan
           {"options", options_json(o)},
           {"input", {{"sha256", sha256_hex(bytes)}}},
           {"references", references},
-          {"regions", file_digest(o.regions_file)},
-          {"region_settings", file_digest(o.region_settings)}};
+          {"regions", file_digest(o.model.regions_file)},
+          {"region_settings", file_digest(o.model.region_settings)}};
 }
 
 /// Why an asset whose previous stamp is `before` must be baked again for `now`; empty: it need not.
@@ -369,8 +353,8 @@ BatchItem item_from_json(const Json& j, const fs::path& out_dir) {
 /// The hash that every shard of one run shares: the batch-wide options and files.
 std::string settings_key(const BakeOptions& o) {
   const Json j = {{"volskin", VOLSKIN_VERSION}, {"options", options_json(o)},
-                  {"regions", file_digest(o.regions_file)}, {"region_settings", file_digest(o.region_settings)},
-                  {"segment_on_the_fly", o.segment.has_value()}};
+                  {"regions", file_digest(o.model.regions_file)}, {"region_settings", file_digest(o.model.region_settings)},
+                  {"segment_on_the_fly", o.model.segment.has_value()}};
   return sha256_hex(j.dump());
 }
 

@@ -4,30 +4,41 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
-#include "part_model.hpp"
+#include "bake_detail.hpp"
+#include "volskin/region_settings.hpp"
 #include "volskin/io/atomic_file.hpp"
+
+namespace volskin {
+
+nlohmann::json bake_options_json(const BakeOptions& o) {
+  const ModelOptions& m = o.model;
+  nlohmann::json formats = nlohmann::json::array();
+  for (const auto f : o.formats) formats.push_back(to_string(f));
+  return {{"method", to_string(*m.defaults.method)},
+          {"defaults", to_json(m.defaults)},
+          {"overrides", to_json(m.overrides)},
+          {"corrector", {{"tolerance", m.corrector.tolerance}, {"max_iterations", m.corrector.max_iterations},
+                         {"axes_split", to_string(m.corrector.axes_split)}, {"max_step", m.corrector.max_step}}},
+          {"skinning", to_string(o.skinning)},
+          {"fps", o.fps},
+          {"rest", to_string(o.rest)},
+          {"open", to_string(m.open)},
+          {"max_cap_fraction", m.max_cap_fraction},
+          {"clips", o.clips},
+          {"segment", m.segment ? (*m.segment == SegmentMethod::bones ? "bones" : "sdf") : nullptr},
+          {"regions", m.regions_file.empty() ? nlohmann::json(nullptr) : nlohmann::json(m.regions_file.string())},
+          {"region_settings", m.region_settings.empty() ? nlohmann::json(nullptr) : nlohmann::json(m.region_settings.string())},
+          {"morph", {{"tolerance", o.morph.tolerance}, {"max_targets", o.morph.max_targets}}},
+          {"gltf", {{"embed_images", o.gltf.embed_images}}},
+          {"validate", o.validate},
+          {"formats", formats}};
+}
+
+} // namespace volskin
 
 namespace volskin::detail {
 
 namespace {
-
-std::string format_name(OutputFormat f) {
-  switch (f) {
-  case OutputFormat::glb: return "glb";
-  case OutputFormat::gltf: return "gltf";
-  case OutputFormat::pc2: return "pc2";
-  }
-  return "?";
-}
-
-std::string rest_name(RestReference r) {
-  switch (r) {
-  case RestReference::bind: return "bind";
-  case RestReference::default_pose: return "default-pose";
-  case RestReference::first_frame: return "first-frame";
-  }
-  return "?";
-}
 
 /// Shortest round-trip text of a double, for deterministic reports.
 std::string num(double v) { return fmt::format("{}", v); }
@@ -37,16 +48,7 @@ nlohmann::json report_json(const BakeSummary& s, const BakeOptions& options,
   nlohmann::json j;
   j["volskin"] = "0.1.0";
   j["input"] = s.input.string();
-  nlohmann::json settings;
-  settings["method"] = to_string(options.corrector.method);
-  settings["fps"] = options.fps;
-  settings["rest"] = rest_name(options.rest);
-  settings["open"] = options.open == OpenPolicy::cap ? "cap" : "skip";
-  settings["gamma"] = {{"exponent", options.gamma.exponent}, {"floor", options.gamma.floor},
-                       {"smoothing_steps", options.gamma.smoothing_steps}, {"strength", options.gamma.strength}};
-  nlohmann::json formats = nlohmann::json::array();
-  for (const auto f : options.formats) formats.push_back(format_name(f));
-  settings["formats"] = formats;
+  nlohmann::json settings = bake_options_json(options);
   j["settings"] = settings;
   nlohmann::json clips = nlohmann::json::array();
   for (const auto& c : s.clips)
@@ -55,18 +57,28 @@ nlohmann::json report_json(const BakeSummary& s, const BakeOptions& options,
                      {"corrected_volume_ratio_min", c.corrected_volume_ratio_min},
                      {"corrected_volume_ratio_max", c.corrected_volume_ratio_max},
                      {"max_volume_error", c.max_volume_error}, {"max_region_volume_error", c.max_region_volume_error},
-                     {"max_displacement", c.max_displacement}, {"frames_not_converged", c.frames_not_converged}});
+                     {"max_displacement", c.max_displacement}, {"max_displacement_fraction", c.max_displacement_fraction},
+                     {"efficiency", {{"max", c.max_efficiency}, {"mean", c.mean_efficiency}}},
+                     {"frames_not_converged", c.frames_not_converged}, {"frames_step_limited", c.frames_step_limited}});
   j["clips"] = clips;
   nlohmann::json regions = nlohmann::json::array();
   for (const auto& r : s.regions) {
-    nlohmann::json region = {{"part", r.part}, {"name", r.name}, {"faces", r.faces}, {"corrected", r.corrected}};
+    nlohmann::json region = {{"part", r.part}, {"name", r.name}, {"faces", r.faces}, {"corrected", r.corrected},
+                             {"settings", to_json(r.settings)}, {"rest_volume", r.rest_volume},
+                             {"cuts", r.cuts}, {"cut_area_fraction", r.cut_area_fraction},
+                             {"movable_share", r.movable_share}, {"max_displacement", r.max_displacement}};
     if (!r.note.empty()) region["note"] = r.note;
     regions.push_back(region);
   }
   j["regions"] = regions;
-  nlohmann::json uncorrected = nlohmann::json::array();
-  for (const auto& u : s.uncorrected)
-    uncorrected.push_back({{"part", u.part}, {"component", u.component}, {"faces", u.faces}, {"reason", u.reason}});
+  nlohmann::json components = nlohmann::json::array(), uncorrected = nlohmann::json::array();
+  for (const auto& c : s.components) {
+    nlohmann::json entry = {{"part", c.part}, {"component", c.component}, {"faces", c.faces}, {"corrected", c.corrected}};
+    if (!c.reason.empty()) entry["reason"] = c.reason;
+    components.push_back(entry);
+    if (!c.corrected) uncorrected.push_back(entry);
+  }
+  j["components"] = components;
   j["uncorrected_components"] = uncorrected;
   if (s.morph) {
     nlohmann::json meshes = nlohmann::json::array();
@@ -84,19 +96,20 @@ nlohmann::json report_json(const BakeSummary& s, const BakeOptions& options,
 }
 
 std::string frames_csv(const BakeSummary& s) {
-  std::string out = "clip,frame,time,part,region,rest_volume,lbs_volume,corrected_volume,"
-                    "lbs_ratio,corrected_relative_error,max_displacement,status\n";
+  std::string out = "clip,frame,time,part,region,rest_volume,target_volume,lbs_volume,corrected_volume,"
+                    "lbs_ratio,corrected_relative_error,max_displacement,displacement_fraction,efficiency,status\n";
   for (const auto& f : s.frames) {
     const auto clip = std::find_if(s.clips.begin(), s.clips.end(), [&](const ClipSummary& c) { return c.index == f.clip; });
     std::size_t region = 0;
     for (std::size_t g = 0; g < s.regions.size(); ++g)
-      if (s.regions[g].part == f.part) { region = g + f.region; break; }
-    const double error = f.rest_volume != 0 ? f.corrected_volume / f.rest_volume - 1 : 0.0;
-    out += fmt::format("{},{},{},{},{},{},{},{},{},{},{},{}\n", clip != s.clips.end() ? clip->name : "", f.frame,
+      if (s.regions[g].part == f.part) { region = g + static_cast<std::size_t>(f.region); break; }
+    const double error = f.target_volume != 0 ? f.corrected_volume / f.target_volume - 1 : 0.0;
+    out += fmt::format("{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n", clip != s.clips.end() ? clip->name : "", f.frame,
                        num(f.time), f.part, region < s.regions.size() ? s.regions[region].name : "",
-                       num(f.rest_volume), num(f.lbs_volume), num(f.corrected_volume),
+                       num(f.rest_volume), num(f.target_volume), num(f.lbs_volume), num(f.corrected_volume),
                        num(f.rest_volume != 0 ? f.lbs_volume / f.rest_volume : 0.0), num(error),
-                       num(f.max_displacement), to_string(f.status));
+                       num(f.max_displacement), num(f.displacement_fraction),
+                       std::isfinite(f.efficiency) ? num(f.efficiency) : "", to_string(f.status));
   }
   return out;
 }
@@ -126,7 +139,7 @@ double tick_step(double range, int ticks) {
 
 /// One panel per clip: volume change in percent of V0 over time, LBS against corrected.
 std::string volume_svg(const BakeSummary& s) {
-  const int width = 820, panel = 260, left = 70, right = 20, top = 40, bottom = 40;
+  const int width = 860, panel = 260, left = 70, right = 50, top = 40, bottom = 40;
   const int height = static_cast<int>(std::max<std::size_t>(s.clips.size(), 1)) * panel + 40;
   std::ostringstream svg;
   svg << fmt::format("<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{}\" height=\"{}\" viewBox=\"0 0 {} {}\" "
@@ -137,7 +150,7 @@ std::string volume_svg(const BakeSummary& s) {
   if (s.clips.empty()) svg << fmt::format("<text x=\"{}\" y=\"60\">no clip baked</text>\n", left);
   for (std::size_t ci = 0; ci < s.clips.size(); ++ci) {
     const ClipSummary& clip = s.clips[ci];
-    std::vector<double> t, lbs, corrected;
+    std::vector<double> t, lbs, corrected, displacement;
     std::vector<double> v0s;
     for (const auto& f : s.frames) {
       if (f.clip != clip.index) continue;
@@ -145,8 +158,10 @@ std::string volume_svg(const BakeSummary& s) {
         t.push_back(f.time);
         lbs.push_back(0);
         corrected.push_back(0);
+        displacement.push_back(0);
         v0s.push_back(0);
       }
+      displacement[f.frame] = std::max(displacement[f.frame], 100 * f.displacement_fraction);
       lbs[f.frame] += f.lbs_volume;
       corrected[f.frame] += f.corrected_volume;
       v0s[f.frame] += f.rest_volume;
@@ -188,8 +203,24 @@ std::string volume_svg(const BakeSummary& s) {
     };
     polyline(lbs, "#d62728", "");
     polyline(corrected, "#1f77b4", "6 3");
+    // The largest displacement of each frame, on its own axis at the right (% of the diagonal).
+    double dmax = 0;
+    for (const double v : displacement) dmax = std::max(dmax, v);
+    if (dmax > 0) {
+      const double dstep = tick_step(dmax, 4);
+      dmax = std::ceil(dmax / dstep) * dstep;
+      auto pyd = [&](double v) { return y0 + (1 - v / dmax) * plot_h; };
+      for (double v = 0; v <= dmax + dstep / 2; v += dstep)
+        svg << fmt::format("<text x=\"{:.1f}\" y=\"{:.1f}\" fill=\"#2ca02c\">{:g}%</text>\n", x0 + plot_w + 4, pyd(v) + 4, v);
+      svg << "<polyline fill=\"none\" stroke=\"#2ca02c\" stroke-width=\"1.5\" stroke-dasharray=\"2 2\" points=\"";
+      for (std::size_t i = 0; i < displacement.size(); ++i) svg << fmt::format("{:.1f},{:.1f} ", px(t[i]), pyd(displacement[i]));
+      svg << "\"/>\n";
+    }
     const double lx = x0 + plot_w - 230, ly = y0 + 14;
-    svg << fmt::format("<rect x=\"{:.1f}\" y=\"{:.1f}\" width=\"222\" height=\"40\" fill=\"white\" stroke=\"#ccc\"/>\n", lx - 6, ly - 12);
+    svg << fmt::format("<rect x=\"{:.1f}\" y=\"{:.1f}\" width=\"222\" height=\"56\" fill=\"white\" stroke=\"#ccc\"/>\n", lx - 6, ly - 12);
+    svg << fmt::format("<line x1=\"{:.1f}\" x2=\"{:.1f}\" y1=\"{:.1f}\" y2=\"{:.1f}\" stroke=\"#2ca02c\" stroke-width=\"1.5\" "
+                       "stroke-dasharray=\"2 2\"/><text x=\"{:.1f}\" y=\"{:.1f}\">largest step (% of diagonal)</text>\n",
+                       lx, lx + 24, ly + 30, ly + 30, lx + 30, ly + 34);
     svg << fmt::format("<line x1=\"{:.1f}\" x2=\"{:.1f}\" y1=\"{:.1f}\" y2=\"{:.1f}\" stroke=\"#d62728\" stroke-width=\"2\"/>"
                        "<text x=\"{:.1f}\" y=\"{:.1f}\">LBS {:+.2f}% … {:+.2f}%</text>\n",
                        lx, lx + 24, ly - 4, ly - 4, lx + 30, ly, 100 * (clip.lbs_volume_ratio_min - 1),

@@ -1,0 +1,170 @@
+#pragma once
+// The correction model of one skinned part, and the frame pipeline every command shares:
+// pose → skin (LBS or DQS) → correct → measure.
+//
+// A model decides which welded components are corrected (closed, consistently oriented 2-cycles;
+// others capped for the volume or left as plain LBS, by OpenPolicy), splits them into regions
+// (one per component, a saved RegionMesh, or an on-the-fly segmentation), closes every region into
+// a real piece (include/volskin/regions.hpp), shapes γ per region and builds the VolumeCorrector.
+#include <filesystem>
+#include <memory>
+#include <optional>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "volskin/asset.hpp"
+#include "volskin/character.hpp"
+#include "volskin/corrector.hpp"
+#include "volskin/region_settings.hpp"
+#include "volskin/regions.hpp"
+#include "volskin/segment.hpp"
+
+namespace volskin {
+
+struct RegionMesh;
+
+/// Components that are not closed, consistently oriented 2-cycles (holes, odd non-manifold edges,
+/// flipped faces): their boundary 1-chain is closed by fans from each boundary piece's centroid for
+/// the volume functional only (the fans are never written out).
+enum class OpenPolicy {
+  skip,  ///< left as plain LBS
+  cap,   ///< always capped
+  automatic, ///< capped when the fans' area is at most OpenOptions::max_cap_fraction of the surface
+};
+
+enum class Skinning { lbs, dqs };
+
+struct ModelOptions {
+  /// Region settings before any stored or file setting: every field is set.
+  RegionSettings defaults{.method = Method::gradient, .strength = 1.0, .exponent = 1.0, .floor = 0.0,
+                          .smoothing_steps = 0};
+  /// Options given explicitly on the command line: they win over stored and file settings.
+  RegionSettings overrides{};
+  OpenPolicy open = OpenPolicy::automatic;
+  double max_cap_fraction = 0.05;          ///< automatic: fan area / component surface area
+  std::filesystem::path regions_file{};    ///< a saved RegionMesh (.om); empty: none
+  std::optional<SegmentMethod> segment{};  ///< segment on the fly (excludes regions_file)
+  std::filesystem::path region_settings{}; ///< JSON per region name (load_region_settings)
+  CorrectorOptions corrector{};
+  double low_support = 0.1;                ///< warn when a region's movable share is below this
+  double long_cut = 0.25;                  ///< warn when a region's cut area exceeds this share of its surface
+};
+
+/// A welded component and what the model does with it.
+struct ModelComponent {
+  int index = 0;
+  int faces = 0;
+  bool corrected = false;
+  bool capped = false;         ///< its boundary is closed by virtual fans
+  int open_edges = 0;          ///< size of its boundary 1-chain
+  double cap_fraction = 0.0;   ///< fan area / surface area
+  std::string reason;          ///< why it is not corrected (or how it is capped)
+};
+
+/// A region and the settings it is corrected with.
+struct ModelRegion {
+  std::string name;
+  RegionSettings settings;     ///< effective: every field set
+  int faces = 0;               ///< mesh faces
+  double surface_area = 0.0;   ///< rest, stored units²
+  double cut_area = 0.0;       ///< fans over its interfaces with other regions
+  double hole_area = 0.0;      ///< fans over mesh boundaries
+  int cuts = 0;                ///< interface segments
+  double movable_share = 0.0;  ///< vertices with γ > 0
+  double stored_volume = 0.0;  ///< capped rest volume, stored units
+  std::vector<std::int32_t> vertices;  ///< welded vertices, increasing
+};
+
+class CorrectionModel {
+public:
+  /// \throw InputError for unusable region files, settings or a RegionMesh made from another asset;
+  ///        OptionError for contradictory options (e.g. axes mixed with other methods in coupled regions).
+  /// Findings worth a user's attention (little γ support, long cuts, unmatched settings) go to warnings.
+  /// `stored_regions`: options.regions_file already loaded (else it is loaded here).
+  static CorrectionModel build(const Asset& asset, const Character& character, std::size_t part,
+                               const ModelOptions& options, std::vector<std::string>& warnings,
+                               const RegionMesh* stored_regions = nullptr);
+
+  std::size_t part() const noexcept { return part_; }
+  std::span<const ModelComponent> components() const noexcept { return components_; }
+  std::span<const ModelRegion> regions() const noexcept { return regions_; }
+  std::span<const double> gamma() const noexcept { return gamma_; }   ///< per welded vertex
+  /// Region of each welded vertex (the region of most of its faces), −1 when not corrected.
+  std::span<const std::int32_t> vertex_region() const noexcept { return vertex_region_; }
+  const VolumeLayout& layout() const noexcept { return layout_; }
+  /// Null when nothing of the part is corrected.
+  const VolumeCorrector* corrector() const noexcept { return corrector_.get(); }
+
+  /// Rest volumes of the bind shape in world units: volume_scale × stored volumes.
+  std::vector<double> bind_volumes() const;
+  /// Per region, the fraction S_r of the volume change restored: its strength, 0 for method none.
+  std::vector<double> strengths() const;
+  /// Anchors and origin of a frame from the part's joint matrices (skeleton-posed rest points).
+  void pose_points(std::span<const Affine> joints, std::vector<std::array<double, 3>>& anchors,
+                   std::array<double, 3>& origin) const;
+
+  CorrectionModel(CorrectionModel&&) noexcept;
+  CorrectionModel& operator=(CorrectionModel&&) noexcept;
+  ~CorrectionModel();
+
+private:
+  CorrectionModel() = default;
+  struct PosedPoint {
+    std::array<double, 3> rest{};
+    std::vector<std::pair<std::int32_t, double>> joint_weights;  ///< skin joint, mean weight
+  };
+  std::size_t part_ = 0;
+  double volume_scale_ = 1.0;
+  std::vector<ModelComponent> components_;
+  std::vector<ModelRegion> regions_;
+  std::vector<double> gamma_;
+  std::vector<std::int32_t> vertex_region_;
+  VolumeLayout layout_;
+  std::vector<PosedPoint> anchors_;
+  PosedPoint origin_;
+  std::unique_ptr<VolumeCorrector> corrector_;
+};
+
+/// Builds the model of every part of a character.
+std::vector<CorrectionModel> build_models(const Asset& asset, const Character& character, const ModelOptions& options,
+                                          std::vector<std::string>& warnings);
+
+/// One frame of one part after FramePipeline::run.
+struct PartFrame {
+  const Positions* lbs = nullptr;          ///< welded, world space, the skinning base (LBS or DQS)
+  const Positions* corrected = nullptr;    ///< welded, world space
+  const Positions* displacement = nullptr; ///< corrected − lbs
+  const CorrectionResult* result = nullptr;///< volume_before = the base's region volumes
+  std::span<const double> targets;         ///< per region
+  bool corrected_any = false;              ///< the part has a corrector and it ran
+};
+
+/// Skins, corrects and measures frames of one character; one instance per thread (buffers allocated
+/// once, no allocation per frame).
+class FramePipeline {
+public:
+  FramePipeline(const Asset& asset, const Character& character, std::span<const CorrectionModel> models);
+  ~FramePipeline();
+
+  /// Poses the character at time t of clip (nullptr: the file's default pose), skins every part and,
+  /// when `rest` is given (per part, per region: the rest volumes V0_r), corrects it toward
+  /// T_r = V_lbs + S_r (V0_r − V_lbs); without `rest` the frame is only measured.
+  void run(const Clip* clip, double t, Skinning skinning, std::span<const std::vector<double>> rest = {});
+  PartFrame part(std::size_t p) const;
+  /// The evaluator of the last run (joint matrices, render positions of the skinning base).
+  FrameEvaluator& evaluator();
+
+private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+std::string to_string(OpenPolicy policy);
+/// Parses "skip", "cap", "auto". \throw OptionError otherwise.
+OpenPolicy parse_open_policy(const std::string& text);
+std::string to_string(Skinning skinning);
+/// Parses "lbs", "dqs". \throw OptionError otherwise.
+Skinning parse_skinning(const std::string& text);
+
+} // namespace volskin

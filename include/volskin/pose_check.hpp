@@ -1,0 +1,47 @@
+#pragma once
+// Checking an animation frame by frame: self-intersections of the skinning base and of the corrected
+// result (exact predicates), through the same frame pipeline and options as the bake.
+#include <string>
+#include <vector>
+
+#include "volskin/asset.hpp"
+#include "volskin/bake.hpp"
+#include "volskin/character.hpp"
+
+namespace volskin {
+
+/// One frame of one part.
+struct PoseFrameCheck {
+  int clip = 0, frame = 0, part = 0;
+  double time = 0.0;
+  int lbs_pairs = 0;          ///< intersecting face pairs within components, skinning base
+  int corrected_pairs = 0;    ///< the same after the correction
+  bool added = false;         ///< some component has more pairs after the correction
+  std::vector<double> corrected_volumes;  ///< per region, as the bake reports them
+  std::vector<double> target_volumes;     ///< per region
+};
+
+/// One clip of one part.
+struct PoseClipCheck {
+  int clip = 0, part = 0;
+  std::string name;
+  int frames = 0;
+  int lbs_frames = 0, corrected_frames = 0;  ///< frames with any intersecting pair
+  int lbs_max = 0, corrected_max = 0;        ///< most pairs in one frame
+  int added_frames = 0;                      ///< frames where the correction adds pairs
+  double worst_time = 0.0;                   ///< a time with the most pairs after correction
+  double max_region_volume_error = 0.0;      ///< |V_r/T_r − 1| over frames and regions that moved
+};
+
+struct PoseCheck {
+  std::vector<PoseClipCheck> clips;   ///< clip-major, then part
+  std::vector<PoseFrameCheck> frames; ///< task-major, then part
+  std::vector<std::string> warnings;
+  bool ok() const noexcept;           ///< no frame where the correction adds an intersecting pair
+};
+
+/// Evaluates every frame the bake would (options.clips, fps, rest, model options) without writing.
+/// \throw InputError, OptionError as bake().
+PoseCheck check_poses(const Asset& asset, const Character& character, const BakeOptions& options);
+
+} // namespace volskin

@@ -1,0 +1,143 @@
+#pragma once
+// Internal to the corrector: the precomputed layout of slots and gather rows, and the row kernels.
+#include <Eigen/Dense>
+
+#include <array>
+#include <cstdint>
+#include <vector>
+
+#include "volskin/corrector.hpp"
+
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
+namespace volskin {
+
+namespace corrector_detail {
+
+/// Entries per gather row: a slot's fan of opposite-edge points j_0 … j_n (consecutive pairs are the
+/// faces' (j, k)), padded by repeating the last entry (a repeated pair adds exactly 0). Longer or
+/// broken fans continue on further rows.
+constexpr int row_length = 7;
+/// Doubles per point record of the packed copy: [x, y, z, x] relative to the frame's origin, so that
+/// the pair each axis gradient depends on, (y, z), (z, x), (x, y), is adjacent.
+constexpr std::size_t record = 4;
+/// Offset in a record of the pair the gradient along each axis depends on.
+constexpr std::array<std::size_t, 3> pair_offset = {1, 2, 0};
+
+/// Σ over consecutive entries (e_m, e_{m+1}) of one row of (a_j b_k − b_j a_k), the entries being
+/// record offsets into the packed copy and `ab` pointing at the pair (a, b) of record 0.
+inline double row_cross(const std::int32_t* e, const double* ab) {
+#if defined(__SSE2__)
+  __m128d p0 = _mm_loadu_pd(ab + e[0]);
+  __m128d even = _mm_setzero_pd(), odd = _mm_setzero_pd();
+  for (int m = 1; m < row_length; ++m) {
+    const __m128d p1 = _mm_loadu_pd(ab + e[m]);
+    const __m128d t = _mm_mul_pd(p0, _mm_shuffle_pd(p1, p1, 1));
+    if (m % 2) odd = _mm_add_pd(odd, t);
+    else even = _mm_add_pd(even, t);
+    p0 = p1;
+  }
+  const __m128d sum = _mm_add_pd(odd, even);
+  return _mm_cvtsd_f64(sum) - _mm_cvtsd_f64(_mm_unpackhi_pd(sum, sum));
+#else
+  const double* q0 = ab + e[0];
+  double a0 = q0[0], b0 = q0[1], ab_sum = 0, ba_sum = 0;
+  for (int m = 1; m < row_length; ++m) {
+    const double* q1 = ab + e[m];
+    ab_sum += a0 * q1[1];
+    ba_sum += b0 * q1[0];
+    a0 = q1[0];
+    b0 = q1[1];
+  }
+  return ab_sum - ba_sum;
+#endif
+}
+
+/// The three components of one row at once (6 ∇V contributions of that fan), added to g.
+inline void row_cross3(const std::int32_t* e, const double* packed, double& gx, double& gy, double& gz) {
+  const double* q0 = packed + e[0];
+  double x0 = q0[0], y0 = q0[1], z0 = q0[2];
+  for (int m = 1; m < row_length; ++m) {
+    const double* q1 = packed + e[m];
+    const double x1 = q1[0], y1 = q1[1], z1 = q1[2];
+    gx += y0 * z1 - z0 * y1;
+    gy += z0 * x1 - x0 * z1;
+    gz += x0 * y1 - y0 * x1;
+    x0 = x1;
+    y0 = y1;
+    z0 = z1;
+  }
+}
+
+/// A coupled group of regions: regions that share mesh vertices, solved together.
+struct Group {
+  std::vector<std::int32_t> regions;            ///< global region ids, increasing
+  std::int32_t slot_begin = 0, real_end = 0, slot_end = 0;  ///< [begin, real_end) at mesh vertices
+  std::int32_t vertex_begin = 0, vertex_end = 0;            ///< vertex runs (see Impl::run_*)
+  std::int32_t push_begin = 0, push_end = 0;
+  std::vector<std::int32_t> centroids;          ///< centroid indices the group's slots use, increasing
+  bool axes = false;                            ///< every region uses the axes method
+};
+
+/// Gradient push from a centroid slot to a member's slot of the same region.
+struct Push {
+  std::int32_t target, source;
+  double weight;
+};
+
+} // namespace corrector_detail
+
+struct VolumeCorrector::Impl {
+  VolumeLayout layout;
+  CorrectorOptions options;
+  std::size_t vertex_count = 0, point_count = 0, region_count = 0;
+  std::vector<double> gamma;                    ///< #V
+  std::vector<Method> method;                   ///< #R
+  std::vector<double> bound;                    ///< #V: largest allowed |u_i| (+inf: unbounded)
+  std::vector<double> movable;                  ///< #R: share of the region's vertices with γ > 0
+  std::vector<std::uint8_t> gamma_zero;         ///< #R
+
+  // Slots: (point, region) pairs, ordered by group; within a group those at mesh vertices first,
+  // one run per vertex, then those at centroids and anchors.
+  std::vector<std::int32_t> slot_point, slot_region;
+  std::vector<std::int32_t> slot_local;         ///< index of the slot's region within its group
+  std::vector<std::int32_t> slot_rows;          ///< S + 1 offsets into rows (in rows)
+  std::vector<std::int32_t> rows;               ///< row_length record offsets per row
+  std::vector<std::int32_t> run_begin;          ///< per vertex run: first slot; one past the last run: its end
+  std::vector<std::int32_t> run_vertex;         ///< per vertex run: the mesh vertex
+  std::vector<corrector_detail::Push> pushes;
+  std::vector<corrector_detail::Group> groups;
+  std::size_t max_group_regions = 0;
+
+  void pack_centroids(const std::vector<std::int32_t>& centroids, double* packed) const;
+  void gather3(const corrector_detail::Group& g, const double* packed, double* gx, double* gy, double* gz) const;
+  void gather1(const corrector_detail::Group& g, const double* packed, int axis, double* ga) const;
+  void push_back3(const corrector_detail::Group& g, double* gx, double* gy, double* gz) const;
+  void push_back1(const corrector_detail::Group& g, double* ga) const;
+};
+
+struct VolumeCorrector::Scratch {
+  std::vector<double> packed_storage, dpacked_storage;  ///< point records (+ alignment)
+  double* packed = nullptr;
+  double* dpacked = nullptr;
+  std::vector<double> gx, gy, gz;                       ///< per slot: 6 ∇V (unscaled)
+  std::vector<double> hx, hy, hz;                       ///< per slot: 6 ∇V of the direction field
+  std::vector<double> dx, dy, dz;                       ///< per slot at mesh vertices: Newton directions
+  std::vector<double> ux, uy, uz;                       ///< #V: displacement of this frame
+  /// Per coupled group (sized once): its Gram or Jacobian matrix and the multipliers.
+  struct GroupSolve {
+    Eigen::MatrixXd matrix;
+    Eigen::VectorXd rhs, lambda;
+    Eigen::LDLT<Eigen::MatrixXd> ldlt;
+    Eigen::PartialPivLU<Eigen::MatrixXd> lu;
+  };
+  std::vector<GroupSolve> solves;                       ///< one per group
+  std::vector<double> volume, delta, target;            ///< per region (global ids)
+  std::vector<double> share;                            ///< per region × 3: axes shares (volume changes)
+  std::vector<double> optimal;                          ///< per region: multipliers of the first-order optimum
+  std::vector<std::uint8_t> active;                     ///< per region: solved for in this frame
+};
+
+} // namespace volskin

@@ -1,0 +1,589 @@
+// The per-frame solvers of VolumeCorrector: axes, gradient (exact cubic) and coupled Newton.
+#include "corrector_impl.hpp"
+#include "detail/compensated_sum.hpp"
+
+#include <algorithm>
+#include <cassert>
+#include <cmath>
+#include <cstring>
+#include <limits>
+
+namespace volskin {
+
+using namespace corrector_detail;
+
+namespace {
+
+constexpr double sixth = 1.0 / 6.0;
+constexpr double nan = std::numeric_limits<double>::quiet_NaN();
+
+/// Root of k0 + k1 t + k2 t² + k3 t³ nearest 0 on the side −k0/k1 points to (k1 > 0), by
+/// bracketed Newton; the linear estimate when no sign change is found.
+double cubic_root_near_zero(double k0, double k1, double k2, double k3) {
+  const auto f = [&](double t) { return k0 + t * (k1 + t * (k2 + t * k3)); };
+  const auto df = [&](double t) { return k1 + t * (2 * k2 + t * 3 * k3); };
+  const double linear = -k0 / k1;
+  if (k0 == 0 || !std::isfinite(linear)) return 0;
+  double lo = 0, hi = linear;
+  bool bracketed = false;
+  for (int k = 0; k < 64 && !bracketed; ++k) {
+    if ((f(hi) > 0) != (k0 > 0)) bracketed = true;
+    else lo = hi, hi *= 2;
+  }
+  if (!bracketed) return linear;
+  const double flo = f(lo);
+  double t = linear;
+  if (!((t - lo) * (t - hi) <= 0)) t = 0.5 * (lo + hi);
+  for (int k = 0; k < 200; ++k) {
+    const double ft = f(t);
+    if (ft == 0) return t;
+    if ((ft > 0) == (flo > 0)) lo = t;
+    else hi = t;
+    const double d = df(t);
+    double next = t - ft / d;
+    if (!(d != 0) || !((next - lo) * (next - hi) <= 0)) next = 0.5 * (lo + hi);
+    if (std::abs(next - t) <= 4e-16 * std::abs(t)) return next;
+    t = next;
+  }
+  return t;
+}
+
+/// A volume already at its target to round-off is left alone: no direction is worth a step there.
+bool at_target(double target, double volume) {
+  return std::abs(target - volume) <= 8 * std::numeric_limits<double>::epsilon() * std::abs(target);
+}
+
+double relative_error(double target, double volume) {
+  return target != 0 ? std::abs(volume / target - 1) : std::abs(volume);
+}
+
+} // namespace
+
+/// The per-frame work on one coupled group.
+struct corrector_detail::GroupSolver {
+  const VolumeCorrector::Impl& m;
+  const Group& g;
+  VolumeCorrector::Scratch& s;
+  VolumeCorrector::Scratch::GroupSolve& solve;
+  const CorrectionFrame& frame;
+  CorrectionResult& result;
+  Positions& p;
+  std::size_t n;      // regions in the group
+  bool full = false;  // the three gradient components are in s.gx, gy, gz
+
+  std::int32_t run_end(std::int32_t run) const {
+    return run + 1 < g.vertex_end ? m.run_begin[static_cast<std::size_t>(run) + 1] : g.real_end;
+  }
+  std::size_t region(std::size_t local) const { return static_cast<std::size_t>(g.regions[local]); }
+  std::size_t local(std::int32_t slot) const { return static_cast<std::size_t>(m.slot_local[static_cast<std::size_t>(slot)]); }
+  const double* rec(const double* packed, std::int32_t slot) const {
+    return packed + record * static_cast<std::size_t>(m.slot_point[static_cast<std::size_t>(slot)]);
+  }
+
+  /// V_r of the group's regions from the gradients of every slot: (1/3) Σ q·∇V (V_r is homogeneous of
+  /// degree 3 in all its points), or Σ q_a ∂V/∂q_a along one axis (V_r is linear in each coordinate).
+  void measure(int axis) {
+    thread_local std::vector<detail::CompensatedSum> sums;
+    sums.assign(n, {});
+    const double* gs[3] = {s.gx.data(), s.gy.data(), s.gz.data()};
+    for (auto k = g.slot_begin; k < g.slot_end; ++k) {
+      const double* q = rec(s.packed, k);
+      const auto i = static_cast<std::size_t>(k);
+      const double v = axis < 0 ? (q[0] * s.gx[i] + q[1] * s.gy[i] + q[2] * s.gz[i]) / 3 : q[axis] * gs[axis][i];
+      sums[local(k)].add(v);
+    }
+    for (std::size_t l = 0; l < n; ++l) s.volume[region(l)] = sums[l].value() * sixth;
+  }
+
+  void gather_full() {
+    m.gather3(g, s.packed, s.gx.data(), s.gy.data(), s.gz.data());
+    measure(-1);
+    m.push_back3(g, s.gx.data(), s.gy.data(), s.gz.data());
+    full = true;
+  }
+
+  /// Moves mesh vertex v by (dx, dy, dz): positions, packed copy and displacement.
+  void move(std::size_t v, double dx, double dy, double dz) {
+    p.x[v] += dx;
+    p.y[v] += dy;
+    p.z[v] += dz;
+    double* q = s.packed + record * v;
+    q[0] += dx;
+    q[1] += dy;
+    q[2] += dz;
+    q[3] = q[0];
+    s.ux[v] += dx;
+    s.uy[v] += dy;
+    s.uz[v] += dz;
+  }
+
+  /// Solves matrix · λ = rhs over the group's active regions (the others get λ = 0).
+  void solve_multipliers(bool symmetric) {
+    const auto N = static_cast<Eigen::Index>(n);
+    for (Eigen::Index l = 0; l < N; ++l) {
+      if (s.active[region(static_cast<std::size_t>(l))] && solve.matrix(l, l) > 0) continue;
+      solve.matrix.row(l).setZero();
+      solve.matrix.col(l).setZero();
+      solve.matrix(l, l) = 1;
+      solve.rhs[l] = 0;
+    }
+    if (symmetric) {
+      solve.ldlt.compute(solve.matrix);
+      solve.lambda = solve.ldlt.solve(solve.rhs);
+    } else {
+      solve.lu.compute(solve.matrix);
+      solve.lambda = solve.lu.solve(solve.rhs);
+    }
+    for (Eigen::Index l = 0; l < N; ++l)
+      if (!std::isfinite(solve.lambda[l])) solve.lambda[l] = 0;
+  }
+
+  /// The first-order optimum u* = Γ Gᵀλ*, (G Γ Gᵀ) λ* = ΔV at the input frame: λ* into s.optimal
+  /// (per region), max |u*| into the result; returns ‖u*‖²_γ = ΔV·λ* (0 when nothing has to move).
+  double optimum() {
+    if (n == 1) {
+      const std::size_t r = region(0);
+      s.optimal[r] = 0;
+      if (!s.active[r]) return 0;
+      double gram = 0;
+      for (auto k = g.slot_begin; k < g.real_end; ++k) {
+        const auto i = static_cast<std::size_t>(k);
+        gram += m.gamma[static_cast<std::size_t>(m.slot_point[i])] * (s.gx[i] * s.gx[i] + s.gy[i] * s.gy[i] + s.gz[i] * s.gz[i]);
+      }
+      gram *= sixth * sixth;
+      if (!(gram > 0)) return 0;
+      s.optimal[r] = s.delta[r] / gram;
+    } else {
+      solve.matrix.setZero();
+      for (auto run = g.vertex_begin; run < g.vertex_end; ++run) {
+        const double gv = m.gamma[static_cast<std::size_t>(m.run_vertex[static_cast<std::size_t>(run)])];
+        if (!(gv > 0)) continue;
+        for (auto k = m.run_begin[static_cast<std::size_t>(run)]; k < run_end(run); ++k)
+          for (auto l = m.run_begin[static_cast<std::size_t>(run)]; l < run_end(run); ++l) {
+            const auto a = static_cast<std::size_t>(k), b = static_cast<std::size_t>(l);
+            solve.matrix(static_cast<Eigen::Index>(local(k)), static_cast<Eigen::Index>(local(l))) +=
+                gv * (s.gx[a] * s.gx[b] + s.gy[a] * s.gy[b] + s.gz[a] * s.gz[b]) * sixth * sixth;
+          }
+      }
+      for (std::size_t l = 0; l < n; ++l) solve.rhs[static_cast<Eigen::Index>(l)] = s.active[region(l)] ? s.delta[region(l)] : 0;
+      solve_multipliers(true);
+      for (std::size_t l = 0; l < n; ++l) s.optimal[region(l)] = solve.lambda[static_cast<Eigen::Index>(l)];
+    }
+    double optimal = 0, max_sq = 0;
+    for (std::size_t l = 0; l < n; ++l) optimal += (s.active[region(l)] ? s.delta[region(l)] : 0) * s.optimal[region(l)];
+    for (std::size_t l = 0; l < n; ++l)
+      for (int a = 0; a < 3; ++a) s.share[3 * region(l) + static_cast<std::size_t>(a)] = 0;
+    for (auto run = g.vertex_begin; run < g.vertex_end; ++run) {
+      const double gv = m.gamma[static_cast<std::size_t>(m.run_vertex[static_cast<std::size_t>(run)])];
+      if (!(gv > 0)) continue;
+      double ux = 0, uy = 0, uz = 0;
+      for (auto k = m.run_begin[static_cast<std::size_t>(run)]; k < run_end(run); ++k) {
+        const double w = gv * s.optimal[region(local(k))] * sixth;
+        const auto i = static_cast<std::size_t>(k);
+        ux += w * s.gx[i], uy += w * s.gy[i], uz += w * s.gz[i];
+      }
+      max_sq = std::max(max_sq, ux * ux + uy * uy + uz * uz);
+      // Each region's volume change from each component of u*: the axes method's Gram split.
+      for (auto k = m.run_begin[static_cast<std::size_t>(run)]; k < run_end(run); ++k) {
+        const auto i = static_cast<std::size_t>(k);
+        double* c = s.share.data() + 3 * region(local(k));
+        c[0] += s.gx[i] * sixth * ux, c[1] += s.gy[i] * sixth * uy, c[2] += s.gz[i] * sixth * uz;
+      }
+    }
+    result.optimal_max_displacement = std::max(result.optimal_max_displacement, std::sqrt(max_sq));
+    return optimal > 0 ? optimal : 0;
+  }
+
+  /// Three exact steps, one per axis. The Gram split gives each axis the volume change the
+  /// first-order optimum makes along it (s.share, from optimum()), the axis with the most last;
+  /// the equal split ΔV/3 on x and y. The last axis takes the exact remainder.
+  void axes() {
+    double* share = s.share.data();  // [3 r + a]: the volume change assigned to axis a
+    std::array<int, 3> order{0, 1, 2};
+    if (m.options.axes_split == AxesSplit::gram) {
+      std::array<double, 3> score{0, 0, 0};
+      for (std::size_t l = 0; l < n; ++l) {
+        const std::size_t r = region(l);
+        const double total = std::abs(share[3 * r]) + std::abs(share[3 * r + 1]) + std::abs(share[3 * r + 2]);
+        if (s.active[r] && s.delta[r] != 0 && !(total > 0)) {
+          s.active[r] = 0;
+          result.status[r] = Status::no_gradient;
+        }
+        for (std::size_t a = 0; a < 3; ++a) score[a] += total > 0 ? std::abs(share[3 * r + a]) / total : 0;
+      }
+      std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return score[static_cast<std::size_t>(a)] < score[static_cast<std::size_t>(b)]; });
+    } else {
+      for (std::size_t l = 0; l < n; ++l)
+        for (std::size_t a = 0; a < 3; ++a) share[3 * region(l) + a] = s.delta[region(l)] / 3;
+    }
+    double* gs[3] = {s.gx.data(), s.gy.data(), s.gz.data()};
+    double* ps[3] = {p.x.data(), p.y.data(), p.z.data()};
+    double* us[3] = {s.ux.data(), s.uy.data(), s.uz.data()};
+    for (int step = 0; step < 3; ++step) {
+      const int a = order[static_cast<std::size_t>(step)];
+      double* ga = gs[a];
+      if (step > 0) {  // step 0 uses the gradient of the input frame, gathered and pushed already
+        m.gather1(g, s.packed, a, ga);
+        m.push_back1(g, ga);
+      }
+      for (std::size_t l = 0; l < n; ++l) {
+        const std::size_t r = region(l);
+        s.delta[r] = !s.active[r] ? 0.0 : step < 2 ? share[3 * r + static_cast<std::size_t>(a)] : s.target[r] - s.volume[r];
+      }
+      if (n == 1) {
+        const std::size_t r = region(0);
+        double gram = 0;
+        for (auto k = g.slot_begin; k < g.real_end; ++k) {
+          const auto i = static_cast<std::size_t>(k);
+          gram += m.gamma[static_cast<std::size_t>(m.slot_point[i])] * ga[i] * ga[i];
+        }
+        const double lambda = s.active[r] && gram > 0 ? 6 * s.delta[r] / gram : 0.0;
+        double change = 0;
+        for (auto k = g.slot_begin; k < g.real_end; ++k) {
+          const auto i = static_cast<std::size_t>(k);
+          const auto v = static_cast<std::size_t>(m.slot_point[i]);
+          const double gv = m.gamma[v];
+          if (!(gv > 0)) continue;
+          const double old = ps[a][v];
+          ps[a][v] = old + gv * ga[i] * lambda;
+          const double moved = ps[a][v] - old;
+          us[a][v] += moved;
+          double* q = s.packed + record * v;
+          q[a] += moved;
+          q[3] = q[0];
+          change += ga[i] * moved;
+        }
+        s.volume[r] += change * sixth;
+      } else {
+        solve.matrix.setZero();
+        for (auto run = g.vertex_begin; run < g.vertex_end; ++run) {
+          const double gv = m.gamma[static_cast<std::size_t>(m.run_vertex[static_cast<std::size_t>(run)])];
+          if (!(gv > 0)) continue;
+          for (auto k = m.run_begin[static_cast<std::size_t>(run)]; k < run_end(run); ++k)
+            for (auto l = m.run_begin[static_cast<std::size_t>(run)]; l < run_end(run); ++l)
+              solve.matrix(static_cast<Eigen::Index>(local(k)), static_cast<Eigen::Index>(local(l))) +=
+                  gv * ga[static_cast<std::size_t>(k)] * ga[static_cast<std::size_t>(l)] * sixth * sixth;
+        }
+        for (std::size_t l = 0; l < n; ++l) solve.rhs[static_cast<Eigen::Index>(l)] = s.delta[region(l)];
+        solve_multipliers(true);
+        for (auto run = g.vertex_begin; run < g.vertex_end; ++run) {
+          const auto v = static_cast<std::size_t>(m.run_vertex[static_cast<std::size_t>(run)]);
+          const double gv = m.gamma[v];
+          if (!(gv > 0)) continue;
+          double u = 0;
+          for (auto k = m.run_begin[static_cast<std::size_t>(run)]; k < run_end(run); ++k)
+            u += solve.lambda[static_cast<Eigen::Index>(local(k))] * ga[static_cast<std::size_t>(k)];
+          const double old = ps[a][v];
+          ps[a][v] = old + gv * u * sixth;
+          const double moved = ps[a][v] - old;
+          us[a][v] += moved;
+          double* q = s.packed + record * v;
+          q[a] += moved;
+          q[3] = q[0];
+          for (auto k = m.run_begin[static_cast<std::size_t>(run)]; k < run_end(run); ++k)
+            s.volume[region(local(k))] += ga[static_cast<std::size_t>(k)] * moved * sixth;
+        }
+      }
+      m.pack_centroids(g.centroids, s.packed);
+    }
+    result.iterations += 2;
+  }
+
+  /// One region: V(p + t d) along d = Γ ∇V is a cubic in t, exact from one more face pass.
+  void cubic() {
+    const std::size_t r = region(0);
+    if (!s.active[r]) return;
+    double c1 = 0;
+    for (auto k = g.slot_begin; k < g.real_end; ++k) {
+      const auto i = static_cast<std::size_t>(k);
+      const auto v = static_cast<std::size_t>(m.slot_point[i]);
+      const double gv = m.gamma[v];
+      double* d = s.dpacked + record * v;
+      d[0] = gv * s.gx[i];
+      d[1] = gv * s.gy[i];
+      d[2] = gv * s.gz[i];
+      d[3] = d[0];
+      c1 += d[0] * s.gx[i] + d[1] * s.gy[i] + d[2] * s.gz[i];
+    }
+    c1 *= sixth;
+    if (!(c1 > 0)) {
+      s.active[r] = 0;
+      result.status[r] = Status::no_gradient;
+      return;
+    }
+    m.pack_centroids(g.centroids, s.dpacked);
+    m.gather3(g, s.dpacked, s.hx.data(), s.hy.data(), s.hz.data());
+    detail::CompensatedSum c2, c3;
+    for (auto k = g.slot_begin; k < g.slot_end; ++k) {
+      const auto i = static_cast<std::size_t>(k);
+      const double* q = rec(s.packed, k);
+      const double* d = rec(s.dpacked, k);
+      c2.add(q[0] * s.hx[i] + q[1] * s.hy[i] + q[2] * s.hz[i]);
+      c3.add(d[0] * s.hx[i] + d[1] * s.hy[i] + d[2] * s.hz[i]);
+    }
+    const double k2 = c2.value() * sixth, k3 = c3.value() * sixth / 3;
+    const double k0 = s.volume[r] - s.target[r];
+    const double t = cubic_root_near_zero(k0, c1, k2, k3);
+    for (auto k = g.slot_begin; k < g.real_end; ++k) {
+      const auto v = static_cast<std::size_t>(m.slot_point[static_cast<std::size_t>(k)]);
+      if (!(m.gamma[v] > 0)) continue;
+      const double* d = s.dpacked + record * v;
+      move(v, t * d[0], t * d[1], t * d[2]);
+    }
+    s.volume[r] = s.target[r] + (k0 + t * (c1 + t * (k2 + t * k3)));
+    result.iterations += 1;
+  }
+
+  /// Coupled regions: Newton on the multipliers of the fixed directions D_s (gradient: Γ ∇V_s;
+  /// normal: γ (∇V_s · n) n), J_rs = ∇V_r(p) · D_s, one face pass per step.
+  void newton(bool normal) {
+    for (auto run = g.vertex_begin; run < g.vertex_end; ++run) {
+      const double gv = m.gamma[static_cast<std::size_t>(m.run_vertex[static_cast<std::size_t>(run)])];
+      double nx = 0, ny = 0, nz = 0;
+      if (normal) {
+        for (auto k = m.run_begin[static_cast<std::size_t>(run)]; k < run_end(run); ++k) {
+          const auto i = static_cast<std::size_t>(k);
+          nx += s.gx[i], ny += s.gy[i], nz += s.gz[i];
+        }
+        const double len = std::sqrt(nx * nx + ny * ny + nz * nz);
+        const double inv = len > 0 ? 1 / len : 0;
+        nx *= inv, ny *= inv, nz *= inv;
+      }
+      for (auto k = m.run_begin[static_cast<std::size_t>(run)]; k < run_end(run); ++k) {
+        const auto i = static_cast<std::size_t>(k);
+        if (normal) {
+          const double h = gv * (s.gx[i] * nx + s.gy[i] * ny + s.gz[i] * nz);
+          s.dx[i] = h * nx, s.dy[i] = h * ny, s.dz[i] = h * nz;
+        } else {
+          s.dx[i] = gv * s.gx[i], s.dy[i] = gv * s.gy[i], s.dz[i] = gv * s.gz[i];
+        }
+      }
+    }
+    // Newton converges quadratically: one step more than the tolerance asks costs little and leaves
+    // round-off, not the iteration, as the error.
+    const double stop = 0.01 * m.options.tolerance;
+    for (;;) {
+      bool converged = true;
+      for (std::size_t l = 0; l < n; ++l) {
+        const std::size_t r = region(l);
+        converged = converged && (!s.active[r] || relative_error(s.target[r], s.volume[r]) <= stop);
+      }
+      if (converged) break;
+      if (result.iterations >= m.options.max_iterations) break;  // the caller judges against the tolerance
+      solve.matrix.setZero();
+      for (auto run = g.vertex_begin; run < g.vertex_end; ++run)
+        for (auto k = m.run_begin[static_cast<std::size_t>(run)]; k < run_end(run); ++k)
+          for (auto l = m.run_begin[static_cast<std::size_t>(run)]; l < run_end(run); ++l) {
+            const auto a = static_cast<std::size_t>(k), b = static_cast<std::size_t>(l);
+            solve.matrix(static_cast<Eigen::Index>(local(k)), static_cast<Eigen::Index>(local(l))) +=
+                (s.gx[a] * s.dx[b] + s.gy[a] * s.dy[b] + s.gz[a] * s.dz[b]) * sixth;
+          }
+      for (std::size_t l = 0; l < n; ++l)
+        solve.rhs[static_cast<Eigen::Index>(l)] = s.active[region(l)] ? s.target[region(l)] - s.volume[region(l)] : 0;
+      solve_multipliers(false);
+      for (auto run = g.vertex_begin; run < g.vertex_end; ++run) {
+        const auto v = static_cast<std::size_t>(m.run_vertex[static_cast<std::size_t>(run)]);
+        if (!(m.gamma[v] > 0)) continue;
+        double dx = 0, dy = 0, dz = 0;
+        for (auto k = m.run_begin[static_cast<std::size_t>(run)]; k < run_end(run); ++k) {
+          const auto i = static_cast<std::size_t>(k);
+          const double l = solve.lambda[static_cast<Eigen::Index>(local(k))];
+          dx += l * s.dx[i], dy += l * s.dy[i], dz += l * s.dz[i];
+        }
+        move(v, dx, dy, dz);
+      }
+      m.pack_centroids(g.centroids, s.packed);
+      gather_full();
+      ++result.iterations;
+    }
+  }
+
+  /// Scales the group's displacement back when some vertex moved further than its bound.
+  void limit_step() {
+    double scale = 1;
+    for (auto run = g.vertex_begin; run < g.vertex_end; ++run) {
+      const auto v = static_cast<std::size_t>(m.run_vertex[static_cast<std::size_t>(run)]);
+      const double u = std::sqrt(s.ux[v] * s.ux[v] + s.uy[v] * s.uy[v] + s.uz[v] * s.uz[v]);
+      if (u > m.bound[v]) scale = std::min(scale, m.bound[v] / u);
+    }
+    if (!(scale < 1)) return;
+    for (auto run = g.vertex_begin; run < g.vertex_end; ++run) {
+      const auto v = static_cast<std::size_t>(m.run_vertex[static_cast<std::size_t>(run)]);
+      move(v, (scale - 1) * s.ux[v], (scale - 1) * s.uy[v], (scale - 1) * s.uz[v]);
+    }
+    m.pack_centroids(g.centroids, s.packed);
+    m.gather3(g, s.packed, s.gx.data(), s.gy.data(), s.gz.data());
+    measure(-1);
+    ++result.iterations;
+    for (std::size_t l = 0; l < n; ++l)
+      if (s.active[region(l)]) result.status[region(l)] = Status::step_limited;
+  }
+
+  /// Σ |u_i|²/γ_i over the group's moved vertices.
+  double norm_sq() const {
+    double sum = 0;
+    for (auto run = g.vertex_begin; run < g.vertex_end; ++run) {
+      const auto v = static_cast<std::size_t>(m.run_vertex[static_cast<std::size_t>(run)]);
+      if (m.gamma[v] > 0) sum += (s.ux[v] * s.ux[v] + s.uy[v] * s.uy[v] + s.uz[v] * s.uz[v]) / m.gamma[v];
+    }
+    return sum;
+  }
+};
+
+void VolumeCorrector::Impl::pack_centroids(const std::vector<std::int32_t>& ids, double* packed) const {
+  for (const auto c : ids) {
+    const auto& members = layout.centroids[static_cast<std::size_t>(c)];
+    double x = 0, y = 0, z = 0;
+    for (const auto v : members) {
+      const double* q = packed + record * static_cast<std::size_t>(v);
+      x += q[0], y += q[1], z += q[2];
+    }
+    const double inv = 1.0 / static_cast<double>(members.size());
+    double* q = packed + record * (vertex_count + static_cast<std::size_t>(c));
+    q[0] = x * inv, q[1] = y * inv, q[2] = z * inv, q[3] = q[0];
+  }
+}
+
+void VolumeCorrector::Impl::gather3(const Group& g, const double* packed, double* gx, double* gy, double* gz) const {
+  for (auto k = g.slot_begin; k < g.slot_end; ++k) {
+    const auto i = static_cast<std::size_t>(k);
+    double x = 0, y = 0, z = 0;
+    for (auto row = slot_rows[i]; row < slot_rows[i + 1]; ++row)
+      row_cross3(rows.data() + static_cast<std::size_t>(row) * row_length, packed, x, y, z);
+    gx[i] = x, gy[i] = y, gz[i] = z;
+  }
+}
+
+void VolumeCorrector::Impl::gather1(const Group& g, const double* packed, int axis, double* ga) const {
+  const double* ab = packed + pair_offset[static_cast<std::size_t>(axis)];
+  for (auto k = g.slot_begin; k < g.slot_end; ++k) {
+    const auto i = static_cast<std::size_t>(k);
+    double sum = 0;
+    for (auto row = slot_rows[i]; row < slot_rows[i + 1]; ++row)
+      sum += row_cross(rows.data() + static_cast<std::size_t>(row) * row_length, ab);
+    ga[i] = sum;
+  }
+}
+
+void VolumeCorrector::Impl::push_back3(const Group& g, double* gx, double* gy, double* gz) const {
+  for (auto e = g.push_begin; e < g.push_end; ++e) {
+    const Push& push = pushes[static_cast<std::size_t>(e)];
+    const auto t = static_cast<std::size_t>(push.target), s = static_cast<std::size_t>(push.source);
+    gx[t] += push.weight * gx[s];
+    gy[t] += push.weight * gy[s];
+    gz[t] += push.weight * gz[s];
+  }
+}
+
+void VolumeCorrector::Impl::push_back1(const Group& g, double* ga) const {
+  for (auto e = g.push_begin; e < g.push_end; ++e) {
+    const Push& push = pushes[static_cast<std::size_t>(e)];
+    ga[static_cast<std::size_t>(push.target)] += push.weight * ga[static_cast<std::size_t>(push.source)];
+  }
+}
+
+void VolumeCorrector::correct(const CorrectionFrame& frame, Scratch& s, CorrectionResult& result) const {
+  const Impl& m = *impl_;
+  const std::size_t N = m.vertex_count, R = m.region_count;
+  Positions& p = *frame.positions;
+  assert(p.size() == N && (frame.targets.size() == R || (frame.measure_only && frame.targets.empty())) && frame.anchors.size() == m.layout.anchor_component.size());
+  result.status.assign(R, Status::ok);
+  result.target.resize(R);
+  result.volume_before.resize(R);
+  result.volume_after.resize(R);
+  result.iterations = 0;
+  result.max_displacement = 0;
+  result.efficiency = nan;
+  result.optimal_max_displacement = 0;
+
+  double check = 0;
+  const auto& o = frame.origin;
+  for (std::size_t v = 0; v < N; ++v) {
+    double* q = s.packed + record * v;
+    q[0] = p.x[v] - o[0], q[1] = p.y[v] - o[1], q[2] = p.z[v] - o[2], q[3] = q[0];
+    check += q[0] + q[1] + q[2];
+  }
+  for (std::size_t a = 0; a < frame.anchors.size(); ++a) {
+    double* q = s.packed + record * (m.layout.anchor_begin() + a);
+    q[0] = frame.anchors[a][0] - o[0], q[1] = frame.anchors[a][1] - o[1], q[2] = frame.anchors[a][2] - o[2], q[3] = q[0];
+    check += q[0] + q[1] + q[2];
+  }
+  std::memset(s.ux.data(), 0, N * sizeof(double));
+  std::memset(s.uy.data(), 0, N * sizeof(double));
+  std::memset(s.uz.data(), 0, N * sizeof(double));
+  if (!std::isfinite(check)) {
+    std::fill(result.status.begin(), result.status.end(), Status::non_finite);
+    std::fill(result.volume_before.begin(), result.volume_before.end(), nan);
+    std::fill(result.target.begin(), result.target.end(), nan);
+    std::fill(result.volume_after.begin(), result.volume_after.end(), nan);
+    if (frame.displacement) frame.displacement->assign(N, 0.0);
+    return;
+  }
+  for (const Group& g : m.groups) m.pack_centroids(g.centroids, s.packed);
+
+  double norm_sq = 0, optimal_sq = 0;
+  for (std::size_t gi = 0; gi < m.groups.size(); ++gi) {
+    const Group& g = m.groups[gi];
+    GroupSolver solver{m, g, s, s.solves[gi], frame, result, p, g.regions.size()};
+    const bool full = !g.axes || m.options.axes_split == AxesSplit::gram || m.options.measure_efficiency;
+    if (full) {
+      solver.gather_full();
+    } else {
+      m.gather1(g, s.packed, 0, s.gx.data());
+      solver.measure(0);
+      m.push_back1(g, s.gx.data());
+    }
+    // Every region of the group that can move is solved for as soon as one of them is off its
+    // target (a region at its target keeps it while its neighbours move the shared vertices).
+    bool off_target = false;
+    for (const auto r32 : g.regions) {
+      const auto r = static_cast<std::size_t>(r32);
+      result.volume_before[r] = s.volume[r];
+      const double rest = frame.targets.empty() ? s.volume[r] : frame.targets[r], strength = frame.strength.empty() ? 1.0 : frame.strength[r];
+      s.target[r] = strength == 1.0 ? rest : s.volume[r] + strength * (rest - s.volume[r]);
+      result.target[r] = s.target[r];
+      s.delta[r] = s.target[r] - s.volume[r];
+      if (m.gamma_zero[r]) result.status[r] = Status::gamma_zero;
+      off_target = off_target || (!m.gamma_zero[r] && std::isfinite(s.target[r]) &&
+                                  !at_target(s.target[r], s.volume[r]));
+    }
+    if (frame.measure_only) off_target = false;
+    bool any = false;
+    for (const auto r32 : g.regions) {
+      const auto r = static_cast<std::size_t>(r32);
+      s.active[r] = off_target && !m.gamma_zero[r] && std::isfinite(s.target[r]);
+      any = any || s.active[r];
+    }
+    if (any) {
+      const bool gram_split = g.axes && m.options.axes_split == AxesSplit::gram;
+      const double optimal = full && (m.options.measure_efficiency || gram_split) ? solver.optimum() : 0.0;
+      if (g.axes) solver.axes();
+      else if (g.regions.size() == 1) solver.cubic();
+      else solver.newton(m.method[static_cast<std::size_t>(g.regions.front())] == Method::normal);
+      if (m.options.max_step > 0) solver.limit_step();
+      for (const auto r32 : g.regions) {
+        const auto r = static_cast<std::size_t>(r32);
+        if (s.active[r] && result.status[r] == Status::ok &&
+            !(relative_error(s.target[r], s.volume[r]) <= m.options.tolerance))
+          result.status[r] = Status::not_converged;
+      }
+      if (optimal > 0 && m.options.measure_efficiency) {
+        norm_sq += solver.norm_sq();
+        optimal_sq += optimal;
+      }
+    }
+    for (const auto r32 : g.regions) result.volume_after[static_cast<std::size_t>(r32)] = s.volume[static_cast<std::size_t>(r32)];
+  }
+  double max_sq = 0;
+  for (std::size_t v = 0; v < N; ++v) max_sq = std::max(max_sq, s.ux[v] * s.ux[v] + s.uy[v] * s.uy[v] + s.uz[v] * s.uz[v]);
+  result.max_displacement = std::sqrt(max_sq);
+  if (optimal_sq > 0) result.efficiency = std::sqrt(norm_sq / optimal_sq);
+  if (frame.displacement) {
+    frame.displacement->resize(N);
+    std::copy(s.ux.begin(), s.ux.end(), frame.displacement->x.begin());
+    std::copy(s.uy.begin(), s.uy.end(), frame.displacement->y.begin());
+    std::copy(s.uz.begin(), s.uz.end(), frame.displacement->z.begin());
+  }
+}
+
+} // namespace volskin

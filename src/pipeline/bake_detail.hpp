@@ -1,0 +1,48 @@
+#pragma once
+// Internal to the bake pipeline: the plan of frames, the summaries and the report writers.
+#include <filesystem>
+#include <utility>
+#include <vector>
+
+#include "volskin/bake.hpp"
+#include "volskin/character.hpp"
+#include "volskin/correction_model.hpp"
+
+namespace volskin::detail {
+
+struct ClipPlan {
+  int clip = 0;                              ///< animation index in the file
+  std::vector<double> times;                 ///< baked frame times
+  std::size_t first_task = 0;
+  std::vector<std::vector<double>> rest;     ///< per part, per region: V0_r (world units)
+};
+
+struct BakePlan {
+  std::vector<ClipPlan> clips;
+  std::size_t tasks = 0;                     ///< frames of every clip
+  std::size_t regions = 0;                   ///< over every part
+  std::vector<std::size_t> region_offset;    ///< per part: its first region in a frame's records
+  /// The (clip, frame) of a task.
+  std::pair<std::size_t, std::size_t> task_frame(std::size_t task) const {
+    std::size_t c = 0;
+    while (c + 1 < clips.size() && clips[c + 1].first_task <= task) ++c;
+    return {c, task - clips[c].first_task};
+  }
+};
+
+/// The frames to bake and the rest volumes V0_r each clip's regions aim at (by options.rest).
+BakePlan plan_bake(const Asset& asset, const Character& character, const std::vector<CorrectionModel>& models,
+                   const BakeOptions& options, std::vector<std::string>& warnings);
+
+/// Bounding-box diagonal of positions.
+double diagonal(const Positions& p);
+
+/// Per clip summaries, per region and component notes, from the frame records.
+void summarise(const Asset& asset, const Character& character, const std::vector<CorrectionModel>& models,
+               const BakePlan& plan, BakeSummary& summary);
+
+/// report.json, frames.csv, volume.svg and timing.json into out_dir (atomic writes).
+void write_reports(const BakeSummary& summary, const BakeOptions& options, const std::filesystem::path& out_dir,
+                   std::vector<std::filesystem::path>& written);
+
+} // namespace volskin::detail

@@ -1,0 +1,130 @@
+#include "bake_detail.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <fmt/core.h>
+
+#include "volskin/error.hpp"
+#include "volskin/pose.hpp"
+
+namespace volskin::detail {
+
+double diagonal(const Positions& p) {
+  if (p.size() == 0) return 0;
+  const auto [xmin, xmax] = std::minmax_element(p.x.begin(), p.x.end());
+  const auto [ymin, ymax] = std::minmax_element(p.y.begin(), p.y.end());
+  const auto [zmin, zmax] = std::minmax_element(p.z.begin(), p.z.end());
+  return std::hypot(*xmax - *xmin, *ymax - *ymin, *zmax - *zmin);
+}
+
+namespace {
+
+bool moved(Status s) { return s != Status::gamma_zero && s != Status::non_finite; }
+
+} // namespace
+
+void summarise(const Asset& asset, const Character& character, const std::vector<CorrectionModel>& models,
+               const BakePlan& plan, BakeSummary& summary) {
+  // World-space size of each part: the bind shape's diagonal times the linear scale of its volume.
+  std::vector<double> size;
+  for (const auto& part : character.parts) size.push_back(diagonal(part.topology.rest) * std::cbrt(std::abs(part.volume_scale)));
+
+  summary.regions.clear();
+  summary.components.clear();
+  for (std::size_t p = 0; p < models.size(); ++p) {
+    const std::vector<double> bind = models[p].bind_volumes();
+    for (std::size_t r = 0; r < models[p].regions().size(); ++r) {
+      const ModelRegion& region = models[p].regions()[r];
+      RegionInfo info;
+      info.part = static_cast<int>(p);
+      info.name = region.name;
+      info.faces = region.faces;
+      info.settings = region.settings;
+      info.rest_volume = bind[r];
+      info.cut_area_fraction = region.surface_area > 0 ? region.cut_area / region.surface_area : 0.0;
+      info.cuts = region.cuts;
+      info.movable_share = region.movable_share;
+      if (region.movable_share == 0) {
+        info.corrected = false;
+        info.note = "gamma is 0 on every vertex: nothing may move, left as plain LBS";
+      } else if (*region.settings.method == Method::none || *region.settings.strength == 0) {
+        info.note = "keeps its LBS volume (method none or strength 0)";
+      }
+      summary.regions.push_back(std::move(info));
+    }
+    for (const ModelComponent& c : models[p].components())
+      summary.components.push_back({static_cast<int>(p), c.index, c.faces, c.corrected, c.reason});
+  }
+
+  summary.clips.clear();
+  for (const ClipPlan& clip : plan.clips) {
+    ClipSummary s;
+    s.index = clip.clip;
+    s.name = clip_display_name(asset, static_cast<std::size_t>(clip.clip));
+    s.frames = static_cast<int>(clip.times.size());
+    s.duration = asset.clips[static_cast<std::size_t>(clip.clip)].duration();
+    bool first = true;
+    double efficiency_sum = 0;
+    int efficiency_count = 0;
+    for (std::size_t f = 0; f < clip.times.size(); ++f) {
+      const std::size_t task = clip.first_task + f;
+      double v0 = 0, lbs = 0, corrected = 0, target = 0, corrected_moved = 0;
+      bool not_converged = false, step_limited = false;
+      for (std::size_t g = 0; g < plan.regions; ++g) {
+        FrameRecord& record = summary.frames[task * plan.regions + g];
+        if (size[static_cast<std::size_t>(record.part)] > 0)
+          record.displacement_fraction = record.max_displacement / size[static_cast<std::size_t>(record.part)];
+        v0 += record.rest_volume;
+        lbs += record.lbs_volume;
+        corrected += record.corrected_volume;
+        s.seconds += g == 0 ? record.seconds : 0.0;
+        s.max_displacement = std::max(s.max_displacement, record.max_displacement);
+        s.max_displacement_fraction = std::max(s.max_displacement_fraction, record.displacement_fraction);
+        RegionInfo& info = summary.regions[g];
+        info.max_displacement = std::max(info.max_displacement, record.max_displacement);
+        if (moved(record.status)) {
+          target += record.target_volume;
+          corrected_moved += record.corrected_volume;
+          if (record.target_volume != 0)
+            s.max_region_volume_error = std::max(s.max_region_volume_error, std::abs(record.corrected_volume / record.target_volume - 1));
+        }
+        not_converged = not_converged || (record.status != Status::ok && record.status != Status::gamma_zero);
+        step_limited = step_limited || record.status == Status::step_limited;
+      }
+      // One efficiency per part and frame (the same on every record of the part).
+      for (std::size_t p = 0; p < models.size(); ++p) {
+        if (models[p].regions().empty()) continue;
+        const double e = summary.frames[task * plan.regions + plan.region_offset[p]].efficiency;
+        if (!std::isfinite(e)) continue;
+        s.max_efficiency = std::max(s.max_efficiency, e);
+        efficiency_sum += e;
+        ++efficiency_count;
+      }
+      s.frames_not_converged += not_converged;
+      s.frames_step_limited += step_limited;
+      if (plan.regions == 0 || v0 == 0) continue;
+      const double lbs_ratio = lbs / v0, corrected_ratio = corrected / v0;
+      s.lbs_volume_ratio_min = first ? lbs_ratio : std::min(s.lbs_volume_ratio_min, lbs_ratio);
+      s.lbs_volume_ratio_max = first ? lbs_ratio : std::max(s.lbs_volume_ratio_max, lbs_ratio);
+      s.corrected_volume_ratio_min = first ? corrected_ratio : std::min(s.corrected_volume_ratio_min, corrected_ratio);
+      s.corrected_volume_ratio_max = first ? corrected_ratio : std::max(s.corrected_volume_ratio_max, corrected_ratio);
+      if (target != 0) s.max_volume_error = std::max(s.max_volume_error, std::abs(corrected_moved / target - 1));
+      first = false;
+    }
+    s.mean_efficiency = efficiency_count > 0 ? efficiency_sum / efficiency_count : 0.0;
+    summary.clips.push_back(s);
+  }
+  for (std::size_t g = 0; g < summary.regions.size(); ++g) {
+    const RegionInfo& info = summary.regions[g];
+    if (info.corrected && info.movable_share > 0 && info.max_displacement > 0) {
+      const double fraction = info.max_displacement / size[static_cast<std::size_t>(info.part)];
+      if (fraction > 0.05)
+        summary.warnings.push_back(fmt::format("node '{}' region '{}': moves vertices up to {:.1f} % of the bounding-box "
+                                               "diagonal ({:.0f} % of its vertices may move)",
+                                               node_display_name(asset, static_cast<std::size_t>(character.parts[static_cast<std::size_t>(info.part)].node)),
+                                               info.name, 100 * fraction, 100 * info.movable_share));
+    }
+  }
+}
+
+} // namespace volskin::detail
