@@ -21,20 +21,6 @@ namespace fs = std::filesystem;
 
 namespace {
 
-/// Volume of triangles over positions, long double sums: the test's own measure.
-long double volume_of(const Positions& p, const std::vector<Triangle>& triangles) {
-  long double sum = 0;
-  for (const Triangle& t : triangles) {
-    long double q[3][3];
-    for (int k = 0; k < 3; ++k) {
-      const auto i = static_cast<std::size_t>(t[k]);
-      q[k][0] = p.x[i], q[k][1] = p.y[i], q[k][2] = p.z[i];
-    }
-    sum += q[0][0] * (q[1][1] * q[2][2] - q[1][2] * q[2][1]) + q[0][1] * (q[1][2] * q[2][0] - q[1][0] * q[2][2]) +
-           q[0][2] * (q[1][0] * q[2][1] - q[1][1] * q[2][0]);
-  }
-  return sum / 6;
-}
 
 /// The whole creature: every corrected component's welded triangles.
 std::vector<Triangle> corrected_triangles(const CorrectionModel& model, const Topology& topology) {
@@ -77,7 +63,7 @@ void check_regions(const char* relative, SegmentMethod segmentation) {
   double v0 = 0;
   for (const double v : rest) v0 += v;
   // The bind shape's whole volume equals the sum of the regions' capped volumes.
-  BOOST_TEST(std::abs(part.volume_scale * static_cast<double>(volume_of(part.topology.rest, whole)) / v0 - 1) <= 1e-12);
+  BOOST_TEST(std::abs(part.volume_scale * static_cast<double>(test::reference_volume(part.topology.rest, whole)) / v0 - 1) <= 1e-12);
 
   FramePipeline pipeline(asset, character, models);
   double worst_pc2 = 0, worst_whole = 0, worst_region = 0, worst_lbs = 0;
@@ -94,12 +80,12 @@ void check_regions(const char* relative, SegmentMethod segmentation) {
                          (f * static_cast<std::size_t>(cache.points) + static_cast<std::size_t>(part.topology.representative[w])) * 3;
         welded.set(w, {q[0], q[1], q[2]});
       }
-      worst_pc2 = std::max(worst_pc2, std::abs(static_cast<double>(volume_of(welded, whole)) / v0 - 1));
+      worst_pc2 = std::max(worst_pc2, std::abs(static_cast<double>(test::reference_volume(welded, whole)) / v0 - 1));
 
       pipeline.run(&asset.clips[c], times[f], Skinning::lbs, std::vector<std::vector<double>>{rest});
       const PartFrame frame = pipeline.part(0);
-      worst_lbs = std::max(worst_lbs, std::abs(static_cast<double>(volume_of(*frame.lbs, whole)) / v0 - 1));
-      worst_whole = std::max(worst_whole, std::abs(static_cast<double>(volume_of(*frame.corrected, whole)) / v0 - 1));
+      worst_lbs = std::max(worst_lbs, std::abs(static_cast<double>(test::reference_volume(*frame.lbs, whole)) / v0 - 1));
+      worst_whole = std::max(worst_whole, std::abs(static_cast<double>(test::reference_volume(*frame.corrected, whole)) / v0 - 1));
       std::vector<std::array<double, 3>> anchors;
       std::array<double, 3> origin{};
       model.pose_points(pipeline.evaluator().joints(0), anchors, origin);
@@ -109,7 +95,7 @@ void check_regions(const char* relative, SegmentMethod segmentation) {
         std::vector<Triangle> piece;
         for (std::size_t t = 0; t < model.layout().triangles.size(); ++t)
           if (static_cast<std::size_t>(model.layout().triangle_region[t]) == r) piece.push_back(model.layout().triangles[t]);
-        worst_region = std::max(worst_region, std::abs(static_cast<double>(volume_of(points, piece)) / rest[r] - 1));
+        worst_region = std::max(worst_region, std::abs(static_cast<double>(test::reference_volume(points, piece)) / rest[r] - 1));
       }
     }
   }

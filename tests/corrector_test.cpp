@@ -22,20 +22,6 @@ namespace {
 
 using Vec3 = std::array<double, 3>;
 
-/// Reference volume of triangles over points, long double accumulation (independent of the library).
-long double reference_volume(const Positions& p, const std::vector<Triangle>& tris) {
-  long double sum = 0;
-  for (const Triangle& t : tris) {
-    long double q[3][3];
-    for (int k = 0; k < 3; ++k) {
-      const auto i = static_cast<std::size_t>(t[k]);
-      q[k][0] = p.x[i], q[k][1] = p.y[i], q[k][2] = p.z[i];
-    }
-    sum += q[0][0] * (q[1][1] * q[2][2] - q[1][2] * q[2][1]) + q[0][1] * (q[1][2] * q[2][0] - q[1][0] * q[2][2]) +
-           q[0][2] * (q[1][0] * q[2][1] - q[1][1] * q[2][0]);
-  }
-  return sum / 6;
-}
 
 /// Volume of region r measured independently: its layout triangles over the layout's points.
 double region_volume(const VolumeLayout& layout, const Positions& mesh, const std::vector<Vec3>& anchors, std::size_t r) {
@@ -44,7 +30,7 @@ double region_volume(const VolumeLayout& layout, const Positions& mesh, const st
   std::vector<Triangle> tris;
   for (std::size_t t = 0; t < layout.triangles.size(); ++t)
     if (static_cast<std::size_t>(layout.triangle_region[t]) == r) tris.push_back(layout.triangles[t]);
-  return static_cast<double>(reference_volume(points, tris));
+  return static_cast<double>(test::reference_volume(points, tris));
 }
 
 std::vector<std::int32_t> zeros(std::size_t n) { return std::vector<std::int32_t>(n, 0); }
@@ -285,7 +271,7 @@ BOOST_AUTO_TEST_CASE(every_method_meets_the_target_exactly_and_gamma_zero_never_
         const Run out = run(corrector, frame, {v0});
         BOOST_TEST_CONTEXT(to_string(method) << "/" << to_string(split) << " at " << angle) {
           BOOST_TEST((out.result.status[0] == Status::ok));
-          const double v = static_cast<double>(reference_volume(out.corrected, tube.triangles));
+          const double v = static_cast<double>(test::reference_volume(out.corrected, tube.triangles));
           BOOST_TEST(std::abs(v / v0 - 1) <= 1e-12);
           BOOST_TEST(std::abs(out.result.volume_after[0] / v - 1) <= 1e-12);
           for (std::size_t i = 0; i < gamma.size(); ++i)
@@ -334,7 +320,7 @@ BOOST_AUTO_TEST_CASE(a_straight_tube_along_any_axis_never_tears) {
           const VolumeCorrector corrector(layout, rest, gamma, methods(1, method));
           const Run out = run(corrector, posed, {v0});
           BOOST_TEST_CONTEXT("axis " << axis << (twisting ? " twist " : " bend ") << degrees << "° " << to_string(method)) {
-            const double v = static_cast<double>(reference_volume(out.corrected, tube.triangles));
+            const double v = static_cast<double>(test::reference_volume(out.corrected, tube.triangles));
             BOOST_TEST(std::abs(v / v0 - 1) <= 1e-12);
             if (out.result.max_displacement > 0) {
               BOOST_TEST(out.result.max_displacement <= 1.5 * out.result.optimal_max_displacement);
@@ -415,7 +401,7 @@ BOOST_AUTO_TEST_CASE(a_tube_in_three_pieces_keeps_every_piece_and_the_whole_exac
         BOOST_TEST(std::abs(v / rest[r] - 1) <= 1e-12);
         sum += v;
       }
-      const double whole = static_cast<double>(reference_volume(out.corrected, tube.triangles));
+      const double whole = static_cast<double>(test::reference_volume(out.corrected, tube.triangles));
       BOOST_TEST(std::abs(sum / whole - 1) <= 1e-13);
       BOOST_TEST(std::abs(whole / (rest[0] + rest[1] + rest[2]) - 1) <= 1e-12);
       if (method == Method::gradient) BOOST_TEST(out.result.efficiency <= 1.1);

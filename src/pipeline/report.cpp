@@ -25,7 +25,7 @@ nlohmann::json bake_options_json(const BakeOptions& o) {
           {"open", to_string(m.open)},
           {"max_cap_fraction", m.max_cap_fraction},
           {"clips", o.clips},
-          {"segment", m.segment ? (*m.segment == SegmentMethod::bones ? "bones" : "sdf") : nullptr},
+          {"segment", m.segment ? nlohmann::json(*m.segment == SegmentMethod::bones ? "bones" : "sdf") : nlohmann::json(nullptr)},
           {"regions", m.regions_file.empty() ? nlohmann::json(nullptr) : nlohmann::json(m.regions_file.string())},
           {"region_settings", m.region_settings.empty() ? nlohmann::json(nullptr) : nlohmann::json(m.region_settings.string())},
           {"morph", {{"tolerance", o.morph.tolerance}, {"max_targets", o.morph.max_targets}}},

@@ -123,4 +123,18 @@ Asset two_bone_limb(int rings, int segments, double bend_radians) {
   return asset;
 }
 
+long double reference_volume(const Positions& p, const std::vector<Triangle>& triangles) {
+  long double sum = 0;
+  for (const Triangle& t : triangles) {
+    long double q[3][3];
+    for (int k = 0; k < 3; ++k) {
+      const auto i = static_cast<std::size_t>(t[k]);
+      q[k][0] = p.x[i], q[k][1] = p.y[i], q[k][2] = p.z[i];
+    }
+    sum += q[0][0] * (q[1][1] * q[2][2] - q[1][2] * q[2][1]) + q[0][1] * (q[1][2] * q[2][0] - q[1][0] * q[2][2]) +
+           q[0][2] * (q[1][0] * q[2][1] - q[1][1] * q[2][0]);
+  }
+  return sum / 6;
+}
+
 } // namespace volskin::test

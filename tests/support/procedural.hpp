@@ -12,6 +12,9 @@ struct SurfaceMesh {
   std::vector<Triangle> triangles;
 };
 
+/// Σ det/6 over triangles with long double sums: a volume computed independently of the library.
+long double reference_volume(const Positions& p, const std::vector<Triangle>& triangles);
+
 /// The unit cube [0,1]³, 8 vertices, 12 outward triangles: volume 1.
 SurfaceMesh unit_cube();
 /// A closed cylinder along +y from y = 0 to y = length, `rings` + 1 vertex rings of `segments`
