@@ -102,7 +102,7 @@ BOOST_AUTO_TEST_CASE(baked_caches_carry_one_sample_per_frame_from_the_clips_firs
     BakeOptions options;
     options.fps = fps;
     options.formats = {OutputFormat::pc2};
-    options.corrector.method = method;
+    options.model.defaults.method = method;
     const auto out = dir / to_string(method);
     const BakeSummary summary = bake(input, out, options);
     BOOST_TEST_REQUIRE(summary.clips.size() == asset.clips.size());
