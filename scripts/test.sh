@@ -1,11 +1,20 @@
 #!/usr/bin/env bash
 # Configures, builds and runs the whole test suite (the README's test command).
-# VOLSKIN_WARNINGS_AS_ERRORS=ON in the environment turns warnings into errors (CI does this).
+# Environment:
+#   VOLSKIN_BUILD_TYPE         CMake build type, default Release (Debug keeps every assert on)
+#   VOLSKIN_BUILD_DIR          build folder, default build
+#   VOLSKIN_JOBS               parallel build and test jobs, default nproc
+#   VOLSKIN_WARNINGS_AS_ERRORS ON turns warnings into errors (CI does this)
+#   VOLSKIN_CMAKE_ARGS         further configure arguments (CI's sanitizer leg:
+#                              "-DCMAKE_CXX_COMPILER=clang++ -DVOLSKIN_SANITIZE=address,undefined …")
+#   VOLSKIN_REQUIRE_DATA       1: a test that would skip for a missing shared asset or tool fails
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 build=${VOLSKIN_BUILD_DIR:-build}
+build_type=${VOLSKIN_BUILD_TYPE:-Release}
 jobs=${VOLSKIN_JOBS:-$(nproc)}
-cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=Release \
-  -DVOLSKIN_WARNINGS_AS_ERRORS="${VOLSKIN_WARNINGS_AS_ERRORS:-OFF}" >/dev/null
+read -r -a extra_args <<< "${VOLSKIN_CMAKE_ARGS:-}"
+cmake -S . -B "$build" -DCMAKE_BUILD_TYPE="$build_type" \
+  -DVOLSKIN_WARNINGS_AS_ERRORS="${VOLSKIN_WARNINGS_AS_ERRORS:-OFF}" "${extra_args[@]}" >/dev/null
 cmake --build "$build" -j "$jobs"
 ctest --test-dir "$build" --output-on-failure -j "$jobs"

@@ -278,7 +278,7 @@ BOOST_AUTO_TEST_CASE(lbs_volume_ranges_match_the_reference) {
 
 BOOST_AUTO_TEST_CASE(info_runs_on_every_shared_asset) {
   if (test::data_dir().empty()) {
-    BOOST_TEST_MESSAGE("skipped: no shared data");
+    test::skip("no shared data (set VOLSKIN_DATA)");
     return;
   }
   const std::vector<std::pair<std::string, bool>> assets{

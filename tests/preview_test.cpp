@@ -44,7 +44,7 @@ std::optional<fs::path> three() {
   try {
     return find_three();
   } catch (const OptionError& e) {
-    BOOST_TEST_MESSAGE("skipped: " << e.what());
+    test::skip(e.what());
     return std::nullopt;
   }
 }
@@ -265,7 +265,7 @@ void check_in_browser(const fs::path& input) {
                                            quoted(screenshot.string()) + " 2>/dev/null",
                                        out);
   if (status == 3 || status == 127) {
-    BOOST_TEST_MESSAGE("skipped: browser test (" << out.substr(0, out.find('\n')) << ")");
+    test::skip("browser test (" + out.substr(0, out.find('\n')) + ")");
     fs::remove_all(dir);
     return;
   }

@@ -7,6 +7,7 @@
 #include <fstream>
 #include <iterator>
 #include <random>
+#include <string_view>
 #include <sys/wait.h>
 
 namespace volskin::test {
@@ -18,10 +19,22 @@ std::filesystem::path data_dir() {
   return std::filesystem::is_directory(dir, ec) ? dir : std::filesystem::path{};
 }
 
+bool data_required() {
+  const char* env = std::getenv("VOLSKIN_REQUIRE_DATA");
+  return env && std::string_view(env) == "1";
+}
+
+void skip(const std::string& what) {
+  if (data_required())
+    BOOST_ERROR("required but missing (VOLSKIN_REQUIRE_DATA=1): " << what);
+  else
+    BOOST_TEST_MESSAGE("skipped: " << what);
+}
+
 std::optional<std::filesystem::path> shared_asset(const std::string& relative) {
   const auto dir = data_dir();
   if (!dir.empty() && std::filesystem::exists(dir / relative)) return dir / relative;
-  BOOST_TEST_MESSAGE("skipped: shared asset " << relative << " not found (set VOLSKIN_DATA)");
+  skip("shared asset " + relative + " not found (set VOLSKIN_DATA)");
   return std::nullopt;
 }
 

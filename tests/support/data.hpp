@@ -1,5 +1,7 @@
 #pragma once
-// Where tests find the shared, openly licensed assets (VOLSKIN_DATA, default ../shared/data).
+// Where tests find the shared, openly licensed assets (VOLSKIN_DATA, default ../shared/data), and
+// what they do when something they need is absent: they skip with a message, or, with
+// VOLSKIN_REQUIRE_DATA=1 in the environment (CI), fail.
 #include <filesystem>
 #include <optional>
 #include <string>
@@ -8,8 +10,14 @@ namespace volskin::test {
 
 /// The shared data folder; empty when it does not exist.
 std::filesystem::path data_dir();
-/// data_dir()/relative when it exists; otherwise logs "skipped: <relative> not found" and returns nothing.
+/// data_dir()/relative when it exists; otherwise skip("shared asset <relative> not found") and nothing.
 std::optional<std::filesystem::path> shared_asset(const std::string& relative);
+/// true when VOLSKIN_REQUIRE_DATA=1: what a test needs must be there (CI installs all of it).
+bool data_required();
+/// Reports that a test (or part of it) cannot run because `what` is missing: the shared assets,
+/// the npm glTF validator, three.js or the browser that scripts/install-deps.sh installs.
+/// Logs "skipped: <what>", or records a failure "required but missing: <what>" when data_required().
+void skip(const std::string& what);
 /// A fresh empty temporary folder for one test (removed by the caller or left in /tmp).
 std::filesystem::path temp_dir(const std::string& name);
 /// The volskin executable built beside the tests.

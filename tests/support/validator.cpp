@@ -26,7 +26,7 @@ bool validator_available(const std::filesystem::path& modules) {
       return "gltf-validator not installed in " + modules.string();
     return std::nullopt;
   }();
-  if (missing) BOOST_TEST_MESSAGE("skipped: glTF validation (" << *missing << ")");
+  if (missing) skip("glTF validation (" + *missing + ")");
   return !missing;
 }
 
@@ -42,7 +42,7 @@ std::optional<ValidatorReport> validate_gltf(const std::filesystem::path& file) 
                                      quoted(script.string()) + " " + quoted(file.string()),
                                  output);
   if (status == 3) {
-    BOOST_TEST_MESSAGE("skipped: glTF validation (" << output << ")");
+    skip("glTF validation (" + output + ")");
     return std::nullopt;
   }
   if (status != 0) {
