@@ -5,6 +5,11 @@ option(VOLSKIN_WARNINGS_AS_ERRORS "Treat compiler warnings as errors" OFF)
 option(VOLSKIN_NATIVE "Optimise for the building machine (-march=native)" OFF)
 option(VOLSKIN_BUILD_TESTS "Build the Boost.Test suite" ON)
 option(VOLSKIN_BUILD_BENCH "Build the Google Benchmark binary" ON)
+set(VOLSKIN_SANITIZE "" CACHE STRING
+    "Sanitizers for every target, e.g. address,undefined (CI's sanitizer leg; see fuzz/README.md)")
+option(VOLSKIN_FUZZ "Build the libFuzzer targets in fuzz/ (clang only; implies VOLSKIN_SANITIZE=address,undefined)" OFF)
+option(VOLSKIN_TINYGLTF_FROM_HEADER
+  "Compile tinygltf from Debian's header into the build (instrumented by the sanitizers) instead of linking its shared library" OFF)
 set(VOLSKIN_DATA_DEFAULT "${CMAKE_CURRENT_SOURCE_DIR}/../shared/data" CACHE PATH
     "Shared test assets (overridden at run time by the VOLSKIN_DATA environment variable)")
 
@@ -22,6 +27,32 @@ find_package(fmt REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(CGAL REQUIRED)
 find_package(OpenMesh REQUIRED CONFIG)
+
+# Sanitizers and fuzzing instrument every target of the build (see fuzz/README.md).
+if(VOLSKIN_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "VOLSKIN_FUZZ=ON needs clang (libFuzzer): configure with -DCMAKE_CXX_COMPILER=clang++")
+  endif()
+  if(VOLSKIN_SANITIZE STREQUAL "")
+    set(VOLSKIN_SANITIZE address,undefined)
+  endif()
+  set(VOLSKIN_TINYGLTF_FROM_HEADER ON)
+  add_compile_options(-fsanitize=fuzzer-no-link)
+endif()
+if(NOT VOLSKIN_SANITIZE STREQUAL "")
+  add_compile_options(-fsanitize=${VOLSKIN_SANITIZE} -fno-sanitize-recover=all -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=${VOLSKIN_SANITIZE} -fno-sanitize-recover=all)
+endif()
+# tinygltf: Debian's shared library, or its header compiled here so that sanitizers and the
+# fuzzers' coverage reach into the parser.
+if(VOLSKIN_TINYGLTF_FROM_HEADER)
+  add_library(volskin_tinygltf STATIC cmake/tinygltf.cpp)
+  target_compile_features(volskin_tinygltf PUBLIC cxx_std_20)
+  target_link_libraries(volskin_tinygltf PUBLIC nlohmann_json::nlohmann_json)
+else()
+  add_library(volskin_tinygltf INTERFACE)
+  target_link_libraries(volskin_tinygltf INTERFACE TinyGLTF::TinyGLTF)
+endif()
 
 add_library(volskin_warnings INTERFACE)
 target_compile_options(volskin_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow -Wconversion
@@ -45,7 +76,7 @@ file(GLOB io_sources CONFIGURE_DEPENDS src/io/*.cpp)
 add_library(volskin_io ${io_sources})
 add_library(volskin::io ALIAS volskin_io)
 target_link_libraries(volskin_io PUBLIC volskin_core nlohmann_json::nlohmann_json
-  PRIVATE volskin_warnings TinyGLTF::TinyGLTF fmt::fmt)
+  PRIVATE volskin_warnings volskin_tinygltf fmt::fmt)
 
 # volskin::cgal — the only translation units that include CGAL or OpenMesh.
 file(GLOB cgal_sources CONFIGURE_DEPENDS src/cgal/*.cpp src/openmesh/*.cpp)
@@ -86,7 +117,7 @@ if(VOLSKIN_BUILD_TESTS)
   add_library(volskin_test_support STATIC ${test_support})
   target_include_directories(volskin_test_support PUBLIC tests)
   target_link_libraries(volskin_test_support PUBLIC volskin_pipeline Boost::unit_test_framework
-    PRIVATE volskin_warnings TinyGLTF::TinyGLTF fmt::fmt)
+    PRIVATE volskin_warnings volskin_tinygltf fmt::fmt)
   target_compile_definitions(volskin_test_support PUBLIC BOOST_TEST_DYN_LINK
     VOLSKIN_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}" VOLSKIN_DATA_DEFAULT="${VOLSKIN_DATA_DEFAULT}"
     VOLSKIN_APP="$<TARGET_FILE:volskin>")
@@ -112,4 +143,8 @@ if(VOLSKIN_BUILD_BENCH)
   target_include_directories(volskin_bench PRIVATE src)
   target_compile_definitions(volskin_bench PRIVATE VOLSKIN_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
     VOLSKIN_DATA_DEFAULT="${VOLSKIN_DATA_DEFAULT}")
+endif()
+
+if(VOLSKIN_FUZZ)
+  add_subdirectory(fuzz)
 endif()

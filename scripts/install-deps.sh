@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Installs every Debian package (and the npm glTF validator) that volskin needs.
 # Idempotent: packages already present are left as they are.
+# --fuzz also installs clang, its libFuzzer/sanitizer runtimes and jq, for fuzz/ (see fuzz/README.md).
 set -euo pipefail
 
 packages=(
@@ -10,6 +11,7 @@ packages=(
   libbenchmark-dev
   chromium
 )
+if [ "${1:-}" = "--fuzz" ]; then packages+=(clang libclang-rt-14-dev jq); fi
 # Node.js may come from another package (which bundles npm); only ask Debian for it when absent.
 if ! command -v npm >/dev/null 2>&1; then packages+=(nodejs npm); fi
 

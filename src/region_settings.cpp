@@ -36,7 +36,10 @@ RegionSettings region_settings_from_json(const nlohmann::json& j, const std::fil
                                          const std::string& context) {
   if (!j.is_object()) throw InputError(file, fmt::format("{}: expected an object", context));
   RegionSettings s;
-  for (const auto& [key, value] : j.items()) {
+  for (const auto& item : j.items()) {
+    // named references, not a structured binding: clang before 16 cannot capture those in lambdas
+    const std::string& key = item.key();
+    const nlohmann::json& value = item.value();
     const auto fail = [&](const std::string& problem) {
       throw InputError(file, fmt::format("{}.{}: {}", context, key, problem));
     };
