@@ -86,11 +86,17 @@ target_link_libraries(volskin_cgal PUBLIC volskin_core PRIVATE volskin_io volski
 target_compile_definitions(volskin_cgal PRIVATE CGAL_DISABLE_ROUNDING_MATH_CHECK=ON)
 set_source_files_properties(${cgal_sources} PROPERTIES COMPILE_OPTIONS "-Wno-conversion;-Wno-shadow;-Wno-pedantic")
 
+# volskin::synth — generated creatures (implicit surfaces, marching tetrahedra, remeshing onto them).
+file(GLOB synth_sources CONFIGURE_DEPENDS src/synth/*.cpp)
+add_library(volskin_synth ${synth_sources})
+add_library(volskin::synth ALIAS volskin_synth)
+target_link_libraries(volskin_synth PUBLIC volskin_core PRIVATE volskin_cgal volskin_warnings fmt::fmt)
+
 # volskin::pipeline — bake, batch and the commands' work, on top of everything else.
 file(GLOB pipeline_sources CONFIGURE_DEPENDS src/pipeline/*.cpp)
 add_library(volskin_pipeline ${pipeline_sources})
 add_library(volskin::pipeline ALIAS volskin_pipeline)
-target_link_libraries(volskin_pipeline PUBLIC volskin_core volskin_io volskin_cgal
+target_link_libraries(volskin_pipeline PUBLIC volskin_core volskin_io volskin_cgal volskin_synth
   PRIVATE volskin_warnings fmt::fmt nlohmann_json::nlohmann_json)
 # The preview page (preview/index.html, preview/app.js) is embedded into the library; the
 # checkout's folder is where find_three() looks for .deps/three.

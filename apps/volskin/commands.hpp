@@ -12,5 +12,7 @@ void add_segment_command(CLI::App& app, int& exit_code);
 void add_bake_command(CLI::App& app, int& exit_code);
 void add_batch_command(CLI::App& app, int& exit_code);
 void add_preview_command(CLI::App& app, int& exit_code);
+void add_synth_command(CLI::App& app, int& exit_code);
+void add_subdivide_command(CLI::App& app, int& exit_code);
 
 } // namespace volskin::app

@@ -20,6 +20,8 @@ int main(int argc, char** argv) {
   volskin::app::add_bake_command(app, exit_code);
   volskin::app::add_batch_command(app, exit_code);
   volskin::app::add_preview_command(app, exit_code);
+  volskin::app::add_synth_command(app, exit_code);
+  volskin::app::add_subdivide_command(app, exit_code);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

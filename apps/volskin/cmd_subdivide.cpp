@@ -1,0 +1,77 @@
+// volskin subdivide ASSET -o FILE.glb --levels L: Loop subdivision of a rigged asset's welded meshes.
+#include <algorithm>
+#include <cctype>
+#include <chrono>
+#include <fmt/core.h>
+#include <memory>
+#include <nlohmann/json.hpp>
+
+#include "commands.hpp"
+#include "volskin/error.hpp"
+#include "volskin/io/gltf.hpp"
+#include "volskin/io/gltf_create.hpp"
+#include "volskin/subdivide.hpp"
+#include "volskin/topology.hpp"
+
+namespace volskin::app {
+
+namespace {
+
+struct SubdivideCommand {
+  std::string input, output;
+  int levels = 1;
+  bool json = false;
+};
+
+void run_subdivide(const SubdivideCommand& command, int& exit_code) {
+  std::string extension = std::filesystem::path(command.output).extension().string();
+  std::transform(extension.begin(), extension.end(), extension.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  if (extension != ".glb" && extension != ".gltf")
+    throw OptionError("-o must name a .glb or .gltf file, not '" + command.output + "'");
+  if (command.levels < 1 || command.levels > 6) throw OptionError(fmt::format("--levels must be between 1 and 6, got {}", command.levels));
+  std::error_code ec;
+  if (std::filesystem::equivalent(command.input, command.output, ec)) throw OptionError("-o must not be the input file");
+  const auto start = std::chrono::steady_clock::now();
+  const Asset asset = load_gltf(command.input);
+  const Asset result = subdivide_asset(asset, command.levels);
+  create_gltf(result, command.output, {.generator = "volskin subdivide"});
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+
+  nlohmann::json meshes = nlohmann::json::array();
+  for (std::size_t m = 0; m < asset.meshes.size(); ++m) {
+    const Mesh& before = asset.meshes[m];
+    const Mesh& after = result.meshes[m];
+    meshes.push_back({{"name", before.name}, {"stored_vertices", before.positions.size()},
+                      {"welded_vertices", weld(before.positions, before.triangles).vertex_count()},
+                      {"triangles", before.triangles.size()}, {"vertices_after", after.positions.size()},
+                      {"triangles_after", after.triangles.size()}});
+  }
+  if (command.json) {
+    fmt::print("{}\n", nlohmann::json{{"input", command.input}, {"output", command.output}, {"levels", command.levels},
+                                      {"meshes", meshes}, {"clips", asset.clips.size()}, {"seconds", seconds}}
+                           .dump(2));
+  } else {
+    for (const auto& m : meshes)
+      fmt::print("mesh \"{}\": {} welded vertices, {} triangles → {} vertices, {} triangles\n", m["name"].get<std::string>(),
+                 m["welded_vertices"].get<std::size_t>(), m["triangles"].get<std::size_t>(),
+                 m["vertices_after"].get<std::size_t>(), m["triangles_after"].get<std::size_t>());
+    fmt::print("wrote {} ({} levels, {} clips kept, {:.2f} s)\n", command.output, command.levels, asset.clips.size(), seconds);
+  }
+  exit_code = exit_ok;
+}
+
+} // namespace
+
+void add_subdivide_command(CLI::App& app, int& exit_code) {
+  auto command = std::make_shared<SubdivideCommand>();
+  auto* cmd = app.add_subcommand("subdivide", "Loop-subdivide every welded mesh of a rigged asset, interpolating skin "
+                                              "weights (4 per vertex), morph targets and γ; skeleton and clips are kept.");
+  cmd->add_option("asset", command->input, "glTF file (.gltf or .glb)")->required();
+  cmd->add_option("-o,--output", command->output, "glTF file to write (.glb or .gltf)")->required();
+  cmd->add_option("--levels", command->levels, "subdivision levels, 1 to 6 (each multiplies the triangles by 4)")
+      ->capture_default_str();
+  cmd->add_flag("--json", command->json, "machine-readable summary");
+  cmd->callback([command, &exit_code] { run_subdivide(*command, exit_code); });
+}
+
+} // namespace volskin::app

@@ -1,0 +1,90 @@
+// volskin synth quadruped|tube -o FILE.glb: a generated, skinned and animated creature.
+#include <algorithm>
+#include <cctype>
+#include <chrono>
+#include <fmt/core.h>
+#include <memory>
+#include <nlohmann/json.hpp>
+
+#include "commands.hpp"
+#include "volskin/error.hpp"
+#include "volskin/io/gltf_create.hpp"
+#include "volskin/synth.hpp"
+
+namespace volskin::app {
+
+namespace {
+
+struct SynthCommand {
+  std::string kind, output, axis = "y";
+  std::size_t vertices = 5'000;
+  std::uint64_t seed = 1;
+  double radius = 0.3, length = 2.0;
+  bool json = false;
+};
+
+std::string lower_extension(const std::string& file) {
+  std::string e = std::filesystem::path(file).extension().string();
+  std::transform(e.begin(), e.end(), e.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  return e;
+}
+
+void run_synth(const SynthCommand& command, const CLI::App& cli, int& exit_code) {
+  if (command.kind != "quadruped" && command.kind != "tube")
+    throw OptionError("the creature must be quadruped or tube, not '" + command.kind + "'");
+  if (const std::string e = lower_extension(command.output); e != ".glb" && e != ".gltf")
+    throw OptionError("-o must name a .glb or .gltf file, not '" + command.output + "'");
+  const bool tube = command.kind == "tube";
+  for (const char* option : {"--axis", "--radius", "--length"})
+    if (!tube && cli.count(option) > 0) throw OptionError(std::string(option) + " applies to the tube only");
+  if (tube && cli.count("--seed") > 0) throw OptionError("--seed applies to the quadruped only (the tube has no random part)");
+
+  const auto start = std::chrono::steady_clock::now();
+  const Asset asset = tube ? synth_tube({.vertices = command.vertices, .axis = parse_tube_axis(command.axis),
+                                         .radius = command.radius, .length = command.length})
+                           : synth_quadruped({.vertices = command.vertices, .seed = command.seed});
+  const double generated = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  create_gltf(asset, command.output, {.generator = "volskin synth"});
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+
+  const Mesh& mesh = asset.meshes.front();
+  std::vector<std::string> clips;
+  for (const Clip& clip : asset.clips) clips.push_back(clip.name);
+  if (command.json) {
+    nlohmann::json j = {{"output", command.output}, {"kind", command.kind}, {"requested_vertices", command.vertices},
+                        {"vertices", mesh.positions.size()}, {"triangles", mesh.triangles.size()},
+                        {"joints", asset.skins.front().joints.size()}, {"clips", clips},
+                        {"generate_seconds", generated}, {"seconds", seconds}};
+    if (tube) j["axis"] = command.axis;
+    else j["seed"] = command.seed;
+    fmt::print("{}\n", j.dump(2));
+  } else {
+    std::string clip_list;
+    for (const auto& c : clips) clip_list += (clip_list.empty() ? "" : ", ") + c;
+    fmt::print("wrote {}: {}{}, {} vertices ({} requested), {} triangles, {} joints, clips {} ({:.2f} s)\n", command.output,
+               command.kind, tube ? " along " + command.axis : fmt::format(" seed {}", command.seed), mesh.positions.size(),
+               command.vertices, mesh.triangles.size(), asset.skins.front().joints.size(), clip_list, seconds);
+  }
+  exit_code = exit_ok;
+}
+
+} // namespace
+
+void add_synth_command(CLI::App& app, int& exit_code) {
+  auto command = std::make_shared<SynthCommand>();
+  auto* cmd = app.add_subcommand("synth", "Generate a closed, skinned and animated creature: a quadruped (walk, gallop, "
+                                          "sit) or a two-bone tube (bend, twist, twist_small).");
+  cmd->add_option("kind", command->kind, "quadruped or tube")->required();
+  cmd->add_option("-o,--output", command->output, "glTF file to write (.glb or .gltf)")->required();
+  cmd->add_option("--vertices", command->vertices,
+                  fmt::format("vertex count, {} to {} (the result is within 10 %)", synth_min_vertices, synth_max_vertices))
+      ->capture_default_str();
+  cmd->add_option("--seed", command->seed, "quadruped: proportions vary with the seed")->capture_default_str();
+  cmd->add_option("--axis", command->axis, "tube: x, y, z or diagonal")->capture_default_str();
+  cmd->add_option("--radius", command->radius, "tube radius")->capture_default_str();
+  cmd->add_option("--length", command->length, "tube length between the cap centres")->capture_default_str();
+  cmd->add_flag("--json", command->json, "machine-readable summary");
+  cmd->callback([command, cmd, &exit_code] { run_synth(*command, *cmd, exit_code); });
+}
+
+} // namespace volskin::app
