@@ -204,6 +204,7 @@ Influences subdivide_influences(const SubdivisionLevel& level, const Influences&
 Asset subdivide_asset(const Asset& asset, int levels, std::size_t max_vertices) {
   if (levels < 1 || levels > 6) throw OptionError(fmt::format("--levels must be between 1 and 6, got {}", levels));
   Asset out = asset;
+  out.source.reset();  // the file's document no longer describes these meshes
   for (std::size_t m = 0; m < out.meshes.size(); ++m) {
     Mesh& mesh = out.meshes[m];
     if (mesh.triangles.empty()) continue;

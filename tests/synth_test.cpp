@@ -74,9 +74,10 @@ std::vector<std::pair<double, double>> lbs_volume_range(const Asset& asset) {
   const double v0 = part.volume_scale * signed_volume(part.topology.rest, part.topology.triangles);
   FrameEvaluator evaluator(asset, character);
   std::vector<std::pair<double, double>> out;
-  for (const Clip& clip : asset.clips) {
+  for (std::size_t c = 0; c < asset.clips.size(); ++c) {
+    const Clip& clip = asset.clips[c];
     double lo = 0, hi = 0;
-    for (const double t : frame_times(clip, 30)) {
+    for (const double t : frame_times(asset, c, 30)) {
       evaluator.evaluate(&clip, t);
       const double change = signed_volume(evaluator.welded(0), part.topology.triangles) / v0 - 1;
       lo = std::min(lo, change), hi = std::max(hi, change);

@@ -46,7 +46,8 @@ Influences subdivide_influences(const SubdivisionLevel& level, const Influences&
 /// Every triangle mesh of `asset` welded (topology.hpp, `weld`: across all its primitives) and
 /// Loop-subdivided `levels` times into one primitive: positions, triangles, influences (4 per
 /// vertex), POSITION morph targets and `_VOLSKIN_GAMMA` interpolated; those of a weld group's first
-/// render vertex are taken. Nodes, skins, clips and default weights are kept as they are; UVs,
+/// render vertex are taken. Nodes, skins, clips and default weights are kept as they are (the parsed
+/// document, Asset::source, is not: it no longer describes the meshes); UVs,
 /// normals and materials are not carried. \throw OptionError when levels is not in [1, 6];
 /// InputError (naming asset.path) when a mesh would exceed `max_vertices` vertices.
 Asset subdivide_asset(const Asset& asset, int levels, std::size_t max_vertices = 20'000'000);
