@@ -93,13 +93,7 @@ BOOST_AUTO_TEST_CASE(output_passes_the_khronos_validator) {
   const auto dir = test::temp_dir("gltf-create-validate");
   create_gltf(awkward_asset(), dir / "a.glb");
   create_gltf(awkward_asset(), dir / "a.gltf", {.normals = false});
-  for (const char* name : {"a.glb", "a.gltf"}) {
-    const auto report = test::validate_gltf(dir / name);
-    if (!report) continue;
-    BOOST_TEST_INFO(name << ": " << (report->messages.empty() ? "" : report->messages.front()));
-    BOOST_TEST(report->num_errors == 0);
-    BOOST_TEST(report->num_warnings == 0);
-  }
+  for (const char* name : {"a.glb", "a.gltf"}) test::check_validator_clean(dir / name);
   fs::remove_all(dir);
 }
 

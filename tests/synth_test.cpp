@@ -239,13 +239,7 @@ BOOST_AUTO_TEST_CASE(generated_files_pass_the_khronos_validator) {
   const auto dir = test::temp_dir("synth-validate");
   create_gltf(synth_quadruped({.vertices = 1'000}), dir / "quadruped.glb");
   create_gltf(synth_tube({.vertices = 1'000, .axis = TubeAxis::x}), dir / "tube.gltf");
-  for (const char* name : {"quadruped.glb", "tube.gltf"}) {
-    const auto report = test::validate_gltf(dir / name);
-    if (!report) continue;
-    BOOST_TEST_INFO(name << ": " << (report->messages.empty() ? "" : report->messages.front()));
-    BOOST_TEST(report->num_errors == 0);
-    BOOST_TEST(report->num_warnings == 0);
-  }
+  for (const char* name : {"quadruped.glb", "tube.gltf"}) test::check_validator_clean(dir / name);
   fs::remove_all(dir);
 }
 

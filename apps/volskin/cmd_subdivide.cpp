@@ -1,6 +1,4 @@
 // volskin subdivide ASSET -o FILE.glb --levels L: Loop subdivision of a rigged asset's welded meshes.
-#include <algorithm>
-#include <cctype>
 #include <chrono>
 #include <fmt/core.h>
 #include <memory>
@@ -24,9 +22,7 @@ struct SubdivideCommand {
 };
 
 void run_subdivide(const SubdivideCommand& command, int& exit_code) {
-  std::string extension = std::filesystem::path(command.output).extension().string();
-  std::transform(extension.begin(), extension.end(), extension.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
-  if (extension != ".glb" && extension != ".gltf")
+  if (!has_gltf_extension(command.output))
     throw OptionError("-o must name a .glb or .gltf file, not '" + command.output + "'");
   if (command.levels < 1 || command.levels > 6) throw OptionError(fmt::format("--levels must be between 1 and 6, got {}", command.levels));
   std::error_code ec;

@@ -1,6 +1,4 @@
 // volskin synth quadruped|tube -o FILE.glb: a generated, skinned and animated creature.
-#include <algorithm>
-#include <cctype>
 #include <chrono>
 #include <fmt/core.h>
 #include <memory>
@@ -23,16 +21,10 @@ struct SynthCommand {
   bool json = false;
 };
 
-std::string lower_extension(const std::string& file) {
-  std::string e = std::filesystem::path(file).extension().string();
-  std::transform(e.begin(), e.end(), e.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
-  return e;
-}
-
 void run_synth(const SynthCommand& command, const CLI::App& cli, int& exit_code) {
   if (command.kind != "quadruped" && command.kind != "tube")
     throw OptionError("the creature must be quadruped or tube, not '" + command.kind + "'");
-  if (const std::string e = lower_extension(command.output); e != ".glb" && e != ".gltf")
+  if (!has_gltf_extension(command.output))
     throw OptionError("-o must name a .glb or .gltf file, not '" + command.output + "'");
   const bool tube = command.kind == "tube";
   for (const char* option : {"--axis", "--radius", "--length"})

@@ -10,6 +10,7 @@
 #include <limits>
 #include <sstream>
 
+#include "gltf_encoding.hpp"
 #include "volskin/error.hpp"
 #include "volskin/io/atomic_file.hpp"
 #include "volskin/topology.hpp"
@@ -19,69 +20,6 @@ namespace volskin {
 namespace fs = std::filesystem;
 
 namespace {
-
-/// Accumulates buffer 0, one buffer view per accessor.
-class ModelBuilder {
-public:
-  explicit ModelBuilder(tinygltf::Model& model) : model_(model) { model_.buffers.emplace_back(); }
-
-  int floats(const std::vector<float>& values, int type, bool bounds, int target = 0) {
-    const int components = tinygltf::GetNumComponentsInType(static_cast<std::uint32_t>(type));
-    tinygltf::Accessor accessor;
-    accessor.bufferView = view(values.data(), values.size() * sizeof(float), target);
-    accessor.componentType = TINYGLTF_COMPONENT_TYPE_FLOAT;
-    accessor.count = values.size() / static_cast<std::size_t>(components);
-    accessor.type = type;
-    if (bounds && accessor.count > 0) {
-      accessor.minValues.assign(static_cast<std::size_t>(components), std::numeric_limits<double>::infinity());
-      accessor.maxValues.assign(static_cast<std::size_t>(components), -std::numeric_limits<double>::infinity());
-      for (std::size_t i = 0; i < values.size(); ++i) {
-        const auto c = i % static_cast<std::size_t>(components);
-        accessor.minValues[c] = std::min(accessor.minValues[c], static_cast<double>(values[i]));
-        accessor.maxValues[c] = std::max(accessor.maxValues[c], static_cast<double>(values[i]));
-      }
-    }
-    return add(std::move(accessor));
-  }
-
-  template <class T>
-  int integers(const std::vector<T>& values, int component_type, int type, int target) {
-    const int components = tinygltf::GetNumComponentsInType(static_cast<std::uint32_t>(type));
-    tinygltf::Accessor accessor;
-    accessor.bufferView = view(values.data(), values.size() * sizeof(T), target);
-    accessor.componentType = component_type;
-    accessor.count = values.size() / static_cast<std::size_t>(components);
-    accessor.type = type;
-    return add(std::move(accessor));
-  }
-
-  void finish() {
-    auto& data = model_.buffers[0].data;
-    while (data.size() % 4 != 0) data.push_back(0);
-  }
-
-private:
-  int view(const void* bytes, std::size_t size, int target) {
-    auto& data = model_.buffers[0].data;
-    while (data.size() % 4 != 0) data.push_back(0);
-    tinygltf::BufferView v;
-    v.buffer = 0;
-    v.byteOffset = data.size();
-    v.byteLength = size;
-    v.target = target;
-    const auto* p = static_cast<const unsigned char*>(bytes);
-    data.insert(data.end(), p, p + size);
-    model_.bufferViews.push_back(v);
-    return static_cast<int>(model_.bufferViews.size() - 1);
-  }
-
-  int add(tinygltf::Accessor accessor) {
-    model_.accessors.push_back(std::move(accessor));
-    return static_cast<int>(model_.accessors.size() - 1);
-  }
-
-  tinygltf::Model& model_;
-};
 
 class Writer {
 public:
@@ -96,7 +34,7 @@ public:
     for (std::size_t s = 0; s < asset_.skins.size(); ++s) add_skin(s);
     for (std::size_t c = 0; c < asset_.clips.size(); ++c) add_clip(c);
     add_nodes();
-    builder_.finish();
+    builder_.pad();
     if (model_.buffers[0].data.empty()) model_.buffers.clear();
     return std::move(model_);
   }
@@ -186,13 +124,12 @@ private:
         fail(element, "primitive range out of range");
       tinygltf::Primitive primitive;
       primitive.mode = TINYGLTF_MODE_TRIANGLES;
-      primitive.attributes["POSITION"] = builder_.floats(positions(mesh.positions, range.first_vertex, range.vertex_count, element),
-                                                         TINYGLTF_TYPE_VEC3, true, TINYGLTF_TARGET_ARRAY_BUFFER);
+      primitive.attributes["POSITION"] = builder_.add_floats(positions(mesh.positions, range.first_vertex, range.vertex_count, element),
+                                                             TINYGLTF_TYPE_VEC3, TINYGLTF_TARGET_ARRAY_BUFFER, true);
       if (!normals.empty())
-        primitive.attributes["NORMAL"] = builder_.floats(
-            std::vector<float>(normals.begin() + static_cast<std::ptrdiff_t>(3 * range.first_vertex),
-                               normals.begin() + static_cast<std::ptrdiff_t>(3 * (range.first_vertex + range.vertex_count))),
-            TINYGLTF_TYPE_VEC3, false, TINYGLTF_TARGET_ARRAY_BUFFER);
+        primitive.attributes["NORMAL"] = builder_.add_floats(
+            std::span(normals).subspan(3 * range.first_vertex, 3 * range.vertex_count), TINYGLTF_TYPE_VEC3,
+            TINYGLTF_TARGET_ARRAY_BUFFER, false);
       if (width > 0) add_influences(primitive, mesh, range, element, max_joint);
       if (mesh.gamma) {
         std::vector<float> gamma;
@@ -201,11 +138,11 @@ private:
           if (!std::isfinite(g)) fail(element, fmt::format("_VOLSKIN_GAMMA of vertex {} is not finite", v));
           gamma.push_back(g);
         }
-        primitive.attributes["_VOLSKIN_GAMMA"] = builder_.floats(gamma, TINYGLTF_TYPE_SCALAR, false, TINYGLTF_TARGET_ARRAY_BUFFER);
+        primitive.attributes["_VOLSKIN_GAMMA"] = builder_.add_floats(gamma, TINYGLTF_TYPE_SCALAR, TINYGLTF_TARGET_ARRAY_BUFFER, false);
       }
       for (const Positions& target : mesh.morph_targets)
-        primitive.targets.push_back({{"POSITION", builder_.floats(positions(target, range.first_vertex, range.vertex_count, element),
-                                                                  TINYGLTF_TYPE_VEC3, true, TINYGLTF_TARGET_ARRAY_BUFFER)}});
+        primitive.targets.push_back({{"POSITION", builder_.add_floats(positions(target, range.first_vertex, range.vertex_count, element),
+                                                                      TINYGLTF_TYPE_VEC3, TINYGLTF_TARGET_ARRAY_BUFFER, true)}});
       std::vector<std::uint32_t> indices;
       indices.reserve(3 * range.triangle_count);
       for (std::size_t t = range.first_triangle; t < range.first_triangle + range.triangle_count; ++t)
@@ -215,12 +152,10 @@ private:
           indices.push_back(static_cast<std::uint32_t>(static_cast<std::size_t>(v) - range.first_vertex));
         }
       if (range.vertex_count <= std::numeric_limits<std::uint16_t>::max())
-        primitive.indices = builder_.integers(std::vector<std::uint16_t>(indices.begin(), indices.end()),
-                                              TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT, TINYGLTF_TYPE_SCALAR,
-                                              TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER);
+        primitive.indices = builder_.add_integers(std::vector<std::uint16_t>(indices.begin(), indices.end()),
+                                                  TINYGLTF_TYPE_SCALAR, TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER);
       else
-        primitive.indices = builder_.integers(indices, TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT, TINYGLTF_TYPE_SCALAR,
-                                              TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER);
+        primitive.indices = builder_.add_integers(indices, TINYGLTF_TYPE_SCALAR, TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER);
       out.primitives.push_back(std::move(primitive));
     }
     model_.meshes.push_back(std::move(out));
@@ -264,13 +199,11 @@ private:
         }
       const std::string n = std::to_string(set);
       if (max_joint <= std::numeric_limits<std::uint8_t>::max())
-        primitive.attributes["JOINTS_" + n] = builder_.integers(std::vector<std::uint8_t>(j.begin(), j.end()),
-                                                                TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE, TINYGLTF_TYPE_VEC4,
-                                                                TINYGLTF_TARGET_ARRAY_BUFFER);
+        primitive.attributes["JOINTS_" + n] = builder_.add_integers(std::vector<std::uint8_t>(j.begin(), j.end()),
+                                                                    TINYGLTF_TYPE_VEC4, TINYGLTF_TARGET_ARRAY_BUFFER);
       else
-        primitive.attributes["JOINTS_" + n] = builder_.integers(j, TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT, TINYGLTF_TYPE_VEC4,
-                                                                TINYGLTF_TARGET_ARRAY_BUFFER);
-      primitive.attributes["WEIGHTS_" + n] = builder_.floats(w, TINYGLTF_TYPE_VEC4, false, TINYGLTF_TARGET_ARRAY_BUFFER);
+        primitive.attributes["JOINTS_" + n] = builder_.add_integers(j, TINYGLTF_TYPE_VEC4, TINYGLTF_TARGET_ARRAY_BUFFER);
+      primitive.attributes["WEIGHTS_" + n] = builder_.add_floats(w, TINYGLTF_TYPE_VEC4, TINYGLTF_TARGET_ARRAY_BUFFER, false);
     }
   }
 
@@ -306,7 +239,7 @@ private:
         for (int col = 0; col < 4; ++col)  // column-major, the last row exactly (0, 0, 0, 1)
           for (int row = 0; row < 4; ++row) matrices.push_back(row < 3 ? static_cast<float>(m(row, col)) : col == 3 ? 1.0f : 0.0f);
       }
-      out.inverseBindMatrices = builder_.floats(matrices, TINYGLTF_TYPE_MAT4, false);
+      out.inverseBindMatrices = builder_.add_floats(matrices, TINYGLTF_TYPE_MAT4, 0, false);
     }
     model_.skins.push_back(std::move(out));
   }
@@ -359,11 +292,11 @@ private:
         fail(element, "translations and scales need 3 components");
       }
       tinygltf::AnimationSampler sampler;
-      sampler.input = builder_.floats(times, TINYGLTF_TYPE_SCALAR, true);
+      sampler.input = builder_.add_floats(times, TINYGLTF_TYPE_SCALAR, 0, true);
       const int type = channel.path == ChannelPath::rotation ? TINYGLTF_TYPE_VEC4
                        : channel.path == ChannelPath::weights ? TINYGLTF_TYPE_SCALAR
                                                               : TINYGLTF_TYPE_VEC3;
-      sampler.output = builder_.floats(values, type, false);
+      sampler.output = builder_.add_floats(values, type, 0, false);
       sampler.interpolation = interpolation_name(channel.interpolation);
       out.samplers.push_back(sampler);
       tinygltf::AnimationChannel target;
@@ -412,7 +345,7 @@ private:
   const fs::path& file_;
   const GltfCreateOptions& options_;
   tinygltf::Model model_;
-  ModelBuilder builder_;
+  gltf::BufferWriter builder_;
 };
 
 } // namespace
@@ -426,11 +359,24 @@ std::string encode_gltf(const Asset& asset, bool binary, const fs::path& file, c
   return std::move(stream).str();
 }
 
-void create_gltf(const Asset& asset, const fs::path& file, const GltfCreateOptions& options) {
+namespace {
+std::string lower_extension(const fs::path& file) {
   std::string extension = file.extension().string();
   std::transform(extension.begin(), extension.end(), extension.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
-  if (extension != ".glb" && extension != ".gltf") throw OutputError(file, "unknown extension (expected .glb or .gltf)");
-  write_file_atomically(file, encode_gltf(asset, extension == ".glb", file, options));
+  return extension;
+}
+} // namespace
+
+bool has_gltf_extension(const fs::path& file) {
+  const std::string extension = lower_extension(file);
+  return extension == ".glb" || extension == ".gltf";
+}
+
+bool has_glb_extension(const fs::path& file) { return lower_extension(file) == ".glb"; }
+
+void create_gltf(const Asset& asset, const fs::path& file, const GltfCreateOptions& options) {
+  if (!has_gltf_extension(file)) throw OutputError(file, "unknown extension (expected .glb or .gltf)");
+  write_file_atomically(file, encode_gltf(asset, has_glb_extension(file), file, options));
 }
 
 } // namespace volskin

@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <cstring>
 #include <fmt/format.h>
+#include <limits>
 
 #include "volskin/error.hpp"
 
@@ -187,6 +188,74 @@ private:
 AccessorData read_accessor(const tinygltf::Model& model, int index, const fs::path& file, const std::string& element,
                            const AccessorRequest& request) {
   return AccessorReader(model, file, element).read(index, request);
+}
+
+BufferWriter::BufferWriter(tinygltf::Model& model) : model_(model) {
+  if (model_.buffers.empty()) model_.buffers.emplace_back();
+}
+
+int BufferWriter::add_view(const void* data, std::size_t bytes, int target) {
+  pad();
+  auto& buffer = model_.buffers[0].data;
+  tinygltf::BufferView view;
+  view.buffer = 0;
+  view.byteOffset = buffer.size();
+  view.byteLength = bytes;
+  view.target = target;
+  const auto* p = static_cast<const unsigned char*>(data);
+  buffer.insert(buffer.end(), p, p + bytes);
+  model_.bufferViews.push_back(std::move(view));
+  return static_cast<int>(model_.bufferViews.size() - 1);
+}
+
+int BufferWriter::add_floats(std::span<const float> values, int type, int target, bool bounds) {
+  tinygltf::Accessor accessor;
+  accessor.bufferView = add_view(values.data(), values.size_bytes(), target);
+  accessor.componentType = float32;
+  accessor.count = values.size() / static_cast<std::size_t>(std::max(type_components(type), 1));
+  accessor.type = type;
+  if (bounds && accessor.count > 0) set_bounds(accessor, values);
+  return add_accessor(std::move(accessor));
+}
+
+int BufferWriter::add_integer_view(const void* data, std::size_t count, std::size_t size, int component_type, int type,
+                                   int target) {
+  tinygltf::Accessor accessor;
+  accessor.bufferView = add_view(data, count * size, target);
+  accessor.componentType = component_type;
+  accessor.count = count / static_cast<std::size_t>(std::max(type_components(type), 1));
+  accessor.type = type;
+  return add_accessor(std::move(accessor));
+}
+
+int BufferWriter::add_integers(std::span<const std::uint8_t> values, int type, int target) {
+  return add_integer_view(values.data(), values.size(), 1, ubyte, type, target);
+}
+int BufferWriter::add_integers(std::span<const std::uint16_t> values, int type, int target) {
+  return add_integer_view(values.data(), values.size(), 2, ushort, type, target);
+}
+int BufferWriter::add_integers(std::span<const std::uint32_t> values, int type, int target) {
+  return add_integer_view(values.data(), values.size(), 4, uint, type, target);
+}
+
+int BufferWriter::add_accessor(tinygltf::Accessor accessor) {
+  model_.accessors.push_back(std::move(accessor));
+  return static_cast<int>(model_.accessors.size() - 1);
+}
+
+void BufferWriter::pad() {
+  auto& buffer = model_.buffers[0].data;
+  buffer.resize((buffer.size() + 3) / 4 * 4, 0);
+}
+
+void BufferWriter::set_bounds(tinygltf::Accessor& accessor, std::span<const float> values) {
+  const std::size_t width = values.size() / std::max<std::size_t>(accessor.count, 1);
+  accessor.minValues.assign(width, std::numeric_limits<double>::infinity());
+  accessor.maxValues.assign(width, -std::numeric_limits<double>::infinity());
+  for (std::size_t i = 0; i < values.size(); ++i) {
+    accessor.minValues[i % width] = std::min(accessor.minValues[i % width], static_cast<double>(values[i]));
+    accessor.maxValues[i % width] = std::max(accessor.maxValues[i % width], static_cast<double>(values[i]));
+  }
 }
 
 int type_components(int type) {

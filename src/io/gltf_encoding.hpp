@@ -1,9 +1,11 @@
 #pragma once
 // How glTF stores data, shared by the reader and the writers (private to volskin::io): accessors
-// decoded to doubles with every range checked, base64 data URIs, percent-encoded URIs.
+// decoded to doubles with every range checked, new accessors appended to buffer 0, base64 data
+// URIs, percent-encoded URIs.
 #include <tiny_gltf.h>
 
 #include <cstddef>
+#include <cstdint>
 #include <filesystem>
 #include <span>
 #include <string>
@@ -42,6 +44,34 @@ struct AccessorData {
 ///        stride or sparse index that does not fit.
 AccessorData read_accessor(const tinygltf::Model& model, int index, const std::filesystem::path& file,
                            const std::string& element, const AccessorRequest& request);
+
+/// Appends new data to buffer 0 of `model` (created when there is none): one 4-byte aligned buffer
+/// view per call, accessors pushed onto model.accessors. Indices returned are the new elements'.
+class BufferWriter {
+public:
+  explicit BufferWriter(tinygltf::Model& model);
+
+  /// A buffer view of `bytes` bytes (`target`: TINYGLTF_TARGET_*, 0 for none).
+  int add_view(const void* data, std::size_t bytes, int target);
+  /// A float accessor of `type` (TINYGLTF_TYPE_*) over values.size() / components elements, with
+  /// min/max per component when `bounds` (and there is an element).
+  int add_floats(std::span<const float> values, int type, int target, bool bounds);
+  /// An unsigned byte, short or int accessor of `type` (integers, never normalised).
+  int add_integers(std::span<const std::uint8_t> values, int type, int target);
+  int add_integers(std::span<const std::uint16_t> values, int type, int target);
+  int add_integers(std::span<const std::uint32_t> values, int type, int target);
+  int add_accessor(tinygltf::Accessor accessor);
+  /// Pads buffer 0 to a multiple of 4 bytes (the length a GLB BIN chunk needs).
+  void pad();
+
+  /// Per component min/max of `values` (accessor.count elements of values.size() / count components).
+  static void set_bounds(tinygltf::Accessor& accessor, std::span<const float> values);
+
+private:
+  int add_integer_view(const void* data, std::size_t count, std::size_t size, int component_type, int type, int target);
+
+  tinygltf::Model& model_;
+};
 
 /// Components per element of a TINYGLTF_TYPE_* (0 when unknown).
 int type_components(int type);

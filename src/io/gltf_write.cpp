@@ -31,35 +31,16 @@ std::string element(const char* kind, std::size_t index) {
 
 // ---- writing new data --------------------------------------------------------------------------
 
+/// gltf::BufferWriter with what morph targets need: shared zero accessors and sparse VEC3s.
 class DataWriter {
 public:
-  explicit DataWriter(tinygltf::Model& model) : model_(model) {
-    if (model_.buffers.empty()) model_.buffers.emplace_back();
-  }
+  explicit DataWriter(tinygltf::Model& model) : buffer_(model) {}
 
-  int add_view(const void* data, std::size_t bytes, int target) {
-    auto& buffer = model_.buffers[0].data;
-    buffer.resize((buffer.size() + 3) / 4 * 4, 0);
-    tinygltf::BufferView view;
-    view.buffer = 0;
-    view.byteOffset = buffer.size();
-    view.byteLength = bytes;
-    view.target = target;
-    const auto* p = static_cast<const unsigned char*>(data);
-    buffer.insert(buffer.end(), p, p + bytes);
-    model_.bufferViews.push_back(std::move(view));
-    return static_cast<int>(model_.bufferViews.size() - 1);
-  }
+  int add_view(const void* data, std::size_t bytes, int target) { return buffer_.add_view(data, bytes, target); }
 
-  /// A float accessor of `count` elements of `type` (`values` holds count × components floats).
-  int add_float(const std::vector<float>& values, std::size_t count, int type, int target, bool bounds) {
-    tinygltf::Accessor accessor;
-    accessor.bufferView = add_view(values.data(), values.size() * sizeof(float), target);
-    accessor.componentType = component_float;
-    accessor.count = count;
-    accessor.type = type;
-    if (bounds) set_bounds(accessor, values);
-    return push(std::move(accessor));
+  /// A float accessor of `type` (`values` holds count × components floats).
+  int add_float(const std::vector<float>& values, int type, int target, bool bounds) {
+    return buffer_.add_floats(values, type, target, bounds);
   }
 
   /// A VEC3 float accessor that is zero everywhere, shared per count: no buffer view and one sparse
@@ -94,7 +75,7 @@ public:
       if (values[3 * i] != 0.0f || values[3 * i + 1] != 0.0f || values[3 * i + 2] != 0.0f)
         nonzero.push_back(static_cast<std::uint32_t>(i));
     if (nonzero.empty()) return zero_vec3(count);
-    if (3 * nonzero.size() >= count) return add_float(values, count, TINYGLTF_TYPE_VEC3, TINYGLTF_TARGET_ARRAY_BUFFER, true);
+    if (3 * nonzero.size() >= count) return add_float(values, TINYGLTF_TYPE_VEC3, TINYGLTF_TARGET_ARRAY_BUFFER, true);
 
     tinygltf::Accessor accessor;
     accessor.componentType = component_float;
@@ -122,21 +103,11 @@ public:
 
 private:
   static void set_bounds(tinygltf::Accessor& accessor, const std::vector<float>& values) {
-    const std::size_t width = values.size() / std::max<std::size_t>(accessor.count, 1);
-    accessor.minValues.assign(width, std::numeric_limits<double>::infinity());
-    accessor.maxValues.assign(width, -std::numeric_limits<double>::infinity());
-    for (std::size_t i = 0; i < values.size(); ++i) {
-      accessor.minValues[i % width] = std::min(accessor.minValues[i % width], static_cast<double>(values[i]));
-      accessor.maxValues[i % width] = std::max(accessor.maxValues[i % width], static_cast<double>(values[i]));
-    }
+    gltf::BufferWriter::set_bounds(accessor, values);
   }
+  int push(tinygltf::Accessor accessor) { return buffer_.add_accessor(std::move(accessor)); }
 
-  int push(tinygltf::Accessor accessor) {
-    model_.accessors.push_back(std::move(accessor));
-    return static_cast<int>(model_.accessors.size() - 1);
-  }
-
-  tinygltf::Model& model_;
+  gltf::BufferWriter buffer_;
   std::map<std::size_t, int> zeros_;
 };
 
@@ -231,7 +202,7 @@ void widen_weights_sampler(const tinygltf::Model& model, DataWriter& writer, tin
     }
     out.insert(out.end(), added, 0.0f);
   }
-  sampler.output = writer.add_float(out, out.size(), TINYGLTF_TYPE_SCALAR, 0, false);
+  sampler.output = writer.add_float(out, TINYGLTF_TYPE_SCALAR, 0, false);
 }
 
 /// The loaded weights channel of `node` in `clip` (the last one, as in the file), if any.
@@ -349,8 +320,8 @@ void add_targets(const Asset& asset, const MorphTargets& mt, tinygltf::Model& mo
     }
     tinygltf::AnimationSampler sampler;
     sampler.interpolation = "LINEAR";
-    sampler.input = writer.add_float(times, times.size(), TINYGLTF_TYPE_SCALAR, 0, true);
-    sampler.output = writer.add_float(values, values.size(), TINYGLTF_TYPE_SCALAR, 0, false);
+    sampler.input = writer.add_float(times, TINYGLTF_TYPE_SCALAR, 0, true);
+    sampler.output = writer.add_float(values, TINYGLTF_TYPE_SCALAR, 0, false);
     if (own_channel >= 0) {
       set_sampler(animation, static_cast<std::size_t>(own_channel), sampler);
     } else {

@@ -66,6 +66,15 @@ std::optional<ValidatorReport> validate_gltf(const std::filesystem::path& file) 
   return report;
 }
 
+void check_validator_clean(const std::filesystem::path& file) {
+  const auto report = validate_gltf(file);
+  if (!report) return;
+  BOOST_TEST_INFO(file.filename().string() << ": " << (report->messages.empty() ? "" : report->messages.front()));
+  BOOST_TEST(report->num_errors == 0);
+  BOOST_TEST_INFO(file.filename().string() << ": " << (report->messages.empty() ? "" : report->messages.front()));
+  BOOST_TEST(report->num_warnings == 0);
+}
+
 std::map<std::string, int> new_issues(const ValidatorReport& input, const ValidatorReport& output) {
   std::map<std::string, int> added;
   auto compare = [&](const std::map<std::string, int>& before, const std::map<std::string, int>& after) {

@@ -24,6 +24,10 @@ struct ValidatorReport {
 /// runs but cannot validate the file.
 std::optional<ValidatorReport> validate_gltf(const std::filesystem::path& file);
 
+/// Fails the current test when the validator reports any error or warning on `file` (the first
+/// message in the failure); skipped as validate_gltf is.
+void check_validator_clean(const std::filesystem::path& file);
+
 /// Issues of `output` that `input` does not have (code → how many more), errors and warnings.
 std::map<std::string, int> new_issues(const ValidatorReport& input, const ValidatorReport& output);
 

@@ -32,6 +32,11 @@ struct GltfCreateOptions {
 ///        partial is left).
 void create_gltf(const Asset& asset, const std::filesystem::path& file, const GltfCreateOptions& options = {});
 
+/// Does `file` end in .glb or .gltf (in any case)? Commands check their -o with it before working.
+bool has_gltf_extension(const std::filesystem::path& file);
+/// Does `file` end in .glb (in any case)?
+bool has_glb_extension(const std::filesystem::path& file);
+
 /// The bytes create_gltf would write (`binary`: .glb, else .gltf); `file` only names errors.
 std::string encode_gltf(const Asset& asset, bool binary, const std::filesystem::path& file,
                         const GltfCreateOptions& options = {});
