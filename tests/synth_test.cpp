@@ -3,6 +3,7 @@
 
 #include <cmath>
 #include <fstream>
+#include <iterator>
 #include <set>
 
 #include "support/data.hpp"
@@ -280,5 +281,23 @@ BOOST_AUTO_TEST_CASE(cli_writes_a_creature_and_refuses_bad_arguments_in_one_line
   }
   BOOST_TEST(run("synth tube -o " + (dir / "no_such_dir" / "x.glb").string(), out) == 3);
   BOOST_TEST(lines(out) == 1u, out);
+  fs::remove_all(dir);
+}
+
+BOOST_AUTO_TEST_CASE(data_quadruped_is_what_its_recorded_command_makes) {
+  // data/README.md: build/volskin synth quadruped -o data/quadruped.glb --vertices 5000 --seed 1
+  const fs::path committed = fs::path(VOLSKIN_SOURCE_DIR) / "data" / "quadruped.glb";
+  BOOST_REQUIRE(fs::exists(committed));
+  const auto dir = test::temp_dir("synth-data");
+  std::string out;
+  BOOST_REQUIRE(run("synth quadruped -o " + (dir / "quadruped.glb").string() + " --vertices 5000 --seed 1", out) == 0);
+  auto bytes = [](const fs::path& file) {
+    std::ifstream in(file, std::ios::binary);
+    return std::string(std::istreambuf_iterator<char>(in), {});
+  };
+  BOOST_TEST((bytes(dir / "quadruped.glb") == bytes(committed)), "data/quadruped.glb differs from what its command makes: regenerate it");
+  const Asset asset = load_gltf(committed);
+  require_near_count(asset.meshes[0].positions.size(), 5000);
+  require_clean_single_surface(asset);
   fs::remove_all(dir);
 }
