@@ -1,9 +1,8 @@
 #include "volskin/character.hpp"
 
+#include <algorithm>
 #include <cassert>
-#include <string>
 
-#include "volskin/error.hpp"
 #include "volskin/skinning.hpp"
 #include "volskin/volume.hpp"
 
@@ -11,39 +10,19 @@ namespace volskin {
 
 namespace {
 
-void validate(const Asset& asset, int node) {
-  const Node& n = asset.nodes[static_cast<std::size_t>(node)];
-  const std::string where = "nodes[" + std::to_string(node) + "]";
-  if (n.mesh < 0 || static_cast<std::size_t>(n.mesh) >= asset.meshes.size())
-    throw InputError(asset.path, where + ": mesh index out of range");
-  if (n.skin < 0 || static_cast<std::size_t>(n.skin) >= asset.skins.size())
-    throw InputError(asset.path, where + ": skin index out of range");
+/// What load_gltf guarantees of a skinned node (it rejects files that break it, naming the element).
+[[maybe_unused]] bool consistent(const Asset& asset, const Node& n) {
   const Mesh& mesh = asset.meshes[static_cast<std::size_t>(n.mesh)];
   const Skin& skin = asset.skins[static_cast<std::size_t>(n.skin)];
-  const std::string mesh_where = "meshes[" + std::to_string(n.mesh) + "]";
   const std::size_t nv = mesh.positions.size();
-  if (mesh.positions.y.size() != nv || mesh.positions.z.size() != nv)
-    throw InputError(asset.path, mesh_where + ": inconsistent position arrays");
-  for (const Triangle& t : mesh.triangles)
-    for (std::int32_t v : t)
-      if (v < 0 || static_cast<std::size_t>(v) >= nv)
-        throw InputError(asset.path, mesh_where + ": triangle index " + std::to_string(v) + " out of range");
   const Influences& inf = mesh.influences;
-  if (inf.width <= 0 || inf.size() != nv || inf.joint.size() != inf.weight.size())
-    throw InputError(asset.path, mesh_where + ": skin influences do not match the vertex count");
-  for (std::int32_t j : inf.joint)
-    if (j < 0 || static_cast<std::size_t>(j) >= skin.joints.size())
-      throw InputError(asset.path, mesh_where + ": joint index " + std::to_string(j) + " out of range of skins[" +
-                                       std::to_string(n.skin) + "]");
-  if (skin.inverse_bind.size() != skin.joints.size())
-    throw InputError(asset.path, "skins[" + std::to_string(n.skin) + "]: inverse bind matrix count does not match joints");
-  for (int j : skin.joints)
-    if (j < 0 || static_cast<std::size_t>(j) >= asset.nodes.size())
-      throw InputError(asset.path, "skins[" + std::to_string(n.skin) + "]: joint node out of range");
-  for (const Positions& d : mesh.morph_targets)
-    if (d.size() != nv) throw InputError(asset.path, mesh_where + ": morph target size does not match the vertex count");
-  if (mesh.gamma && mesh.gamma->size() != nv)
-    throw InputError(asset.path, mesh_where + ": _VOLSKIN_GAMMA size does not match the vertex count");
+  return mesh.positions.y.size() == nv && mesh.positions.z.size() == nv && inf.width > 0 && inf.size() == nv &&
+         inf.joint.size() == inf.weight.size() && skin.inverse_bind.size() == skin.joints.size() &&
+         std::all_of(inf.joint.begin(), inf.joint.end(),
+                     [&](std::int32_t j) { return j >= 0 && static_cast<std::size_t>(j) < skin.joints.size(); }) &&
+         std::all_of(mesh.morph_targets.begin(), mesh.morph_targets.end(),
+                     [&](const Positions& d) { return d.size() == nv; }) &&
+         (!mesh.gamma || mesh.gamma->size() == nv);
 }
 
 bool weld_is_consistent(const Mesh& mesh, const Topology& topo) {
@@ -89,8 +68,8 @@ Character build_character(const Asset& asset) {
   Character character;
   character.node_order = topological_order(asset);
   for (int node : asset.skinned_nodes()) {
-    validate(asset, node);
     const Node& n = asset.nodes[static_cast<std::size_t>(node)];
+    assert(consistent(asset, n));
     const Mesh& mesh = asset.meshes[static_cast<std::size_t>(n.mesh)];
     CharacterPart part;
     part.node = node;

@@ -1,5 +1,7 @@
 #include "volskin/gamma.hpp"
 
+#include "volskin/topology.hpp"
+
 #include <algorithm>
 #include <cassert>
 #include <cmath>
@@ -18,40 +20,21 @@ std::vector<double> gamma_from_weights(const Influences& influences) {
   return gamma;
 }
 
-namespace {
-
-/// Welded edge adjacency of the triangles as CSR (each neighbour once per vertex).
-Csr vertex_neighbours(std::size_t n, std::span<const Triangle> triangles) {
-  std::vector<std::pair<std::int32_t, std::int32_t>> edges;
-  edges.reserve(triangles.size() * 6);
-  for (const Triangle& t : triangles)
-    for (int c = 0; c < 3; ++c) {
-      const std::int32_t a = t[c], b = t[(c + 1) % 3];
-      if (a == b) continue;
-      edges.emplace_back(a, b);
-      edges.emplace_back(b, a);
-    }
-  std::sort(edges.begin(), edges.end());
-  edges.erase(std::unique(edges.begin(), edges.end()), edges.end());
-  Csr csr;
-  csr.offsets.assign(n + 1, 0);
-  for (const auto& e : edges) ++csr.offsets[static_cast<std::size_t>(e.first) + 1];
-  for (std::size_t i = 0; i < n; ++i) csr.offsets[i + 1] += csr.offsets[i];
-  csr.items.reserve(edges.size());
-  for (const auto& e : edges) csr.items.push_back(e.second);
-  return csr;
+void shape_gamma(std::vector<double>& gamma, std::span<const Triangle> triangles, const GammaOptions& options) {
+  if (options.smoothing_steps > 0)
+    shape_gamma(gamma, vertex_neighbours(edge_table(triangles), gamma.size()), options);
+  else
+    shape_gamma(gamma, Csr{}, options);
 }
 
-} // namespace
-
-void shape_gamma(std::vector<double>& gamma, std::span<const Triangle> triangles, const GammaOptions& options) {
+void shape_gamma(std::vector<double>& gamma, const Csr& adjacency, const GammaOptions& options) {
+  assert(options.smoothing_steps <= 0 || adjacency.rows() == gamma.size());
   for (double& g : gamma) {
     double v = std::max(g, 0.0);
     if (options.exponent != 1.0) v = std::pow(v, options.exponent);
     g = std::max(v, options.floor);
   }
   if (options.smoothing_steps > 0) {
-    const Csr adjacency = vertex_neighbours(gamma.size(), triangles);
     std::vector<double> next(gamma.size());
     for (int step = 0; step < options.smoothing_steps; ++step) {
       for (std::size_t i = 0; i < gamma.size(); ++i) {

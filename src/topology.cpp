@@ -3,12 +3,18 @@
 #include <algorithm>
 #include <bit>
 #include <cassert>
+#include <cstdlib>
 #include <numeric>
+#include <tuple>
 #include <unordered_map>
+
+#include "detail/union_find.hpp"
 
 namespace volskin {
 
 namespace {
+
+using detail::UnionFind;
 
 struct PositionKey {
   std::uint64_t x, y, z;
@@ -27,15 +33,140 @@ struct PositionHash {
 /// Bit pattern of a coordinate, with −0 taken as +0 (the same position).
 std::uint64_t bits(double v) { return std::bit_cast<std::uint64_t>(v + 0.0); }
 
-std::int32_t find_root(std::vector<std::int32_t>& parent, std::int32_t v) {
-  while (parent[v] != v) {
-    parent[v] = parent[parent[v]];
-    v = parent[v];
+/// Number of fans around every vertex: its corners joined through edges with exactly two faces.
+std::vector<std::int32_t> fan_counts(std::span<const Triangle> triangles, const EdgeTable& edges,
+                                     std::size_t vertex_count) {
+  auto corner = [&](std::int32_t f, std::int32_t v) {
+    const Triangle& t = triangles[static_cast<std::size_t>(f)];
+    return 3 * static_cast<std::size_t>(f) + static_cast<std::size_t>(t[0] == v ? 0 : t[1] == v ? 1 : 2);
+  };
+  UnionFind corners(3 * triangles.size());
+  for (std::size_t e = 0; e < edges.size(); ++e) {
+    if (edges.uses(e) != 2) continue;
+    const std::int32_t f = edges.faces.items[edges.faces.offsets[e]], g = edges.faces.items[edges.faces.offsets[e] + 1];
+    for (const std::int32_t v : edges.ends[e]) corners.unite(corner(f, v), corner(g, v));
   }
-  return v;
+  std::vector<std::int32_t> fans(vertex_count, 0);
+  for (std::size_t c = 0; c < 3 * triangles.size(); ++c)
+    if (corners.find(c) == c) ++fans[static_cast<std::size_t>(triangles[c / 3][c % 3])];
+  return fans;
+}
+
+/// Components (faces sharing a vertex), numbered by first face.
+void find_components(Topology& topo) {
+  const std::size_t nw = topo.rest.size(), nf = topo.triangles.size();
+  UnionFind vertices(nw);
+  for (const Triangle& t : topo.triangles) vertices.unite(t[0], t[1]), vertices.unite(t[0], t[2]);
+  std::vector<std::int32_t> root_component(nw, -1);
+  topo.face_component.resize(nf);
+  for (std::size_t f = 0; f < nf; ++f) {
+    const std::size_t root = vertices.find(topo.triangles[f][0]);
+    if (root_component[root] < 0) {
+      root_component[root] = static_cast<std::int32_t>(topo.components.size());
+      topo.components.emplace_back();
+    }
+    topo.face_component[f] = root_component[root];
+    ++topo.components[root_component[root]].face_count;
+  }
+  topo.vertex_component.assign(nw, -1);
+  for (std::size_t v = 0; v < nw; ++v) {
+    if (topo.vertex_faces.offsets[v] == topo.vertex_faces.offsets[v + 1]) continue;
+    const std::int32_t c = root_component[vertices.find(v)];
+    topo.vertex_component[v] = c;
+    ++topo.components[c].vertex_count;
+  }
+}
+
+/// Edge and vertex classification per component.
+void classify(Topology& topo) {
+  const EdgeTable& edges = topo.edges;
+  for (std::size_t e = 0; e < edges.size(); ++e) {
+    Component& c = topo.components[topo.vertex_component[edges.ends[e][0]]];
+    const std::int32_t uses = edges.uses(e);
+    if (uses == 1) {
+      ++c.boundary_edges;
+    } else if (uses > 2) {
+      ++c.nonmanifold_edges;
+      topo.nonmanifold_edges.push_back(static_cast<std::int32_t>(e));
+    } else if (edges.forward[e] != 1) {
+      ++c.inconsistent_edges;
+    }
+    c.open_edges += std::abs(edges.balance(e));
+  }
+  const auto fans = fan_counts(topo.triangles, edges, topo.rest.size());
+  for (std::size_t v = 0; v < fans.size(); ++v)
+    if (fans[v] > 1) {
+      ++topo.components[topo.vertex_component[v]].nonmanifold_vertices;
+      topo.nonmanifold_vertices.push_back(static_cast<std::int32_t>(v));
+    }
 }
 
 } // namespace
+
+EdgeTable edge_table(std::span<const Triangle> triangles) {
+  struct Use {
+    std::int32_t low, high, face, corner;
+  };
+  std::vector<Use> uses;
+  uses.reserve(3 * triangles.size());
+  for (std::size_t f = 0; f < triangles.size(); ++f)
+    for (std::int32_t k = 0; k < 3; ++k) {
+      const std::int32_t a = triangles[f][k], b = triangles[f][(k + 1) % 3];
+      if (a != b) uses.push_back({std::min(a, b), std::max(a, b), static_cast<std::int32_t>(f), k});
+    }
+  std::sort(uses.begin(), uses.end(), [](const Use& l, const Use& r) {
+    return std::tie(l.low, l.high, l.face, l.corner) < std::tie(r.low, r.high, r.face, r.corner);
+  });
+  EdgeTable table;
+  table.of_face.assign(triangles.size(), {-1, -1, -1});
+  table.faces.items.reserve(uses.size());
+  for (std::size_t i = 0; i < uses.size();) {
+    const auto e = static_cast<std::int32_t>(table.ends.size());
+    table.ends.push_back({uses[i].low, uses[i].high});
+    std::int32_t forward = 0;
+    std::size_t j = i;
+    for (; j < uses.size() && uses[j].low == uses[i].low && uses[j].high == uses[i].high; ++j) {
+      const Use& u = uses[j];
+      const Triangle& t = triangles[static_cast<std::size_t>(u.face)];
+      forward += t[u.corner] == u.low;
+      table.of_face[static_cast<std::size_t>(u.face)][static_cast<std::size_t>(u.corner)] = e;
+      table.faces.items.push_back(u.face);  // once per use
+    }
+    table.forward.push_back(forward);
+    table.faces.offsets.push_back(static_cast<std::int32_t>(table.faces.items.size()));
+    i = j;
+  }
+  return table;
+}
+
+Csr vertex_faces(std::span<const Triangle> triangles, std::size_t vertex_count) {
+  Csr csr;
+  csr.offsets.assign(vertex_count + 1, 0);
+  for (const Triangle& t : triangles)
+    for (std::int32_t v : t) ++csr.offsets[static_cast<std::size_t>(v) + 1];
+  std::partial_sum(csr.offsets.begin(), csr.offsets.end(), csr.offsets.begin());
+  csr.items.resize(static_cast<std::size_t>(csr.offsets.back()));
+  std::vector<std::int32_t> cursor(csr.offsets.begin(), csr.offsets.end() - 1);
+  for (std::size_t f = 0; f < triangles.size(); ++f)
+    for (std::int32_t v : triangles[f]) csr.items[static_cast<std::size_t>(cursor[v]++)] = static_cast<std::int32_t>(f);
+  return csr;
+}
+
+Csr vertex_neighbours(const EdgeTable& edges, std::size_t vertex_count) {
+  // Edges come sorted by (low, high): row v receives its lower neighbours (as the high end, in
+  // increasing order of low) before its higher ones, so every row is increasing.
+  Csr csr;
+  csr.offsets.assign(vertex_count + 1, 0);
+  for (const auto& [a, b] : edges.ends) ++csr.offsets[static_cast<std::size_t>(a) + 1], ++csr.offsets[static_cast<std::size_t>(b) + 1];
+  std::partial_sum(csr.offsets.begin(), csr.offsets.end(), csr.offsets.begin());
+  csr.items.resize(static_cast<std::size_t>(csr.offsets.back()));
+  std::vector<std::int32_t> cursor(csr.offsets.begin(), csr.offsets.end() - 1);
+  for (const auto& [a, b] : edges.ends) {
+    csr.items[static_cast<std::size_t>(cursor[a]++)] = b;
+    csr.items[static_cast<std::size_t>(cursor[b]++)] = a;
+  }
+  return csr;
+}
 
 bool Topology::closed() const noexcept {
   return std::all_of(components.begin(), components.end(), [](const Component& c) { return c.closed(); });
@@ -72,78 +203,11 @@ Topology weld(const Positions& render_positions, std::span<const Triangle> rende
     topo.triangles.push_back(w);
     topo.triangle_source.push_back(static_cast<std::int32_t>(f));
   }
-  const std::size_t nf = topo.triangles.size();
-
-  // Vertex → face CSR (counting sort: faces in increasing order per vertex).
-  topo.vertex_faces.offsets.assign(nw + 1, 0);
-  for (const Triangle& t : topo.triangles)
-    for (std::int32_t v : t) ++topo.vertex_faces.offsets[static_cast<std::size_t>(v) + 1];
-  std::partial_sum(topo.vertex_faces.offsets.begin(), topo.vertex_faces.offsets.end(), topo.vertex_faces.offsets.begin());
-  topo.vertex_faces.items.resize(3 * nf);
-  {
-    std::vector<std::int32_t> cursor(topo.vertex_faces.offsets.begin(), topo.vertex_faces.offsets.end() - 1);
-    for (std::size_t f = 0; f < nf; ++f)
-      for (std::int32_t v : topo.triangles[f]) topo.vertex_faces.items[cursor[v]++] = static_cast<std::int32_t>(f);
-  }
-
-  // Components: union-find over the vertices of each face, numbered by first face.
-  std::vector<std::int32_t> parent(nw);
-  std::iota(parent.begin(), parent.end(), 0);
-  for (const Triangle& t : topo.triangles) {
-    const std::int32_t a = find_root(parent, t[0]);
-    for (int k = 1; k < 3; ++k) {
-      const std::int32_t b = find_root(parent, t[k]);
-      if (a != b) parent[b] = a;
-    }
-  }
-  std::vector<std::int32_t> root_component(nw, -1);
-  topo.face_component.resize(nf);
-  for (std::size_t f = 0; f < nf; ++f) {
-    const std::int32_t root = find_root(parent, topo.triangles[f][0]);
-    if (root_component[root] < 0) {
-      root_component[root] = static_cast<std::int32_t>(topo.components.size());
-      topo.components.emplace_back();
-    }
-    topo.face_component[f] = root_component[root];
-    ++topo.components[root_component[root]].face_count;
-  }
-  topo.vertex_component.assign(nw, -1);
-  for (std::size_t v = 0; v < nw; ++v) {
-    if (topo.vertex_faces.offsets[v] == topo.vertex_faces.offsets[v + 1]) continue;
-    const std::int32_t c = root_component[find_root(parent, static_cast<std::int32_t>(v))];
-    topo.vertex_component[v] = c;
-    ++topo.components[c].vertex_count;
-  }
-
-  // Edge classification: sort undirected edges with their direction.
-  struct HalfEdge {
-    std::int32_t lo, hi;
-    bool forward;  // traversed lo → hi
-  };
-  std::vector<HalfEdge> edges;
-  edges.reserve(3 * nf);
-  for (const Triangle& t : topo.triangles)
-    for (int k = 0; k < 3; ++k) {
-      const std::int32_t a = t[k], b = t[(k + 1) % 3];
-      edges.push_back({std::min(a, b), std::max(a, b), a < b});
-    }
-  std::sort(edges.begin(), edges.end(), [](const HalfEdge& l, const HalfEdge& r) {
-    return l.lo != r.lo ? l.lo < r.lo : l.hi != r.hi ? l.hi < r.hi : l.forward < r.forward;
-  });
-  for (std::size_t i = 0; i < edges.size();) {
-    std::size_t j = i;
-    int forward = 0;
-    while (j < edges.size() && edges[j].lo == edges[i].lo && edges[j].hi == edges[i].hi) forward += edges[j++].forward;
-    Component& c = topo.components[topo.vertex_component[edges[i].lo]];
-    const std::size_t count = j - i;
-    if (count == 1)
-      ++c.boundary_edges;
-    else if (count > 2)
-      ++c.nonmanifold_edges;
-    else if (forward != 1)
-      ++c.inconsistent_edges;
-    i = j;
-  }
+  topo.vertex_faces = vertex_faces(topo.triangles, nw);
+  topo.edges = edge_table(topo.triangles);
+  topo.vertex_neighbours = vertex_neighbours(topo.edges, nw);
+  find_components(topo);
+  classify(topo);
   return topo;
 }
 

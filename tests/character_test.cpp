@@ -14,7 +14,6 @@
 #include "support/data.hpp"
 #include "support/procedural.hpp"
 #include "volskin/character.hpp"
-#include "volskin/error.hpp"
 #include "volskin/io/gltf.hpp"
 #include "volskin/parallel.hpp"
 #include "volskin/skinning.hpp"
@@ -209,12 +208,6 @@ done:
   skin_lbs(mesh.positions, mesh.influences, evaluator.joints(0), expected);
   BOOST_TEST((render == expected));
   BOOST_TEST(render.x[copy] != evaluator.welded(0).x[src]);
-}
-
-BOOST_AUTO_TEST_CASE(bad_influences_are_input_errors) {
-  Asset asset = test::two_bone_limb(4, 4, 1.0);
-  asset.meshes[0].influences.joint[5] = 7;
-  BOOST_CHECK_THROW(build_character(asset), InputError);
 }
 
 BOOST_AUTO_TEST_CASE(parallel_frames_equal_serial_frames) {

@@ -19,19 +19,6 @@ namespace {
 
 Topology welded(const SurfaceMesh& m) { return weld(m.positions, m.triangles); }
 
-/// `b` appended to `a` (indices shifted): welding merges coincident vertices.
-SurfaceMesh joined(const SurfaceMesh& a, SurfaceMesh b, double dx, double dy, double dz) {
-  SurfaceMesh out = a;
-  const auto base = static_cast<std::int32_t>(a.positions.size());
-  for (std::size_t i = 0; i < b.positions.size(); ++i) {
-    out.positions.x.push_back(b.positions.x[i] + dx);
-    out.positions.y.push_back(b.positions.y[i] + dy);
-    out.positions.z.push_back(b.positions.z[i] + dz);
-  }
-  for (auto t : b.triangles) out.triangles.push_back({t[0] + base, t[1] + base, t[2] + base});
-  return out;
-}
-
 double relative_gap(double a, double b) { return std::abs(a - b) / std::max(std::abs(a), std::abs(b)); }
 
 } // namespace
@@ -94,10 +81,9 @@ BOOST_AUTO_TEST_CASE(hole_is_found_and_capped) {
 
   const auto caps = cap_holes(topo.rest, topo.triangles);
   BOOST_REQUIRE_EQUAL(caps.size(), 1u);
-  auto closed = topo;
-  closed.triangles.insert(closed.triangles.end(), caps.begin(), caps.end());
-  closed.face_component.clear();  // let check_mesh recompute components
-  const auto capped = check_mesh(closed).components.at(0);
+  auto triangles = topo.triangles;
+  triangles.insert(triangles.end(), caps.begin(), caps.end());
+  const auto capped = check_mesh(weld(topo.rest, triangles)).components.at(0);
   BOOST_TEST(capped.clean());
   BOOST_TEST(capped.volume_exact == 1.0);
 }
@@ -114,10 +100,9 @@ BOOST_AUTO_TEST_CASE(large_holes_are_capped_over_existing_vertices) {
   BOOST_TEST(caps.size() == 2u * 22u);  // a polygon of n vertices needs n − 2 triangles
   for (const auto& t : caps)
     for (auto v : t) BOOST_TEST(v < static_cast<std::int32_t>(topo.rest.size()));
-  auto closed = topo;
-  closed.triangles.insert(closed.triangles.end(), caps.begin(), caps.end());
-  closed.face_component.clear();
-  const auto capped = check_mesh(closed).components.at(0);
+  auto triangles = topo.triangles;
+  triangles.insert(triangles.end(), caps.begin(), caps.end());
+  const auto capped = check_mesh(weld(topo.rest, triangles)).components.at(0);
   BOOST_TEST(capped.closed);
   BOOST_TEST(capped.oriented);
   BOOST_TEST(capped.outward);
@@ -127,7 +112,7 @@ BOOST_AUTO_TEST_CASE(large_holes_are_capped_over_existing_vertices) {
 }
 
 BOOST_AUTO_TEST_CASE(cubes_touching_at_a_vertex_are_not_manifold) {
-  const auto topo = welded(joined(test::unit_cube(), test::unit_cube(), 1, 1, 1));
+  const auto topo = welded(test::joined(test::unit_cube(), test::unit_cube(), 1, 1, 1));
   BOOST_REQUIRE_EQUAL(topo.components.size(), 1u);
   const auto report = check_mesh(topo);
   const auto& c = report.components[0];
@@ -141,6 +126,8 @@ BOOST_AUTO_TEST_CASE(cubes_touching_at_a_vertex_are_not_manifold) {
   BOOST_TEST(topo.rest.y[v] == 1.0);
   BOOST_TEST(topo.rest.z[v] == 1.0);
   BOOST_TEST(c.volume_exact == 2.0);
+  BOOST_TEST(c.two_cycle());  // correctable although not manifold
+  BOOST_TEST(c.open_edges == 0);
   BOOST_TEST(!report.ok());
 }
 
@@ -155,6 +142,29 @@ BOOST_AUTO_TEST_CASE(three_faces_on_one_edge_are_a_nonmanifold_edge) {
   BOOST_TEST(c.nonmanifold_edge_samples[0].second == 1);
   BOOST_TEST(!c.manifold);
   BOOST_TEST(!c.closed);  // the fin's other two edges are boundary
+  BOOST_TEST(c.open_edges == 3);
+  BOOST_TEST(!c.two_cycle());
+}
+
+BOOST_AUTO_TEST_CASE(a_sheet_doubled_back_on_itself_is_a_two_cycle_of_zero_volume) {
+  // A square sheet across the cube (a component of its own), once each way: every edge is used as
+  // often in each direction.
+  auto m = test::unit_cube();
+  m.positions.x.insert(m.positions.x.end(), {0.5, 0.5, 0.5, 0.5});
+  m.positions.y.insert(m.positions.y.end(), {0.0, 1.0, 1.0, 0.0});
+  m.positions.z.insert(m.positions.z.end(), {0.0, 0.0, 1.0, 1.0});
+  for (const Triangle& t : {Triangle{8, 9, 10}, Triangle{8, 10, 11}}) {
+    m.triangles.push_back(t);
+    m.triangles.push_back({t[0], t[2], t[1]});
+  }
+  const auto topo = welded(m);
+  BOOST_REQUIRE_EQUAL(topo.components.size(), 2u);
+  const auto c = check_mesh(topo).components.at(1);
+  BOOST_TEST(c.closed);
+  BOOST_TEST(!c.manifold);  // the diagonal carries four faces
+  BOOST_TEST(c.nonmanifold_edges == 1);
+  BOOST_TEST(c.two_cycle());
+  BOOST_TEST(c.volume_exact == 0.0);
 }
 
 BOOST_AUTO_TEST_CASE(flipped_face_breaks_orientation) {
@@ -165,6 +175,8 @@ BOOST_AUTO_TEST_CASE(flipped_face_breaks_orientation) {
   BOOST_TEST(c.manifold);
   BOOST_TEST(!c.oriented);
   BOOST_TEST(c.inconsistent_edges == 3);
+  BOOST_TEST(c.open_edges == 6);
+  BOOST_TEST(!c.two_cycle());
   BOOST_TEST(!c.clean());
 }
 
@@ -190,7 +202,7 @@ BOOST_AUTO_TEST_CASE(vertex_pushed_through_the_sphere_self_intersects) {
 
 BOOST_AUTO_TEST_CASE(overlapping_components_are_reported_but_clean) {
   const auto sphere = test::icosphere(2, 1.0);
-  const auto topo = welded(joined(sphere, sphere, 0.5, 0.1, 0.05));
+  const auto topo = welded(test::joined(sphere, sphere, 0.5, 0.1, 0.05));
   BOOST_REQUIRE_EQUAL(topo.components.size(), 2u);
   const auto report = check_mesh(topo);
   BOOST_TEST(report.between_components > 0);

@@ -158,17 +158,6 @@ BOOST_AUTO_TEST_CASE(sdf_on_a_procedural_mesh_covers_every_face) {
 
 namespace {
 
-SkeletonInfo skeleton_of(const Asset& asset, const Skin& skin) {
-  SkeletonInfo skeleton;
-  for (const int joint : skin.joints) {
-    skeleton.joint_names.push_back(node_display_name(asset, static_cast<std::size_t>(joint)));
-    const int parent = asset.nodes[joint].parent;
-    const auto it = std::find(skin.joints.begin(), skin.joints.end(), parent);
-    skeleton.joint_parent.push_back(it == skin.joints.end() ? -1 : static_cast<int>(it - skin.joints.begin()));
-  }
-  return skeleton;
-}
-
 void segment_animal(const std::string& relative, SegmentMethod method, std::size_t at_least) {
   const auto file = test::shared_asset(relative);
   if (!file) return;
@@ -180,7 +169,7 @@ void segment_animal(const std::string& relative, SegmentMethod method, std::size
   });
   const SegmentOptions options{.method = method};
   const auto start = std::chrono::steady_clock::now();
-  const auto s = segment(part.topology, part.welded_influences, skeleton_of(asset, asset.skins[part.skin]), options);
+  const auto s = segment(part.topology, part.welded_influences, skeleton_info(asset, asset.skins[part.skin]), options);
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   const auto summary = require_valid(part.topology, s, options.min_area_fraction);
   std::string listing;

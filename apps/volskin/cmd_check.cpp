@@ -28,7 +28,8 @@ struct CheckCommand {
 
 std::string component_summary(const ComponentCheck& c, const Positions& rest) {
   if (c.clean())
-    return fmt::format("clean (closed, manifold, outward; volume {:.9g}, exact {:.9g})", c.volume, c.volume_exact);
+    return fmt::format("clean (closed, manifold, outward, correctable; volume {:.9g}, exact {:.9g})", c.volume,
+                       c.volume_exact);
   std::vector<std::string> problems;
   if (!c.closed) problems.push_back(fmt::format("open ({} boundary edges in {} loops)", c.boundary_edges, c.boundary_loops));
   if (c.nonmanifold_edges > 0) {
@@ -60,6 +61,8 @@ std::string component_summary(const ComponentCheck& c, const Positions& rest) {
   if (c.unchecked_faces > 0) problems.push_back(fmt::format("{} non-manifold faces not tested for intersections", c.unchecked_faces));
   std::string out;
   for (const auto& p : problems) out += (out.empty() ? "" : "; ") + p;
+  out += c.two_cycle() ? "; a closed 2-cycle (correctable)"
+                       : fmt::format("; not a closed 2-cycle ({} open edges: not correctable as it is)", c.open_edges);
   return out + fmt::format("; volume {:.9g}, exact {:.9g}", c.volume, c.volume_exact);
 }
 
@@ -70,6 +73,7 @@ nlohmann::json component_json(const ComponentCheck& c, std::size_t part) {
   for (const auto& [a, b] : c.nonmanifold_edge_samples) edges.push_back({a, b});
   return {{"part", part}, {"index", c.index}, {"vertices", c.vertices}, {"faces", c.faces}, {"clean", c.clean()},
           {"closed", c.closed}, {"manifold", c.manifold}, {"oriented", c.oriented}, {"outward", c.outward},
+          {"two_cycle", c.two_cycle()}, {"open_edges", c.open_edges},
           {"boundary_edges", c.boundary_edges}, {"boundary_loops", c.boundary_loops},
           {"nonmanifold_edges", c.nonmanifold_edges}, {"nonmanifold_vertices", c.nonmanifold_vertices},
           {"inconsistent_edges", c.inconsistent_edges}, {"degenerate_faces", c.degenerate_faces},

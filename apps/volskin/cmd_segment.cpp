@@ -44,13 +44,7 @@ void run_segment(const SegmentCommand& command, int& exit_code) {
   const CharacterPart& part = *it;
 
   const Skin& skin = asset.skins[static_cast<std::size_t>(part.skin)];
-  SkeletonInfo skeleton;
-  for (const int joint : skin.joints) {
-    skeleton.joint_names.push_back(node_display_name(asset, static_cast<std::size_t>(joint)));
-    const int parent = asset.nodes[static_cast<std::size_t>(joint)].parent;
-    const auto found = std::find(skin.joints.begin(), skin.joints.end(), parent);
-    skeleton.joint_parent.push_back(found == skin.joints.end() ? -1 : static_cast<int>(found - skin.joints.begin()));
-  }
+  const SkeletonInfo skeleton = skeleton_info(asset, skin);
   SegmentOptions options;
   options.method = command.method == "sdf" ? SegmentMethod::sdf : SegmentMethod::bones;
   options.clusters = command.regions;

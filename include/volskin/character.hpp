@@ -29,7 +29,9 @@ struct Character {
   std::vector<int> node_order;       ///< topological_order(asset)
 };
 
-/// Welds and measures every skinned node. \throw InputError for unusable geometry.
+/// Welds and measures every skinned node.
+/// \pre `asset` is consistent as load_gltf returns it (array sizes, joint and node indices); load_gltf
+/// is the one place that validates input and throws InputError (asserted here in Debug builds).
 Character build_character(const Asset& asset);
 
 /// Skins frames of one character; one instance per thread (buffers allocated once).

@@ -1,7 +1,7 @@
 #pragma once
 // Mesh validation with exact predicates (CGAL on OpenMesh; implemented in src/cgal/check.cpp).
 //
-// Counts come from the flat triangle arrays (edges grouped by their two vertices); geometric tests
+// Counts come from the Topology's tables (edges, fans, components); geometric tests
 // (degenerate faces, self-intersections, outward orientation) use CGAL's Epick predicates, which are
 // exact; the exact volume uses exact rational arithmetic (the exact number type behind Epeck).
 #include <array>
@@ -28,6 +28,7 @@ struct ComponentCheck {
   int nonmanifold_edges = 0;           ///< edges with more than two faces
   int nonmanifold_vertices = 0;        ///< vertices whose faces form more than one fan
   int inconsistent_edges = 0;          ///< two-face edges whose faces traverse it the same way
+  int open_edges = 0;                  ///< size of the boundary 1-chain (Component::open_edges)
   int degenerate_faces = 0;            ///< exactly collinear corners (exact predicate)
   int unchecked_faces = 0;             ///< non-manifold faces OpenMesh refused: not tested for intersections
   int self_intersections = 0;          ///< intersecting face pairs within the component
@@ -37,6 +38,9 @@ struct ComponentCheck {
   std::vector<int> degenerate_face_samples;             ///< welded face indices, first few
   double volume = 0.0;                 ///< double, Neumaier-compensated, from the vertex centroid
   double volume_exact = 0.0;           ///< exact rational sum from the same centroid, rounded once
+  /// Correctable: a closed, consistently oriented 2-cycle (Component::two_cycle), which a component
+  /// can be while not manifold.
+  bool two_cycle() const noexcept { return open_edges == 0; }
   bool clean() const noexcept {
     return closed && manifold && oriented && outward && degenerate_faces == 0 && self_intersections == 0;
   }
@@ -56,8 +60,9 @@ struct CheckOptions {
   std::size_t max_listed = 20;         ///< pairs, vertices, edges and faces listed per component
 };
 
-/// Validates every welded component of `topology` (its rest positions and triangles). Components are
-/// topology.face_component / vertex_component when filled, else computed (faces sharing a vertex).
+/// Validates every welded component of `topology` (its rest positions, triangles and tables).
+/// \pre the tables match the triangles, as weld() builds them (after editing the triangles, weld
+/// again: `weld(topology.rest, triangles)`).
 CheckReport check_mesh(const Topology& topology, const CheckOptions& options = {});
 
 /// Number of intersecting face pairs within each component of (positions, triangles), e.g. a posed

@@ -23,5 +23,8 @@ std::vector<double> gamma_from_weights(const Influences& influences);
 /// correction is the fraction of the volume change restored, a region setting.)
 void shape_gamma(std::vector<double>& gamma, std::span<const Triangle> triangles,
                  const GammaOptions& options);
+/// The same over a vertex → neighbour CSR (e.g. Topology::vertex_neighbours, #V rows; each row's
+/// neighbours once, increasing, which makes the result bit-identical to the triangles overload).
+void shape_gamma(std::vector<double>& gamma, const Csr& vertex_neighbours, const GammaOptions& options);
 
 } // namespace volskin

@@ -15,9 +15,8 @@
 #include <CGAL/Polygon_mesh_processing/triangulate_hole.h>
 
 #include <algorithm>
+#include <cassert>
 #include <cmath>
-#include <numeric>
-#include <tuple>
 
 namespace volskin {
 namespace {
@@ -28,90 +27,6 @@ using Point = om::Kernel::Point_3;
 using detail::UnionFind;
 
 Point point(const Positions& p, std::int32_t v) { return {p.x[v], p.y[v], p.z[v]}; }
-
-struct ComponentMap {
-  std::vector<std::int32_t> face, vertex;  ///< vertex: −1 for a vertex without faces
-  std::size_t count = 0;
-};
-
-ComponentMap components_of(const Topology& topology) {
-  ComponentMap map;
-  const auto& tris = topology.triangles;
-  if (topology.face_component.size() == tris.size() && topology.vertex_component.size() == topology.rest.size()) {
-    map.face = topology.face_component;
-    map.vertex = topology.vertex_component;
-    for (auto c : map.face) map.count = std::max(map.count, static_cast<std::size_t>(c) + 1);
-    for (auto c : map.vertex) map.count = std::max(map.count, static_cast<std::size_t>(c + 1));
-    map.count = std::max(map.count, topology.components.size());
-    return map;
-  }
-  UnionFind uf(topology.rest.size());
-  for (const auto& t : tris) uf.unite(t[0], t[1]), uf.unite(t[1], t[2]);
-  std::vector<std::int32_t> root_id(topology.rest.size(), -1);
-  map.vertex.assign(topology.rest.size(), -1);
-  map.face.resize(tris.size());
-  for (std::size_t f = 0; f < tris.size(); ++f) {
-    auto& id = root_id[uf.find(tris[f][0])];
-    if (id < 0) id = static_cast<std::int32_t>(map.count++);
-    map.face[f] = id;
-    for (auto v : tris[f]) map.vertex[v] = id;
-  }
-  return map;
-}
-
-/// Undirected edges of the triangles: each use records the face and whether it runs low → high.
-struct EdgeUse {
-  std::int32_t low, high, face;
-  bool forward;
-};
-
-std::vector<EdgeUse> edge_uses(std::span<const Triangle> tris) {
-  std::vector<EdgeUse> uses;
-  uses.reserve(3 * tris.size());
-  for (std::size_t f = 0; f < tris.size(); ++f)
-    for (int k = 0; k < 3; ++k) {
-      const auto a = tris[f][k], b = tris[f][(k + 1) % 3];
-      uses.push_back({std::min(a, b), std::max(a, b), static_cast<std::int32_t>(f), a < b});
-    }
-  std::sort(uses.begin(), uses.end(), [](const EdgeUse& l, const EdgeUse& r) {
-    return std::tie(l.low, l.high, l.face) < std::tie(r.low, r.high, r.face);
-  });
-  return uses;
-}
-
-/// Number of fans (face groups joined through two-face edges) around every vertex.
-std::vector<int> fan_counts(std::size_t vertex_count, std::span<const Triangle> tris) {
-  std::vector<std::int32_t> offsets(vertex_count + 1, 0), items(3 * tris.size());
-  for (const auto& t : tris)
-    for (auto v : t) ++offsets[v + 1];
-  std::partial_sum(offsets.begin(), offsets.end(), offsets.begin());
-  std::vector<std::int32_t> fill(offsets.begin(), offsets.end() - 1);
-  for (std::size_t f = 0; f < tris.size(); ++f)
-    for (auto v : tris[f]) items[fill[v]++] = static_cast<std::int32_t>(f);
-
-  std::vector<int> fans(vertex_count, 0);
-  std::vector<std::pair<std::int32_t, std::int32_t>> around;  // (other vertex, local face)
-  for (std::size_t v = 0; v < vertex_count; ++v) {
-    const auto begin = offsets[v], end = offsets[v + 1];
-    if (begin == end) continue;
-    around.clear();
-    for (auto i = begin; i < end; ++i)
-      for (auto w : tris[items[i]])
-        if (w != static_cast<std::int32_t>(v)) around.emplace_back(w, i - begin);
-    std::sort(around.begin(), around.end());
-    UnionFind uf(static_cast<std::size_t>(end - begin));
-    for (std::size_t i = 0; i < around.size();) {
-      std::size_t j = i;
-      while (j < around.size() && around[j].first == around[i].first) ++j;
-      if (j - i == 2) uf.unite(around[i].second, around[i + 1].second);
-      i = j;
-    }
-    int roots = 0;
-    for (std::size_t i = 0; i < static_cast<std::size_t>(end - begin); ++i) roots += uf.find(i) == i;
-    fans[v] = roots;
-  }
-  return fans;
-}
 
 template <class Tag>
 std::vector<std::pair<std::int32_t, std::int32_t>> intersecting_faces(const om::BuiltMesh& built) {
@@ -188,57 +103,56 @@ bool CheckReport::ok() const noexcept {
 CheckReport check_mesh(const Topology& topology, const CheckOptions& options) {
   const auto& p = topology.rest;
   const std::span<const Triangle> tris = topology.triangles;
-  const ComponentMap comp = components_of(topology);
+  const EdgeTable& edges = topology.edges;
+  assert(topology.face_component.size() == tris.size() && topology.vertex_component.size() == p.size() &&
+         edges.of_face.size() == tris.size());
+  const std::size_t components = topology.components.size();
   const std::size_t max_listed = options.max_listed;
 
   CheckReport report;
-  report.components.resize(comp.count);
-  std::vector<std::vector<std::int32_t>> comp_faces(comp.count), comp_vertices(comp.count);
-  for (std::size_t c = 0; c < comp.count; ++c) report.components[c].index = static_cast<int>(c);
-  for (std::size_t f = 0; f < tris.size(); ++f) comp_faces[comp.face[f]].push_back(static_cast<std::int32_t>(f));
+  report.components.resize(components);
+  std::vector<std::vector<std::int32_t>> comp_faces(components), comp_vertices(components);
+  for (std::size_t f = 0; f < tris.size(); ++f)
+    comp_faces[topology.face_component[f]].push_back(static_cast<std::int32_t>(f));
   for (std::size_t v = 0; v < p.size(); ++v)
-    if (comp.vertex[v] >= 0) comp_vertices[comp.vertex[v]].push_back(static_cast<std::int32_t>(v));
-  for (std::size_t c = 0; c < comp.count; ++c) {
-    report.components[c].faces = static_cast<int>(comp_faces[c].size());
-    report.components[c].vertices = static_cast<int>(comp_vertices[c].size());
+    if (topology.vertex_component[v] >= 0) comp_vertices[topology.vertex_component[v]].push_back(static_cast<std::int32_t>(v));
+  for (std::size_t c = 0; c < components; ++c) {
+    const Component& tc = topology.components[c];
+    auto& cc = report.components[c];
+    cc.index = static_cast<int>(c);
+    cc.faces = tc.face_count;
+    cc.vertices = tc.vertex_count;
+    cc.boundary_edges = tc.boundary_edges;
+    cc.nonmanifold_edges = tc.nonmanifold_edges;
+    cc.nonmanifold_vertices = tc.nonmanifold_vertices;
+    cc.inconsistent_edges = tc.inconsistent_edges;
+    cc.open_edges = tc.open_edges;
   }
 
-  const auto uses = edge_uses(tris);
   UnionFind boundary_links(p.size());
   std::vector<std::uint8_t> on_boundary(p.size(), 0);
-  for (std::size_t i = 0; i < uses.size();) {
-    std::size_t j = i;
-    while (j < uses.size() && uses[j].low == uses[i].low && uses[j].high == uses[i].high) ++j;
-    auto& cc = report.components[comp.face[uses[i].face]];
-    if (j - i == 1) {
-      ++cc.boundary_edges;
-      boundary_links.unite(uses[i].low, uses[i].high);
-      on_boundary[uses[i].low] = on_boundary[uses[i].high] = 1;
-    } else if (j - i > 2) {
-      ++cc.nonmanifold_edges;
-      push_sample(cc.nonmanifold_edge_samples, std::pair<int, int>(uses[i].low, uses[i].high), max_listed);
-    } else if (uses[i].forward == uses[i + 1].forward) {
-      ++cc.inconsistent_edges;
-    }
-    i = j;
+  for (std::size_t e = 0; e < edges.size(); ++e) {
+    if (edges.uses(e) != 1) continue;
+    const auto [low, high] = edges.ends[e];
+    boundary_links.unite(low, high);
+    on_boundary[low] = on_boundary[high] = 1;
   }
   for (std::size_t v = 0; v < p.size(); ++v)
-    if (on_boundary[v] && boundary_links.find(v) == v) ++report.components[comp.vertex[v]].boundary_loops;
-
-  const auto fans = fan_counts(p.size(), tris);
-  for (std::size_t v = 0; v < p.size(); ++v)
-    if (fans[v] > 1) {
-      auto& cc = report.components[comp.vertex[v]];
-      ++cc.nonmanifold_vertices;
-      push_sample(cc.nonmanifold_vertex_samples, static_cast<int>(v), max_listed);
-    }
+    if (on_boundary[v] && boundary_links.find(v) == v) ++report.components[topology.vertex_component[v]].boundary_loops;
+  for (const std::int32_t e : topology.nonmanifold_edges) {
+    const auto [low, high] = edges.ends[e];
+    push_sample(report.components[topology.vertex_component[low]].nonmanifold_edge_samples, std::pair<int, int>(low, high),
+                max_listed);
+  }
+  for (const std::int32_t v : topology.nonmanifold_vertices)
+    push_sample(report.components[topology.vertex_component[v]].nonmanifold_vertex_samples, static_cast<int>(v), max_listed);
 
   std::vector<std::int32_t> proper_faces;
   proper_faces.reserve(tris.size());
   for (std::size_t f = 0; f < tris.size(); ++f) {
     const auto& t = tris[f];
     if (CGAL::collinear(point(p, t[0]), point(p, t[1]), point(p, t[2]))) {
-      auto& cc = report.components[comp.face[f]];
+      auto& cc = report.components[topology.face_component[f]];
       ++cc.degenerate_faces;
       push_sample(cc.degenerate_face_samples, static_cast<int>(f), max_listed);
     } else {
@@ -248,10 +162,10 @@ CheckReport check_mesh(const Topology& topology, const CheckOptions& options) {
 
   if (!proper_faces.empty()) {
     const om::BuiltMesh all = om::build_mesh(p, tris, proper_faces);
-    for (auto f : all.refused) ++report.components[comp.face[f]].unchecked_faces;
+    for (auto f : all.refused) ++report.components[topology.face_component[f]].unchecked_faces;
     for (const auto& [f, g] : intersecting_faces(all, options.parallel)) {
-      if (comp.face[f] == comp.face[g]) {
-        auto& cc = report.components[comp.face[f]];
+      if (topology.face_component[f] == topology.face_component[g]) {
+        auto& cc = report.components[topology.face_component[f]];
         ++cc.self_intersections;
         push_sample(cc.intersecting_pairs, std::pair<int, int>(f, g), max_listed);
       } else {
@@ -261,7 +175,7 @@ CheckReport check_mesh(const Topology& topology, const CheckOptions& options) {
     }
   }
 
-  for (std::size_t c = 0; c < comp.count; ++c) {
+  for (std::size_t c = 0; c < components; ++c) {
     auto& cc = report.components[c];
     cc.closed = cc.boundary_edges == 0;
     cc.manifold = cc.nonmanifold_edges == 0 && cc.nonmanifold_vertices == 0;

@@ -114,7 +114,7 @@ RegionMesh make_region_mesh(const Topology& topology, const Influences& influenc
     m.gamma = gamma_from_weights(influences);
   else
     m.gamma.assign(n, 1.0);
-  shape_gamma(m.gamma, m.triangles, options.gamma);
+  shape_gamma(m.gamma, topology.vertex_neighbours, options.gamma);
 
   std::vector<std::map<std::int32_t, int>> votes(n);
   for (std::size_t f = 0; f < m.triangles.size(); ++f)

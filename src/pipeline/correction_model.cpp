@@ -60,17 +60,6 @@ std::vector<ModelComponent> classify_components(const Topology& topology, const 
   return out;
 }
 
-SkeletonInfo skeleton_of(const Asset& asset, const Skin& skin) {
-  SkeletonInfo skeleton;
-  for (const int joint : skin.joints) {
-    skeleton.joint_names.push_back(node_display_name(asset, static_cast<std::size_t>(joint)));
-    const int parent = asset.nodes[static_cast<std::size_t>(joint)].parent;
-    const auto it = std::find(skin.joints.begin(), skin.joints.end(), parent);
-    skeleton.joint_parent.push_back(it == skin.joints.end() ? -1 : static_cast<int>(it - skin.joints.begin()));
-  }
-  return skeleton;
-}
-
 /// Mean skin weight of every joint over `vertices`: how a point inside them follows the skeleton.
 std::vector<std::pair<std::int32_t, double>> mean_weights(const Influences& influences, std::span<const std::int32_t> vertices) {
   std::map<std::int32_t, double> sum;
@@ -168,7 +157,7 @@ CorrectionModel CorrectionModel::build(const Asset& asset, const Character& char
     SegmentOptions segment_options;
     segment_options.method = *options.segment;
     const Segmentation s = segment(topology, part.welded_influences,
-                                   skeleton_of(asset, asset.skins[static_cast<std::size_t>(part.skin)]), segment_options);
+                                   skeleton_info(asset, asset.skins[static_cast<std::size_t>(part.skin)]), segment_options);
     compact(s.face_region, s.names, {}, topology, model.components_, labels);
   }
   if (labels.names.empty()) {  // one region per corrected component

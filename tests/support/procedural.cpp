@@ -43,6 +43,18 @@ SurfaceMesh cylinder(int rings, int segments, double radius, double length) {
   return m;
 }
 
+SurfaceMesh joined(const SurfaceMesh& a, const SurfaceMesh& b, double dx, double dy, double dz) {
+  SurfaceMesh out = a;
+  const auto base = static_cast<std::int32_t>(a.positions.size());
+  for (std::size_t i = 0; i < b.positions.size(); ++i) {
+    out.positions.x.push_back(b.positions.x[i] + dx);
+    out.positions.y.push_back(b.positions.y[i] + dy);
+    out.positions.z.push_back(b.positions.z[i] + dz);
+  }
+  for (auto t : b.triangles) out.triangles.push_back({t[0] + base, t[1] + base, t[2] + base});
+  return out;
+}
+
 SurfaceMesh icosphere(int subdivisions, double radius) {
   SurfaceMesh m;
   const double t = (1 + std::sqrt(5.0)) / 2;

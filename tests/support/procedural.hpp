@@ -22,6 +22,8 @@ SurfaceMesh unit_cube();
 SurfaceMesh cylinder(int rings, int segments, double radius, double length);
 /// An icosphere of radius r (subdivisions ≥ 0), outward oriented.
 SurfaceMesh icosphere(int subdivisions, double radius);
+/// `b` moved by (dx, dy, dz) and appended to `a` (indices shifted): welding merges coincident vertices.
+SurfaceMesh joined(const SurfaceMesh& a, const SurfaceMesh& b, double dx, double dy, double dz);
 
 /// A complete two-bone limb asset: the cylinder skinned to joints "upper" (root, at y = 0) and
 /// "lower" (child, at y = length/2) with smooth weights across the middle, and one clip "bend"
