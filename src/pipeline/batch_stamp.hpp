@@ -1,0 +1,47 @@
+#pragma once
+// Internal to batch (src/pipeline/batch*.cpp): reading whole files, what a glTF file references, and
+// the stamp that decides whether a finished bake is still valid.
+#include <cstddef>
+#include <filesystem>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "volskin/bake.hpp"
+
+namespace volskin::batch_detail {
+
+using Json = nlohmann::json;
+
+/// The whole file, or nullopt when it cannot be read.
+std::optional<std::string> read_whole(const std::filesystem::path& file);
+
+/// The JSON of a .gltf file, or the JSON chunk of a .glb; discarded when unparsable (the bake then
+/// reports the problem).
+Json gltf_json(const std::string& bytes);
+
+struct AssetScan {
+  std::vector<std::string> references;  ///< percent-decoded uris of external buffers and images
+  double work = 0;                      ///< estimated vertex-frames to bake
+  std::size_t frames = 0;               ///< estimated frames to bake (0 when unknown)
+};
+
+/// External references and the work a bake of the glTF JSON `j` with `options` would do.
+AssetScan scan_gltf(const Json& j, const BakeOptions& options);
+
+/// {"sha256": …} of a settings or regions file, null when there is none.
+/// \throw InputError when it cannot be read.
+Json file_digest(const std::filesystem::path& file);
+
+/// Per-asset settings beside the asset: LIB/x/fox.regions.om and LIB/x/fox.region-settings.json
+/// replace the batch-wide --regions and --region-settings for fox.glb.
+BakeOptions options_for(const std::filesystem::path& input, const BakeOptions& batch_wide);
+
+/// The stamp without its outputs: SHA-256 of everything the bake's result depends on.
+Json make_stamp(const std::filesystem::path& input, const std::string& bytes, const AssetScan& scan, const BakeOptions& o);
+
+/// Why an asset whose previous stamp is `before` must be baked again for `now`; empty: it need not.
+std::string rebake_reason(const Json& before, const Json& now, const std::filesystem::path& output_dir);
+
+} // namespace volskin::batch_detail
