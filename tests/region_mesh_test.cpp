@@ -1,12 +1,14 @@
 #define BOOST_TEST_MODULE region_mesh
 #include <boost/test/unit_test.hpp>
 
+#include <cmath>
 #include <fstream>
 #include <random>
 
 #include "support/data.hpp"
 #include "support/procedural.hpp"
 #include "volskin/error.hpp"
+#include "volskin/gamma.hpp"
 #include "volskin/region_mesh.hpp"
 #include "volskin/topology.hpp"
 
@@ -35,7 +37,7 @@ RegionMesh random_region_mesh(const test::SurfaceMesh& surface, unsigned seed) {
     RegionRecord s;
     s.name = "région " + std::to_string(r) + " \"quoted\"";
     s.gamma = {.exponent = 1.0 + u(rng), .floor = 0.01 * (1 + u(rng)), .smoothing_steps = r};
-    s.method = r == 1 ? Method::normal : Method::axes;
+    if (r == 1) s.settings = {.method = Method::normal, .strength = 0.5 + 0.5 * u(rng), .smoothing_steps = 3};
     s.rest_center = {u(rng), u(rng), u(rng)};
     s.rest_volume = u(rng) / 3.0;
     m.regions.push_back(s);
@@ -56,7 +58,7 @@ void require_identical(const RegionMesh& a, const RegionMesh& b) {
     BOOST_TEST(x.gamma.exponent == y.gamma.exponent);
     BOOST_TEST(x.gamma.floor == y.gamma.floor);
     BOOST_TEST(x.gamma.smoothing_steps == y.gamma.smoothing_steps);
-    BOOST_TEST((x.method == y.method));
+    BOOST_TEST((x.settings == y.settings));
     BOOST_TEST((x.rest_center == y.rest_center));
     BOOST_TEST(x.rest_volume == y.rest_volume);
   }
@@ -107,6 +109,47 @@ BOOST_AUTO_TEST_CASE(make_region_mesh_measures_regions) {
   for (int k = 0; k < 3; ++k) BOOST_TEST(std::abs(m.regions[0].rest_center[k] - 0.5) <= 1e-14);
   for (auto r : m.vertex_region) BOOST_TEST(r == 0);
   BOOST_TEST(m.gamma.size() == topo.rest.size());
+}
+
+BOOST_AUTO_TEST_CASE(region_settings_shape_only_their_region_and_are_stored) {
+  const auto sphere = test::icosphere(2, 1.0);
+  const auto topo = weld(sphere.positions, sphere.triangles);
+  Segmentation s;
+  for (std::size_t f = 0; f < topo.triangles.size(); ++f) {
+    const auto [a, b, c] = topo.triangles[f];
+    s.face_region.push_back(topo.rest.x[a] + topo.rest.x[b] + topo.rest.x[c] > 0 ? 1 : 0);
+  }
+  s.names = {"left", "right"};
+  s.dominant_joint = {-1, -1};
+  Influences influences;  // γ = 1 − max weight varies with y
+  influences.width = 2;
+  for (std::size_t v = 0; v < topo.rest.size(); ++v) {
+    const double w = 0.5 + 0.25 * (1 + topo.rest.y[v]);
+    influences.joint.insert(influences.joint.end(), {0, 1});
+    influences.weight.insert(influences.weight.end(), {w, 1 - w});
+  }
+  const RegionMesh plain = make_region_mesh(topo, influences, s);
+  BOOST_TEST(plain.gamma == gamma_from_weights(influences));
+  const RegionSettings right{.method = Method::normal, .strength = 0.5, .exponent = 2.0};
+  const RegionMesh tuned = make_region_mesh(topo, influences, s, {.settings = {{}, right}});
+  BOOST_TEST(tuned.regions[0].settings.empty());
+  BOOST_TEST((tuned.regions[1].settings == right));
+  BOOST_TEST(tuned.regions[1].gamma.exponent == 2.0);
+  BOOST_TEST(tuned.regions[0].gamma.exponent == 1.0);
+  std::size_t changed = 0;
+  for (std::size_t v = 0; v < topo.rest.size(); ++v) {
+    if (tuned.vertex_region[v] == 1) {
+      BOOST_TEST(tuned.gamma[v] == std::pow(plain.gamma[v], 2.0));
+      changed += tuned.gamma[v] != plain.gamma[v];
+    } else {
+      BOOST_TEST(tuned.gamma[v] == plain.gamma[v]);
+    }
+  }
+  BOOST_TEST(changed > 0u);
+  const auto dir = test::temp_dir("region_mesh_settings");
+  save_region_mesh(tuned, dir / "tuned.om");
+  require_identical(tuned, load_region_mesh(dir / "tuned.om"));
+  std::filesystem::remove_all(dir);
 }
 
 BOOST_AUTO_TEST_CASE(bad_files_are_input_errors) {

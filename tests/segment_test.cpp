@@ -4,7 +4,9 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <fstream>
 #include <map>
+#include <nlohmann/json.hpp>
 #include <numeric>
 #include <set>
 
@@ -12,6 +14,7 @@
 #include "support/procedural.hpp"
 #include "volskin/character.hpp"
 #include "volskin/io/gltf.hpp"
+#include "volskin/region_mesh.hpp"
 #include "volskin/segment.hpp"
 #include "volskin/topology.hpp"
 
@@ -189,3 +192,89 @@ BOOST_AUTO_TEST_CASE(wolf_sdf_gives_body_parts) { segment_animal("quaternius/Wol
 BOOST_AUTO_TEST_CASE(horse_bones_gives_body_parts) { segment_animal("quaternius/Horse.glb", SegmentMethod::bones, 6); }
 BOOST_AUTO_TEST_CASE(wolf_bones_gives_body_parts) { segment_animal("quaternius/Wolf.glb", SegmentMethod::bones, 6); }
 BOOST_AUTO_TEST_CASE(fox_sdf_is_valid) { segment_animal("khronos/Fox.glb", SegmentMethod::sdf, 1); }
+
+// ---- settings stored by segment, used by bake ------------------------------------------------
+
+namespace {
+
+std::string quoted(const std::filesystem::path& p) { return "'" + p.string() + "'"; }
+
+nlohmann::json read_json(const std::filesystem::path& file) {
+  std::ifstream in(file);
+  return nlohmann::json::parse(in);
+}
+
+/// report.json's regions by name.
+std::map<std::string, nlohmann::json> report_regions(const std::filesystem::path& dir) {
+  std::map<std::string, nlohmann::json> out;
+  const nlohmann::json report = read_json(dir / "report.json");
+  for (const auto& r : report.at("regions")) out[r.at("name").get<std::string>()] = r.at("settings");
+  return out;
+}
+
+} // namespace
+
+BOOST_AUTO_TEST_CASE(settings_given_to_segment_reach_bake_below_its_file_and_options) {
+  const auto input = test::shared_asset("quaternius/Horse.glb");
+  if (!input) return;
+  const Asset asset = load_gltf(*input);
+  const Character character = build_character(asset);
+  BOOST_REQUIRE_EQUAL(character.parts.size(), 1u);
+  const auto& part = character.parts[0];
+  const auto names = segment(part.topology, part.welded_influences, skeleton_info(asset, asset.skins[part.skin]),
+                             {.method = SegmentMethod::bones}).names;
+  BOOST_REQUIRE(names.size() >= 2u);
+  const std::string tuned = names[0];
+
+  const auto dir = test::temp_dir("segment-settings");
+  std::ofstream(dir / "segment.json") << R"({"regions": {"*": {"exponent": 2}, ")" << tuned
+                                      << R"(": {"method": "normal", "strength": 0.25}, "no_such_region": {"floor": 0.1}}})";
+  const std::string app = quoted(test::app_path());
+  std::string out;
+  BOOST_REQUIRE(test::run_command(app + " segment " + quoted(*input) + " -o " + quoted(dir / "horse.om") +
+                                      " --method bones --region-settings " + quoted(dir / "segment.json") +
+                                      " --gamma-smooth 1 --json", out) == 0);
+  const auto summary = nlohmann::json::parse(out);
+  const nlohmann::json tuned_stored = {{"method", "normal"}, {"strength", 0.25}, {"exponent", 2.0}, {"smoothing_steps", 1}};
+  const nlohmann::json other_stored = {{"exponent", 2.0}, {"smoothing_steps", 1}};
+  BOOST_REQUIRE_EQUAL(summary.at("regions").size(), names.size());
+  for (const auto& r : summary.at("regions")) {
+    BOOST_TEST_INFO(r.at("name"));
+    BOOST_TEST(r.at("settings") == (r.at("name") == tuned ? tuned_stored : other_stored));
+  }
+  BOOST_TEST(summary.at("warnings").dump().find("no_such_region") != std::string::npos);
+  // the .om holds them, and its γ map is shaped with them
+  const RegionMesh stored = load_region_mesh(dir / "horse.om");
+  BOOST_REQUIRE_EQUAL(stored.regions.size(), names.size());
+  BOOST_TEST((stored.regions[0].settings == RegionSettings{.method = Method::normal, .strength = 0.25, .exponent = 2.0,
+                                                           .smoothing_steps = 1}));
+  for (const auto& r : stored.regions) BOOST_TEST((r.gamma.exponent == 2.0 && r.gamma.smoothing_steps == 1));
+
+  // bake: defaults < stored
+  const std::string bake = app + " bake " + quoted(*input) + " --regions " + quoted(dir / "horse.om") +
+                           " --clip 'AnimalArmature|Walk' --format pc2 -q -o ";
+  BOOST_REQUIRE(test::run_command(bake + quoted(dir / "stored"), out) == 0);
+  auto regions = report_regions(dir / "stored");
+  BOOST_REQUIRE_EQUAL(regions.size(), names.size());
+  for (const auto& [name, s] : regions) {
+    BOOST_TEST_INFO(name);
+    BOOST_TEST(s.at("method") == (name == tuned ? "normal" : "gradient"));
+    BOOST_TEST(s.at("strength") == (name == tuned ? 0.25 : 1.0));
+    BOOST_TEST(s.at("exponent") == 2.0);
+    BOOST_TEST(s.at("smoothing_steps") == 1);
+    BOOST_TEST(s.at("floor") == 0.0);
+  }
+  // stored < bake's --region-settings file < options given explicitly
+  std::ofstream(dir / "bake.json") << R"({"regions": {"*": {"strength": 0.75, "exponent": 3}}})";
+  BOOST_REQUIRE(test::run_command(bake + quoted(dir / "tuned") + " --region-settings " + quoted(dir / "bake.json") +
+                                      " --gamma-exponent 1.5", out) == 0);
+  regions = report_regions(dir / "tuned");
+  for (const auto& [name, s] : regions) {
+    BOOST_TEST_INFO(name);
+    BOOST_TEST(s.at("method") == (name == tuned ? "normal" : "gradient"));
+    BOOST_TEST(s.at("strength") == 0.75);
+    BOOST_TEST(s.at("exponent") == 1.5);
+    BOOST_TEST(s.at("smoothing_steps") == 1);
+  }
+  std::filesystem::remove_all(dir);
+}

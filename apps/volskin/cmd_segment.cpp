@@ -4,14 +4,17 @@
 #include <chrono>
 #include <cmath>
 #include <fmt/core.h>
+#include <map>
 #include <memory>
 #include <nlohmann/json.hpp>
+#include <optional>
 
 #include "commands.hpp"
 #include "volskin/character.hpp"
 #include "volskin/error.hpp"
 #include "volskin/io/gltf.hpp"
 #include "volskin/region_mesh.hpp"
+#include "volskin/region_settings.hpp"
 #include "volskin/segment.hpp"
 
 namespace volskin::app {
@@ -23,7 +26,34 @@ struct SegmentCommand {
   int regions = 5;
   double min_area = 0.02;
   bool json = false;
+  // Correction settings to store with every region (unset: not stored, bake's own apply).
+  std::string region_settings, correction;
+  std::optional<double> strength, gamma_exponent, gamma_floor;
+  std::optional<int> gamma_smooth;
 };
+
+/// The settings to store per region: the file's "*" entry, then the region's own, then the options.
+std::vector<RegionSettings> stored_settings(const SegmentCommand& command, const std::vector<std::string>& names,
+                                            std::vector<std::string>& warnings) {
+  std::map<std::string, RegionSettings> file;
+  if (!command.region_settings.empty()) file = load_region_settings(command.region_settings);
+  RegionSettings given;
+  if (!command.correction.empty()) given.method = parse_method(command.correction);
+  given.strength = command.strength;
+  given.exponent = command.gamma_exponent;
+  given.floor = command.gamma_floor;
+  given.smoothing_steps = command.gamma_smooth;
+  std::vector<RegionSettings> out(names.size());
+  for (std::size_t r = 0; r < names.size(); ++r) {
+    if (const auto it = file.find("*"); it != file.end()) out[r].merge(it->second);
+    if (const auto it = file.find(names[r]); it != file.end()) out[r].merge(it->second);
+    out[r].merge(given);
+  }
+  for (const auto& [name, settings] : file)
+    if (name != "*" && std::find(names.begin(), names.end(), name) == names.end())
+      warnings.push_back(fmt::format("{}: no region named '{}'", command.region_settings, name));
+  return out;
+}
 
 /// More SDF clusters than this take CGAL minutes to hours and give regions too small to keep a volume.
 constexpr int max_regions = 64;
@@ -34,6 +64,7 @@ void run_segment(const SegmentCommand& command, int& exit_code) {
   if (command.regions < 1 || command.regions > max_regions)
     throw OptionError(fmt::format("--regions must be between 1 and {}, got {}", max_regions, command.regions));
   if (!(command.min_area >= 0 && command.min_area < 1)) throw OptionError("--min-area must be in [0, 1)");
+  if (!command.region_settings.empty()) (void)load_region_settings(command.region_settings);  // fail before segmenting
   const Asset asset = load_gltf(command.input);
   const Character character = build_character(asset);
   if (character.parts.empty()) throw InputError(command.input, "no skinned mesh to segment");
@@ -53,7 +84,9 @@ void run_segment(const SegmentCommand& command, int& exit_code) {
   const Segmentation segmentation = segment(part.topology, part.welded_influences, skeleton, options);
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 
-  const RegionMesh mesh = make_region_mesh(part.topology, part.welded_influences, segmentation, {}, part.welded_gamma);
+  std::vector<std::string> warnings;
+  RegionMeshOptions mesh_options{.settings = stored_settings(command, segmentation.names, warnings)};
+  const RegionMesh mesh = make_region_mesh(part.topology, part.welded_influences, segmentation, mesh_options, part.welded_gamma);
   save_region_mesh(mesh, command.output);
   std::string gamma_preview;
   if (!command.preview.empty()) {
@@ -88,7 +121,9 @@ void run_segment(const SegmentCommand& command, int& exit_code) {
     for (std::size_t r = 0; r < segmentation.names.size(); ++r)
       j["regions"].push_back({{"name", segmentation.names[r]}, {"faces", faces[r]},
                               {"area_fraction", total > 0 ? area[r] / total : 0.0},
-                              {"rest_volume", mesh.regions[r].rest_volume}});
+                              {"rest_volume", mesh.regions[r].rest_volume},
+                              {"settings", to_json(mesh.regions[r].settings)}});
+    if (!warnings.empty()) j["warnings"] = warnings;
     if (!command.preview.empty()) j["preview"] = {command.preview, gamma_preview};
     fmt::print("{}\n", j.dump(2));
   } else {
@@ -96,9 +131,12 @@ void run_segment(const SegmentCommand& command, int& exit_code) {
                part_index, part_name, part.topology.triangles.size(),
                character.parts.size() > 1 ? fmt::format(", the largest of {} parts", character.parts.size()) : "",
                command.method, seconds, segmentation.names.size());
-    for (std::size_t r = 0; r < segmentation.names.size(); ++r)
-      fmt::print("  {:>3} {:<24} {:>6} faces {:>6.1f} % of the area\n", r, segmentation.names[r], faces[r],
-                 total > 0 ? 100 * area[r] / total : 0.0);
+    for (std::size_t r = 0; r < segmentation.names.size(); ++r) {
+      const RegionSettings& stored = mesh.regions[r].settings;
+      fmt::print("  {:>3} {:<24} {:>6} faces {:>6.1f} % of the area{}\n", r, segmentation.names[r], faces[r],
+                 total > 0 ? 100 * area[r] / total : 0.0, stored.empty() ? "" : "  " + to_json(stored).dump());
+    }
+    for (const auto& w : warnings) fmt::print(stderr, "warning: {}\n", w);
     fmt::print("wrote {}\n", command.output);
     if (!command.preview.empty()) fmt::print("wrote {} and {}\n", command.preview, gamma_preview);
   }
@@ -120,7 +158,21 @@ void add_segment_command(CLI::App& app, int& exit_code) {
       ->capture_default_str();
   cmd->add_option("--preview", command->preview,
                   "also write a PLY coloured by region, and FILE.gamma.ply coloured by γ");
-  cmd->add_flag("--json", command->json, "machine-readable summary: \"regions\": [{name, faces, area_fraction}]");
+  cmd->add_flag("--json", command->json,
+                "machine-readable summary: \"regions\": [{name, faces, area_fraction, rest_volume, settings}]");
+  cmd->add_option("--region-settings", command->region_settings,
+                  "JSON file as for bake ({\"regions\": {\"<name>\": {...}, \"*\": {...}}}): stored with the regions")
+      ->check(CLI::ExistingFile);
+  cmd->add_option("--correction", command->correction, "correction method stored with every region")
+      ->check(CLI::IsMember({"gradient", "axes", "normal", "none"}));
+  cmd->add_option("--strength", command->strength, "fraction of the volume change restored, stored with every region")
+      ->check(CLI::Range(0.0, 1000.0));
+  cmd->add_option("--gamma-exponent", command->gamma_exponent, "gamma exponent stored with every region")
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--gamma-floor", command->gamma_floor, "gamma floor stored with every region")
+      ->check(CLI::Range(0.0, 1.0));
+  cmd->add_option("--gamma-smooth", command->gamma_smooth, "gamma smoothing steps stored with every region")
+      ->check(CLI::Range(0, 1000));
   cmd->callback([command, &exit_code] { run_segment(*command, exit_code); });
 }
 

@@ -9,6 +9,7 @@
 #include "volskin/corrector.hpp"
 #include "volskin/gamma.hpp"
 #include "volskin/geometry.hpp"
+#include "volskin/region_settings.hpp"
 #include "volskin/segment.hpp"
 #include "volskin/topology.hpp"
 
@@ -16,8 +17,11 @@ namespace volskin {
 
 struct RegionRecord {
   std::string name;
-  GammaOptions gamma;                  ///< shaping of this region's γ map
-  Method method = Method::axes;
+  GammaOptions gamma;                  ///< shaping of this region's stored γ map
+  /// Settings given when segmenting (`segment --region-settings`, `--correction`, `--strength`,
+  /// `--gamma-*`): they rank above bake's defaults and below its settings file and explicit options
+  /// (region_settings.hpp). Unset fields inherit.
+  RegionSettings settings;
   std::array<double, 3> rest_center{}; ///< area-weighted centroid, bind space
   double rest_volume = 0.0;            ///< cone volume from rest_center, bind space (stored units)
 };
@@ -32,12 +36,14 @@ struct RegionMesh {
 };
 
 struct RegionMeshOptions {
-  GammaOptions gamma;             ///< initial shaping of every region's γ map
-  Method method = Method::axes;   ///< initial method of every region
+  /// Per region (by index; a missing entry is empty), the settings to store. A region's γ map is
+  /// shaped with its exponent, floor and smoothing steps (unset: 1, 0 and 0, i.e. unshaped).
+  std::vector<RegionSettings> settings;
 };
 
 /// Builds the store from a segmentation of `topology`: γ = gamma_from_weights(influences) (or
-/// `base_gamma` when given, e.g. `_VOLSKIN_GAMMA`) shaped by options.gamma; rest_center = the
+/// `base_gamma` when given, e.g. `_VOLSKIN_GAMMA`) shaped per region by options.settings (smoothing
+/// runs over the whole surface, each region keeps the values at its vertices); rest_center = the
 /// area-weighted centroid of the region's faces; rest_volume = their cone volume from it.
 RegionMesh make_region_mesh(const Topology& topology, const Influences& influences, const Segmentation& segmentation,
                             const RegionMeshOptions& options = {}, std::span<const double> base_gamma = {});
@@ -45,12 +51,13 @@ RegionMesh make_region_mesh(const Topology& topology, const Influences& influenc
 /// Writes OpenMesh .om with persistent properties: face "volskin:region" (int) and
 /// "volskin:triangle" (Vec3i, the welded triangle), vertex "volskin:region" (int), "volskin:gamma"
 /// and "volskin:rest" (Vec3d, bit-exact positions), and a mesh property "volskin:settings" (JSON:
-/// format, counts, per-region name, method, γ options, rest centre and volume). The first
+/// format, version 2, counts, per-region name, γ shaping, settings, rest centre and volume). The first
 /// rest.size() mesh vertices are the welded vertices; a face OpenMesh refuses (non-manifold) is
 /// stored on copies of its vertices appended after them, so viewers see every face.
 /// \throw OutputError when the file cannot be written (atomic: temporary file, then rename).
 void save_region_mesh(const RegionMesh& mesh, const std::filesystem::path& file);
-/// Reads what save_region_mesh wrote, bit for bit.
+/// Reads what save_region_mesh wrote, bit for bit (version 1 files, whose per-region "method" was
+/// never used, load with empty settings).
 /// \throw InputError when the file is missing, truncated or lacks the volskin properties.
 RegionMesh load_region_mesh(const std::filesystem::path& file);
 

@@ -11,6 +11,7 @@
 #include <cmath>
 #include <fstream>
 #include <map>
+#include <tuple>
 #include <sstream>
 
 #include "volskin/error.hpp"
@@ -20,17 +21,7 @@ namespace volskin {
 namespace {
 
 constexpr const char* format_name = "volskin.regions";
-constexpr int format_version = 1;
-
-const char* method_name(Method m) {
-  switch (m) {
-    case Method::none: return "none";
-    case Method::axes: return "axes";
-    case Method::gradient: return "gradient";
-    case Method::normal: return "normal";
-  }
-  return "axes";
-}
+constexpr int format_version = 2;  ///< 2: per-region "settings" (1: an unused "method")
 
 struct Properties {
   OpenMesh::FPropHandleT<int> face_region;
@@ -60,11 +51,11 @@ nlohmann::json settings_json(const RegionMesh& mesh) {
   nlohmann::json regions = nlohmann::json::array();
   for (const auto& r : mesh.regions)
     regions.push_back({{"name", r.name},
-                       {"method", method_name(r.method)},
                        {"gamma",
                         {{"exponent", r.gamma.exponent},
                          {"floor", r.gamma.floor},
                          {"smoothing_steps", r.gamma.smoothing_steps}}},
+                       {"settings", to_json(r.settings)},
                        {"rest_center", r.rest_center},
                        {"rest_volume", r.rest_volume}});
   return {{"format", format_name},
@@ -108,13 +99,13 @@ RegionMesh make_region_mesh(const Topology& topology, const Influences& influenc
   m.triangles = topology.triangles;
   m.face_region = segmentation.face_region;
   const std::size_t n = m.rest.size(), regions = segmentation.names.size();
+  std::vector<double> base;
   if (base_gamma.size() == n)
-    m.gamma.assign(base_gamma.begin(), base_gamma.end());
+    base.assign(base_gamma.begin(), base_gamma.end());
   else if (influences.size() == n)
-    m.gamma = gamma_from_weights(influences);
+    base = gamma_from_weights(influences);
   else
-    m.gamma.assign(n, 1.0);
-  shape_gamma(m.gamma, topology.vertex_neighbours, options.gamma);
+    base.assign(n, 1.0);
 
   std::vector<std::map<std::int32_t, int>> votes(n);
   for (std::size_t f = 0; f < m.triangles.size(); ++f)
@@ -127,6 +118,29 @@ RegionMesh make_region_mesh(const Topology& topology, const Influences& influenc
   }
 
   m.regions.resize(regions);
+  for (std::size_t r = 0; r < regions; ++r) {
+    auto& record = m.regions[r];
+    if (r < options.settings.size()) record.settings = options.settings[r];
+    record.gamma = {.exponent = record.settings.exponent.value_or(1.0), .floor = record.settings.floor.value_or(0.0),
+                    .smoothing_steps = record.settings.smoothing_steps.value_or(0)};
+  }
+  // One shaped copy of the whole map per distinct shaping; a vertex takes its region's.
+  std::map<std::tuple<double, double, int>, std::vector<double>> shaped;
+  const auto shaped_map = [&](const GammaOptions& g) -> const std::vector<double>& {
+    const auto key = std::make_tuple(g.exponent, g.floor, g.smoothing_steps);
+    auto it = shaped.find(key);
+    if (it == shaped.end()) {
+      std::vector<double> copy = base;
+      shape_gamma(copy, topology.vertex_neighbours, g);
+      it = shaped.emplace(key, std::move(copy)).first;
+    }
+    return it->second;
+  };
+  m.gamma.resize(n);
+  for (std::size_t v = 0; v < n; ++v) {
+    const auto r = m.vertex_region[v];
+    m.gamma[v] = shaped_map(r >= 0 ? m.regions[static_cast<std::size_t>(r)].gamma : GammaOptions{})[v];
+  }
   std::vector<double> area(regions, 0.0);
   std::vector<std::array<double, 3>> weighted(regions, {0, 0, 0});
   const auto& p = m.rest;
@@ -144,8 +158,6 @@ RegionMesh make_region_mesh(const Topology& topology, const Influences& influenc
   for (std::size_t r = 0; r < regions; ++r) {
     auto& s = m.regions[r];
     s.name = segmentation.names[r];
-    s.gamma = options.gamma;
-    s.method = options.method;
     if (area[r] > 0) s.rest_center = {weighted[r][0] / area[r], weighted[r][1] / area[r], weighted[r][2] / area[r]};
   }
   std::vector<double> sum(regions, 0.0), compensation(regions, 0.0);
@@ -240,13 +252,11 @@ RegionMesh load_region_mesh(const std::filesystem::path& file) {
       throw InputError(file, fmt::format("has {} vertices and {} faces, its settings say {} and {} (truncated?)",
                                          mesh.n_vertices(), mesh.n_faces(), n, nf));
     for (const auto& r : settings.at("regions")) {
+      const std::string context = fmt::format("volskin:settings: regions[{}].settings", m.regions.size());
       RegionRecord s;
       s.name = r.at("name").get<std::string>();
-      const auto method = r.at("method").get<std::string>();
-      s.method = method == "none" ? Method::none : method == "normal" ? Method::normal
-                 : method == "gradient" ? Method::gradient : Method::axes;
-      if (method != "none" && method != "normal" && method != "axes" && method != "gradient")
-        throw InputError(file, fmt::format("region '{}': unknown method '{}'", s.name, method));
+      if (r.contains("settings"))
+        s.settings = region_settings_from_json(r.at("settings"), file, context);
       const auto& g = r.at("gamma");
       s.gamma.exponent = g.at("exponent").get<double>();
       s.gamma.floor = g.at("floor").get<double>();

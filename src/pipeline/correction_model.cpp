@@ -148,7 +148,9 @@ CorrectionModel CorrectionModel::build(const Asset& asset, const Character& char
       std::vector<RegionSettings> settings;
       for (const auto& r : stored.regions) {
         names.push_back(r.name);
-        settings.push_back({.exponent = r.gamma.exponent, .floor = r.gamma.floor, .smoothing_steps = r.gamma.smoothing_steps});
+        // the shaping of the stored γ map, then what was given when segmenting
+        RegionSettings stored_settings{.exponent = r.gamma.exponent, .floor = r.gamma.floor, .smoothing_steps = r.gamma.smoothing_steps};
+        settings.push_back(stored_settings.merge(r.settings));
       }
       compact(stored.face_region, names, settings, topology, model.components_, labels);
       if (stored.gamma.size() == topology.vertex_count()) labels.stored_gamma = stored.gamma;
