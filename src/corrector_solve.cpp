@@ -70,6 +70,7 @@ struct corrector_detail::GroupSolver {
   Positions& p;
   std::size_t n;      // regions in the group
   bool full = false;  // the three gradient components are in s.gx, gy, gz
+  const double* gamma = nullptr;  // #V: γ of this frame (frame.gamma, or the corrector's own)
 
   std::int32_t run_end(std::int32_t run) const {
     return run + 1 < g.vertex_end ? m.run_begin[static_cast<std::size_t>(run) + 1] : g.real_end;
@@ -148,7 +149,7 @@ struct corrector_detail::GroupSolver {
       double gram = 0;
       for (auto k = g.slot_begin; k < g.real_end; ++k) {
         const auto i = static_cast<std::size_t>(k);
-        gram += m.gamma[static_cast<std::size_t>(m.slot_point[i])] * (s.gx[i] * s.gx[i] + s.gy[i] * s.gy[i] + s.gz[i] * s.gz[i]);
+        gram += gamma[static_cast<std::size_t>(m.slot_point[i])] * (s.gx[i] * s.gx[i] + s.gy[i] * s.gy[i] + s.gz[i] * s.gz[i]);
       }
       gram *= sixth * sixth;
       if (!(gram > 0)) return 0;
@@ -156,7 +157,7 @@ struct corrector_detail::GroupSolver {
     } else {
       solve.matrix.setZero();
       for (auto run = g.vertex_begin; run < g.vertex_end; ++run) {
-        const double gv = m.gamma[static_cast<std::size_t>(m.run_vertex[static_cast<std::size_t>(run)])];
+        const double gv = gamma[static_cast<std::size_t>(m.run_vertex[static_cast<std::size_t>(run)])];
         if (!(gv > 0)) continue;
         for (auto k = m.run_begin[static_cast<std::size_t>(run)]; k < run_end(run); ++k)
           for (auto l = m.run_begin[static_cast<std::size_t>(run)]; l < run_end(run); ++l) {
@@ -174,7 +175,7 @@ struct corrector_detail::GroupSolver {
     for (std::size_t l = 0; l < n; ++l)
       for (int a = 0; a < 3; ++a) s.share[3 * region(l) + static_cast<std::size_t>(a)] = 0;
     for (auto run = g.vertex_begin; run < g.vertex_end; ++run) {
-      const double gv = m.gamma[static_cast<std::size_t>(m.run_vertex[static_cast<std::size_t>(run)])];
+      const double gv = gamma[static_cast<std::size_t>(m.run_vertex[static_cast<std::size_t>(run)])];
       if (!(gv > 0)) continue;
       double ux = 0, uy = 0, uz = 0;
       for (auto k = m.run_begin[static_cast<std::size_t>(run)]; k < run_end(run); ++k) {
@@ -235,14 +236,14 @@ struct corrector_detail::GroupSolver {
         double gram = 0;
         for (auto k = g.slot_begin; k < g.real_end; ++k) {
           const auto i = static_cast<std::size_t>(k);
-          gram += m.gamma[static_cast<std::size_t>(m.slot_point[i])] * ga[i] * ga[i];
+          gram += gamma[static_cast<std::size_t>(m.slot_point[i])] * ga[i] * ga[i];
         }
         const double lambda = s.active[r] && gram > 0 ? 6 * s.delta[r] / gram : 0.0;
         double change = 0;
         for (auto k = g.slot_begin; k < g.real_end; ++k) {
           const auto i = static_cast<std::size_t>(k);
           const auto v = static_cast<std::size_t>(m.slot_point[i]);
-          const double gv = m.gamma[v];
+          const double gv = gamma[v];
           if (!(gv > 0)) continue;
           const double old = ps[a][v];
           ps[a][v] = old + gv * ga[i] * lambda;
@@ -257,7 +258,7 @@ struct corrector_detail::GroupSolver {
       } else {
         solve.matrix.setZero();
         for (auto run = g.vertex_begin; run < g.vertex_end; ++run) {
-          const double gv = m.gamma[static_cast<std::size_t>(m.run_vertex[static_cast<std::size_t>(run)])];
+          const double gv = gamma[static_cast<std::size_t>(m.run_vertex[static_cast<std::size_t>(run)])];
           if (!(gv > 0)) continue;
           for (auto k = m.run_begin[static_cast<std::size_t>(run)]; k < run_end(run); ++k)
             for (auto l = m.run_begin[static_cast<std::size_t>(run)]; l < run_end(run); ++l)
@@ -268,7 +269,7 @@ struct corrector_detail::GroupSolver {
         solve_multipliers(true);
         for (auto run = g.vertex_begin; run < g.vertex_end; ++run) {
           const auto v = static_cast<std::size_t>(m.run_vertex[static_cast<std::size_t>(run)]);
-          const double gv = m.gamma[v];
+          const double gv = gamma[v];
           if (!(gv > 0)) continue;
           double u = 0;
           for (auto k = m.run_begin[static_cast<std::size_t>(run)]; k < run_end(run); ++k)
@@ -297,7 +298,7 @@ struct corrector_detail::GroupSolver {
     for (auto k = g.slot_begin; k < g.real_end; ++k) {
       const auto i = static_cast<std::size_t>(k);
       const auto v = static_cast<std::size_t>(m.slot_point[i]);
-      const double gv = m.gamma[v];
+      const double gv = gamma[v];
       double* d = s.dpacked + record * v;
       d[0] = gv * s.gx[i];
       d[1] = gv * s.gy[i];
@@ -326,7 +327,7 @@ struct corrector_detail::GroupSolver {
     const double t = cubic_root_near_zero(k0, c1, k2, k3);
     for (auto k = g.slot_begin; k < g.real_end; ++k) {
       const auto v = static_cast<std::size_t>(m.slot_point[static_cast<std::size_t>(k)]);
-      if (!(m.gamma[v] > 0)) continue;
+      if (!(gamma[v] > 0)) continue;
       const double* d = s.dpacked + record * v;
       move(v, t * d[0], t * d[1], t * d[2]);
     }
@@ -338,7 +339,7 @@ struct corrector_detail::GroupSolver {
   /// normal: γ (∇V_s · n) n), J_rs = ∇V_r(p) · D_s, one face pass per step.
   void newton(bool normal) {
     for (auto run = g.vertex_begin; run < g.vertex_end; ++run) {
-      const double gv = m.gamma[static_cast<std::size_t>(m.run_vertex[static_cast<std::size_t>(run)])];
+      const double gv = gamma[static_cast<std::size_t>(m.run_vertex[static_cast<std::size_t>(run)])];
       double nx = 0, ny = 0, nz = 0;
       if (normal) {
         for (auto k = m.run_begin[static_cast<std::size_t>(run)]; k < run_end(run); ++k) {
@@ -383,7 +384,7 @@ struct corrector_detail::GroupSolver {
       solve_multipliers(false);
       for (auto run = g.vertex_begin; run < g.vertex_end; ++run) {
         const auto v = static_cast<std::size_t>(m.run_vertex[static_cast<std::size_t>(run)]);
-        if (!(m.gamma[v] > 0)) continue;
+        if (!(gamma[v] > 0)) continue;
         double dx = 0, dy = 0, dz = 0;
         for (auto k = m.run_begin[static_cast<std::size_t>(run)]; k < run_end(run); ++k) {
           const auto i = static_cast<std::size_t>(k);
@@ -424,7 +425,7 @@ struct corrector_detail::GroupSolver {
     double sum = 0;
     for (auto run = g.vertex_begin; run < g.vertex_end; ++run) {
       const auto v = static_cast<std::size_t>(m.run_vertex[static_cast<std::size_t>(run)]);
-      if (m.gamma[v] > 0) sum += (s.ux[v] * s.ux[v] + s.uy[v] * s.uy[v] + s.uz[v] * s.uz[v]) / m.gamma[v];
+      if (gamma[v] > 0) sum += (s.ux[v] * s.ux[v] + s.uy[v] * s.uy[v] + s.uz[v] * s.uz[v]) / gamma[v];
     }
     return sum;
   }
@@ -524,7 +525,8 @@ void VolumeCorrector::correct(const CorrectionFrame& frame, Scratch& s, Correcti
   double norm_sq = 0, optimal_sq = 0;
   for (std::size_t gi = 0; gi < m.groups.size(); ++gi) {
     const Group& g = m.groups[gi];
-    GroupSolver solver{m, g, s, s.solves[gi], frame, result, p, g.regions.size()};
+    GroupSolver solver{m, g, s, s.solves[gi], frame, result, p, g.regions.size(), false,
+                       frame.gamma.empty() ? m.gamma.data() : frame.gamma.data()};
     const bool full = !g.axes || m.options.axes_split == AxesSplit::gram || m.options.measure_efficiency;
     if (full) {
       solver.gather_full();

@@ -141,12 +141,12 @@ struct Run {
 };
 
 Run run(const VolumeCorrector& corrector, const Positions& frame, const std::vector<double>& targets,
-        const std::vector<Vec3>& anchors = {}, Vec3 origin = {0, 0, 0}) {
+        const std::vector<Vec3>& anchors = {}, Vec3 origin = {0, 0, 0}, std::span<const double> frame_gamma = {}) {
   Run out;
   out.corrected = frame;
   auto scratch = corrector.make_scratch();
   corrector.correct({.positions = &out.corrected, .anchors = anchors, .targets = targets, .origin = origin,
-                     .displacement = &out.displacement},
+                     .displacement = &out.displacement, .gamma = frame_gamma},
                     *scratch, out.result);
   return out;
 }
@@ -285,6 +285,40 @@ BOOST_AUTO_TEST_CASE(every_method_meets_the_target_exactly_and_gamma_zero_never_
           BOOST_TEST(out.result.efficiency >= 0.8);
         }
       }
+  }
+}
+
+BOOST_AUTO_TEST_CASE(a_frame_gamma_moves_the_change_elsewhere_and_stays_exact) {
+  // Lowering γ on one side of the elbow (as contact handling does) keeps those vertices put and the
+  // volume exact: the other side takes the change.
+  const SurfaceMesh tube = test::cylinder(20, 16, 0.3, 2.0);
+  const VolumeLayout layout = build_volume_layout(tube.positions, tube.triangles, std::vector<std::int32_t>(tube.triangles.size(), 0),
+                                                  zeros(tube.triangles.size()), 1);
+  const auto gamma = joint_gamma(tube.positions, 1.0, 0.5);
+  const double v0 = signed_volume(tube.positions, tube.triangles);
+  const Positions frame = bend(tube.positions, 1.0, 0.4, 1.2);
+  std::vector<double> lowered = gamma;
+  for (std::size_t i = 0; i < lowered.size(); ++i)
+    if (tube.positions.x[i] > 0) lowered[i] = 0;  // the inner side of the bend about +z
+  for (const Method method : {Method::axes, Method::gradient, Method::normal}) {
+    const VolumeCorrector corrector(layout, tube.positions, gamma, methods(1, method), {.max_step = 0});
+    const Run out = run(corrector, frame, {v0}, {}, {0, 0, 0}, lowered);
+    BOOST_TEST_CONTEXT(to_string(method)) {
+      BOOST_TEST((out.result.status[0] == Status::ok));
+      const double v = static_cast<double>(test::reference_volume(out.corrected, tube.triangles));
+      BOOST_TEST(std::abs(v / v0 - 1) <= 1e-12);
+      double moved_outside = 0;
+      for (std::size_t i = 0; i < gamma.size(); ++i) {
+        if (lowered[i] == 0) {
+          BOOST_TEST(out.corrected.x[i] == frame.x[i]);
+          BOOST_TEST(out.corrected.y[i] == frame.y[i]);
+          BOOST_TEST(out.corrected.z[i] == frame.z[i]);
+        } else {
+          moved_outside = std::max(moved_outside, std::abs(out.displacement.x[i]) + std::abs(out.displacement.y[i]));
+        }
+      }
+      BOOST_TEST(moved_outside > 0);
+    }
   }
 }
 

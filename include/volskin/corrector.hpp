@@ -83,6 +83,9 @@ struct CorrectionFrame {
   std::span<const double> strength{};               ///< S_r per region, or empty
   std::array<double, 3> origin{0, 0, 0};
   Positions* displacement = nullptr;                ///< optional: receives u (#V)
+  /// Optional γ of this frame (#V, 0 ≤ γ_i ≤ the corrector's γ_i), e.g. lowered where the skin is in
+  /// contact; empty: the corrector's own. The step bound and the γ = 0 guarantee hold for either.
+  std::span<const double> gamma{};
   bool measure_only = false;                        ///< only volume_before (= volume_after); nothing moves
 };
 
