@@ -288,6 +288,37 @@ VolumeCorrector::VolumeCorrector(const VolumeLayout& layout, const Positions& re
     }
     g.push_end = static_cast<std::int32_t>(m.pushes.size());
   }
+
+  // Internal numbering of the mesh vertices: in slot order (group by group, breadth first), so that
+  // the records each pass gathers and updates stream through memory; vertices outside the layout last.
+  m.vertex_of.reserve(N);
+  std::vector<std::int32_t> internal(N, -1);
+  for (const auto point : m.slot_point)
+    if (static_cast<std::size_t>(point) < N && internal[static_cast<std::size_t>(point)] < 0) {
+      internal[static_cast<std::size_t>(point)] = static_cast<std::int32_t>(m.vertex_of.size());
+      m.vertex_of.push_back(point);
+    }
+  for (std::size_t v = 0; v < N; ++v)
+    if (internal[v] < 0) {
+      internal[v] = static_cast<std::int32_t>(m.vertex_of.size());
+      m.vertex_of.push_back(static_cast<std::int32_t>(v));
+    }
+  const auto to_internal = [&](std::int32_t point) {
+    return static_cast<std::size_t>(point) < N ? internal[static_cast<std::size_t>(point)] : point;
+  };
+  for (auto& point : m.slot_point) point = to_internal(point);
+  for (auto& v : m.run_vertex) v = to_internal(v);
+  for (auto& e : m.rows) e = static_cast<std::int32_t>(record) * to_internal(e / static_cast<std::int32_t>(record));
+  m.centroid_offsets.assign(1, 0);
+  for (const auto& members : layout.centroids) {
+    for (const auto member : members) m.centroid_members.push_back(to_internal(member));
+    m.centroid_offsets.push_back(static_cast<std::int32_t>(m.centroid_members.size()));
+  }
+  std::vector<double> permuted(N);
+  for (std::size_t i = 0; i < N; ++i) permuted[i] = m.gamma[static_cast<std::size_t>(m.vertex_of[i])];
+  m.gamma.swap(permuted);
+  for (std::size_t i = 0; i < N; ++i) permuted[i] = m.bound[static_cast<std::size_t>(m.vertex_of[i])];
+  m.bound.swap(permuted);
 }
 
 VolumeCorrector::~VolumeCorrector() = default;
@@ -314,7 +345,7 @@ VolumeCorrector::ScratchPtr VolumeCorrector::make_scratch() const {
   s->packed = aligned(s->packed_storage);
   s->dpacked = aligned(s->dpacked_storage);
   for (auto* v : {&s->gx, &s->gy, &s->gz, &s->hx, &s->hy, &s->hz, &s->dx, &s->dy, &s->dz}) v->assign(S, 0.0);
-  for (auto* v : {&s->ux, &s->uy, &s->uz}) v->assign(N, 0.0);
+  for (auto* v : {&s->ux, &s->uy, &s->uz, &s->frame_gamma}) v->assign(N, 0.0);
   s->volume.assign(R, 0.0);
   s->delta.assign(R, 0.0);
   s->target.assign(R, 0.0);

@@ -93,6 +93,9 @@ struct VolumeCorrector::Impl {
   VolumeLayout layout;
   CorrectorOptions options;
   std::size_t vertex_count = 0, point_count = 0, region_count = 0;
+  /// Mesh vertices are numbered internally in slot order (vertex_of: internal → mesh vertex id);
+  /// every per-vertex array below and in Scratch, slot_point, rows and centroid_members use it.
+  std::vector<std::int32_t> vertex_of;
   std::vector<double> gamma;                    ///< #V
   std::vector<Method> method;                   ///< #R
   std::vector<double> bound;                    ///< #V: largest allowed |u_i| (+inf: unbounded)
@@ -107,6 +110,8 @@ struct VolumeCorrector::Impl {
   std::vector<std::int32_t> rows;               ///< row_length record offsets per row
   std::vector<std::int32_t> run_begin;          ///< per vertex run: first slot; one past the last run: its end
   std::vector<std::int32_t> run_vertex;         ///< per vertex run: the mesh vertex
+  std::vector<std::int32_t> centroid_offsets;   ///< C + 1 offsets into centroid_members
+  std::vector<std::int32_t> centroid_members;   ///< the layout's centroid members, internal ids
   std::vector<corrector_detail::Push> pushes;
   std::vector<corrector_detail::Group> groups;
   std::size_t max_group_regions = 0;
@@ -126,6 +131,7 @@ struct VolumeCorrector::Scratch {
   std::vector<double> hx, hy, hz;                       ///< per slot: 6 ∇V of the direction field
   std::vector<double> dx, dy, dz;                       ///< per slot at mesh vertices: Newton directions
   std::vector<double> ux, uy, uz;                       ///< #V: displacement of this frame
+  std::vector<double> frame_gamma;                      ///< #V: CorrectionFrame::gamma, internal order
   /// Per coupled group (sized once): its Gram or Jacobian matrix and the multipliers.
   struct GroupSolve {
     Eigen::MatrixXd matrix;

@@ -105,9 +105,10 @@ struct corrector_detail::GroupSolver {
 
   /// Moves mesh vertex v by (dx, dy, dz): positions, packed copy and displacement.
   void move(std::size_t v, double dx, double dy, double dz) {
-    p.x[v] += dx;
-    p.y[v] += dy;
-    p.z[v] += dz;
+    const auto w = static_cast<std::size_t>(m.vertex_of[v]);
+    p.x[w] += dx;
+    p.y[w] += dy;
+    p.z[w] += dz;
     double* q = s.packed + record * v;
     q[0] += dx;
     q[1] += dy;
@@ -245,9 +246,10 @@ struct corrector_detail::GroupSolver {
           const auto v = static_cast<std::size_t>(m.slot_point[i]);
           const double gv = gamma[v];
           if (!(gv > 0)) continue;
-          const double old = ps[a][v];
-          ps[a][v] = old + gv * ga[i] * lambda;
-          const double moved = ps[a][v] - old;
+          const auto w = static_cast<std::size_t>(m.vertex_of[v]);
+          const double old = ps[a][w];
+          ps[a][w] = old + gv * ga[i] * lambda;
+          const double moved = ps[a][w] - old;
           us[a][v] += moved;
           double* q = s.packed + record * v;
           q[a] += moved;
@@ -274,9 +276,10 @@ struct corrector_detail::GroupSolver {
           double u = 0;
           for (auto k = m.run_begin[static_cast<std::size_t>(run)]; k < run_end(run); ++k)
             u += solve.lambda[static_cast<Eigen::Index>(local(k))] * ga[static_cast<std::size_t>(k)];
-          const double old = ps[a][v];
-          ps[a][v] = old + gv * u * sixth;
-          const double moved = ps[a][v] - old;
+          const auto w = static_cast<std::size_t>(m.vertex_of[v]);
+          const double old = ps[a][w];
+          ps[a][w] = old + gv * u * sixth;
+          const double moved = ps[a][w] - old;
           us[a][v] += moved;
           double* q = s.packed + record * v;
           q[a] += moved;
@@ -433,13 +436,13 @@ struct corrector_detail::GroupSolver {
 
 void VolumeCorrector::Impl::pack_centroids(const std::vector<std::int32_t>& ids, double* packed) const {
   for (const auto c : ids) {
-    const auto& members = layout.centroids[static_cast<std::size_t>(c)];
+    const auto begin = centroid_offsets[static_cast<std::size_t>(c)], end = centroid_offsets[static_cast<std::size_t>(c) + 1];
     double x = 0, y = 0, z = 0;
-    for (const auto v : members) {
-      const double* q = packed + record * static_cast<std::size_t>(v);
+    for (auto e = begin; e < end; ++e) {
+      const double* q = packed + record * static_cast<std::size_t>(centroid_members[static_cast<std::size_t>(e)]);
       x += q[0], y += q[1], z += q[2];
     }
-    const double inv = 1.0 / static_cast<double>(members.size());
+    const double inv = 1.0 / static_cast<double>(end - begin);
     double* q = packed + record * (vertex_count + static_cast<std::size_t>(c));
     q[0] = x * inv, q[1] = y * inv, q[2] = z * inv, q[3] = q[0];
   }
@@ -501,7 +504,8 @@ void VolumeCorrector::correct(const CorrectionFrame& frame, Scratch& s, Correcti
   const auto& o = frame.origin;
   for (std::size_t v = 0; v < N; ++v) {
     double* q = s.packed + record * v;
-    q[0] = p.x[v] - o[0], q[1] = p.y[v] - o[1], q[2] = p.z[v] - o[2], q[3] = q[0];
+    const auto w = static_cast<std::size_t>(m.vertex_of[v]);
+    q[0] = p.x[w] - o[0], q[1] = p.y[w] - o[1], q[2] = p.z[w] - o[2], q[3] = q[0];
     check += q[0] + q[1] + q[2];
   }
   for (std::size_t a = 0; a < frame.anchors.size(); ++a) {
@@ -521,12 +525,17 @@ void VolumeCorrector::correct(const CorrectionFrame& frame, Scratch& s, Correcti
     return;
   }
   for (const Group& g : m.groups) m.pack_centroids(g.centroids, s.packed);
+  const double* gamma = m.gamma.data();
+  if (!frame.gamma.empty()) {
+    assert(frame.gamma.size() == N);
+    for (std::size_t v = 0; v < N; ++v) s.frame_gamma[v] = frame.gamma[static_cast<std::size_t>(m.vertex_of[v])];
+    gamma = s.frame_gamma.data();
+  }
 
   double norm_sq = 0, optimal_sq = 0;
   for (std::size_t gi = 0; gi < m.groups.size(); ++gi) {
     const Group& g = m.groups[gi];
-    GroupSolver solver{m, g, s, s.solves[gi], frame, result, p, g.regions.size(), false,
-                       frame.gamma.empty() ? m.gamma.data() : frame.gamma.data()};
+    GroupSolver solver{m, g, s, s.solves[gi], frame, result, p, g.regions.size(), false, gamma};
     const bool full = !g.axes || m.options.axes_split == AxesSplit::gram || m.options.measure_efficiency;
     if (full) {
       solver.gather_full();
@@ -582,9 +591,10 @@ void VolumeCorrector::correct(const CorrectionFrame& frame, Scratch& s, Correcti
   if (optimal_sq > 0) result.efficiency = std::sqrt(norm_sq / optimal_sq);
   if (frame.displacement) {
     frame.displacement->resize(N);
-    std::copy(s.ux.begin(), s.ux.end(), frame.displacement->x.begin());
-    std::copy(s.uy.begin(), s.uy.end(), frame.displacement->y.begin());
-    std::copy(s.uz.begin(), s.uz.end(), frame.displacement->z.begin());
+    for (std::size_t v = 0; v < N; ++v) {
+      const auto w = static_cast<std::size_t>(m.vertex_of[v]);
+      frame.displacement->x[w] = s.ux[v], frame.displacement->y[w] = s.uy[v], frame.displacement->z[w] = s.uz[v];
+    }
   }
 }
 
