@@ -303,11 +303,13 @@ VolumeCorrector::VolumeCorrector(const VolumeLayout& layout, const Positions& re
       internal[v] = static_cast<std::int32_t>(m.vertex_of.size());
       m.vertex_of.push_back(static_cast<std::int32_t>(v));
     }
+  m.internal_of = internal;
   const auto to_internal = [&](std::int32_t point) {
     return static_cast<std::size_t>(point) < N ? internal[static_cast<std::size_t>(point)] : point;
   };
   for (auto& point : m.slot_point) point = to_internal(point);
   for (auto& v : m.run_vertex) v = to_internal(v);
+  for (std::size_t run = 0; run < m.run_vertex.size(); ++run) assert(m.run_vertex[run] == static_cast<std::int32_t>(run));
   for (auto& e : m.rows) e = static_cast<std::int32_t>(record) * to_internal(e / static_cast<std::int32_t>(record));
   m.centroid_offsets.assign(1, 0);
   for (const auto& members : layout.centroids) {
@@ -345,13 +347,15 @@ VolumeCorrector::ScratchPtr VolumeCorrector::make_scratch() const {
   s->packed = aligned(s->packed_storage);
   s->dpacked = aligned(s->dpacked_storage);
   for (auto* v : {&s->gx, &s->gy, &s->gz, &s->hx, &s->hy, &s->hz, &s->dx, &s->dy, &s->dz}) v->assign(S, 0.0);
-  for (auto* v : {&s->ux, &s->uy, &s->uz, &s->frame_gamma}) v->assign(N, 0.0);
+  s->u = aligned(s->u_storage);
+  s->frame_gamma.assign(N, 0.0);
   s->volume.assign(R, 0.0);
   s->delta.assign(R, 0.0);
   s->target.assign(R, 0.0);
   s->share.assign(3 * R, 0.0);
   s->optimal.assign(R, 0.0);
   s->active.assign(R, 0);
+  s->dirty.assign(m.groups.size(), 1);
   s->solves.resize(m.groups.size());
   for (std::size_t g = 0; g < m.groups.size(); ++g) {
     const auto n = static_cast<Eigen::Index>(m.groups[g].regions.size());

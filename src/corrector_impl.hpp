@@ -71,11 +71,17 @@ inline void row_cross3(const std::int32_t* e, const double* packed, double& gx, 
   }
 }
 
+/// Marks in [3] of a direction record (Scratch::dpacked) of a mesh vertex, left by the fused
+/// single-region step: the record holds the vertex's move, still to be applied to the positions
+/// (u = 0 + move), or the vertex does not move (u = 0).
+constexpr double pending_move = 1, pending_none = 2;
+
 /// A coupled group of regions: regions that share mesh vertices, solved together.
 struct Group {
   std::vector<std::int32_t> regions;            ///< global region ids, increasing
   std::int32_t slot_begin = 0, real_end = 0, slot_end = 0;  ///< [begin, real_end) at mesh vertices
-  std::int32_t vertex_begin = 0, vertex_end = 0;            ///< vertex runs (see Impl::run_*)
+  /// Vertex runs (see Impl::run_*), which are also the group's internal vertex ids.
+  std::int32_t vertex_begin = 0, vertex_end = 0;
   std::int32_t push_begin = 0, push_end = 0;
   std::vector<std::int32_t> centroids;          ///< centroid indices the group's slots use, increasing
   bool axes = false;                            ///< every region uses the axes method
@@ -95,7 +101,7 @@ struct VolumeCorrector::Impl {
   std::size_t vertex_count = 0, point_count = 0, region_count = 0;
   /// Mesh vertices are numbered internally in slot order (vertex_of: internal → mesh vertex id);
   /// every per-vertex array below and in Scratch, slot_point, rows and centroid_members use it.
-  std::vector<std::int32_t> vertex_of;
+  std::vector<std::int32_t> vertex_of, internal_of;
   std::vector<double> gamma;                    ///< #V
   std::vector<Method> method;                   ///< #R
   std::vector<double> bound;                    ///< #V: largest allowed |u_i| (+inf: unbounded)
@@ -116,6 +122,10 @@ struct VolumeCorrector::Impl {
   std::vector<corrector_detail::Group> groups;
   std::size_t max_group_regions = 0;
 
+  /// Applies the position moves left pending in the direction records (fused single-region steps),
+  /// copies u out to `displacement` (when given, sized #V) and returns max_i |u_i|², one pass over
+  /// the mesh vertices in their own order.
+  double apply_pending(Positions& p, Scratch& s, Positions* displacement = nullptr) const;
   void pack_centroids(const std::vector<std::int32_t>& centroids, double* packed) const;
   void gather3(const corrector_detail::Group& g, const double* packed, double* gx, double* gy, double* gz) const;
   void gather1(const corrector_detail::Group& g, const double* packed, int axis, double* ga) const;
@@ -124,13 +134,14 @@ struct VolumeCorrector::Impl {
 };
 
 struct VolumeCorrector::Scratch {
-  std::vector<double> packed_storage, dpacked_storage;  ///< point records (+ alignment)
+  std::vector<double> packed_storage, dpacked_storage, u_storage;  ///< point records (+ alignment)
   double* packed = nullptr;
+  /// Direction records; [3] ≠ 0 marks a vertex whose move [0, 3) is still to be applied to the positions.
   double* dpacked = nullptr;
+  double* u = nullptr;                                  ///< #V records: displacement of this frame
   std::vector<double> gx, gy, gz;                       ///< per slot: 6 ∇V (unscaled)
   std::vector<double> hx, hy, hz;                       ///< per slot: 6 ∇V of the direction field
   std::vector<double> dx, dy, dz;                       ///< per slot at mesh vertices: Newton directions
-  std::vector<double> ux, uy, uz;                       ///< #V: displacement of this frame
   std::vector<double> frame_gamma;                      ///< #V: CorrectionFrame::gamma, internal order
   /// Per coupled group (sized once): its Gram or Jacobian matrix and the multipliers.
   struct GroupSolve {
@@ -144,6 +155,7 @@ struct VolumeCorrector::Scratch {
   std::vector<double> share;                            ///< per region × 3: axes shares (volume changes)
   std::vector<double> optimal;                          ///< per region: multipliers of the first-order optimum
   std::vector<std::uint8_t> active;                     ///< per region: solved for in this frame
+  std::vector<std::uint8_t> dirty;                      ///< per group: u of its vertices may be non-zero
 };
 
 } // namespace volskin

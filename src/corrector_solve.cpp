@@ -71,6 +71,10 @@ struct corrector_detail::GroupSolver {
   std::size_t n;      // regions in the group
   bool full = false;  // the three gradient components are in s.gx, gy, gz
   const double* gamma = nullptr;  // #V: γ of this frame (frame.gamma, or the corrector's own)
+  // The single-region passes (fused_*): c1 = ∇V·d, the Gram value Σ γ|∇V|², whether s.gx, gy, gz
+  // hold ∇V, and after the step: the scale the step bound asks for and Σ |u|²/γ.
+  double fused_c1 = 0, fused_gram = 0, fused_scale = 1, fused_norm = 0;
+  bool fused_kept = false;
 
   std::int32_t run_end(std::int32_t run) const {
     return run + 1 < g.vertex_end ? m.run_begin[static_cast<std::size_t>(run) + 1] : g.real_end;
@@ -103,6 +107,11 @@ struct corrector_detail::GroupSolver {
     full = true;
   }
 
+  double u_squared(std::size_t v) const {
+    const double* u = s.u + record * v;
+    return u[0] * u[0] + u[1] * u[1] + u[2] * u[2];
+  }
+
   /// Moves mesh vertex v by (dx, dy, dz): positions, packed copy and displacement.
   void move(std::size_t v, double dx, double dy, double dz) {
     const auto w = static_cast<std::size_t>(m.vertex_of[v]);
@@ -114,9 +123,10 @@ struct corrector_detail::GroupSolver {
     q[1] += dy;
     q[2] += dz;
     q[3] = q[0];
-    s.ux[v] += dx;
-    s.uy[v] += dy;
-    s.uz[v] += dz;
+    double* u = s.u + record * v;
+    u[0] += dx;
+    u[1] += dy;
+    u[2] += dz;
   }
 
   /// Solves matrix · λ = rhs over the group's active regions (the others get λ = 0).
@@ -220,7 +230,6 @@ struct corrector_detail::GroupSolver {
     }
     double* gs[3] = {s.gx.data(), s.gy.data(), s.gz.data()};
     double* ps[3] = {p.x.data(), p.y.data(), p.z.data()};
-    double* us[3] = {s.ux.data(), s.uy.data(), s.uz.data()};
     for (int step = 0; step < 3; ++step) {
       const int a = order[static_cast<std::size_t>(step)];
       double* ga = gs[a];
@@ -250,7 +259,7 @@ struct corrector_detail::GroupSolver {
           const double old = ps[a][w];
           ps[a][w] = old + gv * ga[i] * lambda;
           const double moved = ps[a][w] - old;
-          us[a][v] += moved;
+          s.u[record * v + static_cast<std::size_t>(a)] += moved;
           double* q = s.packed + record * v;
           q[a] += moved;
           q[3] = q[0];
@@ -280,7 +289,7 @@ struct corrector_detail::GroupSolver {
           const double old = ps[a][w];
           ps[a][w] = old + gv * u * sixth;
           const double moved = ps[a][w] - old;
-          us[a][v] += moved;
+          s.u[record * v + static_cast<std::size_t>(a)] += moved;
           double* q = s.packed + record * v;
           q[a] += moved;
           q[3] = q[0];
@@ -306,7 +315,7 @@ struct corrector_detail::GroupSolver {
       d[0] = gv * s.gx[i];
       d[1] = gv * s.gy[i];
       d[2] = gv * s.gz[i];
-      d[3] = d[0];
+      d[3] = 0;
       c1 += d[0] * s.gx[i] + d[1] * s.gy[i] + d[2] * s.gz[i];
     }
     c1 *= sixth;
@@ -402,18 +411,124 @@ struct corrector_detail::GroupSolver {
     }
   }
 
+  /// One region without centroids, first pass: ∇V of every slot, V = (1/3) Σ q·∇V, the direction
+  /// d = Γ∇V into the packed copy, c1 = ∇V·d and the Gram value (what gather_full, optimum and cubic
+  /// compute, with the same operations in the same order); ∇V kept in s.gx, gy, gz when `keep`.
+  void fused_gather(bool keep) {
+    detail::CompensatedSum volume;
+    double c1 = 0, gram = 0;
+    for (auto k = g.slot_begin; k < g.slot_end; ++k) {
+      const auto i = static_cast<std::size_t>(k);
+      double gx = 0, gy = 0, gz = 0;
+      for (auto row = m.slot_rows[i]; row < m.slot_rows[i + 1]; ++row)
+        row_cross3(m.rows.data() + static_cast<std::size_t>(row) * row_length, s.packed, gx, gy, gz);
+      const auto v = static_cast<std::size_t>(m.slot_point[i]);
+      const double* q = s.packed + record * v;
+      volume.add((q[0] * gx + q[1] * gy + q[2] * gz) / 3);
+      if (k >= g.real_end) continue;
+      const double gv = gamma[v];
+      double* d = s.dpacked + record * v;
+      d[0] = gv * gx;
+      d[1] = gv * gy;
+      d[2] = gv * gz;
+      d[3] = gv > 0 ? 0 : pending_none;
+      c1 += d[0] * gx + d[1] * gy + d[2] * gz;
+      gram += gv * (gx * gx + gy * gy + gz * gz);
+      if (keep) s.gx[i] = gx, s.gy[i] = gy, s.gz[i] = gz;
+    }
+    s.volume[region(0)] = volume.value() * sixth;
+    fused_c1 = c1 * sixth;
+    fused_gram = gram * (sixth * sixth);
+    fused_kept = keep;
+  }
+
+  /// optimum() for fused_gather's single region (∇V kept).
+  double fused_optimum() {
+    const std::size_t r = region(0);
+    s.optimal[r] = 0;
+    if (!s.active[r] || !(fused_gram > 0)) return 0;
+    const double lambda = s.delta[r] / fused_gram;
+    s.optimal[r] = lambda;
+    double max_sq = 0;
+    for (auto k = g.slot_begin; k < g.real_end; ++k) {
+      const auto i = static_cast<std::size_t>(k);
+      const double gv = gamma[static_cast<std::size_t>(m.slot_point[i])];
+      if (!(gv > 0)) continue;
+      const double w = gv * lambda * sixth;
+      const double ux = w * s.gx[i], uy = w * s.gy[i], uz = w * s.gz[i];
+      max_sq = std::max(max_sq, ux * ux + uy * uy + uz * uz);
+    }
+    result.optimal_max_displacement = std::max(result.optimal_max_displacement, std::sqrt(max_sq));
+    const double optimal = s.delta[r] * lambda;
+    return optimal > 0 ? optimal : 0;
+  }
+
+  /// cubic() after fused_gather: one pass for c2, c3 along d, then one pass that moves the vertices,
+  /// finds the scale the step bound asks for and sums |u|²/γ.
+  void fused_cubic() {
+    const std::size_t r = region(0);
+    if (!s.active[r]) return;
+    const double c1 = fused_c1;
+    if (!(c1 > 0)) {
+      s.active[r] = 0;
+      result.status[r] = Status::no_gradient;
+      return;
+    }
+    detail::CompensatedSum c2, c3;
+    for (auto k = g.slot_begin; k < g.slot_end; ++k) {
+      const auto i = static_cast<std::size_t>(k);
+      double hx = 0, hy = 0, hz = 0;
+      for (auto row = m.slot_rows[i]; row < m.slot_rows[i + 1]; ++row)
+        row_cross3(m.rows.data() + static_cast<std::size_t>(row) * row_length, s.dpacked, hx, hy, hz);
+      const double* q = rec(s.packed, k);
+      const double* d = rec(s.dpacked, k);
+      c2.add(q[0] * hx + q[1] * hy + q[2] * hz);
+      c3.add(d[0] * hx + d[1] * hy + d[2] * hz);
+    }
+    const double k2 = c2.value() * sixth, k3 = c3.value() * sixth / 3;
+    const double k0 = s.volume[r] - s.target[r];
+    const double t = cubic_root_near_zero(k0, c1, k2, k3);
+    double scale = 1, norm = 0;
+    for (auto k = g.slot_begin; k < g.real_end; ++k) {
+      const auto v = static_cast<std::size_t>(m.slot_point[static_cast<std::size_t>(k)]);
+      const double gv = gamma[v];
+      if (!(gv > 0)) continue;
+      double* d = s.dpacked + record * v;
+      const double dx = t * d[0], dy = t * d[1], dz = t * d[2];
+      d[0] = dx, d[1] = dy, d[2] = dz, d[3] = pending_move;
+      const double u_sq = dx * dx + dy * dy + dz * dz;
+      const double u = std::sqrt(u_sq);
+      if (u > m.bound[v]) scale = std::min(scale, m.bound[v] / u);
+      norm += u_sq / gv;
+    }
+    s.volume[r] = s.target[r] + (k0 + t * (c1 + t * (k2 + t * k3)));
+    fused_scale = scale;
+    fused_norm = norm;
+    result.iterations += 1;
+  }
+
+  /// Makes fused_cubic's pending moves real (positions, packed copy, displacement), as move() does.
+  void settle_pending() {
+    for (auto v = static_cast<std::size_t>(g.vertex_begin); v < static_cast<std::size_t>(g.vertex_end); ++v) {
+      double* d = s.dpacked + record * v;
+      if (d[3] == pending_move) move(v, d[0], d[1], d[2]);
+      d[3] = 0;
+    }
+  }
+
   /// Scales the group's displacement back when some vertex moved further than its bound.
   void limit_step() {
     double scale = 1;
     for (auto run = g.vertex_begin; run < g.vertex_end; ++run) {
       const auto v = static_cast<std::size_t>(m.run_vertex[static_cast<std::size_t>(run)]);
-      const double u = std::sqrt(s.ux[v] * s.ux[v] + s.uy[v] * s.uy[v] + s.uz[v] * s.uz[v]);
+      const double u = std::sqrt(u_squared(v));
       if (u > m.bound[v]) scale = std::min(scale, m.bound[v] / u);
     }
     if (!(scale < 1)) return;
     for (auto run = g.vertex_begin; run < g.vertex_end; ++run) {
       const auto v = static_cast<std::size_t>(m.run_vertex[static_cast<std::size_t>(run)]);
-      move(v, (scale - 1) * s.ux[v], (scale - 1) * s.uy[v], (scale - 1) * s.uz[v]);
+      const double* u = s.u + record * v;
+      move(v, (scale - 1) * u[0], (scale - 1) * u[1], (scale - 1) * u[2]);
     }
     m.pack_centroids(g.centroids, s.packed);
     m.gather3(g, s.packed, s.gx.data(), s.gy.data(), s.gz.data());
@@ -428,7 +543,7 @@ struct corrector_detail::GroupSolver {
     double sum = 0;
     for (auto run = g.vertex_begin; run < g.vertex_end; ++run) {
       const auto v = static_cast<std::size_t>(m.run_vertex[static_cast<std::size_t>(run)]);
-      if (gamma[v] > 0) sum += (s.ux[v] * s.ux[v] + s.uy[v] * s.uy[v] + s.uz[v] * s.uz[v]) / gamma[v];
+      if (gamma[v] > 0) sum += (u_squared(v)) / gamma[v];
     }
     return sum;
   }
@@ -446,6 +561,32 @@ void VolumeCorrector::Impl::pack_centroids(const std::vector<std::int32_t>& ids,
     double* q = packed + record * (vertex_count + static_cast<std::size_t>(c));
     q[0] = x * inv, q[1] = y * inv, q[2] = z * inv, q[3] = q[0];
   }
+}
+
+double VolumeCorrector::Impl::apply_pending(Positions& p, Scratch& s, Positions* displacement) const {
+  double max_sq = 0;
+  for (std::size_t w = 0; w < vertex_count; ++w) {
+    const auto v = static_cast<std::size_t>(internal_of[w]);
+    double* d = s.dpacked + record * v;
+    double ux, uy, uz;
+    if (d[3] != 0) [[likely]] {  // selects, not branches: the marks follow the internal order
+      const bool moved = d[3] == pending_move;
+      const double x = p.x[w], y = p.y[w], z = p.z[w];
+      p.x[w] = moved ? x + d[0] : x;
+      p.y[w] = moved ? y + d[1] : y;
+      p.z[w] = moved ? z + d[2] : z;
+      ux = moved ? d[0] + 0.0 : 0.0;  // u = 0 + move, as move() adds it to the zeroed u
+      uy = moved ? d[1] + 0.0 : 0.0;
+      uz = moved ? d[2] + 0.0 : 0.0;
+      d[3] = 0;
+    } else {
+      const double* u = s.u + record * v;
+      ux = u[0], uy = u[1], uz = u[2];
+    }
+    max_sq = std::max(max_sq, ux * ux + uy * uy + uz * uz);
+    if (displacement) displacement->x[w] = ux, displacement->y[w] = uy, displacement->z[w] = uz;
+  }
+  return max_sq;
 }
 
 void VolumeCorrector::Impl::gather3(const Group& g, const double* packed, double* gx, double* gy, double* gz) const {
@@ -502,9 +643,8 @@ void VolumeCorrector::correct(const CorrectionFrame& frame, Scratch& s, Correcti
 
   double check = 0;
   const auto& o = frame.origin;
-  for (std::size_t v = 0; v < N; ++v) {
-    double* q = s.packed + record * v;
-    const auto w = static_cast<std::size_t>(m.vertex_of[v]);
+  for (std::size_t w = 0; w < N; ++w) {
+    double* q = s.packed + record * static_cast<std::size_t>(m.internal_of[w]);
     q[0] = p.x[w] - o[0], q[1] = p.y[w] - o[1], q[2] = p.z[w] - o[2], q[3] = q[0];
     check += q[0] + q[1] + q[2];
   }
@@ -513,9 +653,6 @@ void VolumeCorrector::correct(const CorrectionFrame& frame, Scratch& s, Correcti
     q[0] = frame.anchors[a][0] - o[0], q[1] = frame.anchors[a][1] - o[1], q[2] = frame.anchors[a][2] - o[2], q[3] = q[0];
     check += q[0] + q[1] + q[2];
   }
-  std::memset(s.ux.data(), 0, N * sizeof(double));
-  std::memset(s.uy.data(), 0, N * sizeof(double));
-  std::memset(s.uz.data(), 0, N * sizeof(double));
   if (!std::isfinite(check)) {
     std::fill(result.status.begin(), result.status.end(), Status::non_finite);
     std::fill(result.volume_before.begin(), result.volume_before.end(), nan);
@@ -537,7 +674,15 @@ void VolumeCorrector::correct(const CorrectionFrame& frame, Scratch& s, Correcti
     const Group& g = m.groups[gi];
     GroupSolver solver{m, g, s, s.solves[gi], frame, result, p, g.regions.size(), false, gamma};
     const bool full = !g.axes || m.options.axes_split == AxesSplit::gram || m.options.measure_efficiency;
-    if (full) {
+    const bool fused = !g.axes && g.regions.size() == 1 && g.push_begin == g.push_end;
+    if (!fused || s.dirty[gi]) {
+      std::memset(s.u + record * static_cast<std::size_t>(g.vertex_begin), 0,
+                  record * static_cast<std::size_t>(g.vertex_end - g.vertex_begin) * sizeof(double));
+      s.dirty[gi] = !fused;
+    }
+    if (fused) {
+      solver.fused_gather(m.options.measure_efficiency);
+    } else if (full) {
       solver.gather_full();
     } else {
       m.gather1(g, s.packed, 0, s.gx.data());
@@ -567,11 +712,18 @@ void VolumeCorrector::correct(const CorrectionFrame& frame, Scratch& s, Correcti
     }
     if (any) {
       const bool gram_split = g.axes && m.options.axes_split == AxesSplit::gram;
-      const double optimal = full && (m.options.measure_efficiency || gram_split) ? solver.optimum() : 0.0;
-      if (g.axes) solver.axes();
+      const double optimal = fused ? (m.options.measure_efficiency ? solver.fused_optimum() : 0.0)
+                             : full && (m.options.measure_efficiency || gram_split) ? solver.optimum() : 0.0;
+      if (fused) solver.fused_cubic();
+      else if (g.axes) solver.axes();
       else if (g.regions.size() == 1) solver.cubic();
       else solver.newton(m.method[static_cast<std::size_t>(g.regions.front())] == Method::normal);
-      if (m.options.max_step > 0) solver.limit_step();
+      const bool scaled = !fused || solver.fused_scale < 1;
+      if (fused && scaled) {
+        solver.settle_pending();
+        s.dirty[gi] = 1;
+      }
+      if (m.options.max_step > 0 && scaled) solver.limit_step();
       for (const auto r32 : g.regions) {
         const auto r = static_cast<std::size_t>(r32);
         if (s.active[r] && result.status[r] == Status::ok &&
@@ -579,23 +731,15 @@ void VolumeCorrector::correct(const CorrectionFrame& frame, Scratch& s, Correcti
           result.status[r] = Status::not_converged;
       }
       if (optimal > 0 && m.options.measure_efficiency) {
-        norm_sq += solver.norm_sq();
+        norm_sq += scaled ? solver.norm_sq() : solver.fused_norm;
         optimal_sq += optimal;
       }
     }
     for (const auto r32 : g.regions) result.volume_after[static_cast<std::size_t>(r32)] = s.volume[static_cast<std::size_t>(r32)];
   }
-  double max_sq = 0;
-  for (std::size_t v = 0; v < N; ++v) max_sq = std::max(max_sq, s.ux[v] * s.ux[v] + s.uy[v] * s.uy[v] + s.uz[v] * s.uz[v]);
-  result.max_displacement = std::sqrt(max_sq);
+  if (frame.displacement) frame.displacement->resize(N);
+  result.max_displacement = std::sqrt(m.apply_pending(p, s, frame.displacement));
   if (optimal_sq > 0) result.efficiency = std::sqrt(norm_sq / optimal_sq);
-  if (frame.displacement) {
-    frame.displacement->resize(N);
-    for (std::size_t v = 0; v < N; ++v) {
-      const auto w = static_cast<std::size_t>(m.vertex_of[v]);
-      frame.displacement->x[w] = s.ux[v], frame.displacement->y[w] = s.uy[v], frame.displacement->z[w] = s.uz[v];
-    }
-  }
 }
 
 } // namespace volskin
