@@ -2,6 +2,13 @@
 // the bake's default), lbs_plus_default/<mesh>, and correct_regions_<method>/<mesh> with the surface
 // cut into bone regions; welded vertex-frames per second. frame_copy/<mesh> is the copy of the LBS
 // frame into the working positions that each correct_* iteration includes.
+//
+// Measured correction / LBS (CPU time, minimum of 5 repetitions, one run, shared 2-core machine at
+// load average 11, AVX2 kernels):
+//   fox:   default 5.7, axes 7.1, gradient 5.6, normal 5.5
+//   horse: default 4.4, axes 5.7, gradient 4.2, normal 4.3
+//   large: default 4.3, axes 8.0, gradient 4.0, normal 4.1   (before the slot-order numbering and
+//          the fused single-region passes: default 12–14)
 #include <benchmark/benchmark.h>
 
 #include <numeric>
