@@ -15,11 +15,13 @@ RegionSettings& RegionSettings::merge(const RegionSettings& over) {
   if (over.exponent) exponent = over.exponent;
   if (over.floor) floor = over.floor;
   if (over.smoothing_steps) smoothing_steps = over.smoothing_steps;
+  if (over.contact) contact = over.contact;
+  if (over.contact_distance) contact_distance = over.contact_distance;
   return *this;
 }
 
 bool RegionSettings::empty() const noexcept {
-  return !method && !strength && !exponent && !floor && !smoothing_steps;
+  return !method && !strength && !exponent && !floor && !smoothing_steps && !contact && !contact_distance;
 }
 
 nlohmann::json to_json(const RegionSettings& s) {
@@ -29,6 +31,8 @@ nlohmann::json to_json(const RegionSettings& s) {
   if (s.exponent) j["exponent"] = *s.exponent;
   if (s.floor) j["floor"] = *s.floor;
   if (s.smoothing_steps) j["smoothing_steps"] = *s.smoothing_steps;
+  if (s.contact) j["contact"] = to_string(*s.contact);
+  if (s.contact_distance) j["contact_distance"] = *s.contact_distance;
   return j;
 }
 
@@ -52,9 +56,18 @@ RegionSettings region_settings_from_json(const nlohmann::json& j, const std::fil
       }
       continue;
     }
+    if (key == "contact") {
+      if (!value.is_string()) fail("expected a string (off, avoid)");
+      try {
+        s.contact = parse_contact_mode(value.get<std::string>());
+      } catch (const OptionError& e) {
+        fail(e.what());
+      }
+      continue;
+    }
     if (!value.is_number()) fail("expected a number");
     const double v = value.get<double>();
-    // The same ranges as the command-line options --strength, --gamma-exponent, --gamma-floor, --gamma-smooth.
+    // The ranges of the command-line options (--strength, --gamma-exponent/floor/smooth, --contact-distance).
     const auto require = [&](bool ok, const char* range) {
       if (!ok) fail(fmt::format("{} is out of range ({})", value.dump(), range));
     };
@@ -64,7 +77,8 @@ RegionSettings region_settings_from_json(const nlohmann::json& j, const std::fil
     else if (key == "smoothing_steps")
       require(v >= 0 && v <= 1000 && v == std::floor(v), "a whole number from 0 to 1000"),
           s.smoothing_steps = static_cast<int>(v);
-    else fail("unknown setting (method, strength, exponent, floor, smoothing_steps)");
+    else if (key == "contact_distance") require(v >= 0.1 && v <= 100, "0.1 to 100"), s.contact_distance = v;
+    else fail("unknown setting (method, strength, exponent, floor, smoothing_steps, contact, contact_distance)");
   }
   return s;
 }

@@ -43,13 +43,22 @@ void BakeFlags::add_to(CLI::App& cmd) {
                      ->check(CLI::Range(0.0, 1.0))->capture_default_str();
   smooth_option = cmd.add_option("--gamma-smooth", gamma_smooth, "Laplacian smoothing steps of the gamma map")
                       ->check(CLI::Range(0, 1000))->capture_default_str();
+  contact_option = cmd.add_option("--contact", contact, "avoid: lower gamma where the posed skin touches a part of "
+                                                      "itself it was far from at rest, and re-solve where the "
+                                                      "correction would make faces intersect; off: never")
+                       ->check(CLI::IsMember({"avoid", "off"}))->capture_default_str();
+  distance_option = cmd.add_option("--contact-distance", contact_distance, "Contact falloff distance, in local mean edge "
+                                                                           "lengths: gamma is lowered within it")
+                        ->check(CLI::Range(0.1, 100.0))->capture_default_str();
+  cmd.add_flag("--no-intersections", no_intersections, "With --contact off: do not count self-intersecting face "
+                                                       "pairs per frame (faster; the report then has none)");
   cmd.add_option("--regions", regions_file, "Per-region volumes from a RegionMesh saved by 'volskin segment'")
       ->check(CLI::ExistingFile);
   cmd.add_option("--segment", segment, "Segment on the fly and keep each region's volume: sdf or bones")
       ->check(CLI::IsMember({"sdf", "bones"}));
   cmd.add_option("--region-settings", region_settings,
                  "JSON file: {\"regions\": {\"<name>\": {\"method\": .., \"strength\": .., \"exponent\": .., "
-                 "\"floor\": .., \"smoothing_steps\": ..}, \"*\": {..}}}")
+                 "\"floor\": .., \"smoothing_steps\": .., \"contact\": .., \"contact_distance\": ..}, \"*\": {..}}}")
       ->check(CLI::ExistingFile);
   cmd.add_option("--tolerance", tolerance, "glTF morph targets: max vertex error relative to the bounding-box diagonal")
       ->check(CLI::PositiveNumber)->capture_default_str();
@@ -72,12 +81,16 @@ BakeOptions BakeFlags::resolve() const {
   const auto given = [](const CLI::Option* option) { return option && option->count() > 0; };
   ModelOptions& m = o.model;
   m.defaults = {.method = parse_method(method), .strength = strength, .exponent = gamma_exponent,
-                .floor = gamma_floor, .smoothing_steps = gamma_smooth};
+                .floor = gamma_floor, .smoothing_steps = gamma_smooth, .contact = parse_contact_mode(contact),
+                .contact_distance = contact_distance};
   if (given(method_option)) m.overrides.method = m.defaults.method;
   if (given(strength_option)) m.overrides.strength = strength;
   if (given(exponent_option)) m.overrides.exponent = gamma_exponent;
   if (given(floor_option)) m.overrides.floor = gamma_floor;
   if (given(smooth_option)) m.overrides.smoothing_steps = gamma_smooth;
+  if (given(contact_option)) m.overrides.contact = m.defaults.contact;
+  if (given(distance_option)) m.overrides.contact_distance = contact_distance;
+  m.measure_contact = !no_intersections;
   m.corrector.axes_split = parse_axes_split(axes_split);
   m.corrector.max_step = max_step;
   m.open = parse_open_policy(open);

@@ -17,11 +17,14 @@ struct BakeFlags {
   std::string rest = "bind";
   std::string open = "auto";
   std::string segment;
+  std::string contact = "avoid";
   std::vector<std::string> clips;
   double fps = 30.0;
   double strength = 1.0, gamma_exponent = 1.0, gamma_floor = 0.0;
   int gamma_smooth = 0;
   double max_cap = 0.05, max_step = 0.25;
+  double contact_distance = 2.0;
+  bool no_intersections = false;
   double tolerance = 1e-4;
   int max_targets = 64;
   std::string regions_file, region_settings;
@@ -38,7 +41,7 @@ struct BakeFlags {
 private:
   /// The options whose explicit use overrides stored and file region settings.
   CLI::Option *method_option = nullptr, *strength_option = nullptr, *exponent_option = nullptr,
-              *floor_option = nullptr, *smooth_option = nullptr;
+              *floor_option = nullptr, *smooth_option = nullptr, *contact_option = nullptr, *distance_option = nullptr;
 };
 
 /// True when stderr is a terminal (progress is shown only there).

@@ -123,7 +123,7 @@ void run_check(const CheckCommand& command, int& exit_code) {
                               {"lbs_frames_with_intersections", s.lbs_frames}, {"lbs_max_pairs", s.lbs_max},
                               {"corrected_frames_with_intersections", s.corrected_frames},
                               {"corrected_max_pairs", s.corrected_max}, {"introduced_frames", s.added_frames},
-                              {"worst_time", s.worst_time}, {"max_region_volume_error", s.max_region_volume_error}});
+                              {"contact_frames", s.contact_frames}, {"worst_time", s.worst_time}, {"max_region_volume_error", s.max_region_volume_error}});
       j["warnings"] = poses.warnings;
     }
     fmt::print("{}\n", j.dump(2));
@@ -145,13 +145,15 @@ void run_check(const CheckCommand& command, int& exit_code) {
                    r.between_components);
     }
     if (command.poses) {
-      fmt::print("poses at {} fps, corrected as `bake` would ({}, {} base): self-intersections within components\n",
-                 options.fps, to_string(*options.model.defaults.method), to_string(options.skinning));
+      fmt::print("poses at {} fps, corrected as `bake` would ({}, {} base, contact {}): self-intersections within "
+                 "components\n", options.fps, to_string(*options.model.defaults.method), to_string(options.skinning),
+                 to_string(*options.model.defaults.contact));
       for (const auto& s : poses.clips)
         fmt::print("  part {} clip '{}': {} frames; {}: {} frames with intersections (max {} pairs); corrected: {} "
-                   "(max {}); the correction adds some in {} frames; volume error {:.1e}\n",
+                   "(max {}); the correction adds some in {} frames; contact lowered gamma in {} frames; "
+                   "volume error {:.1e}\n",
                    s.part, s.name, s.frames, to_string(options.skinning), s.lbs_frames, s.lbs_max, s.corrected_frames,
-                   s.corrected_max, s.added_frames, s.max_region_volume_error);
+                   s.corrected_max, s.added_frames, s.contact_frames, s.max_region_volume_error);
       for (const auto& w : poses.warnings) fmt::print("  warning: {}\n", w);
     }
     fmt::print("{}\n", ok && poses_ok ? "ok" : ok ? "problems: the correction introduces self-intersections"

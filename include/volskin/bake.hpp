@@ -57,6 +57,7 @@ struct FrameRecord {
   double efficiency = 0.0;        ///< of the part's correction in this frame (NaN: nothing moved)
   double seconds = 0.0;           ///< correction time of the whole frame (not part of any comparison)
   Status status = Status::ok;
+  ContactResult contact{};        ///< of the part in this frame (the same on every record of the part)
 };
 
 struct RegionInfo {
@@ -95,6 +96,13 @@ struct ClipSummary {
   double mean_efficiency = 0.0;
   int frames_not_converged = 0;          ///< frames with a region not at its target (any reason)
   int frames_step_limited = 0;
+  /// Self-intersecting face pairs within components (exact predicates), when measured.
+  bool contact_measured = false;
+  int base_pairs_max = 0, corrected_pairs_max = 0;  ///< most pairs in one frame
+  int frames_base_pairs = 0, frames_corrected_pairs = 0;  ///< frames with any pair
+  int frames_contact = 0;                ///< frames where contact handling lowered γ
+  std::vector<int> frames_added;         ///< frames where the corrected result has pairs the base has not
+  std::string added_reason;              ///< why, when frames_added is not empty
   double seconds = 0.0;
 };
 

@@ -15,6 +15,7 @@
 
 #include "volskin/asset.hpp"
 #include "volskin/character.hpp"
+#include "volskin/contact.hpp"
 #include "volskin/corrector.hpp"
 #include "volskin/region_settings.hpp"
 #include "volskin/regions.hpp"
@@ -38,7 +39,7 @@ enum class Skinning { lbs, dqs };
 struct ModelOptions {
   /// Region settings before any stored or file setting: every field is set.
   RegionSettings defaults{.method = Method::gradient, .strength = 1.0, .exponent = 1.0, .floor = 0.0,
-                          .smoothing_steps = 0};
+                          .smoothing_steps = 0, .contact = ContactMode::avoid, .contact_distance = 2.0};
   /// Options given explicitly on the command line: they win over stored and file settings.
   RegionSettings overrides{};
   OpenPolicy open = OpenPolicy::automatic;
@@ -49,6 +50,11 @@ struct ModelOptions {
   CorrectorOptions corrector{};
   double low_support = 0.1;                ///< warn when a region's movable share is below this
   double long_cut = 0.25;                  ///< warn when a region's cut area exceeds this share of its surface
+  int contact_rounds = 4;                  ///< exact-check rounds per frame (contact avoid)
+  int contact_rings = 2;                   ///< ramp of γ around faces the correction made intersect
+  /// Measure self-intersecting face pairs of every frame (base and corrected) even where contact is
+  /// off; contact avoid always measures them.
+  bool measure_contact = true;
 };
 
 /// A welded component and what the model does with it.
@@ -95,6 +101,11 @@ public:
   const VolumeLayout& layout() const noexcept { return layout_; }
   /// Null when nothing of the part is corrected.
   const VolumeCorrector* corrector() const noexcept { return corrector_.get(); }
+  /// Null when no region of the part avoids contact.
+  const ContactField* contact() const noexcept { return contact_.get(); }
+  bool measure_contact() const noexcept { return measure_contact_ || contact_; }
+  int contact_rounds() const noexcept { return contact_rounds_; }
+  int contact_rings() const noexcept { return contact_rings_; }
 
   /// Rest volumes of the bind shape in world units: volume_scale × stored volumes.
   std::vector<double> bind_volumes() const;
@@ -124,6 +135,9 @@ private:
   std::vector<PosedPoint> anchors_;
   PosedPoint origin_;
   std::unique_ptr<VolumeCorrector> corrector_;
+  std::unique_ptr<ContactField> contact_;
+  bool measure_contact_ = true;
+  int contact_rounds_ = 4, contact_rings_ = 2;
 };
 
 /// Builds the model of every part of a character.
@@ -138,6 +152,7 @@ struct PartFrame {
   const CorrectionResult* result = nullptr;///< volume_before = the base's region volumes
   std::span<const double> targets;         ///< per region
   bool corrected_any = false;              ///< the part has a corrector and it ran
+  const ContactResult* contact = nullptr;  ///< self-intersections and contact handling
 };
 
 /// Skins, corrects and measures frames of one character; one instance per thread (buffers allocated

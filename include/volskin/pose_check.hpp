@@ -16,7 +16,8 @@ struct PoseFrameCheck {
   double time = 0.0;
   int lbs_pairs = 0;          ///< intersecting face pairs within components, skinning base
   int corrected_pairs = 0;    ///< the same after the correction
-  bool added = false;         ///< some component has more pairs after the correction
+  bool added = false;         ///< the corrected frame has pairs the base has not
+  int lowered = 0;            ///< vertices whose γ contact handling lowered
   std::vector<double> corrected_volumes;  ///< per region, as the bake reports them
   std::vector<double> target_volumes;     ///< per region
 };
@@ -29,6 +30,7 @@ struct PoseClipCheck {
   int lbs_frames = 0, corrected_frames = 0;  ///< frames with any intersecting pair
   int lbs_max = 0, corrected_max = 0;        ///< most pairs in one frame
   int added_frames = 0;                      ///< frames where the correction adds pairs
+  int contact_frames = 0;                    ///< frames where contact handling lowered γ
   double worst_time = 0.0;                   ///< a time with the most pairs after correction
   double max_region_volume_error = 0.0;      ///< |V_r/T_r − 1| over frames and regions that moved
 };

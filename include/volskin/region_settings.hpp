@@ -7,6 +7,7 @@
 
 #include <nlohmann/json_fwd.hpp>
 
+#include "volskin/contact.hpp"
 #include "volskin/corrector.hpp"
 
 namespace volskin {
@@ -22,6 +23,8 @@ struct RegionSettings {
   std::optional<double> exponent{};      ///< γ ← γ^exponent (> 0)
   std::optional<double> floor{};         ///< γ ← max(γ, floor), 0 … 1
   std::optional<int> smoothing_steps{};    ///< Laplacian smoothing steps of γ, 0 … 1000
+  std::optional<ContactMode> contact{};    ///< avoid: lower γ where the posed skin touches itself
+  std::optional<double> contact_distance{};///< falloff R = this × the local mean edge length, 0.1 … 100
 
   /// Every field set in `over` replaces this one's.
   RegionSettings& merge(const RegionSettings& over);
@@ -30,7 +33,7 @@ struct RegionSettings {
 };
 
 /// JSON object with the set fields only: {"method": "gradient", "strength": 0.5, "exponent": 2,
-/// "floor": 0, "smoothing_steps": 2}.
+/// "floor": 0, "smoothing_steps": 2, "contact": "avoid", "contact_distance": 2}.
 nlohmann::json to_json(const RegionSettings& settings);
 /// Parses such an object; `context` names it in errors ("regions.leg_L").
 /// \throw InputError(file, "<context>.<key>: …") for unknown keys, wrong types, values out of range.

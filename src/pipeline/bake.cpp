@@ -235,6 +235,14 @@ void bake_frame(const Asset& asset, const Character& character, const std::vecto
   const auto started = Clock::now();
   worker.pipeline.run(&asset.clips[static_cast<std::size_t>(clip.clip)], clip.times[f], options.skinning, clip.rest);
   for (std::size_t p = 0; p < models.size(); ++p) {
+    const Positions& render = worker.pipeline.evaluator().render(p);
+    for (const auto* c : {&render.x, &render.y, &render.z})
+      if (!std::all_of(c->begin(), c->end(), [](double v) { return std::isfinite(v); }))
+        throw InputError(asset.path, fmt::format("clip '{}' at t = {}: the skinned pose is not finite (joint matrices "
+                                                 "overflow double precision); nothing was written",
+                                                 clip_display_name(asset, static_cast<std::size_t>(clip.clip)), clip.times[f]));
+  }
+  for (std::size_t p = 0; p < models.size(); ++p) {
     const PartFrame frame = worker.pipeline.part(p);
     const Positions& u = *frame.displacement;
     const CorrectionModel& model = models[p];
@@ -248,7 +256,7 @@ void bake_frame(const Asset& asset, const Character& character, const std::vecto
       summary.frames[task * plan.regions + plan.region_offset[p] + r] =
           {static_cast<int>(clip.clip), static_cast<int>(f), clip.times[f], static_cast<int>(p), static_cast<int>(r),
            clip.rest[p][r], result.target[r], result.volume_before[r], result.volume_after[r], std::sqrt(max_u),
-           0.0, result.efficiency, 0.0, result.status[r]};
+           0.0, result.efficiency, 0.0, result.status[r], *frame.contact};
     }
     const auto& map = character.parts[p].topology.render_to_welded;
     if (!out.caches.empty()) {

@@ -102,6 +102,29 @@ void summarise(const Asset& asset, const Character& character, const std::vector
       }
       s.frames_not_converged += not_converged;
       s.frames_step_limited += step_limited;
+      // Self-intersections: one record per part (its first region's).
+      int base_pairs = 0, corrected_pairs = 0;
+      bool added = false, contact = false, contact_off = false;
+      for (std::size_t p = 0; p < models.size(); ++p) {
+        if (models[p].regions().empty()) continue;
+        const ContactResult& c = summary.frames[task * plan.regions + plan.region_offset[p]].contact;
+        s.contact_measured = s.contact_measured || c.measured;
+        base_pairs += c.base_pairs;
+        corrected_pairs += c.corrected_pairs;
+        added = added || c.added_pairs > 0;
+        contact = contact || c.lowered > 0;
+        contact_off = contact_off || (c.added_pairs > 0 && !models[p].contact());
+      }
+      s.base_pairs_max = std::max(s.base_pairs_max, base_pairs);
+      s.corrected_pairs_max = std::max(s.corrected_pairs_max, corrected_pairs);
+      s.frames_base_pairs += base_pairs > 0;
+      s.frames_corrected_pairs += corrected_pairs > 0;
+      s.frames_contact += contact;
+      if (added) {
+        s.frames_added.push_back(static_cast<int>(f));
+        s.added_reason = contact_off ? "contact handling is off"
+                                     : "no room: the region cannot reach its volume without contact within the exact rounds";
+      }
       if (plan.regions == 0 || v0 == 0) continue;
       const double lbs_ratio = lbs / v0, corrected_ratio = corrected / v0;
       s.lbs_volume_ratio_min = first ? lbs_ratio : std::min(s.lbs_volume_ratio_min, lbs_ratio);

@@ -133,6 +133,9 @@ CorrectionModel CorrectionModel::build(const Asset& asset, const Character& char
   const Topology& topology = part.topology;
   const std::string node = node_display_name(asset, static_cast<std::size_t>(part.node));
   CorrectionModel model;
+  model.measure_contact_ = options.measure_contact;
+  model.contact_rounds_ = options.contact_rounds;
+  model.contact_rings_ = options.contact_rings;
   model.part_ = part_index;
   model.volume_scale_ = part.volume_scale;
   model.components_ = classify_components(topology, options);
@@ -267,6 +270,20 @@ CorrectionModel CorrectionModel::build(const Asset& asset, const Character& char
     } catch (const OptionError& e) {
       throw OptionError(fmt::format("node '{}': {}", node, e.what()));
     }
+    // Contact: a falloff radius at every movable vertex of a region that avoids contact.
+    const std::vector<double> edge = ContactField::mean_edge_length(world_rest, topology.triangles);
+    std::vector<double> radius(N, 0.0);
+    bool any_contact = false;
+    for (std::size_t v = 0; v < N; ++v) {
+      const auto r = model.vertex_region_[v];
+      if (r < 0 || !(model.gamma_[v] > 0)) continue;
+      const RegionSettings& s = model.regions_[static_cast<std::size_t>(r)].settings;
+      if (*s.method == Method::none || *s.contact != ContactMode::avoid) continue;
+      radius[v] = *s.contact_distance * edge[v];
+      any_contact = any_contact || radius[v] > 0;
+    }
+    if (any_contact)
+      model.contact_ = std::make_unique<ContactField>(world_rest, topology.triangles, std::move(radius), topology.vertex_component);
   }
 
   // What the report says about each region.

@@ -1,5 +1,10 @@
 #include "volskin/correction_model.hpp"
 
+#include <algorithm>
+#include <cmath>
+
+#include "volskin/check.hpp"
+
 namespace volskin {
 
 struct FramePipeline::Impl {
@@ -9,14 +14,18 @@ struct FramePipeline::Impl {
     VolumeCorrector::ScratchPtr scratch;
     std::vector<std::array<double, 3>> anchors;
     std::vector<double> strength;
+    std::vector<double> scale, gamma;   ///< contact: per vertex factor and the frame's γ
+    FacePairs base_pairs, corrected_pairs;
+    ContactResult contact;
     bool ran = false;
   };
   FrameEvaluator evaluator;
+  const Character& character;
   std::span<const CorrectionModel> models;
   std::vector<Part> parts;
 
-  Impl(const Asset& asset, const Character& character, std::span<const CorrectionModel> m)
-      : evaluator(asset, character), models(m), parts(m.size()) {
+  Impl(const Asset& asset, const Character& source, std::span<const CorrectionModel> m)
+      : evaluator(asset, source), character(source), models(m), parts(m.size()) {
     for (std::size_t p = 0; p < parts.size(); ++p) {
       const std::size_t n = character.parts[p].topology.vertex_count();
       parts[p].corrected.resize(n);
@@ -24,6 +33,10 @@ struct FramePipeline::Impl {
       if (const VolumeCorrector* c = models[p].corrector()) {
         parts[p].scratch = c->make_scratch();
         parts[p].strength = models[p].strengths();
+      }
+      if (models[p].contact()) {
+        parts[p].scale.assign(n, 1.0);
+        parts[p].gamma.assign(n, 0.0);
       }
     }
   }
@@ -34,32 +47,100 @@ FramePipeline::FramePipeline(const Asset& asset, const Character& character, std
 
 FramePipeline::~FramePipeline() = default;
 
+namespace {
+
+void copy_positions(const Positions& from, Positions& to) {
+  std::copy(from.x.begin(), from.x.end(), to.x.begin());
+  std::copy(from.y.begin(), from.y.end(), to.y.begin());
+  std::copy(from.z.begin(), from.z.end(), to.z.begin());
+}
+
+bool all_finite(const Positions& p) {
+  for (const auto* c : {&p.x, &p.y, &p.z})
+    for (const double v : *c)
+      if (!std::isfinite(v)) return false;
+  return true;
+}
+
+/// Faces of `pairs`, increasing, each once.
+std::vector<std::int32_t> faces_of(const FacePairs& pairs) {
+  std::vector<std::int32_t> faces;
+  for (const auto& [f, g] : pairs) faces.push_back(f), faces.push_back(g);
+  std::sort(faces.begin(), faces.end());
+  faces.erase(std::unique(faces.begin(), faces.end()), faces.end());
+  return faces;
+}
+
+} // namespace
+
 void FramePipeline::run(const Clip* clip, double t, Skinning skinning, std::span<const std::vector<double>> rest) {
   Impl& m = *impl_;
   m.evaluator.evaluate(clip, t, skinning == Skinning::dqs);
+  const bool measure_only = rest.empty();
   for (std::size_t p = 0; p < m.parts.size(); ++p) {
     Impl::Part& part = m.parts[p];
+    const CorrectionModel& model = m.models[p];
+    const Topology& topology = m.character.parts[p].topology;
     const Positions& base = m.evaluator.welded(p);
-    std::copy(base.x.begin(), base.x.end(), part.corrected.x.begin());
-    std::copy(base.y.begin(), base.y.end(), part.corrected.y.begin());
-    std::copy(base.z.begin(), base.z.end(), part.corrected.z.begin());
-    const VolumeCorrector* corrector = m.models[p].corrector();
+    copy_positions(base, part.corrected);
+    part.contact = {};
+    const VolumeCorrector* corrector = model.corrector();
     part.ran = corrector != nullptr;
+    // A non-finite pose (overflowing joint matrices) is not measured: the corrector reports it.
+    const bool measure = !measure_only && model.measure_contact() && all_finite(base);
+    if (measure) {
+      part.base_pairs = self_intersecting_pairs(base, topology.triangles, topology.face_component);
+      part.contact.measured = true;
+      part.contact.base_pairs = static_cast<int>(part.base_pairs.size());
+      part.contact.corrected_pairs = part.contact.base_pairs;
+    }
     if (!corrector) continue;
     std::array<double, 3> origin{};
-    m.models[p].pose_points(m.evaluator.joints(p), part.anchors, origin);
-    const bool measure_only = rest.empty();
-    corrector->correct({.positions = &part.corrected, .anchors = part.anchors,
-                        .targets = measure_only ? std::span<const double>{} : std::span<const double>(rest[p]),
-                        .strength = part.strength, .origin = origin, .displacement = &part.displacement,
-                        .measure_only = measure_only},
-                       *part.scratch, part.result);
+    model.pose_points(m.evaluator.joints(p), part.anchors, origin);
+    const ContactField* contact = measure ? model.contact() : nullptr;
+    std::span<const double> gamma{};
+    const auto lower_gamma = [&] {
+      const auto g = model.gamma();
+      int lowered = 0;
+      for (std::size_t i = 0; i < g.size(); ++i) {
+        part.gamma[i] = g[i] * part.scale[i];
+        lowered += part.scale[i] < 1 && g[i] > 0;
+      }
+      part.contact.lowered = lowered;
+      gamma = part.gamma;
+    };
+    if (contact && contact->proximity(base, part.scale) > 0) lower_gamma();
+    const auto solve = [&] {
+      corrector->correct({.positions = &part.corrected, .anchors = part.anchors,
+                          .targets = measure_only ? std::span<const double>{} : std::span<const double>(rest[p]),
+                          .strength = part.strength, .origin = origin, .displacement = &part.displacement,
+                          .gamma = gamma, .measure_only = measure_only},
+                         *part.scratch, part.result);
+    };
+    solve();
+    if (!measure) continue;
+    // The exact check: pairs the correction added get γ = 0 around them and the frame is solved again.
+    for (int round = 0;; ++round) {
+      part.corrected_pairs = part.result.max_displacement > 0
+                                 ? self_intersecting_pairs(part.corrected, topology.triangles, topology.face_component)
+                                 : part.base_pairs;
+      const FacePairs added = added_pairs(part.base_pairs, part.corrected_pairs);
+      part.contact.corrected_pairs = static_cast<int>(part.corrected_pairs.size());
+      part.contact.added_pairs = static_cast<int>(added.size());
+      if (added.empty() || !contact || round >= model.contact_rounds()) break;
+      contact->suppress(faces_of(added), topology.triangles, model.contact_rings(), part.scale);
+      lower_gamma();
+      copy_positions(base, part.corrected);
+      solve();
+      ++part.contact.rounds;
+    }
   }
 }
 
 PartFrame FramePipeline::part(std::size_t p) const {
   const Impl::Part& part = impl_->parts[p];
-  return {&impl_->evaluator.welded(p), &part.corrected, &part.displacement, &part.result, part.result.target, part.ran};
+  return {&impl_->evaluator.welded(p), &part.corrected, &part.displacement, &part.result, part.result.target, part.ran,
+          &part.contact};
 }
 
 FrameEvaluator& FramePipeline::evaluator() { return impl_->evaluator; }

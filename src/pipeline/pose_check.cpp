@@ -5,7 +5,6 @@
 #include <cmath>
 #include <tbb/enumerable_thread_specific.h>
 
-#include "volskin/check.hpp"
 #include "volskin/parallel.hpp"
 
 namespace volskin {
@@ -16,7 +15,9 @@ bool PoseCheck::ok() const noexcept {
 
 PoseCheck check_poses(const Asset& asset, const Character& character, const BakeOptions& options) {
   PoseCheck out;
-  const std::vector<CorrectionModel> models = build_models(asset, character, options.model, out.warnings);
+  ModelOptions model_options = options.model;
+  model_options.measure_contact = true;  // what check --poses is for
+  const std::vector<CorrectionModel> models = build_models(asset, character, model_options, out.warnings);
   const detail::BakePlan plan = detail::plan_bake(asset, character, models, options, out.warnings);
   const std::size_t parts = character.parts.size();
   out.frames.resize(plan.tasks * parts);
@@ -28,18 +29,10 @@ PoseCheck check_poses(const Asset& asset, const Character& character, const Bake
     const detail::ClipPlan& clip = plan.clips[ci];
     pipeline->run(&asset.clips[static_cast<std::size_t>(clip.clip)], clip.times[f], options.skinning, clip.rest);
     for (std::size_t p = 0; p < parts; ++p) {
-      const Topology& topology = character.parts[p].topology;
       const PartFrame frame = pipeline->part(p);
-      const auto lbs = count_self_intersections(*frame.lbs, topology.triangles, topology.face_component, topology.components.size());
-      const auto corrected = count_self_intersections(*frame.corrected, topology.triangles, topology.face_component,
-                                                      topology.components.size());
       PoseFrameCheck& check = out.frames[task * parts + p];
-      check = {clip.clip, static_cast<int>(f), static_cast<int>(p), clip.times[f], 0, 0, false, {}, {}};
-      for (std::size_t c = 0; c < lbs.size(); ++c) {
-        check.lbs_pairs += lbs[c];
-        check.corrected_pairs += corrected[c];
-        check.added = check.added || corrected[c] > lbs[c];
-      }
+      check = {clip.clip, static_cast<int>(f), static_cast<int>(p), clip.times[f], frame.contact->base_pairs,
+               frame.contact->corrected_pairs, frame.contact->added_pairs > 0, frame.contact->lowered, {}, {}};
       if (frame.corrected_any) {
         check.corrected_volumes = frame.result->volume_after;
         check.target_volumes = frame.result->target;
@@ -61,6 +54,7 @@ PoseCheck check_poses(const Asset& asset, const Character& character, const Bake
         s.lbs_frames += check.lbs_pairs > 0;
         s.corrected_frames += check.corrected_pairs > 0;
         s.added_frames += check.added;
+        s.contact_frames += check.lowered > 0;
         s.lbs_max = std::max(s.lbs_max, check.lbs_pairs);
         if (check.corrected_pairs > s.corrected_max) s.corrected_max = check.corrected_pairs, s.worst_time = check.time;
         for (std::size_t r = 0; r < check.target_volumes.size(); ++r)

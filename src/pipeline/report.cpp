@@ -24,6 +24,7 @@ nlohmann::json bake_options_json(const BakeOptions& o) {
           {"rest", to_string(o.rest)},
           {"open", to_string(m.open)},
           {"max_cap_fraction", m.max_cap_fraction},
+          {"contact", {{"rounds", m.contact_rounds}, {"rings", m.contact_rings}, {"measure", m.measure_contact}}},
           {"clips", o.clips},
           {"segment", m.segment ? nlohmann::json(*m.segment == SegmentMethod::bones ? "bones" : "sdf") : nlohmann::json(nullptr)},
           {"regions", m.regions_file.empty() ? nlohmann::json(nullptr) : nlohmann::json(m.regions_file.string())},
@@ -59,7 +60,15 @@ nlohmann::json report_json(const BakeSummary& s, const BakeOptions& options,
                      {"max_volume_error", c.max_volume_error}, {"max_region_volume_error", c.max_region_volume_error},
                      {"max_displacement", c.max_displacement}, {"max_displacement_fraction", c.max_displacement_fraction},
                      {"efficiency", {{"max", c.max_efficiency}, {"mean", c.mean_efficiency}}},
-                     {"frames_not_converged", c.frames_not_converged}, {"frames_step_limited", c.frames_step_limited}});
+                     {"frames_not_converged", c.frames_not_converged}, {"frames_step_limited", c.frames_step_limited},
+                     {"self_intersections",
+                      c.contact_measured
+                          ? nlohmann::json{{"base_max", c.base_pairs_max}, {"corrected_max", c.corrected_pairs_max},
+                                           {"frames_base", c.frames_base_pairs}, {"frames_corrected", c.frames_corrected_pairs},
+                                           {"frames_contact", c.frames_contact}, {"frames_added", c.frames_added},
+                                           {"added_reason", c.frames_added.empty() ? nlohmann::json(nullptr)
+                                                                                    : nlohmann::json(c.added_reason)}}
+                          : nlohmann::json(nullptr)}});
   j["clips"] = clips;
   nlohmann::json regions = nlohmann::json::array();
   for (const auto& r : s.regions) {
@@ -97,19 +106,23 @@ nlohmann::json report_json(const BakeSummary& s, const BakeOptions& options,
 
 std::string frames_csv(const BakeSummary& s) {
   std::string out = "clip,frame,time,part,region,rest_volume,target_volume,lbs_volume,corrected_volume,"
-                    "lbs_ratio,corrected_relative_error,max_displacement,displacement_fraction,efficiency,status\n";
+                    "lbs_ratio,corrected_relative_error,max_displacement,displacement_fraction,efficiency,status,"
+                    "base_pairs,corrected_pairs,added_pairs,contact_lowered,contact_rounds\n";
   for (const auto& f : s.frames) {
     const auto clip = std::find_if(s.clips.begin(), s.clips.end(), [&](const ClipSummary& c) { return c.index == f.clip; });
     std::size_t region = 0;
     for (std::size_t g = 0; g < s.regions.size(); ++g)
       if (s.regions[g].part == f.part) { region = g + static_cast<std::size_t>(f.region); break; }
     const double error = f.target_volume != 0 ? f.corrected_volume / f.target_volume - 1 : 0.0;
-    out += fmt::format("{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n", clip != s.clips.end() ? clip->name : "", f.frame,
+    const ContactResult& c = f.contact;
+    out += fmt::format("{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n", clip != s.clips.end() ? clip->name : "", f.frame,
                        num(f.time), f.part, region < s.regions.size() ? s.regions[region].name : "",
                        num(f.rest_volume), num(f.target_volume), num(f.lbs_volume), num(f.corrected_volume),
                        num(f.rest_volume != 0 ? f.lbs_volume / f.rest_volume : 0.0), num(error),
                        num(f.max_displacement), num(f.displacement_fraction),
-                       std::isfinite(f.efficiency) ? num(f.efficiency) : "", to_string(f.status));
+                       std::isfinite(f.efficiency) ? num(f.efficiency) : "", to_string(f.status),
+                       c.measured ? std::to_string(c.base_pairs) : "", c.measured ? std::to_string(c.corrected_pairs) : "",
+                       c.measured ? std::to_string(c.added_pairs) : "", c.lowered, c.rounds);
   }
   return out;
 }

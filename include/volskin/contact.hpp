@@ -1,0 +1,79 @@
+#pragma once
+// Contact-aware correction: where the posed skin touches (or nearly touches) a part of the surface it
+// was far from at rest, γ is lowered smoothly, so that the exact volume solve puts the bulge where
+// there is room instead of pushing skin through skin.
+//
+// Two stages per frame (FramePipeline runs them):
+//  1. proximity: for every movable vertex i, d_i = the distance to the nearest vertex j of its
+//     component that is within R_i of it in the posed frame but was farther than 3 R_i from it at
+//     rest ("non-adjacent"); its frame γ becomes γ_i · s(d_i / R_i) with s(x) = x²(3 − 2x) on [0, 1]
+//     (0 at contact, 1 from R_i on). R_i = the region's contact distance × the mean rest length of
+//     the edges at i (world units).
+//  2. exact check: the corrected frame's self-intersecting face pairs (exact predicates) are compared
+//     with the skinning base's; the vertices of faces in pairs the correction added get γ = 0, with a
+//     ramp over the next rings, and the frame is solved again (up to ContactOptions::rounds times).
+#include <cstdint>
+#include <span>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "volskin/geometry.hpp"
+
+namespace volskin {
+
+enum class ContactMode { off, avoid };
+
+std::string to_string(ContactMode mode);
+/// Parses "off", "avoid". \throw OptionError otherwise.
+ContactMode parse_contact_mode(const std::string& text);
+
+/// Face pairs (f < g, sorted) of one frame that intersect.
+using FacePairs = std::vector<std::pair<std::int32_t, std::int32_t>>;
+
+/// Per part, precomputed once: each vertex's falloff radius, the vertex rings, rest positions.
+class ContactField {
+public:
+  /// \param rest       welded rest positions, world units
+  /// \param radius     per vertex: R_i (world units); 0 = the vertex is never lowered (it still
+  ///                   counts as an obstacle for the others)
+  /// \param component  per vertex: its welded component (−1: none); contact is within a component
+  ContactField(const Positions& rest, std::span<const Triangle> triangles, std::vector<double> radius,
+               std::span<const std::int32_t> component);
+
+  bool empty() const noexcept { return active_.empty(); }
+  std::size_t vertex_count() const noexcept { return rest_.size(); }
+
+  /// Stage 1: scale[i] ∈ [0, 1] for every vertex (1 away from contact). Returns how many are < 1.
+  std::size_t proximity(const Positions& posed, std::span<double> scale) const;
+
+  /// Stage 2: scale = 0 at the vertices of `faces`, and at most k / (rings + 1) at ring k around them.
+  void suppress(std::span<const std::int32_t> faces, std::span<const Triangle> triangles, int rings,
+                std::span<double> scale) const;
+
+  /// Mean rest edge length at each vertex (world units), for R_i = factor × this.
+  static std::vector<double> mean_edge_length(const Positions& rest, std::span<const Triangle> triangles);
+
+private:
+  Positions rest_;
+  std::vector<double> radius_;
+  std::vector<std::int32_t> component_;
+  std::vector<std::int32_t> active_;               ///< vertices with radius > 0, increasing
+  double cell_ = 0.0;                              ///< grid cell: the largest radius
+  std::vector<std::int32_t> ring_begin_, ring_;    ///< vertex → neighbour vertices (CSR)
+};
+
+/// What contact handling measured and did in one frame of one part.
+struct ContactResult {
+  bool measured = false;     ///< the pairs below were counted (exact predicates)
+  int base_pairs = 0;        ///< intersecting face pairs of the skinning base (LBS or DQS)
+  int corrected_pairs = 0;   ///< of the corrected frame
+  int added_pairs = 0;       ///< pairs of the corrected frame the base does not have
+  int lowered = 0;           ///< vertices whose γ was lowered (proximity or exact rounds)
+  int rounds = 0;            ///< solves after the first one (exact rounds)
+};
+
+/// The pairs in `after` that are not in `before` (both sorted).
+FacePairs added_pairs(const FacePairs& before, const FacePairs& after);
+
+} // namespace volskin

@@ -1,0 +1,196 @@
+#define BOOST_TEST_MODULE contact
+#include <boost/test/unit_test.hpp>
+
+#include <cmath>
+#include <fstream>
+#include <numbers>
+
+#include "support/data.hpp"
+#include "support/procedural.hpp"
+#include "volskin/bake.hpp"
+#include "volskin/character.hpp"
+#include "volskin/check.hpp"
+#include "volskin/contact.hpp"
+#include "volskin/correction_model.hpp"
+#include "volskin/io/gltf.hpp"
+#include "volskin/io/gltf_save.hpp"
+#include "volskin/io/pc2.hpp"
+#include "volskin/pose.hpp"
+#include "volskin/pose_check.hpp"
+
+using namespace volskin;
+namespace fs = std::filesystem;
+
+namespace {
+
+struct FoldRun {
+  double worst_volume = 0;     ///< |V/V0 − 1| of the corrected frames, double, this test's own sum
+  double worst_lbs = 0;        ///< the same for LBS
+  int frames_added = 0;        ///< frames with pairs the LBS frame has not
+  int frames_lbs_pairs = 0;    ///< frames where LBS itself intersects
+  int frames_lowered = 0;
+};
+
+/// Runs every frame of the limb's clip through the pipeline and measures it independently.
+FoldRun fold(const Asset& asset, ContactMode mode) {
+  const Character character = build_character(asset);
+  ModelOptions options;
+  options.defaults.contact = mode;
+  std::vector<std::string> warnings;
+  const std::vector<CorrectionModel> models = build_models(asset, character, options, warnings);
+  const Topology& topology = character.parts[0].topology;
+  const std::vector<double> rest = models[0].bind_volumes();
+  BOOST_REQUIRE_EQUAL(rest.size(), 1u);
+  FramePipeline pipeline(asset, character, models);
+  FoldRun out;
+  for (const double t : frame_times(asset, 0, 30.0)) {
+    pipeline.run(&asset.clips[0], t, Skinning::lbs, std::vector<std::vector<double>>{rest});
+    const PartFrame frame = pipeline.part(0);
+    const double scale = character.parts[0].volume_scale;
+    out.worst_lbs = std::max(out.worst_lbs, std::abs(static_cast<double>(test::reference_volume(*frame.lbs, topology.triangles)) / rest[0] - 1));
+    out.worst_volume = std::max(out.worst_volume,
+                                std::abs(static_cast<double>(test::reference_volume(*frame.corrected, topology.triangles)) / rest[0] - 1));
+    BOOST_TEST(scale == 1.0);
+    const FacePairs base = self_intersecting_pairs(*frame.lbs, topology.triangles, topology.face_component);
+    const FacePairs corrected = self_intersecting_pairs(*frame.corrected, topology.triangles, topology.face_component);
+    const bool added = !added_pairs(base, corrected).empty();
+    out.frames_added += added;
+    out.frames_lbs_pairs += !base.empty();
+    out.frames_lowered += frame.contact->lowered > 0;
+    // The pipeline's own figures are the ones measured here.
+    BOOST_TEST(frame.contact->measured);
+    BOOST_TEST(frame.contact->base_pairs == static_cast<int>(base.size()));
+    BOOST_TEST(frame.contact->corrected_pairs == static_cast<int>(corrected.size()));
+    BOOST_TEST((frame.contact->added_pairs > 0) == added);
+  }
+  return out;
+}
+
+} // namespace
+
+BOOST_AUTO_TEST_CASE(proximity_lowers_gamma_only_where_far_apart_skin_meets) {
+  // Two parallel sheets of a tube's sides brought together: only vertices near the other side move
+  // out of the way; neighbours along the surface (close at rest too) never count as contact.
+  const test::SurfaceMesh tube = test::cylinder(10, 12, 0.5, 4.0);
+  std::vector<double> radius(tube.positions.size(), 0.2);
+  const std::vector<std::int32_t> component(tube.positions.size(), 0);
+  const ContactField field(tube.positions, tube.triangles, radius, component);
+  std::vector<double> scale(tube.positions.size());
+  BOOST_TEST(field.proximity(tube.positions, scale) == 0u);  // at rest nothing touches
+  for (const double s : scale) BOOST_TEST(s == 1.0);
+  // Squash the tube flat along x: its two sides come within 0.1 of each other.
+  Positions squashed = tube.positions;
+  for (auto& x : squashed.x) x *= 0.1;
+  const std::size_t lowered = field.proximity(squashed, scale);
+  BOOST_TEST(lowered > 0u);
+  for (std::size_t i = 0; i < scale.size(); ++i) {
+    BOOST_TEST(scale[i] >= 0.0);
+    BOOST_TEST(scale[i] <= 1.0);
+    // Vertices far out in x meet their mirror image (at rest 2|x| apart); those near x = 0 (the rims
+    // of the flattened tube and the cap centres) have only surface neighbours near them.
+    if (std::abs(tube.positions.x[i]) > 0.4) BOOST_TEST(scale[i] < 1.0);
+    if (std::abs(tube.positions.x[i]) < 0.05) BOOST_TEST(scale[i] == 1.0);
+  }
+  // Suppression zeroes a face's vertices and ramps the rings around it.
+  std::fill(scale.begin(), scale.end(), 1.0);
+  const std::vector<std::int32_t> faces = {0};
+  field.suppress(faces, tube.triangles, 2, scale);
+  for (const auto v : tube.triangles[0]) BOOST_TEST(scale[static_cast<std::size_t>(v)] == 0.0);
+  int ramp = 0;
+  for (const double s : scale) ramp += s > 0 && s < 1;
+  BOOST_TEST(ramp > 0);
+}
+
+BOOST_AUTO_TEST_CASE(a_tube_folded_to_150_degrees_keeps_its_volume_and_adds_no_intersection) {
+  const Asset limb = test::two_bone_limb(32, 24, 150.0 * std::numbers::pi / 180);
+  const FoldRun off = fold(limb, ContactMode::off);
+  const FoldRun avoid = fold(limb, ContactMode::avoid);
+  BOOST_TEST_MESSAGE("150° fold: LBS drift " << avoid.worst_lbs << "; contact off adds pairs in " << off.frames_added
+                                             << " frames, avoid in " << avoid.frames_added << " (lowered in "
+                                             << avoid.frames_lowered << ")");
+  BOOST_TEST(avoid.worst_lbs > 0.05);            // the inner side collapses under LBS
+  BOOST_TEST(off.frames_added > 0);              // restoring it without contact handling pushes skin through skin
+  BOOST_TEST(avoid.frames_added == 0);           // with it: no pair beyond LBS's own
+  BOOST_TEST(avoid.frames_lowered > 0);
+  BOOST_TEST(avoid.worst_volume <= 1e-12);       // and the volume still exact
+  BOOST_TEST(off.worst_volume <= 1e-12);
+}
+
+BOOST_AUTO_TEST_CASE(the_bake_reports_contact_and_writes_exact_caches) {
+  const auto dir = test::temp_dir("contact-bake");
+  const auto input = dir / "fold.glb";
+  save_gltf(test::two_bone_limb(32, 24, 150.0 * std::numbers::pi / 180), input);
+  BakeOptions options;
+  options.formats = {OutputFormat::pc2};
+  const BakeSummary s = bake(input, dir / "out", options);
+  BOOST_REQUIRE_EQUAL(s.clips.size(), 1u);
+  const ClipSummary& clip = s.clips[0];
+  BOOST_TEST(clip.contact_measured);
+  BOOST_TEST(clip.frames_added.empty());
+  BOOST_TEST(clip.frames_contact > 0);
+  BOOST_TEST(clip.max_volume_error <= 1e-12);
+  // frames.csv and report.json carry the figures.
+  const std::string csv = test::read_bytes(dir / "out" / "frames.csv");
+  BOOST_TEST(csv.find("base_pairs,corrected_pairs,added_pairs,contact_lowered,contact_rounds") != std::string::npos);
+  const std::string report = test::read_bytes(dir / "out" / "report.json");
+  BOOST_TEST(report.find("\"self_intersections\"") != std::string::npos);
+  // The written cache: the whole tube's volume from float32 positions.
+  const Asset asset = load_gltf(input);
+  const Character character = build_character(asset);
+  const Topology& topology = character.parts[0].topology;
+  const PointCache cache = read_pc2(dir / "out" / "bend" / "limb.pc2");
+  const double v0 = static_cast<double>(test::reference_volume(topology.rest, topology.triangles));
+  double worst = 0;
+  for (int f = 0; f < cache.samples; ++f) {
+    Positions welded;
+    welded.resize(topology.vertex_count());
+    for (std::size_t w = 0; w < welded.size(); ++w) {
+      const float* q = cache.positions.data() +
+                       (static_cast<std::size_t>(f) * static_cast<std::size_t>(cache.points) + static_cast<std::size_t>(topology.representative[w])) * 3;
+      welded.set(w, {q[0], q[1], q[2]});
+    }
+    worst = std::max(worst, std::abs(static_cast<double>(test::reference_volume(welded, topology.triangles)) / v0 - 1));
+  }
+  BOOST_TEST(worst <= 5e-6);
+  fs::remove_all(dir);
+}
+
+BOOST_AUTO_TEST_CASE(contact_off_in_one_region_setting_is_reported_as_the_reason) {
+  const auto dir = test::temp_dir("contact-setting");
+  const auto input = dir / "fold.glb";
+  save_gltf(test::two_bone_limb(32, 24, 150.0 * std::numbers::pi / 180), input);
+  std::ofstream(dir / "settings.json") << R"({"regions": {"*": {"contact": "off"}}})";
+  BakeOptions options;
+  options.formats = {OutputFormat::pc2};
+  options.model.region_settings = dir / "settings.json";
+  const BakeSummary s = bake(input, dir / "out", options);
+  BOOST_REQUIRE_EQUAL(s.clips.size(), 1u);
+  BOOST_TEST(!s.clips[0].frames_added.empty());
+  BOOST_TEST(s.clips[0].added_reason == "contact handling is off");
+  BOOST_TEST((s.regions[0].settings.contact == ContactMode::off));
+  fs::remove_all(dir);
+}
+
+/// The shared animals: the default bake adds no intersecting pair to any frame of any clip.
+void check_animal(const char* relative) {
+  const auto input = test::shared_asset(relative);
+  if (!input) return;
+  const Asset asset = load_gltf(*input);
+  const Character character = build_character(asset);
+  const PoseCheck check = check_poses(asset, character, BakeOptions{});
+  int lbs_frames = 0, contact_frames = 0;
+  for (const PoseClipCheck& clip : check.clips) {
+    BOOST_TEST_INFO(relative << " " << clip.name);
+    BOOST_TEST(clip.added_frames == 0);
+    BOOST_TEST(clip.max_region_volume_error <= 1e-12);
+    lbs_frames += clip.lbs_frames;
+    contact_frames += clip.contact_frames;
+  }
+  BOOST_TEST_MESSAGE(relative << ": LBS intersects in " << lbs_frames << " frames; contact lowered γ in " << contact_frames);
+  BOOST_TEST(check.ok());
+}
+
+BOOST_AUTO_TEST_CASE(horse_default_bake_adds_no_intersection) { check_animal("quaternius/Horse.glb"); }
+BOOST_AUTO_TEST_CASE(wolf_default_bake_adds_no_intersection) { check_animal("quaternius/Wolf.glb"); }
+BOOST_AUTO_TEST_CASE(trex_default_bake_adds_no_intersection) { check_animal("quaternius/Trex.glb"); }
+BOOST_AUTO_TEST_CASE(fox_default_bake_adds_no_intersection) { check_animal("khronos/Fox.glb"); }
