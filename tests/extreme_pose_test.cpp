@@ -227,9 +227,9 @@ BOOST_AUTO_TEST_CASE(extreme_poses_bake_to_finite_outputs_with_every_method) {
   fs::remove_all(dir);
 }
 
-// Disabled until the bake handles it: see FINDINGS.md ("overflowing joint matrices"). Run it with
-// `extreme_pose_test --run_test=overflowing_joint_matrices_are_refused_or_reported`.
-BOOST_AUTO_TEST_CASE(overflowing_joint_matrices_are_refused_or_reported, *boost::unit_test::disabled()) {
+// Joint matrices that overflow double precision: the bake refuses the asset (exit 2, the clip named,
+// nothing written) rather than writing non-finite positions.
+BOOST_AUTO_TEST_CASE(overflowing_joint_matrices_are_refused_or_reported) {
   const auto dir = test::temp_dir("overflow");
   const fs::path input = dir / "overflow.glb";
   // ten ancestors each scaled to 1e38: the joints' world matrices reach 1e380, infinite in double

@@ -72,12 +72,6 @@ std::vector<int> count_self_intersections(const Positions& positions, std::span<
                                           std::span<const std::int32_t> face_component,
                                           std::size_t component_count);
 
-/// The intersecting face pairs (f < g, sorted) within components of (positions, triangles), as
-/// count_self_intersections counts them.
-std::vector<std::pair<std::int32_t, std::int32_t>> self_intersecting_pairs(const Positions& positions,
-                                                                           std::span<const Triangle> triangles,
-                                                                           std::span<const std::int32_t> face_component);
-
 /// Virtual caps that close every boundary loop of `triangles`, triangulated over the existing
 /// boundary vertices (CGAL triangulate_hole_polyline; a fan where CGAL finds none). Only the extra
 /// triangles are returned, oriented consistently with the faces around each hole, so that

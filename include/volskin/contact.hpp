@@ -63,6 +63,13 @@ private:
   std::vector<std::int32_t> ring_begin_, ring_;    ///< vertex → neighbour vertices (CSR)
 };
 
+/// The intersecting face pairs within components (face_component) of an indexed surface, exact
+/// predicates (src/cgal/intersections.cpp). With `moved` (one flag per face), only pairs with at
+/// least one moved face are reported: the pairs a displacement of those faces can have changed.
+FacePairs self_intersecting_pairs(const Positions& positions, std::span<const Triangle> triangles,
+                                  std::span<const std::int32_t> face_component,
+                                  std::span<const std::uint8_t> moved = {});
+
 /// What contact handling measured and did in one frame of one part.
 struct ContactResult {
   bool measured = false;     ///< the pairs below were counted (exact predicates)

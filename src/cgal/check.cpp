@@ -195,11 +195,11 @@ CheckReport check_mesh(const Topology& topology, const CheckOptions& options) {
   return report;
 }
 
-std::vector<std::pair<std::int32_t, std::int32_t>> self_intersecting_pairs(const Positions& positions,
-                                                                           std::span<const Triangle> triangles,
-                                                                           std::span<const std::int32_t> face_component) {
+std::vector<int> count_self_intersections(const Positions& positions, std::span<const Triangle> triangles,
+                                          std::span<const std::int32_t> face_component,
+                                          std::size_t component_count) {
   assert(face_component.size() == triangles.size());
-  std::vector<std::pair<std::int32_t, std::int32_t>> pairs;
+  std::vector<int> counts(component_count, 0);
   std::vector<std::int32_t> proper_faces;
   proper_faces.reserve(triangles.size());
   for (std::size_t f = 0; f < triangles.size(); ++f) {
@@ -207,18 +207,10 @@ std::vector<std::pair<std::int32_t, std::int32_t>> self_intersecting_pairs(const
     if (!CGAL::collinear(point(positions, t[0]), point(positions, t[1]), point(positions, t[2])))
       proper_faces.push_back(static_cast<std::int32_t>(f));
   }
-  if (proper_faces.empty()) return pairs;
+  if (proper_faces.empty()) return counts;
   const om::BuiltMesh mesh = om::build_mesh(positions, triangles, proper_faces);
   for (const auto& [f, g] : intersecting_faces(mesh, false))
-    if (face_component[f] == face_component[g]) pairs.emplace_back(f, g);
-  return pairs;
-}
-
-std::vector<int> count_self_intersections(const Positions& positions, std::span<const Triangle> triangles,
-                                          std::span<const std::int32_t> face_component,
-                                          std::size_t component_count) {
-  std::vector<int> counts(component_count, 0);
-  for (const auto& [f, g] : self_intersecting_pairs(positions, triangles, face_component)) ++counts[face_component[f]];
+    if (face_component[f] == face_component[g]) ++counts[face_component[f]];
   return counts;
 }
 

@@ -2,8 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
-
-#include "volskin/check.hpp"
+#include <iterator>
 
 namespace volskin {
 
@@ -16,8 +15,31 @@ struct FramePipeline::Impl {
     std::vector<double> strength;
     std::vector<double> scale, gamma;   ///< contact: per vertex factor and the frame's γ
     FacePairs base_pairs, corrected_pairs;
+    std::vector<std::uint8_t> moved;    ///< per face: a vertex of it was displaced
     ContactResult contact;
     bool ran = false;
+
+    /// The corrected frame's pairs: the base's pairs between faces that did not move, and the pairs
+    /// of moved faces measured anew.
+    void measure_corrected(const Topology& topology) {
+      const Positions& u = displacement;
+      moved.assign(topology.triangles.size(), 0);
+      bool any = false;
+      for (std::size_t f = 0; f < topology.triangles.size(); ++f)
+        for (const auto v : topology.triangles[f]) {
+          const auto i = static_cast<std::size_t>(v);
+          if (u.x[i] != 0 || u.y[i] != 0 || u.z[i] != 0) moved[f] = 1, any = true;
+        }
+      corrected_pairs.clear();
+      for (const auto& pair : base_pairs)
+        if (!moved[static_cast<std::size_t>(pair.first)] && !moved[static_cast<std::size_t>(pair.second)])
+          corrected_pairs.push_back(pair);
+      if (!any) return;
+      const FacePairs changed = self_intersecting_pairs(corrected, topology.triangles, topology.face_component, moved);
+      FacePairs merged;
+      std::merge(corrected_pairs.begin(), corrected_pairs.end(), changed.begin(), changed.end(), std::back_inserter(merged));
+      corrected_pairs = std::move(merged);
+    }
   };
   FrameEvaluator evaluator;
   const Character& character;
@@ -121,9 +143,7 @@ void FramePipeline::run(const Clip* clip, double t, Skinning skinning, std::span
     if (!measure) continue;
     // The exact check: pairs the correction added get γ = 0 around them and the frame is solved again.
     for (int round = 0;; ++round) {
-      part.corrected_pairs = part.result.max_displacement > 0
-                                 ? self_intersecting_pairs(part.corrected, topology.triangles, topology.face_component)
-                                 : part.base_pairs;
+      part.measure_corrected(topology);
       const FacePairs added = added_pairs(part.base_pairs, part.corrected_pairs);
       part.contact.corrected_pairs = static_cast<int>(part.corrected_pairs.size());
       part.contact.added_pairs = static_cast<int>(added.size());
