@@ -139,7 +139,23 @@ void FramePipeline::run(const Clip* clip, double t, Skinning skinning, std::span
                           .gamma = gamma, .measure_only = measure_only},
                          *part.scratch, part.result);
     };
+    // Lowered γ must not cost the volume: a region it leaves off its target (no support left where
+    // it needs to move, or a step beyond the bound) is solved with the model's γ instead.
+    const auto exact = [&] {
+      return std::all_of(part.result.status.begin(), part.result.status.end(),
+                         [](Status s) { return s == Status::ok || s == Status::gamma_zero; });
+    };
+    const auto without_contact = [&] {
+      gamma = {};
+      part.contact.lowered = 0;
+      copy_positions(base, part.corrected);
+      solve();
+    };
     solve();
+    if (!gamma.empty() && !exact()) {
+      without_contact();
+      contact = nullptr;
+    }
     if (!measure) continue;
     // The exact check: pairs the correction added get γ = 0 around them and the frame is solved again.
     for (int round = 0;; ++round) {
@@ -153,6 +169,10 @@ void FramePipeline::run(const Clip* clip, double t, Skinning skinning, std::span
       copy_positions(base, part.corrected);
       solve();
       ++part.contact.rounds;
+      if (!exact()) {
+        without_contact();
+        contact = nullptr;  // measured once more below, then reported
+      }
     }
   }
 }
