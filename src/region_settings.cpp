@@ -47,22 +47,22 @@ RegionSettings region_settings_from_json(const nlohmann::json& j, const std::fil
     const auto fail = [&](const std::string& problem) {
       throw InputError(file, fmt::format("{}.{}: {}", context, key, problem));
     };
-    if (key == "method") {
-      if (!value.is_string()) fail("expected a string (none, axes, gradient, normal)");
+    // A named choice: a string its parser accepts (the parser's message names the choices).
+    const auto choice = [&](auto parse, const char* choices) {
+      if (!value.is_string()) fail(fmt::format("expected a string ({})", choices));
       try {
-        s.method = parse_method(value.get<std::string>());
+        return parse(value.get<std::string>());
       } catch (const OptionError& e) {
         fail(e.what());
       }
+      return parse(std::string());  // not reached: fail throws
+    };
+    if (key == "method") {
+      s.method = choice(parse_method, "none, axes, gradient, normal");
       continue;
     }
     if (key == "contact") {
-      if (!value.is_string()) fail("expected a string (off, avoid)");
-      try {
-        s.contact = parse_contact_mode(value.get<std::string>());
-      } catch (const OptionError& e) {
-        fail(e.what());
-      }
+      s.contact = choice(parse_contact_mode, "off, avoid");
       continue;
     }
     if (!value.is_number()) fail("expected a number");
