@@ -3,7 +3,9 @@
 
 #include <cmath>
 #include <fstream>
+#include <limits>
 #include <random>
+#include <string>
 
 #include "support/data.hpp"
 #include "support/procedural.hpp"
@@ -176,6 +178,52 @@ BOOST_AUTO_TEST_CASE(bad_files_are_input_errors) {
   }
   BOOST_CHECK_THROW(save_region_mesh(m, dir / "no-such-folder" / "x.om"), OutputError);
   BOOST_TEST(!std::filesystem::exists(dir / "no-such-folder"));
+  std::filesystem::remove_all(dir);
+}
+
+// A region's stored γ settings obey the ranges of a --region-settings file, and numbers of the
+// settings that no integer holds are input errors, not casts: a .om with smoothing_steps 1e9 made
+// the bake smooth for hours, 1e99 was undefined behaviour (float-to-int overflow).
+BOOST_AUTO_TEST_CASE(stored_settings_out_of_range_are_input_errors) {
+  const auto dir = test::temp_dir("region_mesh_ranges");
+  const auto good = random_region_mesh(test::icosphere(1, 1.0), 6);
+  const auto expect_error = [&](const RegionMesh& m, const std::string& fragment) {
+    save_region_mesh(m, dir / "bad.om");
+    try {
+      load_region_mesh(dir / "bad.om");
+      BOOST_ERROR("accepted, expected an error about " << fragment);
+    } catch (const InputError& e) {
+      BOOST_TEST(std::string(e.what()).find(fragment) != std::string::npos, e.what());
+    }
+  };
+  auto m = good;
+  m.regions[1].gamma.smoothing_steps = 1000000000;
+  expect_error(m, "smoothing_steps");
+  m = good;
+  m.regions[0].gamma.exponent = -1;
+  expect_error(m, "exponent");
+  m = good;
+  m.regions[2].gamma.floor = 2;
+  expect_error(m, "floor");
+  m = good;
+  m.regions[2].rest_volume = std::numeric_limits<double>::quiet_NaN();
+  expect_error(m, "volskin:settings");
+
+  // the same number of bytes in the stored JSON text, so the OpenMesh container stays valid
+  m = good;
+  m.regions[1].gamma.smoothing_steps = 1000000000;
+  save_region_mesh(m, dir / "edit.om");
+  std::string bytes = test::read_bytes(dir / "edit.om");
+  const auto at = bytes.find("1000000000");
+  BOOST_TEST_REQUIRE(at != std::string::npos);
+  bytes.replace(at, 10, "1.00000e99");
+  std::ofstream(dir / "edited.om", std::ios::binary) << bytes;
+  try {
+    load_region_mesh(dir / "edited.om");
+    BOOST_ERROR("smoothing_steps 1e99 accepted");
+  } catch (const InputError& e) {
+    BOOST_TEST(std::string(e.what()).find("smoothing_steps") != std::string::npos, e.what());
+  }
   std::filesystem::remove_all(dir);
 }
 

@@ -9,13 +9,16 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <fstream>
+#include <limits>
 #include <map>
 #include <tuple>
 #include <sstream>
 
 #include "volskin/error.hpp"
 #include "volskin/io/atomic_file.hpp"
+#include "volskin/region_settings.hpp"
 
 namespace volskin {
 namespace {
@@ -63,6 +66,17 @@ nlohmann::json settings_json(const RegionMesh& mesh) {
           {"vertices", mesh.rest.size()},
           {"faces", mesh.triangles.size()},
           {"regions", regions}};
+}
+
+/// settings[key] as a whole number in [lo, hi]; anything else (a fraction, a string, a number no
+/// integer type holds) is an InputError, never a cast of an out-of-range value.
+std::int64_t whole_number(const nlohmann::json& settings, const char* key, std::int64_t lo, std::int64_t hi,
+                          const std::filesystem::path& file, const std::string& context) {
+  const nlohmann::json& value = settings.at(key);
+  const double v = value.is_number() ? value.get<double>() : std::nan("");
+  if (!(v >= static_cast<double>(lo) && v <= static_cast<double>(hi) && v == std::floor(v)))
+    throw InputError(file, fmt::format("{}: {} = {} (a whole number from {} to {})", context, key, value.dump(), lo, hi));
+  return static_cast<std::int64_t>(v);
 }
 
 void check_consistent(const RegionMesh& m) {
@@ -242,12 +256,14 @@ RegionMesh load_region_mesh(const std::filesystem::path& file) {
   }
   RegionMesh m;
   try {
-    if (settings.value("format", "") != format_name) throw InputError(file, "volskin:settings: not a volskin region mesh");
-    if (settings.at("version").get<int>() > format_version)
-      throw InputError(file, fmt::format("volskin:settings: format version {} is newer than this volskin ({})",
-                                         settings.at("version").get<int>(), format_version));
-    const auto n = settings.at("vertices").get<std::size_t>();
-    const auto nf = settings.at("faces").get<std::size_t>();
+    if (!settings.is_object() || settings.value("format", "") != format_name)
+      throw InputError(file, "volskin:settings: not a volskin region mesh");
+    const auto version = whole_number(settings, "version", 0, std::numeric_limits<int>::max(), file, "volskin:settings");
+    if (version > format_version)
+      throw InputError(file, fmt::format("volskin:settings: format version {} is newer than this volskin ({})", version,
+                                         format_version));
+    const auto n = static_cast<std::size_t>(whole_number(settings, "vertices", 0, std::numeric_limits<int>::max(), file, "volskin:settings"));
+    const auto nf = static_cast<std::size_t>(whole_number(settings, "faces", 0, std::numeric_limits<int>::max(), file, "volskin:settings"));
     if (mesh.n_vertices() < n || mesh.n_faces() != nf)
       throw InputError(file, fmt::format("has {} vertices and {} faces, its settings say {} and {} (truncated?)",
                                          mesh.n_vertices(), mesh.n_faces(), n, nf));
@@ -257,12 +273,18 @@ RegionMesh load_region_mesh(const std::filesystem::path& file) {
       s.name = r.at("name").get<std::string>();
       if (r.contains("settings"))
         s.settings = region_settings_from_json(r.at("settings"), file, context);
-      const auto& g = r.at("gamma");
-      s.gamma.exponent = g.at("exponent").get<double>();
-      s.gamma.floor = g.at("floor").get<double>();
-      s.gamma.smoothing_steps = g.at("smoothing_steps").get<int>();
+      // the stored shaping obeys the same ranges as a --region-settings file
+      const std::string gamma_context = fmt::format("volskin:settings: regions[{}].gamma", m.regions.size());
+      const RegionSettings g = region_settings_from_json(r.at("gamma"), file, gamma_context);
+      if (!g.exponent || !g.floor || !g.smoothing_steps)
+        throw InputError(file, gamma_context + ": needs exponent, floor and smoothing_steps");
+      s.gamma.exponent = *g.exponent;
+      s.gamma.floor = *g.floor;
+      s.gamma.smoothing_steps = *g.smoothing_steps;
       s.rest_center = r.at("rest_center").get<std::array<double, 3>>();
       s.rest_volume = r.at("rest_volume").get<double>();
+      if (!std::isfinite(s.rest_volume) || !std::all_of(s.rest_center.begin(), s.rest_center.end(), [](double c) { return std::isfinite(c); }))
+        throw InputError(file, fmt::format("volskin:settings: region '{}': rest centre or volume not finite", s.name));
       m.regions.push_back(std::move(s));
     }
     m.rest.resize(n);
