@@ -466,7 +466,8 @@ BOOST_AUTO_TEST_CASE(segment_on_a_full_disk_fails_with_exit_3) {
 // A real full disk: the bake writes into a small tmpfs mounted in a private mount namespace
 // (`unshare -m`, needs root; skipped with a message otherwise — the RLIMIT_FSIZE case above covers
 // the same code paths everywhere). At every size too small for the outputs the bake exits 3 with one
-// line and the file system holds no file afterwards; with room enough it succeeds.
+// line and the file system holds no file afterwards; with room enough it succeeds. The same tmpfs
+// remounted read-only under an existing output folder is exit 3 as well.
 BOOST_AUTO_TEST_CASE(a_full_tmpfs_fails_with_exit_3_and_leaves_nothing) {
   std::string probe;
   if (::geteuid() != 0 || test::run_command("unshare -m sh -c 'mount -t tmpfs -o size=64k tmpfs /mnt' 2>&1", probe) != 0) {
@@ -479,9 +480,10 @@ BOOST_AUTO_TEST_CASE(a_full_tmpfs_fails_with_exit_3_and_leaves_nothing) {
   fs::create_directories(disk);
   // Mounts a tmpfs of `bytes` on `disk`, bakes into disk/out, then lists what is left on it; the
   // mount vanishes with the namespace. Output: volskin's message, then "exit N", then the files.
-  const auto bake_on_tmpfs = [&](std::size_t bytes, std::string& out) {
+  const auto bake_on_tmpfs = [&](std::size_t bytes, std::string& out, bool read_only = false) {
     const std::string script = fmt::format(
-        "mount -t tmpfs -o size={} tmpfs {} || exit 99; {} {} 2>&1; echo exit \\$?; find {} -type f", bytes, quoted(disk),
+        "mount -t tmpfs -o size={} tmpfs {} || exit 99; {} {} {} 2>&1; echo exit \\$?; find {} -type f", bytes, quoted(disk),
+        read_only ? fmt::format("mkdir {0}/out && mount -o remount,ro {0} || exit 99;", quoted(disk)) : "",
         test::app_path().string(), bake(input, disk, "--format glb,gltf,pc2 -j 2"), quoted(disk));
     out.clear();
     return test::run_command("unshare -m sh -c \"" + script + "\"", out);
@@ -505,5 +507,12 @@ BOOST_AUTO_TEST_CASE(a_full_tmpfs_fails_with_exit_3_and_leaves_nothing) {
       BOOST_TEST(out.substr(out.find("exit ")).find('/') == std::string::npos, "files left on the full disk:\n" << out);
     }
   }
+  // an output folder that exists on a read-only file system (root may write anywhere else)
+  BOOST_TEST_REQUIRE(bake_on_tmpfs(64u << 20, out, true) == 0, out);
+  BOOST_TEST(exit_line(out) == 3, out);
+  BOOST_TEST(out.starts_with("volskin: error:"), out);
+  BOOST_TEST(count_lines(out.substr(0, out.find("exit "))) == 1u, out);
+  BOOST_TEST(out.substr(out.find("exit ")).find('/') == std::string::npos, "files left on the read-only disk:\n" << out);
   fs::remove_all(dir);
 }
+
