@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Writes the fuzzers' seed corpora into OUT/{gltf,region_mesh,region_settings}: the shared
 # sample assets (../shared/data, or $VOLSKIN_DATA; the small ones), the embedded sample creature
-# data/limb.glb, what volskin itself writes from them (baked .glb/.gltf, segmented .om), .gltf
+# data/limb.glb, what volskin itself writes from them (baked .glb/.gltf, segmented .om: bones for each, sdf for the limb), .gltf
 # files with their buffers moved to external files, and the small seeds committed in
 # fuzz/seeds/. Nothing here is committed: the corpora are rebuilt on demand.
 # Usage: fuzz/make-seeds.sh VOLSKIN_BINARY OUT
@@ -40,7 +40,8 @@ for a in "${assets[@]}"; do
   [ "${a##*.}" = gltf ] && externalise "$a" "$name"
   externalise "$work/$name/$name.volskin.gltf" "$name-baked"
   "$app" segment "$a" -o "$out/region_mesh/$name-bones.om" --method bones >/dev/null
-  "$app" segment "$a" -o "$out/region_mesh/$name-sdf.om" >/dev/null 2>&1 || true
 done
+# one sdf segmentation (slow on the larger assets): the .om format is the same, the regions differ
+[ -f "$out/region_mesh/limb-sdf.om" ] || "$app" segment "$root/data/limb.glb" -o "$out/region_mesh/limb-sdf.om" >/dev/null 2>&1 || true
 cp "$root"/fuzz/seeds/region_settings/*.json "$out/region_settings/"
 echo "make-seeds: $(ls "$out/gltf" | wc -l) glTF, $(ls "$out/region_mesh" | wc -l) .om, $(ls "$out/region_settings" | wc -l) settings seeds in $out"

@@ -13,8 +13,10 @@ if [ ! -f "$build/CMakeCache.txt" ]; then
     -DVOLSKIN_BUILD_TESTS=OFF -DVOLSKIN_BUILD_BENCH=OFF \
     -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g" >/dev/null
 fi
-cmake --build "$build" -j "${VOLSKIN_JOBS:-2}" --target volskin "${target}_fuzzer"
-if [ ! -d "$build/seeds" ]; then
+if [ -d "$build/seeds" ]; then
+  cmake --build "$build" -j "${VOLSKIN_JOBS:-2}" --target "${target}_fuzzer"
+else
+  cmake --build "$build" -j "${VOLSKIN_JOBS:-2}" --target volskin "${target}_fuzzer"
   ASAN_OPTIONS=detect_leaks=0 bash "$root/fuzz/make-seeds.sh" "$build/volskin" "$build/seeds"
 fi
 mkdir -p "$build/corpus/$target" "$build/findings/$target"

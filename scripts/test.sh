@@ -5,8 +5,9 @@
 #   VOLSKIN_BUILD_DIR          build folder, default build
 #   VOLSKIN_JOBS               parallel build and test jobs, default nproc
 #   VOLSKIN_WARNINGS_AS_ERRORS ON turns warnings into errors (CI does this)
-#   VOLSKIN_CMAKE_ARGS         further configure arguments (CI's sanitizer leg:
-#                              "-DCMAKE_CXX_COMPILER=clang++ -DVOLSKIN_SANITIZE=address,undefined …")
+#   VOLSKIN_CMAKE_ARGS         further configure arguments, split at spaces (CI's sanitizer leg:
+#                              "-DVOLSKIN_SANITIZE=address,undefined …"; see .ci/run)
+#   VOLSKIN_CTEST_ARGS         further ctest arguments, split at spaces (e.g. "-E slow_test")
 #   VOLSKIN_REQUIRE_DATA       1: a test that would skip for a missing shared asset or tool fails
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
@@ -14,7 +15,8 @@ build=${VOLSKIN_BUILD_DIR:-build}
 build_type=${VOLSKIN_BUILD_TYPE:-Release}
 jobs=${VOLSKIN_JOBS:-$(nproc)}
 read -r -a extra_args <<< "${VOLSKIN_CMAKE_ARGS:-}"
+read -r -a ctest_args <<< "${VOLSKIN_CTEST_ARGS:-}"
 cmake -S . -B "$build" -DCMAKE_BUILD_TYPE="$build_type" \
   -DVOLSKIN_WARNINGS_AS_ERRORS="${VOLSKIN_WARNINGS_AS_ERRORS:-OFF}" "${extra_args[@]}" >/dev/null
 cmake --build "$build" -j "$jobs"
-ctest --test-dir "$build" --output-on-failure -j "$jobs"
+ctest --test-dir "$build" --output-on-failure -j "$jobs" "${ctest_args[@]}"
