@@ -3,7 +3,8 @@
 add_library(volskin_fuzz_scratch STATIC scratch.cpp)
 target_link_libraries(volskin_fuzz_scratch PUBLIC volskin_flags PRIVATE volskin_warnings)
 
-add_library(volskin_fuzz_region_mesh STATIC ${PROJECT_SOURCE_DIR}/src/openmesh/region_mesh.cpp)
+add_library(volskin_fuzz_region_mesh STATIC ${PROJECT_SOURCE_DIR}/src/openmesh/region_mesh.cpp
+  ${PROJECT_SOURCE_DIR}/src/openmesh/om_check.cpp)
 target_link_libraries(volskin_fuzz_region_mesh PUBLIC volskin_core PRIVATE volskin_io OpenMeshCore fmt::fmt)
 
 foreach(pair "gltf:volskin_io" "region_mesh:volskin_fuzz_region_mesh" "region_settings:volskin_core")

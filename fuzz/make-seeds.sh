@@ -43,5 +43,8 @@ for a in "${assets[@]}"; do
 done
 # one sdf segmentation (slow on the larger assets): the .om format is the same, the regions differ
 [ -f "$out/region_mesh/limb-sdf.om" ] || "$app" segment "$root/data/limb.glb" -o "$out/region_mesh/limb-sdf.om" >/dev/null 2>&1 || true
+# per-region settings stored with the regions (format 2)
+"$app" segment "$root/data/limb.glb" -o "$out/region_mesh/limb-bones-settings.om" --method bones --correction normal \
+  --strength 0.5 --gamma-exponent 2 --gamma-floor 0.1 >/dev/null
 cp "$root"/fuzz/seeds/region_settings/*.json "$out/region_settings/"
 echo "make-seeds: $(ls "$out/gltf" | wc -l) glTF, $(ls "$out/region_mesh" | wc -l) .om, $(ls "$out/region_settings" | wc -l) settings seeds in $out"

@@ -516,3 +516,29 @@ BOOST_AUTO_TEST_CASE(a_full_tmpfs_fails_with_exit_3_and_leaves_nothing) {
   fs::remove_all(dir);
 }
 
+// Inputs that crashed region_mesh_fuzzer (fuzz/README.md, fuzz/regressions/region_mesh/): .om
+// files whose chunk headers OpenMesh's reader trusts — a vertex position or normal chunk of 2 or 6
+// dimensions (an assert in Debian's libOpenMeshCore: abort, exit 134), a halfedge chunk with
+// invalid handles (an assert with asserts on; heap corruption, "double free or corruption", in a
+// Release build). Each must be a one-line exit 2 naming the file: load_region_mesh checks the .om
+// chunks before OpenMesh reads them.
+BOOST_AUTO_TEST_CASE(om_files_that_crashed_the_fuzzer_are_input_errors) {
+  const auto dir = test::temp_dir("hostile-om");
+  const fs::path input = limb_glb(dir);
+  std::size_t cases = 0;
+  for (const auto& entry : fs::directory_iterator(fs::path(VOLSKIN_SOURCE_DIR) / "fuzz" / "regressions" / "region_mesh")) {
+    ++cases;
+    BOOST_TEST_CONTEXT(entry.path().filename()) {
+      std::string out;
+      const int status = test::run_command(test::app_path().string() + " " +
+                                               bake(input, dir, "--format pc2 --regions " + quoted(entry.path())),
+                                           out);
+      BOOST_TEST(status == 2, out);
+      BOOST_TEST(count_lines(out) == 1u, out);
+      BOOST_TEST(out.find(entry.path().filename().string()) != std::string::npos, out);
+      BOOST_TEST(files_below(dir / "out").empty());
+    }
+  }
+  BOOST_TEST(cases >= 3u);
+  fs::remove_all(dir);
+}

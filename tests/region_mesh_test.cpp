@@ -3,9 +3,11 @@
 
 #include <cmath>
 #include <fstream>
+#include <functional>
 #include <limits>
 #include <random>
 #include <string>
+#include <vector>
 
 #include "support/data.hpp"
 #include "support/procedural.hpp"
@@ -223,6 +225,95 @@ BOOST_AUTO_TEST_CASE(stored_settings_out_of_range_are_input_errors) {
     BOOST_ERROR("smoothing_steps 1e99 accepted");
   } catch (const InputError& e) {
     BOOST_TEST(std::string(e.what()).find("smoothing_steps") != std::string::npos, e.what());
+  }
+  std::filesystem::remove_all(dir);
+}
+
+// OpenMesh's reader trusts the .om chunk headers (a chunk of the wrong dimension is an assert, a
+// halfedge index beyond the counts a write outside its arrays): load_region_mesh checks every
+// header, chunk and index first. Each edit of a saved file is an InputError naming the problem.
+BOOST_AUTO_TEST_CASE(om_chunks_are_checked_before_openmesh_reads_them) {
+  const auto dir = test::temp_dir("region_mesh_chunks");
+  save_region_mesh(random_region_mesh(test::icosphere(1, 1.0), 7), dir / "good.om");
+  const std::string good = test::read_bytes(dir / "good.om");
+  const auto u32 = [](const std::string& b, std::size_t at) {
+    std::uint32_t v = 0;
+    for (int k = 3; k >= 0; --k) v = v << 8 | static_cast<unsigned char>(b[at + static_cast<std::size_t>(k)]);
+    return v;
+  };
+  const auto put = [](std::string& b, std::size_t at, std::uint64_t v, std::size_t size) {
+    for (std::size_t k = 0; k < size; ++k) b[at + k] = static_cast<char>(v >> (8 * k) & 0xff);
+  };
+  const auto chunk_bits = [](std::string& b, std::size_t at, unsigned clear, unsigned set) {
+    unsigned h = static_cast<unsigned char>(b[at]) | static_cast<unsigned char>(b[at + 1]) << 8;
+    h = (h & ~clear) | set;
+    b[at] = static_cast<char>(h & 0xff), b[at + 1] = static_cast<char>(h >> 8);
+  };
+  // The layout save_region_mesh writes: header (16 bytes), vertex positions (doubles), halfedge topology, …
+  const std::size_t vertices = u32(good, 4), positions = 16, halfedges = positions + 2 + 24 * vertices;
+  const std::size_t index_size = std::size_t{1} << (static_cast<unsigned char>(good[halfedges + 1]) >> 6);
+  const auto property_block = [&](const std::string& name) {  // offset of the property's uint32 block size
+    const auto at = good.find(name);
+    BOOST_TEST_REQUIRE(at != std::string::npos);
+    const std::size_t type = at + name.size();
+    return type + 1 + static_cast<unsigned char>(good[type]);
+  };
+  struct Case {
+    const char* what;
+    std::function<void(std::string&)> edit;
+    const char* fragment;
+  };
+  const std::vector<Case> cases = {
+      {"position chunk of 6 dimensions", [&](std::string& b) { chunk_bits(b, positions, 7u << 11, 5u << 11); },
+       "vertex positions of 6 dimension"},
+      {"integer positions", [&](std::string& b) { chunk_bits(b, positions, 1u << 10, 0); }, "vertex positions of 3"},
+      {"a normal chunk", [&](std::string& b) { chunk_bits(b, positions, 15u << 5, 1u << 5); }, "unsupported chunk: vertex"},
+      {"an edge chunk", [&](std::string& b) { chunk_bits(b, halfedges, 7u << 2, 4u << 2); }, "unsupported chunk: edge"},
+      {"an entity OpenMesh does not know", [&](std::string& b) { chunk_bits(b, positions, 7u << 2, 3u << 2); },
+       "unsupported chunk"},
+      {"next halfedge -1", [&](std::string& b) { put(b, halfedges + 2, ~std::uint64_t{0}, index_size); },
+       "next halfedge -1"},
+      {"halfedge vertex beyond the count",
+       [&](std::string& b) { put(b, halfedges + 2 + index_size, vertices, index_size); }, "halfedge 0: vertex"},
+      {"halfedge face -2", [&](std::string& b) { put(b, halfedges + 2 + 2 * index_size, ~std::uint64_t{1}, index_size); },
+       "face -2"},
+      {"64-bit topology indices", [&](std::string& b) { chunk_bits(b, halfedges, 3u << 14, 3u << 14); }, "64-bit"},
+      {"a trailing byte", [&](std::string& b) { b += '\0'; }, "1 byte(s) after the end-of-mesh chunk"},
+      {"no end-of-mesh chunk", [&](std::string& b) { b.resize(b.size() - 2); }, "ends without the end-of-mesh chunk"},
+      {"format version 2.1", [&](std::string& b) { b[3] = static_cast<char>(2 << 5 | 1); }, "format version"},
+      {"a quad mesh", [&](std::string& b) { b[2] = 'Q'; }, "mesh kind"},
+      {"a vertex count bomb", [&](std::string& b) { put(b, 4, 0x7fffffff, 4); }, "vertex positions needs"},
+      {"more edges than handles", [&](std::string& b) { put(b, 12, 0xffffffff, 4); }, "handles"},
+      {"an unknown property", [&](std::string& b) { b[good.find("volskin:gamma") + 12] = 'A'; },
+       "unknown vertex property 'volskin:gammA'"},
+      {"a property of another type", [&](std::string& b) { b[good.find("double") + 5] = 'f'; }, "of type 'doublf'"},
+      {"a property block of the wrong size",
+       [&](std::string& b) { put(b, property_block("volskin:gamma"), u32(b, property_block("volskin:gamma")) + 8, 4); },
+       "'volskin:gamma' has"},
+      {"a string shorter than its block",
+       [&](std::string& b) {
+         const auto at = property_block("volskin:settings") + 4;
+         put(b, at, (static_cast<unsigned char>(b[at]) | static_cast<unsigned char>(b[at + 1]) << 8) - 1, 2);
+       },
+       "a string of"},
+  };
+  BOOST_TEST(load_region_mesh(dir / "good.om").rest.size() == vertices);
+  for (const auto& c : cases) {
+    BOOST_TEST_CONTEXT(c.what) {
+      std::string bytes = good;
+      c.edit(bytes);
+      BOOST_TEST_REQUIRE(bytes != good);
+      std::ofstream(dir / "edited.om", std::ios::binary) << bytes;
+      try {
+        load_region_mesh(dir / "edited.om");
+        BOOST_ERROR("accepted");
+      } catch (const InputError& e) {
+        const std::string what = e.what();
+        BOOST_TEST(what.find(c.fragment) != std::string::npos, what);
+        BOOST_TEST(what.find("edited.om") != std::string::npos, what);
+        BOOST_TEST(what.find('\n') == std::string::npos, what);
+      }
+    }
   }
   std::filesystem::remove_all(dir);
 }

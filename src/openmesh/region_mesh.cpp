@@ -1,6 +1,7 @@
 // The RegionMesh store: OpenMesh .om with persistent volskin properties, and PLY previews.
 #include "volskin/region_mesh.hpp"
 
+#include "om_check.hpp"
 #include "openmesh_adapter.hpp"
 
 #include <OpenMesh/Core/IO/MeshIO.hh>
@@ -11,6 +12,7 @@
 #include <cmath>
 #include <cstdint>
 #include <fstream>
+#include <iterator>
 #include <limits>
 #include <map>
 #include <tuple>
@@ -25,6 +27,16 @@ namespace {
 
 constexpr const char* format_name = "volskin.regions";
 constexpr int format_version = 2;  ///< 2: per-region "settings" (1: an unused "method")
+
+/// The persistent properties below as the .om file stores them (om_check.hpp).
+constexpr om::OmProperty stored_properties[] = {
+    {om::OmEntity::face, "volskin:region", "int32_t", sizeof(std::int32_t)},
+    {om::OmEntity::face, "volskin:triangle", "Vec3i", sizeof(OpenMesh::Vec3i)},
+    {om::OmEntity::vertex, "volskin:region", "int32_t", sizeof(std::int32_t)},
+    {om::OmEntity::vertex, "volskin:gamma", "double", sizeof(double)},
+    {om::OmEntity::vertex, "volskin:rest", "Vec3d", sizeof(OpenMesh::Vec3d)},
+    {om::OmEntity::mesh, "volskin:settings", "std::string", 0},
+};
 
 struct Properties {
   OpenMesh::FPropHandleT<int> face_region;
@@ -235,17 +247,19 @@ RegionMesh load_region_mesh(const std::filesystem::path& file) {
   std::error_code ec;
   if (!std::filesystem::exists(file, ec)) throw InputError(file, "no such file");
   if (!std::filesystem::is_regular_file(file, ec)) throw InputError(file, "not a regular file");
-  std::ifstream in(file, std::ios::binary);
-  if (!in) throw InputError(file, "cannot be opened");
-  char magic[2] = {0, 0};
-  in.read(magic, 2);
-  if (!in || magic[0] != 'O' || magic[1] != 'M') throw InputError(file, "not an OpenMesh .om file");
-  in.seekg(0);
+  std::ifstream file_in(file, std::ios::binary);
+  if (!file_in) throw InputError(file, "cannot be opened");
+  std::string bytes((std::istreambuf_iterator<char>(file_in)), std::istreambuf_iterator<char>());
+  if (file_in.bad()) throw InputError(file, "cannot be read");
+  if (!bytes.starts_with("OM")) throw InputError(file, "not an OpenMesh .om file");
+  // OpenMesh's reader trusts the chunk headers: it sees only bytes that passed the check.
+  om::check_om_bytes(bytes, stored_properties, file);
 
   om::QuietOpenMesh quiet;
   om::TriMesh mesh;
   Properties props(mesh);
   OpenMesh::IO::Options options(OpenMesh::IO::Options::Binary);
+  std::istringstream in(std::move(bytes), std::ios::binary);
   if (!OpenMesh::IO::read_mesh(mesh, in, ".om", options)) throw InputError(file, "OpenMesh cannot read it (truncated?)");
 
   nlohmann::json settings;
@@ -293,6 +307,8 @@ RegionMesh load_region_mesh(const std::filesystem::path& file) {
     for (std::size_t v = 0; v < n; ++v) {
       const OpenMesh::VertexHandle h(static_cast<int>(v));
       const auto& p = mesh.property(props.vertex_rest, h);
+      if (!std::isfinite(p[0]) || !std::isfinite(p[1]) || !std::isfinite(p[2]))
+        throw InputError(file, fmt::format("vertex {}: rest position not finite", v));
       m.rest.set(v, {p[0], p[1], p[2]});
       m.vertex_region[v] = mesh.property(props.vertex_region, h);
       m.gamma[v] = mesh.property(props.vertex_gamma, h);
