@@ -11,9 +11,11 @@
 
 #include "commands.hpp"
 #include "volskin/character.hpp"
+#include "volskin/correction_model.hpp"
 #include "volskin/error.hpp"
 #include "volskin/io/gltf.hpp"
 #include "volskin/region_mesh.hpp"
+#include "volskin/region_pieces.hpp"
 #include "volskin/region_settings.hpp"
 #include "volskin/segment.hpp"
 
@@ -22,9 +24,9 @@ namespace volskin::app {
 namespace {
 
 struct SegmentCommand {
-  std::string input, output, preview, method = "sdf";
+  std::string input, output, preview, pieces, method = "sdf";
   int regions = 5;
-  double min_area = 0.02;
+  double min_area = 0.02, explode = 0.25;
   bool json = false;
   // Correction settings to store with every region (unset: not stored, bake's own apply).
   std::string region_settings, correction;
@@ -65,6 +67,9 @@ void run_segment(const SegmentCommand& command, int& exit_code) {
     throw OptionError(fmt::format("--regions must be between 1 and {}, got {}", max_regions, command.regions));
   if (!(command.min_area >= 0 && command.min_area < 1)) throw OptionError("--min-area must be in [0, 1)");
   if (!command.region_settings.empty()) (void)load_region_settings(command.region_settings);  // fail before segmenting
+  if (!command.pieces.empty() && std::filesystem::path(command.pieces).extension() != ".ply")
+    throw OptionError("--pieces must name a .ply file, not '" + command.pieces + "'");
+  if (!(command.explode >= 0 && command.explode <= 100)) throw OptionError("--explode must be in [0, 100]");
   const Asset asset = load_gltf(command.input);
   const Character character = build_character(asset);
   if (character.parts.empty()) throw InputError(command.input, "no skinned mesh to segment");
@@ -87,7 +92,33 @@ void run_segment(const SegmentCommand& command, int& exit_code) {
   std::vector<std::string> warnings;
   RegionMeshOptions mesh_options{.settings = stored_settings(command, segmentation.names, warnings)};
   const RegionMesh mesh = make_region_mesh(part.topology, part.welded_influences, segmentation, mesh_options, part.welded_gamma);
+
+  // The closed pieces that bake --regions keeps the volumes of, built by the bake's own model.
+  // piece_of[s]: the model's index of segmentation region s (regions of uncorrected components: −1).
+  std::vector<int> piece_of(segmentation.names.size(), -1);
+  RegionPieces pieces;
+  if (command.json || !command.pieces.empty()) {
+    ModelOptions model_options;
+    model_options.regions_file = command.output;
+    // Neither the method nor contact handling changes the pieces.
+    model_options.overrides.method = Method::gradient;
+    model_options.overrides.contact = ContactMode::off;
+    model_options.measure_contact = false;
+    const CorrectionModel model = CorrectionModel::build(asset, character, part_index, model_options, warnings, &mesh);
+    int next = 0;
+    for (std::size_t f = 0; f < segmentation.face_region.size(); ++f) {
+      const auto s = segmentation.face_region[f];
+      if (s < 0 || !model.components()[static_cast<std::size_t>(part.topology.face_component[f])].corrected) continue;
+      if (piece_of[static_cast<std::size_t>(s)] < 0) piece_of[static_cast<std::size_t>(s)] = next++;
+    }
+    pieces = region_pieces(asset, character, model);
+    explode(pieces, command.explode);
+  }
   save_region_mesh(mesh, command.output);
+  if (!command.pieces.empty())
+    save_pieces_ply(pieces, command.pieces,
+                    fmt::format("volskin segment: closed region pieces of {} (faces, then caps), exploded by {}",
+                                asset.path.filename().string(), command.explode));
   std::string gamma_preview;
   if (!command.preview.empty()) {
     std::filesystem::path p(command.preview);
@@ -118,11 +149,19 @@ void run_segment(const SegmentCommand& command, int& exit_code) {
     j["seconds"] = seconds;
     if (options.method == SegmentMethod::sdf) j["sdf"] = {{"faces", segmentation.sdf_faces}, {"segments", segmentation.sdf_segments}};
     j["regions"] = nlohmann::json::array();
-    for (std::size_t r = 0; r < segmentation.names.size(); ++r)
+    for (std::size_t r = 0; r < segmentation.names.size(); ++r) {
+      const int g = piece_of[r];
+      nlohmann::json piece = nullptr, volume = nullptr, caps = nullptr;
+      if (g >= 0) {
+        const auto& piece_record = pieces.pieces[static_cast<std::size_t>(g)];
+        piece = g, volume = piece_record.volume, caps = piece_record.triangles.size() - piece_record.mesh_faces;
+      }
       j["regions"].push_back({{"name", segmentation.names[r]}, {"faces", faces[r]},
                               {"area_fraction", total > 0 ? area[r] / total : 0.0},
-                              {"rest_volume", mesh.regions[r].rest_volume},
+                              {"rest_volume", volume}, {"piece", piece}, {"cap_triangles", caps},
                               {"settings", to_json(mesh.regions[r].settings)}});
+    }
+    if (!command.pieces.empty()) j["pieces"] = {{"file", command.pieces}, {"explode", command.explode}};
     if (!warnings.empty()) j["warnings"] = warnings;
     if (!command.preview.empty()) j["preview"] = {command.preview, gamma_preview};
     fmt::print("{}\n", j.dump(2));
@@ -139,6 +178,9 @@ void run_segment(const SegmentCommand& command, int& exit_code) {
     for (const auto& w : warnings) fmt::print(stderr, "warning: {}\n", w);
     fmt::print("wrote {}\n", command.output);
     if (!command.preview.empty()) fmt::print("wrote {} and {}\n", command.preview, gamma_preview);
+    if (!command.pieces.empty())
+      fmt::print("wrote {}: {} closed pieces (faces and caps), exploded by {}\n", command.pieces, pieces.pieces.size(),
+                 command.explode);
   }
   exit_code = exit_ok;
 }
@@ -158,8 +200,15 @@ void add_segment_command(CLI::App& app, int& exit_code) {
       ->capture_default_str();
   cmd->add_option("--preview", command->preview,
                   "also write a PLY coloured by region, and FILE.gamma.ply coloured by γ");
+  cmd->add_option("--pieces", command->pieces,
+                  "also write a PLY of each region's closed piece (its faces and the caps bake --regions measures), "
+                  "one colour per region, moved apart by --explode");
+  cmd->add_option("--explode", command->explode,
+                  "--pieces: move each piece away from the centre by this fraction of its centre's offset")
+      ->capture_default_str();
   cmd->add_flag("--json", command->json,
-                "machine-readable summary: \"regions\": [{name, faces, area_fraction, rest_volume, settings}]");
+                "machine-readable summary: \"regions\": [{name, faces, area_fraction, rest_volume (of its closed "
+                "piece, world units, as in bake's report.json), piece, cap_triangles, settings}]");
   cmd->add_option("--region-settings", command->region_settings,
                   "JSON file as for bake ({\"regions\": {\"<name>\": {...}, \"*\": {...}}}): stored with the regions")
       ->check(CLI::ExistingFile);

@@ -6,70 +6,32 @@
 // where left/right are the fractions of the 3D view's left and right halves that differ from its
 // background and variance is the luminance variance of the view (0–255 scale).
 // Usage: node preview_check.mjs INDEX_HTML [--screenshot FILE.png] [--hash '#clip=…&paused']
-//                               [--timeout SECONDS] [--size WIDTHxHEIGHT]
+//                               [--timeout SECONDS] [--size WIDTHxHEIGHT] [--view-only]
+// --view-only: the screenshot holds the 3D view alone (the README's pictures), not the whole page.
 // Chromium: $VOLSKIN_CHROMIUM, else /usr/bin/chromium. puppeteer-core: through the usual module
 // lookup, else <project>/.deps/browser/node_modules (scripts/install-deps.sh puts it there).
 // Exit code: 0 when the page was checked (whatever it found), 2 on usage or browser failures,
 // 3 when puppeteer-core or Chromium cannot be found.
-import { createRequire } from 'node:module';
 import { existsSync } from 'node:fs';
-import { mkdtemp, rm } from 'node:fs/promises';
-import os from 'node:os';
 import path from 'node:path';
-import { fileURLToPath, pathToFileURL } from 'node:url';
-
-function loadPuppeteer() {
-  const require = createRequire(import.meta.url);
-  for (const name of ['puppeteer-core',
-                      path.resolve(path.dirname(fileURLToPath(import.meta.url)), '../../.deps/browser/node_modules/puppeteer-core')]) {
-    try {
-      return require(name);
-    } catch {
-      // next candidate
-    }
-  }
-  return null;
-}
+import { pathToFileURL } from 'node:url';
+import { optionTaker, withBrowser } from './browser.mjs';
 
 const args = process.argv.slice(2);
-const option = (name, fallback) => {
-  const i = args.indexOf(name);
-  if (i < 0) return fallback;
-  const value = args[i + 1];
-  args.splice(i, 2);
-  return value;
-};
+const option = optionTaker(args);
 const screenshotFile = option('--screenshot', null);
 const hash = option('--hash', '');
 const timeout = Number(option('--timeout', '240')) * 1000;
 const [width, height] = option('--size', '1400x820').split('x').map(Number);
+const viewOnlyAt = args.indexOf('--view-only');
+const viewOnly = viewOnlyAt >= 0;
+if (viewOnly) args.splice(viewOnlyAt, 1);
 const page_file = args[0];
 if (!page_file || !existsSync(page_file) || !(width > 0 && height > 0)) {
-  console.log('usage: node preview_check.mjs INDEX_HTML [--screenshot FILE.png] [--hash H] [--timeout S] [--size WxH]');
+  console.log('usage: node preview_check.mjs INDEX_HTML [--screenshot FILE.png] [--hash H] [--timeout S] [--size WxH] [--view-only]');
   process.exit(2);
 }
-const puppeteer = loadPuppeteer();
-if (!puppeteer) {
-  console.log('puppeteer-core not found (run scripts/install-deps.sh)');
-  process.exit(3);
-}
-const chromium = process.env.VOLSKIN_CHROMIUM || '/usr/bin/chromium';
-if (!existsSync(chromium)) {
-  console.log(`Chromium not found at ${chromium} (run scripts/install-deps.sh, or set VOLSKIN_CHROMIUM)`);
-  process.exit(3);
-}
-
-const profile = await mkdtemp(path.join(os.tmpdir(), 'volskin-chromium-'));
-let browser = null;
-try {
-  browser = await puppeteer.launch({
-    executablePath: chromium,
-    headless: true,
-    userDataDir: profile,
-    args: ['--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run', '--disable-background-networking',
-           '--disable-component-update', '--disable-sync', '--enable-unsafe-swiftshader', '--hide-scrollbars'],
-    defaultViewport: {width, height, deviceScaleFactor: 1},
-  });
+await withBrowser('preview check', {width, height}, async (browser) => {
   const page = await browser.newPage();
   const consoleErrors = [], consoleWarnings = [];
   page.on('console', (message) => {
@@ -94,11 +56,13 @@ try {
   // Let the page apply the address's state and draw it.
   await page.evaluate(() => new Promise((resolve) => requestAnimationFrame(() => requestAnimationFrame(() => setTimeout(resolve, 100)))));
   const result = {status, consoleErrors, consoleWarnings, seconds};
-  const png = await page.screenshot({type: 'png', ...(screenshotFile ? {path: screenshotFile} : {})});
   const view = await page.$eval('#view', (e) => {
     const r = e.getBoundingClientRect();
     return {x: r.left, y: r.top, width: r.width, height: r.height};
   });
+  const png = await page.screenshot({type: 'png', ...(screenshotFile ? {path: screenshotFile} : {}),
+                                     ...(viewOnly ? {clip: view} : {})});
+  if (viewOnly) view.x = view.y = 0;
   result.screenshot = await page.evaluate(async (base64, view) => {
     const bytes = Uint8Array.from(atob(base64), (c) => c.charCodeAt(0));
     const bitmap = await createImageBitmap(new Blob([bytes], {type: 'image/png'}));
@@ -127,10 +91,4 @@ try {
   }, Buffer.from(png).toString('base64'), view);
   if (screenshotFile) result.screenshot.file = screenshotFile;
   console.log(JSON.stringify(result));
-} catch (error) {
-  console.log(`preview check failed: ${error && error.message ? error.message : error}`);
-  process.exitCode = 2;
-} finally {
-  if (browser) await browser.close();
-  await rm(profile, {recursive: true, force: true});
-}
+});
