@@ -8,7 +8,8 @@
 #   docs/horse.png          the Quaternius Horse at the worst frame of Gallop_Jump, the same way
 #   docs/horse-pieces.png   the Horse's SDF regions as closed pieces with their caps (segment --pieces)
 #   docs/horse-regions.png  that frame again: plain LBS | region mode (--regions, coloured by
-#                           region) | global mode (coloured by displacement)
+#                           region) | global mode (coloured by displacement); and, per region, the
+#                           volume errors of both modes (the global bake's glTF measured per region)
 # Usage: scripts/readme-pictures.sh   (after a build and scripts/install-deps.sh; needs the shared data)
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
@@ -48,5 +49,9 @@ node tests/tools/compose_png.mjs docs/horse-regions.png --size 1200x600 \
   "docs/horse.png@0,0.5=plain LBS" "$work/regions.png@0.5,1=region mode ($regions SDF regions)" \
   "docs/horse.png@0.5,1=global mode" > /dev/null
 
+# Global mode's effect on each region: the globally corrected glTF (LBS + its corrective morph
+# targets, 1e-4 tolerance) measured region by region without correcting it.
+"$bin" bake "$work/horse/Horse.volskin.glb" -o "$work/horse-global-regions" --regions "$work/horse.om" \
+  --method none --clip "$clip" --format glb -q
 node scripts/readme_figures.mjs summary "$work" docs/pictures.json
 ls -l docs/*.png

@@ -70,6 +70,12 @@ if (mode === 'worst-frame') {
     horse_regions: {...clipFigures(path.join(dir, 'horse-regions')), regions: regionTable(path.join(dir, 'horse-regions'))},
     horse_global: {...clipFigures(path.join(dir, 'horse')), regions: regionTable(path.join(dir, 'horse'))},
   };
+  // horse-global-regions: the global bake's glTF played and measured per region (--method none):
+  // its "LBS" volumes are the globally corrected shape's, to the morph targets' tolerance.
+  const globalRegions = regionTable(path.join(dir, 'horse-global-regions'));
+  for (const r of figures.horse_regions.regions)
+    r.global_mode_error = globalRegions.find((g) => g.name === r.name)?.lbs_error ?? null;
+  figures.horse_global.measured_per_region_whole_error = clipFigures(path.join(dir, 'horse-global-regions')).lbs_volume_change_max;
   writeFileSync(out, JSON.stringify(figures, null, 2) + '\n');
   for (const key of ['tube', 'horse', 'horse_regions']) {
     const f = figures[key];
@@ -77,12 +83,14 @@ if (mode === 'worst-frame') {
                 `(clip max ${pct(f.lbs_volume_change_max, 2)}), corrected max |V/V0-1| ${sci(f.max_volume_error)} ` +
                 `(worst region ${sci(f.max_region_volume_error)}), largest displacement ${pct(f.max_displacement_fraction, 2)} of the diagonal`);
   }
-  console.log('\n| region | rest volume | LBS worst | corrected worst | largest step (diagonal) | movable share |');
-  console.log('| --- | ---: | ---: | ---: | ---: | ---: |');
+  console.log('\n| region | rest volume | LBS worst | global mode worst | region mode worst | largest step (diagonal) | movable share |');
+  console.log('| --- | ---: | ---: | ---: | ---: | ---: | ---: |');
   for (const [label, rows] of [['', figures.horse_regions.regions], ['global: ', figures.horse_global.regions]])
     for (const r of rows)
-      console.log(`| ${label}${r.name} | ${r.rest_volume.toPrecision(4)} | ${pct(r.lbs_error)} | ${sci(r.corrected_error)} | ` +
+      console.log(`| ${label}${r.name} | ${r.rest_volume.toPrecision(4)} | ${pct(r.lbs_error)} | ` +
+                  `${r.global_mode_error == null ? '' : pct(r.global_mode_error)} | ${sci(r.corrected_error)} | ` +
                   `${pct(r.displacement_fraction, 2)} | ${pct(r.movable_share, 0)} |`);
+  console.log(`(the global glTF measured whole: ${sci(figures.horse_global.measured_per_region_whole_error)})`);
 } else {
   console.log('usage: node scripts/readme_figures.mjs worst-frame BAKE_DIR | summary WORK_DIR OUT.json');
   process.exit(2);
