@@ -110,14 +110,16 @@ bool closed(const Ply& ply, std::int32_t region) {
   return std::all_of(balance.begin(), balance.end(), [](const auto& e) { return e.second == 0; });
 }
 
-/// The whole creature's bind volume in world units, from the asset (the largest skinned part).
-double whole_volume(const fs::path& asset_file) {
+/// The whole creature's bind volume in world units and its welded triangle count, from the asset
+/// (the largest skinned part).
+std::pair<double, std::size_t> whole_creature(const fs::path& asset_file) {
   const Asset asset = load_gltf(asset_file);
   const Character character = build_character(asset);
   const auto part = std::max_element(character.parts.begin(), character.parts.end(), [](const auto& a, const auto& b) {
     return a.topology.triangles.size() < b.topology.triangles.size();
   });
-  return part->volume_scale * signed_volume(part->topology.rest, part->topology.triangles, {0, 0, 0});
+  return {part->volume_scale * signed_volume(part->topology.rest, part->topology.triangles, {0, 0, 0}),
+          part->topology.triangles.size()};
 }
 
 /// Segments `asset` with `method`, writes the pieces and checks them; with `bake_clip`, bakes one
@@ -157,12 +159,12 @@ void check_pieces(const fs::path& asset, const std::string& method, const std::s
     BOOST_TEST(cap_count > 0u);  // every region of a whole animal is cut off from a neighbour
     sum += v;
   }
-  const double whole = whole_volume(asset);
+  const auto [whole, triangles] = whole_creature(asset);
   BOOST_TEST(std::abs(static_cast<double>(sum) / whole - 1) <= 1e-12);
-  // Without caps the mesh faces alone are not closed: the caps are what closes the pieces.
+  // Every face of the creature is in exactly one piece, once.
   std::size_t mesh_faces = 0;
   for (const auto c : ply.cap) mesh_faces += c == 0;
-  BOOST_TEST(mesh_faces < ply.faces.size());
+  BOOST_TEST(mesh_faces == triangles);
 
   if (bake_clip.empty()) return;
   const fs::path baked = dir / "bake";
