@@ -364,7 +364,7 @@ VolumeCorrector::ScratchPtr VolumeCorrector::make_scratch() const {
     solve.matrix = Eigen::MatrixXd::Zero(n, n);
     solve.rhs = Eigen::VectorXd::Zero(n);
     solve.lambda = Eigen::VectorXd::Zero(n);
-    solve.ldlt = Eigen::LDLT<Eigen::MatrixXd>(n);
+    solve.ldlt.compute(solve.matrix);  // sizes it; assigning LDLT(n) would read its uninitialised info()
     solve.lu = Eigen::PartialPivLU<Eigen::MatrixXd>(n);
   }
   return s;
