@@ -1,5 +1,5 @@
 // The per-frame solvers of VolumeCorrector: axes, gradient (exact cubic) and coupled Newton.
-#include "corrector_impl.hpp"
+#include "corrector_group.hpp"
 #include "detail/compensated_sum.hpp"
 
 #include <algorithm>
@@ -8,22 +8,13 @@
 #include <cstring>
 #include <limits>
 
-#if defined(__x86_64__) && defined(__GNUC__)
-#include <immintrin.h>
-#endif
-
 namespace volskin {
 
 using namespace corrector_detail;
 
-namespace {
-
-constexpr double sixth = 1.0 / 6.0;
-constexpr double nan = std::numeric_limits<double>::quiet_NaN();
-
 /// Root of k0 + k1 t + k2 t² + k3 t³ nearest 0 on the side −k0/k1 points to (k1 > 0), by
 /// bracketed Newton; the linear estimate when no sign change is found.
-double cubic_root_near_zero(double k0, double k1, double k2, double k3) {
+double corrector_detail::cubic_root_near_zero(double k0, double k1, double k2, double k3) {
   const auto f = [&](double t) { return k0 + t * (k1 + t * (k2 + t * k3)); };
   const auto df = [&](double t) { return k1 + t * (2 * k2 + t * 3 * k3); };
   const double linear = -k0 / k1;
@@ -52,664 +43,325 @@ double cubic_root_near_zero(double k0, double k1, double k2, double k3) {
   return t;
 }
 
-/// A volume already at its target to round-off is left alone: no direction is worth a step there.
-bool at_target(double target, double volume) {
-  return std::abs(target - volume) <= 8 * std::numeric_limits<double>::epsilon() * std::abs(target);
-}
-
-double relative_error(double target, double volume) {
-  return target != 0 ? std::abs(volume / target - 1) : std::abs(volume);
-}
-
-
-// AVX2 kernels of the fused single-region passes, chosen at run time. Four consecutive slots per
-// block, one per lane, with the scalar code's operations in its order (multiplies, subtractions and
-// additions, no fused multiply-add): the results are the same bits as the scalar loops'.
-#if defined(__x86_64__) && defined(__GNUC__)
-#define VOLSKIN_SIMD 1
-#define VOLSKIN_AVX2 __attribute__((target("avx2")))
-
-bool have_avx2() {
-  static const bool yes = __builtin_cpu_supports("avx2");
-  return yes;
-}
-
-/// The slots' own records are four consecutive records; the gather rows of the four slots.
-struct Lanes {
-  __m256d x, y, z;
-};
-
-/// x, y, z of four records (each [x, y, z, ·]) as one vector each.
-VOLSKIN_AVX2 inline Lanes load_records(const double* r0, const double* r1, const double* r2, const double* r3) {
-  const __m256d a = _mm256_loadu_pd(r0), b = _mm256_loadu_pd(r1), c = _mm256_loadu_pd(r2), d = _mm256_loadu_pd(r3);
-  const __m256d t0 = _mm256_unpacklo_pd(a, b), t1 = _mm256_unpackhi_pd(a, b);  // [x0 x1 z0 z1], [y0 y1 ·0 ·1]
-  const __m256d t2 = _mm256_unpacklo_pd(c, d), t3 = _mm256_unpackhi_pd(c, d);
-  return {_mm256_permute2f128_pd(t0, t2, 0x20), _mm256_permute2f128_pd(t1, t3, 0x20), _mm256_permute2f128_pd(t0, t2, 0x31)};
-}
-
-/// Stores four records [x, y, z, w] at r, r + record, … (consecutive).
-VOLSKIN_AVX2 inline void store_records(double* r, __m256d x, __m256d y, __m256d z, __m256d w) {
-  const __m256d t0 = _mm256_unpacklo_pd(x, y), t1 = _mm256_unpackhi_pd(x, y);
-  const __m256d t2 = _mm256_unpacklo_pd(z, w), t3 = _mm256_unpackhi_pd(z, w);
-  _mm256_storeu_pd(r, _mm256_permute2f128_pd(t0, t2, 0x20));
-  _mm256_storeu_pd(r + record, _mm256_permute2f128_pd(t1, t3, 0x20));
-  _mm256_storeu_pd(r + 2 * record, _mm256_permute2f128_pd(t0, t2, 0x31));
-  _mm256_storeu_pd(r + 3 * record, _mm256_permute2f128_pd(t1, t3, 0x31));
-}
-
-/// A row of one point repeated: every consecutive pair adds exactly +0 (a lane with fewer rows).
-constexpr std::int32_t idle_row[row_length] = {};
-
-/// ∇V (6×, unscaled) of slots k … k + 3 from `packed`: row_cross3 over each slot's rows, per lane.
-VOLSKIN_AVX2 inline Lanes gather4(const std::int32_t* rows, const std::int32_t* slot_rows, std::size_t k, const double* packed) {
-  __m256d gx = _mm256_setzero_pd(), gy = _mm256_setzero_pd(), gz = _mm256_setzero_pd();
-  std::int32_t count[4], most = 0;
-  for (std::size_t l = 0; l < 4; ++l) most = std::max(most, count[l] = slot_rows[k + l + 1] - slot_rows[k + l]);
-  for (std::int32_t r = 0; r < most; ++r) {
-    const std::int32_t* e[4];
-    for (std::size_t l = 0; l < 4; ++l)
-      e[l] = r < count[l] ? rows + static_cast<std::size_t>(slot_rows[k + l] + r) * row_length : idle_row;
-    Lanes p0 = load_records(packed + e[0][0], packed + e[1][0], packed + e[2][0], packed + e[3][0]);
-    for (int m = 1; m < row_length; ++m) {
-      const Lanes p1 = load_records(packed + e[0][m], packed + e[1][m], packed + e[2][m], packed + e[3][m]);
-      gx = _mm256_add_pd(gx, _mm256_sub_pd(_mm256_mul_pd(p0.y, p1.z), _mm256_mul_pd(p0.z, p1.y)));
-      gy = _mm256_add_pd(gy, _mm256_sub_pd(_mm256_mul_pd(p0.z, p1.x), _mm256_mul_pd(p0.x, p1.z)));
-      gz = _mm256_add_pd(gz, _mm256_sub_pd(_mm256_mul_pd(p0.x, p1.y), _mm256_mul_pd(p0.y, p1.x)));
-      p0 = p1;
-    }
+/// V_r of the group's regions from the gradients of every slot: (1/3) Σ q·∇V (V_r is homogeneous of
+/// degree 3 in all its points), or Σ q_a ∂V/∂q_a along one axis (V_r is linear in each coordinate).
+void GroupSolver::measure(int axis) {
+  thread_local std::vector<detail::CompensatedSum> sums;
+  sums.assign(n, {});
+  const double* gs[3] = {s.gx.data(), s.gy.data(), s.gz.data()};
+  for (auto k = g.slot_begin; k < g.slot_end; ++k) {
+    const double* q = rec(s.packed, k);
+    const auto i = static_cast<std::size_t>(k);
+    const double v = axis < 0 ? (q[0] * s.gx[i] + q[1] * s.gy[i] + q[2] * s.gz[i]) / 3 : q[axis] * gs[axis][i];
+    sums[local(k)].add(v);
   }
-  return {gx, gy, gz};
+  for (std::size_t l = 0; l < n; ++l) s.volume[region(l)] = sums[l].value() * sixth;
 }
 
-/// (a.x b.x + a.y b.y) + a.z b.z per lane.
-VOLSKIN_AVX2 inline __m256d dot(const Lanes& a, const Lanes& b) {
-  return _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(a.x, b.x), _mm256_mul_pd(a.y, b.y)), _mm256_mul_pd(a.z, b.z));
+void GroupSolver::gather_full() {
+  m.gather3(g, s.packed, s.gx.data(), s.gy.data(), s.gz.data());
+  measure(-1);
+  m.push_back3(g, s.gx.data(), s.gy.data(), s.gz.data());
+  full = true;
 }
 
-/// fused_gather on slots k … k + 3 (real slots at the consecutive vertices v … v + 3).
-VOLSKIN_AVX2 void fused_gather4(const std::int32_t* rows, const std::int32_t* slot_rows, std::size_t k, std::size_t v,
-                                const double* gamma, const double* packed, double* dpacked, double* keep_x, double* keep_y,
-                                double* keep_z, detail::CompensatedSum& volume, double& c1, double& gram) {
-  const Lanes g = gather4(rows, slot_rows, k, packed);
-  const double* q = packed + record * v;
-  const Lanes p = load_records(q, q + record, q + 2 * record, q + 3 * record);
-  alignas(32) double vol[4], c1s[4], grams[4];
-  _mm256_store_pd(vol, _mm256_div_pd(dot(p, g), _mm256_set1_pd(3)));
-  const __m256d gv = _mm256_loadu_pd(gamma + v);
-  const Lanes d{_mm256_mul_pd(gv, g.x), _mm256_mul_pd(gv, g.y), _mm256_mul_pd(gv, g.z)};
-  _mm256_store_pd(c1s, dot(d, g));
-  _mm256_store_pd(grams, _mm256_mul_pd(gv, dot(g, g)));
-  const __m256d moving = _mm256_cmp_pd(gv, _mm256_setzero_pd(), _CMP_GT_OQ);
-  const __m256d mark = _mm256_blendv_pd(_mm256_set1_pd(pending_none), _mm256_setzero_pd(), moving);
-  store_records(dpacked + record * v, d.x, d.y, d.z, mark);
-  if (keep_x) {
-    _mm256_storeu_pd(keep_x + k, g.x);
-    _mm256_storeu_pd(keep_y + k, g.y);
-    _mm256_storeu_pd(keep_z + k, g.z);
+/// Solves matrix · λ = rhs over the group's active regions (the others get λ = 0).
+void GroupSolver::solve_multipliers(bool symmetric) {
+  const auto N = static_cast<Eigen::Index>(n);
+  for (Eigen::Index l = 0; l < N; ++l) {
+    if (s.active[region(static_cast<std::size_t>(l))] && solve.matrix(l, l) > 0) continue;
+    solve.matrix.row(l).setZero();
+    solve.matrix.col(l).setZero();
+    solve.matrix(l, l) = 1;
+    solve.rhs[l] = 0;
   }
-  for (int l = 0; l < 4; ++l) {
-    volume.add(vol[l]);
-    c1 += c1s[l];
-    gram += grams[l];
+  if (symmetric) {
+    solve.ldlt.compute(solve.matrix);
+    solve.lambda = solve.ldlt.solve(solve.rhs);
+  } else {
+    solve.lu.compute(solve.matrix);
+    solve.lambda = solve.lu.solve(solve.rhs);
   }
+  for (Eigen::Index l = 0; l < N; ++l)
+    if (!std::isfinite(solve.lambda[l])) solve.lambda[l] = 0;
 }
 
-/// The c2, c3 pass of fused_cubic on slots k … k + 3 (real slots at the consecutive vertices v … v + 3).
-VOLSKIN_AVX2 void fused_cubic4(const std::int32_t* rows, const std::int32_t* slot_rows, std::size_t k, std::size_t v,
-                               const double* packed, const double* dpacked, detail::CompensatedSum& c2,
-                               detail::CompensatedSum& c3) {
-  const Lanes h = gather4(rows, slot_rows, k, dpacked);
-  const double* q = packed + record * v;
-  const double* r = dpacked + record * v;
-  alignas(32) double s2[4], s3[4];
-  _mm256_store_pd(s2, dot(load_records(q, q + record, q + 2 * record, q + 3 * record), h));
-  _mm256_store_pd(s3, dot(load_records(r, r + record, r + 2 * record, r + 3 * record), h));
-  for (int l = 0; l < 4; ++l) {
-    c2.add(s2[l]);
-    c3.add(s3[l]);
-  }
-}
-
-/// The move pass of fused_cubic on the consecutive vertices v … v + 3.
-VOLSKIN_AVX2 void fused_move4(std::size_t v, double t, const double* gamma, const double* bound, double* dpacked,
-                              double& scale, double& norm) {
-  double* r = dpacked + record * v;
-  const __m256d gv = _mm256_loadu_pd(gamma + v);
-  const __m256d moving = _mm256_cmp_pd(gv, _mm256_setzero_pd(), _CMP_GT_OQ);
-  const Lanes d = load_records(r, r + record, r + 2 * record, r + 3 * record);
-  const __m256d tt = _mm256_set1_pd(t);
-  const Lanes u{_mm256_mul_pd(tt, d.x), _mm256_mul_pd(tt, d.y), _mm256_mul_pd(tt, d.z)};
-  const __m256d marks = _mm256_set_pd(r[3 * record + 3], r[2 * record + 3], r[record + 3], r[3]);
-  store_records(r, _mm256_blendv_pd(d.x, u.x, moving), _mm256_blendv_pd(d.y, u.y, moving), _mm256_blendv_pd(d.z, u.z, moving),
-                _mm256_blendv_pd(marks, _mm256_set1_pd(pending_move), moving));
-  const __m256d u_sq = dot(u, u);
-  const __m256d len = _mm256_sqrt_pd(u_sq);
-  const __m256d b = _mm256_loadu_pd(bound + v);
-  const __m256d over = _mm256_and_pd(moving, _mm256_cmp_pd(len, b, _CMP_GT_OQ));
-  alignas(32) double limit[4], terms[4];
-  _mm256_store_pd(limit, _mm256_blendv_pd(_mm256_set1_pd(std::numeric_limits<double>::infinity()), _mm256_div_pd(b, len), over));
-  _mm256_store_pd(terms, _mm256_blendv_pd(_mm256_setzero_pd(), _mm256_div_pd(u_sq, gv), moving));
-  for (int l = 0; l < 4; ++l) {
-    scale = std::min(scale, limit[l]);
-    norm += terms[l];
-  }
-}
-#endif
-
-} // namespace
-
-/// The per-frame work on one coupled group.
-struct corrector_detail::GroupSolver {
-  const VolumeCorrector::Impl& m;
-  const Group& g;
-  VolumeCorrector::Scratch& s;
-  VolumeCorrector::Scratch::GroupSolve& solve;
-  const CorrectionFrame& frame;
-  CorrectionResult& result;
-  Positions& p;
-  std::size_t n;      // regions in the group
-  bool full = false;  // the three gradient components are in s.gx, gy, gz
-  const double* gamma = nullptr;  // #V: γ of this frame (frame.gamma, or the corrector's own)
-  // The single-region passes (fused_*): c1 = ∇V·d, the Gram value Σ γ|∇V|², whether s.gx, gy, gz
-  // hold ∇V, and after the step: the scale the step bound asks for and Σ |u|²/γ.
-  double fused_c1 = 0, fused_gram = 0, fused_scale = 1, fused_norm = 0;
-  bool fused_kept = false;
-
-  std::int32_t run_end(std::int32_t run) const {
-    return run + 1 < g.vertex_end ? m.run_begin[static_cast<std::size_t>(run) + 1] : g.real_end;
-  }
-  std::size_t region(std::size_t local) const { return static_cast<std::size_t>(g.regions[local]); }
-  std::size_t local(std::int32_t slot) const { return static_cast<std::size_t>(m.slot_local[static_cast<std::size_t>(slot)]); }
-  const double* rec(const double* packed, std::int32_t slot) const {
-    return packed + record * static_cast<std::size_t>(m.slot_point[static_cast<std::size_t>(slot)]);
-  }
-
-  /// V_r of the group's regions from the gradients of every slot: (1/3) Σ q·∇V (V_r is homogeneous of
-  /// degree 3 in all its points), or Σ q_a ∂V/∂q_a along one axis (V_r is linear in each coordinate).
-  void measure(int axis) {
-    thread_local std::vector<detail::CompensatedSum> sums;
-    sums.assign(n, {});
-    const double* gs[3] = {s.gx.data(), s.gy.data(), s.gz.data()};
-    for (auto k = g.slot_begin; k < g.slot_end; ++k) {
-      const double* q = rec(s.packed, k);
+/// The first-order optimum u* = Γ Gᵀλ*, (G Γ Gᵀ) λ* = ΔV at the input frame: λ* into s.optimal
+/// (per region), max |u*| into the result; returns ‖u*‖²_γ = ΔV·λ* (0 when nothing has to move).
+double GroupSolver::optimum() {
+  if (n == 1) {
+    const std::size_t r = region(0);
+    s.optimal[r] = 0;
+    if (!s.active[r]) return 0;
+    double gram = 0;
+    for (auto k = g.slot_begin; k < g.real_end; ++k) {
       const auto i = static_cast<std::size_t>(k);
-      const double v = axis < 0 ? (q[0] * s.gx[i] + q[1] * s.gy[i] + q[2] * s.gz[i]) / 3 : q[axis] * gs[axis][i];
-      sums[local(k)].add(v);
+      gram += gamma[static_cast<std::size_t>(m.slot_point[i])] * (s.gx[i] * s.gx[i] + s.gy[i] * s.gy[i] + s.gz[i] * s.gz[i]);
     }
-    for (std::size_t l = 0; l < n; ++l) s.volume[region(l)] = sums[l].value() * sixth;
+    gram *= sixth * sixth;
+    if (!(gram > 0)) return 0;
+    s.optimal[r] = s.delta[r] / gram;
+  } else {
+    gram_matrix([&](double gv, std::size_t a, std::size_t b) {
+      return gv * (s.gx[a] * s.gx[b] + s.gy[a] * s.gy[b] + s.gz[a] * s.gz[b]);
+    });
+    for (std::size_t l = 0; l < n; ++l) solve.rhs[static_cast<Eigen::Index>(l)] = s.active[region(l)] ? s.delta[region(l)] : 0;
+    solve_multipliers(true);
+    for (std::size_t l = 0; l < n; ++l) s.optimal[region(l)] = solve.lambda[static_cast<Eigen::Index>(l)];
   }
-
-  void gather_full() {
-    m.gather3(g, s.packed, s.gx.data(), s.gy.data(), s.gz.data());
-    measure(-1);
-    m.push_back3(g, s.gx.data(), s.gy.data(), s.gz.data());
-    full = true;
-  }
-
-  std::size_t vertex(std::int32_t slot) const { return static_cast<std::size_t>(m.slot_point[static_cast<std::size_t>(slot)]); }
-  /// Slots k … k + 3 are at four consecutive mesh vertices (always so in a single-region group).
-  bool four_consecutive(std::int32_t k) const { return vertex(k + 3) == vertex(k) + 3; }
-
-  double u_squared(std::size_t v) const {
-    const double* u = s.u + record * v;
-    return u[0] * u[0] + u[1] * u[1] + u[2] * u[2];
-  }
-
-  /// Moves mesh vertex v by (dx, dy, dz): positions, packed copy and displacement.
-  void move(std::size_t v, double dx, double dy, double dz) {
-    const auto w = static_cast<std::size_t>(m.vertex_of[v]);
-    p.x[w] += dx;
-    p.y[w] += dy;
-    p.z[w] += dz;
-    double* q = s.packed + record * v;
-    q[0] += dx;
-    q[1] += dy;
-    q[2] += dz;
-    q[3] = q[0];
-    double* u = s.u + record * v;
-    u[0] += dx;
-    u[1] += dy;
-    u[2] += dz;
-  }
-
-  /// Solves matrix · λ = rhs over the group's active regions (the others get λ = 0).
-  void solve_multipliers(bool symmetric) {
-    const auto N = static_cast<Eigen::Index>(n);
-    for (Eigen::Index l = 0; l < N; ++l) {
-      if (s.active[region(static_cast<std::size_t>(l))] && solve.matrix(l, l) > 0) continue;
-      solve.matrix.row(l).setZero();
-      solve.matrix.col(l).setZero();
-      solve.matrix(l, l) = 1;
-      solve.rhs[l] = 0;
+  double optimal = 0, max_sq = 0;
+  for (std::size_t l = 0; l < n; ++l) optimal += (s.active[region(l)] ? s.delta[region(l)] : 0) * s.optimal[region(l)];
+  for (std::size_t l = 0; l < n; ++l)
+    for (int a = 0; a < 3; ++a) s.share[3 * region(l) + static_cast<std::size_t>(a)] = 0;
+  for (auto run = g.vertex_begin; run < g.vertex_end; ++run) {
+    const double gv = gamma[static_cast<std::size_t>(m.run_vertex[static_cast<std::size_t>(run)])];
+    if (!(gv > 0)) continue;
+    double ux = 0, uy = 0, uz = 0;
+    for (auto k = m.run_begin[static_cast<std::size_t>(run)]; k < run_end(run); ++k) {
+      const double w = gv * s.optimal[region(local(k))] * sixth;
+      const auto i = static_cast<std::size_t>(k);
+      ux += w * s.gx[i], uy += w * s.gy[i], uz += w * s.gz[i];
     }
-    if (symmetric) {
-      solve.ldlt.compute(solve.matrix);
-      solve.lambda = solve.ldlt.solve(solve.rhs);
-    } else {
-      solve.lu.compute(solve.matrix);
-      solve.lambda = solve.lu.solve(solve.rhs);
+    max_sq = std::max(max_sq, ux * ux + uy * uy + uz * uz);
+    // Each region's volume change from each component of u*: the axes method's Gram split.
+    for (auto k = m.run_begin[static_cast<std::size_t>(run)]; k < run_end(run); ++k) {
+      const auto i = static_cast<std::size_t>(k);
+      double* c = s.share.data() + 3 * region(local(k));
+      c[0] += s.gx[i] * sixth * ux, c[1] += s.gy[i] * sixth * uy, c[2] += s.gz[i] * sixth * uz;
     }
-    for (Eigen::Index l = 0; l < N; ++l)
-      if (!std::isfinite(solve.lambda[l])) solve.lambda[l] = 0;
   }
+  result.optimal_max_displacement = std::max(result.optimal_max_displacement, std::sqrt(max_sq));
+  return optimal > 0 ? optimal : 0;
+}
 
-  /// The first-order optimum u* = Γ Gᵀλ*, (G Γ Gᵀ) λ* = ΔV at the input frame: λ* into s.optimal
-  /// (per region), max |u*| into the result; returns ‖u*‖²_γ = ΔV·λ* (0 when nothing has to move).
-  double optimum() {
+/// Three exact steps, one per axis. The Gram split gives each axis the volume change the
+/// first-order optimum makes along it (s.share, from optimum()), the axis with the most last;
+/// the equal split ΔV/3 on x and y. The last axis takes the exact remainder.
+void GroupSolver::axes() {
+  double* share = s.share.data();  // [3 r + a]: the volume change assigned to axis a
+  std::array<int, 3> order{0, 1, 2};
+  if (m.options.axes_split == AxesSplit::gram) {
+    std::array<double, 3> score{0, 0, 0};
+    for (std::size_t l = 0; l < n; ++l) {
+      const std::size_t r = region(l);
+      const double total = std::abs(share[3 * r]) + std::abs(share[3 * r + 1]) + std::abs(share[3 * r + 2]);
+      if (s.active[r] && s.delta[r] != 0 && !(total > 0)) {
+        s.active[r] = 0;
+        result.status[r] = Status::no_gradient;
+      }
+      for (std::size_t a = 0; a < 3; ++a) score[a] += total > 0 ? std::abs(share[3 * r + a]) / total : 0;
+    }
+    std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return score[static_cast<std::size_t>(a)] < score[static_cast<std::size_t>(b)]; });
+  } else {
+    for (std::size_t l = 0; l < n; ++l)
+      for (std::size_t a = 0; a < 3; ++a) share[3 * region(l) + a] = s.delta[region(l)] / 3;
+  }
+  double* gs[3] = {s.gx.data(), s.gy.data(), s.gz.data()};
+  double* ps[3] = {p.x.data(), p.y.data(), p.z.data()};
+  for (int step = 0; step < 3; ++step) {
+    const int a = order[static_cast<std::size_t>(step)];
+    double* ga = gs[a];
+    if (step > 0) {  // step 0 uses the gradient of the input frame, gathered and pushed already
+      m.gather1(g, s.packed, a, ga);
+      m.push_back1(g, ga);
+    }
+    for (std::size_t l = 0; l < n; ++l) {
+      const std::size_t r = region(l);
+      s.delta[r] = !s.active[r] ? 0.0 : step < 2 ? share[3 * r + static_cast<std::size_t>(a)] : s.target[r] - s.volume[r];
+    }
     if (n == 1) {
       const std::size_t r = region(0);
-      s.optimal[r] = 0;
-      if (!s.active[r]) return 0;
       double gram = 0;
       for (auto k = g.slot_begin; k < g.real_end; ++k) {
         const auto i = static_cast<std::size_t>(k);
-        gram += gamma[static_cast<std::size_t>(m.slot_point[i])] * (s.gx[i] * s.gx[i] + s.gy[i] * s.gy[i] + s.gz[i] * s.gz[i]);
+        gram += gamma[static_cast<std::size_t>(m.slot_point[i])] * ga[i] * ga[i];
       }
-      gram *= sixth * sixth;
-      if (!(gram > 0)) return 0;
-      s.optimal[r] = s.delta[r] / gram;
-    } else {
-      solve.matrix.setZero();
-      for (auto run = g.vertex_begin; run < g.vertex_end; ++run) {
-        const double gv = gamma[static_cast<std::size_t>(m.run_vertex[static_cast<std::size_t>(run)])];
+      const double lambda = s.active[r] && gram > 0 ? 6 * s.delta[r] / gram : 0.0;
+      double change = 0;
+      for (auto k = g.slot_begin; k < g.real_end; ++k) {
+        const auto i = static_cast<std::size_t>(k);
+        const auto v = static_cast<std::size_t>(m.slot_point[i]);
+        const double gv = gamma[v];
         if (!(gv > 0)) continue;
-        for (auto k = m.run_begin[static_cast<std::size_t>(run)]; k < run_end(run); ++k)
-          for (auto l = m.run_begin[static_cast<std::size_t>(run)]; l < run_end(run); ++l) {
-            const auto a = static_cast<std::size_t>(k), b = static_cast<std::size_t>(l);
-            solve.matrix(static_cast<Eigen::Index>(local(k)), static_cast<Eigen::Index>(local(l))) +=
-                gv * (s.gx[a] * s.gx[b] + s.gy[a] * s.gy[b] + s.gz[a] * s.gz[b]) * sixth * sixth;
-          }
+        const auto w = static_cast<std::size_t>(m.vertex_of[v]);
+        const double old = ps[a][w];
+        ps[a][w] = old + gv * ga[i] * lambda;
+        const double moved = ps[a][w] - old;
+        s.u[record * v + static_cast<std::size_t>(a)] += moved;
+        double* q = s.packed + record * v;
+        q[a] += moved;
+        q[3] = q[0];
+        change += ga[i] * moved;
       }
-      for (std::size_t l = 0; l < n; ++l) solve.rhs[static_cast<Eigen::Index>(l)] = s.active[region(l)] ? s.delta[region(l)] : 0;
-      solve_multipliers(true);
-      for (std::size_t l = 0; l < n; ++l) s.optimal[region(l)] = solve.lambda[static_cast<Eigen::Index>(l)];
-    }
-    double optimal = 0, max_sq = 0;
-    for (std::size_t l = 0; l < n; ++l) optimal += (s.active[region(l)] ? s.delta[region(l)] : 0) * s.optimal[region(l)];
-    for (std::size_t l = 0; l < n; ++l)
-      for (int a = 0; a < 3; ++a) s.share[3 * region(l) + static_cast<std::size_t>(a)] = 0;
-    for (auto run = g.vertex_begin; run < g.vertex_end; ++run) {
-      const double gv = gamma[static_cast<std::size_t>(m.run_vertex[static_cast<std::size_t>(run)])];
-      if (!(gv > 0)) continue;
-      double ux = 0, uy = 0, uz = 0;
-      for (auto k = m.run_begin[static_cast<std::size_t>(run)]; k < run_end(run); ++k) {
-        const double w = gv * s.optimal[region(local(k))] * sixth;
-        const auto i = static_cast<std::size_t>(k);
-        ux += w * s.gx[i], uy += w * s.gy[i], uz += w * s.gz[i];
-      }
-      max_sq = std::max(max_sq, ux * ux + uy * uy + uz * uz);
-      // Each region's volume change from each component of u*: the axes method's Gram split.
-      for (auto k = m.run_begin[static_cast<std::size_t>(run)]; k < run_end(run); ++k) {
-        const auto i = static_cast<std::size_t>(k);
-        double* c = s.share.data() + 3 * region(local(k));
-        c[0] += s.gx[i] * sixth * ux, c[1] += s.gy[i] * sixth * uy, c[2] += s.gz[i] * sixth * uz;
-      }
-    }
-    result.optimal_max_displacement = std::max(result.optimal_max_displacement, std::sqrt(max_sq));
-    return optimal > 0 ? optimal : 0;
-  }
-
-  /// Three exact steps, one per axis. The Gram split gives each axis the volume change the
-  /// first-order optimum makes along it (s.share, from optimum()), the axis with the most last;
-  /// the equal split ΔV/3 on x and y. The last axis takes the exact remainder.
-  void axes() {
-    double* share = s.share.data();  // [3 r + a]: the volume change assigned to axis a
-    std::array<int, 3> order{0, 1, 2};
-    if (m.options.axes_split == AxesSplit::gram) {
-      std::array<double, 3> score{0, 0, 0};
-      for (std::size_t l = 0; l < n; ++l) {
-        const std::size_t r = region(l);
-        const double total = std::abs(share[3 * r]) + std::abs(share[3 * r + 1]) + std::abs(share[3 * r + 2]);
-        if (s.active[r] && s.delta[r] != 0 && !(total > 0)) {
-          s.active[r] = 0;
-          result.status[r] = Status::no_gradient;
-        }
-        for (std::size_t a = 0; a < 3; ++a) score[a] += total > 0 ? std::abs(share[3 * r + a]) / total : 0;
-      }
-      std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return score[static_cast<std::size_t>(a)] < score[static_cast<std::size_t>(b)]; });
+      s.volume[r] += change * sixth;
     } else {
-      for (std::size_t l = 0; l < n; ++l)
-        for (std::size_t a = 0; a < 3; ++a) share[3 * region(l) + a] = s.delta[region(l)] / 3;
-    }
-    double* gs[3] = {s.gx.data(), s.gy.data(), s.gz.data()};
-    double* ps[3] = {p.x.data(), p.y.data(), p.z.data()};
-    for (int step = 0; step < 3; ++step) {
-      const int a = order[static_cast<std::size_t>(step)];
-      double* ga = gs[a];
-      if (step > 0) {  // step 0 uses the gradient of the input frame, gathered and pushed already
-        m.gather1(g, s.packed, a, ga);
-        m.push_back1(g, ga);
-      }
-      for (std::size_t l = 0; l < n; ++l) {
-        const std::size_t r = region(l);
-        s.delta[r] = !s.active[r] ? 0.0 : step < 2 ? share[3 * r + static_cast<std::size_t>(a)] : s.target[r] - s.volume[r];
-      }
-      if (n == 1) {
-        const std::size_t r = region(0);
-        double gram = 0;
-        for (auto k = g.slot_begin; k < g.real_end; ++k) {
-          const auto i = static_cast<std::size_t>(k);
-          gram += gamma[static_cast<std::size_t>(m.slot_point[i])] * ga[i] * ga[i];
-        }
-        const double lambda = s.active[r] && gram > 0 ? 6 * s.delta[r] / gram : 0.0;
-        double change = 0;
-        for (auto k = g.slot_begin; k < g.real_end; ++k) {
-          const auto i = static_cast<std::size_t>(k);
-          const auto v = static_cast<std::size_t>(m.slot_point[i]);
-          const double gv = gamma[v];
-          if (!(gv > 0)) continue;
-          const auto w = static_cast<std::size_t>(m.vertex_of[v]);
-          const double old = ps[a][w];
-          ps[a][w] = old + gv * ga[i] * lambda;
-          const double moved = ps[a][w] - old;
-          s.u[record * v + static_cast<std::size_t>(a)] += moved;
-          double* q = s.packed + record * v;
-          q[a] += moved;
-          q[3] = q[0];
-          change += ga[i] * moved;
-        }
-        s.volume[r] += change * sixth;
-      } else {
-        solve.matrix.setZero();
-        for (auto run = g.vertex_begin; run < g.vertex_end; ++run) {
-          const double gv = gamma[static_cast<std::size_t>(m.run_vertex[static_cast<std::size_t>(run)])];
-          if (!(gv > 0)) continue;
-          for (auto k = m.run_begin[static_cast<std::size_t>(run)]; k < run_end(run); ++k)
-            for (auto l = m.run_begin[static_cast<std::size_t>(run)]; l < run_end(run); ++l)
-              solve.matrix(static_cast<Eigen::Index>(local(k)), static_cast<Eigen::Index>(local(l))) +=
-                  gv * ga[static_cast<std::size_t>(k)] * ga[static_cast<std::size_t>(l)] * sixth * sixth;
-        }
-        for (std::size_t l = 0; l < n; ++l) solve.rhs[static_cast<Eigen::Index>(l)] = s.delta[region(l)];
-        solve_multipliers(true);
-        for (auto run = g.vertex_begin; run < g.vertex_end; ++run) {
-          const auto v = static_cast<std::size_t>(m.run_vertex[static_cast<std::size_t>(run)]);
-          const double gv = gamma[v];
-          if (!(gv > 0)) continue;
-          double u = 0;
-          for (auto k = m.run_begin[static_cast<std::size_t>(run)]; k < run_end(run); ++k)
-            u += solve.lambda[static_cast<Eigen::Index>(local(k))] * ga[static_cast<std::size_t>(k)];
-          const auto w = static_cast<std::size_t>(m.vertex_of[v]);
-          const double old = ps[a][w];
-          ps[a][w] = old + gv * u * sixth;
-          const double moved = ps[a][w] - old;
-          s.u[record * v + static_cast<std::size_t>(a)] += moved;
-          double* q = s.packed + record * v;
-          q[a] += moved;
-          q[3] = q[0];
-          for (auto k = m.run_begin[static_cast<std::size_t>(run)]; k < run_end(run); ++k)
-            s.volume[region(local(k))] += ga[static_cast<std::size_t>(k)] * moved * sixth;
-        }
-      }
-      m.pack_centroids(g.centroids, s.packed);
-    }
-    result.iterations += 2;
-  }
-
-  /// One region: V(p + t d) along d = Γ ∇V is a cubic in t, exact from one more face pass.
-  void cubic() {
-    const std::size_t r = region(0);
-    if (!s.active[r]) return;
-    double c1 = 0;
-    for (auto k = g.slot_begin; k < g.real_end; ++k) {
-      const auto i = static_cast<std::size_t>(k);
-      const auto v = static_cast<std::size_t>(m.slot_point[i]);
-      const double gv = gamma[v];
-      double* d = s.dpacked + record * v;
-      d[0] = gv * s.gx[i];
-      d[1] = gv * s.gy[i];
-      d[2] = gv * s.gz[i];
-      d[3] = 0;
-      c1 += d[0] * s.gx[i] + d[1] * s.gy[i] + d[2] * s.gz[i];
-    }
-    c1 *= sixth;
-    if (!(c1 > 0)) {
-      s.active[r] = 0;
-      result.status[r] = Status::no_gradient;
-      return;
-    }
-    m.pack_centroids(g.centroids, s.dpacked);
-    m.gather3(g, s.dpacked, s.hx.data(), s.hy.data(), s.hz.data());
-    detail::CompensatedSum c2, c3;
-    for (auto k = g.slot_begin; k < g.slot_end; ++k) {
-      const auto i = static_cast<std::size_t>(k);
-      const double* q = rec(s.packed, k);
-      const double* d = rec(s.dpacked, k);
-      c2.add(q[0] * s.hx[i] + q[1] * s.hy[i] + q[2] * s.hz[i]);
-      c3.add(d[0] * s.hx[i] + d[1] * s.hy[i] + d[2] * s.hz[i]);
-    }
-    const double k2 = c2.value() * sixth, k3 = c3.value() * sixth / 3;
-    const double k0 = s.volume[r] - s.target[r];
-    const double t = cubic_root_near_zero(k0, c1, k2, k3);
-    for (auto k = g.slot_begin; k < g.real_end; ++k) {
-      const auto v = static_cast<std::size_t>(m.slot_point[static_cast<std::size_t>(k)]);
-      if (!(gamma[v] > 0)) continue;
-      const double* d = s.dpacked + record * v;
-      move(v, t * d[0], t * d[1], t * d[2]);
-    }
-    s.volume[r] = s.target[r] + (k0 + t * (c1 + t * (k2 + t * k3)));
-    result.iterations += 1;
-  }
-
-  /// Coupled regions: Newton on the multipliers of the fixed directions D_s (gradient: Γ ∇V_s;
-  /// normal: γ (∇V_s · n) n), J_rs = ∇V_r(p) · D_s, one face pass per step.
-  void newton(bool normal) {
-    for (auto run = g.vertex_begin; run < g.vertex_end; ++run) {
-      const double gv = gamma[static_cast<std::size_t>(m.run_vertex[static_cast<std::size_t>(run)])];
-      double nx = 0, ny = 0, nz = 0;
-      if (normal) {
-        for (auto k = m.run_begin[static_cast<std::size_t>(run)]; k < run_end(run); ++k) {
-          const auto i = static_cast<std::size_t>(k);
-          nx += s.gx[i], ny += s.gy[i], nz += s.gz[i];
-        }
-        const double len = std::sqrt(nx * nx + ny * ny + nz * nz);
-        const double inv = len > 0 ? 1 / len : 0;
-        nx *= inv, ny *= inv, nz *= inv;
-      }
-      for (auto k = m.run_begin[static_cast<std::size_t>(run)]; k < run_end(run); ++k) {
-        const auto i = static_cast<std::size_t>(k);
-        if (normal) {
-          const double h = gv * (s.gx[i] * nx + s.gy[i] * ny + s.gz[i] * nz);
-          s.dx[i] = h * nx, s.dy[i] = h * ny, s.dz[i] = h * nz;
-        } else {
-          s.dx[i] = gv * s.gx[i], s.dy[i] = gv * s.gy[i], s.dz[i] = gv * s.gz[i];
-        }
-      }
-    }
-    // Newton converges quadratically: one step more than the tolerance asks costs little and leaves
-    // round-off, not the iteration, as the error.
-    const double stop = 0.01 * m.options.tolerance;
-    for (;;) {
-      bool converged = true;
-      for (std::size_t l = 0; l < n; ++l) {
-        const std::size_t r = region(l);
-        converged = converged && (!s.active[r] || relative_error(s.target[r], s.volume[r]) <= stop);
-      }
-      if (converged) break;
-      if (result.iterations >= m.options.max_iterations) break;  // the caller judges against the tolerance
-      solve.matrix.setZero();
-      for (auto run = g.vertex_begin; run < g.vertex_end; ++run)
-        for (auto k = m.run_begin[static_cast<std::size_t>(run)]; k < run_end(run); ++k)
-          for (auto l = m.run_begin[static_cast<std::size_t>(run)]; l < run_end(run); ++l) {
-            const auto a = static_cast<std::size_t>(k), b = static_cast<std::size_t>(l);
-            solve.matrix(static_cast<Eigen::Index>(local(k)), static_cast<Eigen::Index>(local(l))) +=
-                (s.gx[a] * s.dx[b] + s.gy[a] * s.dy[b] + s.gz[a] * s.dz[b]) * sixth;
-          }
-      for (std::size_t l = 0; l < n; ++l)
-        solve.rhs[static_cast<Eigen::Index>(l)] = s.active[region(l)] ? s.target[region(l)] - s.volume[region(l)] : 0;
-      solve_multipliers(false);
+      gram_matrix([&](double gv, std::size_t k, std::size_t l) { return gv * ga[k] * ga[l]; });
+      for (std::size_t l = 0; l < n; ++l) solve.rhs[static_cast<Eigen::Index>(l)] = s.delta[region(l)];
+      solve_multipliers(true);
       for (auto run = g.vertex_begin; run < g.vertex_end; ++run) {
         const auto v = static_cast<std::size_t>(m.run_vertex[static_cast<std::size_t>(run)]);
-        if (!(gamma[v] > 0)) continue;
-        double dx = 0, dy = 0, dz = 0;
-        for (auto k = m.run_begin[static_cast<std::size_t>(run)]; k < run_end(run); ++k) {
-          const auto i = static_cast<std::size_t>(k);
-          const double l = solve.lambda[static_cast<Eigen::Index>(local(k))];
-          dx += l * s.dx[i], dy += l * s.dy[i], dz += l * s.dz[i];
-        }
-        move(v, dx, dy, dz);
+        const double gv = gamma[v];
+        if (!(gv > 0)) continue;
+        double u = 0;
+        for (auto k = m.run_begin[static_cast<std::size_t>(run)]; k < run_end(run); ++k)
+          u += solve.lambda[static_cast<Eigen::Index>(local(k))] * ga[static_cast<std::size_t>(k)];
+        const auto w = static_cast<std::size_t>(m.vertex_of[v]);
+        const double old = ps[a][w];
+        ps[a][w] = old + gv * u * sixth;
+        const double moved = ps[a][w] - old;
+        s.u[record * v + static_cast<std::size_t>(a)] += moved;
+        double* q = s.packed + record * v;
+        q[a] += moved;
+        q[3] = q[0];
+        for (auto k = m.run_begin[static_cast<std::size_t>(run)]; k < run_end(run); ++k)
+          s.volume[region(local(k))] += ga[static_cast<std::size_t>(k)] * moved * sixth;
       }
-      m.pack_centroids(g.centroids, s.packed);
-      gather_full();
-      ++result.iterations;
-    }
-  }
-
-  /// One region without centroids, first pass: ∇V of every slot, V = (1/3) Σ q·∇V, the direction
-  /// d = Γ∇V into the packed copy, c1 = ∇V·d and the Gram value (what gather_full, optimum and cubic
-  /// compute, with the same operations in the same order); ∇V kept in s.gx, gy, gz when `keep`.
-  void fused_gather(bool keep) {
-    detail::CompensatedSum volume;
-    double c1 = 0, gram = 0;
-    auto k = g.slot_begin;
-#if VOLSKIN_SIMD
-    if (have_avx2())
-      for (; k + 4 <= g.real_end && four_consecutive(k); k += 4)
-        fused_gather4(m.rows.data(), m.slot_rows.data(), static_cast<std::size_t>(k), vertex(k), gamma, s.packed, s.dpacked,
-                      keep ? s.gx.data() : nullptr, s.gy.data(), s.gz.data(), volume, c1, gram);
-#endif
-    for (; k < g.slot_end; ++k) {
-      const auto i = static_cast<std::size_t>(k);
-      double gx = 0, gy = 0, gz = 0;
-      for (auto row = m.slot_rows[i]; row < m.slot_rows[i + 1]; ++row)
-        row_cross3(m.rows.data() + static_cast<std::size_t>(row) * row_length, s.packed, gx, gy, gz);
-      const auto v = static_cast<std::size_t>(m.slot_point[i]);
-      const double* q = s.packed + record * v;
-      volume.add((q[0] * gx + q[1] * gy + q[2] * gz) / 3);
-      if (k >= g.real_end) continue;
-      const double gv = gamma[v];
-      double* d = s.dpacked + record * v;
-      d[0] = gv * gx;
-      d[1] = gv * gy;
-      d[2] = gv * gz;
-      d[3] = gv > 0 ? 0 : pending_none;
-      c1 += d[0] * gx + d[1] * gy + d[2] * gz;
-      gram += gv * (gx * gx + gy * gy + gz * gz);
-      if (keep) s.gx[i] = gx, s.gy[i] = gy, s.gz[i] = gz;
-    }
-    s.volume[region(0)] = volume.value() * sixth;
-    fused_c1 = c1 * sixth;
-    fused_gram = gram * (sixth * sixth);
-    fused_kept = keep;
-  }
-
-  /// optimum() for fused_gather's single region (∇V kept).
-  double fused_optimum() {
-    const std::size_t r = region(0);
-    s.optimal[r] = 0;
-    if (!s.active[r] || !(fused_gram > 0)) return 0;
-    const double lambda = s.delta[r] / fused_gram;
-    s.optimal[r] = lambda;
-    double max_sq = 0;
-    for (auto k = g.slot_begin; k < g.real_end; ++k) {
-      const auto i = static_cast<std::size_t>(k);
-      const double gv = gamma[static_cast<std::size_t>(m.slot_point[i])];
-      if (!(gv > 0)) continue;
-      const double w = gv * lambda * sixth;
-      const double ux = w * s.gx[i], uy = w * s.gy[i], uz = w * s.gz[i];
-      max_sq = std::max(max_sq, ux * ux + uy * uy + uz * uz);
-    }
-    result.optimal_max_displacement = std::max(result.optimal_max_displacement, std::sqrt(max_sq));
-    const double optimal = s.delta[r] * lambda;
-    return optimal > 0 ? optimal : 0;
-  }
-
-  /// cubic() after fused_gather: one pass for c2, c3 along d, then one pass that moves the vertices,
-  /// finds the scale the step bound asks for and sums |u|²/γ.
-  void fused_cubic() {
-    const std::size_t r = region(0);
-    if (!s.active[r]) return;
-    const double c1 = fused_c1;
-    if (!(c1 > 0)) {
-      s.active[r] = 0;
-      result.status[r] = Status::no_gradient;
-      return;
-    }
-    detail::CompensatedSum c2, c3;
-    auto k = g.slot_begin;
-#if VOLSKIN_SIMD
-    if (have_avx2())
-      for (; k + 4 <= g.real_end && four_consecutive(k); k += 4)
-        fused_cubic4(m.rows.data(), m.slot_rows.data(), static_cast<std::size_t>(k), vertex(k), s.packed, s.dpacked, c2, c3);
-#endif
-    for (; k < g.slot_end; ++k) {
-      const auto i = static_cast<std::size_t>(k);
-      double hx = 0, hy = 0, hz = 0;
-      for (auto row = m.slot_rows[i]; row < m.slot_rows[i + 1]; ++row)
-        row_cross3(m.rows.data() + static_cast<std::size_t>(row) * row_length, s.dpacked, hx, hy, hz);
-      const double* q = rec(s.packed, k);
-      const double* d = rec(s.dpacked, k);
-      c2.add(q[0] * hx + q[1] * hy + q[2] * hz);
-      c3.add(d[0] * hx + d[1] * hy + d[2] * hz);
-    }
-    const double k2 = c2.value() * sixth, k3 = c3.value() * sixth / 3;
-    const double k0 = s.volume[r] - s.target[r];
-    const double t = cubic_root_near_zero(k0, c1, k2, k3);
-    double scale = 1, norm = 0;
-    k = g.slot_begin;
-#if VOLSKIN_SIMD
-    if (have_avx2())
-      for (; k + 4 <= g.real_end && four_consecutive(k); k += 4)
-        fused_move4(vertex(k), t, gamma, m.bound.data(), s.dpacked, scale, norm);
-#endif
-    for (; k < g.real_end; ++k) {
-      const auto v = static_cast<std::size_t>(m.slot_point[static_cast<std::size_t>(k)]);
-      const double gv = gamma[v];
-      if (!(gv > 0)) continue;
-      double* d = s.dpacked + record * v;
-      const double dx = t * d[0], dy = t * d[1], dz = t * d[2];
-      d[0] = dx, d[1] = dy, d[2] = dz, d[3] = pending_move;
-      const double u_sq = dx * dx + dy * dy + dz * dz;
-      const double u = std::sqrt(u_sq);
-      if (u > m.bound[v]) scale = std::min(scale, m.bound[v] / u);
-      norm += u_sq / gv;
-    }
-    s.volume[r] = s.target[r] + (k0 + t * (c1 + t * (k2 + t * k3)));
-    fused_scale = scale;
-    fused_norm = norm;
-    result.iterations += 1;
-  }
-
-  /// Makes fused_cubic's pending moves real (positions, packed copy, displacement), as move() does.
-  void settle_pending() {
-    for (auto v = static_cast<std::size_t>(g.vertex_begin); v < static_cast<std::size_t>(g.vertex_end); ++v) {
-      double* d = s.dpacked + record * v;
-      if (d[3] == pending_move) move(v, d[0], d[1], d[2]);
-      d[3] = 0;
-    }
-  }
-
-  /// Scales the group's displacement back when some vertex moved further than its bound.
-  void limit_step() {
-    double scale = 1;
-    for (auto run = g.vertex_begin; run < g.vertex_end; ++run) {
-      const auto v = static_cast<std::size_t>(m.run_vertex[static_cast<std::size_t>(run)]);
-      const double u = std::sqrt(u_squared(v));
-      if (u > m.bound[v]) scale = std::min(scale, m.bound[v] / u);
-    }
-    if (!(scale < 1)) return;
-    for (auto run = g.vertex_begin; run < g.vertex_end; ++run) {
-      const auto v = static_cast<std::size_t>(m.run_vertex[static_cast<std::size_t>(run)]);
-      const double* u = s.u + record * v;
-      move(v, (scale - 1) * u[0], (scale - 1) * u[1], (scale - 1) * u[2]);
     }
     m.pack_centroids(g.centroids, s.packed);
-    m.gather3(g, s.packed, s.gx.data(), s.gy.data(), s.gz.data());
-    measure(-1);
-    ++result.iterations;
-    for (std::size_t l = 0; l < n; ++l)
-      if (s.active[region(l)]) result.status[region(l)] = Status::step_limited;
   }
+  result.iterations += 2;
+}
 
-  /// Σ |u_i|²/γ_i over the group's moved vertices.
-  double norm_sq() const {
-    double sum = 0;
+/// One region: V(p + t d) along d = Γ ∇V is a cubic in t, exact from one more face pass.
+void GroupSolver::cubic() {
+  const std::size_t r = region(0);
+  if (!s.active[r]) return;
+  double c1 = 0;
+  for (auto k = g.slot_begin; k < g.real_end; ++k) {
+    const auto i = static_cast<std::size_t>(k);
+    const auto v = static_cast<std::size_t>(m.slot_point[i]);
+    const double gv = gamma[v];
+    double* d = s.dpacked + record * v;
+    d[0] = gv * s.gx[i];
+    d[1] = gv * s.gy[i];
+    d[2] = gv * s.gz[i];
+    d[3] = 0;
+    c1 += d[0] * s.gx[i] + d[1] * s.gy[i] + d[2] * s.gz[i];
+  }
+  c1 *= sixth;
+  if (!(c1 > 0)) {
+    s.active[r] = 0;
+    result.status[r] = Status::no_gradient;
+    return;
+  }
+  m.pack_centroids(g.centroids, s.dpacked);
+  m.gather3(g, s.dpacked, s.hx.data(), s.hy.data(), s.hz.data());
+  detail::CompensatedSum c2, c3;
+  for (auto k = g.slot_begin; k < g.slot_end; ++k) {
+    const auto i = static_cast<std::size_t>(k);
+    const double* q = rec(s.packed, k);
+    const double* d = rec(s.dpacked, k);
+    c2.add(q[0] * s.hx[i] + q[1] * s.hy[i] + q[2] * s.hz[i]);
+    c3.add(d[0] * s.hx[i] + d[1] * s.hy[i] + d[2] * s.hz[i]);
+  }
+  const double k2 = c2.value() * sixth, k3 = c3.value() * sixth / 3;
+  const double k0 = s.volume[r] - s.target[r];
+  const double t = cubic_root_near_zero(k0, c1, k2, k3);
+  for (auto k = g.slot_begin; k < g.real_end; ++k) {
+    const auto v = static_cast<std::size_t>(m.slot_point[static_cast<std::size_t>(k)]);
+    if (!(gamma[v] > 0)) continue;
+    const double* d = s.dpacked + record * v;
+    move(v, t * d[0], t * d[1], t * d[2]);
+  }
+  s.volume[r] = s.target[r] + (k0 + t * (c1 + t * (k2 + t * k3)));
+  result.iterations += 1;
+}
+
+/// Coupled regions: Newton on the multipliers of the fixed directions D_s (gradient: Γ ∇V_s;
+/// normal: γ (∇V_s · n) n), J_rs = ∇V_r(p) · D_s, one face pass per step.
+void GroupSolver::newton(bool normal) {
+  for (auto run = g.vertex_begin; run < g.vertex_end; ++run) {
+    const double gv = gamma[static_cast<std::size_t>(m.run_vertex[static_cast<std::size_t>(run)])];
+    double nx = 0, ny = 0, nz = 0;
+    if (normal) {
+      for (auto k = m.run_begin[static_cast<std::size_t>(run)]; k < run_end(run); ++k) {
+        const auto i = static_cast<std::size_t>(k);
+        nx += s.gx[i], ny += s.gy[i], nz += s.gz[i];
+      }
+      const double len = std::sqrt(nx * nx + ny * ny + nz * nz);
+      const double inv = len > 0 ? 1 / len : 0;
+      nx *= inv, ny *= inv, nz *= inv;
+    }
+    for (auto k = m.run_begin[static_cast<std::size_t>(run)]; k < run_end(run); ++k) {
+      const auto i = static_cast<std::size_t>(k);
+      if (normal) {
+        const double h = gv * (s.gx[i] * nx + s.gy[i] * ny + s.gz[i] * nz);
+        s.dx[i] = h * nx, s.dy[i] = h * ny, s.dz[i] = h * nz;
+      } else {
+        s.dx[i] = gv * s.gx[i], s.dy[i] = gv * s.gy[i], s.dz[i] = gv * s.gz[i];
+      }
+    }
+  }
+  // Newton converges quadratically: one step more than the tolerance asks costs little and leaves
+  // round-off, not the iteration, as the error.
+  const double stop = 0.01 * m.options.tolerance;
+  for (;;) {
+    bool converged = true;
+    for (std::size_t l = 0; l < n; ++l) {
+      const std::size_t r = region(l);
+      converged = converged && (!s.active[r] || relative_error(s.target[r], s.volume[r]) <= stop);
+    }
+    if (converged) break;
+    if (result.iterations >= m.options.max_iterations) break;  // the caller judges against the tolerance
+    solve.matrix.setZero();
+    for (auto run = g.vertex_begin; run < g.vertex_end; ++run)
+      for (auto k = m.run_begin[static_cast<std::size_t>(run)]; k < run_end(run); ++k)
+        for (auto l = m.run_begin[static_cast<std::size_t>(run)]; l < run_end(run); ++l) {
+          const auto a = static_cast<std::size_t>(k), b = static_cast<std::size_t>(l);
+          solve.matrix(static_cast<Eigen::Index>(local(k)), static_cast<Eigen::Index>(local(l))) +=
+              (s.gx[a] * s.dx[b] + s.gy[a] * s.dy[b] + s.gz[a] * s.dz[b]) * sixth;
+        }
+    for (std::size_t l = 0; l < n; ++l)
+      solve.rhs[static_cast<Eigen::Index>(l)] = s.active[region(l)] ? s.target[region(l)] - s.volume[region(l)] : 0;
+    solve_multipliers(false);
     for (auto run = g.vertex_begin; run < g.vertex_end; ++run) {
       const auto v = static_cast<std::size_t>(m.run_vertex[static_cast<std::size_t>(run)]);
-      if (gamma[v] > 0) sum += (u_squared(v)) / gamma[v];
+      if (!(gamma[v] > 0)) continue;
+      double dx = 0, dy = 0, dz = 0;
+      for (auto k = m.run_begin[static_cast<std::size_t>(run)]; k < run_end(run); ++k) {
+        const auto i = static_cast<std::size_t>(k);
+        const double l = solve.lambda[static_cast<Eigen::Index>(local(k))];
+        dx += l * s.dx[i], dy += l * s.dy[i], dz += l * s.dz[i];
+      }
+      move(v, dx, dy, dz);
     }
-    return sum;
+    m.pack_centroids(g.centroids, s.packed);
+    gather_full();
+    ++result.iterations;
   }
-};
+}
+
+/// Scales the group's displacement back when some vertex moved further than its bound.
+void GroupSolver::limit_step() {
+  double scale = 1;
+  for (auto run = g.vertex_begin; run < g.vertex_end; ++run) {
+    const auto v = static_cast<std::size_t>(m.run_vertex[static_cast<std::size_t>(run)]);
+    const double u = std::sqrt(u_squared(v));
+    if (u > m.bound[v]) scale = std::min(scale, m.bound[v] / u);
+  }
+  if (!(scale < 1)) return;
+  for (auto run = g.vertex_begin; run < g.vertex_end; ++run) {
+    const auto v = static_cast<std::size_t>(m.run_vertex[static_cast<std::size_t>(run)]);
+    const double* u = s.u + record * v;
+    move(v, (scale - 1) * u[0], (scale - 1) * u[1], (scale - 1) * u[2]);
+  }
+  m.pack_centroids(g.centroids, s.packed);
+  m.gather3(g, s.packed, s.gx.data(), s.gy.data(), s.gz.data());
+  measure(-1);
+  ++result.iterations;
+  for (std::size_t l = 0; l < n; ++l)
+    if (s.active[region(l)]) result.status[region(l)] = Status::step_limited;
+}
+
+/// Σ |u_i|²/γ_i over the group's moved vertices.
+double GroupSolver::norm_sq() const {
+  double sum = 0;
+  for (auto run = g.vertex_begin; run < g.vertex_end; ++run) {
+    const auto v = static_cast<std::size_t>(m.run_vertex[static_cast<std::size_t>(run)]);
+    if (gamma[v] > 0) sum += (u_squared(v)) / gamma[v];
+  }
+  return sum;
+}
 
 void VolumeCorrector::Impl::pack_centroids(const std::vector<std::int32_t>& ids, double* packed) const {
   for (const auto c : ids) {
