@@ -6,11 +6,34 @@
 #include <cmath>
 #include <limits>
 
+#include "volskin/parallel.hpp"
+
 namespace volskin {
 
 namespace {
 
 constexpr std::size_t block_vertices = 256;
+
+/// The blocks of `n` vertices split into a fixed number of chunks that run in parallel; partial
+/// sums are added in chunk order, so the result depends on n and the frame count only, never on the
+/// thread count. `partial_bytes` is the size of one chunk's partial sum: at most 256 MiB in all.
+struct Chunks {
+  std::size_t blocks = 0, count = 0;
+  Chunks(std::size_t n, std::size_t partial_bytes) : blocks((n + block_vertices - 1) / block_vertices) {
+    const std::size_t budget = std::max<std::size_t>(1, (std::size_t{256} << 20) / std::max<std::size_t>(partial_bytes, 1));
+    count = std::min({blocks, std::size_t{16}, budget});
+  }
+  /// Calls body(chunk, first vertex, vertex count) for every block of every chunk.
+  template <class Body>
+  void run(std::size_t n, Body&& body) const {
+    parallel_for_each(count, [&](std::size_t c) {
+      for (std::size_t b = c * blocks / count; b < (c + 1) * blocks / count; ++b) {
+        const std::size_t first = b * block_vertices;
+        body(c, first, std::min(block_vertices, n - first));
+      }
+    });
+  }
+};
 
 /// Rows 3·first … 3·(first+count) of the flattened frames (x, y, z interleaved per vertex), one
 /// column per frame.
@@ -56,6 +79,29 @@ Eigen::Index truncated_cholesky(const Eigen::MatrixXd& m, Eigen::MatrixXd& l) {
   return n;
 }
 
+/// The lower triangle of the frames' Gram matrix DᵀD; the largest vertex norm of any frame into
+/// max_norm.
+Eigen::MatrixXd gram_matrix(std::span<const Positions* const> frames, double& max_norm) {
+  const std::size_t frame_count = frames.size();
+  const std::size_t n = frame_count == 0 ? 0 : frames[0]->size();
+  const auto columns = static_cast<Eigen::Index>(frame_count);
+  const Chunks chunks(n, sizeof(double) * frame_count * frame_count);
+  std::vector<Eigen::MatrixXd> gram_parts(chunks.count, Eigen::MatrixXd::Zero(columns, columns));
+  std::vector<double> norm_parts(chunks.count, 0.0);
+  chunks.run(n, [&](std::size_t c, std::size_t first, std::size_t count) {
+    thread_local Eigen::MatrixXd block;
+    gather_block(frames, first, count, block);
+    norm_parts[c] = std::max(norm_parts[c], max_vertex_norm(block));
+    gram_parts[c].selfadjointView<Eigen::Lower>().rankUpdate(block.transpose());
+  });
+  Eigen::MatrixXd gram = Eigen::MatrixXd::Zero(columns, columns);
+  for (std::size_t c = 0; c < chunks.count; ++c) {
+    gram.triangularView<Eigen::Lower>() += gram_parts[c];
+    max_norm = std::max(max_norm, norm_parts[c]);
+  }
+  return gram;
+}
+
 constexpr int minimax_rounds = 8;
 
 /// An orthonormal basis (3N × K, K ≤ max_k) of the frames' span, the top directions of the Gram
@@ -85,17 +131,21 @@ Subspace weighted_subspace(std::span<const Positions* const> frames, const Eigen
   for (Eigen::Index k = 0; k < rank; ++k)
     directions.col(k) = root.cwiseProduct(eigen.eigenvectors().col(columns - 1 - k)) / std::sqrt(values(columns - 1 - k));
   Eigen::MatrixXd basis(static_cast<Eigen::Index>(3 * n), rank);
-  Eigen::MatrixXd projections = Eigen::MatrixXd::Zero(rank, columns);
-  Eigen::MatrixXd block;
-  for (std::size_t first = 0; first < n; first += block_vertices) {
-    const std::size_t count = std::min(block_vertices, n - first);
+  const Chunks chunks(n, sizeof(double) * static_cast<std::size_t>(rank) * static_cast<std::size_t>(columns + rank));
+  std::vector<Eigen::MatrixXd> projection_parts(chunks.count, Eigen::MatrixXd::Zero(rank, columns));
+  std::vector<Eigen::MatrixXd> product_parts(chunks.count, Eigen::MatrixXd::Zero(rank, rank));
+  chunks.run(n, [&](std::size_t c, std::size_t first, std::size_t count) {
+    thread_local Eigen::MatrixXd block;
     gather_block(frames, first, count, block);
     auto rows = basis.middleRows(static_cast<Eigen::Index>(3 * first), static_cast<Eigen::Index>(3 * count));
     rows.noalias() = block * directions;
-    projections.noalias() += rows.transpose() * block;
-  }
+    projection_parts[c].noalias() += rows.transpose() * block;
+    product_parts[c].noalias() += rows.transpose() * rows;
+  });
+  Eigen::MatrixXd projections = Eigen::MatrixXd::Zero(rank, columns), product = Eigen::MatrixXd::Zero(rank, rank);
+  for (std::size_t c = 0; c < chunks.count; ++c) projections += projection_parts[c], product += product_parts[c];
   Eigen::MatrixXd l;
-  const Eigen::Index kept = truncated_cholesky(basis.transpose() * basis, l);
+  const Eigen::Index kept = truncated_cholesky(product, l);
   if (kept == 0) return out;
   const auto lower = l.topLeftCorner(kept, kept).triangularView<Eigen::Lower>();
   out.basis = lower.solve(basis.leftCols(kept).transpose()).transpose();
@@ -116,17 +166,24 @@ SubspaceErrors subspace_errors(std::span<const Positions* const> frames, const S
   out.nested.assign(static_cast<std::size_t>(kept) + 1, 0.0);
   out.nested[0] = max_norm;
   out.per_frame = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(frames.size()));
-  Eigen::MatrixXd block;
-  for (std::size_t first = 0; first < n; first += block_vertices) {
-    const std::size_t count = std::min(block_vertices, n - first);
+  // Maxima per chunk, then over the chunks: the same value in any order.
+  const Chunks chunks(n, sizeof(double) * (static_cast<std::size_t>(kept) + 1 + frames.size()));
+  std::vector<SubspaceErrors> parts(chunks.count, out);
+  chunks.run(n, [&](std::size_t c, std::size_t first, std::size_t count) {
+    thread_local Eigen::MatrixXd block;
     gather_block(frames, first, count, block);
     const auto rows = subspace.basis.middleRows(static_cast<Eigen::Index>(3 * first), static_cast<Eigen::Index>(3 * count));
+    SubspaceErrors& part = parts[c];
     for (Eigen::Index k = 0; k < kept; ++k) {
       block.noalias() -= rows.col(k) * subspace.coefficients.row(k);
-      auto& error = out.nested[static_cast<std::size_t>(k) + 1];
+      auto& error = part.nested[static_cast<std::size_t>(k) + 1];
       error = std::max(error, max_vertex_norm(block));
     }
-    for (Eigen::Index f = 0; f < block.cols(); ++f) out.per_frame(f) = std::max(out.per_frame(f), max_vertex_norm(block.col(f)));
+    for (Eigen::Index f = 0; f < block.cols(); ++f) part.per_frame(f) = std::max(part.per_frame(f), max_vertex_norm(block.col(f)));
+  });
+  for (const SubspaceErrors& part : parts) {
+    for (std::size_t k = 0; k < out.nested.size(); ++k) out.nested[k] = std::max(out.nested[k], part.nested[k]);
+    out.per_frame = out.per_frame.cwiseMax(part.per_frame);
   }
   return out;
 }
@@ -158,14 +215,8 @@ PcaResult compress_frames(std::span<const Positions* const> frames, const PcaOpt
   PcaResult result;
   result.coefficients.assign(frame_count, {});
 
-  Eigen::MatrixXd block;
-  Eigen::MatrixXd gram = Eigen::MatrixXd::Zero(columns, columns);
   double max_norm = 0.0;
-  for (std::size_t first = 0; first < n; first += block_vertices) {
-    gather_block(frames, first, std::min(block_vertices, n - first), block);
-    gram.selfadjointView<Eigen::Lower>().rankUpdate(block.transpose());
-    max_norm = std::max(max_norm, max_vertex_norm(block));
-  }
+  Eigen::MatrixXd gram = gram_matrix(frames, max_norm);
   result.max_error = max_norm;
   result.met_tolerance = max_norm <= bound;
   if (result.met_tolerance || max_norm == 0.0 || options.max_components == 0) return result;

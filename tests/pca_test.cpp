@@ -6,6 +6,7 @@
 #include <random>
 
 #include "volskin/morph_targets.hpp"
+#include "volskin/parallel.hpp"
 #include "volskin/pca.hpp"
 
 using namespace volskin;
@@ -207,6 +208,29 @@ BOOST_AUTO_TEST_CASE(gathered_frames_equal_contiguous_frames_bit_for_bit) {
   BOOST_TEST((a.coefficients == b.coefficients));
   BOOST_TEST((a.basis == c.basis));
   BOOST_TEST(a.max_error == c.max_error);
+}
+
+BOOST_AUTO_TEST_CASE(one_thread_and_two_threads_give_the_same_bits) {
+  // Enough vertices for several chunks of blocks, a binding cap so that the reweighting rounds run.
+  std::mt19937 rng(29);
+  std::vector<Positions> fields;
+  for (int r = 0; r < 12; ++r) fields.push_back(random_field(9000, rng, std::pow(0.5, r)));
+  const auto frames = combine(fields, 40, rng, std::vector<double>(fields.size(), 1.0));
+  const PcaOptions options{.tolerance = 1e-9, .scale = 1.0, .max_components = 6};
+  PcaResult serial, parallel;
+  {
+    const ThreadLimit one(1);
+    serial = compress_frames(frames, options);
+  }
+  {
+    const ThreadLimit two(2);
+    parallel = compress_frames(frames, options);
+  }
+  BOOST_TEST(serial.basis.size() == 6u);
+  BOOST_TEST(!serial.met_tolerance);
+  BOOST_TEST((serial.basis == parallel.basis));
+  BOOST_TEST((serial.coefficients == parallel.coefficients));
+  BOOST_TEST(serial.max_error == parallel.max_error);
 }
 
 BOOST_AUTO_TEST_CASE(compressed_corrections_keep_weights_in_unit_range_and_report_their_float_error) {

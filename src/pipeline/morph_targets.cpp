@@ -6,6 +6,7 @@
 #include <cmath>
 #include <fmt/format.h>
 
+#include "volskin/parallel.hpp"
 #include "volskin/pca.hpp"
 
 namespace volskin {
@@ -72,19 +73,24 @@ MorphMeshReport compress(const CorrectiveFrames& cf, const MorphBakeOptions& opt
   }
 
   // The error as a viewer will see it: float targets, float weights.
-  double worst = 0.0;
-  frame = 0;
+  std::vector<const std::vector<float>*> frame_weights;
   for (const auto& clip : out.clips)
-    for (const auto& weights : clip.weights) {
-      const Positions& delta = *all_frames[frame++];
-      for (std::size_t w = 0; w < welded; ++w) {
-        std::array<double, 3> r = {delta.x[w], delta.y[w], delta.z[w]};
-        for (std::size_t k = 0; k < k_count; ++k)
-          for (std::size_t c = 0; c < 3; ++c)
-            r[c] -= static_cast<double>(weights[k]) * static_cast<double>(out.targets[k][3 * w + c]);
-        worst = std::max(worst, std::sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2]));
-      }
+    for (const auto& weights : clip.weights) frame_weights.push_back(&weights);
+  std::vector<double> frame_worst(frame_weights.size(), 0.0);
+  parallel_for_each(frame_weights.size(), [&](std::size_t f) {
+    const Positions& delta = *all_frames[f];
+    const std::vector<float>& weights = *frame_weights[f];
+    double worst = 0.0;
+    for (std::size_t w = 0; w < welded; ++w) {
+      std::array<double, 3> r = {delta.x[w], delta.y[w], delta.z[w]};
+      for (std::size_t k = 0; k < k_count; ++k)
+        for (std::size_t c = 0; c < 3; ++c)
+          r[c] -= static_cast<double>(weights[k]) * static_cast<double>(out.targets[k][3 * w + c]);
+      worst = std::max(worst, std::sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2]));
     }
+    frame_worst[f] = worst;
+  });
+  const double worst = frame_worst.empty() ? 0.0 : *std::max_element(frame_worst.begin(), frame_worst.end());
   report.max_error = worst / scale;
   report.met_tolerance = report.max_error <= options.tolerance;
   return report;
