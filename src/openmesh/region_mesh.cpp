@@ -225,7 +225,8 @@ void save_region_mesh(const RegionMesh& mesh, const std::filesystem::path& file)
     if (!face.is_valid()) {
       std::array<OpenMesh::VertexHandle, 3> copy;
       for (int k = 0; k < 3; ++k) {
-        copy[k] = out.add_vertex(out.point(OpenMesh::VertexHandle(t[k])));
+        const OpenMesh::Vec3d point = out.point(OpenMesh::VertexHandle(t[k]));  // a copy: add_vertex may move the points
+        copy[k] = out.add_vertex(point);
         out.property(props.vertex_region, copy[k]) = mesh.vertex_region[t[k]];
         out.property(props.vertex_gamma, copy[k]) = mesh.gamma[t[k]];
         out.property(props.vertex_rest, copy[k]) = out.point(OpenMesh::VertexHandle(t[k]));
