@@ -321,6 +321,8 @@ VolumeCorrector::VolumeCorrector(const VolumeLayout& layout, const Positions& re
   m.gamma.swap(permuted);
   for (std::size_t i = 0; i < N; ++i) permuted[i] = m.bound[static_cast<std::size_t>(m.vertex_of[i])];
   m.bound.swap(permuted);
+  m.inv_bound_sq.resize(N);
+  for (std::size_t i = 0; i < N; ++i) m.inv_bound_sq[i] = 1 / (m.bound[i] * m.bound[i]);
 }
 
 VolumeCorrector::~VolumeCorrector() = default;
@@ -356,6 +358,7 @@ VolumeCorrector::ScratchPtr VolumeCorrector::make_scratch() const {
   s->optimal.assign(R, 0.0);
   s->active.assign(R, 0);
   s->dirty.assign(m.groups.size(), 1);
+  s->step.assign(m.groups.size(), 0.0);
   s->solves.resize(m.groups.size());
   for (std::size_t g = 0; g < m.groups.size(); ++g) {
     const auto n = static_cast<Eigen::Index>(m.groups[g].regions.size());

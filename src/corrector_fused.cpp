@@ -33,12 +33,14 @@ struct Lanes {
   __m256d x, y, z;
 };
 
-/// x, y, z of four records (each [x, y, z, ·]) as one vector each.
+/// x, y, z of four records (each [x, y, z, ·]) as one vector each: two halves per 128-bit lane
+/// (inserts from memory) and three in-lane unpacks.
 VOLSKIN_AVX2 inline Lanes load_records(const double* r0, const double* r1, const double* r2, const double* r3) {
-  const __m256d a = _mm256_loadu_pd(r0), b = _mm256_loadu_pd(r1), c = _mm256_loadu_pd(r2), d = _mm256_loadu_pd(r3);
-  const __m256d t0 = _mm256_unpacklo_pd(a, b), t1 = _mm256_unpackhi_pd(a, b);  // [x0 x1 z0 z1], [y0 y1 ·0 ·1]
-  const __m256d t2 = _mm256_unpacklo_pd(c, d), t3 = _mm256_unpackhi_pd(c, d);
-  return {_mm256_permute2f128_pd(t0, t2, 0x20), _mm256_permute2f128_pd(t1, t3, 0x20), _mm256_permute2f128_pd(t0, t2, 0x31)};
+  const __m256d a = _mm256_insertf128_pd(_mm256_castpd128_pd256(_mm_loadu_pd(r0)), _mm_loadu_pd(r2), 1);  // [x0 y0 x2 y2]
+  const __m256d b = _mm256_insertf128_pd(_mm256_castpd128_pd256(_mm_loadu_pd(r1)), _mm_loadu_pd(r3), 1);  // [x1 y1 x3 y3]
+  const __m256d c = _mm256_insertf128_pd(_mm256_castpd128_pd256(_mm_loadu_pd(r0 + 2)), _mm_loadu_pd(r2 + 2), 1);  // [z0 · z2 ·]
+  const __m256d d = _mm256_insertf128_pd(_mm256_castpd128_pd256(_mm_loadu_pd(r1 + 2)), _mm_loadu_pd(r3 + 2), 1);  // [z1 · z3 ·]
+  return {_mm256_unpacklo_pd(a, b), _mm256_unpackhi_pd(a, b), _mm256_unpacklo_pd(c, d)};
 }
 
 /// Stores four records [x, y, z, w] at r, r + record, … (consecutive).
@@ -80,74 +82,78 @@ VOLSKIN_AVX2 inline __m256d dot(const Lanes& a, const Lanes& b) {
   return _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(a.x, b.x), _mm256_mul_pd(a.y, b.y)), _mm256_mul_pd(a.z, b.z));
 }
 
-/// fused_gather on slots k … k + 3 (real slots at the consecutive vertices v … v + 3).
-VOLSKIN_AVX2 void fused_gather4(const std::int32_t* rows, const std::int32_t* slot_rows, std::size_t k, std::size_t v,
-                                const double* gamma, const double* packed, double* dpacked, double* keep_x, double* keep_y,
-                                double* keep_z, detail::CompensatedSum& volume, double& c1, double& gram) {
-  const Lanes g = gather4(rows, slot_rows, k, packed);
-  const double* q = packed + record * v;
-  const Lanes p = load_records(q, q + record, q + 2 * record, q + 3 * record);
-  alignas(32) double vol[4], c1s[4], grams[4];
-  _mm256_store_pd(vol, _mm256_div_pd(dot(p, g), _mm256_set1_pd(3)));
-  const __m256d gv = _mm256_loadu_pd(gamma + v);
-  const Lanes d{_mm256_mul_pd(gv, g.x), _mm256_mul_pd(gv, g.y), _mm256_mul_pd(gv, g.z)};
-  _mm256_store_pd(c1s, dot(d, g));
-  _mm256_store_pd(grams, _mm256_mul_pd(gv, dot(g, g)));
-  const __m256d moving = _mm256_cmp_pd(gv, _mm256_setzero_pd(), _CMP_GT_OQ);
-  const __m256d mark = _mm256_blendv_pd(_mm256_set1_pd(pending_none), _mm256_setzero_pd(), moving);
-  store_records(dpacked + record * v, d.x, d.y, d.z, mark);
-  if (keep_x) {
-    _mm256_storeu_pd(keep_x + k, g.x);
-    _mm256_storeu_pd(keep_y + k, g.y);
-    _mm256_storeu_pd(keep_z + k, g.z);
+/// The sums the first pass accumulates, kept in registers by the block loops.
+struct GatherSums {
+  detail::CompensatedSum volume;
+  double c1 = 0, gram = 0, reach = 0;
+};
+
+/// fused_gather on the blocks of four slots k, k + 4, … at four consecutive mesh vertices (the real
+/// slots up to real_end); returns the first slot left to the scalar loop.
+VOLSKIN_AVX2 std::int32_t fused_gather_blocks(const std::int32_t* rows, const std::int32_t* slot_rows, const std::int32_t* slot_point,
+                                              std::int32_t k, std::int32_t real_end, const double* gamma,
+                                              const double* inv_bound_sq, double moving, const double* packed, double* dpacked,
+                                              double* keep_x, double* keep_y, double* keep_z, GatherSums& sums) {
+  detail::CompensatedSum volume = sums.volume;
+  double c1 = sums.c1, gram = sums.gram;
+  __m256d reach = _mm256_set1_pd(sums.reach);
+  for (; k + 4 <= real_end && slot_point[k + 3] == slot_point[k] + 3; k += 4) {
+    const auto i = static_cast<std::size_t>(k), v = static_cast<std::size_t>(slot_point[k]);
+    const Lanes g = gather4(rows, slot_rows, i, packed);
+    const double* q = packed + record * v;
+    const Lanes p = load_records(q, q + record, q + 2 * record, q + 3 * record);
+    alignas(32) double vol[4], c1s[4], grams[4];
+    _mm256_store_pd(vol, _mm256_div_pd(dot(p, g), _mm256_set1_pd(3)));
+    const __m256d gv = _mm256_loadu_pd(gamma + v);
+    const Lanes d{_mm256_mul_pd(gv, g.x), _mm256_mul_pd(gv, g.y), _mm256_mul_pd(gv, g.z)};
+    _mm256_store_pd(c1s, dot(d, g));
+    _mm256_store_pd(grams, _mm256_mul_pd(gv, dot(g, g)));
+    // max |d|²/bound²: 0 × ∞ (no move, zero bound) gives NaN, which the maximum drops.
+    reach = _mm256_max_pd(_mm256_mul_pd(dot(d, d), _mm256_loadu_pd(inv_bound_sq + v)), reach);
+    const __m256d moves = _mm256_cmp_pd(gv, _mm256_setzero_pd(), _CMP_GT_OQ);
+    const __m256d mark = _mm256_blendv_pd(_mm256_set1_pd(pending_none), _mm256_set1_pd(moving), moves);
+    store_records(dpacked + record * v, d.x, d.y, d.z, mark);
+    if (keep_x) {
+      _mm256_storeu_pd(keep_x + i, g.x);
+      _mm256_storeu_pd(keep_y + i, g.y);
+      _mm256_storeu_pd(keep_z + i, g.z);
+    }
+    for (int l = 0; l < 4; ++l) {
+      volume.add(vol[l]);
+      c1 += c1s[l];
+      gram += grams[l];
+    }
   }
-  for (int l = 0; l < 4; ++l) {
-    volume.add(vol[l]);
-    c1 += c1s[l];
-    gram += grams[l];
-  }
+  alignas(32) double reaches[4];
+  _mm256_store_pd(reaches, reach);
+  sums = {volume, c1, gram, std::max(std::max(reaches[0], reaches[1]), std::max(reaches[2], reaches[3]))};
+  return k;
 }
 
-/// The c2, c3 pass of fused_cubic on slots k … k + 3 (real slots at the consecutive vertices v … v + 3).
-VOLSKIN_AVX2 void fused_cubic4(const std::int32_t* rows, const std::int32_t* slot_rows, std::size_t k, std::size_t v,
-                               const double* packed, const double* dpacked, detail::CompensatedSum& c2,
-                               detail::CompensatedSum& c3) {
-  const Lanes h = gather4(rows, slot_rows, k, dpacked);
-  const double* q = packed + record * v;
-  const double* r = dpacked + record * v;
-  alignas(32) double s2[4], s3[4];
-  _mm256_store_pd(s2, dot(load_records(q, q + record, q + 2 * record, q + 3 * record), h));
-  _mm256_store_pd(s3, dot(load_records(r, r + record, r + 2 * record, r + 3 * record), h));
-  for (int l = 0; l < 4; ++l) {
-    c2.add(s2[l]);
-    c3.add(s3[l]);
+/// The c2, c3 pass of fused_cubic on the blocks of four slots at consecutive mesh vertices from k;
+/// returns the first slot left to the scalar loop.
+VOLSKIN_AVX2 std::int32_t fused_cubic_blocks(const std::int32_t* rows, const std::int32_t* slot_rows, const std::int32_t* slot_point,
+                                             std::int32_t k, std::int32_t real_end, const double* packed, const double* dpacked,
+                                             detail::CompensatedSum& c2_sum, detail::CompensatedSum& c3_sum) {
+  detail::CompensatedSum c2 = c2_sum, c3 = c3_sum;
+  for (; k + 4 <= real_end && slot_point[k + 3] == slot_point[k] + 3; k += 4) {
+    const auto v = static_cast<std::size_t>(slot_point[k]);
+    const Lanes h = gather4(rows, slot_rows, static_cast<std::size_t>(k), dpacked);
+    const double* q = packed + record * v;
+    const double* r = dpacked + record * v;
+    alignas(32) double s2[4], s3[4];
+    _mm256_store_pd(s2, dot(load_records(q, q + record, q + 2 * record, q + 3 * record), h));
+    _mm256_store_pd(s3, dot(load_records(r, r + record, r + 2 * record, r + 3 * record), h));
+    for (int l = 0; l < 4; ++l) {
+      c2.add(s2[l]);
+      c3.add(s3[l]);
+    }
   }
+  c2_sum = c2;
+  c3_sum = c3;
+  return k;
 }
 
-/// The move pass of fused_cubic on the consecutive vertices v … v + 3.
-VOLSKIN_AVX2 void fused_move4(std::size_t v, double t, const double* gamma, const double* bound, double* dpacked,
-                              double& scale, double& norm) {
-  double* r = dpacked + record * v;
-  const __m256d gv = _mm256_loadu_pd(gamma + v);
-  const __m256d moving = _mm256_cmp_pd(gv, _mm256_setzero_pd(), _CMP_GT_OQ);
-  const Lanes d = load_records(r, r + record, r + 2 * record, r + 3 * record);
-  const __m256d tt = _mm256_set1_pd(t);
-  const Lanes u{_mm256_mul_pd(tt, d.x), _mm256_mul_pd(tt, d.y), _mm256_mul_pd(tt, d.z)};
-  const __m256d marks = _mm256_set_pd(r[3 * record + 3], r[2 * record + 3], r[record + 3], r[3]);
-  store_records(r, _mm256_blendv_pd(d.x, u.x, moving), _mm256_blendv_pd(d.y, u.y, moving), _mm256_blendv_pd(d.z, u.z, moving),
-                _mm256_blendv_pd(marks, _mm256_set1_pd(pending_move), moving));
-  const __m256d u_sq = dot(u, u);
-  const __m256d len = _mm256_sqrt_pd(u_sq);
-  const __m256d b = _mm256_loadu_pd(bound + v);
-  const __m256d over = _mm256_and_pd(moving, _mm256_cmp_pd(len, b, _CMP_GT_OQ));
-  alignas(32) double limit[4], terms[4];
-  _mm256_store_pd(limit, _mm256_blendv_pd(_mm256_set1_pd(std::numeric_limits<double>::infinity()), _mm256_div_pd(b, len), over));
-  _mm256_store_pd(terms, _mm256_blendv_pd(_mm256_setzero_pd(), _mm256_div_pd(u_sq, gv), moving));
-  for (int l = 0; l < 4; ++l) {
-    scale = std::min(scale, limit[l]);
-    norm += terms[l];
-  }
-}
 #endif
 
 
@@ -158,13 +164,16 @@ VOLSKIN_AVX2 void fused_move4(std::size_t v, double t, const double* gamma, cons
 /// compute, with the same operations in the same order); ∇V kept in s.gx, gy, gz when `keep`.
 void GroupSolver::fused_gather(bool keep) {
   detail::CompensatedSum volume;
-  double c1 = 0, gram = 0;
+  double c1 = 0, gram = 0, reach = 0;
+  const double moving = moving_mark(index());
   auto k = g.slot_begin;
 #if VOLSKIN_SIMD
-  if (have_avx2())
-    for (; k + 4 <= g.real_end && four_consecutive(k); k += 4)
-      fused_gather4(m.rows.data(), m.slot_rows.data(), static_cast<std::size_t>(k), vertex(k), gamma, s.packed, s.dpacked,
-                    keep ? s.gx.data() : nullptr, s.gy.data(), s.gz.data(), volume, c1, gram);
+  if (have_avx2()) {
+    GatherSums sums;
+    k = fused_gather_blocks(m.rows.data(), m.slot_rows.data(), m.slot_point.data(), k, g.real_end, gamma, m.inv_bound_sq.data(),
+                            moving, s.packed, s.dpacked, keep ? s.gx.data() : nullptr, s.gy.data(), s.gz.data(), sums);
+    volume = sums.volume, c1 = sums.c1, gram = sums.gram, reach = sums.reach;
+  }
 #endif
   for (; k < g.slot_end; ++k) {
     const auto i = static_cast<std::size_t>(k);
@@ -180,14 +189,17 @@ void GroupSolver::fused_gather(bool keep) {
     d[0] = gv * gx;
     d[1] = gv * gy;
     d[2] = gv * gz;
-    d[3] = gv > 0 ? 0 : pending_none;
+    d[3] = gv > 0 ? moving : pending_none;
     c1 += d[0] * gx + d[1] * gy + d[2] * gz;
     gram += gv * (gx * gx + gy * gy + gz * gz);
+    reach = std::max(reach, (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]) * m.inv_bound_sq[v]);
     if (keep) s.gx[i] = gx, s.gy[i] = gy, s.gz[i] = gz;
   }
   s.volume[region(0)] = volume.value() * sixth;
   fused_c1 = c1 * sixth;
   fused_gram = gram * (sixth * sixth);
+  fused_reach = reach;
+  fused_norm = gram;  // Σ γ|6∇V|²: the step's Σ |u|²/γ over t²
   fused_kept = keep;
 }
 
@@ -212,10 +224,12 @@ double GroupSolver::fused_optimum() {
   return optimal > 0 ? optimal : 0;
 }
 
-/// cubic() after fused_gather: one pass for c2, c3 along d, then one pass that moves the vertices,
-/// finds the scale the step bound asks for and sums |u|²/γ.
+/// cubic() after fused_gather: one pass for c2, c3 along d; the root t becomes the group's pending
+/// step, made real by apply_pending (or settle_pending when the step bound may act).
 void GroupSolver::fused_cubic() {
   const std::size_t r = region(0);
+  const double gram = fused_norm;
+  fused_norm = 0;
   if (!s.active[r]) return;
   const double c1 = fused_c1;
   if (!(c1 > 0)) {
@@ -227,8 +241,7 @@ void GroupSolver::fused_cubic() {
   auto k = g.slot_begin;
 #if VOLSKIN_SIMD
   if (have_avx2())
-    for (; k + 4 <= g.real_end && four_consecutive(k); k += 4)
-      fused_cubic4(m.rows.data(), m.slot_rows.data(), static_cast<std::size_t>(k), vertex(k), s.packed, s.dpacked, c2, c3);
+    k = fused_cubic_blocks(m.rows.data(), m.slot_rows.data(), m.slot_point.data(), k, g.real_end, s.packed, s.dpacked, c2, c3);
 #endif
   for (; k < g.slot_end; ++k) {
     const auto i = static_cast<std::size_t>(k);
@@ -243,37 +256,22 @@ void GroupSolver::fused_cubic() {
   const double k2 = c2.value() * sixth, k3 = c3.value() * sixth / 3;
   const double k0 = s.volume[r] - s.target[r];
   const double t = cubic_root_near_zero(k0, c1, k2, k3);
-  double scale = 1, norm = 0;
-  k = g.slot_begin;
-#if VOLSKIN_SIMD
-  if (have_avx2())
-    for (; k + 4 <= g.real_end && four_consecutive(k); k += 4)
-      fused_move4(vertex(k), t, gamma, m.bound.data(), s.dpacked, scale, norm);
-#endif
-  for (; k < g.real_end; ++k) {
-    const auto v = static_cast<std::size_t>(m.slot_point[static_cast<std::size_t>(k)]);
-    const double gv = gamma[v];
-    if (!(gv > 0)) continue;
-    double* d = s.dpacked + record * v;
-    const double dx = t * d[0], dy = t * d[1], dz = t * d[2];
-    d[0] = dx, d[1] = dy, d[2] = dz, d[3] = pending_move;
-    const double u_sq = dx * dx + dy * dy + dz * dz;
-    const double u = std::sqrt(u_sq);
-    if (u > m.bound[v]) scale = std::min(scale, m.bound[v] / u);
-    norm += u_sq / gv;
-  }
+  s.step[index()] = t;
   s.volume[r] = s.target[r] + (k0 + t * (c1 + t * (k2 + t * k3)));
-  fused_scale = scale;
-  fused_norm = norm;
+  // max_i |t d_i|²/bound_i², up to round-off: a step that may reach a bound takes the exact check.
+  fused_limited = t * t * fused_reach > 1 - 1e-9;
+  fused_norm = t * t * gram;
   result.iterations += 1;
 }
 
-/// Makes fused_cubic's pending moves real (positions, packed copy, displacement), as move() does.
+/// Makes fused_cubic's pending step real (positions, packed copy, displacement), as move() does.
 void GroupSolver::settle_pending() {
+  const double t = s.step[index()];
   for (auto v = static_cast<std::size_t>(g.vertex_begin); v < static_cast<std::size_t>(g.vertex_end); ++v) {
     double* d = s.dpacked + record * v;
-    if (d[3] == pending_move) move(v, d[0], d[1], d[2]);
+    if (d[3] < 0 && t != 0) move(v, t * d[0], t * d[1], t * d[2]);
     d[3] = 0;
   }
+  s.step[index()] = 0;
 }
 } // namespace volskin::corrector_detail

@@ -36,10 +36,13 @@ struct GroupSolver {
   std::size_t n;      // regions in the group
   bool full = false;  // the three gradient components are in s.gx, gy, gz
   const double* gamma = nullptr;  // #V: γ of this frame (frame.gamma, or the corrector's own)
-  // The single-region passes (fused_*): c1 = ∇V·d, the Gram value Σ γ|∇V|², whether s.gx, gy, gz
-  // hold ∇V, and after the step: the scale the step bound asks for and Σ |u|²/γ.
-  double fused_c1 = 0, fused_gram = 0, fused_scale = 1, fused_norm = 0;
-  bool fused_kept = false;
+  // The single-region passes (fused_*): c1 = ∇V·d, the Gram value Σ γ|∇V|², max_i |d_i|²/bound_i²,
+  // whether s.gx, gy, gz hold ∇V, and after the step: whether some vertex may have moved further
+  // than its bound (the exact check follows) and Σ |u|²/γ.
+  double fused_c1 = 0, fused_gram = 0, fused_reach = 0, fused_norm = 0;
+  bool fused_kept = false, fused_limited = false;
+
+  std::size_t index() const { return static_cast<std::size_t>(&g - m.groups.data()); }
 
   std::int32_t run_end(std::int32_t run) const {
     return run + 1 < g.vertex_end ? m.run_begin[static_cast<std::size_t>(run) + 1] : g.real_end;
@@ -125,11 +128,12 @@ struct GroupSolver {
   /// optimum() for fused_gather's single region (∇V kept).
   double fused_optimum();
 
-  /// cubic() after fused_gather: one pass for c2, c3 along d, then one pass that moves the vertices,
-  /// finds the scale the step bound asks for and sums |u|²/γ.
+  /// cubic() after fused_gather: one pass for c2, c3 along d; the root t becomes the group's pending
+  /// step (s.step), which apply_pending makes real. Σ |u|²/γ = t² Σ γ|∇V|² and the step bound
+  /// (max |t d_i|/bound_i) follow from fused_gather's sums.
   void fused_cubic();
 
-  /// Makes fused_cubic's pending moves real (positions, packed copy, displacement), as move() does.
+  /// Makes fused_cubic's pending step real (positions, packed copy, displacement), as move() does.
   void settle_pending();
 
   /// Scales the group's displacement back when some vertex moved further than its bound.

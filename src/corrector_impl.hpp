@@ -72,9 +72,11 @@ inline void row_cross3(const std::int32_t* e, const double* packed, double& gx, 
 }
 
 /// Marks in [3] of a direction record (Scratch::dpacked) of a mesh vertex, left by the fused
-/// single-region step: the record holds the vertex's move, still to be applied to the positions
-/// (u = 0 + move), or the vertex does not move (u = 0).
-constexpr double pending_move = 1, pending_none = 2;
+/// single-region pass of group g: moving_mark(g), the vertex moves by Scratch::step[g] × the record
+/// (applied by apply_pending), or pending_none, the vertex does not move (u = 0); 0 elsewhere (u is
+/// in Scratch::u).
+constexpr double pending_none = 2;
+inline double moving_mark(std::size_t group) { return -static_cast<double>(group + 1); }
 
 /// A coupled group of regions: regions that share mesh vertices, solved together.
 struct Group {
@@ -105,6 +107,7 @@ struct VolumeCorrector::Impl {
   std::vector<double> gamma;                    ///< #V
   std::vector<Method> method;                   ///< #R
   std::vector<double> bound;                    ///< #V: largest allowed |u_i| (+inf: unbounded)
+  std::vector<double> inv_bound_sq;             ///< #V: 1 / bound_i² (0: unbounded)
   std::vector<double> movable;                  ///< #R: share of the region's vertices with γ > 0
   std::vector<std::uint8_t> gamma_zero;         ///< #R
 
@@ -122,7 +125,8 @@ struct VolumeCorrector::Impl {
   std::vector<corrector_detail::Group> groups;
   std::size_t max_group_regions = 0;
 
-  /// Applies the position moves left pending in the direction records (fused single-region steps),
+  /// Applies the position moves left pending in the direction records (fused single-region steps:
+  /// Scratch::step[g] × the direction),
   /// copies u out to `displacement` (when given, sized #V) and returns max_i |u_i|², one pass over
   /// the mesh vertices in their own order.
   double apply_pending(Positions& p, Scratch& s, Positions* displacement = nullptr) const;
@@ -136,7 +140,7 @@ struct VolumeCorrector::Impl {
 struct VolumeCorrector::Scratch {
   std::vector<double> packed_storage, dpacked_storage, u_storage;  ///< point records (+ alignment)
   double* packed = nullptr;
-  /// Direction records; [3] ≠ 0 marks a vertex whose move [0, 3) is still to be applied to the positions.
+  /// Direction records; [3] ≠ 0 marks a vertex of a fused single-region step (see moving_mark).
   double* dpacked = nullptr;
   double* u = nullptr;                                  ///< #V records: displacement of this frame
   std::vector<double> gx, gy, gz;                       ///< per slot: 6 ∇V (unscaled)
@@ -156,6 +160,7 @@ struct VolumeCorrector::Scratch {
   std::vector<double> optimal;                          ///< per region: multipliers of the first-order optimum
   std::vector<std::uint8_t> active;                     ///< per region: solved for in this frame
   std::vector<std::uint8_t> dirty;                      ///< per group: u of its vertices may be non-zero
+  std::vector<double> step;                             ///< per group: t of its pending fused step (0: none)
 };
 
 } // namespace volskin

@@ -381,18 +381,21 @@ double VolumeCorrector::Impl::apply_pending(Positions& p, Scratch& s, Positions*
   double max_sq = 0;
   for (std::size_t w = 0; w < vertex_count; ++w) {
     const auto v = static_cast<std::size_t>(internal_of[w]);
-    double* d = s.dpacked + record * v;
+    const double* d = s.dpacked + record * v;
+    const double mark = d[3];
     double ux, uy, uz;
-    if (d[3] != 0) [[likely]] {  // selects, not branches: the marks follow the internal order
-      const bool moved = d[3] == pending_move;
+    if (mark != 0) [[likely]] {  // selects, not branches: the marks follow the internal order
+      const bool fused_move = mark < 0;
+      const double t = s.step[static_cast<std::size_t>(fused_move ? -mark : 1.0) - 1];
+      const bool moved = fused_move && t != 0;
+      const double mx = t * d[0], my = t * d[1], mz = t * d[2];
       const double x = p.x[w], y = p.y[w], z = p.z[w];
-      p.x[w] = moved ? x + d[0] : x;
-      p.y[w] = moved ? y + d[1] : y;
-      p.z[w] = moved ? z + d[2] : z;
-      ux = moved ? d[0] + 0.0 : 0.0;  // u = 0 + move, as move() adds it to the zeroed u
-      uy = moved ? d[1] + 0.0 : 0.0;
-      uz = moved ? d[2] + 0.0 : 0.0;
-      d[3] = 0;
+      p.x[w] = moved ? x + mx : x;
+      p.y[w] = moved ? y + my : y;
+      p.z[w] = moved ? z + mz : z;
+      ux = moved ? mx + 0.0 : 0.0;  // u = 0 + move, as move() adds it to the zeroed u
+      uy = moved ? my + 0.0 : 0.0;
+      uz = moved ? mz + 0.0 : 0.0;
     } else {
       const double* u = s.u + record * v;
       ux = u[0], uy = u[1], uz = u[2];
@@ -495,6 +498,7 @@ void VolumeCorrector::correct(const CorrectionFrame& frame, Scratch& s, Correcti
       s.dirty[gi] = !fused;
     }
     if (fused) {
+      s.step[gi] = 0;
       solver.fused_gather(m.options.measure_efficiency);
     } else if (full) {
       solver.gather_full();
@@ -532,7 +536,7 @@ void VolumeCorrector::correct(const CorrectionFrame& frame, Scratch& s, Correcti
       else if (g.axes) solver.axes();
       else if (g.regions.size() == 1) solver.cubic();
       else solver.newton(m.method[static_cast<std::size_t>(g.regions.front())] == Method::normal);
-      const bool scaled = !fused || solver.fused_scale < 1;
+      const bool scaled = !fused || solver.fused_limited;
       if (fused && scaled) {
         solver.settle_pending();
         s.dirty[gi] = 1;

@@ -151,6 +151,16 @@ Run run(const VolumeCorrector& corrector, const Positions& frame, const std::vec
   return out;
 }
 
+/// A tube along +y (radius 0.3, length 2) as one region, γ rising to 1 at its joint y = 1.
+struct JointTube {
+  SurfaceMesh tube = test::cylinder(24, 16, 0.3, 2.0);
+  VolumeLayout layout = build_volume_layout(tube.positions, tube.triangles, std::vector<std::int32_t>(tube.triangles.size(), 0),
+                                            zeros(tube.triangles.size()), 1);
+  std::vector<double> gamma = joint_gamma(tube.positions, 1.0, 0.5);
+  double v0 = signed_volume(tube.positions, tube.triangles);
+  double diagonal = std::hypot(0.6, 2.0, 0.6);  ///< of the rest bounding box
+};
+
 const Eigen::Matrix3d identity = Eigen::Matrix3d::Identity();
 
 Eigen::Matrix3d axis_frame(int axis) {
@@ -367,11 +377,8 @@ BOOST_AUTO_TEST_CASE(a_straight_tube_along_any_axis_never_tears) {
 }
 
 BOOST_AUTO_TEST_CASE(the_equal_split_is_kept_for_comparison_and_its_tear_is_caught_by_the_step_bound) {
-  const SurfaceMesh tube = test::cylinder(24, 16, 0.3, 2.0);
-  const VolumeLayout layout = build_volume_layout(tube.positions, tube.triangles, std::vector<std::int32_t>(tube.triangles.size(), 0),
-                                                  zeros(tube.triangles.size()), 1);
-  const auto gamma = joint_gamma(tube.positions, 1.0, 0.5);
-  const double v0 = signed_volume(tube.positions, tube.triangles);
+  const JointTube t;
+  const auto& [tube, layout, gamma, v0, diagonal] = t;
   const Positions posed = twist(tube.positions, 1.0, 0.4, 0.6 * std::numbers::pi / 180);
   const VolumeCorrector unbounded(layout, tube.positions, gamma, methods(1, Method::axes),
                                   {.axes_split = AxesSplit::equal, .max_step = 0});
@@ -381,8 +388,36 @@ BOOST_AUTO_TEST_CASE(the_equal_split_is_kept_for_comparison_and_its_tear_is_caug
                                 {.axes_split = AxesSplit::equal, .max_step = 0.05});
   const Run limited = run(bounded, posed, {v0});
   BOOST_TEST((limited.result.status[0] == Status::step_limited));
-  const double diagonal = std::hypot(0.6, 2.0, 0.6);
   BOOST_TEST(limited.result.max_displacement <= 0.05 * diagonal * (1 + 1e-12));
+}
+
+BOOST_AUTO_TEST_CASE(the_gradient_step_bound_acts_exactly_when_a_vertex_would_pass_it) {
+  // One closed region: the gradient method's fused step. A bound just above its largest move leaves
+  // the frame bit for bit as without a bound; half of it scales the step back to the bound.
+  const JointTube t;
+  const auto& [tube, layout, gamma, v0, diagonal] = t;
+  const Positions posed = bend(tube.positions, 1.0, 0.4, 60 * std::numbers::pi / 180);
+  const Run free = run(VolumeCorrector(layout, tube.positions, gamma, methods(1, Method::gradient), {.max_step = 0}), posed, {v0});
+  BOOST_TEST((free.result.status[0] == Status::ok));
+  const double reach = free.result.max_displacement / diagonal;
+  BOOST_TEST(reach > 0);
+
+  const Run loose = run(VolumeCorrector(layout, tube.positions, gamma, methods(1, Method::gradient), {.max_step = reach * (1 + 1e-6)}),
+                        posed, {v0});
+  BOOST_TEST((loose.result.status[0] == Status::ok));
+  BOOST_TEST((loose.corrected == free.corrected));
+  BOOST_TEST((loose.displacement == free.displacement));
+  BOOST_TEST(loose.result.volume_after[0] == free.result.volume_after[0]);
+
+  const Run tight = run(VolumeCorrector(layout, tube.positions, gamma, methods(1, Method::gradient), {.max_step = reach / 2}),
+                        posed, {v0});
+  BOOST_TEST((tight.result.status[0] == Status::step_limited));
+  BOOST_TEST(tight.result.max_displacement <= reach / 2 * diagonal * (1 + 1e-9));
+  BOOST_TEST(tight.result.max_displacement >= reach / 2 * diagonal * (1 - 1e-9));
+  const double v = static_cast<double>(test::reference_volume(tight.corrected, tube.triangles));
+  BOOST_TEST(std::abs(tight.result.volume_after[0] / v - 1) <= 1e-12);
+  BOOST_TEST(v > tight.result.volume_before[0]);
+  BOOST_TEST(v < v0);
 }
 
 BOOST_AUTO_TEST_CASE(non_finite_frames_are_left_alone_and_reported) {

@@ -7,8 +7,11 @@ namespace volskin::detail {
 struct CompensatedSum {
   double sum = 0, compensation = 0;
   void add(double v) {
+    // The larger of sum and v first: selects, not a data-dependent branch (the same operations).
     const double t = sum + v;
-    compensation += std::abs(sum) >= std::abs(v) ? (sum - t) + v : (v - t) + sum;
+    const bool sum_larger = std::abs(sum) >= std::abs(v);
+    const double large = sum_larger ? sum : v, small = sum_larger ? v : sum;
+    compensation += (large - t) + small;
     sum = t;
   }
   double value() const { return sum + compensation; }
