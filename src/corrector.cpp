@@ -172,6 +172,7 @@ VolumeCorrector::VolumeCorrector(const VolumeLayout& layout, const Positions& re
                                     "vertices ({} of {} coupled regions use axes): use one method for them",
                                     axes, g.regions.size()));
     g.axes = axes != 0;
+    g.fused = !g.axes && g.regions.size() == 1;  // and no centroids: see the pushes below
     m.max_group_regions = std::max(m.max_group_regions, g.regions.size());
   }
 
@@ -287,6 +288,7 @@ VolumeCorrector::VolumeCorrector(const VolumeLayout& layout, const Positions& re
       }
     }
     g.push_end = static_cast<std::int32_t>(m.pushes.size());
+    g.fused = g.fused && g.push_begin == g.push_end;
   }
 
   // Internal numbering of the mesh vertices: in slot order (group by group, breadth first), so that
@@ -323,6 +325,14 @@ VolumeCorrector::VolumeCorrector(const VolumeLayout& layout, const Positions& re
   m.bound.swap(permuted);
   m.inv_bound_sq.resize(N);
   for (std::size_t i = 0; i < N; ++i) m.inv_bound_sq[i] = 1 / (m.bound[i] * m.bound[i]);
+  // The groups that take the fused single-region step (as VolumeCorrector::correct decides).
+  m.fused_slot.assign(N, 0);
+  for (std::size_t gi = 0; gi < m.groups.size(); ++gi) {
+    const Group& g = m.groups[gi];
+    if (!g.fused) continue;
+    for (auto v = g.vertex_begin; v < g.vertex_end; ++v)
+      m.fused_slot[static_cast<std::size_t>(m.vertex_of[static_cast<std::size_t>(v)])] = static_cast<std::int32_t>(gi + 1);
+  }
 }
 
 VolumeCorrector::~VolumeCorrector() = default;
@@ -359,6 +369,7 @@ VolumeCorrector::ScratchPtr VolumeCorrector::make_scratch() const {
   s->active.assign(R, 0);
   s->dirty.assign(m.groups.size(), 1);
   s->step.assign(m.groups.size(), 0.0);
+  s->pending.assign(m.groups.size(), 0);
   s->solves.resize(m.groups.size());
   for (std::size_t g = 0; g < m.groups.size(); ++g) {
     const auto n = static_cast<Eigen::Index>(m.groups[g].regions.size());

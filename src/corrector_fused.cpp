@@ -65,9 +65,13 @@ VOLSKIN_AVX2 inline Lanes gather4(const std::int32_t* rows, const std::int32_t* 
     const std::int32_t* e[4];
     for (std::size_t l = 0; l < 4; ++l)
       e[l] = r < count[l] ? rows + static_cast<std::size_t>(slot_rows[k + l] + r) * row_length : idle_row;
-    Lanes p0 = load_records(packed + e[0][0], packed + e[1][0], packed + e[2][0], packed + e[3][0]);
+    const Lanes first = load_records(packed + e[0][0], packed + e[1][0], packed + e[2][0], packed + e[3][0]);
+    // A closed fan (or one padded by its first entry) ends where it began: its first records again.
+    constexpr int last = row_length - 1;
+    const bool wraps = e[0][last] == e[0][0] && e[1][last] == e[1][0] && e[2][last] == e[2][0] && e[3][last] == e[3][0];
+    Lanes p0 = first;
     for (int m = 1; m < row_length; ++m) {
-      const Lanes p1 = load_records(packed + e[0][m], packed + e[1][m], packed + e[2][m], packed + e[3][m]);
+      const Lanes p1 = m == last && wraps ? first : load_records(packed + e[0][m], packed + e[1][m], packed + e[2][m], packed + e[3][m]);
       gx = _mm256_add_pd(gx, _mm256_sub_pd(_mm256_mul_pd(p0.y, p1.z), _mm256_mul_pd(p0.z, p1.y)));
       gy = _mm256_add_pd(gy, _mm256_sub_pd(_mm256_mul_pd(p0.z, p1.x), _mm256_mul_pd(p0.x, p1.z)));
       gz = _mm256_add_pd(gz, _mm256_sub_pd(_mm256_mul_pd(p0.x, p1.y), _mm256_mul_pd(p0.y, p1.x)));
@@ -92,7 +96,7 @@ struct GatherSums {
 /// slots up to real_end); returns the first slot left to the scalar loop.
 VOLSKIN_AVX2 std::int32_t fused_gather_blocks(const std::int32_t* rows, const std::int32_t* slot_rows, const std::int32_t* slot_point,
                                               std::int32_t k, std::int32_t real_end, const double* gamma,
-                                              const double* inv_bound_sq, double moving, const double* packed, double* dpacked,
+                                              const double* inv_bound_sq, const double* packed, double* dpacked,
                                               double* keep_x, double* keep_y, double* keep_z, GatherSums& sums) {
   detail::CompensatedSum volume = sums.volume;
   double c1 = sums.c1, gram = sums.gram;
@@ -111,7 +115,7 @@ VOLSKIN_AVX2 std::int32_t fused_gather_blocks(const std::int32_t* rows, const st
     // max |d|²/bound²: 0 × ∞ (no move, zero bound) gives NaN, which the maximum drops.
     reach = _mm256_max_pd(_mm256_mul_pd(dot(d, d), _mm256_loadu_pd(inv_bound_sq + v)), reach);
     const __m256d moves = _mm256_cmp_pd(gv, _mm256_setzero_pd(), _CMP_GT_OQ);
-    const __m256d mark = _mm256_blendv_pd(_mm256_set1_pd(pending_none), _mm256_set1_pd(moving), moves);
+    const __m256d mark = _mm256_blendv_pd(_mm256_set1_pd(mark_stays), _mm256_set1_pd(mark_moves), moves);
     store_records(dpacked + record * v, d.x, d.y, d.z, mark);
     if (keep_x) {
       _mm256_storeu_pd(keep_x + i, g.x);
@@ -154,6 +158,85 @@ VOLSKIN_AVX2 std::int32_t fused_cubic_blocks(const std::int32_t* rows, const std
   return k;
 }
 
+/// apply_pending over all mesh vertices: four at a time where they belong to one fused group with a
+/// pending step, the others one by one (`one`, the scalar code).
+template <class One>
+VOLSKIN_AVX2 void apply_blocks(std::size_t n, const std::int32_t* internal_of, const std::int32_t* fused_slot,
+                               const double* step, const std::uint8_t* pending, const double* dpacked, double* px,
+                               double* py, double* pz, double* ux, double* uy, double* uz, double& max_sq, const One& one) {
+  __m256d most = _mm256_set1_pd(max_sq);
+  std::size_t w = 0;
+  for (; w + 4 <= n; w += 4) {
+    const std::int32_t slot = fused_slot[w];
+    if (slot == 0 || fused_slot[w + 1] != slot || fused_slot[w + 2] != slot || fused_slot[w + 3] != slot ||
+        !pending[slot - 1]) {
+      for (std::size_t l = 0; l < 4; ++l) one(w + l);
+      continue;
+    }
+    const double* r0 = dpacked + record * static_cast<std::size_t>(internal_of[w]);
+    const double* r1 = dpacked + record * static_cast<std::size_t>(internal_of[w + 1]);
+    const double* r2 = dpacked + record * static_cast<std::size_t>(internal_of[w + 2]);
+    const double* r3 = dpacked + record * static_cast<std::size_t>(internal_of[w + 3]);
+    const __m256d a = _mm256_insertf128_pd(_mm256_castpd128_pd256(_mm_loadu_pd(r0)), _mm_loadu_pd(r2), 1);
+    const __m256d b = _mm256_insertf128_pd(_mm256_castpd128_pd256(_mm_loadu_pd(r1)), _mm_loadu_pd(r3), 1);
+    const __m256d c = _mm256_insertf128_pd(_mm256_castpd128_pd256(_mm_loadu_pd(r0 + 2)), _mm_loadu_pd(r2 + 2), 1);
+    const __m256d d = _mm256_insertf128_pd(_mm256_castpd128_pd256(_mm_loadu_pd(r1 + 2)), _mm_loadu_pd(r3 + 2), 1);
+    const __m256d t = _mm256_set1_pd(step[slot - 1]);
+    const __m256d moved = _mm256_and_pd(_mm256_cmp_pd(_mm256_unpackhi_pd(c, d), _mm256_setzero_pd(), _CMP_LT_OQ),
+                                        _mm256_cmp_pd(t, _mm256_setzero_pd(), _CMP_NEQ_UQ));
+    const __m256d mx = _mm256_mul_pd(t, _mm256_unpacklo_pd(a, b)), my = _mm256_mul_pd(t, _mm256_unpackhi_pd(a, b)),
+                  mz = _mm256_mul_pd(t, _mm256_unpacklo_pd(c, d));
+    const __m256d x = _mm256_loadu_pd(px + w), y = _mm256_loadu_pd(py + w), z = _mm256_loadu_pd(pz + w);
+    _mm256_storeu_pd(px + w, _mm256_blendv_pd(x, _mm256_add_pd(x, mx), moved));
+    _mm256_storeu_pd(py + w, _mm256_blendv_pd(y, _mm256_add_pd(y, my), moved));
+    _mm256_storeu_pd(pz + w, _mm256_blendv_pd(z, _mm256_add_pd(z, mz), moved));
+    const __m256d zero = _mm256_setzero_pd();
+    const __m256d vx = _mm256_blendv_pd(zero, _mm256_add_pd(mx, zero), moved);  // u = 0 + move
+    const __m256d vy = _mm256_blendv_pd(zero, _mm256_add_pd(my, zero), moved);
+    const __m256d vz = _mm256_blendv_pd(zero, _mm256_add_pd(mz, zero), moved);
+    most = _mm256_max_pd(_mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(vx, vx), _mm256_mul_pd(vy, vy)), _mm256_mul_pd(vz, vz)), most);
+    if (ux) {
+      _mm256_storeu_pd(ux + w, vx);
+      _mm256_storeu_pd(uy + w, vy);
+      _mm256_storeu_pd(uz + w, vz);
+    }
+  }
+  alignas(32) double lanes[4];
+  _mm256_store_pd(lanes, most);
+  max_sq = std::max(max_sq, std::max(std::max(lanes[0], lanes[1]), std::max(lanes[2], lanes[3])));  // `one` adds to it too
+  for (; w < n; ++w) one(w);
+}
+
+/// pack_vertices on blocks of four mesh vertices; returns the first vertex left to the scalar loop.
+VOLSKIN_AVX2 std::size_t pack_blocks(std::size_t n, const std::int32_t* internal_of, const double* px, const double* py,
+                                     const double* pz, const double* origin, double* packed, double& check) {
+  const __m256d ox = _mm256_set1_pd(origin[0]), oy = _mm256_set1_pd(origin[1]), oz = _mm256_set1_pd(origin[2]);
+  __m256d sum = _mm256_setzero_pd();
+  std::size_t w = 0;
+  for (; w + 4 <= n; w += 4) {
+    const __m256d x = _mm256_sub_pd(_mm256_loadu_pd(px + w), ox), y = _mm256_sub_pd(_mm256_loadu_pd(py + w), oy),
+                  z = _mm256_sub_pd(_mm256_loadu_pd(pz + w), oz);
+    sum = _mm256_add_pd(sum, _mm256_add_pd(_mm256_add_pd(x, y), z));
+    const __m256d xy_lo = _mm256_unpacklo_pd(x, y), xy_hi = _mm256_unpackhi_pd(x, y);  // [x0 y0 x2 y2], [x1 y1 x3 y3]
+    const __m256d zx_lo = _mm256_unpacklo_pd(z, x), zx_hi = _mm256_unpackhi_pd(z, x);  // [z0 x0 z2 x2], [z1 x1 z3 x3]
+    double* q0 = packed + record * static_cast<std::size_t>(internal_of[w]);
+    double* q1 = packed + record * static_cast<std::size_t>(internal_of[w + 1]);
+    double* q2 = packed + record * static_cast<std::size_t>(internal_of[w + 2]);
+    double* q3 = packed + record * static_cast<std::size_t>(internal_of[w + 3]);
+    _mm_storeu_pd(q0, _mm256_castpd256_pd128(xy_lo));
+    _mm_storeu_pd(q0 + 2, _mm256_castpd256_pd128(zx_lo));
+    _mm_storeu_pd(q1, _mm256_castpd256_pd128(xy_hi));
+    _mm_storeu_pd(q1 + 2, _mm256_castpd256_pd128(zx_hi));
+    _mm_storeu_pd(q2, _mm256_extractf128_pd(xy_lo, 1));
+    _mm_storeu_pd(q2 + 2, _mm256_extractf128_pd(zx_lo, 1));
+    _mm_storeu_pd(q3, _mm256_extractf128_pd(xy_hi, 1));
+    _mm_storeu_pd(q3 + 2, _mm256_extractf128_pd(zx_hi, 1));
+  }
+  alignas(32) double lanes[4];
+  _mm256_store_pd(lanes, sum);
+  check += (lanes[0] + lanes[1]) + (lanes[2] + lanes[3]);
+  return w;
+}
 #endif
 
 
@@ -165,13 +248,12 @@ VOLSKIN_AVX2 std::int32_t fused_cubic_blocks(const std::int32_t* rows, const std
 void GroupSolver::fused_gather(bool keep) {
   detail::CompensatedSum volume;
   double c1 = 0, gram = 0, reach = 0;
-  const double moving = moving_mark(index());
   auto k = g.slot_begin;
 #if VOLSKIN_SIMD
   if (have_avx2()) {
     GatherSums sums;
     k = fused_gather_blocks(m.rows.data(), m.slot_rows.data(), m.slot_point.data(), k, g.real_end, gamma, m.inv_bound_sq.data(),
-                            moving, s.packed, s.dpacked, keep ? s.gx.data() : nullptr, s.gy.data(), s.gz.data(), sums);
+                            s.packed, s.dpacked, keep ? s.gx.data() : nullptr, s.gy.data(), s.gz.data(), sums);
     volume = sums.volume, c1 = sums.c1, gram = sums.gram, reach = sums.reach;
   }
 #endif
@@ -189,7 +271,7 @@ void GroupSolver::fused_gather(bool keep) {
     d[0] = gv * gx;
     d[1] = gv * gy;
     d[2] = gv * gz;
-    d[3] = gv > 0 ? moving : pending_none;
+    d[3] = gv > 0 ? mark_moves : mark_stays;
     c1 += d[0] * gx + d[1] * gy + d[2] * gz;
     gram += gv * (gx * gx + gy * gy + gz * gz);
     reach = std::max(reach, (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]) * m.inv_bound_sq[v]);
@@ -268,10 +350,72 @@ void GroupSolver::fused_cubic() {
 void GroupSolver::settle_pending() {
   const double t = s.step[index()];
   for (auto v = static_cast<std::size_t>(g.vertex_begin); v < static_cast<std::size_t>(g.vertex_end); ++v) {
-    double* d = s.dpacked + record * v;
+    const double* d = s.dpacked + record * v;
     if (d[3] < 0 && t != 0) move(v, t * d[0], t * d[1], t * d[2]);
-    d[3] = 0;
   }
   s.step[index()] = 0;
+  s.pending[index()] = 0;
 }
 } // namespace volskin::corrector_detail
+
+namespace volskin {
+
+double VolumeCorrector::Impl::pack_vertices(const Positions& p, const std::array<double, 3>& o, double* packed) const {
+  double check = 0;
+  std::size_t w = 0;
+#if VOLSKIN_SIMD
+  if (corrector_detail::have_avx2())
+    w = corrector_detail::pack_blocks(vertex_count, internal_of.data(), p.x.data(), p.y.data(), p.z.data(), o.data(), packed, check);
+#endif
+  for (; w < vertex_count; ++w) {
+    double* q = packed + corrector_detail::record * static_cast<std::size_t>(internal_of[w]);
+    q[0] = p.x[w] - o[0], q[1] = p.y[w] - o[1], q[2] = p.z[w] - o[2], q[3] = q[0];
+    check += q[0] + q[1] + q[2];
+  }
+  return check;
+}
+
+double VolumeCorrector::Impl::apply_pending(Positions& p, Scratch& s, Positions* displacement) const {
+  using corrector_detail::record;
+  double max_sq = 0;
+  double* const px = p.x.data();
+  double* const py = p.y.data();
+  double* const pz = p.z.data();
+  double* const ux = displacement ? displacement->x.data() : nullptr;
+  double* const uy = displacement ? displacement->y.data() : nullptr;
+  double* const uz = displacement ? displacement->z.data() : nullptr;
+  const auto one = [&](std::size_t w) {
+    const auto v = static_cast<std::size_t>(internal_of[w]);
+    const std::int32_t slot = fused_slot[w];
+    double vx, vy, vz;
+    if (slot > 0 && s.pending[static_cast<std::size_t>(slot) - 1]) {
+      const double* d = s.dpacked + record * v;
+      const double t = s.step[static_cast<std::size_t>(slot) - 1];
+      const bool moved = d[3] < 0 && t != 0;
+      const double mx = t * d[0], my = t * d[1], mz = t * d[2];
+      const double x = px[w], y = py[w], z = pz[w];
+      px[w] = moved ? x + mx : x;
+      py[w] = moved ? y + my : y;
+      pz[w] = moved ? z + mz : z;
+      vx = moved ? mx + 0.0 : 0.0;  // u = 0 + move, as move() adds it to the zeroed u
+      vy = moved ? my + 0.0 : 0.0;
+      vz = moved ? mz + 0.0 : 0.0;
+    } else {
+      const double* u = s.u + record * v;
+      vx = u[0], vy = u[1], vz = u[2];
+    }
+    max_sq = std::max(max_sq, vx * vx + vy * vy + vz * vz);
+    if (ux) ux[w] = vx, uy[w] = vy, uz[w] = vz;
+  };
+#if VOLSKIN_SIMD
+  if (corrector_detail::have_avx2()) {
+    corrector_detail::apply_blocks(vertex_count, internal_of.data(), fused_slot.data(), s.step.data(), s.pending.data(),
+                                   s.dpacked, px, py, pz, ux, uy, uz, max_sq, one);
+    return max_sq;
+  }
+#endif
+  for (std::size_t w = 0; w < vertex_count; ++w) one(w);
+  return max_sq;
+}
+
+} // namespace volskin

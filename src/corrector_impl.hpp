@@ -71,12 +71,10 @@ inline void row_cross3(const std::int32_t* e, const double* packed, double& gx, 
   }
 }
 
-/// Marks in [3] of a direction record (Scratch::dpacked) of a mesh vertex, left by the fused
-/// single-region pass of group g: moving_mark(g), the vertex moves by Scratch::step[g] × the record
-/// (applied by apply_pending), or pending_none, the vertex does not move (u = 0); 0 elsewhere (u is
-/// in Scratch::u).
-constexpr double pending_none = 2;
-inline double moving_mark(std::size_t group) { return -static_cast<double>(group + 1); }
+/// Marks in [3] of a direction record (Scratch::dpacked) of a mesh vertex of a fused single-region
+/// group, left by its first pass: the vertex moves by the group's step (Scratch::step) × the record,
+/// or it does not move (γ = 0).
+constexpr double mark_moves = -1, mark_stays = 1;
 
 /// A coupled group of regions: regions that share mesh vertices, solved together.
 struct Group {
@@ -87,6 +85,7 @@ struct Group {
   std::int32_t push_begin = 0, push_end = 0;
   std::vector<std::int32_t> centroids;          ///< centroid indices the group's slots use, increasing
   bool axes = false;                            ///< every region uses the axes method
+  bool fused = false;                           ///< one region, no centroids, not axes: the fused gradient step
 };
 
 /// Gradient push from a centroid slot to a member's slot of the same region.
@@ -108,6 +107,9 @@ struct VolumeCorrector::Impl {
   std::vector<Method> method;                   ///< #R
   std::vector<double> bound;                    ///< #V: largest allowed |u_i| (+inf: unbounded)
   std::vector<double> inv_bound_sq;             ///< #V: 1 / bound_i² (0: unbounded)
+  /// #V, in mesh order: 1 + the vertex's group when that group takes the fused single-region step,
+  /// else 0 (for apply_pending).
+  std::vector<std::int32_t> fused_slot;
   std::vector<double> movable;                  ///< #R: share of the region's vertices with γ > 0
   std::vector<std::uint8_t> gamma_zero;         ///< #R
 
@@ -130,6 +132,9 @@ struct VolumeCorrector::Impl {
   /// copies u out to `displacement` (when given, sized #V) and returns max_i |u_i|², one pass over
   /// the mesh vertices in their own order.
   double apply_pending(Positions& p, Scratch& s, Positions* displacement = nullptr) const;
+  /// The packed copy of the mesh vertices, q = p − origin (internal order); returns Σ q (finite
+  /// exactly when every coordinate is, barring overflow).
+  double pack_vertices(const Positions& p, const std::array<double, 3>& origin, double* packed) const;
   void pack_centroids(const std::vector<std::int32_t>& centroids, double* packed) const;
   void gather3(const corrector_detail::Group& g, const double* packed, double* gx, double* gy, double* gz) const;
   void gather1(const corrector_detail::Group& g, const double* packed, int axis, double* ga) const;
@@ -160,7 +165,10 @@ struct VolumeCorrector::Scratch {
   std::vector<double> optimal;                          ///< per region: multipliers of the first-order optimum
   std::vector<std::uint8_t> active;                     ///< per region: solved for in this frame
   std::vector<std::uint8_t> dirty;                      ///< per group: u of its vertices may be non-zero
-  std::vector<double> step;                             ///< per group: t of its pending fused step (0: none)
+  std::vector<double> step;                             ///< per group: t of its fused step (0: none)
+  /// Per group: its fused step waits in the direction records (apply_pending makes it real); 0: u
+  /// of its vertices is in Scratch::u.
+  std::vector<std::uint8_t> pending;
 };
 
 } // namespace volskin

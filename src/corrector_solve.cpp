@@ -377,35 +377,6 @@ void VolumeCorrector::Impl::pack_centroids(const std::vector<std::int32_t>& ids,
   }
 }
 
-double VolumeCorrector::Impl::apply_pending(Positions& p, Scratch& s, Positions* displacement) const {
-  double max_sq = 0;
-  for (std::size_t w = 0; w < vertex_count; ++w) {
-    const auto v = static_cast<std::size_t>(internal_of[w]);
-    const double* d = s.dpacked + record * v;
-    const double mark = d[3];
-    double ux, uy, uz;
-    if (mark != 0) [[likely]] {  // selects, not branches: the marks follow the internal order
-      const bool fused_move = mark < 0;
-      const double t = s.step[static_cast<std::size_t>(fused_move ? -mark : 1.0) - 1];
-      const bool moved = fused_move && t != 0;
-      const double mx = t * d[0], my = t * d[1], mz = t * d[2];
-      const double x = p.x[w], y = p.y[w], z = p.z[w];
-      p.x[w] = moved ? x + mx : x;
-      p.y[w] = moved ? y + my : y;
-      p.z[w] = moved ? z + mz : z;
-      ux = moved ? mx + 0.0 : 0.0;  // u = 0 + move, as move() adds it to the zeroed u
-      uy = moved ? my + 0.0 : 0.0;
-      uz = moved ? mz + 0.0 : 0.0;
-    } else {
-      const double* u = s.u + record * v;
-      ux = u[0], uy = u[1], uz = u[2];
-    }
-    max_sq = std::max(max_sq, ux * ux + uy * uy + uz * uz);
-    if (displacement) displacement->x[w] = ux, displacement->y[w] = uy, displacement->z[w] = uz;
-  }
-  return max_sq;
-}
-
 void VolumeCorrector::Impl::gather3(const Group& g, const double* packed, double* gx, double* gy, double* gz) const {
   for (auto k = g.slot_begin; k < g.slot_end; ++k) {
     const auto i = static_cast<std::size_t>(k);
@@ -458,13 +429,8 @@ void VolumeCorrector::correct(const CorrectionFrame& frame, Scratch& s, Correcti
   result.efficiency = nan;
   result.optimal_max_displacement = 0;
 
-  double check = 0;
   const auto& o = frame.origin;
-  for (std::size_t w = 0; w < N; ++w) {
-    double* q = s.packed + record * static_cast<std::size_t>(m.internal_of[w]);
-    q[0] = p.x[w] - o[0], q[1] = p.y[w] - o[1], q[2] = p.z[w] - o[2], q[3] = q[0];
-    check += q[0] + q[1] + q[2];
-  }
+  double check = m.pack_vertices(p, o, s.packed);
   for (std::size_t a = 0; a < frame.anchors.size(); ++a) {
     double* q = s.packed + record * (m.layout.anchor_begin() + a);
     q[0] = frame.anchors[a][0] - o[0], q[1] = frame.anchors[a][1] - o[1], q[2] = frame.anchors[a][2] - o[2], q[3] = q[0];
@@ -491,14 +457,15 @@ void VolumeCorrector::correct(const CorrectionFrame& frame, Scratch& s, Correcti
     const Group& g = m.groups[gi];
     GroupSolver solver{m, g, s, s.solves[gi], frame, result, p, g.regions.size(), false, gamma};
     const bool full = !g.axes || m.options.axes_split == AxesSplit::gram || m.options.measure_efficiency;
-    const bool fused = !g.axes && g.regions.size() == 1 && g.push_begin == g.push_end;
+    const bool fused = g.fused;
     if (!fused || s.dirty[gi]) {
       std::memset(s.u + record * static_cast<std::size_t>(g.vertex_begin), 0,
                   record * static_cast<std::size_t>(g.vertex_end - g.vertex_begin) * sizeof(double));
       s.dirty[gi] = !fused;
     }
+    s.step[gi] = 0;
+    s.pending[gi] = fused;
     if (fused) {
-      s.step[gi] = 0;
       solver.fused_gather(m.options.measure_efficiency);
     } else if (full) {
       solver.gather_full();

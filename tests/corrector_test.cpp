@@ -446,6 +446,48 @@ BOOST_AUTO_TEST_CASE(gamma_zero_everywhere_is_a_status_not_a_division) {
   }
 }
 
+BOOST_AUTO_TEST_CASE(separate_parts_with_interleaved_vertices_report_their_largest_displacement) {
+  // Two spheres as two regions with their vertices interleaved in the mesh order (2i: the first
+  // sphere's i, 2i + 1: the second's), so that every few mesh vertices belong to different parts.
+  const SurfaceMesh a = test::icosphere(2, 1.0), b = test::icosphere(2, 0.5);
+  const std::size_t n = a.positions.size();
+  Positions rest, posed;
+  rest.resize(2 * n);
+  posed.resize(2 * n);
+  for (std::size_t i = 0; i < n; ++i) {
+    rest.set(2 * i, {a.positions.x[i], a.positions.y[i], a.positions.z[i]});
+    rest.set(2 * i + 1, {b.positions.x[i] + 3, b.positions.y[i], b.positions.z[i]});
+    posed.set(2 * i, {0.97 * a.positions.x[i], 0.97 * a.positions.y[i], 0.97 * a.positions.z[i]});
+    posed.set(2 * i + 1, {0.9 * b.positions.x[i] + 3, 0.9 * b.positions.y[i], 0.9 * b.positions.z[i]});
+  }
+  std::vector<Triangle> triangles;
+  std::vector<std::int32_t> labels;
+  for (std::int32_t part = 0; part < 2; ++part)
+    for (const Triangle& t : (part == 0 ? a : b).triangles) {
+      triangles.push_back({2 * t[0] + part, 2 * t[1] + part, 2 * t[2] + part});
+      labels.push_back(part);
+    }
+  const VolumeLayout layout = build_volume_layout(rest, triangles, labels, labels, 2);
+  const std::vector<double> targets = {region_volume(layout, rest, {}, 0), region_volume(layout, rest, {}, 1)};
+  for (const Method method : {Method::gradient, Method::normal}) {
+    const VolumeCorrector corrector(layout, rest, std::vector<double>(2 * n, 1.0), methods(2, method));
+    const Run out = run(corrector, posed, targets);
+    double max_sq = 0;
+    for (std::size_t i = 0; i < 2 * n; ++i) {
+      const double ux = out.displacement.x[i], uy = out.displacement.y[i], uz = out.displacement.z[i];
+      max_sq = std::max(max_sq, ux * ux + uy * uy + uz * uz);
+    }
+    BOOST_TEST_CONTEXT(to_string(method)) {
+      BOOST_TEST(max_sq > 0);
+      BOOST_TEST(out.result.max_displacement == std::sqrt(max_sq));
+      for (std::size_t r = 0; r < 2; ++r) {
+        BOOST_TEST((out.result.status[r] == Status::ok));
+        BOOST_TEST(std::abs(region_volume(layout, out.corrected, {}, r) / targets[r] - 1) <= 1e-12);
+      }
+    }
+  }
+}
+
 BOOST_AUTO_TEST_SUITE_END()
 
 BOOST_AUTO_TEST_SUITE(coupled_regions)
