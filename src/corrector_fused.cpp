@@ -16,6 +16,31 @@ namespace volskin::corrector_detail {
 namespace {
 
 
+/// Four compensated sums (Knuth's two-sum: the exact rounding error of every addition is kept),
+/// the term of slot k going to lane (k − first slot) mod 4, then added up in a fixed order: the AVX2
+/// blocks (one lane per slot) and the scalar loop give the same bits.
+struct LaneSum {
+  alignas(32) double sum[4] = {0, 0, 0, 0};
+  alignas(32) double error[4] = {0, 0, 0, 0};
+  void add(std::size_t lane, double v) {
+    const double s = sum[lane], t = s + v, b = t - s;
+    error[lane] += (s - (t - b)) + (v - b);
+    sum[lane] = t;
+  }
+  double value() const {
+    detail::CompensatedSum total;
+    for (const double s : sum) total.add(s);
+    return total.value() + ((error[0] + error[1]) + (error[2] + error[3]));
+  }
+};
+
+/// Four plain sums, lanes as in LaneSum.
+struct LanePlain {
+  alignas(32) double sum[4] = {0, 0, 0, 0};
+  void add(std::size_t lane, double v) { sum[lane] += v; }
+  double value() const { return (sum[0] + sum[1]) + (sum[2] + sum[3]); }
+};
+
 // AVX2 kernels of the fused single-region passes, chosen at run time. Four consecutive slots per
 // block, one per lane, with the scalar code's operations in its order (multiplies, subtractions and
 // additions, no fused multiply-add): the results are the same bits as the scalar loops'.
@@ -86,10 +111,18 @@ VOLSKIN_AVX2 inline __m256d dot(const Lanes& a, const Lanes& b) {
   return _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(a.x, b.x), _mm256_mul_pd(a.y, b.y)), _mm256_mul_pd(a.z, b.z));
 }
 
-/// The sums the first pass accumulates, kept in registers by the block loops.
+/// LaneSum's add on all four lanes.
+VOLSKIN_AVX2 inline void two_sum(__m256d& sum, __m256d& error, __m256d v) {
+  const __m256d t = _mm256_add_pd(sum, v), b = _mm256_sub_pd(t, sum);
+  error = _mm256_add_pd(error, _mm256_add_pd(_mm256_sub_pd(sum, _mm256_sub_pd(t, b)), _mm256_sub_pd(v, b)));
+  sum = t;
+}
+
+/// The sums the first pass accumulates, lane by lane.
 struct GatherSums {
-  detail::CompensatedSum volume;
-  double c1 = 0, gram = 0, reach = 0;
+  LaneSum volume;
+  LanePlain c1, gram;
+  double reach = 0;
 };
 
 /// fused_gather on the blocks of four slots k, k + 4, … at four consecutive mesh vertices (the real
@@ -98,20 +131,19 @@ VOLSKIN_AVX2 std::int32_t fused_gather_blocks(const std::int32_t* rows, const st
                                               std::int32_t k, std::int32_t real_end, const double* gamma,
                                               const double* inv_bound_sq, const double* packed, double* dpacked,
                                               double* keep_x, double* keep_y, double* keep_z, GatherSums& sums) {
-  detail::CompensatedSum volume = sums.volume;
-  double c1 = sums.c1, gram = sums.gram;
+  __m256d volume = _mm256_load_pd(sums.volume.sum), volume_error = _mm256_load_pd(sums.volume.error);
+  __m256d c1 = _mm256_load_pd(sums.c1.sum), gram = _mm256_load_pd(sums.gram.sum);
   __m256d reach = _mm256_set1_pd(sums.reach);
   for (; k + 4 <= real_end && slot_point[k + 3] == slot_point[k] + 3; k += 4) {
     const auto i = static_cast<std::size_t>(k), v = static_cast<std::size_t>(slot_point[k]);
     const Lanes g = gather4(rows, slot_rows, i, packed);
     const double* q = packed + record * v;
     const Lanes p = load_records(q, q + record, q + 2 * record, q + 3 * record);
-    alignas(32) double vol[4], c1s[4], grams[4];
-    _mm256_store_pd(vol, _mm256_div_pd(dot(p, g), _mm256_set1_pd(3)));
+    two_sum(volume, volume_error, dot(p, g));
     const __m256d gv = _mm256_loadu_pd(gamma + v);
     const Lanes d{_mm256_mul_pd(gv, g.x), _mm256_mul_pd(gv, g.y), _mm256_mul_pd(gv, g.z)};
-    _mm256_store_pd(c1s, dot(d, g));
-    _mm256_store_pd(grams, _mm256_mul_pd(gv, dot(g, g)));
+    c1 = _mm256_add_pd(c1, dot(d, g));
+    gram = _mm256_add_pd(gram, _mm256_mul_pd(gv, dot(g, g)));
     // max |d|²/bound²: 0 × ∞ (no move, zero bound) gives NaN, which the maximum drops.
     reach = _mm256_max_pd(_mm256_mul_pd(dot(d, d), _mm256_loadu_pd(inv_bound_sq + v)), reach);
     const __m256d moves = _mm256_cmp_pd(gv, _mm256_setzero_pd(), _CMP_GT_OQ);
@@ -122,15 +154,14 @@ VOLSKIN_AVX2 std::int32_t fused_gather_blocks(const std::int32_t* rows, const st
       _mm256_storeu_pd(keep_y + i, g.y);
       _mm256_storeu_pd(keep_z + i, g.z);
     }
-    for (int l = 0; l < 4; ++l) {
-      volume.add(vol[l]);
-      c1 += c1s[l];
-      gram += grams[l];
-    }
   }
+  _mm256_store_pd(sums.volume.sum, volume);
+  _mm256_store_pd(sums.volume.error, volume_error);
+  _mm256_store_pd(sums.c1.sum, c1);
+  _mm256_store_pd(sums.gram.sum, gram);
   alignas(32) double reaches[4];
   _mm256_store_pd(reaches, reach);
-  sums = {volume, c1, gram, std::max(std::max(reaches[0], reaches[1]), std::max(reaches[2], reaches[3]))};
+  sums.reach = std::max(std::max(reaches[0], reaches[1]), std::max(reaches[2], reaches[3]));
   return k;
 }
 
@@ -138,23 +169,21 @@ VOLSKIN_AVX2 std::int32_t fused_gather_blocks(const std::int32_t* rows, const st
 /// returns the first slot left to the scalar loop.
 VOLSKIN_AVX2 std::int32_t fused_cubic_blocks(const std::int32_t* rows, const std::int32_t* slot_rows, const std::int32_t* slot_point,
                                              std::int32_t k, std::int32_t real_end, const double* packed, const double* dpacked,
-                                             detail::CompensatedSum& c2_sum, detail::CompensatedSum& c3_sum) {
-  detail::CompensatedSum c2 = c2_sum, c3 = c3_sum;
+                                             LaneSum& c2_sum, LaneSum& c3_sum) {
+  __m256d c2 = _mm256_load_pd(c2_sum.sum), c2_error = _mm256_load_pd(c2_sum.error);
+  __m256d c3 = _mm256_load_pd(c3_sum.sum), c3_error = _mm256_load_pd(c3_sum.error);
   for (; k + 4 <= real_end && slot_point[k + 3] == slot_point[k] + 3; k += 4) {
     const auto v = static_cast<std::size_t>(slot_point[k]);
     const Lanes h = gather4(rows, slot_rows, static_cast<std::size_t>(k), dpacked);
     const double* q = packed + record * v;
     const double* r = dpacked + record * v;
-    alignas(32) double s2[4], s3[4];
-    _mm256_store_pd(s2, dot(load_records(q, q + record, q + 2 * record, q + 3 * record), h));
-    _mm256_store_pd(s3, dot(load_records(r, r + record, r + 2 * record, r + 3 * record), h));
-    for (int l = 0; l < 4; ++l) {
-      c2.add(s2[l]);
-      c3.add(s3[l]);
-    }
+    two_sum(c2, c2_error, dot(load_records(q, q + record, q + 2 * record, q + 3 * record), h));
+    two_sum(c3, c3_error, dot(load_records(r, r + record, r + 2 * record, r + 3 * record), h));
   }
-  c2_sum = c2;
-  c3_sum = c3;
+  _mm256_store_pd(c2_sum.sum, c2);
+  _mm256_store_pd(c2_sum.error, c2_error);
+  _mm256_store_pd(c3_sum.sum, c3);
+  _mm256_store_pd(c3_sum.error, c3_error);
   return k;
 }
 
@@ -244,27 +273,23 @@ VOLSKIN_AVX2 std::size_t pack_blocks(std::size_t n, const std::int32_t* internal
 
 /// One region without centroids, first pass: ∇V of every slot, V = (1/3) Σ q·∇V, the direction
 /// d = Γ∇V into the packed copy, c1 = ∇V·d and the Gram value (what gather_full, optimum and cubic
-/// compute, with the same operations in the same order); ∇V kept in s.gx, gy, gz when `keep`.
+/// compute, each sum taken in four lanes, V compensated); ∇V kept in s.gx, gy, gz when `keep`.
 void GroupSolver::fused_gather(bool keep) {
-  detail::CompensatedSum volume;
-  double c1 = 0, gram = 0, reach = 0;
+  GatherSums sums;
   auto k = g.slot_begin;
 #if VOLSKIN_SIMD
-  if (have_avx2()) {
-    GatherSums sums;
+  if (have_avx2())
     k = fused_gather_blocks(m.rows.data(), m.slot_rows.data(), m.slot_point.data(), k, g.real_end, gamma, m.inv_bound_sq.data(),
                             s.packed, s.dpacked, keep ? s.gx.data() : nullptr, s.gy.data(), s.gz.data(), sums);
-    volume = sums.volume, c1 = sums.c1, gram = sums.gram, reach = sums.reach;
-  }
 #endif
   for (; k < g.slot_end; ++k) {
-    const auto i = static_cast<std::size_t>(k);
+    const auto i = static_cast<std::size_t>(k), lane = static_cast<std::size_t>(k - g.slot_begin) % 4;
     double gx = 0, gy = 0, gz = 0;
     for (auto row = m.slot_rows[i]; row < m.slot_rows[i + 1]; ++row)
       row_cross3(m.rows.data() + static_cast<std::size_t>(row) * row_length, s.packed, gx, gy, gz);
     const auto v = static_cast<std::size_t>(m.slot_point[i]);
     const double* q = s.packed + record * v;
-    volume.add((q[0] * gx + q[1] * gy + q[2] * gz) / 3);
+    sums.volume.add(lane, q[0] * gx + q[1] * gy + q[2] * gz);
     if (k >= g.real_end) continue;
     const double gv = gamma[v];
     double* d = s.dpacked + record * v;
@@ -272,15 +297,16 @@ void GroupSolver::fused_gather(bool keep) {
     d[1] = gv * gy;
     d[2] = gv * gz;
     d[3] = gv > 0 ? mark_moves : mark_stays;
-    c1 += d[0] * gx + d[1] * gy + d[2] * gz;
-    gram += gv * (gx * gx + gy * gy + gz * gz);
-    reach = std::max(reach, (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]) * m.inv_bound_sq[v]);
+    sums.c1.add(lane, d[0] * gx + d[1] * gy + d[2] * gz);
+    sums.gram.add(lane, gv * (gx * gx + gy * gy + gz * gz));
+    sums.reach = std::max(sums.reach, (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]) * m.inv_bound_sq[v]);
     if (keep) s.gx[i] = gx, s.gy[i] = gy, s.gz[i] = gz;
   }
-  s.volume[region(0)] = volume.value() * sixth;
-  fused_c1 = c1 * sixth;
+  const double gram = sums.gram.value();
+  s.volume[region(0)] = sums.volume.value() / 3 * sixth;  // V = (1/3) Σ q·∇V
+  fused_c1 = sums.c1.value() * sixth;
   fused_gram = gram * (sixth * sixth);
-  fused_reach = reach;
+  fused_reach = sums.reach;
   fused_norm = gram;  // Σ γ|6∇V|²: the step's Σ |u|²/γ over t²
   fused_kept = keep;
 }
@@ -319,7 +345,7 @@ void GroupSolver::fused_cubic() {
     result.status[r] = Status::no_gradient;
     return;
   }
-  detail::CompensatedSum c2, c3;
+  LaneSum c2, c3;
   auto k = g.slot_begin;
 #if VOLSKIN_SIMD
   if (have_avx2())
@@ -332,8 +358,9 @@ void GroupSolver::fused_cubic() {
       row_cross3(m.rows.data() + static_cast<std::size_t>(row) * row_length, s.dpacked, hx, hy, hz);
     const double* q = rec(s.packed, k);
     const double* d = rec(s.dpacked, k);
-    c2.add(q[0] * hx + q[1] * hy + q[2] * hz);
-    c3.add(d[0] * hx + d[1] * hy + d[2] * hz);
+    const auto lane = static_cast<std::size_t>(k - g.slot_begin) % 4;
+    c2.add(lane, q[0] * hx + q[1] * hy + q[2] * hz);
+    c3.add(lane, d[0] * hx + d[1] * hy + d[2] * hz);
   }
   const double k2 = c2.value() * sixth, k3 = c3.value() * sixth / 3;
   const double k0 = s.volume[r] - s.target[r];

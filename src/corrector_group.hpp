@@ -122,7 +122,7 @@ struct GroupSolver {
 
   /// One region without centroids, first pass: ∇V of every slot, V = (1/3) Σ q·∇V, the direction
   /// d = Γ∇V into the packed copy, c1 = ∇V·d and the Gram value (what gather_full, optimum and cubic
-  /// compute, with the same operations in the same order); ∇V kept in s.gx, gy, gz when `keep`.
+  /// compute, each sum taken in four lanes, V compensated); ∇V kept in s.gx, gy, gz when `keep`.
   void fused_gather(bool keep);
 
   /// optimum() for fused_gather's single region (∇V kept).
