@@ -4,11 +4,13 @@
 // frame into the working positions that each correct_* iteration includes.
 //
 // Measured correction / LBS (CPU time, minimum of 5 repetitions, one run, shared 2-core machine at
-// load average 11, AVX2 kernels):
-//   fox:   default 5.7, axes 7.1, gradient 5.6, normal 5.5
-//   horse: default 4.4, axes 5.7, gradient 4.2, normal 4.3
-//   large: default 4.3, axes 8.0, gradient 4.0, normal 4.1   (before the slot-order numbering and
-//          the fused single-region passes: default 12–14)
+// load average 10, AVX2 kernels):
+//   fox:   default 3.8, axes 7.4, gradient 3.7, normal 3.7
+//   horse: default 2.4, axes 5.4, gradient 2.5, normal 2.5
+//   large: default 2.1 (2.05), axes 6.3, gradient 2.1, normal 2.1
+// On large the default was 4.3 before the fused step lost its move pass, the passes between mesh
+// and internal order were vectorised and its sums went to four lanes; 12–14 before the slot-order
+// numbering and the fused single-region passes.
 #include <benchmark/benchmark.h>
 
 #include <numeric>
