@@ -32,6 +32,14 @@ ContactMode parse_contact_mode(const std::string& text) {
   throw OptionError("--contact: expected off or avoid, got '" + text + "'");
 }
 
+std::string to_string(ContactScope scope) { return scope == ContactScope::clip ? "clip" : "frame"; }
+
+ContactScope parse_contact_scope(const std::string& text) {
+  if (text == "clip") return ContactScope::clip;
+  if (text == "frame") return ContactScope::frame;
+  throw OptionError("--contact-scope: expected clip or frame, got '" + text + "'");
+}
+
 std::vector<double> ContactField::mean_edge_length(const Positions& rest, std::span<const Triangle> triangles) {
   std::vector<double> sum(rest.size(), 0.0), count(rest.size(), 0.0);
   for (const Triangle& t : triangles)

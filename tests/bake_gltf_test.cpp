@@ -257,14 +257,13 @@ void expect_valid_and_complete(const fs::path& file) {
 
 } // namespace
 
-// With the default cap (64 targets, what Bevy plays) the Quaternius animals meet the default
-// tolerance without contact handling (the Horse with 31 targets). With contact handling (the
-// default bake) the corrections vary less smoothly from frame to frame: the Horse needs 63 and the
-// Wolf misses 1e-4 at 64 (3.2e-4; raise --max-targets or --tolerance).
+// With the default cap (64 targets, what Bevy plays) and the default bake (contact handling decided
+// per clip) the Quaternius animals meet the default tolerance: the Horse with 47 targets, the Wolf
+// with 62 (contact decided per frame, the Wolf missed it: 3.2e-4 at 64).
 BOOST_AUTO_TEST_CASE(fox_replays_within_tolerance) { replay("khronos/Fox.glb", 32); }
 BOOST_AUTO_TEST_CASE(horse_meets_the_tolerance_with_the_default_cap) { replay("quaternius/Horse.glb", MorphBakeOptions{}.max_targets); }
-BOOST_AUTO_TEST_CASE(quaternius_wolf_meets_the_tolerance_with_the_default_cap_without_contact) {
-  replay("quaternius/Wolf.glb", MorphBakeOptions{}.max_targets, ContactMode::off);
+BOOST_AUTO_TEST_CASE(quaternius_wolf_meets_the_tolerance_with_the_default_cap) {
+  replay("quaternius/Wolf.glb", MorphBakeOptions{}.max_targets);
 }
 
 BOOST_AUTO_TEST_CASE(default_cap_is_64_and_a_cap_above_128_is_warned_about) {

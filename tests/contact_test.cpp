@@ -12,9 +12,11 @@
 #include "volskin/check.hpp"
 #include "volskin/contact.hpp"
 #include "volskin/correction_model.hpp"
+#include "volskin/error.hpp"
 #include "volskin/io/gltf.hpp"
 #include "volskin/io/gltf_save.hpp"
 #include "volskin/io/pc2.hpp"
+#include "volskin/parallel.hpp"
 #include "volskin/pose.hpp"
 #include "volskin/pose_check.hpp"
 
@@ -64,6 +66,13 @@ FoldRun fold(const Asset& asset, ContactMode mode) {
     BOOST_TEST((frame.contact->added_pairs > 0) == added);
   }
   return out;
+}
+
+/// The two-bone limb folded to 150°, saved as dir/fold.glb.
+fs::path fold_file(const fs::path& dir) {
+  const auto input = dir / "fold.glb";
+  save_gltf(test::two_bone_limb(32, 24, 150.0 * std::numbers::pi / 180), input);
+  return input;
 }
 
 } // namespace
@@ -118,8 +127,7 @@ BOOST_AUTO_TEST_CASE(a_tube_folded_to_150_degrees_keeps_its_volume_and_adds_no_i
 
 BOOST_AUTO_TEST_CASE(the_bake_reports_contact_and_writes_exact_caches) {
   const auto dir = test::temp_dir("contact-bake");
-  const auto input = dir / "fold.glb";
-  save_gltf(test::two_bone_limb(32, 24, 150.0 * std::numbers::pi / 180), input);
+  const auto input = fold_file(dir);
   BakeOptions options;
   options.formats = {OutputFormat::pc2};
   const BakeSummary s = bake(input, dir / "out", options);
@@ -157,8 +165,7 @@ BOOST_AUTO_TEST_CASE(the_bake_reports_contact_and_writes_exact_caches) {
 
 BOOST_AUTO_TEST_CASE(contact_off_in_one_region_setting_is_reported_as_the_reason) {
   const auto dir = test::temp_dir("contact-setting");
-  const auto input = dir / "fold.glb";
-  save_gltf(test::two_bone_limb(32, 24, 150.0 * std::numbers::pi / 180), input);
+  const auto input = fold_file(dir);
   std::ofstream(dir / "settings.json") << R"({"regions": {"*": {"contact": "off"}}})";
   BakeOptions options;
   options.formats = {OutputFormat::pc2};
@@ -168,6 +175,91 @@ BOOST_AUTO_TEST_CASE(contact_off_in_one_region_setting_is_reported_as_the_reason
   BOOST_TEST(!s.clips[0].frames_added.empty());
   BOOST_TEST(s.clips[0].added_reason == "contact handling is off");
   BOOST_TEST((s.regions[0].settings.contact == ContactMode::off));
+  fs::remove_all(dir);
+}
+
+BOOST_AUTO_TEST_CASE(contact_decided_per_clip_lowers_the_same_gamma_in_every_frame) {
+  // The 150° fold: per clip (the default), every frame starts from the clip's factors and the exact
+  // rounds fold what they lower back into them, so no frame needs a round of its own in the end and
+  // every frame lowers γ at the same vertices; the volume stays exact and no pair is added.
+  const auto dir = test::temp_dir("contact-scope");
+  const auto input = fold_file(dir);
+  BakeOptions options;
+  options.formats = {OutputFormat::pc2};
+  BOOST_TEST((options.model.contact_scope == ContactScope::clip));
+  const BakeSummary clip = bake(input, dir / "clip", options);
+  options.model.contact_scope = ContactScope::frame;
+  const BakeSummary frame = bake(input, dir / "frame", options);
+  const auto lowered = [](const BakeSummary& s) {
+    std::vector<int> out;
+    for (const FrameRecord& r : s.frames) out.push_back(r.contact.lowered);
+    return out;
+  };
+  const std::vector<int> per_clip = lowered(clip), per_frame = lowered(frame);
+  BOOST_REQUIRE(!per_clip.empty());
+  BOOST_TEST(per_clip.front() > 0);
+  for (const FrameRecord& r : clip.frames) {
+    BOOST_TEST(r.contact.lowered == per_clip.front());
+    BOOST_TEST(r.contact.rounds == 0);
+    BOOST_TEST(r.contact.added_pairs == 0);
+  }
+  // Per frame, γ is lowered only where and when the frame needs it: in some frames fewer vertices.
+  BOOST_TEST(*std::min_element(per_frame.begin(), per_frame.end()) < per_clip.front());
+  for (const BakeSummary* s : {&clip, &frame}) {
+    BOOST_TEST(s->clips[0].frames_added.empty());
+    BOOST_TEST(s->clips[0].max_volume_error <= 1e-12);
+  }
+  // The same outputs for any thread count.
+  {
+    ThreadLimit one(1);
+    options.model.contact_scope = ContactScope::clip;
+    bake(input, dir / "one", options);
+  }
+  for (const auto& entry : fs::recursive_directory_iterator(dir / "clip")) {
+    if (!entry.is_regular_file() || entry.path().filename() == "timing.json") continue;
+    BOOST_TEST_INFO(entry.path());
+    BOOST_TEST((test::read_bytes(entry.path()) == test::read_bytes(dir / "one" / fs::relative(entry.path(), dir / "clip"))));
+  }
+  BOOST_CHECK_THROW(parse_contact_scope("frames"), OptionError);
+  BOOST_TEST((parse_contact_scope(to_string(ContactScope::frame)) == ContactScope::frame));
+  fs::remove_all(dir);
+}
+
+BOOST_AUTO_TEST_CASE(contact_per_clip_needs_fewer_morph_targets_and_keeps_clips_independent) {
+  const auto input = test::shared_asset("khronos/Fox.glb");
+  if (!input) return;
+  const auto dir = test::temp_dir("contact-fox");
+  BakeOptions options;
+  options.formats = {OutputFormat::glb, OutputFormat::pc2};
+  const BakeSummary clip = bake(*input, dir / "clip", options);
+  options.model.contact_scope = ContactScope::frame;
+  options.formats = {OutputFormat::glb};
+  const BakeSummary frame = bake(*input, dir / "frame", options);
+  BOOST_REQUIRE(clip.morph && frame.morph);
+  const MorphMeshReport& a = clip.morph->meshes.at(0);
+  const MorphMeshReport& b = frame.morph->meshes.at(0);
+  BOOST_TEST_MESSAGE("Fox: " << a.targets << " morph targets with contact per clip, " << b.targets << " per frame");
+  BOOST_TEST(a.met_tolerance);
+  BOOST_TEST(b.met_tolerance);
+  BOOST_TEST(a.targets < b.targets);
+  // A clip's corrections do not depend on the other clips baked with it.
+  BOOST_REQUIRE_GE(clip.clips.size(), 2u);
+  const std::string name = clip.clips[1].name;
+  options.model.contact_scope = ContactScope::clip;
+  options.formats = {OutputFormat::pc2};
+  options.clips = {name};
+  bake(*input, dir / "one", options);
+  const auto folder = fs::path(sanitize_file_name(name));
+  BOOST_REQUIRE(fs::exists(dir / "one" / folder));
+  for (const auto& entry : fs::directory_iterator(dir / "one" / folder)) {
+    BOOST_TEST_INFO(entry.path());
+    BOOST_TEST((test::read_bytes(entry.path()) == test::read_bytes(dir / "clip" / folder / entry.path().filename())));
+  }
+  for (const BakeSummary* s : {&clip, &frame})
+    for (const ClipSummary& c : s->clips) {
+      BOOST_TEST(c.frames_added.empty());
+      BOOST_TEST(c.max_volume_error <= 1e-12);
+    }
   fs::remove_all(dir);
 }
 

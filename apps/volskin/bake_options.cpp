@@ -50,6 +50,10 @@ void BakeFlags::add_to(CLI::App& cmd) {
   distance_option = cmd.add_option("--contact-distance", contact_distance, "Contact falloff distance, in local mean edge "
                                                                            "lengths: gamma is lowered within it")
                         ->check(CLI::Range(0.1, 100.0))->capture_default_str();
+  cmd.add_option("--contact-scope", contact_scope, "Decide how far contact lowers gamma once per clip (clip: the same "
+                                                   "for all its frames, smoother corrections, fewer morph targets) "
+                                                   "or per frame (frame: less gamma lowered far from contact)")
+      ->check(CLI::IsMember({"clip", "frame"}))->capture_default_str();
   cmd.add_flag("--no-intersections", no_intersections, "With --contact off: do not count self-intersecting face "
                                                        "pairs per frame (faster; the report then has none)");
   cmd.add_option("--regions", regions_file, "Per-region volumes from a RegionMesh saved by 'volskin segment'")
@@ -91,6 +95,7 @@ BakeOptions BakeFlags::resolve() const {
   if (given(contact_option)) m.overrides.contact = m.defaults.contact;
   if (given(distance_option)) m.overrides.contact_distance = contact_distance;
   m.measure_contact = !no_intersections;
+  m.contact_scope = parse_contact_scope(contact_scope);
   m.corrector.axes_split = parse_axes_split(axes_split);
   m.corrector.max_step = max_step;
   m.open = parse_open_policy(open);

@@ -24,6 +24,7 @@ struct BakeFlags {
   int gamma_smooth = 0;
   double max_cap = 0.05, max_step = 0.25;
   double contact_distance = 2.0;
+  std::string contact_scope = "clip";
   bool no_intersections = false;
   double tolerance = 1e-4;
   int max_targets = 64;

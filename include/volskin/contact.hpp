@@ -28,6 +28,18 @@ std::string to_string(ContactMode mode);
 /// Parses "off", "avoid". \throw OptionError otherwise.
 ContactMode parse_contact_mode(const std::string& text);
 
+/// Where contact handling decides how far γ is lowered.
+///  - clip: once per clip, the same for every frame of it: per vertex the smallest factor any frame
+///    of the clip needs (its proximity stage and its exact rounds), found by re-solving the clip until
+///    no frame needs another exact round (at most ModelOptions::contact_clip_passes passes). The
+///    corrections then vary smoothly from frame to frame, so the glTF needs fewer morph targets.
+///  - frame: each frame on its own (less γ lowered in frames far from contact, more morph targets).
+enum class ContactScope { clip, frame };
+
+std::string to_string(ContactScope scope);
+/// Parses "clip", "frame". \throw OptionError otherwise.
+ContactScope parse_contact_scope(const std::string& text);
+
 /// Face pairs (f < g, sorted) of one frame that intersect.
 using FacePairs = std::vector<std::pair<std::int32_t, std::int32_t>>;
 

@@ -52,6 +52,8 @@ struct ModelOptions {
   double long_cut = 0.25;                  ///< warn when a region's cut area exceeds this share of its surface
   int contact_rounds = 4;                  ///< exact-check rounds per frame (contact avoid)
   int contact_rings = 2;                   ///< ramp of γ around faces the correction made intersect
+  ContactScope contact_scope = ContactScope::clip;  ///< γ lowered per clip or per frame (contact.hpp)
+  int contact_clip_passes = 4;             ///< scope clip: at most this many solves of a clip before the bake's own
   /// Measure self-intersecting face pairs of every frame (base and corrected) even where contact is
   /// off; contact avoid always measures them.
   bool measure_contact = true;
@@ -153,6 +155,18 @@ struct PartFrame {
   std::span<const double> targets;         ///< per region
   bool corrected_any = false;              ///< the part has a corrector and it ran
   const ContactResult* contact = nullptr;  ///< self-intersections and contact handling
+  /// Contact: the factor each vertex's γ was multiplied by in the last solve (empty without contact).
+  std::span<const double> contact_scale;
+  const FacePairs* base_pairs = nullptr;   ///< the base's intersecting pairs (when contact.measured)
+};
+
+/// The vertices of one part whose γ contact handling lowers and their factors (in [0, 1)), by vertex.
+using ContactScale = std::vector<std::pair<std::int32_t, double>>;
+
+/// Contact handling decided per clip: what a frame starts from (plan_bake fills it).
+struct FrameStart {
+  std::span<const ContactScale> scale;    ///< per part: the clip's factors, instead of the frame's own proximity
+  std::span<const FacePairs> base_pairs;  ///< per part: the base's intersecting pairs when already measured; empty: measure
 };
 
 /// Skins, corrects and measures frames of one character; one instance per thread (buffers allocated
@@ -165,7 +179,13 @@ public:
   /// Poses the character at time t of clip (nullptr: the file's default pose), skins every part and,
   /// when `rest` is given (per part, per region: the rest volumes V0_r), corrects it toward
   /// T_r = V_lbs + S_r (V0_r − V_lbs); without `rest` the frame is only measured.
-  void run(const Clip* clip, double t, Skinning skinning, std::span<const std::vector<double>> rest = {});
+  /// With `start` (its scale not empty), contact handling starts from its factors instead of the
+  /// frame's own proximity stage; the exact check still runs on top of them.
+  void run(const Clip* clip, double t, Skinning skinning, std::span<const std::vector<double>> rest = {},
+           const FrameStart* start = nullptr);
+  /// Poses and skins the character and runs only the proximity stage of contact handling: per part,
+  /// the factors of the vertices it lowers (none for a part without contact handling).
+  void proximity(const Clip* clip, double t, Skinning skinning, std::vector<ContactScale>& out);
   PartFrame part(std::size_t p) const;
   /// The evaluator of the last run (joint matrices, render positions of the skinning base).
   FrameEvaluator& evaluator();

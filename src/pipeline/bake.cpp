@@ -158,6 +158,7 @@ BakePlan detail::plan_bake(const Asset& asset, const Character& character, const
       clip.rest = fixed;
     }
   }
+  detail::plan_contact(asset, character, models, options, plan);
   for (const auto& clip : plan.clips) {
     for (std::size_t p = 0; p < models.size(); ++p)
       for (std::size_t r = 0; r < clip.rest[p].size(); ++r)
@@ -233,7 +234,8 @@ void bake_frame(const Asset& asset, const Character& character, const std::vecto
   const auto [ci, f] = plan.task_frame(task);
   const detail::ClipPlan& clip = plan.clips[ci];
   const auto started = Clock::now();
-  worker.pipeline.run(&asset.clips[static_cast<std::size_t>(clip.clip)], clip.times[f], options.skinning, clip.rest);
+  const FrameStart start = clip.start(f);
+  worker.pipeline.run(&asset.clips[static_cast<std::size_t>(clip.clip)], clip.times[f], options.skinning, clip.rest, &start);
   for (std::size_t p = 0; p < models.size(); ++p) {
     const Positions& render = worker.pipeline.evaluator().render(p);
     for (const auto* c : {&render.x, &render.y, &render.z})

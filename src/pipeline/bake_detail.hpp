@@ -15,6 +15,13 @@ struct ClipPlan {
   std::vector<double> times;                 ///< baked frame times
   std::size_t first_task = 0;
   std::vector<std::vector<double>> rest;     ///< per part, per region: V0_r (world units)
+  /// Contact decided per clip (ContactScope::clip), else empty: per part, the factors every frame of
+  /// the clip starts from, and [frame][part] the base's intersecting pairs the plan measured.
+  std::vector<ContactScale> contact;
+  std::vector<std::vector<FacePairs>> base_pairs;
+  FrameStart start(std::size_t frame) const {
+    return {contact, base_pairs.empty() ? std::span<const FacePairs>{} : std::span<const FacePairs>(base_pairs[frame])};
+  }
 };
 
 struct BakePlan {
@@ -33,6 +40,12 @@ struct BakePlan {
 /// The frames to bake and the rest volumes V0_r each clip's regions aim at (by options.rest).
 BakePlan plan_bake(const Asset& asset, const Character& character, const std::vector<CorrectionModel>& models,
                    const BakeOptions& options, std::vector<std::string>& warnings);
+
+/// ContactScope::clip (include/volskin/contact.hpp): solves the plan's frames until no frame needs
+/// another exact round of contact handling and sets each clip's `contact` and `base_pairs`; nothing
+/// for ContactScope::frame or when no part avoids contact. Deterministic for any thread count.
+void plan_contact(const Asset& asset, const Character& character, const std::vector<CorrectionModel>& models,
+                  const BakeOptions& options, BakePlan& plan);
 
 /// Bounding-box diagonal of positions.
 double diagonal(const Positions& p);

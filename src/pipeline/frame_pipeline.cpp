@@ -95,7 +95,25 @@ std::vector<std::int32_t> faces_of(const FacePairs& pairs) {
 
 } // namespace
 
-void FramePipeline::run(const Clip* clip, double t, Skinning skinning, std::span<const std::vector<double>> rest) {
+void FramePipeline::proximity(const Clip* clip, double t, Skinning skinning, std::vector<ContactScale>& out) {
+  Impl& m = *impl_;
+  m.evaluator.evaluate(clip, t, skinning == Skinning::dqs);
+  out.assign(m.parts.size(), {});
+  for (std::size_t p = 0; p < m.parts.size(); ++p) {
+    const CorrectionModel& model = m.models[p];
+    const ContactField* contact = model.contact();
+    const Positions& base = m.evaluator.welded(p);
+    if (!contact || !model.corrector() || !all_finite(base)) continue;
+    Impl::Part& part = m.parts[p];
+    if (contact->proximity(base, part.scale) == 0) continue;
+    const auto g = model.gamma();
+    for (std::size_t i = 0; i < g.size(); ++i)
+      if (part.scale[i] < 1 && g[i] > 0) out[p].emplace_back(static_cast<std::int32_t>(i), part.scale[i]);
+  }
+}
+
+void FramePipeline::run(const Clip* clip, double t, Skinning skinning, std::span<const std::vector<double>> rest,
+                        const FrameStart* start) {
   Impl& m = *impl_;
   m.evaluator.evaluate(clip, t, skinning == Skinning::dqs);
   const bool measure_only = rest.empty();
@@ -111,7 +129,10 @@ void FramePipeline::run(const Clip* clip, double t, Skinning skinning, std::span
     // A non-finite pose (overflowing joint matrices) is not measured: the corrector reports it.
     const bool measure = !measure_only && model.measure_contact() && all_finite(base);
     if (measure) {
-      part.base_pairs = self_intersecting_pairs(base, topology.triangles, topology.face_component);
+      if (start && !start->base_pairs.empty())
+        part.base_pairs = start->base_pairs[p];
+      else
+        part.base_pairs = self_intersecting_pairs(base, topology.triangles, topology.face_component);
       part.contact.measured = true;
       part.contact.base_pairs = static_cast<int>(part.base_pairs.size());
       part.contact.corrected_pairs = part.contact.base_pairs;
@@ -131,7 +152,13 @@ void FramePipeline::run(const Clip* clip, double t, Skinning skinning, std::span
       part.contact.lowered = lowered;
       gamma = part.gamma;
     };
-    if (contact && contact->proximity(base, part.scale) > 0) lower_gamma();
+    if (contact && start && !start->scale.empty()) {
+      std::fill(part.scale.begin(), part.scale.end(), 1.0);
+      for (const auto& [v, s] : start->scale[p]) part.scale[static_cast<std::size_t>(v)] = s;
+      if (!start->scale[p].empty()) lower_gamma();
+    } else if (contact && contact->proximity(base, part.scale) > 0) {
+      lower_gamma();
+    }
     const auto solve = [&] {
       corrector->correct({.positions = &part.corrected, .anchors = part.anchors,
                           .targets = measure_only ? std::span<const double>{} : std::span<const double>(rest[p]),
@@ -148,6 +175,7 @@ void FramePipeline::run(const Clip* clip, double t, Skinning skinning, std::span
     const auto without_contact = [&] {
       gamma = {};
       part.contact.lowered = 0;
+      std::fill(part.scale.begin(), part.scale.end(), 1.0);
       copy_positions(base, part.corrected);
       solve();
     };
@@ -180,7 +208,7 @@ void FramePipeline::run(const Clip* clip, double t, Skinning skinning, std::span
 PartFrame FramePipeline::part(std::size_t p) const {
   const Impl::Part& part = impl_->parts[p];
   return {&impl_->evaluator.welded(p), &part.corrected, &part.displacement, &part.result, part.result.target, part.ran,
-          &part.contact};
+          &part.contact, part.scale, &part.base_pairs};
 }
 
 FrameEvaluator& FramePipeline::evaluator() { return impl_->evaluator; }

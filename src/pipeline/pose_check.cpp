@@ -27,7 +27,8 @@ PoseCheck check_poses(const Asset& asset, const Character& character, const Bake
     if (!pipeline) pipeline = std::make_unique<FramePipeline>(asset, character, models);
     const auto [ci, f] = plan.task_frame(task);
     const detail::ClipPlan& clip = plan.clips[ci];
-    pipeline->run(&asset.clips[static_cast<std::size_t>(clip.clip)], clip.times[f], options.skinning, clip.rest);
+    const FrameStart start = clip.start(f);
+    pipeline->run(&asset.clips[static_cast<std::size_t>(clip.clip)], clip.times[f], options.skinning, clip.rest, &start);
     for (std::size_t p = 0; p < parts; ++p) {
       const PartFrame frame = pipeline->part(p);
       PoseFrameCheck& check = out.frames[task * parts + p];

@@ -1,0 +1,100 @@
+// Contact handling decided per clip (ContactScope::clip): the factors of γ every frame of a clip
+// starts from, found before the bake's own pass over the frames.
+#include "bake_detail.hpp"
+
+#include <algorithm>
+#include <memory>
+#include <tbb/enumerable_thread_specific.h>
+
+#include "volskin/parallel.hpp"
+
+namespace volskin {
+
+void detail::plan_contact(const Asset& asset, const Character& character, const std::vector<CorrectionModel>& models,
+                          const BakeOptions& options, BakePlan& plan) {
+  if (options.model.contact_scope != ContactScope::clip ||
+      std::none_of(models.begin(), models.end(), [](const CorrectionModel& m) { return m.contact() != nullptr; }))
+    return;
+  const std::size_t parts = models.size();
+  tbb::enumerable_thread_specific<std::unique_ptr<FramePipeline>> pipelines;
+  const auto pipeline = [&]() -> FramePipeline& {
+    auto& local = pipelines.local();
+    if (!local) local = std::make_unique<FramePipeline>(asset, character, models);
+    return *local;
+  };
+  const auto clip_of = [&](std::size_t task) { return &asset.clips[static_cast<std::size_t>(plan.clips[plan.task_frame(task).first].clip)]; };
+  const auto time_of = [&](std::size_t task) {
+    const auto [ci, f] = plan.task_frame(task);
+    return plan.clips[ci].times[f];
+  };
+
+  // What each frame needs itself, per part: its proximity stage, then what its exact rounds lowered.
+  std::vector<std::vector<ContactScale>> own(plan.tasks);
+  parallel_for_each(plan.tasks, [&](std::size_t task) {
+    pipeline().proximity(clip_of(task), time_of(task), options.skinning, own[task]);
+  });
+  // A clip's factors: per vertex the smallest any of its frames needs. Frames of a clip whose factors
+  // changed are solved again.
+  std::vector<std::uint8_t> solve(plan.tasks, 0);
+  const auto combine = [&] {
+    for (ClipPlan& clip : plan.clips) {
+      std::vector<ContactScale> next(parts);
+      for (std::size_t p = 0; p < parts; ++p) {
+        if (!models[p].contact()) continue;
+        std::vector<double> scale(character.parts[p].topology.vertex_count(), 1.0);
+        for (std::size_t f = 0; f < clip.times.size(); ++f)
+          for (const auto& [v, s] : own[clip.first_task + f][p]) {
+            double& out = scale[static_cast<std::size_t>(v)];
+            out = std::min(out, s);
+          }
+        for (std::size_t i = 0; i < scale.size(); ++i)
+          if (scale[i] < 1) next[p].emplace_back(static_cast<std::int32_t>(i), scale[i]);
+      }
+      const bool changed = clip.contact != next;
+      for (std::size_t f = 0; f < clip.times.size(); ++f) solve[clip.first_task + f] = changed;
+      clip.contact = std::move(next);
+    }
+  };
+  combine();
+  std::fill(solve.begin(), solve.end(), 1);  // every frame once: its exact check
+  std::vector<std::vector<FacePairs>> base_pairs(plan.tasks);
+  for (int pass = 0; pass < options.model.contact_clip_passes; ++pass) {
+    std::vector<std::uint8_t> rounds(plan.tasks, 0);
+    parallel_for_each(plan.tasks, [&](std::size_t task) {
+      if (!solve[task]) return;
+      const auto [ci, f] = plan.task_frame(task);
+      const ClipPlan& clip = plan.clips[ci];
+      FramePipeline& frames = pipeline();
+      const FrameStart start = clip.start(f);
+      frames.run(clip_of(task), time_of(task), options.skinning, clip.rest, &start);
+      if (pass == 0) base_pairs[task].resize(parts);
+      thread_local std::vector<double> clip_scale;
+      for (std::size_t p = 0; p < parts; ++p) {
+        const PartFrame frame = frames.part(p);
+        if (pass == 0 && frame.contact->measured) base_pairs[task][p] = *frame.base_pairs;
+        if (frame.contact->rounds == 0 || frame.contact_scale.empty()) continue;
+        rounds[task] = 1;
+        // The factors its exact rounds lowered below the clip's become the frame's own.
+        clip_scale.assign(frame.contact_scale.size(), 1.0);
+        for (const auto& [v, s] : clip.contact[p]) clip_scale[static_cast<std::size_t>(v)] = s;
+        const auto gamma = models[p].gamma();
+        ContactScale merged;
+        auto mine = own[task][p].begin();
+        for (std::size_t i = 0; i < clip_scale.size(); ++i) {
+          double s = frame.contact_scale[i] < clip_scale[i] && gamma[i] > 0 ? frame.contact_scale[i] : 1.0;
+          if (mine != own[task][p].end() && static_cast<std::size_t>(mine->first) == i) s = std::min(s, (mine++)->second);
+          if (s < 1) merged.emplace_back(static_cast<std::int32_t>(i), s);
+        }
+        own[task][p] = std::move(merged);
+      }
+    });
+    if (pass == 0)
+      for (ClipPlan& clip : plan.clips)
+        clip.base_pairs.assign(std::make_move_iterator(base_pairs.begin() + static_cast<std::ptrdiff_t>(clip.first_task)),
+                               std::make_move_iterator(base_pairs.begin() + static_cast<std::ptrdiff_t>(clip.first_task + clip.times.size())));
+    if (std::none_of(rounds.begin(), rounds.end(), [](std::uint8_t r) { return r != 0; })) break;
+    combine();
+  }
+}
+
+} // namespace volskin
