@@ -131,12 +131,6 @@ void run_info(const InfoCommand& command) {
   std::vector<ClipVolume> clips;
   for (std::size_t c = 0; c < asset.clips.size(); ++c) clips.push_back(clip_volume(asset, character, model, c, command.fps));
 
-  std::size_t closed_count = 0, component_count = 0;
-  for (const auto& t : mesh_topology) {
-    component_count += t->components.size();
-    for (const Component& c : t->components) closed_count += c.closed() ? 1 : 0;
-  }
-
   if (command.json) {
     nlohmann::json j;
     j["file"] = asset.path.string();

@@ -187,9 +187,11 @@ CorrectionModel CorrectionModel::build(const Asset& asset, const Character& char
     if (const auto it = file_settings.find(region.name); it != file_settings.end()) region.settings.merge(it->second);
     region.settings.merge(options.overrides);
   }
-  for (const auto& [name, settings] : file_settings)
+  for (const auto& entry : file_settings) {
+    const std::string& name = entry.first;
     if (name != "*" && std::none_of(model.regions_.begin(), model.regions_.end(), [&](const ModelRegion& r) { return r.name == name; }))
       warnings.push_back(fmt::format("{}: no region named '{}' in node '{}'", options.region_settings.string(), name, node));
+  }
 
   // Closed pieces.
   LayoutAreas areas;
