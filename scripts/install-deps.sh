@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Installs every Debian package (and the npm glTF validator) that volskin needs.
 # Idempotent: packages already present are left as they are.
-# --fuzz also installs clang, its libFuzzer/sanitizer runtimes and jq, for fuzz/ (see fuzz/README.md).
+# --clang (or --fuzz) also installs clang, its libFuzzer/sanitizer runtimes and jq: CI's sanitizer
+# leg (.ci/run) and the fuzzers (fuzz/README.md) build with it.
 set -euo pipefail
 
 packages=(
@@ -11,7 +12,11 @@ packages=(
   libbenchmark-dev
   chromium
 )
-if [ "${1:-}" = "--fuzz" ]; then packages+=(clang libclang-rt-14-dev jq); fi
+case "${1:-}" in
+  --clang|--fuzz) packages+=(clang libclang-rt-14-dev jq) ;;
+  "") ;;
+  *) echo "install-deps.sh: unknown option '$1' (--clang, --fuzz)" >&2; exit 2 ;;
+esac
 # Node.js may come from another package (which bundles npm); only ask Debian for it when absent.
 if ! command -v npm >/dev/null 2>&1; then packages+=(nodejs npm); fi
 

@@ -37,6 +37,7 @@ void replay(const char* relative, int max_targets, ContactMode contact = Contact
   options.formats = {OutputFormat::glb, OutputFormat::pc2};
   options.morph.max_targets = max_targets;
   options.model.defaults.contact = contact;
+  options.fps = test::asset_fps();
   const BakeSummary summary = bake(*input, dir, options);
   BOOST_TEST(read_bytes(*input) == before);
   BOOST_REQUIRE(summary.morph.has_value());

@@ -39,6 +39,7 @@ void check_regions(const char* relative, SegmentMethod segmentation) {
   const auto dir = test::temp_dir("bake-regions");
   BakeOptions options;
   options.formats = {OutputFormat::pc2};
+  options.fps = test::asset_fps();
   options.model.segment = segmentation;
   options.validate = false;
   const BakeSummary s = bake(*input, dir, options);
@@ -133,6 +134,7 @@ BOOST_AUTO_TEST_CASE(saved_sdf_regions_are_used_by_bake_and_must_match_the_asset
   BakeOptions options;
   options.formats = {OutputFormat::pc2};
   options.model.regions_file = dir / "horse.om";
+  options.fps = test::asset_fps();
   const BakeSummary s = bake(*input, dir / "out", options);
   BOOST_TEST(s.regions.size() >= 5u);
   for (const auto& clip : s.clips) BOOST_TEST(clip.max_region_volume_error <= 1e-12);
@@ -170,6 +172,7 @@ BOOST_AUTO_TEST_CASE(a_region_setting_changes_exactly_that_region) {
   options.formats = {OutputFormat::pc2};
   options.model.segment = SegmentMethod::bones;
   options.clips = {"AnimalArmature|Gallop"};
+  options.fps = test::asset_fps();
   const BakeSummary plain = bake(*input, dir / "plain", options);
   BOOST_REQUIRE(plain.regions.size() >= 2u);
   const std::string frozen = plain.regions[0].name;
@@ -213,6 +216,7 @@ BOOST_AUTO_TEST_CASE(command_line_options_win_over_region_settings) {
   BakeOptions options;
   options.formats = {OutputFormat::pc2};
   options.clips = {"AnimalArmature|Walk"};
+  options.fps = test::asset_fps();
   options.model.segment = SegmentMethod::bones;
   options.model.region_settings = dir / "settings.json";
   const BakeSummary from_file = bake(*input, dir / "a", options);

@@ -170,6 +170,7 @@ BOOST_AUTO_TEST_CASE(closed_shared_assets_meet_the_targets_every_frame) {
     for (const Method method : {Method::axes, Method::gradient, Method::normal}) {
       BakeOptions o = pc2_options(method);
       o.validate = false;
+      o.fps = test::asset_fps();
       const BakeSummary s = bake(*file, dir, o);
       BOOST_TEST_MESSAGE(c.file << " " << to_string(method) << ": " << s.clips.size() << " clips");
       BOOST_TEST(!s.clips.empty());

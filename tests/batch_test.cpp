@@ -201,7 +201,7 @@ BOOST_AUTO_TEST_CASE(a_batch_stopped_by_sigterm_leaves_no_temporary_and_resumes_
   const auto lib = dir / "lib";
   fs::create_directories(lib);
   for (int i = 0; i < 6; ++i) save_gltf(test::two_bone_limb(32, 32, 0.6 + 0.1 * i), lib / ("limb" + std::to_string(i) + ".glb"));
-  const std::vector<std::string> options{"--format", "pc2", "--fps", "1000", "-j", "1"};
+  const std::vector<std::string> options{"--format", "pc2", "--fps", "100", "-j", "1"};
   auto args = [&](const fs::path& out) {
     std::vector<std::string> a{"batch", lib.string(), "-o", out.string()};
     a.insert(a.end(), options.begin(), options.end());

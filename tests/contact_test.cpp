@@ -269,7 +269,9 @@ void check_animal(const char* relative) {
   if (!input) return;
   const Asset asset = load_gltf(*input);
   const Character character = build_character(asset);
-  const PoseCheck check = check_poses(asset, character, BakeOptions{});
+  BakeOptions options;
+  options.fps = test::asset_fps();
+  const PoseCheck check = check_poses(asset, character, options);
   int lbs_frames = 0, contact_frames = 0;
   for (const PoseClipCheck& clip : check.clips) {
     BOOST_TEST_INFO(relative << " " << clip.name);

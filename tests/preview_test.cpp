@@ -257,7 +257,8 @@ void check_in_browser(const fs::path& input) {
   BOOST_TEST_MESSAGE("browser check of " << input);
   const auto dir = test::temp_dir("preview-browser");
   std::string out;
-  BOOST_REQUIRE_MESSAGE(run("preview " + quoted(input.string()) + " -o " + quoted(dir.string()) + " -q", out) == 0, out);
+  BOOST_REQUIRE_MESSAGE(run("preview " + quoted(input.string()) + " -o " + quoted(dir.string()) + " -q --fps " +
+                                std::to_string(test::asset_fps()), out) == 0, out);
   const fs::path source = VOLSKIN_SOURCE_DIR;
   const fs::path screenshot = fs::current_path() / ("preview-" + input.stem().string() + ".png");
   const int status = test::run_command("node " + quoted((source / "tests" / "tools" / "preview_check.mjs").string()) +

@@ -1,11 +1,13 @@
 #define BOOST_TEST_MODULE slurm
 // The Slurm engine end to end: a one-node cluster on localhost (scripts/slurm/local-cluster.sh),
-// a 4-task array over the shared data, the merge job, and the result compared byte for byte with
-// a single-machine batch. Skipped when Slurm's daemons or the shared data are not installed.
+// a 4-task array over a library of five shared assets and a broken file, the merge job, and the
+// result compared byte for byte with a single-machine batch. Skipped when Slurm's daemons or the
+// shared data are not installed.
 #include <boost/test/unit_test.hpp>
 
 #include <chrono>
 #include <cstdlib>
+#include <fstream>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <sstream>
@@ -96,18 +98,24 @@ BOOST_AUTO_TEST_CASE(a_slurm_array_bakes_the_library_as_one_machine_does) {
       BOOST_TEST_MESSAGE("skipped: " << tool << " not installed (apt-get install slurm-wlm munge to run this test)");
       return;
     }
-  const fs::path data = test::data_dir();
-  if (data.empty()) {
-    BOOST_TEST_MESSAGE("skipped: no shared data folder (set VOLSKIN_DATA)");
-    return;
-  }
   const auto started = std::chrono::steady_clock::now();
   const auto dir = test::temp_dir("slurm");
+  // The library: the smaller shared assets (the sharding, not the correction, is under test here:
+  // batch_test and bake_test cover the large ones) and one file that fails.
+  const fs::path data = dir / "library";
+  for (const char* relative : {"khronos/SimpleSkin.gltf", "khronos/RiggedFigure.glb", "khronos/Fox.glb",
+                               "khronos/CesiumMan.gltf", "quaternius/Trex.glb"}) {
+    const auto asset = test::shared_asset(relative);
+    if (!asset) return;
+    fs::create_directories(data / fs::path(relative).parent_path());
+    fs::copy_file(*asset, data / relative);
+  }
+  std::ofstream(data / "broken.glb") << "glTF, but cut short";
   const std::string options = " --format glb,pc2";
   std::string log;
   const int single = test::run_command(test::app_path().string() + " batch " + quoted(data) + " -o " +
                                            quoted(dir / "single") + options + " -j 2 -q", log);
-  BOOST_REQUIRE_MESSAGE(single <= 1, log);
+  BOOST_REQUIRE_MESSAGE(single == 1, log);  // every file baked but the broken one
   {
     LocalCluster cluster(dir / "cluster");
     BOOST_REQUIRE(cluster.started());
@@ -126,12 +134,16 @@ BOOST_AUTO_TEST_CASE(a_slurm_array_bakes_the_library_as_one_machine_does) {
     const auto tasks = cluster.wait(array, 400);
     const auto merged = cluster.wait(merge, 120);
     BOOST_TEST(tasks.size() == 4u);
-    const std::string expected = single == 0 ? "COMPLETED 0:0" : "FAILED 1:0";  // shards with a failed file exit 1
-    std::size_t exits_ok = 0;
-    for (const auto& t : tasks) exits_ok += t == "COMPLETED 0:0" || t == expected;
-    BOOST_TEST(exits_ok == 4u);
+    // The shard holding the broken file exits 1, the others 0; the merged report fails with it.
+    std::size_t completed = 0, failed = 0;
+    for (const auto& t : tasks) {
+      completed += t == "COMPLETED 0:0";
+      failed += t == "FAILED 1:0";
+    }
+    BOOST_TEST(completed == 3u);
+    BOOST_TEST(failed == 1u);
     BOOST_TEST(merged.size() == 1u);
-    if (merged.size() == 1) BOOST_TEST(merged[0] == expected);
+    if (merged.size() == 1) BOOST_TEST(merged[0] == "FAILED 1:0");
     if (tasks.size() != 4u || merged.size() != 1u)
       for (const auto& entry : fs::directory_iterator(dir / "logs"))
         BOOST_TEST_MESSAGE(entry.path().filename() << ":\n" << test::read_bytes(entry.path()));

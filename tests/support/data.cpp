@@ -24,6 +24,13 @@ bool data_required() {
   return env && std::string_view(env) == "1";
 }
 
+bool quick() {
+  const char* env = std::getenv("VOLSKIN_TEST_QUICK");
+  return env && std::string_view(env) == "1";
+}
+
+double asset_fps() { return quick() ? 2.0 : 30.0; }
+
 void skip(const std::string& what) {
   if (data_required())
     BOOST_ERROR("required but missing (VOLSKIN_REQUIRE_DATA=1): " << what);

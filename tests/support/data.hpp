@@ -18,6 +18,12 @@ bool data_required();
 /// the npm glTF validator, three.js or the browser that scripts/install-deps.sh installs.
 /// Logs "skipped: <what>", or records a failure "required but missing: <what>" when data_required().
 void skip(const std::string& what);
+/// true when VOLSKIN_TEST_QUICK=1 (CI's sanitizer leg, where code runs 5–10× slower): the tests
+/// that bake shared assets sample their clips more coarsely (asset_fps()). Every test case still
+/// runs and asserts the same properties, on fewer frames.
+bool quick();
+/// Frames per second at which tests bake shared assets: the bake's default 30, or 2 when quick().
+double asset_fps();
 /// A fresh empty temporary folder for one test (removed by the caller or left in /tmp).
 std::filesystem::path temp_dir(const std::string& name);
 /// The volskin executable built beside the tests.
