@@ -1,6 +1,7 @@
 #define BOOST_TEST_MODULE bake_regions
 #include <boost/test/unit_test.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 
@@ -241,7 +242,7 @@ BOOST_AUTO_TEST_CASE(open_components_are_capped_when_their_holes_are_small) {
   options.formats = {OutputFormat::pc2};
   options.validate = false;
   options.clips = {"Wolf|WOLF_DEMO"};
-  options.fps = 5;
+  options.fps = std::min(5.0, test::asset_fps());
   options.model.open = OpenPolicy::skip;
   const BakeSummary skipped = bake(*input, dir / "skip", options);
   options.model.open = OpenPolicy::automatic;
