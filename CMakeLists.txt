@@ -125,6 +125,20 @@ if(VOLSKIN_BUILD_TESTS)
   else()
     set(test_timeout 1800)
   endif()
+  # ctest -j starts the tests in decreasing COST (until it has timings of its own, in
+  # Testing/Temporary/CTestCostData.txt): the longest first, so that no long one starts last.
+  # Rough seconds in the sanitizer leg (only their order matters); the tests not named are short.
+  set(test_costs bake_regions_test.sdf_horse=250 bake_regions_test.sdf=200 bake_regions_test.capped=250
+    bake_regions_test=60 segment_test.sdf=200 segment_test=50 synth_test.large=100 synth_test=60
+    batch_test.signals=100 batch_test=60 slurm_test=80 preview_test.browser=100 preview_test=40
+    segment_pieces_test.sdf=80 segment_pieces_test=30 bake_test=80 contact_test=60 bake_gltf_test=40
+    character_test=40 gltf_write_test=40 hostile_test=30)
+  foreach(cost ${test_costs})
+    string(REPLACE "=" ";" cost ${cost})
+    list(GET cost 0 entry)
+    list(GET cost 1 seconds)
+    set(test_cost_${entry} ${seconds})
+  endforeach()
   file(GLOB test_support CONFIGURE_DEPENDS tests/support/*.cpp)
   add_library(volskin_test_support STATIC ${test_support})
   target_include_directories(volskin_test_support PUBLIC tests)
@@ -139,8 +153,36 @@ if(VOLSKIN_BUILD_TESTS)
     target_link_libraries(${test_name} PRIVATE volskin_test_support volskin_warnings fmt::fmt
       nlohmann_json::nlohmann_json)
     add_dependencies(${test_name} volskin)
-    add_test(NAME ${test_name} COMMAND ${test_name} --log_level=test_suite --report_level=short)
-    set_tests_properties(${test_name} PROPERTIES TIMEOUT ${test_timeout})
+    # A long test executable is split into CTest entries by Boost.Test labels, so that ctest -j
+    # keeps every core busy to the end: the cases labelled L (`*boost::unit_test::label("L")`)
+    # run as the entry <test>.L, every case without a label as <test>. An entry that matches no
+    # case fails (Boost.Test: "no test cases matching filter").
+    file(READ ${test_source} source_text)
+    string(REGEX MATCHALL "unit_test::label\\(\"[A-Za-z0-9_]+\"\\)" labels "${source_text}")
+    list(TRANSFORM labels REPLACE "unit_test::label\\(\"([A-Za-z0-9_]+)\"\\)" "\\1")
+    list(REMOVE_DUPLICATES labels)
+    set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${test_source})
+    set(unlabelled "")
+    foreach(label ${labels})
+      add_test(NAME ${test_name}.${label} COMMAND ${test_name} --run_test=@${label} --log_level=test_suite
+        --report_level=short)
+      list(APPEND unlabelled "!@${label}")
+    endforeach()
+    set(entries ${test_name})
+    if(unlabelled)
+      list(JOIN unlabelled ":" filter)
+      add_test(NAME ${test_name} COMMAND ${test_name} --run_test=${filter} --log_level=test_suite --report_level=short)
+      list(TRANSFORM labels PREPEND "${test_name}." OUTPUT_VARIABLE label_entries)
+      list(APPEND entries ${label_entries})
+    else()
+      add_test(NAME ${test_name} COMMAND ${test_name} --log_level=test_suite --report_level=short)
+    endif()
+    set_tests_properties(${entries} PROPERTIES TIMEOUT ${test_timeout})
+    foreach(entry ${entries})
+      if(DEFINED test_cost_${entry})
+        set_tests_properties(${entry} PROPERTIES COST ${test_cost_${entry}})
+      endif()
+    endforeach()
   endforeach()
   # Regenerates data/limb.glb, the embedded sample creature (see data/README.md).
   add_executable(volskin_make_sample data/make_sample.cpp)

@@ -33,13 +33,16 @@ void replay(const char* relative, int max_targets, ContactMode contact = Contact
   if (!input) return;
   const auto dir = test::temp_dir("bake-gltf");
   const std::string before = read_bytes(*input);
+  const Asset original = load_gltf(*input);
   BakeOptions options;
   options.formats = {OutputFormat::glb, OutputFormat::pc2};
   options.morph.max_targets = max_targets;
   options.model.defaults.contact = contact;
   options.fps = test::asset_fps();
+  options.clips = test::asset_clips(original);
   const BakeSummary summary = bake(*input, dir, options);
   BOOST_TEST(read_bytes(*input) == before);
+  BOOST_TEST(summary.clips.size() == (options.clips.empty() ? original.clips.size() : options.clips.size()));
   BOOST_REQUIRE(summary.morph.has_value());
   for (const auto& mesh : summary.morph->meshes) {
     BOOST_TEST_MESSAGE(relative << ": mesh " << mesh.mesh << " K = " << mesh.targets << ", max error "
@@ -63,11 +66,20 @@ void replay(const char* relative, int max_targets, ContactMode contact = Contact
     BOOST_TEST(added.empty());
   }
 
-  const Asset original = load_gltf(*input);
   const Asset baked = load_gltf(output);
   const Character character = build_character(baked);
   FrameEvaluator evaluator(baked, character);
   const Character original_character = build_character(original);
+  // Per part, the faces of each closed component (empty for open ones).
+  std::vector<std::vector<std::vector<std::int32_t>>> closed_faces(character.parts.size());
+  for (std::size_t p = 0; p < character.parts.size(); ++p) {
+    const Topology& topology = character.parts[p].topology;
+    closed_faces[p].resize(topology.components.size());
+    for (std::size_t t = 0; t < topology.triangles.size(); ++t) {
+      const auto c = static_cast<std::size_t>(topology.face_component[t]);
+      if (topology.components[c].closed()) closed_faces[p][c].push_back(static_cast<std::int32_t>(t));
+    }
+  }
   for (const auto& clip : summary.clips) {
     const auto times = frame_times(baked, static_cast<std::size_t>(clip.index), options.fps);
     BOOST_REQUIRE_EQUAL(static_cast<int>(times.size()), clip.frames);
@@ -97,11 +109,8 @@ void replay(const char* relative, int max_targets, ContactMode contact = Contact
         for (std::size_t w = 0; w < welded.size(); ++w) welded.set(w, render[part.topology.representative[w]]);
         for (std::size_t c = 0; c < part.topology.components.size(); ++c) {
           if (!part.topology.components[c].closed()) continue;
-          std::vector<std::int32_t> faces;
-          for (std::size_t t = 0; t < part.topology.triangles.size(); ++t)
-            if (part.topology.face_component[t] == static_cast<std::int32_t>(c)) faces.push_back(static_cast<std::int32_t>(t));
           const double target = v0 * original_character.parts[p].component_stored_volume[c];
-          const double v = signed_volume(welded, part.topology.triangles, faces,
+          const double v = signed_volume(welded, part.topology.triangles, closed_faces[p][c],
                                          vertex_centroid(welded, part.topology.triangles));
           worst_volume = std::max(worst_volume, std::abs(v / target - 1));
         }

@@ -38,14 +38,17 @@ void check_regions(const char* relative, SegmentMethod segmentation) {
   const auto input = test::shared_asset(relative);
   if (!input) return;
   const auto dir = test::temp_dir("bake-regions");
+  const Asset asset = load_gltf(*input);
   BakeOptions options;
   options.formats = {OutputFormat::pc2};
   options.fps = test::asset_fps();
+  options.clips = test::asset_clips(asset);
   options.model.segment = segmentation;
   options.validate = false;
   const BakeSummary s = bake(*input, dir, options);
   BOOST_TEST_MESSAGE(relative << ": " << s.regions.size() << " regions");
   BOOST_TEST(s.regions.size() >= 5u);
+  BOOST_TEST(s.clips.size() == (options.clips.empty() ? asset.clips.size() : options.clips.size()));
   for (const auto& clip : s.clips) {
     BOOST_TEST_INFO(relative << " " << clip.name);
     BOOST_TEST(clip.max_region_volume_error <= 1e-12);
@@ -53,7 +56,6 @@ void check_regions(const char* relative, SegmentMethod segmentation) {
     BOOST_TEST(clip.frames_not_converged == 0);
   }
 
-  const Asset asset = load_gltf(*input);
   const Character character = build_character(asset);
   std::vector<std::string> warnings;
   const std::vector<CorrectionModel> models = build_models(asset, character, options.model, warnings);
@@ -67,9 +69,15 @@ void check_regions(const char* relative, SegmentMethod segmentation) {
   // The bind shape's whole volume equals the sum of the regions' capped volumes.
   BOOST_TEST(std::abs(part.volume_scale * static_cast<double>(test::reference_volume(part.topology.rest, whole)) / v0 - 1) <= 1e-12);
 
+  // Each region's closed piece: its triangles of the layout (the surface and its caps).
+  std::vector<std::vector<Triangle>> pieces(rest.size());
+  for (std::size_t t = 0; t < model.layout().triangles.size(); ++t)
+    pieces[static_cast<std::size_t>(model.layout().triangle_region[t])].push_back(model.layout().triangles[t]);
+
   FramePipeline pipeline(asset, character, models);
   double worst_pc2 = 0, worst_whole = 0, worst_region = 0, worst_lbs = 0;
-  for (std::size_t c = 0; c < asset.clips.size(); ++c) {
+  for (const ClipSummary& baked : s.clips) {
+    const auto c = static_cast<std::size_t>(baked.index);
     const auto folder = sanitize_file_name(clip_display_name(asset, c));
     const PointCache cache = read_pc2(dir / folder / (sanitize_file_name(node_display_name(asset, static_cast<std::size_t>(part.node))) + ".pc2"));
     const auto times = frame_times(asset, c, options.fps);
@@ -93,12 +101,8 @@ void check_regions(const char* relative, SegmentMethod segmentation) {
       model.pose_points(pipeline.evaluator().joints(0), anchors, origin);
       Positions points;
       layout_points(model.layout(), *frame.corrected, anchors, points);
-      for (std::size_t r = 0; r < rest.size(); ++r) {
-        std::vector<Triangle> piece;
-        for (std::size_t t = 0; t < model.layout().triangles.size(); ++t)
-          if (static_cast<std::size_t>(model.layout().triangle_region[t]) == r) piece.push_back(model.layout().triangles[t]);
-        worst_region = std::max(worst_region, std::abs(static_cast<double>(test::reference_volume(points, piece)) / rest[r] - 1));
-      }
+      for (std::size_t r = 0; r < rest.size(); ++r)
+        worst_region = std::max(worst_region, std::abs(static_cast<double>(test::reference_volume(points, pieces[r])) / rest[r] - 1));
     }
   }
   BOOST_TEST_MESSAGE(relative << ": LBS whole-creature drift " << worst_lbs << ", corrected " << worst_whole
@@ -121,11 +125,17 @@ fs::path limb_file(const fs::path& dir) {
 BOOST_AUTO_TEST_CASE(horse_bone_regions_add_up_to_the_creature) { check_regions("quaternius/Horse.glb", SegmentMethod::bones); }
 BOOST_AUTO_TEST_CASE(wolf_bone_regions_add_up_to_the_creature) { check_regions("quaternius/Wolf.glb", SegmentMethod::bones); }
 BOOST_AUTO_TEST_CASE(trex_bone_regions_add_up_to_the_creature) { check_regions("quaternius/Trex.glb", SegmentMethod::bones); }
-BOOST_AUTO_TEST_CASE(horse_sdf_regions_add_up_to_the_creature) { check_regions("quaternius/Horse.glb", SegmentMethod::sdf); }
-BOOST_AUTO_TEST_CASE(wolf_sdf_regions_add_up_to_the_creature) { check_regions("quaternius/Wolf.glb", SegmentMethod::sdf); }
-BOOST_AUTO_TEST_CASE(trex_sdf_regions_add_up_to_the_creature) { check_regions("quaternius/Trex.glb", SegmentMethod::sdf); }
+BOOST_AUTO_TEST_CASE(horse_sdf_regions_add_up_to_the_creature, *boost::unit_test::label("sdf_horse")) {
+  check_regions("quaternius/Horse.glb", SegmentMethod::sdf);
+}
+BOOST_AUTO_TEST_CASE(wolf_sdf_regions_add_up_to_the_creature, *boost::unit_test::label("sdf")) {
+  check_regions("quaternius/Wolf.glb", SegmentMethod::sdf);
+}
+BOOST_AUTO_TEST_CASE(trex_sdf_regions_add_up_to_the_creature, *boost::unit_test::label("sdf")) {
+  check_regions("quaternius/Trex.glb", SegmentMethod::sdf);
+}
 
-BOOST_AUTO_TEST_CASE(saved_sdf_regions_are_used_by_bake_and_must_match_the_asset) {
+BOOST_AUTO_TEST_CASE(saved_sdf_regions_are_used_by_bake_and_must_match_the_asset, *boost::unit_test::label("sdf_horse")) {
   const auto input = test::shared_asset("quaternius/Horse.glb");
   if (!input) return;
   const auto dir = test::temp_dir("bake-om");
@@ -234,7 +244,7 @@ BOOST_AUTO_TEST_CASE(command_line_options_win_over_region_settings) {
   fs::remove_all(dir);
 }
 
-BOOST_AUTO_TEST_CASE(open_components_are_capped_when_their_holes_are_small) {
+BOOST_AUTO_TEST_CASE(open_components_are_capped_when_their_holes_are_small, *boost::unit_test::label("capped")) {
   const auto input = test::shared_asset("sketchfab/wolf_wildmesh/scene.gltf");
   if (!input) return;
   const auto dir = test::temp_dir("bake-cap");

@@ -167,13 +167,16 @@ BOOST_AUTO_TEST_CASE(closed_shared_assets_meet_the_targets_every_frame) {
     const auto file = test::shared_asset(c.file);
     if (!file) continue;
     const auto dir = test::temp_dir("bake-shared");
+    const Asset asset = load_gltf(*file);
     for (const Method method : {Method::axes, Method::gradient, Method::normal}) {
       BakeOptions o = pc2_options(method);
       o.validate = false;
       o.fps = test::asset_fps();
+      o.clips = test::asset_clips(asset);
       const BakeSummary s = bake(*file, dir, o);
       BOOST_TEST_MESSAGE(c.file << " " << to_string(method) << ": " << s.clips.size() << " clips");
       BOOST_TEST(!s.clips.empty());
+      BOOST_TEST(s.clips.size() == (o.clips.empty() ? asset.clips.size() : o.clips.size()));
       for (const auto& clip : s.clips) {
         BOOST_TEST_INFO(c.file << " clip " << clip.name << " " << to_string(method));
         BOOST_TEST(clip.max_region_volume_error <= 1e-12);

@@ -196,7 +196,7 @@ BOOST_AUTO_TEST_CASE(resume_follows_content_and_rebakes_exactly_the_assets_that_
   fs::remove_all(dir);
 }
 
-BOOST_AUTO_TEST_CASE(a_batch_stopped_by_sigterm_leaves_no_temporary_and_resumes_to_the_same_bytes) {
+BOOST_AUTO_TEST_CASE(a_batch_stopped_by_sigterm_leaves_no_temporary_and_resumes_to_the_same_bytes, *boost::unit_test::label("signals")) {
   const auto dir = test::temp_dir("batch-sigterm");
   const auto lib = dir / "lib";
   fs::create_directories(lib);

@@ -271,7 +271,9 @@ void check_animal(const char* relative) {
   const Character character = build_character(asset);
   BakeOptions options;
   options.fps = test::asset_fps();
+  options.clips = test::asset_clips(asset);
   const PoseCheck check = check_poses(asset, character, options);
+  BOOST_TEST(check.clips.size() == character.parts.size() * (options.clips.empty() ? asset.clips.size() : options.clips.size()));
   int lbs_frames = 0, contact_frames = 0;
   for (const PoseClipCheck& clip : check.clips) {
     BOOST_TEST_INFO(relative << " " << clip.name);

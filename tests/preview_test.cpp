@@ -256,9 +256,11 @@ namespace {
 void check_in_browser(const fs::path& input) {
   BOOST_TEST_MESSAGE("browser check of " << input);
   const auto dir = test::temp_dir("preview-browser");
+  std::string clips;
+  for (const std::string& clip : test::asset_clips(load_gltf(input))) clips += " --clip " + quoted(clip);
   std::string out;
   BOOST_REQUIRE_MESSAGE(run("preview " + quoted(input.string()) + " -o " + quoted(dir.string()) + " -q --fps " +
-                                std::to_string(test::asset_fps()), out) == 0, out);
+                                std::to_string(test::asset_fps()) + clips, out) == 0, out);
   const fs::path source = VOLSKIN_SOURCE_DIR;
   const fs::path screenshot = fs::current_path() / ("preview-" + input.stem().string() + ".png");
   const int status = test::run_command("node " + quoted((source / "tests" / "tools" / "preview_check.mjs").string()) +
@@ -304,14 +306,14 @@ void check_in_browser(const fs::path& input) {
 
 } // namespace
 
-BOOST_AUTO_TEST_CASE(browser_plays_the_default_creature) {
+BOOST_AUTO_TEST_CASE(browser_plays_the_default_creature, *boost::unit_test::label("browser")) {
   if (three()) check_in_browser(default_asset());
 }
 
-BOOST_AUTO_TEST_CASE(browser_plays_the_fox) {
+BOOST_AUTO_TEST_CASE(browser_plays_the_fox, *boost::unit_test::label("browser")) {
   if (const auto fox = test::shared_asset("khronos/Fox.glb"); fox && three()) check_in_browser(*fox);
 }
 
-BOOST_AUTO_TEST_CASE(browser_plays_the_horse) {
+BOOST_AUTO_TEST_CASE(browser_plays_the_horse, *boost::unit_test::label("browser")) {
   if (const auto horse = test::shared_asset("quaternius/Horse.glb"); horse && three()) check_in_browser(*horse);
 }

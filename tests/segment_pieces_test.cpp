@@ -189,7 +189,7 @@ BOOST_AUTO_TEST_CASE(quadruped_bones_pieces_are_closed_and_add_up) {
   check_pieces(fs::path(VOLSKIN_SOURCE_DIR) / "data" / "quadruped.glb", "bones", "walk");
 }
 
-BOOST_AUTO_TEST_CASE(horse_sdf_pieces_are_closed_and_add_up) {
+BOOST_AUTO_TEST_CASE(horse_sdf_pieces_are_closed_and_add_up, *boost::unit_test::label("sdf")) {
   if (const auto horse = test::shared_asset("quaternius/Horse.glb")) check_pieces(*horse, "sdf", "");
 }
 

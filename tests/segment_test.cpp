@@ -187,11 +187,17 @@ void segment_animal(const std::string& relative, SegmentMethod method, std::size
 
 } // namespace
 
-BOOST_AUTO_TEST_CASE(horse_sdf_gives_body_parts) { segment_animal("quaternius/Horse.glb", SegmentMethod::sdf, 6); }
-BOOST_AUTO_TEST_CASE(wolf_sdf_gives_body_parts) { segment_animal("quaternius/Wolf.glb", SegmentMethod::sdf, 6); }
+BOOST_AUTO_TEST_CASE(horse_sdf_gives_body_parts, *boost::unit_test::label("sdf")) {
+  segment_animal("quaternius/Horse.glb", SegmentMethod::sdf, 6);
+}
+BOOST_AUTO_TEST_CASE(wolf_sdf_gives_body_parts, *boost::unit_test::label("sdf")) {
+  segment_animal("quaternius/Wolf.glb", SegmentMethod::sdf, 6);
+}
 BOOST_AUTO_TEST_CASE(horse_bones_gives_body_parts) { segment_animal("quaternius/Horse.glb", SegmentMethod::bones, 6); }
 BOOST_AUTO_TEST_CASE(wolf_bones_gives_body_parts) { segment_animal("quaternius/Wolf.glb", SegmentMethod::bones, 6); }
-BOOST_AUTO_TEST_CASE(fox_sdf_is_valid) { segment_animal("khronos/Fox.glb", SegmentMethod::sdf, 1); }
+BOOST_AUTO_TEST_CASE(fox_sdf_is_valid, *boost::unit_test::label("sdf")) {
+  segment_animal("khronos/Fox.glb", SegmentMethod::sdf, 1);
+}
 
 // ---- settings stored by segment, used by bake ------------------------------------------------
 
@@ -252,7 +258,7 @@ BOOST_AUTO_TEST_CASE(settings_given_to_segment_reach_bake_below_its_file_and_opt
 
   // bake: defaults < stored
   const std::string bake = app + " bake " + quoted(*input) + " --regions " + quoted(dir / "horse.om") +
-                           " --clip 'AnimalArmature|Walk' --format pc2 -q -o ";
+                           " --clip 'AnimalArmature|Walk' --fps " + std::to_string(test::asset_fps()) + " --format pc2 -q -o ";
   BOOST_REQUIRE(test::run_command(bake + quoted(dir / "stored"), out) == 0);
   auto regions = report_regions(dir / "stored");
   BOOST_REQUIRE_EQUAL(regions.size(), names.size());

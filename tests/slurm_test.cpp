@@ -111,7 +111,8 @@ BOOST_AUTO_TEST_CASE(a_slurm_array_bakes_the_library_as_one_machine_does) {
     fs::copy_file(*asset, data / relative);
   }
   std::ofstream(data / "broken.glb") << "glTF, but cut short";
-  const std::string options = " --format glb,pc2";
+  // Quick mode (sanitizer leg): the clips at test::asset_fps(), which both runs share.
+  const std::string options = " --format glb,pc2" + (test::quick() ? " --fps " + std::to_string(test::asset_fps()) : "");
   std::string log;
   const int single = test::run_command(test::app_path().string() + " batch " + quoted(data) + " -o " +
                                            quoted(dir / "single") + options + " -j 2 -q", log);

@@ -100,7 +100,7 @@ double pc2_volume(const PointCache& cache, int sample, const std::vector<Triangl
 
 } // namespace
 
-BOOST_AUTO_TEST_CASE(quadruped_1k_and_50k_are_clean_single_surfaces_of_the_requested_size) {
+BOOST_AUTO_TEST_CASE(quadruped_1k_and_50k_are_clean_single_surfaces_of_the_requested_size, *boost::unit_test::label("large")) {
   for (const std::size_t n : {std::size_t{1'000}, std::size_t{50'000}}) {
     BOOST_TEST_CONTEXT("quadruped " << n) {
       const Asset asset = synth_quadruped({.vertices = n});
@@ -187,7 +187,7 @@ BOOST_AUTO_TEST_CASE(same_seed_same_bytes_whatever_the_threads) {
   BOOST_TEST(t1 == t2);
 }
 
-BOOST_AUTO_TEST_CASE(vertex_count_follows_the_request) {
+BOOST_AUTO_TEST_CASE(vertex_count_follows_the_request, *boost::unit_test::label("large")) {
   for (const std::size_t n : {std::size_t{1'000}, std::size_t{3'000}, std::size_t{12'000}, std::size_t{70'000}}) {
     require_near_count(synth_quadruped({.vertices = n, .seed = 5}).meshes[0].positions.size(), n);
     require_near_count(synth_tube({.vertices = n}).meshes[0].positions.size(), n);

@@ -31,6 +31,13 @@ bool quick() {
 
 double asset_fps() { return quick() ? 2.0 : 30.0; }
 
+std::vector<std::string> asset_clips(const Asset& asset) {
+  std::vector<std::string> names;
+  if (quick())
+    for (std::size_t c = 0; c < asset.clips.size() && c < 2; ++c) names.push_back(clip_display_name(asset, c));
+  return names;
+}
+
 void skip(const std::string& what) {
   if (data_required())
     BOOST_ERROR("required but missing (VOLSKIN_REQUIRE_DATA=1): " << what);

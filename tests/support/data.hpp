@@ -5,6 +5,9 @@
 #include <filesystem>
 #include <optional>
 #include <string>
+#include <vector>
+
+#include "volskin/asset.hpp"
 
 namespace volskin::test {
 
@@ -19,11 +22,14 @@ bool data_required();
 /// Logs "skipped: <what>", or records a failure "required but missing: <what>" when data_required().
 void skip(const std::string& what);
 /// true when VOLSKIN_TEST_QUICK=1 (CI's sanitizer leg, where code runs 5–10× slower): the tests
-/// that bake shared assets sample their clips more coarsely (asset_fps()). Every test case still
-/// runs and asserts the same properties, on fewer frames.
+/// that bake shared assets sample their clips more coarsely (asset_fps()) and bake fewer of them
+/// (asset_clips()). Every test case still runs and asserts the same properties, on fewer frames.
 bool quick();
 /// Frames per second at which tests bake shared assets: the bake's default 30, or 2 when quick().
 double asset_fps();
+/// The clips (display names, as BakeOptions::clips takes them) a test bakes of a shared asset:
+/// none, which means every clip, or the first two when quick().
+std::vector<std::string> asset_clips(const Asset& asset);
 /// A fresh empty temporary folder for one test (removed by the caller or left in /tmp).
 std::filesystem::path temp_dir(const std::string& name);
 /// The volskin executable built beside the tests.
