@@ -70,6 +70,10 @@ add_library(volskin::core ALIAS volskin_core)
 target_include_directories(volskin_core PUBLIC include)
 target_link_libraries(volskin_core PUBLIC volskin_flags Eigen3::Eigen TBB::tbb nlohmann_json::nlohmann_json
   PRIVATE volskin_warnings fmt::fmt)
+# The corrector gives the same bits with every kernel level (scalar, AVX2, AVX-512) and every build:
+# no fused multiply-add contracted from its multiplies and additions (AVX-512 or -march=native would).
+file(GLOB corrector_sources CONFIGURE_DEPENDS src/corrector*.cpp)
+set_source_files_properties(${corrector_sources} PROPERTIES COMPILE_OPTIONS "-ffp-contract=off")
 
 # volskin::io — glTF (tinygltf, Debian's shared library), PC2, reports.
 file(GLOB io_sources CONFIGURE_DEPENDS src/io/*.cpp)

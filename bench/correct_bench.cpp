@@ -3,14 +3,15 @@
 // cut into bone regions; welded vertex-frames per second. frame_copy/<mesh> is the copy of the LBS
 // frame into the working positions that each correct_* iteration includes.
 //
-// Measured correction / LBS (CPU time, minimum of 5 repetitions, one run, shared 2-core machine at
-// load average 10, AVX2 kernels):
-//   fox:   default 3.8, axes 7.4, gradient 3.7, normal 3.7
-//   horse: default 2.4, axes 5.4, gradient 2.5, normal 2.5
-//   large: default 2.1 (2.05), axes 6.3, gradient 2.1, normal 2.1
-// On large the default was 4.3 before the fused step lost its move pass, the passes between mesh
-// and internal order were vectorised and its sums went to four lanes; 12–14 before the slot-order
-// numbering and the fused single-region passes.
+// Measured correction / LBS (CPU time, minima of 3 × 5 repetitions in one run, shared 2-core machine,
+// AVX-512 kernels):
+//   fox:   default 2.1, axes 5.8, gradient 2.1, normal 2.1
+//   horse: default 1.45, axes 4.7, gradient 1.45, normal 1.46
+//   large: default 1.28, axes 4.2, gradient 1.27, normal 1.27
+// On large the default was 1.8 in the same run before the gathers put a slot's three components in
+// one vector's lanes (two slots per 512-bit vector) and took their sums after each batch of 64 slots;
+// 4.3 before the fused step lost its move pass; 12–14 before the slot-order numbering and the fused
+// single-region passes.
 #include <benchmark/benchmark.h>
 
 #include <numeric>

@@ -1,10 +1,12 @@
 // The fused single-region passes of the gradient method: one region without centroids, ∇V, the
-// direction, the cubic's coefficients and the step in as few face passes as possible, with AVX2
-// kernels chosen at run time that give the same bits as the scalar loops.
+// direction, the cubic's coefficients and the step in as few face passes as possible, with AVX2 and
+// AVX-512 kernels chosen at run time that give the same bits as the scalar loops (records [x y z x],
+// see corrector_impl.hpp); the fan gather serves the general passes too (gather_fans).
 #include "corrector_group.hpp"
 #include "detail/compensated_sum.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 
 #if defined(__x86_64__) && defined(__GNUC__)
@@ -16,9 +18,9 @@ namespace volskin::corrector_detail {
 namespace {
 
 
-/// Four compensated sums (Knuth's two-sum: the exact rounding error of every addition is kept),
-/// the term of slot k going to lane (k − first slot) mod 4, then added up in a fixed order: the AVX2
-/// blocks (one lane per slot) and the scalar loop give the same bits.
+/// Four compensated sums (Knuth's two-sum: the exact rounding error of every addition is kept), one
+/// per vector lane (the terms of component c in lane c), then added up in a fixed order: the AVX2
+/// kernels and the scalar loops give the same bits.
 struct LaneSum {
   alignas(32) double sum[4] = {0, 0, 0, 0};
   alignas(32) double error[4] = {0, 0, 0, 0};
@@ -41,74 +43,102 @@ struct LanePlain {
   double value() const { return (sum[0] + sum[1]) + (sum[2] + sum[3]); }
 };
 
-// AVX2 kernels of the fused single-region passes, chosen at run time. Four consecutive slots per
-// block, one per lane, with the scalar code's operations in its order (multiplies, subtractions and
-// additions, no fused multiply-add): the results are the same bits as the scalar loops'.
+// Vector kernels, chosen at run time (and capped by limit_kernels). A slot's three components in
+// lanes 0 … 2 (lane 3 is dropped from every sum), each lane doing the scalar code's operations in
+// its order (multiplies, subtractions and additions; the corrector's sources are built with
+// -ffp-contract=off): the results are the same bits as the scalar loops'.
 #if defined(__x86_64__) && defined(__GNUC__)
 #define VOLSKIN_SIMD 1
 #define VOLSKIN_AVX2 __attribute__((target("avx2")))
 
+std::atomic<int> kernel_limit{static_cast<int>(Kernels::avx512)};
+
 bool have_avx2() {
   static const bool yes = __builtin_cpu_supports("avx2");
-  return yes;
+  return yes && kernel_limit.load(std::memory_order_relaxed) >= static_cast<int>(Kernels::avx2);
 }
 
-/// The slots' own records are four consecutive records; the gather rows of the four slots.
-struct Lanes {
-  __m256d x, y, z;
-};
-
-/// x, y, z of four records (each [x, y, z, ·]) as one vector each: two halves per 128-bit lane
-/// (inserts from memory) and three in-lane unpacks.
-VOLSKIN_AVX2 inline Lanes load_records(const double* r0, const double* r1, const double* r2, const double* r3) {
-  const __m256d a = _mm256_insertf128_pd(_mm256_castpd128_pd256(_mm_loadu_pd(r0)), _mm_loadu_pd(r2), 1);  // [x0 y0 x2 y2]
-  const __m256d b = _mm256_insertf128_pd(_mm256_castpd128_pd256(_mm_loadu_pd(r1)), _mm_loadu_pd(r3), 1);  // [x1 y1 x3 y3]
-  const __m256d c = _mm256_insertf128_pd(_mm256_castpd128_pd256(_mm_loadu_pd(r0 + 2)), _mm_loadu_pd(r2 + 2), 1);  // [z0 · z2 ·]
-  const __m256d d = _mm256_insertf128_pd(_mm256_castpd128_pd256(_mm_loadu_pd(r1 + 2)), _mm_loadu_pd(r3 + 2), 1);  // [z1 · z3 ·]
-  return {_mm256_unpacklo_pd(a, b), _mm256_unpackhi_pd(a, b), _mm256_unpacklo_pd(c, d)};
-}
-
-/// Stores four records [x, y, z, w] at r, r + record, … (consecutive).
-VOLSKIN_AVX2 inline void store_records(double* r, __m256d x, __m256d y, __m256d z, __m256d w) {
-  const __m256d t0 = _mm256_unpacklo_pd(x, y), t1 = _mm256_unpackhi_pd(x, y);
-  const __m256d t2 = _mm256_unpacklo_pd(z, w), t3 = _mm256_unpackhi_pd(z, w);
-  _mm256_storeu_pd(r, _mm256_permute2f128_pd(t0, t2, 0x20));
-  _mm256_storeu_pd(r + record, _mm256_permute2f128_pd(t1, t3, 0x20));
-  _mm256_storeu_pd(r + 2 * record, _mm256_permute2f128_pd(t0, t2, 0x31));
-  _mm256_storeu_pd(r + 3 * record, _mm256_permute2f128_pd(t1, t3, 0x31));
-}
-
-/// A row of one point repeated: every consecutive pair adds exactly +0 (a lane with fewer rows).
-constexpr std::int32_t idle_row[row_length] = {};
-
-/// ∇V (6×, unscaled) of slots k … k + 3 from `packed`: row_cross3 over each slot's rows, per lane.
-VOLSKIN_AVX2 inline Lanes gather4(const std::int32_t* rows, const std::int32_t* slot_rows, std::size_t k, const double* packed) {
-  __m256d gx = _mm256_setzero_pd(), gy = _mm256_setzero_pd(), gz = _mm256_setzero_pd();
-  std::int32_t count[4], most = 0;
-  for (std::size_t l = 0; l < 4; ++l) most = std::max(most, count[l] = slot_rows[k + l + 1] - slot_rows[k + l]);
-  for (std::int32_t r = 0; r < most; ++r) {
-    const std::int32_t* e[4];
-    for (std::size_t l = 0; l < 4; ++l)
-      e[l] = r < count[l] ? rows + static_cast<std::size_t>(slot_rows[k + l] + r) * row_length : idle_row;
-    const Lanes first = load_records(packed + e[0][0], packed + e[1][0], packed + e[2][0], packed + e[3][0]);
-    // A closed fan (or one padded by its first entry) ends where it began: its first records again.
-    constexpr int last = row_length - 1;
-    const bool wraps = e[0][last] == e[0][0] && e[1][last] == e[1][0] && e[2][last] == e[2][0] && e[3][last] == e[3][0];
-    Lanes p0 = first;
+/// 6∇V of one slot as [gx gy gz gx], from its rows' fans over the records [x y z x]. With
+/// a' = (a_z, a_x, a_y), a' b − a b' of consecutive entries a, b is (a × b) rotated to
+/// ((a × b)_y, (a × b)_z, (a × b)_x): lane c does row_cross3's operations for that component in its
+/// order (same bits), and one rotation of the sum at the end puts the components in place.
+VOLSKIN_AVX2 inline __m256d fan(const std::int32_t* rows, std::int32_t row, std::int32_t row_end, const double* packed) {
+  constexpr int zxy = _MM_SHUFFLE(3, 1, 0, 2), to_xyz = _MM_SHUFFLE(2, 1, 0, 2);
+  __m256d g = _mm256_setzero_pd();
+  for (; row < row_end; ++row) {
+    const std::int32_t* e = rows + static_cast<std::size_t>(row) * row_length;
+    __m256d a = _mm256_load_pd(packed + e[0]);
+    __m256d a_zxy = _mm256_permute4x64_pd(a, zxy);
     for (int m = 1; m < row_length; ++m) {
-      const Lanes p1 = m == last && wraps ? first : load_records(packed + e[0][m], packed + e[1][m], packed + e[2][m], packed + e[3][m]);
-      gx = _mm256_add_pd(gx, _mm256_sub_pd(_mm256_mul_pd(p0.y, p1.z), _mm256_mul_pd(p0.z, p1.y)));
-      gy = _mm256_add_pd(gy, _mm256_sub_pd(_mm256_mul_pd(p0.z, p1.x), _mm256_mul_pd(p0.x, p1.z)));
-      gz = _mm256_add_pd(gz, _mm256_sub_pd(_mm256_mul_pd(p0.x, p1.y), _mm256_mul_pd(p0.y, p1.x)));
-      p0 = p1;
+      const __m256d b = _mm256_load_pd(packed + e[m]), b_zxy = _mm256_permute4x64_pd(b, zxy);
+      g = _mm256_add_pd(g, _mm256_sub_pd(_mm256_mul_pd(a_zxy, b), _mm256_mul_pd(a, b_zxy)));
+      a = b;
+      a_zxy = b_zxy;
     }
   }
-  return {gx, gy, gz};
+  return _mm256_permute4x64_pd(g, to_xyz);
 }
 
-/// (a.x b.x + a.y b.y) + a.z b.z per lane.
-VOLSKIN_AVX2 inline __m256d dot(const Lanes& a, const Lanes& b) {
-  return _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(a.x, b.x), _mm256_mul_pd(a.y, b.y)), _mm256_mul_pd(a.z, b.z));
+/// Slots whose fans are gathered before their sums are taken: the gathers carry no dependency from
+/// slot to slot and keep every register; the sums' chains run in a loop of their own.
+constexpr std::int32_t batch = 64;
+
+#define VOLSKIN_AVX512 __attribute__((target("avx2,avx512f")))
+// GCC 12's AVX-512 intrinsics start from _mm512_undefined_pd(), which its own -Wmaybe-uninitialized
+// reports (a known false positive of the compiler's headers).
+#if !defined(__clang__)
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#endif
+
+bool have_avx512() {
+  static const bool yes = __builtin_cpu_supports("avx512f");
+  return yes && kernel_limit.load(std::memory_order_relaxed) >= static_cast<int>(Kernels::avx512);
+}
+
+/// The records at p0 and p1 as the low and high halves of one vector.
+VOLSKIN_AVX512 inline __m512d load_pair(const double* p0, const double* p1) {
+  return _mm512_insertf64x4(_mm512_broadcast_f64x4(_mm256_load_pd(p0)), _mm256_load_pd(p1), 1);
+}
+
+/// fan() of the slots k … k + n − 1 into out (n records [gx gy gz gx]), two slots of one row each
+/// per 512-bit vector (each half doing fan()'s operations: the same bits).
+VOLSKIN_AVX512 void fans_avx512(const std::int32_t* rows, const std::int32_t* slot_rows, std::int32_t k, std::int32_t n,
+                                const double* packed, double* out) {
+  constexpr int zxy = _MM_SHUFFLE(3, 1, 0, 2), to_xyz = _MM_SHUFFLE(2, 1, 0, 2);
+  std::int32_t j = 0;
+  for (; j + 1 < n; j += 2) {
+    const std::int32_t r0 = slot_rows[k + j], r1 = slot_rows[k + j + 1], r2 = slot_rows[k + j + 2];
+    if (r1 - r0 != 1 || r2 - r1 != 1) {
+      _mm256_store_pd(out + 4 * j, fan(rows, r0, r1, packed));
+      _mm256_store_pd(out + 4 * j + 4, fan(rows, r1, r2, packed));
+      continue;
+    }
+    const std::int32_t* e0 = rows + static_cast<std::size_t>(r0) * row_length;
+    const std::int32_t* e1 = e0 + row_length;
+    __m512d a = load_pair(packed + e0[0], packed + e1[0]);
+    __m512d a_zxy = _mm512_permutex_pd(a, zxy);
+    __m512d g = _mm512_setzero_pd();
+    for (int m = 1; m < row_length; ++m) {
+      const __m512d b = load_pair(packed + e0[m], packed + e1[m]), b_zxy = _mm512_permutex_pd(b, zxy);
+      g = _mm512_add_pd(g, _mm512_sub_pd(_mm512_mul_pd(a_zxy, b), _mm512_mul_pd(a, b_zxy)));
+      a = b;
+      a_zxy = b_zxy;
+    }
+    _mm512_storeu_pd(out + 4 * j, _mm512_permutex_pd(g, to_xyz));
+  }
+  for (; j < n; ++j) _mm256_store_pd(out + 4 * j, fan(rows, slot_rows[k + j], slot_rows[k + j + 1], packed));
+}
+#if !defined(__clang__)
+#pragma GCC diagnostic pop
+#endif
+
+/// fan() of the slots k … k + n − 1 into out (n records [gx gy gz gx]).
+VOLSKIN_AVX2 inline void fans(const std::int32_t* rows, const std::int32_t* slot_rows, std::int32_t k, std::int32_t n,
+                              const double* packed, double* out) {
+  if (have_avx512()) return fans_avx512(rows, slot_rows, k, n, packed, out);
+  for (std::int32_t j = 0; j < n; ++j)
+    _mm256_store_pd(out + 4 * j, fan(rows, slot_rows[k + j], slot_rows[k + j + 1], packed));
 }
 
 /// LaneSum's add on all four lanes.
@@ -118,73 +148,80 @@ VOLSKIN_AVX2 inline void two_sum(__m256d& sum, __m256d& error, __m256d v) {
   sum = t;
 }
 
-/// The sums the first pass accumulates, lane by lane.
+/// Stores the lanes 0 … 2 of v into out (lane 3, the repeated x, becomes 0).
+VOLSKIN_AVX2 inline void store3(double* out, __m256d v) {
+  _mm256_store_pd(out, _mm256_blend_pd(v, _mm256_setzero_pd(), 0b1000));
+}
+
+/// The sums the first pass accumulates, one lane per component.
 struct GatherSums {
   LaneSum volume;
-  LanePlain c1, gram;
-  double reach = 0;
+  LanePlain c1;
+  alignas(32) double reach[4] = {0, 0, 0, 0};
 };
 
-/// fused_gather on the blocks of four slots k, k + 4, … at four consecutive mesh vertices (the real
-/// slots up to real_end); returns the first slot left to the scalar loop.
-VOLSKIN_AVX2 std::int32_t fused_gather_blocks(const std::int32_t* rows, const std::int32_t* slot_rows, const std::int32_t* slot_point,
-                                              std::int32_t k, std::int32_t real_end, const double* gamma,
-                                              const double* inv_bound_sq, const double* packed, double* dpacked,
-                                              double* keep_x, double* keep_y, double* keep_z, GatherSums& sums) {
-  __m256d volume = _mm256_load_pd(sums.volume.sum), volume_error = _mm256_load_pd(sums.volume.error);
-  __m256d c1 = _mm256_load_pd(sums.c1.sum), gram = _mm256_load_pd(sums.gram.sum);
-  __m256d reach = _mm256_set1_pd(sums.reach);
-  for (; k + 4 <= real_end && slot_point[k + 3] == slot_point[k] + 3; k += 4) {
-    const auto i = static_cast<std::size_t>(k), v = static_cast<std::size_t>(slot_point[k]);
-    const Lanes g = gather4(rows, slot_rows, i, packed);
-    const double* q = packed + record * v;
-    const Lanes p = load_records(q, q + record, q + 2 * record, q + 3 * record);
-    two_sum(volume, volume_error, dot(p, g));
-    const __m256d gv = _mm256_loadu_pd(gamma + v);
-    const Lanes d{_mm256_mul_pd(gv, g.x), _mm256_mul_pd(gv, g.y), _mm256_mul_pd(gv, g.z)};
-    c1 = _mm256_add_pd(c1, dot(d, g));
-    gram = _mm256_add_pd(gram, _mm256_mul_pd(gv, dot(g, g)));
-    // max |d|²/bound²: 0 × ∞ (no move, zero bound) gives NaN, which the maximum drops.
-    reach = _mm256_max_pd(_mm256_mul_pd(dot(d, d), _mm256_loadu_pd(inv_bound_sq + v)), reach);
-    const __m256d moves = _mm256_cmp_pd(gv, _mm256_setzero_pd(), _CMP_GT_OQ);
-    const __m256d mark = _mm256_blendv_pd(_mm256_set1_pd(mark_stays), _mm256_set1_pd(mark_moves), moves);
-    store_records(dpacked + record * v, d.x, d.y, d.z, mark);
-    if (keep_x) {
-      _mm256_storeu_pd(keep_x + i, g.x);
-      _mm256_storeu_pd(keep_y + i, g.y);
-      _mm256_storeu_pd(keep_z + i, g.z);
+/// fused_gather on the slots k … real_end − 1; returns real_end.
+VOLSKIN_AVX2 std::int32_t fused_gather_slots(const std::int32_t* rows, const std::int32_t* slot_rows, const std::int32_t* slot_point,
+                                             std::int32_t k, std::int32_t real_end, const double* gamma,
+                                             const double* inv_bound_sq, const double* packed, double* dpacked, double* kept,
+                                             GatherSums& sums) {
+  __m256d volume = _mm256_setzero_pd(), volume_error = _mm256_setzero_pd();
+  __m256d c1 = _mm256_setzero_pd(), reach = _mm256_setzero_pd();
+  alignas(32) double buffer[4 * batch];
+  for (std::int32_t n = 0; k < real_end; k += n) {
+    n = std::min(batch, real_end - k);
+    fans(rows, slot_rows, k, n, packed, buffer);
+    __m256d part = _mm256_setzero_pd();  // V of the batch: a plain sum, compensated from batch to batch
+    for (std::int32_t j = 0; j < n; ++j) {
+      const auto i = static_cast<std::size_t>(k + j), v = static_cast<std::size_t>(slot_point[i]);
+      const __m256d g = _mm256_load_pd(buffer + 4 * j);
+      part = _mm256_add_pd(part, _mm256_mul_pd(_mm256_load_pd(packed + record * v), g));
+      const double gv = gamma[v];
+      const __m256d d = _mm256_mul_pd(_mm256_set1_pd(gv), g);
+      c1 = _mm256_add_pd(c1, _mm256_mul_pd(d, g));
+      // max |d_c|²/bound²: 0 × ∞ (no move, zero bound) gives NaN, which the maximum drops.
+      reach = _mm256_max_pd(_mm256_mul_pd(_mm256_mul_pd(d, d), _mm256_set1_pd(inv_bound_sq[v])), reach);
+      // [dx dy dz mark]
+      _mm256_store_pd(dpacked + record * v, _mm256_blend_pd(d, _mm256_set1_pd(gv > 0 ? mark_moves : mark_stays), 0b1000));
+      if (kept) _mm256_storeu_pd(kept + 4 * i, g);
     }
+    two_sum(volume, volume_error, part);
   }
-  _mm256_store_pd(sums.volume.sum, volume);
-  _mm256_store_pd(sums.volume.error, volume_error);
-  _mm256_store_pd(sums.c1.sum, c1);
-  _mm256_store_pd(sums.gram.sum, gram);
-  alignas(32) double reaches[4];
-  _mm256_store_pd(reaches, reach);
-  sums.reach = std::max(std::max(reaches[0], reaches[1]), std::max(reaches[2], reaches[3]));
+  store3(sums.volume.sum, volume);
+  store3(sums.volume.error, volume_error);
+  store3(sums.c1.sum, c1);
+  store3(sums.reach, reach);
   return k;
 }
 
-/// The c2, c3 pass of fused_cubic on the blocks of four slots at consecutive mesh vertices from k;
-/// returns the first slot left to the scalar loop.
-VOLSKIN_AVX2 std::int32_t fused_cubic_blocks(const std::int32_t* rows, const std::int32_t* slot_rows, const std::int32_t* slot_point,
-                                             std::int32_t k, std::int32_t real_end, const double* packed, const double* dpacked,
-                                             LaneSum& c2_sum, LaneSum& c3_sum) {
-  __m256d c2 = _mm256_load_pd(c2_sum.sum), c2_error = _mm256_load_pd(c2_sum.error);
-  __m256d c3 = _mm256_load_pd(c3_sum.sum), c3_error = _mm256_load_pd(c3_sum.error);
-  for (; k + 4 <= real_end && slot_point[k + 3] == slot_point[k] + 3; k += 4) {
-    const auto v = static_cast<std::size_t>(slot_point[k]);
-    const Lanes h = gather4(rows, slot_rows, static_cast<std::size_t>(k), dpacked);
-    const double* q = packed + record * v;
-    const double* r = dpacked + record * v;
-    two_sum(c2, c2_error, dot(load_records(q, q + record, q + 2 * record, q + 3 * record), h));
-    two_sum(c3, c3_error, dot(load_records(r, r + record, r + 2 * record, r + 3 * record), h));
+/// The c2, c3 pass of fused_cubic on the slots k … real_end − 1; returns real_end.
+VOLSKIN_AVX2 std::int32_t fused_cubic_slots(const std::int32_t* rows, const std::int32_t* slot_rows, const std::int32_t* slot_point,
+                                            std::int32_t k, std::int32_t real_end, const double* packed, const double* dpacked,
+                                            LanePlain& c2_sum, LanePlain& c3_sum) {
+  __m256d c2 = _mm256_setzero_pd(), c3 = _mm256_setzero_pd();
+  alignas(32) double buffer[4 * batch];
+  for (std::int32_t j = batch; k < real_end; ++k, ++j) {
+    if (j == batch) fans(rows, slot_rows, k, std::min(batch, real_end - k), dpacked, buffer), j = 0;
+    const auto v = static_cast<std::size_t>(slot_point[static_cast<std::size_t>(k)]);
+    const __m256d h = _mm256_load_pd(buffer + 4 * j);
+    c2 = _mm256_add_pd(c2, _mm256_mul_pd(_mm256_load_pd(packed + record * v), h));
+    c3 = _mm256_add_pd(c3, _mm256_mul_pd(_mm256_load_pd(dpacked + record * v), h));
   }
-  _mm256_store_pd(c2_sum.sum, c2);
-  _mm256_store_pd(c2_sum.error, c2_error);
-  _mm256_store_pd(c3_sum.sum, c3);
-  _mm256_store_pd(c3_sum.error, c3_error);
+  store3(c2_sum.sum, c2);
+  store3(c3_sum.sum, c3);
   return k;
+}
+
+/// x, y, z and the marks ([3]) of four direction records: four loads and a transpose.
+struct Four {
+  __m256d x, y, z, mark;
+};
+VOLSKIN_AVX2 inline Four load_four(const double* r0, const double* r1, const double* r2, const double* r3) {
+  const __m256d a = _mm256_load_pd(r0), b = _mm256_load_pd(r1), c = _mm256_load_pd(r2), d = _mm256_load_pd(r3);
+  const __m256d t0 = _mm256_unpacklo_pd(a, b), t1 = _mm256_unpackhi_pd(a, b);  // [x0 x1 z0 z1], [y0 y1 m0 m1]
+  const __m256d t2 = _mm256_unpacklo_pd(c, d), t3 = _mm256_unpackhi_pd(c, d);  // [x2 x3 z2 z3], [y2 y3 m2 m3]
+  return {_mm256_permute2f128_pd(t0, t2, 0x20), _mm256_permute2f128_pd(t1, t3, 0x20), _mm256_permute2f128_pd(t0, t2, 0x31),
+          _mm256_permute2f128_pd(t1, t3, 0x31)};
 }
 
 /// apply_pending over all mesh vertices: four at a time where they belong to one fused group with a
@@ -202,19 +239,14 @@ VOLSKIN_AVX2 void apply_blocks(std::size_t n, const std::int32_t* internal_of, c
       for (std::size_t l = 0; l < 4; ++l) one(w + l);
       continue;
     }
-    const double* r0 = dpacked + record * static_cast<std::size_t>(internal_of[w]);
-    const double* r1 = dpacked + record * static_cast<std::size_t>(internal_of[w + 1]);
-    const double* r2 = dpacked + record * static_cast<std::size_t>(internal_of[w + 2]);
-    const double* r3 = dpacked + record * static_cast<std::size_t>(internal_of[w + 3]);
-    const __m256d a = _mm256_insertf128_pd(_mm256_castpd128_pd256(_mm_loadu_pd(r0)), _mm_loadu_pd(r2), 1);
-    const __m256d b = _mm256_insertf128_pd(_mm256_castpd128_pd256(_mm_loadu_pd(r1)), _mm_loadu_pd(r3), 1);
-    const __m256d c = _mm256_insertf128_pd(_mm256_castpd128_pd256(_mm_loadu_pd(r0 + 2)), _mm_loadu_pd(r2 + 2), 1);
-    const __m256d d = _mm256_insertf128_pd(_mm256_castpd128_pd256(_mm_loadu_pd(r1 + 2)), _mm_loadu_pd(r3 + 2), 1);
+    const Four d = load_four(dpacked + record * static_cast<std::size_t>(internal_of[w]),
+                             dpacked + record * static_cast<std::size_t>(internal_of[w + 1]),
+                             dpacked + record * static_cast<std::size_t>(internal_of[w + 2]),
+                             dpacked + record * static_cast<std::size_t>(internal_of[w + 3]));
     const __m256d t = _mm256_set1_pd(step[slot - 1]);
-    const __m256d moved = _mm256_and_pd(_mm256_cmp_pd(_mm256_unpackhi_pd(c, d), _mm256_setzero_pd(), _CMP_LT_OQ),
+    const __m256d moved = _mm256_and_pd(_mm256_cmp_pd(d.mark, _mm256_setzero_pd(), _CMP_LT_OQ),
                                         _mm256_cmp_pd(t, _mm256_setzero_pd(), _CMP_NEQ_UQ));
-    const __m256d mx = _mm256_mul_pd(t, _mm256_unpacklo_pd(a, b)), my = _mm256_mul_pd(t, _mm256_unpackhi_pd(a, b)),
-                  mz = _mm256_mul_pd(t, _mm256_unpacklo_pd(c, d));
+    const __m256d mx = _mm256_mul_pd(t, d.x), my = _mm256_mul_pd(t, d.y), mz = _mm256_mul_pd(t, d.z);
     const __m256d x = _mm256_loadu_pd(px + w), y = _mm256_loadu_pd(py + w), z = _mm256_loadu_pd(pz + w);
     _mm256_storeu_pd(px + w, _mm256_blendv_pd(x, _mm256_add_pd(x, mx), moved));
     _mm256_storeu_pd(py + w, _mm256_blendv_pd(y, _mm256_add_pd(y, my), moved));
@@ -246,20 +278,11 @@ VOLSKIN_AVX2 std::size_t pack_blocks(std::size_t n, const std::int32_t* internal
     const __m256d x = _mm256_sub_pd(_mm256_loadu_pd(px + w), ox), y = _mm256_sub_pd(_mm256_loadu_pd(py + w), oy),
                   z = _mm256_sub_pd(_mm256_loadu_pd(pz + w), oz);
     sum = _mm256_add_pd(sum, _mm256_add_pd(_mm256_add_pd(x, y), z));
-    const __m256d xy_lo = _mm256_unpacklo_pd(x, y), xy_hi = _mm256_unpackhi_pd(x, y);  // [x0 y0 x2 y2], [x1 y1 x3 y3]
-    const __m256d zx_lo = _mm256_unpacklo_pd(z, x), zx_hi = _mm256_unpackhi_pd(z, x);  // [z0 x0 z2 x2], [z1 x1 z3 x3]
-    double* q0 = packed + record * static_cast<std::size_t>(internal_of[w]);
-    double* q1 = packed + record * static_cast<std::size_t>(internal_of[w + 1]);
-    double* q2 = packed + record * static_cast<std::size_t>(internal_of[w + 2]);
-    double* q3 = packed + record * static_cast<std::size_t>(internal_of[w + 3]);
-    _mm_storeu_pd(q0, _mm256_castpd256_pd128(xy_lo));
-    _mm_storeu_pd(q0 + 2, _mm256_castpd256_pd128(zx_lo));
-    _mm_storeu_pd(q1, _mm256_castpd256_pd128(xy_hi));
-    _mm_storeu_pd(q1 + 2, _mm256_castpd256_pd128(zx_hi));
-    _mm_storeu_pd(q2, _mm256_extractf128_pd(xy_lo, 1));
-    _mm_storeu_pd(q2 + 2, _mm256_extractf128_pd(zx_lo, 1));
-    _mm_storeu_pd(q3, _mm256_extractf128_pd(xy_hi, 1));
-    _mm_storeu_pd(q3 + 2, _mm256_extractf128_pd(zx_hi, 1));
+    const __m256d t0 = _mm256_unpacklo_pd(x, y), t1 = _mm256_unpackhi_pd(x, y);  // [x0 y0 x2 y2], [x1 y1 x3 y3]
+    const __m256d t2 = _mm256_unpacklo_pd(z, x), t3 = _mm256_unpackhi_pd(z, x);  // [z0 x0 z2 x2], [z1 x1 z3 x3]
+    const __m256d r[4] = {_mm256_permute2f128_pd(t0, t2, 0x20), _mm256_permute2f128_pd(t1, t3, 0x20),
+                          _mm256_permute2f128_pd(t0, t2, 0x31), _mm256_permute2f128_pd(t1, t3, 0x31)};  // [x y z x]
+    for (std::size_t l = 0; l < 4; ++l) _mm256_store_pd(packed + record * static_cast<std::size_t>(internal_of[w + l]), r[l]);
   }
   alignas(32) double lanes[4];
   _mm256_store_pd(lanes, sum);
@@ -271,43 +294,80 @@ VOLSKIN_AVX2 std::size_t pack_blocks(std::size_t n, const std::int32_t* internal
 
 } // namespace
 
+bool gather_fans(const std::int32_t* rows, const std::int32_t* slot_rows, std::int32_t begin, std::int32_t end,
+                 const double* packed, double* gx, double* gy, double* gz) {
+#if VOLSKIN_SIMD
+  if (!have_avx2()) return false;
+  alignas(32) double buffer[4 * batch];
+  for (std::int32_t count = 0; begin < end; begin += count) {
+    count = std::min(batch, end - begin);
+    fans(rows, slot_rows, begin, count, packed, buffer);
+    for (std::int32_t j = 0; j < count; ++j) {
+      const auto i = static_cast<std::size_t>(begin + j);
+      gx[i] = buffer[4 * j], gy[i] = buffer[4 * j + 1], gz[i] = buffer[4 * j + 2];
+    }
+  }
+  return true;
+#else
+  (void)rows, (void)slot_rows, (void)begin, (void)end, (void)packed, (void)gx, (void)gy, (void)gz;
+  return false;
+#endif
+}
+
 /// One region without centroids, first pass: ∇V of every slot, V = (1/3) Σ q·∇V, the direction
-/// d = Γ∇V into the packed copy, c1 = ∇V·d and the Gram value (what gather_full, optimum and cubic
-/// compute, each sum taken in four lanes, V compensated); ∇V kept in s.gx, gy, gz when `keep`.
+/// d = Γ∇V into the packed copy, c1 = ∇V·d (also the Gram value Σ γ|∇V|²) and a bound on
+/// max |d|²/bound², each sum taken per component (lanes 0 … 2), V in plain sums over batches of
+/// slots compensated from batch to batch; ∇V kept in s.kept when `keep`.
 void GroupSolver::fused_gather(bool keep) {
   GatherSums sums;
   auto k = g.slot_begin;
 #if VOLSKIN_SIMD
   if (have_avx2())
-    k = fused_gather_blocks(m.rows.data(), m.slot_rows.data(), m.slot_point.data(), k, g.real_end, gamma, m.inv_bound_sq.data(),
-                            s.packed, s.dpacked, keep ? s.gx.data() : nullptr, s.gy.data(), s.gz.data(), sums);
+    k = fused_gather_slots(m.rows.data(), m.slot_rows.data(), m.slot_point.data(), k, g.real_end, gamma, m.inv_bound_sq.data(),
+                           s.packed, s.dpacked, keep ? s.kept.data() : nullptr, sums);
 #endif
-  for (; k < g.slot_end; ++k) {
-    const auto i = static_cast<std::size_t>(k), lane = static_cast<std::size_t>(k - g.slot_begin) % 4;
-    double gx = 0, gy = 0, gz = 0;
+  const auto gradient = [&](std::size_t i, double* grad) {
+    grad[0] = grad[1] = grad[2] = 0;
     for (auto row = m.slot_rows[i]; row < m.slot_rows[i + 1]; ++row)
-      row_cross3(m.rows.data() + static_cast<std::size_t>(row) * row_length, s.packed, gx, gy, gz);
-    const auto v = static_cast<std::size_t>(m.slot_point[i]);
-    const double* q = s.packed + record * v;
-    sums.volume.add(lane, q[0] * gx + q[1] * gy + q[2] * gz);
-    if (k >= g.real_end) continue;
-    const double gv = gamma[v];
-    double* d = s.dpacked + record * v;
-    d[0] = gv * gx;
-    d[1] = gv * gy;
-    d[2] = gv * gz;
-    d[3] = gv > 0 ? mark_moves : mark_stays;
-    sums.c1.add(lane, d[0] * gx + d[1] * gy + d[2] * gz);
-    sums.gram.add(lane, gv * (gx * gx + gy * gy + gz * gz));
-    sums.reach = std::max(sums.reach, (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]) * m.inv_bound_sq[v]);
-    if (keep) s.gx[i] = gx, s.gy[i] = gy, s.gz[i] = gz;
+      row_cross3(m.rows.data() + static_cast<std::size_t>(row) * row_length, s.packed, grad[0], grad[1], grad[2]);
+  };
+  for (std::int32_t count = 0; k < g.real_end; k += count) {
+    count = std::min(batch, g.real_end - k);
+    double part[3] = {0, 0, 0};
+    for (std::int32_t j = 0; j < count; ++j) {
+      const auto i = static_cast<std::size_t>(k + j), v = static_cast<std::size_t>(m.slot_point[i]);
+      double grad[3];
+      gradient(i, grad);
+      const double* q = s.packed + record * v;
+      const double gv = gamma[v];
+      double* d = s.dpacked + record * v;
+      put_record(d, gv * grad[0], gv * grad[1], gv * grad[2]);
+      d[mark_at] = gv > 0 ? mark_moves : mark_stays;
+      const double ib = m.inv_bound_sq[v];
+      for (std::size_t c = 0; c < 3; ++c) {
+        part[c] += q[c] * grad[c];
+        sums.c1.add(c, d[c] * grad[c]);
+        sums.reach[c] = std::max(sums.reach[c], (d[c] * d[c]) * ib);
+      }
+      if (keep) std::copy(grad, grad + 3, s.kept.data() + 4 * i);
+    }
+    for (std::size_t c = 0; c < 3; ++c) sums.volume.add(c, part[c]);
   }
-  const double gram = sums.gram.value();
+  for (; k < g.slot_end; ++k) {  // centroids and anchors
+    const auto i = static_cast<std::size_t>(k);
+    double grad[3];
+    gradient(i, grad);
+    const double* q = s.packed + record * static_cast<std::size_t>(m.slot_point[i]);
+    for (std::size_t c = 0; c < 3; ++c) sums.volume.add(c, q[c] * grad[c]);
+  }
+  const double c1 = sums.c1.value();
   s.volume[region(0)] = sums.volume.value() / 3 * sixth;  // V = (1/3) Σ q·∇V
-  fused_c1 = sums.c1.value() * sixth;
-  fused_gram = gram * (sixth * sixth);
-  fused_reach = sums.reach;
-  fused_norm = gram;  // Σ γ|6∇V|²: the step's Σ |u|²/γ over t²
+  fused_c1 = c1 * sixth;
+  fused_gram = c1 * (sixth * sixth);
+  // max_i Σ_c ≤ Σ_c max_i: an upper bound of max_i |d_i|²/bound_i² (an exact check follows a step
+  // that may reach a bound).
+  fused_reach = (sums.reach[0] + sums.reach[1]) + sums.reach[2];
+  fused_norm = c1;  // Σ γ|6∇V|²: the step's Σ |u|²/γ over t²
   fused_kept = keep;
 }
 
@@ -324,7 +384,7 @@ double GroupSolver::fused_optimum() {
     const double gv = gamma[static_cast<std::size_t>(m.slot_point[i])];
     if (!(gv > 0)) continue;
     const double w = gv * lambda * sixth;
-    const double ux = w * s.gx[i], uy = w * s.gy[i], uz = w * s.gz[i];
+    const double ux = w * s.kept[4 * i], uy = w * s.kept[4 * i + 1], uz = w * s.kept[4 * i + 2];
     max_sq = std::max(max_sq, ux * ux + uy * uy + uz * uz);
   }
   result.optimal_max_displacement = std::max(result.optimal_max_displacement, std::sqrt(max_sq));
@@ -345,22 +405,25 @@ void GroupSolver::fused_cubic() {
     result.status[r] = Status::no_gradient;
     return;
   }
-  LaneSum c2, c3;
+  // Plain sums: c2 and c3 weigh t² and t³ of a step t of the order of the relative volume change,
+  // their round-off stays far below the volume's.
+  LanePlain c2, c3;
   auto k = g.slot_begin;
 #if VOLSKIN_SIMD
   if (have_avx2())
-    k = fused_cubic_blocks(m.rows.data(), m.slot_rows.data(), m.slot_point.data(), k, g.real_end, s.packed, s.dpacked, c2, c3);
+    k = fused_cubic_slots(m.rows.data(), m.slot_rows.data(), m.slot_point.data(), k, g.real_end, s.packed, s.dpacked, c2, c3);
 #endif
   for (; k < g.slot_end; ++k) {
     const auto i = static_cast<std::size_t>(k);
-    double hx = 0, hy = 0, hz = 0;
+    double h[3] = {0, 0, 0};
     for (auto row = m.slot_rows[i]; row < m.slot_rows[i + 1]; ++row)
-      row_cross3(m.rows.data() + static_cast<std::size_t>(row) * row_length, s.dpacked, hx, hy, hz);
+      row_cross3(m.rows.data() + static_cast<std::size_t>(row) * row_length, s.dpacked, h[0], h[1], h[2]);
     const double* q = rec(s.packed, k);
     const double* d = rec(s.dpacked, k);
-    const auto lane = static_cast<std::size_t>(k - g.slot_begin) % 4;
-    c2.add(lane, q[0] * hx + q[1] * hy + q[2] * hz);
-    c3.add(lane, d[0] * hx + d[1] * hy + d[2] * hz);
+    for (std::size_t c = 0; c < 3; ++c) {
+      c2.add(c, q[c] * h[c]);
+      c3.add(c, d[c] * h[c]);
+    }
   }
   const double k2 = c2.value() * sixth, k3 = c3.value() * sixth / 3;
   const double k0 = s.volume[r] - s.target[r];
@@ -378,7 +441,7 @@ void GroupSolver::settle_pending() {
   const double t = s.step[index()];
   for (auto v = static_cast<std::size_t>(g.vertex_begin); v < static_cast<std::size_t>(g.vertex_end); ++v) {
     const double* d = s.dpacked + record * v;
-    if (d[3] < 0 && t != 0) move(v, t * d[0], t * d[1], t * d[2]);
+    if (d[mark_at] < 0 && t != 0) move(v, t * d[0], t * d[1], t * d[2]);
   }
   s.step[index()] = 0;
   s.pending[index()] = 0;
@@ -386,6 +449,22 @@ void GroupSolver::settle_pending() {
 } // namespace volskin::corrector_detail
 
 namespace volskin {
+
+void limit_kernels(Kernels most) noexcept {
+#if VOLSKIN_SIMD
+  corrector_detail::kernel_limit.store(static_cast<int>(most), std::memory_order_relaxed);
+#else
+  (void)most;
+#endif
+}
+
+Kernels kernels() noexcept {
+#if VOLSKIN_SIMD
+  return corrector_detail::have_avx512() ? Kernels::avx512 : corrector_detail::have_avx2() ? Kernels::avx2 : Kernels::scalar;
+#else
+  return Kernels::scalar;
+#endif
+}
 
 double VolumeCorrector::Impl::pack_vertices(const Positions& p, const std::array<double, 3>& o, double* packed) const {
   double check = 0;
@@ -396,7 +475,7 @@ double VolumeCorrector::Impl::pack_vertices(const Positions& p, const std::array
 #endif
   for (; w < vertex_count; ++w) {
     double* q = packed + corrector_detail::record * static_cast<std::size_t>(internal_of[w]);
-    q[0] = p.x[w] - o[0], q[1] = p.y[w] - o[1], q[2] = p.z[w] - o[2], q[3] = q[0];
+    corrector_detail::put_record(q, p.x[w] - o[0], p.y[w] - o[1], p.z[w] - o[2]);
     check += q[0] + q[1] + q[2];
   }
   return check;
@@ -418,7 +497,7 @@ double VolumeCorrector::Impl::apply_pending(Positions& p, Scratch& s, Positions*
     if (slot > 0 && s.pending[static_cast<std::size_t>(slot) - 1]) {
       const double* d = s.dpacked + record * v;
       const double t = s.step[static_cast<std::size_t>(slot) - 1];
-      const bool moved = d[3] < 0 && t != 0;
+      const bool moved = d[corrector_detail::mark_at] < 0 && t != 0;
       const double mx = t * d[0], my = t * d[1], mz = t * d[2];
       const double x = px[w], y = py[w], z = pz[w];
       px[w] = moved ? x + mx : x;

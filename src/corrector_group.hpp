@@ -78,7 +78,7 @@ struct GroupSolver {
     q[0] += dx;
     q[1] += dy;
     q[2] += dz;
-    q[3] = q[0];
+    repeat_record(q);
     double* u = s.u + record * v;
     u[0] += dx;
     u[1] += dy;

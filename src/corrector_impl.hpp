@@ -20,9 +20,17 @@ namespace corrector_detail {
 /// faces' (j, k)), padded by repeating the last entry (a repeated pair adds exactly 0). Longer or
 /// broken fans continue on further rows.
 constexpr int row_length = 7;
-/// Doubles per point record of the packed copy: [x, y, z, x] relative to the frame's origin, so that
-/// the pair each axis gradient depends on, (y, z), (z, x), (x, y), is adjacent.
+/// Doubles per point record of the packed copy: [x, y, z, x] relative to the frame's origin (one
+/// aligned 32-byte vector), so that the pair each axis gradient depends on, (y, z), (z, x), (x, y),
+/// is adjacent. Direction records (Scratch::dpacked) of a fused single-region group hold a mark at
+/// mark_at instead of the repeated x.
 constexpr std::size_t record = 4;
+constexpr std::size_t mark_at = 3;
+
+/// Stores point (x, y, z) in record q as [x, y, z, x].
+inline void put_record(double* q, double x, double y, double z) { q[0] = x, q[1] = y, q[2] = z, q[3] = x; }
+/// Renews q[3] after q[0 … 2] changed.
+inline void repeat_record(double* q) { q[3] = q[0]; }
 /// Offset in a record of the pair the gradient along each axis depends on.
 constexpr std::array<std::size_t, 3> pair_offset = {1, 2, 0};
 
@@ -71,8 +79,13 @@ inline void row_cross3(const std::int32_t* e, const double* packed, double& gx, 
   }
 }
 
-/// Marks in [3] of a direction record (Scratch::dpacked) of a mesh vertex of a fused single-region
-/// group, left by its first pass: the vertex moves by the group's step (Scratch::step) × the record,
+/// row_cross3 over the rows of slots begin … end − 1 into gx, gy, gz (the same bits) with the AVX2
+/// kernel of corrector_fused.cpp; false (nothing done) where the processor lacks AVX2.
+bool gather_fans(const std::int32_t* rows, const std::int32_t* slot_rows, std::int32_t begin, std::int32_t end,
+                 const double* packed, double* gx, double* gy, double* gz);
+
+/// Marks at mark_at of a direction record (Scratch::dpacked) of a mesh vertex of a fused
+/// single-region group, left by its first pass: the vertex moves by the group's step (Scratch::step) × the record,
 /// or it does not move (γ = 0).
 constexpr double mark_moves = -1, mark_stays = 1;
 
@@ -145,10 +158,11 @@ struct VolumeCorrector::Impl {
 struct VolumeCorrector::Scratch {
   std::vector<double> packed_storage, dpacked_storage, u_storage;  ///< point records (+ alignment)
   double* packed = nullptr;
-  /// Direction records; [3] ≠ 0 marks a vertex of a fused single-region step (see moving_mark).
+  /// Direction records; [mark_at] marks a vertex of a fused single-region step (see mark_moves).
   double* dpacked = nullptr;
   double* u = nullptr;                                  ///< #V records: displacement of this frame
   std::vector<double> gx, gy, gz;                       ///< per slot: 6 ∇V (unscaled)
+  std::vector<double> kept;                             ///< per slot × 4: 6 ∇V kept by fused_gather
   std::vector<double> hx, hy, hz;                       ///< per slot: 6 ∇V of the direction field
   std::vector<double> dx, dy, dz;                       ///< per slot at mesh vertices: Newton directions
   std::vector<double> frame_gamma;                      ///< #V: CorrectionFrame::gamma, internal order

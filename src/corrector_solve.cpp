@@ -190,7 +190,7 @@ void GroupSolver::axes() {
         s.u[record * v + static_cast<std::size_t>(a)] += moved;
         double* q = s.packed + record * v;
         q[a] += moved;
-        q[3] = q[0];
+        repeat_record(q);
         change += ga[i] * moved;
       }
       s.volume[r] += change * sixth;
@@ -212,7 +212,7 @@ void GroupSolver::axes() {
         s.u[record * v + static_cast<std::size_t>(a)] += moved;
         double* q = s.packed + record * v;
         q[a] += moved;
-        q[3] = q[0];
+        repeat_record(q);
         for (auto k = m.run_begin[static_cast<std::size_t>(run)]; k < run_end(run); ++k)
           s.volume[region(local(k))] += ga[static_cast<std::size_t>(k)] * moved * sixth;
       }
@@ -232,10 +232,7 @@ void GroupSolver::cubic() {
     const auto v = static_cast<std::size_t>(m.slot_point[i]);
     const double gv = gamma[v];
     double* d = s.dpacked + record * v;
-    d[0] = gv * s.gx[i];
-    d[1] = gv * s.gy[i];
-    d[2] = gv * s.gz[i];
-    d[3] = 0;
+    put_record(d, gv * s.gx[i], gv * s.gy[i], gv * s.gz[i]);
     c1 += d[0] * s.gx[i] + d[1] * s.gy[i] + d[2] * s.gz[i];
   }
   c1 *= sixth;
@@ -373,11 +370,12 @@ void VolumeCorrector::Impl::pack_centroids(const std::vector<std::int32_t>& ids,
     }
     const double inv = 1.0 / static_cast<double>(end - begin);
     double* q = packed + record * (vertex_count + static_cast<std::size_t>(c));
-    q[0] = x * inv, q[1] = y * inv, q[2] = z * inv, q[3] = q[0];
+    put_record(q, x * inv, y * inv, z * inv);
   }
 }
 
 void VolumeCorrector::Impl::gather3(const Group& g, const double* packed, double* gx, double* gy, double* gz) const {
+  if (gather_fans(rows.data(), slot_rows.data(), g.slot_begin, g.slot_end, packed, gx, gy, gz)) return;
   for (auto k = g.slot_begin; k < g.slot_end; ++k) {
     const auto i = static_cast<std::size_t>(k);
     double x = 0, y = 0, z = 0;
@@ -433,7 +431,7 @@ void VolumeCorrector::correct(const CorrectionFrame& frame, Scratch& s, Correcti
   double check = m.pack_vertices(p, o, s.packed);
   for (std::size_t a = 0; a < frame.anchors.size(); ++a) {
     double* q = s.packed + record * (m.layout.anchor_begin() + a);
-    q[0] = frame.anchors[a][0] - o[0], q[1] = frame.anchors[a][1] - o[1], q[2] = frame.anchors[a][2] - o[2], q[3] = q[0];
+    put_record(q, frame.anchors[a][0] - o[0], frame.anchors[a][1] - o[1], frame.anchors[a][2] - o[2]);
     check += q[0] + q[1] + q[2];
   }
   if (!std::isfinite(check)) {

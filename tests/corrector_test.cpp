@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <numbers>
+#include <numeric>
 #include <random>
 #include <thread>
 
@@ -576,4 +577,38 @@ BOOST_AUTO_TEST_CASE(threads_with_their_own_scratch_give_bit_identical_results) 
     });
   for (auto& t : threads) t.join();
   for (std::size_t k = 0; k < frames.size(); ++k) BOOST_TEST((serial[k] == parallel[k]));
+}
+
+BOOST_AUTO_TEST_CASE(every_kernel_level_gives_the_same_bits) {
+  // A capped tube (the cap centres have long fans: several gather rows) with 481 vertices, not a
+  // multiple of any kernel's block; one region and three coupled slices, every method.
+  const SurfaceMesh tube = test::cylinder(30, 16, 0.3, 3.0);
+  const auto gamma = joint_gamma(tube.positions, 1.5, 1.0);
+  const Positions frame = bend2(tube.positions, 1.0, 0.7, 2.0, -0.5, 0.4);
+  const Kernels best = kernels();
+  for (const std::size_t regions : {std::size_t{1}, std::size_t{3}}) {
+    const auto labels = regions == 1 ? std::vector<std::int32_t>(tube.triangles.size(), 0) : slice_labels(tube, 3.0, 3);
+    const VolumeLayout layout = build_volume_layout(tube.positions, tube.triangles, labels, zeros(labels.size()), regions);
+    std::vector<double> rest(regions);
+    for (std::size_t r = 0; r < regions; ++r) rest[r] = region_volume(layout, tube.positions, {}, r);
+    for (const Method method : {Method::axes, Method::gradient, Method::normal}) {
+      const VolumeCorrector corrector(layout, tube.positions, gamma, methods(regions, method));
+      std::vector<Run> runs;
+      for (const Kernels level : {Kernels::scalar, Kernels::avx2, Kernels::avx512}) {
+        limit_kernels(level);
+        runs.push_back(run(corrector, frame, rest));
+      }
+      limit_kernels(best);
+      BOOST_TEST_CONTEXT(to_string(method) << " with " << regions << " regions") {
+        for (const Run& r : runs) {
+          BOOST_TEST((r.corrected == runs.front().corrected));
+          BOOST_TEST((r.displacement == runs.front().displacement));
+          BOOST_TEST((r.result.volume_after == runs.front().result.volume_after));
+          BOOST_TEST(r.result.efficiency == runs.front().result.efficiency);
+        }
+        BOOST_TEST(std::abs(static_cast<double>(test::reference_volume(runs.front().corrected, tube.triangles)) /
+                                std::accumulate(rest.begin(), rest.end(), 0.0) - 1) <= 1e-12);
+      }
+    }
+  }
 }

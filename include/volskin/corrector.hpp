@@ -138,6 +138,15 @@ private:
   std::unique_ptr<Impl> impl_;
 };
 
+/// Vector instructions the corrector's kernels use. Every level gives the same bits (each vector lane
+/// does the scalar code's operations in its order, no fused multiply-add); the default is the best
+/// the processor has. Lowering it is for tests and benchmarks.
+enum class Kernels { scalar, avx2, avx512 };
+/// Uses at most `most` from now on, process-wide (never more than the processor has).
+void limit_kernels(Kernels most) noexcept;
+/// The level in use.
+Kernels kernels() noexcept;
+
 std::string to_string(Method method);
 std::string to_string(AxesSplit split);
 std::string to_string(Status status);
