@@ -359,7 +359,6 @@ VolumeCorrector::ScratchPtr VolumeCorrector::make_scratch() const {
   s->packed = aligned(s->packed_storage);
   s->dpacked = aligned(s->dpacked_storage);
   for (auto* v : {&s->gx, &s->gy, &s->gz, &s->hx, &s->hy, &s->hz, &s->dx, &s->dy, &s->dz}) v->assign(S, 0.0);
-  s->kept.assign(4 * S, 0.0);
   s->u = aligned(s->u_storage);
   s->frame_gamma.assign(N, 0.0);
   s->volume.assign(R, 0.0);

@@ -163,7 +163,7 @@ struct GatherSums {
 /// fused_gather on the slots k … real_end − 1; returns real_end.
 VOLSKIN_AVX2 std::int32_t fused_gather_slots(const std::int32_t* rows, const std::int32_t* slot_rows, const std::int32_t* slot_point,
                                              std::int32_t k, std::int32_t real_end, const double* gamma,
-                                             const double* inv_bound_sq, const double* packed, double* dpacked, double* kept,
+                                             const double* inv_bound_sq, const double* packed, double* dpacked, double* gx, double* gy, double* gz,
                                              GatherSums& sums) {
   __m256d volume = _mm256_setzero_pd(), volume_error = _mm256_setzero_pd();
   __m256d c1 = _mm256_setzero_pd(), reach = _mm256_setzero_pd();
@@ -183,7 +183,7 @@ VOLSKIN_AVX2 std::int32_t fused_gather_slots(const std::int32_t* rows, const std
       reach = _mm256_max_pd(_mm256_mul_pd(_mm256_mul_pd(d, d), _mm256_set1_pd(inv_bound_sq[v])), reach);
       // [dx dy dz mark]
       _mm256_store_pd(dpacked + record * v, _mm256_blend_pd(d, _mm256_set1_pd(gv > 0 ? mark_moves : mark_stays), 0b1000));
-      if (kept) _mm256_storeu_pd(kept + 4 * i, g);
+      if (gx) gx[i] = buffer[4 * j], gy[i] = buffer[4 * j + 1], gz[i] = buffer[4 * j + 2];
     }
     two_sum(volume, volume_error, part);
   }
@@ -317,14 +317,14 @@ bool gather_fans(const std::int32_t* rows, const std::int32_t* slot_rows, std::i
 /// One region without centroids, first pass: ∇V of every slot, V = (1/3) Σ q·∇V, the direction
 /// d = Γ∇V into the packed copy, c1 = ∇V·d (also the Gram value Σ γ|∇V|²) and a bound on
 /// max |d|²/bound², each sum taken per component (lanes 0 … 2), V in plain sums over batches of
-/// slots compensated from batch to batch; ∇V kept in s.kept when `keep`.
+/// slots compensated from batch to batch; ∇V kept in s.gx, gy, gz when `keep`.
 void GroupSolver::fused_gather(bool keep) {
   GatherSums sums;
   auto k = g.slot_begin;
 #if VOLSKIN_SIMD
   if (have_avx2())
     k = fused_gather_slots(m.rows.data(), m.slot_rows.data(), m.slot_point.data(), k, g.real_end, gamma, m.inv_bound_sq.data(),
-                           s.packed, s.dpacked, keep ? s.kept.data() : nullptr, sums);
+                           s.packed, s.dpacked, keep ? s.gx.data() : nullptr, s.gy.data(), s.gz.data(), sums);
 #endif
   const auto gradient = [&](std::size_t i, double* grad) {
     grad[0] = grad[1] = grad[2] = 0;
@@ -349,7 +349,7 @@ void GroupSolver::fused_gather(bool keep) {
         sums.c1.add(c, d[c] * grad[c]);
         sums.reach[c] = std::max(sums.reach[c], (d[c] * d[c]) * ib);
       }
-      if (keep) std::copy(grad, grad + 3, s.kept.data() + 4 * i);
+      if (keep) s.gx[i] = grad[0], s.gy[i] = grad[1], s.gz[i] = grad[2];
     }
     for (std::size_t c = 0; c < 3; ++c) sums.volume.add(c, part[c]);
   }
@@ -368,7 +368,6 @@ void GroupSolver::fused_gather(bool keep) {
   // that may reach a bound).
   fused_reach = (sums.reach[0] + sums.reach[1]) + sums.reach[2];
   fused_norm = c1;  // Σ γ|6∇V|²: the step's Σ |u|²/γ over t²
-  fused_kept = keep;
 }
 
 /// optimum() for fused_gather's single region (∇V kept).
@@ -384,7 +383,7 @@ double GroupSolver::fused_optimum() {
     const double gv = gamma[static_cast<std::size_t>(m.slot_point[i])];
     if (!(gv > 0)) continue;
     const double w = gv * lambda * sixth;
-    const double ux = w * s.kept[4 * i], uy = w * s.kept[4 * i + 1], uz = w * s.kept[4 * i + 2];
+    const double ux = w * s.gx[i], uy = w * s.gy[i], uz = w * s.gz[i];
     max_sq = std::max(max_sq, ux * ux + uy * uy + uz * uz);
   }
   result.optimal_max_displacement = std::max(result.optimal_max_displacement, std::sqrt(max_sq));

@@ -36,11 +36,11 @@ struct GroupSolver {
   std::size_t n;      // regions in the group
   bool full = false;  // the three gradient components are in s.gx, gy, gz
   const double* gamma = nullptr;  // #V: γ of this frame (frame.gamma, or the corrector's own)
-  // The single-region passes (fused_*): c1 = ∇V·d, the Gram value Σ γ|∇V|², max_i |d_i|²/bound_i²,
-  // whether s.gx, gy, gz hold ∇V, and after the step: whether some vertex may have moved further
-  // than its bound (the exact check follows) and Σ |u|²/γ.
+  // The single-region passes (fused_*): c1 = ∇V·d, the Gram value Σ γ|∇V|², a bound on
+  // max_i |d_i|²/bound_i², and after the step: whether some vertex may have moved further than its
+  // bound (the exact check follows) and Σ |u|²/γ.
   double fused_c1 = 0, fused_gram = 0, fused_reach = 0, fused_norm = 0;
-  bool fused_kept = false, fused_limited = false;
+  bool fused_limited = false;
 
   std::size_t index() const { return static_cast<std::size_t>(&g - m.groups.data()); }
 
@@ -121,8 +121,9 @@ struct GroupSolver {
   void newton(bool normal);
 
   /// One region without centroids, first pass: ∇V of every slot, V = (1/3) Σ q·∇V, the direction
-  /// d = Γ∇V into the packed copy, c1 = ∇V·d and the Gram value (what gather_full, optimum and cubic
-  /// compute, each sum taken in four lanes, V compensated); ∇V kept in s.gx, gy, gz when `keep`.
+  /// d = Γ∇V into the packed copy, c1 = ∇V·d, also the Gram value (what gather_full, optimum and
+  /// cubic compute; sums per component, V compensated between batches of slots); ∇V kept in s.gx,
+  /// gy, gz when `keep`.
   void fused_gather(bool keep);
 
   /// optimum() for fused_gather's single region (∇V kept).

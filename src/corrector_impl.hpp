@@ -162,7 +162,6 @@ struct VolumeCorrector::Scratch {
   double* dpacked = nullptr;
   double* u = nullptr;                                  ///< #V records: displacement of this frame
   std::vector<double> gx, gy, gz;                       ///< per slot: 6 ∇V (unscaled)
-  std::vector<double> kept;                             ///< per slot × 4: 6 ∇V kept by fused_gather
   std::vector<double> hx, hy, hz;                       ///< per slot: 6 ∇V of the direction field
   std::vector<double> dx, dy, dz;                       ///< per slot at mesh vertices: Newton directions
   std::vector<double> frame_gamma;                      ///< #V: CorrectionFrame::gamma, internal order
