@@ -1,5 +1,7 @@
 #!/usr/bin/env bash
-# Installs every Debian package (and the npm glTF validator) that volskin needs.
+# Installs every Debian package (and the npm glTF validator) that volskin needs, and every tool
+# its tests use: chromium (preview page), slurm-wlm and munge (the local Slurm cluster of
+# slurm_test), bsdutils (`script`, a terminal for batch_test).
 # Idempotent: packages already present are left as they are.
 # --clang (or --fuzz) also installs clang, its libFuzzer/sanitizer runtimes and jq: CI's sanitizer
 # leg (.ci/run) and the fuzzers (fuzz/README.md) build with it.
@@ -11,6 +13,7 @@ packages=(
   libboost-test-dev libtinygltf-dev libcli11-dev nlohmann-json3-dev libfmt-dev
   libbenchmark-dev
   chromium
+  slurm-wlm munge bsdutils
 )
 case "${1:-}" in
   --clang|--fuzz) packages+=(clang libclang-rt-14-dev jq) ;;

@@ -323,11 +323,8 @@ BOOST_AUTO_TEST_CASE(progress_is_quiet_in_pipes_and_a_line_on_a_terminal) {
   BOOST_TEST(log.find("ETA") == std::string::npos);
   BOOST_TEST(log.find('\r') == std::string::npos);
   BOOST_TEST(log.find("2 files: 2 baked") != std::string::npos);
-  // `script` gives the command a terminal, when util-linux has it.
-  std::string ignored;
-  if (test::run_command("script --version", ignored) != 0) {
-    BOOST_TEST_MESSAGE("skipped: no 'script' command to provide a terminal");
-  } else {
+  // `script` (Debian's bsdutils, which scripts/install-deps.sh installs) gives the command a terminal.
+  if (test::tool_available("script", "scripts/install-deps.sh installs bsdutils")) {
     BOOST_REQUIRE(test::run_command("script -qec '" + command + " --no-resume' /dev/null", log) == 0);
     BOOST_TEST_INFO(log);
     BOOST_TEST(log.find("2/2 files, 62/62 frames") != std::string::npos);

@@ -464,14 +464,14 @@ BOOST_AUTO_TEST_CASE(segment_on_a_full_disk_fails_with_exit_3) {
 }
 
 // A real full disk: the bake writes into a small tmpfs mounted in a private mount namespace
-// (`unshare -m`, needs root; skipped with a message otherwise — the RLIMIT_FSIZE case above covers
-// the same code paths everywhere). At every size too small for the outputs the bake exits 3 with one
+// (`unshare -m`, needs root, which CI has: test::skip, so it fails under VOLSKIN_REQUIRE_DATA=1 and
+// is skipped with a message elsewhere — the RLIMIT_FSIZE case above covers the same code paths). At every size too small for the outputs the bake exits 3 with one
 // line and the file system holds no file afterwards; with room enough it succeeds. The same tmpfs
 // remounted read-only under an existing output folder is exit 3 as well.
 BOOST_AUTO_TEST_CASE(a_full_tmpfs_fails_with_exit_3_and_leaves_nothing) {
   std::string probe;
   if (::geteuid() != 0 || test::run_command("unshare -m sh -c 'mount -t tmpfs -o size=64k tmpfs /mnt' 2>&1", probe) != 0) {
-    BOOST_TEST_MESSAGE("skipped: cannot mount a tmpfs here (" << probe.substr(0, probe.find('\n')) << ")");
+    test::skip("cannot mount a tmpfs here (needs root and unshare -m: " + probe.substr(0, probe.find('\n')) + ")");
     return;
   }
   const auto dir = test::temp_dir("hostile-tmpfs");

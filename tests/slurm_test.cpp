@@ -12,6 +12,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <thread>
+#include <unistd.h>
 
 #include "support/batch_outputs.hpp"
 #include "support/data.hpp"
@@ -22,11 +23,6 @@ namespace fs = std::filesystem;
 using Json = nlohmann::json;
 
 namespace {
-
-bool installed(const char* tool) {
-  std::string ignored;
-  return test::run_command(std::string("PATH=$PATH:/usr/sbin command -v ") + tool, ignored) == 0;
-}
 
 std::string quoted(const fs::path& p) { return "'" + p.string() + "'"; }
 
@@ -41,7 +37,9 @@ public:
   explicit LocalCluster(const fs::path& dir) : dir_(dir) {
     const auto script = fs::path(VOLSKIN_SOURCE_DIR) / "scripts/slurm/local-cluster.sh";
     std::string log;
-    started_ = test::run_command("timeout 120 bash " + quoted(script) + " up " + quoted(dir_), log) == 0;
+    // The watchdog stops the daemons when this process ends, even when ctest kills it on timeout.
+    started_ = test::run_command("VOLSKIN_SLURM_OWNER=" + std::to_string(::getpid()) + " timeout 120 bash " +
+                                     quoted(script) + " up " + quoted(dir_), log) == 0;
     if (!started_) BOOST_TEST_MESSAGE("local cluster did not start:\n" << log);
   }
   ~LocalCluster() {
@@ -94,10 +92,7 @@ private:
 
 BOOST_AUTO_TEST_CASE(a_slurm_array_bakes_the_library_as_one_machine_does) {
   for (const char* tool : {"munged", "slurmctld", "slurmd", "sbatch", "scontrol"})
-    if (!installed(tool)) {
-      BOOST_TEST_MESSAGE("skipped: " << tool << " not installed (apt-get install slurm-wlm munge to run this test)");
-      return;
-    }
+    if (!test::tool_available(tool, "scripts/install-deps.sh installs slurm-wlm and munge")) return;
   const auto started = std::chrono::steady_clock::now();
   const auto dir = test::temp_dir("slurm");
   // The library: the smaller shared assets (the sharding, not the correction, is under test here:

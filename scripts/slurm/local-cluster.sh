@@ -7,9 +7,11 @@
 #   bash scripts/slurm/local-cluster.sh up DIR     # then: export SLURM_CONF=DIR/slurm.conf
 #   bash scripts/slurm/local-cluster.sh down DIR   # cancels the jobs, stops the three daemons
 #
-# Needs Debian's slurm-wlm and munge (munged, slurmctld, slurmd in /usr/sbin). `up` waits at
-# most VOLSKIN_SLURM_TIMEOUT seconds (default 60) for the node to be idle; on failure it stops
-# what it started and prints the daemons' logs.
+# Needs Debian's slurm-wlm and munge (munged, slurmctld, slurmd in /usr/sbin; scripts/install-deps.sh
+# installs them). `up` waits at most VOLSKIN_SLURM_TIMEOUT seconds (default 60) for the node to be
+# idle; on failure it stops what it started and prints the daemons' logs.
+# With VOLSKIN_SLURM_OWNER=PID, `up` also leaves a detached watchdog that runs `down DIR` as soon as
+# process PID has ended, so a test killed on timeout (no destructor runs) leaves no daemon behind.
 set -euo pipefail
 PATH=$PATH:/usr/sbin:/sbin
 
@@ -133,6 +135,12 @@ CONF
     false
   fi
   trap - ERR
+  if [ -n "${VOLSKIN_SLURM_OWNER:-}" ]; then
+    local self
+    self=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)/$(basename "${BASH_SOURCE[0]}")
+    setsid bash -c 'while kill -0 "$1" 2>/dev/null; do sleep 1; done; bash "$2" down "$3"' \
+      watchdog "$VOLSKIN_SLURM_OWNER" "$self" "$dir" </dev/null >/dev/null 2>&1 &
+  fi
   echo "export SLURM_CONF=$dir/slurm.conf"
 }
 

@@ -43,6 +43,18 @@ void skip(const std::string& what) {
     BOOST_ERROR("required but missing (VOLSKIN_REQUIRE_DATA=1): " << what);
   else
     BOOST_TEST_MESSAGE("skipped: " << what);
+  if (const char* log = std::getenv("VOLSKIN_SKIP_LOG"); log && *log) {
+    std::ofstream out(log, std::ios::app);
+    out << boost::unit_test::framework::current_test_case().full_name() << ": "
+        << (data_required() ? "required but missing: " : "skipped: ") << what << '\n';
+  }
+}
+
+bool tool_available(const std::string& tool, const std::string& install_hint) {
+  std::string ignored;
+  if (run_command("PATH=$PATH:/usr/sbin:/sbin command -v '" + tool + "'", ignored) == 0) return true;
+  skip(tool + " not installed (" + install_hint + ")");
+  return false;
 }
 
 std::optional<std::filesystem::path> shared_asset(const std::string& relative) {

@@ -20,7 +20,12 @@ bool data_required();
 /// Reports that a test (or part of it) cannot run because `what` is missing: the shared assets,
 /// the npm glTF validator, three.js or the browser that scripts/install-deps.sh installs.
 /// Logs "skipped: <what>", or records a failure "required but missing: <what>" when data_required().
+/// Either way the line is appended to the file VOLSKIN_SKIP_LOG names (scripts/test.sh sets it and
+/// prints the summary after ctest, so a passing run cannot hide a skip).
 void skip(const std::string& what);
+/// true when `tool` is on PATH (or in /usr/sbin, /sbin); otherwise skip("<tool> not installed
+/// (<install_hint>)") and false. For every tool scripts/install-deps.sh installs.
+bool tool_available(const std::string& tool, const std::string& install_hint);
 /// true when VOLSKIN_TEST_QUICK=1 (CI's sanitizer leg, where code runs 5–10× slower): the tests
 /// that bake shared assets sample their clips more coarsely (asset_fps()) and bake fewer of them
 /// (asset_clips()). Every test case still runs and asserts the same properties, on fewer frames.
