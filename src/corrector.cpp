@@ -367,6 +367,7 @@ VolumeCorrector::ScratchPtr VolumeCorrector::make_scratch() const {
   s->share.assign(3 * R, 0.0);
   s->optimal.assign(R, 0.0);
   s->active.assign(R, 0);
+  s->held.assign(R, 0);
   s->dirty.assign(m.groups.size(), 1);
   s->step.assign(m.groups.size(), 0.0);
   s->pending.assign(m.groups.size(), 0);

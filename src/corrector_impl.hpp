@@ -177,6 +177,7 @@ struct VolumeCorrector::Scratch {
   std::vector<double> share;                            ///< per region × 3: axes shares (volume changes)
   std::vector<double> optimal;                          ///< per region: multipliers of the first-order optimum
   std::vector<std::uint8_t> active;                     ///< per region: solved for in this frame
+  std::vector<std::uint8_t> held;                       ///< per region: at its target, held still in this frame
   std::vector<std::uint8_t> dirty;                      ///< per group: u of its vertices may be non-zero
   std::vector<double> step;                             ///< per group: t of its fused step (0: none)
   /// Per group: its fused step waits in the direction records (apply_pending makes it real); 0: u

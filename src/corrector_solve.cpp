@@ -487,11 +487,28 @@ void VolumeCorrector::correct(const CorrectionFrame& frame, Scratch& s, Correcti
                                   !at_target(s.target[r], s.volume[r]));
     }
     if (frame.measure_only) off_target = false;
-    bool any = false;
+    bool any = false, held = false;
     for (const auto r32 : g.regions) {
       const auto r = static_cast<std::size_t>(r32);
-      s.active[r] = off_target && !m.gamma_zero[r] && std::isfinite(s.target[r]);
+      const bool still = g.regions.size() > 1 && std::isfinite(s.target[r]) &&
+                         relative_error(s.target[r], s.volume[r]) <= m.options.tolerance;
+      s.active[r] = off_target && !m.gamma_zero[r] && std::isfinite(s.target[r]) && !still;
+      s.held[r] = still;
+      if (still) s.delta[r] = 0;
       any = any || s.active[r];
+      held = held || still;
+    }
+    if (any && held) {
+      // The still regions' vertices get γ = 0 for this frame (the shared ones too).
+      if (gamma != s.frame_gamma.data()) {
+        std::copy(m.gamma.begin(), m.gamma.end(), s.frame_gamma.begin());
+        gamma = s.frame_gamma.data();
+      }
+      for (auto run = g.vertex_begin; run < g.vertex_end; ++run)
+        for (auto k = m.run_begin[static_cast<std::size_t>(run)]; k < solver.run_end(run); ++k)
+          if (s.held[static_cast<std::size_t>(m.slot_region[static_cast<std::size_t>(k)])])
+            s.frame_gamma[static_cast<std::size_t>(m.run_vertex[static_cast<std::size_t>(run)])] = 0;
+      solver.gamma = gamma;
     }
     if (any) {
       const bool gram_split = g.axes && m.options.axes_split == AxesSplit::gram;

@@ -9,6 +9,8 @@
 #include <numeric>
 #include <unordered_map>
 
+#include <fmt/core.h>
+
 #include "detail/union_find.hpp"
 
 namespace volskin {
@@ -27,10 +29,12 @@ struct Surface {
   std::vector<Link> links;                       ///< faces sharing an edge
   std::vector<int> joint_part;                   ///< per joint: the body part (chain head) it belongs to
   std::vector<int> face_joint;                   ///< per face: dominant joint (−1: no weights)
+  std::vector<int> parent;                       ///< per joint: parent joint (−1: a root)
+  std::vector<std::uint8_t> drives;              ///< per joint: it or a descendant has weight on this mesh
 };
 
 Surface describe(const Topology& topology, const Influences& influences, const SkeletonInfo& skeleton) {
-  Surface s{topology, influences, 0, {}, {}, {}, {}, {}};
+  Surface s{topology, influences, 0, {}, {}, {}, {}, {}, {}, {}};
   const auto& p = topology.rest;
   const auto& tris = topology.triangles;
   const std::size_t nf = tris.size();
@@ -83,6 +87,8 @@ Surface describe(const Topology& topology, const Influences& influences, const S
     return s.joint_part[j] = part;
   };
   for (std::size_t j = 0; j < joints; ++j) part_of(part_of, static_cast<int>(j), 0);
+  s.parent = parent;
+  s.drives = drives;
 
   s.face_joint.assign(nf, -1);
   std::vector<std::pair<int, double>> sums;
@@ -299,6 +305,11 @@ SkeletonInfo skeleton_info(const Asset& asset, const Skin& skin) {
     const int parent = asset.nodes[static_cast<std::size_t>(joint)].parent;
     const auto found = std::find(skin.joints.begin(), skin.joints.end(), parent);
     skeleton.joint_parent.push_back(found == skin.joints.end() ? -1 : static_cast<int>(found - skin.joints.begin()));
+    const std::size_t k = skeleton.joint_position.size();
+    const Eigen::Matrix4d bind = k < skin.inverse_bind.size() ? skin.inverse_bind[k] : Eigen::Matrix4d::Identity();
+    const Eigen::Vector4d at = bind.inverse() * Eigen::Vector4d(0, 0, 0, 1);
+    const double w = at[3] != 0 ? at[3] : 1.0;
+    skeleton.joint_position.push_back({at[0] / w, at[1] / w, at[2] / w});
   }
   return skeleton;
 }
@@ -314,6 +325,125 @@ Segmentation segment_by_bones(const Topology& topology, const Influences& influe
   std::size_t regions = split_connected(s, label);
   regions = merge_small(s, label, regions, min_area);
   return finish(s, std::move(label), regions, skeleton);
+}
+
+Segmentation segment_by_zones(const Topology& topology, const Influences& influences, const SkeletonInfo& skeleton,
+                              const ZoneOptions& options, ZoneBorders* borders) {
+  const std::size_t nf = topology.triangles.size(), nv = topology.rest.size();
+  if (nf == 0) return {};
+  const Surface s = describe(topology, influences, skeleton);
+  const std::size_t J = s.joint_count, width = static_cast<std::size_t>(influences.width);
+  const bool rigged = width > 0 && influences.size() == nv && skeleton.joint_position.size() >= J && J > 0;
+  ZoneBorders local;
+  ZoneBorders& out = borders ? *borders : local;
+  out = {};
+  if (!rigged) {
+    std::vector<std::int32_t> label(topology.face_component.begin(), topology.face_component.end());
+    return segment_by_labels(topology, influences, skeleton, std::move(label),
+                             {.min_area_fraction = 0.0, .skeleton_guide = false});
+  }
+  const auto& p = topology.rest;
+  std::vector<int> dominant(nv, -1);
+  std::vector<double> gamma(nv, 1.0);
+  for (std::size_t v = 0; v < nv; ++v) {
+    double best = 0;
+    for (std::size_t k = 0; k < width; ++k) {
+      const double w = influences.weight[v * width + k];
+      const int j = influences.joint[v * width + k];
+      if (w > best || (w == best && w > 0 && j < dominant[v])) best = w, dominant[v] = j;
+    }
+    gamma[v] = 1 - best;
+  }
+  std::vector<std::vector<int>> children(J);
+  for (std::size_t j = 0; j < J; ++j)
+    if (s.drives[j] && s.parent[j] >= 0) children[static_cast<std::size_t>(s.parent[j])].push_back(static_cast<int>(j));
+  std::vector<std::vector<std::int32_t>> owned(J);
+  for (std::size_t v = 0; v < nv; ++v)
+    if (dominant[v] >= 0) owned[static_cast<std::size_t>(dominant[v])].push_back(static_cast<std::int32_t>(v));
+
+  const auto name = [&](std::size_t j) {
+    return j < skeleton.joint_names.size() && !skeleton.joint_names[j].empty() ? skeleton.joint_names[j] : "joint" + std::to_string(j);
+  };
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  out.child.assign(J, -1);
+  out.t.assign(J, nan);
+  out.gamma.assign(J, nan);
+  std::vector<double> along(nv, 0.0);
+  UnionFind zone(J);
+  for (std::size_t d = 0; d < J; ++d) {
+    if (!s.drives[d]) continue;
+    for (const int c : children[d])
+      if (children[d].size() > 1) zone.unite(d, static_cast<std::size_t>(c));
+    if (children[d].size() != 1) continue;
+    const auto c = static_cast<std::size_t>(children[d].front());
+    out.child[d] = static_cast<int>(c);
+    const auto& a = skeleton.joint_position[d];
+    const auto& b = skeleton.joint_position[c];
+    const double ex = b[0] - a[0], ey = b[1] - a[1], ez = b[2] - a[2];
+    const double length_sq = ex * ex + ey * ey + ez * ez;
+    double least = std::numeric_limits<double>::infinity();
+    std::vector<std::pair<double, double>> candidates;  // (t, mean γ)
+    const auto window = [&](double t, double half) {
+      double sum = 0;
+      int count = 0;
+      for (const auto v : owned[d]) {
+        const auto i = static_cast<std::size_t>(v);
+        const double tv = ((p.x[i] - a[0]) * ex + (p.y[i] - a[1]) * ey + (p.z[i] - a[2]) * ez) / length_sq;
+        along[i] = tv;
+        if (std::abs(tv - t) <= half) sum += gamma[i], ++count;
+      }
+      if (count >= options.min_border_vertices) {
+        candidates.emplace_back(t, sum / count);
+        least = std::min(least, sum / count);
+      }
+    };
+    if (length_sq > 0) {
+      for (int k = 0; k <= 10; ++k) window(0.25 + 0.05 * k, 0.1);
+      if (candidates.empty()) window(0.5, 0.25);  // a coarse mesh: one ring or two along the bone
+    }
+    if (!(least <= options.max_border_gamma)) {
+      out.merged.push_back(candidates.empty()
+                               ? fmt::format("bone '{}' → '{}': too short or too few vertices for a border: joined to its neighbours' zone", name(d), name(c))
+                               : fmt::format("bone '{}' → '{}': no rigid stretch (least mean γ {:.2f}): joined to its neighbours' zone", name(d), name(c), least));
+      zone.unite(d, c);
+      continue;
+    }
+    double best_t = nan, best_gap = std::numeric_limits<double>::infinity();
+    for (const auto& [t, g] : candidates)
+      if (g <= least + options.gamma_slack && std::abs(t - 0.5) < best_gap) best_gap = std::abs(t - 0.5), best_t = t;
+    out.t[d] = best_t;
+    for (const auto& [t, g] : candidates)
+      if (t == best_t) out.gamma[d] = g;
+  }
+  std::vector<std::int32_t> vertex_zone(nv, -1);
+  for (std::size_t v = 0; v < nv; ++v) {
+    if (dominant[v] < 0) continue;
+    const auto d = static_cast<std::size_t>(dominant[v]);
+    const bool tail = !std::isnan(out.t[d]) && along[v] >= out.t[d];
+    vertex_zone[v] = static_cast<std::int32_t>(zone.find(tail ? static_cast<std::size_t>(out.child[d]) : d));
+  }
+  std::vector<std::int32_t> label(nf, -1);
+  for (std::size_t f = 0; f < nf; ++f) {
+    const auto& t = topology.triangles[f];
+    std::int32_t best = -1;
+    int votes = 0;
+    for (int k = 0; k < 3; ++k) {
+      const auto z = vertex_zone[static_cast<std::size_t>(t[k])];
+      if (z < 0) continue;
+      int n = 0;
+      for (int m = 0; m < 3; ++m) n += vertex_zone[static_cast<std::size_t>(t[m])] == z;
+      if (n > votes || (n == votes && z < best)) votes = n, best = z;
+    }
+    label[f] = best;
+  }
+  // Zones never span components: a zone's pieces on separate components are separate labels.
+  const auto components = static_cast<std::int64_t>(topology.components.size()) + 1;
+  for (std::size_t f = 0; f < nf; ++f)
+    if (label[f] >= 0) label[f] = static_cast<std::int32_t>(label[f] * components + topology.face_component[f]);
+  Segmentation result = segment_by_labels(topology, influences, skeleton, std::move(label),
+                                          {.min_area_fraction = options.min_area_fraction, .skeleton_guide = false});
+  result.notes = out.merged;
+  return result;
 }
 
 Segmentation segment_by_labels(const Topology& topology, const Influences& influences,

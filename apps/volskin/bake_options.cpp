@@ -56,10 +56,18 @@ void BakeFlags::add_to(CLI::App& cmd) {
       ->check(CLI::IsMember({"clip", "frame"}))->capture_default_str();
   cmd.add_flag("--no-intersections", no_intersections, "With --contact off: do not count self-intersecting face "
                                                        "pairs per frame (faster; the report then has none)");
-  cmd.add_option("--regions", regions_file, "Per-region volumes from a RegionMesh saved by 'volskin segment'")
-      ->check(CLI::ExistingFile);
-  cmd.add_option("--segment", segment, "Segment on the fly and keep each region's volume: sdf or bones")
-      ->check(CLI::IsMember({"sdf", "bones"}));
+  cmd.add_option("--regions", regions_file,
+                 "Which volumes are kept: joints (articulation zones: one per joint, borders across the bones "
+                 "where the skin is rigid, so a bent knee's volume comes back at the knee), global (one per "
+                 "component: the whole creature), or FILE.om (a RegionMesh saved by 'volskin segment')")
+      ->default_str("joints")
+      ->check([](const std::string& text) -> std::string {
+        if (text == "joints" || text == "global") return {};
+        return CLI::ExistingFile(text);
+      });
+  cmd.add_option("--segment", segment, "Segment on the fly into body parts instead of zones: sdf or bones "
+                                       "(cuts at the joints; joints = --regions joints)")
+      ->check(CLI::IsMember({"sdf", "bones", "joints"}));
   cmd.add_option("--region-settings", region_settings,
                  "JSON file: {\"regions\": {\"<name>\": {\"method\": .., \"strength\": .., \"exponent\": .., "
                  "\"floor\": .., \"smoothing_steps\": .., \"contact\": .., \"contact_distance\": ..}, \"*\": {..}}}")
@@ -100,9 +108,16 @@ BakeOptions BakeFlags::resolve() const {
   m.corrector.max_step = max_step;
   m.open = parse_open_policy(open);
   m.max_cap_fraction = max_cap;
-  if (!segment.empty()) m.segment = segment == "bones" ? SegmentMethod::bones : SegmentMethod::sdf;
+  const bool named_regions = regions_file == "joints" || regions_file == "global";
   if (!segment.empty() && !regions_file.empty()) throw OptionError("--segment and --regions exclude each other");
-  m.regions_file = regions_file;
+  m.segment = SegmentMethod::joints;
+  if (regions_file == "global") m.segment.reset();
+  if (!segment.empty())
+    m.segment = segment == "bones" ? SegmentMethod::bones : segment == "sdf" ? SegmentMethod::sdf : SegmentMethod::joints;
+  if (!named_regions && !regions_file.empty()) {
+    m.segment.reset();
+    m.regions_file = regions_file;
+  }
   m.region_settings = region_settings;
   o.skinning = parse_skinning(skinning);
   o.fps = fps;

@@ -61,8 +61,8 @@ std::vector<RegionSettings> stored_settings(const SegmentCommand& command, const
 constexpr int max_regions = 64;
 
 void run_segment(const SegmentCommand& command, int& exit_code) {
-  if (command.method != "sdf" && command.method != "bones")
-    throw OptionError("--method must be sdf or bones, not '" + command.method + "'");
+  if (command.method != "sdf" && command.method != "bones" && command.method != "joints")
+    throw OptionError("--method must be sdf, bones or joints, not '" + command.method + "'");
   if (command.regions < 1 || command.regions > max_regions)
     throw OptionError(fmt::format("--regions must be between 1 and {}, got {}", max_regions, command.regions));
   if (!(command.min_area >= 0 && command.min_area < 1)) throw OptionError("--min-area must be in [0, 1)");
@@ -82,7 +82,7 @@ void run_segment(const SegmentCommand& command, int& exit_code) {
   const Skin& skin = asset.skins[static_cast<std::size_t>(part.skin)];
   const SkeletonInfo skeleton = skeleton_info(asset, skin);
   SegmentOptions options;
-  options.method = command.method == "sdf" ? SegmentMethod::sdf : SegmentMethod::bones;
+  options.method = command.method == "sdf" ? SegmentMethod::sdf : command.method == "bones" ? SegmentMethod::bones : SegmentMethod::joints;
   options.clusters = command.regions;
   options.min_area_fraction = command.min_area;
   const auto start = std::chrono::steady_clock::now();
@@ -148,6 +148,7 @@ void run_segment(const SegmentCommand& command, int& exit_code) {
                  {"faces", part.topology.triangles.size()}, {"parts_in_asset", character.parts.size()}};
     j["seconds"] = seconds;
     if (options.method == SegmentMethod::sdf) j["sdf"] = {{"faces", segmentation.sdf_faces}, {"segments", segmentation.sdf_segments}};
+    if (options.method == SegmentMethod::joints) j["merged_bones"] = segmentation.notes;
     j["regions"] = nlohmann::json::array();
     for (std::size_t r = 0; r < segmentation.names.size(); ++r) {
       const int g = piece_of[r];
@@ -193,7 +194,7 @@ void add_segment_command(CLI::App& app, int& exit_code) {
                                             "γ maps, saved as an OpenMesh .om RegionMesh.");
   cmd->add_option("asset", command->input, "glTF file (.gltf or .glb)")->required();
   cmd->add_option("-o,--output", command->output, "RegionMesh file to write (.om)")->required();
-  cmd->add_option("--method", command->method, "sdf (shape diameter function, skeleton-guided) or bones")
+  cmd->add_option("--method", command->method, "sdf (shape diameter function, skeleton-guided), bones, or joints (articulation zones, bake's default)")
       ->capture_default_str();
   cmd->add_option("--regions", command->regions, "clusters k of the SDF segmentation")->capture_default_str();
   cmd->add_option("--min-area", command->min_area, "regions below this fraction of the area are merged")

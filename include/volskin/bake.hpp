@@ -72,6 +72,8 @@ struct RegionInfo {
   int cuts = 0;
   double movable_share = 0.0;     ///< vertices with γ > 0
   double max_displacement = 0.0;  ///< over every baked frame, world units
+  double max_lbs_change = 0.0;    ///< over every baked frame: |V_lbs,r / V0_r − 1|
+  double max_corrected_change = 0.0; ///< over every baked frame: |V_r / V0_r − 1| after the correction
 };
 
 struct ComponentNote {
@@ -90,6 +92,10 @@ struct ClipSummary {
   double corrected_volume_ratio_min = 1.0, corrected_volume_ratio_max = 1.0;
   double max_volume_error = 0.0;         ///< max over frames of |ΣV/ΣT − 1| over every corrected region: the whole creature
   double max_region_volume_error = 0.0;  ///< max over frames and regions of |V_r/T_r − 1|
+  /// The worst region (zone) of the clip: max over frames of |V_r/V0_r − 1| under the skinning base
+  /// and after the correction, and the regions they were found in ("part:name").
+  double max_region_lbs_change = 0.0, max_region_corrected_change = 0.0;
+  std::string worst_lbs_region, worst_corrected_region;
   double max_displacement = 0.0;         ///< world units
   double max_displacement_fraction = 0.0;///< relative to the bind shape's bounding-box diagonal
   double max_efficiency = 0.0;           ///< over frames that moved (1 = the first-order optimum)

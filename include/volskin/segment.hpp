@@ -5,6 +5,7 @@
 //      copy of the welded rest surface (degenerate faces removed), labels carried back to the
 //      original faces by majority over each face's 4^k children, then segment_by_labels().
 // bones: segment_by_bones() (volskin/segmentation.hpp, no CGAL).
+// joints: articulation zones, segment_by_zones() (volskin/segmentation.hpp, no CGAL).
 #include <cstddef>
 
 #include "volskin/asset.hpp"
@@ -13,7 +14,7 @@
 
 namespace volskin {
 
-enum class SegmentMethod { sdf, bones };
+enum class SegmentMethod { sdf, bones, joints };
 
 struct SegmentOptions {
   SegmentMethod method = SegmentMethod::sdf;

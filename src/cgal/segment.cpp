@@ -167,6 +167,7 @@ Segmentation segment(const Topology& topology, const Influences& influences, con
                      const SegmentOptions& options) {
   if (options.method == SegmentMethod::bones)
     return segment_by_bones(topology, influences, skeleton, options.min_area_fraction);
+  if (options.method == SegmentMethod::joints) return segment_by_zones(topology, influences, skeleton);
   if (topology.triangles.empty()) return {};
   SdfLabels sdf = sdf_labels(topology, options);
   Segmentation out = segment_by_labels(topology, influences, skeleton, std::move(sdf.face_label),

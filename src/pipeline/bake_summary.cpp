@@ -82,6 +82,16 @@ void summarise(const Asset& asset, const Character& character, const std::vector
         s.max_displacement_fraction = std::max(s.max_displacement_fraction, record.displacement_fraction);
         RegionInfo& info = summary.regions[g];
         info.max_displacement = std::max(info.max_displacement, record.max_displacement);
+        if (record.rest_volume != 0 && info.corrected) {
+          const double lbs_change = std::abs(record.lbs_volume / record.rest_volume - 1);
+          const double corrected_change = std::abs(record.corrected_volume / record.rest_volume - 1);
+          info.max_lbs_change = std::max(info.max_lbs_change, lbs_change);
+          info.max_corrected_change = std::max(info.max_corrected_change, corrected_change);
+          if (lbs_change > s.max_region_lbs_change)
+            s.max_region_lbs_change = lbs_change, s.worst_lbs_region = std::to_string(info.part) + ":" + info.name;
+          if (corrected_change > s.max_region_corrected_change)
+            s.max_region_corrected_change = corrected_change, s.worst_corrected_region = std::to_string(info.part) + ":" + info.name;
+        }
         if (moved(record.status)) {
           target += record.target_volume;
           corrected_moved += record.corrected_volume;

@@ -161,9 +161,15 @@ CorrectionModel CorrectionModel::build(const Asset& asset, const Character& char
   } else if (options.segment) {
     SegmentOptions segment_options;
     segment_options.method = *options.segment;
-    const Segmentation s = segment(topology, part.welded_influences,
-                                   skeleton_info(asset, asset.skins[static_cast<std::size_t>(part.skin)]), segment_options);
+    const SkeletonInfo skeleton = part.skin >= 0 && static_cast<std::size_t>(part.skin) < asset.skins.size()
+                                      ? skeleton_info(asset, asset.skins[static_cast<std::size_t>(part.skin)]) : SkeletonInfo{};
+    const Segmentation s = segment(topology, part.welded_influences, skeleton, segment_options);
     compact(s.face_region, s.names, {}, topology, model.components_, labels);
+    if (!s.notes.empty()) {
+      std::string list;
+      for (const auto& note : s.notes) list += (list.empty() ? "" : "; ") + note;
+      warnings.push_back(fmt::format("node '{}': {} bone(s) without a zone border: {}", node, s.notes.size(), list));
+    }
   }
   if (labels.names.empty()) {  // one region per corrected component
     std::vector<std::int32_t> raw(topology.triangles.size(), -1);

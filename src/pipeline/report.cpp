@@ -27,7 +27,7 @@ nlohmann::json bake_options_json(const BakeOptions& o) {
           {"contact", {{"rounds", m.contact_rounds}, {"rings", m.contact_rings}, {"measure", m.measure_contact},
                        {"scope", to_string(m.contact_scope)}, {"clip_passes", m.contact_clip_passes}}},
           {"clips", o.clips},
-          {"segment", m.segment ? nlohmann::json(*m.segment == SegmentMethod::bones ? "bones" : "sdf") : nlohmann::json(nullptr)},
+          {"segment", m.segment ? nlohmann::json(*m.segment == SegmentMethod::bones ? "bones" : *m.segment == SegmentMethod::sdf ? "sdf" : "joints") : nlohmann::json(nullptr)},
           {"regions", m.regions_file.empty() ? nlohmann::json(nullptr) : nlohmann::json(m.regions_file.string())},
           {"region_settings", m.region_settings.empty() ? nlohmann::json(nullptr) : nlohmann::json(m.region_settings.string())},
           {"morph", {{"tolerance", o.morph.tolerance}, {"max_targets", o.morph.max_targets}}},
@@ -59,6 +59,9 @@ nlohmann::json report_json(const BakeSummary& s, const BakeOptions& options,
                      {"corrected_volume_ratio_min", c.corrected_volume_ratio_min},
                      {"corrected_volume_ratio_max", c.corrected_volume_ratio_max},
                      {"max_volume_error", c.max_volume_error}, {"max_region_volume_error", c.max_region_volume_error},
+                     {"worst_region", {{"lbs_change", c.max_region_lbs_change}, {"lbs_region", c.worst_lbs_region},
+                                       {"corrected_change", c.max_region_corrected_change},
+                                       {"corrected_region", c.worst_corrected_region}}},
                      {"max_displacement", c.max_displacement}, {"max_displacement_fraction", c.max_displacement_fraction},
                      {"efficiency", {{"max", c.max_efficiency}, {"mean", c.mean_efficiency}}},
                      {"frames_not_converged", c.frames_not_converged}, {"frames_step_limited", c.frames_step_limited},
@@ -76,7 +79,8 @@ nlohmann::json report_json(const BakeSummary& s, const BakeOptions& options,
     nlohmann::json region = {{"part", r.part}, {"name", r.name}, {"faces", r.faces}, {"corrected", r.corrected},
                              {"settings", to_json(r.settings)}, {"rest_volume", r.rest_volume},
                              {"cuts", r.cuts}, {"cut_area_fraction", r.cut_area_fraction},
-                             {"movable_share", r.movable_share}, {"max_displacement", r.max_displacement}};
+                             {"movable_share", r.movable_share}, {"max_displacement", r.max_displacement},
+                             {"max_lbs_change", r.max_lbs_change}, {"max_corrected_change", r.max_corrected_change}};
     if (!r.note.empty()) region["note"] = r.note;
     regions.push_back(region);
   }
