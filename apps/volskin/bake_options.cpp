@@ -57,10 +57,10 @@ void BakeFlags::add_to(CLI::App& cmd) {
   cmd.add_flag("--no-intersections", no_intersections, "With --contact off: do not count self-intersecting face "
                                                        "pairs per frame (faster; the report then has none)");
   cmd.add_option("--regions", regions_file,
-                 "Which volumes are kept: joints (articulation zones: one per joint, borders across the bones "
-                 "where the skin is rigid, so a bent knee's volume comes back at the knee), global (one per "
-                 "component: the whole creature), or FILE.om (a RegionMesh saved by 'volskin segment')")
-      ->default_str("joints")
+                 "Which volumes are kept: global (one per component: the whole creature), joints (articulation "
+                 "zones: one per joint, borders across the bones where the skin is most rigid, so a bent "
+                 "joint's volume comes back around that joint), or FILE.om (a RegionMesh saved by 'volskin segment')")
+      ->default_str("global")
       ->check([](const std::string& text) -> std::string {
         if (text == "joints" || text == "global") return {};
         return CLI::ExistingFile(text);
@@ -110,8 +110,7 @@ BakeOptions BakeFlags::resolve() const {
   m.max_cap_fraction = max_cap;
   const bool named_regions = regions_file == "joints" || regions_file == "global";
   if (!segment.empty() && !regions_file.empty()) throw OptionError("--segment and --regions exclude each other");
-  m.segment = SegmentMethod::joints;
-  if (regions_file == "global") m.segment.reset();
+  if (regions_file == "joints") m.segment = SegmentMethod::joints;
   if (!segment.empty())
     m.segment = segment == "bones" ? SegmentMethod::bones : segment == "sdf" ? SegmentMethod::sdf : SegmentMethod::joints;
   if (!named_regions && !regions_file.empty()) {

@@ -45,9 +45,9 @@ struct ModelOptions {
   OpenPolicy open = OpenPolicy::automatic;
   double max_cap_fraction = 0.05;          ///< automatic: fan area / component surface area
   std::filesystem::path regions_file{};    ///< a saved RegionMesh (.om); empty: none
-  /// Segment on the fly (excludes regions_file): by default articulation zones (joints); empty:
-  /// one region per component (global).
-  std::optional<SegmentMethod> segment = SegmentMethod::joints;
+  /// Segment on the fly (excludes regions_file), e.g. articulation zones (joints); empty (the
+  /// default): one region per component (global).
+  std::optional<SegmentMethod> segment{};
   std::filesystem::path region_settings{}; ///< JSON per region name (load_region_settings)
   CorrectorOptions corrector{};
   double low_support = 0.1;                ///< warn when a region's movable share is below this

@@ -68,7 +68,7 @@ Segmentation segment_by_bones(const Topology& topology, const Influences& influe
                               double min_area_fraction);
 
 struct ZoneOptions {
-  double min_area_fraction = 0.005;  ///< smaller pieces are merged into a neighbour
+  double min_area_fraction = 0.03;   ///< smaller pieces are merged into a neighbour
   double max_border_gamma = 0.75;    ///< a bone whose least mean γ along [0.25, 0.75] is above: no border
   double gamma_slack = 0.05;         ///< the border goes nearest mid-bone among places this close to the least γ
   int min_border_vertices = 3;       ///< fewer vertices near a candidate place (±0.1 of the bone): not a candidate
