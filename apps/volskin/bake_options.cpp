@@ -65,8 +65,8 @@ void BakeFlags::add_to(CLI::App& cmd) {
         if (text == "joints" || text == "global") return {};
         return CLI::ExistingFile(text);
       });
-  cmd.add_option("--segment", segment, "Segment on the fly into body parts instead of zones: sdf or bones "
-                                       "(cuts at the joints; joints = --regions joints)")
+  cmd.add_option("--segment", segment, "Segment on the fly and keep each region's volume: sdf or bones "
+                                       "(body parts, cut at the joints) or joints (= --regions joints)")
       ->check(CLI::IsMember({"sdf", "bones", "joints"}));
   cmd.add_option("--region-settings", region_settings,
                  "JSON file: {\"regions\": {\"<name>\": {\"method\": .., \"strength\": .., \"exponent\": .., "
