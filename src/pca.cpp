@@ -12,7 +12,7 @@ namespace volskin {
 
 namespace {
 
-constexpr std::size_t block_vertices = 256;
+constexpr std::size_t block_vertices = pca_block_vertices;
 
 /// The blocks of `n` vertices split into a fixed number of chunks that run in parallel; partial
 /// sums are added in chunk order, so the result depends on n and the frame count only, never on the
@@ -23,32 +23,26 @@ struct Chunks {
     const std::size_t budget = std::max<std::size_t>(1, (std::size_t{256} << 20) / std::max<std::size_t>(partial_bytes, 1));
     count = std::min({blocks, std::size_t{16}, budget});
   }
+  /// Calls body(chunk, first vertex, vertex count) for every block of chunk c, in order.
+  template <class Body>
+  void run_chunk(std::size_t c, std::size_t n, Body&& body) const {
+    for (std::size_t b = c * blocks / count; b < (c + 1) * blocks / count; ++b) {
+      const std::size_t first = b * block_vertices;
+      body(c, first, std::min(block_vertices, n - first));
+    }
+  }
   /// Calls body(chunk, first vertex, vertex count) for every block of every chunk.
   template <class Body>
   void run(std::size_t n, Body&& body) const {
-    parallel_for_each(count, [&](std::size_t c) {
-      for (std::size_t b = c * blocks / count; b < (c + 1) * blocks / count; ++b) {
-        const std::size_t first = b * block_vertices;
-        body(c, first, std::min(block_vertices, n - first));
-      }
-    });
+    parallel_for_each(count, [&](std::size_t c) { run_chunk(c, n, body); });
   }
 };
 
 /// Rows 3·first … 3·(first+count) of the flattened frames (x, y, z interleaved per vertex), one
 /// column per frame.
-void gather_block(std::span<const Positions* const> frames, std::size_t first, std::size_t count,
-                  Eigen::MatrixXd& block) {
-  block.resize(static_cast<Eigen::Index>(3 * count), static_cast<Eigen::Index>(frames.size()));
-  for (std::size_t f = 0; f < frames.size(); ++f) {
-    const Positions& p = *frames[f];
-    double* column = block.col(static_cast<Eigen::Index>(f)).data();
-    for (std::size_t i = 0; i < count; ++i) {
-      column[3 * i] = p.x[first + i];
-      column[3 * i + 1] = p.y[first + i];
-      column[3 * i + 2] = p.z[first + i];
-    }
-  }
+void gather_block(const FrameSource& frames, std::size_t first, std::size_t count, Eigen::MatrixXd& block) {
+  block.resize(static_cast<Eigen::Index>(3 * count), static_cast<Eigen::Index>(frames.frames()));
+  frames.read_block(first, count, std::span<double>(block.data(), static_cast<std::size_t>(block.size())));
 }
 
 double max_vertex_norm(const Eigen::Ref<const Eigen::MatrixXd>& block) {
@@ -81,23 +75,33 @@ Eigen::Index truncated_cholesky(const Eigen::MatrixXd& m, Eigen::MatrixXd& l) {
 
 /// The lower triangle of the frames' Gram matrix DᵀD; the largest vertex norm of any frame into
 /// max_norm.
-Eigen::MatrixXd gram_matrix(std::span<const Positions* const> frames, double& max_norm) {
-  const std::size_t frame_count = frames.size();
-  const std::size_t n = frame_count == 0 ? 0 : frames[0]->size();
+/// The chunks' partial sums are added in chunk order as they are done, in waves of as many chunks as
+/// there are threads, so that only that many partial matrices exist at once.
+Eigen::MatrixXd gram_matrix(const FrameSource& frames, double& max_norm) {
+  const std::size_t frame_count = frames.frames();
+  const std::size_t n = frames.vertices();
   const auto columns = static_cast<Eigen::Index>(frame_count);
   const Chunks chunks(n, sizeof(double) * frame_count * frame_count);
-  std::vector<Eigen::MatrixXd> gram_parts(chunks.count, Eigen::MatrixXd::Zero(columns, columns));
-  std::vector<double> norm_parts(chunks.count, 0.0);
-  chunks.run(n, [&](std::size_t c, std::size_t first, std::size_t count) {
-    thread_local Eigen::MatrixXd block;
-    gather_block(frames, first, count, block);
-    norm_parts[c] = std::max(norm_parts[c], max_vertex_norm(block));
-    gram_parts[c].selfadjointView<Eigen::Lower>().rankUpdate(block.transpose());
-  });
+  const std::size_t live = std::min(chunks.count, parallel_threads());
+  std::vector<Eigen::MatrixXd> gram_parts(live);
+  std::vector<double> norm_parts(live, 0.0);
   Eigen::MatrixXd gram = Eigen::MatrixXd::Zero(columns, columns);
-  for (std::size_t c = 0; c < chunks.count; ++c) {
-    gram.triangularView<Eigen::Lower>() += gram_parts[c];
-    max_norm = std::max(max_norm, norm_parts[c]);
+  for (std::size_t wave = 0; wave < chunks.count; wave += live) {
+    const std::size_t size = std::min(live, chunks.count - wave);
+    parallel_for_each(size, [&](std::size_t w) {
+      gram_parts[w].setZero(columns, columns);
+      norm_parts[w] = 0.0;
+      chunks.run_chunk(wave + w, n, [&](std::size_t, std::size_t first, std::size_t count) {
+        thread_local Eigen::MatrixXd block;
+        gather_block(frames, first, count, block);
+        norm_parts[w] = std::max(norm_parts[w], max_vertex_norm(block));
+        gram_parts[w].selfadjointView<Eigen::Lower>().rankUpdate(block.transpose());
+      });
+    });
+    for (std::size_t w = 0; w < size; ++w) {
+      gram.triangularView<Eigen::Lower>() += gram_parts[w];
+      max_norm = std::max(max_norm, norm_parts[w]);
+    }
   }
   return gram;
 }
@@ -111,9 +115,9 @@ struct Subspace {
   Eigen::MatrixXd basis, coefficients;
 };
 
-Subspace weighted_subspace(std::span<const Positions* const> frames, const Eigen::MatrixXd& gram,
+Subspace weighted_subspace(const FrameSource& frames, const Eigen::MatrixXd& gram,
                            const Eigen::VectorXd& weight, Eigen::Index max_k) {
-  const std::size_t n = frames.empty() ? 0 : frames[0]->size();
+  const std::size_t n = frames.vertices();
   const Eigen::Index columns = gram.cols();
   const Eigen::VectorXd root = weight.cwiseSqrt();
   const Eigen::MatrixXd weighted = root.asDiagonal() * gram * root.asDiagonal();  // lower triangle is what counts
@@ -159,15 +163,15 @@ struct SubspaceErrors {
 };
 
 /// The reconstruction errors of `subspace`, measured exactly block by block.
-SubspaceErrors subspace_errors(std::span<const Positions* const> frames, const Subspace& subspace, double max_norm) {
-  const std::size_t n = frames.empty() ? 0 : frames[0]->size();
+SubspaceErrors subspace_errors(const FrameSource& frames, const Subspace& subspace, double max_norm) {
+  const std::size_t n = frames.vertices();
   const Eigen::Index kept = subspace.basis.cols();
   SubspaceErrors out;
   out.nested.assign(static_cast<std::size_t>(kept) + 1, 0.0);
   out.nested[0] = max_norm;
-  out.per_frame = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(frames.size()));
+  out.per_frame = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(frames.frames()));
   // Maxima per chunk, then over the chunks: the same value in any order.
-  const Chunks chunks(n, sizeof(double) * (static_cast<std::size_t>(kept) + 1 + frames.size()));
+  const Chunks chunks(n, sizeof(double) * (static_cast<std::size_t>(kept) + 1 + frames.frames()));
   std::vector<SubspaceErrors> parts(chunks.count, out);
   chunks.run(n, [&](std::size_t c, std::size_t first, std::size_t count) {
     thread_local Eigen::MatrixXd block;
@@ -197,6 +201,18 @@ std::size_t smallest_meeting(const std::vector<double>& nested, double bound) {
 
 } // namespace
 
+void PositionsFrames::read_block(std::size_t first, std::size_t count, std::span<double> out) const {
+  for (std::size_t f = 0; f < frames_.size(); ++f) {
+    const Positions& p = *frames_[f];
+    double* column = out.data() + 3 * count * f;
+    for (std::size_t i = 0; i < count; ++i) {
+      column[3 * i] = p.x[first + i];
+      column[3 * i + 1] = p.y[first + i];
+      column[3 * i + 2] = p.z[first + i];
+    }
+  }
+}
+
 PcaResult compress_frames(std::span<const Positions> frames, const PcaOptions& options) {
   std::vector<const Positions*> pointers;
   pointers.reserve(frames.size());
@@ -205,10 +221,26 @@ PcaResult compress_frames(std::span<const Positions> frames, const PcaOptions& o
 }
 
 PcaResult compress_frames(std::span<const Positions* const> frames, const PcaOptions& options) {
+  for ([[maybe_unused]] const Positions* frame : frames) assert(frame->size() == frames[0]->size());
+  return compress_frames(PositionsFrames(frames), options);
+}
+
+double compress_frames_memory(std::size_t frames, std::size_t vertices, int components, std::size_t threads) {
+  const double f = static_cast<double>(frames), n = static_cast<double>(vertices);
+  const double k = static_cast<double>(std::min<std::size_t>(static_cast<std::size_t>(std::max(components, 0)), frames));
+  const double blocks = std::ceil(n / static_cast<double>(block_vertices));
+  const double live = std::min({static_cast<double>(threads), blocks, 16.0, std::max(1.0, std::floor((256.0 * (1 << 20)) / std::max(8.0 * f * f, 1.0)))});
+  const double gram = 8.0 * f * f * (4.0 + std::max(live, 1.0));  // G, the weighted copy, eigenvectors, work; partial sums
+  const double block = 2.0 * 8.0 * 3.0 * static_cast<double>(block_vertices) * f * static_cast<double>(threads);
+  const double basis = 4.0 * 8.0 * 3.0 * n * k;  // basis, solve, result, candidate (or Positions copy)
+  const double parts = 16.0 * 8.0 * k * (f + k) + 8.0 * f * k * 4.0;
+  return gram + block + basis + parts;
+}
+
+PcaResult compress_frames(const FrameSource& frames, const PcaOptions& options) {
   assert(options.tolerance >= 0.0 && options.scale > 0.0 && options.max_components >= 0);
-  const std::size_t frame_count = frames.size();
-  const std::size_t n = frame_count == 0 ? 0 : frames[0]->size();
-  for ([[maybe_unused]] const Positions* frame : frames) assert(frame->size() == n);
+  const std::size_t frame_count = frames.frames();
+  const std::size_t n = frames.vertices();
   const auto columns = static_cast<Eigen::Index>(frame_count);
   const double bound = options.tolerance * options.scale;
 

@@ -72,6 +72,12 @@ void BakeFlags::add_to(CLI::App& cmd) {
                                  "them beside it; a .glb always embeds them)");
   cmd.add_flag("--no-validate", no_validate, "Skip the mesh validation before the bake");
   cmd.add_option("-j,--threads", threads, "Worker threads (default: all cores)")->check(CLI::Range(0, 1024));
+  cmd.add_option("--memory", memory,
+                 fmt::format("Memory the bake may use, e.g. 512M, 4G (default: half of this machine's memory, {:.1f} GiB). "
+                             "Above it the glTF corrections are kept in a temporary file beside the output (the output is "
+                             "the same byte for byte); a bake that cannot fit even so stops before its first frame (exit 2). "
+                             "batch: the whole batch's budget: files run in parallel only as far as their estimates fit",
+                             default_memory_budget() / (1u << 30)));
   cmd.add_flag("-q,--quiet", quiet, "No progress and no summary on the terminal");
 }
 
@@ -120,6 +126,7 @@ BakeOptions BakeFlags::resolve() const {
   o.gltf.embed_images = embed;
   o.morph.max_targets = max_targets;
   o.validate = !no_validate;
+  if (!memory.empty()) o.memory = parse_memory_size(memory);
   return o;
 }
 

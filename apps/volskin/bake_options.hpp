@@ -32,6 +32,7 @@ struct BakeFlags {
   bool no_validate = false;
   bool embed = false;    ///< a .gltf output embeds its external images
   int threads = 0;
+  std::string memory;    ///< --memory: empty for the default budget
   bool quiet = false;
   bool preview = false;  ///< bake only: also write the preview page
 

@@ -1,6 +1,7 @@
 // volskin bake ASSET -o DIR: one character, every clip.
 #include <fmt/core.h>
 #include <algorithm>
+#include <csignal>
 #include <fstream>
 #include <iterator>
 #include <memory>
@@ -8,6 +9,7 @@
 
 #include "bake_options.hpp"
 #include "commands.hpp"
+#include "stop_signals.hpp"
 #include "volskin/error.hpp"
 #include "volskin/parallel.hpp"
 #include "volskin/preview.hpp"
@@ -50,6 +52,12 @@ void print_summary(const BakeSummary& s, const std::filesystem::path& out_dir) {
     for (const auto& m : s.morph->meshes)
       fmt::print("  glTF mesh {}: {} morph targets, max error {:.2e} of the bounding-box diagonal{}\n", m.mesh,
                  m.targets, m.max_error, m.met_tolerance ? "" : " (tolerance NOT met: raise --max-targets)");
+  const MemoryPlan& m = s.memory;
+  fmt::print("  memory: about {:.0f} MiB estimated ({} welded vertices x {} frames), budget {:.0f} MiB{}\n", m.peak / (1 << 20),
+             m.shape.welded_vertices, m.shape.frames, m.budget / (1 << 20),
+             m.spill ? fmt::format("; {:.0f} MiB of glTF corrections kept on disk (in memory: about {:.0f} MiB)",
+                                   m.spill_bytes / (1 << 20), m.in_memory / (1 << 20))
+                     : "");
   for (const auto& w : s.warnings) fmt::print("  warning: {}\n", w);
   fmt::print("  wrote {} files to {} in {:.2f} s\n", s.written.size(), out_dir.string(), s.seconds);
 }
@@ -66,7 +74,10 @@ void add_bake_command(CLI::App& app, int& exit_code) {
   command->flags.add_preview_flag(*cmd);
   cmd->add_flag("--json", command->json, "Print the summary as JSON (report.json) on stdout");
   cmd->footer("Writes DIR/<asset>.volskin.glb, DIR/<clip>/<node>.pc2, DIR/report.json, DIR/frames.csv, "
-              "DIR/volume.svg, DIR/timing.json.\nExit codes: 0 done, 2 bad input or option, 3 output not writable.");
+              "DIR/volume.svg, DIR/timing.json (times and memory: estimated peak, budget, spill).\n"
+              "SIGINT/SIGTERM stop the bake cleanly (no output and no temporary file left); a second one stops at once.\n"
+              "Exit codes: 0 done, 2 bad input or option (or a bake that cannot fit in --memory), 3 output not "
+              "writable, 130/143 stopped by SIGINT/SIGTERM.");
   cmd->callback([command, &exit_code] {
     BakeOptions options = command->flags.resolve();
     std::filesystem::path three;
@@ -80,7 +91,16 @@ void add_bake_command(CLI::App& app, int& exit_code) {
       options.progress = [](std::size_t done, std::size_t total) {
         if (done == total || done % 8 == 0) fmt::print(stderr, "\rvolskin: frame {}/{}{}", done, total, done == total ? "\n" : "");
       };
-    const BakeSummary summary = bake(command->input, command->output, options);
+    options.cancel = &stop_requested;
+    BakeSummary summary;
+    try {
+      const StopSignals signals;
+      summary = bake(command->input, command->output, options);
+    } catch (const BakeCancelled&) {
+      fmt::print(stderr, "volskin: bake stopped by {}: nothing was written\n", stop_signal == SIGINT ? "SIGINT" : "SIGTERM");
+      exit_code = 128 + static_cast<int>(stop_signal);
+      return;
+    }
     if (command->flags.preview) write_preview(summary, command->output, {.three = three});
     if (command->json) {
       std::ifstream in(std::filesystem::path(command->output) / "report.json");

@@ -14,6 +14,7 @@
 #include "volskin/batch.hpp"
 #include "volskin/error.hpp"
 #include "volskin/parallel.hpp"
+#include "stop_signals.hpp"
 
 namespace volskin::app {
 
@@ -38,36 +39,6 @@ std::pair<int, int> parse_shard(const std::string& text) {
   }
   throw OptionError(fmt::format("--shard '{}': expected I/N with 1 <= I <= N, e.g. 3/16", text));
 }
-
-// SIGINT/SIGTERM: the first one asks the batch to stop (it finishes cleanly, then exits 128 + signal);
-// the handler then gives the signal back its default action, so a second one stops at once.
-std::atomic<bool> stop_requested{false};
-volatile std::sig_atomic_t stop_signal = 0;
-static_assert(std::atomic<bool>::is_always_lock_free);
-
-extern "C" void on_stop_signal(int signal) {
-  stop_signal = signal;
-  stop_requested.store(true);
-  std::signal(signal, SIG_DFL);
-}
-
-/// Installs the handlers while alive and restores the previous ones afterwards.
-class StopSignals {
-public:
-  StopSignals() {
-    previous_int_ = std::signal(SIGINT, on_stop_signal);
-    previous_term_ = std::signal(SIGTERM, on_stop_signal);
-  }
-  ~StopSignals() {
-    std::signal(SIGINT, previous_int_);
-    std::signal(SIGTERM, previous_term_);
-  }
-  StopSignals(const StopSignals&) = delete;
-  StopSignals& operator=(const StopSignals&) = delete;
-private:
-  void (*previous_int_)(int) = SIG_DFL;
-  void (*previous_term_)(int) = SIG_DFL;
-};
 
 std::string duration_text(double seconds) {
   const auto s = static_cast<long>(seconds + 0.5);

@@ -36,7 +36,45 @@ struct BakeOptions {
   /// When set and true (a batch being stopped by a signal): the remaining frames are skipped and,
   /// before anything is written, bake() throws BakeCancelled; checked between frames and before writing.
   const std::atomic<bool>* cancel = nullptr;
+  /// Memory the bake may use, bytes (`--memory`); 0: default_memory_budget(). Never changes what
+  /// is written: above it the glTF corrections go to a temporary file beside the output.
+  double memory = 0;
 };
+
+/// What plan_memory needs to know of a bake: its sizes, not its content.
+struct BakeShape {
+  std::size_t render_vertices = 0;  ///< of every skinned part (the file's vertices)
+  std::size_t welded_vertices = 0;  ///< of every skinned part (≤ render_vertices)
+  std::size_t largest_welded = 0;   ///< of the largest part (its compression is the largest)
+  std::size_t frames = 0;           ///< of every clip baked
+  std::size_t regions = 1;          ///< over every part
+  bool pc2 = false, gltf = true;
+  int max_targets = 64;
+  std::size_t threads = 1;
+};
+
+/// The memory a bake expects to need, decided before its first frame (BakeSummary::memory, timing.json).
+struct MemoryPlan {
+  double budget = 0;          ///< bytes
+  double in_memory = 0;       ///< estimated peak with every glTF correction in memory
+  double peak = 0;            ///< estimated peak of the bake as it runs (spilling when `spill`)
+  bool spill = false;         ///< glTF corrections in a temporary file beside the output
+  double spill_bytes = 0;     ///< that file's size at most (float64 per welded vertex-frame and axis)
+  std::size_t window = 1;     ///< frames in flight: PC2 samples are held for these only
+  BakeShape shape;
+};
+
+/// Estimates a bake's peak memory from its vertex and frame counts (mesh and per-thread state,
+/// frame records, the PC2 window, the corrections, their compression) and decides whether the
+/// corrections must spill to disk to stay within `budget` bytes.
+/// \throw OptionError naming --memory when even spilling needs more than `budget`.
+MemoryPlan plan_memory(const BakeShape& shape, double budget);
+
+/// The default budget: half of the machine's physical memory, or of the cgroup's limit when lower.
+double default_memory_budget();
+
+/// Parses a size: bytes, or with a suffix K, M, G, T (powers of 1024; "1.5G"). \throw OptionError.
+double parse_memory_size(const std::string& text);
 
 /// Thrown by bake() when BakeOptions::cancel was set; nothing of the bake is left in the output.
 class BakeCancelled : public std::runtime_error {
@@ -132,6 +170,7 @@ struct BakeSummary {
   std::optional<MorphBakeReport> morph;
   double seconds = 0.0;
   std::vector<PartVertexData> vertex_data;  ///< one per skinned part, in FrameRecord::part order
+  MemoryPlan memory;                        ///< estimated before the first frame (timing.json: machine-dependent)
 };
 
 /// Bakes `input` into `out_dir` (created if needed; must not contain the input): per format

@@ -2,12 +2,15 @@
 // Corrective morph targets: a bake's per-frame bind-space corrections compressed into few shared
 // targets and their weights, ready for the glTF writer (volskin/io/gltf_write.hpp).
 #include <cstdint>
+#include <filesystem>
+#include <memory>
 #include <span>
 #include <string>
 #include <vector>
 
 #include "volskin/geometry.hpp"
 #include "volskin/io/gltf_write.hpp"
+#include "volskin/pca.hpp"
 
 namespace volskin {
 
@@ -23,6 +26,40 @@ struct CorrectiveFrames {
     std::vector<Positions> deltas;             ///< per frame, welded bind-space deltas δ = A⁻¹ d (mesh units)
   };
   std::vector<ClipFrames> clips;
+  /// When set, the deltas of every clip's frames in clip order (clips[].deltas are then empty).
+  const FrameSource* frames = nullptr;
+};
+
+class TemporaryFile;
+
+/// A bake's corrections of one node, frame by frame, stored as compress_frames reads them: per
+/// block of pca_block_vertices vertices, every frame's x, y, z of each vertex in turn (float64, as
+/// computed, so that the compression reads exactly the values it would read from memory). In
+/// memory, or spilled to a temporary file beside a target (removed when the store is destroyed;
+/// blocks of a frame that are all zero are not written: the file reads them back as zeros).
+class CorrectionStore final : public FrameSource {
+public:
+  /// `vertices` × `frames` deltas, in memory when `spill_beside` is empty, else in a temporary
+  /// file named after it. \throw OutputError when the file cannot be created.
+  CorrectionStore(std::size_t vertices, std::size_t frames, const std::filesystem::path& spill_beside = {});
+  ~CorrectionStore() override;
+  CorrectionStore(const CorrectionStore&) = delete;
+  CorrectionStore& operator=(const CorrectionStore&) = delete;
+
+  /// Stores frame f. Thread-safe for distinct frames. \pre delta.size() == vertices(). \throw OutputError (spill).
+  void write_frame(std::size_t f, const Positions& delta);
+  bool spilled() const noexcept { return file_ != nullptr; }
+  /// Bytes the deltas take (in memory, or in the file at most).
+  static double bytes(std::size_t vertices, std::size_t frames) { return 24.0 * static_cast<double>(vertices) * static_cast<double>(frames); }
+
+  std::size_t frames() const override { return frames_; }
+  std::size_t vertices() const override { return vertices_; }
+  void read_block(std::size_t first, std::size_t count, std::span<double> out) const override;
+
+private:
+  std::size_t vertices_ = 0, frames_ = 0;
+  std::unique_ptr<double[]> memory_;
+  std::unique_ptr<TemporaryFile> file_;
 };
 
 struct MorphBakeOptions {
@@ -59,8 +96,10 @@ inline constexpr int portable_max_targets = 128;
 /// relative to `scale`. K = 0 when the corrections are all zero or met the tolerance without targets.
 /// A mesh without extent (scale ≤ 0) measures errors in mesh units. Targets are POSITION only
 /// (normals are not corrected).
-/// \pre every clip has as many times as deltas; every delta covers every welded vertex of
-///      render_to_welded; tolerance ≥ 0, max_targets ≥ 0.
+/// The maximum error is measured block by block over the frames (any FrameSource), like the
+/// compression itself.
+/// \pre every clip has as many times as deltas (or `frames` has as many frames as the clips' times);
+///      every delta covers every welded vertex of render_to_welded; tolerance ≥ 0, max_targets ≥ 0.
 CompressedCorrections compress_corrections(std::span<const CorrectiveFrames> frames, const MorphBakeOptions& options);
 
 } // namespace volskin

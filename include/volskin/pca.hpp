@@ -1,5 +1,6 @@
 #pragma once
 // Joint compression of many frames' displacement fields into few shared basis vectors.
+#include <cstddef>
 #include <span>
 #include <vector>
 
@@ -20,6 +21,42 @@ struct PcaResult {
   bool met_tolerance = false;
 };
 
+/// compress_frames reads the frames in blocks of this many vertices (all frames of a block at once);
+/// a FrameSource that stores them block by block serves each block with one contiguous read.
+inline constexpr std::size_t pca_block_vertices = 256;
+
+/// F frames of N 3D vectors that compress_frames reads one block of vertices at a time, so that
+/// they may live anywhere (memory, a file). Every read must give the same values.
+class FrameSource {
+public:
+  virtual ~FrameSource() = default;
+  virtual std::size_t frames() const = 0;
+  virtual std::size_t vertices() const = 0;
+  /// Vertices [first, first + count) of every frame into `out`, 3·count × frames, column-major:
+  /// column f is frame f's x, y, z of each vertex in turn. Called from several threads at once.
+  /// \pre first % pca_block_vertices == 0, count ≤ pca_block_vertices, out.size() == 3·count·frames.
+  virtual void read_block(std::size_t first, std::size_t count, std::span<double> out) const = 0;
+};
+
+/// Frames held as Positions (e.g. gathered from several clips), in order.
+class PositionsFrames final : public FrameSource {
+public:
+  /// \pre every frame has the same size; the frames outlive this object.
+  explicit PositionsFrames(std::span<const Positions* const> frames) : frames_(frames) {}
+  std::size_t frames() const override { return frames_.size(); }
+  std::size_t vertices() const override { return frames_.empty() ? 0 : frames_[0]->size(); }
+  void read_block(std::size_t first, std::size_t count, std::span<double> out) const override;
+
+private:
+  std::span<const Positions* const> frames_;
+};
+
+/// The memory compress_frames needs beyond its FrameSource, in bytes, for `frames` frames of
+/// `vertices` vectors, at most `components` components and `threads` threads (an estimate from its
+/// largest allocations: the Gram matrix and its eigen-decomposition, the partial sums, the blocks,
+/// the basis and its copies).
+double compress_frames_memory(std::size_t frames, std::size_t vertices, int components, std::size_t threads);
+
 /// The smallest K ≤ max_components whose reconstruction keeps every vertex of every frame within
 /// tolerance·scale (Euclidean distance per vertex). Method: Gram matrix G = DᵀD of the F flattened
 /// frames (3N × F matrix D), its symmetric eigen-decomposition, basis_k ∝ D v_k for the largest
@@ -38,5 +75,7 @@ struct PcaResult {
 PcaResult compress_frames(std::span<const Positions> frames, const PcaOptions& options);
 /// The same on frames gathered from several places (e.g. all clips of a character), in order.
 PcaResult compress_frames(std::span<const Positions* const> frames, const PcaOptions& options);
+/// The same on frames read block by block (bit-identical to the overloads above on the same values).
+PcaResult compress_frames(const FrameSource& frames, const PcaOptions& options);
 
 } // namespace volskin

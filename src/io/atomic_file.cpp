@@ -5,6 +5,7 @@
 #include <cctype>
 #include <cerrno>
 #include <cstring>
+#include <fcntl.h>
 #include <unistd.h>
 
 #include "volskin/error.hpp"
@@ -57,6 +58,63 @@ void AtomicFile::commit() {
   const bool good = static_cast<bool>(stream_);
   stream_.close();
   if (!good || stream_.fail()) throw OutputError(target_, "write failed (disk full?)");
+  std::error_code ec;
+  std::filesystem::rename(temporary_, target_, ec);
+  if (ec) throw OutputError(target_, "cannot replace file: " + ec.message());
+  committed_ = true;
+}
+
+TemporaryFile::TemporaryFile(std::filesystem::path target)
+    : target_(std::move(target)), temporary_(temporary_name(target_)) {
+  std::error_code ec;
+  const auto dir = target_.parent_path().empty() ? std::filesystem::path(".") : target_.parent_path();
+  if (!std::filesystem::is_directory(dir, ec)) throw OutputError(target_, "directory does not exist");
+  fd_ = ::open(temporary_.c_str(), O_RDWR | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
+  if (fd_ < 0) throw OutputError(target_, std::string("cannot create file: ") + std::strerror(errno));
+}
+
+TemporaryFile::~TemporaryFile() {
+  if (fd_ >= 0) ::close(fd_);
+  if (committed_) return;
+  std::error_code ec;
+  std::filesystem::remove(temporary_, ec);
+}
+
+void TemporaryFile::write_at(std::uint64_t offset, std::span<const std::byte> bytes) {
+  if (fd_ < 0) throw OutputError(target_, "write after close");
+  while (!bytes.empty()) {
+    const ::ssize_t n = ::pwrite(fd_, bytes.data(), bytes.size(), static_cast<::off_t>(offset));
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) throw OutputError(target_, std::string("write failed: ") + (n < 0 ? std::strerror(errno) : "no progress (disk full?)"));
+    bytes = bytes.subspan(static_cast<std::size_t>(n));
+    offset += static_cast<std::uint64_t>(n);
+  }
+}
+
+void TemporaryFile::read_at(std::uint64_t offset, std::span<std::byte> bytes) const {
+  if (fd_ < 0) throw OutputError(target_, "read after close");
+  while (!bytes.empty()) {
+    const ::ssize_t n = ::pread(fd_, bytes.data(), bytes.size(), static_cast<::off_t>(offset));
+    if (n < 0 && errno == EINTR) continue;
+    if (n < 0) throw OutputError(temporary_, std::string("read failed: ") + std::strerror(errno));
+    if (n == 0) {  // past the end of what was written
+      std::memset(bytes.data(), 0, bytes.size());
+      return;
+    }
+    bytes = bytes.subspan(static_cast<std::size_t>(n));
+    offset += static_cast<std::uint64_t>(n);
+  }
+}
+
+void TemporaryFile::close() {
+  if (fd_ < 0) return;
+  const int result = ::close(fd_);
+  fd_ = -1;
+  if (result != 0) throw OutputError(target_, std::string("write failed: ") + std::strerror(errno));
+}
+
+void TemporaryFile::commit() {
+  close();
   std::error_code ec;
   std::filesystem::rename(temporary_, target_, ec);
   if (ec) throw OutputError(target_, "cannot replace file: " + ec.message());

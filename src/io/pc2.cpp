@@ -46,6 +46,43 @@ void write_pc2(const std::filesystem::path& file, const Pc2Header& header, std::
   out.commit();
 }
 
+namespace {
+std::string header_bytes(const Pc2Header& header) {
+  std::string bytes(magic.data(), magic.size());
+  put<std::int32_t>(bytes, 1);
+  put<std::int32_t>(bytes, header.points);
+  put<float>(bytes, header.start_frame);
+  put<float>(bytes, header.sample_rate);
+  put<std::int32_t>(bytes, header.samples);
+  return bytes;
+}
+} // namespace
+
+Pc2Writer::Pc2Writer(const std::filesystem::path& file, const Pc2Header& header)
+    : header_(header), file_(std::make_unique<TemporaryFile>(file)) {
+  const std::string bytes = header_bytes(header);
+  file_->write_at(0, std::as_bytes(std::span(bytes)));
+  offset_ = bytes.size();
+}
+
+Pc2Writer::~Pc2Writer() = default;
+Pc2Writer::Pc2Writer(Pc2Writer&&) noexcept = default;
+Pc2Writer& Pc2Writer::operator=(Pc2Writer&&) noexcept = default;
+
+void Pc2Writer::write(std::span<const float> sample) {
+  assert(sample.size() == static_cast<std::size_t>(header_.points) * 3 && written_ < header_.samples);
+  file_->write_at(offset_, std::as_bytes(sample));
+  offset_ += sample.size_bytes();
+  ++written_;
+}
+
+void Pc2Writer::close() { file_->close(); }
+
+void Pc2Writer::commit() {
+  assert(written_ == header_.samples);
+  file_->commit();
+}
+
 void write_pc2(const std::filesystem::path& file, const PointCache& cache) { write_pc2(file, cache, cache.positions); }
 
 PointCache read_pc2(const std::filesystem::path& file) {

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <fmt/core.h>
 #include <memory>
+#include <fstream>
 #include <mutex>
 #include <tbb/enumerable_thread_specific.h>
 #include <unistd.h>
@@ -19,6 +20,7 @@
 #include "volskin/pose.hpp"
 #include "volskin/io/pc2.hpp"
 #include "volskin/parallel.hpp"
+#include "volskin/morph_targets.hpp"
 #include "volskin/skinning.hpp"
 
 namespace volskin {
@@ -174,23 +176,6 @@ BakePlan detail::plan_bake(const Asset& asset, const Character& character, const
 
 namespace {
 
-/// Refuses up front what cannot fit in memory (a high --fps on a long clip) instead of dying of
-/// bad_alloc or the OOM killer half-way.
-void check_memory(const Asset& asset, const Character& character, const BakePlan& plan, bool gltf, bool pc2, double fps) {
-  double per_frame = static_cast<double>(plan.regions * sizeof(FrameRecord));
-  for (const auto& part : character.parts) {
-    if (gltf) per_frame += 3.0 * sizeof(double) * static_cast<double>(part.topology.vertex_count());
-    if (pc2) per_frame += 3.0 * sizeof(float) * static_cast<double>(asset.meshes[static_cast<std::size_t>(part.mesh)].positions.size());
-  }
-  const double needed = per_frame * static_cast<double>(plan.tasks);
-  const long pages = ::sysconf(_SC_PHYS_PAGES), page_size = ::sysconf(_SC_PAGE_SIZE);
-  const double available = pages > 0 && page_size > 0 ? 0.8 * static_cast<double>(pages) * static_cast<double>(page_size) : 64e9;
-  if (needed > available)
-    throw OptionError(fmt::format("{} frames at {:g} fps need about {:.1f} GiB of memory, more than this machine "
-                                  "has ({:.1f} GiB): lower --fps or bake fewer clips (--clip)",
-                                  plan.tasks, fps, needed / (1u << 30), available / 0.8 / (1u << 30)));
-}
-
 /// Maps a world-space displacement back to bind space: δ = A⁻¹ d with A = Σ w L. Returns false
 /// (δ = 0) where A is near-singular.
 bool to_bind_space(const double* a, double dx, double dy, double dz, double& ox, double& oy, double& oz) {
@@ -215,16 +200,21 @@ bool to_bind_space(const double* a, double dx, double dy, double dz, double& ox,
 /// Per-thread buffers of the frame loop, allocated once.
 struct Worker {
   Worker(const Asset& asset, const Character& character, const std::vector<CorrectionModel>& models)
-      : pipeline(asset, character, models), lbs(character.parts.size()) {}
+      : pipeline(asset, character, models), lbs(character.parts.size()), delta(character.parts.size()) {}
   FramePipeline pipeline;
   std::vector<double> blended;
-  std::vector<Positions> lbs;  ///< LBS welded positions when the base is DQS (glTF plays LBS)
+  std::vector<Positions> lbs;    ///< LBS welded positions when the base is DQS (glTF plays LBS)
+  std::vector<Positions> delta;  ///< per part: this frame's bind-space correction
 };
 
-/// Everything the frame loop writes: records, PC2 caches, bind-space corrections.
+/// Everything the frame loop writes: records, PC2 samples in flight, bind-space corrections.
 struct FrameOutputs {
-  std::vector<std::vector<std::unique_ptr<float[]>>> caches;  ///< [clip][part]: frames × render vertices × 3
-  std::vector<CorrectiveFrames> corrective;                   ///< per part
+  std::size_t window = 0;                                     ///< frames in flight (PC2 slots)
+  std::vector<std::vector<std::vector<float>>> samples;       ///< [slot][part]: render vertices × 3
+  std::vector<std::vector<std::filesystem::path>> pc2_files;  ///< [clip][part]
+  std::vector<std::vector<std::unique_ptr<Pc2Writer>>> pc2;   ///< [clip][part], open while the clip is written
+  std::vector<std::unique_ptr<CorrectionStore>> stores;       ///< per part
+  std::vector<CorrectiveFrames> corrective;                   ///< per part (its frames: the store)
   std::vector<std::vector<std::size_t>> singular;             ///< [part][task]: near-singular vertices
 };
 
@@ -261,9 +251,9 @@ void bake_frame(const Asset& asset, const Character& character, const std::vecto
            0.0, result.efficiency, 0.0, result.status[r], *frame.contact};
     }
     const auto& map = character.parts[p].topology.render_to_welded;
-    if (!out.caches.empty()) {
+    if (!out.pc2.empty()) {
       const Positions& render = worker.pipeline.evaluator().render(p);
-      float* cache = out.caches[ci][p].get() + f * render.size() * 3;
+      float* cache = out.samples[task % out.window][p].data();
       for (std::size_t i = 0; i < render.size(); ++i) {
         const auto w = static_cast<std::size_t>(map[i]);
         cache[3 * i] = static_cast<float>(render.x[i] + u.x[w]);
@@ -279,7 +269,7 @@ void bake_frame(const Asset& asset, const Character& character, const std::vecto
         lbs = &worker.lbs[p];
       }
       blended_linear(character.parts[p].welded_influences, worker.pipeline.evaluator().joints(p), worker.blended);
-      Positions& delta = out.corrective[p].clips[ci].deltas[f];
+      Positions& delta = worker.delta[p];
       const Positions& corrected = *frame.corrected;
       delta.resize(u.size());
       std::size_t near_singular = 0;
@@ -291,6 +281,7 @@ void bake_frame(const Asset& asset, const Character& character, const std::vecto
         }
         if (!to_bind_space(worker.blended.data() + 9 * i, dx, dy, dz, delta.x[i], delta.y[i], delta.z[i])) ++near_singular;
       }
+      out.stores[p]->write_frame(task, delta);
       out.singular[p][task] = near_singular;
     }
   }
@@ -298,109 +289,145 @@ void bake_frame(const Asset& asset, const Character& character, const std::vecto
   for (std::size_t r = 0; r < plan.regions; ++r) summary.frames[task * plan.regions + r].seconds = seconds;
 }
 
-FrameOutputs allocate_outputs(const Asset& asset, const Character& character, const BakePlan& plan, bool gltf, bool pc2) {
+/// The output folder of one bake: what it created and wrote, removed again when the bake fails.
+struct OutputFolder {
+  std::filesystem::path dir;
+  bool existed = false;
+  std::vector<std::filesystem::path> created_dirs;
+  explicit OutputFolder(const std::filesystem::path& out_dir) : dir(out_dir) {
+    std::error_code ec;
+    existed = std::filesystem::exists(dir, ec);
+    std::filesystem::create_directories(dir, ec);
+    if (ec || !std::filesystem::is_directory(dir))
+      throw OutputError(dir, ec ? "cannot create output directory: " + ec.message() : "not a directory");
+  }
+  void create(const std::filesystem::path& sub) {
+    std::error_code ec;
+    if (!std::filesystem::exists(sub, ec)) created_dirs.push_back(sub);
+    std::filesystem::create_directories(sub, ec);
+    if (ec) throw OutputError(sub, "cannot create directory: " + ec.message());
+  }
+  /// Nothing partial: removes the files this run wrote (each was written atomically, so a failed
+  /// write left nothing), then the folders it created when they are empty.
+  void discard(const std::vector<std::filesystem::path>& written) const {
+    std::error_code ec;
+    for (const auto& file : written)
+      if (std::filesystem::is_regular_file(file, ec)) std::filesystem::remove(file, ec);
+    for (const auto& d : created_dirs)
+      if (std::filesystem::is_empty(d, ec)) std::filesystem::remove(d, ec);
+    if (!existed && std::filesystem::is_empty(dir, ec)) std::filesystem::remove(dir, ec);
+  }
+};
+
+FrameOutputs prepare_outputs(const Asset& asset, const Character& character, const BakePlan& plan,
+                             const std::filesystem::path& input, const BakeOptions& options, const MemoryPlan& memory,
+                             OutputFolder& folder) {
   FrameOutputs out;
   const std::size_t parts = character.parts.size();
-  if (pc2)
+  out.window = memory.window;
+  if (wants(options, OutputFormat::pc2)) {
+    std::vector<std::string> used;
     for (const auto& clip : plan.clips) {
-      out.caches.emplace_back();
+      std::string name = sanitize_file_name(clip_display_name(asset, static_cast<std::size_t>(clip.clip)));
+      if (std::find(used.begin(), used.end(), name) != used.end()) name += fmt::format("_{}", clip.clip);
+      used.push_back(name);
+      folder.create(folder.dir / name);
+      auto& files = out.pc2_files.emplace_back();
       for (const auto& part : character.parts)
-        out.caches.back().push_back(std::make_unique_for_overwrite<float[]>(
-            clip.times.size() * asset.meshes[static_cast<std::size_t>(part.mesh)].positions.size() * 3));
+        files.push_back(folder.dir / name / (sanitize_file_name(node_display_name(asset, static_cast<std::size_t>(part.node))) + ".pc2"));
     }
-  if (gltf) {
+    out.pc2.resize(plan.clips.size());
+    for (auto& clip : out.pc2) clip.resize(parts);
+    out.samples.resize(out.window);
+    for (auto& slot : out.samples)
+      for (const auto& part : character.parts) slot.emplace_back(3 * asset.meshes[static_cast<std::size_t>(part.mesh)].positions.size());
+  }
+  if (wants(options, OutputFormat::glb) || wants(options, OutputFormat::gltf)) {
     out.corrective.resize(parts);
     out.singular.assign(parts, std::vector<std::size_t>(plan.tasks, 0));
+    const std::string stem = input.stem().string() + ".volskin";
     for (std::size_t p = 0; p < parts; ++p) {
       const CharacterPart& part = character.parts[p];
+      out.stores.push_back(std::make_unique<CorrectionStore>(
+          part.topology.vertex_count(), plan.tasks,
+          memory.spill ? folder.dir / fmt::format("{}.corrections{}", stem, p) : std::filesystem::path()));
       CorrectiveFrames& c = out.corrective[p];
       c.node = part.node;
       c.mesh = part.mesh;
       c.render_to_welded = part.topology.render_to_welded;
       c.scale = detail::diagonal(part.topology.rest);
-      for (const auto& clip : plan.clips) {
-        CorrectiveFrames::ClipFrames frames;
-        frames.clip = clip.clip;
-        frames.times = clip.times;
-        frames.deltas.resize(clip.times.size());
-        c.clips.push_back(std::move(frames));
-      }
+      c.frames = out.stores.back().get();
+      for (const auto& clip : plan.clips) c.clips.push_back({.clip = clip.clip, .times = clip.times, .deltas = {}});
     }
   }
   return out;
 }
 
-/// Writes PC2 caches, glTF and reports into out_dir; on any failure removes what this run wrote.
-void write_outputs(const Asset& asset, const Character& character, const std::filesystem::path& input,
-                   const std::filesystem::path& out_dir, const BakeOptions& options, const BakePlan& plan,
-                   FrameOutputs& out, BakeSummary& summary, Clock::time_point started) {
-  std::error_code ec;
-  const bool existed = std::filesystem::exists(out_dir, ec);
-  std::filesystem::create_directories(out_dir, ec);
-  if (ec || !std::filesystem::is_directory(out_dir))
-    throw OutputError(out_dir, ec ? "cannot create output directory: " + ec.message() : "not a directory");
-  std::vector<std::filesystem::path> created_dirs;
-  try {
-    if (!out.caches.empty()) {
-      struct Pc2Job {
-        std::filesystem::path file;
-        std::size_t clip, part;
-      };
-      std::vector<Pc2Job> jobs;
-      std::vector<std::string> used;
-      for (std::size_t ci = 0; ci < plan.clips.size(); ++ci) {
-        std::string folder = sanitize_file_name(clip_display_name(asset, static_cast<std::size_t>(plan.clips[ci].clip)));
-        if (std::find(used.begin(), used.end(), folder) != used.end()) folder += fmt::format("_{}", plan.clips[ci].clip);
-        used.push_back(folder);
-        const auto dir = out_dir / folder;
-        if (!std::filesystem::exists(dir, ec)) created_dirs.push_back(dir);
-        std::filesystem::create_directories(dir, ec);
-        if (ec) throw OutputError(dir, "cannot create directory: " + ec.message());
-        for (std::size_t p = 0; p < character.parts.size(); ++p) {
-          jobs.push_back({dir / (sanitize_file_name(node_display_name(asset, static_cast<std::size_t>(character.parts[p].node))) + ".pc2"), ci, p});
-          summary.written.push_back(jobs.back().file);
-        }
-      }
-      parallel_for_each(jobs.size(), [&](std::size_t j) {
-        const Pc2Job& job = jobs[j];
-        Pc2Header header;
-        header.points = static_cast<std::int32_t>(asset.meshes[static_cast<std::size_t>(character.parts[job.part].mesh)].positions.size());
-        header.samples = static_cast<std::int32_t>(plan.clips[job.clip].times.size());
-        header.start_frame = static_cast<float>(asset.clips[static_cast<std::size_t>(plan.clips[job.clip].clip)].start * options.fps);
-        header.sample_rate = 1.0f;  // one sample per frame at the bake fps
-        const std::size_t count = static_cast<std::size_t>(header.points) * static_cast<std::size_t>(header.samples) * 3;
-        write_pc2(job.file, header, {out.caches[job.clip][job.part].get(), count});
-        out.caches[job.clip][job.part].reset();
-      });
+/// The frame `task` is done: its PC2 samples go to their clip's caches, in frame order.
+void emit_frame(const Asset& asset, const Character& character, const BakeOptions& options, const BakePlan& plan,
+                std::size_t task, FrameOutputs& out) {
+  if (out.pc2.empty()) return;
+  const auto [ci, f] = plan.task_frame(task);
+  const detail::ClipPlan& clip = plan.clips[ci];
+  auto& writers = out.pc2[ci];
+  for (std::size_t p = 0; p < writers.size(); ++p) {
+    if (f == 0) {
+      Pc2Header header;
+      header.points = static_cast<std::int32_t>(asset.meshes[static_cast<std::size_t>(character.parts[p].mesh)].positions.size());
+      header.samples = static_cast<std::int32_t>(clip.times.size());
+      header.start_frame = static_cast<float>(asset.clips[static_cast<std::size_t>(clip.clip)].start * options.fps);
+      header.sample_rate = 1.0f;  // one sample per frame at the bake fps
+      writers[p] = std::make_unique<Pc2Writer>(out.pc2_files[ci][p], header);
     }
-    if (!out.corrective.empty()) {
-      const CompressedCorrections compressed = compress_corrections(out.corrective, options.morph);
-      summary.warnings.insert(summary.warnings.end(), compressed.warnings.begin(), compressed.warnings.end());
-      const std::string stem = input.stem().string() + ".volskin";
-      for (const auto format : {OutputFormat::glb, OutputFormat::gltf}) {
-        if (!wants(options, format)) continue;
-        const auto file = out_dir / (stem + (format == OutputFormat::glb ? ".glb" : ".gltf"));
-        if (std::filesystem::exists(file, ec) && std::filesystem::equivalent(file, input, ec))
-          throw OutputError(file, "would overwrite the input file");
-        const GltfWriteReport written = write_corrective_gltf(asset, file, compressed.targets, options.gltf);
-        summary.morph = MorphBakeReport{compressed.meshes, written.file_size};
-        summary.written.push_back(file);
-        summary.written.insert(summary.written.end(), written.companions.begin(), written.companions.end());
-        created_dirs.insert(created_dirs.begin(), written.directories.begin(), written.directories.end());
-      }
-    }
-    summary.seconds = std::chrono::duration<double>(Clock::now() - started).count();
-    detail::write_reports(summary, options, out_dir, summary.written);
-  } catch (...) {
-    // Nothing partial: remove what this run wrote (each file was written atomically, so a failed
-    // write left nothing), then the folders it created when they are empty.
-    for (const auto& file : summary.written)
-      if (std::filesystem::is_regular_file(file, ec)) std::filesystem::remove(file, ec);
-    for (const auto& dir : created_dirs)
-      if (std::filesystem::is_empty(dir, ec)) std::filesystem::remove(dir, ec);
-    if (!existed && std::filesystem::is_empty(out_dir, ec)) std::filesystem::remove(out_dir, ec);
-    throw;
+    writers[p]->write(out.samples[task % out.window][p]);
+    if (f + 1 == clip.times.size()) writers[p]->close();
   }
+}
+
+/// Commits the PC2 caches, compresses the corrections and writes the glTF, then the reports.
+void finish_outputs(const Asset& asset, const std::filesystem::path& input, const BakeOptions& options,
+                    FrameOutputs& out, BakeSummary& summary, OutputFolder& folder, Clock::time_point started) {
+  std::error_code ec;
+  for (std::size_t ci = 0; ci < out.pc2.size(); ++ci)
+    for (std::size_t p = 0; p < out.pc2[ci].size(); ++p) {
+      out.pc2[ci][p]->commit();
+      summary.written.push_back(out.pc2_files[ci][p]);
+    }
+  out.pc2.clear();
+  if (!out.corrective.empty()) {
+    CompressedCorrections compressed = compress_corrections(out.corrective, options.morph);
+    out.corrective.clear();
+    out.stores.clear();  // the corrections (or their spill files) are no longer needed
+    if (cancelled(options)) throw BakeCancelled();
+    summary.warnings.insert(summary.warnings.end(), compressed.warnings.begin(), compressed.warnings.end());
+    const std::string stem = input.stem().string() + ".volskin";
+    for (const auto format : {OutputFormat::glb, OutputFormat::gltf}) {
+      if (!wants(options, format)) continue;
+      const auto file = folder.dir / (stem + (format == OutputFormat::glb ? ".glb" : ".gltf"));
+      if (std::filesystem::exists(file, ec) && std::filesystem::equivalent(file, input, ec))
+        throw OutputError(file, "would overwrite the input file");
+      const GltfWriteReport written = write_corrective_gltf(asset, file, compressed.targets, options.gltf);
+      summary.morph = MorphBakeReport{compressed.meshes, written.file_size};
+      summary.written.push_back(file);
+      summary.written.insert(summary.written.end(), written.companions.begin(), written.companions.end());
+      folder.created_dirs.insert(folder.created_dirs.begin(), written.directories.begin(), written.directories.end());
+    }
+  }
+  summary.seconds = std::chrono::duration<double>(Clock::now() - started).count();
+  detail::write_reports(summary, options, folder.dir, summary.written);
+}
+
+/// The sizes plan_memory needs.
+BakeShape bake_shape(const Asset& asset, const Character& character, const BakePlan& plan, const BakeOptions& options) {
+  BakeShape shape{.frames = plan.tasks, .regions = plan.regions, .pc2 = wants(options, OutputFormat::pc2),
+                  .gltf = wants(options, OutputFormat::glb) || wants(options, OutputFormat::gltf),
+                  .max_targets = options.morph.max_targets, .threads = parallel_threads()};
+  for (const auto& part : character.parts) {
+    shape.render_vertices += asset.meshes[static_cast<std::size_t>(part.mesh)].positions.size();
+    shape.welded_vertices += part.topology.vertex_count();
+    shape.largest_welded = std::max(shape.largest_welded, part.topology.vertex_count());
+  }
+  return shape;
 }
 
 } // namespace
@@ -421,34 +448,40 @@ BakeSummary bake(const std::filesystem::path& input, const std::filesystem::path
   for (std::size_t p = 0, first = 0; p < models.size(); first += models[p].regions().size(), ++p)  // for viewers
     summary.vertex_data.push_back(detail::make_vertex_data(asset, character.parts[p], models[p], static_cast<int>(first)));
   const BakePlan plan = detail::plan_bake(asset, character, models, options, summary.warnings);
-  const bool want_pc2 = wants(options, OutputFormat::pc2);
-  const bool want_gltf = wants(options, OutputFormat::glb) || wants(options, OutputFormat::gltf);
-  check_memory(asset, character, plan, want_gltf, want_pc2, options.fps);
+  summary.memory = plan_memory(bake_shape(asset, character, plan, options), options.memory > 0 ? options.memory : default_memory_budget());
 
   summary.frames.resize(plan.tasks * plan.regions);
-  FrameOutputs out = allocate_outputs(asset, character, plan, want_gltf, want_pc2);
-  tbb::enumerable_thread_specific<Worker> workers([&] { return Worker(asset, character, models); });
-  std::mutex progress_mutex;
-  std::size_t done = 0;
-  parallel_for_each(plan.tasks, [&](std::size_t task) {
-    if (cancelled(options)) return;
-    bake_frame(asset, character, models, options, plan, task, workers.local(), out, summary);
-    if (options.progress) {
-      std::lock_guard lock(progress_mutex);
-      options.progress(++done, plan.tasks);
+  OutputFolder folder(out_dir);
+  try {
+    FrameOutputs out = prepare_outputs(asset, character, plan, input, options, summary.memory, folder);
+    tbb::enumerable_thread_specific<Worker> workers([&] { return Worker(asset, character, models); });
+    std::size_t done = 0;
+    parallel_ordered(
+        plan.tasks, out.window,
+        [&](std::size_t task) {
+          if (!cancelled(options)) bake_frame(asset, character, models, options, plan, task, workers.local(), out, summary);
+        },
+        [&](std::size_t task) {
+          if (cancelled(options)) return;
+          emit_frame(asset, character, options, plan, task, out);
+          if (options.progress) options.progress(++done, plan.tasks);
+        });
+    workers.clear();
+    for (std::size_t p = 0; p < out.singular.size(); ++p) {
+      std::size_t total = 0;
+      for (const auto s : out.singular[p]) total += s;
+      if (total > 0)
+        summary.warnings.push_back(fmt::format("node '{}': {} vertex-frames with a near-singular blended joint matrix; "
+                                               "their glTF correction is left at zero",
+                                               node_display_name(asset, static_cast<std::size_t>(character.parts[p].node)), total));
     }
-  });
-  for (std::size_t p = 0; p < out.singular.size(); ++p) {
-    std::size_t total = 0;
-    for (const auto s : out.singular[p]) total += s;
-    if (total > 0)
-      summary.warnings.push_back(fmt::format("node '{}': {} vertex-frames with a near-singular blended joint matrix; "
-                                             "their glTF correction is left at zero",
-                                             node_display_name(asset, static_cast<std::size_t>(character.parts[p].node)), total));
+    if (cancelled(options)) throw BakeCancelled();
+    detail::summarise(asset, character, models, plan, summary);
+    finish_outputs(asset, input, options, out, summary, folder, started);
+  } catch (...) {
+    folder.discard(summary.written);
+    throw;
   }
-  if (cancelled(options)) throw BakeCancelled();
-  detail::summarise(asset, character, models, plan, summary);
-  write_outputs(asset, character, input, out_dir, options, plan, out, summary, started);
   return summary;
 }
 

@@ -8,11 +8,14 @@
 #include <cstring>
 #include <fmt/format.h>
 #include <fstream>
+#include <functional>
 #include <iterator>
+#include <limits>
 #include <map>
 #include <mutex>
 #include <nlohmann/json.hpp>
 #include <set>
+#include <tbb/task_group.h>
 
 #include "volskin/error.hpp"
 #include "volskin/io/atomic_file.hpp"
@@ -263,6 +266,53 @@ std::vector<fs::path> find_assets(const fs::path& library, const fs::path& out_d
   return mine;
 }
 
+namespace {
+
+/// Calls body(i, memory) for the items in `order`, in parallel on up to parallel_threads() items,
+/// but only as far as their needs fit `budget` together (in order: an item waits for the ones
+/// before it to finish; one that needs more than the budget runs alone). `memory` is what the
+/// item may use: its need, at most the budget. A thread with nothing that fits returns to the pool
+/// (it helps the running items' frames); it is started again when an item finishes.
+template <class Body>
+void run_within_budget(const std::vector<std::size_t>& order, const std::vector<double>& need, double budget, Body&& body) {
+  const std::size_t threads = parallel_threads();
+  std::mutex mutex;
+  std::size_t next = 0, running = 0, slots = 0;
+  double used = 0;
+  tbb::task_group group;
+  std::function<void()> slot = [&] {
+    for (;;) {
+      std::size_t i = 0;
+      double reserved = 0;
+      {
+        std::lock_guard lock(mutex);
+        if (next < order.size()) reserved = std::min(need[order[next]], budget);
+        if (next == order.size() || (running > 0 && used + reserved > budget)) {
+          --slots;
+          return;
+        }
+        i = order[next++];
+        used += reserved;
+        ++running;
+      }
+      body(i, reserved);
+      std::size_t spawn = 0;
+      {
+        std::lock_guard lock(mutex);
+        used -= reserved;
+        --running;
+        if (next < order.size()) spawn = threads - slots, slots = threads;
+      }
+      for (std::size_t s = 0; s < spawn; ++s) group.run(slot);
+    }
+  };
+  slots = threads;
+  for (std::size_t s = 0; s < threads; ++s) group.run(slot);
+  group.wait();
+}
+
+} // namespace
+
 BatchSummary run_batch(const fs::path& library, const fs::path& out_dir, const BatchOptions& options) {
   const auto started = Clock::now();
   const auto files = find_assets(library, out_dir, options.shard_index, options.shard_count);
@@ -321,9 +371,20 @@ BatchSummary run_batch(const fs::path& library, const fs::path& out_dir, const B
     progress.frames_total[i] = total;
   };
 
-  std::atomic<std::size_t> next{0};
-  parallel_for_each(files.size(), [&](std::size_t) {
-    const std::size_t i = order[next.fetch_add(1)];
+  // The memory budget: files run in parallel only as far as their estimates fit it together.
+  const double budget = options.bake.memory > 0 ? options.bake.memory : default_memory_budget();
+  std::vector<double> need(files.size(), 0.0);
+  for (std::size_t i = 0; i < files.size(); ++i) {
+    const double vertices = scans[i].frames ? scans[i].work / static_cast<double>(scans[i].frames) : 0.0;
+    BakeShape shape{.render_vertices = static_cast<std::size_t>(vertices), .welded_vertices = static_cast<std::size_t>(vertices),
+                    .largest_welded = static_cast<std::size_t>(vertices), .frames = scans[i].frames,
+                    .pc2 = std::find(options.bake.formats.begin(), options.bake.formats.end(), OutputFormat::pc2) != options.bake.formats.end(),
+                    .gltf = std::any_of(options.bake.formats.begin(), options.bake.formats.end(),
+                                        [](OutputFormat f) { return f != OutputFormat::pc2; }),
+                    .max_targets = options.bake.morph.max_targets, .threads = parallel_threads()};
+    need[i] = plan_memory(shape, std::numeric_limits<double>::infinity()).in_memory;
+  }
+  run_within_budget(order, need, budget, [&](std::size_t i, double memory) {
     BatchItem& item = summary.items[i];
     item.input = files[i];
     item.output_dir = output_dir_of(out_dir, files[i]);
@@ -341,6 +402,7 @@ BatchSummary run_batch(const fs::path& library, const fs::path& out_dir, const B
         if (!contents[i]) throw InputError(input, "cannot read file");
         BakeOptions bake_options = options_for(input, options.bake);
         bake_options.cancel = options.cancel;
+        bake_options.memory = memory;
         Json stamp = make_stamp(input, *contents[i], scans[i], bake_options);
         item.key = sha256_hex(stamp.dump());
         contents[i].reset();

@@ -2,10 +2,14 @@
 
 #include <algorithm>
 #include <array>
+#include <bit>
 #include <cassert>
 #include <cmath>
+#include <cstring>
 #include <fmt/format.h>
+#include <tbb/enumerable_thread_specific.h>
 
+#include "volskin/io/atomic_file.hpp"
 #include "volskin/parallel.hpp"
 #include "volskin/pca.hpp"
 
@@ -28,14 +32,17 @@ MorphMeshReport compress(const CorrectiveFrames& cf, const MorphBakeOptions& opt
   const std::size_t welded = welded_count(cf.render_to_welded);
   std::vector<const Positions*> all_frames;
   for (const auto& clip : cf.clips) {
-    assert(clip.times.size() == clip.deltas.size());
+    assert(cf.frames ? clip.deltas.empty() : clip.times.size() == clip.deltas.size());
     for (const auto& delta : clip.deltas) {
       assert(delta.size() >= welded);
       all_frames.push_back(&delta);
     }
   }
+  const PositionsFrames held(all_frames);
+  const FrameSource& source = cf.frames ? *cf.frames : held;
+  assert(source.vertices() >= welded);
   // A little headroom for storing the result as float32.
-  const PcaResult pca = compress_frames(std::span<const Positions* const>(all_frames),
+  const PcaResult pca = compress_frames(source,
                                         {.tolerance = options.tolerance * (1.0 - 1e-3),
                                          .scale = scale,
                                          .max_components = options.max_targets});
@@ -61,7 +68,7 @@ MorphMeshReport compress(const CorrectiveFrames& cf, const MorphBakeOptions& opt
   std::size_t frame = 0;
   for (const auto& clip : cf.clips) {
     auto& weights = out.clips.emplace_back(MorphTargets::ClipWeights{.clip = clip.clip, .times = clip.times, .weights = {}}).weights;
-    for (std::size_t f = 0; f < clip.deltas.size(); ++f, ++frame) {
+    for (std::size_t f = 0; f < clip.times.size(); ++f, ++frame) {
       auto& w = weights.emplace_back(k_count);
       for (std::size_t k = 0; k < k_count; ++k) w[k] = static_cast<float>(pca.coefficients[frame][k] / target_scale[k]);
     }
@@ -72,24 +79,42 @@ MorphMeshReport compress(const CorrectiveFrames& cf, const MorphBakeOptions& opt
     return report;
   }
 
-  // The error as a viewer will see it: float targets, float weights.
+  // The error as a viewer will see it: float targets, float weights; block by block over the
+  // frames, the largest per frame kept (maxima: the same in any order).
   std::vector<const std::vector<float>*> frame_weights;
   for (const auto& clip : out.clips)
     for (const auto& weights : clip.weights) frame_weights.push_back(&weights);
-  std::vector<double> frame_worst(frame_weights.size(), 0.0);
-  parallel_for_each(frame_weights.size(), [&](std::size_t f) {
-    const Positions& delta = *all_frames[f];
-    const std::vector<float>& weights = *frame_weights[f];
-    double worst = 0.0;
-    for (std::size_t w = 0; w < welded; ++w) {
-      std::array<double, 3> r = {delta.x[w], delta.y[w], delta.z[w]};
-      for (std::size_t k = 0; k < k_count; ++k)
-        for (std::size_t c = 0; c < 3; ++c)
-          r[c] -= static_cast<double>(weights[k]) * static_cast<double>(out.targets[k][3 * w + c]);
-      worst = std::max(worst, std::sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2]));
+  const std::size_t frame_count = frame_weights.size();
+  assert(frame_count == source.frames());
+  struct Scratch {
+    std::vector<double> block, worst;
+  };
+  tbb::enumerable_thread_specific<Scratch> scratch([&] { return Scratch{{}, std::vector<double>(frame_count, 0.0)}; });
+  const std::size_t blocks = (welded + pca_block_vertices - 1) / pca_block_vertices;
+  parallel_for_each(blocks, [&](std::size_t b) {
+    Scratch& s = scratch.local();
+    const std::size_t first = b * pca_block_vertices, count = std::min(pca_block_vertices, source.vertices() - first);
+    s.block.resize(3 * count * frame_count);
+    source.read_block(first, count, s.block);
+    const std::size_t end = std::min(count, welded - first);
+    for (std::size_t f = 0; f < frame_count; ++f) {
+      const std::vector<float>& weights = *frame_weights[f];
+      const double* column = s.block.data() + 3 * count * f;
+      double worst = s.worst[f];
+      for (std::size_t i = 0; i < end; ++i) {
+        const std::size_t w = first + i;
+        std::array<double, 3> r = {column[3 * i], column[3 * i + 1], column[3 * i + 2]};
+        for (std::size_t k = 0; k < k_count; ++k)
+          for (std::size_t c = 0; c < 3; ++c)
+            r[c] -= static_cast<double>(weights[k]) * static_cast<double>(out.targets[k][3 * w + c]);
+        worst = std::max(worst, std::sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2]));
+      }
+      s.worst[f] = worst;
     }
-    frame_worst[f] = worst;
   });
+  std::vector<double> frame_worst(frame_count, 0.0);
+  for (const Scratch& s : scratch)
+    for (std::size_t f = 0; f < frame_count; ++f) frame_worst[f] = std::max(frame_worst[f], s.worst[f]);
   const double worst = frame_worst.empty() ? 0.0 : *std::max_element(frame_worst.begin(), frame_worst.end());
   report.max_error = worst / scale;
   report.met_tolerance = report.max_error <= options.tolerance;
@@ -97,6 +122,40 @@ MorphMeshReport compress(const CorrectiveFrames& cf, const MorphBakeOptions& opt
 }
 
 } // namespace
+
+CorrectionStore::CorrectionStore(std::size_t vertices, std::size_t frames, const std::filesystem::path& spill_beside)
+    : vertices_(vertices), frames_(frames) {
+  if (spill_beside.empty()) memory_ = std::make_unique_for_overwrite<double[]>(3 * vertices * frames);
+  else file_ = std::make_unique<TemporaryFile>(spill_beside);
+}
+
+CorrectionStore::~CorrectionStore() = default;
+
+void CorrectionStore::write_frame(std::size_t f, const Positions& delta) {
+  assert(f < frames_ && delta.size() == vertices_);
+  thread_local std::vector<double> staged;
+  for (std::size_t first = 0; first < vertices_; first += pca_block_vertices) {
+    const std::size_t count = std::min(pca_block_vertices, vertices_ - first);
+    const std::size_t offset = 3 * (first * frames_ + count * f);  // doubles: the blocks before, the frames before
+    double* out = memory_ ? memory_.get() + offset : (staged.resize(3 * count), staged.data());
+    bool zero = true;
+    for (std::size_t i = 0; i < count; ++i) {
+      out[3 * i] = delta.x[first + i];
+      out[3 * i + 1] = delta.y[first + i];
+      out[3 * i + 2] = delta.z[first + i];
+    }
+    if (memory_) continue;
+    for (std::size_t i = 0; i < 3 * count && zero; ++i) zero = std::bit_cast<std::uint64_t>(out[i]) == 0;
+    if (!zero) file_->write_at(8 * offset, std::as_bytes(std::span<const double>(out, 3 * count)));
+  }
+}
+
+void CorrectionStore::read_block(std::size_t first, [[maybe_unused]] std::size_t count, std::span<double> out) const {
+  assert(first % pca_block_vertices == 0 && out.size() == 3 * count * frames_);
+  const std::size_t offset = 3 * first * frames_;
+  if (memory_) std::memcpy(out.data(), memory_.get() + offset, out.size_bytes());
+  else file_->read_at(8 * offset, std::as_writable_bytes(out));
+}
 
 CompressedCorrections compress_corrections(std::span<const CorrectiveFrames> frames, const MorphBakeOptions& options) {
   CompressedCorrections out;

@@ -264,6 +264,10 @@ void write_reports(const BakeSummary& summary, const BakeOptions& options, const
   for (const auto& c : summary.clips)
     clips.push_back({{"name", c.name}, {"frames", c.frames}, {"correction_seconds", c.seconds}});
   timing["clips"] = clips;
+  const MemoryPlan& m = summary.memory;
+  timing["memory"] = {{"budget_bytes", m.budget}, {"estimated_peak_bytes", m.peak}, {"estimated_in_memory_bytes", m.in_memory},
+                      {"spill", m.spill}, {"spill_bytes", m.spill ? m.spill_bytes : 0.0}, {"frames_in_flight", m.window},
+                      {"threads", m.shape.threads}, {"welded_vertices", m.shape.welded_vertices}, {"frames", m.shape.frames}};
   const auto timing_file = out_dir / "timing.json";
   write_file_atomically(timing_file, timing.dump(2) + "\n");
   written.push_back(timing_file);

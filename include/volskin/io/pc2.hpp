@@ -4,6 +4,7 @@
 // float32 sample rate, int32 samples, then samples × points × 3 float32.
 #include <cstdint>
 #include <filesystem>
+#include <memory>
 #include <span>
 #include <vector>
 
@@ -23,6 +24,35 @@ struct PointCache : Pc2Header {
 /// Writes atomically. \pre positions.size() == samples·points·3. \throw OutputError.
 void write_pc2(const std::filesystem::path& file, const Pc2Header& header, std::span<const float> positions);
 void write_pc2(const std::filesystem::path& file, const PointCache& cache);
+class TemporaryFile;
+
+/// Streams a PC2 cache sample by sample, so that a writer holds one sample, not the cache: the
+/// header goes to a temporary file beside `file` at construction, each write() appends one sample,
+/// commit() renames it onto `file` once every sample was written. Destroyed without commit(), it
+/// removes the temporary (the target is never touched). The bytes equal write_pc2's.
+class Pc2Writer {
+public:
+  /// \throw OutputError when the temporary cannot be created.
+  Pc2Writer(const std::filesystem::path& file, const Pc2Header& header);
+  ~Pc2Writer();
+  Pc2Writer(Pc2Writer&&) noexcept;
+  Pc2Writer& operator=(Pc2Writer&&) noexcept;
+
+  /// Appends the next sample. \pre sample.size() == points·3, fewer than `samples` written. \throw OutputError.
+  void write(std::span<const float> sample);
+  /// Closes the file once the last sample is written (frees its descriptor). \throw OutputError.
+  void close();
+  /// \pre every sample written. \throw OutputError.
+  void commit();
+  std::int32_t written() const noexcept { return written_; }
+
+private:
+  Pc2Header header_;
+  std::unique_ptr<TemporaryFile> file_;
+  std::uint64_t offset_ = 0;
+  std::int32_t written_ = 0;
+};
+
 /// \throw InputError for a missing, truncated or foreign file.
 PointCache read_pc2(const std::filesystem::path& file);
 
