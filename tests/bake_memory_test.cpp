@@ -74,7 +74,7 @@ Run run_app(const std::vector<std::string>& args) {
 // same (timing.json aside: times and memory), no temporary left, for one and two threads.
 BOOST_AUTO_TEST_CASE(spilled_corrections_give_the_same_outputs) {
   const auto dir = test::temp_dir("memory-spill");
-  save_gltf(synth_quadruped({.vertices = test::quick() ? 1000 : 3000}), dir / "q.glb");
+  save_gltf(synth_quadruped({.vertices = test::quick() ? 1000u : 3000u}), dir / "q.glb");
   BakeOptions options;
   options.formats = {OutputFormat::glb, OutputFormat::pc2};
   options.fps = test::quick() ? 10 : 30;
@@ -132,7 +132,8 @@ BOOST_AUTO_TEST_CASE(memory_sizes_parse) {
 // the spill file is all holes and the compression stops after its first pass: what this measures
 // depends on the vertex and frame counts only; the spill's values are checked above), --contact
 // off --no-intersections (no exact intersection tests per frame), --no-validate (no rest-pose
-// check). Quick mode (sanitizers): 20,000 vertices, the same frames, the budget scaled to 256 MiB
+// check), --max-targets 16 (the bake must budget for a compression basis of vertices × targets
+// float64 vectors and its copies, 0.6 GB at 64 targets: this test is about frames). Quick mode (sanitizers): 20,000 vertices, the same frames, the budget scaled to 256 MiB
 // (the in-memory bake would need 1.4 GB).
 BOOST_AUTO_TEST_CASE(a_long_bake_stays_within_its_memory_budget, *boost::unit_test::label("long")) {
   const auto dir = test::temp_dir("memory-long");
@@ -143,7 +144,8 @@ BOOST_AUTO_TEST_CASE(a_long_bake_stays_within_its_memory_budget, *boost::unit_te
   // sit lasts 3 s: 2,001 frames at 2000/3 fps.
   const Run run = run_app({"bake", (dir / "q.glb").string(), "-o", (dir / "out").string(), "--format", "glb,pc2",
                            "--clip", "sit", "--fps", "666.6666666666666", "--memory", quick ? "256M" : "1G",
-                           "--method", "none", "--contact", "off", "--no-intersections", "--no-validate", "-q"});
+                           "--method", "none", "--contact", "off", "--no-intersections", "--no-validate",
+                           "--max-targets", "16", "-q"});
   BOOST_TEST_REQUIRE(run.exit_code == 0);
   BOOST_TEST_MESSAGE("peak resident memory " << run.peak_bytes / (1 << 20) << " MiB, budget " << budget / (1 << 20) << " MiB");
   BOOST_TEST(run.peak_bytes <= budget);

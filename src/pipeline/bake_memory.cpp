@@ -18,12 +18,12 @@ namespace {
 
 constexpr double mib = 1024.0 * 1024.0;
 
-// Measured on the generated quadrupeds and the subdivided Horse (peak RSS of `volskin bake`, see
-// the README's "Memory" section), with some headroom: what a bake holds besides its frames.
-constexpr double fixed_bytes = 48 * mib;           // the process, its libraries, the thread pool
-constexpr double per_render_vertex = 400;          // the loaded file and its parsed attributes
-constexpr double per_welded_vertex = 1200;         // topology, regions, γ, the corrector's layout
-constexpr double per_thread_welded_vertex = 700;   // a frame pipeline's buffers (skin, correct, measure)
+// From the peak RSS of `volskin bake` on the Fox (16 MB) and the Horse subdivided twice (PC2 only:
+// 37 MB; see the README's "Memory" section), with some headroom: what a bake holds besides its frames.
+constexpr double fixed_bytes = 16 * mib;           // the process, its libraries, the thread pool
+constexpr double per_render_vertex = 200;          // the loaded file and its parsed attributes
+constexpr double per_welded_vertex = 600;          // topology, regions, γ, the corrector's layout
+constexpr double per_thread_welded_vertex = 300;   // a frame pipeline's buffers (skin, correct, measure)
 constexpr double per_thread_render_vertex = 64;
 constexpr double per_frame_record = sizeof(FrameRecord) + 400;  // and its lines in frames.csv, volume.svg
 
