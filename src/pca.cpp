@@ -2,6 +2,8 @@
 
 #include <Eigen/Dense>
 #include <algorithm>
+#include <bit>
+#include <cstdint>
 #include <cassert>
 #include <cmath>
 #include <limits>
@@ -58,6 +60,14 @@ double max_vertex_norm(const Eigen::Ref<const Eigen::MatrixXd>& block) {
   return std::sqrt(worst);
 }
 
+/// True when every entry is +0 (all bits zero): rigid vertices, or no correction at all.
+bool all_zero(const Eigen::MatrixXd& block) {
+  const double* data = block.data();
+  for (Eigen::Index i = 0; i < block.size(); ++i)
+    if (std::bit_cast<std::uint64_t>(data[i]) != 0) return false;
+  return true;
+}
+
 /// Lower-triangular L with M = L Lᵀ over the leading columns whose pivots stay well above
 /// round-off; returns how many columns were kept.
 Eigen::Index truncated_cholesky(const Eigen::MatrixXd& m, Eigen::MatrixXd& l) {
@@ -94,6 +104,7 @@ Eigen::MatrixXd gram_matrix(const FrameSource& frames, double& max_norm) {
       chunks.run_chunk(wave + w, n, [&](std::size_t, std::size_t first, std::size_t count) {
         thread_local Eigen::MatrixXd block;
         gather_block(frames, first, count, block);
+        if (all_zero(block)) return;  // adds exact zeros (+0) to sums that are never −0: the same bits
         norm_parts[w] = std::max(norm_parts[w], max_vertex_norm(block));
         gram_parts[w].selfadjointView<Eigen::Lower>().rankUpdate(block.transpose());
       });

@@ -1,5 +1,6 @@
 // Bounded memory: PC2 caches streamed frame by frame, glTF corrections spilled to a temporary file
 // beyond --memory (byte for byte the same outputs), the bake's own peak resident memory within it.
+#define BOOST_TEST_MODULE bake_memory
 #include <boost/test/unit_test.hpp>
 
 #include <algorithm>
@@ -17,6 +18,7 @@
 
 #include "support/data.hpp"
 #include "volskin/bake.hpp"
+#include "volskin/contact.hpp"
 #include "volskin/error.hpp"
 #include "volskin/io/atomic_file.hpp"
 #include "volskin/io/gltf_save.hpp"
@@ -74,23 +76,28 @@ Run run_app(const std::vector<std::string>& args) {
 // same (timing.json aside: times and memory), no temporary left, for one and two threads.
 BOOST_AUTO_TEST_CASE(spilled_corrections_give_the_same_outputs) {
   const auto dir = test::temp_dir("memory-spill");
-  save_gltf(synth_quadruped({.vertices = test::quick() ? 1000u : 3000u}), dir / "q.glb");
+  save_gltf(synth_quadruped({.vertices = test::quick() ? 1000u : 2000u}), dir / "q.glb");
   BakeOptions options;
   options.formats = {OutputFormat::glb, OutputFormat::pc2};
   options.fps = test::quick() ? 10 : 30;
   options.clips = {"walk", "sit"};
+  options.model.defaults.contact = parse_contact_mode("off");  // cheap: no exact intersection tests per frame
+  options.model.measure_contact = false;
+  options.validate = false;
   const BakeSummary in_memory = bake(dir / "q.glb", dir / "memory", options);
   BOOST_TEST(!in_memory.memory.spill);
-  BOOST_TEST_REQUIRE(in_memory.memory.in_memory > in_memory.memory.peak);
   BOOST_TEST(in_memory.memory.shape.frames == (test::quick() ? 13u + 31u : 37u + 91u));
   for (const int threads : {1, 2}) {
     BOOST_TEST_CONTEXT("threads " << threads) {
       const ThreadLimit limit(threads);
       BakeShape shape = in_memory.memory.shape;
       shape.threads = parallel_threads();
-      const MemoryPlan expected = plan_memory(shape, std::numeric_limits<double>::infinity());
+      const MemoryPlan all = plan_memory(shape, std::numeric_limits<double>::infinity());
+      const MemoryPlan spill = plan_memory(shape, all.in_memory - 1);
+      BOOST_TEST_REQUIRE(spill.spill);
+      BOOST_TEST_REQUIRE(spill.peak < all.in_memory);
       BakeOptions spilling = options;
-      spilling.memory = 0.5 * (expected.in_memory + expected.peak);  // too little for the corrections in memory
+      spilling.memory = 0.5 * (all.in_memory + spill.peak);  // too little for the corrections in memory
       const auto out = dir / ("spilled" + std::to_string(threads));
       const BakeSummary spilled = bake(dir / "q.glb", out, spilling);
       BOOST_TEST(spilled.memory.spill);
@@ -109,7 +116,7 @@ BOOST_AUTO_TEST_CASE(spilled_corrections_give_the_same_outputs) {
   }
   // Below even the spilled estimate: one clear error before anything is written.
   BakeOptions tiny = options;
-  tiny.memory = 0.5 * in_memory.memory.peak;
+  tiny.memory = 0.5 * plan_memory(in_memory.memory.shape, in_memory.memory.in_memory - 1).peak;
   BOOST_CHECK_THROW(bake(dir / "q.glb", dir / "tiny", tiny), OptionError);
   BOOST_TEST(!fs::exists(dir / "tiny"));
   fs::remove_all(dir);

@@ -3,6 +3,7 @@
 #include "vertex_data.hpp"
 
 #include <algorithm>
+#include <cassert>
 #include <chrono>
 #include <cmath>
 #include <fmt/core.h>
@@ -418,8 +419,13 @@ void finish_outputs(const Asset& asset, const std::filesystem::path& input, cons
 }
 
 /// The sizes plan_memory needs.
-BakeShape bake_shape(const Asset& asset, const Character& character, const BakePlan& plan, const BakeOptions& options) {
-  BakeShape shape{.frames = plan.tasks, .regions = plan.regions, .pc2 = wants(options, OutputFormat::pc2),
+/// Known before the plan (whose contact stage solves frames): every frame of the selected clips.
+BakeShape bake_shape(const Asset& asset, const Character& character, const std::vector<CorrectionModel>& models,
+                     const BakeOptions& options) {
+  std::size_t frames = 0, regions = 0;
+  for (const int c : select_clips(asset, options)) frames += frame_times(asset, static_cast<std::size_t>(c), options.fps).size();
+  for (const auto& m : models) regions += m.regions().size();
+  BakeShape shape{.frames = frames, .regions = regions, .pc2 = wants(options, OutputFormat::pc2),
                   .gltf = wants(options, OutputFormat::glb) || wants(options, OutputFormat::gltf),
                   .max_targets = options.morph.max_targets, .threads = parallel_threads()};
   for (const auto& part : character.parts) {
@@ -447,8 +453,9 @@ BakeSummary bake(const std::filesystem::path& input, const std::filesystem::path
   const std::vector<CorrectionModel> models = build_models(asset, character, options.model, summary.warnings);
   for (std::size_t p = 0, first = 0; p < models.size(); first += models[p].regions().size(), ++p)  // for viewers
     summary.vertex_data.push_back(detail::make_vertex_data(asset, character.parts[p], models[p], static_cast<int>(first)));
+  summary.memory = plan_memory(bake_shape(asset, character, models, options), options.memory > 0 ? options.memory : default_memory_budget());
   const BakePlan plan = detail::plan_bake(asset, character, models, options, summary.warnings);
-  summary.memory = plan_memory(bake_shape(asset, character, plan, options), options.memory > 0 ? options.memory : default_memory_budget());
+  assert(plan.tasks == summary.memory.shape.frames);
 
   summary.frames.resize(plan.tasks * plan.regions);
   OutputFolder folder(out_dir);
