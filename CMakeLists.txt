@@ -136,7 +136,7 @@ if(VOLSKIN_BUILD_TESTS)
     bake_regions_test=60 segment_test.sdf=200 segment_test=50 synth_test.large=100 synth_test=60
     batch_test.signals=100 batch_test=60 slurm_test=80 preview_test.browser=100 preview_test=40
     segment_pieces_test.sdf=80 segment_pieces_test=30 bake_test=80 contact_test=60 bake_gltf_test=40
-    character_test=40 gltf_write_test=40 hostile_test=30)
+    character_test=40 gltf_write_test=40 hostile_test=30 bake_memory_test.long=40)
   foreach(cost ${test_costs})
     string(REPLACE "=" ";" cost ${cost})
     list(GET cost 0 entry)

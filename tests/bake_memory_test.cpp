@@ -16,6 +16,8 @@
 #include <sys/wait.h>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
 #include "support/data.hpp"
 #include "volskin/bake.hpp"
 #include "volskin/contact.hpp"
@@ -140,17 +142,18 @@ BOOST_AUTO_TEST_CASE(memory_sizes_parse) {
 // depends on the vertex and frame counts only; the spill's values are checked above), --contact
 // off --no-intersections (no exact intersection tests per frame), --no-validate (no rest-pose
 // check), --max-targets 16 (the bake must budget for a compression basis of vertices × targets
-// float64 vectors and its copies, 0.6 GB at 64 targets: this test is about frames). Quick mode (sanitizers): 20,000 vertices, the same frames, the budget scaled to 256 MiB
-// (the in-memory bake would need 1.4 GB).
+// float64 vectors and its copies, 0.6 GB at 64 targets: this test is about frames).
+// Quick mode (sanitizers): 20,000 vertices, the same frames, the budget scaled to 512 MiB
+// (the in-memory bake would need 1.4 GB; ASan's shadow memory and quarantine need the rest).
 BOOST_AUTO_TEST_CASE(a_long_bake_stays_within_its_memory_budget, *boost::unit_test::label("long")) {
   const auto dir = test::temp_dir("memory-long");
   const bool quick = test::quick();
   const std::string vertices = quick ? "20000" : "100000";
-  const double budget = quick ? 256.0 * (1 << 20) : 1024.0 * (1 << 20);
+  const double budget = quick ? 512.0 * (1 << 20) : 1024.0 * (1 << 20);
   BOOST_TEST_REQUIRE(run_app({"synth", "quadruped", "-o", (dir / "q.glb").string(), "--vertices", vertices}).exit_code == 0);
   // sit lasts 3 s: 2,001 frames at 2000/3 fps.
   const Run run = run_app({"bake", (dir / "q.glb").string(), "-o", (dir / "out").string(), "--format", "glb,pc2",
-                           "--clip", "sit", "--fps", "666.6666666666666", "--memory", quick ? "256M" : "1G",
+                           "--clip", "sit", "--fps", "666.6666666666666", "--memory", quick ? "512M" : "1G",
                            "--method", "none", "--contact", "off", "--no-intersections", "--no-validate",
                            "--max-targets", "16", "-q"});
   BOOST_TEST_REQUIRE(run.exit_code == 0);
@@ -167,7 +170,12 @@ BOOST_AUTO_TEST_CASE(a_long_bake_stays_within_its_memory_budget, *boost::unit_te
   BOOST_TEST(samples == 2001);
   const auto size = fs::file_size(dir / "out" / "sit" / caches[0]);
   BOOST_TEST(size == 32u + 12u * static_cast<std::uintmax_t>(points) * 2001u);
-  BOOST_TEST(static_cast<double>(size) > 1.5 * budget);  // more than the budget could hold
+  // What an in-memory bake would hold, the PC2 samples (12 bytes per vertex-frame) and the
+  // corrections (24), is more than twice the budget.
+  BOOST_TEST(3.0 * static_cast<double>(size) > 2 * budget);
+  const auto timing = nlohmann::json::parse(test::read_bytes(dir / "out" / "timing.json"));
+  BOOST_TEST(timing["memory"]["spill"].get<bool>());
+  BOOST_TEST(timing["memory"]["estimated_peak_bytes"].get<double>() <= budget);
   for (const auto& file : files_below(dir / "out")) BOOST_TEST(!is_atomic_temporary(file), file);
   fs::remove_all(dir);
 }
