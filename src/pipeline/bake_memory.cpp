@@ -27,7 +27,9 @@ constexpr double per_thread_welded_vertex = 300;   // a frame pipeline's buffers
 constexpr double per_thread_render_vertex = 64;
 constexpr double per_frame_record = sizeof(FrameRecord) + 400;  // and its lines in frames.csv, volume.svg
 
-std::string gib(double bytes) { return fmt::format("{:.2f} GiB", bytes / (1024 * mib)); }
+std::string size_text(double bytes) {
+  return bytes < 10 * 1024 * mib ? fmt::format("{:.0f} MiB", bytes / mib) : fmt::format("{:.1f} GiB", bytes / (1024 * mib));
+}
 
 } // namespace
 
@@ -61,8 +63,8 @@ MemoryPlan plan_memory(const BakeShape& shape, double budget) {
     throw OptionError(fmt::format(
         "this bake needs about {} of memory ({} welded vertices × {} frames{}), more than --memory {}: raise --memory, "
         "or lower --fps, bake fewer clips (--clip){}",
-        gib(plan.peak), shape.welded_vertices, shape.frames, shape.gltf ? ", even with its corrections spilled to disk" : "",
-        gib(budget), shape.gltf ? ", lower --max-targets or leave out glb/gltf (--format pc2)" : ""));
+        size_text(plan.peak), shape.welded_vertices, shape.frames, shape.gltf ? ", even with its corrections spilled to disk" : "",
+        size_text(budget), shape.gltf ? ", lower --max-targets or leave out glb/gltf (--format pc2)" : ""));
   return plan;
 }
 
