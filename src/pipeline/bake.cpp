@@ -8,10 +8,8 @@
 #include <cmath>
 #include <fmt/core.h>
 #include <memory>
-#include <fstream>
 #include <mutex>
 #include <tbb/enumerable_thread_specific.h>
-#include <unistd.h>
 
 #include "volskin/character.hpp"
 #include "volskin/check.hpp"
