@@ -306,6 +306,7 @@ BOOST_AUTO_TEST_CASE(baked_files_stand_alone_with_their_textures) {
   BakeOptions options;
   options.fps = 10;
   options.formats = {OutputFormat::glb, OutputFormat::gltf};
+  options.asset_root = root;  // ../common/ is outside the input's folder
   const BakeSummary summary = bake(input, root / "input" / "out", options);
   options.formats = {OutputFormat::gltf};
   options.gltf.embed_images = true;
@@ -376,6 +377,7 @@ BOOST_AUTO_TEST_CASE(a_missing_texture_is_warned_about_and_keeps_its_uri) {
   BakeOptions options;
   options.fps = 10;
   options.formats = {OutputFormat::glb, OutputFormat::gltf};
+  options.asset_root = root;
   const BakeSummary summary = bake(input, root / "out", options);
   BOOST_TEST((std::any_of(summary.warnings.begin(), summary.warnings.end(), [](const std::string& w) {
     return w.find("images: 1 of 2 external image files are missing (../common/eye%20white.png)") != std::string::npos;

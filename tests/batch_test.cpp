@@ -196,6 +196,70 @@ BOOST_AUTO_TEST_CASE(resume_follows_content_and_rebakes_exactly_the_assets_that_
   fs::remove_all(dir);
 }
 
+// Untrusted assets in a batch: the asset root is the LIBRARY, so assets that share ../textures/
+// under it bake as they always did, while a uri, a per-asset settings file (through a symbolic
+// link) or a stamp's output that points out of it fails that asset alone (exit 2 in batch.json).
+BOOST_AUTO_TEST_CASE(the_library_is_the_asset_root_of_a_batch) {
+  const auto dir = test::temp_dir("batch-root");
+  const auto lib = dir / "lib", out = dir / "out";
+  const std::string fur = "\x89PNG\r\n\x1a\nshared fur", secret = "\x89PNG\r\n\x1a\nsecret";
+  fs::create_directories(lib / "textures");
+  std::ofstream(lib / "textures" / "fur.png", std::ios::binary) << fur;
+  std::ofstream(dir / "secret.png", std::ios::binary) << secret;
+  auto textured = [&](const fs::path& gltf, const std::string& image_uri) {
+    fs::create_directories(gltf.parent_path());
+    save_with_external_buffer(test::two_bone_limb(8, 8), gltf, gltf.stem().string() + ".bin");
+    Json j = read_json(gltf);
+    j["images"] = Json::array({{{"uri", image_uri}}});
+    std::ofstream(gltf, std::ios::binary) << j.dump();
+  };
+  textured(lib / "a" / "a.gltf", "../textures/fur.png");
+  textured(lib / "b" / "b.gltf", "../textures/fur.png");
+  textured(lib / "c" / "c.gltf", "../../secret.png");
+  fs::create_directories(lib / "d");
+  save_gltf(test::two_bone_limb(8, 8), lib / "d" / "d.glb");
+  std::ofstream(dir / "settings.json") << R"({"regions": {"*": {"exponent": 2}}})";
+  fs::create_symlink(dir / "settings.json", lib / "d" / "d.region-settings.json");
+  const std::string base = "batch " + lib.string() + " -o " + out.string() + " --format glb --fps 4 -j 2";
+  std::string log;
+  BOOST_TEST(run(base, log) == 1, log);
+  auto files = files_by_input(read_json(out / "batch.json"));
+  for (const char* shared : {"a/a.gltf", "b/b.gltf"}) {
+    BOOST_TEST(files[shared]["state"] == "baked", shared);
+    const fs::path glb = out / fs::path(shared).replace_extension() / (fs::path(shared).stem().string() + ".volskin.glb");
+    BOOST_TEST(test::read_bytes(glb).find(fur) != std::string::npos, glb << " carries the shared texture");
+  }
+  BOOST_TEST(files["c/c.gltf"]["state"] == "failed");
+  BOOST_TEST(files["c/c.gltf"]["exit_code"] == 2);
+  const std::string c_error = files["c/c.gltf"]["error"];
+  BOOST_TEST(c_error.find("images[0].uri \"../../secret.png\"") != std::string::npos, c_error);
+  BOOST_TEST(c_error.find("--asset-root") != std::string::npos, c_error);
+  BOOST_TEST(!fs::exists(out / "c" / "c" / "c.volskin.glb"));
+  BOOST_TEST(files["d/d.glb"]["state"] == "failed");
+  BOOST_TEST(files["d/d.glb"]["exit_code"] == 2);
+  const std::string d_error = files["d/d.glb"]["error"];
+  BOOST_TEST(d_error.find("region settings beside the asset resolves to " + (dir / "settings.json").string()) != std::string::npos, d_error);
+  for (const auto& entry : fs::recursive_directory_iterator(out))
+    if (entry.is_regular_file()) BOOST_TEST(test::read_bytes(entry.path()).find(secret) == std::string::npos, entry.path());
+
+  // One asset alone: its folder is the root, so the shared texture needs --asset-root.
+  BOOST_TEST(run("bake " + (lib / "a" / "a.gltf").string() + " -o " + (dir / "alone").string() + " -q --fps 4", log) == 2, log);
+  BOOST_TEST(log.find("--asset-root") != std::string::npos, log);
+  BOOST_TEST(run("bake " + (lib / "a" / "a.gltf").string() + " -o " + (dir / "alone").string() + " -q --fps 4 --asset-root " +
+                 lib.string(), log) == 0, log);
+
+  // A stamp whose outputs leave the asset's folder is not trusted: the asset is baked again.
+  Json stamp = read_json(out / "b" / "b" / ".volskin-stamp");
+  stamp["outputs"].push_back("../../secret.png");
+  std::ofstream(out / "b" / "b" / ".volskin-stamp") << stamp.dump();
+  BOOST_TEST(run(base, log) == 1, log);
+  files = files_by_input(read_json(out / "batch.json"));
+  BOOST_TEST(files["a/a.gltf"]["reason"] == "unchanged");
+  BOOST_TEST(files["b/b.gltf"]["state"] == "baked");
+  BOOST_TEST(files["b/b.gltf"]["reason"].get<std::string>().find("outside the asset's folder") != std::string::npos);
+  fs::remove_all(dir);
+}
+
 BOOST_AUTO_TEST_CASE(a_batch_stopped_by_sigterm_leaves_no_temporary_and_resumes_to_the_same_bytes, *boost::unit_test::label("signals")) {
   const auto dir = test::temp_dir("batch-sigterm");
   const auto lib = dir / "lib";

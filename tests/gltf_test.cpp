@@ -596,6 +596,64 @@ BOOST_AUTO_TEST_CASE(file_level_problems) {
   expect_input_error(short_bin, {"short.bin", "size"});
 }
 
+// Untrusted assets: the loader reads an external buffer or image only below the asset root (the
+// file's folder unless LoadOptions::asset_root widens it), comparing real paths; other schemes are
+// refused, data: URIs and files inside the root load as before.
+BOOST_AUTO_TEST_CASE(external_uris_must_lie_below_the_asset_root) {
+  TempDir dir;
+  const fs::path& d = dir.path;
+  fs::create_directories(d / "lib" / "asset");
+  HandGltf g;
+  const std::vector<float> tri = {0, 0, 0, 1, 0, 0, 0, 1, 0};
+  const int pa = g.accessor(accessor_json(g.view(tri), gl_float, 3, "VEC3"));
+  g.root["meshes"] = {{{"primitives", {{{"attributes", {{"POSITION", pa}}}}}}}};
+  const fs::path file = g.write(d / "lib" / "asset", "tri");
+  const json original = read_json(file);
+  write_bytes(d / "outside.bin", g.bin);
+  write_bytes(d / "lib" / "shared.png", "\x89PNG");
+  auto with = [&](const std::string& buffer, const std::string& image) {
+    json j = original;
+    j["buffers"][0]["uri"] = buffer;
+    if (!image.empty()) j["images"] = json::array({{{"uri", image}}});
+    write_json(file, j);
+    return file;
+  };
+  const LoadOptions lib{.asset_root = d / "lib"}, all{.asset_root = d};
+  for (const std::string& uri : std::vector<std::string>{"../../outside.bin", (d / "outside.bin").string(), "file://" + (d / "outside.bin").string(),
+                                "file://localhost" + (d / "outside.bin").string(), "..%2F..%2Foutside.bin"}) {
+    BOOST_TEST_CONTEXT("buffer uri " << uri) {
+      expect_input_error(with(uri, ""), {"buffers[0].uri \"" + uri + "\"", "outside the asset root", "--asset-root"});
+      BOOST_CHECK_THROW(load_gltf(file, lib), InputError);
+      BOOST_TEST(load_gltf(file, all).meshes.at(0).triangles.size() == 1u);
+    }
+  }
+  fs::create_symlink(d / "outside.bin", d / "lib" / "asset" / "link.bin");
+  expect_input_error(with("link.bin", ""), {"buffers[0].uri \"link.bin\"", (d / "outside.bin").string(), "--asset-root"});
+  BOOST_TEST(load_gltf(file, all).meshes.at(0).triangles.size() == 1u);
+
+  for (const std::string& uri : std::vector<std::string>{"../shared.png", "file://" + (d / "lib" / "shared.png").string(), "%2E%2E/shared.png"}) {
+    BOOST_TEST_CONTEXT("image uri " << uri) {
+      expect_input_error(with("tri.bin", uri), {"images[0].uri \"" + uri + "\"", "outside the asset root", "--asset-root"});
+      const Asset asset = load_gltf(file, lib);
+      BOOST_TEST(asset.warnings.empty());
+    }
+  }
+  // a missing image inside the root is a warning, as before; one outside it is refused all the same
+  BOOST_TEST(load_gltf(with("tri.bin", "absent.png")).warnings.size() == 1u);
+  expect_input_error(with("tri.bin", "../absent.png"), {"outside the asset root"});
+  // data: URIs load; other schemes, other hosts and NUL bytes never do, whatever the root
+  BOOST_TEST(load_gltf(with("tri.bin", "data:image/png;base64,iVBORw==")).warnings.empty());
+  for (const std::string& uri : std::vector<std::string>{"http://example.com/x.png", "HTTPS://example.com/x.png", "ftp:x.png", "file://host/x.png",
+                                "file:x.png", "skin%00.png"}) {
+    BOOST_TEST_CONTEXT("image uri " << uri) {
+      expect_input_error(with("tri.bin", uri), {"images[0].uri \"" + uri + "\""});
+      BOOST_CHECK_THROW(load_gltf(file, {.asset_root = "/"}), InputError);
+    }
+  }
+  // control characters in a refused uri stay on one line
+  expect_input_error(with("tri.bin", "../\nx.png"), {"\\n"});
+}
+
 BOOST_AUTO_TEST_CASE(accessor_and_buffer_view_ranges) {
   TempDir dir;
   const fs::path& d = dir.path;

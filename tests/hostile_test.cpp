@@ -542,3 +542,138 @@ BOOST_AUTO_TEST_CASE(om_files_that_crashed_the_fuzzer_are_input_errors) {
   BOOST_TEST(cases >= 3u);
   fs::remove_all(dir);
 }
+
+namespace {
+
+/// The limb as `dir`/limb.gltf with its buffer in `buffer_uri` (written as dir/limb.bin) and one
+/// image `image_uri`; returns the .gltf.
+fs::path limb_with_uris(const fs::path& dir, const std::string& buffer_uri, const std::string& image_uri) {
+  fs::create_directories(dir);
+  const fs::path glb = limb_glb(dir);
+  const std::string bytes = test::read_bytes(glb);
+  fs::remove(glb);
+  std::uint32_t json_length = 0, bin_length = 0;
+  std::memcpy(&json_length, bytes.data() + 12, 4);
+  std::memcpy(&bin_length, bytes.data() + 20 + json_length, 4);
+  json j = json::parse(bytes.substr(20, json_length));
+  write_bytes(dir / "limb.bin", bytes.substr(28 + json_length, bin_length));
+  j["buffers"][0]["uri"] = buffer_uri;
+  j["images"] = json::array({{{"uri", image_uri}}});
+  write_bytes(dir / "limb.gltf", j.dump());
+  return dir / "limb.gltf";
+}
+
+const std::string secret = "SECRET-BYTES-OUTSIDE-THE-ASSET-ROOT";
+
+/// One external uri that points out of the asset's folder: `image` says whether it is the image's
+/// (else the buffer's); `uri` makes it from the test folder (writing links as needed).
+struct EscapeCase {
+  std::string name;
+  bool image;
+  std::function<std::string(const fs::path& d)> uri;
+  bool allowed_by_root = true;  ///< --asset-root d lets it bake
+};
+
+std::vector<EscapeCase> escape_cases() {
+  const auto target = [](const fs::path& d, bool image) { return d / "outside" / (image ? "x.png" : "x.bin"); };
+  std::vector<EscapeCase> cases;
+  for (const bool image : {true, false}) {
+    const std::string what = image ? "image" : "buffer", file = image ? "x.png" : "x.bin";
+    cases.push_back({what + " ../../x", image, [file](const fs::path&) { return "../../outside/" + file; }});
+    cases.push_back({what + " absolute path", image, [=](const fs::path& d) { return target(d, image).string(); }});
+    cases.push_back({what + " file:///", image, [=](const fs::path& d) { return "file://" + target(d, image).string(); }});
+    cases.push_back({what + " symbolic link inside the folder", image, [=](const fs::path& d) {
+                       fs::create_directories(d / "lib" / "asset");
+                       fs::create_symlink(target(d, image), d / "lib" / "asset" / ("link-" + file));
+                       return "link-" + file;
+                     }});
+    cases.push_back({what + " ..%2F", image, [file](const fs::path&) { return "..%2F..%2Foutside%2F" + file; }});
+  }
+  cases.push_back({"image http:", true, [](const fs::path&) { return std::string("http://example.com/x.png"); }, false});
+  return cases;
+}
+
+} // namespace
+
+// Untrusted assets: every external uri (buffer or image) that names a file outside the asset root —
+// up the folders, absolute, file:, through a symbolic link, percent-encoded — is refused with exit 2,
+// one line naming the asset, the uri and --asset-root, and nothing written; the same file bakes when
+// --asset-root covers the target, and the .glb then carries the image. Other schemes never bake.
+BOOST_AUTO_TEST_CASE(external_uris_outside_the_asset_root_are_refused) {
+  for (const auto& c : escape_cases()) {
+    BOOST_TEST_CONTEXT("case: " << c.name) {
+      const auto d = test::temp_dir("hostile-escape");
+      fs::create_directories(d / "outside");
+      const fs::path asset_dir = d / "lib" / "asset";
+      const std::string uri = c.uri(d);
+      const fs::path input = limb_with_uris(asset_dir, c.image ? "limb.bin" : uri, c.image ? uri : "skin.png");
+      write_bytes(d / "outside" / "x.png", "\x89PNG\r\n\x1a\n" + secret);
+      fs::copy_file(asset_dir / "limb.bin", d / "outside" / "x.bin");
+      const std::string command = test::app_path().string() + " " + bake(input, d, "--format glb,gltf");
+      std::string out;
+      BOOST_TEST(test::run_command(command, out) == 2, out);
+      BOOST_TEST(count_lines(out) == 1u, out);
+      BOOST_TEST(out.starts_with("volskin: error: " + input.string() + ": " + (c.image ? "images[0]" : "buffers[0]")), out);
+      BOOST_TEST(out.find("\"" + uri + "\"") != std::string::npos, out);
+      BOOST_TEST(out.find(c.allowed_by_root ? "--asset-root" : "nothing is ever fetched") != std::string::npos, out);
+      BOOST_TEST(!fs::exists(d / "out"), "the refused bake wrote " << d / "out");
+      // a root that does not cover the target does not help
+      BOOST_TEST(test::run_command(command + " --asset-root " + quoted(d / "lib"), out) == 2, out);
+      BOOST_TEST(!fs::exists(d / "out"));
+
+      const int widened = test::run_command(command + " --asset-root " + quoted(d), out);
+      BOOST_TEST(widened == (c.allowed_by_root ? 0 : 2), out);
+      if (c.allowed_by_root && c.image) {
+        BOOST_TEST(test::read_bytes(d / "out" / "limb.volskin.glb").find(secret) != std::string::npos, "the .glb carries the image");
+        // a uri inside the folder keeps its path (the link's name), the others are copied to images/
+        const bool link = c.name.find("link") != std::string::npos;
+        BOOST_TEST(test::read_bytes(link ? d / "out" / "link-x.png" : d / "out" / "images" / "x.png").find(secret) != std::string::npos,
+                   "the .gltf's copy of the image");
+      }
+      fs::remove_all(d);
+    }
+  }
+}
+
+// Names a file chooses (clips, nodes, image files) become output names only inside the output
+// folder: `..`, absolute paths, NUL bytes and 300-character names are all made plain file names.
+BOOST_AUTO_TEST_CASE(names_from_the_file_stay_inside_the_output_folder) {
+  const auto d = test::temp_dir("hostile-names");
+  fs::create_directories(d / "in");
+  fs::create_directories(d / "abs");
+  write_bytes(d / "evil.png", "\x89PNG\r\n\x1a\n evil");
+  write_bytes(d / "abs" / "abs.png", "\x89PNG\r\n\x1a\n abs");
+  const std::string long_name(300, 'n');
+  const fs::path input = edited_gltf(d / "in", "limb.gltf", [&](json& j) {
+    j["nodes"][0]["name"] = "../../evil";
+    const json clip = j["animations"][0];
+    j["animations"] = json::array();
+    for (const std::string& name : std::vector<std::string>{"../../evil", "/abs", "..", std::string("a\0b/../../c", 11), long_name}) {
+      j["animations"].push_back(clip);
+      j["animations"].back()["name"] = name;
+    }
+    j["images"] = json::array({{{"uri", "../evil.png"}}, {{"uri", (d / "abs" / "abs.png").string()}},
+                               {{"uri", "%2E%2E/evil.png"}}});
+  });
+  std::string out;
+  const std::string command = test::app_path().string() + " bake " + quoted(input) + " -o " + quoted(d / "in" / "out") +
+                              " -q --fps 4 --format glb,gltf,pc2 --asset-root " + quoted(d);
+  BOOST_TEST_REQUIRE(test::run_command(command, out) == 0, out);
+  std::size_t pc2 = 0;
+  for (const auto& file : files_below(d)) {
+    const auto relative = fs::relative(file, d).generic_string();
+    const bool input_file = relative == "in/limb.gltf" || relative == "evil.png" || relative == "abs/abs.png";
+    BOOST_TEST((input_file || relative.starts_with("in/out/")), "written outside the output folder: " << relative);
+    BOOST_TEST(file.filename().string().size() <= 128u, relative);
+    pc2 += file.extension() == ".pc2";
+  }
+  BOOST_TEST(pc2 == 5u);
+  const json baked = json::parse(test::read_bytes(d / "in" / "out" / "limb.volskin.gltf"));
+  for (const auto& image : baked["images"]) {
+    const std::string uri = image["uri"];
+    BOOST_TEST(uri.starts_with("images/"), uri);
+    BOOST_TEST(uri.find("..") == std::string::npos, uri);
+    BOOST_TEST(fs::exists(d / "in" / "out" / uri), uri);
+  }
+  fs::remove_all(d);
+}

@@ -71,8 +71,17 @@ void BakeFlags::add_to(CLI::App& cmd) {
   cmd.add_flag("--embed", embed, "A .gltf output embeds the input's external images as data URIs (default: copies "
                                  "them beside it; a .glb always embeds them)");
   cmd.add_flag("--no-validate", no_validate, "Skip the mesh validation before the bake");
+  add_asset_root_option(cmd, asset_root, cmd.get_name() == "batch" ? "LIBRARY" : "the asset's folder");
   cmd.add_option("-j,--threads", threads, "Worker threads (default: all cores)")->check(CLI::Range(0, 1024));
   cmd.add_flag("-q,--quiet", quiet, "No progress and no summary on the terminal");
+}
+
+void add_asset_root_option(CLI::App& cmd, std::string& asset_root, const std::string& default_root) {
+  cmd.add_option("--asset-root", asset_root,
+                 "Every external file an asset names (glTF buffers and images: relative, absolute or file: URIs, "
+                 "after resolving .., symbolic links and percent-encoding) must lie below DIR, else the asset is "
+                 "refused (exit 2); other URI schemes are never fetched. Default: " + default_root)
+      ->check(CLI::ExistingDirectory);
 }
 
 void BakeFlags::add_preview_flag(CLI::App& cmd) {
@@ -120,6 +129,7 @@ BakeOptions BakeFlags::resolve() const {
   o.gltf.embed_images = embed;
   o.morph.max_targets = max_targets;
   o.validate = !no_validate;
+  o.asset_root = asset_root;
   return o;
 }
 

@@ -29,6 +29,7 @@ struct BakeFlags {
   double tolerance = 1e-4;
   int max_targets = 64;
   std::string regions_file, region_settings;
+  std::string asset_root;  ///< external files of the input must lie below it (default: its folder; batch: LIBRARY)
   bool no_validate = false;
   bool embed = false;    ///< a .gltf output embeds its external images
   int threads = 0;
@@ -44,6 +45,10 @@ private:
   CLI::Option *method_option = nullptr, *strength_option = nullptr, *exponent_option = nullptr,
               *floor_option = nullptr, *smooth_option = nullptr, *contact_option = nullptr, *distance_option = nullptr;
 };
+
+/// Adds --asset-root DIR to a command that loads an asset (bake options do it themselves).
+/// `default_root` names the default in the help text.
+void add_asset_root_option(CLI::App& cmd, std::string& asset_root, const std::string& default_root);
 
 /// True when stderr is a terminal (progress is shown only there).
 bool stderr_is_terminal();

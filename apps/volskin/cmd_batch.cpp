@@ -148,6 +148,7 @@ void add_batch_command(CLI::App& app, int& exit_code) {
   cmd->footer("Writes OUT/<relative path>/… per asset (see 'volskin bake --help') and OUT/batch.json.\n"
               "Per-asset settings: LIB/x/fox.regions.om and LIB/x/fox.region-settings.json beside fox.glb replace\n"
               "--regions and --region-settings for that asset.\n"
+              "Every file an asset names (buffers, images, those settings) must lie below --asset-root (default LIBRARY).\n"
               "SIGINT/SIGTERM stop cleanly (batch.json written, no temporary left); a second one stops at once.\n"
               "Exit codes: 0 all files baked, 1 some files failed (listed), 2 bad option or (--merge) shards\n"
               "incomplete, 3 OUT not writable, 130/143 stopped by SIGINT/SIGTERM.");

@@ -86,7 +86,7 @@ nlohmann::json component_json(const ComponentCheck& c, std::size_t part) {
 void run_check(const CheckCommand& command, int& exit_code) {
   const BakeOptions options = command.flags.resolve();
   const ThreadLimit limit(command.flags.threads);
-  const Asset asset = load_gltf(command.input);
+  const Asset asset = load_gltf(command.input, {.asset_root = options.asset_root});
   const Character character = build_character(asset);
   std::vector<CheckReport> reports;
   for (const auto& part : character.parts) reports.push_back(check_mesh(part.topology));

@@ -7,6 +7,7 @@
 #include <optional>
 #include <tbb/enumerable_thread_specific.h>
 
+#include "bake_options.hpp"
 #include "commands.hpp"
 #include "volskin/character.hpp"
 #include "volskin/correction_model.hpp"
@@ -20,6 +21,7 @@ namespace volskin::app {
 namespace {
 
 struct InfoCommand {
+  std::string asset_root;
   std::string input;
   bool json = false;
   double fps = 30.0;
@@ -114,7 +116,7 @@ std::string component_problem(const Component& c) {
 nlohmann::json json_ratio(const std::optional<double>& r) { return r ? nlohmann::json(*r) : nlohmann::json(nullptr); }
 
 void run_info(const InfoCommand& command) {
-  const Asset asset = load_gltf(command.input);
+  const Asset asset = load_gltf(command.input, {.asset_root = command.asset_root});
   const Character character = build_character(asset);
   const VolumeModel model = volume_model(asset, character);
 
@@ -242,6 +244,7 @@ void add_info_command(CLI::App& app, int& exit_code) {
   auto* cmd = app.add_subcommand("info", "Describe an asset: meshes, welded topology, skins, clips and the volume "
                                          "each clip loses under linear blend skinning");
   cmd->add_option("asset", command->input, "Input .glb or .gltf")->required()->check(CLI::ExistingFile);
+  add_asset_root_option(*cmd, command->asset_root, "the asset's folder");
   cmd->add_flag("--json", command->json, "Print one JSON object on stdout");
   cmd->add_option("--fps", command->fps, "Frame rate at which clips are sampled")
       ->capture_default_str()

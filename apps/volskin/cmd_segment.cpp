@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 #include <optional>
 
+#include "bake_options.hpp"
 #include "commands.hpp"
 #include "volskin/character.hpp"
 #include "volskin/correction_model.hpp"
@@ -24,6 +25,7 @@ namespace volskin::app {
 namespace {
 
 struct SegmentCommand {
+  std::string asset_root;
   std::string input, output, preview, pieces, method = "sdf";
   int regions = 5;
   double min_area = 0.02, explode = 0.25;
@@ -70,7 +72,7 @@ void run_segment(const SegmentCommand& command, int& exit_code) {
   if (!command.pieces.empty() && std::filesystem::path(command.pieces).extension() != ".ply")
     throw OptionError("--pieces must name a .ply file, not '" + command.pieces + "'");
   if (!(command.explode >= 0 && command.explode <= 100)) throw OptionError("--explode must be in [0, 100]");
-  const Asset asset = load_gltf(command.input);
+  const Asset asset = load_gltf(command.input, {.asset_root = command.asset_root});
   const Character character = build_character(asset);
   if (character.parts.empty()) throw InputError(command.input, "no skinned mesh to segment");
   const auto it = std::max_element(character.parts.begin(), character.parts.end(), [](const auto& a, const auto& b) {
@@ -192,6 +194,7 @@ void add_segment_command(CLI::App& app, int& exit_code) {
   auto* cmd = app.add_subcommand("segment", "Segment the largest skinned part into body regions with their own "
                                             "γ maps, saved as an OpenMesh .om RegionMesh.");
   cmd->add_option("asset", command->input, "glTF file (.gltf or .glb)")->required();
+  add_asset_root_option(*cmd, command->asset_root, "the asset's folder");
   cmd->add_option("-o,--output", command->output, "RegionMesh file to write (.om)")->required();
   cmd->add_option("--method", command->method, "sdf (shape diameter function, skeleton-guided) or bones")
       ->capture_default_str();

@@ -4,6 +4,7 @@
 #include <memory>
 #include <nlohmann/json.hpp>
 
+#include "bake_options.hpp"
 #include "commands.hpp"
 #include "volskin/error.hpp"
 #include "volskin/io/gltf.hpp"
@@ -16,6 +17,7 @@ namespace volskin::app {
 namespace {
 
 struct SubdivideCommand {
+  std::string asset_root;
   std::string input, output;
   int levels = 1;
   bool json = false;
@@ -28,7 +30,7 @@ void run_subdivide(const SubdivideCommand& command, int& exit_code) {
   std::error_code ec;
   if (std::filesystem::equivalent(command.input, command.output, ec)) throw OptionError("-o must not be the input file");
   const auto start = std::chrono::steady_clock::now();
-  const Asset asset = load_gltf(command.input);
+  const Asset asset = load_gltf(command.input, {.asset_root = command.asset_root});
   const Asset result = subdivide_asset(asset, command.levels);
   create_gltf(result, command.output, {.generator = "volskin subdivide"});
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
@@ -63,6 +65,7 @@ void add_subdivide_command(CLI::App& app, int& exit_code) {
   auto* cmd = app.add_subcommand("subdivide", "Loop-subdivide every welded mesh of a rigged asset, interpolating skin "
                                               "weights (4 per vertex), morph targets and γ; skeleton and clips are kept.");
   cmd->add_option("asset", command->input, "glTF file (.gltf or .glb)")->required();
+  add_asset_root_option(*cmd, command->asset_root, "the asset's folder");
   cmd->add_option("-o,--output", command->output, "glTF file to write (.glb or .gltf)")->required();
   cmd->add_option("--levels", command->levels, "subdivision levels, 1 to 6 (each multiplies the triangles by 4)")
       ->capture_default_str();

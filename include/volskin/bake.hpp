@@ -31,6 +31,9 @@ struct BakeOptions {
   MorphBakeOptions morph;
   GltfWriteOptions gltf;                        ///< how a .gltf output carries external images
   bool validate = true;                         ///< run check_mesh first and report its findings
+  /// Every external file the input names must lie below it (io/asset_root.hpp); empty: the input's
+  /// folder. Not part of the output's settings: it changes what may be read, not what is written.
+  std::filesystem::path asset_root;
   /// Called after each finished frame with (done, total); from worker threads, serialised.
   std::function<void(std::size_t, std::size_t)> progress;
   /// When set and true (a batch being stopped by a signal): the remaining frames are skipped and,

@@ -8,6 +8,9 @@
 // --region-settings files, and the bake options and volskin version. A later run bakes an asset
 // again exactly when one of them differs (or an output listed in the stamp is gone), and says why.
 //
+// Untrusted assets: LIBRARY is the asset root (io/asset_root.hpp) unless BakeOptions::asset_root
+// names another: every file an asset names, and its per-asset settings files, must lie below it.
+//
 // Temporaries: atomic writes go through hidden ".<name>.tmp-<pid>-<n>" files (io/atomic_file.hpp).
 // Before touching an asset, a run removes such files left in that asset's folder by an earlier,
 // killed run (an asset belongs to exactly one shard, so no other live process writes there).

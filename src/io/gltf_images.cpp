@@ -48,17 +48,20 @@ std::vector<unsigned char> read_file(const fs::path& file) {
   return bytes;
 }
 
-/// image_file when that file exists.
-std::optional<fs::path> external_file(const tinygltf::Image& image, const fs::path& input) {
-  auto file = image_file(image, input);
+/// The image's external file when it exists.
+const AssetFile* external_file(const ImageFiles& files, std::size_t image) {
+  if (image >= files.size() || !files[image]) return nullptr;
   std::error_code ec;
-  if (file && !fs::is_regular_file(*file, ec)) file.reset();
-  return file;
+  return fs::is_regular_file(files[image]->real, ec) ? &*files[image] : nullptr;
 }
 
-/// The uri's path when it stays inside the folder it is relative to.
+/// The uri's path when it is a relative reference (no scheme) that stays inside the folder it is relative to.
 std::optional<fs::path> inside_path(const std::string& uri) {
-  const fs::path path = fs::path(percent_decode(uri)).lexically_normal();
+  const auto colon = uri.find(':'), slash = uri.find('/');
+  if (colon != std::string::npos && (slash == std::string::npos || colon < slash)) return std::nullopt;
+  const std::string decoded = percent_decode(uri);
+  if (decoded.find('\0') != std::string::npos) return std::nullopt;
+  const fs::path path = fs::path(decoded).lexically_normal();
   if (path.empty() || !path.is_relative() || path.has_root_name() || path.filename().empty()) return std::nullopt;
   for (const auto& part : path)
     if (part == "..") return std::nullopt;
@@ -70,29 +73,28 @@ std::string safe_file_name(const fs::path& file) {
   for (char& c : name)
     if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '.' || c == '_' || c == '-')) c = '_';
   if (name.empty() || name.front() == '.') name.insert(0, "image");
+  constexpr std::size_t max_length = 120;  // file systems take 255 bytes per name; room for "_<n>"
+  if (name.size() > max_length) {
+    const std::string extension = fs::path(name).extension().string().substr(0, 16);
+    name = name.substr(0, max_length - extension.size()) + extension;
+  }
   return name;
 }
 
 } // namespace
 
-std::optional<fs::path> image_file(const tinygltf::Image& image, const fs::path& input) {
-  if (image.uri.empty() || image.bufferView >= 0 || image.uri.starts_with("data:")) return std::nullopt;
-  const auto colon = image.uri.find(':'), slash = image.uri.find('/');
-  if (colon != std::string::npos && (slash == std::string::npos || colon < slash)) return std::nullopt;
-  return (fs::absolute(input).parent_path() / fs::path(percent_decode(image.uri))).lexically_normal();
-}
-
-void embed_images_in_buffers(tinygltf::Model& model, const fs::path& input, const AddView& add_view) {
+void embed_images_in_buffers(tinygltf::Model& model, const ImageFiles& files, const AddView& add_view) {
   std::map<fs::path, std::pair<int, std::string>> views;  // file → view, mimeType
-  for (auto& image : model.images) {
+  for (std::size_t i = 0; i < model.images.size(); ++i) {
+    auto& image = model.images[i];
     if (image.bufferView >= 0) continue;
     int view = -1;
     std::string mime;
-    if (const auto file = external_file(image, input)) {
-      auto [it, inserted] = views.try_emplace(*file);
+    if (const AssetFile* file = external_file(files, i)) {
+      auto [it, inserted] = views.try_emplace(file->real);
       if (inserted) {
-        const auto bytes = read_file(*file);
-        it->second = {add_view(bytes), mime_type(*file, bytes)};
+        const auto bytes = read_file(file->real);
+        it->second = {add_view(bytes), mime_type(file->path, bytes)};
       }
       std::tie(view, mime) = it->second;
     } else if (image.uri.empty() && !image.image.empty()) {
@@ -108,13 +110,13 @@ void embed_images_in_buffers(tinygltf::Model& model, const fs::path& input, cons
   }
 }
 
-std::vector<Companion> place_external_images(tinygltf::Model& model, const fs::path& input, const fs::path& output,
+std::vector<Companion> place_external_images(tinygltf::Model& model, const ImageFiles& files, const fs::path& output,
                                              bool embed) {
   const fs::path out_dir = fs::absolute(output).parent_path();
   std::vector<Companion> companions;
   std::map<fs::path, std::string> placed;  // source file → uri in the output
   std::set<fs::path> destinations;
-  auto add = [&](tinygltf::Image& image, const fs::path& file, const fs::path& relative, const std::string& uri) {
+  auto add = [&](tinygltf::Image& image, const fs::path& file, const fs::path& relative, const std::string& uri) {  // file: real path
     placed.emplace(file, uri);
     image.uri = uri;
     const fs::path destination = (out_dir / relative).lexically_normal();
@@ -124,29 +126,30 @@ std::vector<Companion> place_external_images(tinygltf::Model& model, const fs::p
   };
   // Images whose uri stays inside the output folder first, so that renamed ones avoid their paths.
   for (const bool keep_path : {true, false})
-    for (auto& image : model.images) {
-      const auto file = external_file(image, input);
+    for (std::size_t i = 0; i < model.images.size(); ++i) {
+      auto& image = model.images[i];
+      const AssetFile* file = external_file(files, i);
       if (!file) continue;
       if (embed) {
         if (!keep_path) continue;
-        image.image = read_file(*file);
-        image.mimeType = mime_type(*file, image.image);
+        image.image = read_file(file->real);
+        image.mimeType = mime_type(file->path, image.image);
         image.uri.clear();
         continue;
       }
-      if (const auto it = placed.find(*file); it != placed.end()) {
+      if (const auto it = placed.find(file->real); it != placed.end()) {
         image.uri = it->second;
         continue;
       }
       const auto inside = inside_path(image.uri);
       if (keep_path && inside) {
-        add(image, *file, *inside, image.uri);
+        add(image, file->real, *inside, image.uri);
       } else if (!keep_path && !inside) {
-        const std::string name = safe_file_name(*file);
+        const std::string name = safe_file_name(file->path);
         fs::path relative = fs::path("images") / name;
         for (int n = 1; destinations.contains((out_dir / relative).lexically_normal()); ++n)
           relative = fs::path("images") / (fs::path(name).stem().string() + "_" + std::to_string(n) + fs::path(name).extension().string());
-        add(image, *file, relative, relative.generic_string());
+        add(image, file->real, relative, relative.generic_string());
       }
     }
   return companions;

@@ -11,6 +11,8 @@
 #include <string>
 #include <vector>
 
+#include "volskin/io/asset_root.hpp"
+
 namespace volskin::gltf {
 
 /// A file to be written beside the output.
@@ -18,25 +20,25 @@ struct Companion {
   std::filesystem::path source, destination;
 };
 
-/// The local file an image's uri names (percent-decoded, relative to the folder of `input`), whether
-/// it exists or not; none for data URIs, buffer-view images and URIs with a scheme (http: …).
-std::optional<std::filesystem::path> image_file(const tinygltf::Image& image, const std::filesystem::path& input);
+/// Per image of a model: its external file, checked against the asset root (GltfSource::image_files).
+using ImageFiles = std::vector<std::optional<AssetFile>>;
 
 /// Appends bytes to buffer 0 as a new buffer view (4-byte aligned); returns its index.
 using AddView = std::function<int(std::span<const unsigned char>)>;
 
-/// For a .glb: every image that is not in a buffer view — an external file found beside `input`
-/// (uri percent-decoded, relative to the input's folder) or a data URI — moves into a buffer view
-/// with its mimeType (from the file extension, else the bytes' signature). Images whose file is
-/// missing keep their uri (the loader has warned about them). One view per distinct file.
-void embed_images_in_buffers(tinygltf::Model& model, const std::filesystem::path& input, const AddView& add_view);
+/// For a .glb: every image that is not in a buffer view — an external file of `files` that exists
+/// or a data URI — moves into a buffer view with its mimeType (from the file extension, else the
+/// bytes' signature). Images whose file is missing keep their uri (the loader has warned about
+/// them). One view per distinct file. No other file is read.
+void embed_images_in_buffers(tinygltf::Model& model, const ImageFiles& files, const AddView& add_view);
 
-/// For a .gltf written to `output`: external images found beside `input` become data URIs when
+/// For a .gltf written to `output`: external images of `files` that exist become data URIs when
 /// `embed`, else they are to be copied beside the output. A uri that stays inside the output's
-/// folder (relative, no "..") keeps its path; others are copied to `images/<file name>` (characters
-/// outside [A-Za-z0-9._-] replaced, made unique) and their uri rewritten. Missing files keep their
-/// uri. Returns the copies to make (none that would copy a file onto itself).
-std::vector<Companion> place_external_images(tinygltf::Model& model, const std::filesystem::path& input,
+/// folder (relative, no "..", no NUL) keeps its path; others are copied to `images/<file name>`
+/// (characters outside [A-Za-z0-9._-] replaced, at most 120 characters, made unique) and their uri
+/// rewritten: no copy lands outside the output's folder. Missing files keep their uri. Returns the
+/// copies to make (none that would copy a file onto itself).
+std::vector<Companion> place_external_images(tinygltf::Model& model, const ImageFiles& files,
                                              const std::filesystem::path& output, bool embed);
 
 /// What write_companions wrote: files, then the folders it created (deepest first).

@@ -5,6 +5,7 @@
 #include <fmt/format.h>
 #include <fstream>
 #include <limits>
+#include <map>
 #include <optional>
 #include <nlohmann/json.hpp>
 #include <set>
@@ -58,8 +59,39 @@ std::uint32_t le32(std::string_view bytes, std::size_t at) {
   return v;
 }
 
-/// Checks the JSON text before tinygltf sees it: valid JSON, an object, no extension volskin cannot honour.
-ChannelMap check_json(const fs::path& file, std::string_view text, bool binary) {
+/// The path tinygltf asks the file-system callbacks for when it loads `uri` relative to `base_dir`:
+/// its JoinPath of the folder and its own decoding of the uri (dlib::urldecode: '+' is a space).
+std::string tinygltf_request(const std::string& base_dir, std::string_view uri) {
+  auto hex = [](unsigned char c) -> unsigned {
+    return c >= '0' && c <= '9' ? c - '0' : c >= 'a' && c <= 'f' ? c - 'a' + 10 : c >= 'A' && c <= 'F' ? c - 'A' + 10 : 0;
+  };
+  std::string decoded;
+  for (std::size_t i = 0; i < uri.size(); ++i) {
+    if (uri[i] == '+') {
+      decoded += ' ';
+    } else if (uri[i] == '%' && uri.size() > i + 2) {
+      decoded += static_cast<char>((hex(static_cast<unsigned char>(uri[i + 1])) << 4) | hex(static_cast<unsigned char>(uri[i + 2])));
+      i += 2;
+    } else {
+      decoded += uri[i];
+    }
+  }
+  if (base_dir.empty()) return decoded;
+  return base_dir.back() == '/' ? base_dir + decoded : base_dir + "/" + decoded;
+}
+
+/// What check_json found: the channels tinygltf keeps, and every external file the document names,
+/// resolved and checked against the asset root.
+struct CheckedJson {
+  ChannelMap channels;
+  /// The only files the loader may open: the path tinygltf asks for → the real path of the buffer.
+  std::map<std::string, std::string> buffer_files;
+  std::vector<std::optional<AssetFile>> image_files;  ///< per element of "images"
+};
+
+/// Checks the JSON text before tinygltf sees it: valid JSON, an object, no extension volskin cannot
+/// honour, every external buffer present and every external uri below the asset root.
+CheckedJson check_json(const fs::path& file, std::string_view text, bool binary, const fs::path& asset_root) {
   auto json = nlohmann::json::parse(text.begin(), text.end(), nullptr, false);
   if (json.is_discarded()) {
     std::string what = "syntax error";
@@ -85,6 +117,8 @@ ChannelMap check_json(const fs::path& file, std::string_view text, bool binary) 
         throw InputError(file, fmt::format("extensionsRequired[{}]: {} is not supported (decode the file first)", i,
                                            name.get<std::string>()));
     }
+  CheckedJson checked;
+  const std::string base_dir = fs::absolute(file).parent_path().string();
   if (auto buffers = json.find("buffers"); buffers != json.end() && buffers->is_array())
     for (std::size_t i = 0; i < buffers->size(); ++i) {
       const auto& buffer = (*buffers)[i];
@@ -96,13 +130,23 @@ ChannelMap check_json(const fs::path& file, std::string_view text, bool binary) 
       }
       if (!uri->is_string()) continue;
       const auto& text_uri = uri->get_ref<const std::string&>();
-      if (text_uri.starts_with("data:")) continue;
+      const auto external = resolve_asset_uri(file, fmt::format("buffers[{}].uri", i), text_uri, asset_root);
+      if (!external) continue;
       std::error_code ec;
-      const fs::path external = fs::absolute(file).parent_path() / fs::path(percent_decode(text_uri));
-      if (!fs::is_regular_file(external, ec))
-        throw InputError(file, fmt::format("buffers[{}].uri: external file \"{}\" not found", i, text_uri));
+      if (!fs::is_regular_file(external->real, ec))
+        throw InputError(file, fmt::format("buffers[{}].uri: external file \"{}\" not found", i, escaped(text_uri)));
+      checked.buffer_files[tinygltf_request(base_dir, text_uri)] = external->real.string();
     }
-  ChannelMap map;
+  if (auto images = json.find("images"); images != json.end() && images->is_array())
+    for (std::size_t i = 0; i < images->size(); ++i) {
+      auto& image_file = checked.image_files.emplace_back();
+      const auto& image = (*images)[i];
+      if (!image.is_object() || image.contains("bufferView")) continue;
+      const auto uri = image.find("uri");
+      if (uri == image.end() || !uri->is_string() || uri->get_ref<const std::string&>().empty()) continue;
+      image_file = resolve_asset_uri(file, fmt::format("images[{}].uri", i), uri->get_ref<const std::string&>(), asset_root);
+    }
+  ChannelMap& map = checked.channels;
   if (auto animations = json.find("animations"); animations != json.end() && animations->is_array())
     for (const auto& animation : *animations) {
       auto& kept = map.kept.emplace_back();
@@ -123,7 +167,7 @@ ChannelMap check_json(const fs::path& file, std::string_view text, bool binary) 
         kept.push_back(static_cast<int>(c));
       }
     }
-  return map;
+  return checked;
 }
 
 /// Keeps the encoded bytes of images that came as data URIs (a writer embeds them again); images in
@@ -135,31 +179,30 @@ bool keep_data_uri_image(tinygltf::Image* image, const int, std::string*, std::s
   return true;
 }
 
-/// File-system callbacks: never read image files (volskin needs no pixels), and resolve external
-/// files only relative to the glTF file (not the working directory).
+/// File-system callbacks: tinygltf opens only the external buffers check_json allowed (by the path
+/// it asks for, mapped to their real path); image files are never read (volskin needs no pixels)
+/// and nothing is resolved against the working directory.
 
-bool is_image_path(const std::string& path) {
-  std::string ext = fs::path(path).extension().string();
-  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
-  static const std::set<std::string, std::less<>> image_extensions = {
-      ".png", ".jpg", ".jpeg", ".webp", ".ktx", ".ktx2", ".basis", ".gif", ".bmp", ".tga", ".dds", ".hdr", ".exr"};
-  return image_extensions.contains(ext);
+using AllowedFiles = std::map<std::string, std::string>;
+
+bool allowed(const std::string& path, void* user_data) {
+  const auto& files = *static_cast<const AllowedFiles*>(user_data);
+  return !path.empty() && std::any_of(files.begin(), files.end(), [&](const auto& f) { return f.second == path; });
 }
 
-bool file_exists(const std::string& path, void*) {
-  if (!fs::path(path).is_absolute() || is_image_path(path)) return false;
-  return tinygltf::FileExists(path, nullptr);
+bool file_exists(const std::string& path, void* user_data) {
+  return allowed(path, user_data) && tinygltf::FileExists(path, nullptr);
 }
 
 /// "images: …" when external image files are missing (the baked files will miss them too).
-std::optional<std::string> missing_images_warning(const tinygltf::Model& model, const fs::path& file) {
+std::optional<std::string> missing_images_warning(const tinygltf::Model& model, const std::vector<std::optional<AssetFile>>& files) {
   std::size_t external = 0;
   std::vector<std::string> missing;
-  for (const auto& image : model.images)
-    if (const auto path = image_file(image, file)) {
+  for (std::size_t i = 0; i < files.size() && i < model.images.size(); ++i)
+    if (files[i]) {
       ++external;
       std::error_code ec;
-      if (!fs::is_regular_file(*path, ec)) missing.push_back(image.uri);
+      if (!fs::is_regular_file(files[i]->real, ec)) missing.push_back(escaped(model.images[i].uri));
     }
   if (missing.empty()) return std::nullopt;
   std::string names;
@@ -169,9 +212,17 @@ std::optional<std::string> missing_images_warning(const tinygltf::Model& model, 
                      "not resolve there either", missing.size(), external, names);
 }
 
-std::string expand_file_path(const std::string& path, void*) { return path; }
+std::string expand_file_path(const std::string& path, void* user_data) {
+  const auto& files = *static_cast<const AllowedFiles*>(user_data);
+  const auto it = files.find(path);
+  return it == files.end() ? std::string() : it->second;
+}
 
-bool read_whole_file(std::vector<unsigned char>* out, std::string* err, const std::string& path, void*) {
+bool read_whole_file(std::vector<unsigned char>* out, std::string* err, const std::string& path, void* user_data) {
+  if (!allowed(path, user_data)) {
+    if (err) *err += "not a file this glTF may read";
+    return false;
+  }
   return tinygltf::ReadWholeFile(out, err, path, nullptr);
 }
 
@@ -182,13 +233,14 @@ bool refuse_write(std::string* err, const std::string&, const std::vector<unsign
 
 } // namespace
 
-ParsedFile parse_file(const fs::path& file) {
+ParsedFile parse_file(const fs::path& file, const fs::path& asset_root) {
   ParsedFile parsed;
   parsed.source = std::make_shared<GltfSource>();
   const std::string bytes = read_bytes(file);
   if (bytes.empty()) throw InputError(file, "empty file");
   if (bytes.size() > std::numeric_limits<unsigned int>::max()) throw InputError(file, "file larger than 4 GiB");
   const bool binary = bytes.size() >= 4 && bytes.compare(0, 4, "glTF") == 0;
+  CheckedJson checked;
   if (binary) {
     if (bytes.size() < 20) throw InputError(file, fmt::format("truncated binary glTF: {} bytes, header needs 20", bytes.size()));
     if (const auto version = le32(bytes, 4); version != 2)
@@ -200,17 +252,17 @@ ParsedFile parse_file(const fs::path& file) {
       throw InputError(file, "corrupt binary glTF: the first chunk is not a complete JSON chunk");
     auto json = std::string_view(bytes).substr(20, json_length);
     while (!json.empty() && (json.back() == '\0' || json.back() == ' ')) json.remove_suffix(1);
-    parsed.channels = check_json(file, json, true);
+    checked = check_json(file, json, true, asset_root);
   } else {
     const auto first = bytes.find_first_not_of(" \t\r\n\xEF\xBB\xBF");
     if (first == std::string::npos || bytes[first] != '{')
       throw InputError(file, "not a glTF file: neither binary glTF (magic \"glTF\") nor a JSON object");
-    parsed.channels = check_json(file, bytes, false);
+    checked = check_json(file, bytes, false, asset_root);
   }
 
   tinygltf::TinyGLTF loader;
   loader.SetImageLoader(&keep_data_uri_image, nullptr);
-  loader.SetFsCallbacks({&file_exists, &expand_file_path, &read_whole_file, &refuse_write, nullptr});
+  loader.SetFsCallbacks({&file_exists, &expand_file_path, &read_whole_file, &refuse_write, &checked.buffer_files});
   tinygltf::Model& model = parsed.source->model;
   std::string err, warn;
   const std::string base_dir = fs::absolute(file).parent_path().string();
@@ -219,7 +271,10 @@ ParsedFile parse_file(const fs::path& file) {
                          : loader.LoadASCIIFromString(&model, &err, &warn, bytes.data(),
                                                       static_cast<unsigned int>(bytes.size()), base_dir);
   if (!ok) throw InputError(file, "not a valid glTF file: " + one_line(err.empty() ? "unknown tinygltf error" : err));
-  if (auto warning = missing_images_warning(model, file)) parsed.warnings.push_back(std::move(*warning));
+  parsed.channels = std::move(checked.channels);
+  checked.image_files.resize(model.images.size());
+  parsed.source->image_files = std::move(checked.image_files);
+  if (auto warning = missing_images_warning(model, parsed.source->image_files)) parsed.warnings.push_back(std::move(*warning));
   for (const auto& name : model.extensionsRequired)
     if (unsupported_required_extensions.contains(name))
       throw InputError(file, "extensionsRequired: " + name + " is not supported (decode the file first)");

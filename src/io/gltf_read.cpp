@@ -497,8 +497,8 @@ private:
 
 } // namespace
 
-Asset load_gltf(const std::filesystem::path& file) {
-  gltf::ParsedFile parsed = gltf::parse_file(file);
+Asset load_gltf(const std::filesystem::path& file, const LoadOptions& options) {
+  gltf::ParsedFile parsed = gltf::parse_file(file, options.asset_root);
   Asset asset = Reader(parsed, file).read();
   asset.warnings.insert(asset.warnings.begin(), parsed.warnings.begin(), parsed.warnings.end());
   asset.source = std::move(parsed.source);

@@ -5,10 +5,12 @@
 
 #include <filesystem>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "volskin/asset.hpp"
+#include "volskin/io/asset_root.hpp"
 
 namespace volskin {
 
@@ -17,6 +19,10 @@ namespace volskin {
 /// view, external images keep their uri (their files are never opened by the loader).
 struct GltfSource {
   tinygltf::Model model;
+  /// Per image of `model`: the external file its uri names, checked against the asset root when the
+  /// file was loaded (it may be missing); none for data-URI and buffer-view images. The only image
+  /// files a writer reads.
+  std::vector<std::optional<AssetFile>> image_files;
 };
 
 namespace gltf {
@@ -36,9 +42,12 @@ struct ParsedFile {
 
 /// Reads `file` once and parses it: .glb (by its magic bytes) or .gltf, external buffers resolved
 /// relative to the file only, external images never opened (a missing one is counted in a warning).
+/// Every external uri (buffers and images) must name a file below `asset_root` (resolve_asset_uri;
+/// the file's folder when empty); the loader opens no other file than `file` and those buffers.
 /// \throw InputError naming the file: unreadable, empty, truncated or corrupt GLB, invalid JSON, not
-///        glTF 2.0, a required extension volskin cannot honour, a missing external buffer.
-ParsedFile parse_file(const std::filesystem::path& file);
+///        glTF 2.0, a required extension volskin cannot honour, a missing external buffer, a uri
+///        outside the asset root or with a scheme other than file: and data:.
+ParsedFile parse_file(const std::filesystem::path& file, const std::filesystem::path& asset_root = {});
 
 /// The document an Asset was loaded from. \throw InputError when the asset was not loaded by load_gltf.
 const tinygltf::Model& source_model(const Asset& asset);

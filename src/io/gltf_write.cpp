@@ -380,13 +380,13 @@ GltfWriteReport write_corrective_gltf(const Asset& asset, const fs::path& output
   const bool binary = extension == ".glb";
   std::vector<gltf::Companion> companions;
   if (binary) {
-    gltf::embed_images_in_buffers(model, asset.path, [&](std::span<const unsigned char> bytes) {
+    gltf::embed_images_in_buffers(model, asset.source->image_files, [&](std::span<const unsigned char> bytes) {
       return writer.add_view(bytes.data(), bytes.size(), 0);
     });
     merge_buffers(model);
     model.buffers[0].uri.clear();
   } else {
-    companions = gltf::place_external_images(model, asset.path, output, options.embed_images);
+    companions = gltf::place_external_images(model, asset.source->image_files, output, options.embed_images);
   }
   tinygltf::TinyGLTF serializer;
   serializer.SetImageWriter(gltf::write_image_uri, nullptr);

@@ -412,7 +412,7 @@ BakeSummary bake(const std::filesystem::path& input, const std::filesystem::path
   if (options.formats.empty()) throw OptionError("no output format given");
   BakeSummary summary;
   summary.input = input;
-  const Asset asset = load_gltf(input);
+  const Asset asset = load_gltf(input, {.asset_root = options.asset_root});
   summary.warnings = asset.warnings;
   const Character character = build_character(asset);
   if (character.parts.empty()) throw InputError(input, "no skinned mesh with triangles: nothing to bake");

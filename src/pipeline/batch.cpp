@@ -269,6 +269,8 @@ BatchSummary run_batch(const fs::path& library, const fs::path& out_dir, const B
   std::set<fs::path> asset_dirs;
   for (const auto& f : find_assets(library, out_dir, 0, 1)) asset_dirs.insert(output_dir_of(out_dir, f));
   const std::string settings = settings_key(options.bake);
+  BakeOptions batch_wide = options.bake;
+  if (batch_wide.asset_root.empty()) batch_wide.asset_root = library;
   std::error_code ec;
   fs::create_directories(out_dir, ec);
   if (ec || !fs::is_directory(out_dir)) throw OutputError(out_dir, "cannot create output directory");
@@ -339,7 +341,7 @@ BatchSummary run_batch(const fs::path& library, const fs::path& out_dir, const B
       } else {
         item.swept_temporaries = sweep_temporaries(item.output_dir, asset_dirs);
         if (!contents[i]) throw InputError(input, "cannot read file");
-        BakeOptions bake_options = options_for(input, options.bake);
+        BakeOptions bake_options = options_for(input, batch_wide);
         bake_options.cancel = options.cancel;
         Json stamp = make_stamp(input, *contents[i], scans[i], bake_options);
         item.key = sha256_hex(stamp.dump());
@@ -464,6 +466,11 @@ BatchSummary merge_batch(const fs::path& out_dir, const fs::path& library_overri
     BatchItem item = item_from_json(it->second.second, out_dir);
     if (item.state == BatchItem::State::interrupted)
       problems.push_back(fmt::format("{} interrupted in shard {}", input, it->second.first));
+    if (!output_in(fs::absolute(out_dir), it->second.second.value("output", ""))) {
+      problems.push_back(fmt::format("{}: shard {} names an output folder outside {}", input, it->second.first, out_dir.string()));
+      reported.erase(it);
+      continue;
+    }
     if (item.state == BatchItem::State::baked || item.state == BatchItem::State::resumed) {
       const auto text = read_whole(item.output_dir / stamp_name);
       const Json stamp = text ? Json::parse(*text, nullptr, false) : Json();

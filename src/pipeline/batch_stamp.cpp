@@ -13,6 +13,7 @@
 #include <map>
 
 #include "volskin/error.hpp"
+#include "volskin/io/asset_root.hpp"
 #include "volskin/sha256.hpp"
 
 #ifndef VOLSKIN_VERSION
@@ -67,13 +68,19 @@ AssetScan scan_gltf(const Json& j, const BakeOptions& options) {
   if (!j.is_object()) return scan;
   for (const char* key : {"buffers", "images"})
     if (const auto list = j.find(key); list != j.end() && list->is_array())
-      for (const auto& element : *list)
+      for (std::size_t i = 0; i < list->size(); ++i) {
+        const Json& element = (*list)[i];
         if (element.is_object() && element.contains("uri") && element["uri"].is_string()) {
           const auto& uri = element["uri"].get_ref<const std::string&>();
-          if (!uri.starts_with("data:")) scan.references.push_back(percent_decoded(uri));
+          if (!uri.starts_with("data:"))
+            scan.references.push_back({percent_decoded(uri), uri, fmt::format("{}[{}].uri", key, i)});
         }
-  std::sort(scan.references.begin(), scan.references.end());
-  scan.references.erase(std::unique(scan.references.begin(), scan.references.end()), scan.references.end());
+      }
+  const auto by_uri = [](const Reference& a, const Reference& b) { return a.uri < b.uri; };
+  std::stable_sort(scan.references.begin(), scan.references.end(), by_uri);
+  scan.references.erase(std::unique(scan.references.begin(), scan.references.end(),
+                                    [](const Reference& a, const Reference& b) { return a.uri == b.uri; }),
+                        scan.references.end());
 
   const Json empty = Json::array();
   auto list = [&](const char* key) -> const Json& {
@@ -127,6 +134,16 @@ AssetScan scan_gltf(const Json& j, const BakeOptions& options) {
 
 // ---- the stamp: what a finished bake depended on ----
 
+std::optional<fs::path> output_in(const fs::path& dir, const std::string& relative) {
+  const fs::path path(relative);
+  if (relative.empty() || relative.find('\0') != std::string::npos || !path.is_relative() || path.has_root_name())
+    return std::nullopt;
+  for (const auto& part : path)
+    if (part == ".." || part == ".") return std::nullopt;
+  if (!real_path_within(dir / path, dir)) return std::nullopt;
+  return dir / path;
+}
+
 Json file_digest(const fs::path& file) {
   if (file.empty()) return nullptr;
   const auto bytes = read_whole(file);
@@ -138,20 +155,25 @@ BakeOptions options_for(const fs::path& input, const BakeOptions& batch_wide) {
   BakeOptions o = batch_wide;
   std::error_code ec;
   const auto base = input.parent_path() / input.stem();
+  const fs::path root = o.asset_root.empty() ? input.parent_path() : o.asset_root;
   if (auto regions = fs::path(base.string() + ".regions.om"); fs::is_regular_file(regions, ec)) {
+    require_within_root(regions, root, "the region mesh beside the asset");
     o.model.regions_file = regions;
     o.model.segment.reset();
   }
-  if (auto settings = fs::path(base.string() + ".region-settings.json"); fs::is_regular_file(settings, ec))
+  if (auto settings = fs::path(base.string() + ".region-settings.json"); fs::is_regular_file(settings, ec)) {
+    require_within_root(settings, root, "the region settings beside the asset");
     o.model.region_settings = settings;
+  }
   return o;
 }
 
 Json make_stamp(const fs::path& input, const std::string& bytes, const AssetScan& scan, const BakeOptions& o) {
   Json references = Json::array();
-  for (const auto& uri : scan.references) {
-    const auto content = read_whole(input.parent_path() / uri);
-    references.push_back({{"uri", uri}, {"sha256", content ? Json(sha256_hex(*content)) : Json(nullptr)}});
+  for (const auto& reference : scan.references) {
+    const auto file = resolve_asset_uri(input, reference.element, reference.raw, o.asset_root);
+    const auto content = file ? read_whole(file->real) : std::nullopt;
+    references.push_back({{"uri", reference.uri}, {"sha256", content ? Json(sha256_hex(*content)) : Json(nullptr)}});
   }
   return {{"volskin", VOLSKIN_VERSION},
           {"options", bake_options_json(o)},
@@ -197,11 +219,17 @@ std::string rebake_reason(const Json& before, const Json& now, const fs::path& o
   if (reasons.empty()) {
     std::error_code ec;
     if (before.contains("outputs") && before["outputs"].is_array())
-      for (const auto& file : before["outputs"])
-        if (!file.is_string() || !fs::is_regular_file(output_dir / file.get<std::string>(), ec)) {
-          reasons.push_back(fmt::format("output {} missing", file.is_string() ? file.get<std::string>() : "?"));
+      for (const auto& file : before["outputs"]) {
+        const auto path = file.is_string() ? output_in(output_dir, file.get<std::string>()) : std::nullopt;
+        if (!path) {
+          reasons.push_back("the stamp names an output outside the asset's folder");
           break;
         }
+        if (!fs::is_regular_file(*path, ec)) {
+          reasons.push_back(fmt::format("output {} missing", file.get<std::string>()));
+          break;
+        }
+      }
   }
   return fmt::format("{}", fmt::join(reasons, "; "));
 }

@@ -21,8 +21,15 @@ std::optional<std::string> read_whole(const std::filesystem::path& file);
 /// reports the problem).
 Json gltf_json(const std::string& bytes);
 
+/// An external buffer or image a glTF file names.
+struct Reference {
+  std::string uri;      ///< percent-decoded, as the stamp records it
+  std::string raw;      ///< as the file spells it
+  std::string element;  ///< "images[2].uri"
+};
+
 struct AssetScan {
-  std::vector<std::string> references;  ///< percent-decoded uris of external buffers and images
+  std::vector<Reference> references;    ///< external buffers and images, sorted and unique by uri
   double work = 0;                      ///< estimated vertex-frames to bake
   std::size_t frames = 0;               ///< estimated frames to bake (0 when unknown)
 };
@@ -35,11 +42,18 @@ AssetScan scan_gltf(const Json& j, const BakeOptions& options);
 Json file_digest(const std::filesystem::path& file);
 
 /// Per-asset settings beside the asset: LIB/x/fox.regions.om and LIB/x/fox.region-settings.json
-/// replace the batch-wide --regions and --region-settings for fox.glb.
+/// replace the batch-wide --regions and --region-settings for fox.glb. batch_wide.asset_root is the
+/// root they must lie below (real paths: a symbolic link out of it is refused).
+/// \throw InputError (naming --asset-root) when one of them lies outside the root.
 BakeOptions options_for(const std::filesystem::path& input, const BakeOptions& batch_wide);
 
-/// The stamp without its outputs: SHA-256 of everything the bake's result depends on.
+/// The stamp without its outputs: SHA-256 of everything the bake's result depends on. References
+/// are read only below o.asset_root (resolve_asset_uri). \throw InputError as resolve_asset_uri.
 Json make_stamp(const std::filesystem::path& input, const std::string& bytes, const AssetScan& scan, const BakeOptions& o);
+
+/// dir/relative when `relative` (a path a stamp or report recorded) is a plain relative path (no
+/// `..`, `.`, root or NUL) whose real path stays below dir (no symbolic link out of it); else none.
+std::optional<std::filesystem::path> output_in(const std::filesystem::path& dir, const std::string& relative);
 
 /// Why an asset whose previous stamp is `before` must be baked again for `now`; empty: it need not.
 std::string rebake_reason(const Json& before, const Json& now, const std::filesystem::path& output_dir);
