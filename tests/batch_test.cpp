@@ -6,7 +6,9 @@
 #include <fcntl.h>
 #include <cstring>
 #include <fstream>
+#include <functional>
 #include <map>
+#include <mutex>
 #include <nlohmann/json.hpp>
 #include <spawn.h>
 #include <sys/wait.h>
@@ -18,6 +20,8 @@
 #include "volskin/batch.hpp"
 #include "volskin/io/atomic_file.hpp"
 #include "volskin/io/gltf_save.hpp"
+#include "volskin/parallel.hpp"
+#include "volskin/sha256.hpp"
 
 extern char** environ;
 
@@ -250,13 +254,168 @@ BOOST_AUTO_TEST_CASE(the_library_is_the_asset_root_of_a_batch) {
 
   // A stamp whose outputs leave the asset's folder is not trusted: the asset is baked again.
   Json stamp = read_json(out / "b" / "b" / ".volskin-stamp");
-  stamp["outputs"].push_back("../../secret.png");
+  stamp["outputs"].push_back({{"file", "../../secret.png"}, {"size", secret.size()}, {"sha256", sha256_hex(secret)}});
   std::ofstream(out / "b" / "b" / ".volskin-stamp") << stamp.dump();
   BOOST_TEST(run(base, log) == 1, log);
   files = files_by_input(read_json(out / "batch.json"));
   BOOST_TEST(files["a/a.gltf"]["reason"] == "unchanged");
   BOOST_TEST(files["b/b.gltf"]["state"] == "baked");
   BOOST_TEST(files["b/b.gltf"]["reason"].get<std::string>().find("outside the asset's folder") != std::string::npos);
+  fs::remove_all(dir);
+}
+
+// Durable outputs: the stamp records every output's size and SHA-256. After a batch, truncating an
+// output, emptying a PC2 or deleting one makes the next run bake exactly that asset again and say
+// why; `--verify` finds each case (a same-size change too, by its hash) without baking; an
+// untouched library resumes without baking, byte-identical.
+BOOST_AUTO_TEST_CASE(resume_and_verify_check_every_output_against_the_stamp) {
+  const auto dir = test::temp_dir("batch-verify");
+  const auto lib = dir / "lib", out = dir / "out";
+  fs::create_directories(lib);
+  for (const char* name : {"a", "b", "c"}) save_gltf(test::two_bone_limb(8, 8), lib / (std::string(name) + ".glb"));
+  const std::string base = "batch " + lib.string() + " -o " + out.string() + " --format glb,pc2 --fps 6 -j 2";
+  std::string log;
+  BOOST_REQUIRE_MESSAGE(run(base, log) == 0, log);
+  const auto clean = test::output_files(out);
+  const Json stamp = read_json(out / "a" / ".volskin-stamp");
+  BOOST_TEST(stamp["outputs"].size() == 6u);  // glb, pc2, report.json, frames.csv, volume.svg, timing.json
+  for (const auto& output : stamp["outputs"]) {
+    const std::string file = output["file"];
+    BOOST_TEST(output.contains("size") == (file != "timing.json"), file);  // wall-clock times: presence only
+    if (output.contains("size")) BOOST_TEST(output["size"].get<std::uintmax_t>() == fs::file_size(out / "a" / file), file);
+  }
+
+  BOOST_TEST(run("batch --verify " + out.string(), log) == 0, log);
+  BOOST_TEST(log.find("3 assets, 18 outputs") != std::string::npos, log);
+  BOOST_REQUIRE_MESSAGE(run(base, log) == 0, log);
+  for (const auto& [input, f] : files_by_input(read_json(out / "batch.json"))) BOOST_TEST(f["reason"] == "unchanged", input);
+  BOOST_TEST((test::output_files(out) == clean), "an untouched library resumes byte-identical");
+
+  struct Damage {
+    std::string asset, output, reason;
+    std::function<void(const fs::path&)> apply;
+  };
+  const std::vector<Damage> damages = {
+      {"a", "a.volskin.glb", "output a.volskin.glb changed", [](const fs::path& f) { fs::resize_file(f, 100); }},
+      {"b", "bend/limb.pc2", "output bend/limb.pc2 changed", [](const fs::path& f) { fs::resize_file(f, 0); }},
+      {"c", "bend/limb.pc2", "output bend/limb.pc2 missing", [](const fs::path& f) { fs::remove(f); }},
+      {"a", "report.json", "output report.json missing", [](const fs::path& f) { fs::remove(f); }},
+  };
+  for (const auto& d : damages) {
+    BOOST_TEST_CONTEXT(d.reason << " in " << d.asset) {
+      d.apply(out / d.asset / d.output);
+      BOOST_TEST(run("batch --verify " + out.string(), log) == 1, log);
+      BOOST_TEST(log.find(d.asset + ": " + d.reason + "\n") != std::string::npos, log);
+      BOOST_TEST(log.find("1 problems") != std::string::npos, log);
+      BOOST_REQUIRE_MESSAGE(run(base, log) == 0, log);
+      for (const auto& [input, f] : files_by_input(read_json(out / "batch.json"))) {
+        const bool damaged = input == d.asset + ".glb";
+        BOOST_TEST(f["state"] == (damaged ? "baked" : "resumed"), input);
+        BOOST_TEST(f["reason"] == (damaged ? d.reason : "unchanged"), input);
+      }
+      BOOST_TEST((test::output_files(out) == clean), "the bake again gives the same bytes");
+      BOOST_TEST(run("batch --verify " + out.string(), log) == 0, log);
+    }
+  }
+  // Same size, other bytes: only the hash sees it (--verify, or resume with --rehash).
+  {
+    const auto file = out / "b" / "b.volskin.glb";
+    std::string bytes = test::read_bytes(file);
+    bytes[bytes.size() / 2] ^= 1;
+    std::ofstream(file, std::ios::binary) << bytes;
+  }
+  BOOST_TEST(run("batch --verify " + out.string(), log) == 1, log);
+  BOOST_TEST(log.find("b: output b.volskin.glb changed") != std::string::npos, log);
+  BOOST_REQUIRE_MESSAGE(run(base, log) == 0, log);
+  BOOST_TEST(files_by_input(read_json(out / "batch.json"))["b.glb"]["state"] == "resumed");
+  BOOST_REQUIRE_MESSAGE(run(base + " --rehash", log) == 0, log);
+  BOOST_TEST(files_by_input(read_json(out / "batch.json"))["b.glb"]["reason"] == "output b.volskin.glb changed");
+  BOOST_TEST((test::output_files(out) == clean));
+  // A stamp gone while batch.json still calls the asset done.
+  fs::remove(out / "c" / ".volskin-stamp");
+  BOOST_TEST(run("batch --verify " + out.string(), log) == 1, log);
+  BOOST_TEST(log.find("c: batch.json says") != std::string::npos, log);
+  fs::remove_all(dir);
+}
+
+namespace {
+
+/// Thrown by the commit hook: stands for the process dying at that point (no volskin code catches it).
+struct SimulatedCrash {};
+std::string crash_at;  ///< target file name (relative to the batch output) at whose commit the writer "dies"
+fs::path crash_out;
+std::vector<std::string> committed;  ///< every commit, in order (under commit_mutex)
+std::mutex commit_mutex;
+
+void crash_hook(const fs::path& target) {
+  const std::string name = fs::relative(target, crash_out).generic_string();
+  {
+    std::lock_guard lock(commit_mutex);
+    committed.push_back(name);
+  }
+  if (name == crash_at) throw SimulatedCrash{};
+}
+
+} // namespace
+
+// A writer fault between the data and the stamp (injected through the atomic writer's test hook,
+// just before a rename): the asset is left without a stamp, so the next run bakes it again, and to
+// the same bytes as an undisturbed run. Never a stamp without its data: the stamp is the last commit
+// of its asset, after every output it lists.
+BOOST_AUTO_TEST_CASE(a_writer_fault_before_the_stamp_leaves_the_asset_to_be_baked_again) {
+  const auto dir = test::temp_dir("batch-fault");
+  const auto lib = dir / "lib";
+  fs::create_directories(lib);
+  save_gltf(test::two_bone_limb(8, 8), lib / "a.glb");
+  save_gltf(test::two_bone_limb(8, 8, 0.9), lib / "b.glb");
+  BatchOptions options;
+  options.bake.fps = 6;
+  options.bake.formats = {OutputFormat::glb, OutputFormat::pc2};
+  run_batch(lib, dir / "whole", options);
+  const auto whole = test::output_files(dir / "whole");
+
+  int run_index = 0;
+  for (const std::string point : {"a/.volskin-stamp", "a/a.volskin.glb", "a/report.json"}) {
+    BOOST_TEST_CONTEXT("crash at the commit of " << point) {
+      const auto out = dir / ("crash-" + std::to_string(++run_index));
+      crash_out = out;
+      crash_at = point;
+      committed.clear();
+      {
+        // One thread: a dying process stops everything at once, while an exception that escapes
+        // would only cancel the other asset's bake half-way (something no real crash does).
+        const ThreadLimit one(1);
+        testing::set_commit_hook(crash_hook);
+        BOOST_CHECK_THROW(run_batch(lib, out, options), SimulatedCrash);
+        testing::set_commit_hook(nullptr);
+      }
+      BOOST_TEST(!fs::exists(out / "a" / ".volskin-stamp"), "a stamp without its data");
+      const BatchSummary again = run_batch(lib, out, options);
+      for (const auto& item : again.items)
+        if (item.input == "a.glb") {
+          BOOST_TEST((item.state == BatchItem::State::baked));
+          BOOST_TEST((item.reason == "no finished earlier bake" || item.reason == "no earlier bake"), item.reason);
+        }
+      BOOST_TEST((test::output_files(out) == whole));
+    }
+  }
+  // Undisturbed: each stamp is its asset's last commit, after every output it lists.
+  const auto out = dir / "ordered";
+  crash_out = out;
+  crash_at.clear();
+  committed.clear();
+  testing::set_commit_hook(crash_hook);
+  run_batch(lib, out, options);
+  testing::set_commit_hook(nullptr);
+  for (const std::string asset : {"a", "b"}) {
+    const auto stamp = std::find(committed.begin(), committed.end(), asset + "/.volskin-stamp");
+    BOOST_TEST_REQUIRE((stamp != committed.end()));
+    for (auto it = stamp + 1; it != committed.end(); ++it) BOOST_TEST(!it->starts_with(asset + "/"), *it << " after the stamp");
+    for (const auto& output : read_json(out / asset / ".volskin-stamp")["outputs"]) {
+      const std::string name = asset + "/" + output["file"].get<std::string>();
+      BOOST_TEST((std::find(committed.begin(), stamp, name) != stamp), name << " committed before the stamp");
+    }
+  }
   fs::remove_all(dir);
 }
 

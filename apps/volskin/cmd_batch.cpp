@@ -20,9 +20,9 @@ namespace volskin::app {
 namespace {
 
 struct BatchCommand {
-  std::string library, output, shard = "1/1", merge;
+  std::string library, output, shard = "1/1", merge, verify;
   BakeFlags flags;
-  bool no_resume = false;
+  bool no_resume = false, rehash = false;
 };
 
 std::pair<int, int> parse_shard(const std::string& text) {
@@ -144,15 +144,35 @@ void add_batch_command(CLI::App& app, int& exit_code) {
                                 "Merge the shard reports OUT/batch-<i>of<n>.json of a sharded run into OUT/batch.json, "
                                 "checking that every asset of the library was done exactly once");
   merge->excludes(output);
+  cmd->add_flag("--rehash", command->rehash, "Resume compares the SHA-256 of every output with its stamp's, not only its "
+                                             "presence and size (reads every output: slower)");
+  auto* verify = cmd->add_option("--verify", command->verify,
+                                 "Check a finished OUT without baking: every output each stamp lists present, of its size "
+                                 "and SHA-256, and every file batch.json calls done stamped; exit 1 listing what does not match");
+  verify->excludes(output)->excludes(merge);
   command->flags.add_to(*cmd);
   cmd->footer("Writes OUT/<relative path>/… per asset (see 'volskin bake --help') and OUT/batch.json.\n"
               "Per-asset settings: LIB/x/fox.regions.om and LIB/x/fox.region-settings.json beside fox.glb replace\n"
               "--regions and --region-settings for that asset.\n"
               "Every file an asset names (buffers, images, those settings) must lie below --asset-root (default LIBRARY).\n"
               "SIGINT/SIGTERM stop cleanly (batch.json written, no temporary left); a second one stops at once.\n"
-              "Exit codes: 0 all files baked, 1 some files failed (listed), 2 bad option or (--merge) shards\n"
-              "incomplete, 3 OUT not writable, 130/143 stopped by SIGINT/SIGTERM.");
+              "Every output is flushed to disk before its asset's stamp, written last, calls it done; resume checks\n"
+              "that each output the stamp lists is there with its size (--rehash: its SHA-256 too).\n"
+              "Exit codes: 0 all files baked, 1 some files failed (listed; --verify: outputs do not match), 2 bad\n"
+              "option or (--merge) shards incomplete, 3 OUT not writable, 130/143 stopped by SIGINT/SIGTERM.");
   cmd->callback([command, library, &exit_code] {
+    if (!command->verify.empty()) {
+      const ThreadLimit limit(command->flags.threads);
+      const VerifyReport report = verify_batch(command->verify);
+      if (report.assets == 0) throw InputError(command->verify, "no .volskin-stamp below it: not the output of a batch");
+      for (const auto& problem : report.problems) fmt::print("{}\n", problem);
+      if (!command->flags.quiet)
+        fmt::print("{} assets, {} outputs ({:.1f} MB) verified: {}\n", report.assets, report.outputs,
+                   static_cast<double>(report.bytes) / 1e6,
+                   report.problems.empty() ? std::string("all match") : fmt::format("{} problems", report.problems.size()));
+      exit_code = report.problems.empty() ? exit_ok : exit_problems;
+      return;
+    }
     if (!command->merge.empty()) {
       const BatchSummary summary = merge_batch(command->merge, command->library);
       if (!command->flags.quiet)
@@ -163,11 +183,12 @@ void add_batch_command(CLI::App& app, int& exit_code) {
       return;
     }
     if (library->count() == 0 || command->output.empty())
-      throw OptionError("batch: give LIBRARY and -o OUT (or --merge OUT)");
+      throw OptionError("batch: give LIBRARY and -o OUT (or --merge OUT, or --verify OUT)");
     BatchOptions options;
     options.bake = command->flags.resolve();
     std::tie(options.shard_index, options.shard_count) = parse_shard(command->shard);
     options.resume = !command->no_resume;
+    options.rehash_outputs = command->rehash;
     options.cancel = &stop_requested;
     const ThreadLimit limit(command->flags.threads);
     const bool quiet = command->flags.quiet;

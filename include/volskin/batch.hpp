@@ -5,8 +5,11 @@
 //
 // Resume: each finished asset folder holds a stamp (.volskin-stamp, JSON) with the SHA-256 of the
 // input file, of every file it references (external buffers, images), of the --regions and
-// --region-settings files, and the bake options and volskin version. A later run bakes an asset
-// again exactly when one of them differs (or an output listed in the stamp is gone), and says why.
+// --region-settings files, the bake options and volskin version, and the size and SHA-256 of every
+// output. A later run bakes an asset again exactly when one of them differs (an output missing or
+// of another size; another content too with rehash_outputs), and says why. The stamp is the commit
+// record: removed (durably) before its asset is baked again, written last, once every output is on
+// stable storage (io/atomic_file.hpp flushes each file and its folder).
 //
 // Untrusted assets: LIBRARY is the asset root (io/asset_root.hpp) unless BakeOptions::asset_root
 // names another: every file an asset names, and its per-asset settings files, must lie below it.
@@ -41,6 +44,9 @@ struct BatchOptions {
   int shard_index = 0;          ///< this shard, 0-based
   int shard_count = 1;          ///< files are dealt round-robin in sorted order
   bool resume = true;           ///< skip files whose stamp matches their content and these settings
+  /// Resume also compares the SHA-256 of every output with the stamp's (default: presence and size;
+  /// verify_batch always hashes).
+  bool rehash_outputs = false;
   /// When set and true (e.g. by a SIGINT/SIGTERM handler): no new file is started, running bakes
   /// are abandoned (their temporaries removed), batch.json is still written.
   const std::atomic<bool>* cancel = nullptr;
@@ -89,6 +95,18 @@ std::vector<std::filesystem::path> find_assets(const std::filesystem::path& libr
 /// \throw InputError, OptionError as find_assets; OutputError when out_dir cannot be written.
 BatchSummary run_batch(const std::filesystem::path& library, const std::filesystem::path& out_dir,
                        const BatchOptions& options);
+
+/// What verify_batch found.
+struct VerifyReport {
+  std::size_t assets = 0, outputs = 0;  ///< stamps checked, outputs they list
+  std::uintmax_t bytes = 0;             ///< their total size
+  std::vector<std::string> problems;    ///< "<asset folder>: output bend/limb.pc2 changed", …
+};
+
+/// Checks a finished batch output folder without baking: every stamp's outputs present, of the
+/// recorded size and SHA-256, and every file out_dir/batch.json calls baked or resumed has the stamp
+/// it reports. \throw InputError when out_dir is not a readable folder.
+VerifyReport verify_batch(const std::filesystem::path& out_dir);
 
 /// Merges the shard reports out_dir/batch-<i>of<n>.json of one sharded run into out_dir/batch.json
 /// (the same content as an unsharded run's, listed in library order). Checks that every shard 1…n

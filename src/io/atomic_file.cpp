@@ -5,6 +5,7 @@
 #include <cctype>
 #include <cerrno>
 #include <cstring>
+#include <fcntl.h>
 #include <unistd.h>
 
 #include "volskin/error.hpp"
@@ -12,6 +13,10 @@
 namespace volskin {
 
 namespace {
+
+std::atomic<bool> durable{true};
+std::atomic<testing::CommitHook> commit_hook{nullptr};
+
 std::filesystem::path temporary_name(const std::filesystem::path& target) {
   static std::atomic<unsigned> counter{0};
   std::string name(".");
@@ -22,6 +27,21 @@ std::filesystem::path temporary_name(const std::filesystem::path& target) {
   name.append(std::to_string(counter++));
   return target.parent_path() / name;
 }
+
+std::filesystem::path folder_of(const std::filesystem::path& file) {
+  return file.parent_path().empty() ? std::filesystem::path(".") : file.parent_path();
+}
+
+/// fsync of a folder; file systems that cannot flush folders (EINVAL) have nothing to flush.
+void flush_folder(const std::filesystem::path& dir, const std::filesystem::path& named) {
+  const int fd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  if (fd < 0) throw OutputError(named, std::string("cannot open its folder to flush it: ") + std::strerror(errno));
+  const int rc = ::fsync(fd);
+  const int error = errno;
+  ::close(fd);
+  if (rc != 0 && error != EINVAL) throw OutputError(named, std::string("cannot flush its folder to disk: ") + std::strerror(error));
+}
+
 } // namespace
 
 bool is_atomic_temporary(const std::filesystem::path& file) {
@@ -39,13 +59,20 @@ bool is_atomic_temporary(const std::filesystem::path& file) {
 AtomicFile::AtomicFile(std::filesystem::path target)
     : target_(std::move(target)), temporary_(temporary_name(target_)) {
   std::error_code ec;
-  const auto dir = target_.parent_path().empty() ? std::filesystem::path(".") : target_.parent_path();
-  if (!std::filesystem::is_directory(dir, ec)) throw OutputError(target_, "directory does not exist");
+  if (!std::filesystem::is_directory(folder_of(target_), ec)) throw OutputError(target_, "directory does not exist");
   stream_.open(temporary_, std::ios::binary | std::ios::trunc);
   if (!stream_) throw OutputError(target_, std::string("cannot create file: ") + std::strerror(errno));
+  sync_fd_ = ::open(temporary_.c_str(), O_RDONLY | O_CLOEXEC);
+  if (sync_fd_ < 0) {
+    const int error = errno;
+    stream_.close();
+    std::filesystem::remove(temporary_, ec);
+    throw OutputError(target_, std::string("cannot open file: ") + std::strerror(error));
+  }
 }
 
 AtomicFile::~AtomicFile() {
+  if (sync_fd_ >= 0) ::close(sync_fd_);
   if (committed_) return;
   stream_.close();
   std::error_code ec;
@@ -57,10 +84,16 @@ void AtomicFile::commit() {
   const bool good = static_cast<bool>(stream_);
   stream_.close();
   if (!good || stream_.fail()) throw OutputError(target_, "write failed (disk full?)");
+  if (durable_writes() && ::fdatasync(sync_fd_) != 0)
+    throw OutputError(target_, std::string("cannot flush to disk: ") + std::strerror(errno));
+  ::close(sync_fd_);
+  sync_fd_ = -1;
+  if (const auto hook = commit_hook.load()) hook(target_);
   std::error_code ec;
   std::filesystem::rename(temporary_, target_, ec);
   if (ec) throw OutputError(target_, "cannot replace file: " + ec.message());
   committed_ = true;
+  if (durable_writes()) flush_folder(folder_of(target_), target_);
 }
 
 void write_file_atomically(const std::filesystem::path& file, std::string_view bytes) {
@@ -68,5 +101,21 @@ void write_file_atomically(const std::filesystem::path& file, std::string_view b
   out.stream().write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
   out.commit();
 }
+
+void sync_directory(const std::filesystem::path& dir) {
+  if (durable_writes()) flush_folder(dir, dir);
+}
+
+void remove_file_durably(const std::filesystem::path& file) {
+  std::error_code ec;
+  const bool removed = std::filesystem::remove(file, ec);
+  if (ec) throw OutputError(file, "cannot remove file: " + ec.message());
+  if (removed && durable_writes()) flush_folder(folder_of(file), file);
+}
+
+void set_durable_writes(bool on) noexcept { durable.store(on); }
+bool durable_writes() noexcept { return durable.load(); }
+
+void testing::set_commit_hook(CommitHook hook) noexcept { commit_hook.store(hook); }
 
 } // namespace volskin

@@ -233,6 +233,19 @@ void sweep_report_temporaries(const fs::path& out_dir, const std::string& report
   }
 }
 
+/// Flushes every folder that names an output of an asset: their own folders, the asset's folder and
+/// its parents up to out_dir's parent (folders this run may have created).
+void sync_folders(const std::vector<fs::path>& written, const fs::path& output_dir, const fs::path& out_dir) {
+  std::set<fs::path> folders;
+  for (const auto& file : written) folders.insert(file.parent_path());
+  const fs::path top = fs::absolute(out_dir).lexically_normal().parent_path();
+  for (fs::path dir = output_dir.lexically_normal(); !dir.empty(); dir = dir.parent_path()) {
+    folders.insert(dir);
+    if (dir == top || dir == dir.parent_path()) break;
+  }
+  for (const auto& dir : folders) sync_directory(dir);
+}
+
 } // namespace
 
 std::vector<fs::path> find_assets(const fs::path& library, const fs::path& out_dir, int shard_index, int shard_count) {
@@ -352,15 +365,14 @@ BatchSummary run_batch(const fs::path& library, const fs::path& out_dir, const B
           if (const auto text = read_whole(stamp_file)) previous = Json::parse(*text, nullptr, false);
         if (!options.resume) item.reason = "--no-resume";
         else if (!previous.is_object()) item.reason = fs::exists(item.output_dir, exists_ec) ? "no finished earlier bake" : "no earlier bake";
-        else item.reason = rebake_reason(previous, stamp, item.output_dir);
+        else item.reason = rebake_reason(previous, stamp, item.output_dir, options.rehash_outputs);
         if (item.reason.empty() && !read_report(item)) item.reason = "report.json of the earlier bake unreadable";
         if (item.reason.empty()) {
           item.state = BatchItem::State::resumed;
           item.reason = "unchanged";
         } else {
           baking = true;
-          std::error_code remove_ec;
-          fs::remove(stamp_file, remove_ec);
+          remove_file_durably(stamp_file);  // no stamp may outlive the outputs it vouches for
           bake_options.progress = [&, i](std::size_t done, std::size_t total) {
             std::lock_guard lock(progress.mutex);
             set_frames(i, done, total);
@@ -368,10 +380,11 @@ BatchSummary run_batch(const fs::path& library, const fs::path& out_dir, const B
             if (options.progress) options.progress(progress.state);
           };
           const BakeSummary baked = bake(input, item.output_dir, bake_options);
-          Json outputs = Json::array();
-          for (const auto& w : baked.written) outputs.push_back(fs::relative(w, item.output_dir).generic_string());
-          stamp["outputs"] = outputs;
+          // The stamp is the commit record: written last, once every output is on stable storage
+          // (each file was flushed by its atomic write; here the folders that name them).
+          stamp["outputs"] = output_digests(baked.written, item.output_dir);
           stamp["key"] = item.key;
+          sync_folders(baked.written, item.output_dir, out_dir);
           write_file_atomically(stamp_file, stamp.dump(2) + "\n");
           if (!read_report(item)) throw OutputError(item.output_dir / "report.json", "cannot read back the report");
           item.state = BatchItem::State::baked;
@@ -488,6 +501,66 @@ BatchSummary merge_batch(const fs::path& out_dir, const fs::path& library_overri
   sweep_report_temporaries(out_dir, "batch.json");
   write_batch_json(out_dir, library, 1, 1, first.value("settings_key", ""), summary, "batch.json");
   return summary;
+}
+
+VerifyReport verify_batch(const fs::path& out_dir) {
+  std::error_code ec;
+  if (!fs::is_directory(out_dir, ec)) throw InputError(out_dir, "not a folder");
+  VerifyReport report;
+  std::vector<fs::path> stamps;
+  for (auto it = fs::recursive_directory_iterator(out_dir, fs::directory_options::skip_permission_denied, ec);
+       !ec && it != fs::recursive_directory_iterator(); it.increment(ec))
+    if (it->path().filename() == stamp_name && it->is_regular_file(ec)) stamps.push_back(it->path());
+  if (ec) throw InputError(out_dir, "cannot list folder: " + ec.message());
+  std::sort(stamps.begin(), stamps.end());
+  std::vector<std::vector<std::string>> problems(stamps.size());
+  std::vector<std::size_t> outputs(stamps.size(), 0);
+  std::vector<std::uintmax_t> bytes(stamps.size(), 0);
+  parallel_for_each(stamps.size(), [&](std::size_t i) {
+    const fs::path dir = stamps[i].parent_path();
+    const auto text = read_whole(stamps[i]);
+    const Json stamp = text ? Json::parse(*text, nullptr, false) : Json();
+    if (!stamp.is_object()) {
+      problems[i].push_back("unreadable stamp");
+      return;
+    }
+    problems[i] = output_problems(stamp, dir, true);
+    if (stamp.contains("outputs") && stamp["outputs"].is_array())
+      for (const auto& output : stamp["outputs"]) {
+        ++outputs[i];
+        if (output.is_object() && output.contains("size") && output["size"].is_number_unsigned())
+          bytes[i] += output["size"].get<std::uintmax_t>();
+      }
+  });
+  std::map<fs::path, std::size_t> stamped;
+  for (std::size_t i = 0; i < stamps.size(); ++i) {
+    const auto relative = fs::relative(stamps[i].parent_path(), out_dir);
+    stamped[relative] = i;
+    report.outputs += outputs[i];
+    report.bytes += bytes[i];
+    for (const auto& p : problems[i]) report.problems.push_back(fmt::format("{}: {}", relative.generic_string(), p));
+  }
+  report.assets = stamps.size();
+  // What batch.json calls done must have a stamp that is its bake.
+  if (const auto text = read_whole(out_dir / "batch.json")) {
+    const Json batch = Json::parse(*text, nullptr, false);
+    if (batch.is_object() && batch.contains("files") && batch["files"].is_array())
+      for (const auto& f : batch["files"]) {
+        if (!f.is_object()) continue;
+        const std::string state = f.value("state", ""), output = f.value("output", "");
+        if (state != "baked" && state != "resumed") continue;
+        const auto it = stamped.find(fs::path(output));
+        if (it == stamped.end()) {
+          report.problems.push_back(fmt::format("{}: batch.json says {}, but the folder holds no stamp", output, state));
+        } else {
+          const auto text_stamp = read_whole(stamps[it->second]);
+          const Json stamp = text_stamp ? Json::parse(*text_stamp, nullptr, false) : Json();
+          if (!stamp.is_object() || stamp.value("key", "") != f.value("key", ""))
+            report.problems.push_back(fmt::format("{}: the stamp is not the bake batch.json reports", output));
+        }
+      }
+  }
+  return report;
 }
 
 } // namespace volskin

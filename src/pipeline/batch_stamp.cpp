@@ -11,6 +11,7 @@
 #include <fstream>
 #include <iterator>
 #include <map>
+#include <vector>
 
 #include "volskin/error.hpp"
 #include "volskin/io/asset_root.hpp"
@@ -183,7 +184,75 @@ Json make_stamp(const fs::path& input, const std::string& bytes, const AssetScan
           {"region_settings", file_digest(o.model.region_settings)}};
 }
 
-std::string rebake_reason(const Json& before, const Json& now, const fs::path& output_dir) {
+std::optional<FileDigest> digest_file(const fs::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  if (!in) return std::nullopt;
+  Sha256 hash;
+  FileDigest digest;
+  std::vector<char> chunk(1 << 20);
+  while (in) {
+    in.read(chunk.data(), static_cast<std::streamsize>(chunk.size()));
+    const auto got = static_cast<std::size_t>(in.gcount());
+    hash.update(chunk.data(), got);
+    digest.size += got;
+  }
+  if (in.bad()) return std::nullopt;
+  digest.sha256 = hash.hex();
+  return digest;
+}
+
+Json output_digests(const std::vector<fs::path>& written, const fs::path& output_dir) {
+  Json outputs = Json::array();
+  for (const auto& file : written) {
+    if (file == output_dir / "timing.json") {  // wall-clock times, different at every bake: presence only
+      outputs.push_back({{"file", "timing.json"}});
+      continue;
+    }
+    const auto digest = digest_file(file);
+    if (!digest) throw OutputError(file, "cannot read the written file back");
+    outputs.push_back({{"file", fs::relative(file, output_dir).generic_string()}, {"size", digest->size},
+                       {"sha256", digest->sha256}});
+  }
+  return outputs;
+}
+
+std::vector<std::string> output_problems(const Json& stamp, const fs::path& output_dir, bool rehash) {
+  std::vector<std::string> problems;
+  if (!stamp.contains("outputs") || !stamp["outputs"].is_array()) return {"the stamp lists no outputs"};
+  for (const auto& output : stamp["outputs"]) {
+    const bool presence_only = output.is_object() && output.size() == 1 && output.contains("file");
+    if (!output.is_object() || !output.contains("file") || !output["file"].is_string() ||
+        (!presence_only && (!output.contains("size") || !output["size"].is_number_unsigned() || !output.contains("sha256") ||
+                            !output["sha256"].is_string()))) {
+      problems.push_back("the stamp records no size and SHA-256 of its outputs");
+      break;
+    }
+    const std::string& name = output["file"].get_ref<const std::string&>();
+    const auto path = output_in(output_dir, name);
+    if (!path) {
+      problems.push_back("the stamp names an output outside the asset's folder");
+      continue;
+    }
+    std::error_code ec;
+    if (!fs::is_regular_file(*path, ec)) {
+      problems.push_back(fmt::format("output {} missing", name));
+      continue;
+    }
+    if (presence_only) continue;
+    const auto size = fs::file_size(*path, ec);
+    if (ec || size != output["size"].get<std::uintmax_t>()) {
+      problems.push_back(fmt::format("output {} changed", name));
+      continue;
+    }
+    if (rehash) {
+      const auto digest = digest_file(*path);
+      if (!digest || digest->sha256 != output["sha256"].get<std::string>()) problems.push_back(fmt::format("output {} changed", name));
+    }
+  }
+  return problems;
+}
+
+std::string rebake_reason(const Json& before, const Json& now, const fs::path& output_dir, bool rehash) {
   std::vector<std::string> reasons;
   if (before.value("volskin", "") != now["volskin"])
     reasons.push_back(fmt::format("volskin version changed ({} -> {})", before.value("volskin", "?"),
@@ -216,21 +285,7 @@ std::string rebake_reason(const Json& before, const Json& now, const fs::path& o
     if (old == now[key]) continue;
     reasons.push_back(fmt::format("{} {}", what, old.is_null() ? "added" : now[key].is_null() ? "removed" : "changed"));
   }
-  if (reasons.empty()) {
-    std::error_code ec;
-    if (before.contains("outputs") && before["outputs"].is_array())
-      for (const auto& file : before["outputs"]) {
-        const auto path = file.is_string() ? output_in(output_dir, file.get<std::string>()) : std::nullopt;
-        if (!path) {
-          reasons.push_back("the stamp names an output outside the asset's folder");
-          break;
-        }
-        if (!fs::is_regular_file(*path, ec)) {
-          reasons.push_back(fmt::format("output {} missing", file.get<std::string>()));
-          break;
-        }
-      }
-  }
+  if (reasons.empty()) reasons = output_problems(before, output_dir, rehash);
   return fmt::format("{}", fmt::join(reasons, "; "));
 }
 

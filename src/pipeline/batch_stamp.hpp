@@ -55,7 +55,26 @@ Json make_stamp(const std::filesystem::path& input, const std::string& bytes, co
 /// `..`, `.`, root or NUL) whose real path stays below dir (no symbolic link out of it); else none.
 std::optional<std::filesystem::path> output_in(const std::filesystem::path& dir, const std::string& relative);
 
+/// Size and SHA-256 of a whole file (read in chunks), or nullopt when it cannot be read.
+struct FileDigest {
+  std::uintmax_t size = 0;
+  std::string sha256;
+};
+std::optional<FileDigest> digest_file(const std::filesystem::path& file);
+
+/// The stamp's "outputs": [{"file": path relative to output_dir, "size": bytes, "sha256": hex}] of
+/// every written file, read back from disk; timing.json (wall-clock times, different at every bake)
+/// as {"file"} alone, checked for presence only. \throw OutputError when one cannot be read.
+Json output_digests(const std::vector<std::filesystem::path>& written, const std::filesystem::path& output_dir);
+
+/// What does not match among the outputs a stamp records, one entry per output ("output
+/// wave/limb.pc2 missing", "output limb.volskin.glb changed"): its presence and size, and its
+/// SHA-256 too when `rehash`. A stamp without digests, or naming a file outside output_dir, is one
+/// entry too. Empty: every output is the one that was written.
+std::vector<std::string> output_problems(const Json& stamp, const std::filesystem::path& output_dir, bool rehash);
+
 /// Why an asset whose previous stamp is `before` must be baked again for `now`; empty: it need not.
-std::string rebake_reason(const Json& before, const Json& now, const std::filesystem::path& output_dir);
+/// Inputs first; when they match, the outputs (output_problems).
+std::string rebake_reason(const Json& before, const Json& now, const std::filesystem::path& output_dir, bool rehash = false);
 
 } // namespace volskin::batch_detail

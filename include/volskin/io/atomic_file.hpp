@@ -1,6 +1,8 @@
 #pragma once
-// Atomic file output: everything is written to a temporary file beside the target, which is
-// renamed over the target only on commit(). A failed or abandoned write leaves nothing behind.
+// Atomic, durable file output: everything is written to a temporary file beside the target, which
+// is flushed to stable storage (fdatasync), renamed over the target on commit(), and whose folder is
+// then flushed too (fsync), so that after commit() returns the target survives a power loss or a
+// node crash with the bytes written. A failed or abandoned write leaves nothing behind.
 #include <filesystem>
 #include <fstream>
 #include <string_view>
@@ -16,12 +18,15 @@ public:
   AtomicFile& operator=(const AtomicFile&) = delete;
 
   std::ofstream& stream() noexcept { return stream_; }
-  /// Flushes, closes and renames onto the target. \throw OutputError on any failure.
+  /// Flushes, closes, flushes the temporary file to stable storage, renames it onto the target and
+  /// flushes the target's folder (unless durable_writes() is off). \throw OutputError on any failure
+  /// (the temporary is removed; a failure of the folder's flush leaves the target in place).
   void commit();
 
 private:
   std::filesystem::path target_, temporary_;
   std::ofstream stream_;
+  int sync_fd_ = -1;  ///< the temporary, opened before any write: its flush reports every write-back error
   bool committed_ = false;
 };
 
@@ -29,7 +34,28 @@ private:
 /// the target). What a killed process left behind; a caller that owns a folder may remove them.
 bool is_atomic_temporary(const std::filesystem::path& file);
 
-/// Writes `bytes` to `file` atomically. \throw OutputError.
+/// Writes `bytes` to `file` atomically and durably. \throw OutputError.
 void write_file_atomically(const std::filesystem::path& file, std::string_view bytes);
+
+/// Flushes a folder's entries (files renamed into it, files removed, folders created in it) to
+/// stable storage. Nothing when durable_writes() is off. \throw OutputError.
+void sync_directory(const std::filesystem::path& dir);
+
+/// Removes `file` (nothing when it does not exist) and flushes its folder, so that the removal
+/// survives a crash. \throw OutputError when it exists and cannot be removed.
+void remove_file_durably(const std::filesystem::path& file);
+
+/// Whether commit(), sync_directory() and remove_file_durably() flush to stable storage. On by
+/// default; process-wide (a command line switches it once, before writing anything).
+void set_durable_writes(bool durable) noexcept;
+bool durable_writes() noexcept;
+
+namespace testing {
+/// Tests only (volskin never sets it): called by every commit() once the temporary holds its bytes
+/// on stable storage, just before the rename, with the target. A test throws from it to inject a
+/// writer fault or a crash at that point; the commit then behaves as a failed one.
+using CommitHook = void (*)(const std::filesystem::path& target);
+void set_commit_hook(CommitHook hook) noexcept;
+} // namespace testing
 
 } // namespace volskin
