@@ -14,7 +14,6 @@ namespace volskin {
 
 namespace {
 
-std::atomic<bool> durable{true};
 std::atomic<testing::CommitHook> commit_hook{nullptr};
 
 std::filesystem::path temporary_name(const std::filesystem::path& target) {
@@ -84,7 +83,7 @@ void AtomicFile::commit() {
   const bool good = static_cast<bool>(stream_);
   stream_.close();
   if (!good || stream_.fail()) throw OutputError(target_, "write failed (disk full?)");
-  if (durable_writes() && ::fdatasync(sync_fd_) != 0)
+  if (::fdatasync(sync_fd_) != 0)
     throw OutputError(target_, std::string("cannot flush to disk: ") + std::strerror(errno));
   ::close(sync_fd_);
   sync_fd_ = -1;
@@ -93,7 +92,7 @@ void AtomicFile::commit() {
   std::filesystem::rename(temporary_, target_, ec);
   if (ec) throw OutputError(target_, "cannot replace file: " + ec.message());
   committed_ = true;
-  if (durable_writes()) flush_folder(folder_of(target_), target_);
+  flush_folder(folder_of(target_), target_);
 }
 
 void write_file_atomically(const std::filesystem::path& file, std::string_view bytes) {
@@ -103,18 +102,15 @@ void write_file_atomically(const std::filesystem::path& file, std::string_view b
 }
 
 void sync_directory(const std::filesystem::path& dir) {
-  if (durable_writes()) flush_folder(dir, dir);
+  flush_folder(dir, dir);
 }
 
 void remove_file_durably(const std::filesystem::path& file) {
   std::error_code ec;
   const bool removed = std::filesystem::remove(file, ec);
   if (ec) throw OutputError(file, "cannot remove file: " + ec.message());
-  if (removed && durable_writes()) flush_folder(folder_of(file), file);
+  if (removed) flush_folder(folder_of(file), file);
 }
-
-void set_durable_writes(bool on) noexcept { durable.store(on); }
-bool durable_writes() noexcept { return durable.load(); }
 
 void testing::set_commit_hook(CommitHook hook) noexcept { commit_hook.store(hook); }
 

@@ -19,7 +19,7 @@ public:
 
   std::ofstream& stream() noexcept { return stream_; }
   /// Flushes, closes, flushes the temporary file to stable storage, renames it onto the target and
-  /// flushes the target's folder (unless durable_writes() is off). \throw OutputError on any failure
+  /// flushes the target's folder. \throw OutputError on any failure
   /// (the temporary is removed; a failure of the folder's flush leaves the target in place).
   void commit();
 
@@ -38,17 +38,12 @@ bool is_atomic_temporary(const std::filesystem::path& file);
 void write_file_atomically(const std::filesystem::path& file, std::string_view bytes);
 
 /// Flushes a folder's entries (files renamed into it, files removed, folders created in it) to
-/// stable storage. Nothing when durable_writes() is off. \throw OutputError.
+/// stable storage. \throw OutputError.
 void sync_directory(const std::filesystem::path& dir);
 
 /// Removes `file` (nothing when it does not exist) and flushes its folder, so that the removal
 /// survives a crash. \throw OutputError when it exists and cannot be removed.
 void remove_file_durably(const std::filesystem::path& file);
-
-/// Whether commit(), sync_directory() and remove_file_durably() flush to stable storage. On by
-/// default; process-wide (a command line switches it once, before writing anything).
-void set_durable_writes(bool durable) noexcept;
-bool durable_writes() noexcept;
 
 namespace testing {
 /// Tests only (volskin never sets it): called by every commit() once the temporary holds its bytes
