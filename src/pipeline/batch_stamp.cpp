@@ -11,8 +11,10 @@
 #include <fstream>
 #include <iterator>
 #include <map>
+#include <vector>
 
 #include "volskin/error.hpp"
+#include "volskin/io/asset_root.hpp"
 #include "volskin/sha256.hpp"
 
 #ifndef VOLSKIN_VERSION
@@ -67,13 +69,19 @@ AssetScan scan_gltf(const Json& j, const BakeOptions& options) {
   if (!j.is_object()) return scan;
   for (const char* key : {"buffers", "images"})
     if (const auto list = j.find(key); list != j.end() && list->is_array())
-      for (const auto& element : *list)
+      for (std::size_t i = 0; i < list->size(); ++i) {
+        const Json& element = (*list)[i];
         if (element.is_object() && element.contains("uri") && element["uri"].is_string()) {
           const auto& uri = element["uri"].get_ref<const std::string&>();
-          if (!uri.starts_with("data:")) scan.references.push_back(percent_decoded(uri));
+          if (!uri.starts_with("data:"))
+            scan.references.push_back({percent_decoded(uri), uri, fmt::format("{}[{}].uri", key, i)});
         }
-  std::sort(scan.references.begin(), scan.references.end());
-  scan.references.erase(std::unique(scan.references.begin(), scan.references.end()), scan.references.end());
+      }
+  const auto by_uri = [](const Reference& a, const Reference& b) { return a.uri < b.uri; };
+  std::stable_sort(scan.references.begin(), scan.references.end(), by_uri);
+  scan.references.erase(std::unique(scan.references.begin(), scan.references.end(),
+                                    [](const Reference& a, const Reference& b) { return a.uri == b.uri; }),
+                        scan.references.end());
 
   const Json empty = Json::array();
   auto list = [&](const char* key) -> const Json& {
@@ -127,6 +135,16 @@ AssetScan scan_gltf(const Json& j, const BakeOptions& options) {
 
 // ---- the stamp: what a finished bake depended on ----
 
+std::optional<fs::path> output_in(const fs::path& dir, const std::string& relative) {
+  const fs::path path(relative);
+  if (relative.empty() || relative.find('\0') != std::string::npos || !path.is_relative() || path.has_root_name())
+    return std::nullopt;
+  for (const auto& part : path)
+    if (part == ".." || part == ".") return std::nullopt;
+  if (!real_path_within(dir / path, dir)) return std::nullopt;
+  return dir / path;
+}
+
 Json file_digest(const fs::path& file) {
   if (file.empty()) return nullptr;
   const auto bytes = read_whole(file);
@@ -138,20 +156,25 @@ BakeOptions options_for(const fs::path& input, const BakeOptions& batch_wide) {
   BakeOptions o = batch_wide;
   std::error_code ec;
   const auto base = input.parent_path() / input.stem();
+  const fs::path root = o.asset_root.empty() ? input.parent_path() : o.asset_root;
   if (auto regions = fs::path(base.string() + ".regions.om"); fs::is_regular_file(regions, ec)) {
+    require_within_root(regions, root, "the region mesh beside the asset");
     o.model.regions_file = regions;
     o.model.segment.reset();
   }
-  if (auto settings = fs::path(base.string() + ".region-settings.json"); fs::is_regular_file(settings, ec))
+  if (auto settings = fs::path(base.string() + ".region-settings.json"); fs::is_regular_file(settings, ec)) {
+    require_within_root(settings, root, "the region settings beside the asset");
     o.model.region_settings = settings;
+  }
   return o;
 }
 
 Json make_stamp(const fs::path& input, const std::string& bytes, const AssetScan& scan, const BakeOptions& o) {
   Json references = Json::array();
-  for (const auto& uri : scan.references) {
-    const auto content = read_whole(input.parent_path() / uri);
-    references.push_back({{"uri", uri}, {"sha256", content ? Json(sha256_hex(*content)) : Json(nullptr)}});
+  for (const auto& reference : scan.references) {
+    const auto file = resolve_asset_uri(input, reference.element, reference.raw, o.asset_root);
+    const auto content = file ? read_whole(file->real) : std::nullopt;
+    references.push_back({{"uri", reference.uri}, {"sha256", content ? Json(sha256_hex(*content)) : Json(nullptr)}});
   }
   return {{"volskin", VOLSKIN_VERSION},
           {"options", bake_options_json(o)},
@@ -161,7 +184,75 @@ Json make_stamp(const fs::path& input, const std::string& bytes, const AssetScan
           {"region_settings", file_digest(o.model.region_settings)}};
 }
 
-std::string rebake_reason(const Json& before, const Json& now, const fs::path& output_dir) {
+std::optional<FileDigest> digest_file(const fs::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  if (!in) return std::nullopt;
+  Sha256 hash;
+  FileDigest digest;
+  std::vector<char> chunk(1 << 20);
+  while (in) {
+    in.read(chunk.data(), static_cast<std::streamsize>(chunk.size()));
+    const auto got = static_cast<std::size_t>(in.gcount());
+    hash.update(chunk.data(), got);
+    digest.size += got;
+  }
+  if (in.bad()) return std::nullopt;
+  digest.sha256 = hash.hex();
+  return digest;
+}
+
+Json output_digests(const std::vector<fs::path>& written, const fs::path& output_dir) {
+  Json outputs = Json::array();
+  for (const auto& file : written) {
+    if (file == output_dir / "timing.json") {  // wall-clock times, different at every bake: presence only
+      outputs.push_back({{"file", "timing.json"}});
+      continue;
+    }
+    const auto digest = digest_file(file);
+    if (!digest) throw OutputError(file, "cannot read the written file back");
+    outputs.push_back({{"file", fs::relative(file, output_dir).generic_string()}, {"size", digest->size},
+                       {"sha256", digest->sha256}});
+  }
+  return outputs;
+}
+
+std::vector<std::string> output_problems(const Json& stamp, const fs::path& output_dir, bool rehash) {
+  std::vector<std::string> problems;
+  if (!stamp.contains("outputs") || !stamp["outputs"].is_array()) return {"the stamp lists no outputs"};
+  for (const auto& output : stamp["outputs"]) {
+    const bool presence_only = output.is_object() && output.size() == 1 && output.contains("file");
+    if (!output.is_object() || !output.contains("file") || !output["file"].is_string() ||
+        (!presence_only && (!output.contains("size") || !output["size"].is_number_unsigned() || !output.contains("sha256") ||
+                            !output["sha256"].is_string()))) {
+      problems.push_back("the stamp records no size and SHA-256 of its outputs");
+      break;
+    }
+    const std::string& name = output["file"].get_ref<const std::string&>();
+    const auto path = output_in(output_dir, name);
+    if (!path) {
+      problems.push_back("the stamp names an output outside the asset's folder");
+      continue;
+    }
+    std::error_code ec;
+    if (!fs::is_regular_file(*path, ec)) {
+      problems.push_back(fmt::format("output {} missing", name));
+      continue;
+    }
+    if (presence_only) continue;
+    const auto size = fs::file_size(*path, ec);
+    if (ec || size != output["size"].get<std::uintmax_t>()) {
+      problems.push_back(fmt::format("output {} changed", name));
+      continue;
+    }
+    if (rehash) {
+      const auto digest = digest_file(*path);
+      if (!digest || digest->sha256 != output["sha256"].get<std::string>()) problems.push_back(fmt::format("output {} changed", name));
+    }
+  }
+  return problems;
+}
+
+std::string rebake_reason(const Json& before, const Json& now, const fs::path& output_dir, bool rehash) {
   std::vector<std::string> reasons;
   if (before.value("volskin", "") != now["volskin"])
     reasons.push_back(fmt::format("volskin version changed ({} -> {})", before.value("volskin", "?"),
@@ -194,15 +285,7 @@ std::string rebake_reason(const Json& before, const Json& now, const fs::path& o
     if (old == now[key]) continue;
     reasons.push_back(fmt::format("{} {}", what, old.is_null() ? "added" : now[key].is_null() ? "removed" : "changed"));
   }
-  if (reasons.empty()) {
-    std::error_code ec;
-    if (before.contains("outputs") && before["outputs"].is_array())
-      for (const auto& file : before["outputs"])
-        if (!file.is_string() || !fs::is_regular_file(output_dir / file.get<std::string>(), ec)) {
-          reasons.push_back(fmt::format("output {} missing", file.is_string() ? file.get<std::string>() : "?"));
-          break;
-        }
-  }
+  if (reasons.empty()) reasons = output_problems(before, output_dir, rehash);
   return fmt::format("{}", fmt::join(reasons, "; "));
 }
 

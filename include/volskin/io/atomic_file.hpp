@@ -1,6 +1,8 @@
 #pragma once
-// Atomic file output: everything is written to a temporary file beside the target, which is
-// renamed over the target only on commit(). A failed or abandoned write leaves nothing behind.
+// Atomic, durable file output: everything is written to a temporary file beside the target, which
+// is flushed to stable storage (fdatasync), renamed over the target on commit(), and whose folder is
+// then flushed too (fsync), so that after commit() returns the target survives a power loss or a
+// node crash with the bytes written. A failed or abandoned write leaves nothing behind.
 #include <cstddef>
 #include <cstdint>
 #include <filesystem>
@@ -19,12 +21,15 @@ public:
   AtomicFile& operator=(const AtomicFile&) = delete;
 
   std::ofstream& stream() noexcept { return stream_; }
-  /// Flushes, closes and renames onto the target. \throw OutputError on any failure.
+  /// Flushes, closes, flushes the temporary file to stable storage, renames it onto the target and
+  /// flushes the target's folder. \throw OutputError on any failure
+  /// (the temporary is removed; a failure of the folder's flush leaves the target in place).
   void commit();
 
 private:
   std::filesystem::path target_, temporary_;
   std::ofstream stream_;
+  int sync_fd_ = -1;  ///< the temporary, opened before any write: its flush reports every write-back error
   bool committed_ = false;
 };
 
@@ -47,7 +52,9 @@ public:
   void read_at(std::uint64_t offset, std::span<std::byte> bytes) const;
   /// Closes the descriptor (the file stays until commit or destruction). \throw OutputError.
   void close();
-  /// Closes and renames onto the target. \throw OutputError on any failure.
+  /// Flushes the file to stable storage, closes it, renames it onto the target and flushes the
+  /// target's folder, as AtomicFile::commit() does. \throw OutputError on any failure (also when
+  /// the file was closed before: a closed file is only read or dropped).
   void commit();
   const std::filesystem::path& path() const noexcept { return temporary_; }
   const std::filesystem::path& target() const noexcept { return target_; }
@@ -62,7 +69,23 @@ private:
 /// the target). What a killed process left behind; a caller that owns a folder may remove them.
 bool is_atomic_temporary(const std::filesystem::path& file);
 
-/// Writes `bytes` to `file` atomically. \throw OutputError.
+/// Writes `bytes` to `file` atomically and durably. \throw OutputError.
 void write_file_atomically(const std::filesystem::path& file, std::string_view bytes);
+
+/// Flushes a folder's entries (files renamed into it, files removed, folders created in it) to
+/// stable storage. \throw OutputError.
+void sync_directory(const std::filesystem::path& dir);
+
+/// Removes `file` (nothing when it does not exist) and flushes its folder, so that the removal
+/// survives a crash. \throw OutputError when it exists and cannot be removed.
+void remove_file_durably(const std::filesystem::path& file);
+
+namespace testing {
+/// Tests only (volskin never sets it): called by every commit() once the temporary holds its bytes
+/// on stable storage, just before the rename, with the target. A test throws from it to inject a
+/// writer fault or a crash at that point; the commit then behaves as a failed one.
+using CommitHook = void (*)(const std::filesystem::path& target);
+void set_commit_hook(CommitHook hook) noexcept;
+} // namespace testing
 
 } // namespace volskin
