@@ -144,10 +144,16 @@ void TemporaryFile::close() {
   if (result != 0) throw OutputError(target_, std::string("write failed: ") + std::strerror(errno));
 }
 
-void TemporaryFile::commit() {
-  if (fd_ < 0) throw OutputError(target_, "commit after close");
+void TemporaryFile::finish() {
+  if (fd_ < 0 && synced_) return;
+  if (fd_ < 0) throw OutputError(target_, "finish after close");
   if (::fdatasync(fd_) != 0) throw OutputError(target_, std::string("cannot flush to disk: ") + std::strerror(errno));
   close();
+  synced_ = true;
+}
+
+void TemporaryFile::commit() {
+  finish();
   if (const auto hook = commit_hook.load()) hook(target_);
   std::error_code ec;
   std::filesystem::rename(temporary_, target_, ec);

@@ -76,7 +76,7 @@ void Pc2Writer::write(std::span<const float> sample) {
   ++written_;
 }
 
-void Pc2Writer::close() { file_->close(); }
+void Pc2Writer::close() { file_->finish(); }
 
 void Pc2Writer::commit() {
   assert(written_ == header_.samples);

@@ -52,9 +52,12 @@ public:
   void read_at(std::uint64_t offset, std::span<std::byte> bytes) const;
   /// Closes the descriptor (the file stays until commit or destruction). \throw OutputError.
   void close();
-  /// Flushes the file to stable storage, closes it, renames it onto the target and flushes the
-  /// target's folder, as AtomicFile::commit() does. \throw OutputError on any failure (also when
-  /// the file was closed before: a closed file is only read or dropped).
+  /// Flushes the file to stable storage and closes it, ready for commit() (which then needs no
+  /// descriptor: a bake finishes each PC2 cache at its clip's last frame). \throw OutputError.
+  void finish();
+  /// finish() unless done, renames onto the target and flushes the target's folder, as
+  /// AtomicFile::commit() does. \throw OutputError on any failure (also after close(): a closed,
+  /// unfinished file is only read or dropped).
   void commit();
   const std::filesystem::path& path() const noexcept { return temporary_; }
   const std::filesystem::path& target() const noexcept { return target_; }
@@ -62,6 +65,7 @@ public:
 private:
   std::filesystem::path target_, temporary_;
   int fd_ = -1;
+  bool synced_ = false;  ///< finish() flushed and closed it
   bool committed_ = false;
 };
 

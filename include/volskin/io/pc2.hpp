@@ -40,7 +40,8 @@ public:
 
   /// Appends the next sample. \pre sample.size() == points·3, fewer than `samples` written. \throw OutputError.
   void write(std::span<const float> sample);
-  /// Closes the file once the last sample is written (frees its descriptor). \throw OutputError.
+  /// Flushes the file to stable storage and closes it once the last sample is written (frees its
+  /// descriptor; commit() renames it later). \throw OutputError.
   void close();
   /// \pre every sample written. \throw OutputError.
   void commit();
