@@ -6,6 +6,7 @@
 // that nothing is left in the output folder when the command fails. Inputs found by the fuzzers
 // (fuzz/README.md) are rows here too.
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <csignal>
@@ -637,6 +638,32 @@ BOOST_AUTO_TEST_CASE(external_uris_outside_the_asset_root_are_refused) {
 
 // Names a file chooses (clips, nodes, image files) become output names only inside the output
 // folder: `..`, absolute paths, NUL bytes and 300-character names are all made plain file names.
+// Clips whose names sanitise to the same file name (also ignoring case) get caches of their own.
+BOOST_AUTO_TEST_CASE(clips_whose_names_sanitise_alike_get_their_own_caches) {
+  const auto d = test::temp_dir("hostile-same-names");
+  const fs::path input = edited_gltf(d, "limb.gltf", [&](json& j) {
+    const json clip = j["animations"][0];
+    j["animations"] = json::array();
+    for (const char* name : {"a/b", "a_b", "A_B", "a_b_1"}) {
+      j["animations"].push_back(clip);
+      j["animations"].back()["name"] = name;
+    }
+  });
+  std::string out;
+  BOOST_TEST_REQUIRE(test::run_command(test::app_path().string() + " bake " + quoted(input) + " -o " + quoted(d / "out") +
+                                           " -q --fps 4 --format pc2",
+                                       out) == 0,
+                     out);
+  std::vector<std::string> folders;
+  for (const auto& file : files_below(d / "out"))
+    if (file.extension() == ".pc2") folders.push_back(file.parent_path().filename().string());
+  std::sort(folders.begin(), folders.end());
+  std::string listed;
+  for (const auto& f : folders) listed += f + " ";
+  BOOST_TEST(folders == (std::vector<std::string>{"A_B_2", "a_b", "a_b_1", "a_b_1_3"}), listed);
+  fs::remove_all(d);
+}
+
 BOOST_AUTO_TEST_CASE(names_from_the_file_stay_inside_the_output_folder) {
   const auto d = test::temp_dir("hostile-names");
   fs::create_directories(d / "in");

@@ -3,6 +3,7 @@
 #include "vertex_data.hpp"
 
 #include <algorithm>
+#include <cctype>
 #include <cassert>
 #include <chrono>
 #include <cmath>
@@ -39,6 +40,27 @@ std::string sanitize_file_name(const std::string& name) {
   }
   return out;
 }
+
+namespace {
+
+/// `name`, or `name_<index>` (then `_<index>_2`, …) when a name in `used` already equals it
+/// ignoring case (two clips or nodes whose sanitised names match, e.g. "a/b" and "a_b", on a
+/// case-insensitive file system too); the result is added to `used`.
+std::string unique_file_name(std::string name, int index, std::vector<std::string>& used) {
+  const auto lower = [](std::string text) {
+    for (char& c : text) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+    return text;
+  };
+  const auto taken = [&](const std::string& candidate) {
+    return std::any_of(used.begin(), used.end(), [&](const std::string& u) { return lower(u) == lower(candidate); });
+  };
+  const std::string base = name;
+  for (int n = 1; taken(name); ++n) name = n == 1 ? fmt::format("{}_{}", base, index) : fmt::format("{}_{}_{}", base, index, n);
+  used.push_back(name);
+  return name;
+}
+
+} // namespace
 
 OutputFormat parse_format(const std::string& text) {
   if (text == "glb") return OutputFormat::glb;
@@ -325,15 +347,17 @@ FrameOutputs prepare_outputs(const Asset& asset, const Character& character, con
   const std::size_t parts = character.parts.size();
   out.window = memory.window;
   if (wants(options, OutputFormat::pc2)) {
-    std::vector<std::string> used;
+    std::vector<std::string> clip_names;
     for (const auto& clip : plan.clips) {
-      std::string name = sanitize_file_name(clip_display_name(asset, static_cast<std::size_t>(clip.clip)));
-      if (std::find(used.begin(), used.end(), name) != used.end()) name += fmt::format("_{}", clip.clip);
-      used.push_back(name);
+      const std::string name = unique_file_name(
+          sanitize_file_name(clip_display_name(asset, static_cast<std::size_t>(clip.clip))), clip.clip, clip_names);
       folder.create(folder.dir / name);
       auto& files = out.pc2_files.emplace_back();
+      std::vector<std::string> part_names;
       for (const auto& part : character.parts)
-        files.push_back(folder.dir / name / (sanitize_file_name(node_display_name(asset, static_cast<std::size_t>(part.node))) + ".pc2"));
+        files.push_back(folder.dir / name /
+                        (unique_file_name(sanitize_file_name(node_display_name(asset, static_cast<std::size_t>(part.node))),
+                                          part.node, part_names) + ".pc2"));
     }
     out.pc2.resize(plan.clips.size());
     for (auto& clip : out.pc2) clip.resize(parts);
