@@ -188,6 +188,11 @@ if(VOLSKIN_BUILD_TESTS)
       endif()
     endforeach()
   endforeach()
+  # The exact self-intersection query is checked against CGAL's own PMP::self_intersections.
+  target_link_libraries(self_intersections_test PRIVATE CGAL::CGAL)
+  target_compile_definitions(self_intersections_test PRIVATE CGAL_DISABLE_ROUNDING_MATH_CHECK=ON)
+  set_source_files_properties(tests/self_intersections_test.cpp PROPERTIES COMPILE_OPTIONS
+    "-Wno-conversion;-Wno-shadow;-Wno-pedantic")
   # Regenerates data/limb.glb, the embedded sample creature (see data/README.md).
   add_executable(volskin_make_sample data/make_sample.cpp)
   target_link_libraries(volskin_make_sample PRIVATE volskin_test_support volskin_warnings)

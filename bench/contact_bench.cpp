@@ -1,16 +1,31 @@
 // Contact handling per frame: contact_proximity/<mesh> (stage 1: the hashed-grid distance query that
-// lowers γ) and self_intersections/<mesh> (stage 2's exact check, run at least twice per frame: the
-// skinning base and the corrected result), on the LBS frame; compare with lbs/<mesh> in the same run.
+// lowers γ), self_intersections/<mesh> (stage 2's exact check, SelfIntersections: run at least twice
+// per frame, the skinning base and the corrected result) and self_intersections_boxes/<mesh> (the same
+// pairs by CGAL's box intersection, self_intersecting_pairs), on the LBS frame; bake_frame/<mesh>:
+// one frame of the default pipeline (FramePipeline::run: skin, proximity, solve, exact check and its
+// rounds), cycling through the frames of the clip the bench frame comes from ("|Gallop" at 30 Hz;
+// "large" is the Horse Loop-subdivided three times, as many vertices as the midpoint one of lbs/large).
+// Compare with lbs/<mesh> in the same run.
 #include <benchmark/benchmark.h>
 
+#include <cstdlib>
+#include <filesystem>
+#include <map>
+#include <memory>
 #include <numeric>
 
 #include "bench_assets.hpp"
 #include "detail/union_find.hpp"
+#include "volskin/character.hpp"
 #include "volskin/check.hpp"
 #include "volskin/contact.hpp"
+#include "volskin/correction_model.hpp"
 #include "volskin/gamma.hpp"
+#include "volskin/io/gltf.hpp"
+#include "volskin/parallel.hpp"
+#include "volskin/pose.hpp"
 #include "volskin/skinning.hpp"
+#include "volskin/subdivide.hpp"
 
 namespace {
 
@@ -64,6 +79,24 @@ void self_intersections(benchmark::State& state, const std::string& mesh) {
     return;
   }
   const ContactSetup s = make_contact_setup(*c);
+  volskin::SelfIntersections query(c->rest, c->triangles, s.face_component);
+  volskin::FacePairs pairs;
+  query.find(s.frame, {}, pairs);  // the first call also finds which tree nodes are disks (once per query)
+  for (auto _ : state) {
+    query.find(s.frame, {}, pairs);
+    benchmark::ClobberMemory();
+  }
+  state.counters["pairs"] = static_cast<double>(pairs.size());
+  state.counters["faces"] = static_cast<double>(c->triangles.size());
+}
+
+void self_intersections_boxes(benchmark::State& state, const std::string& mesh) {
+  const BenchCase* c = volskin::bench::find_bench_case(mesh);
+  if (!c) {
+    state.SkipWithError(("mesh " + mesh + " not available").c_str());
+    return;
+  }
+  const ContactSetup s = make_contact_setup(*c);
   std::size_t pairs = 0;
   for (auto _ : state) {
     pairs = volskin::self_intersecting_pairs(s.frame, c->triangles, s.face_component).size();
@@ -73,12 +106,72 @@ void self_intersections(benchmark::State& state, const std::string& mesh) {
   state.counters["faces"] = static_cast<double>(c->triangles.size());
 }
 
+/// The Horse (levels 0) or the Horse Loop-subdivided, with its models and the frames of "|Gallop".
+struct PipelineCase {
+  volskin::Asset asset;
+  volskin::Character character;
+  std::vector<volskin::CorrectionModel> models;
+  std::vector<std::vector<double>> rest;
+  const volskin::Clip* clip = nullptr;
+  std::vector<double> times;
+};
+
+const PipelineCase* pipeline_case(int levels) {
+  static std::map<int, std::unique_ptr<PipelineCase>> cases;
+  auto& slot = cases[levels];
+  if (slot) return slot.get();
+  const char* env = std::getenv("VOLSKIN_DATA");
+  const std::filesystem::path file = std::filesystem::path(env && *env ? env : VOLSKIN_DATA_DEFAULT) / "quaternius/Horse.glb";
+  if (!std::filesystem::exists(file)) return nullptr;
+  auto c = std::make_unique<PipelineCase>();
+  c->asset = volskin::load_gltf(file);
+  if (levels > 0) c->asset = volskin::subdivide_asset(c->asset, levels);
+  c->character = volskin::build_character(c->asset);
+  std::vector<std::string> warnings;
+  c->models = volskin::build_models(c->asset, c->character, volskin::ModelOptions{}, warnings);
+  for (const auto& m : c->models) c->rest.push_back(m.bind_volumes());
+  for (std::size_t k = 0; k < c->asset.clips.size(); ++k) {
+    const std::string& n = c->asset.clips[k].name;
+    if (n.size() >= 7 && n.compare(n.size() - 7, 7, "|Gallop") == 0) {
+      c->clip = &c->asset.clips[k];
+      c->times = volskin::frame_times(c->asset, k, 30.0);
+    }
+  }
+  if (!c->clip) return nullptr;
+  slot = std::move(c);
+  return slot.get();
+}
+
+void bake_frame(benchmark::State& state, int levels) {
+  const volskin::ThreadLimit one(1);
+  const PipelineCase* c = pipeline_case(levels);
+  if (!c) {
+    state.SkipWithError("quaternius/Horse.glb not found (set VOLSKIN_DATA)");
+    return;
+  }
+  volskin::FramePipeline pipeline(c->asset, c->character, c->models);
+  std::size_t f = 0;
+  double rounds = 0, frames = 0;
+  for (auto _ : state) {
+    pipeline.run(c->clip, c->times[f++ % c->times.size()], volskin::Skinning::lbs, c->rest);
+    rounds += pipeline.part(0).contact->rounds, ++frames;
+    benchmark::ClobberMemory();
+  }
+  state.counters["vertices"] = static_cast<double>(c->character.parts.at(0).topology.vertex_count());
+  state.counters["rounds_per_frame"] = frames > 0 ? rounds / frames : 0;
+}
+
 const bool registered = [] {
   for (const char* mesh : {"fox", "horse", "large"}) {
     benchmark::RegisterBenchmark((std::string("contact_proximity/") + mesh).c_str(), proximity, std::string(mesh));
     benchmark::RegisterBenchmark((std::string("self_intersections/") + mesh).c_str(), self_intersections, std::string(mesh))
         ->Unit(benchmark::kMillisecond);
+    benchmark::RegisterBenchmark((std::string("self_intersections_boxes/") + mesh).c_str(), self_intersections_boxes,
+                                 std::string(mesh))
+        ->Unit(benchmark::kMillisecond);
   }
+  benchmark::RegisterBenchmark("bake_frame/horse", bake_frame, 0)->Unit(benchmark::kMillisecond);
+  benchmark::RegisterBenchmark("bake_frame/large", bake_frame, 3)->Unit(benchmark::kMillisecond);
   return true;
 }();
 

@@ -13,6 +13,7 @@
 //     with the skinning base's; the vertices of faces in pairs the correction added get γ = 0, with a
 //     ramp over the next rings, and the frame is solved again (up to ContactOptions::rounds times).
 #include <cstdint>
+#include <memory>
 #include <span>
 #include <string>
 #include <utility>
@@ -81,6 +82,39 @@ private:
 FacePairs self_intersecting_pairs(const Positions& positions, std::span<const Triangle> triangles,
                                   std::span<const std::int32_t> face_component,
                                   std::span<const std::uint8_t> moved = {});
+
+/// The exact self-intersection query of a deforming surface of fixed topology: built once from the
+/// rest triangles, asked per frame for the pairs self_intersecting_pairs() returns (the same set).
+/// A bounding-volume tree is built over the rest positions and refitted per frame; faces that share
+/// a vertex are tested only where that vertex's star may fold (its faces, projected along their
+/// summed normal, are not all positive with winding number 1, judged with a margin far above the
+/// rounding error), every other pair whose boxes meet with exact predicates (CGAL Epick,
+/// src/cgal/intersections.cpp). Holds per-frame buffers: one object per thread.
+class SelfIntersections {
+public:
+  /// \param triangles       the surface's faces (copied)
+  /// \param face_component  per face: its component; pairs are reported within a component only
+  /// \param rest            positions the tree is built on (any pose of the same topology works;
+  ///                        the rest pose gives the tightest refits)
+  SelfIntersections(const Positions& rest, std::span<const Triangle> triangles, std::span<const std::int32_t> face_component);
+  SelfIntersections(SelfIntersections&&) noexcept;
+  SelfIntersections& operator=(SelfIntersections&&) noexcept;
+  ~SelfIntersections();
+
+  /// The intersecting pairs of `positions` (#V as at construction), sorted; with `moved` (one flag
+  /// per face) only the pairs with at least one moved face. Equal to
+  /// self_intersecting_pairs(positions, triangles, face_component, moved).
+  void find(const Positions& positions, std::span<const std::uint8_t> moved, FacePairs& out);
+  FacePairs find(const Positions& positions, std::span<const std::uint8_t> moved = {}) {
+    FacePairs out;
+    find(positions, moved, out);
+    return out;
+  }
+
+private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
 
 /// What contact handling measured and did in one frame of one part.
 struct ContactResult {

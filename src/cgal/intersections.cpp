@@ -3,7 +3,11 @@
 // PMP::self_intersections counts it: faces sharing an edge intersect when they are coplanar and fold
 // onto each other; faces sharing one vertex when an opposite edge meets the other face; others when
 // the triangles meet at all. Degenerate (collinear) faces are left out.
+//
+// SelfIntersections answers the same question per frame of a deforming surface: a tree over the rest
+// faces, refitted; faces sharing a vertex are tested only at vertices whose star may fold.
 #include "volskin/contact.hpp"
+#include "volskin/topology.hpp"
 
 #include <CGAL/Box_intersection_d/Box_with_info_d.h>
 #include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
@@ -12,6 +16,9 @@
 
 #include <algorithm>
 #include <cassert>
+#include <cmath>
+#include <limits>
+#include <numeric>
 
 namespace volskin {
 
@@ -89,6 +96,533 @@ FacePairs self_intersecting_pairs(const Positions& positions, std::span<const Tr
   std::sort(pairs.begin(), pairs.end());
   pairs.erase(std::unique(pairs.begin(), pairs.end()), pairs.end());
   return pairs;
+}
+
+
+namespace {
+
+/// Bounds far above the rounding error of the double expressions they guard (≈ 10 ε relative).
+constexpr double margin = 1e-12;
+
+double l1(double x, double y, double z) { return std::abs(x) + std::abs(y) + std::abs(z); }
+
+} // namespace
+
+struct SelfIntersections::Impl {
+  struct Node {
+    std::int32_t begin = 0, end = 0;  ///< faces order[begin, end) below the node
+    std::int32_t right = -1;          ///< internal: the right child (the left is the next node); leaf: −1
+  };
+  static constexpr std::int32_t leaf_size = 4;
+
+  std::vector<Triangle> triangles;
+  std::vector<std::int32_t> component;
+  std::size_t vertex_count = 0;
+  std::vector<Node> nodes;
+  std::vector<std::int32_t> order;             ///< faces in tree order
+  std::vector<Triangle> ordered;               ///< triangles[order[k]]
+  std::vector<std::int32_t> ordered_component;
+  Csr vertex_faces;                            ///< vertex → incident faces
+  std::vector<std::int32_t> star_begin;        ///< vertex → its closed fan in ring/fan (empty range: none)
+  std::vector<std::int32_t> ring, fan;         ///< fan[k] = (v, ring[k], ring[k + 1 mod m]) rotated
+
+  // Per frame.
+  std::vector<double> box;                     ///< 6 per node: low x y z, high x y z
+  std::vector<double> face_box;                ///< 6 per tree position
+  std::vector<std::uint8_t> valid;             ///< per tree position: not collinear
+  std::vector<std::uint8_t> face_moved, node_moved;  ///< per tree position, per node
+  std::vector<double> normal;                  ///< 4 per face: (b − a) × (c − a) and |b − a|₁ |c − a|₁
+  std::vector<std::uint8_t> embedded;          ///< per vertex: its star provably does not fold
+  std::vector<std::uint8_t> face_valid;        ///< per face
+  std::vector<std::pair<std::int32_t, std::int32_t>> stack;
+  std::vector<double> cone;                    ///< 4 per node: unit axis, lower bound of n̂ · axis over its faces
+  std::vector<double> normal_sum;              ///< 3 per node
+
+  // Per node, found when first needed (a property of the rest topology): the boundary loop of its
+  // faces when they form a topological disk.
+  static constexpr std::int32_t unknown = -2, not_disk = -1;
+  std::vector<std::int32_t> contour_begin;     ///< per node: offset into contour, or unknown / not_disk
+  std::vector<std::int32_t> contour_size;
+  std::vector<std::int32_t> contour;
+  std::vector<std::array<std::int32_t, 3>> corners;  ///< scratch for disk()
+  std::vector<std::array<std::int32_t, 2>> edges;
+
+  Impl(const Positions& rest, std::span<const Triangle> t, std::span<const std::int32_t> c)
+      : triangles(t.begin(), t.end()), component(c.begin(), c.end()), vertex_count(rest.size()) {
+    assert(component.size() == triangles.size());
+    build_tree(rest);
+    build_stars();
+  }
+
+  void build_tree(const Positions& rest) {
+    const std::size_t n = triangles.size();
+    std::vector<std::array<double, 3>> centre(n);
+    for (std::size_t f = 0; f < n; ++f)
+      for (int k = 0; k < 3; ++k) {
+        const auto v = static_cast<std::size_t>(triangles[f][static_cast<std::size_t>(k)]);
+        centre[f][0] += rest.x[v] / 3, centre[f][1] += rest.y[v] / 3, centre[f][2] += rest.z[v] / 3;
+      }
+    order.resize(n);
+    std::iota(order.begin(), order.end(), 0);
+    nodes.clear();
+    if (n == 0) return;
+    nodes.reserve(2 * n / leaf_size + 2);
+    split(0, static_cast<std::int32_t>(n), centre);
+    contour_begin.assign(nodes.size(), unknown);
+    contour_size.assign(nodes.size(), 0);
+    ordered.resize(n);
+    ordered_component.resize(n);
+    for (std::size_t k = 0; k < n; ++k) {
+      ordered[k] = triangles[static_cast<std::size_t>(order[k])];
+      ordered_component[k] = component[static_cast<std::size_t>(order[k])];
+    }
+  }
+
+  std::int32_t split(std::int32_t begin, std::int32_t end, const std::vector<std::array<double, 3>>& centre) {
+    const auto index = static_cast<std::int32_t>(nodes.size());
+    nodes.push_back({begin, end, -1});
+    if (end - begin <= leaf_size) return index;
+    std::array<double, 3> lo{centre[static_cast<std::size_t>(order[static_cast<std::size_t>(begin)])]}, hi = lo;
+    for (std::int32_t k = begin; k < end; ++k)
+      for (int a = 0; a < 3; ++a) {
+        const double c = centre[static_cast<std::size_t>(order[static_cast<std::size_t>(k)])][static_cast<std::size_t>(a)];
+        lo[static_cast<std::size_t>(a)] = std::min(lo[static_cast<std::size_t>(a)], c);
+        hi[static_cast<std::size_t>(a)] = std::max(hi[static_cast<std::size_t>(a)], c);
+      }
+    std::size_t axis = 0;
+    for (std::size_t a = 1; a < 3; ++a)
+      if (hi[a] - lo[a] > hi[axis] - lo[axis]) axis = a;
+    const std::int32_t mid = begin + (end - begin) / 2;
+    std::nth_element(order.begin() + begin, order.begin() + mid, order.begin() + end, [&](std::int32_t f, std::int32_t g) {
+      const double cf = centre[static_cast<std::size_t>(f)][axis], cg = centre[static_cast<std::size_t>(g)][axis];
+      return cf < cg || (cf == cg && f < g);
+    });
+    split(begin, mid, centre);
+    const std::int32_t right = split(mid, end, centre);
+    nodes[static_cast<std::size_t>(index)].right = right;
+    return index;
+  }
+
+  /// Each vertex's faces as one closed fan (v, ring[k], ring[k + 1]) when they form exactly one.
+  void build_stars() {
+    vertex_faces = volskin::vertex_faces(triangles, vertex_count);
+    star_begin.assign(vertex_count + 1, 0);
+    std::vector<std::int32_t> from, to, face;
+    for (std::size_t v = 0; v < vertex_count; ++v) {
+      star_begin[v] = static_cast<std::int32_t>(ring.size());
+      from.clear(), to.clear(), face.clear();
+      for (std::int32_t k = vertex_faces.offsets[v]; k < vertex_faces.offsets[v + 1]; ++k) {
+        const std::int32_t f = vertex_faces.items[static_cast<std::size_t>(k)];
+        const Triangle& t = triangles[static_cast<std::size_t>(f)];
+        int at = 0;
+        while (t[static_cast<std::size_t>(at)] != static_cast<std::int32_t>(v)) ++at;
+        from.push_back(t[static_cast<std::size_t>((at + 1) % 3)]);
+        to.push_back(t[static_cast<std::size_t>((at + 2) % 3)]);
+        face.push_back(f);
+      }
+      const std::size_t m = face.size();
+      bool closed = m >= 3;
+      for (std::size_t a = 0; a < m && closed; ++a)
+        for (std::size_t b = a + 1; b < m && closed; ++b) closed = from[a] != from[b];
+      std::vector<std::uint8_t> used(m, 0);
+      std::size_t at = 0;
+      for (std::size_t step = 0; step < m && closed; ++step) {
+        if (used[at] || from[at] == static_cast<std::int32_t>(v) || to[at] == static_cast<std::int32_t>(v)) {
+          closed = false;
+          break;
+        }
+        used[at] = 1;
+        ring.push_back(from[at]);
+        fan.push_back(face[at]);
+        const auto next = std::find(from.begin(), from.end(), to[at]);
+        if (next == from.end()) closed = false;
+        else at = static_cast<std::size_t>(next - from.begin());
+      }
+      if (!closed || at != 0) {
+        ring.resize(static_cast<std::size_t>(star_begin[v]));
+        fan.resize(static_cast<std::size_t>(star_begin[v]));
+      }
+    }
+    star_begin[vertex_count] = static_cast<std::int32_t>(ring.size());
+  }
+
+  void refit(const Positions& p, std::span<const std::uint8_t> moved) {
+    const std::size_t n = triangles.size();
+    normal.resize(4 * n);
+    face_valid.resize(n);
+    for (std::size_t f = 0; f < n; ++f) {
+      const auto a = static_cast<std::size_t>(triangles[f][0]), b = static_cast<std::size_t>(triangles[f][1]),
+                 c = static_cast<std::size_t>(triangles[f][2]);
+      const double ux = p.x[b] - p.x[a], uy = p.y[b] - p.y[a], uz = p.z[b] - p.z[a];
+      const double vx = p.x[c] - p.x[a], vy = p.y[c] - p.y[a], vz = p.z[c] - p.z[a];
+      double* out = &normal[4 * f];
+      out[0] = uy * vz - uz * vy, out[1] = uz * vx - ux * vz, out[2] = ux * vy - uy * vx;
+      out[3] = l1(ux, uy, uz) * l1(vx, vy, vz);
+      const bool surely = std::max({std::abs(out[0]), std::abs(out[1]), std::abs(out[2])}) > margin * out[3];
+      face_valid[f] = surely || !CGAL::collinear(Point(p.x[a], p.y[a], p.z[a]), Point(p.x[b], p.y[b], p.z[b]), Point(p.x[c], p.y[c], p.z[c]));
+    }
+    face_box.resize(6 * n);
+    valid.resize(n);
+    face_moved.assign(n, 1);
+    for (std::size_t k = 0; k < n; ++k) {
+      const auto f = static_cast<std::size_t>(order[k]);
+      const Triangle& t = ordered[k];
+      double* bx = &face_box[6 * k];
+      const auto a = static_cast<std::size_t>(t[0]), b = static_cast<std::size_t>(t[1]), c = static_cast<std::size_t>(t[2]);
+      bx[0] = std::min({p.x[a], p.x[b], p.x[c]}), bx[3] = std::max({p.x[a], p.x[b], p.x[c]});
+      bx[1] = std::min({p.y[a], p.y[b], p.y[c]}), bx[4] = std::max({p.y[a], p.y[b], p.y[c]});
+      bx[2] = std::min({p.z[a], p.z[b], p.z[c]}), bx[5] = std::max({p.z[a], p.z[b], p.z[c]});
+      valid[k] = face_valid[f];
+      if (!moved.empty()) face_moved[k] = moved[f] != 0;
+    }
+    box.resize(6 * nodes.size());
+    cone.resize(4 * nodes.size());
+    normal_sum.resize(3 * nodes.size());
+    node_moved.assign(nodes.size(), 0);
+    for (std::size_t i = nodes.size(); i-- > 0;) {
+      const Node& node = nodes[i];
+      double* bx = &box[6 * i];
+      if (node.right < 0) {
+        bx[0] = bx[1] = bx[2] = HUGE_VAL;
+        bx[3] = bx[4] = bx[5] = -HUGE_VAL;
+        for (std::int32_t k = node.begin; k < node.end; ++k) {
+          if (!valid[static_cast<std::size_t>(k)]) continue;
+          const double* fb = &face_box[6 * static_cast<std::size_t>(k)];
+          for (int a = 0; a < 3; ++a) bx[a] = std::min(bx[a], fb[a]), bx[a + 3] = std::max(bx[a + 3], fb[a + 3]);
+          node_moved[i] |= face_moved[static_cast<std::size_t>(k)];
+        }
+        leaf_cone(i);
+      } else {
+        const double* l = &box[6 * (i + 1)];
+        const double* r = &box[6 * static_cast<std::size_t>(node.right)];
+        for (int a = 0; a < 3; ++a) bx[a] = std::min(l[a], r[a]), bx[a + 3] = std::max(l[a + 3], r[a + 3]);
+        node_moved[i] = node_moved[i + 1] | node_moved[static_cast<std::size_t>(node.right)];
+        merge_cone(i, i + 1, static_cast<std::size_t>(node.right));
+      }
+    }
+  }
+
+  /// A leaf's normal cone: axis the normalised sum of its face normals, bound the smallest cosine
+  /// between a face's unit normal and the axis; −2 when a face is too thin for its normal's direction.
+  void leaf_cone(std::size_t i) {
+    const Node& node = nodes[i];
+    double* sum = &normal_sum[3 * i];
+    double* c = &cone[4 * i];
+    sum[0] = sum[1] = sum[2] = 0;
+    bool thin = false;
+    for (std::int32_t k = node.begin; k < node.end; ++k) {
+      const double* n = &normal[4 * static_cast<std::size_t>(order[static_cast<std::size_t>(k)])];
+      sum[0] += n[0], sum[1] += n[1], sum[2] += n[2];
+      thin = thin || l1(n[0], n[1], n[2]) <= 1e-6 * n[3];
+    }
+    const double length = std::sqrt(sum[0] * sum[0] + sum[1] * sum[1] + sum[2] * sum[2]);
+    c[3] = -2;
+    if (thin || !(length > 0)) return;
+    c[0] = sum[0] / length, c[1] = sum[1] / length, c[2] = sum[2] / length;
+    double bound = 1;
+    for (std::int32_t k = node.begin; k < node.end; ++k) {
+      const double* n = &normal[4 * static_cast<std::size_t>(order[static_cast<std::size_t>(k)])];
+      const double nl = std::sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
+      bound = std::min(bound, (n[0] * c[0] + n[1] * c[1] + n[2] * c[2]) / nl);
+    }
+    c[3] = bound - 1e-12;
+  }
+
+  /// A parent's cone from its children's: a face within θ of a child's axis, which is φ from the
+  /// parent's, is within θ + φ of the parent's (cos(θ + φ) = cos θ cos φ − sin θ sin φ).
+  void merge_cone(std::size_t i, std::size_t l, std::size_t r) {
+    double* sum = &normal_sum[3 * i];
+    for (int a = 0; a < 3; ++a) sum[a] = normal_sum[3 * l + a] + normal_sum[3 * r + a];
+    double* c = &cone[4 * i];
+    c[3] = -2;
+    const double length = std::sqrt(sum[0] * sum[0] + sum[1] * sum[1] + sum[2] * sum[2]);
+    if (cone[4 * l + 3] <= 0 || cone[4 * r + 3] <= 0 || !(length > 0)) return;
+    c[0] = sum[0] / length, c[1] = sum[1] / length, c[2] = sum[2] / length;
+    double bound = 1;
+    for (const std::size_t child : {l, r}) {
+      const double* k = &cone[4 * child];
+      const double cos_phi = std::clamp(k[0] * c[0] + k[1] * c[1] + k[2] * c[2], -1.0, 1.0);
+      if (cos_phi <= 0) return;
+      const double cos_theta = k[3];
+      const double sin_theta = std::sqrt(std::max(0.0, 1 - cos_theta * cos_theta));
+      const double sin_phi = std::sqrt(std::max(0.0, 1 - cos_phi * cos_phi));
+      bound = std::min(bound, cos_theta * cos_phi - sin_theta * sin_phi);
+    }
+    c[3] = bound - 1e-12;
+  }
+
+  /// Finds whether the faces below node i form a topological disk (connected, every edge on at most
+  /// two faces traversed both ways, every vertex's faces one fan, one boundary loop, V − E + F = 1)
+  /// and keeps its boundary loop, oriented as the faces traverse it.
+  void find_contour(std::size_t i) {
+    const Node& node = nodes[i];
+    contour_begin[i] = not_disk;
+    corners.clear();
+    edges.clear();
+    for (std::int32_t k = node.begin; k < node.end; ++k) {
+      const Triangle& t = ordered[static_cast<std::size_t>(k)];
+      for (std::size_t a = 0; a < 3; ++a) {
+        corners.push_back({t[a], t[(a + 1) % 3], t[(a + 2) % 3]});
+        edges.push_back({t[a], t[(a + 1) % 3]});
+      }
+    }
+    std::sort(edges.begin(), edges.end());
+    if (std::adjacent_find(edges.begin(), edges.end()) != edges.end()) return;
+    const auto has = [&](std::int32_t u, std::int32_t v) { return std::binary_search(edges.begin(), edges.end(), std::array<std::int32_t, 2>{u, v}); };
+    std::vector<std::array<std::int32_t, 2>> boundary;
+    for (const auto& e : edges)
+      if (!has(e[1], e[0])) boundary.push_back(e);
+    if (boundary.size() < 3) return;
+    const std::size_t undirected = (edges.size() + boundary.size()) / 2;
+    // One fan per vertex: the sectors (from → to) at a vertex chain into a single path or cycle.
+    std::sort(corners.begin(), corners.end());
+    std::size_t vertices = 0;
+    for (std::size_t a = 0; a < corners.size();) {
+      std::size_t b = a;
+      while (b < corners.size() && corners[b][0] == corners[a][0]) ++b;
+      ++vertices;
+      std::size_t start = a;
+      int open = 0;
+      for (std::size_t x = a; x < b; ++x) {
+        bool entered = false;
+        for (std::size_t y = a; y < b; ++y) entered = entered || corners[y][2] == corners[x][1];
+        if (!entered) ++open, start = x;
+      }
+      if (open > 1) return;
+      std::size_t visited = 1, at = start;
+      for (; visited < b - a; ++visited) {
+        std::size_t next = b;
+        for (std::size_t y = a; y < b; ++y)
+          if (corners[y][1] == corners[at][2]) next = y;
+        if (next == b || next == start) break;
+        at = next;
+      }
+      if (visited != b - a) return;
+      a = b;
+    }
+    if (static_cast<std::int64_t>(vertices) - static_cast<std::int64_t>(undirected) + (node.end - node.begin) != 1) return;
+    // One loop through every boundary edge (each boundary vertex leaves once: sorted by start).
+    std::sort(boundary.begin(), boundary.end());
+    if (std::adjacent_find(boundary.begin(), boundary.end(), [](const auto& x, const auto& y) { return x[0] == y[0]; }) != boundary.end())
+      return;
+    const auto begin = static_cast<std::int32_t>(contour.size());
+    std::int32_t v = boundary[0][0];
+    for (std::size_t step = 0; step < boundary.size(); ++step) {
+      contour.push_back(v);
+      const auto e = std::lower_bound(boundary.begin(), boundary.end(), std::array<std::int32_t, 2>{v, std::numeric_limits<std::int32_t>::min()});
+      if (e == boundary.end() || (*e)[0] != v) break;
+      v = (*e)[1];
+      if (v == boundary[0][0]) break;
+    }
+    if (contour.size() - static_cast<std::size_t>(begin) != boundary.size() || v != boundary[0][0]) {
+      contour.resize(static_cast<std::size_t>(begin));
+      return;
+    }
+    // Connected: the vertices joined through the faces' edges (each vertex's faces are one fan).
+    std::vector<std::int32_t> ids, parent;
+    for (const auto& x : corners)
+      if (ids.empty() || ids.back() != x[0]) ids.push_back(x[0]);
+    parent.resize(ids.size());
+    std::iota(parent.begin(), parent.end(), 0);
+    const auto local = [&](std::int32_t v) { return static_cast<std::size_t>(std::lower_bound(ids.begin(), ids.end(), v) - ids.begin()); };
+    const auto root = [&](std::size_t x) {
+      while (parent[x] != static_cast<std::int32_t>(x)) x = static_cast<std::size_t>(parent[x] = parent[static_cast<std::size_t>(parent[x])]);
+      return x;
+    };
+    std::size_t sets = ids.size();
+    for (const auto& e : edges) {
+      const std::size_t a = root(local(e[0])), b = root(local(e[1]));
+      if (a != b) parent[a] = static_cast<std::int32_t>(b), --sets;
+    }
+    if (sets != 1) {
+      contour.resize(static_cast<std::size_t>(begin));
+      return;
+    }
+    contour_begin[i] = begin;
+    contour_size[i] = static_cast<std::int32_t>(boundary.size());
+  }
+
+  /// Node i provably has no intersecting pair of faces beyond the vertices and edges they share: its
+  /// faces form a disk, all project positively along its cone's axis d (the cone is narrower than a
+  /// half-space), and its boundary projects to a loop star-shaped about the boundary's centroid (each
+  /// edge positive about it, winding once), so the projection is injective on the disk.
+  bool embedded_node(std::size_t i, const Positions& p) {
+    const double* c = &cone[4 * i];
+    if (c[3] <= 1e-9) return false;
+    if (contour_begin[i] == unknown) find_contour(i);
+    if (contour_begin[i] < 0) return false;
+    const std::int32_t* loop = &contour[static_cast<std::size_t>(contour_begin[i])];
+    const std::size_t m = static_cast<std::size_t>(contour_size[i]);
+    double cx = 0, cy = 0, cz = 0;
+    for (std::size_t k = 0; k < m; ++k) {
+      const auto v = static_cast<std::size_t>(loop[k]);
+      cx += p.x[v], cy += p.y[v], cz += p.z[v];
+    }
+    cx /= static_cast<double>(m), cy /= static_cast<double>(m), cz /= static_cast<double>(m);
+    const double dx = c[0], dy = c[1], dz = c[2], dn = l1(dx, dy, dz);
+    const auto at = [&](std::size_t k, double& x, double& y, double& z) {
+      const auto v = static_cast<std::size_t>(loop[k % m]);
+      x = p.x[v] - cx, y = p.y[v] - cy, z = p.z[v] - cz;
+    };
+    double ux, uy, uz;
+    at(0, ux, uy, uz);
+    double px = ux, py = uy, pz = uz;
+    bool below = false;
+    for (std::size_t k = 1; k <= m; ++k) {
+      double wx, wy, wz;
+      at(k, wx, wy, wz);
+      const double t = ((py * wz - pz * wy) * dx + (pz * wx - px * wz) * dy + (px * wy - py * wx) * dz);
+      if (!(t > margin * l1(px, py, pz) * l1(wx, wy, wz) * dn)) return false;
+      if (k >= 2 && k + 2 <= m) {  // the winding: b_k against b_0
+        const double s = (uy * wz - uz * wy) * dx + (uz * wx - ux * wz) * dy + (ux * wy - uy * wx) * dz;
+        if (std::abs(s) <= margin * l1(ux, uy, uz) * l1(wx, wy, wz) * dn) return false;
+        if (s < 0) below = true;
+        else if (below) return false;
+      }
+      px = wx, py = wy, pz = wz;
+    }
+    return true;
+  }
+
+  /// embedded[v]: the faces of v's closed fan, projected along d = Σ their normals, are all positively
+  /// oriented and wind once around v, so the projection is injective on the star: no two of its faces
+  /// meet beyond the vertices and edges they share.
+  void judge_stars(const Positions& p) {
+    embedded.assign(vertex_count, 0);
+    for (std::size_t v = 0; v < vertex_count; ++v) {
+      const std::int32_t b = star_begin[v], e = star_begin[v + 1];
+      if (e - b < 3) continue;
+      double dx = 0, dy = 0, dz = 0;
+      for (std::int32_t k = b; k < e; ++k) {
+        const double* n = &normal[4 * static_cast<std::size_t>(fan[static_cast<std::size_t>(k)])];
+        dx += n[0], dy += n[1], dz += n[2];
+      }
+      const double dn = l1(dx, dy, dz);
+      bool ok = true;
+      for (std::int32_t k = b; k < e && ok; ++k) {
+        const double* n = &normal[4 * static_cast<std::size_t>(fan[static_cast<std::size_t>(k)])];
+        ok = n[0] * dx + n[1] * dy + n[2] * dz > margin * n[3] * dn;
+      }
+      if (!ok) continue;
+      const auto r0 = static_cast<std::size_t>(ring[static_cast<std::size_t>(b)]);
+      const double ux = p.x[r0] - p.x[v], uy = p.y[r0] - p.y[v], uz = p.z[r0] - p.z[v];
+      const double un = l1(ux, uy, uz) * dn;
+      bool below = false;
+      for (std::int32_t k = b + 2; k + 1 < e && ok; ++k) {
+        const auto r = static_cast<std::size_t>(ring[static_cast<std::size_t>(k)]);
+        const double wx = p.x[r] - p.x[v], wy = p.y[r] - p.y[v], wz = p.z[r] - p.z[v];
+        const double c = (uy * wz - uz * wy) * dx + (uz * wx - ux * wz) * dy + (ux * wy - uy * wx) * dz;
+        if (std::abs(c) <= margin * un * l1(wx, wy, wz)) ok = false;
+        else if (c < 0) below = true;
+        else if (below) ok = false;  // back above the first ring vertex: the fan winds more than once
+      }
+      embedded[v] = ok;
+    }
+  }
+
+  static bool overlap(const double* a, const double* b) {
+    return a[0] <= b[3] && b[0] <= a[3] && a[1] <= b[4] && b[1] <= a[4] && a[2] <= b[5] && b[2] <= a[5];
+  }
+
+  static bool share_vertex(const Triangle& a, const Triangle& b) {
+    return a[0] == b[0] || a[0] == b[1] || a[0] == b[2] || a[1] == b[0] || a[1] == b[1] || a[1] == b[2] ||
+           a[2] == b[0] || a[2] == b[1] || a[2] == b[2];
+  }
+
+  void test(const Surface& surface, std::size_t i, std::size_t j, FacePairs& out) const {
+    if (!face_moved[i] && !face_moved[j]) return;
+    if (!valid[i] || !valid[j] || ordered_component[i] != ordered_component[j]) return;
+    if (!overlap(&face_box[6 * i], &face_box[6 * j])) return;
+    const Triangle& a = ordered[i];
+    const Triangle& b = ordered[j];
+    if (share_vertex(a, b)) return;  // adjacent pairs: adjacent_pairs()
+    if (CGAL::do_intersect(surface.triangle(a), surface.triangle(b))) {
+      const std::int32_t f = order[i], g = order[j];
+      out.emplace_back(std::min(f, g), std::max(f, g));
+    }
+  }
+
+  void separate_pairs(const Surface& surface, FacePairs& out) {
+    if (nodes.empty()) return;
+    stack.clear();
+    stack.emplace_back(0, 0);
+    while (!stack.empty()) {
+      const auto [a, b] = stack.back();
+      stack.pop_back();
+      const Node& na = nodes[static_cast<std::size_t>(a)];
+      const Node& nb = nodes[static_cast<std::size_t>(b)];
+      if (!node_moved[static_cast<std::size_t>(a)] && !node_moved[static_cast<std::size_t>(b)]) continue;
+      if (a == b) {
+        if (na.right >= 0 && embedded_node(static_cast<std::size_t>(a), surface.p)) continue;
+        if (na.right < 0) {
+          for (auto i = na.begin; i < na.end; ++i)
+            for (auto j = i + 1; j < na.end; ++j) test(surface, static_cast<std::size_t>(i), static_cast<std::size_t>(j), out);
+        } else {
+          stack.emplace_back(a + 1, a + 1);
+          stack.emplace_back(na.right, na.right);
+          stack.emplace_back(a + 1, na.right);
+        }
+        continue;
+      }
+      if (!overlap(&box[6 * static_cast<std::size_t>(a)], &box[6 * static_cast<std::size_t>(b)])) continue;
+      if (na.right < 0 && nb.right < 0) {
+        for (auto i = na.begin; i < na.end; ++i)
+          for (auto j = nb.begin; j < nb.end; ++j) test(surface, static_cast<std::size_t>(i), static_cast<std::size_t>(j), out);
+      } else if (nb.right < 0 || (na.right >= 0 && na.end - na.begin >= nb.end - nb.begin)) {
+        stack.emplace_back(a + 1, b);
+        stack.emplace_back(na.right, b);
+      } else {
+        stack.emplace_back(a, b + 1);
+        stack.emplace_back(a, nb.right);
+      }
+    }
+  }
+
+  /// Pairs of faces that share a vertex, tested exactly at vertices whose star may fold (each pair at
+  /// the lowest such vertex it shares; a pair sharing an embedded star cannot intersect).
+  void adjacent_pairs(const Surface& surface, std::span<const std::uint8_t> moved, FacePairs& out) const {
+    for (std::size_t v = 0; v < vertex_count; ++v) {
+      if (embedded[v]) continue;
+      const std::int32_t b = vertex_faces.offsets[v], e = vertex_faces.offsets[v + 1];
+      for (std::int32_t i = b; i < e; ++i) {
+        const std::int32_t f = vertex_faces.items[static_cast<std::size_t>(i)];
+        if (!face_valid[static_cast<std::size_t>(f)]) continue;
+        for (std::int32_t j = i + 1; j < e; ++j) {
+          const std::int32_t g = vertex_faces.items[static_cast<std::size_t>(j)];
+          if (!face_valid[static_cast<std::size_t>(g)] || component[static_cast<std::size_t>(f)] != component[static_cast<std::size_t>(g)]) continue;
+          if (!moved.empty() && !moved[static_cast<std::size_t>(f)] && !moved[static_cast<std::size_t>(g)]) continue;
+          const Triangle& tf = triangles[static_cast<std::size_t>(f)];
+          const Triangle& tg = triangles[static_cast<std::size_t>(g)];
+          bool skip = false;
+          for (const std::int32_t w : tf)
+            if (w != static_cast<std::int32_t>(v) && std::find(tg.begin(), tg.end(), w) != tg.end())
+              skip = skip || embedded[static_cast<std::size_t>(w)] || w < static_cast<std::int32_t>(v);
+          if (!skip && surface.intersect(f, g)) out.emplace_back(std::min(f, g), std::max(f, g));
+        }
+      }
+    }
+  }
+};
+
+SelfIntersections::SelfIntersections(const Positions& rest, std::span<const Triangle> triangles,
+                                     std::span<const std::int32_t> face_component)
+    : impl_(std::make_unique<Impl>(rest, triangles, face_component)) {}
+SelfIntersections::SelfIntersections(SelfIntersections&&) noexcept = default;
+SelfIntersections& SelfIntersections::operator=(SelfIntersections&&) noexcept = default;
+SelfIntersections::~SelfIntersections() = default;
+
+void SelfIntersections::find(const Positions& positions, std::span<const std::uint8_t> moved, FacePairs& out) {
+  Impl& m = *impl_;
+  assert(positions.size() == m.vertex_count);
+  assert(moved.empty() || moved.size() == m.triangles.size());
+  out.clear();
+  m.refit(positions, moved);
+  m.judge_stars(positions);
+  const Surface surface{positions, m.triangles};
+  m.separate_pairs(surface, out);
+  m.adjacent_pairs(surface, moved, out);
+  std::sort(out.begin(), out.end());
+  out.erase(std::unique(out.begin(), out.end()), out.end());
 }
 
 } // namespace volskin

@@ -14,7 +14,8 @@ struct FramePipeline::Impl {
     std::vector<std::array<double, 3>> anchors;
     std::vector<double> strength;
     std::vector<double> scale, gamma;   ///< contact: per vertex factor and the frame's γ
-    FacePairs base_pairs, corrected_pairs;
+    FacePairs base_pairs, corrected_pairs, changed, merged;
+    std::unique_ptr<SelfIntersections> intersections;  ///< when the part measures contact
     std::vector<std::uint8_t> moved;    ///< per face: a vertex of it was displaced
     ContactResult contact;
     bool ran = false;
@@ -35,10 +36,10 @@ struct FramePipeline::Impl {
         if (!moved[static_cast<std::size_t>(pair.first)] && !moved[static_cast<std::size_t>(pair.second)])
           corrected_pairs.push_back(pair);
       if (!any) return;
-      const FacePairs changed = self_intersecting_pairs(corrected, topology.triangles, topology.face_component, moved);
-      FacePairs merged;
+      intersections->find(corrected, moved, changed);
+      merged.clear();
       std::merge(corrected_pairs.begin(), corrected_pairs.end(), changed.begin(), changed.end(), std::back_inserter(merged));
-      corrected_pairs = std::move(merged);
+      std::swap(corrected_pairs, merged);
     }
   };
   FrameEvaluator evaluator;
@@ -56,6 +57,9 @@ struct FramePipeline::Impl {
         parts[p].scratch = c->make_scratch();
         parts[p].strength = models[p].strengths();
       }
+      const Topology& topology = character.parts[p].topology;
+      if (models[p].measure_contact())
+        parts[p].intersections = std::make_unique<SelfIntersections>(topology.rest, topology.triangles, topology.face_component);
       if (models[p].contact()) {
         parts[p].scale.assign(n, 1.0);
         parts[p].gamma.assign(n, 0.0);
@@ -132,7 +136,7 @@ void FramePipeline::run(const Clip* clip, double t, Skinning skinning, std::span
       if (start && !start->base_pairs.empty())
         part.base_pairs = start->base_pairs[p];
       else
-        part.base_pairs = self_intersecting_pairs(base, topology.triangles, topology.face_component);
+        part.intersections->find(base, {}, part.base_pairs);
       part.contact.measured = true;
       part.contact.base_pairs = static_cast<int>(part.base_pairs.size());
       part.contact.corrected_pairs = part.contact.base_pairs;

@@ -1,0 +1,176 @@
+#define BOOST_TEST_MODULE self_intersections
+// SelfIntersections (contact.hpp) against CGAL's own PMP::self_intersections on the same triangles:
+// the same set of pairs on every frame, whole and restricted to moved faces.
+#include <boost/test/unit_test.hpp>
+
+#include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
+#include <CGAL/Polygon_mesh_processing/self_intersections.h>
+#include <CGAL/Surface_mesh.h>
+
+#include <random>
+
+#include "support/data.hpp"
+#include "support/procedural.hpp"
+#include "volskin/character.hpp"
+#include "volskin/contact.hpp"
+#include "volskin/correction_model.hpp"
+#include "volskin/io/gltf.hpp"
+#include "volskin/pose.hpp"
+#include "volskin/subdivide.hpp"
+
+using namespace volskin;
+
+namespace {
+
+using Kernel = CGAL::Exact_predicates_inexact_constructions_kernel;
+using Mesh = CGAL::Surface_mesh<Kernel::Point_3>;
+
+/// PMP::self_intersections on a Surface_mesh of the triangles, without degenerate faces (reported as
+/// (f, f)) and pairs across components, optionally only pairs with a moved face.
+FacePairs reference(const Positions& p, std::span<const Triangle> triangles, std::span<const std::int32_t> component,
+                    std::span<const std::uint8_t> moved = {}) {
+  Mesh mesh;
+  for (std::size_t v = 0; v < p.size(); ++v) mesh.add_vertex(Kernel::Point_3(p.x[v], p.y[v], p.z[v]));
+  for (const Triangle& t : triangles) {
+    const Mesh::Face_index f = mesh.add_face(Mesh::Vertex_index(static_cast<Mesh::size_type>(t[0])),
+                                             Mesh::Vertex_index(static_cast<Mesh::size_type>(t[1])),
+                                             Mesh::Vertex_index(static_cast<Mesh::size_type>(t[2])));
+    BOOST_REQUIRE(f != Mesh::null_face());
+  }
+  std::vector<std::pair<Mesh::Face_index, Mesh::Face_index>> found;
+  CGAL::Polygon_mesh_processing::self_intersections(mesh, std::back_inserter(found));
+  FacePairs pairs;
+  for (const auto& [a, b] : found) {
+    const auto f = static_cast<std::int32_t>(a.idx()), g = static_cast<std::int32_t>(b.idx());
+    if (f == g || component[static_cast<std::size_t>(f)] != component[static_cast<std::size_t>(g)]) continue;
+    if (!moved.empty() && !moved[static_cast<std::size_t>(f)] && !moved[static_cast<std::size_t>(g)]) continue;
+    pairs.emplace_back(std::min(f, g), std::max(f, g));
+  }
+  std::sort(pairs.begin(), pairs.end());
+  pairs.erase(std::unique(pairs.begin(), pairs.end()), pairs.end());
+  return pairs;
+}
+
+struct Tally {
+  int frames = 0;
+  std::size_t pairs = 0;     ///< reference pairs summed over the frames (base and corrected)
+  std::size_t moved = 0;     ///< pairs with a moved face
+};
+
+/// Every frame of every clip (test::asset_clips) at up to 10 fps (test::asset_fps() in quick mode): the
+/// LBS base, the corrected frame and the corrected frame's pairs with moved faces.
+Tally every_frame(const Asset& asset) {
+  const Character character = build_character(asset);
+  std::vector<std::string> warnings;
+  const std::vector<CorrectionModel> models = build_models(asset, character, ModelOptions{}, warnings);
+  FramePipeline pipeline(asset, character, models);
+  std::vector<std::vector<double>> rest;
+  for (const CorrectionModel& m : models) rest.push_back(m.bind_volumes());
+  std::vector<SelfIntersections> queries;
+  for (const auto& part : character.parts)
+    queries.emplace_back(part.topology.rest, part.topology.triangles, part.topology.face_component);
+  const std::vector<std::string> clips = test::asset_clips(asset);
+  Tally tally;
+  for (std::size_t c = 0; c < asset.clips.size(); ++c) {
+    if (!clips.empty() && std::find(clips.begin(), clips.end(), asset.clips[c].name) == clips.end()) continue;
+    for (const double t : frame_times(asset, c, std::min(test::asset_fps(), 10.0))) {
+      pipeline.run(&asset.clips[c], t, Skinning::lbs, rest);
+      ++tally.frames;
+      for (std::size_t p = 0; p < character.parts.size(); ++p) {
+        const Topology& topology = character.parts[p].topology;
+        const PartFrame frame = pipeline.part(p);
+        const FacePairs base = reference(*frame.lbs, topology.triangles, topology.face_component);
+        BOOST_TEST((queries[p].find(*frame.lbs) == base), asset.clips[c].name << " t=" << t << " base");
+        if (frame.contact && frame.contact->measured)
+          BOOST_TEST(frame.contact->base_pairs == static_cast<int>(base.size()));
+        const FacePairs corrected = reference(*frame.corrected, topology.triangles, topology.face_component);
+        BOOST_TEST((queries[p].find(*frame.corrected) == corrected), asset.clips[c].name << " t=" << t << " corrected");
+        std::vector<std::uint8_t> moved(topology.triangles.size(), 0);
+        for (std::size_t f = 0; f < moved.size(); ++f)
+          for (const auto v : topology.triangles[f]) {
+            const auto i = static_cast<std::size_t>(v);
+            moved[f] |= frame.displacement->x[i] != 0 || frame.displacement->y[i] != 0 || frame.displacement->z[i] != 0;
+          }
+        const FacePairs some = reference(*frame.corrected, topology.triangles, topology.face_component, moved);
+        BOOST_TEST((queries[p].find(*frame.corrected, moved) == some), asset.clips[c].name << " t=" << t << " moved");
+        tally.pairs += base.size() + corrected.size();
+        tally.moved += some.size();
+      }
+    }
+  }
+  return tally;
+}
+
+void every_frame_of(const std::string& relative, int levels) {
+  const auto input = test::shared_asset(relative);
+  if (!input) return test::skip(relative);
+  Asset asset = load_gltf(*input);
+  if (levels > 0) asset = subdivide_asset(asset, levels);
+  const Tally tally = every_frame(asset);
+  BOOST_TEST_MESSAGE(relative << " (" << levels << " subdivisions): " << tally.frames << " frames, " << tally.pairs
+                              << " intersecting pairs, " << tally.moved << " with a moved face");
+  BOOST_TEST(tally.frames > 0);
+}
+
+/// A flat n × n grid in z = 0 (every star coplanar: the exact predicates' hardest case).
+test::SurfaceMesh grid(int n) {
+  test::SurfaceMesh mesh;
+  for (int j = 0; j <= n; ++j)
+    for (int i = 0; i <= n; ++i) {
+      mesh.positions.x.push_back(i), mesh.positions.y.push_back(j), mesh.positions.z.push_back(0);
+    }
+  const auto at = [n](int i, int j) { return static_cast<std::int32_t>(j * (n + 1) + i); };
+  for (int j = 0; j < n; ++j)
+    for (int i = 0; i < n; ++i) {
+      mesh.triangles.push_back({at(i, j), at(i + 1, j), at(i + 1, j + 1)});
+      mesh.triangles.push_back({at(i, j), at(i + 1, j + 1), at(i, j + 1)});
+    }
+  return mesh;
+}
+
+void compare_perturbed(const test::SurfaceMesh& mesh, double amplitude, bool in_plane, unsigned seed, int repeats) {
+  const std::vector<std::int32_t> component(mesh.triangles.size(), 0);
+  SelfIntersections query(mesh.positions, mesh.triangles, component);
+  std::mt19937 random(seed);
+  std::uniform_real_distribution<double> offset(-amplitude, amplitude);
+  std::uniform_int_distribution<std::size_t> vertex(0, mesh.positions.size() - 1);
+  std::size_t total = 0;
+  for (int r = 0; r < repeats; ++r) {
+    Positions p = mesh.positions;
+    for (int k = 0; k < 6; ++k) {
+      const std::size_t v = vertex(random);
+      p.x[v] += offset(random), p.y[v] += offset(random);
+      if (!in_plane) p.z[v] += offset(random);
+    }
+    if (r % 5 == 0) {  // one vertex exactly onto another: degenerate faces and touching
+      const std::size_t a = vertex(random), b = vertex(random);
+      p.x[a] = p.x[b], p.y[a] = p.y[b], p.z[a] = p.z[b];
+    }
+    std::vector<std::uint8_t> moved(mesh.triangles.size());
+    for (auto& m : moved) m = random() % 3 == 0;
+    const FacePairs all = reference(p, mesh.triangles, component);
+    BOOST_TEST((query.find(p) == all), "repeat " << r);
+    BOOST_TEST((query.find(p, moved) == reference(p, mesh.triangles, component, moved)), "repeat " << r);
+    total += all.size();
+  }
+  BOOST_TEST(total > 0u);  // the perturbations do fold the surface
+}
+
+} // namespace
+
+BOOST_AUTO_TEST_CASE(a_rest_mesh_has_no_pairs_and_folded_tiny_meshes_match_cgal) {
+  const test::SurfaceMesh sphere = test::icosphere(2, 1.0);
+  const std::vector<std::int32_t> component(sphere.triangles.size(), 0);
+  SelfIntersections query(sphere.positions, sphere.triangles, component);
+  BOOST_TEST(query.find(sphere.positions).empty());
+  compare_perturbed(sphere, 0.6, false, 7, 60);
+  compare_perturbed(test::cylinder(6, 8, 0.5, 2.0), 0.5, false, 11, 60);
+  compare_perturbed(grid(6), 1.5, true, 13, 60);   // folds within the plane: coplanar overlaps
+  compare_perturbed(grid(6), 0.8, false, 17, 60);  // an open surface: boundary stars
+}
+
+BOOST_AUTO_TEST_CASE(every_frame_of_the_horse_matches_cgal, *boost::unit_test::label("assets")) { every_frame_of("quaternius/Horse.glb", 0); }
+
+BOOST_AUTO_TEST_CASE(every_frame_of_the_wolf_matches_cgal, *boost::unit_test::label("assets")) { every_frame_of("quaternius/Wolf.glb", 0); }
+
+BOOST_AUTO_TEST_CASE(every_frame_of_the_subdivided_horse_matches_cgal, *boost::unit_test::label("assets")) { every_frame_of("quaternius/Horse.glb", 1); }
