@@ -150,6 +150,8 @@ void bake_frame(benchmark::State& state, int levels) {
     return;
   }
   volskin::FramePipeline pipeline(c->asset, c->character, c->models);
+  // Once per pipeline, as in a bake: the first frame also finds which tree nodes are disks.
+  pipeline.run(c->clip, c->times.front(), volskin::Skinning::lbs, c->rest);
   std::size_t f = 0;
   double rounds = 0, frames = 0;
   for (auto _ : state) {
