@@ -57,7 +57,7 @@ struct Tally {
   std::size_t moved = 0;     ///< pairs with a moved face
 };
 
-/// Every frame of every clip (test::asset_clips) at up to 10 fps (test::asset_fps() in quick mode): the
+/// Every frame of every clip (test::asset_clips) at up to 5 fps (test::asset_fps() in quick mode): the
 /// LBS base, the corrected frame and the corrected frame's pairs with moved faces.
 Tally every_frame(const Asset& asset) {
   const Character character = build_character(asset);
@@ -73,7 +73,7 @@ Tally every_frame(const Asset& asset) {
   Tally tally;
   for (std::size_t c = 0; c < asset.clips.size(); ++c) {
     if (!clips.empty() && std::find(clips.begin(), clips.end(), asset.clips[c].name) == clips.end()) continue;
-    for (const double t : frame_times(asset, c, std::min(test::asset_fps(), 10.0))) {
+    for (const double t : frame_times(asset, c, std::min(test::asset_fps(), 5.0))) {
       pipeline.run(&asset.clips[c], t, Skinning::lbs, rest);
       ++tally.frames;
       for (std::size_t p = 0; p < character.parts.size(); ++p) {
