@@ -78,6 +78,19 @@ AtomicFile::~AtomicFile() {
   std::filesystem::remove(temporary_, ec);
 }
 
+namespace {
+/// The last step of every commit, once `temporary` holds its bytes on stable storage: the test hook,
+/// the rename onto `target` (then `committed` is set) and the flush of target's folder.
+void replace_durably(const std::filesystem::path& temporary, const std::filesystem::path& target, bool& committed) {
+  if (const auto hook = commit_hook.load()) hook(target);
+  std::error_code ec;
+  std::filesystem::rename(temporary, target, ec);
+  if (ec) throw OutputError(target, "cannot replace file: " + ec.message());
+  committed = true;
+  flush_folder(folder_of(target), target);
+}
+} // namespace
+
 void AtomicFile::commit() {
   stream_.flush();
   const bool good = static_cast<bool>(stream_);
@@ -87,12 +100,7 @@ void AtomicFile::commit() {
     throw OutputError(target_, std::string("cannot flush to disk: ") + std::strerror(errno));
   ::close(sync_fd_);
   sync_fd_ = -1;
-  if (const auto hook = commit_hook.load()) hook(target_);
-  std::error_code ec;
-  std::filesystem::rename(temporary_, target_, ec);
-  if (ec) throw OutputError(target_, "cannot replace file: " + ec.message());
-  committed_ = true;
-  flush_folder(folder_of(target_), target_);
+  replace_durably(temporary_, target_, committed_);
 }
 
 TemporaryFile::TemporaryFile(std::filesystem::path target)
@@ -154,12 +162,7 @@ void TemporaryFile::finish() {
 
 void TemporaryFile::commit() {
   finish();
-  if (const auto hook = commit_hook.load()) hook(target_);
-  std::error_code ec;
-  std::filesystem::rename(temporary_, target_, ec);
-  if (ec) throw OutputError(target_, "cannot replace file: " + ec.message());
-  committed_ = true;
-  flush_folder(folder_of(target_), target_);
+  replace_durably(temporary_, target_, committed_);
 }
 
 void write_file_atomically(const std::filesystem::path& file, std::string_view bytes) {

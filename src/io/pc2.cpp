@@ -31,21 +31,6 @@ T get(const char* data) {
 }
 } // namespace
 
-void write_pc2(const std::filesystem::path& file, const Pc2Header& header, std::span<const float> positions) {
-  assert(positions.size() == static_cast<std::size_t>(header.samples) * header.points * 3);
-  std::string bytes(magic.data(), magic.size());
-  put<std::int32_t>(bytes, 1);
-  put<std::int32_t>(bytes, header.points);
-  put<float>(bytes, header.start_frame);
-  put<float>(bytes, header.sample_rate);
-  put<std::int32_t>(bytes, header.samples);
-  AtomicFile out(file);
-  out.stream().write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
-  out.stream().write(reinterpret_cast<const char*>(positions.data()),
-                     static_cast<std::streamsize>(positions.size() * sizeof(float)));
-  out.commit();
-}
-
 namespace {
 std::string header_bytes(const Pc2Header& header) {
   std::string bytes(magic.data(), magic.size());
@@ -57,6 +42,17 @@ std::string header_bytes(const Pc2Header& header) {
   return bytes;
 }
 } // namespace
+
+void write_pc2(const std::filesystem::path& file, const Pc2Header& header, std::span<const float> positions) {
+  assert(positions.size() == static_cast<std::size_t>(header.samples) * header.points * 3);
+  const std::string bytes = header_bytes(header);
+  AtomicFile out(file);
+  out.stream().write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+  out.stream().write(reinterpret_cast<const char*>(positions.data()),
+                     static_cast<std::streamsize>(positions.size() * sizeof(float)));
+  out.commit();
+}
+
 
 Pc2Writer::Pc2Writer(const std::filesystem::path& file, const Pc2Header& header)
     : header_(header), file_(std::make_unique<TemporaryFile>(file)) {
