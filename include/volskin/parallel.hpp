@@ -1,13 +1,18 @@
 #pragma once
 // The one parallel helper of volskin. Results never depend on the thread count: callers write
 // to disjoint slots and reduce in index order afterwards.
+#include <algorithm>
 #include <cstddef>
+#include <functional>
 #include <memory>
+#include <mutex>
+#include <vector>
 
 #include <tbb/blocked_range.h>
 #include <tbb/global_control.h>
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_pipeline.h>
+#include <tbb/task_group.h>
 #include <tbb/task_arena.h>
 
 namespace volskin {
@@ -47,6 +52,50 @@ inline std::size_t parallel_threads() {
   const std::size_t limit = tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism);
   const std::size_t threads = arena < limit ? arena : limit;
   return threads > 0 ? threads : 1;
+}
+
+/// Calls body(i, memory) for the items in `order`, in parallel on up to parallel_threads() items,
+/// but only as far as their needs fit `budget` together (in order: an item waits for the ones
+/// before it to finish; one that needs more than the budget runs alone). `memory` is what the
+/// item may use: its need, at most the budget. A thread with nothing that fits returns to the pool
+/// (it helps the running items' frames); it is started again when an item finishes.
+template <class Body>
+void run_within_budget(const std::vector<std::size_t>& order, const std::vector<double>& need, double budget,
+                       Body&& body) {
+  const std::size_t threads = parallel_threads();
+  std::mutex mutex;
+  std::size_t next = 0, running = 0, slots = 0;
+  double used = 0;
+  tbb::task_group group;
+  std::function<void()> slot = [&] {
+    for (;;) {
+      std::size_t i = 0;
+      double reserved = 0;
+      {
+        std::lock_guard lock(mutex);
+        if (next < order.size()) reserved = std::min(need[order[next]], budget);
+        if (next == order.size() || (running > 0 && used + reserved > budget)) {
+          --slots;
+          return;
+        }
+        i = order[next++];
+        used += reserved;
+        ++running;
+      }
+      body(i, reserved);
+      std::size_t spawn = 0;
+      {
+        std::lock_guard lock(mutex);
+        used -= reserved;
+        --running;
+        if (next < order.size()) spawn = threads - slots, slots = threads;
+      }
+      for (std::size_t s = 0; s < spawn; ++s) group.run(slot);
+    }
+  };
+  slots = threads;
+  for (std::size_t s = 0; s < threads; ++s) group.run(slot);
+  group.wait();
 }
 
 /// Limits the whole process to `threads` worker threads while alive (0: all cores).

@@ -279,52 +279,6 @@ std::vector<fs::path> find_assets(const fs::path& library, const fs::path& out_d
   return mine;
 }
 
-namespace {
-
-/// Calls body(i, memory) for the items in `order`, in parallel on up to parallel_threads() items,
-/// but only as far as their needs fit `budget` together (in order: an item waits for the ones
-/// before it to finish; one that needs more than the budget runs alone). `memory` is what the
-/// item may use: its need, at most the budget. A thread with nothing that fits returns to the pool
-/// (it helps the running items' frames); it is started again when an item finishes.
-template <class Body>
-void run_within_budget(const std::vector<std::size_t>& order, const std::vector<double>& need, double budget, Body&& body) {
-  const std::size_t threads = parallel_threads();
-  std::mutex mutex;
-  std::size_t next = 0, running = 0, slots = 0;
-  double used = 0;
-  tbb::task_group group;
-  std::function<void()> slot = [&] {
-    for (;;) {
-      std::size_t i = 0;
-      double reserved = 0;
-      {
-        std::lock_guard lock(mutex);
-        if (next < order.size()) reserved = std::min(need[order[next]], budget);
-        if (next == order.size() || (running > 0 && used + reserved > budget)) {
-          --slots;
-          return;
-        }
-        i = order[next++];
-        used += reserved;
-        ++running;
-      }
-      body(i, reserved);
-      std::size_t spawn = 0;
-      {
-        std::lock_guard lock(mutex);
-        used -= reserved;
-        --running;
-        if (next < order.size()) spawn = threads - slots, slots = threads;
-      }
-      for (std::size_t s = 0; s < spawn; ++s) group.run(slot);
-    }
-  };
-  slots = threads;
-  for (std::size_t s = 0; s < threads; ++s) group.run(slot);
-  group.wait();
-}
-
-} // namespace
 
 BatchSummary run_batch(const fs::path& library, const fs::path& out_dir, const BatchOptions& options) {
   const auto started = Clock::now();
