@@ -411,7 +411,8 @@ BOOST_AUTO_TEST_CASE(a_writer_fault_before_the_stamp_leaves_the_asset_to_be_bake
     const auto stamp = std::find(committed.begin(), committed.end(), asset + "/.volskin-stamp");
     BOOST_TEST_REQUIRE((stamp != committed.end()));
     for (auto it = stamp + 1; it != committed.end(); ++it) BOOST_TEST(!it->starts_with(asset + "/"), *it << " after the stamp");
-    for (const auto& output : read_json(out / asset / ".volskin-stamp")["outputs"]) {
+    const Json stamp_json = read_json(out / asset / ".volskin-stamp");
+    for (const auto& output : stamp_json["outputs"]) {
       const std::string name = asset + "/" + output["file"].get<std::string>();
       BOOST_TEST((std::find(committed.begin(), stamp, name) != stamp), name << " committed before the stamp");
     }

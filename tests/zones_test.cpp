@@ -441,7 +441,8 @@ BOOST_AUTO_TEST_CASE(tube_bent_at_one_joint_keeps_the_other_joints_zone_still) {
   const CorrectionModel& model = models[0];
   BOOST_TEST_MESSAGE("tube: " << model.regions().size() << " zones");
   BOOST_TEST(model.regions().size() == 3u);  // the root's half bone, joint b's zone, joint c's zone
-  const Topology& topology = build_character(asset).parts[0].topology;
+  const Character character = build_character(asset);
+  const Topology& topology = character.parts[0].topology;
   int moved_count = 0, moved_outside = 0;
   for (std::size_t v = 0; v < moved.size(); ++v) {
     moved_count += moved[v];
