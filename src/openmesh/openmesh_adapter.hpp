@@ -2,6 +2,7 @@
 // Internal: flat arrays → OpenMesh triangle meshes with double points (volskin::cgal only).
 // Define VOLSKIN_ADAPTER_CGAL before including to also get the CGAL point map.
 #include <cstdint>
+#include <mutex>
 #include <span>
 #include <vector>
 
@@ -27,13 +28,33 @@ struct BuiltMesh {
   std::vector<std::int32_t> refused;       ///< input triangle indices OpenMesh did not accept
 };
 
-/// Silences OpenMesh's chatter ("complex edge", "#bytes written") while alive.
+/// Silences OpenMesh's chatter ("complex edge", "#bytes written") while alive, and holds the one
+/// process-wide lock of OpenMesh's streams: omerr()/omlog()/omout() are global and not thread-safe
+/// (their first use connects std::cerr to a shared vector; every message goes through a shared
+/// buffer), so the sections that build, read or write OpenMesh meshes run one at a time (once per
+/// asset, never per frame; batch bakes files in parallel: two check_mesh calls at once crashed).
+/// Nested instances on one thread are fine; the streams are enabled again by the outermost one.
 class QuietOpenMesh {
 public:
-  QuietOpenMesh() { omerr().disable(), omlog().disable(), omout().disable(); }
-  ~QuietOpenMesh() { omerr().enable(), omlog().enable(), omout().enable(); }
+  QuietOpenMesh() : lock_(mutex()) {
+    if (depth()++ == 0) omerr().disable(), omlog().disable(), omout().disable();
+  }
+  ~QuietOpenMesh() {
+    if (--depth() == 0) omerr().enable(), omlog().enable(), omout().enable();
+  }
   QuietOpenMesh(const QuietOpenMesh&) = delete;
   QuietOpenMesh& operator=(const QuietOpenMesh&) = delete;
+
+private:
+  static std::recursive_mutex& mutex() {
+    static std::recursive_mutex m;
+    return m;
+  }
+  static int& depth() {  // guarded by mutex()
+    static int d = 0;
+    return d;
+  }
+  std::lock_guard<std::recursive_mutex> lock_;
 };
 
 namespace detail {
