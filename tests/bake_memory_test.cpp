@@ -28,7 +28,6 @@
 #include "volskin/parallel.hpp"
 #include "volskin/synth.hpp"
 
-extern char** environ;
 
 using namespace volskin;
 namespace fs = std::filesystem;
@@ -50,20 +49,9 @@ struct Run {
 
 /// Runs the volskin tool with these arguments (stdout and stderr to /dev/null) and measures it.
 Run run_app(const std::vector<std::string>& args) {
-  std::vector<std::string> all{test::app_path().string()};
-  all.insert(all.end(), args.begin(), args.end());
-  std::vector<char*> argv;
-  for (auto& a : all) argv.push_back(a.data());
-  argv.push_back(nullptr);
-  posix_spawn_file_actions_t actions;
-  posix_spawn_file_actions_init(&actions);
-  posix_spawn_file_actions_addopen(&actions, 1, "/dev/null", O_WRONLY, 0);
-  posix_spawn_file_actions_addopen(&actions, 2, "/dev/null", O_WRONLY, 0);
-  pid_t pid = -1;
-  const int rc = posix_spawn(&pid, argv[0], &actions, nullptr, argv.data(), environ);
-  posix_spawn_file_actions_destroy(&actions);
+  const pid_t pid = test::spawn_app(args);
   Run run;
-  if (rc != 0) return run;
+  if (pid < 0) return run;
   int status = 0;
   rusage usage{};
   if (::wait4(pid, &status, 0, &usage) != pid) return run;

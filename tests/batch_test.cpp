@@ -23,7 +23,6 @@
 #include "volskin/parallel.hpp"
 #include "volskin/sha256.hpp"
 
-extern char** environ;
 
 using namespace volskin;
 namespace fs = std::filesystem;
@@ -65,22 +64,6 @@ void save_with_external_buffer(const Asset& asset, const fs::path& gltf, const s
   std::ofstream(gltf.parent_path() / bin_name, std::ios::binary) << bytes.substr(28 + json_length, bin_length);
 }
 
-/// Starts the volskin tool with these arguments (stdout and stderr to /dev/null); returns its pid.
-pid_t spawn(const std::vector<std::string>& args) {
-  std::vector<std::string> all{app()};
-  all.insert(all.end(), args.begin(), args.end());
-  std::vector<char*> argv;
-  for (auto& a : all) argv.push_back(a.data());
-  argv.push_back(nullptr);
-  posix_spawn_file_actions_t actions;
-  posix_spawn_file_actions_init(&actions);
-  posix_spawn_file_actions_addopen(&actions, 1, "/dev/null", O_WRONLY, 0);
-  posix_spawn_file_actions_addopen(&actions, 2, "/dev/null", O_WRONLY, 0);
-  pid_t pid = -1;
-  const int rc = posix_spawn(&pid, argv[0], &actions, nullptr, argv.data(), environ);
-  posix_spawn_file_actions_destroy(&actions);
-  return rc == 0 ? pid : -1;
-}
 
 /// Waits until `ready` holds (polling) or 120 s pass.
 template <class Ready>
@@ -439,7 +422,7 @@ BOOST_AUTO_TEST_CASE(a_batch_stopped_by_sigterm_leaves_no_temporary_and_resumes_
   for (const int signal : {SIGTERM, SIGINT}) {
     BOOST_TEST_CONTEXT("signal " << signal) {
       const auto out = dir / ("stopped-" + std::to_string(signal));
-      const pid_t pid = spawn(args(out));
+      const pid_t pid = test::spawn_app(args(out));
       BOOST_REQUIRE(pid > 0);
       // Stop it once the first asset is finished: the others are then running or not started.
       const bool started = wait_for([&] { return fs::exists(out / "limb0" / ".volskin-stamp"); });
@@ -465,7 +448,7 @@ BOOST_AUTO_TEST_CASE(a_batch_stopped_by_sigterm_leaves_no_temporary_and_resumes_
 
   // kill -9 cannot clean up: at worst hidden temporaries stay, and the next run removes them.
   const auto out = dir / "killed";
-  const pid_t pid = spawn(args(out));
+  const pid_t pid = test::spawn_app(args(out));
   BOOST_REQUIRE(pid > 0);
   wait_for([&] { return fs::exists(out / "limb0" / ".volskin-stamp"); });
   ::kill(pid, SIGKILL);

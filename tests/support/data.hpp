@@ -41,6 +41,9 @@ std::filesystem::path temp_dir(const std::string& name);
 std::filesystem::path app_path();
 /// The whole content of a file (empty when it cannot be read).
 std::string read_bytes(const std::filesystem::path& file);
+/// Starts the volskin executable with these arguments, stdout and stderr to /dev/null, without a
+/// shell; returns its pid (−1 when it cannot be started). The caller waits for it.
+int spawn_app(const std::vector<std::string>& args);
 /// Runs a shell command, returns its exit status; stdout+stderr captured into output.
 int run_command(const std::string& command, std::string& output);
 
