@@ -196,6 +196,7 @@ if(VOLSKIN_BUILD_TESTS)
   # Regenerates data/limb.glb, the embedded sample creature (see data/README.md).
   add_executable(volskin_make_sample data/make_sample.cpp)
   target_link_libraries(volskin_make_sample PRIVATE volskin_test_support volskin_warnings)
+  include(tests/docs.cmake)
 endif()
 
 if(VOLSKIN_BUILD_BENCH)
