@@ -212,3 +212,17 @@ endif()
 if(VOLSKIN_FUZZ)
   add_subdirectory(fuzz)
 endif()
+
+# The API reference of the public headers (Doxygen), only when Doxygen is installed:
+# `cmake --build build --target docs` writes build/docs/html/index.html; any warning (an undocumented
+# public function or type) fails the target. Never part of the default build, never committed.
+find_package(Doxygen QUIET)
+if(DOXYGEN_FOUND)
+  set(VOLSKIN_DOCS_OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/docs)
+  configure_file(cmake/Doxyfile.in ${VOLSKIN_DOCS_OUTPUT}/Doxyfile @ONLY)
+  # Always runs (a few seconds): a failed run must not leave a page that looks up to date.
+  add_custom_target(docs
+    COMMAND ${CMAKE_COMMAND} -E rm -rf ${VOLSKIN_DOCS_OUTPUT}/html
+    COMMAND ${DOXYGEN_EXECUTABLE} ${VOLSKIN_DOCS_OUTPUT}/Doxyfile
+    COMMENT "API reference (Doxygen): ${VOLSKIN_DOCS_OUTPUT}/html/index.html" VERBATIM)
+endif()

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Installs every Debian package (and the npm glTF validator) that volskin needs, and every tool
 # its tests use: chromium (preview page), slurm-wlm and munge (the local Slurm cluster of
-# slurm_test), bsdutils (`script`, a terminal for batch_test).
+# slurm_test), bsdutils (`script`, a terminal for batch_test), doxygen (the API reference: the
+# `docs` target, built in CI).
 # Idempotent: packages already present are left as they are.
 # --clang (or --fuzz) also installs clang, its libFuzzer/sanitizer runtimes and jq: CI's sanitizer
 # leg (.ci/run) and the fuzzers (fuzz/README.md) build with it.
@@ -11,7 +12,7 @@ packages=(
   build-essential cmake pkg-config
   libcgal-dev libgmp-dev libmpfr-dev libeigen3-dev libopenmesh-dev libtbb-dev
   libboost-test-dev libtinygltf-dev libcli11-dev nlohmann-json3-dev libfmt-dev
-  libbenchmark-dev
+  libbenchmark-dev doxygen
   chromium
   slurm-wlm munge bsdutils
 )
