@@ -30,15 +30,18 @@ namespace volskin {
 
 /// Whole-batch progress, reported after each baked frame and each finished file.
 struct BatchProgress {
-  std::size_t files_done = 0, files_total = 0;    ///< files of this run (up-to-date ones count as done)
-  std::size_t frames_done = 0, frames_total = 0;  ///< frames to bake; the total of files not started yet
+  /// files done so far, of this run (up-to-date ones count as done)
+  std::size_t files_done = 0, files_total = 0;  ///< (files_total) files of this run
+  /// frames baked so far
+  std::size_t frames_done = 0, frames_total = 0;  ///< (frames_total) frames to bake; the total of files not started yet
                                                   ///< is estimated from their glTF animation accessors
-  double elapsed_seconds = 0.0;
+  double elapsed_seconds = 0.0;  ///< since the batch started
   double eta_seconds = -1.0;                      ///< remaining, by vertex-frames; negative: unknown yet
 };
 
 struct BatchItem;
 
+/// How run_batch works through a library (the `volskin batch` options).
 struct BatchOptions {
   BakeOptions bake;             ///< applied to every file (its progress and cancel members are ignored)
   int shard_index = 0;          ///< this shard, 0-based
@@ -52,36 +55,40 @@ struct BatchOptions {
   const std::atomic<bool>* cancel = nullptr;
   /// Called from worker threads, serialised (never two at a time).
   std::function<void(const BatchProgress&)> progress;
-  std::function<void(const BatchItem&, const BatchProgress&)> finished;
+  std::function<void(const BatchItem&, const BatchProgress&)> finished;  ///< Called once per file when it is done (baked, resumed, failed or interrupted); from worker threads, serialised.
 };
 
 /// One clip of a baked asset, as its report.json gives it.
 struct BatchClip {
-  std::string name;
-  int frames = 0;
-  double max_volume_error = 0.0;
+  std::string name;  ///< the clip's name
+  int frames = 0;  ///< frames baked
+  double max_volume_error = 0.0;  ///< max over frames of |ΣV/ΣT − 1| (report.json)
   std::optional<double> efficiency;  ///< report.json clips[].efficiency when the bake reports it
 };
 
+/// One file of a batch: what became of it (batch.json's "files").
 struct BatchItem {
   std::filesystem::path input;       ///< relative to the library folder
   std::filesystem::path output_dir;  ///< absolute
-  enum class State { baked, resumed, failed, interrupted } state = State::failed;
+  /// What happened to the file: baked now, up to date from an earlier run, failed, or stopped by a signal.
+  enum class State { baked, resumed, failed, interrupted } state = State::failed;  ///< what happened to it
   std::string reason;                ///< why it was baked ("input changed", "no earlier bake", …)
   std::string error;                 ///< one line, for failed and interrupted items
-  int exit_code = 0;
-  double seconds = 0.0;
+  int exit_code = 0;  ///< failed items: the exit code that stands for its failure (ExitCode in error.hpp)
+  double seconds = 0.0;  ///< wall-clock time spent on it
   std::string key;                   ///< SHA-256 of the stamp (content + settings); empty when failed early
   std::size_t swept_temporaries = 0; ///< stale temporaries of killed runs removed from its folder
   std::vector<BatchClip> clips;      ///< baked and resumed items: from report.json
-  std::size_t frames = 0;
-  double max_volume_error = 0.0;
+  std::size_t frames = 0;  ///< frames of every clip, summed
+  double max_volume_error = 0.0;  ///< worst over clips
   std::optional<double> efficiency;  ///< worst over clips; empty when the bake does not report it
 };
 
+/// What run_batch did: one item per file of this shard.
 struct BatchSummary {
-  std::vector<BatchItem> items;
+  std::vector<BatchItem> items;  ///< in the library's sorted order
   bool interrupted = false;          ///< options.cancel was set before every file was done
+  /// The number of items that failed.
   std::size_t failed() const noexcept;
 };
 
@@ -98,7 +105,8 @@ BatchSummary run_batch(const std::filesystem::path& library, const std::filesyst
 
 /// What verify_batch found.
 struct VerifyReport {
-  std::size_t assets = 0, outputs = 0;  ///< stamps checked, outputs they list
+  /// stamps checked
+  std::size_t assets = 0, outputs = 0;  ///< (outputs) outputs they list
   std::uintmax_t bytes = 0;             ///< their total size
   std::vector<std::string> problems;    ///< "<asset folder>: output bend/limb.pc2 changed", …
 };

@@ -13,7 +13,8 @@ namespace volskin {
 
 /// One skinned node of the asset.
 struct CharacterPart {
-  int node = -1, mesh = -1, skin = -1;
+  /// the glTF node of the part
+  int node = -1, mesh = -1, skin = -1;  ///< (skin) the node's skin
   Topology topology;                 ///< welded across all primitives of the mesh
   Influences welded_influences;      ///< of each welded vertex's representative render vertex
   std::vector<double> welded_gamma;  ///< `_VOLSKIN_GAMMA` per welded vertex, empty when absent
@@ -23,7 +24,10 @@ struct CharacterPart {
   double volume_scale = 1.0;         ///< bind_volume_scale(): world volume = scale · stored volume
   std::vector<double> component_stored_volume; ///< signed volume of each welded component, stored units
 };
+/** \var CharacterPart::mesh
+    the node's mesh */
 
+/// Every skinned part of an asset, welded and measured once (build_character).
 struct Character {
   std::vector<CharacterPart> parts;  ///< Asset::skinned_nodes() order
   std::vector<int> node_order;       ///< topological_order(asset)
@@ -37,6 +41,7 @@ Character build_character(const Asset& asset);
 /// Skins frames of one character; one instance per thread (buffers allocated once).
 class FrameEvaluator {
 public:
+  /// Buffers for every part of `character`; `asset` and `character` must outlive the evaluator.
   FrameEvaluator(const Asset& asset, const Character& character);
   ~FrameEvaluator();
 

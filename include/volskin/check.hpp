@@ -16,15 +16,18 @@
 
 namespace volskin {
 
+/// What check_mesh found in one welded component.
 struct ComponentCheck {
-  int index = 0;
-  int vertices = 0, faces = 0;
+  int index = 0;  ///< index in Topology::components
+  /// welded vertices
+  int vertices = 0, faces = 0;  ///< (faces) welded faces
   bool closed = false;                 ///< no boundary edge
   bool manifold = false;               ///< no non-manifold edge or vertex
   bool oriented = false;               ///< consistently oriented (no edge traversed twice the same way)
   bool outward = false;                ///< closed, manifold and oriented: CGAL is_outward_oriented;
                                        ///< otherwise: exact volume > 0 (a hint only)
-  int boundary_edges = 0, boundary_loops = 0; ///< loops touching at a vertex count as one
+  /// edges with one face
+  int boundary_edges = 0, boundary_loops = 0;  ///< (boundary_loops) closed loops of boundary edges; loops touching at a vertex count as one
   int nonmanifold_edges = 0;           ///< edges with more than two faces
   int nonmanifold_vertices = 0;        ///< vertices whose faces form more than one fan
   int inconsistent_edges = 0;          ///< two-face edges whose faces traverse it the same way
@@ -41,20 +44,23 @@ struct ComponentCheck {
   /// Correctable: a closed, consistently oriented 2-cycle (Component::two_cycle), which a component
   /// can be while not manifold.
   bool two_cycle() const noexcept { return open_edges == 0; }
+  /// Closed, manifold, consistently and outwardly oriented, no degenerate face and no self-intersection.
   bool clean() const noexcept {
     return closed && manifold && oriented && outward && degenerate_faces == 0 && self_intersections == 0;
   }
 };
 
+/// What check_mesh found: every component, and the pairs between components.
 struct CheckReport {
-  std::vector<ComponentCheck> components;
+  std::vector<ComponentCheck> components;  ///< one per welded component, in Topology order
   int between_components = 0;          ///< intersecting face pairs of different components (reported, not a failure)
   std::vector<std::pair<int, int>> between_pairs; ///< welded face indices, first few
   bool ok() const noexcept;            ///< every component clean
 };
 
+/// What check_mesh computes.
 struct CheckOptions {
-  bool exact_volume = true;
+  bool exact_volume = true;  ///< also compute ComponentCheck::volume_exact (exact rational arithmetic)
   bool parallel = false;               ///< CGAL::Parallel_if_available_tag for self-intersections
                                        ///< (slower than sequential on 2 cores: see bench/check_bench.cpp)
   std::size_t max_listed = 20;         ///< pairs, vertices, edges and faces listed per component

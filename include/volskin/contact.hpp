@@ -48,13 +48,16 @@ using FacePairs = std::vector<std::pair<std::int32_t, std::int32_t>>;
 class ContactField {
 public:
   /// \param rest       welded rest positions, world units
+  /// \param triangles  welded triangles
   /// \param radius     per vertex: R_i (world units); 0 = the vertex is never lowered (it still
   ///                   counts as an obstacle for the others)
   /// \param component  per vertex: its welded component (−1: none); contact is within a component
   ContactField(const Positions& rest, std::span<const Triangle> triangles, std::vector<double> radius,
                std::span<const std::int32_t> component);
 
+  /// No vertex can be lowered (every radius is 0): stage 1 leaves every γ as it is.
   bool empty() const noexcept { return active_.empty(); }
+  /// The number of welded vertices #V.
   std::size_t vertex_count() const noexcept { return rest_.size(); }
 
   /// Stage 1: scale[i] ∈ [0, 1] for every vertex (1 away from contact). Returns how many are < 1.
@@ -97,7 +100,9 @@ public:
   /// \param rest            positions the tree is built on (any pose of the same topology works;
   ///                        the rest pose gives the tightest refits)
   SelfIntersections(const Positions& rest, std::span<const Triangle> triangles, std::span<const std::int32_t> face_component);
+  /// Moves the query (its tree is not copied).
   SelfIntersections(SelfIntersections&&) noexcept;
+  /// Moves a query into this one.
   SelfIntersections& operator=(SelfIntersections&&) noexcept;
   ~SelfIntersections();
 
@@ -105,6 +110,7 @@ public:
   /// per face) only the pairs with at least one moved face. Equal to
   /// self_intersecting_pairs(positions, triangles, face_component, moved).
   void find(const Positions& positions, std::span<const std::uint8_t> moved, FacePairs& out);
+  /// As find() above, returning the pairs.
   FacePairs find(const Positions& positions, std::span<const std::uint8_t> moved = {}) {
     FacePairs out;
     find(positions, moved, out);

@@ -36,20 +36,21 @@ enum class OpenPolicy {
 
 enum class Skinning { lbs, dqs };
 
+/// How a CorrectionModel is built: regions, settings and their precedence, open components, the corrector, contact.
 struct ModelOptions {
   /// Region settings before any stored or file setting: every field is set.
   RegionSettings defaults{.method = Method::gradient, .strength = 1.0, .exponent = 1.0, .floor = 0.0,
                           .smoothing_steps = 0, .contact = ContactMode::avoid, .contact_distance = 2.0};
   /// Options given explicitly on the command line: they win over stored and file settings.
   RegionSettings overrides{};
-  OpenPolicy open = OpenPolicy::automatic;
+  OpenPolicy open = OpenPolicy::automatic;  ///< components that are not closed 2-cycles: cap them for the volume or leave them (`--open`)
   double max_cap_fraction = 0.05;          ///< automatic: fan area / component surface area
   std::filesystem::path regions_file{};    ///< a saved RegionMesh (.om); empty: none
   /// Segment on the fly (excludes regions_file), e.g. articulation zones (joints); empty (the
   /// default): one region per component (global).
   std::optional<SegmentMethod> segment{};
   std::filesystem::path region_settings{}; ///< JSON per region name (load_region_settings)
-  CorrectorOptions corrector{};
+  CorrectorOptions corrector{};  ///< tolerance, iterations and step bound of the part's VolumeCorrector
   double low_support = 0.1;                ///< warn when a region's movable share is below this
   double long_cut = 0.25;                  ///< warn when a region's cut area exceeds this share of its surface
   int contact_rounds = 4;                  ///< exact-check rounds per frame (contact avoid)
@@ -63,9 +64,9 @@ struct ModelOptions {
 
 /// A welded component and what the model does with it.
 struct ModelComponent {
-  int index = 0;
-  int faces = 0;
-  bool corrected = false;
+  int index = 0;  ///< index in the part's Topology::components
+  int faces = 0;  ///< welded faces
+  bool corrected = false;  ///< its volume is corrected (a closed 2-cycle, or capped)
   bool capped = false;         ///< its boundary is closed by virtual fans
   int open_edges = 0;          ///< size of its boundary 1-chain
   double cap_fraction = 0.0;   ///< fan area / surface area
@@ -74,7 +75,7 @@ struct ModelComponent {
 
 /// A region and the settings it is corrected with.
 struct ModelRegion {
-  std::string name;
+  std::string name;  ///< its dominant bone's name, or "global"
   RegionSettings settings;     ///< effective: every field set
   int faces = 0;               ///< mesh faces
   double surface_area = 0.0;   ///< rest, stored units²
@@ -86,6 +87,7 @@ struct ModelRegion {
   std::vector<std::int32_t> vertices;  ///< welded vertices, increasing
 };
 
+/// What is corrected in one skinned part, and how: components, regions and their settings, γ, the corrector and contact handling. Built once per part (build()), shared read-only by every thread.
 class CorrectionModel {
 public:
   /// \throw InputError for unusable region files, settings or a RegionMesh made from another asset;
@@ -96,19 +98,26 @@ public:
                                const ModelOptions& options, std::vector<std::string>& warnings,
                                const RegionMesh* stored_regions = nullptr);
 
+  /// The part's index in the Character.
   std::size_t part() const noexcept { return part_; }
+  /// Every welded component of the part, corrected or not.
   std::span<const ModelComponent> components() const noexcept { return components_; }
+  /// The regions whose volumes are kept (one per corrected component in global mode).
   std::span<const ModelRegion> regions() const noexcept { return regions_; }
   std::span<const double> gamma() const noexcept { return gamma_; }   ///< per welded vertex
   /// Region of each welded vertex (the region of most of its faces), −1 when not corrected.
   std::span<const std::int32_t> vertex_region() const noexcept { return vertex_region_; }
+  /// The closed pieces over the welded vertices that the corrector solves.
   const VolumeLayout& layout() const noexcept { return layout_; }
   /// Null when nothing of the part is corrected.
   const VolumeCorrector* corrector() const noexcept { return corrector_.get(); }
   /// Null when no region of the part avoids contact.
   const ContactField* contact() const noexcept { return contact_.get(); }
+  /// Whether self-intersecting face pairs are counted per frame (always with contact handling).
   bool measure_contact() const noexcept { return measure_contact_ || contact_; }
+  /// Exact-check rounds per frame at most (ModelOptions::contact_rounds).
   int contact_rounds() const noexcept { return contact_rounds_; }
+  /// Rings of the γ ramp around faces the correction made intersect (ModelOptions::contact_rings).
   int contact_rings() const noexcept { return contact_rings_; }
 
   /// Rest volumes of the bind shape in world units: volume_scale × stored volumes.
@@ -119,7 +128,9 @@ public:
   void pose_points(std::span<const Affine> joints, std::vector<std::array<double, 3>>& anchors,
                    std::array<double, 3>& origin) const;
 
+  /// Moves the model.
   CorrectionModel(CorrectionModel&&) noexcept;
+  /// Moves a model into this one.
   CorrectionModel& operator=(CorrectionModel&&) noexcept;
   ~CorrectionModel();
 
@@ -175,6 +186,7 @@ struct FrameStart {
 /// once, no allocation per frame).
 class FramePipeline {
 public:
+  /// Buffers for `character`'s parts; `models` one per part (build_models), all kept alive by the caller.
   FramePipeline(const Asset& asset, const Character& character, std::span<const CorrectionModel> models);
   ~FramePipeline();
 
@@ -188,6 +200,7 @@ public:
   /// Poses and skins the character and runs only the proximity stage of contact handling: per part,
   /// the factors of the vertices it lowers (none for a part without contact handling).
   void proximity(const Clip* clip, double t, Skinning skinning, std::vector<ContactScale>& out);
+  /// Part `p` of the last run(): views into this pipeline's buffers, valid until the next run().
   PartFrame part(std::size_t p) const;
   /// The evaluator of the last run (joint matrices, render positions of the skinning base).
   FrameEvaluator& evaluator();

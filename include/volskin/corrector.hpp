@@ -36,10 +36,11 @@ enum class Status {
   non_finite,     ///< the frame's positions are not finite: left as they are
 };
 
+/// How a VolumeCorrector solves: tolerance, iterations, the axes split, the step bound.
 struct CorrectorOptions {
   double tolerance = 1e-12;   ///< success: max_r |V_r/T_r − 1| ≤ tolerance
   int max_iterations = 16;    ///< Newton steps at most (coupled regions, gradient and normal)
-  AxesSplit axes_split = AxesSplit::gram;
+  AxesSplit axes_split = AxesSplit::gram;  ///< Method::axes: how a region's change is shared between x, y and z
   /// No vertex moves more than max_step × the rest bounding-box diagonal of its region (the
   /// smallest of its regions); a frame that would need more is scaled back and reported
   /// (step_limited). 0 or less: unbounded.
@@ -55,6 +56,7 @@ struct RegionMethod {
   Method method = Method::gradient;  ///< axes, gradient or normal (none: give the region's LBS volume as target)
 };
 
+/// What one correct() call did, per region (sized by correct()).
 struct CorrectionResult {
   std::vector<Status> status;         ///< per region
   std::vector<double> target;         ///< per region, T_r
@@ -70,6 +72,7 @@ struct CorrectionResult {
   /// or measure_efficiency is off.
   double efficiency = 0.0;
   double optimal_max_displacement = 0.0;  ///< max_i |u*_i| (with measure_efficiency)
+  /// The most severe status over the regions (the largest Status value; ok when all are).
   Status worst() const noexcept;
 };
 
@@ -81,7 +84,7 @@ struct CorrectionFrame {
   std::span<const std::array<double, 3>> anchors{}; ///< one per layout anchor
   std::span<const double> targets{};                ///< V0_r per region
   std::span<const double> strength{};               ///< S_r per region, or empty
-  std::array<double, 3> origin{0, 0, 0};
+  std::array<double, 3> origin{0, 0, 0};  ///< a point near the part, for round-off only
   Positions* displacement = nullptr;                ///< optional: receives u (#V)
   /// Optional γ of this frame (#V, 0 ≤ γ_i ≤ the corrector's γ_i), e.g. lowered where the skin is in
   /// contact; empty: the corrector's own. The step bound and the γ = 0 guarantee hold for either.
@@ -105,24 +108,38 @@ struct CorrectionFrame {
 class VolumeCorrector {
 public:
   struct Scratch; ///< per-thread buffers, allocated once by make_scratch()
-  struct ScratchDeleter { void operator()(Scratch* scratch) const noexcept; };
+  /// Frees a Scratch (its type is complete only inside the corrector).
+  struct ScratchDeleter { /** Frees `scratch`. */ void operator()(Scratch* scratch) const noexcept; };
+  /// Owns one thread's Scratch.
   using ScratchPtr = std::unique_ptr<Scratch, ScratchDeleter>;
 
+  /// Builds the corrector of one part: precomputes the layout, γ and each group's solver.
+  /// \param layout  the closed pieces (regions) over the mesh vertices, their centroids and anchors
   /// \param rest  the rest positions of the mesh vertices (for each region's size: max_step)
+  /// \param gamma  one γ ≥ 0 per mesh vertex (γ = 0: the vertex never moves)
+  /// \param methods  one per region of the layout
+  /// \param options  tolerance, iterations, step bound
   /// \throw OptionError when axes is mixed with other methods in one coupled group.
   VolumeCorrector(const VolumeLayout& layout, const Positions& rest, std::span<const double> gamma,
                   std::span<const RegionMethod> methods, CorrectorOptions options = {});
   ~VolumeCorrector();
+  /// Moves the corrector (its precomputation is not copied).
   VolumeCorrector(VolumeCorrector&&) noexcept;
+  /// Moves the corrector into this one.
   VolumeCorrector& operator=(VolumeCorrector&&) noexcept;
 
+  /// The number of regions of the layout.
   std::size_t region_count() const noexcept;
+  /// The number of mesh vertices (#V of every CorrectionFrame).
   std::size_t vertex_count() const noexcept;
+  /// The options it was built with.
   const CorrectorOptions& options() const noexcept;
+  /// The layout it was built from.
   const VolumeLayout& layout() const noexcept;
   /// Per region: mesh vertices with γ > 0 over all its mesh vertices.
   std::span<const double> movable_share() const noexcept;
 
+  /// Per-thread buffers for correct(): one per thread, reused for every frame.
   ScratchPtr make_scratch() const;
 
   /// Corrects frame.positions in place (no allocation once `result` has region_count() entries).

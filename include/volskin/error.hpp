@@ -10,9 +10,10 @@
 
 namespace volskin {
 
-/// Exit codes of the command-line tool, documented in the README.
+/// Exit codes of the command-line tool (docs/cli.md lists them; a bake or batch stopped by SIGINT or
+/// SIGTERM exits 128 + the signal: 130, 143).
 enum ExitCode : int {
-  exit_ok = 0,
+  exit_ok = 0,             ///< done (`check`: clean)
   exit_problems = 1,       ///< `check` found problems; `batch` had failed files
   exit_bad_input = 2,      ///< unusable input file or invalid option
   exit_output_error = 3,   ///< an output could not be written
@@ -23,14 +24,17 @@ enum ExitCode : int {
 class Error : public std::runtime_error {
 public:
   using std::runtime_error::runtime_error;
+  /// The exit code the command-line tool ends with for this error (bad input unless overridden).
   virtual ExitCode exit_code() const noexcept { return exit_bad_input; }
 };
 
 /// An input file is unusable: "FILE: ELEMENT: PROBLEM".
 class InputError : public Error {
 public:
+  /// The message is "FILE: PROBLEM"; `problem` names the element and what is wrong with it.
   InputError(const std::filesystem::path& file, const std::string& problem)
       : Error(file.string() + ": " + problem), file_(file) {}
+  /// The unusable file.
   const std::filesystem::path& file() const noexcept { return file_; }
 private:
   std::filesystem::path file_;
@@ -45,8 +49,10 @@ public:
 /// An output could not be written: "FILE: PROBLEM".
 class OutputError : public Error {
 public:
+  /// The message is "FILE: PROBLEM".
   OutputError(const std::filesystem::path& file, const std::string& problem)
       : Error(file.string() + ": " + problem) {}
+  /// exit_output_error.
   ExitCode exit_code() const noexcept override { return exit_output_error; }
 };
 

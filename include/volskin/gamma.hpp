@@ -8,6 +8,7 @@
 
 namespace volskin {
 
+/// How a γ map is shaped (`--gamma-exponent`, `--gamma-floor`, `--gamma-smooth`), in this order.
 struct GammaOptions {
   double exponent = 1.0;   ///< γ ← γ^exponent
   double floor = 0.0;      ///< γ ← max(γ, floor) (after the exponent)

@@ -9,23 +9,33 @@ namespace volskin {
 
 /// Structure-of-arrays positions (or displacements): #V doubles per coordinate.
 struct Positions {
-  std::vector<double> x, y, z;
+  /// x coordinates, #V (the three coordinates always have one size)
+  std::vector<double> x, y, z;  ///< (z) z coordinates, #V
 
+  /// The number of points #V.
   std::size_t size() const noexcept { return x.size(); }
+  /// Resizes all three coordinates to `n` points (new ones 0).
   void resize(std::size_t n) { x.resize(n); y.resize(n); z.resize(n); }
+  /// `n` points with every coordinate `value`.
   void assign(std::size_t n, double value) { x.assign(n, value); y.assign(n, value); z.assign(n, value); }
+  /// Point `i` as {x, y, z}.
   std::array<double, 3> operator[](std::size_t i) const { return {x[i], y[i], z[i]}; }
+  /// Sets point `i` to `p`.
   void set(std::size_t i, const std::array<double, 3>& p) { x[i] = p[0]; y[i] = p[1]; z[i] = p[2]; }
+  /// Bit-wise equality of every coordinate (tests compare bakes this way).
   bool operator==(const Positions&) const = default;
 };
+/// \var Positions::y
+/// y coordinates, #V
 
 /// A triangle as three int32 vertex indices, counter-clockwise seen from outside.
 using Triangle = std::array<std::int32_t, 3>;
 
 /// Compressed sparse rows: the items of row r are items[offsets[r] .. offsets[r+1]).
 struct Csr {
-  std::vector<std::int32_t> offsets{0};
-  std::vector<std::int32_t> items;
+  std::vector<std::int32_t> offsets{0};  ///< rows + 1 increasing offsets into items, starting at 0
+  std::vector<std::int32_t> items;  ///< every row's items, row after row
+  /// The number of rows.
   std::size_t rows() const noexcept { return offsets.size() - 1; }
 };
 

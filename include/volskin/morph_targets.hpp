@@ -20,12 +20,13 @@ struct CorrectiveFrames {
   int mesh = -1;                               ///< its mesh index in the file
   std::vector<std::int32_t> render_to_welded;  ///< render vertices (primitives concatenated) → welded
   double scale = 1.0;                          ///< bounding-box diagonal of the mesh (tolerance unit)
+  /// The corrections of one baked clip.
   struct ClipFrames {
     int clip = -1;                             ///< animation index in the file
     std::vector<double> times;                 ///< baked frame times (seconds)
     std::vector<Positions> deltas;             ///< per frame, welded bind-space deltas δ = A⁻¹ d (mesh units)
   };
-  std::vector<ClipFrames> clips;
+  std::vector<ClipFrames> clips;  ///< one per baked clip, in bake order
   /// When set, the deltas of every clip's frames in clip order (clips[].deltas are then empty).
   const FrameSource* frames = nullptr;
 };
@@ -48,11 +49,14 @@ public:
 
   /// Stores frame f. Thread-safe for distinct frames. \pre delta.size() == vertices(). \throw OutputError (spill).
   void write_frame(std::size_t f, const Positions& delta);
+  /// Whether the deltas are in a temporary file rather than in memory.
   bool spilled() const noexcept { return file_ != nullptr; }
   /// Bytes the deltas take (in memory, or in the file at most).
   static double bytes(std::size_t vertices, std::size_t frames) { return 24.0 * static_cast<double>(vertices) * static_cast<double>(frames); }
 
+  /// The number of frames stored.
   std::size_t frames() const override { return frames_; }
+  /// The number of welded vertices per frame.
   std::size_t vertices() const override { return vertices_; }
   void read_block(std::size_t first, std::size_t count, std::span<double> out) const override;
 
@@ -62,23 +66,28 @@ private:
   std::unique_ptr<TemporaryFile> file_;
 };
 
+/// How the corrections are compressed into morph targets (`--tolerance`, `--max-targets`).
 struct MorphBakeOptions {
   double tolerance = 1e-4;  ///< max vertex error relative to `scale`
-  int max_targets = 64;     ///< Bevy plays 64; above 128 the report warns (viewer limits in the README)
+  int max_targets = 64;     ///< Bevy plays 64; above 128 the report warns (viewer limits: docs/outputs.md)
 };
 
+/// The morph targets of one corrected mesh (report.json's "morph_targets.meshes").
 struct MorphMeshReport {
-  int node = -1, mesh = -1;
+  /// the glTF node
+  int node = -1, mesh = -1;  ///< (mesh) and its mesh
   int targets = 0;                 ///< K
   double max_error = 0.0;          ///< achieved with the float32 targets and weights, relative to scale
-  bool met_tolerance = false;
+  bool met_tolerance = false;  ///< max_error ≤ the tolerance (false: the cap on K won)
 };
 
+/// The morph targets of a whole bake.
 struct MorphBakeReport {
-  std::vector<MorphMeshReport> meshes;
+  std::vector<MorphMeshReport> meshes;  ///< one per corrected mesh
   std::uintmax_t file_size = 0;    ///< of the glTF file written last
 };
 
+/// What compress_corrections returns: the targets and weights to write, and their report.
 struct CompressedCorrections {
   std::vector<MorphTargets> targets;   ///< one per CorrectiveFrames, in order
   std::vector<MorphMeshReport> meshes; ///< likewise

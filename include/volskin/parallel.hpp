@@ -101,6 +101,7 @@ void run_within_budget(const std::vector<std::size_t>& order, const std::vector<
 /// Limits the whole process to `threads` worker threads while alive (0: all cores).
 class ThreadLimit {
 public:
+  /// At most `threads` worker threads from now until destruction; 0 or less: no limit.
   explicit ThreadLimit(int threads) {
     if (threads > 0)
       control_ = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism,

@@ -8,17 +8,19 @@
 
 namespace volskin {
 
+/// How compress_frames compresses: the error allowed and the number of components.
 struct PcaOptions {
   double tolerance = 1e-4;  ///< max vertex error allowed, relative to `scale`
   double scale = 1.0;       ///< e.g. the bounding-box diagonal of the mesh
-  int max_components = 32;
+  int max_components = 32;  ///< K at most
 };
 
+/// A compression of F frames into K basis fields and per-frame coefficients.
 struct PcaResult {
   std::vector<Positions> basis;           ///< K orthonormal basis fields (as 3N vectors), same size as the frames
   std::vector<std::vector<double>> coefficients;  ///< per frame, K weights: frame ≈ Σ_k c_k basis_k
   double max_error = 0.0;                 ///< max over frames and vertices of |reconstruction − frame|, absolute
-  bool met_tolerance = false;
+  bool met_tolerance = false;  ///< max_error ≤ tolerance × scale
 };
 
 /// compress_frames reads the frames in blocks of this many vertices (all frames of a block at once);
@@ -30,7 +32,9 @@ inline constexpr std::size_t pca_block_vertices = 256;
 class FrameSource {
 public:
   virtual ~FrameSource() = default;
+  /// The number of frames F.
   virtual std::size_t frames() const = 0;
+  /// The number of vertices N of every frame.
   virtual std::size_t vertices() const = 0;
   /// Vertices [first, first + count) of every frame into `out`, 3·count × frames, column-major:
   /// column f is frame f's x, y, z of each vertex in turn. Called from several threads at once.
@@ -43,7 +47,9 @@ class PositionsFrames final : public FrameSource {
 public:
   /// \pre every frame has the same size; the frames outlive this object.
   explicit PositionsFrames(std::span<const Positions* const> frames) : frames_(frames) {}
+  /// The number of frames.
   std::size_t frames() const override { return frames_.size(); }
+  /// The size of the first frame (all have it).
   std::size_t vertices() const override { return frames_.empty() ? 0 : frames_[0]->size(); }
   void read_block(std::size_t first, std::size_t count, std::span<double> out) const override;
 

@@ -9,9 +9,9 @@ namespace volskin {
 
 /// Local transform of every node plus the morph weights of every node (empty when none).
 struct Pose {
-  std::vector<Eigen::Vector3d> translation;
-  std::vector<Eigen::Quaterniond> rotation;
-  std::vector<Eigen::Vector3d> scale;
+  std::vector<Eigen::Vector3d> translation;  ///< per node, local translation
+  std::vector<Eigen::Quaterniond> rotation;  ///< per node, local rotation
+  std::vector<Eigen::Vector3d> scale;        ///< per node, local scale
   std::vector<std::optional<Eigen::Matrix4d>> matrix; ///< a node given by matrix is never animated
   std::vector<std::vector<double>> weights;           ///< node weights, else its mesh's default weights
 };

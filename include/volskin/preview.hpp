@@ -22,6 +22,7 @@ std::filesystem::path find_three();
 /// The page plays the baked glTF: adds glb to options.formats unless glb or gltf is there.
 void require_gltf_output(BakeOptions& options);
 
+/// Where the preview page's three.js comes from.
 struct PreviewOptions {
   std::filesystem::path three;  ///< the npm package folder; empty: find_three()
 };

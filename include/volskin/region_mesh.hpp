@@ -15,8 +15,9 @@
 
 namespace volskin {
 
+/// One region of a RegionMesh: its name, γ shaping, stored settings and rest reference.
 struct RegionRecord {
-  std::string name;
+  std::string name;                    ///< the region's name (its dominant bone)
   GammaOptions gamma;                  ///< shaping of this region's stored γ map
   /// Settings given when segmenting (`segment --region-settings`, `--correction`, `--strength`,
   /// `--gamma-*`): they rank above bake's defaults and below its settings file and explicit options
@@ -26,15 +27,18 @@ struct RegionRecord {
   double rest_volume = 0.0;            ///< cone volume from rest_center, bind space (stored units)
 };
 
+/// Body regions of one skinned part as `volskin segment` saves them (an OpenMesh .om file with
+/// persistent properties) and `bake --regions FILE.om` reads them.
 struct RegionMesh {
   Positions rest;                       ///< welded rest positions (bind space)
-  std::vector<Triangle> triangles;
-  std::vector<std::int32_t> face_region;
+  std::vector<Triangle> triangles;      ///< welded triangles
+  std::vector<std::int32_t> face_region; ///< per triangle: index into regions
   std::vector<std::int32_t> vertex_region; ///< the region of most of the vertex's faces
   std::vector<double> gamma;               ///< per vertex, the shaped map of its region
-  std::vector<RegionRecord> regions;
+  std::vector<RegionRecord> regions;       ///< by region index
 };
 
+/// What make_region_mesh stores besides the segmentation: each region's settings.
 struct RegionMeshOptions {
   /// Per region (by index; a missing entry is empty), the settings to store. A region's γ map is
   /// shaped with its exponent, floor and smoothing steps (unset: 1, 0 and 0, i.e. unshaped).

@@ -13,14 +13,15 @@ namespace volskin {
 
 /// One closed piece per corrected region, in the model's region order.
 struct RegionPieces {
+  /// One region's closed piece: its faces and the caps over its cuts.
   struct Piece {
-    std::string name;
+    std::string name;                  ///< the region's name
     Positions points;                  ///< its own copies of the mesh vertices, centroids and anchors it uses
     std::vector<Triangle> triangles;   ///< over points, outward; mesh faces first, then the caps
     std::size_t mesh_faces = 0;        ///< triangles [0, mesh_faces) are mesh faces, the rest caps
     double volume = 0.0;               ///< the region's rest volume as the bake uses it (world units)
   };
-  std::vector<Piece> pieces;
+  std::vector<Piece> pieces;  ///< one per corrected region
 };
 
 /// The pieces of `model` (built for part `part` of `character`) in the bind shape, in world units:

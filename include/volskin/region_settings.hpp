@@ -18,7 +18,7 @@ namespace volskin {
 /// `--region-settings` file (its "*" entry, then the region's own entry) < options given
 /// explicitly on the command line (they apply to every region).
 struct RegionSettings {
-  std::optional<Method> method{};
+  std::optional<Method> method{};        ///< the correction method
   std::optional<double> strength{};      ///< fraction of the LBS volume change restored (0 … 1000)
   std::optional<double> exponent{};      ///< γ ← γ^exponent (> 0)
   std::optional<double> floor{};         ///< γ ← max(γ, floor), 0 … 1
@@ -28,7 +28,9 @@ struct RegionSettings {
 
   /// Every field set in `over` replaces this one's.
   RegionSettings& merge(const RegionSettings& over);
+  /// No field is set.
   bool empty() const noexcept;
+  /// Every field equal (set and equal, or unset in both).
   bool operator==(const RegionSettings&) const = default;
 };
 

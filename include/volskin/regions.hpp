@@ -34,10 +34,13 @@ struct VolumeLayout {
   std::vector<std::int32_t> anchor_component;
   std::vector<Triangle> triangles;                   ///< over point ids, outward
   std::vector<std::int32_t> triangle_region;         ///< one per triangle, in [0, region_count)
-  std::size_t region_count = 0;
+  std::size_t region_count = 0;                      ///< regions (closed pieces) of the layout
 
+  /// Point id of the first centroid: point ids [0, vertex_count) are the mesh vertices.
   std::size_t centroid_begin() const noexcept { return vertex_count; }
+  /// Point id of the first anchor (after the centroids).
   std::size_t anchor_begin() const noexcept { return vertex_count + centroids.size(); }
+  /// Every point id: mesh vertices, then centroids, then anchors.
   std::size_t point_count() const noexcept { return anchor_begin() + anchor_component.size(); }
 };
 
@@ -57,6 +60,7 @@ struct BoundaryChain {
   std::vector<std::array<std::int32_t, 2>> edges;  ///< grouped by piece
   std::vector<std::int32_t> piece_offsets{0};      ///< piece p: edges [offsets[p], offsets[p+1])
   std::vector<std::int32_t> edge_face;             ///< per edge, a face using it in its direction
+  /// The number of vertex-connected pieces.
   std::size_t pieces() const noexcept { return piece_offsets.size() - 1; }
 };
 

@@ -16,8 +16,9 @@
 
 namespace volskin {
 
+/// A point of the surface to remesh onto, with its normal and the edge length wanted there.
 struct SurfaceSample {
-  std::array<double, 3> position{};
+  std::array<double, 3> position{};  ///< on the surface
   std::array<double, 3> normal{};   ///< unit, outward
   double edge_length = 1.0;         ///< target edge length L there (> 0)
 };
@@ -30,15 +31,20 @@ public:
   virtual SurfaceSample project(const std::array<double, 3>& p) const = 0;
 };
 
+/// How isotropic remeshing proceeds (split, collapse, flip, relax, project per iteration).
 struct RemeshOptions {
-  int iterations = 6;
+  int iterations = 6;        ///< rounds of split, collapse, flip and relaxation
   double relaxation = 0.5;   ///< fraction of the tangential step towards the neighbours' centroid
   double min_normal_dot = 0.2; ///< a face's normal · each corner's surface normal must stay above this
 };
 
+/// How many edge operations a remeshing made.
 struct RemeshStats {
-  std::size_t splits = 0, collapses = 0, flips = 0;
+  /// edge splits
+  std::size_t splits = 0, collapses = 0, flips = 0;  ///< (flips) edge flips
 };
+/** \var RemeshStats::collapses
+    edge collapses */
 
 /// Remeshes a closed, consistently oriented 2-manifold in place (vertex and triangle order are
 /// OpenMesh's after garbage collection: deterministic, independent of the thread count).

@@ -14,10 +14,12 @@
 
 namespace volskin {
 
+/// How a part is split into regions: shape diameter function, dominant bones, or articulation zones.
 enum class SegmentMethod { sdf, bones, joints };
 
+/// How segment() splits a part (the options of `volskin segment`).
 struct SegmentOptions {
-  SegmentMethod method = SegmentMethod::sdf;
+  SegmentMethod method = SegmentMethod::sdf;  ///< the segmentation
   int clusters = 5;                  ///< k of segmentation_from_sdf_values
   double smoothing = 0.26;           ///< λ of segmentation_from_sdf_values
   int subdivisions = 2;              ///< Loop subdivisions before computing the SDF, at most …

@@ -37,7 +37,7 @@ namespace volskin {
 
 /// The skeleton as segmentation sees it: one entry per skin joint.
 struct SkeletonInfo {
-  std::vector<std::string> joint_names;
+  std::vector<std::string> joint_names;  ///< display names, one per skin joint
   std::vector<int> joint_parent;  ///< index into the joints, −1 for a root joint
   /// Bind position of each joint in mesh (stored) space: the inverse bind matrix's inverse applied
   /// to the origin. Empty when unknown (zones then give one region per component).
@@ -47,6 +47,7 @@ struct SkeletonInfo {
 /// The joints of `skin` with their display names and parents within the skin.
 SkeletonInfo skeleton_info(const Asset& asset, const Skin& skin);
 
+/// Named regions over the welded faces of one part.
 struct Segmentation {
   std::vector<std::int32_t> face_region;  ///< #welded triangles
   std::vector<std::string> names;         ///< one per region, named by its dominant bone
@@ -56,6 +57,7 @@ struct Segmentation {
   std::vector<std::string> notes;         ///< zones: bones that got no border, and why
 };
 
+/// How a face labelling is cleaned up into regions: connected, not too small, guided by the skeleton.
 struct RegionCleanupOptions {
   double min_area_fraction = 0.02;  ///< smaller pieces are merged into a neighbour
   bool skeleton_guide = true;       ///< split regions by body part, merge pieces of one part
@@ -67,6 +69,7 @@ struct RegionCleanupOptions {
 Segmentation segment_by_bones(const Topology& topology, const Influences& influences, const SkeletonInfo& skeleton,
                               double min_area_fraction);
 
+/// How articulation zones are made (segment_by_zones): where the borders across the bones go.
 struct ZoneOptions {
   double min_area_fraction = 0.03;   ///< smaller pieces are merged into a neighbour
   double max_border_gamma = 0.75;    ///< a bone whose least mean γ along [0.25, 0.75] is above: no border

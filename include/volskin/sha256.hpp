@@ -13,7 +13,9 @@ namespace volskin {
 class Sha256 {
 public:
   Sha256() noexcept;
+  /// Hashes `size` more bytes from `data`.
   void update(const void* data, std::size_t size) noexcept;
+  /// Hashes the bytes of `bytes`.
   void update(std::string_view bytes) noexcept { update(bytes.data(), bytes.size()); }
   /// The 32-byte digest; the object is finished afterwards (call no more update()).
   std::array<std::uint8_t, 32> digest() noexcept;

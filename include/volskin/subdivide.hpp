@@ -19,14 +19,17 @@
 
 namespace volskin {
 
+/// Loop's smoothing stencils, or plain midpoints (old vertices kept, new ones at edge midpoints).
 enum class SubdivisionRule { loop, midpoint };
 
+/// One level of subdivision as stencils: each new vertex a weighted sum of old ones.
 struct SubdivisionLevel {
-  std::size_t old_vertices = 0;
+  std::size_t old_vertices = 0;  ///< vertices before the level (they keep their indices)
   std::vector<std::array<std::int32_t, 2>> edges;  ///< edge e: (smaller, larger) old vertex; its vertex is old_vertices + e
   std::vector<Triangle> triangles;                 ///< 4 per input triangle
   Csr stencil;                                     ///< new vertex v = Σ weights[k] · old vertex stencil.items[k], k in row v
-  std::vector<double> weights;
+  std::vector<double> weights;                     ///< stencil weights, parallel to stencil.items
+  /// Vertices after the level: the old ones, then one per edge.
   std::size_t vertex_count() const noexcept { return old_vertices + edges.size(); }
 };
 

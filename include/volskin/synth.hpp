@@ -26,20 +26,23 @@
 
 namespace volskin {
 
-constexpr std::size_t synth_min_vertices = 1'000;
-constexpr std::size_t synth_max_vertices = 1'000'000;
+constexpr std::size_t synth_min_vertices = 1'000;      ///< smallest `--vertices` of volskin synth
+constexpr std::size_t synth_max_vertices = 1'000'000;  ///< largest `--vertices` of volskin synth
 
+/// The generated quadruped (`volskin synth quadruped`).
 struct QuadrupedOptions {
   std::size_t vertices = 5'000;  ///< requested welded vertex count; the result is within 10 %
   std::uint64_t seed = 1;        ///< proportions (body, legs, neck, tail, head) vary by up to ±12 %
 };
 
+/// The direction the generated tube lies along.
 enum class TubeAxis { x, y, z, diagonal };
 
+/// The generated two-bone tube (`volskin synth tube`).
 struct TubeOptions {
   std::size_t vertices = 5'000;  ///< requested vertex count; the result is within 10 %
-  TubeAxis axis = TubeAxis::y;
-  double radius = 0.3;
+  TubeAxis axis = TubeAxis::y;   ///< the direction it lies along
+  double radius = 0.3;           ///< of the tube and its end caps
   double length = 2.0;           ///< between the centres of the end caps; the elbow is at the middle
 };
 

@@ -18,6 +18,7 @@ struct EdgeTable {
   std::vector<std::array<std::int32_t, 3>> of_face; ///< #F: [k] is the edge (t[k], t[(k+1) % 3]),
                                                     ///< −1 where the two corners are one vertex
 
+  /// The number of edges #E.
   std::size_t size() const noexcept { return ends.size(); }
   /// Faces on edge e (1: boundary, 2: manifold, more: non-manifold).
   std::int32_t uses(std::size_t e) const noexcept { return faces.offsets[e + 1] - faces.offsets[e]; }
@@ -34,8 +35,8 @@ Csr vertex_neighbours(const EdgeTable& edges, std::size_t vertex_count);
 
 /// One connected component of the welded surface (faces sharing a vertex).
 struct Component {
-  std::int32_t vertex_count = 0;
-  std::int32_t face_count = 0;
+  std::int32_t vertex_count = 0;  ///< welded vertices in the component
+  std::int32_t face_count = 0;  ///< triangles in the component
   std::int32_t boundary_edges = 0;       ///< edges with one face
   std::int32_t nonmanifold_edges = 0;    ///< edges with more than two faces
   std::int32_t nonmanifold_vertices = 0; ///< vertices whose faces form more than one fan
@@ -44,6 +45,7 @@ struct Component {
   /// pieces to close by fans, is boundary_chain() in volskin/regions.hpp).
   std::int32_t open_edges = 0;
 
+  /// Every edge has exactly two faces (closed and edge-manifold; orientation not considered).
   bool closed() const noexcept { return boundary_edges == 0 && nonmanifold_edges == 0; }
   /// A closed, consistently oriented 2-cycle: every edge is used equally often in each direction, so
   /// the enclosed volume and its gradient are well defined (non-manifold edges and vertices
@@ -68,6 +70,7 @@ struct Topology {
   std::vector<std::int32_t> nonmanifold_vertices; ///< vertices with more than one fan, increasing
   std::int32_t dropped_degenerate = 0;         ///< render triangles that collapsed when welded
 
+  /// The number of welded vertices.
   std::size_t vertex_count() const noexcept { return rest.size(); }
   bool closed() const noexcept;                ///< every component closed
 };

@@ -12,6 +12,8 @@
 
 namespace volskin {
 
+/// A file written in full or not at all: written to a temporary beside the target, renamed onto it by
+/// commit(), removed when destroyed uncommitted.
 class AtomicFile {
 public:
   /// Opens a temporary file in target's directory. \throw OutputError when it cannot be created.
@@ -20,6 +22,7 @@ public:
   AtomicFile(const AtomicFile&) = delete;
   AtomicFile& operator=(const AtomicFile&) = delete;
 
+  /// The stream to write the content to (binary).
   std::ofstream& stream() noexcept { return stream_; }
   /// Flushes, closes, flushes the temporary file to stable storage, renames it onto the target and
   /// flushes the target's folder. \throw OutputError on any failure
@@ -59,7 +62,9 @@ public:
   /// AtomicFile::commit() does. \throw OutputError on any failure (also after close(): a closed,
   /// unfinished file is only read or dropped).
   void commit();
+  /// The temporary file's path (hidden, beside the target).
   const std::filesystem::path& path() const noexcept { return temporary_; }
+  /// The path commit() renames it to.
   const std::filesystem::path& target() const noexcept { return target_; }
 
 private:

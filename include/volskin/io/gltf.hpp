@@ -6,6 +6,7 @@
 
 namespace volskin {
 
+/// How load_gltf reads an asset.
 struct LoadOptions {
   /// Every external file the asset names (buffers, images: after percent-decoding, `..` and symbolic
   /// links, file: URIs and absolute paths alike) must lie below this folder; empty: the asset's folder.

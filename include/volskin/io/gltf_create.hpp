@@ -9,11 +9,12 @@
 
 namespace volskin {
 
+/// How create_gltf writes a new file from an in-memory Asset (generated and subdivided assets).
 struct GltfCreateOptions {
   /// NORMAL per vertex: the area-weighted normals of the faces around each position (render
   /// vertices at one position share it, so seams stay smooth).
   bool normals = true;
-  std::string generator = "volskin";
+  std::string generator = "volskin";  ///< asset.generator of the file
 };
 
 /// The file for `asset`: one scene of Asset::roots (every parentless node when empty); nodes with

@@ -16,20 +16,23 @@ struct MorphTargets {
   int mesh = -1;                               ///< its mesh index in the file
   std::vector<std::int32_t> render_to_welded;  ///< render vertices (Mesh order, primitives concatenated) → welded
   std::vector<std::vector<float>> targets;     ///< K targets, each welded × 3 floats (x, y, z), bind space, mesh units
+  /// The targets' weights over one baked clip.
   struct ClipWeights {
     int clip = -1;                             ///< animation index in the file
     std::vector<double> times;                 ///< baked frame times (seconds)
     std::vector<std::vector<float>> weights;   ///< per baked frame, the K target weights
   };
-  std::vector<ClipWeights> clips;
+  std::vector<ClipWeights> clips;  ///< one per baked clip
 };
 
+/// How the glTF writer carries the input's external images.
 struct GltfWriteOptions {
   bool embed_images = false;  ///< a .gltf output embeds external images as data URIs instead of copying them
 };
 
+/// What the glTF writer wrote.
 struct GltfWriteReport {
-  std::uintmax_t file_size = 0;
+  std::uintmax_t file_size = 0;  ///< bytes of the glTF (or glb) file
   std::vector<std::filesystem::path> companions;   ///< image files copied beside a .gltf output
   std::vector<std::filesystem::path> directories;  ///< folders created for them, deepest first
 };

@@ -10,19 +10,22 @@
 
 namespace volskin {
 
+/// The header of a PC2 point cache (the format of Blender's Mesh Cache and 3ds Max's Point Cache).
 struct Pc2Header {
-  std::int32_t points = 0;
-  std::int32_t samples = 0;
+  std::int32_t points = 0;  ///< points per sample
+  std::int32_t samples = 0;  ///< samples in the file
   float start_frame = 0.0f;  ///< frame number of the first sample (a bake writes clip start × fps)
   float sample_rate = 1.0f;  ///< frames per sample, as 3ds Max and Blender read it (1 = one sample every frame)
 };
 
+/// A whole PC2 cache in memory: header and every sample.
 struct PointCache : Pc2Header {
   std::vector<float> positions;  ///< samples × points × 3
 };
 
 /// Writes atomically. \pre positions.size() == samples·points·3. \throw OutputError.
 void write_pc2(const std::filesystem::path& file, const Pc2Header& header, std::span<const float> positions);
+/// Writes `cache` atomically (as the overload above). \throw OutputError.
 void write_pc2(const std::filesystem::path& file, const PointCache& cache);
 class TemporaryFile;
 
@@ -35,7 +38,9 @@ public:
   /// \throw OutputError when the temporary cannot be created.
   Pc2Writer(const std::filesystem::path& file, const Pc2Header& header);
   ~Pc2Writer();
+  /// Moves the writer (and its temporary file).
   Pc2Writer(Pc2Writer&&) noexcept;
+  /// Moves a writer into this one.
   Pc2Writer& operator=(Pc2Writer&&) noexcept;
 
   /// Appends the next sample. \pre sample.size() == points·3, fewer than `samples` written. \throw OutputError.
@@ -45,6 +50,7 @@ public:
   void close();
   /// \pre every sample written. \throw OutputError.
   void commit();
+  /// Samples written so far.
   std::int32_t written() const noexcept { return written_; }
 
 private:
