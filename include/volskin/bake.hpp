@@ -201,7 +201,7 @@ struct BakeSummary {
 };
 
 /// Bakes `input` into `out_dir` (created if needed; must not contain the input): per format
-/// DIR/<asset>.volskin.glb|gltf, DIR/<clip>/<node>.pc2, and always DIR/report.json,
+/// `DIR/<asset>.volskin.glb|gltf`, `DIR/<clip>/<node>.pc2`, and always DIR/report.json,
 /// DIR/frames.csv and DIR/volume.svg. All writes are atomic.
 /// \throw InputError for unusable input, OptionError for invalid options, OutputError when DIR
 ///        cannot be written (nothing partial is left behind).

@@ -97,8 +97,8 @@ struct BatchSummary {
 std::vector<std::filesystem::path> find_assets(const std::filesystem::path& library, const std::filesystem::path& out_dir,
                                                int shard_index, int shard_count);
 
-/// Bakes each asset into out_dir/<relative path without extension>/ and writes
-/// out_dir/batch.json (batch-<i>of<n>.json when sharded), also when interrupted.
+/// Bakes each asset into `out_dir/<relative path without extension>/` and writes
+/// out_dir/batch.json (`batch-<i>of<n>.json` when sharded), also when interrupted.
 /// \throw InputError, OptionError as find_assets; OutputError when out_dir cannot be written.
 BatchSummary run_batch(const std::filesystem::path& library, const std::filesystem::path& out_dir,
                        const BatchOptions& options);
@@ -116,7 +116,7 @@ struct VerifyReport {
 /// it reports. \throw InputError when out_dir is not a readable folder.
 VerifyReport verify_batch(const std::filesystem::path& out_dir);
 
-/// Merges the shard reports out_dir/batch-<i>of<n>.json of one sharded run into out_dir/batch.json
+/// Merges the shard reports `out_dir/batch-<i>of<n>.json` of one sharded run into out_dir/batch.json
 /// (the same content as an unsharded run's, listed in library order). Checks that every shard 1…n
 /// reported with the same settings, that every asset of the library (found again below `library`,
 /// or below the library the reports name when it is empty) is in exactly one shard, and that each

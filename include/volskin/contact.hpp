@@ -23,8 +23,10 @@
 
 namespace volskin {
 
+/// Contact handling (`--contact`): off, or avoid (lower γ where the posed skin touches itself; see ContactField).
 enum class ContactMode { off, avoid };
 
+/// The option spelling: "off", "avoid".
 std::string to_string(ContactMode mode);
 /// Parses "off", "avoid". \throw OptionError otherwise.
 ContactMode parse_contact_mode(const std::string& text);
@@ -37,6 +39,7 @@ ContactMode parse_contact_mode(const std::string& text);
 ///  - frame: each frame on its own (less γ lowered in frames far from contact, more morph targets).
 enum class ContactScope { clip, frame };
 
+/// The option spelling: "clip", "frame".
 std::string to_string(ContactScope scope);
 /// Parses "clip", "frame". \throw OptionError otherwise.
 ContactScope parse_contact_scope(const std::string& text);

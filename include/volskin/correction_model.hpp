@@ -34,6 +34,7 @@ enum class OpenPolicy {
   automatic, ///< capped when the fans' area is at most OpenOptions::max_cap_fraction of the surface
 };
 
+/// The skinning a correction starts from (`--skinning`): linear blend or dual quaternion.
 enum class Skinning { lbs, dqs };
 
 /// How a CorrectionModel is built: regions, settings and their precedence, open components, the corrector, contact.
@@ -210,9 +211,11 @@ private:
   std::unique_ptr<Impl> impl_;
 };
 
+/// The option spelling: "skip", "cap", "auto".
 std::string to_string(OpenPolicy policy);
 /// Parses "skip", "cap", "auto". \throw OptionError otherwise.
 OpenPolicy parse_open_policy(const std::string& text);
+/// The option spelling: "lbs", "dqs".
 std::string to_string(Skinning skinning);
 /// Parses "lbs", "dqs". \throw OptionError otherwise.
 Skinning parse_skinning(const std::string& text);

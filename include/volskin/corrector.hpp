@@ -13,6 +13,7 @@ namespace volskin {
 
 namespace corrector_detail { struct GroupSolver; }
 
+/// How a region's vertices move to restore its volume (`--method`).
 enum class Method {
   none,     ///< plain LBS, nothing moves
   axes,     ///< exact three-step correction along x, y, z ("rubber")
@@ -164,8 +165,11 @@ void limit_kernels(Kernels most) noexcept;
 /// The level in use.
 Kernels kernels() noexcept;
 
+/// The option spelling: "none", "axes", "gradient", "normal".
 std::string to_string(Method method);
+/// The option spelling: "gram", "equal".
 std::string to_string(AxesSplit split);
+/// The report's spelling: "ok", "gamma_zero", "no_gradient", "step_limited", "not_converged", "non_finite".
 std::string to_string(Status status);
 /// Parses "none", "axes", "gradient", "normal". \throw OptionError otherwise.
 Method parse_method(const std::string& text);

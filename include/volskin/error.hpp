@@ -8,6 +8,7 @@
 #include <stdexcept>
 #include <string>
 
+/// Everything of the volskin library.
 namespace volskin {
 
 /// Exit codes of the command-line tool (docs/cli.md lists them; a bake or batch stopped by SIGINT or

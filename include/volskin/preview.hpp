@@ -40,7 +40,7 @@ struct PreviewOptions {
 ///  - preview/model.js: the baked glTF, base64.
 /// The page measures the volume of the drawn (morphed and skinned) mesh on every baked frame of
 /// every clip and then publishes {"clips", "frames", "maxVolumeError", …} as JSON in
-/// <pre id="status">. All writes are atomic; on failure nothing of the preview is left.
+/// `<pre id="status">`. All writes are atomic; on failure nothing of the preview is left.
 /// Returns the files written.
 /// \throw InputError when out_dir holds no report.json or the summary lists no baked glTF;
 ///        OptionError when three.js is not found; OutputError when a file cannot be written.

@@ -53,6 +53,7 @@ Asset synth_tube(const TubeOptions& options = {});
 
 /// "x", "y", "z", "diagonal". \throw OptionError otherwise.
 TubeAxis parse_tube_axis(const std::string& text);
+/// The option spelling: "x", "y", "z", "diagonal".
 std::string to_string(TubeAxis axis);
 
 } // namespace volskin

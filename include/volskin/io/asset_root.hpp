@@ -36,7 +36,7 @@ std::optional<AssetFile> resolve_asset_uri(const std::filesystem::path& asset, s
 std::filesystem::path require_within_root(const std::filesystem::path& file, const std::filesystem::path& root,
                                           std::string_view what);
 
-/// `text` with control characters and quotes escaped (\n, \x01, \"), for one-line messages.
+/// `text` with control characters and quotes escaped (`\n`, `\x01`, `\"`), for one-line messages.
 std::string escaped(std::string_view text);
 
 } // namespace volskin
