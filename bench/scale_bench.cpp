@@ -7,7 +7,7 @@
 //
 // Each size is generated once per run, then dropped when the next size starts (sizes run in
 // increasing order). VOLSKIN_SCALE_MAX_VERTICES lowers the largest size (default 1,000,000; the
-// 1M quadruped takes the longest to generate). The README's table and docs/scale.svg come from
+// 1M quadruped takes the longest to generate). The table in docs/measurements.md and docs/scale.svg come from
 //   build/volskin_bench --benchmark_filter='^scale/' --benchmark_out=scale.json --benchmark_out_format=json
 //   node scripts/scale_plot.mjs scale.json docs/scale.svg
 #include <benchmark/benchmark.h>

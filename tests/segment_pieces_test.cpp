@@ -31,7 +31,7 @@ struct Ply {
   std::vector<std::uint8_t> cap;
 };
 
-/// Reads exactly the layout the README documents; fails the test on anything else.
+/// Reads exactly the layout docs/segment.md documents (segment --pieces); fails the test on anything else.
 Ply read_ply(const fs::path& file) {
   const std::string bytes = test::read_bytes(file);
   const auto end = bytes.find("end_header\n");

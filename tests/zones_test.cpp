@@ -345,7 +345,7 @@ void check_articulations(const char* relative) {
                                 << "intersections " << zones_summary.clips[ci].frames_added.size());
   BOOST_TEST(worst_pc2 <= 5e-6);
   // The bar (no articulation further from rest than under LBS on any clip, and at most half
-  // of LBS's worst) is not met yet: the misses are listed above and in the README, not asserted.
+  // of LBS's worst) is not met yet: the misses are listed above and in docs/whole-animals.md, not asserted.
   BOOST_TEST_MESSAGE(relative << ": " << per_clip_failures << " (articulation, clip) pairs further from rest than LBS, "
                               << half_failures << " articulations above half of LBS's worst");
   BOOST_TEST(max_zones <= max_global + floor);  // local zones never do worse than one global volume

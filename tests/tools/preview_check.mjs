@@ -7,7 +7,7 @@
 // background and variance is the luminance variance of the view (0–255 scale).
 // Usage: node preview_check.mjs INDEX_HTML [--screenshot FILE.png] [--hash '#clip=…&paused']
 //                               [--timeout SECONDS] [--size WIDTHxHEIGHT] [--view-only]
-// --view-only: the screenshot holds the 3D view alone (the README's pictures), not the whole page.
+// --view-only: the screenshot holds the 3D view alone (the pictures of README.md and docs/), not the whole page.
 // Chromium: $VOLSKIN_CHROMIUM, else /usr/bin/chromium. puppeteer-core: through the usual module
 // lookup, else <project>/.deps/browser/node_modules (scripts/install-deps.sh puts it there).
 // Exit code: 0 when the page was checked (whatever it found), 2 on usage or browser failures,
