@@ -19,7 +19,7 @@ namespace {
 constexpr double mib = 1024.0 * 1024.0;
 
 // From the peak RSS of `volskin bake` on the Fox (16 MB) and the Horse subdivided twice (PC2 only:
-// 37 MB; see the README's "Memory" section), with some headroom: what a bake holds besides its frames.
+// 37 MB; see docs/measurements.md, "Bake memory"), with some headroom: what a bake holds besides its frames.
 constexpr double fixed_bytes = 16 * mib;           // the process, its libraries, the thread pool
 constexpr double per_render_vertex = 200;          // the loaded file and its parsed attributes
 constexpr double per_welded_vertex = 600;          // topology, regions, γ, the corrector's layout
