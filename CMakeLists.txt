@@ -132,7 +132,7 @@ if(VOLSKIN_BUILD_TESTS)
   # ctest -j starts the tests in decreasing COST (until it has timings of its own, in
   # Testing/Temporary/CTestCostData.txt): the longest first, so that no long one starts last.
   # Rough seconds in the sanitizer leg (only their order matters); the tests not named are short.
-  set(test_costs bake_regions_test.sdf_horse=250 bake_regions_test.sdf=200 bake_regions_test.capped=250
+  set(test_costs bake_regions_test.sdf_horse=130 bake_regions_test.sdf=130 bake_regions_test.capped=150
     bake_regions_test=60 segment_test.sdf=200 segment_test=50 synth_test.large=100 synth_test=60
     batch_test.signals=100 batch_test=60 slurm_test=80 preview_test.browser=100 preview_test=40
     segment_pieces_test.sdf=80 segment_pieces_test=30 bake_test=80 contact_test=60 bake_gltf_test=40
@@ -182,6 +182,12 @@ if(VOLSKIN_BUILD_TESTS)
       add_test(NAME ${test_name} COMMAND ${test_name} --log_level=test_suite --report_level=short)
     endif()
     set_tests_properties(${entries} PROPERTIES TIMEOUT ${test_timeout})
+    # CTest label `unit` (`ctest -L unit`, about a minute): the quick procedural tests, made by the
+    # test itself — the entry of cases without a Boost.Test label (labels mark the long cases) of
+    # every test file that needs no shared asset and no external tool.
+    if(NOT source_text MATCHES "shared_asset\\(|tool_available\\(")
+      set_tests_properties(${test_name} PROPERTIES LABELS unit)
+    endif()
     foreach(entry ${entries})
       if(DEFINED test_cost_${entry})
         set_tests_properties(${entry} PROPERTIES COST ${test_cost_${entry}})

@@ -13,12 +13,12 @@
 
 namespace volskin::bench {
 
-namespace {
-
 std::filesystem::path data_dir() {
   const char* env = std::getenv("VOLSKIN_DATA");
   return env && *env ? std::filesystem::path(env) : std::filesystem::path(VOLSKIN_DATA_DEFAULT);
 }
+
+namespace {
 
 std::optional<BenchCase> load_case(const std::string& name, const std::string& relative, const std::string& clip_suffix) {
   const auto path = data_dir() / relative;

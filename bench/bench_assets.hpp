@@ -1,5 +1,6 @@
 #pragma once
 // Meshes and posed frames shared by the benchmarks (loaded once, on first use).
+#include <filesystem>
 #include <string>
 #include <vector>
 
@@ -16,6 +17,9 @@ struct BenchCase {
   Influences influences;            ///< per welded vertex
   std::vector<Affine> joints;       ///< joint matrices of the posed frame
 };
+
+/// The shared data folder: env VOLSKIN_DATA, else VOLSKIN_DATA_DEFAULT.
+std::filesystem::path data_dir();
 
 /// "fox" (Fox.glb, clip Run), "horse" (Horse.glb, clip Gallop) when the shared data is found
 /// (env VOLSKIN_DATA, else VOLSKIN_DATA_DEFAULT), and "large" (≥ 50,000 welded vertices: the Horse

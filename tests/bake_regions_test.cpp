@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <fstream>
+#include <map>
 
 #include "support/data.hpp"
 #include "support/procedural.hpp"
@@ -22,6 +23,25 @@ namespace fs = std::filesystem;
 
 namespace {
 
+/// The shape-diameter segmentation of a shared asset, made once per test process by the
+/// `segment` command and saved as a RegionMesh (.om): the slowest step of these tests (CGAL's SDF
+/// on the whole animal), shared by every case of one CTest entry that needs the same asset.
+fs::path sdf_regions(const fs::path& input) {
+  struct Saved {
+    fs::path dir = test::temp_dir("bake-regions-sdf");
+    std::map<fs::path, fs::path> files;
+    ~Saved() { fs::remove_all(dir); }
+  };
+  static Saved saved;
+  const auto found = saved.files.find(input);
+  if (found != saved.files.end()) return found->second;
+  const fs::path file = saved.dir / (std::to_string(saved.files.size()) + ".om");
+  std::string out;
+  BOOST_REQUIRE_MESSAGE(test::run_command(test::app_path().string() + " segment " + input.string() + " -o " +
+                                              file.string() + " --method sdf", out) == 0, out);
+  saved.files.emplace(input, file);
+  return file;
+}
 
 /// The whole creature: every corrected component's welded triangles.
 std::vector<Triangle> corrected_triangles(const CorrectionModel& model, const Topology& topology) {
@@ -43,7 +63,11 @@ void check_regions(const char* relative, SegmentMethod segmentation) {
   options.formats = {OutputFormat::pc2};
   options.fps = test::asset_fps();
   options.clips = test::asset_clips(asset);
-  options.model.segment = segmentation;
+  // SDF regions come from the `segment` command's saved file (the same segmentation bake would
+  // compute on the fly: saved_sdf_regions_are_used_by_bake_and_must_match_the_asset); bones are
+  // segmented by bake itself.
+  if (segmentation == SegmentMethod::sdf) options.model.regions_file = sdf_regions(*input);
+  else options.model.segment = segmentation;
   options.validate = false;
   const BakeSummary s = bake(*input, dir, options);
   BOOST_TEST_MESSAGE(relative << ": " << s.regions.size() << " regions");
@@ -139,16 +163,11 @@ BOOST_AUTO_TEST_CASE(saved_sdf_regions_are_used_by_bake_and_must_match_the_asset
   const auto input = test::shared_asset("quaternius/Horse.glb");
   if (!input) return;
   const auto dir = test::temp_dir("bake-om");
-  std::string out;
-  BOOST_REQUIRE(test::run_command(test::app_path().string() + " segment " + input->string() + " -o " +
-                                      (dir / "horse.om").string() + " --method sdf", out) == 0);
+  // horse_sdf_regions_add_up_to_the_creature bakes the Horse with this saved file, exact per region.
   BakeOptions options;
   options.formats = {OutputFormat::pc2};
-  options.model.regions_file = dir / "horse.om";
+  options.model.regions_file = sdf_regions(*input);
   options.fps = test::asset_fps();
-  const BakeSummary s = bake(*input, dir / "out", options);
-  BOOST_TEST(s.regions.size() >= 5u);
-  for (const auto& clip : s.clips) BOOST_TEST(clip.max_region_volume_error <= 1e-12);
   // A RegionMesh made from another asset matches no part: an error, not a silent fallback.
   BOOST_CHECK_THROW(bake(limb_file(dir), dir / "other", options), InputError);
   fs::remove_all(dir);
