@@ -197,7 +197,7 @@ void add_segment_command(CLI::App& app, int& exit_code) {
   cmd->add_option("asset", command->input, "glTF file (.gltf or .glb)")->required();
   add_asset_root_option(*cmd, command->asset_root, "the asset's folder");
   cmd->add_option("-o,--output", command->output, "RegionMesh file to write (.om)")->required();
-  cmd->add_option("--method", command->method, "sdf (shape diameter function, skeleton-guided), bones, or joints (articulation zones, bake's default)")
+  cmd->add_option("--method", command->method, "sdf (shape diameter function, skeleton-guided), bones, or joints (articulation zones; bake --regions joints segments this way on the fly)")
       ->capture_default_str();
   cmd->add_option("--regions", command->regions, "clusters k of the SDF segmentation")->capture_default_str();
   cmd->add_option("--min-area", command->min_area, "regions below this fraction of the area are merged")
