@@ -61,10 +61,10 @@ ContactField::ContactField(const Positions& rest, std::span<const Triangle> tria
   for (std::size_t i = 0; i < n; ++i)
     if (radius_[i] > 0 && std::isfinite(radius_[i]) && component_[i] >= 0) {
       active_.push_back(static_cast<std::int32_t>(i));
-      cell_ = std::max(cell_, radius_[i]);
     } else {
       radius_[i] = 0;
     }
+  for (const auto i : active_) cell_ = std::max(cell_, radius_[static_cast<std::size_t>(i)]);
   // Vertex rings (each undirected edge once per direction, neighbours sorted and unique).
   std::vector<std::pair<std::int32_t, std::int32_t>> edges;
   edges.reserve(triangles.size() * 6);
@@ -87,20 +87,27 @@ std::size_t ContactField::proximity(const Positions& p, std::span<double> scale)
   const std::size_t n = rest_.size();
   std::fill(scale.begin(), scale.end(), 1.0);
   if (active_.empty() || !(cell_ > 0)) return 0;
-  // A hashed uniform grid over every vertex of the posed frame, cell = the largest radius.
+  // A hashed uniform grid over every vertex of the posed frame (cell: the largest radius); each
+  // bucket's vertices are stored together with what the search reads of them.
+  struct Point {
+    double x, y, z, rx, ry, rz;
+    std::int32_t component, index;
+  };
   thread_local std::vector<std::int64_t> cells;
-  thread_local std::vector<std::int32_t> begin, order;
+  thread_local std::vector<std::int32_t> begin;
+  thread_local std::vector<Point> points;
   std::size_t buckets = 1;
   while (buckets < 2 * n) buckets <<= 1;
   const std::size_t mask = buckets - 1;
   cells.resize(3 * n);
   begin.assign(buckets + 1, 0);
-  order.resize(n);
+  points.resize(n);
   const double inv = 1.0 / cell_;
   const auto cell_of = [&](double v) {
     const double c = std::floor(v * inv);
     return static_cast<std::int64_t>(std::clamp(c, -4e15, 4e15));
   };
+  std::size_t stored = 0;
   for (std::size_t i = 0; i < n; ++i) {
     if (!std::isfinite(p.x[i]) || !std::isfinite(p.y[i]) || !std::isfinite(p.z[i])) {
       cells[3 * i] = std::numeric_limits<std::int64_t>::min();
@@ -108,6 +115,7 @@ std::size_t ContactField::proximity(const Positions& p, std::span<double> scale)
     }
     cells[3 * i] = cell_of(p.x[i]), cells[3 * i + 1] = cell_of(p.y[i]), cells[3 * i + 2] = cell_of(p.z[i]);
     ++begin[bucket(cells[3 * i], cells[3 * i + 1], cells[3 * i + 2], mask) + 1];
+    ++stored;
   }
   for (std::size_t b = 0; b < buckets; ++b) begin[b + 1] += begin[b];
   {
@@ -115,26 +123,35 @@ std::size_t ContactField::proximity(const Positions& p, std::span<double> scale)
     fill.assign(begin.begin(), begin.end() - 1);
     for (std::size_t i = 0; i < n; ++i)
       if (cells[3 * i] != std::numeric_limits<std::int64_t>::min())
-        order[static_cast<std::size_t>(fill[bucket(cells[3 * i], cells[3 * i + 1], cells[3 * i + 2], mask)]++)] =
-            static_cast<std::int32_t>(i);
+        points[static_cast<std::size_t>(fill[bucket(cells[3 * i], cells[3 * i + 1], cells[3 * i + 2], mask)]++)] = {
+            p.x[i], p.y[i], p.z[i], rest_.x[i], rest_.y[i], rest_.z[i], component_[i], static_cast<std::int32_t>(i)};
   }
+  // Each vertex against the cells its radius reaches (widened far beyond the rounding of x ± r), in
+  // bucket order (neighbouring vertices read the same buckets). The nearest qualifying vertex does
+  // not depend on the order the candidates are met in.
   std::size_t lowered = 0;
-  for (const auto i32 : active_) {
-    const auto i = static_cast<std::size_t>(i32);
-    if (cells[3 * i] == std::numeric_limits<std::int64_t>::min()) continue;
-    const double r = radius_[i], r2 = r * r, far2 = 9 * r2;
+  for (std::size_t k = 0; k < stored; ++k) {
+    const Point& a = points[k];
+    const auto i = static_cast<std::size_t>(a.index);
+    const double r = radius_[i];
+    if (!(r > 0)) continue;
+    const double r2 = r * r, far2 = 9 * r2;
     double best2 = r2;
-    for (int dx = -1; dx <= 1; ++dx)
-      for (int dy = -1; dy <= 1; ++dy)
-        for (int dz = -1; dz <= 1; ++dz) {
-          const std::size_t b = bucket(cells[3 * i] + dx, cells[3 * i + 1] + dy, cells[3 * i + 2] + dz, mask);
-          for (auto k = begin[b]; k < begin[b + 1]; ++k) {
-            const auto j = static_cast<std::size_t>(order[static_cast<std::size_t>(k)]);
-            if (j == i || component_[j] != component_[i]) continue;
-            const double ex = p.x[j] - p.x[i], ey = p.y[j] - p.y[i], ez = p.z[j] - p.z[i];
+    const double wide = r * (1 + 1e-6);
+    const std::int64_t x0 = cell_of(a.x - wide - 1e-12 * std::abs(a.x)), x1 = cell_of(a.x + wide + 1e-12 * std::abs(a.x));
+    const std::int64_t y0 = cell_of(a.y - wide - 1e-12 * std::abs(a.y)), y1 = cell_of(a.y + wide + 1e-12 * std::abs(a.y));
+    const std::int64_t z0 = cell_of(a.z - wide - 1e-12 * std::abs(a.z)), z1 = cell_of(a.z + wide + 1e-12 * std::abs(a.z));
+    for (std::int64_t cx = x0; cx <= x1; ++cx)
+      for (std::int64_t cy = y0; cy <= y1; ++cy)
+        for (std::int64_t cz = z0; cz <= z1; ++cz) {
+          const std::size_t b = bucket(cx, cy, cz, mask);
+          for (auto q = begin[b]; q < begin[b + 1]; ++q) {
+            const Point& o = points[static_cast<std::size_t>(q)];
+            if (o.index == a.index || o.component != a.component) continue;
+            const double ex = o.x - a.x, ey = o.y - a.y, ez = o.z - a.z;
             const double d2 = ex * ex + ey * ey + ez * ez;
             if (!(d2 < best2)) continue;
-            const double rx = rest_.x[j] - rest_.x[i], ry = rest_.y[j] - rest_.y[i], rz = rest_.z[j] - rest_.z[i];
+            const double rx = o.rx - a.rx, ry = o.ry - a.ry, rz = o.rz - a.rz;
             if (rx * rx + ry * ry + rz * rz > far2) best2 = d2;
           }
         }

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <fstream>
 #include <numbers>
+#include <random>
 
 #include "support/data.hpp"
 #include "support/procedural.hpp"
@@ -108,6 +109,52 @@ BOOST_AUTO_TEST_CASE(proximity_lowers_gamma_only_where_far_apart_skin_meets) {
   int ramp = 0;
   for (const double s : scale) ramp += s > 0 && s < 1;
   BOOST_TEST(ramp > 0);
+}
+
+BOOST_AUTO_TEST_CASE(proximity_equals_the_all_pairs_definition_with_radii_of_every_size) {
+  // Radii spread over 16× (the grid cell is the largest radius, a vertex searches the cells its own
+  // radius reaches): every factor equals the definition evaluated over all pairs of vertices.
+  const test::SurfaceMesh tube = test::cylinder(24, 30, 0.5, 4.0);
+  const std::size_t n = tube.positions.size();
+  std::mt19937 random(5);
+  std::uniform_real_distribution<double> size(0.05, 0.8), jitter(-0.02, 0.02);
+  std::vector<double> radius(n);
+  std::vector<std::int32_t> component(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    radius[i] = i % 7 == 0 ? 0.0 : size(random);
+    component[i] = tube.positions.z[i] > 3.5 ? 1 : 0;  // a second component: never contact across
+  }
+  const ContactField field(tube.positions, tube.triangles, radius, component);
+  Positions posed = tube.positions;
+  for (std::size_t i = 0; i < n; ++i) {
+    posed.x[i] = posed.x[i] * 0.15 + jitter(random);
+    posed.y[i] += jitter(random);
+    posed.z[i] = posed.z[i] * 0.5 + jitter(random);
+  }
+  std::vector<double> scale(n);
+  const std::size_t lowered = field.proximity(posed, scale);
+  std::size_t expected_lowered = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    double best2 = radius[i] * radius[i];
+    const double far2 = 9 * best2;
+    for (std::size_t j = 0; radius[i] > 0 && j < n; ++j) {
+      if (j == i || component[j] != component[i]) continue;
+      const double ex = posed.x[j] - posed.x[i], ey = posed.y[j] - posed.y[i], ez = posed.z[j] - posed.z[i];
+      const double rx = tube.positions.x[j] - tube.positions.x[i], ry = tube.positions.y[j] - tube.positions.y[i],
+                   rz = tube.positions.z[j] - tube.positions.z[i];
+      const double d2 = ex * ex + ey * ey + ez * ez;
+      if (d2 < best2 && rx * rx + ry * ry + rz * rz > far2) best2 = d2;
+    }
+    double expected = 1.0;
+    if (radius[i] > 0 && best2 < radius[i] * radius[i]) {
+      const double x = std::sqrt(best2) / radius[i];
+      expected = x * x * (3 - 2 * x);
+      ++expected_lowered;
+    }
+    BOOST_TEST(scale[i] == expected, "vertex " << i);
+  }
+  BOOST_TEST(lowered == expected_lowered);
+  BOOST_TEST(lowered > n / 8);
 }
 
 BOOST_AUTO_TEST_CASE(a_tube_folded_to_150_degrees_keeps_its_volume_and_adds_no_intersection) {
