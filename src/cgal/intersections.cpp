@@ -129,6 +129,15 @@ struct SelfIntersections::Impl {
   // Per frame.
   std::vector<double> box;                     ///< 6 per node: low x y z, high x y z
   std::vector<double> face_box;                ///< 6 per tree position
+  /// Per tree position, what the pair test reads, together: its box rounded outwards to floats, its
+  /// triangle, component and flags (1: not collinear, 2: moved).
+  struct Slot {
+    float box[6];
+    Triangle triangle;
+    std::int32_t component;
+    std::int32_t flags;
+  };
+  std::vector<Slot> slots;
   std::vector<std::uint8_t> valid;             ///< per tree position: not collinear
   std::vector<std::uint8_t> face_moved, node_moved;  ///< per tree position, per node
   std::vector<double> normal;                  ///< 4 per face: (b − a) × (c − a) and |b − a|₁ |c − a|₁
@@ -146,6 +155,11 @@ struct SelfIntersections::Impl {
   std::vector<std::int32_t> contour;
   std::vector<std::array<std::int32_t, 3>> corners;  ///< scratch for disk()
   std::vector<std::array<std::int32_t, 2>> edges;
+  struct Span {
+    double u0, u1, w0, w1;  ///< a loop edge's projected box
+    std::size_t k;          ///< the edge (loop[k], loop[k + 1])
+  };
+  std::vector<Span> spans;
 
   Impl(const Positions& rest, std::span<const Triangle> t, std::span<const std::int32_t> c)
       : triangles(t.begin(), t.end()), component(c.begin(), c.end()), vertex_count(rest.size()) {
@@ -264,6 +278,7 @@ struct SelfIntersections::Impl {
     face_box.resize(6 * n);
     valid.resize(n);
     face_moved.assign(n, 1);
+    slots.resize(n);
     for (std::size_t k = 0; k < n; ++k) {
       const auto f = static_cast<std::size_t>(order[k]);
       const Triangle& t = ordered[k];
@@ -274,6 +289,14 @@ struct SelfIntersections::Impl {
       bx[2] = std::min({p.z[a], p.z[b], p.z[c]}), bx[5] = std::max({p.z[a], p.z[b], p.z[c]});
       valid[k] = face_valid[f];
       if (!moved.empty()) face_moved[k] = moved[f] != 0;
+      Slot& slot = slots[k];
+      for (int a = 0; a < 3; ++a) {
+        slot.box[a] = down(bx[a]);
+        slot.box[a + 3] = up(bx[a + 3]);
+      }
+      slot.triangle = t;
+      slot.component = ordered_component[k];
+      slot.flags = valid[k] ? 1 | (face_moved[k] ? 2 : 0) : 0;
     }
     box.resize(6 * nodes.size());
     cone.resize(4 * nodes.size());
@@ -472,14 +495,71 @@ struct SelfIntersections::Impl {
       double wx, wy, wz;
       at(k, wx, wy, wz);
       const double t = ((py * wz - pz * wy) * dx + (pz * wx - px * wz) * dy + (px * wy - py * wx) * dz);
-      if (!(t > margin * l1(px, py, pz) * l1(wx, wy, wz) * dn)) return false;
+      if (!(t > margin * l1(px, py, pz) * l1(wx, wy, wz) * dn)) return simple_loop(c, loop, m, p);
       if (k >= 2 && k + 2 <= m) {  // the winding: b_k against b_0
         const double s = (uy * wz - uz * wy) * dx + (uz * wx - ux * wz) * dy + (ux * wy - uy * wx) * dz;
-        if (std::abs(s) <= margin * l1(ux, uy, uz) * l1(wx, wy, wz) * dn) return false;
+        if (std::abs(s) <= margin * l1(ux, uy, uz) * l1(wx, wy, wz) * dn) return simple_loop(c, loop, m, p);
         if (s < 0) below = true;
-        else if (below) return false;
+        else if (below) return simple_loop(c, loop, m, p);
       }
       px = wx, py = wy, pz = wz;
+    }
+    return true;
+  }
+
+  /// Sign of the orientation of (a, b, c) projected along d: +1 / −1 beyond the rounding error, else 0.
+  static int orientation(const Positions& p, std::size_t a, std::size_t b, std::size_t c, const double* d) {
+    const double ux = p.x[b] - p.x[a], uy = p.y[b] - p.y[a], uz = p.z[b] - p.z[a];
+    const double wx = p.x[c] - p.x[a], wy = p.y[c] - p.y[a], wz = p.z[c] - p.z[a];
+    const double t = (uy * wz - uz * wy) * d[0] + (uz * wx - ux * wz) * d[1] + (ux * wy - uy * wx) * d[2];
+    const double bound = margin * l1(ux, uy, uz) * l1(wx, wy, wz) * l1(d[0], d[1], d[2]);
+    return t > bound ? 1 : t < -bound ? -1 : 0;
+  }
+
+  /// The loop (m ≥ 3 vertices) projects along the axis d = c[0..2] to a simple polygon: consecutive
+  /// edges turn (not collinear), and every two other edges are provably apart (their projected boxes,
+  /// widened far beyond rounding, do not meet, or one lies strictly on one side of the other's line).
+  /// A disk whose faces all project positively and whose boundary projects to a simple closed curve
+  /// projects injectively (the preimages of a point number the curve's winding number about it).
+  bool simple_loop(const double* c, const std::int32_t* loop, std::size_t m, const Positions& p) {
+    const auto at = [&](std::size_t k) { return static_cast<std::size_t>(loop[k % m]); };
+    for (std::size_t k = 0; k < m; ++k)
+      if (orientation(p, at(k + m - 1), at(k), at(k + 1), c) == 0) return false;
+    // A basis (u, w) of the plane normal to d, for the boxes.
+    std::size_t axis = 0;
+    for (std::size_t a = 1; a < 3; ++a)
+      if (std::abs(c[a]) < std::abs(c[axis])) axis = a;
+    double e[3] = {0, 0, 0};
+    e[axis] = 1;
+    double u[3] = {c[1] * e[2] - c[2] * e[1], c[2] * e[0] - c[0] * e[2], c[0] * e[1] - c[1] * e[0]};
+    const double ul = std::sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2]);
+    for (double& x : u) x /= ul;
+    const double w[3] = {c[1] * u[2] - c[2] * u[1], c[2] * u[0] - c[0] * u[2], c[0] * u[1] - c[1] * u[0]};
+    double scale = 0;
+    spans.resize(m);
+    for (std::size_t k = 0; k < m; ++k) {
+      const std::size_t a = at(k), b = at(k + 1);
+      const double au = p.x[a] * u[0] + p.y[a] * u[1] + p.z[a] * u[2], aw = p.x[a] * w[0] + p.y[a] * w[1] + p.z[a] * w[2];
+      const double bu = p.x[b] * u[0] + p.y[b] * u[1] + p.z[b] * u[2], bw = p.x[b] * w[0] + p.y[b] * w[1] + p.z[b] * w[2];
+      spans[k] = {std::min(au, bu), std::max(au, bu), std::min(aw, bw), std::max(aw, bw), k};
+      scale = std::max({scale, l1(p.x[a], p.y[a], p.z[a])});
+    }
+    const double tol = 1e-9 * scale;
+    std::sort(spans.begin(), spans.end(), [](const Span& x, const Span& y) { return x.u0 < y.u0 || (x.u0 == y.u0 && x.k < y.k); });
+    for (std::size_t i = 0; i < m; ++i) {
+      const Span& x = spans[i];
+      for (std::size_t j = i + 1; j < m && spans[j].u0 <= x.u1 + tol; ++j) {
+        const Span& y = spans[j];
+        const std::size_t gap = x.k > y.k ? x.k - y.k : y.k - x.k;
+        if (gap == 1 || gap == m - 1) continue;  // consecutive: they turn at the shared vertex
+        if (y.w0 > x.w1 + tol || x.w0 > y.w1 + tol) continue;
+        const std::size_t p1 = at(x.k), p2 = at(x.k + 1), q1 = at(y.k), q2 = at(y.k + 1);
+        const int s1 = orientation(p, p1, p2, q1, c), s2 = orientation(p, p1, p2, q2, c);
+        if (s1 != 0 && s1 == s2) continue;
+        const int t1 = orientation(p, q1, q2, p1, c), t2 = orientation(p, q1, q2, p2, c);
+        if (t1 != 0 && t1 == t2) continue;
+        return false;
+      }
     }
     return true;
   }
@@ -520,6 +600,44 @@ struct SelfIntersections::Impl {
     }
   }
 
+  /// The float at or below (above) x; ±infinity beyond the float range, so that the boxes only grow.
+  static float down(double x) {
+    float f = static_cast<float>(x);
+    if (static_cast<double>(f) > x) f = std::nextafter(f, -std::numeric_limits<float>::infinity());
+    return f;
+  }
+  static float up(double x) {
+    float f = static_cast<float>(x);
+    if (static_cast<double>(f) < x) f = std::nextafter(f, std::numeric_limits<float>::infinity());
+    return f;
+  }
+
+  static bool overlap(const float* a, const float* b) {
+    return a[0] <= b[3] && b[0] <= a[3] && a[1] <= b[4] && b[1] <= a[4] && a[2] <= b[5] && b[2] <= a[5];
+  }
+
+  static bool overlap(const float* a, const double* b) {
+    return a[0] <= b[3] && b[0] <= a[3] && a[1] <= b[4] && b[1] <= a[4] && a[2] <= b[5] && b[2] <= a[5];
+  }
+
+  /// The three vertices of triangle `t` lie strictly on one side of face f's plane, by a margin far
+  /// above the rounding error of the double expressions: the faces cannot meet.
+  bool apart(const Positions& p, std::int32_t f, const Triangle& t) const {
+    const Triangle& tf = triangles[static_cast<std::size_t>(f)];
+    const double* n = &normal[4 * static_cast<std::size_t>(f)];
+    const auto a = static_cast<std::size_t>(tf[0]);
+    int above = 0, below = 0;
+    for (const std::int32_t v32 : t) {
+      const auto v = static_cast<std::size_t>(v32);
+      const double wx = p.x[v] - p.x[a], wy = p.y[v] - p.y[a], wz = p.z[v] - p.z[a];
+      const double d = n[0] * wx + n[1] * wy + n[2] * wz;
+      const double bound = margin * n[3] * l1(wx, wy, wz);
+      above += d > bound;
+      below += d < -bound;
+    }
+    return above == 3 || below == 3;
+  }
+
   static bool overlap(const double* a, const double* b) {
     return a[0] <= b[3] && b[0] <= a[3] && a[1] <= b[4] && b[1] <= a[4] && a[2] <= b[5] && b[2] <= a[5];
   }
@@ -530,16 +648,16 @@ struct SelfIntersections::Impl {
   }
 
   void test(const Surface& surface, std::size_t i, std::size_t j, FacePairs& out) const {
-    if (!face_moved[i] && !face_moved[j]) return;
-    if (!valid[i] || !valid[j] || ordered_component[i] != ordered_component[j]) return;
-    if (!overlap(&face_box[6 * i], &face_box[6 * j])) return;
-    const Triangle& a = ordered[i];
-    const Triangle& b = ordered[j];
+    const Slot& x = slots[i];
+    const Slot& y = slots[j];
+    if (!(x.flags & y.flags & 1) || !((x.flags | y.flags) & 2) || x.component != y.component) return;
+    if (!overlap(x.box, y.box)) return;
+    const Triangle& a = x.triangle;
+    const Triangle& b = y.triangle;
     if (share_vertex(a, b)) return;  // adjacent pairs: adjacent_pairs()
-    if (CGAL::do_intersect(surface.triangle(a), surface.triangle(b))) {
-      const std::int32_t f = order[i], g = order[j];
-      out.emplace_back(std::min(f, g), std::max(f, g));
-    }
+    const std::int32_t f = order[i], g = order[j];
+    if (apart(surface.p, f, b) || apart(surface.p, g, a)) return;
+    if (CGAL::do_intersect(surface.triangle(a), surface.triangle(b))) out.emplace_back(std::min(f, g), std::max(f, g));
   }
 
   void separate_pairs(const Surface& surface, FacePairs& out) {
@@ -566,8 +684,11 @@ struct SelfIntersections::Impl {
       }
       if (!overlap(&box[6 * static_cast<std::size_t>(a)], &box[6 * static_cast<std::size_t>(b)])) continue;
       if (na.right < 0 && nb.right < 0) {
-        for (auto i = na.begin; i < na.end; ++i)
+        const double* other = &box[6 * static_cast<std::size_t>(b)];
+        for (auto i = na.begin; i < na.end; ++i) {
+          if (!overlap(slots[static_cast<std::size_t>(i)].box, other)) continue;
           for (auto j = nb.begin; j < nb.end; ++j) test(surface, static_cast<std::size_t>(i), static_cast<std::size_t>(j), out);
+        }
       } else if (nb.right < 0 || (na.right >= 0 && na.end - na.begin >= nb.end - nb.begin)) {
         stack.emplace_back(a + 1, b);
         stack.emplace_back(na.right, b);
