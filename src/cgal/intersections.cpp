@@ -17,6 +17,7 @@
 #include <algorithm>
 #include <cassert>
 #include <cmath>
+#include <cstdlib>
 #include <limits>
 #include <numeric>
 
@@ -176,12 +177,17 @@ struct SelfIntersections::Impl {
         const auto v = static_cast<std::size_t>(triangles[f][static_cast<std::size_t>(k)]);
         centre[f][0] += rest.x[v] / 3, centre[f][1] += rest.y[v] / 3, centre[f][2] += rest.z[v] / 3;
       }
-    order.resize(n);
-    std::iota(order.begin(), order.end(), 0);
+    order.clear();
     nodes.clear();
     if (n == 0) return;
     nodes.reserve(2 * n / leaf_size + 2);
-    split(0, static_cast<std::int32_t>(n), centre);
+    if (std::getenv("VF_SPATIAL")) {
+      order.resize(n);
+      std::iota(order.begin(), order.end(), 0);
+      split(0, static_cast<std::int32_t>(n), centre);
+    } else {
+      build_patches(rest);
+    }
     contour_begin.assign(nodes.size(), unknown);
     contour_size.assign(nodes.size(), 0);
     ordered.resize(n);
@@ -190,6 +196,157 @@ struct SelfIntersections::Impl {
       ordered[k] = triangles[static_cast<std::size_t>(order[k])];
       ordered_component[k] = component[static_cast<std::size_t>(order[k])];
     }
+  }
+
+  /// The tree as patches of the rest surface: faces joined by their edges, level by level (each
+  /// patch with the adjacent one that gives the smallest joint box), so that nodes are connected
+  /// and mostly disks; patches that touch no other are joined by position at the end.
+  void build_patches(const Positions& rest) {
+    const std::size_t n = triangles.size();
+    struct Patch {
+      std::int32_t left = -1, right = -1, face = -1, size = 1;
+      double lo[3], hi[3];
+    };
+    std::vector<Patch> patch(n);
+    for (std::size_t f = 0; f < n; ++f) {
+      Patch& q = patch[f];
+      q.face = static_cast<std::int32_t>(f);
+      for (int a = 0; a < 3; ++a) q.lo[a] = HUGE_VAL, q.hi[a] = -HUGE_VAL;
+      for (const std::int32_t v32 : triangles[f]) {
+        const auto v = static_cast<std::size_t>(v32);
+        const double c[3] = {rest.x[v], rest.y[v], rest.z[v]};
+        for (int a = 0; a < 3; ++a) q.lo[a] = std::min(q.lo[a], c[a]), q.hi[a] = std::max(q.hi[a], c[a]);
+      }
+    }
+    // Faces sharing an edge.
+    std::vector<std::pair<std::uint64_t, std::int32_t>> edge_faces;
+    edge_faces.reserve(3 * n);
+    for (std::size_t f = 0; f < n; ++f)
+      for (std::size_t k = 0; k < 3; ++k) {
+        const auto u = static_cast<std::uint32_t>(triangles[f][k]), v = static_cast<std::uint32_t>(triangles[f][(k + 1) % 3]);
+        edge_faces.emplace_back((static_cast<std::uint64_t>(std::min(u, v)) << 32) | std::max(u, v), static_cast<std::int32_t>(f));
+      }
+    std::sort(edge_faces.begin(), edge_faces.end());
+    std::vector<std::pair<std::int32_t, std::int32_t>> dual;
+    for (std::size_t k = 0; k + 1 < edge_faces.size(); ++k)
+      if (edge_faces[k].first == edge_faces[k + 1].first && edge_faces[k].second != edge_faces[k + 1].second)
+        dual.emplace_back(edge_faces[k].second, edge_faces[k + 1].second);
+    std::vector<std::int32_t> current(n), of(n);  // patches of this level; face → its patch's position in current
+    std::iota(current.begin(), current.end(), 0);
+    std::iota(of.begin(), of.end(), 0);
+    const auto joint = [&](std::int32_t x, std::int32_t y) {
+      const Patch& a = patch[static_cast<std::size_t>(x)];
+      const Patch& b = patch[static_cast<std::size_t>(y)];
+      double d = 0;
+      for (int k = 0; k < 3; ++k) {
+        const double e = std::max(a.hi[k], b.hi[k]) - std::min(a.lo[k], b.lo[k]);
+        d += e * e;
+      }
+      return d;
+    };
+    const auto join = [&](std::int32_t x, std::int32_t y) {
+      Patch q;
+      q.left = x, q.right = y;
+      q.size = patch[static_cast<std::size_t>(x)].size + patch[static_cast<std::size_t>(y)].size;
+      for (int k = 0; k < 3; ++k) {
+        q.lo[k] = std::min(patch[static_cast<std::size_t>(x)].lo[k], patch[static_cast<std::size_t>(y)].lo[k]);
+        q.hi[k] = std::max(patch[static_cast<std::size_t>(x)].hi[k], patch[static_cast<std::size_t>(y)].hi[k]);
+      }
+      patch.push_back(q);
+      return static_cast<std::int32_t>(patch.size() - 1);
+    };
+    std::vector<std::pair<std::int32_t, std::int32_t>> links;
+    std::vector<std::int32_t> link_begin, partner, next, rank, position;
+    while (current.size() > 1) {
+      const std::size_t m = current.size();
+      links.clear();
+      for (const auto& [f, g] : dual) {
+        const std::int32_t x = of[static_cast<std::size_t>(f)], y = of[static_cast<std::size_t>(g)];
+        if (x != y) links.emplace_back(x, y), links.emplace_back(y, x);
+      }
+      std::sort(links.begin(), links.end());
+      links.erase(std::unique(links.begin(), links.end()), links.end());
+      link_begin.assign(m + 1, 0);
+      for (const auto& l : links) ++link_begin[static_cast<std::size_t>(l.first) + 1];
+      for (std::size_t k = 0; k < m; ++k) link_begin[k + 1] += link_begin[k];
+      partner.assign(m, -1);
+      rank.resize(m);
+      std::iota(rank.begin(), rank.end(), 0);
+      std::stable_sort(rank.begin(), rank.end(), [&](std::int32_t x, std::int32_t y) {
+        return patch[static_cast<std::size_t>(current[static_cast<std::size_t>(x)])].size <
+               patch[static_cast<std::size_t>(current[static_cast<std::size_t>(y)])].size;
+      });
+      bool joined = false;
+      for (const std::int32_t x : rank) {
+        if (partner[static_cast<std::size_t>(x)] >= 0) continue;
+        std::int32_t best = -1;
+        double best_cost = HUGE_VAL;
+        for (auto k = link_begin[static_cast<std::size_t>(x)]; k < link_begin[static_cast<std::size_t>(x) + 1]; ++k) {
+          const std::int32_t y = links[static_cast<std::size_t>(k)].second;
+          if (partner[static_cast<std::size_t>(y)] >= 0) continue;
+          const double cost = joint(current[static_cast<std::size_t>(x)], current[static_cast<std::size_t>(y)]);
+          if (cost < best_cost) best_cost = cost, best = y;
+        }
+        if (best >= 0) partner[static_cast<std::size_t>(x)] = best, partner[static_cast<std::size_t>(best)] = x, joined = true;
+      }
+      if (!joined) {  // separate pieces: join neighbours along the longest axis of their centres
+        std::vector<std::int32_t> byx(m);
+        std::iota(byx.begin(), byx.end(), 0);
+        double lo[3] = {HUGE_VAL, HUGE_VAL, HUGE_VAL}, hi[3] = {-HUGE_VAL, -HUGE_VAL, -HUGE_VAL};
+        const auto centre_of = [&](std::int32_t x, int k) {
+          const Patch& q = patch[static_cast<std::size_t>(current[static_cast<std::size_t>(x)])];
+          return (q.lo[k] + q.hi[k]) / 2;
+        };
+        for (std::size_t x = 0; x < m; ++x)
+          for (int k = 0; k < 3; ++k)
+            lo[k] = std::min(lo[k], centre_of(static_cast<std::int32_t>(x), k)), hi[k] = std::max(hi[k], centre_of(static_cast<std::int32_t>(x), k));
+        int axis = 0;
+        for (int k = 1; k < 3; ++k)
+          if (hi[k] - lo[k] > hi[axis] - lo[axis]) axis = k;
+        std::stable_sort(byx.begin(), byx.end(), [&](std::int32_t x, std::int32_t y) { return centre_of(x, axis) < centre_of(y, axis); });
+        for (std::size_t k = 0; k + 1 < m; k += 2) partner[static_cast<std::size_t>(byx[k])] = byx[k + 1], partner[static_cast<std::size_t>(byx[k + 1])] = byx[k];
+      }
+      next.clear();
+      position.assign(m, -1);
+      for (std::size_t x = 0; x < m; ++x) {
+        const std::int32_t y = partner[x];
+        if (y >= 0 && static_cast<std::size_t>(y) < x) {
+          position[x] = position[static_cast<std::size_t>(y)];
+          continue;
+        }
+        position[x] = static_cast<std::int32_t>(next.size());
+        next.push_back(y < 0 ? current[x] : join(current[x], current[static_cast<std::size_t>(y)]));
+      }
+      for (auto& x : of) x = position[static_cast<std::size_t>(x)];
+      current.swap(next);
+    }
+    // Preorder: a node's left child follows it; patches of at most leaf_size faces are leaves.
+    order.reserve(n);
+    std::vector<std::int32_t> faces;
+    const auto gather = [&](std::int32_t root) {
+      faces.assign(1, root);
+      while (!faces.empty()) {
+        const Patch& q = patch[static_cast<std::size_t>(faces.back())];
+        faces.pop_back();
+        if (q.face >= 0) order.push_back(q.face);
+        else faces.push_back(q.right), faces.push_back(q.left);
+      }
+    };
+    const auto emit = [&](const auto& self, std::int32_t at) -> std::int32_t {
+      const Patch& q = patch[static_cast<std::size_t>(at)];
+      const auto index = static_cast<std::int32_t>(nodes.size());
+      const auto begin = static_cast<std::int32_t>(order.size());
+      nodes.push_back({begin, begin + q.size, -1});
+      if (q.size <= leaf_size) {
+        gather(at);
+        return index;
+      }
+      self(self, q.left);
+      const std::int32_t right = self(self, q.right);
+      nodes[static_cast<std::size_t>(index)].right = right;
+      return index;
+    };
+    emit(emit, current[0]);
   }
 
   std::int32_t split(std::int32_t begin, std::int32_t end, const std::vector<std::array<double, 3>>& centre) {
@@ -635,7 +792,26 @@ struct SelfIntersections::Impl {
       above += d > bound;
       below += d < -bound;
     }
-    return above == 3 || below == 3;
+    if (above == 3 || below == 3) return true;
+    // The planes through an edge of f along its normal (the in-plane separating lines of coplanar
+    // faces): f's third vertex strictly inside, t's three strictly outside.
+    for (std::size_t k = 0; k < 3; ++k) {
+      const auto e0 = static_cast<std::size_t>(tf[k]), e1 = static_cast<std::size_t>(tf[(k + 1) % 3]), o = static_cast<std::size_t>(tf[(k + 2) % 3]);
+      const double ex = p.x[e1] - p.x[e0], ey = p.y[e1] - p.y[e0], ez = p.z[e1] - p.z[e0];
+      const double mx = ey * n[2] - ez * n[1], my = ez * n[0] - ex * n[2], mz = ex * n[1] - ey * n[0];
+      const double scale = margin * l1(ex, ey, ez) * l1(n[0], n[1], n[2]);
+      const auto side = [&](std::size_t v) {
+        const double wx = p.x[v] - p.x[e0], wy = p.y[v] - p.y[e0], wz = p.z[v] - p.z[e0];
+        const double d = mx * wx + my * wy + mz * wz, bound = scale * l1(wx, wy, wz);
+        return d > bound ? 1 : d < -bound ? -1 : 0;
+      };
+      const int inside = side(o);
+      if (inside == 0) continue;
+      bool out = true;
+      for (const std::int32_t v : t) out = out && side(static_cast<std::size_t>(v)) == -inside;
+      if (out) return true;
+    }
+    return false;
   }
 
   static bool overlap(const double* a, const double* b) {
