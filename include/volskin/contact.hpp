@@ -85,7 +85,8 @@ FacePairs self_intersecting_pairs(const Positions& positions, std::span<const Tr
 
 /// The exact self-intersection query of a deforming surface of fixed topology: built once from the
 /// rest triangles, asked per frame for the pairs self_intersecting_pairs() returns (the same set).
-/// A bounding-volume tree is built over the rest positions and refitted per frame; faces that share
+/// A bounding-volume tree of patches of the rest surface is built once and refitted per frame (a node
+/// whose faces form a disk that projects injectively along its normal cone is skipped); faces that share
 /// a vertex are tested only where that vertex's star may fold (its faces, projected along their
 /// summed normal, are not all positive with winding number 1, judged with a margin far above the
 /// rounding error), every other pair whose boxes meet with exact predicates (CGAL Epick,

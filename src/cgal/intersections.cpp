@@ -4,8 +4,10 @@
 // onto each other; faces sharing one vertex when an opposite edge meets the other face; others when
 // the triangles meet at all. Degenerate (collinear) faces are left out.
 //
-// SelfIntersections answers the same question per frame of a deforming surface: a tree over the rest
-// faces, refitted; faces sharing a vertex are tested only at vertices whose star may fold.
+// SelfIntersections answers the same question per frame of a deforming surface: a tree of patches of
+// the rest surface, refitted; a node whose faces form a disk projecting injectively along its normal
+// cone's axis is skipped whole; faces sharing a vertex are tested only at vertices whose star may
+// fold; other pairs are rejected by separating planes beyond the rounding error before CGAL.
 #include "volskin/contact.hpp"
 #include "volskin/topology.hpp"
 
@@ -17,7 +19,6 @@
 #include <algorithm>
 #include <cassert>
 #include <cmath>
-#include <cstdlib>
 #include <limits>
 #include <numeric>
 
@@ -171,23 +172,11 @@ struct SelfIntersections::Impl {
 
   void build_tree(const Positions& rest) {
     const std::size_t n = triangles.size();
-    std::vector<std::array<double, 3>> centre(n);
-    for (std::size_t f = 0; f < n; ++f)
-      for (int k = 0; k < 3; ++k) {
-        const auto v = static_cast<std::size_t>(triangles[f][static_cast<std::size_t>(k)]);
-        centre[f][0] += rest.x[v] / 3, centre[f][1] += rest.y[v] / 3, centre[f][2] += rest.z[v] / 3;
-      }
     order.clear();
     nodes.clear();
     if (n == 0) return;
     nodes.reserve(2 * n / leaf_size + 2);
-    if (std::getenv("VF_SPATIAL")) {
-      order.resize(n);
-      std::iota(order.begin(), order.end(), 0);
-      split(0, static_cast<std::int32_t>(n), centre);
-    } else {
-      build_patches(rest);
-    }
+    build_patches(rest);
     contour_begin.assign(nodes.size(), unknown);
     contour_size.assign(nodes.size(), 0);
     ordered.resize(n);
@@ -347,31 +336,6 @@ struct SelfIntersections::Impl {
       return index;
     };
     emit(emit, current[0]);
-  }
-
-  std::int32_t split(std::int32_t begin, std::int32_t end, const std::vector<std::array<double, 3>>& centre) {
-    const auto index = static_cast<std::int32_t>(nodes.size());
-    nodes.push_back({begin, end, -1});
-    if (end - begin <= leaf_size) return index;
-    std::array<double, 3> lo{centre[static_cast<std::size_t>(order[static_cast<std::size_t>(begin)])]}, hi = lo;
-    for (std::int32_t k = begin; k < end; ++k)
-      for (int a = 0; a < 3; ++a) {
-        const double c = centre[static_cast<std::size_t>(order[static_cast<std::size_t>(k)])][static_cast<std::size_t>(a)];
-        lo[static_cast<std::size_t>(a)] = std::min(lo[static_cast<std::size_t>(a)], c);
-        hi[static_cast<std::size_t>(a)] = std::max(hi[static_cast<std::size_t>(a)], c);
-      }
-    std::size_t axis = 0;
-    for (std::size_t a = 1; a < 3; ++a)
-      if (hi[a] - lo[a] > hi[axis] - lo[axis]) axis = a;
-    const std::int32_t mid = begin + (end - begin) / 2;
-    std::nth_element(order.begin() + begin, order.begin() + mid, order.begin() + end, [&](std::int32_t f, std::int32_t g) {
-      const double cf = centre[static_cast<std::size_t>(f)][axis], cg = centre[static_cast<std::size_t>(g)][axis];
-      return cf < cg || (cf == cg && f < g);
-    });
-    split(begin, mid, centre);
-    const std::int32_t right = split(mid, end, centre);
-    nodes[static_cast<std::size_t>(index)].right = right;
-    return index;
   }
 
   /// Each vertex's faces as one closed fan (v, ring[k], ring[k + 1]) when they form exactly one.
