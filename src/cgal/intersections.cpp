@@ -713,9 +713,18 @@ struct SelfIntersections::Impl {
         const auto r = static_cast<std::size_t>(ring[static_cast<std::size_t>(k)]);
         const double wx = p.x[r] - p.x[v], wy = p.y[r] - p.y[v], wz = p.z[r] - p.z[v];
         const double c = (uy * wz - uz * wy) * dx + (uz * wx - ux * wz) * dy + (ux * wy - uy * wx) * dz;
-        if (std::abs(c) <= margin * un * l1(wx, wy, wz)) ok = false;
-        else if (c < 0) below = true;
-        else if (below) ok = false;  // back above the first ring vertex: the fan winds more than once
+        if (std::abs(c) <= margin * un * l1(wx, wy, wz)) {
+          // In line with the first ring vertex: fine only on the opposite side of v (the fan's half
+          // turn, as in a regular flat star), which counts as below.
+          const double d2 = dx * dx + dy * dy + dz * dz;
+          const double opposite = (ux * wx + uy * wy + uz * wz) * d2 - (ux * dx + uy * dy + uz * dz) * (wx * dx + wy * dy + wz * dz);
+          if (opposite < -1e-6 * l1(ux, uy, uz) * l1(wx, wy, wz) * dn * dn) below = true;
+          else ok = false;
+        } else if (c < 0) {
+          below = true;
+        } else if (below) {
+          ok = false;  // back above the first ring vertex: the fan winds more than once
+        }
       }
       embedded[v] = ok;
     }
