@@ -19,6 +19,7 @@
 #include <algorithm>
 #include <cassert>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <numeric>
 
@@ -732,13 +733,20 @@ struct SelfIntersections::Impl {
 
   /// The float at or below (above) x; ±infinity beyond the float range, so that the boxes only grow.
   static float down(double x) {
-    float f = static_cast<float>(x);
-    if (static_cast<double>(f) > x) f = std::nextafter(f, -std::numeric_limits<float>::infinity());
-    return f;
+    const float f = static_cast<float>(x);
+    return static_cast<double>(f) > x ? step(f, -1) : f;
   }
   static float up(double x) {
-    float f = static_cast<float>(x);
-    if (static_cast<double>(f) < x) f = std::nextafter(f, std::numeric_limits<float>::infinity());
+    const float f = static_cast<float>(x);
+    return static_cast<double>(f) < x ? step(f, 1) : f;
+  }
+  /// The next float after the finite f towards +∞ (direction 1) or −∞ (−1), as std::nextafter.
+  static float step(float f, int direction) {
+    if (f == 0) return direction > 0 ? std::numeric_limits<float>::denorm_min() : -std::numeric_limits<float>::denorm_min();
+    std::uint32_t bits;
+    std::memcpy(&bits, &f, sizeof bits);
+    bits = (f > 0) == (direction > 0) ? bits + 1 : bits - 1;
+    std::memcpy(&f, &bits, sizeof bits);
     return f;
   }
 
