@@ -169,6 +169,28 @@ BOOST_AUTO_TEST_CASE(a_rest_mesh_has_no_pairs_and_folded_tiny_meshes_match_cgal)
   compare_perturbed(grid(6), 0.8, false, 17, 60);  // an open surface: boundary stars
 }
 
+BOOST_AUTO_TEST_CASE(separate_pieces_of_one_component_match_cgal) {
+  // Two icospheres that pass through each other and a third apart, all in one component: the tree's
+  // patches cannot join across the pieces by edges (they are joined by position).
+  const test::SurfaceMesh sphere = test::icosphere(2, 1.0);
+  test::SurfaceMesh mesh;
+  for (const double offset : {0.0, 1.3, 4.0}) {
+    const auto base = static_cast<std::int32_t>(mesh.positions.size());
+    for (std::size_t v = 0; v < sphere.positions.size(); ++v) {
+      mesh.positions.x.push_back(sphere.positions.x[v] + offset);
+      mesh.positions.y.push_back(sphere.positions.y[v]);
+      mesh.positions.z.push_back(sphere.positions.z[v]);
+    }
+    for (const Triangle& t : sphere.triangles) mesh.triangles.push_back({t[0] + base, t[1] + base, t[2] + base});
+  }
+  const std::vector<std::int32_t> component(mesh.triangles.size(), 0);
+  SelfIntersections query(mesh.positions, mesh.triangles, component);
+  const FacePairs pairs = reference(mesh.positions, mesh.triangles, component);
+  BOOST_TEST(!pairs.empty());
+  BOOST_TEST((query.find(mesh.positions) == pairs));
+  compare_perturbed(mesh, 0.4, false, 19, 20);
+}
+
 BOOST_AUTO_TEST_CASE(every_frame_of_the_horse_matches_cgal, *boost::unit_test::label("assets")) { every_frame_of("quaternius/Horse.glb", 0); }
 
 BOOST_AUTO_TEST_CASE(every_frame_of_the_wolf_matches_cgal, *boost::unit_test::label("assets")) { every_frame_of("quaternius/Wolf.glb", 0); }
