@@ -4,8 +4,10 @@
 // onto each other; faces sharing one vertex when an opposite edge meets the other face; others when
 // the triangles meet at all. Degenerate (collinear) faces are left out.
 //
-// SelfIntersections answers the same question per frame of a deforming surface: a tree over the rest
-// faces, refitted; faces sharing a vertex are tested only at vertices whose star may fold.
+// SelfIntersections answers the same question per frame of a deforming surface: a tree of patches of
+// the rest surface, refitted; a node whose faces form a disk projecting injectively along its normal
+// cone's axis is skipped whole; faces sharing a vertex are tested only at vertices whose star may
+// fold; other pairs are rejected by separating planes beyond the rounding error before CGAL.
 #include "volskin/contact.hpp"
 #include "volskin/topology.hpp"
 
@@ -17,6 +19,7 @@
 #include <algorithm>
 #include <cassert>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <numeric>
 
@@ -129,6 +132,15 @@ struct SelfIntersections::Impl {
   // Per frame.
   std::vector<double> box;                     ///< 6 per node: low x y z, high x y z
   std::vector<double> face_box;                ///< 6 per tree position
+  /// Per tree position, what the pair test reads, together: its box rounded outwards to floats, its
+  /// triangle, component and flags (1: not collinear, 2: moved).
+  struct Slot {
+    float box[6];
+    Triangle triangle;
+    std::int32_t component;
+    std::int32_t flags;
+  };
+  std::vector<Slot> slots;
   std::vector<std::uint8_t> valid;             ///< per tree position: not collinear
   std::vector<std::uint8_t> face_moved, node_moved;  ///< per tree position, per node
   std::vector<double> normal;                  ///< 4 per face: (b − a) × (c − a) and |b − a|₁ |c − a|₁
@@ -146,6 +158,11 @@ struct SelfIntersections::Impl {
   std::vector<std::int32_t> contour;
   std::vector<std::array<std::int32_t, 3>> corners;  ///< scratch for disk()
   std::vector<std::array<std::int32_t, 2>> edges;
+  struct Span {
+    double u0, u1, w0, w1;  ///< a loop edge's projected box
+    std::size_t k;          ///< the edge (loop[k], loop[k + 1])
+  };
+  std::vector<Span> spans;
 
   Impl(const Positions& rest, std::span<const Triangle> t, std::span<const std::int32_t> c)
       : triangles(t.begin(), t.end()), component(c.begin(), c.end()), vertex_count(rest.size()) {
@@ -156,18 +173,11 @@ struct SelfIntersections::Impl {
 
   void build_tree(const Positions& rest) {
     const std::size_t n = triangles.size();
-    std::vector<std::array<double, 3>> centre(n);
-    for (std::size_t f = 0; f < n; ++f)
-      for (int k = 0; k < 3; ++k) {
-        const auto v = static_cast<std::size_t>(triangles[f][static_cast<std::size_t>(k)]);
-        centre[f][0] += rest.x[v] / 3, centre[f][1] += rest.y[v] / 3, centre[f][2] += rest.z[v] / 3;
-      }
-    order.resize(n);
-    std::iota(order.begin(), order.end(), 0);
+    order.clear();
     nodes.clear();
     if (n == 0) return;
     nodes.reserve(2 * n / leaf_size + 2);
-    split(0, static_cast<std::int32_t>(n), centre);
+    build_patches(rest);
     contour_begin.assign(nodes.size(), unknown);
     contour_size.assign(nodes.size(), 0);
     ordered.resize(n);
@@ -178,29 +188,155 @@ struct SelfIntersections::Impl {
     }
   }
 
-  std::int32_t split(std::int32_t begin, std::int32_t end, const std::vector<std::array<double, 3>>& centre) {
-    const auto index = static_cast<std::int32_t>(nodes.size());
-    nodes.push_back({begin, end, -1});
-    if (end - begin <= leaf_size) return index;
-    std::array<double, 3> lo{centre[static_cast<std::size_t>(order[static_cast<std::size_t>(begin)])]}, hi = lo;
-    for (std::int32_t k = begin; k < end; ++k)
-      for (int a = 0; a < 3; ++a) {
-        const double c = centre[static_cast<std::size_t>(order[static_cast<std::size_t>(k)])][static_cast<std::size_t>(a)];
-        lo[static_cast<std::size_t>(a)] = std::min(lo[static_cast<std::size_t>(a)], c);
-        hi[static_cast<std::size_t>(a)] = std::max(hi[static_cast<std::size_t>(a)], c);
+  /// The tree as patches of the rest surface: faces joined by their edges, level by level (each
+  /// patch with the adjacent one that gives the smallest joint box), so that nodes are connected
+  /// and mostly disks; patches that touch no other are joined by position at the end.
+  void build_patches(const Positions& rest) {
+    const std::size_t n = triangles.size();
+    struct Patch {
+      std::int32_t left = -1, right = -1, face = -1, size = 1;
+      double lo[3], hi[3];
+    };
+    std::vector<Patch> patch(n);
+    for (std::size_t f = 0; f < n; ++f) {
+      Patch& q = patch[f];
+      q.face = static_cast<std::int32_t>(f);
+      for (int a = 0; a < 3; ++a) q.lo[a] = HUGE_VAL, q.hi[a] = -HUGE_VAL;
+      for (const std::int32_t v32 : triangles[f]) {
+        const auto v = static_cast<std::size_t>(v32);
+        const double c[3] = {rest.x[v], rest.y[v], rest.z[v]};
+        for (int a = 0; a < 3; ++a) q.lo[a] = std::min(q.lo[a], c[a]), q.hi[a] = std::max(q.hi[a], c[a]);
       }
-    std::size_t axis = 0;
-    for (std::size_t a = 1; a < 3; ++a)
-      if (hi[a] - lo[a] > hi[axis] - lo[axis]) axis = a;
-    const std::int32_t mid = begin + (end - begin) / 2;
-    std::nth_element(order.begin() + begin, order.begin() + mid, order.begin() + end, [&](std::int32_t f, std::int32_t g) {
-      const double cf = centre[static_cast<std::size_t>(f)][axis], cg = centre[static_cast<std::size_t>(g)][axis];
-      return cf < cg || (cf == cg && f < g);
-    });
-    split(begin, mid, centre);
-    const std::int32_t right = split(mid, end, centre);
-    nodes[static_cast<std::size_t>(index)].right = right;
-    return index;
+    }
+    // Faces sharing an edge.
+    std::vector<std::pair<std::uint64_t, std::int32_t>> edge_faces;
+    edge_faces.reserve(3 * n);
+    for (std::size_t f = 0; f < n; ++f)
+      for (std::size_t k = 0; k < 3; ++k) {
+        const auto u = static_cast<std::uint32_t>(triangles[f][k]), v = static_cast<std::uint32_t>(triangles[f][(k + 1) % 3]);
+        edge_faces.emplace_back((static_cast<std::uint64_t>(std::min(u, v)) << 32) | std::max(u, v), static_cast<std::int32_t>(f));
+      }
+    std::sort(edge_faces.begin(), edge_faces.end());
+    std::vector<std::pair<std::int32_t, std::int32_t>> dual;
+    for (std::size_t k = 0; k + 1 < edge_faces.size(); ++k)
+      if (edge_faces[k].first == edge_faces[k + 1].first && edge_faces[k].second != edge_faces[k + 1].second)
+        dual.emplace_back(edge_faces[k].second, edge_faces[k + 1].second);
+    std::vector<std::int32_t> current(n), of(n);  // patches of this level; face → its patch's position in current
+    std::iota(current.begin(), current.end(), 0);
+    std::iota(of.begin(), of.end(), 0);
+    const auto joint = [&](std::int32_t x, std::int32_t y) {
+      const Patch& a = patch[static_cast<std::size_t>(x)];
+      const Patch& b = patch[static_cast<std::size_t>(y)];
+      double d = 0;
+      for (int k = 0; k < 3; ++k) {
+        const double e = std::max(a.hi[k], b.hi[k]) - std::min(a.lo[k], b.lo[k]);
+        d += e * e;
+      }
+      return d;
+    };
+    const auto join = [&](std::int32_t x, std::int32_t y) {
+      Patch q;
+      q.left = x, q.right = y;
+      q.size = patch[static_cast<std::size_t>(x)].size + patch[static_cast<std::size_t>(y)].size;
+      for (int k = 0; k < 3; ++k) {
+        q.lo[k] = std::min(patch[static_cast<std::size_t>(x)].lo[k], patch[static_cast<std::size_t>(y)].lo[k]);
+        q.hi[k] = std::max(patch[static_cast<std::size_t>(x)].hi[k], patch[static_cast<std::size_t>(y)].hi[k]);
+      }
+      patch.push_back(q);
+      return static_cast<std::int32_t>(patch.size() - 1);
+    };
+    std::vector<std::pair<std::int32_t, std::int32_t>> links;
+    std::vector<std::int32_t> link_begin, partner, next, rank, position;
+    while (current.size() > 1) {
+      const std::size_t m = current.size();
+      links.clear();
+      for (const auto& [f, g] : dual) {
+        const std::int32_t x = of[static_cast<std::size_t>(f)], y = of[static_cast<std::size_t>(g)];
+        if (x != y) links.emplace_back(x, y), links.emplace_back(y, x);
+      }
+      std::sort(links.begin(), links.end());
+      links.erase(std::unique(links.begin(), links.end()), links.end());
+      link_begin.assign(m + 1, 0);
+      for (const auto& l : links) ++link_begin[static_cast<std::size_t>(l.first) + 1];
+      for (std::size_t k = 0; k < m; ++k) link_begin[k + 1] += link_begin[k];
+      partner.assign(m, -1);
+      rank.resize(m);
+      std::iota(rank.begin(), rank.end(), 0);
+      std::stable_sort(rank.begin(), rank.end(), [&](std::int32_t x, std::int32_t y) {
+        return patch[static_cast<std::size_t>(current[static_cast<std::size_t>(x)])].size <
+               patch[static_cast<std::size_t>(current[static_cast<std::size_t>(y)])].size;
+      });
+      bool joined = false;
+      for (const std::int32_t x : rank) {
+        if (partner[static_cast<std::size_t>(x)] >= 0) continue;
+        std::int32_t best = -1;
+        double best_cost = HUGE_VAL;
+        for (auto k = link_begin[static_cast<std::size_t>(x)]; k < link_begin[static_cast<std::size_t>(x) + 1]; ++k) {
+          const std::int32_t y = links[static_cast<std::size_t>(k)].second;
+          if (partner[static_cast<std::size_t>(y)] >= 0) continue;
+          const double cost = joint(current[static_cast<std::size_t>(x)], current[static_cast<std::size_t>(y)]);
+          if (cost < best_cost) best_cost = cost, best = y;
+        }
+        if (best >= 0) partner[static_cast<std::size_t>(x)] = best, partner[static_cast<std::size_t>(best)] = x, joined = true;
+      }
+      if (!joined) {  // separate pieces: join neighbours along the longest axis of their centres
+        std::vector<std::int32_t> byx(m);
+        std::iota(byx.begin(), byx.end(), 0);
+        double lo[3] = {HUGE_VAL, HUGE_VAL, HUGE_VAL}, hi[3] = {-HUGE_VAL, -HUGE_VAL, -HUGE_VAL};
+        const auto centre_of = [&](std::int32_t x, int k) {
+          const Patch& q = patch[static_cast<std::size_t>(current[static_cast<std::size_t>(x)])];
+          return (q.lo[k] + q.hi[k]) / 2;
+        };
+        for (std::size_t x = 0; x < m; ++x)
+          for (int k = 0; k < 3; ++k)
+            lo[k] = std::min(lo[k], centre_of(static_cast<std::int32_t>(x), k)), hi[k] = std::max(hi[k], centre_of(static_cast<std::int32_t>(x), k));
+        int axis = 0;
+        for (int k = 1; k < 3; ++k)
+          if (hi[k] - lo[k] > hi[axis] - lo[axis]) axis = k;
+        std::stable_sort(byx.begin(), byx.end(), [&](std::int32_t x, std::int32_t y) { return centre_of(x, axis) < centre_of(y, axis); });
+        for (std::size_t k = 0; k + 1 < m; k += 2) partner[static_cast<std::size_t>(byx[k])] = byx[k + 1], partner[static_cast<std::size_t>(byx[k + 1])] = byx[k];
+      }
+      next.clear();
+      position.assign(m, -1);
+      for (std::size_t x = 0; x < m; ++x) {
+        const std::int32_t y = partner[x];
+        if (y >= 0 && static_cast<std::size_t>(y) < x) {
+          position[x] = position[static_cast<std::size_t>(y)];
+          continue;
+        }
+        position[x] = static_cast<std::int32_t>(next.size());
+        next.push_back(y < 0 ? current[x] : join(current[x], current[static_cast<std::size_t>(y)]));
+      }
+      for (auto& x : of) x = position[static_cast<std::size_t>(x)];
+      current.swap(next);
+    }
+    // Preorder: a node's left child follows it; patches of at most leaf_size faces are leaves.
+    order.reserve(n);
+    std::vector<std::int32_t> faces;
+    const auto gather = [&](std::int32_t root) {
+      faces.assign(1, root);
+      while (!faces.empty()) {
+        const Patch& q = patch[static_cast<std::size_t>(faces.back())];
+        faces.pop_back();
+        if (q.face >= 0) order.push_back(q.face);
+        else faces.push_back(q.right), faces.push_back(q.left);
+      }
+    };
+    const auto emit = [&](const auto& self, std::int32_t at) -> std::int32_t {
+      const Patch& q = patch[static_cast<std::size_t>(at)];
+      const auto index = static_cast<std::int32_t>(nodes.size());
+      const auto begin = static_cast<std::int32_t>(order.size());
+      nodes.push_back({begin, begin + q.size, -1});
+      if (q.size <= leaf_size) {
+        gather(at);
+        return index;
+      }
+      self(self, q.left);
+      const std::int32_t right = self(self, q.right);
+      nodes[static_cast<std::size_t>(index)].right = right;
+      return index;
+    };
+    emit(emit, current[0]);
   }
 
   /// Each vertex's faces as one closed fan (v, ring[k], ring[k + 1]) when they form exactly one.
@@ -264,6 +400,7 @@ struct SelfIntersections::Impl {
     face_box.resize(6 * n);
     valid.resize(n);
     face_moved.assign(n, 1);
+    slots.resize(n);
     for (std::size_t k = 0; k < n; ++k) {
       const auto f = static_cast<std::size_t>(order[k]);
       const Triangle& t = ordered[k];
@@ -274,6 +411,14 @@ struct SelfIntersections::Impl {
       bx[2] = std::min({p.z[a], p.z[b], p.z[c]}), bx[5] = std::max({p.z[a], p.z[b], p.z[c]});
       valid[k] = face_valid[f];
       if (!moved.empty()) face_moved[k] = moved[f] != 0;
+      Slot& slot = slots[k];
+      for (int a = 0; a < 3; ++a) {
+        slot.box[a] = down(bx[a]);
+        slot.box[a + 3] = up(bx[a + 3]);
+      }
+      slot.triangle = t;
+      slot.component = ordered_component[k];
+      slot.flags = valid[k] ? 1 | (face_moved[k] ? 2 : 0) : 0;
     }
     box.resize(6 * nodes.size());
     cone.resize(4 * nodes.size());
@@ -472,14 +617,71 @@ struct SelfIntersections::Impl {
       double wx, wy, wz;
       at(k, wx, wy, wz);
       const double t = ((py * wz - pz * wy) * dx + (pz * wx - px * wz) * dy + (px * wy - py * wx) * dz);
-      if (!(t > margin * l1(px, py, pz) * l1(wx, wy, wz) * dn)) return false;
+      if (!(t > margin * l1(px, py, pz) * l1(wx, wy, wz) * dn)) return simple_loop(c, loop, m, p);
       if (k >= 2 && k + 2 <= m) {  // the winding: b_k against b_0
         const double s = (uy * wz - uz * wy) * dx + (uz * wx - ux * wz) * dy + (ux * wy - uy * wx) * dz;
-        if (std::abs(s) <= margin * l1(ux, uy, uz) * l1(wx, wy, wz) * dn) return false;
+        if (std::abs(s) <= margin * l1(ux, uy, uz) * l1(wx, wy, wz) * dn) return simple_loop(c, loop, m, p);
         if (s < 0) below = true;
-        else if (below) return false;
+        else if (below) return simple_loop(c, loop, m, p);
       }
       px = wx, py = wy, pz = wz;
+    }
+    return true;
+  }
+
+  /// Sign of the orientation of (a, b, c) projected along d: +1 / −1 beyond the rounding error, else 0.
+  static int orientation(const Positions& p, std::size_t a, std::size_t b, std::size_t c, const double* d) {
+    const double ux = p.x[b] - p.x[a], uy = p.y[b] - p.y[a], uz = p.z[b] - p.z[a];
+    const double wx = p.x[c] - p.x[a], wy = p.y[c] - p.y[a], wz = p.z[c] - p.z[a];
+    const double t = (uy * wz - uz * wy) * d[0] + (uz * wx - ux * wz) * d[1] + (ux * wy - uy * wx) * d[2];
+    const double bound = margin * l1(ux, uy, uz) * l1(wx, wy, wz) * l1(d[0], d[1], d[2]);
+    return t > bound ? 1 : t < -bound ? -1 : 0;
+  }
+
+  /// The loop (m ≥ 3 vertices) projects along the axis d = c[0..2] to a simple polygon: consecutive
+  /// edges turn (not collinear), and every two other edges are provably apart (their projected boxes,
+  /// widened far beyond rounding, do not meet, or one lies strictly on one side of the other's line).
+  /// A disk whose faces all project positively and whose boundary projects to a simple closed curve
+  /// projects injectively (the preimages of a point number the curve's winding number about it).
+  bool simple_loop(const double* c, const std::int32_t* loop, std::size_t m, const Positions& p) {
+    const auto at = [&](std::size_t k) { return static_cast<std::size_t>(loop[k % m]); };
+    for (std::size_t k = 0; k < m; ++k)
+      if (orientation(p, at(k + m - 1), at(k), at(k + 1), c) == 0) return false;
+    // A basis (u, w) of the plane normal to d, for the boxes.
+    std::size_t axis = 0;
+    for (std::size_t a = 1; a < 3; ++a)
+      if (std::abs(c[a]) < std::abs(c[axis])) axis = a;
+    double e[3] = {0, 0, 0};
+    e[axis] = 1;
+    double u[3] = {c[1] * e[2] - c[2] * e[1], c[2] * e[0] - c[0] * e[2], c[0] * e[1] - c[1] * e[0]};
+    const double ul = std::sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2]);
+    for (double& x : u) x /= ul;
+    const double w[3] = {c[1] * u[2] - c[2] * u[1], c[2] * u[0] - c[0] * u[2], c[0] * u[1] - c[1] * u[0]};
+    double scale = 0;
+    spans.resize(m);
+    for (std::size_t k = 0; k < m; ++k) {
+      const std::size_t a = at(k), b = at(k + 1);
+      const double au = p.x[a] * u[0] + p.y[a] * u[1] + p.z[a] * u[2], aw = p.x[a] * w[0] + p.y[a] * w[1] + p.z[a] * w[2];
+      const double bu = p.x[b] * u[0] + p.y[b] * u[1] + p.z[b] * u[2], bw = p.x[b] * w[0] + p.y[b] * w[1] + p.z[b] * w[2];
+      spans[k] = {std::min(au, bu), std::max(au, bu), std::min(aw, bw), std::max(aw, bw), k};
+      scale = std::max({scale, l1(p.x[a], p.y[a], p.z[a])});
+    }
+    const double tol = 1e-9 * scale;
+    std::sort(spans.begin(), spans.end(), [](const Span& x, const Span& y) { return x.u0 < y.u0 || (x.u0 == y.u0 && x.k < y.k); });
+    for (std::size_t i = 0; i < m; ++i) {
+      const Span& x = spans[i];
+      for (std::size_t j = i + 1; j < m && spans[j].u0 <= x.u1 + tol; ++j) {
+        const Span& y = spans[j];
+        const std::size_t gap = x.k > y.k ? x.k - y.k : y.k - x.k;
+        if (gap == 1 || gap == m - 1) continue;  // consecutive: they turn at the shared vertex
+        if (y.w0 > x.w1 + tol || x.w0 > y.w1 + tol) continue;
+        const std::size_t p1 = at(x.k), p2 = at(x.k + 1), q1 = at(y.k), q2 = at(y.k + 1);
+        const int s1 = orientation(p, p1, p2, q1, c), s2 = orientation(p, p1, p2, q2, c);
+        if (s1 != 0 && s1 == s2) continue;
+        const int t1 = orientation(p, q1, q2, p1, c), t2 = orientation(p, q1, q2, p2, c);
+        if (t1 != 0 && t1 == t2) continue;
+        return false;
+      }
     }
     return true;
   }
@@ -512,12 +714,85 @@ struct SelfIntersections::Impl {
         const auto r = static_cast<std::size_t>(ring[static_cast<std::size_t>(k)]);
         const double wx = p.x[r] - p.x[v], wy = p.y[r] - p.y[v], wz = p.z[r] - p.z[v];
         const double c = (uy * wz - uz * wy) * dx + (uz * wx - ux * wz) * dy + (ux * wy - uy * wx) * dz;
-        if (std::abs(c) <= margin * un * l1(wx, wy, wz)) ok = false;
-        else if (c < 0) below = true;
-        else if (below) ok = false;  // back above the first ring vertex: the fan winds more than once
+        if (std::abs(c) <= margin * un * l1(wx, wy, wz)) {
+          // In line with the first ring vertex: fine only on the opposite side of v (the fan's half
+          // turn, as in a regular flat star), which counts as below.
+          const double d2 = dx * dx + dy * dy + dz * dz;
+          const double opposite = (ux * wx + uy * wy + uz * wz) * d2 - (ux * dx + uy * dy + uz * dz) * (wx * dx + wy * dy + wz * dz);
+          if (opposite < -1e-6 * l1(ux, uy, uz) * l1(wx, wy, wz) * dn * dn) below = true;
+          else ok = false;
+        } else if (c < 0) {
+          below = true;
+        } else if (below) {
+          ok = false;  // back above the first ring vertex: the fan winds more than once
+        }
       }
       embedded[v] = ok;
     }
+  }
+
+  /// The float at or below (above) x; ±infinity beyond the float range, so that the boxes only grow.
+  static float down(double x) {
+    const float f = static_cast<float>(x);
+    return static_cast<double>(f) > x ? step(f, -1) : f;
+  }
+  static float up(double x) {
+    const float f = static_cast<float>(x);
+    return static_cast<double>(f) < x ? step(f, 1) : f;
+  }
+  /// The next float after the finite f towards +∞ (direction 1) or −∞ (−1), as std::nextafter.
+  static float step(float f, int direction) {
+    if (f == 0) return direction > 0 ? std::numeric_limits<float>::denorm_min() : -std::numeric_limits<float>::denorm_min();
+    std::uint32_t bits;
+    std::memcpy(&bits, &f, sizeof bits);
+    bits = (f > 0) == (direction > 0) ? bits + 1 : bits - 1;
+    std::memcpy(&f, &bits, sizeof bits);
+    return f;
+  }
+
+  static bool overlap(const float* a, const float* b) {
+    return a[0] <= b[3] && b[0] <= a[3] && a[1] <= b[4] && b[1] <= a[4] && a[2] <= b[5] && b[2] <= a[5];
+  }
+
+  static bool overlap(const float* a, const double* b) {
+    return a[0] <= b[3] && b[0] <= a[3] && a[1] <= b[4] && b[1] <= a[4] && a[2] <= b[5] && b[2] <= a[5];
+  }
+
+  /// The three vertices of triangle `t` lie strictly on one side of face f's plane, by a margin far
+  /// above the rounding error of the double expressions: the faces cannot meet.
+  bool apart(const Positions& p, std::int32_t f, const Triangle& t) const {
+    const Triangle& tf = triangles[static_cast<std::size_t>(f)];
+    const double* n = &normal[4 * static_cast<std::size_t>(f)];
+    const auto a = static_cast<std::size_t>(tf[0]);
+    int above = 0, below = 0;
+    for (const std::int32_t v32 : t) {
+      const auto v = static_cast<std::size_t>(v32);
+      const double wx = p.x[v] - p.x[a], wy = p.y[v] - p.y[a], wz = p.z[v] - p.z[a];
+      const double d = n[0] * wx + n[1] * wy + n[2] * wz;
+      const double bound = margin * n[3] * l1(wx, wy, wz);
+      above += d > bound;
+      below += d < -bound;
+    }
+    if (above == 3 || below == 3) return true;
+    // The planes through an edge of f along its normal (the in-plane separating lines of coplanar
+    // faces): f's third vertex strictly inside, t's three strictly outside.
+    for (std::size_t k = 0; k < 3; ++k) {
+      const auto e0 = static_cast<std::size_t>(tf[k]), e1 = static_cast<std::size_t>(tf[(k + 1) % 3]), o = static_cast<std::size_t>(tf[(k + 2) % 3]);
+      const double ex = p.x[e1] - p.x[e0], ey = p.y[e1] - p.y[e0], ez = p.z[e1] - p.z[e0];
+      const double mx = ey * n[2] - ez * n[1], my = ez * n[0] - ex * n[2], mz = ex * n[1] - ey * n[0];
+      const double scale = margin * l1(ex, ey, ez) * l1(n[0], n[1], n[2]);
+      const auto side = [&](std::size_t v) {
+        const double wx = p.x[v] - p.x[e0], wy = p.y[v] - p.y[e0], wz = p.z[v] - p.z[e0];
+        const double d = mx * wx + my * wy + mz * wz, bound = scale * l1(wx, wy, wz);
+        return d > bound ? 1 : d < -bound ? -1 : 0;
+      };
+      const int inside = side(o);
+      if (inside == 0) continue;
+      bool out = true;
+      for (const std::int32_t v : t) out = out && side(static_cast<std::size_t>(v)) == -inside;
+      if (out) return true;
+    }
+    return false;
   }
 
   static bool overlap(const double* a, const double* b) {
@@ -530,16 +805,16 @@ struct SelfIntersections::Impl {
   }
 
   void test(const Surface& surface, std::size_t i, std::size_t j, FacePairs& out) const {
-    if (!face_moved[i] && !face_moved[j]) return;
-    if (!valid[i] || !valid[j] || ordered_component[i] != ordered_component[j]) return;
-    if (!overlap(&face_box[6 * i], &face_box[6 * j])) return;
-    const Triangle& a = ordered[i];
-    const Triangle& b = ordered[j];
+    const Slot& x = slots[i];
+    const Slot& y = slots[j];
+    if (!(x.flags & y.flags & 1) || !((x.flags | y.flags) & 2) || x.component != y.component) return;
+    if (!overlap(x.box, y.box)) return;
+    const Triangle& a = x.triangle;
+    const Triangle& b = y.triangle;
     if (share_vertex(a, b)) return;  // adjacent pairs: adjacent_pairs()
-    if (CGAL::do_intersect(surface.triangle(a), surface.triangle(b))) {
-      const std::int32_t f = order[i], g = order[j];
-      out.emplace_back(std::min(f, g), std::max(f, g));
-    }
+    const std::int32_t f = order[i], g = order[j];
+    if (apart(surface.p, f, b) || apart(surface.p, g, a)) return;
+    if (CGAL::do_intersect(surface.triangle(a), surface.triangle(b))) out.emplace_back(std::min(f, g), std::max(f, g));
   }
 
   void separate_pairs(const Surface& surface, FacePairs& out) {
@@ -566,8 +841,11 @@ struct SelfIntersections::Impl {
       }
       if (!overlap(&box[6 * static_cast<std::size_t>(a)], &box[6 * static_cast<std::size_t>(b)])) continue;
       if (na.right < 0 && nb.right < 0) {
-        for (auto i = na.begin; i < na.end; ++i)
+        const double* other = &box[6 * static_cast<std::size_t>(b)];
+        for (auto i = na.begin; i < na.end; ++i) {
+          if (!overlap(slots[static_cast<std::size_t>(i)].box, other)) continue;
           for (auto j = nb.begin; j < nb.end; ++j) test(surface, static_cast<std::size_t>(i), static_cast<std::size_t>(j), out);
+        }
       } else if (nb.right < 0 || (na.right >= 0 && na.end - na.begin >= nb.end - nb.begin)) {
         stack.emplace_back(a + 1, b);
         stack.emplace_back(na.right, b);
