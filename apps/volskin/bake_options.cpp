@@ -79,6 +79,12 @@ void BakeFlags::add_to(CLI::App& cmd) {
   cmd.add_flag("--embed", embed, "A .gltf output embeds the input's external images as data URIs (default: copies "
                                  "them beside it; a .glb always embeds them)");
   cmd.add_flag("--no-validate", no_validate, "Skip the mesh validation before the bake");
+  cmd.add_option("--seams", seams, "Render copies of one welded vertex (UV or normal seams) that carry different skin "
+                                   "weights: weld gives them one set (their mean, top 4, renormalised) in the PC2 caches "
+                                   "and the glTF's JOINTS/WEIGHTS, so the drawn surface stays closed (the report counts "
+                                   "the changed vertices and the largest weight change); keep leaves the file's "
+                                   "weights, whose seams open under skinning. The input file is never changed")
+      ->check(CLI::IsMember({"weld", "keep"}))->capture_default_str();
   add_asset_root_option(cmd, asset_root, cmd.get_name() == "batch" ? "LIBRARY" : "the asset's folder");
   cmd.add_option("-j,--threads", threads, "Worker threads (default: all cores)")->check(CLI::Range(0, 1024));
   cmd.add_option("--memory", memory,
@@ -149,6 +155,7 @@ BakeOptions BakeFlags::resolve() const {
   o.gltf.embed_images = embed;
   o.morph.max_targets = max_targets;
   o.validate = !no_validate;
+  o.seams = parse_seam_policy(seams);
   if (!memory.empty()) o.memory = parse_memory_size(memory);
   o.asset_root = asset_root;
   return o;

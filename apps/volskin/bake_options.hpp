@@ -31,6 +31,7 @@ struct BakeFlags {
   std::string regions_file, region_settings;
   std::string asset_root;  ///< external files of the input must lie below it (default: its folder; batch: LIBRARY)
   bool no_validate = false;
+  std::string seams = "weld";
   bool embed = false;    ///< a .gltf output embeds its external images
   int threads = 0;
   std::string memory;    ///< --memory: empty for the default budget

@@ -52,6 +52,10 @@ void print_summary(const BakeSummary& s, const std::filesystem::path& out_dir) {
     for (const auto& m : s.morph->meshes)
       fmt::print("  glTF mesh {}: {} morph targets, max error {:.2e} of the bounding-box diagonal{}\n", m.mesh,
                  m.targets, m.max_error, m.met_tolerance ? "" : " (tolerance NOT met: raise --max-targets)");
+  for (const auto& seam : s.seams)
+    fmt::print("  seams: mesh {}: {} welded vertices had render copies of different skin weights; {} render vertices "
+               "now share their mean (largest weight change {:.3g})\n",
+               seam.mesh, seam.seam_vertices, seam.render_vertices, seam.max_weight_change);
   const MemoryPlan& m = s.memory;
   fmt::print("  memory: about {:.0f} MiB estimated ({} welded vertices x {} frames), budget {:.0f} MiB{}\n", m.peak / (1 << 20),
              m.shape.welded_vertices, m.shape.frames, m.budget / (1 << 20),

@@ -15,6 +15,7 @@
 #include "volskin/io/gltf_write.hpp"
 #include "volskin/morph_targets.hpp"
 #include "volskin/region_settings.hpp"
+#include "volskin/seams.hpp"
 
 namespace volskin {
 
@@ -31,6 +32,10 @@ struct BakeOptions {
   MorphBakeOptions morph;
   GltfWriteOptions gltf;                        ///< how a .gltf output carries external images
   bool validate = true;                         ///< run check_mesh first and report its findings
+  /// Render copies of one welded vertex with different skin weights (`--seams`): weld gives them
+  /// one set (weld_seam_weights) in the PC2 caches and in the glTF's JOINTS_n/WEIGHTS_n, so the
+  /// drawn surface stays closed; keep leaves the file's weights (its seams open under skinning).
+  SeamPolicy seams = SeamPolicy::weld;
   /// Every external file the input names must lie below it (io/asset_root.hpp); empty: the input's
   /// folder. Not part of the output's settings: it changes what may be read, not what is written.
   std::filesystem::path asset_root;
@@ -180,6 +185,7 @@ struct BakeSummary {
   double seconds = 0.0;
   std::vector<PartVertexData> vertex_data;  ///< one per skinned part, in FrameRecord::part order
   MemoryPlan memory;                        ///< estimated before the first frame (timing.json: machine-dependent)
+  std::vector<SeamWeldReport> seams;        ///< what --seams weld changed, per mesh (empty: nothing)
 };
 
 /// Bakes `input` into `out_dir` (created if needed; must not contain the input): per format

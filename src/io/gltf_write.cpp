@@ -37,6 +37,9 @@ public:
   explicit DataWriter(tinygltf::Model& model) : buffer_(model) {}
 
   int add_view(const void* data, std::size_t bytes, int target) { return buffer_.add_view(data, bytes, target); }
+  int add_integers(const std::vector<std::uint16_t>& values, int type, int target) {
+    return buffer_.add_integers(values, type, target);
+  }
 
   /// A float accessor of `type` (`values` holds count × components floats).
   int add_float(const std::vector<float>& values, int type, int target, bool bounds) {
@@ -335,6 +338,50 @@ void add_targets(const Asset& asset, const MorphTargets& mt, tinygltf::Model& mo
   }
 }
 
+/// Points every triangle primitive of mesh `m` at JOINTS_n/WEIGHTS_n accessors written from the
+/// asset's influences of that mesh.
+void rewrite_skin(const Asset& asset, int m, tinygltf::Model& model, DataWriter& writer) {
+  if (m < 0 || static_cast<std::size_t>(m) >= asset.meshes.size() || static_cast<std::size_t>(m) >= model.meshes.size())
+    throw InputError(asset.path, element("meshes", static_cast<std::size_t>(std::max(m, 0))) + ": no such mesh to rewrite the skin of");
+  const Mesh& source = asset.meshes[static_cast<std::size_t>(m)];
+  const Influences& inf = source.influences;
+  const auto width = static_cast<std::size_t>(inf.width);
+  if (width == 0 || width % 4 != 0 || inf.size() != source.positions.size())
+    throw InputError(asset.path, element("meshes", static_cast<std::size_t>(m)) + ": influences do not fit the mesh");
+  auto& mesh = model.meshes[static_cast<std::size_t>(m)];
+  const auto layout = render_layout(model, mesh, source);
+  // Float weights that sum to 1 as floats (the validator checks it): the largest slot takes the rest.
+  std::vector<float> all(inf.weight.size());
+  for (std::size_t v = 0; v < inf.size(); ++v) {
+    std::size_t largest = 0;
+    for (std::size_t s = 0; s < width; ++s) {
+      all[v * width + s] = static_cast<float>(inf.weight[v * width + s]);
+      if (all[v * width + s] > all[v * width + largest]) largest = s;
+    }
+    double others = 0;
+    for (std::size_t s = 0; s < width; ++s)
+      if (s != largest) others += all[v * width + s];
+    all[v * width + largest] = static_cast<float>(1.0 - others);
+  }
+  for (std::size_t p = 0; p < mesh.primitives.size(); ++p) {
+    const PrimitiveSlice& slice = layout[p];
+    if (!slice.triangles) continue;
+    for (std::size_t set = 0; set < width / 4; ++set) {
+      std::vector<std::uint16_t> joints(4 * slice.count);
+      std::vector<float> weights(4 * slice.count);
+      for (std::size_t v = 0; v < slice.count; ++v)
+        for (std::size_t s = 0; s < 4; ++s) {
+          const std::size_t at = (slice.first + v) * width + 4 * set + s;
+          weights[4 * v + s] = all[at];
+          joints[4 * v + s] = all[at] > 0 ? static_cast<std::uint16_t>(inf.joint[at]) : 0;
+        }
+      auto& attributes = mesh.primitives[p].attributes;
+      attributes["JOINTS_" + std::to_string(set)] = writer.add_integers(joints, TINYGLTF_TYPE_VEC4, TINYGLTF_TARGET_ARRAY_BUFFER);
+      attributes["WEIGHTS_" + std::to_string(set)] = writer.add_float(weights, TINYGLTF_TYPE_VEC4, TINYGLTF_TARGET_ARRAY_BUFFER, false);
+    }
+  }
+}
+
 /// Moves every buffer into buffer 0 (the BIN chunk of a .glb), so that none stays a data URI.
 void merge_buffers(tinygltf::Model& model) {
   if (model.buffers.size() <= 1) return;
@@ -376,6 +423,7 @@ GltfWriteReport write_corrective_gltf(const Asset& asset, const fs::path& output
       throw InputError(asset.path, element("meshes", static_cast<std::size_t>(mt.mesh)) + " has corrective frames twice");
     if (!mt.targets.empty()) add_targets(asset, mt, model, writer);
   }
+  for (const int m : std::set<int>(options.skin_meshes.begin(), options.skin_meshes.end())) rewrite_skin(asset, m, model, writer);
 
   const bool binary = extension == ".glb";
   std::vector<gltf::Companion> companions;

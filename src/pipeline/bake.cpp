@@ -467,7 +467,11 @@ BakeSummary bake(const std::filesystem::path& input, const std::filesystem::path
   if (options.formats.empty()) throw OptionError("no output format given");
   BakeSummary summary;
   summary.input = input;
-  const Asset asset = load_gltf(input, {.asset_root = options.asset_root});
+  Asset loaded = load_gltf(input, {.asset_root = options.asset_root});
+  BakeOptions effective = options;  // the glTF writer rewrites the skins of meshes whose seams were welded
+  if (options.seams == SeamPolicy::weld) summary.seams = weld_seam_weights(loaded);
+  for (const SeamWeldReport& seam : summary.seams) effective.gltf.skin_meshes.push_back(seam.mesh);
+  const Asset& asset = loaded;
   summary.warnings = asset.warnings;
   const Character character = build_character(asset);
   if (character.parts.empty()) throw InputError(input, "no skinned mesh with triangles: nothing to bake");
@@ -506,7 +510,7 @@ BakeSummary bake(const std::filesystem::path& input, const std::filesystem::path
     }
     if (cancelled(options)) throw BakeCancelled();
     detail::summarise(asset, character, models, plan, summary);
-    finish_outputs(asset, input, options, out, summary, folder, started);
+    finish_outputs(asset, input, effective, out, summary, folder, started);
   } catch (...) {
     folder.discard(summary.written);
     throw;

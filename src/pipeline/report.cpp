@@ -33,6 +33,7 @@ nlohmann::json bake_options_json(const BakeOptions& o) {
           {"morph", {{"tolerance", o.morph.tolerance}, {"max_targets", o.morph.max_targets}}},
           {"gltf", {{"embed_images", o.gltf.embed_images}}},
           {"validate", o.validate},
+          {"seams", to_string(o.seams)},
           {"formats", formats}};
 }
 
@@ -94,6 +95,13 @@ nlohmann::json report_json(const BakeSummary& s, const BakeOptions& options,
   }
   j["components"] = components;
   j["uncorrected_components"] = uncorrected;
+  if (!s.seams.empty()) {
+    nlohmann::json seams = nlohmann::json::array();
+    for (const auto& m : s.seams)
+      seams.push_back({{"mesh", m.mesh}, {"seam_vertices", m.seam_vertices}, {"render_vertices", m.render_vertices},
+                       {"max_weight_change", m.max_weight_change}});
+    j["seams_welded"] = seams;
+  }
   if (s.morph) {
     nlohmann::json meshes = nlohmann::json::array();
     for (const auto& m : s.morph->meshes)

@@ -26,6 +26,11 @@ struct MorphTargets {
 
 struct GltfWriteOptions {
   bool embed_images = false;  ///< a .gltf output embeds external images as data URIs instead of copying them
+  /// Meshes (file indices) whose skin attributes are written anew from the Asset's influences
+  /// (Mesh::influences, e.g. after weld_seam_weights): every triangle primitive's JOINTS_n/WEIGHTS_n
+  /// (n < width / 4) point at new accessors (unsigned short joints, float weights) holding its slice
+  /// of the render vertices; the old accessors stay in the file, unused. Empty: none.
+  std::vector<int> skin_meshes{};
 };
 
 struct GltfWriteReport {

@@ -1,0 +1,221 @@
+#define BOOST_TEST_MODULE seams
+#include <boost/test/unit_test.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <nlohmann/json.hpp>
+
+#include "support/data.hpp"
+#include "support/procedural.hpp"
+#include "support/validator.hpp"
+#include "volskin/bake.hpp"
+#include "volskin/error.hpp"
+#include "volskin/io/gltf.hpp"
+#include "volskin/io/gltf_create.hpp"
+#include "volskin/io/pc2.hpp"
+#include "volskin/pose.hpp"
+#include "volskin/seams.hpp"
+
+using namespace volskin;
+namespace fs = std::filesystem;
+
+namespace {
+
+/// The two-bone limb split into one render copy per face corner (as flat-shaded files are), each
+/// copy's weight of the child bone shifted by ±0.2 around the blend zone: seams of different weights
+/// everywhere the weights blend.
+Asset cracked_limb() {
+  Asset asset = test::two_bone_limb(8, 12, 1.2);
+  Mesh& mesh = asset.meshes[0];
+  Mesh split = mesh;
+  split.positions = {};
+  split.triangles.clear();
+  split.influences.joint.clear();
+  split.influences.weight.clear();
+  for (std::size_t f = 0; f < mesh.triangles.size(); ++f) {
+    Triangle t{};
+    for (int k = 0; k < 3; ++k) {
+      const auto v = static_cast<std::size_t>(mesh.triangles[f][static_cast<std::size_t>(k)]);
+      split.positions.x.push_back(mesh.positions.x[v]);
+      split.positions.y.push_back(mesh.positions.y[v]);
+      split.positions.z.push_back(mesh.positions.z[v]);
+      double s = mesh.influences.weight[4 * v + 1];
+      if (s > 0 && s < 1) s = std::clamp(s + 0.2 * (static_cast<double>(f % 3) - 1), 0.0, 1.0);
+      split.influences.joint.insert(split.influences.joint.end(), {0, 1, 0, 0});
+      split.influences.weight.insert(split.influences.weight.end(), {1 - s, s, 0, 0});
+      t[static_cast<std::size_t>(k)] = static_cast<std::int32_t>(split.positions.size() - 1);
+    }
+    split.triangles.push_back(t);
+  }
+  split.primitives = {{0, 0, split.positions.size(), 0, split.triangles.size()}};
+  mesh = std::move(split);
+  return asset;
+}
+
+double volume(const Positions& p, const std::vector<Triangle>& triangles) {
+  return static_cast<double>(test::reference_volume(p, triangles));
+}
+
+double area(const Positions& p, const std::vector<Triangle>& triangles) {
+  double sum = 0;
+  for (const Triangle& t : triangles) {
+    const auto a = p[static_cast<std::size_t>(t[0])], b = p[static_cast<std::size_t>(t[1])], c = p[static_cast<std::size_t>(t[2])];
+    const double u[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]}, v[3] = {c[0] - a[0], c[1] - a[1], c[2] - a[2]};
+    sum += 0.5 * std::hypot(u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]);
+  }
+  return sum;
+}
+
+/// The render positions a glTF viewer draws for node 0 of `asset` at time t: its POSITION plus its
+/// morph targets at the animated weights, then linear blend skinning with the file's JOINTS/WEIGHTS.
+Positions drawn(const Asset& asset, double t) {
+  Pose pose = default_pose(asset);
+  apply_clip(asset.clips[0], t, pose);
+  std::vector<Eigen::Matrix4d> world(asset.nodes.size());
+  world_matrices(asset, pose, topological_order(asset), world);
+  const Mesh& mesh = asset.meshes[0];
+  const Skin& skin = asset.skins[0];
+  std::vector<Affine> joints(skin.joints.size());
+  joint_matrices(asset, skin, world, joints);
+  const auto& weights = pose.weights[0];
+  Positions out;
+  out.resize(mesh.positions.size());
+  const auto width = static_cast<std::size_t>(mesh.influences.width);
+  for (std::size_t i = 0; i < mesh.positions.size(); ++i) {
+    double p[3] = {mesh.positions.x[i], mesh.positions.y[i], mesh.positions.z[i]};
+    for (std::size_t k = 0; k < mesh.morph_targets.size() && k < weights.size(); ++k) {
+      p[0] += weights[k] * mesh.morph_targets[k].x[i];
+      p[1] += weights[k] * mesh.morph_targets[k].y[i];
+      p[2] += weights[k] * mesh.morph_targets[k].z[i];
+    }
+    double q[3] = {0, 0, 0};
+    for (std::size_t s = 0; s < width; ++s) {
+      const double w = mesh.influences.weight[i * width + s];
+      const Affine& m = joints[static_cast<std::size_t>(mesh.influences.joint[i * width + s])];
+      for (int r = 0; r < 3; ++r) q[r] += w * (m[4 * r] * p[0] + m[4 * r + 1] * p[1] + m[4 * r + 2] * p[2] + m[4 * r + 3]);
+    }
+    out.set(i, {q[0], q[1], q[2]});
+  }
+  return out;
+}
+
+struct Figures {
+  double pc2_error = 0, gltf_error = 0, gltf_bound = 0, gap = 0;
+};
+
+/// Bakes the cracked limb (glb + pc2) with `seams` and measures the drawn surface's volume against
+/// the welded target V0 in every frame, from both written files.
+Figures bake_and_measure(SeamPolicy seams, const fs::path& dir, nlohmann::json& report) {
+  const Asset asset = cracked_limb();
+  const fs::path input = dir / "cracked.glb";
+  create_gltf(asset, input, {.normals = false});
+  const std::string before = test::read_bytes(input);
+  BakeOptions options;
+  options.formats = {OutputFormat::glb, OutputFormat::pc2};
+  options.fps = 8;
+  options.seams = seams;
+  options.model.defaults.contact = ContactMode::off;
+  const fs::path out = dir / to_string(seams);
+  const BakeSummary summary = bake(input, out, options);
+  BOOST_TEST(test::read_bytes(input) == before);  // the input is never changed
+  report = nlohmann::json::parse(test::read_bytes(out / "report.json"));
+
+  const Asset source = load_gltf(input);
+  const Mesh& mesh = source.meshes[0];
+  const double v0 = volume(mesh.positions, mesh.triangles);  // the welded bind shape (limb: det J·IBM = 1)
+  const auto pc2 = read_pc2(out / "bend" / "limb.pc2");
+  if (const auto in_report = test::validate_gltf(input)) {  // the rewritten JOINTS/WEIGHTS are valid glTF
+    const auto out_report = test::validate_gltf(out / "cracked.volskin.glb");
+    BOOST_REQUIRE(out_report.has_value());
+    for (const auto& [code, count] : test::new_issues(*in_report, *out_report)) BOOST_TEST_MESSAGE("new issue " << code << " x" << count);
+    BOOST_TEST(test::new_issues(*in_report, *out_report).empty());
+  }
+  const Asset baked = load_gltf(out / "cracked.volskin.glb");
+  const auto times = frame_times(baked, 0, options.fps);
+  BOOST_REQUIRE_EQUAL(static_cast<std::size_t>(pc2.samples), times.size());
+  Figures figures;
+  const double tolerance = options.morph.tolerance;
+  for (std::size_t f = 0; f < times.size(); ++f) {
+    Positions cached;
+    cached.resize(mesh.positions.size());
+    for (std::size_t i = 0; i < cached.size(); ++i) {
+      const float* q = pc2.positions.data() + (f * cached.size() + i) * 3;
+      cached.set(i, {q[0], q[1], q[2]});
+    }
+    figures.pc2_error = std::max(figures.pc2_error, std::abs(volume(cached, mesh.triangles) / v0 - 1));
+    const Positions shown = drawn(baked, times[f]);
+    figures.gltf_error = std::max(figures.gltf_error, std::abs(volume(shown, mesh.triangles) / v0 - 1));
+    // Every vertex within tolerance × diagonal of the exact one moves the volume by at most area × that.
+    double lo[3] = {1e300, 1e300, 1e300}, hi[3] = {-1e300, -1e300, -1e300};
+    for (std::size_t i = 0; i < shown.size(); ++i)
+      for (int c = 0; c < 3; ++c) lo[c] = std::min(lo[c], shown[i][static_cast<std::size_t>(c)]), hi[c] = std::max(hi[c], shown[i][static_cast<std::size_t>(c)]);
+    figures.gltf_bound = std::max(figures.gltf_bound, area(shown, mesh.triangles) * tolerance *
+                                                          std::hypot(hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]) / v0);
+    // Seam gap: copies at one rest position drawn apart.
+    for (std::size_t i = 0; i < shown.size(); ++i)
+      for (std::size_t j = i + 1; j < shown.size(); ++j)
+        if (mesh.positions[i] == mesh.positions[j])
+          figures.gap = std::max(figures.gap, std::hypot(shown.x[i] - shown.x[j], shown.y[i] - shown.y[j], shown.z[i] - shown.z[j]));
+  }
+  BOOST_TEST_MESSAGE(to_string(seams) << ": drawn volume error PC2 " << figures.pc2_error << ", glTF " << figures.gltf_error
+                                      << " (bound " << figures.gltf_bound << "), largest seam gap in the glTF " << figures.gap);
+  return figures;
+}
+
+} // namespace
+
+BOOST_AUTO_TEST_CASE(welding_gives_copies_one_set_of_weights) {
+  Asset asset = cracked_limb();
+  const Asset original = asset;
+  const auto reports = weld_seam_weights(asset);
+  BOOST_REQUIRE_EQUAL(reports.size(), 1u);
+  BOOST_TEST(reports[0].seam_vertices > 0);
+  BOOST_TEST(reports[0].render_vertices > reports[0].seam_vertices);
+  // Copies lie within s ± 0.2, so their mean is at most 0.4 from any of them.
+  BOOST_TEST(reports[0].max_weight_change > 0.05);
+  BOOST_TEST(reports[0].max_weight_change <= 0.4);
+  const Mesh& mesh = asset.meshes[0];
+  const Influences& inf = mesh.influences;
+  for (std::size_t i = 0; i < mesh.positions.size(); ++i) {
+    BOOST_TEST(std::abs(inf.weight[4 * i] + inf.weight[4 * i + 1] + inf.weight[4 * i + 2] + inf.weight[4 * i + 3] - 1) < 1e-12);
+    for (std::size_t j = i + 1; j < mesh.positions.size(); ++j)
+      if (mesh.positions[i] == mesh.positions[j])
+        BOOST_TEST((std::equal(inf.weight.begin() + 4 * i, inf.weight.begin() + 4 * i + 4, inf.weight.begin() + 4 * j) &&
+                    std::equal(inf.joint.begin() + 4 * i, inf.joint.begin() + 4 * i + 4, inf.joint.begin() + 4 * j)));
+  }
+  // Welding again changes nothing; a limb without seams is left alone.
+  BOOST_TEST(weld_seam_weights(asset).empty());
+  Asset smooth = test::two_bone_limb(8, 12, 1.2);
+  BOOST_TEST(weld_seam_weights(smooth).empty());
+  BOOST_TEST(smooth.meshes[0].influences.weight == test::two_bone_limb(8, 12, 1.2).meshes[0].influences.weight);
+  BOOST_TEST(original.meshes[0].influences.weight != asset.meshes[0].influences.weight);
+}
+
+BOOST_AUTO_TEST_CASE(welded_seams_draw_the_welded_volume) {
+  const fs::path dir = test::temp_dir("seams");
+  nlohmann::json weld_report, keep_report;
+  const Figures weld = bake_and_measure(SeamPolicy::weld, dir, weld_report);
+  BOOST_TEST(weld.pc2_error <= 2e-6);
+  BOOST_TEST(weld.gltf_error <= weld.gltf_bound);
+  BOOST_TEST(weld.gap <= 1e-12);
+  BOOST_TEST(weld_report["settings"]["seams"] == "weld");
+  BOOST_REQUIRE(weld_report.contains("seams_welded"));
+  BOOST_TEST(weld_report["seams_welded"][0]["seam_vertices"].get<int>() > 0);
+  Asset reloaded = load_gltf(dir / "cracked.glb");
+  const auto expected = weld_seam_weights(reloaded);
+  BOOST_REQUIRE_EQUAL(expected.size(), 1u);
+  BOOST_TEST(weld_report["seams_welded"][0]["max_weight_change"].get<double>() == expected[0].max_weight_change);
+  BOOST_TEST(weld_report["seams_welded"][0]["render_vertices"].get<int>() == expected[0].render_vertices);
+  // The same asset with its seams kept cracks: the drawn volume is not the welded one.
+  const Figures keep = bake_and_measure(SeamPolicy::keep, dir, keep_report);
+  BOOST_TEST(!keep_report.contains("seams_welded"));
+  BOOST_TEST(keep.pc2_error > 100 * 2e-6);
+  BOOST_TEST(keep.gap > 1e-3);
+  fs::remove_all(dir);
+}
+
+BOOST_AUTO_TEST_CASE(seam_policy_parses) {
+  BOOST_TEST(to_string(parse_seam_policy("weld")) == "weld");
+  BOOST_TEST(to_string(parse_seam_policy("keep")) == "keep");
+  BOOST_CHECK_THROW(parse_seam_policy("merge"), OptionError);
+}
