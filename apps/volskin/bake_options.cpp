@@ -54,6 +54,12 @@ void BakeFlags::add_to(CLI::App& cmd) {
                                                    "for all its frames, smoother corrections, fewer morph targets) "
                                                    "or per frame (frame: less gamma lowered far from contact)")
       ->check(CLI::IsMember({"clip", "frame"}))->capture_default_str();
+  cmd.add_option("--contact-parts", contact_parts, "on: intersecting face pairs between a corrected component and the "
+                                                  "other components of the same mesh (horns, eyes, teeth, open parts "
+                                                  "included) count like self-intersections in both contact stages, so "
+                                                  "the correction does not push the body through a part LBS kept clear "
+                                                  "of it; off: contact within each component only")
+      ->check(CLI::IsMember({"on", "off"}))->capture_default_str();
   cmd.add_flag("--no-intersections", no_intersections, "With --contact off: do not count self-intersecting face "
                                                        "pairs per frame (faster; the report then has none)");
   cmd.add_option("--regions", regions_file,
@@ -124,6 +130,7 @@ BakeOptions BakeFlags::resolve() const {
   if (given(contact_option)) m.overrides.contact = m.defaults.contact;
   if (given(distance_option)) m.overrides.contact_distance = contact_distance;
   m.measure_contact = !no_intersections;
+  m.contact_across_components = contact_parts == "on";
   m.contact_scope = parse_contact_scope(contact_scope);
   m.corrector.axes_split = parse_axes_split(axes_split);
   m.corrector.max_step = max_step;

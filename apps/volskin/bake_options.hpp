@@ -32,6 +32,7 @@ struct BakeFlags {
   std::string asset_root;  ///< external files of the input must lie below it (default: its folder; batch: LIBRARY)
   bool no_validate = false;
   std::string seams = "weld";
+  std::string contact_parts = "on";
   bool embed = false;    ///< a .gltf output embeds its external images
   int threads = 0;
   std::string memory;    ///< --memory: empty for the default budget

@@ -59,6 +59,11 @@ struct ModelOptions {
   /// Measure self-intersecting face pairs of every frame (base and corrected) even where contact is
   /// off; contact avoid always measures them.
   bool measure_contact = true;
+  /// Contact across components (`--contact-parts`): pairs between a corrected component and any other
+  /// component of the same skinned mesh (horns, eyes, teeth: open parts included) count like
+  /// self-intersections in both contact stages; pairs between two components that are both left as
+  /// plain LBS never count (neither moves). false: within one component only.
+  bool contact_across_components = true;
 };
 
 /// A welded component and what the model does with it.
@@ -109,6 +114,15 @@ public:
   const ContactField* contact() const noexcept { return contact_.get(); }
   bool measure_contact() const noexcept { return measure_contact_ || contact_; }
   int contact_rounds() const noexcept { return contact_rounds_; }
+  /// Per welded face: the group within which contact pairs are sought (SelfIntersections'
+  /// face_component): its component, or 0 for every face when contact counts across components and
+  /// the part has more than one.
+  std::span<const std::int32_t> contact_face_groups() const noexcept { return contact_face_groups_; }
+  /// Does a pair between faces of components a and b count as contact? Within one component always;
+  /// across components (ModelOptions::contact_across_components) when one of them is corrected.
+  bool contact_counts(std::int32_t a, std::int32_t b) const noexcept {
+    return a == b || (across_ && (corrected_component_[static_cast<std::size_t>(a)] || corrected_component_[static_cast<std::size_t>(b)]));
+  }
   int contact_rings() const noexcept { return contact_rings_; }
 
   /// Rest volumes of the bind shape in world units: volume_scale × stored volumes.
@@ -142,6 +156,9 @@ private:
   std::unique_ptr<ContactField> contact_;
   bool measure_contact_ = true;
   int contact_rounds_ = 4, contact_rings_ = 2;
+  bool across_ = false;
+  std::vector<std::int32_t> contact_face_groups_;
+  std::vector<std::uint8_t> corrected_component_;
 };
 
 /// Builds the model of every part of a character.

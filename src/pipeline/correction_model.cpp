@@ -139,6 +139,11 @@ CorrectionModel CorrectionModel::build(const Asset& asset, const Character& char
   model.part_ = part_index;
   model.volume_scale_ = part.volume_scale;
   model.components_ = classify_components(topology, options);
+  model.corrected_component_.assign(topology.components.size(), 0);
+  for (const ModelComponent& c : model.components_) model.corrected_component_[static_cast<std::size_t>(c.index)] = c.corrected;
+  model.across_ = options.contact_across_components && topology.components.size() > 1;
+  model.contact_face_groups_ = topology.face_component;
+  if (model.across_) std::fill(model.contact_face_groups_.begin(), model.contact_face_groups_.end(), 0);
 
   // Region labels.
   Labels labels;
@@ -291,7 +296,12 @@ CorrectionModel CorrectionModel::build(const Asset& asset, const Character& char
       any_contact = any_contact || radius[v] > 0;
     }
     if (any_contact)
-      model.contact_ = std::make_unique<ContactField>(world_rest, topology.triangles, std::move(radius), topology.vertex_component);
+    {
+      std::vector<std::int32_t> group = topology.vertex_component;  // where a vertex looks for obstacles
+      if (model.across_)
+        for (auto& g : group) g = g >= 0 ? 0 : g;
+      model.contact_ = std::make_unique<ContactField>(world_rest, topology.triangles, std::move(radius), group);
+    }
   }
 
   // What the report says about each region.

@@ -59,7 +59,7 @@ struct FramePipeline::Impl {
       }
       const Topology& topology = character.parts[p].topology;
       if (models[p].measure_contact())
-        parts[p].intersections = std::make_unique<SelfIntersections>(topology.rest, topology.triangles, topology.face_component);
+        parts[p].intersections = std::make_unique<SelfIntersections>(topology.rest, topology.triangles, models[p].contact_face_groups());
       if (models[p].contact()) {
         parts[p].scale.assign(n, 1.0);
         parts[p].gamma.assign(n, 0.0);
@@ -86,6 +86,17 @@ bool all_finite(const Positions& p) {
     for (const double v : *c)
       if (!std::isfinite(v)) return false;
   return true;
+}
+
+/// The skinning base's pairs that count as contact (CorrectionModel::contact_counts): pairs between
+/// two components left as plain LBS are dropped (neither moves).
+template <class Part>
+void find_base_pairs(Part& part, const CorrectionModel& model, const Topology& topology, const Positions& base) {
+  part.intersections->find(base, {}, part.base_pairs);
+  const auto& fc = topology.face_component;
+  std::erase_if(part.base_pairs, [&](const std::pair<std::int32_t, std::int32_t>& pair) {
+    return !model.contact_counts(fc[static_cast<std::size_t>(pair.first)], fc[static_cast<std::size_t>(pair.second)]);
+  });
 }
 
 /// Faces of `pairs`, increasing, each once.
@@ -136,7 +147,7 @@ void FramePipeline::run(const Clip* clip, double t, Skinning skinning, std::span
       if (start && !start->base_pairs.empty())
         part.base_pairs = start->base_pairs[p];
       else
-        part.intersections->find(base, {}, part.base_pairs);
+        find_base_pairs(part, model, topology, base);
       part.contact.measured = true;
       part.contact.base_pairs = static_cast<int>(part.base_pairs.size());
       part.contact.corrected_pairs = part.contact.base_pairs;
