@@ -4,7 +4,10 @@
 #include <algorithm>
 #include <cmath>
 
+#include "support/data.hpp"
 #include "support/procedural.hpp"
+#include "volskin/bake.hpp"
+#include "volskin/io/gltf_create.hpp"
 #include "volskin/character.hpp"
 #include "volskin/correction_model.hpp"
 #include "volskin/pose.hpp"
@@ -90,4 +93,22 @@ BOOST_AUTO_TEST_CASE(the_correction_adds_no_pairs_between_body_and_horn) {
   // Without it the correction pushes the skin through the horn.
   const HornRun off = run(false);
   BOOST_TEST(off.frames_added > 0);
+}
+
+BOOST_AUTO_TEST_CASE(a_part_on_moving_skin_is_reported) {
+  const auto dir = test::temp_dir("contact-parts");
+  const auto input = dir / "horned.glb";
+  create_gltf(horned_limb(), input, {.normals = false});
+  BakeOptions options;
+  options.formats = {OutputFormat::pc2};
+  options.fps = 8;
+  const BakeSummary summary = bake(input, dir / "out", options);
+  BOOST_REQUIRE_EQUAL(summary.attached.size(), 1u);
+  const AttachedPart& horn = summary.attached[0];
+  BOOST_TEST(horn.component == 1);
+  BOOST_TEST(horn.skin_vertices > 0);
+  BOOST_TEST(horn.max_skin_displacement > 0);
+  BOOST_TEST_MESSAGE("horn: " << horn.skin_vertices << " skin vertices under it moved up to " << horn.max_skin_displacement
+                              << " (" << 100 * horn.displacement_fraction << "% of the diagonal)");
+  std::filesystem::remove_all(dir);
 }

@@ -56,6 +56,14 @@ void print_summary(const BakeSummary& s, const std::filesystem::path& out_dir) {
     fmt::print("  seams: mesh {}: {} welded vertices had render copies of different skin weights; {} render vertices "
                "now share their mean (largest weight change {:.3g})\n",
                seam.mesh, seam.seam_vertices, seam.render_vertices, seam.max_weight_change);
+  if (!s.attached.empty()) {
+    const auto worst = std::max_element(s.attached.begin(), s.attached.end(), [](const AttachedPart& a, const AttachedPart& b) {
+      return a.max_skin_displacement < b.max_skin_displacement;
+    });
+    fmt::print("  attached parts: {} plain-LBS component(s) sit on corrected skin (they do not follow it); the skin under "
+               "part {} component {} ({} faces) moved up to {:.2f}% of the diagonal (report.json attached_parts)\n",
+               s.attached.size(), worst->part, worst->component, worst->faces, 100 * worst->displacement_fraction);
+  }
   const MemoryPlan& m = s.memory;
   fmt::print("  memory: about {:.0f} MiB estimated ({} welded vertices x {} frames), budget {:.0f} MiB{}\n", m.peak / (1 << 20),
              m.shape.welded_vertices, m.shape.frames, m.budget / (1 << 20),

@@ -129,6 +129,17 @@ struct ComponentNote {
   std::string reason;             ///< why not corrected, or how it is closed for the volume
 };
 
+/// A component that does not move (left as plain LBS, or γ = 0 on all of it: an eye, a horn, a
+/// tooth) and sits on skin the correction may move (γ > 0):
+/// the part does not follow that skin, so it may sink in or float off (BakeSummary::attached).
+struct AttachedPart {
+  int part = 0, component = 0;    ///< skinned part, its welded component
+  int faces = 0;
+  int skin_vertices = 0;          ///< movable vertices (γ > 0) of other components within 2 of their mean edge lengths of it at rest
+  double max_skin_displacement = 0.0;  ///< the largest correction of that skin over every baked frame, world units
+  double displacement_fraction = 0.0;  ///< the same relative to the part's bind-shape bounding-box diagonal
+};
+
 struct ClipSummary {
   std::string name;
   int index = 0;
@@ -186,6 +197,7 @@ struct BakeSummary {
   std::vector<PartVertexData> vertex_data;  ///< one per skinned part, in FrameRecord::part order
   MemoryPlan memory;                        ///< estimated before the first frame (timing.json: machine-dependent)
   std::vector<SeamWeldReport> seams;        ///< what --seams weld changed, per mesh (empty: nothing)
+  std::vector<AttachedPart> attached;       ///< uncorrected components on corrected skin (the skin under them moved)
 };
 
 /// Bakes `input` into `out_dir` (created if needed; must not contain the input): per format

@@ -237,7 +237,50 @@ struct FrameOutputs {
   std::vector<std::unique_ptr<CorrectionStore>> stores;       ///< per part
   std::vector<CorrectiveFrames> corrective;                   ///< per part (its frames: the store)
   std::vector<std::vector<std::size_t>> singular;             ///< [part][task]: near-singular vertices
+  std::vector<AttachedPart> attached;                         ///< parts on corrected skin
+  std::vector<std::vector<std::int32_t>> attached_skin;       ///< per attached part: the skin under it (welded)
+  std::vector<double> attached_moved;                         ///< [task × attached + k]: its skin's largest correction
 };
+
+/// Components left as plain LBS that sit on corrected skin: corrected vertices within two of their
+/// mean rest edge lengths of a vertex of the component (stored units, brute force over the pairs).
+void find_attached(const Character& character, const std::vector<CorrectionModel>& models, FrameOutputs& out) {
+  for (std::size_t p = 0; p < models.size(); ++p) {
+    if (!models[p].corrector()) continue;
+    const Topology& topology = character.parts[p].topology;
+    const auto components = models[p].components();
+    if (components.size() < 2) continue;
+    const std::vector<double> edge = ContactField::mean_edge_length(topology.rest, topology.triangles);
+    const Positions& x = topology.rest;
+    const auto gamma = models[p].gamma();
+    std::vector<std::uint8_t> movable(components.size(), 0);  // a corrected component with γ > 0 somewhere
+    for (std::size_t v = 0; v < x.size(); ++v) {
+      const auto cv = topology.vertex_component[v];
+      if (cv >= 0 && components[static_cast<std::size_t>(cv)].corrected && gamma[v] > 0) movable[static_cast<std::size_t>(cv)] = 1;
+    }
+    for (const ModelComponent& c : components) {
+      if (movable[static_cast<std::size_t>(c.index)]) continue;
+      std::vector<std::int32_t> skin;
+      for (std::size_t v = 0; v < x.size(); ++v) {
+        const auto cv = topology.vertex_component[v];
+        if (cv < 0 || cv == c.index || !movable[static_cast<std::size_t>(cv)] || !(gamma[v] > 0)) continue;
+        const double r2 = 4 * edge[v] * edge[v];
+        for (std::size_t w = 0; w < x.size(); ++w) {
+          if (topology.vertex_component[w] != c.index) continue;
+          const double dx = x.x[w] - x.x[v], dy = x.y[w] - x.y[v], dz = x.z[w] - x.z[v];
+          if (dx * dx + dy * dy + dz * dz <= r2) {
+            skin.push_back(static_cast<std::int32_t>(v));
+            break;
+          }
+        }
+      }
+      if (skin.empty()) continue;
+      out.attached.push_back({.part = static_cast<int>(p), .component = c.index, .faces = c.faces,
+                              .skin_vertices = static_cast<int>(skin.size())});
+      out.attached_skin.push_back(std::move(skin));
+    }
+  }
+}
 
 void bake_frame(const Asset& asset, const Character& character, const std::vector<CorrectionModel>& models,
                 const BakeOptions& options, const BakePlan& plan, std::size_t task, Worker& worker,
@@ -305,6 +348,15 @@ void bake_frame(const Asset& asset, const Character& character, const std::vecto
       out.stores[p]->write_frame(task, delta);
       out.singular[p][task] = near_singular;
     }
+  }
+  for (std::size_t k = 0; k < out.attached.size(); ++k) {
+    const Positions& u = *worker.pipeline.part(static_cast<std::size_t>(out.attached[k].part)).displacement;
+    double moved = 0;
+    for (const auto v : out.attached_skin[k]) {
+      const auto i = static_cast<std::size_t>(v);
+      moved = std::max(moved, u.x[i] * u.x[i] + u.y[i] * u.y[i] + u.z[i] * u.z[i]);
+    }
+    out.attached_moved[task * out.attached.size() + k] = std::sqrt(moved);
   }
   const double seconds = std::chrono::duration<double>(Clock::now() - started).count();
   for (std::size_t r = 0; r < plan.regions; ++r) summary.frames[task * plan.regions + r].seconds = seconds;
@@ -487,6 +539,8 @@ BakeSummary bake(const std::filesystem::path& input, const std::filesystem::path
   OutputFolder folder(out_dir);
   try {
     FrameOutputs out = prepare_outputs(asset, character, plan, input, options, summary.memory, folder);
+    find_attached(character, models, out);
+    out.attached_moved.assign(plan.tasks * out.attached.size(), 0.0);
     tbb::enumerable_thread_specific<Worker> workers([&] { return Worker(asset, character, models); });
     std::size_t done = 0;
     parallel_ordered(
@@ -509,6 +563,15 @@ BakeSummary bake(const std::filesystem::path& input, const std::filesystem::path
                                                node_display_name(asset, static_cast<std::size_t>(character.parts[p].node)), total));
     }
     if (cancelled(options)) throw BakeCancelled();
+    for (std::size_t k = 0; k < out.attached.size(); ++k) {
+      AttachedPart a = out.attached[k];
+      for (std::size_t task = 0; task < plan.tasks; ++task)
+        a.max_skin_displacement = std::max(a.max_skin_displacement, out.attached_moved[task * out.attached.size() + k]);
+      const CharacterPart& part = character.parts[static_cast<std::size_t>(a.part)];
+      const double size = detail::diagonal(part.topology.rest) * std::cbrt(std::abs(part.volume_scale));
+      a.displacement_fraction = size > 0 ? a.max_skin_displacement / size : 0.0;
+      summary.attached.push_back(a);
+    }
     detail::summarise(asset, character, models, plan, summary);
     finish_outputs(asset, input, effective, out, summary, folder, started);
   } catch (...) {

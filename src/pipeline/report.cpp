@@ -96,6 +96,14 @@ nlohmann::json report_json(const BakeSummary& s, const BakeOptions& options,
   }
   j["components"] = components;
   j["uncorrected_components"] = uncorrected;
+  if (!s.attached.empty()) {
+    nlohmann::json attached = nlohmann::json::array();
+    for (const auto& a : s.attached)
+      attached.push_back({{"part", a.part}, {"component", a.component}, {"faces", a.faces}, {"skin_vertices", a.skin_vertices},
+                          {"max_skin_displacement", a.max_skin_displacement},
+                          {"displacement_fraction", a.displacement_fraction}});
+    j["attached_parts"] = attached;
+  }
   if (!s.seams.empty()) {
     nlohmann::json seams = nlohmann::json::array();
     for (const auto& m : s.seams)
