@@ -295,8 +295,7 @@ CorrectionModel CorrectionModel::build(const Asset& asset, const Character& char
       radius[v] = *s.contact_distance * edge[v];
       any_contact = any_contact || radius[v] > 0;
     }
-    if (any_contact)
-    {
+    if (any_contact) {
       std::vector<std::int32_t> group = topology.vertex_component;  // where a vertex looks for obstacles
       if (model.across_)
         for (auto& g : group) g = g >= 0 ? 0 : g;
