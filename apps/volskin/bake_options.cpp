@@ -54,6 +54,12 @@ void BakeFlags::add_to(CLI::App& cmd) {
                                                    "for all its frames, smoother corrections, fewer morph targets) "
                                                    "or per frame (frame: less gamma lowered far from contact)")
       ->check(CLI::IsMember({"clip", "frame"}))->capture_default_str();
+  cmd.add_option("--contact-parts", contact_parts, "on: intersecting face pairs between a corrected component and the "
+                                                  "other components of the same mesh (horns, eyes, teeth, open parts "
+                                                  "included) count like self-intersections in both contact stages, so "
+                                                  "the correction does not push the body through a part LBS kept clear "
+                                                  "of it; off: contact within each component only")
+      ->check(CLI::IsMember({"on", "off"}))->capture_default_str();
   cmd.add_flag("--no-intersections", no_intersections, "With --contact off: do not count self-intersecting face "
                                                        "pairs per frame (faster; the report then has none)");
   cmd.add_option("--regions", regions_file,
@@ -79,6 +85,12 @@ void BakeFlags::add_to(CLI::App& cmd) {
   cmd.add_flag("--embed", embed, "A .gltf output embeds the input's external images as data URIs (default: copies "
                                  "them beside it; a .glb always embeds them)");
   cmd.add_flag("--no-validate", no_validate, "Skip the mesh validation before the bake");
+  cmd.add_option("--seams", seams, "Render copies of one welded vertex (UV or normal seams) that carry different skin "
+                                   "weights: weld gives them one set (their mean, top 4, renormalised) in the PC2 caches "
+                                   "and the glTF's JOINTS/WEIGHTS, so the drawn surface stays closed (the report counts "
+                                   "the changed vertices and the largest weight change); keep leaves the file's "
+                                   "weights, whose seams open under skinning. The input file is never changed")
+      ->check(CLI::IsMember({"weld", "keep"}))->capture_default_str();
   add_asset_root_option(cmd, asset_root, cmd.get_name() == "batch" ? "LIBRARY" : "the asset's folder");
   cmd.add_option("-j,--threads", threads, "Worker threads (default: all cores)")->check(CLI::Range(0, 1024));
   cmd.add_option("--memory", memory,
@@ -118,6 +130,7 @@ BakeOptions BakeFlags::resolve() const {
   if (given(contact_option)) m.overrides.contact = m.defaults.contact;
   if (given(distance_option)) m.overrides.contact_distance = contact_distance;
   m.measure_contact = !no_intersections;
+  m.contact_across_components = contact_parts == "on";
   m.contact_scope = parse_contact_scope(contact_scope);
   m.corrector.axes_split = parse_axes_split(axes_split);
   m.corrector.max_step = max_step;
@@ -149,6 +162,7 @@ BakeOptions BakeFlags::resolve() const {
   o.gltf.embed_images = embed;
   o.morph.max_targets = max_targets;
   o.validate = !no_validate;
+  o.seams = parse_seam_policy(seams);
   if (!memory.empty()) o.memory = parse_memory_size(memory);
   o.asset_root = asset_root;
   return o;

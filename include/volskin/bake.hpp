@@ -15,6 +15,7 @@
 #include "volskin/io/gltf_write.hpp"
 #include "volskin/morph_targets.hpp"
 #include "volskin/region_settings.hpp"
+#include "volskin/seams.hpp"
 
 namespace volskin {
 
@@ -34,6 +35,10 @@ struct BakeOptions {
   MorphBakeOptions morph;  ///< how the corrections are compressed into glTF morph targets
   GltfWriteOptions gltf;                        ///< how a .gltf output carries external images
   bool validate = true;                         ///< run check_mesh first and report its findings
+  /// Render copies of one welded vertex with different skin weights (`--seams`): weld gives them
+  /// one set (weld_seam_weights) in the PC2 caches and in the glTF's JOINTS_n/WEIGHTS_n, so the
+  /// drawn surface stays closed; keep leaves the file's weights (its seams open under skinning).
+  SeamPolicy seams = SeamPolicy::weld;
   /// Every external file the input names must lie below it (io/asset_root.hpp); empty: the input's
   /// folder. Not part of the output's settings: it changes what may be read, not what is written.
   std::filesystem::path asset_root;
@@ -134,6 +139,17 @@ struct ComponentNote {
   std::string reason;             ///< why not corrected, or how it is closed for the volume
 };
 
+/// A component that does not move (left as plain LBS, or γ = 0 on all of it: an eye, a horn, a
+/// tooth) and sits on skin the correction may move (γ > 0):
+/// the part does not follow that skin, so it may sink in or float off (BakeSummary::attached).
+struct AttachedPart {
+  int part = 0, component = 0;    ///< skinned part, its welded component
+  int faces = 0;                  ///< its welded faces
+  int skin_vertices = 0;          ///< movable vertices (γ > 0) of other components within 2 of their mean edge lengths of it at rest
+  double max_skin_displacement = 0.0;  ///< the largest correction of that skin over every baked frame, world units
+  double displacement_fraction = 0.0;  ///< the same relative to the part's bind-shape bounding-box diagonal
+};
+
 /// One baked clip's figures (report.json's "clips"), over all its frames.
 struct ClipSummary {
   std::string name;  ///< the clip's name in the file (animation_<index> when unnamed)
@@ -198,6 +214,8 @@ struct BakeSummary {
   double seconds = 0.0;  ///< wall-clock time of the whole bake (timing.json)
   std::vector<PartVertexData> vertex_data;  ///< one per skinned part, in FrameRecord::part order
   MemoryPlan memory;                        ///< estimated before the first frame (timing.json: machine-dependent)
+  std::vector<SeamWeldReport> seams;        ///< what --seams weld changed, per mesh (empty: nothing)
+  std::vector<AttachedPart> attached;       ///< uncorrected components on corrected skin (the skin under them moved)
 };
 
 /// Bakes `input` into `out_dir` (created if needed; must not contain the input): per format

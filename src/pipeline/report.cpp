@@ -25,7 +25,8 @@ nlohmann::json bake_options_json(const BakeOptions& o) {
           {"open", to_string(m.open)},
           {"max_cap_fraction", m.max_cap_fraction},
           {"contact", {{"rounds", m.contact_rounds}, {"rings", m.contact_rings}, {"measure", m.measure_contact},
-                       {"scope", to_string(m.contact_scope)}, {"clip_passes", m.contact_clip_passes}}},
+                       {"scope", to_string(m.contact_scope)}, {"clip_passes", m.contact_clip_passes},
+                       {"across_components", m.contact_across_components}}},
           {"clips", o.clips},
           {"segment", m.segment ? nlohmann::json(*m.segment == SegmentMethod::bones ? "bones" : *m.segment == SegmentMethod::sdf ? "sdf" : "joints") : nlohmann::json(nullptr)},
           {"regions", m.regions_file.empty() ? nlohmann::json(nullptr) : nlohmann::json(m.regions_file.string())},
@@ -33,6 +34,7 @@ nlohmann::json bake_options_json(const BakeOptions& o) {
           {"morph", {{"tolerance", o.morph.tolerance}, {"max_targets", o.morph.max_targets}}},
           {"gltf", {{"embed_images", o.gltf.embed_images}}},
           {"validate", o.validate},
+          {"seams", to_string(o.seams)},
           {"formats", formats}};
 }
 
@@ -94,6 +96,21 @@ nlohmann::json report_json(const BakeSummary& s, const BakeOptions& options,
   }
   j["components"] = components;
   j["uncorrected_components"] = uncorrected;
+  if (!s.attached.empty()) {
+    nlohmann::json attached = nlohmann::json::array();
+    for (const auto& a : s.attached)
+      attached.push_back({{"part", a.part}, {"component", a.component}, {"faces", a.faces}, {"skin_vertices", a.skin_vertices},
+                          {"max_skin_displacement", a.max_skin_displacement},
+                          {"displacement_fraction", a.displacement_fraction}});
+    j["attached_parts"] = attached;
+  }
+  if (!s.seams.empty()) {
+    nlohmann::json seams = nlohmann::json::array();
+    for (const auto& m : s.seams)
+      seams.push_back({{"mesh", m.mesh}, {"seam_vertices", m.seam_vertices}, {"render_vertices", m.render_vertices},
+                       {"max_weight_change", m.max_weight_change}});
+    j["seams_welded"] = seams;
+  }
   if (s.morph) {
     nlohmann::json meshes = nlohmann::json::array();
     for (const auto& m : s.morph->meshes)
