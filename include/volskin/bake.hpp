@@ -143,8 +143,9 @@ struct ComponentNote {
 /// tooth) and sits on skin the correction may move (γ > 0):
 /// the part does not follow that skin, so it may sink in or float off (BakeSummary::attached).
 struct AttachedPart {
-  int part = 0, component = 0;    ///< skinned part, its welded component
-  int faces = 0;                  ///< its welded faces
+  int part = 0;                   ///< skinned part (Character::parts)
+  int component = 0;              ///< its welded component
+  int faces = 0;                  ///< the component's welded faces
   int skin_vertices = 0;          ///< movable vertices (γ > 0) of other components within 2 of their mean edge lengths of it at rest
   double max_skin_displacement = 0.0;  ///< the largest correction of that skin over every baked frame, world units
   double displacement_fraction = 0.0;  ///< the same relative to the part's bind-shape bounding-box diagonal
