@@ -18,6 +18,7 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
 endif()
 set(CMAKE_CXX_EXTENSIONS OFF)
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+include(GNUInstallDirs)
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(TBB REQUIRED)
@@ -67,7 +68,8 @@ endif()
 file(GLOB core_sources CONFIGURE_DEPENDS src/*.cpp)
 add_library(volskin_core ${core_sources})
 add_library(volskin::core ALIAS volskin_core)
-target_include_directories(volskin_core PUBLIC include)
+target_include_directories(volskin_core PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_link_libraries(volskin_core PUBLIC volskin_flags Eigen3::Eigen TBB::tbb nlohmann_json::nlohmann_json
   PRIVATE volskin_warnings fmt::fmt)
 # The corrector gives the same bits with every kernel level (scalar, AVX2, AVX-512) and every build:
@@ -81,6 +83,13 @@ add_library(volskin_io ${io_sources})
 add_library(volskin::io ALIAS volskin_io)
 target_link_libraries(volskin_io PUBLIC volskin_core nlohmann_json::nlohmann_json
   PRIVATE volskin_warnings volskin_tinygltf fmt::fmt)
+
+# volskin::frame — one frame's correction for a host (include/volskin/frame_corrector.hpp): the
+# correction model and the frame pipeline without CGAL, OpenMesh or the preview page.
+set(frame_sources src/pipeline/correction_model.cpp src/pipeline/frame_pipeline.cpp src/pipeline/frame_corrector.cpp)
+add_library(volskin_frame ${frame_sources})
+add_library(volskin::frame ALIAS volskin_frame)
+target_link_libraries(volskin_frame PUBLIC volskin_core volskin_io PRIVATE volskin_warnings fmt::fmt)
 
 # volskin::cgal — the only translation units that include CGAL or OpenMesh.
 file(GLOB cgal_sources CONFIGURE_DEPENDS src/cgal/*.cpp src/openmesh/*.cpp)
@@ -98,9 +107,12 @@ target_link_libraries(volskin_synth PUBLIC volskin_core PRIVATE volskin_cgal vol
 
 # volskin::pipeline — bake, batch and the commands' work, on top of everything else.
 file(GLOB pipeline_sources CONFIGURE_DEPENDS src/pipeline/*.cpp)
+list(REMOVE_ITEM pipeline_sources ${frame_sources})
+list(TRANSFORM frame_sources PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/)
+list(REMOVE_ITEM pipeline_sources ${frame_sources})
 add_library(volskin_pipeline ${pipeline_sources})
 add_library(volskin::pipeline ALIAS volskin_pipeline)
-target_link_libraries(volskin_pipeline PUBLIC volskin_core volskin_io volskin_cgal volskin_synth
+target_link_libraries(volskin_pipeline PUBLIC volskin_core volskin_io volskin_frame volskin_cgal volskin_synth
   PRIVATE volskin_warnings fmt::fmt nlohmann_json::nlohmann_json)
 # The preview page (preview/index.html, preview/app.js) is embedded into the library; the
 # checkout's folder is where find_three() looks for .deps/three.
@@ -118,6 +130,23 @@ target_compile_definitions(volskin_pipeline PRIVATE VOLSKIN_VERSION="${PROJECT_V
 file(GLOB app_sources CONFIGURE_DEPENDS apps/volskin/*.cpp)
 add_executable(volskin ${app_sources})
 target_link_libraries(volskin PRIVATE volskin_pipeline volskin_warnings CLI11::CLI11 fmt::fmt nlohmann_json::nlohmann_json)
+
+# The installed package: volskin::core, volskin::io and volskin::frame (no CGAL, no OpenMesh),
+# the headers and find_package(volskin) (cmake/volskinConfig.cmake.in).
+set_target_properties(volskin_core PROPERTIES EXPORT_NAME core)
+set_target_properties(volskin_io PROPERTIES EXPORT_NAME io)
+set_target_properties(volskin_frame PROPERTIES EXPORT_NAME frame)
+install(TARGETS volskin_core volskin_io volskin_frame volskin_flags volskin_warnings volskin_tinygltf
+  EXPORT volskinTargets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+install(DIRECTORY include/volskin DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+include(CMakePackageConfigHelpers)
+set(volskin_cmake_dir ${CMAKE_INSTALL_LIBDIR}/cmake/volskin)
+configure_package_config_file(cmake/volskinConfig.cmake.in ${CMAKE_CURRENT_BINARY_DIR}/volskinConfig.cmake
+  INSTALL_DESTINATION ${volskin_cmake_dir})
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/volskinConfigVersion.cmake COMPATIBILITY SameMinorVersion)
+install(EXPORT volskinTargets NAMESPACE volskin:: DESTINATION ${volskin_cmake_dir})
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/volskinConfig.cmake ${CMAKE_CURRENT_BINARY_DIR}/volskinConfigVersion.cmake
+  DESTINATION ${volskin_cmake_dir})
 
 if(VOLSKIN_BUILD_TESTS)
   enable_testing()

@@ -171,6 +171,36 @@ struct FrameEvaluator::Impl {
     }
   }
 
+  void evaluate_joints(std::span<const std::vector<Affine>> joints, bool use_dqs) {
+    pose = rest_pose;
+    dqs = use_dqs;
+    for (std::size_t p = 0; p < parts.size(); ++p) {
+      const CharacterPart& cp = character.parts[p];
+      PartState& s = parts[p];
+      assert(joints[p].size() == s.joints.size());
+      std::copy(joints[p].begin(), joints[p].end(), s.joints.begin());
+      const auto& weights = pose.weights[static_cast<std::size_t>(cp.node)];
+      s.morphs_active = !s.welded_targets.empty() && any_nonzero(weights);
+      skin_frame(cp.topology.rest, s.welded_targets, weights, s.morphs_active, cp.welded_influences, s.joints, dqs,
+                 s.morphed, s.welded);
+      s.render_valid = false;
+    }
+  }
+
+  void set_render(std::size_t p, const Positions& posed) {
+    PartState& s = parts[p];
+    const Topology& topology = character.parts[p].topology;
+    assert(posed.size() == s.render.size());
+    for (std::size_t v = 0; v < topology.vertex_count(); ++v) {
+      const auto r = static_cast<std::size_t>(topology.representative[v]);
+      s.welded.x[v] = posed.x[r], s.welded.y[v] = posed.y[r], s.welded.z[v] = posed.z[r];
+    }
+    std::copy(posed.x.begin(), posed.x.end(), s.render.x.begin());
+    std::copy(posed.y.begin(), posed.y.end(), s.render.y.begin());
+    std::copy(posed.z.begin(), posed.z.end(), s.render.z.begin());
+    s.render_valid = true;
+  }
+
   const Positions& render(std::size_t p) {
     PartState& s = parts[p];
     if (s.render_valid) return s.render;
@@ -193,6 +223,12 @@ FrameEvaluator::FrameEvaluator(const Asset& asset, const Character& character)
 FrameEvaluator::~FrameEvaluator() = default;
 
 void FrameEvaluator::evaluate(const Clip* clip, double t, bool dqs) { impl_->evaluate(clip, t, dqs); }
+
+void FrameEvaluator::evaluate_joints(std::span<const std::vector<Affine>> joints, bool dqs) {
+  impl_->evaluate_joints(joints, dqs);
+}
+
+void FrameEvaluator::set_render(std::size_t part, const Positions& posed) { impl_->set_render(part, posed); }
 
 const Positions& FrameEvaluator::welded(std::size_t part) const { return impl_->parts[part].welded; }
 

@@ -43,6 +43,15 @@ public:
   /// Poses the character at time t of clip (nullptr: the file's default pose) and skins every
   /// part with LBS (dqs = true: dual quaternion skinning) into welded positions, world space.
   void evaluate(const Clip* clip, double t, bool dqs = false);
+  /// Skins every part with the given joint matrices instead of a clip's pose: `joints[p]` holds one
+  /// world-space matrix J_k · IBM_k per joint of part p's skin (the file's morph weights of its
+  /// default pose apply). \pre joints.size() == parts, joints[p].size() == its skin's joint count.
+  void evaluate_joints(std::span<const std::vector<Affine>> joints, bool dqs = false);
+  /// Takes part p's posed render positions (world space, the mesh's vertex order) as a host computed
+  /// them: the welded positions are each weld group's representative vertex, render() returns them
+  /// as given. The joint matrices stay those of the last evaluate (they place the anchors and origin).
+  /// \pre posed.size() == the mesh's render vertex count.
+  void set_render(std::size_t part, const Positions& posed);
 
   /// World-space welded positions of part p from the last evaluate().
   const Positions& welded(std::size_t part) const;

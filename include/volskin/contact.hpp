@@ -116,6 +116,20 @@ private:
   std::unique_ptr<Impl> impl_;
 };
 
+/// An exact self-intersection query as the frame pipeline holds it (one per thread): the interface
+/// lets code built without CGAL carry one that volskin::pipeline made (SelfIntersections behind it).
+class PairQuery {
+public:
+  virtual ~PairQuery() = default;
+  /// The intersecting pairs of `positions`, sorted; with `moved` only pairs with a moved face
+  /// (SelfIntersections::find).
+  virtual void find(const Positions& positions, std::span<const std::uint8_t> moved, FacePairs& out) = 0;
+};
+
+/// Makes the PairQuery of one part's surface (rest positions, faces, component per face).
+using PairQueryFactory = std::unique_ptr<PairQuery> (*)(const Positions& rest, std::span<const Triangle> triangles,
+                                                        std::span<const std::int32_t> face_component);
+
 /// What contact handling measured and did in one frame of one part.
 struct ContactResult {
   bool measured = false;     ///< the pairs below were counted (exact predicates)

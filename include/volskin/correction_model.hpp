@@ -86,6 +86,15 @@ struct ModelRegion {
   std::vector<std::int32_t> vertices;  ///< welded vertices, increasing
 };
 
+/// Region labels of one part resolved before the model is built (by a saved RegionMesh, a CGAL
+/// segmentation or the host), for CorrectionModel::build_labelled.
+struct RegionLabels {
+  std::vector<std::int32_t> face;          ///< per welded face: a label ≥ 0, or −1 outside every region
+  std::vector<std::string> names;          ///< per label (missing names: "region<label>")
+  std::vector<RegionSettings> settings;    ///< per label, stored settings (may be empty)
+  std::vector<double> gamma;               ///< a stored γ map per welded vertex (empty: shaped from the weights)
+};
+
 class CorrectionModel {
 public:
   /// \throw InputError for unusable region files, settings or a RegionMesh made from another asset;
@@ -95,6 +104,15 @@ public:
   static CorrectionModel build(const Asset& asset, const Character& character, std::size_t part,
                                const ModelOptions& options, std::vector<std::string>& warnings,
                                const RegionMesh* stored_regions = nullptr);
+
+  /// The same without CGAL or OpenMesh: the region labels are `labels` when given, else options.segment
+  /// by bones or joints (CGAL-free), else one region per component. Without `exact`, contact handling
+  /// runs its proximity stage only and no face pairs are measured (exact checks need volskin::pipeline).
+  /// \throw OptionError when options ask for a regions file or an SDF segmentation (CGAL, OpenMesh:
+  ///        use build()); the errors of build() otherwise.
+  static CorrectionModel build_labelled(const Asset& asset, const Character& character, std::size_t part,
+                                        const ModelOptions& options, const RegionLabels* labels,
+                                        std::vector<std::string>& warnings, PairQueryFactory exact = nullptr);
 
   std::size_t part() const noexcept { return part_; }
   std::span<const ModelComponent> components() const noexcept { return components_; }
@@ -107,7 +125,12 @@ public:
   const VolumeCorrector* corrector() const noexcept { return corrector_.get(); }
   /// Null when no region of the part avoids contact.
   const ContactField* contact() const noexcept { return contact_.get(); }
-  bool measure_contact() const noexcept { return measure_contact_ || contact_; }
+  /// Face pairs are measured per frame: an exact query exists and measuring or contact is asked for.
+  bool measure_contact() const noexcept { return exact_ && (measure_contact_ || contact_); }
+  /// A new exact query of this part's surface. \pre measure_contact().
+  std::unique_ptr<PairQuery> make_pair_query(const Topology& topology) const {
+    return exact_(topology.rest, topology.triangles, topology.face_component);
+  }
   int contact_rounds() const noexcept { return contact_rounds_; }
   int contact_rings() const noexcept { return contact_rings_; }
 
@@ -141,8 +164,13 @@ private:
   std::unique_ptr<VolumeCorrector> corrector_;
   std::unique_ptr<ContactField> contact_;
   bool measure_contact_ = true;
+  PairQueryFactory exact_ = nullptr;
   int contact_rounds_ = 4, contact_rings_ = 2;
 };
+
+/// SelfIntersections as a PairQuery (volskin::pipeline, CGAL): what build() gives its models.
+std::unique_ptr<PairQuery> make_self_intersections(const Positions& rest, std::span<const Triangle> triangles,
+                                                   std::span<const std::int32_t> face_component);
 
 /// Builds the model of every part of a character.
 std::vector<CorrectionModel> build_models(const Asset& asset, const Character& character, const ModelOptions& options,
@@ -189,6 +217,9 @@ public:
   /// the factors of the vertices it lowers (none for a part without contact handling).
   void proximity(const Clip* clip, double t, Skinning skinning, std::vector<ContactScale>& out);
   PartFrame part(std::size_t p) const;
+  /// Corrects (and measures) what the evaluator holds now (after FrameEvaluator::evaluate_joints or
+  /// set_render on evaluator()), as run() does after posing.
+  void correct(std::span<const std::vector<double>> rest = {}, const FrameStart* start = nullptr);
   /// The evaluator of the last run (joint matrices, render positions of the skinning base).
   FrameEvaluator& evaluator();
 

@@ -7,7 +7,6 @@
 
 #include "volskin/error.hpp"
 #include "volskin/gamma.hpp"
-#include "volskin/region_mesh.hpp"
 
 namespace volskin {
 
@@ -120,20 +119,29 @@ void compact(const std::vector<std::int32_t>& raw, const std::vector<std::string
   }
 }
 
+/// The warning of a segmentation that left bones without a zone border.
+void warn_notes(const std::string& node, const Segmentation& s, std::vector<std::string>& warnings) {
+  if (s.notes.empty()) return;
+  std::string list;
+  for (const auto& note : s.notes) list += (list.empty() ? "" : "; ") + note;
+  warnings.push_back(fmt::format("node '{}': {} bone(s) without a zone border: {}", node, s.notes.size(), list));
+}
+
 } // namespace
 
 CorrectionModel::CorrectionModel(CorrectionModel&&) noexcept = default;
 CorrectionModel& CorrectionModel::operator=(CorrectionModel&&) noexcept = default;
 CorrectionModel::~CorrectionModel() = default;
 
-CorrectionModel CorrectionModel::build(const Asset& asset, const Character& character, std::size_t part_index,
-                                       const ModelOptions& options, std::vector<std::string>& warnings,
-                                       const RegionMesh* stored_regions) {
+CorrectionModel CorrectionModel::build_labelled(const Asset& asset, const Character& character, std::size_t part_index,
+                                                const ModelOptions& options, const RegionLabels* given,
+                                                std::vector<std::string>& warnings, PairQueryFactory exact) {
   const CharacterPart& part = character.parts[part_index];
   const Topology& topology = part.topology;
   const std::string node = node_display_name(asset, static_cast<std::size_t>(part.node));
   CorrectionModel model;
   model.measure_contact_ = options.measure_contact;
+  model.exact_ = exact;
   model.contact_rounds_ = options.contact_rounds;
   model.contact_rings_ = options.contact_rings;
   model.part_ = part_index;
@@ -142,34 +150,23 @@ CorrectionModel CorrectionModel::build(const Asset& asset, const Character& char
 
   // Region labels.
   Labels labels;
-  if (!options.regions_file.empty()) {
-    RegionMesh loaded;
-    if (!stored_regions) loaded = load_region_mesh(options.regions_file);
-    const RegionMesh& stored = stored_regions ? *stored_regions : loaded;
-    if (stored.triangles == topology.triangles && stored.rest == topology.rest) {
-      std::vector<std::string> names;
-      std::vector<RegionSettings> settings;
-      for (const auto& r : stored.regions) {
-        names.push_back(r.name);
-        // the shaping of the stored γ map, then what was given when segmenting
-        RegionSettings stored_settings{.exponent = r.gamma.exponent, .floor = r.gamma.floor, .smoothing_steps = r.gamma.smoothing_steps};
-        settings.push_back(stored_settings.merge(r.settings));
-      }
-      compact(stored.face_region, names, settings, topology, model.components_, labels);
-      if (stored.gamma.size() == topology.vertex_count()) labels.stored_gamma = stored.gamma;
-    }
+  if (given) {
+    compact(given->face, given->names, given->settings, topology, model.components_, labels);
+    if (given->gamma.size() == topology.vertex_count()) labels.stored_gamma = given->gamma;
+  } else if (!options.regions_file.empty()) {
+    throw OptionError(fmt::format("{}: a regions file is read by volskin::pipeline (OpenMesh); without it, pass "
+                                  "the region labels", options.regions_file.string()));
   } else if (options.segment) {
-    SegmentOptions segment_options;
-    segment_options.method = *options.segment;
+    if (*options.segment == SegmentMethod::sdf)
+      throw OptionError("the sdf segmentation needs volskin::pipeline (CGAL); without it, segment by bones or joints "
+                        "or pass the region labels");
     const SkeletonInfo skeleton = part.skin >= 0 && static_cast<std::size_t>(part.skin) < asset.skins.size()
                                       ? skeleton_info(asset, asset.skins[static_cast<std::size_t>(part.skin)]) : SkeletonInfo{};
-    const Segmentation s = segment(topology, part.welded_influences, skeleton, segment_options);
+    const Segmentation s = *options.segment == SegmentMethod::bones
+                               ? segment_by_bones(topology, part.welded_influences, skeleton, SegmentOptions{}.min_area_fraction)
+                               : segment_by_zones(topology, part.welded_influences, skeleton);
     compact(s.face_region, s.names, {}, topology, model.components_, labels);
-    if (!s.notes.empty()) {
-      std::string list;
-      for (const auto& note : s.notes) list += (list.empty() ? "" : "; ") + note;
-      warnings.push_back(fmt::format("node '{}': {} bone(s) without a zone border: {}", node, s.notes.size(), list));
-    }
+    warn_notes(node, s, warnings);
   }
   if (labels.names.empty()) {  // one region per corrected component
     std::vector<std::int32_t> raw(topology.triangles.size(), -1);
@@ -358,25 +355,6 @@ void CorrectionModel::pose_points(std::span<const Affine> joints, std::vector<Ve
   anchors.resize(anchors_.size());
   for (std::size_t a = 0; a < anchors_.size(); ++a) anchors[a] = pose(anchors_[a]);
   origin = pose(origin_);
-}
-
-std::vector<CorrectionModel> build_models(const Asset& asset, const Character& character, const ModelOptions& options,
-                                          std::vector<std::string>& warnings) {
-  std::vector<CorrectionModel> models;
-  RegionMesh stored;
-  if (!options.regions_file.empty()) {
-    stored = load_region_mesh(options.regions_file);
-    const bool matched = std::any_of(character.parts.begin(), character.parts.end(), [&](const CharacterPart& part) {
-      return stored.triangles == part.topology.triangles && stored.rest == part.topology.rest;
-    });
-    if (!matched)
-      throw InputError(options.regions_file, "matches the welded mesh of no skinned node of " + asset.path.string() +
-                                                 " (made from another asset, or from another version of it?)");
-  }
-  for (std::size_t p = 0; p < character.parts.size(); ++p)
-    models.push_back(CorrectionModel::build(asset, character, p, options, warnings,
-                                            options.regions_file.empty() ? nullptr : &stored));
-  return models;
 }
 
 std::string to_string(OpenPolicy policy) {

@@ -15,7 +15,7 @@ struct FramePipeline::Impl {
     std::vector<double> strength;
     std::vector<double> scale, gamma;   ///< contact: per vertex factor and the frame's γ
     FacePairs base_pairs, corrected_pairs, changed, merged;
-    std::unique_ptr<SelfIntersections> intersections;  ///< when the part measures contact
+    std::unique_ptr<PairQuery> intersections;  ///< when the part measures contact
     std::vector<std::uint8_t> moved;    ///< per face: a vertex of it was displaced
     ContactResult contact;
     bool ran = false;
@@ -59,7 +59,7 @@ struct FramePipeline::Impl {
       }
       const Topology& topology = character.parts[p].topology;
       if (models[p].measure_contact())
-        parts[p].intersections = std::make_unique<SelfIntersections>(topology.rest, topology.triangles, topology.face_component);
+        parts[p].intersections = models[p].make_pair_query(topology);
       if (models[p].contact()) {
         parts[p].scale.assign(n, 1.0);
         parts[p].gamma.assign(n, 0.0);
@@ -118,8 +118,12 @@ void FramePipeline::proximity(const Clip* clip, double t, Skinning skinning, std
 
 void FramePipeline::run(const Clip* clip, double t, Skinning skinning, std::span<const std::vector<double>> rest,
                         const FrameStart* start) {
+  impl_->evaluator.evaluate(clip, t, skinning == Skinning::dqs);
+  correct(rest, start);
+}
+
+void FramePipeline::correct(std::span<const std::vector<double>> rest, const FrameStart* start) {
   Impl& m = *impl_;
-  m.evaluator.evaluate(clip, t, skinning == Skinning::dqs);
   const bool measure_only = rest.empty();
   for (std::size_t p = 0; p < m.parts.size(); ++p) {
     Impl::Part& part = m.parts[p];
@@ -131,7 +135,8 @@ void FramePipeline::run(const Clip* clip, double t, Skinning skinning, std::span
     const VolumeCorrector* corrector = model.corrector();
     part.ran = corrector != nullptr;
     // A non-finite pose (overflowing joint matrices) is not measured: the corrector reports it.
-    const bool measure = !measure_only && model.measure_contact() && all_finite(base);
+    const bool usable = !measure_only && all_finite(base);
+    const bool measure = usable && model.measure_contact();
     if (measure) {
       if (start && !start->base_pairs.empty())
         part.base_pairs = start->base_pairs[p];
@@ -144,7 +149,7 @@ void FramePipeline::run(const Clip* clip, double t, Skinning skinning, std::span
     if (!corrector) continue;
     std::array<double, 3> origin{};
     model.pose_points(m.evaluator.joints(p), part.anchors, origin);
-    const ContactField* contact = measure ? model.contact() : nullptr;
+    const ContactField* contact = usable ? model.contact() : nullptr;
     std::span<const double> gamma{};
     const auto lower_gamma = [&] {
       const auto g = model.gamma();
