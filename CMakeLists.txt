@@ -222,6 +222,16 @@ if(VOLSKIN_BUILD_TESTS)
   target_compile_definitions(self_intersections_test PRIVATE CGAL_DISABLE_ROUNDING_MATH_CHECK=ON)
   set_source_files_properties(tests/self_intersections_test.cpp PROPERTIES COMPILE_OPTIONS
     "-Wno-conversion;-Wno-shadow;-Wno-pedantic")
+  # find_package(volskin) from a project outside the tree (tests/package): one corrected frame, no CGAL.
+  set(package_test_args "")
+  if(NOT VOLSKIN_SANITIZE STREQUAL "")
+    set(package_test_args "-DCMAKE_CXX_FLAGS=-fsanitize=${VOLSKIN_SANITIZE}")
+  endif()
+  add_test(NAME package_test COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${CMAKE_CURRENT_BINARY_DIR}
+    -DSOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR} -DASSET=${CMAKE_CURRENT_SOURCE_DIR}/data/limb.glb
+    -DCXX=${CMAKE_CXX_COMPILER} "-DEXTRA_ARGS=${package_test_args}" -P ${CMAKE_CURRENT_SOURCE_DIR}/tests/package/run.cmake)
+  set_tests_properties(package_test PROPERTIES TIMEOUT 300)
+
   # Regenerates data/limb.glb, the embedded sample creature (see data/README.md).
   add_executable(volskin_make_sample data/make_sample.cpp)
   target_link_libraries(volskin_make_sample PRIVATE volskin_test_support volskin_warnings)
