@@ -29,6 +29,24 @@ find_package(CLI11 REQUIRED)
 find_package(CGAL REQUIRED)
 find_package(OpenMesh REQUIRED CONFIG)
 
+# The Python module (python/, VOLSKIN_PYTHON) links the static libraries into a shared object:
+# they are then compiled position-independent (-fPIC; no semantic interposition, so that inlining
+# stays as in an executable). The system Python (Debian's pybind11 and numpy; the interpreter
+# Blender 3.4 runs), not the pyenv shim on PATH. Off in the sanitizer leg (.ci/run).
+if(NOT DEFINED Python_EXECUTABLE AND EXISTS /usr/bin/python3)
+  set(Python_EXECUTABLE /usr/bin/python3)
+endif()
+set(PYBIND11_FINDPYTHON ON)
+find_package(Python 3.11 QUIET COMPONENTS Interpreter Development.Module NumPy)
+if(Python_FOUND)
+  find_package(pybind11 CONFIG QUIET)
+endif()
+option(VOLSKIN_PYTHON "Build the Python module (pybind11) into build/python" ${pybind11_FOUND})
+if(VOLSKIN_PYTHON)
+  set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+  add_compile_options($<$<CXX_COMPILER_ID:GNU,Clang>:-fno-semantic-interposition>)
+endif()
+
 # Sanitizers and fuzzing instrument every target of the build (see fuzz/README.md).
 if(VOLSKIN_FUZZ)
   if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
@@ -127,9 +145,27 @@ set_source_files_properties(src/pipeline/preview.cpp PROPERTIES
   COMPILE_DEFINITIONS VOLSKIN_CHECKOUT_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
 target_compile_definitions(volskin_pipeline PRIVATE VOLSKIN_VERSION="${PROJECT_VERSION}")
 
+# The commands (apps/volskin/cmd_*.cpp) are a library shared by the CLI and the Python module.
 file(GLOB app_sources CONFIGURE_DEPENDS apps/volskin/*.cpp)
-add_executable(volskin ${app_sources})
-target_link_libraries(volskin PRIVATE volskin_pipeline volskin_warnings CLI11::CLI11 fmt::fmt nlohmann_json::nlohmann_json)
+list(REMOVE_ITEM app_sources ${CMAKE_CURRENT_SOURCE_DIR}/apps/volskin/main.cpp)
+add_library(volskin_commands STATIC ${app_sources})
+target_include_directories(volskin_commands PUBLIC apps/volskin)
+target_link_libraries(volskin_commands PUBLIC volskin_pipeline CLI11::CLI11 fmt::fmt nlohmann_json::nlohmann_json
+  PRIVATE volskin_warnings)
+add_executable(volskin apps/volskin/main.cpp)
+target_link_libraries(volskin PRIVATE volskin_commands volskin_warnings CLI11::CLI11 fmt::fmt nlohmann_json::nlohmann_json)
+
+# The Python module volskin (python/): build/python/volskin.
+if(VOLSKIN_PYTHON)
+  find_package(Python 3.11 REQUIRED COMPONENTS Interpreter Development.Module NumPy)
+  find_package(pybind11 CONFIG REQUIRED)
+  pybind11_add_module(volskin_python python/volskin_module.cpp)
+  set_target_properties(volskin_python PROPERTIES OUTPUT_NAME _volskin
+    LIBRARY_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}/python/volskin)
+  target_link_libraries(volskin_python PRIVATE volskin_commands volskin_warnings fmt::fmt)
+  add_custom_command(TARGET volskin_python POST_BUILD COMMAND ${CMAKE_COMMAND} -E copy_if_different
+    ${CMAKE_CURRENT_SOURCE_DIR}/python/volskin/__init__.py ${CMAKE_CURRENT_BINARY_DIR}/python/volskin/__init__.py)
+endif()
 
 # The installed package: volskin::core, volskin::io and volskin::frame (no CGAL, no OpenMesh),
 # the headers and find_package(volskin) (cmake/volskinConfig.cmake.in).
@@ -231,6 +267,22 @@ if(VOLSKIN_BUILD_TESTS)
     -DSOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR} -DASSET=${CMAKE_CURRENT_SOURCE_DIR}/data/limb.glb
     -DCXX=${CMAKE_CXX_COMPILER} "-DEXTRA_ARGS=${package_test_args}" -P ${CMAKE_CURRENT_SOURCE_DIR}/tests/package/run.cmake)
   set_tests_properties(package_test PROPERTIES TIMEOUT 300)
+
+  if(VOLSKIN_PYTHON)
+    add_test(NAME python_test COMMAND ${Python_EXECUTABLE} -m pytest -q -p no:cacheprovider
+      ${CMAKE_CURRENT_SOURCE_DIR}/python/tests)
+    set_tests_properties(python_test PROPERTIES TIMEOUT 600 ENVIRONMENT
+      "PYTHONPATH=${CMAKE_CURRENT_BINARY_DIR}/python;VOLSKIN_APP=$<TARGET_FILE:volskin>;VOLSKIN_DATA_DEFAULT=${VOLSKIN_DATA_DEFAULT}")
+    # The Blender add-on (blender/volskin_addon) on the Fox through FBX, headless (Debian's blender).
+    find_program(BLENDER_EXECUTABLE blender)
+    if(BLENDER_EXECUTABLE)
+      add_test(NAME blender_test COMMAND ${BLENDER_EXECUTABLE} -b --factory-startup --python-exit-code 1
+        --python ${CMAKE_CURRENT_SOURCE_DIR}/blender/tests/test_addon.py -- ${VOLSKIN_DATA_DEFAULT}
+        ${CMAKE_CURRENT_BINARY_DIR}/blender_test)
+      set_tests_properties(blender_test PROPERTIES TIMEOUT 600 ENVIRONMENT
+        "VOLSKIN_PYTHON_PATH=${CMAKE_CURRENT_BINARY_DIR}/python;BLENDER_USER_SCRIPTS=${CMAKE_CURRENT_BINARY_DIR}/blender_scripts")
+    endif()
+  endif()
 
   # Regenerates data/limb.glb, the embedded sample creature (see data/README.md).
   add_executable(volskin_make_sample data/make_sample.cpp)

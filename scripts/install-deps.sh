@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Installs every Debian package (and the npm glTF validator) that volskin needs, and every tool
 # its tests use: chromium (preview page), slurm-wlm and munge (the local Slurm cluster of
-# slurm_test), bsdutils (`script`, a terminal for batch_test).
+# slurm_test), bsdutils (`script`, a terminal for batch_test), pybind11, the system Python's headers,
+# numpy and pytest (the Python module and python_test), blender (the add-on's test).
 # Idempotent: packages already present are left as they are.
 # --clang (or --fuzz) also installs clang, its libFuzzer/sanitizer runtimes and jq: CI's sanitizer
 # leg (.ci/run) and the fuzzers (fuzz/README.md) build with it.
@@ -14,6 +15,8 @@ packages=(
   libbenchmark-dev
   chromium
   slurm-wlm munge bsdutils
+  pybind11-dev python3-dev python3-numpy python3-pytest
+  blender
 )
 case "${1:-}" in
   --clang|--fuzz) packages+=(clang libclang-rt-14-dev jq) ;;

@@ -87,6 +87,8 @@ public:
   void corrected(std::size_t part, Positions& out) const;
   /// The skinning base's render positions of part p (world space) in the last frame.
   const Positions& base(std::size_t part) const;
+  /// Joint matrices of part p's skin in the last frame (as correct_joints takes them).
+  std::span<const Affine> frame_joints(std::size_t part) const;
   /// Welded results of part p in the last frame: volumes, status, contact (FramePipeline::part).
   PartFrame frame(std::size_t part) const;
 

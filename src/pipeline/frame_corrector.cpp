@@ -87,6 +87,10 @@ void FrameCorrector::corrected(std::size_t part, Positions& out) const {
 
 const Positions& FrameCorrector::base(std::size_t part) const { return impl_->pipeline->evaluator().render(part); }
 
+std::span<const Affine> FrameCorrector::frame_joints(std::size_t part) const {
+  return impl_->pipeline->evaluator().joints(part);
+}
+
 PartFrame FrameCorrector::frame(std::size_t part) const { return impl_->pipeline->part(part); }
 
 } // namespace volskin
