@@ -84,7 +84,7 @@ def welded_volume(positions, triangles, weld):
     welded = np.zeros((weld.max() + 1, 3))
     welded[weld] = positions
     welded -= welded.mean(axis=0)
-    a, b, c = (welded[triangles[:, k]] for k in range(3))
+    a, b, c = (welded[weld[triangles[:, k]]] for k in range(3))
     return float(np.sum(np.einsum("ij,ij->i", a, np.cross(b, c)))) / 6.0
 
 
@@ -129,7 +129,13 @@ if figure:
     scene.camera = cam
     run = next((a for a in actions if "Run" in a.name), actions[-1])
     armature.animation_data.action = run
-    scene.frame_set(int(run.frame_range[0]) + 10)
+    import json
+    with open(os.path.join(settings.directory, "volskin_report.json")) as f:
+        curve = json.load(f)["actions"][run.name]["curve"]
+    worst_frame = min(curve, key=lambda c: c["lbs"] / c["rest"])
+    print(f"volskin test: figure at {run.name} frame {worst_frame['frame']}: "
+          f"LBS volume {100 * (worst_frame['lbs'] / worst_frame['rest'] - 1):+.2f} %")
+    scene.frame_set(worst_frame["frame"])
     depsgraph = bpy.context.evaluated_depsgraph_get()
     points, _ = volskin_addon.evaluated_positions(obj, depsgraph)
     centre = (points.min(axis=0) + points.max(axis=0)) / 2
