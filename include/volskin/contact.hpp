@@ -120,6 +120,7 @@ private:
 /// lets code built without CGAL carry one that volskin::pipeline made (SelfIntersections behind it).
 class PairQuery {
 public:
+  /// Frees the query's tree and buffers.
   virtual ~PairQuery() = default;
   /// The intersecting pairs of `positions`, sorted; with `moved` only pairs with a moved face
   /// (SelfIntersections::find).

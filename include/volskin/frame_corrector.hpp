@@ -53,8 +53,11 @@ public:
   /// \throw OptionError, InputError as CorrectionModel::build_labelled (or `build`) does.
   FrameCorrector(const Asset& asset, const FrameOptions& options = {}, const ModelBuilder& build = {},
                  std::vector<std::string>* warnings = nullptr);
+  /// Moves the corrector (the asset stays referenced).
   FrameCorrector(FrameCorrector&&) noexcept;
+  /// Moves the corrector (the asset stays referenced).
   FrameCorrector& operator=(FrameCorrector&&) noexcept;
+  /// Frees the models and per-frame buffers.
   ~FrameCorrector();
 
   /// The welded character (parts, topology, render → welded maps).
