@@ -18,6 +18,7 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
 endif()
 set(CMAKE_CXX_EXTENSIONS OFF)
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+include(GNUInstallDirs)
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(TBB REQUIRED)
@@ -27,6 +28,24 @@ find_package(fmt REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(CGAL REQUIRED)
 find_package(OpenMesh REQUIRED CONFIG)
+
+# The Python module (python/, VOLSKIN_PYTHON) links the static libraries into a shared object:
+# they are then compiled position-independent (-fPIC; no semantic interposition, so that inlining
+# stays as in an executable). The system Python (Debian's pybind11 and numpy; the interpreter
+# Blender 3.4 runs), not the pyenv shim on PATH. Off in the sanitizer leg (.ci/run).
+if(NOT DEFINED Python_EXECUTABLE AND EXISTS /usr/bin/python3)
+  set(Python_EXECUTABLE /usr/bin/python3)
+endif()
+set(PYBIND11_FINDPYTHON ON)
+find_package(Python 3.11 QUIET COMPONENTS Interpreter Development.Module NumPy)
+if(Python_FOUND)
+  find_package(pybind11 CONFIG QUIET)
+endif()
+option(VOLSKIN_PYTHON "Build the Python module (pybind11) into build/python" ${pybind11_FOUND})
+if(VOLSKIN_PYTHON)
+  set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+  add_compile_options($<$<CXX_COMPILER_ID:GNU,Clang>:-fno-semantic-interposition>)
+endif()
 
 # Sanitizers and fuzzing instrument every target of the build (see fuzz/README.md).
 if(VOLSKIN_FUZZ)
@@ -67,7 +86,8 @@ endif()
 file(GLOB core_sources CONFIGURE_DEPENDS src/*.cpp)
 add_library(volskin_core ${core_sources})
 add_library(volskin::core ALIAS volskin_core)
-target_include_directories(volskin_core PUBLIC include)
+target_include_directories(volskin_core PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_link_libraries(volskin_core PUBLIC volskin_flags Eigen3::Eigen TBB::tbb nlohmann_json::nlohmann_json
   PRIVATE volskin_warnings fmt::fmt)
 # The corrector gives the same bits with every kernel level (scalar, AVX2, AVX-512) and every build:
@@ -81,6 +101,13 @@ add_library(volskin_io ${io_sources})
 add_library(volskin::io ALIAS volskin_io)
 target_link_libraries(volskin_io PUBLIC volskin_core nlohmann_json::nlohmann_json
   PRIVATE volskin_warnings volskin_tinygltf fmt::fmt)
+
+# volskin::frame — one frame's correction for a host (include/volskin/frame_corrector.hpp): the
+# correction model and the frame pipeline without CGAL, OpenMesh or the preview page.
+set(frame_sources src/pipeline/correction_model.cpp src/pipeline/frame_pipeline.cpp src/pipeline/frame_corrector.cpp)
+add_library(volskin_frame ${frame_sources})
+add_library(volskin::frame ALIAS volskin_frame)
+target_link_libraries(volskin_frame PUBLIC volskin_core volskin_io PRIVATE volskin_warnings fmt::fmt)
 
 # volskin::cgal — the only translation units that include CGAL or OpenMesh.
 file(GLOB cgal_sources CONFIGURE_DEPENDS src/cgal/*.cpp src/openmesh/*.cpp)
@@ -98,9 +125,12 @@ target_link_libraries(volskin_synth PUBLIC volskin_core PRIVATE volskin_cgal vol
 
 # volskin::pipeline — bake, batch and the commands' work, on top of everything else.
 file(GLOB pipeline_sources CONFIGURE_DEPENDS src/pipeline/*.cpp)
+list(REMOVE_ITEM pipeline_sources ${frame_sources})
+list(TRANSFORM frame_sources PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/)
+list(REMOVE_ITEM pipeline_sources ${frame_sources})
 add_library(volskin_pipeline ${pipeline_sources})
 add_library(volskin::pipeline ALIAS volskin_pipeline)
-target_link_libraries(volskin_pipeline PUBLIC volskin_core volskin_io volskin_cgal volskin_synth
+target_link_libraries(volskin_pipeline PUBLIC volskin_core volskin_io volskin_frame volskin_cgal volskin_synth
   PRIVATE volskin_warnings fmt::fmt nlohmann_json::nlohmann_json)
 # The preview page (preview/index.html, preview/app.js) is embedded into the library; the
 # checkout's folder is where find_three() looks for .deps/three.
@@ -115,9 +145,44 @@ set_source_files_properties(src/pipeline/preview.cpp PROPERTIES
   COMPILE_DEFINITIONS VOLSKIN_CHECKOUT_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
 target_compile_definitions(volskin_pipeline PRIVATE VOLSKIN_VERSION="${PROJECT_VERSION}")
 
+# The commands (apps/volskin/cmd_*.cpp) are a library shared by the CLI and the Python module.
 file(GLOB app_sources CONFIGURE_DEPENDS apps/volskin/*.cpp)
-add_executable(volskin ${app_sources})
-target_link_libraries(volskin PRIVATE volskin_pipeline volskin_warnings CLI11::CLI11 fmt::fmt nlohmann_json::nlohmann_json)
+list(REMOVE_ITEM app_sources ${CMAKE_CURRENT_SOURCE_DIR}/apps/volskin/main.cpp)
+add_library(volskin_commands STATIC ${app_sources})
+target_include_directories(volskin_commands PUBLIC apps/volskin)
+target_link_libraries(volskin_commands PUBLIC volskin_pipeline CLI11::CLI11 fmt::fmt nlohmann_json::nlohmann_json
+  PRIVATE volskin_warnings)
+add_executable(volskin apps/volskin/main.cpp)
+target_link_libraries(volskin PRIVATE volskin_commands volskin_warnings CLI11::CLI11 fmt::fmt nlohmann_json::nlohmann_json)
+
+# The Python module volskin (python/): build/python/volskin.
+if(VOLSKIN_PYTHON)
+  find_package(Python 3.11 REQUIRED COMPONENTS Interpreter Development.Module NumPy)
+  find_package(pybind11 CONFIG REQUIRED)
+  pybind11_add_module(volskin_python python/volskin_module.cpp)
+  set_target_properties(volskin_python PROPERTIES OUTPUT_NAME _volskin
+    LIBRARY_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}/python/volskin)
+  target_link_libraries(volskin_python PRIVATE volskin_commands volskin_warnings fmt::fmt)
+  add_custom_command(TARGET volskin_python POST_BUILD COMMAND ${CMAKE_COMMAND} -E copy_if_different
+    ${CMAKE_CURRENT_SOURCE_DIR}/python/volskin/__init__.py ${CMAKE_CURRENT_BINARY_DIR}/python/volskin/__init__.py)
+endif()
+
+# The installed package: volskin::core, volskin::io and volskin::frame (no CGAL, no OpenMesh),
+# the headers and find_package(volskin) (cmake/volskinConfig.cmake.in).
+set_target_properties(volskin_core PROPERTIES EXPORT_NAME core)
+set_target_properties(volskin_io PROPERTIES EXPORT_NAME io)
+set_target_properties(volskin_frame PROPERTIES EXPORT_NAME frame)
+install(TARGETS volskin_core volskin_io volskin_frame volskin_flags volskin_warnings volskin_tinygltf
+  EXPORT volskinTargets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+install(DIRECTORY include/volskin DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+include(CMakePackageConfigHelpers)
+set(volskin_cmake_dir ${CMAKE_INSTALL_LIBDIR}/cmake/volskin)
+configure_package_config_file(cmake/volskinConfig.cmake.in ${CMAKE_CURRENT_BINARY_DIR}/volskinConfig.cmake
+  INSTALL_DESTINATION ${volskin_cmake_dir})
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/volskinConfigVersion.cmake COMPATIBILITY SameMinorVersion)
+install(EXPORT volskinTargets NAMESPACE volskin:: DESTINATION ${volskin_cmake_dir})
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/volskinConfig.cmake ${CMAKE_CURRENT_BINARY_DIR}/volskinConfigVersion.cmake
+  DESTINATION ${volskin_cmake_dir})
 
 if(VOLSKIN_BUILD_TESTS)
   enable_testing()
@@ -199,6 +264,32 @@ if(VOLSKIN_BUILD_TESTS)
   target_compile_definitions(self_intersections_test PRIVATE CGAL_DISABLE_ROUNDING_MATH_CHECK=ON)
   set_source_files_properties(tests/self_intersections_test.cpp PROPERTIES COMPILE_OPTIONS
     "-Wno-conversion;-Wno-shadow;-Wno-pedantic")
+  # find_package(volskin) from a project outside the tree (tests/package): one corrected frame, no CGAL.
+  set(package_test_args "")
+  if(NOT VOLSKIN_SANITIZE STREQUAL "")
+    set(package_test_args "-DCMAKE_CXX_FLAGS=-fsanitize=${VOLSKIN_SANITIZE}")
+  endif()
+  add_test(NAME package_test COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${CMAKE_CURRENT_BINARY_DIR}
+    -DSOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR} -DASSET=${CMAKE_CURRENT_SOURCE_DIR}/data/limb.glb
+    -DCXX=${CMAKE_CXX_COMPILER} "-DEXTRA_ARGS=${package_test_args}" -P ${CMAKE_CURRENT_SOURCE_DIR}/tests/package/run.cmake)
+  set_tests_properties(package_test PROPERTIES TIMEOUT 300)
+
+  if(VOLSKIN_PYTHON)
+    add_test(NAME python_test COMMAND ${Python_EXECUTABLE} -m pytest -q -p no:cacheprovider
+      ${CMAKE_CURRENT_SOURCE_DIR}/python/tests)
+    set_tests_properties(python_test PROPERTIES TIMEOUT 600 ENVIRONMENT
+      "PYTHONPATH=${CMAKE_CURRENT_BINARY_DIR}/python;VOLSKIN_APP=$<TARGET_FILE:volskin>;VOLSKIN_DATA_DEFAULT=${VOLSKIN_DATA_DEFAULT}")
+    # The Blender add-on (blender/volskin_addon) on the Fox through FBX, headless (Debian's blender).
+    find_program(BLENDER_EXECUTABLE blender)
+    if(BLENDER_EXECUTABLE)
+      add_test(NAME blender_test COMMAND ${BLENDER_EXECUTABLE} -b --factory-startup --python-exit-code 1
+        --python ${CMAKE_CURRENT_SOURCE_DIR}/blender/tests/test_addon.py -- ${VOLSKIN_DATA_DEFAULT}
+        ${CMAKE_CURRENT_BINARY_DIR}/blender_test)
+      set_tests_properties(blender_test PROPERTIES TIMEOUT 600 ENVIRONMENT
+        "VOLSKIN_PYTHON_PATH=${CMAKE_CURRENT_BINARY_DIR}/python;BLENDER_USER_SCRIPTS=${CMAKE_CURRENT_BINARY_DIR}/blender_scripts")
+    endif()
+  endif()
+
   # Regenerates data/limb.glb, the embedded sample creature (see data/README.md).
   add_executable(volskin_make_sample data/make_sample.cpp)
   target_link_libraries(volskin_make_sample PRIVATE volskin_test_support volskin_warnings)
