@@ -21,6 +21,7 @@
 #include "volskin/frame_corrector.hpp"
 #include "volskin/io/gltf.hpp"
 #include "volskin/pose.hpp"
+#include "volskin/seams.hpp"
 
 namespace py = pybind11;
 using namespace volskin;
@@ -139,6 +140,8 @@ public:
     py::gil_scoped_release release;
     options_ = parse_bake_flags(args);
     asset_ = std::make_unique<Asset>(load_gltf(path, {.asset_root = options_.asset_root}));
+    // As the bake does (--seams weld, the default): render copies of one welded vertex skinned alike.
+    if (options_.seams == SeamPolicy::weld) weld_seam_weights(*asset_);
     corrector_ = std::make_unique<FrameCorrector>(*asset_, FrameOptions{.model = options_.model, .skinning = options_.skinning},
                                                   build_models_exact, &warnings_);
   }

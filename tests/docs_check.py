@@ -33,7 +33,9 @@ FOREIGN_OPTIONS = {
     # Slurm (sbatch)
     "--array", "--cpus-per-task", "--dependency", "--export",
     # cmake and ctest
-    "--build", "--target", "--test-dir", "--output-on-failure",
+    "--build", "--target", "--test-dir", "--output-on-failure", "--install", "--prefix",
+    # blender (the add-on's headless test)
+    "--factory-startup", "--python-exit-code", "--python",
     # scripts/install-deps.sh; tests/tools/preview_check.mjs
     "--clang", "--fuzz", "--view-only",
 }

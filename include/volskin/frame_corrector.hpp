@@ -23,6 +23,8 @@
 namespace volskin {
 
 /// Everything a frame's correction is decided by (the bake's model, skinning and labels).
+/// The asset is corrected with the influences it holds: to match a bake with `--seams weld` (the
+/// default), call weld_seam_weights (seams.hpp) on it first, as bake() and the Python module do.
 struct FrameOptions {
   ModelOptions model{};                ///< components, regions, γ, per-region settings, corrector, contact
   Skinning skinning = Skinning::lbs;   ///< the base corrected when the frame is posed by volskin
