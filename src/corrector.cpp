@@ -173,7 +173,6 @@ VolumeCorrector::VolumeCorrector(const VolumeLayout& layout, const Positions& re
                                     axes, g.regions.size()));
     g.axes = axes != 0;
     g.fused = !g.axes && g.regions.size() == 1;  // and no centroids: see the pushes below
-    m.max_group_regions = std::max(m.max_group_regions, g.regions.size());
   }
 
   // Region sizes (rest bounding-box diagonals), movable shares, vertex bounds.

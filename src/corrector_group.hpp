@@ -60,8 +60,6 @@ struct GroupSolver {
   void gather_full();
 
   std::size_t vertex(std::int32_t slot) const { return static_cast<std::size_t>(m.slot_point[static_cast<std::size_t>(slot)]); }
-  /// Slots k … k + 3 are at four consecutive mesh vertices (always so in a single-region group).
-  bool four_consecutive(std::int32_t k) const { return vertex(k + 3) == vertex(k) + 3; }
 
   double u_squared(std::size_t v) const {
     const double* u = s.u + record * v;

@@ -138,7 +138,6 @@ struct VolumeCorrector::Impl {
   std::vector<std::int32_t> centroid_members;   ///< the layout's centroid members, internal ids
   std::vector<corrector_detail::Push> pushes;
   std::vector<corrector_detail::Group> groups;
-  std::size_t max_group_regions = 0;
 
   /// Applies the position moves left pending in the direction records (fused single-region steps:
   /// Scratch::step[g] × the direction),

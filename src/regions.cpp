@@ -271,9 +271,7 @@ VolumeLayout build_volume_layout(const Positions& rest, std::span<const Triangle
   if (areas) {
     areas->region_surface.assign(region_count, 0.0);
     areas->region_cut.assign(region_count, 0.0);
-    areas->region_hole.assign(region_count, 0.0);
     areas->region_cuts.assign(region_count, 0);
-    areas->junction_wedges = 0;
   }
   std::vector<std::int32_t> anchor_of(static_cast<std::size_t>(components), -1);
   const auto anchor = [&](std::int32_t component) {
@@ -313,7 +311,6 @@ VolumeLayout build_volume_layout(const Positions& rest, std::span<const Triangle
       wedges.push_back({{last, centre, o}, r});
       wedges.push_back({{first, centre, o}, s});
       wedges.push_back({{centre, last, o}, s});
-      if (areas) ++areas->junction_wedges;
     }
   }
   const std::size_t cut_fans_end = layout.triangles.size();
@@ -329,11 +326,11 @@ VolumeLayout build_volume_layout(const Positions& rest, std::span<const Triangle
     Positions points;
     layout_points(layout, rest, std::vector<std::array<double, 3>>(layout.anchor_component.size(), {0, 0, 0}), points);
     for (std::size_t t = 0; t < cut_fans_end; ++t) {
+      if (t >= mesh_faces && t < hole_fans_end) continue;  // fans over mesh boundaries: not reported
       const Triangle& tri = layout.triangles[t];
       const auto region = static_cast<std::size_t>(layout.triangle_region[t]);
       const double area = triangle_area(points, tri[0], tri[1], tri[2]);
       if (t < mesh_faces) areas->region_surface[region] += area;
-      else if (t < hole_fans_end) areas->region_hole[region] += area;
       else areas->region_cut[region] += area;
     }
   }

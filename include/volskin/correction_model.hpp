@@ -86,7 +86,6 @@ struct ModelRegion {
   int faces = 0;               ///< mesh faces
   double surface_area = 0.0;   ///< rest, stored units²
   double cut_area = 0.0;       ///< fans over its interfaces with other regions
-  double hole_area = 0.0;      ///< fans over mesh boundaries
   int cuts = 0;                ///< interface segments
   double movable_share = 0.0;  ///< vertices with γ > 0
   double stored_volume = 0.0;  ///< capped rest volume, stored units

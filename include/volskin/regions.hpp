@@ -36,8 +36,6 @@ struct VolumeLayout {
   std::vector<std::int32_t> triangle_region;         ///< one per triangle, in [0, region_count)
   std::size_t region_count = 0;                      ///< regions (closed pieces) of the layout
 
-  /// Point id of the first centroid: point ids [0, vertex_count) are the mesh vertices.
-  std::size_t centroid_begin() const noexcept { return vertex_count; }
   /// Point id of the first anchor (after the centroids).
   std::size_t anchor_begin() const noexcept { return vertex_count + centroids.size(); }
   /// Every point id: mesh vertices, then centroids, then anchors.
@@ -48,9 +46,7 @@ struct VolumeLayout {
 struct LayoutAreas {
   std::vector<double> region_surface;   ///< per region: area of its mesh faces
   std::vector<double> region_cut;       ///< per region: area of the fans over its interfaces
-  std::vector<double> region_hole;      ///< per region: area of the fans over mesh boundaries
   std::vector<std::int32_t> region_cuts;  ///< per region: interface segments
-  std::size_t junction_wedges = 0;      ///< wedge pairs added (runs between junctions)
 };
 
 /// The boundary 1-chain of a set of faces: directed edges (a → b, once per unit of imbalance) that

@@ -320,7 +320,6 @@ CorrectionModel CorrectionModel::build_labelled(const Asset& asset, const Charac
     region.vertices = std::move(vs);
     region.surface_area = areas.region_surface[r];
     region.cut_area = areas.region_cut[r];
-    region.hole_area = areas.region_hole[r];
     region.cuts = areas.region_cuts[r];
     region.movable_share = model.corrector_->movable_share()[r];
     region.stored_volume = volumes[r];
