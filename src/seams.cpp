@@ -2,11 +2,11 @@
 
 #include <algorithm>
 #include <cmath>
-#include <numeric>
 #include <set>
 #include <utility>
 
 #include "volskin/error.hpp"
+#include "volskin/topology.hpp"
 
 namespace volskin {
 
@@ -20,23 +20,15 @@ SeamPolicy parse_seam_policy(const std::string& text) {
 
 namespace {
 
-/// Render vertices grouped by bit-identical position (groups of one left out), each group increasing.
+/// The render copies of each welded vertex (weld_vertices: the same welding as the Topology),
+/// groups of one left out, each group increasing.
 std::vector<std::vector<std::size_t>> position_groups(const Positions& p) {
-  std::vector<std::size_t> order(p.size());
-  std::iota(order.begin(), order.end(), std::size_t{0});
-  const auto key = [&](std::size_t i) { return std::array<double, 3>{p.x[i], p.y[i], p.z[i]}; };
-  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return key(a) < key(b); });
-  std::vector<std::vector<std::size_t>> groups;
-  for (std::size_t i = 0; i < order.size();) {
-    std::size_t j = i + 1;
-    while (j < order.size() && key(order[j]) == key(order[i])) ++j;
-    if (j - i > 1) {
-      groups.emplace_back(order.begin() + static_cast<std::ptrdiff_t>(i), order.begin() + static_cast<std::ptrdiff_t>(j));
-      std::sort(groups.back().begin(), groups.back().end());
-    }
-    i = j;
-  }
-  return groups;
+  std::vector<std::int32_t> render_to_welded, representative;
+  weld_vertices(p, render_to_welded, representative);
+  std::vector<std::vector<std::size_t>> copies(representative.size());
+  for (std::size_t r = 0; r < p.size(); ++r) copies[static_cast<std::size_t>(render_to_welded[r])].push_back(r);
+  std::erase_if(copies, [](const std::vector<std::size_t>& group) { return group.size() < 2; });
+  return copies;
 }
 
 double weight_of(const Influences& inf, std::size_t v, std::int32_t joint) {

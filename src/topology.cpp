@@ -172,20 +172,24 @@ bool Topology::closed() const noexcept {
   return std::all_of(components.begin(), components.end(), [](const Component& c) { return c.closed(); });
 }
 
+void weld_vertices(const Positions& render_positions, std::vector<std::int32_t>& render_to_welded,
+                   std::vector<std::int32_t>& representative) {
+  const std::size_t n = render_positions.size();
+  render_to_welded.resize(n);
+  representative.clear();
+  std::unordered_map<PositionKey, std::int32_t, PositionHash> index;
+  index.reserve(n);
+  for (std::size_t r = 0; r < n; ++r) {
+    const PositionKey key{bits(render_positions.x[r]), bits(render_positions.y[r]), bits(render_positions.z[r])};
+    const auto [it, inserted] = index.try_emplace(key, static_cast<std::int32_t>(representative.size()));
+    if (inserted) representative.push_back(static_cast<std::int32_t>(r));
+    render_to_welded[r] = it->second;
+  }
+}
+
 Topology weld(const Positions& render_positions, std::span<const Triangle> render_triangles) {
   Topology topo;
-  const std::size_t n = render_positions.size();
-  topo.render_to_welded.resize(n);
-  {
-    std::unordered_map<PositionKey, std::int32_t, PositionHash> index;
-    index.reserve(n);
-    for (std::size_t r = 0; r < n; ++r) {
-      const PositionKey key{bits(render_positions.x[r]), bits(render_positions.y[r]), bits(render_positions.z[r])};
-      const auto [it, inserted] = index.try_emplace(key, static_cast<std::int32_t>(topo.representative.size()));
-      if (inserted) topo.representative.push_back(static_cast<std::int32_t>(r));
-      topo.render_to_welded[r] = it->second;
-    }
-  }
+  weld_vertices(render_positions, topo.render_to_welded, topo.representative);
   const std::size_t nw = topo.representative.size();
   topo.rest.resize(nw);
   for (std::size_t w = 0; w < nw; ++w) topo.rest.set(w, render_positions[static_cast<std::size_t>(topo.representative[w])]);
@@ -194,7 +198,7 @@ Topology weld(const Positions& render_positions, std::span<const Triangle> rende
   topo.triangle_source.reserve(render_triangles.size());
   for (std::size_t f = 0; f < render_triangles.size(); ++f) {
     const Triangle& t = render_triangles[f];
-    assert(t[0] >= 0 && t[1] >= 0 && t[2] >= 0 && static_cast<std::size_t>(std::max({t[0], t[1], t[2]})) < n);
+    assert(t[0] >= 0 && t[1] >= 0 && t[2] >= 0 && static_cast<std::size_t>(std::max({t[0], t[1], t[2]})) < render_positions.size());
     const Triangle w{topo.render_to_welded[t[0]], topo.render_to_welded[t[1]], topo.render_to_welded[t[2]]};
     if (w[0] == w[1] || w[1] == w[2] || w[2] == w[0]) {
       ++topo.dropped_degenerate;

@@ -75,6 +75,11 @@ struct Topology {
   bool closed() const noexcept;                ///< every component closed
 };
 
+/// The vertex half of weld(): render vertex r becomes welded vertex render_to_welded[r], numbered
+/// by first occurrence; representative[w] is welded vertex w's first render vertex.
+void weld_vertices(const Positions& render_positions, std::vector<std::int32_t>& render_to_welded,
+                   std::vector<std::int32_t>& representative);
+
 /// Welds render vertices with bit-identical positions (across all primitives of a mesh) and builds
 /// every table of Topology. Already welded input (distinct positions) keeps its vertex order, so
 /// `weld(topology.rest, more_triangles)` is how to get the tables of an edited triangle list.
