@@ -20,8 +20,10 @@
 #include "volskin/error.hpp"
 #include "volskin/frame_corrector.hpp"
 #include "volskin/io/gltf.hpp"
+#include "volskin/morph_targets.hpp"
 #include "volskin/pose.hpp"
 #include "volskin/seams.hpp"
+#include "volskin/skinning.hpp"
 
 namespace py = pybind11;
 using namespace volskin;
@@ -276,6 +278,7 @@ public:
     {
       py::gil_scoped_release release;
       corrector_->correct(c, time);
+      ++frames_corrected_;
     }
     return result(part);
   }
@@ -303,6 +306,7 @@ public:
     {
       py::gil_scoped_release release;
       corrector_->correct_joints(matrices);
+      ++frames_corrected_;
     }
     return result(part);
   }
@@ -320,6 +324,7 @@ public:
     {
       py::gil_scoped_release release;
       corrector_->correct_positions(posed, matrices);
+      ++frames_corrected_;
     }
     return result(part);
   }
@@ -363,14 +368,125 @@ public:
   }
 
   std::vector<std::string> warnings() const { return warnings_; }
+  const FrameCorrector& corrector() const { return *corrector_; }
+  const BakeOptions& options() const { return options_; }
+  /// How many frames were corrected so far (correct, correct_joints, correct_positions).
+  std::size_t frames_corrected() const { return frames_corrected_; }
   std::size_t vertex_count(std::size_t part) const { return corrector_->vertex_count(check_part(part)); }
   std::size_t joint_count(std::size_t part) const { return corrector_->joint_count(check_part(part)); }
 
 private:
   BakeOptions options_;
+  std::size_t frames_corrected_ = 0;
   std::unique_ptr<Asset> asset_;
   std::unique_ptr<FrameCorrector> corrector_;
   std::vector<std::string> warnings_;
+};
+
+/// Corrective morph targets of one part, recorded frame by frame and compressed as the bake's glTF
+/// output is (compress_corrections: the same targets and weights for the same frames).
+class PyCorrectiveTargets {
+public:
+  PyCorrectiveTargets(const PyCharacter& character, std::size_t frames, std::size_t part)
+      : character_(character), part_(character.check_part(part)),
+        store_(character.corrector().character().parts[part].topology.vertex_count(), frames) {
+    if (character.options().skinning == Skinning::dqs)
+      throw OptionError("corrective targets: they are applied before linear blend skinning, and this character "
+                        "is skinned with --skinning dqs (use lbs, or give the host's posed positions to a "
+                        "character made with skinning lbs)");
+  }
+
+  std::size_t frames() const { return store_.frames(); }
+  std::size_t recorded() const { return recorded_; }
+
+  /// Records the character's last corrected frame: its correction in bind space.
+  std::size_t add() {
+    if (character_.frames_corrected() == 0) throw OptionError("corrective targets: no frame corrected yet");
+    if (recorded_ == store_.frames())
+      throw OptionError(fmt::format("corrective targets: all {} frames are recorded", store_.frames()));
+    std::size_t near_singular = 0;
+    {
+      py::gil_scoped_release release;
+      const FrameCorrector& corrector = character_.corrector();
+      const PartFrame frame = corrector.frame(part_);
+      blended_linear(corrector.character().parts[part_].welded_influences, corrector.frame_joints(part_), blended_);
+      near_singular = bind_space_correction(blended_, *frame.corrected, *frame.lbs, delta_);
+      store_.write_frame(recorded_++, delta_);
+    }
+    near_singular_ += near_singular;
+    return near_singular;
+  }
+
+  py::dict compress(const std::vector<std::size_t>& clip_frames, double tolerance, int max_targets) {
+    std::size_t total = 0;
+    for (const auto f : clip_frames) total += f;
+    if (recorded_ != store_.frames() || total != recorded_)
+      throw OptionError(fmt::format("corrective targets: {} of {} frames recorded, clip_frames sum to {}", recorded_,
+                                    store_.frames(), total));
+    if (!(tolerance >= 0) || max_targets < 0)
+      throw OptionError(fmt::format("corrective targets: tolerance {} and max_targets {} must not be negative", tolerance,
+                                    max_targets));
+    const Topology& topology = character_.corrector().character().parts[part_].topology;
+    CorrectiveFrames frames;
+    frames.render_to_welded = topology.render_to_welded;
+    frames.scale = diagonal(topology.rest);
+    frames.frames = &store_;
+    for (std::size_t c = 0; c < clip_frames.size(); ++c) {
+      auto& clip = frames.clips.emplace_back();
+      clip.clip = static_cast<int>(c);
+      for (std::size_t f = 0; f < clip_frames[c]; ++f) clip.times.push_back(static_cast<double>(f));
+    }
+    CompressedCorrections compressed;
+    {
+      py::gil_scoped_release release;
+      compressed = compress_corrections(std::span<const CorrectiveFrames>(&frames, 1),
+                                        {.tolerance = tolerance, .max_targets = max_targets});
+    }
+    const MorphTargets& targets = compressed.targets[0];
+    const auto k = static_cast<py::ssize_t>(targets.targets.size());
+    const auto n = static_cast<py::ssize_t>(topology.render_to_welded.size());
+    py::array_t<float> render({k, n, py::ssize_t{3}});
+    float* out = render.mutable_data();
+    for (py::ssize_t t = 0; t < k; ++t)
+      for (py::ssize_t i = 0; i < n; ++i) {
+        const auto w = static_cast<std::size_t>(topology.render_to_welded[static_cast<std::size_t>(i)]);
+        std::copy_n(targets.targets[static_cast<std::size_t>(t)].data() + 3 * w, 3, out + 3 * (t * n + i));
+      }
+    py::list weights;
+    for (const auto& clip : targets.clips) {
+      py::array_t<float> w({static_cast<py::ssize_t>(clip.weights.size()), k});
+      for (std::size_t f = 0; f < clip.weights.size(); ++f)
+        std::copy(clip.weights[f].begin(), clip.weights[f].end(), w.mutable_data() + static_cast<py::ssize_t>(f) * k);
+      weights.append(w);
+    }
+    py::dict d;
+    d["targets"] = render;
+    d["weights"] = weights;
+    d["count"] = compressed.meshes[0].targets;
+    d["max_error"] = compressed.meshes[0].max_error;
+    d["met_tolerance"] = compressed.meshes[0].met_tolerance;
+    d["scale"] = frames.scale;
+    d["tolerance"] = tolerance;
+    d["near_singular"] = near_singular_;
+    d["warnings"] = compressed.warnings;
+    return d;
+  }
+
+private:
+  static double diagonal(const Positions& p) {
+    if (p.size() == 0) return 0;
+    const auto [xmin, xmax] = std::minmax_element(p.x.begin(), p.x.end());
+    const auto [ymin, ymax] = std::minmax_element(p.y.begin(), p.y.end());
+    const auto [zmin, zmax] = std::minmax_element(p.z.begin(), p.z.end());
+    return std::hypot(*xmax - *xmin, *ymax - *ymin, *zmax - *zmin);
+  }
+
+  const PyCharacter& character_;
+  std::size_t part_;
+  CorrectionStore store_;
+  std::size_t recorded_ = 0, near_singular_ = 0;
+  std::vector<double> blended_;
+  Positions delta_;
 };
 
 } // namespace
@@ -402,4 +518,12 @@ PYBIND11_MODULE(_volskin, m) {
       .def("joints", &PyCharacter::joints, py::arg("part") = 0)
       .def("topology", &PyCharacter::topology, py::arg("part") = 0)
       .def("volumes", &PyCharacter::volumes, py::arg("part") = 0);
+  py::class_<PyCorrectiveTargets>(m, "CorrectiveTargets")
+      .def(py::init<const PyCharacter&, std::size_t, std::size_t>(), py::arg("character"), py::arg("frames"),
+           py::arg("part") = 0, py::keep_alive<1, 2>())
+      .def_property_readonly("frames", &PyCorrectiveTargets::frames)
+      .def_property_readonly("recorded", &PyCorrectiveTargets::recorded)
+      .def("add", &PyCorrectiveTargets::add)
+      .def("compress", &PyCorrectiveTargets::compress, py::arg("clip_frames"), py::arg("tolerance") = MorphBakeOptions{}.tolerance,
+           py::arg("max_targets") = MorphBakeOptions{}.max_targets);
 }

@@ -31,6 +31,16 @@ struct CorrectiveFrames {
   const FrameSource* frames = nullptr;
 };
 
+/// One frame's correction in bind space, as the glTF morph targets (applied before skinning) store
+/// it: δ_i = A_i⁻¹ (corrected_i − base_i) with A_i = Σ_s w_is L_{j_is}, the blended linear part of
+/// the frame's joint matrices (`blended`: blended_linear of the welded influences, 9 per vertex).
+/// Skinning rest + δ with those joints gives base + A δ = corrected (exactly up to rounding).
+/// δ_i = 0 where corrected_i = base_i, and where A_i is near-singular (|det A_i| ≤ 1e-9 max|a|³):
+/// returns how many of those there were. `delta` is resized to the vertex count.
+/// \pre blended.size() == 9 · corrected.size(), base.size() == corrected.size().
+std::size_t bind_space_correction(std::span<const double> blended, const Positions& corrected, const Positions& base,
+                                  Positions& delta);
+
 class TemporaryFile;
 
 /// A bake's corrections of one node, frame by frame, stored as compress_frames reads them: per

@@ -221,3 +221,59 @@ def test_the_gil_is_released_during_a_bake(fox, tmp_path):
 def test_docstrings_carry_the_cli_help():
     assert "--gamma-exponent" in volskin.bake.__doc__
     assert "--method" in volskin.Character.__doc__
+
+
+def glb_morph_targets(path):
+    """The POSITION morph targets of a .glb's first mesh (its primitives concatenated): (K, n, 3) float32."""
+    data = pathlib.Path(path).read_bytes()
+    json_length = struct.unpack_from("<I", data, 12)[0]
+    gltf = json.loads(data[20:20 + json_length])
+    binary = data[20 + json_length + 8:]
+
+    def accessor(index):
+        a = gltf["accessors"][index]
+        view = gltf["bufferViews"][a["bufferView"]]
+        assert a["componentType"] == 5126 and a["type"] == "VEC3"
+        offset = view.get("byteOffset", 0) + a.get("byteOffset", 0)
+        stride = view.get("byteStride", 12)
+        raw = np.frombuffer(binary, dtype=np.uint8, count=stride * (a["count"] - 1) + 12, offset=offset)
+        return np.lib.stride_tricks.as_strided(raw.view(np.float32), (a["count"], 3), (stride, 4)).copy()
+
+    primitives = gltf["meshes"][0]["primitives"]
+    count = len(primitives[0].get("targets", []))
+    return np.stack([np.concatenate([accessor(p["targets"][k]["POSITION"]) for p in primitives])
+                     for k in range(count)]) if count else np.zeros((0, 0, 3), np.float32)
+
+
+def test_corrective_targets_equal_the_bake_glb_targets(fox, tmp_path):
+    character = volskin.Character(fox, contact_scope="frame")
+    clips = clips_of(character)
+    args = ["bake", fox, "-o", tmp_path, "--format", "glb", "--fps", FPS, "--contact-scope", "frame", "-q"]
+    for c in clips:
+        args += ["--clip", c]
+    done = cli(*args)
+    assert done.returncode == 0, done.stderr
+    report = json.loads((tmp_path / "report.json").read_text())["morph_targets"]["meshes"][0]
+    times = [character.frame_times(c, FPS) for c in clips]
+    recorder = volskin.CorrectiveTargets(character, sum(len(t) for t in times))
+    with pytest.raises(volskin.OptionError):
+        recorder.compress([1])  # not every frame recorded
+    for clip, clip_times in zip(clips, times):
+        for t in clip_times:
+            character.correct(clip, t)
+            assert recorder.add() == 0
+    with pytest.raises(volskin.OptionError):
+        recorder.add()  # one frame too many
+    out = recorder.compress([len(t) for t in times])
+    assert out["count"] == report["targets"] > 0
+    assert out["max_error"] == report["max_error"] and out["met_tolerance"] is report["met_tolerance"]
+    targets = glb_morph_targets(tmp_path / (pathlib.Path(fox).stem + ".volskin.glb"))
+    assert out["targets"].dtype == np.float32 and out["targets"].shape == (out["count"], character.vertex_count(), 3)
+    np.testing.assert_array_equal(out["targets"], targets)
+    assert [w.shape for w in out["weights"]] == [(len(t), out["count"]) for t in times]
+    assert max(float(np.abs(w).max()) for w in out["weights"]) <= 1.0
+
+
+def test_corrective_targets_refuse_dqs(fox):
+    with pytest.raises(volskin.OptionError):
+        volskin.CorrectiveTargets(volskin.Character(fox, skinning="dqs"), 3)

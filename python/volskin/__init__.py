@@ -18,8 +18,8 @@ import json as _json
 from . import _volskin
 from ._volskin import Error, InputError, OptionError, OutputError
 
-__all__ = ["Error", "InputError", "OptionError", "OutputError", "Character", "info", "check", "segment",
-           "bake", "run"]
+__all__ = ["Error", "InputError", "OptionError", "OutputError", "Character", "CorrectiveTargets", "info", "check",
+           "segment", "bake", "run"]
 
 
 def _arguments(options):
@@ -123,6 +123,36 @@ class Character(_volskin.Character):
         return _volskin.Character.from_arrays(np.asarray(positions, dtype=np.float64), np.asarray(triangles),
                                               np.asarray(joints), np.asarray(weights, dtype=np.float64),
                                               str(name), _arguments(options))
+
+
+class CorrectiveTargets(_volskin.CorrectiveTargets):
+    """Corrective morph targets of one part of a :class:`Character`, recorded frame by frame and
+    compressed exactly as ``volskin bake --format glb`` compresses its glTF morph targets (the same
+    C++ code: same frames and options give the same targets and weights).
+
+    ``CorrectiveTargets(character, frames, part=0)`` holds ``frames`` frames (in memory, 24 bytes per
+    welded vertex and frame). After each ``character.correct*`` call, ``add()`` records that frame's
+    correction in bind space: δ = A⁻¹ (corrected − base), A the blended linear part of the frame's
+    joint matrices, so that skinning ``rest + δ`` with them gives the corrected frame (returns the
+    number of vertices whose A is near-singular, left at δ = 0). Then
+    ``compress(clip_frames, tolerance=1e-4, max_targets=64)`` (``clip_frames``: the frame count of
+    each clip, in recording order, summing to ``frames``) returns a dict:
+
+    - ``targets``: (K, n, 3) float32, bind-space deltas per render vertex (for a
+      :meth:`Character.from_arrays` character: world space, the rest shape's frame),
+    - ``weights``: one (F_clip, K) float32 array per clip, every weight within [-1, 1],
+    - ``count`` (K), ``max_error`` (the largest vertex error of targets × weights over every frame,
+      relative to ``scale``, the rest shape's bounding-box diagonal), ``met_tolerance``,
+      ``tolerance``, ``near_singular``, ``warnings``.
+
+    Raises OptionError for a character skinned with ``skinning="dqs"`` (targets apply before linear
+    blend skinning)."""
+
+    def __init__(self, character, frames, part=0):
+        super().__init__(character, int(frames), int(part))
+
+    def compress(self, clip_frames, tolerance=1e-4, max_targets=64):
+        return super().compress([int(f) for f in clip_frames], float(tolerance), int(max_targets))
 
 
 for _f, _command in ((info, "info"), (check, "check"), (segment, "segment"), (bake, "bake")):

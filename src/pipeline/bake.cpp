@@ -197,27 +197,6 @@ BakePlan detail::plan_bake(const Asset& asset, const Character& character, const
 
 namespace {
 
-/// Maps a world-space displacement back to bind space: δ = A⁻¹ d with A = Σ w L. Returns false
-/// (δ = 0) where A is near-singular.
-bool to_bind_space(const double* a, double dx, double dy, double dz, double& ox, double& oy, double& oz) {
-  const double c00 = a[4] * a[8] - a[5] * a[7], c01 = a[5] * a[6] - a[3] * a[8], c02 = a[3] * a[7] - a[4] * a[6];
-  const double det = a[0] * c00 + a[1] * c01 + a[2] * c02;
-  double norm = 0;
-  for (int i = 0; i < 9; ++i) norm = std::max(norm, std::abs(a[i]));
-  if (!(std::abs(det) > 1e-9 * norm * norm * norm)) {
-    ox = oy = oz = 0;
-    return false;
-  }
-  const double inv = 1.0 / det;
-  const double i00 = c00 * inv, i01 = (a[2] * a[7] - a[1] * a[8]) * inv, i02 = (a[1] * a[5] - a[2] * a[4]) * inv;
-  const double i10 = c01 * inv, i11 = (a[0] * a[8] - a[2] * a[6]) * inv, i12 = (a[2] * a[3] - a[0] * a[5]) * inv;
-  const double i20 = c02 * inv, i21 = (a[1] * a[6] - a[0] * a[7]) * inv, i22 = (a[0] * a[4] - a[1] * a[3]) * inv;
-  ox = i00 * dx + i01 * dy + i02 * dz;
-  oy = i10 * dx + i11 * dy + i12 * dz;
-  oz = i20 * dx + i21 * dy + i22 * dz;
-  return true;
-}
-
 /// Per-thread buffers of the frame loop, allocated once.
 struct Worker {
   Worker(const Asset& asset, const Character& character, const std::vector<CorrectionModel>& models)
@@ -334,17 +313,7 @@ void bake_frame(const Asset& asset, const Character& character, const std::vecto
       }
       blended_linear(character.parts[p].welded_influences, worker.pipeline.evaluator().joints(p), worker.blended);
       Positions& delta = worker.delta[p];
-      const Positions& corrected = *frame.corrected;
-      delta.resize(u.size());
-      std::size_t near_singular = 0;
-      for (std::size_t i = 0; i < u.size(); ++i) {
-        const double dx = corrected.x[i] - lbs->x[i], dy = corrected.y[i] - lbs->y[i], dz = corrected.z[i] - lbs->z[i];
-        if (dx == 0 && dy == 0 && dz == 0) {
-          delta.x[i] = delta.y[i] = delta.z[i] = 0;
-          continue;
-        }
-        if (!to_bind_space(worker.blended.data() + 9 * i, dx, dy, dz, delta.x[i], delta.y[i], delta.z[i])) ++near_singular;
-      }
+      const std::size_t near_singular = bind_space_correction(worker.blended, *frame.corrected, *lbs, delta);
       out.stores[p]->write_frame(task, delta);
       out.singular[p][task] = near_singular;
     }

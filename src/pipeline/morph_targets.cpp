@@ -123,6 +123,47 @@ MorphMeshReport compress(const CorrectiveFrames& cf, const MorphBakeOptions& opt
 
 } // namespace
 
+namespace {
+
+/// Maps a world-space displacement back to bind space: δ = A⁻¹ d with A = Σ w L. Returns false
+/// (δ = 0) where A is near-singular.
+bool to_bind_space(const double* a, double dx, double dy, double dz, double& ox, double& oy, double& oz) {
+  const double c00 = a[4] * a[8] - a[5] * a[7], c01 = a[5] * a[6] - a[3] * a[8], c02 = a[3] * a[7] - a[4] * a[6];
+  const double det = a[0] * c00 + a[1] * c01 + a[2] * c02;
+  double norm = 0;
+  for (int i = 0; i < 9; ++i) norm = std::max(norm, std::abs(a[i]));
+  if (!(std::abs(det) > 1e-9 * norm * norm * norm)) {
+    ox = oy = oz = 0;
+    return false;
+  }
+  const double inv = 1.0 / det;
+  const double i00 = c00 * inv, i01 = (a[2] * a[7] - a[1] * a[8]) * inv, i02 = (a[1] * a[5] - a[2] * a[4]) * inv;
+  const double i10 = c01 * inv, i11 = (a[0] * a[8] - a[2] * a[6]) * inv, i12 = (a[2] * a[3] - a[0] * a[5]) * inv;
+  const double i20 = c02 * inv, i21 = (a[1] * a[6] - a[0] * a[7]) * inv, i22 = (a[0] * a[4] - a[1] * a[3]) * inv;
+  ox = i00 * dx + i01 * dy + i02 * dz;
+  oy = i10 * dx + i11 * dy + i12 * dz;
+  oz = i20 * dx + i21 * dy + i22 * dz;
+  return true;
+}
+
+} // namespace
+
+std::size_t bind_space_correction(std::span<const double> blended, const Positions& corrected, const Positions& base,
+                                  Positions& delta) {
+  assert(blended.size() == 9 * corrected.size() && base.size() == corrected.size());
+  delta.resize(corrected.size());
+  std::size_t near_singular = 0;
+  for (std::size_t i = 0; i < corrected.size(); ++i) {
+    const double dx = corrected.x[i] - base.x[i], dy = corrected.y[i] - base.y[i], dz = corrected.z[i] - base.z[i];
+    if (dx == 0 && dy == 0 && dz == 0) {
+      delta.x[i] = delta.y[i] = delta.z[i] = 0;
+      continue;
+    }
+    if (!to_bind_space(blended.data() + 9 * i, dx, dy, dz, delta.x[i], delta.y[i], delta.z[i])) ++near_singular;
+  }
+  return near_singular;
+}
+
 CorrectionStore::CorrectionStore(std::size_t vertices, std::size_t frames, const std::filesystem::path& spill_beside)
     : vertices_(vertices), frames_(frames) {
   if (spill_beside.empty()) memory_ = std::make_unique_for_overwrite<double[]>(3 * vertices * frames);
