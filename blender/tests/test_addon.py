@@ -2,10 +2,15 @@
   blender -b --factory-startup --python-exit-code 1 --python blender/tests/test_addon.py -- DATA_DIR WORKDIR [FIGURE.png]
 
 Installs the add-on from a zip, imports the Khronos Fox from glTF, exports it to FBX with Blender's
-exporter, starts a new scene, imports that FBX, bakes every action through the add-on, then reads
-Blender's evaluated mesh back per frame: its welded volume must be V0 (the rest volume) within 1e-6
-(the Mesh Cache replays float32 PC2). VOLSKIN_TEST_QUICK=1: every 4th frame. With FIGURE.png, a
-Workbench render of one frame, LBS beside corrected."""
+exporter, starts a new scene, imports that FBX, bakes every action through the add-on with each
+output, then reads Blender's evaluated mesh (depsgraph) back per frame:
+- Mesh Cache: its welded volume is V0 (the rest volume) within 1e-6 (float32 PC2);
+- corrective shape keys (before the Armature modifier, keyed per action): every vertex within twice
+  the morph tolerance (--tolerance 1e-4 of the diagonal) of the Mesh Cache's frame, the bound of
+  volskin's glTF morph-target replay test (tests/bake_gltf_test.cpp), and the welded volume within
+  the morph tolerance, 1e-4, of V0 (that test allows 1e-3).
+VOLSKIN_TEST_QUICK=1: every 4th frame. The figures of docs/python.md: blender/make_figures.py."""
+import json
 import os
 import shutil
 import sys
@@ -31,7 +36,6 @@ if not os.path.exists(fox):
             f.write(message + "\n")
     print(message + ": skipped")
     raise SystemExit(0)
-figure = argv[2] if len(argv) > 2 else None
 quick = os.environ.get("VOLSKIN_TEST_QUICK") == "1"
 step = 4 if quick else 1
 here = os.path.dirname(os.path.abspath(__file__))
@@ -78,6 +82,7 @@ settings.all_actions = True
 result = bpy.ops.volskin.bake(frame_step=step)
 assert result == {"FINISHED"}, result
 assert obj.modifiers[-1].type == "MESH_CACHE"
+baked = time.perf_counter()
 
 
 def welded_volume(positions, triangles, weld):
@@ -93,9 +98,11 @@ rest, triangles, _, _ = volskin_addon.rest_arrays(obj, armature)
 _, weld = np.unique(rest, axis=0, return_inverse=True)
 weld = weld.reshape(-1)
 v0 = welded_volume(rest, triangles, weld)
+diagonal = float(np.linalg.norm(rest.max(axis=0) - rest.min(axis=0)))
 worst, worst_lbs, frames = 0.0, 0.0, 0
 scene = bpy.context.scene
 cache = obj.modifiers[volskin_addon.MODIFIER]
+exact = {}  # (action, frame): the Mesh Cache's evaluated positions
 for action in actions:
     armature.animation_data.action = action
     start, end = int(action.frame_range[0]), int(action.frame_range[1])
@@ -104,6 +111,7 @@ for action in actions:
         cache.show_viewport = True
         depsgraph = bpy.context.evaluated_depsgraph_get()
         corrected, _ = volskin_addon.evaluated_positions(obj, depsgraph)
+        exact[action.name, f] = corrected
         worst = max(worst, abs(welded_volume(corrected, triangles, weld) / v0 - 1))
         cache.show_viewport = False
         depsgraph = bpy.context.evaluated_depsgraph_get()
@@ -112,50 +120,40 @@ for action in actions:
         cache.show_viewport = True
         frames += 1
 print(f"volskin test: {frames} frames of {len(actions)} actions read back: LBS volume error up to {worst_lbs:.3e}, "
-      f"Mesh Cache (corrected) up to {worst:.3e}; {time.perf_counter() - started:.1f} s")
+      f"Mesh Cache (corrected) up to {worst:.3e}; bake {baked - started:.1f} s, total {time.perf_counter() - started:.1f} s")
 assert worst_lbs > 1e-3, worst_lbs  # the test would not notice a cache that plays LBS
 assert worst <= 1e-6, worst
 
-if figure:
-    # One frame of the last action near its largest loss: LBS (cache off) beside corrected.
-    scene.render.engine = "BLENDER_WORKBENCH"
-    scene.display.shading.light = "STUDIO"
-    scene.display.shading.color_type = "SINGLE"
-    scene.render.resolution_x, scene.render.resolution_y = 640, 480
-    scene.render.film_transparent = False
-    cam_data = bpy.data.cameras.new("camera")
-    cam = bpy.data.objects.new("camera", cam_data)
-    scene.collection.objects.link(cam)
-    scene.camera = cam
-    run = next((a for a in actions if "Run" in a.name), actions[-1])
-    armature.animation_data.action = run
-    import json
-    with open(os.path.join(settings.directory, "volskin_report.json")) as f:
-        curve = json.load(f)["actions"][run.name]["curve"]
-    worst_frame = min(curve, key=lambda c: c["lbs"] / c["rest"])
-    print(f"volskin test: figure at {run.name} frame {worst_frame['frame']}: "
-          f"LBS volume {100 * (worst_frame['lbs'] / worst_frame['rest'] - 1):+.2f} %")
-    scene.frame_set(worst_frame["frame"])
-    depsgraph = bpy.context.evaluated_depsgraph_get()
-    points, _ = volskin_addon.evaluated_positions(obj, depsgraph)
-    centre = (points.min(axis=0) + points.max(axis=0)) / 2
-    size = float(np.linalg.norm(points.max(axis=0) - points.min(axis=0)))
-    from mathutils import Vector
-    cam.location = Vector(centre) + Vector((size * 1.1, -size * 1.1, size * 0.4))
-    cam.rotation_euler = (Vector(centre) - cam.location).to_track_quat("-Z", "Y").to_euler()
-    images = []
-    for on in (False, True):
-        cache.show_render = on
-        path = os.path.join(work, f"render_{int(on)}.png")
-        scene.render.filepath = path
-        bpy.ops.render.render(write_still=True)
-        img = bpy.data.images.load(path)
-        px = np.array(img.pixels[:]).reshape(img.size[1], img.size[0], 4)
-        images.append(px)
-    both = np.concatenate(images, axis=1)
-    out = bpy.data.images.new("figure", both.shape[1], both.shape[0], alpha=True)
-    out.pixels = both.reshape(-1)
-    out.filepath_raw = figure
-    out.file_format = "PNG"
-    out.save()
-    print("volskin test: wrote", figure)
+# The same actions as corrective shape keys: they replace the Mesh Cache.
+tolerance = 1e-4
+settings.output = "SHAPE_KEYS"
+settings.tolerance = tolerance
+shaped = time.perf_counter()
+result = bpy.ops.volskin.bake(frame_step=step)
+assert result == {"FINISHED"}, result
+assert volskin_addon.MODIFIER not in obj.modifiers
+keys = obj.data.shape_keys
+names = [k.name for k in keys.key_blocks if k.name.startswith(volskin_addon.KEY_PREFIX)]
+with open(os.path.join(settings.directory, "volskin_report.json")) as f:
+    summary = json.load(f)
+assert summary["output"] == "SHAPE_KEYS" and summary["shape_keys"]["count"] == len(names) > 0, summary["shape_keys"]
+assert summary["shape_keys"]["met_tolerance"], summary["shape_keys"]
+assert os.path.exists(os.path.join(settings.directory, "volskin_frames.csv"))
+assert scene.volskin.last_report.count("\n") >= len(actions)
+print(f"volskin test: {len(names)} shape keys, compressed to {summary['shape_keys']['max_error']:.2e} of the diagonal; "
+      f"bake {time.perf_counter() - shaped:.1f} s")
+worst_keys, worst_position = 0.0, 0.0
+for action in actions:
+    armature.animation_data.action = action
+    start, end = int(action.frame_range[0]), int(action.frame_range[1])
+    for f in range(start, end + 1, step):
+        scene.frame_set(f)  # the add-on's handler selects the action's shape-key action
+        assert keys.animation_data.action.name == action.name + volskin_addon.ACTION_SUFFIX
+        depsgraph = bpy.context.evaluated_depsgraph_get()
+        corrected, _ = volskin_addon.evaluated_positions(obj, depsgraph)
+        worst_keys = max(worst_keys, abs(welded_volume(corrected, triangles, weld) / v0 - 1))
+        worst_position = max(worst_position, float(np.linalg.norm(corrected - exact[action.name, f], axis=1).max()) / diagonal)
+print(f"volskin test: shape keys read back: volume error up to {worst_keys:.3e}, vertices up to "
+      f"{worst_position:.2e} of the diagonal from the Mesh Cache; total {time.perf_counter() - started:.1f} s")
+assert worst_position <= 2 * tolerance, worst_position
+assert worst_keys <= tolerance, worst_keys
