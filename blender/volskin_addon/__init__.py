@@ -196,16 +196,18 @@ def write_shape_keys(obj, compressed, spans, world):
 
 
 def report_lines(summary):
-    """The panel's report: zones, each action's volumes, the shape keys, the warnings."""
+    """The panel's report, short lines: zones, each action's volumes, the shape keys, the warnings
+    (the files hold everything)."""
     zones = summary["zones"]["names"]
     lines = [f"{len(zones)} zone{'s' if len(zones) != 1 else ''}: {', '.join(zones)}"]
     for name, a in summary["actions"].items():
-        lines.append(f"{name}: {a['frames']} frames, LBS {100 * a['lbs_volume_min']:+.2f} … "
-                     f"{100 * a['lbs_volume_max']:+.2f} %, corrected error {a['corrected_error_max']:.1e}")
+        lines.append(f"{name.split('|')[-1]}: {a['frames']} frames")  # FBX actions are "Armature|Action"
+        lines.append(f"   LBS {100 * a['lbs_volume_min']:+.2f} … {100 * a['lbs_volume_max']:+.2f} %")
+        lines.append(f"   corrected: error {a['corrected_error_max']:.1e}")
     keys = summary.get("shape_keys")
     if keys:
-        lines.append(f"{keys['count']} shape keys, max vertex error {keys['max_error']:.1e} of the diagonal"
-                     + ("" if keys["met_tolerance"] else f" (above the tolerance {keys['tolerance']:g})"))
+        lines.append(f"{keys['count']} shape keys, error {keys['max_error']:.1e}"
+                     + ("" if keys["met_tolerance"] else " > tolerance"))
     lines += [f"warning: {w}" for w in summary["warnings"]]
     return lines
 
@@ -452,13 +454,16 @@ class VOLSKIN_PT_panel(bpy.types.Panel):
     def draw(self, context):
         settings = context.scene.volskin
         layout = self.layout
-        layout.prop(settings, "output", expand=True)
+        layout.use_property_split = True
+        layout.use_property_decorate = False
+        row = layout.row()
+        row.use_property_split = False
+        row.prop(settings, "output", expand=True)
         for prop in ("directory", "all_actions", "method", "strength", "contact", "segment", "gamma_smooth"):
             layout.prop(settings, prop)
         if settings.output == "SHAPE_KEYS":
-            row = layout.row(align=True)
-            row.prop(settings, "tolerance")
-            row.prop(settings, "max_targets")
+            layout.prop(settings, "tolerance")
+            layout.prop(settings, "max_targets")
         layout.operator(VOLSKIN_OT_bake.bl_idname)
         if settings.last_report:
             box = layout.box()
