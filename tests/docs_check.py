@@ -35,7 +35,7 @@ FOREIGN_OPTIONS = {
     # cmake and ctest
     "--build", "--target", "--test-dir", "--output-on-failure", "--install", "--prefix",
     # blender (the add-on's headless test)
-    "--factory-startup", "--python-exit-code", "--python",
+    "--factory-startup", "--python-exit-code", "--python", "--enable-event-simulate",
     # scripts/install-deps.sh; tests/tools/preview_check.mjs
     "--clang", "--fuzz", "--view-only",
 }
