@@ -160,7 +160,8 @@ public:
 
   static std::unique_ptr<PyCharacter> from_arrays(const Array& positions, const py::array_t<std::int64_t, py::array::c_style | py::array::forcecast>& triangles,
                                                   const py::array_t<std::int64_t, py::array::c_style | py::array::forcecast>& joints,
-                                                  const Array& weights, const std::string& name, const std::vector<std::string>& args) {
+                                                  const Array& weights, const std::string& name, const std::vector<std::string>& args,
+                                                  const std::vector<std::string>& joint_names) {
     auto asset = std::make_unique<Asset>();
     asset->path = name;
     const auto bad = [&](const std::string& what) { return InputError(name, what); };
@@ -222,7 +223,8 @@ public:
     asset->roots.push_back(0);
     for (std::int64_t j = 0; j <= max_joint; ++j) {
       Node joint;
-      joint.name = fmt::format("joint{}", j);
+      joint.name = static_cast<std::size_t>(j) < joint_names.size() ? joint_names[static_cast<std::size_t>(j)]
+                                                                    : fmt::format("joint{}", j);
       skin.joints.push_back(static_cast<int>(asset->nodes.size()));
       skin.inverse_bind.push_back(Eigen::Matrix4d::Identity());
       asset->roots.push_back(static_cast<int>(asset->nodes.size()));
@@ -503,7 +505,7 @@ PYBIND11_MODULE(_volskin, m) {
   py::class_<PyCharacter>(m, "Character")
       .def(py::init<const std::string&, const std::vector<std::string>&>(), py::arg("path"), py::arg("args"))
       .def_static("from_arrays", &PyCharacter::from_arrays, py::arg("positions"), py::arg("triangles"), py::arg("joints"),
-                  py::arg("weights"), py::arg("name"), py::arg("args"))
+                  py::arg("weights"), py::arg("name"), py::arg("args"), py::arg("joint_names") = std::vector<std::string>{})
       .def_property_readonly("clips", &PyCharacter::clips)
       .def_property_readonly("parts", &PyCharacter::parts)
       .def_property_readonly("warnings", &PyCharacter::warnings)

@@ -138,7 +138,9 @@ with open(os.path.join(settings.directory, "volskin_report.json")) as f:
     summary = json.load(f)
 assert summary["output"] == "SHAPE_KEYS" and summary["shape_keys"]["count"] == len(names) > 0, summary["shape_keys"]
 assert summary["shape_keys"]["met_tolerance"], summary["shape_keys"]
-assert os.path.exists(os.path.join(settings.directory, "volskin_frames.csv"))
+with open(os.path.join(settings.directory, "volskin_frames.csv")) as f:
+    rows = f.read().splitlines()[1:]
+assert len(rows) == len(summary["zones"]["names"]) * sum(a["frames"] for a in summary["actions"].values()), len(rows)
 assert scene.volskin.last_report.count("\n") >= len(actions)
 print(f"volskin test: {len(names)} shape keys, compressed to {summary['shape_keys']['max_error']:.2e} of the diagonal; "
       f"bake {time.perf_counter() - shaped:.1f} s")

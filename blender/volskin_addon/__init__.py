@@ -199,7 +199,10 @@ def report_lines(summary):
     """The panel's report, short lines: zones, each action's volumes, the shape keys, the warnings
     (the files hold everything)."""
     zones = summary["zones"]["names"]
-    lines = [f"{len(zones)} zone{'s' if len(zones) != 1 else ''}: {', '.join(zones)}"]
+    if len(zones) == 1:
+        lines = [f"1 zone: {zones[0]}"]
+    else:
+        lines = [f"{len(zones)} zones:"] + ["   " + ", ".join(zones[i:i + 3]) for i in range(0, len(zones), 3)]
     for name, a in summary["actions"].items():
         lines.append(f"{name.split('|')[-1]}: {a['frames']} frames")  # FBX actions are "Armature|Action"
         lines.append(f"   LBS {100 * a['lbs_volume_min']:+.2f} … {100 * a['lbs_volume_max']:+.2f} %")
@@ -244,7 +247,9 @@ def bake(context, obj, actions, directory, settings, report=print, frame_step=1)
     remove_mesh_cache(obj)
     remove_shape_keys(obj)
     rest, tris, joints, weights = rest_arrays(obj, armature)
-    character = volskin.Character.from_arrays(rest, tris, joints, weights, name=obj.name, **volskin_options(settings))
+    character = volskin.Character.from_arrays(rest, tris, joints, weights, name=obj.name,
+                                              joint_names=[b.name for b in armature.data.bones] + ["(no bone)"],
+                                              **volskin_options(settings))
     joint_count = character.joint_count()
     os.makedirs(directory, exist_ok=True)
     scene = context.scene

@@ -111,18 +111,21 @@ class Character(_volskin.Character):
         super().__init__(str(path), _arguments(options))
 
     @staticmethod
-    def from_arrays(positions, triangles, joints, weights, name="mesh", **options):
+    def from_arrays(positions, triangles, joints, weights, name="mesh", joint_names=None, **options):
         """A character from a host's mesh (e.g. Blender's): rest positions (n, 3) in world space (the
         bind shape), triangles (m, 3), per vertex ``joints`` (n, w) int and ``weights`` (n, w).
 
         Every joint's bind matrix is the identity, so the joint matrices ``correct_joints`` and
         ``correct_positions`` take are world-space maps from the rest shape to the pose. Welding,
         components, regions and the bind volume V0 are computed as for a glTF file; raises
-        InputError naming ``name`` for unusable arrays."""
+        InputError naming ``name`` for unusable arrays. ``joint_names`` (optional, one per joint
+        index) name the joints, and so the regions of ``segment="joints"`` or ``"bones"``
+        (else joint0, joint1, ...)."""
         import numpy as np
         return _volskin.Character.from_arrays(np.asarray(positions, dtype=np.float64), np.asarray(triangles),
                                               np.asarray(joints), np.asarray(weights, dtype=np.float64),
-                                              str(name), _arguments(options))
+                                              str(name), _arguments(options),
+                                              [str(n) for n in (joint_names or [])])
 
 
 class CorrectiveTargets(_volskin.CorrectiveTargets):
