@@ -10,7 +10,7 @@ sources.
 bl_info = {
     "name": "volskin",
     "author": "volskin",
-    "version": (0, 1, 0),
+    "version": (0, 2, 0),
     "blender": (3, 4, 0),
     "location": "View3D > Sidebar > volskin",
     "description": "Restore the volume that linear blend skinning loses: bake a Mesh Cache or corrective shape keys per action",
