@@ -728,7 +728,9 @@
       frameCamera();
     }
     setPlaying(!hash.has('paused') && !hash.has('frame'));
-    window.volskinPreview = {setClip, setFrame, setPlaying, state,
+    // For tests and scripts (tests/tools/seams_check.mjs): the page's own three.js, and the two models
+    // the measurements pose (probe.lbs, probe.corrected: pose(c, t), position(part, r, out), volume(), parts).
+    window.volskinPreview = {setClip, setFrame, setPlaying, state, THREE, probe, data,
                              setColour: (mode) => { state.colour = mode; $('colour').value = mode; applyColourMode(); }};
     requestAnimationFrame(tick);
     await measureAll();

@@ -4,6 +4,8 @@
 #include <algorithm>
 #include <cmath>
 #include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
 
 #include "support/data.hpp"
 #include "support/procedural.hpp"
@@ -14,6 +16,7 @@
 #include "volskin/io/gltf_create.hpp"
 #include "volskin/io/pc2.hpp"
 #include "volskin/pose.hpp"
+#include "volskin/preview.hpp"
 #include "volskin/seams.hpp"
 
 using namespace volskin;
@@ -218,4 +221,100 @@ BOOST_AUTO_TEST_CASE(seam_policy_parses) {
   BOOST_TEST(to_string(parse_seam_policy("weld")) == "weld");
   BOOST_TEST(to_string(parse_seam_policy("keep")) == "keep");
   BOOST_CHECK_THROW(parse_seam_policy("merge"), OptionError);
+}
+
+namespace {
+
+std::string quoted(const std::string& s) {
+  std::string out = "'";
+  for (const char c : s) out += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return out + "'";
+}
+
+/// What three.js draws of the cracked limb baked with `seams`, played by the preview page in headless
+/// Chromium (tests/tools/seams_check.mjs): per baked frame the volume of the render triangles, of the
+/// welded surface as drawn, the volume the bake reported, the largest seam gap and the drawn extent.
+/// Also leaves a screenshot of the page's 3D view at the most bent frame, seams-<weld|keep>.png, in the
+/// working folder. Nothing when three.js, node, puppeteer-core or Chromium is missing (skip: a failure
+/// under VOLSKIN_REQUIRE_DATA=1).
+std::optional<nlohmann::json> play_in_browser(SeamPolicy seams, const fs::path& dir) {
+  try {
+    find_three();
+  } catch (const OptionError& e) {
+    test::skip(e.what());
+    return std::nullopt;
+  }
+  const fs::path input = dir / "cracked.glb";
+  if (!fs::exists(input)) create_gltf(cracked_limb(), input, {.normals = false});
+  const fs::path out = dir / ("page-" + to_string(seams));
+  std::string text;
+  const int baked = test::run_command(quoted(test::app_path().string()) + " preview " + quoted(input.string()) + " -o " +
+                                          quoted(out.string()) + " -q --fps 8 --seams " + to_string(seams), text);
+  BOOST_REQUIRE_MESSAGE(baked == 0, "volskin preview failed: " << text);
+  const fs::path tool = fs::path(VOLSKIN_SOURCE_DIR) / "tests" / "tools" / "seams_check.mjs";
+  // The 3D view at the most bent frame, plain LBS | corrected, left in the working folder (docs/assets.md shows it).
+  const fs::path screenshot = fs::current_path() / ("seams-" + to_string(seams) + ".png");
+  const int status = test::run_command("node " + quoted(tool.string()) + " " + quoted((out / "index.html").string()) +
+                                           " --hash '#frame=worst' --view-only --size 1630x827 --screenshot " +
+                                           quoted(screenshot.string()) + " 2>/dev/null", text);
+  if (status == 3 || status == 127) {
+    test::skip("browser test (" + text.substr(0, text.find('\n')) + ")");
+    return std::nullopt;
+  }
+  BOOST_REQUIRE_MESSAGE(status == 0, "seams_check.mjs failed (" << status << "): " << text);
+  nlohmann::json result = nlohmann::json::parse(text, nullptr, false);
+  BOOST_REQUIRE_MESSAGE(result.is_object(), "seams_check.mjs printed no JSON: " << text);
+  BOOST_TEST(result["consoleErrors"].empty(), "console errors: " << result["consoleErrors"].dump());
+  BOOST_REQUIRE_MESSAGE(!result["status"].contains("error"), "the page failed: " << result["status"].dump());
+  BOOST_REQUIRE(result["frames"].size() == static_cast<std::size_t>(result["status"]["frames"].get<int>()));
+  BOOST_REQUIRE(result["frames"].size() > 2u);
+  return result;
+}
+
+struct Drawn {
+  double rendered_vs_reported = 0, rendered_vs_welded = 0, welded_vs_reported = 0, gap = 0, diagonal = 0;
+};
+
+Drawn worst_of(const nlohmann::json& frames) {
+  Drawn d;
+  for (const auto& f : frames) {
+    const double rendered = f["rendered"].get<double>(), welded = f["welded"].get<double>(), reported = f["reported"].get<double>();
+    BOOST_REQUIRE(reported > 0);
+    d.rendered_vs_reported = std::max(d.rendered_vs_reported, std::abs(rendered / reported - 1));
+    d.rendered_vs_welded = std::max(d.rendered_vs_welded, std::abs(rendered / welded - 1));
+    d.welded_vs_reported = std::max(d.welded_vs_reported, std::abs(welded / reported - 1));
+    d.gap = std::max(d.gap, f["gap"].get<double>());
+    d.diagonal = std::max(d.diagonal, f["diagonal"].get<double>());
+  }
+  return d;
+}
+
+} // namespace
+
+// The cracked limb baked to glTF and played by three.js in the preview page: what three.js itself
+// draws (SkinnedMesh.getVertexPosition: morph targets at the animated weights, then its bone
+// transform), the volume summed over the render triangles. With seams welded it is the welded volume
+// the bake reported, within the morph tolerance; with seams kept the cracks show in it.
+BOOST_AUTO_TEST_CASE(three_js_draws_the_welded_volume_when_seams_are_welded, *boost::unit_test::label("browser")) {
+  const fs::path dir = test::temp_dir("seams-browser");
+  const double tolerance = BakeOptions{}.morph.tolerance;  // per vertex, relative to the diagonal
+  const auto weld = play_in_browser(SeamPolicy::weld, dir);
+  if (!weld) return fs::remove_all(dir), void();
+  const Drawn w = worst_of((*weld)["frames"]);
+  const auto keep = play_in_browser(SeamPolicy::keep, dir);
+  if (!keep) return fs::remove_all(dir), void();
+  const Drawn k = worst_of((*keep)["frames"]);
+  BOOST_TEST_MESSAGE("three.js, " << (*weld)["frames"].size() << " frames, max |V/V' - 1| (tolerance " << tolerance << "):"
+                     << "\n  weld: rendered vs reported " << w.rendered_vs_reported << ", rendered vs welded " << w.rendered_vs_welded
+                     << ", welded vs reported " << w.welded_vs_reported << ", seam gap " << w.gap << " (diagonal " << w.diagonal << ")"
+                     << "\n  keep: rendered vs reported " << k.rendered_vs_reported << ", rendered vs welded " << k.rendered_vs_welded
+                     << ", welded vs reported " << k.welded_vs_reported << ", seam gap " << k.gap << " (diagonal " << k.diagonal << ")");
+  BOOST_TEST(w.rendered_vs_reported <= tolerance);
+  BOOST_TEST(w.rendered_vs_welded <= tolerance);
+  BOOST_TEST(w.gap <= tolerance * w.diagonal);
+  // Kept seams: the same glTF path, the same measurement, and the drawn surface is not the welded one.
+  BOOST_TEST(k.rendered_vs_reported > tolerance);
+  BOOST_TEST(k.rendered_vs_welded > tolerance);
+  BOOST_TEST(k.gap > 100 * tolerance * k.diagonal);
+  fs::remove_all(dir);
 }
