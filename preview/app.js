@@ -728,9 +728,11 @@
       frameCamera();
     }
     setPlaying(!hash.has('paused') && !hash.has('frame'));
-    // For tests and scripts (tests/tools/seams_check.mjs): the page's own three.js, and the two models
-    // the measurements pose (probe.lbs, probe.corrected: pose(c, t), position(part, r, out), volume(), parts).
-    window.volskinPreview = {setClip, setFrame, setPlaying, state, THREE, probe, data,
+    // For tests and scripts (tests/tools/seams_check.mjs): the page's own three.js, the two models on
+    // screen and the two the measurements pose (probe.lbs, probe.corrected: pose(c, t),
+    // position(part, r, out), volume(), parts), the camera and its controls.
+    window.volskinPreview = {setClip, setFrame, setPlaying, state, THREE, probe, data, models: {lbs, corrected},
+                             camera, controls, sun, requestRender,
                              setColour: (mode) => { state.colour = mode; $('colour').value = mode; applyColourMode(); }};
     requestAnimationFrame(tick);
     await measureAll();

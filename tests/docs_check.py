@@ -36,8 +36,8 @@ FOREIGN_OPTIONS = {
     "--build", "--target", "--test-dir", "--output-on-failure", "--install", "--prefix",
     # blender (the add-on's headless test)
     "--factory-startup", "--python-exit-code", "--python",
-    # scripts/install-deps.sh; tests/tools/preview_check.mjs
-    "--clang", "--fuzz", "--view-only",
+    # scripts/install-deps.sh; tests/tools/preview_check.mjs and seams_check.mjs
+    "--clang", "--fuzz", "--view-only", "--hash", "--size", "--screenshot", "--zoom", "--zoom-on", "--zoom-from",
 }
 
 

@@ -280,6 +280,9 @@ Drawn worst_of(const nlohmann::json& frames) {
   for (const auto& f : frames) {
     const double rendered = f["rendered"].get<double>(), welded = f["welded"].get<double>(), reported = f["reported"].get<double>();
     BOOST_REQUIRE(reported > 0);
+    // Every welded face of the limb is drawn by one render triangle: `rendered` sums the whole surface.
+    BOOST_TEST(f["matched"].get<int>() == f["volumeTriangles"].get<int>());
+    BOOST_TEST(f["rendered"].get<double>() == f["renderedAll"].get<double>());
     d.rendered_vs_reported = std::max(d.rendered_vs_reported, std::abs(rendered / reported - 1));
     d.rendered_vs_welded = std::max(d.rendered_vs_welded, std::abs(rendered / welded - 1));
     d.welded_vs_reported = std::max(d.welded_vs_reported, std::abs(welded / reported - 1));
