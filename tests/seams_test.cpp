@@ -302,10 +302,12 @@ BOOST_AUTO_TEST_CASE(three_js_draws_the_welded_volume_when_seams_are_welded, *bo
   const fs::path dir = test::temp_dir("seams-browser");
   const double tolerance = BakeOptions{}.morph.tolerance;  // per vertex, relative to the diagonal
   const auto weld = play_in_browser(SeamPolicy::weld, dir);
-  if (!weld) return fs::remove_all(dir), void();
+  const auto keep = weld ? play_in_browser(SeamPolicy::keep, dir) : std::nullopt;
+  if (!weld || !keep) {
+    fs::remove_all(dir);
+    return;
+  }
   const Drawn w = worst_of((*weld)["frames"]);
-  const auto keep = play_in_browser(SeamPolicy::keep, dir);
-  if (!keep) return fs::remove_all(dir), void();
   const Drawn k = worst_of((*keep)["frames"]);
   BOOST_TEST_MESSAGE("three.js, " << (*weld)["frames"].size() << " frames, max |V/V' - 1| (tolerance " << tolerance << "):"
                      << "\n  weld: rendered vs reported " << w.rendered_vs_reported << ", rendered vs welded " << w.rendered_vs_welded
