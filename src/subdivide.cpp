@@ -26,29 +26,36 @@ void for_chunks(std::size_t count, Body&& body) {
   parallel_for_each(chunks, [&](std::size_t c) { body(c * count / chunks, (c + 1) * count / chunks); });
 }
 
-} // namespace
-
-SubdivisionLevel subdivision_level(std::size_t vertex_count, std::span<const Triangle> triangles, SubdivisionRule rule) {
-  SubdivisionLevel level;
-  level.old_vertices = vertex_count;
-  // Corners: (edge key, opposite vertex), sorted, give each edge its faces and opposite vertices.
+/// Corners: (edge key, opposite vertex), sorted, give each edge its faces and opposite vertices.
+struct EdgeCorners {
   std::vector<std::pair<std::uint64_t, std::int32_t>> corners;
+  std::vector<std::size_t> edge_first;  // into corners
+
+  std::size_t faces_of(std::size_t e) const { return edge_first[e + 1] - edge_first[e]; }
+};
+
+/// The corners of the triangles, and their edges (sorted by key) into level.edges.
+EdgeCorners edge_corners(std::span<const Triangle> triangles, SubdivisionLevel& level) {
+  EdgeCorners out;
+  auto& corners = out.corners;
   corners.reserve(3 * triangles.size());
   for (const Triangle& t : triangles)
     for (int k = 0; k < 3; ++k)
       corners.emplace_back(edge_key(t[static_cast<std::size_t>(k)], t[static_cast<std::size_t>((k + 1) % 3)]),
                            t[static_cast<std::size_t>((k + 2) % 3)]);
   std::sort(corners.begin(), corners.end());
-  std::vector<std::size_t> edge_first;  // into corners
   for (std::size_t i = 0; i < corners.size(); ++i)
     if (i == 0 || corners[i].first != corners[i - 1].first) {
-      edge_first.push_back(i);
+      out.edge_first.push_back(i);
       level.edges.push_back({static_cast<std::int32_t>(corners[i].first >> 32),
                              static_cast<std::int32_t>(corners[i].first & 0xFFFFFFFFu)});
     }
-  edge_first.push_back(corners.size());
-  const std::size_t ne = level.edges.size();
-  auto faces_of = [&](std::size_t e) { return edge_first[e + 1] - edge_first[e]; };
+  out.edge_first.push_back(corners.size());
+  return out;
+}
+
+/// Each triangle split in four at its edges' new vertices.
+void split_triangles(std::size_t vertex_count, std::span<const Triangle> triangles, SubdivisionLevel& level) {
   auto edge_index = [&](std::int32_t a, std::int32_t b) {
     const std::uint64_t key = edge_key(a, b);
     const auto it = std::lower_bound(level.edges.begin(), level.edges.end(), key, [](const auto& edge, std::uint64_t k) {
@@ -56,42 +63,65 @@ SubdivisionLevel subdivision_level(std::size_t vertex_count, std::span<const Tri
     });
     return static_cast<std::int32_t>(vertex_count + static_cast<std::size_t>(it - level.edges.begin()));
   };
-
   level.triangles.reserve(4 * triangles.size());
   for (const auto& [a, b, c] : triangles) {
     const std::int32_t ab = edge_index(a, b), bc = edge_index(b, c), ca = edge_index(c, a);
     level.triangles.insert(level.triangles.end(), {{a, ab, ca}, {b, bc, ab}, {c, ca, bc}, {ab, bc, ca}});
   }
+}
 
-  // Vertex → incident edges (neighbours), and how many of them are creases.
-  std::vector<std::int32_t> degree(vertex_count, 0), creases(vertex_count, 0);
+/// Vertex → incident edges (neighbours), and how many of them are creases.
+struct VertexEdges {
+  std::vector<std::int32_t> degree, creases;
+  Csr incident;
+};
+
+VertexEdges vertex_edges(std::size_t vertex_count, const SubdivisionLevel& level, const EdgeCorners& edges) {
+  const std::size_t ne = level.edges.size();
+  VertexEdges out;
+  out.degree.assign(vertex_count, 0);
+  out.creases.assign(vertex_count, 0);
   for (std::size_t e = 0; e < ne; ++e)
     for (const std::int32_t v : level.edges[e]) {
-      ++degree[static_cast<std::size_t>(v)];
-      creases[static_cast<std::size_t>(v)] += faces_of(e) != 2 ? 1 : 0;
+      ++out.degree[static_cast<std::size_t>(v)];
+      out.creases[static_cast<std::size_t>(v)] += edges.faces_of(e) != 2 ? 1 : 0;
     }
-  Csr incident;
+  Csr& incident = out.incident;
   incident.offsets.assign(vertex_count + 1, 0);
-  for (std::size_t v = 0; v < vertex_count; ++v) incident.offsets[v + 1] = incident.offsets[v] + degree[v];
+  for (std::size_t v = 0; v < vertex_count; ++v) incident.offsets[v + 1] = incident.offsets[v] + out.degree[v];
   incident.items.resize(static_cast<std::size_t>(incident.offsets.back()));
   {
     std::vector<std::int32_t> fill(incident.offsets.begin(), incident.offsets.end() - 1);
     for (std::size_t e = 0; e < ne; ++e)
       for (const std::int32_t v : level.edges[e]) incident.items[static_cast<std::size_t>(fill[static_cast<std::size_t>(v)]++)] = static_cast<std::int32_t>(e);
   }
+  return out;
+}
 
+/// The stencils' sizes: old vertices first, then one new vertex per edge.
+void size_stencils(std::size_t vertex_count, SubdivisionRule rule, const EdgeCorners& edges, const VertexEdges& around,
+                   SubdivisionLevel& level) {
+  const std::size_t ne = level.edges.size();
   auto& offsets = level.stencil.offsets;
   offsets.assign(vertex_count + ne + 1, 0);
   for (std::size_t v = 0; v < vertex_count; ++v) {
     std::int32_t size = 1;
-    if (rule == SubdivisionRule::loop) size = creases[v] == 0 ? 1 + degree[v] : creases[v] == 2 ? 3 : 1;
+    if (rule == SubdivisionRule::loop) size = around.creases[v] == 0 ? 1 + around.degree[v] : around.creases[v] == 2 ? 3 : 1;
     offsets[v + 1] = offsets[v] + size;
   }
   for (std::size_t e = 0; e < ne; ++e)
-    offsets[vertex_count + e + 1] = offsets[vertex_count + e] + (rule == SubdivisionRule::loop && faces_of(e) == 2 ? 4 : 2);
+    offsets[vertex_count + e + 1] = offsets[vertex_count + e] + (rule == SubdivisionRule::loop && edges.faces_of(e) == 2 ? 4 : 2);
   level.stencil.items.resize(static_cast<std::size_t>(offsets.back()));
   level.weights.resize(static_cast<std::size_t>(offsets.back()));
+}
 
+/// The old vertices' stencils: kept (midpoint, corners), crease rule, or Loop's β rule.
+void vertex_stencils(std::size_t vertex_count, SubdivisionRule rule, const EdgeCorners& edges, const VertexEdges& vertex,
+                     SubdivisionLevel& level) {
+  const auto& offsets = level.stencil.offsets;
+  const auto& degree = vertex.degree;
+  const auto& creases = vertex.creases;
+  const Csr& incident = vertex.incident;
   for_chunks(vertex_count, [&](std::size_t begin, std::size_t end) {
     for (std::size_t v = begin; v < end; ++v) {
       auto k = static_cast<std::size_t>(offsets[v]);
@@ -108,7 +138,7 @@ SubdivisionLevel subdivision_level(std::size_t vertex_count, std::span<const Tri
       } else if (creases[v] == 2) {
         put(self, 0.75);
         for (const std::int32_t e : around)
-          if (faces_of(static_cast<std::size_t>(e)) != 2) put(other(e), 0.125);
+          if (edges.faces_of(static_cast<std::size_t>(e)) != 2) put(other(e), 0.125);
       } else {
         const auto n = static_cast<double>(degree[v]);
         const double c = 3.0 / 8.0 + 0.25 * std::cos(2 * std::numbers::pi / n);
@@ -118,11 +148,18 @@ SubdivisionLevel subdivision_level(std::size_t vertex_count, std::span<const Tri
       }
     }
   });
-  for_chunks(ne, [&](std::size_t begin, std::size_t end) {
+}
+
+/// The new (edge) vertices' stencils: Loop's 3/8, 1/8 inside, the midpoint on creases and boundaries.
+void edge_stencils(std::size_t vertex_count, SubdivisionRule rule, const EdgeCorners& edges, SubdivisionLevel& level) {
+  const auto& offsets = level.stencil.offsets;
+  const auto& corners = edges.corners;
+  const auto& edge_first = edges.edge_first;
+  for_chunks(level.edges.size(), [&](std::size_t begin, std::size_t end) {
     for (std::size_t e = begin; e < end; ++e) {
       auto k = static_cast<std::size_t>(offsets[vertex_count + e]);
       auto put = [&](std::int32_t item, double w) { level.stencil.items[k] = item, level.weights[k++] = w; };
-      if (rule == SubdivisionRule::loop && faces_of(e) == 2) {
+      if (rule == SubdivisionRule::loop && edges.faces_of(e) == 2) {
         put(level.edges[e][0], 3.0 / 8.0);
         put(level.edges[e][1], 3.0 / 8.0);
         put(corners[edge_first[e]].second, 1.0 / 8.0);
@@ -133,6 +170,19 @@ SubdivisionLevel subdivision_level(std::size_t vertex_count, std::span<const Tri
       }
     }
   });
+}
+
+} // namespace
+
+SubdivisionLevel subdivision_level(std::size_t vertex_count, std::span<const Triangle> triangles, SubdivisionRule rule) {
+  SubdivisionLevel level;
+  level.old_vertices = vertex_count;
+  const EdgeCorners edges = edge_corners(triangles, level);
+  split_triangles(vertex_count, triangles, level);
+  const VertexEdges around = vertex_edges(vertex_count, level, edges);
+  size_stencils(vertex_count, rule, edges, around, level);
+  vertex_stencils(vertex_count, rule, edges, around, level);
+  edge_stencils(vertex_count, rule, edges, level);
   return level;
 }
 

@@ -10,6 +10,12 @@
 namespace volskin::app {
 
 void BakeFlags::add_to(CLI::App& cmd) {
+  add_correction_options(cmd);
+  add_region_options(cmd);
+  add_output_options(cmd);
+}
+
+void BakeFlags::add_correction_options(CLI::App& cmd) {
   method_option = cmd.add_option("--method", method,
                                  "Correction: gradient (along the gamma-weighted volume gradient, the optimal step), "
                                  "axes (exact x/y/z steps, 'rubber'), normal (along vertex normals, 'organic') or "
@@ -43,6 +49,9 @@ void BakeFlags::add_to(CLI::App& cmd) {
                      ->check(CLI::Range(0.0, 1.0))->capture_default_str();
   smooth_option = cmd.add_option("--gamma-smooth", gamma_smooth, "Laplacian smoothing steps of the gamma map")
                       ->check(CLI::Range(0, 1000))->capture_default_str();
+}
+
+void BakeFlags::add_region_options(CLI::App& cmd) {
   contact_option = cmd.add_option("--contact", contact, "avoid: lower gamma where the posed skin touches a part of "
                                                       "itself it was far from at rest, and re-solve where the "
                                                       "correction would make faces intersect; off: never")
@@ -78,6 +87,9 @@ void BakeFlags::add_to(CLI::App& cmd) {
                  "JSON file: {\"regions\": {\"<name>\": {\"method\": .., \"strength\": .., \"exponent\": .., "
                  "\"floor\": .., \"smoothing_steps\": .., \"contact\": .., \"contact_distance\": ..}, \"*\": {..}}}")
       ->check(CLI::ExistingFile);
+}
+
+void BakeFlags::add_output_options(CLI::App& cmd) {
   cmd.add_option("--tolerance", tolerance, "glTF morph targets: max vertex error relative to the bounding-box diagonal")
       ->check(CLI::PositiveNumber)->capture_default_str();
   cmd.add_option("--max-targets", max_targets, "glTF morph targets: at most this many per mesh")

@@ -44,6 +44,10 @@ struct BakeFlags {
   BakeOptions resolve() const;  ///< \throw OptionError
 
 private:
+  void add_correction_options(CLI::App& cmd);  ///< --method … --gamma-smooth
+  void add_region_options(CLI::App& cmd);      ///< --contact … --region-settings
+  void add_output_options(CLI::App& cmd);      ///< --tolerance … --quiet
+
   /// The options whose explicit use overrides stored and file region settings.
   CLI::Option *method_option = nullptr, *strength_option = nullptr, *exponent_option = nullptr,
               *floor_option = nullptr, *smooth_option = nullptr, *contact_option = nullptr, *distance_option = nullptr;

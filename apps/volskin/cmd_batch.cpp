@@ -100,6 +100,70 @@ void print_summary(const BatchSummary& summary, const std::string& report, bool 
       if (item.state == BatchItem::State::failed) fmt::print(stderr, "volskin: failed: {}\n", item.error);
 }
 
+/// batch --verify OUT.
+void run_verify(const BatchCommand& command, int& exit_code) {
+  const ThreadLimit limit(command.flags.threads);
+  const VerifyReport report = verify_batch(command.verify);
+  if (report.assets == 0) throw InputError(command.verify, "no .volskin-stamp below it: not the output of a batch");
+  for (const auto& problem : report.problems) fmt::print("{}\n", problem);
+  if (!command.flags.quiet)
+    fmt::print("{} assets, {} outputs ({:.1f} MB) verified: {}\n", report.assets, report.outputs,
+               static_cast<double>(report.bytes) / 1e6,
+               report.problems.empty() ? std::string("all match") : fmt::format("{} problems", report.problems.size()));
+  exit_code = report.problems.empty() ? exit_ok : exit_problems;
+}
+
+/// batch --merge OUT [LIBRARY].
+void run_merge(const BatchCommand& command, int& exit_code) {
+  const BatchSummary summary = merge_batch(command.merge, command.library);
+  if (!command.flags.quiet)
+    fmt::print("{} files merged into {}/batch.json, {} failed\n", summary.items.size(), command.merge, summary.failed());
+  for (const auto& item : summary.items)
+    if (item.state == BatchItem::State::failed) fmt::print(stderr, "volskin: failed: {}\n", item.error);
+  exit_code = summary.failed() > 0 ? exit_problems : exit_ok;
+}
+
+/// batch LIBRARY -o OUT.
+void run_library(const BatchCommand& command, bool library_given, int& exit_code) {
+  if (!library_given || command.output.empty())
+    throw OptionError("batch: give LIBRARY and -o OUT (or --merge OUT, or --verify OUT)");
+  BatchOptions options;
+  options.bake = command.flags.resolve();
+  std::tie(options.shard_index, options.shard_count) = parse_shard(command.shard);
+  options.resume = !command.no_resume;
+  options.rehash_outputs = command.rehash;
+  options.cancel = &stop_requested;
+  const ThreadLimit limit(command.flags.threads);
+  const bool quiet = command.flags.quiet;
+  const bool terminal = stderr_is_terminal();
+  auto line = std::make_shared<ProgressLine>();
+  if (!quiet && terminal) {
+    options.progress = [line](const BatchProgress& p) { line->update(p, false); };
+    options.finished = [line](const BatchItem& item, const BatchProgress& p) {
+      line->event(fmt::format("{} {}{}", item.input.generic_string(), state_text(item.state),
+                              item.state == BatchItem::State::failed ? ": " + item.error : ""));
+      line->update(p, true);
+    };
+  }
+  BatchSummary summary;
+  {
+    const StopSignals signals;
+    summary = run_batch(command.library, command.output, options);
+  }
+  line->finish();
+  const std::string report = (std::filesystem::path(command.output) /
+                              (options.shard_count > 1 ? fmt::format("batch-{}of{}.json", options.shard_index + 1,
+                                                                     options.shard_count) : std::string("batch.json"))).string();
+  print_summary(summary, report, quiet, terminal);
+  if (stop_requested.load()) {
+    fmt::print(stderr, "volskin: stopped by {}: {} lists what was done; run again to resume\n",
+               stop_signal == SIGINT ? "SIGINT" : "SIGTERM", report);
+    exit_code = 128 + static_cast<int>(stop_signal);
+    return;
+  }
+  exit_code = summary.failed() > 0 ? exit_problems : exit_ok;
+}
+
 } // namespace
 
 void add_batch_command(CLI::App& app, int& exit_code) {
@@ -132,64 +196,9 @@ void add_batch_command(CLI::App& app, int& exit_code) {
               "Exit codes: 0 all files baked, 1 some files failed (listed; --verify: outputs do not match), 2 bad\n"
               "option or (--merge) shards incomplete, 3 OUT not writable, 130/143 stopped by SIGINT/SIGTERM.");
   cmd->callback([command, library, &exit_code] {
-    if (!command->verify.empty()) {
-      const ThreadLimit limit(command->flags.threads);
-      const VerifyReport report = verify_batch(command->verify);
-      if (report.assets == 0) throw InputError(command->verify, "no .volskin-stamp below it: not the output of a batch");
-      for (const auto& problem : report.problems) fmt::print("{}\n", problem);
-      if (!command->flags.quiet)
-        fmt::print("{} assets, {} outputs ({:.1f} MB) verified: {}\n", report.assets, report.outputs,
-                   static_cast<double>(report.bytes) / 1e6,
-                   report.problems.empty() ? std::string("all match") : fmt::format("{} problems", report.problems.size()));
-      exit_code = report.problems.empty() ? exit_ok : exit_problems;
-      return;
-    }
-    if (!command->merge.empty()) {
-      const BatchSummary summary = merge_batch(command->merge, command->library);
-      if (!command->flags.quiet)
-        fmt::print("{} files merged into {}/batch.json, {} failed\n", summary.items.size(), command->merge, summary.failed());
-      for (const auto& item : summary.items)
-        if (item.state == BatchItem::State::failed) fmt::print(stderr, "volskin: failed: {}\n", item.error);
-      exit_code = summary.failed() > 0 ? exit_problems : exit_ok;
-      return;
-    }
-    if (library->count() == 0 || command->output.empty())
-      throw OptionError("batch: give LIBRARY and -o OUT (or --merge OUT, or --verify OUT)");
-    BatchOptions options;
-    options.bake = command->flags.resolve();
-    std::tie(options.shard_index, options.shard_count) = parse_shard(command->shard);
-    options.resume = !command->no_resume;
-    options.rehash_outputs = command->rehash;
-    options.cancel = &stop_requested;
-    const ThreadLimit limit(command->flags.threads);
-    const bool quiet = command->flags.quiet;
-    const bool terminal = stderr_is_terminal();
-    auto line = std::make_shared<ProgressLine>();
-    if (!quiet && terminal) {
-      options.progress = [line](const BatchProgress& p) { line->update(p, false); };
-      options.finished = [line](const BatchItem& item, const BatchProgress& p) {
-        line->event(fmt::format("{} {}{}", item.input.generic_string(), state_text(item.state),
-                                item.state == BatchItem::State::failed ? ": " + item.error : ""));
-        line->update(p, true);
-      };
-    }
-    BatchSummary summary;
-    {
-      const StopSignals signals;
-      summary = run_batch(command->library, command->output, options);
-    }
-    line->finish();
-    const std::string report = (std::filesystem::path(command->output) /
-                                (options.shard_count > 1 ? fmt::format("batch-{}of{}.json", options.shard_index + 1,
-                                                                       options.shard_count) : std::string("batch.json"))).string();
-    print_summary(summary, report, quiet, terminal);
-    if (stop_requested.load()) {
-      fmt::print(stderr, "volskin: stopped by {}: {} lists what was done; run again to resume\n",
-                 stop_signal == SIGINT ? "SIGINT" : "SIGTERM", report);
-      exit_code = 128 + static_cast<int>(stop_signal);
-      return;
-    }
-    exit_code = summary.failed() > 0 ? exit_problems : exit_ok;
+    if (!command->verify.empty()) run_verify(*command, exit_code);
+    else if (!command->merge.empty()) run_merge(*command, exit_code);
+    else run_library(*command, library->count() != 0, exit_code);
   });
 }
 

@@ -115,87 +115,105 @@ std::string component_problem(const Component& c) {
 
 nlohmann::json json_ratio(const std::optional<double>& r) { return r ? nlohmann::json(*r) : nlohmann::json(nullptr); }
 
-void run_info(const InfoCommand& command) {
-  const Asset asset = load_gltf(command.input, {.asset_root = command.asset_root});
-  const Character character = build_character(asset);
-  const VolumeModel model = volume_model(asset, character);
+/// Welded topology of every mesh: the skinned part's when there is one, else welded here.
+struct MeshTopologies {
+  std::vector<std::optional<Topology>> topology;
+  std::vector<std::vector<int>> nodes;  ///< the skinned nodes of each mesh
+};
 
-  // Welded topology of every mesh: the skinned part's when there is one, else welded here.
-  std::vector<std::optional<Topology>> mesh_topology(asset.meshes.size());
-  std::vector<std::vector<int>> mesh_nodes(asset.meshes.size());
+MeshTopologies mesh_topologies(const Asset& asset, const Character& character) {
+  MeshTopologies out;
+  out.topology.resize(asset.meshes.size());
+  out.nodes.resize(asset.meshes.size());
   for (const CharacterPart& part : character.parts) {
-    mesh_nodes[static_cast<std::size_t>(part.mesh)].push_back(part.node);
-    if (!mesh_topology[static_cast<std::size_t>(part.mesh)]) mesh_topology[static_cast<std::size_t>(part.mesh)] = part.topology;
+    out.nodes[static_cast<std::size_t>(part.mesh)].push_back(part.node);
+    if (!out.topology[static_cast<std::size_t>(part.mesh)]) out.topology[static_cast<std::size_t>(part.mesh)] = part.topology;
   }
   for (std::size_t m = 0; m < asset.meshes.size(); ++m)
-    if (!mesh_topology[m]) mesh_topology[m] = weld(asset.meshes[m].positions, asset.meshes[m].triangles);
+    if (!out.topology[m]) out.topology[m] = weld(asset.meshes[m].positions, asset.meshes[m].triangles);
+  return out;
+}
 
-  std::vector<ClipVolume> clips;
-  for (std::size_t c = 0; c < asset.clips.size(); ++c) clips.push_back(clip_volume(asset, character, model, c, command.fps));
+/// Everything info prints.
+struct AssetInfo {
+  const Asset& asset;
+  const Character& character;
+  const VolumeModel& model;
+  const MeshTopologies& meshes;
+  const std::vector<ClipVolume>& clips;
+};
 
-  if (command.json) {
-    nlohmann::json j;
-    j["file"] = asset.path.string();
-    j["fps"] = command.fps;
-    j["meshes"] = nlohmann::json::array();
-    j["components"] = nlohmann::json::array();
-    for (std::size_t m = 0; m < asset.meshes.size(); ++m) {
-      const Mesh& mesh = asset.meshes[m];
-      const Topology& topo = *mesh_topology[m];
-      std::size_t closed = 0;
-      for (std::size_t c = 0; c < topo.components.size(); ++c) {
-        const Component& comp = topo.components[c];
-        closed += comp.closed() ? 1 : 0;
-        j["components"].push_back({{"mesh", m}, {"index", c}, {"vertices", comp.vertex_count},
-                                   {"faces", comp.face_count}, {"closed", comp.closed()},
-                                   {"boundary_edges", comp.boundary_edges},
-                                   {"nonmanifold_edges", comp.nonmanifold_edges},
-                                   {"inconsistent_edges", comp.inconsistent_edges}});
-      }
-      j["meshes"].push_back({{"index", m}, {"name", mesh.name}, {"primitives", mesh.primitives.size()},
-                             {"stored_vertices", mesh.positions.size()}, {"welded_vertices", topo.vertex_count()},
-                             {"triangles", mesh.triangles.size()}, {"welded_triangles", topo.triangles.size()},
-                             {"dropped_degenerate", topo.dropped_degenerate},
-                             {"skinned", !mesh_nodes[m].empty()}, {"nodes", mesh_nodes[m]},
-                             {"morph_targets", mesh.morph_targets.size()},
-                             {"components", topo.components.size()}, {"closed_components", closed},
-                             {"closed", topo.closed()}});
+void print_info_json(const InfoCommand& command, const AssetInfo& info) {
+  const Asset& asset = info.asset;
+  const Character& character = info.character;
+  const VolumeModel& model = info.model;
+  const std::vector<ClipVolume>& clips = info.clips;
+  nlohmann::json j;
+  j["file"] = asset.path.string();
+  j["fps"] = command.fps;
+  j["meshes"] = nlohmann::json::array();
+  j["components"] = nlohmann::json::array();
+  for (std::size_t m = 0; m < asset.meshes.size(); ++m) {
+    const Mesh& mesh = asset.meshes[m];
+    const Topology& topo = *info.meshes.topology[m];
+    std::size_t closed = 0;
+    for (std::size_t c = 0; c < topo.components.size(); ++c) {
+      const Component& comp = topo.components[c];
+      closed += comp.closed() ? 1 : 0;
+      j["components"].push_back({{"mesh", m}, {"index", c}, {"vertices", comp.vertex_count},
+                                 {"faces", comp.face_count}, {"closed", comp.closed()},
+                                 {"boundary_edges", comp.boundary_edges},
+                                 {"nonmanifold_edges", comp.nonmanifold_edges},
+                                 {"inconsistent_edges", comp.inconsistent_edges}});
     }
-    j["skins"] = nlohmann::json::array();
-    for (const Skin& s : asset.skins) j["skins"].push_back({{"name", s.name}, {"joints", s.joints.size()}});
-    nlohmann::json parts = nlohmann::json::array();
-    for (const CharacterPart& p : character.parts)
-      parts.push_back({{"node", p.node}, {"name", node_display_name(asset, static_cast<std::size_t>(p.node))},
-                       {"mesh", p.mesh}, {"skin", p.skin}, {"volume_scale", p.volume_scale},
-                       {"weld_consistent", p.weld_consistent}});
-    j["skinned_nodes"] = parts;
-    j["volume"] = {{"corrected_components", model.corrected_components},
-                   {"components", model.component_count},
-                   {"v0", model.corrected_components == 0 ? nlohmann::json(nullptr) : nlohmann::json(model.v0)}};
-    j["clips"] = nlohmann::json::array();
-    for (const ClipVolume& c : clips)
-      j["clips"].push_back({{"name", c.name}, {"duration", c.duration}, {"keys", c.keys}, {"frames", c.frames},
-                            {"volume_ratio_min", json_ratio(c.lbs.min)}, {"volume_ratio_max", json_ratio(c.lbs.max)},
-                            {"frame_of_min", c.lbs.min ? nlohmann::json(c.lbs.frame_of_min) : nlohmann::json(nullptr)},
-                            {"time_of_min", c.lbs.min ? nlohmann::json(c.lbs.time_of_min) : nlohmann::json(nullptr)},
-                            {"dqs_volume_ratio_min", json_ratio(c.dqs.min)}, {"dqs_volume_ratio_max", json_ratio(c.dqs.max)}});
-    std::vector<std::string> warnings = asset.warnings;
-    warnings.insert(warnings.end(), model.warnings.begin(), model.warnings.end());
-    j["warnings"] = warnings;
-    fmt::print("{}\n", j.dump(2));
-    return;
+    j["meshes"].push_back({{"index", m}, {"name", mesh.name}, {"primitives", mesh.primitives.size()},
+                           {"stored_vertices", mesh.positions.size()}, {"welded_vertices", topo.vertex_count()},
+                           {"triangles", mesh.triangles.size()}, {"welded_triangles", topo.triangles.size()},
+                           {"dropped_degenerate", topo.dropped_degenerate},
+                           {"skinned", !info.meshes.nodes[m].empty()}, {"nodes", info.meshes.nodes[m]},
+                           {"morph_targets", mesh.morph_targets.size()},
+                           {"components", topo.components.size()}, {"closed_components", closed},
+                           {"closed", topo.closed()}});
   }
+  j["skins"] = nlohmann::json::array();
+  for (const Skin& s : asset.skins) j["skins"].push_back({{"name", s.name}, {"joints", s.joints.size()}});
+  nlohmann::json parts = nlohmann::json::array();
+  for (const CharacterPart& p : character.parts)
+    parts.push_back({{"node", p.node}, {"name", node_display_name(asset, static_cast<std::size_t>(p.node))},
+                     {"mesh", p.mesh}, {"skin", p.skin}, {"volume_scale", p.volume_scale},
+                     {"weld_consistent", p.weld_consistent}});
+  j["skinned_nodes"] = parts;
+  j["volume"] = {{"corrected_components", model.corrected_components},
+                 {"components", model.component_count},
+                 {"v0", model.corrected_components == 0 ? nlohmann::json(nullptr) : nlohmann::json(model.v0)}};
+  j["clips"] = nlohmann::json::array();
+  for (const ClipVolume& c : clips)
+    j["clips"].push_back({{"name", c.name}, {"duration", c.duration}, {"keys", c.keys}, {"frames", c.frames},
+                          {"volume_ratio_min", json_ratio(c.lbs.min)}, {"volume_ratio_max", json_ratio(c.lbs.max)},
+                          {"frame_of_min", c.lbs.min ? nlohmann::json(c.lbs.frame_of_min) : nlohmann::json(nullptr)},
+                          {"time_of_min", c.lbs.min ? nlohmann::json(c.lbs.time_of_min) : nlohmann::json(nullptr)},
+                          {"dqs_volume_ratio_min", json_ratio(c.dqs.min)}, {"dqs_volume_ratio_max", json_ratio(c.dqs.max)}});
+  std::vector<std::string> warnings = asset.warnings;
+  warnings.insert(warnings.end(), model.warnings.begin(), model.warnings.end());
+  j["warnings"] = warnings;
+  fmt::print("{}\n", j.dump(2));
+}
 
+void print_info_text(const InfoCommand& command, const AssetInfo& info) {
+  const Asset& asset = info.asset;
+  const Character& character = info.character;
+  const VolumeModel& model = info.model;
+  const std::vector<ClipVolume>& clips = info.clips;
   fmt::print("{}\n", asset.path.string());
   fmt::print("meshes: {}\n", asset.meshes.size());
   for (std::size_t m = 0; m < asset.meshes.size(); ++m) {
     const Mesh& mesh = asset.meshes[m];
-    const Topology& topo = *mesh_topology[m];
+    const Topology& topo = *info.meshes.topology[m];
     std::size_t closed = 0;
     for (const Component& c : topo.components) closed += c.closed() ? 1 : 0;
     fmt::print("  mesh {} \"{}\": {} primitive(s), {} stored vertices, {} welded, {} triangles{}{}{}\n", m, mesh.name,
                mesh.primitives.size(), mesh.positions.size(), topo.vertex_count(), topo.triangles.size(),
-               mesh_nodes[m].empty() ? ", not skinned" : "",
+               info.meshes.nodes[m].empty() ? ", not skinned" : "",
                mesh.morph_targets.empty() ? "" : fmt::format(", {} morph targets", mesh.morph_targets.size()),
                topo.dropped_degenerate ? fmt::format(", {} degenerate triangles dropped", topo.dropped_degenerate) : "");
     fmt::print("    components: {} ({} closed, {} open or non-manifold){}\n", topo.components.size(), closed,
@@ -235,6 +253,18 @@ void run_info(const InfoCommand& command) {
   }
   for (const std::string& w : asset.warnings) fmt::print("warning: {}\n", w);
   for (const std::string& w : model.warnings) fmt::print("warning: {}\n", w);
+}
+
+void run_info(const InfoCommand& command) {
+  const Asset asset = load_gltf(command.input, {.asset_root = command.asset_root});
+  const Character character = build_character(asset);
+  const VolumeModel model = volume_model(asset, character);
+  const MeshTopologies meshes = mesh_topologies(asset, character);
+  std::vector<ClipVolume> clips;
+  for (std::size_t c = 0; c < asset.clips.size(); ++c) clips.push_back(clip_volume(asset, character, model, c, command.fps));
+  const AssetInfo info{asset, character, model, meshes, clips};
+  if (command.json) print_info_json(command, info);
+  else print_info_text(command, info);
 }
 
 } // namespace

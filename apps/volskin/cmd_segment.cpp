@@ -62,7 +62,7 @@ std::vector<RegionSettings> stored_settings(const SegmentCommand& command, const
 /// More SDF clusters than this take CGAL minutes to hours and give regions too small to keep a volume.
 constexpr int max_regions = 64;
 
-void run_segment(const SegmentCommand& command, int& exit_code) {
+void check_segment_options(const SegmentCommand& command) {
   if (command.method != "sdf" && command.method != "bones" && command.method != "joints")
     throw OptionError("--method must be sdf, bones or joints, not '" + command.method + "'");
   if (command.regions < 1 || command.regions > max_regions)
@@ -72,14 +72,145 @@ void run_segment(const SegmentCommand& command, int& exit_code) {
   if (!command.pieces.empty() && std::filesystem::path(command.pieces).extension() != ".ply")
     throw OptionError("--pieces must name a .ply file, not '" + command.pieces + "'");
   if (!(command.explode >= 0 && command.explode <= 100)) throw OptionError("--explode must be in [0, 100]");
-  const Asset asset = load_gltf(command.input, {.asset_root = command.asset_root});
-  const Character character = build_character(asset);
-  if (character.parts.empty()) throw InputError(command.input, "no skinned mesh to segment");
+}
+
+/// The index of the part with the most faces.
+std::size_t largest_part(const Character& character) {
   const auto it = std::max_element(character.parts.begin(), character.parts.end(), [](const auto& a, const auto& b) {
     return a.topology.triangles.size() < b.topology.triangles.size();
   });
-  const std::size_t part_index = static_cast<std::size_t>(it - character.parts.begin());
-  const CharacterPart& part = *it;
+  return static_cast<std::size_t>(it - character.parts.begin());
+}
+
+/// The closed pieces that bake --regions keeps the volumes of, built by the bake's own model.
+struct ModelPieces {
+  std::vector<int> piece_of;  // piece_of[s]: the model's index of segmentation region s (regions of uncorrected components: −1)
+  RegionPieces pieces;
+};
+
+ModelPieces model_pieces(const SegmentCommand& command, const Asset& asset, const Character& character, std::size_t part_index,
+                         const Segmentation& segmentation, const RegionMesh& mesh, std::vector<std::string>& warnings) {
+  const CharacterPart& part = character.parts[part_index];
+  ModelPieces out;
+  out.piece_of.assign(segmentation.names.size(), -1);
+  ModelOptions model_options;
+  model_options.regions_file = command.output;
+  // Neither the method nor contact handling changes the pieces.
+  model_options.overrides.method = Method::gradient;
+  model_options.overrides.contact = ContactMode::off;
+  model_options.measure_contact = false;
+  const CorrectionModel model = CorrectionModel::build(asset, character, part_index, model_options, warnings, &mesh);
+  int next = 0;
+  for (std::size_t f = 0; f < segmentation.face_region.size(); ++f) {
+    const auto s = segmentation.face_region[f];
+    if (s < 0 || !model.components()[static_cast<std::size_t>(part.topology.face_component[f])].corrected) continue;
+    if (out.piece_of[static_cast<std::size_t>(s)] < 0) out.piece_of[static_cast<std::size_t>(s)] = next++;
+  }
+  out.pieces = region_pieces(asset, character, model);
+  explode(out.pieces, command.explode);
+  return out;
+}
+
+/// Each region's faces and rest area, and the part's whole area.
+struct RegionAreas {
+  std::vector<double> area;
+  std::vector<std::size_t> faces;
+  double total = 0;
+};
+
+RegionAreas region_areas(const Topology& topology, const Segmentation& segmentation) {
+  RegionAreas out;
+  out.area.assign(segmentation.names.size(), 0.0);
+  out.faces.assign(segmentation.names.size(), 0);
+  const auto& p = topology.rest;
+  for (std::size_t f = 0; f < topology.triangles.size(); ++f) {
+    const auto [a, b, c] = topology.triangles[f];
+    const double ux = p.x[b] - p.x[a], uy = p.y[b] - p.y[a], uz = p.z[b] - p.z[a];
+    const double vx = p.x[c] - p.x[a], vy = p.y[c] - p.y[a], vz = p.z[c] - p.z[a];
+    const double w = 0.5 * std::hypot(uy * vz - uz * vy, uz * vx - ux * vz, ux * vy - uy * vx);
+    const auto r = static_cast<std::size_t>(segmentation.face_region[f]);
+    out.area[r] += w, out.total += w, ++out.faces[r];
+  }
+  return out;
+}
+
+/// What a segmentation printed: the part segmented and what was made of it.
+struct SegmentResult {
+  const Asset& asset;
+  const Character& character;
+  std::size_t part_index;
+  SegmentMethod method;
+  const Segmentation& segmentation;
+  double seconds;
+  const RegionMesh& mesh;
+  const ModelPieces& pieces;
+  const RegionAreas& areas;
+  const std::vector<std::string>& warnings;
+  const std::string& gamma_preview;
+};
+
+void print_segment_json(const SegmentCommand& command, const SegmentResult& result) {
+  const CharacterPart& part = result.character.parts[result.part_index];
+  const Segmentation& segmentation = result.segmentation;
+  const RegionAreas& areas = result.areas;
+  nlohmann::json j;
+  j["file"] = result.asset.path.string();
+  j["output"] = command.output;
+  j["method"] = command.method;
+  j["part"] = {{"index", result.part_index}, {"node", part.node},
+               {"name", node_display_name(result.asset, static_cast<std::size_t>(part.node))},
+               {"faces", part.topology.triangles.size()}, {"parts_in_asset", result.character.parts.size()}};
+  j["seconds"] = result.seconds;
+  if (result.method == SegmentMethod::sdf) j["sdf"] = {{"faces", segmentation.sdf_faces}, {"segments", segmentation.sdf_segments}};
+  if (result.method == SegmentMethod::joints) j["merged_bones"] = segmentation.notes;
+  j["regions"] = nlohmann::json::array();
+  for (std::size_t r = 0; r < segmentation.names.size(); ++r) {
+    const int g = result.pieces.piece_of[r];
+    nlohmann::json piece = nullptr, volume = nullptr, caps = nullptr;
+    if (g >= 0) {
+      const auto& piece_record = result.pieces.pieces.pieces[static_cast<std::size_t>(g)];
+      piece = g, volume = piece_record.volume, caps = piece_record.triangles.size() - piece_record.mesh_faces;
+    }
+    j["regions"].push_back({{"name", segmentation.names[r]}, {"faces", areas.faces[r]},
+                            {"area_fraction", areas.total > 0 ? areas.area[r] / areas.total : 0.0},
+                            {"rest_volume", volume}, {"piece", piece}, {"cap_triangles", caps},
+                            {"settings", to_json(result.mesh.regions[r].settings)}});
+  }
+  if (!command.pieces.empty()) j["pieces"] = {{"file", command.pieces}, {"explode", command.explode}};
+  if (!result.warnings.empty()) j["warnings"] = result.warnings;
+  if (!command.preview.empty()) j["preview"] = {command.preview, result.gamma_preview};
+  fmt::print("{}\n", j.dump(2));
+}
+
+void print_segment_text(const SegmentCommand& command, const SegmentResult& result) {
+  const CharacterPart& part = result.character.parts[result.part_index];
+  const Segmentation& segmentation = result.segmentation;
+  const RegionAreas& areas = result.areas;
+  const std::string part_name = node_display_name(result.asset, static_cast<std::size_t>(part.node));
+  fmt::print("{}: part {} '{}' ({} faces{}), {} segmentation in {:.2f} s: {} regions\n", result.asset.path.string(),
+             result.part_index, part_name, part.topology.triangles.size(),
+             result.character.parts.size() > 1 ? fmt::format(", the largest of {} parts", result.character.parts.size()) : "",
+             command.method, result.seconds, segmentation.names.size());
+  for (std::size_t r = 0; r < segmentation.names.size(); ++r) {
+    const RegionSettings& stored = result.mesh.regions[r].settings;
+    fmt::print("  {:>3} {:<24} {:>6} faces {:>6.1f} % of the area{}\n", r, segmentation.names[r], areas.faces[r],
+               areas.total > 0 ? 100 * areas.area[r] / areas.total : 0.0, stored.empty() ? "" : "  " + to_json(stored).dump());
+  }
+  for (const auto& w : result.warnings) fmt::print(stderr, "warning: {}\n", w);
+  fmt::print("wrote {}\n", command.output);
+  if (!command.preview.empty()) fmt::print("wrote {} and {}\n", command.preview, result.gamma_preview);
+  if (!command.pieces.empty())
+    fmt::print("wrote {}: {} closed pieces (faces and caps), exploded by {}\n", command.pieces, result.pieces.pieces.pieces.size(),
+               command.explode);
+}
+
+void run_segment(const SegmentCommand& command, int& exit_code) {
+  check_segment_options(command);
+  const Asset asset = load_gltf(command.input, {.asset_root = command.asset_root});
+  const Character character = build_character(asset);
+  if (character.parts.empty()) throw InputError(command.input, "no skinned mesh to segment");
+  const std::size_t part_index = largest_part(character);
+  const CharacterPart& part = character.parts[part_index];
 
   const Skin& skin = asset.skins[static_cast<std::size_t>(part.skin)];
   const SkeletonInfo skeleton = skeleton_info(asset, skin);
@@ -95,30 +226,14 @@ void run_segment(const SegmentCommand& command, int& exit_code) {
   RegionMeshOptions mesh_options{.settings = stored_settings(command, segmentation.names, warnings)};
   const RegionMesh mesh = make_region_mesh(part.topology, part.welded_influences, segmentation, mesh_options, part.welded_gamma);
 
-  // The closed pieces that bake --regions keeps the volumes of, built by the bake's own model.
-  // piece_of[s]: the model's index of segmentation region s (regions of uncorrected components: −1).
-  std::vector<int> piece_of(segmentation.names.size(), -1);
-  RegionPieces pieces;
-  if (command.json || !command.pieces.empty()) {
-    ModelOptions model_options;
-    model_options.regions_file = command.output;
-    // Neither the method nor contact handling changes the pieces.
-    model_options.overrides.method = Method::gradient;
-    model_options.overrides.contact = ContactMode::off;
-    model_options.measure_contact = false;
-    const CorrectionModel model = CorrectionModel::build(asset, character, part_index, model_options, warnings, &mesh);
-    int next = 0;
-    for (std::size_t f = 0; f < segmentation.face_region.size(); ++f) {
-      const auto s = segmentation.face_region[f];
-      if (s < 0 || !model.components()[static_cast<std::size_t>(part.topology.face_component[f])].corrected) continue;
-      if (piece_of[static_cast<std::size_t>(s)] < 0) piece_of[static_cast<std::size_t>(s)] = next++;
-    }
-    pieces = region_pieces(asset, character, model);
-    explode(pieces, command.explode);
-  }
+  ModelPieces pieces;
+  if (command.json || !command.pieces.empty())
+    pieces = model_pieces(command, asset, character, part_index, segmentation, mesh, warnings);
+  else
+    pieces.piece_of.assign(segmentation.names.size(), -1);
   save_region_mesh(mesh, command.output);
   if (!command.pieces.empty())
-    save_pieces_ply(pieces, command.pieces,
+    save_pieces_ply(pieces.pieces, command.pieces,
                     fmt::format("volskin segment: closed region pieces of {} (faces, then caps), exploded by {}",
                                 asset.path.filename().string(), command.explode));
   std::string gamma_preview;
@@ -128,63 +243,11 @@ void run_segment(const SegmentCommand& command, int& exit_code) {
     save_region_preview(mesh, p, gamma_preview);
   }
 
-  std::vector<double> area(segmentation.names.size(), 0.0);
-  std::vector<std::size_t> faces(segmentation.names.size(), 0);
-  double total = 0;
-  const auto& p = part.topology.rest;
-  for (std::size_t f = 0; f < part.topology.triangles.size(); ++f) {
-    const auto [a, b, c] = part.topology.triangles[f];
-    const double ux = p.x[b] - p.x[a], uy = p.y[b] - p.y[a], uz = p.z[b] - p.z[a];
-    const double vx = p.x[c] - p.x[a], vy = p.y[c] - p.y[a], vz = p.z[c] - p.z[a];
-    const double w = 0.5 * std::hypot(uy * vz - uz * vy, uz * vx - ux * vz, ux * vy - uy * vx);
-    const auto r = static_cast<std::size_t>(segmentation.face_region[f]);
-    area[r] += w, total += w, ++faces[r];
-  }
-  const std::string part_name = node_display_name(asset, static_cast<std::size_t>(part.node));
-  if (command.json) {
-    nlohmann::json j;
-    j["file"] = asset.path.string();
-    j["output"] = command.output;
-    j["method"] = command.method;
-    j["part"] = {{"index", part_index}, {"node", part.node}, {"name", part_name},
-                 {"faces", part.topology.triangles.size()}, {"parts_in_asset", character.parts.size()}};
-    j["seconds"] = seconds;
-    if (options.method == SegmentMethod::sdf) j["sdf"] = {{"faces", segmentation.sdf_faces}, {"segments", segmentation.sdf_segments}};
-    if (options.method == SegmentMethod::joints) j["merged_bones"] = segmentation.notes;
-    j["regions"] = nlohmann::json::array();
-    for (std::size_t r = 0; r < segmentation.names.size(); ++r) {
-      const int g = piece_of[r];
-      nlohmann::json piece = nullptr, volume = nullptr, caps = nullptr;
-      if (g >= 0) {
-        const auto& piece_record = pieces.pieces[static_cast<std::size_t>(g)];
-        piece = g, volume = piece_record.volume, caps = piece_record.triangles.size() - piece_record.mesh_faces;
-      }
-      j["regions"].push_back({{"name", segmentation.names[r]}, {"faces", faces[r]},
-                              {"area_fraction", total > 0 ? area[r] / total : 0.0},
-                              {"rest_volume", volume}, {"piece", piece}, {"cap_triangles", caps},
-                              {"settings", to_json(mesh.regions[r].settings)}});
-    }
-    if (!command.pieces.empty()) j["pieces"] = {{"file", command.pieces}, {"explode", command.explode}};
-    if (!warnings.empty()) j["warnings"] = warnings;
-    if (!command.preview.empty()) j["preview"] = {command.preview, gamma_preview};
-    fmt::print("{}\n", j.dump(2));
-  } else {
-    fmt::print("{}: part {} '{}' ({} faces{}), {} segmentation in {:.2f} s: {} regions\n", asset.path.string(),
-               part_index, part_name, part.topology.triangles.size(),
-               character.parts.size() > 1 ? fmt::format(", the largest of {} parts", character.parts.size()) : "",
-               command.method, seconds, segmentation.names.size());
-    for (std::size_t r = 0; r < segmentation.names.size(); ++r) {
-      const RegionSettings& stored = mesh.regions[r].settings;
-      fmt::print("  {:>3} {:<24} {:>6} faces {:>6.1f} % of the area{}\n", r, segmentation.names[r], faces[r],
-                 total > 0 ? 100 * area[r] / total : 0.0, stored.empty() ? "" : "  " + to_json(stored).dump());
-    }
-    for (const auto& w : warnings) fmt::print(stderr, "warning: {}\n", w);
-    fmt::print("wrote {}\n", command.output);
-    if (!command.preview.empty()) fmt::print("wrote {} and {}\n", command.preview, gamma_preview);
-    if (!command.pieces.empty())
-      fmt::print("wrote {}: {} closed pieces (faces and caps), exploded by {}\n", command.pieces, pieces.pieces.size(),
-                 command.explode);
-  }
+  const RegionAreas areas = region_areas(part.topology, segmentation);
+  const SegmentResult result{asset, character, part_index, options.method, segmentation, seconds,
+                             mesh, pieces, areas, warnings, gamma_preview};
+  if (command.json) print_segment_json(command, result);
+  else print_segment_text(command, result);
   exit_code = exit_ok;
 }
 

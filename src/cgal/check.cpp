@@ -94,29 +94,9 @@ void push_sample(std::vector<T>& samples, const T& value, std::size_t max_listed
   if (samples.size() < max_listed) samples.push_back(value);
 }
 
-} // namespace
-
-bool CheckReport::ok() const noexcept {
-  return std::all_of(components.begin(), components.end(), [](const ComponentCheck& c) { return c.clean(); });
-}
-
-CheckReport check_mesh(const Topology& topology, const CheckOptions& options) {
-  const auto& p = topology.rest;
-  const std::span<const Triangle> tris = topology.triangles;
-  const EdgeTable& edges = topology.edges;
-  assert(topology.face_component.size() == tris.size() && topology.vertex_component.size() == p.size() &&
-         edges.of_face.size() == tris.size());
-  const std::size_t components = topology.components.size();
-  const std::size_t max_listed = options.max_listed;
-
-  CheckReport report;
-  report.components.resize(components);
-  std::vector<std::vector<std::int32_t>> comp_faces(components), comp_vertices(components);
-  for (std::size_t f = 0; f < tris.size(); ++f)
-    comp_faces[topology.face_component[f]].push_back(static_cast<std::int32_t>(f));
-  for (std::size_t v = 0; v < p.size(); ++v)
-    if (topology.vertex_component[v] >= 0) comp_vertices[topology.vertex_component[v]].push_back(static_cast<std::int32_t>(v));
-  for (std::size_t c = 0; c < components; ++c) {
+/// Each component's counts from the welded topology.
+void topology_counts(const Topology& topology, CheckReport& report) {
+  for (std::size_t c = 0; c < topology.components.size(); ++c) {
     const Component& tc = topology.components[c];
     auto& cc = report.components[c];
     cc.index = static_cast<int>(c);
@@ -128,7 +108,12 @@ CheckReport check_mesh(const Topology& topology, const CheckOptions& options) {
     cc.inconsistent_edges = tc.inconsistent_edges;
     cc.open_edges = tc.open_edges;
   }
+}
 
+/// Boundary loops (boundary edges joined at their vertices), and samples of non-manifold edges and vertices.
+void boundary_and_nonmanifold(const Topology& topology, std::size_t max_listed, CheckReport& report) {
+  const auto& p = topology.rest;
+  const EdgeTable& edges = topology.edges;
   UnionFind boundary_links(p.size());
   std::vector<std::uint8_t> on_boundary(p.size(), 0);
   for (std::size_t e = 0; e < edges.size(); ++e) {
@@ -146,7 +131,12 @@ CheckReport check_mesh(const Topology& topology, const CheckOptions& options) {
   }
   for (const std::int32_t v : topology.nonmanifold_vertices)
     push_sample(report.components[topology.vertex_component[v]].nonmanifold_vertex_samples, static_cast<int>(v), max_listed);
+}
 
+/// The faces that are proper triangles; the degenerate (collinear) ones are counted and sampled.
+std::vector<std::int32_t> proper_faces_of(const Topology& topology, std::size_t max_listed, CheckReport& report) {
+  const auto& p = topology.rest;
+  const std::span<const Triangle> tris = topology.triangles;
   std::vector<std::int32_t> proper_faces;
   proper_faces.reserve(tris.size());
   for (std::size_t f = 0; f < tris.size(); ++f) {
@@ -159,23 +149,34 @@ CheckReport check_mesh(const Topology& topology, const CheckOptions& options) {
       proper_faces.push_back(static_cast<std::int32_t>(f));
     }
   }
+  return proper_faces;
+}
 
-  if (!proper_faces.empty()) {
-    const om::BuiltMesh all = om::build_mesh(p, tris, proper_faces);
-    for (auto f : all.refused) ++report.components[topology.face_component[f]].unchecked_faces;
-    for (const auto& [f, g] : intersecting_faces(all, options.parallel)) {
-      if (topology.face_component[f] == topology.face_component[g]) {
-        auto& cc = report.components[topology.face_component[f]];
-        ++cc.self_intersections;
-        push_sample(cc.intersecting_pairs, std::pair<int, int>(f, g), max_listed);
-      } else {
-        ++report.between_components;
-        push_sample(report.between_pairs, std::pair<int, int>(f, g), max_listed);
-      }
+/// Intersecting pairs of proper faces: within a component, or between two.
+void count_intersections(const Topology& topology, const std::vector<std::int32_t>& proper_faces, const CheckOptions& options,
+                         CheckReport& report) {
+  if (proper_faces.empty()) return;
+  const om::BuiltMesh all = om::build_mesh(topology.rest, topology.triangles, proper_faces);
+  for (auto f : all.refused) ++report.components[topology.face_component[f]].unchecked_faces;
+  for (const auto& [f, g] : intersecting_faces(all, options.parallel)) {
+    if (topology.face_component[f] == topology.face_component[g]) {
+      auto& cc = report.components[topology.face_component[f]];
+      ++cc.self_intersections;
+      push_sample(cc.intersecting_pairs, std::pair<int, int>(f, g), options.max_listed);
+    } else {
+      ++report.between_components;
+      push_sample(report.between_pairs, std::pair<int, int>(f, g), options.max_listed);
     }
   }
+}
 
-  for (std::size_t c = 0; c < components; ++c) {
+/// Each component's verdicts, volume and orientation (CGAL's outward test on a clean component,
+/// else the sign of its exact volume).
+void verdicts(const Topology& topology, const std::vector<std::vector<std::int32_t>>& comp_faces,
+              const std::vector<std::vector<std::int32_t>>& comp_vertices, const CheckOptions& options, CheckReport& report) {
+  const auto& p = topology.rest;
+  const std::span<const Triangle> tris = topology.triangles;
+  for (std::size_t c = 0; c < report.components.size(); ++c) {
     auto& cc = report.components[c];
     cc.closed = cc.boundary_edges == 0;
     cc.manifold = cc.nonmanifold_edges == 0 && cc.nonmanifold_vertices == 0;
@@ -192,6 +193,32 @@ CheckReport check_mesh(const Topology& topology, const CheckOptions& options) {
       cc.outward = cc.volume_exact > 0.0;
     }
   }
+}
+
+} // namespace
+
+bool CheckReport::ok() const noexcept {
+  return std::all_of(components.begin(), components.end(), [](const ComponentCheck& c) { return c.clean(); });
+}
+
+CheckReport check_mesh(const Topology& topology, const CheckOptions& options) {
+  const auto& p = topology.rest;
+  const std::span<const Triangle> tris = topology.triangles;
+  assert(topology.face_component.size() == tris.size() && topology.vertex_component.size() == p.size() &&
+         topology.edges.of_face.size() == tris.size());
+  const std::size_t components = topology.components.size();
+
+  CheckReport report;
+  report.components.resize(components);
+  std::vector<std::vector<std::int32_t>> comp_faces(components), comp_vertices(components);
+  for (std::size_t f = 0; f < tris.size(); ++f)
+    comp_faces[topology.face_component[f]].push_back(static_cast<std::int32_t>(f));
+  for (std::size_t v = 0; v < p.size(); ++v)
+    if (topology.vertex_component[v] >= 0) comp_vertices[topology.vertex_component[v]].push_back(static_cast<std::int32_t>(v));
+  topology_counts(topology, report);
+  boundary_and_nonmanifold(topology, options.max_listed, report);
+  count_intersections(topology, proper_faces_of(topology, options.max_listed, report), options, report);
+  verdicts(topology, comp_faces, comp_vertices, options, report);
   return report;
 }
 

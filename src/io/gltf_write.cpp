@@ -230,15 +230,10 @@ void set_sampler(tinygltf::Animation& animation, std::size_t channel_index, cons
   }
 }
 
-/// Adds one node's K targets to every primitive of its mesh and its weights to every animation.
-void add_targets(const Asset& asset, const MorphTargets& mt, tinygltf::Model& model, DataWriter& writer) {
-  const fs::path& input = asset.path;
-  auto& mesh = model.meshes[static_cast<std::size_t>(mt.mesh)];
-  const auto layout = render_layout(model, mesh, asset.meshes[static_cast<std::size_t>(mt.mesh)]);
+/// Morph targets on every primitive, after the existing ones.
+void add_primitive_targets(const MorphTargets& mt, tinygltf::Mesh& mesh, const std::vector<PrimitiveSlice>& layout,
+                           DataWriter& writer) {
   const std::size_t k_count = mt.targets.size();
-
-  // Morph targets on every primitive, after the existing ones.
-  const std::size_t existing = mesh.primitives.empty() ? 0 : mesh.primitives[0].targets.size();
   for (std::size_t p = 0; p < mesh.primitives.size(); ++p) {
     auto& primitive = mesh.primitives[p];
     const PrimitiveSlice& slice = layout[p];
@@ -258,6 +253,78 @@ void add_targets(const Asset& asset, const MorphTargets& mt, tinygltf::Model& mo
       primitive.targets.push_back({{"POSITION", accessor}});
     }
   }
+}
+
+/// Widens the weights samplers of animation a that drive this mesh's nodes (sampler → its channels)
+/// by k_count zero weights; a sampler other channels share too is copied for these channels.
+void widen_animation_weights(tinygltf::Model& model, DataWriter& writer, std::size_t a,
+                             const std::map<int, std::vector<std::size_t>>& widen, std::size_t existing, std::size_t k_count,
+                             const fs::path& input) {
+  auto& animation = model.animations[a];
+  for (const auto& [sampler_index, channels] : widen) {
+    if (sampler_index < 0 || static_cast<std::size_t>(sampler_index) >= animation.samplers.size())
+      throw InputError(input, element("animations", a) + ": sampler out of range");
+    bool shared = false;
+    for (std::size_t ch = 0; ch < animation.channels.size(); ++ch)
+      if (animation.channels[ch].sampler == sampler_index &&
+          std::find(channels.begin(), channels.end(), ch) == channels.end())
+        shared = true;
+    tinygltf::AnimationSampler sampler = animation.samplers[static_cast<std::size_t>(sampler_index)];
+    widen_weights_sampler(model, writer, sampler, existing, k_count, input,
+                          element("animations", a) + "." + element("samplers", static_cast<std::size_t>(sampler_index)));
+    if (shared) {
+      animation.samplers.push_back(sampler);
+      for (const auto ch : channels) animation.channels[ch].sampler = static_cast<int>(animation.samplers.size() - 1);
+    } else {
+      animation.samplers[static_cast<std::size_t>(sampler_index)] = sampler;
+    }
+  }
+}
+
+/// The node's weights channel of animation a from its baked clip: the existing targets' weights
+/// (the clip's own channel sampled, zero when it has no keys, else the defaults), then the new ones.
+void add_baked_weights(const Asset& asset, const MorphTargets& mt, const MorphTargets::ClipWeights& clip, std::size_t a,
+                       int own_channel, std::size_t existing, const std::vector<double>& defaults,
+                       tinygltf::Animation& animation, DataWriter& writer) {
+  const std::size_t total = existing + mt.targets.size();
+  const Channel* existing_channel = own_channel >= 0 ? weights_channel(asset.clips[a], mt.node) : nullptr;
+  std::vector<double> sampled = own_channel >= 0 ? std::vector<double>(existing, 0.0) : defaults;
+  std::vector<float> times(clip.times.begin(), clip.times.end());
+  std::vector<float> values;
+  values.reserve(times.size() * total);
+  for (std::size_t f = 0; f < times.size(); ++f) {
+    if (existing > 0) {
+      if (existing_channel && static_cast<std::size_t>(existing_channel->components) == existing)
+        sample_channel(*existing_channel, clip.times[f], sampled);
+      for (const double w : sampled) values.push_back(static_cast<float>(w));
+    }
+    values.insert(values.end(), clip.weights[f].begin(), clip.weights[f].end());
+  }
+  tinygltf::AnimationSampler sampler;
+  sampler.interpolation = "LINEAR";
+  sampler.input = writer.add_float(times, TINYGLTF_TYPE_SCALAR, 0, true);
+  sampler.output = writer.add_float(values, TINYGLTF_TYPE_SCALAR, 0, false);
+  if (own_channel >= 0) {
+    set_sampler(animation, static_cast<std::size_t>(own_channel), sampler);
+  } else {
+    animation.samplers.push_back(sampler);
+    tinygltf::AnimationChannel channel;
+    channel.sampler = static_cast<int>(animation.samplers.size() - 1);
+    channel.target_node = mt.node;
+    channel.target_path = "weights";
+    animation.channels.push_back(channel);
+  }
+}
+
+/// Adds one node's K targets to every primitive of its mesh and its weights to every animation.
+void add_targets(const Asset& asset, const MorphTargets& mt, tinygltf::Model& model, DataWriter& writer) {
+  const fs::path& input = asset.path;
+  auto& mesh = model.meshes[static_cast<std::size_t>(mt.mesh)];
+  const auto layout = render_layout(model, mesh, asset.meshes[static_cast<std::size_t>(mt.mesh)]);
+  const std::size_t k_count = mt.targets.size();
+
+  const std::size_t existing = mesh.primitives.empty() ? 0 : mesh.primitives[0].targets.size();
+  add_primitive_targets(mt, mesh, layout, writer);
   const std::size_t total = existing + k_count;
   const auto defaults = default_weights(model.nodes[static_cast<std::size_t>(mt.node)], mesh, existing);
   mesh.weights.resize(existing, 0.0);
@@ -286,55 +353,9 @@ void add_targets(const Asset& asset, const MorphTargets& mt, tinygltf::Model& mo
       if (baked_it != baked.end() && channel.target_node == mt.node) own_channel = static_cast<int>(ch);
       else widen[channel.sampler].push_back(ch);
     }
-    for (const auto& [sampler_index, channels] : widen) {
-      if (sampler_index < 0 || static_cast<std::size_t>(sampler_index) >= animation.samplers.size())
-        throw InputError(input, element("animations", a) + ": sampler out of range");
-      bool shared = false;
-      for (std::size_t ch = 0; ch < animation.channels.size(); ++ch)
-        if (animation.channels[ch].sampler == sampler_index &&
-            std::find(channels.begin(), channels.end(), ch) == channels.end())
-          shared = true;
-      tinygltf::AnimationSampler sampler = animation.samplers[static_cast<std::size_t>(sampler_index)];
-      widen_weights_sampler(model, writer, sampler, existing, k_count, input,
-                            element("animations", a) + "." + element("samplers", static_cast<std::size_t>(sampler_index)));
-      if (shared) {
-        animation.samplers.push_back(sampler);
-        for (const auto ch : channels) animation.channels[ch].sampler = static_cast<int>(animation.samplers.size() - 1);
-      } else {
-        animation.samplers[static_cast<std::size_t>(sampler_index)] = sampler;
-      }
-    }
-    if (baked_it == baked.end()) continue;
-
-    const MorphTargets::ClipWeights& clip = *baked_it->second;
-    // The existing targets' weights: the clip's own channel sampled (zero when it has no keys), else the defaults.
-    const Channel* existing_channel = own_channel >= 0 ? weights_channel(asset.clips[a], mt.node) : nullptr;
-    std::vector<double> sampled = own_channel >= 0 ? std::vector<double>(existing, 0.0) : defaults;
-    std::vector<float> times(clip.times.begin(), clip.times.end());
-    std::vector<float> values;
-    values.reserve(times.size() * total);
-    for (std::size_t f = 0; f < times.size(); ++f) {
-      if (existing > 0) {
-        if (existing_channel && static_cast<std::size_t>(existing_channel->components) == existing)
-          sample_channel(*existing_channel, clip.times[f], sampled);
-        for (const double w : sampled) values.push_back(static_cast<float>(w));
-      }
-      values.insert(values.end(), clip.weights[f].begin(), clip.weights[f].end());
-    }
-    tinygltf::AnimationSampler sampler;
-    sampler.interpolation = "LINEAR";
-    sampler.input = writer.add_float(times, TINYGLTF_TYPE_SCALAR, 0, true);
-    sampler.output = writer.add_float(values, TINYGLTF_TYPE_SCALAR, 0, false);
-    if (own_channel >= 0) {
-      set_sampler(animation, static_cast<std::size_t>(own_channel), sampler);
-    } else {
-      animation.samplers.push_back(sampler);
-      tinygltf::AnimationChannel channel;
-      channel.sampler = static_cast<int>(animation.samplers.size() - 1);
-      channel.target_node = mt.node;
-      channel.target_path = "weights";
-      animation.channels.push_back(channel);
-    }
+    widen_animation_weights(model, writer, a, widen, existing, k_count, input);
+    if (baked_it != baked.end())
+      add_baked_weights(asset, mt, *baked_it->second, a, own_channel, existing, defaults, animation, writer);
   }
 }
 

@@ -244,7 +244,10 @@ void save_region_mesh(const RegionMesh& mesh, const std::filesystem::path& file)
   write_file_atomically(file, bytes.str());
 }
 
-RegionMesh load_region_mesh(const std::filesystem::path& file) {
+namespace {
+
+/// The bytes of an .om file, checked before OpenMesh's reader sees them (it trusts the chunk headers).
+std::string read_checked_om(const std::filesystem::path& file) {
   std::error_code ec;
   if (!std::filesystem::exists(file, ec)) throw InputError(file, "no such file");
   if (!std::filesystem::is_regular_file(file, ec)) throw InputError(file, "not a regular file");
@@ -253,9 +256,74 @@ RegionMesh load_region_mesh(const std::filesystem::path& file) {
   std::string bytes((std::istreambuf_iterator<char>(file_in)), std::istreambuf_iterator<char>());
   if (file_in.bad()) throw InputError(file, "cannot be read");
   if (!bytes.starts_with("OM")) throw InputError(file, "not an OpenMesh .om file");
-  // OpenMesh's reader trusts the chunk headers: it sees only bytes that passed the check.
   om::check_om_bytes(bytes, stored_properties, file);
+  return bytes;
+}
 
+/// Region `index` of the stored settings.
+RegionRecord region_record(const nlohmann::json& r, std::size_t index, const std::filesystem::path& file) {
+  const std::string context = fmt::format("volskin:settings: regions[{}].settings", index);
+  RegionRecord s;
+  s.name = r.at("name").get<std::string>();
+  if (r.contains("settings"))
+    s.settings = region_settings_from_json(r.at("settings"), file, context);
+  // the stored shaping obeys the same ranges as a --region-settings file
+  const std::string gamma_context = fmt::format("volskin:settings: regions[{}].gamma", index);
+  const RegionSettings g = region_settings_from_json(r.at("gamma"), file, gamma_context);
+  if (!g.exponent || !g.floor || !g.smoothing_steps)
+    throw InputError(file, gamma_context + ": needs exponent, floor and smoothing_steps");
+  s.gamma.exponent = *g.exponent;
+  s.gamma.floor = *g.floor;
+  s.gamma.smoothing_steps = *g.smoothing_steps;
+  s.rest_center = r.at("rest_center").get<std::array<double, 3>>();
+  s.rest_volume = r.at("rest_volume").get<double>();
+  if (!std::isfinite(s.rest_volume) || !std::all_of(s.rest_center.begin(), s.rest_center.end(), [](double c) { return std::isfinite(c); }))
+    throw InputError(file, fmt::format("volskin:settings: region '{}': rest centre or volume not finite", s.name));
+  return s;
+}
+
+/// The first n vertices' rest positions, regions and γ.
+void read_vertices(om::TriMesh& mesh, const Properties& props, std::size_t n, const std::filesystem::path& file, RegionMesh& m) {
+  m.rest.resize(n);
+  m.vertex_region.resize(n);
+  m.gamma.resize(n);
+  for (std::size_t v = 0; v < n; ++v) {
+    const OpenMesh::VertexHandle h(static_cast<int>(v));
+    const auto& p = mesh.property(props.vertex_rest, h);
+    if (!std::isfinite(p[0]) || !std::isfinite(p[1]) || !std::isfinite(p[2]))
+      throw InputError(file, fmt::format("vertex {}: rest position not finite", v));
+    m.rest.set(v, {p[0], p[1], p[2]});
+    m.vertex_region[v] = mesh.property(props.vertex_region, h);
+    m.gamma[v] = mesh.property(props.vertex_gamma, h);
+    if (!std::isfinite(m.gamma[v]) || m.gamma[v] < 0)
+      throw InputError(file, fmt::format("vertex {}: γ = {} (must be finite and ≥ 0)", v, m.gamma[v]));
+    if (m.vertex_region[v] < -1 || m.vertex_region[v] >= static_cast<int>(m.regions.size()))
+      throw InputError(file, fmt::format("vertex {}: region {} out of range", v, m.vertex_region[v]));
+  }
+}
+
+/// The nf faces' triangles (of the first n vertices) and regions.
+void read_faces(om::TriMesh& mesh, const Properties& props, std::size_t n, std::size_t nf, const std::filesystem::path& file,
+                RegionMesh& m) {
+  m.triangles.resize(nf);
+  m.face_region.resize(nf);
+  for (std::size_t f = 0; f < nf; ++f) {
+    const OpenMesh::FaceHandle h(static_cast<int>(f));
+    const auto& t = mesh.property(props.face_triangle, h);
+    for (int k = 0; k < 3; ++k)
+      if (t[k] < 0 || static_cast<std::size_t>(t[k]) >= n)
+        throw InputError(file, fmt::format("face {}: vertex {} out of range", f, t[k]));
+    m.triangles[f] = {t[0], t[1], t[2]};
+    m.face_region[f] = mesh.property(props.face_region, h);
+    if (m.face_region[f] < 0 || m.face_region[f] >= static_cast<int>(m.regions.size()))
+      throw InputError(file, fmt::format("face {}: region {} out of range", f, m.face_region[f]));
+  }
+}
+
+} // namespace
+
+RegionMesh load_region_mesh(const std::filesystem::path& file) {
+  std::string bytes = read_checked_om(file);
   om::QuietOpenMesh quiet;
   om::TriMesh mesh;
   Properties props(mesh);
@@ -282,55 +350,9 @@ RegionMesh load_region_mesh(const std::filesystem::path& file) {
     if (mesh.n_vertices() < n || mesh.n_faces() != nf)
       throw InputError(file, fmt::format("has {} vertices and {} faces, its settings say {} and {} (truncated?)",
                                          mesh.n_vertices(), mesh.n_faces(), n, nf));
-    for (const auto& r : settings.at("regions")) {
-      const std::string context = fmt::format("volskin:settings: regions[{}].settings", m.regions.size());
-      RegionRecord s;
-      s.name = r.at("name").get<std::string>();
-      if (r.contains("settings"))
-        s.settings = region_settings_from_json(r.at("settings"), file, context);
-      // the stored shaping obeys the same ranges as a --region-settings file
-      const std::string gamma_context = fmt::format("volskin:settings: regions[{}].gamma", m.regions.size());
-      const RegionSettings g = region_settings_from_json(r.at("gamma"), file, gamma_context);
-      if (!g.exponent || !g.floor || !g.smoothing_steps)
-        throw InputError(file, gamma_context + ": needs exponent, floor and smoothing_steps");
-      s.gamma.exponent = *g.exponent;
-      s.gamma.floor = *g.floor;
-      s.gamma.smoothing_steps = *g.smoothing_steps;
-      s.rest_center = r.at("rest_center").get<std::array<double, 3>>();
-      s.rest_volume = r.at("rest_volume").get<double>();
-      if (!std::isfinite(s.rest_volume) || !std::all_of(s.rest_center.begin(), s.rest_center.end(), [](double c) { return std::isfinite(c); }))
-        throw InputError(file, fmt::format("volskin:settings: region '{}': rest centre or volume not finite", s.name));
-      m.regions.push_back(std::move(s));
-    }
-    m.rest.resize(n);
-    m.vertex_region.resize(n);
-    m.gamma.resize(n);
-    for (std::size_t v = 0; v < n; ++v) {
-      const OpenMesh::VertexHandle h(static_cast<int>(v));
-      const auto& p = mesh.property(props.vertex_rest, h);
-      if (!std::isfinite(p[0]) || !std::isfinite(p[1]) || !std::isfinite(p[2]))
-        throw InputError(file, fmt::format("vertex {}: rest position not finite", v));
-      m.rest.set(v, {p[0], p[1], p[2]});
-      m.vertex_region[v] = mesh.property(props.vertex_region, h);
-      m.gamma[v] = mesh.property(props.vertex_gamma, h);
-      if (!std::isfinite(m.gamma[v]) || m.gamma[v] < 0)
-        throw InputError(file, fmt::format("vertex {}: γ = {} (must be finite and ≥ 0)", v, m.gamma[v]));
-      if (m.vertex_region[v] < -1 || m.vertex_region[v] >= static_cast<int>(m.regions.size()))
-        throw InputError(file, fmt::format("vertex {}: region {} out of range", v, m.vertex_region[v]));
-    }
-    m.triangles.resize(nf);
-    m.face_region.resize(nf);
-    for (std::size_t f = 0; f < nf; ++f) {
-      const OpenMesh::FaceHandle h(static_cast<int>(f));
-      const auto& t = mesh.property(props.face_triangle, h);
-      for (int k = 0; k < 3; ++k)
-        if (t[k] < 0 || static_cast<std::size_t>(t[k]) >= n)
-          throw InputError(file, fmt::format("face {}: vertex {} out of range", f, t[k]));
-      m.triangles[f] = {t[0], t[1], t[2]};
-      m.face_region[f] = mesh.property(props.face_region, h);
-      if (m.face_region[f] < 0 || m.face_region[f] >= static_cast<int>(m.regions.size()))
-        throw InputError(file, fmt::format("face {}: region {} out of range", f, m.face_region[f]));
-    }
+    for (const auto& r : settings.at("regions")) m.regions.push_back(region_record(r, m.regions.size(), file));
+    read_vertices(mesh, props, n, file, m);
+    read_faces(mesh, props, n, nf, file, m);
   } catch (const nlohmann::json::exception& e) {
     throw InputError(file, std::string("volskin:settings: ") + e.what());
   }

@@ -280,6 +280,191 @@ std::vector<fs::path> find_assets(const fs::path& library, const fs::path& out_d
 }
 
 
+namespace {
+
+// The batch's progress for the ETA: frames and work done per file (every member under mutex).
+struct ProgressTracker {
+  std::mutex mutex;
+  BatchProgress state;
+  std::vector<std::size_t> frames_done, frames_total;
+  std::vector<double> work_per_frame;
+  double work_total = 0, work_done = 0;
+  Clock::time_point started;
+
+  ProgressTracker(const std::vector<AssetScan>& scans, Clock::time_point started_at) : started(started_at) {
+    state.files_total = scans.size();
+    frames_done.assign(scans.size(), 0);
+    frames_total.assign(scans.size(), 0);
+    for (std::size_t i = 0; i < scans.size(); ++i) {
+      frames_total[i] = scans[i].frames;
+      work_per_frame.push_back(scans[i].frames ? scans[i].work / static_cast<double>(scans[i].frames) : 1.0);
+      work_total += scans[i].work;
+      state.frames_total += scans[i].frames;
+    }
+  }
+
+  void refresh() {  // under mutex
+    state.elapsed_seconds = std::chrono::duration<double>(Clock::now() - started).count();
+    state.eta_seconds = work_done > 0 && work_total >= work_done ? state.elapsed_seconds * (work_total - work_done) / work_done : -1.0;
+  }
+
+  void set_frames(std::size_t i, std::size_t done, std::size_t total) {  // under mutex
+    state.frames_total += total - frames_total[i];
+    work_total += (static_cast<double>(total) - static_cast<double>(frames_total[i])) * work_per_frame[i];
+    state.frames_done += done - frames_done[i];
+    work_done += (static_cast<double>(done) - static_cast<double>(frames_done[i])) * work_per_frame[i];
+    frames_done[i] = done;
+    frames_total[i] = total;
+  }
+};
+
+// Every file scanned first (its JSON only): references to hash, and the work to expect for the ETA.
+struct LibraryScan {
+  std::vector<AssetScan> scans;
+  std::vector<std::optional<std::string>> contents;
+  std::vector<std::size_t> order;  // the largest work first
+};
+
+LibraryScan scan_library(const fs::path& library, const std::vector<fs::path>& files, const BakeOptions& bake_options) {
+  LibraryScan scan;
+  scan.scans.resize(files.size());
+  scan.contents.resize(files.size());
+  parallel_for_each(files.size(), [&](std::size_t i) {
+    scan.contents[i] = read_whole(library / files[i]);
+    if (scan.contents[i]) scan.scans[i] = scan_gltf(gltf_json(*scan.contents[i]), bake_options);
+  });
+  scan.order.resize(files.size());
+  for (std::size_t i = 0; i < scan.order.size(); ++i) scan.order[i] = i;
+  std::stable_sort(scan.order.begin(), scan.order.end(),
+                   [&](std::size_t a, std::size_t b) { return scan.scans[a].work > scan.scans[b].work; });
+  return scan;
+}
+
+// The memory budget: files run in parallel only as far as their estimates fit it together.
+std::vector<double> memory_needs(const std::vector<AssetScan>& scans, const BakeOptions& bake_options) {
+  std::vector<double> need(scans.size(), 0.0);
+  for (std::size_t i = 0; i < scans.size(); ++i) {
+    const double vertices = scans[i].frames ? scans[i].work / static_cast<double>(scans[i].frames) : 0.0;
+    BakeShape shape{.render_vertices = static_cast<std::size_t>(vertices), .welded_vertices = static_cast<std::size_t>(vertices),
+                    .largest_welded = static_cast<std::size_t>(vertices), .frames = scans[i].frames,
+                    .pc2 = std::find(bake_options.formats.begin(), bake_options.formats.end(), OutputFormat::pc2) != bake_options.formats.end(),
+                    .gltf = std::any_of(bake_options.formats.begin(), bake_options.formats.end(),
+                                        [](OutputFormat f) { return f != OutputFormat::pc2; }),
+                    .max_targets = bake_options.morph.max_targets, .threads = parallel_threads()};
+    need[i] = plan_memory(shape, std::numeric_limits<double>::infinity()).in_memory;
+  }
+  return need;
+}
+
+// What every file of a batch run shares.
+struct BatchRun {
+  const fs::path& library;
+  const fs::path& out_dir;
+  const BatchOptions& options;
+  const BakeOptions& batch_wide;
+  const std::set<fs::path>& asset_dirs;
+  ProgressTracker& progress;
+
+  bool cancelled() const { return options.cancel && options.cancel->load(std::memory_order_relaxed); }
+};
+
+// Why the file must be baked again, or "" when its earlier bake (its stamp at stamp_file) stands.
+std::string rebake_reason_of(const BatchOptions& options, BatchItem& item, const Json& stamp, const fs::path& stamp_file) {
+  Json previous;
+  std::error_code exists_ec;
+  if (options.resume)
+    if (const auto text = read_whole(stamp_file)) previous = Json::parse(*text, nullptr, false);
+  std::string reason;
+  if (!options.resume) reason = "--no-resume";
+  else if (!previous.is_object()) reason = fs::exists(item.output_dir, exists_ec) ? "no finished earlier bake" : "no earlier bake";
+  else reason = rebake_reason(previous, stamp, item.output_dir, options.rehash_outputs);
+  if (reason.empty() && !read_report(item)) reason = "report.json of the earlier bake unreadable";
+  return reason;
+}
+
+// Bakes the file, then writes its stamp, the commit record: last, once every output is on stable
+// storage (each file was flushed by its atomic write; here the folders that name them).
+void bake_and_stamp(const BatchRun& run, std::size_t i, BatchItem& item, const fs::path& input, BakeOptions& bake_options,
+                    Json& stamp, const fs::path& stamp_file) {
+  remove_file_durably(stamp_file);  // no stamp may outlive the outputs it vouches for
+  bake_options.progress = [&run, i](std::size_t done, std::size_t total) {
+    std::lock_guard lock(run.progress.mutex);
+    run.progress.set_frames(i, done, total);
+    run.progress.refresh();
+    if (run.options.progress) run.options.progress(run.progress.state);
+  };
+  const BakeSummary baked = bake(input, item.output_dir, bake_options);
+  stamp["outputs"] = output_digests(baked.written, item.output_dir);
+  stamp["key"] = item.key;
+  sync_folders(baked.written, item.output_dir, run.out_dir);
+  write_file_atomically(stamp_file, stamp.dump(2) + "\n");
+  if (!read_report(item)) throw OutputError(item.output_dir / "report.json", "cannot read back the report");
+  item.state = BatchItem::State::baked;
+}
+
+// One file of the batch: resumed when unchanged, else baked (baking set once the bake starts).
+void bake_or_resume(const BatchRun& run, std::size_t i, BatchItem& item, std::optional<std::string>& content,
+                    const AssetScan& scan, double memory, bool& baking) {
+  const auto input = run.library / item.input;
+  const auto stamp_file = item.output_dir / stamp_name;
+  item.swept_temporaries = sweep_temporaries(item.output_dir, run.asset_dirs);
+  if (!content) throw InputError(input, "cannot read file");
+  BakeOptions bake_options = options_for(input, run.batch_wide);
+  bake_options.cancel = run.options.cancel;
+  bake_options.memory = memory;
+  Json stamp = make_stamp(input, *content, scan, bake_options);
+  item.key = sha256_hex(stamp.dump());
+  content.reset();
+  item.reason = rebake_reason_of(run.options, item, stamp, stamp_file);
+  if (item.reason.empty()) {
+    item.state = BatchItem::State::resumed;
+    item.reason = "unchanged";
+    return;
+  }
+  baking = true;
+  bake_and_stamp(run, i, item, input, bake_options, stamp, stamp_file);
+}
+
+// One file of the batch, its errors caught into its item, and the progress told.
+void run_item(const BatchRun& run, std::size_t i, BatchItem& item, std::optional<std::string>& content, const AssetScan& scan,
+              double memory) {
+  const auto input = run.library / item.input;
+  const auto start = Clock::now();
+  bool baking = false;
+  try {
+    if (run.cancelled()) {
+      item.state = BatchItem::State::interrupted;
+      item.error = fmt::format("{}: not started (batch interrupted)", input.string());
+      item.exit_code = exit_problems;
+    } else {
+      bake_or_resume(run, i, item, content, scan, memory, baking);
+    }
+  } catch (const BakeCancelled&) {
+    item.state = BatchItem::State::interrupted;
+    item.error = fmt::format("{}: bake abandoned (batch interrupted)", input.string());
+    item.exit_code = exit_problems;
+  } catch (const Error& e) {
+    item.state = BatchItem::State::failed;
+    item.error = e.what();
+    item.exit_code = e.exit_code();
+  } catch (const std::exception& e) {
+    item.state = BatchItem::State::failed;
+    item.error = fmt::format("{}: internal error: {}", input.string(), e.what());
+    item.exit_code = exit_internal_error;
+  }
+  item.seconds = std::chrono::duration<double>(Clock::now() - start).count();
+  ProgressTracker& progress = run.progress;
+  std::lock_guard lock(progress.mutex);
+  if (item.state == BatchItem::State::baked) progress.set_frames(i, item.frames, item.frames);
+  else progress.set_frames(i, baking ? progress.frames_done[i] : 0, baking ? progress.frames_done[i] : 0);
+  ++progress.state.files_done;
+  progress.refresh();
+  if (run.options.finished) run.options.finished(item, progress.state);
+  if (run.options.progress) run.options.progress(progress.state);
+}
+
+} // namespace
+
 BatchSummary run_batch(const fs::path& library, const fs::path& out_dir, const BatchOptions& options) {
   const auto started = Clock::now();
   const auto files = find_assets(library, out_dir, options.shard_index, options.shard_count);
@@ -294,153 +479,33 @@ BatchSummary run_batch(const fs::path& library, const fs::path& out_dir, const B
   const std::string report_name = shard_report_name(options.shard_index, options.shard_count);
   sweep_report_temporaries(out_dir, report_name);
 
-  auto cancelled = [&] { return options.cancel && options.cancel->load(std::memory_order_relaxed); };
-
-  // Scan every file first (its JSON only): references to hash, and the work to expect for the ETA.
   BatchSummary summary;
   summary.items.resize(files.size());
-  std::vector<AssetScan> scans(files.size());
-  std::vector<std::optional<std::string>> contents(files.size());
-  parallel_for_each(files.size(), [&](std::size_t i) {
-    contents[i] = read_whole(library / files[i]);
-    if (contents[i]) scans[i] = scan_gltf(gltf_json(*contents[i]), options.bake);
-  });
-  std::vector<std::size_t> order(files.size());
-  for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
-  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return scans[a].work > scans[b].work; });
-
-  struct Progress {
-    std::mutex mutex;
-    BatchProgress state;
-    std::vector<std::size_t> frames_done, frames_total;
-    std::vector<double> work_per_frame;
-    double work_total = 0, work_done = 0;
-  } progress;
-  progress.state.files_total = files.size();
-  progress.frames_done.assign(files.size(), 0);
-  progress.frames_total.assign(files.size(), 0);
-  for (std::size_t i = 0; i < files.size(); ++i) {
-    progress.frames_total[i] = scans[i].frames;
-    progress.work_per_frame.push_back(scans[i].frames ? scans[i].work / static_cast<double>(scans[i].frames) : 1.0);
-    progress.work_total += scans[i].work;
-    progress.state.frames_total += scans[i].frames;
-  }
-  auto refresh = [&] {  // under progress.mutex
-    progress.state.elapsed_seconds = std::chrono::duration<double>(Clock::now() - started).count();
-    progress.state.eta_seconds = progress.work_done > 0 && progress.work_total >= progress.work_done
-                                     ? progress.state.elapsed_seconds * (progress.work_total - progress.work_done) / progress.work_done
-                                     : -1.0;
-  };
-  auto set_frames = [&](std::size_t i, std::size_t done, std::size_t total) {  // under progress.mutex
-    progress.state.frames_total += total - progress.frames_total[i];
-    progress.work_total += (static_cast<double>(total) - static_cast<double>(progress.frames_total[i])) * progress.work_per_frame[i];
-    progress.state.frames_done += done - progress.frames_done[i];
-    progress.work_done += (static_cast<double>(done) - static_cast<double>(progress.frames_done[i])) * progress.work_per_frame[i];
-    progress.frames_done[i] = done;
-    progress.frames_total[i] = total;
-  };
-
-  // The memory budget: files run in parallel only as far as their estimates fit it together.
+  LibraryScan scan = scan_library(library, files, options.bake);
+  ProgressTracker progress(scan.scans, started);
+  const BatchRun run{library, out_dir, options, batch_wide, asset_dirs, progress};
   const double budget = options.bake.memory > 0 ? options.bake.memory : default_memory_budget();
-  std::vector<double> need(files.size(), 0.0);
-  for (std::size_t i = 0; i < files.size(); ++i) {
-    const double vertices = scans[i].frames ? scans[i].work / static_cast<double>(scans[i].frames) : 0.0;
-    BakeShape shape{.render_vertices = static_cast<std::size_t>(vertices), .welded_vertices = static_cast<std::size_t>(vertices),
-                    .largest_welded = static_cast<std::size_t>(vertices), .frames = scans[i].frames,
-                    .pc2 = std::find(options.bake.formats.begin(), options.bake.formats.end(), OutputFormat::pc2) != options.bake.formats.end(),
-                    .gltf = std::any_of(options.bake.formats.begin(), options.bake.formats.end(),
-                                        [](OutputFormat f) { return f != OutputFormat::pc2; }),
-                    .max_targets = options.bake.morph.max_targets, .threads = parallel_threads()};
-    need[i] = plan_memory(shape, std::numeric_limits<double>::infinity()).in_memory;
-  }
-  run_within_budget(order, need, budget, [&](std::size_t i, double memory) {
+  run_within_budget(scan.order, memory_needs(scan.scans, options.bake), budget, [&](std::size_t i, double memory) {
     BatchItem& item = summary.items[i];
     item.input = files[i];
     item.output_dir = output_dir_of(out_dir, files[i]);
-    const auto input = library / files[i];
-    const auto start = Clock::now();
-    const auto stamp_file = item.output_dir / stamp_name;
-    bool baking = false;
-    try {
-      if (cancelled()) {
-        item.state = BatchItem::State::interrupted;
-        item.error = fmt::format("{}: not started (batch interrupted)", input.string());
-        item.exit_code = exit_problems;
-      } else {
-        item.swept_temporaries = sweep_temporaries(item.output_dir, asset_dirs);
-        if (!contents[i]) throw InputError(input, "cannot read file");
-        BakeOptions bake_options = options_for(input, batch_wide);
-        bake_options.cancel = options.cancel;
-        bake_options.memory = memory;
-        Json stamp = make_stamp(input, *contents[i], scans[i], bake_options);
-        item.key = sha256_hex(stamp.dump());
-        contents[i].reset();
-        Json previous;
-        std::error_code exists_ec;
-        if (options.resume)
-          if (const auto text = read_whole(stamp_file)) previous = Json::parse(*text, nullptr, false);
-        if (!options.resume) item.reason = "--no-resume";
-        else if (!previous.is_object()) item.reason = fs::exists(item.output_dir, exists_ec) ? "no finished earlier bake" : "no earlier bake";
-        else item.reason = rebake_reason(previous, stamp, item.output_dir, options.rehash_outputs);
-        if (item.reason.empty() && !read_report(item)) item.reason = "report.json of the earlier bake unreadable";
-        if (item.reason.empty()) {
-          item.state = BatchItem::State::resumed;
-          item.reason = "unchanged";
-        } else {
-          baking = true;
-          remove_file_durably(stamp_file);  // no stamp may outlive the outputs it vouches for
-          bake_options.progress = [&, i](std::size_t done, std::size_t total) {
-            std::lock_guard lock(progress.mutex);
-            set_frames(i, done, total);
-            refresh();
-            if (options.progress) options.progress(progress.state);
-          };
-          const BakeSummary baked = bake(input, item.output_dir, bake_options);
-          // The stamp is the commit record: written last, once every output is on stable storage
-          // (each file was flushed by its atomic write; here the folders that name them).
-          stamp["outputs"] = output_digests(baked.written, item.output_dir);
-          stamp["key"] = item.key;
-          sync_folders(baked.written, item.output_dir, out_dir);
-          write_file_atomically(stamp_file, stamp.dump(2) + "\n");
-          if (!read_report(item)) throw OutputError(item.output_dir / "report.json", "cannot read back the report");
-          item.state = BatchItem::State::baked;
-        }
-      }
-    } catch (const BakeCancelled&) {
-      item.state = BatchItem::State::interrupted;
-      item.error = fmt::format("{}: bake abandoned (batch interrupted)", input.string());
-      item.exit_code = exit_problems;
-    } catch (const Error& e) {
-      item.state = BatchItem::State::failed;
-      item.error = e.what();
-      item.exit_code = e.exit_code();
-    } catch (const std::exception& e) {
-      item.state = BatchItem::State::failed;
-      item.error = fmt::format("{}: internal error: {}", input.string(), e.what());
-      item.exit_code = exit_internal_error;
-    }
-    item.seconds = std::chrono::duration<double>(Clock::now() - start).count();
-    std::lock_guard lock(progress.mutex);
-    if (item.state == BatchItem::State::baked) set_frames(i, item.frames, item.frames);
-    else set_frames(i, baking ? progress.frames_done[i] : 0, baking ? progress.frames_done[i] : 0);
-    ++progress.state.files_done;
-    refresh();
-    if (options.finished) options.finished(item, progress.state);
-    if (options.progress) options.progress(progress.state);
+    run_item(run, i, item, scan.contents[i], scan.scans[i], memory);
   });
 
-  summary.interrupted = cancelled() && std::any_of(summary.items.begin(), summary.items.end(), [](const BatchItem& i) {
+  summary.interrupted = run.cancelled() && std::any_of(summary.items.begin(), summary.items.end(), [](const BatchItem& i) {
                           return i.state == BatchItem::State::interrupted;
                         });
   write_batch_json(out_dir, library, options.shard_index + 1, options.shard_count, settings, summary, report_name);
   return summary;
 }
 
-BatchSummary merge_batch(const fs::path& out_dir, const fs::path& library_override) {
+namespace {
+
+// The shard reports OUT/batch-<i>of<n>.json of one sharded run, by shard (count: n), checked to be
+// complete and of the same settings, volskin and library.
+std::map<int, Json> read_shard_reports(const fs::path& out_dir, int& count) {
   std::error_code ec;
-  if (!fs::is_directory(out_dir, ec)) throw InputError(out_dir, "not a folder");
   std::map<int, Json> shards;
-  int count = 0;
   for (auto it = fs::directory_iterator(out_dir, ec); !ec && it != fs::directory_iterator(); it.increment(ec)) {
     int i = 0, n = 0;
     char tail = 0;
@@ -472,6 +537,17 @@ BatchSummary merge_batch(const fs::path& out_dir, const fs::path& library_overri
     if (j.value("library", "") != first.value("library", ""))
       throw InputError(out_dir / fmt::format("batch-{}of{}.json", i, count), "reports another library than shard 1");
   }
+  return shards;
+}
+
+} // namespace
+
+BatchSummary merge_batch(const fs::path& out_dir, const fs::path& library_override) {
+  std::error_code ec;
+  if (!fs::is_directory(out_dir, ec)) throw InputError(out_dir, "not a folder");
+  int count = 0;
+  const std::map<int, Json> shards = read_shard_reports(out_dir, count);
+  const Json& first = shards.begin()->second;
   const fs::path library = library_override.empty() ? fs::path(first.value("library", "")) : library_override;
   const auto assets = find_assets(library, out_dir, 0, 1);
 

@@ -26,33 +26,9 @@ std::size_t welded_count(const std::vector<std::int32_t>& render_to_welded) {
   return count;
 }
 
-/// Compresses one node's frames; fills `out` (targets and weights) and returns its report.
-MorphMeshReport compress(const CorrectiveFrames& cf, const MorphBakeOptions& options, MorphTargets& out) {
-  const double scale = cf.scale > 0.0 && std::isfinite(cf.scale) ? cf.scale : 1.0;
-  const std::size_t welded = welded_count(cf.render_to_welded);
-  std::vector<const Positions*> all_frames;
-  for (const auto& clip : cf.clips) {
-    assert(cf.frames ? clip.deltas.empty() : clip.times.size() == clip.deltas.size());
-    for (const auto& delta : clip.deltas) {
-      assert(delta.size() >= welded);
-      all_frames.push_back(&delta);
-    }
-  }
-  const PositionsFrames held(all_frames);
-  const FrameSource& source = cf.frames ? *cf.frames : held;
-  assert(source.vertices() >= welded);
-  // A little headroom for storing the result as float32.
-  const PcaResult pca = compress_frames(source,
-                                        {.tolerance = options.tolerance * (1.0 - 1e-3),
-                                         .scale = scale,
-                                         .max_components = options.max_targets});
+/// The targets and per-frame weights from the PCA, targets scaled so that every weight stays within [-1, 1].
+void scaled_targets(const CorrectiveFrames& cf, const PcaResult& pca, std::size_t welded, MorphTargets& out) {
   const std::size_t k_count = pca.basis.size();
-  out.node = cf.node;
-  out.mesh = cf.mesh;
-  out.render_to_welded = cf.render_to_welded;
-  MorphMeshReport report{.node = cf.node, .mesh = cf.mesh, .targets = static_cast<int>(k_count)};
-
-  // Targets scaled so that every weight stays within [-1, 1].
   std::vector<double> target_scale(k_count, 0.0);
   for (const auto& c : pca.coefficients)
     for (std::size_t k = 0; k < k_count; ++k) target_scale[k] = std::max(target_scale[k], std::abs(c[k]));
@@ -73,14 +49,12 @@ MorphMeshReport compress(const CorrectiveFrames& cf, const MorphBakeOptions& opt
       for (std::size_t k = 0; k < k_count; ++k) w[k] = static_cast<float>(pca.coefficients[frame][k] / target_scale[k]);
     }
   }
-  if (k_count == 0) {
-    report.max_error = pca.max_error / scale;
-    report.met_tolerance = report.max_error <= options.tolerance;
-    return report;
-  }
+}
 
-  // The error as a viewer will see it: float targets, float weights; block by block over the
-  // frames, the largest per frame kept (maxima: the same in any order).
+/// The error as a viewer will see it: float targets, float weights; block by block over the
+/// frames, the largest per frame kept (maxima: the same in any order). Returns the largest.
+double float_error(const FrameSource& source, std::size_t welded, const MorphTargets& out) {
+  const std::size_t k_count = out.targets.size();
   std::vector<const std::vector<float>*> frame_weights;
   for (const auto& clip : out.clips)
     for (const auto& weights : clip.weights) frame_weights.push_back(&weights);
@@ -115,8 +89,41 @@ MorphMeshReport compress(const CorrectiveFrames& cf, const MorphBakeOptions& opt
   std::vector<double> frame_worst(frame_count, 0.0);
   for (const Scratch& s : scratch)
     for (std::size_t f = 0; f < frame_count; ++f) frame_worst[f] = std::max(frame_worst[f], s.worst[f]);
-  const double worst = frame_worst.empty() ? 0.0 : *std::max_element(frame_worst.begin(), frame_worst.end());
-  report.max_error = worst / scale;
+  return frame_worst.empty() ? 0.0 : *std::max_element(frame_worst.begin(), frame_worst.end());
+}
+
+/// Compresses one node's frames; fills `out` (targets and weights) and returns its report.
+MorphMeshReport compress(const CorrectiveFrames& cf, const MorphBakeOptions& options, MorphTargets& out) {
+  const double scale = cf.scale > 0.0 && std::isfinite(cf.scale) ? cf.scale : 1.0;
+  const std::size_t welded = welded_count(cf.render_to_welded);
+  std::vector<const Positions*> all_frames;
+  for (const auto& clip : cf.clips) {
+    assert(cf.frames ? clip.deltas.empty() : clip.times.size() == clip.deltas.size());
+    for (const auto& delta : clip.deltas) {
+      assert(delta.size() >= welded);
+      all_frames.push_back(&delta);
+    }
+  }
+  const PositionsFrames held(all_frames);
+  const FrameSource& source = cf.frames ? *cf.frames : held;
+  assert(source.vertices() >= welded);
+  // A little headroom for storing the result as float32.
+  const PcaResult pca = compress_frames(source,
+                                        {.tolerance = options.tolerance * (1.0 - 1e-3),
+                                         .scale = scale,
+                                         .max_components = options.max_targets});
+  const std::size_t k_count = pca.basis.size();
+  out.node = cf.node;
+  out.mesh = cf.mesh;
+  out.render_to_welded = cf.render_to_welded;
+  MorphMeshReport report{.node = cf.node, .mesh = cf.mesh, .targets = static_cast<int>(k_count)};
+  scaled_targets(cf, pca, welded, out);
+  if (k_count == 0) {
+    report.max_error = pca.max_error / scale;
+    report.met_tolerance = report.max_error <= options.tolerance;
+    return report;
+  }
+  report.max_error = float_error(source, welded, out) / scale;
   report.met_tolerance = report.max_error <= options.tolerance;
   return report;
 }

@@ -172,100 +172,136 @@ double tick_step(double range, int ticks) {
   return 10 * power;
 }
 
+// The layout of volume.svg: one panel per clip, in pixels.
+constexpr int svg_width = 860, svg_panel = 260, svg_left = 70, svg_right = 50, svg_top = 40, svg_bottom = 40;
+
+/// A clip's curves over its frames: volume change (% of V0), LBS and corrected, and largest step (% of the diagonal).
+struct ClipCurves {
+  std::vector<double> t, lbs, corrected, displacement;
+};
+
+ClipCurves clip_curves(const BakeSummary& s, const ClipSummary& clip) {
+  ClipCurves c;
+  std::vector<double> v0s;
+  for (const auto& f : s.frames) {
+    if (f.clip != clip.index) continue;
+    if (c.t.empty() || f.frame >= static_cast<int>(c.t.size())) {
+      c.t.push_back(f.time);
+      c.lbs.push_back(0);
+      c.corrected.push_back(0);
+      c.displacement.push_back(0);
+      v0s.push_back(0);
+    }
+    c.displacement[f.frame] = std::max(c.displacement[f.frame], 100 * f.displacement_fraction);
+    c.lbs[f.frame] += f.lbs_volume;
+    c.corrected[f.frame] += f.corrected_volume;
+    v0s[f.frame] += f.rest_volume;
+  }
+  for (std::size_t i = 0; i < c.t.size(); ++i) {
+    c.lbs[i] = v0s[i] != 0 ? 100 * (c.lbs[i] / v0s[i] - 1) : 0;
+    c.corrected[i] = v0s[i] != 0 ? 100 * (c.corrected[i] / v0s[i] - 1) : 0;
+  }
+  return c;
+}
+
+/// A panel's plot area and the ranges its axes show.
+struct Panel {
+  double x0 = 0, y0 = 0, plot_w = 0, plot_h = 0;
+  double lo = 0, hi = 0, step = 0;  ///< volume change axis
+  double t_lo = 0, t_hi = 0;        ///< time axis
+
+  double px(double time) const { return x0 + (time - t_lo) / (t_hi - t_lo) * plot_w; }
+  double py(double v) const { return y0 + (hi - v) / (hi - lo) * plot_h; }
+};
+
+Panel panel_of(std::size_t ci, const ClipCurves& c) {
+  Panel p;
+  p.y0 = svg_top + static_cast<double>(ci) * svg_panel + 20, p.plot_h = svg_panel - svg_top - svg_bottom;
+  p.x0 = svg_left, p.plot_w = svg_width - svg_left - svg_right;
+  double lo = 0, hi = 0;
+  for (const double v : c.lbs) { lo = std::min(lo, v); hi = std::max(hi, v); }
+  for (const double v : c.corrected) { lo = std::min(lo, v); hi = std::max(hi, v); }
+  if (hi - lo < 1e-9) { lo -= 1; hi += 1; }
+  p.step = tick_step(hi - lo, 5);
+  p.lo = std::floor(lo / p.step) * p.step;
+  p.hi = std::ceil(hi / p.step) * p.step;
+  p.t_lo = c.t.empty() ? 0 : c.t.front();
+  p.t_hi = c.t.empty() || c.t.back() <= p.t_lo ? p.t_lo + 1 : c.t.back();
+  return p;
+}
+
+/// The largest displacement of each frame, on its own axis at the right (% of the diagonal).
+void displacement_curve(std::ostringstream& svg, const Panel& p, const ClipCurves& c) {
+  double dmax = 0;
+  for (const double v : c.displacement) dmax = std::max(dmax, v);
+  if (!(dmax > 0)) return;
+  const double dstep = tick_step(dmax, 4);
+  dmax = std::ceil(dmax / dstep) * dstep;
+  auto pyd = [&](double v) { return p.y0 + (1 - v / dmax) * p.plot_h; };
+  for (double v = 0; v <= dmax + dstep / 2; v += dstep)
+    svg << fmt::format("<text x=\"{:.1f}\" y=\"{:.1f}\" fill=\"#2ca02c\">{:g}%</text>\n", p.x0 + p.plot_w + 4, pyd(v) + 4, v);
+  svg << "<polyline fill=\"none\" stroke=\"#2ca02c\" stroke-width=\"1.5\" stroke-dasharray=\"2 2\" points=\"";
+  for (std::size_t i = 0; i < c.displacement.size(); ++i) svg << fmt::format("{:.1f},{:.1f} ", p.px(c.t[i]), pyd(c.displacement[i]));
+  svg << "\"/>\n";
+}
+
+void panel_legend(std::ostringstream& svg, const Panel& p, const ClipSummary& clip) {
+  const double lx = p.x0 + p.plot_w - 230, ly = p.y0 + 14;
+  svg << fmt::format("<rect x=\"{:.1f}\" y=\"{:.1f}\" width=\"222\" height=\"56\" fill=\"white\" stroke=\"#ccc\"/>\n", lx - 6, ly - 12);
+  svg << fmt::format("<line x1=\"{:.1f}\" x2=\"{:.1f}\" y1=\"{:.1f}\" y2=\"{:.1f}\" stroke=\"#2ca02c\" stroke-width=\"1.5\" "
+                     "stroke-dasharray=\"2 2\"/><text x=\"{:.1f}\" y=\"{:.1f}\">largest step (% of diagonal)</text>\n",
+                     lx, lx + 24, ly + 30, ly + 30, lx + 30, ly + 34);
+  svg << fmt::format("<line x1=\"{:.1f}\" x2=\"{:.1f}\" y1=\"{:.1f}\" y2=\"{:.1f}\" stroke=\"#d62728\" stroke-width=\"2\"/>"
+                     "<text x=\"{:.1f}\" y=\"{:.1f}\">LBS {:+.2f}% … {:+.2f}%</text>\n",
+                     lx, lx + 24, ly - 4, ly - 4, lx + 30, ly, 100 * (clip.lbs_volume_ratio_min - 1),
+                     100 * (clip.lbs_volume_ratio_max - 1));
+  svg << fmt::format("<line x1=\"{:.1f}\" x2=\"{:.1f}\" y1=\"{:.1f}\" y2=\"{:.1f}\" stroke=\"#1f77b4\" stroke-width=\"2\" "
+                     "stroke-dasharray=\"6 3\"/><text x=\"{:.1f}\" y=\"{:.1f}\">corrected (max error {:.1e})</text>\n",
+                     lx, lx + 24, ly + 14, ly + 14, lx + 30, ly + 18, clip.max_volume_error);
+  svg << fmt::format("<text x=\"14\" y=\"{:.1f}\" transform=\"rotate(-90 14 {:.1f})\" text-anchor=\"middle\">"
+                     "volume change (% of V0)</text>\n", p.y0 + p.plot_h / 2, p.y0 + p.plot_h / 2);
+}
+
+/// The panel of clip ci: its frame, grid, ticks and curves, then its legend.
+void clip_panel(std::ostringstream& svg, const BakeSummary& s, std::size_t ci) {
+  const ClipSummary& clip = s.clips[ci];
+  const ClipCurves c = clip_curves(s, clip);
+  const Panel p = panel_of(ci, c);
+  svg << fmt::format("<text x=\"{}\" y=\"{:.1f}\" font-weight=\"bold\">{} ({} frames)</text>\n", p.x0, p.y0 - 6,
+                     svg_escape(clip.name), clip.frames);
+  svg << fmt::format("<rect x=\"{}\" y=\"{:.1f}\" width=\"{}\" height=\"{:.1f}\" fill=\"none\" stroke=\"#888\"/>\n",
+                     p.x0, p.y0, p.plot_w, p.plot_h);
+  for (double v = p.lo; v <= p.hi + p.step / 2; v += p.step) {
+    svg << fmt::format("<line x1=\"{}\" x2=\"{}\" y1=\"{:.1f}\" y2=\"{:.1f}\" stroke=\"#ddd\"/>"
+                       "<text x=\"{}\" y=\"{:.1f}\" text-anchor=\"end\">{:g}%</text>\n",
+                       p.x0, p.x0 + p.plot_w, p.py(v), p.py(v), p.x0 - 6, p.py(v) + 4, std::abs(v) < p.step / 2 ? 0.0 : v);
+  }
+  const double t_step = tick_step(p.t_hi - p.t_lo, 8);
+  for (double time = std::ceil(p.t_lo / t_step) * t_step; time <= p.t_hi + t_step / 100; time += t_step)
+    svg << fmt::format("<text x=\"{:.1f}\" y=\"{:.1f}\" text-anchor=\"middle\">{:g} s</text>\n", p.px(time),
+                       p.y0 + p.plot_h + 16, time);
+  auto polyline = [&](const std::vector<double>& v, const char* colour, const char* dash) {
+    svg << fmt::format("<polyline fill=\"none\" stroke=\"{}\" stroke-width=\"2\" stroke-dasharray=\"{}\" points=\"", colour, dash);
+    for (std::size_t i = 0; i < v.size(); ++i) svg << fmt::format("{:.1f},{:.1f} ", p.px(c.t[i]), p.py(v[i]));
+    svg << "\"/>\n";
+  };
+  polyline(c.lbs, "#d62728", "");
+  polyline(c.corrected, "#1f77b4", "6 3");
+  displacement_curve(svg, p, c);
+  panel_legend(svg, p, clip);
+}
+
 /// One panel per clip: volume change in percent of V0 over time, LBS against corrected.
 std::string volume_svg(const BakeSummary& s) {
-  const int width = 860, panel = 260, left = 70, right = 50, top = 40, bottom = 40;
-  const int height = static_cast<int>(std::max<std::size_t>(s.clips.size(), 1)) * panel + 40;
+  const int height = static_cast<int>(std::max<std::size_t>(s.clips.size(), 1)) * svg_panel + 40;
   std::ostringstream svg;
   svg << fmt::format("<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{}\" height=\"{}\" viewBox=\"0 0 {} {}\" "
-                     "font-family=\"sans-serif\" font-size=\"12\">\n", width, height, width, height);
+                     "font-family=\"sans-serif\" font-size=\"12\">\n", svg_width, height, svg_width, height);
   svg << "<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n";
-  svg << fmt::format("<text x=\"{}\" y=\"22\" font-size=\"15\" font-weight=\"bold\">Volume over time: {}</text>\n", left,
+  svg << fmt::format("<text x=\"{}\" y=\"22\" font-size=\"15\" font-weight=\"bold\">Volume over time: {}</text>\n", svg_left,
                      svg_escape(s.input.filename().string()));
-  if (s.clips.empty()) svg << fmt::format("<text x=\"{}\" y=\"60\">no clip baked</text>\n", left);
-  for (std::size_t ci = 0; ci < s.clips.size(); ++ci) {
-    const ClipSummary& clip = s.clips[ci];
-    std::vector<double> t, lbs, corrected, displacement;
-    std::vector<double> v0s;
-    for (const auto& f : s.frames) {
-      if (f.clip != clip.index) continue;
-      if (t.empty() || f.frame >= static_cast<int>(t.size())) {
-        t.push_back(f.time);
-        lbs.push_back(0);
-        corrected.push_back(0);
-        displacement.push_back(0);
-        v0s.push_back(0);
-      }
-      displacement[f.frame] = std::max(displacement[f.frame], 100 * f.displacement_fraction);
-      lbs[f.frame] += f.lbs_volume;
-      corrected[f.frame] += f.corrected_volume;
-      v0s[f.frame] += f.rest_volume;
-    }
-    for (std::size_t i = 0; i < t.size(); ++i) {
-      lbs[i] = v0s[i] != 0 ? 100 * (lbs[i] / v0s[i] - 1) : 0;
-      corrected[i] = v0s[i] != 0 ? 100 * (corrected[i] / v0s[i] - 1) : 0;
-    }
-    const double y0 = top + static_cast<double>(ci) * panel + 20, plot_h = panel - top - bottom;
-    const double x0 = left, plot_w = width - left - right;
-    double lo = 0, hi = 0;
-    for (const double v : lbs) { lo = std::min(lo, v); hi = std::max(hi, v); }
-    for (const double v : corrected) { lo = std::min(lo, v); hi = std::max(hi, v); }
-    if (hi - lo < 1e-9) { lo -= 1; hi += 1; }
-    const double step = tick_step(hi - lo, 5);
-    lo = std::floor(lo / step) * step;
-    hi = std::ceil(hi / step) * step;
-    const double t_lo = t.empty() ? 0 : t.front();
-    const double t_hi = t.empty() || t.back() <= t_lo ? t_lo + 1 : t.back();
-    auto px = [&](double time) { return x0 + (time - t_lo) / (t_hi - t_lo) * plot_w; };
-    auto py = [&](double v) { return y0 + (hi - v) / (hi - lo) * plot_h; };
-    svg << fmt::format("<text x=\"{}\" y=\"{:.1f}\" font-weight=\"bold\">{} ({} frames)</text>\n", x0, y0 - 6,
-                       svg_escape(clip.name), clip.frames);
-    svg << fmt::format("<rect x=\"{}\" y=\"{:.1f}\" width=\"{}\" height=\"{:.1f}\" fill=\"none\" stroke=\"#888\"/>\n",
-                       x0, y0, plot_w, plot_h);
-    for (double v = lo; v <= hi + step / 2; v += step) {
-      svg << fmt::format("<line x1=\"{}\" x2=\"{}\" y1=\"{:.1f}\" y2=\"{:.1f}\" stroke=\"#ddd\"/>"
-                         "<text x=\"{}\" y=\"{:.1f}\" text-anchor=\"end\">{:g}%</text>\n",
-                         x0, x0 + plot_w, py(v), py(v), x0 - 6, py(v) + 4, std::abs(v) < step / 2 ? 0.0 : v);
-    }
-    const double t_step = tick_step(t_hi - t_lo, 8);
-    for (double time = std::ceil(t_lo / t_step) * t_step; time <= t_hi + t_step / 100; time += t_step)
-      svg << fmt::format("<text x=\"{:.1f}\" y=\"{:.1f}\" text-anchor=\"middle\">{:g} s</text>\n", px(time),
-                         y0 + plot_h + 16, time);
-    auto polyline = [&](const std::vector<double>& v, const char* colour, const char* dash) {
-      svg << fmt::format("<polyline fill=\"none\" stroke=\"{}\" stroke-width=\"2\" stroke-dasharray=\"{}\" points=\"", colour, dash);
-      for (std::size_t i = 0; i < v.size(); ++i) svg << fmt::format("{:.1f},{:.1f} ", px(t[i]), py(v[i]));
-      svg << "\"/>\n";
-    };
-    polyline(lbs, "#d62728", "");
-    polyline(corrected, "#1f77b4", "6 3");
-    // The largest displacement of each frame, on its own axis at the right (% of the diagonal).
-    double dmax = 0;
-    for (const double v : displacement) dmax = std::max(dmax, v);
-    if (dmax > 0) {
-      const double dstep = tick_step(dmax, 4);
-      dmax = std::ceil(dmax / dstep) * dstep;
-      auto pyd = [&](double v) { return y0 + (1 - v / dmax) * plot_h; };
-      for (double v = 0; v <= dmax + dstep / 2; v += dstep)
-        svg << fmt::format("<text x=\"{:.1f}\" y=\"{:.1f}\" fill=\"#2ca02c\">{:g}%</text>\n", x0 + plot_w + 4, pyd(v) + 4, v);
-      svg << "<polyline fill=\"none\" stroke=\"#2ca02c\" stroke-width=\"1.5\" stroke-dasharray=\"2 2\" points=\"";
-      for (std::size_t i = 0; i < displacement.size(); ++i) svg << fmt::format("{:.1f},{:.1f} ", px(t[i]), pyd(displacement[i]));
-      svg << "\"/>\n";
-    }
-    const double lx = x0 + plot_w - 230, ly = y0 + 14;
-    svg << fmt::format("<rect x=\"{:.1f}\" y=\"{:.1f}\" width=\"222\" height=\"56\" fill=\"white\" stroke=\"#ccc\"/>\n", lx - 6, ly - 12);
-    svg << fmt::format("<line x1=\"{:.1f}\" x2=\"{:.1f}\" y1=\"{:.1f}\" y2=\"{:.1f}\" stroke=\"#2ca02c\" stroke-width=\"1.5\" "
-                       "stroke-dasharray=\"2 2\"/><text x=\"{:.1f}\" y=\"{:.1f}\">largest step (% of diagonal)</text>\n",
-                       lx, lx + 24, ly + 30, ly + 30, lx + 30, ly + 34);
-    svg << fmt::format("<line x1=\"{:.1f}\" x2=\"{:.1f}\" y1=\"{:.1f}\" y2=\"{:.1f}\" stroke=\"#d62728\" stroke-width=\"2\"/>"
-                       "<text x=\"{:.1f}\" y=\"{:.1f}\">LBS {:+.2f}% … {:+.2f}%</text>\n",
-                       lx, lx + 24, ly - 4, ly - 4, lx + 30, ly, 100 * (clip.lbs_volume_ratio_min - 1),
-                       100 * (clip.lbs_volume_ratio_max - 1));
-    svg << fmt::format("<line x1=\"{:.1f}\" x2=\"{:.1f}\" y1=\"{:.1f}\" y2=\"{:.1f}\" stroke=\"#1f77b4\" stroke-width=\"2\" "
-                       "stroke-dasharray=\"6 3\"/><text x=\"{:.1f}\" y=\"{:.1f}\">corrected (max error {:.1e})</text>\n",
-                       lx, lx + 24, ly + 14, ly + 14, lx + 30, ly + 18, clip.max_volume_error);
-    svg << fmt::format("<text x=\"14\" y=\"{:.1f}\" transform=\"rotate(-90 14 {:.1f})\" text-anchor=\"middle\">"
-                       "volume change (% of V0)</text>\n", y0 + plot_h / 2, y0 + plot_h / 2);
-  }
+  if (s.clips.empty()) svg << fmt::format("<text x=\"{}\" y=\"60\">no clip baked</text>\n", svg_left);
+  for (std::size_t ci = 0; ci < s.clips.size(); ++ci) clip_panel(svg, s, ci);
   svg << "</svg>\n";
   return svg.str();
 }
