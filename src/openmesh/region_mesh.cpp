@@ -118,21 +118,11 @@ std::array<int, 3> region_colour(std::size_t r) {
 
 } // namespace
 
-RegionMesh make_region_mesh(const Topology& topology, const Influences& influences, const Segmentation& segmentation,
-                            const RegionMeshOptions& options, std::span<const double> base_gamma) {
-  RegionMesh m;
-  m.rest = topology.rest;
-  m.triangles = topology.triangles;
-  m.face_region = segmentation.face_region;
-  const std::size_t n = m.rest.size(), regions = segmentation.names.size();
-  std::vector<double> base;
-  if (base_gamma.size() == n)
-    base.assign(base_gamma.begin(), base_gamma.end());
-  else if (influences.size() == n)
-    base = gamma_from_weights(influences);
-  else
-    base.assign(n, 1.0);
+namespace {
 
+/// Each vertex takes the region most of its faces belong to (the lowest on a tie).
+void vote_vertex_regions(RegionMesh& m) {
+  const std::size_t n = m.rest.size();
   std::vector<std::map<std::int32_t, int>> votes(n);
   for (std::size_t f = 0; f < m.triangles.size(); ++f)
     for (auto v : m.triangles[f]) ++votes[v][m.face_region[f]];
@@ -142,15 +132,11 @@ RegionMesh make_region_mesh(const Topology& topology, const Influences& influenc
     for (const auto& [r, count] : votes[v])
       if (count > best) best = count, m.vertex_region[v] = r;
   }
+}
 
-  m.regions.resize(regions);
-  for (std::size_t r = 0; r < regions; ++r) {
-    auto& record = m.regions[r];
-    if (r < options.settings.size()) record.settings = options.settings[r];
-    record.gamma = {.exponent = record.settings.exponent.value_or(1.0), .floor = record.settings.floor.value_or(0.0),
-                    .smoothing_steps = record.settings.smoothing_steps.value_or(0)};
-  }
-  // One shaped copy of the whole map per distinct shaping; a vertex takes its region's.
+/// One shaped copy of the whole map per distinct shaping; a vertex takes its region's.
+void shape_region_gamma(const Topology& topology, const std::vector<double>& base, RegionMesh& m) {
+  const std::size_t n = m.rest.size();
   std::map<std::tuple<double, double, int>, std::vector<double>> shaped;
   const auto shaped_map = [&](const GammaOptions& g) -> const std::vector<double>& {
     const auto key = std::make_tuple(g.exponent, g.floor, g.smoothing_steps);
@@ -167,6 +153,12 @@ RegionMesh make_region_mesh(const Topology& topology, const Influences& influenc
     const auto r = m.vertex_region[v];
     m.gamma[v] = shaped_map(r >= 0 ? m.regions[static_cast<std::size_t>(r)].gamma : GammaOptions{})[v];
   }
+}
+
+/// Each region's rest centre (area-weighted centroid of its faces) and its rest volume about that
+/// centre (a compensated sum of the faces' signed tetrahedra).
+void rest_centres_and_volumes(RegionMesh& m) {
+  const std::size_t regions = m.regions.size();
   std::vector<double> area(regions, 0.0);
   std::vector<std::array<double, 3>> weighted(regions, {0, 0, 0});
   const auto& p = m.rest;
@@ -183,7 +175,6 @@ RegionMesh make_region_mesh(const Topology& topology, const Influences& influenc
   }
   for (std::size_t r = 0; r < regions; ++r) {
     auto& s = m.regions[r];
-    s.name = segmentation.names[r];
     if (area[r] > 0) s.rest_center = {weighted[r][0] / area[r], weighted[r][1] / area[r], weighted[r][2] / area[r]};
   }
   std::vector<double> sum(regions, 0.0), compensation(regions, 0.0);
@@ -200,6 +191,36 @@ RegionMesh make_region_mesh(const Topology& topology, const Influences& influenc
     sum[r] = next;
   }
   for (std::size_t r = 0; r < regions; ++r) m.regions[r].rest_volume = (sum[r] + compensation[r]) / 6.0;
+}
+
+} // namespace
+
+RegionMesh make_region_mesh(const Topology& topology, const Influences& influences, const Segmentation& segmentation,
+                            const RegionMeshOptions& options, std::span<const double> base_gamma) {
+  RegionMesh m;
+  m.rest = topology.rest;
+  m.triangles = topology.triangles;
+  m.face_region = segmentation.face_region;
+  const std::size_t n = m.rest.size(), regions = segmentation.names.size();
+  std::vector<double> base;
+  if (base_gamma.size() == n)
+    base.assign(base_gamma.begin(), base_gamma.end());
+  else if (influences.size() == n)
+    base = gamma_from_weights(influences);
+  else
+    base.assign(n, 1.0);
+  vote_vertex_regions(m);
+
+  m.regions.resize(regions);
+  for (std::size_t r = 0; r < regions; ++r) {
+    auto& record = m.regions[r];
+    if (r < options.settings.size()) record.settings = options.settings[r];
+    record.gamma = {.exponent = record.settings.exponent.value_or(1.0), .floor = record.settings.floor.value_or(0.0),
+                    .smoothing_steps = record.settings.smoothing_steps.value_or(0)};
+    record.name = segmentation.names[r];
+  }
+  shape_region_gamma(topology, base, m);
+  rest_centres_and_volumes(m);
   return m;
 }
 

@@ -21,14 +21,8 @@ namespace {
 
 bool moved(Status s) { return s != Status::gamma_zero && s != Status::non_finite; }
 
-} // namespace
-
-void summarise(const Asset& asset, const Character& character, const std::vector<CorrectionModel>& models,
-               const BakePlan& plan, BakeSummary& summary) {
-  // World-space size of each part: the bind shape's diagonal times the linear scale of its volume.
-  std::vector<double> size;
-  for (const auto& part : character.parts) size.push_back(diagonal(part.topology.rest) * std::cbrt(std::abs(part.volume_scale)));
-
+/// One RegionInfo per region and one ComponentNote per component of every part's model.
+void describe_models(const std::vector<CorrectionModel>& models, BakeSummary& summary) {
   summary.regions.clear();
   summary.components.clear();
   for (std::size_t p = 0; p < models.size(); ++p) {
@@ -55,98 +49,130 @@ void summarise(const Asset& asset, const Character& character, const std::vector
     for (const ModelComponent& c : models[p].components())
       summary.components.push_back({static_cast<int>(p), c.index, c.faces, c.corrected, c.reason});
   }
+}
 
-  summary.clips.clear();
-  for (const ClipPlan& clip : plan.clips) {
-    ClipSummary s;
-    s.index = clip.clip;
-    s.name = clip_display_name(asset, static_cast<std::size_t>(clip.clip));
-    s.frames = static_cast<int>(clip.times.size());
-    s.duration = asset.clips[static_cast<std::size_t>(clip.clip)].duration();
-    bool first = true;
-    double efficiency_sum = 0;
-    int efficiency_count = 0;
-    for (std::size_t f = 0; f < clip.times.size(); ++f) {
-      const std::size_t task = clip.first_task + f;
-      double v0 = 0, lbs = 0, corrected = 0, target = 0, corrected_moved = 0;
-      bool not_converged = false, step_limited = false;
-      for (std::size_t g = 0; g < plan.regions; ++g) {
-        FrameRecord& record = summary.frames[task * plan.regions + g];
-        if (size[static_cast<std::size_t>(record.part)] > 0)
-          record.displacement_fraction = record.max_displacement / size[static_cast<std::size_t>(record.part)];
-        v0 += record.rest_volume;
-        lbs += record.lbs_volume;
-        corrected += record.corrected_volume;
-        s.seconds += g == 0 ? record.seconds : 0.0;
-        s.max_displacement = std::max(s.max_displacement, record.max_displacement);
-        s.max_displacement_fraction = std::max(s.max_displacement_fraction, record.displacement_fraction);
-        RegionInfo& info = summary.regions[g];
-        info.max_displacement = std::max(info.max_displacement, record.max_displacement);
-        if (record.rest_volume != 0 && info.corrected) {
-          const double lbs_change = std::abs(record.lbs_volume / record.rest_volume - 1);
-          const double corrected_change = std::abs(record.corrected_volume / record.rest_volume - 1);
-          info.max_lbs_change = std::max(info.max_lbs_change, lbs_change);
-          info.max_corrected_change = std::max(info.max_corrected_change, corrected_change);
-          if (lbs_change > s.max_region_lbs_change)
-            s.max_region_lbs_change = lbs_change, s.worst_lbs_region = std::to_string(info.part) + ":" + info.name;
-          if (corrected_change > s.max_region_corrected_change)
-            s.max_region_corrected_change = corrected_change, s.worst_corrected_region = std::to_string(info.part) + ":" + info.name;
-        }
-        if (moved(record.status)) {
-          target += record.target_volume;
-          corrected_moved += record.corrected_volume;
-          if (record.target_volume != 0)
-            s.max_region_volume_error = std::max(s.max_region_volume_error, std::abs(record.corrected_volume / record.target_volume - 1));
-        }
-        not_converged = not_converged || (record.status != Status::ok && record.status != Status::gamma_zero);
-        step_limited = step_limited || record.status == Status::step_limited;
-      }
-      // One efficiency per part and frame (the same on every record of the part).
-      for (std::size_t p = 0; p < models.size(); ++p) {
-        if (models[p].regions().empty()) continue;
-        const double e = summary.frames[task * plan.regions + plan.region_offset[p]].efficiency;
-        if (!std::isfinite(e)) continue;
-        s.max_efficiency = std::max(s.max_efficiency, e);
-        efficiency_sum += e;
-        ++efficiency_count;
-      }
-      s.frames_not_converged += not_converged;
-      s.frames_step_limited += step_limited;
-      // Self-intersections: one record per part (its first region's).
-      int base_pairs = 0, corrected_pairs = 0;
-      bool added = false, contact = false, contact_off = false;
-      for (std::size_t p = 0; p < models.size(); ++p) {
-        if (models[p].regions().empty()) continue;
-        const ContactResult& c = summary.frames[task * plan.regions + plan.region_offset[p]].contact;
-        s.contact_measured = s.contact_measured || c.measured;
-        base_pairs += c.base_pairs;
-        corrected_pairs += c.corrected_pairs;
-        added = added || c.added_pairs > 0;
-        contact = contact || c.lowered > 0;
-        contact_off = contact_off || (c.added_pairs > 0 && !models[p].contact());
-      }
-      s.base_pairs_max = std::max(s.base_pairs_max, base_pairs);
-      s.corrected_pairs_max = std::max(s.corrected_pairs_max, corrected_pairs);
-      s.frames_base_pairs += base_pairs > 0;
-      s.frames_corrected_pairs += corrected_pairs > 0;
-      s.frames_contact += contact;
-      if (added) {
-        s.frames_added.push_back(static_cast<int>(f));
-        s.added_reason = contact_off ? "contact handling is off"
-                                     : "no room: the region cannot reach its volume without contact within the exact rounds";
-      }
-      if (plan.regions == 0 || v0 == 0) continue;
-      const double lbs_ratio = lbs / v0, corrected_ratio = corrected / v0;
-      s.lbs_volume_ratio_min = first ? lbs_ratio : std::min(s.lbs_volume_ratio_min, lbs_ratio);
-      s.lbs_volume_ratio_max = first ? lbs_ratio : std::max(s.lbs_volume_ratio_max, lbs_ratio);
-      s.corrected_volume_ratio_min = first ? corrected_ratio : std::min(s.corrected_volume_ratio_min, corrected_ratio);
-      s.corrected_volume_ratio_max = first ? corrected_ratio : std::max(s.corrected_volume_ratio_max, corrected_ratio);
-      if (target != 0) s.max_volume_error = std::max(s.max_volume_error, std::abs(corrected_moved / target - 1));
-      first = false;
+/// One frame's volumes summed over its regions.
+struct FrameTotals {
+  double v0 = 0, lbs = 0, corrected = 0, target = 0, corrected_moved = 0;
+  bool not_converged = false, step_limited = false;
+};
+
+/// The regions' records of one frame (task): their displacement fraction filled in, and folded into
+/// the clip's and the regions' maxima.
+FrameTotals fold_region_records(const BakePlan& plan, const std::vector<double>& size, std::size_t task, BakeSummary& summary,
+                                ClipSummary& s) {
+  FrameTotals t;
+  for (std::size_t g = 0; g < plan.regions; ++g) {
+    FrameRecord& record = summary.frames[task * plan.regions + g];
+    if (size[static_cast<std::size_t>(record.part)] > 0)
+      record.displacement_fraction = record.max_displacement / size[static_cast<std::size_t>(record.part)];
+    t.v0 += record.rest_volume;
+    t.lbs += record.lbs_volume;
+    t.corrected += record.corrected_volume;
+    s.seconds += g == 0 ? record.seconds : 0.0;
+    s.max_displacement = std::max(s.max_displacement, record.max_displacement);
+    s.max_displacement_fraction = std::max(s.max_displacement_fraction, record.displacement_fraction);
+    RegionInfo& info = summary.regions[g];
+    info.max_displacement = std::max(info.max_displacement, record.max_displacement);
+    if (record.rest_volume != 0 && info.corrected) {
+      const double lbs_change = std::abs(record.lbs_volume / record.rest_volume - 1);
+      const double corrected_change = std::abs(record.corrected_volume / record.rest_volume - 1);
+      info.max_lbs_change = std::max(info.max_lbs_change, lbs_change);
+      info.max_corrected_change = std::max(info.max_corrected_change, corrected_change);
+      if (lbs_change > s.max_region_lbs_change)
+        s.max_region_lbs_change = lbs_change, s.worst_lbs_region = std::to_string(info.part) + ":" + info.name;
+      if (corrected_change > s.max_region_corrected_change)
+        s.max_region_corrected_change = corrected_change, s.worst_corrected_region = std::to_string(info.part) + ":" + info.name;
     }
-    s.mean_efficiency = efficiency_count > 0 ? efficiency_sum / efficiency_count : 0.0;
-    summary.clips.push_back(s);
+    if (moved(record.status)) {
+      t.target += record.target_volume;
+      t.corrected_moved += record.corrected_volume;
+      if (record.target_volume != 0)
+        s.max_region_volume_error = std::max(s.max_region_volume_error, std::abs(record.corrected_volume / record.target_volume - 1));
+    }
+    t.not_converged = t.not_converged || (record.status != Status::ok && record.status != Status::gamma_zero);
+    t.step_limited = t.step_limited || record.status == Status::step_limited;
   }
+  return t;
+}
+
+/// Self-intersections of frame f (task): one record per part (its first region's).
+void fold_contact(const std::vector<CorrectionModel>& models, const BakePlan& plan, std::size_t task, std::size_t f,
+                  const BakeSummary& summary, ClipSummary& s) {
+  int base_pairs = 0, corrected_pairs = 0;
+  bool added = false, contact = false, contact_off = false;
+  for (std::size_t p = 0; p < models.size(); ++p) {
+    if (models[p].regions().empty()) continue;
+    const ContactResult& c = summary.frames[task * plan.regions + plan.region_offset[p]].contact;
+    s.contact_measured = s.contact_measured || c.measured;
+    base_pairs += c.base_pairs;
+    corrected_pairs += c.corrected_pairs;
+    added = added || c.added_pairs > 0;
+    contact = contact || c.lowered > 0;
+    contact_off = contact_off || (c.added_pairs > 0 && !models[p].contact());
+  }
+  s.base_pairs_max = std::max(s.base_pairs_max, base_pairs);
+  s.corrected_pairs_max = std::max(s.corrected_pairs_max, corrected_pairs);
+  s.frames_base_pairs += base_pairs > 0;
+  s.frames_corrected_pairs += corrected_pairs > 0;
+  s.frames_contact += contact;
+  if (added) {
+    s.frames_added.push_back(static_cast<int>(f));
+    s.added_reason = contact_off ? "contact handling is off"
+                                 : "no room: the region cannot reach its volume without contact within the exact rounds";
+  }
+}
+
+/// One clip's summary from its frames' records.
+ClipSummary summarise_clip(const Asset& asset, const std::vector<CorrectionModel>& models, const BakePlan& plan,
+                           const ClipPlan& clip, const std::vector<double>& size, BakeSummary& summary) {
+  ClipSummary s;
+  s.index = clip.clip;
+  s.name = clip_display_name(asset, static_cast<std::size_t>(clip.clip));
+  s.frames = static_cast<int>(clip.times.size());
+  s.duration = asset.clips[static_cast<std::size_t>(clip.clip)].duration();
+  bool first = true;
+  double efficiency_sum = 0;
+  int efficiency_count = 0;
+  for (std::size_t f = 0; f < clip.times.size(); ++f) {
+    const std::size_t task = clip.first_task + f;
+    const FrameTotals t = fold_region_records(plan, size, task, summary, s);
+    // One efficiency per part and frame (the same on every record of the part).
+    for (std::size_t p = 0; p < models.size(); ++p) {
+      if (models[p].regions().empty()) continue;
+      const double e = summary.frames[task * plan.regions + plan.region_offset[p]].efficiency;
+      if (!std::isfinite(e)) continue;
+      s.max_efficiency = std::max(s.max_efficiency, e);
+      efficiency_sum += e;
+      ++efficiency_count;
+    }
+    s.frames_not_converged += t.not_converged;
+    s.frames_step_limited += t.step_limited;
+    fold_contact(models, plan, task, f, summary, s);
+    if (plan.regions == 0 || t.v0 == 0) continue;
+    const double lbs_ratio = t.lbs / t.v0, corrected_ratio = t.corrected / t.v0;
+    s.lbs_volume_ratio_min = first ? lbs_ratio : std::min(s.lbs_volume_ratio_min, lbs_ratio);
+    s.lbs_volume_ratio_max = first ? lbs_ratio : std::max(s.lbs_volume_ratio_max, lbs_ratio);
+    s.corrected_volume_ratio_min = first ? corrected_ratio : std::min(s.corrected_volume_ratio_min, corrected_ratio);
+    s.corrected_volume_ratio_max = first ? corrected_ratio : std::max(s.corrected_volume_ratio_max, corrected_ratio);
+    if (t.target != 0) s.max_volume_error = std::max(s.max_volume_error, std::abs(t.corrected_moved / t.target - 1));
+    first = false;
+  }
+  s.mean_efficiency = efficiency_count > 0 ? efficiency_sum / efficiency_count : 0.0;
+  return s;
+}
+
+} // namespace
+
+void summarise(const Asset& asset, const Character& character, const std::vector<CorrectionModel>& models,
+               const BakePlan& plan, BakeSummary& summary) {
+  // World-space size of each part: the bind shape's diagonal times the linear scale of its volume.
+  std::vector<double> size;
+  for (const auto& part : character.parts) size.push_back(diagonal(part.topology.rest) * std::cbrt(std::abs(part.volume_scale)));
+
+  describe_models(models, summary);
+  summary.clips.clear();
+  for (const ClipPlan& clip : plan.clips) summary.clips.push_back(summarise_clip(asset, models, plan, clip, size, summary));
   for (std::size_t g = 0; g < summary.regions.size(); ++g) {
     const RegionInfo& info = summary.regions[g];
     if (info.corrected && info.movable_share > 0 && info.max_displacement > 0) {
