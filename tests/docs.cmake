@@ -13,3 +13,9 @@ add_test(NAME docs_links_test COMMAND ${VOLSKIN_DOCS_PYTHON} ${CMAKE_CURRENT_SOU
 add_test(NAME docs_options_test COMMAND ${VOLSKIN_DOCS_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/tests/docs_check.py options
   --source ${CMAKE_CURRENT_SOURCE_DIR} --app $<TARGET_FILE:volskin>)
 set_tests_properties(docs_links_test docs_options_test PROPERTIES TIMEOUT 120)
+
+# function_length_test (tests/function_length.py, the same Python): no function body in src/ or
+# apps/ over 80 lines, but those its allowlist names, each with its reason (the list only shrinks).
+add_test(NAME function_length_test COMMAND ${VOLSKIN_DOCS_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/tests/function_length.py
+  --source ${CMAKE_CURRENT_SOURCE_DIR})
+set_tests_properties(function_length_test PROPERTIES TIMEOUT 60 LABELS unit)
