@@ -17,12 +17,22 @@ namespace volskin {
 
 using namespace corrector_detail;
 
-namespace {
+namespace corrector_detail {
 
 /// One corner of a layout triangle: the point, its region and the opposite edge (j, k).
 struct Corner {
   std::int32_t point, region, j, k;
 };
+
+/// One (point, region) pair of the sorted corners: its corner range.
+struct SlotKey {
+  std::int32_t point, region;
+  std::size_t first, last;  // corner range
+};
+
+} // namespace corrector_detail
+
+namespace {
 
 /// Chains the opposite edges (j, k) of one slot's corners head to tail into fans, and appends them
 /// as gather rows of record offsets.
@@ -96,22 +106,10 @@ std::vector<std::int32_t> breadth_first_rank(const VolumeLayout& layout) {
   return rank;
 }
 
-} // namespace
-
-VolumeCorrector::VolumeCorrector(const VolumeLayout& layout, const Positions& rest, std::span<const double> gamma,
-                                 std::span<const RegionMethod> methods, CorrectorOptions options)
-    : impl_(std::make_unique<Impl>()) {
-  Impl& m = *impl_;
-  m.layout = layout;
-  m.options = options;
-  m.vertex_count = layout.vertex_count;
-  m.point_count = layout.point_count();
-  m.region_count = layout.region_count;
-  const std::size_t N = m.vertex_count, R = m.region_count;
-  assert(gamma.size() == N && rest.size() == N && methods.size() == R);
-  m.gamma.assign(gamma.begin(), gamma.end());
-  for (const auto& rm : methods) m.method.push_back(rm.method);
-
+/// The corners of the layout's triangles, then a corner (without an opposite edge) for every
+/// centroid member in every region its centroid has a slot in, to receive its gradient.
+std::vector<Corner> layout_corners(const VolumeLayout& layout) {
+  const std::size_t N = layout.vertex_count;
   std::vector<Corner> corners;
   corners.reserve(3 * layout.triangles.size());
   for (std::size_t t = 0; t < layout.triangles.size(); ++t) {
@@ -119,37 +117,69 @@ VolumeCorrector::VolumeCorrector(const VolumeLayout& layout, const Positions& re
     for (int c = 0; c < 3; ++c) corners.push_back({tri[c], layout.triangle_region[t], tri[(c + 1) % 3], tri[(c + 2) % 3]});
   }
   // Centroid members need a slot in every region their centroid has one, to receive its gradient.
-  {
-    std::vector<std::pair<std::int32_t, std::int32_t>> keys;
-    for (const Corner& c : corners) keys.emplace_back(c.point, c.region);
-    std::sort(keys.begin(), keys.end());
-    keys.erase(std::unique(keys.begin(), keys.end()), keys.end());
-    for (std::size_t c = layout.centroids.size(); c-- > 0;) {
-      const auto point = static_cast<std::int32_t>(N + c);
-      const auto first = std::lower_bound(keys.begin(), keys.end(), std::make_pair(point, std::int32_t{-1}));
-      for (auto it = first; it != keys.end() && it->first == point; ++it)
-        for (const auto member : layout.centroids[c])
-          if (!std::binary_search(keys.begin(), keys.end(), std::make_pair(member, it->second))) {
-            corners.push_back({member, it->second, -1, -1});
-            keys.insert(std::lower_bound(keys.begin(), keys.end(), std::make_pair(member, it->second)),
-                        {member, it->second});
-          }
-    }
+  std::vector<std::pair<std::int32_t, std::int32_t>> keys;
+  for (const Corner& c : corners) keys.emplace_back(c.point, c.region);
+  std::sort(keys.begin(), keys.end());
+  keys.erase(std::unique(keys.begin(), keys.end()), keys.end());
+  for (std::size_t c = layout.centroids.size(); c-- > 0;) {
+    const auto point = static_cast<std::int32_t>(N + c);
+    const auto first = std::lower_bound(keys.begin(), keys.end(), std::make_pair(point, std::int32_t{-1}));
+    for (auto it = first; it != keys.end() && it->first == point; ++it)
+      for (const auto member : layout.centroids[c])
+        if (!std::binary_search(keys.begin(), keys.end(), std::make_pair(member, it->second))) {
+          corners.push_back({member, it->second, -1, -1});
+          keys.insert(std::lower_bound(keys.begin(), keys.end(), std::make_pair(member, it->second)),
+                      {member, it->second});
+        }
   }
+  return corners;
+}
+
+/// Sorts the corners by (point, region) and returns the key of each pair with its corner range.
+std::vector<SlotKey> slot_keys(std::vector<Corner>& corners) {
   std::stable_sort(corners.begin(), corners.end(), [](const Corner& a, const Corner& b) {
     return std::tie(a.point, a.region) < std::tie(b.point, b.region);
   });
-  struct SlotKey {
-    std::int32_t point, region;
-    std::size_t first, last;  // corner range
-  };
   std::vector<SlotKey> keys;
   for (std::size_t i = 0; i < corners.size(); ++i)
     if (i == 0 || corners[i].point != corners[i - 1].point || corners[i].region != corners[i - 1].region)
       keys.push_back({corners[i].point, corners[i].region, i, i});
   for (std::size_t k = 0; k < keys.size(); ++k) keys[k].last = k + 1 < keys.size() ? keys[k + 1].first : corners.size();
+  return keys;
+}
 
-  // Coupled groups: regions sharing a mesh vertex.
+/// Slot order: by group; mesh vertices first (breadth-first rank, then region), then centroids and
+/// anchors (point id, then region). Returns the keys' indices in that order.
+std::vector<std::size_t> slot_order(const VolumeLayout& layout, const std::vector<SlotKey>& keys,
+                                    const std::vector<std::int32_t>& group_of) {
+  const std::size_t N = layout.vertex_count;
+  const std::vector<std::int32_t> rank = breadth_first_rank(layout);
+  std::vector<std::size_t> order(keys.size());
+  std::iota(order.begin(), order.end(), std::size_t{0});
+  const auto sort_key = [&](std::size_t i) {
+    const SlotKey& k = keys[i];
+    const bool mesh = static_cast<std::size_t>(k.point) < N;
+    return std::make_tuple(group_of[static_cast<std::size_t>(k.region)], mesh ? 0 : 1,
+                           mesh ? rank[static_cast<std::size_t>(k.point)] : k.point, k.region);
+  };
+  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return sort_key(a) < sort_key(b); });
+  return order;
+}
+
+/// The slot of (point, region), which must have one.
+std::int32_t find_slot(const std::vector<SlotKey>& keys, const std::vector<std::int32_t>& slot_of_key, std::int32_t point,
+                       std::int32_t region) {
+  const auto it = std::lower_bound(keys.begin(), keys.end(), std::make_pair(point, region), [](const SlotKey& k, const auto& key) {
+    return std::make_pair(k.point, k.region) < key;
+  });
+  assert(it != keys.end() && it->point == point && it->region == region);
+  return slot_of_key[static_cast<std::size_t>(it - keys.begin())];
+}
+
+} // namespace
+
+std::vector<std::int32_t> VolumeCorrector::Impl::couple_groups(const std::vector<SlotKey>& keys) {
+  const std::size_t N = vertex_count, R = region_count;
   detail::UnionFind sets(R);
   for (std::size_t k = 1; k < keys.size(); ++k)
     if (keys[k].point == keys[k - 1].point && static_cast<std::size_t>(keys[k].point) < N)
@@ -158,24 +188,27 @@ VolumeCorrector::VolumeCorrector(const VolumeLayout& layout, const Positions& re
   for (std::size_t r = 0; r < R; ++r) {
     const std::size_t root = sets.find(r);
     if (group_of[root] < 0) {
-      group_of[root] = static_cast<std::int32_t>(m.groups.size());
-      m.groups.emplace_back();
+      group_of[root] = static_cast<std::int32_t>(groups.size());
+      groups.emplace_back();
     }
     group_of[r] = group_of[root];
-    m.groups[static_cast<std::size_t>(group_of[r])].regions.push_back(static_cast<std::int32_t>(r));
+    groups[static_cast<std::size_t>(group_of[r])].regions.push_back(static_cast<std::int32_t>(r));
   }
-  for (auto& g : m.groups) {
+  for (auto& g : groups) {
     std::size_t axes = 0;
-    for (const auto r : g.regions) axes += m.method[static_cast<std::size_t>(r)] == Method::axes;
+    for (const auto r : g.regions) axes += method[static_cast<std::size_t>(r)] == Method::axes;
     if (axes != 0 && axes != g.regions.size())
       throw OptionError(fmt::format("the axes method cannot be mixed with other methods in regions that share "
                                     "vertices ({} of {} coupled regions use axes): use one method for them",
                                     axes, g.regions.size()));
     g.axes = axes != 0;
-    g.fused = !g.axes && g.regions.size() == 1;  // and no centroids: see the pushes below
+    g.fused = !g.axes && g.regions.size() == 1;  // and no centroids: see the pushes in group_ranges
   }
+  return group_of;
+}
 
-  // Region sizes (rest bounding-box diagonals), movable shares, vertex bounds.
+void VolumeCorrector::Impl::bound_regions(const std::vector<SlotKey>& keys, const Positions& rest) {
+  const std::size_t N = vertex_count, R = region_count;
   std::vector<std::array<double, 6>> box(R, {std::numeric_limits<double>::infinity(), std::numeric_limits<double>::infinity(),
                                              std::numeric_limits<double>::infinity(), -std::numeric_limits<double>::infinity(),
                                              -std::numeric_limits<double>::infinity(), -std::numeric_limits<double>::infinity()});
@@ -189,90 +222,78 @@ VolumeCorrector::VolumeCorrector(const VolumeLayout& layout, const Positions& re
       box[r][3 + a] = std::max(box[r][3 + a], p[a]);
     }
     ++region_vertices[r];
-    region_movable[r] += m.gamma[v] > 0;
+    region_movable[r] += gamma[v] > 0;
   }
-  m.movable.assign(R, 0.0);
-  m.gamma_zero.assign(R, 1);
+  movable.assign(R, 0.0);
+  gamma_zero.assign(R, 1);
   std::vector<double> size(R, 0.0);
   for (std::size_t r = 0; r < R; ++r) {
     if (region_vertices[r] > 0) {
-      m.movable[r] = static_cast<double>(region_movable[r]) / static_cast<double>(region_vertices[r]);
+      movable[r] = static_cast<double>(region_movable[r]) / static_cast<double>(region_vertices[r]);
       size[r] = std::hypot(box[r][3] - box[r][0], box[r][4] - box[r][1], box[r][5] - box[r][2]);
     }
-    m.gamma_zero[r] = region_movable[r] == 0;
+    gamma_zero[r] = region_movable[r] == 0;
   }
-  m.bound.assign(N, std::numeric_limits<double>::infinity());
+  bound.assign(N, std::numeric_limits<double>::infinity());
   if (options.max_step > 0)
     for (const SlotKey& k : keys)
       if (static_cast<std::size_t>(k.point) < N) {
-        double& b = m.bound[static_cast<std::size_t>(k.point)];
+        double& b = bound[static_cast<std::size_t>(k.point)];
         b = std::min(b, options.max_step * size[static_cast<std::size_t>(k.region)]);
       }
+}
 
-  // Slot order: by group; mesh vertices first (breadth-first rank, then region), then centroids and
-  // anchors (point id, then region).
-  const std::vector<std::int32_t> rank = breadth_first_rank(layout);
-  std::vector<std::size_t> order(keys.size());
-  std::iota(order.begin(), order.end(), std::size_t{0});
-  const auto sort_key = [&](std::size_t i) {
-    const SlotKey& k = keys[i];
-    const bool mesh = static_cast<std::size_t>(k.point) < N;
-    return std::make_tuple(group_of[static_cast<std::size_t>(k.region)], mesh ? 0 : 1,
-                           mesh ? rank[static_cast<std::size_t>(k.point)] : k.point, k.region);
-  };
-  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return sort_key(a) < sort_key(b); });
-
-  m.slot_rows.push_back(0);
+std::vector<std::int32_t> VolumeCorrector::Impl::emit_slots(const std::vector<Corner>& corners, const std::vector<SlotKey>& keys,
+                                                            const std::vector<std::size_t>& order) {
+  slot_rows.push_back(0);
   std::vector<std::int32_t> slot_of_key(keys.size());
   for (std::size_t s = 0; s < order.size(); ++s) {
     const SlotKey& k = keys[order[s]];
     slot_of_key[order[s]] = static_cast<std::int32_t>(s);
-    m.slot_point.push_back(k.point);
-    m.slot_region.push_back(k.region);
+    slot_point.push_back(k.point);
+    slot_region.push_back(k.region);
     std::vector<std::pair<std::int32_t, std::int32_t>> pairs;
     for (std::size_t c = k.first; c < k.last; ++c)
       if (corners[c].j >= 0) pairs.emplace_back(corners[c].j, corners[c].k);
-    emit_rows(std::move(pairs), m.rows);
-    m.slot_rows.push_back(static_cast<std::int32_t>(m.rows.size() / row_length));
+    emit_rows(std::move(pairs), rows);
+    slot_rows.push_back(static_cast<std::int32_t>(rows.size() / row_length));
   }
-  const auto slot_count = static_cast<std::int32_t>(order.size());
-  const auto find_slot = [&](std::int32_t point, std::int32_t region) {
-    const auto it = std::lower_bound(keys.begin(), keys.end(), std::make_pair(point, region), [](const SlotKey& k, const auto& key) {
-      return std::make_pair(k.point, k.region) < key;
-    });
-    assert(it != keys.end() && it->point == point && it->region == region);
-    return slot_of_key[static_cast<std::size_t>(it - keys.begin())];
-  };
+  return slot_of_key;
+}
 
+void VolumeCorrector::Impl::group_ranges(const std::vector<SlotKey>& keys, const std::vector<std::int32_t>& group_of,
+                                         const std::vector<std::int32_t>& slot_of_key) {
+  const std::size_t N = vertex_count, R = region_count;
+  const auto slot_count = static_cast<std::int32_t>(slot_point.size());
   // Group ranges, vertex runs, local region indices, pushes.
-  m.slot_local.resize(static_cast<std::size_t>(slot_count));
-  for (std::size_t gi = 0; gi < m.groups.size(); ++gi) {
-    Group& g = m.groups[gi];
+  slot_local.resize(static_cast<std::size_t>(slot_count));
+  for (std::size_t gi = 0; gi < groups.size(); ++gi) {
+    Group& g = groups[gi];
     std::vector<std::int32_t> local(R, -1);
     for (std::size_t i = 0; i < g.regions.size(); ++i) local[static_cast<std::size_t>(g.regions[i])] = static_cast<std::int32_t>(i);
     std::int32_t s = 0;
-    while (s < slot_count && group_of[static_cast<std::size_t>(m.slot_region[static_cast<std::size_t>(s)])] < static_cast<std::int32_t>(gi)) ++s;
+    while (s < slot_count && group_of[static_cast<std::size_t>(slot_region[static_cast<std::size_t>(s)])] < static_cast<std::int32_t>(gi)) ++s;
     g.slot_begin = s;
-    g.vertex_begin = static_cast<std::int32_t>(m.run_vertex.size());
-    for (; s < slot_count && group_of[static_cast<std::size_t>(m.slot_region[static_cast<std::size_t>(s)])] == static_cast<std::int32_t>(gi) &&
-           static_cast<std::size_t>(m.slot_point[static_cast<std::size_t>(s)]) < N; ++s) {
-      if (s == g.slot_begin || m.slot_point[static_cast<std::size_t>(s)] != m.slot_point[static_cast<std::size_t>(s) - 1]) {
-        m.run_begin.push_back(s);
-        m.run_vertex.push_back(m.slot_point[static_cast<std::size_t>(s)]);
+    g.vertex_begin = static_cast<std::int32_t>(run_vertex.size());
+    for (; s < slot_count && group_of[static_cast<std::size_t>(slot_region[static_cast<std::size_t>(s)])] == static_cast<std::int32_t>(gi) &&
+           static_cast<std::size_t>(slot_point[static_cast<std::size_t>(s)]) < N; ++s) {
+      if (s == g.slot_begin || slot_point[static_cast<std::size_t>(s)] != slot_point[static_cast<std::size_t>(s) - 1]) {
+        run_begin.push_back(s);
+        run_vertex.push_back(slot_point[static_cast<std::size_t>(s)]);
       }
     }
     g.real_end = s;
-    g.vertex_end = static_cast<std::int32_t>(m.run_vertex.size());
-    for (; s < slot_count && group_of[static_cast<std::size_t>(m.slot_region[static_cast<std::size_t>(s)])] == static_cast<std::int32_t>(gi); ++s) {
-      const auto point = static_cast<std::size_t>(m.slot_point[static_cast<std::size_t>(s)]);
+    g.vertex_end = static_cast<std::int32_t>(run_vertex.size());
+    for (; s < slot_count && group_of[static_cast<std::size_t>(slot_region[static_cast<std::size_t>(s)])] == static_cast<std::int32_t>(gi); ++s) {
+      const auto point = static_cast<std::size_t>(slot_point[static_cast<std::size_t>(s)]);
       if (point < layout.anchor_begin()) g.centroids.push_back(static_cast<std::int32_t>(point - N));
     }
     g.slot_end = s;
     for (auto k = g.slot_begin; k < g.slot_end; ++k)
-      m.slot_local[static_cast<std::size_t>(k)] = local[static_cast<std::size_t>(m.slot_region[static_cast<std::size_t>(k)])];
+      slot_local[static_cast<std::size_t>(k)] = local[static_cast<std::size_t>(slot_region[static_cast<std::size_t>(k)])];
     std::sort(g.centroids.begin(), g.centroids.end());
     g.centroids.erase(std::unique(g.centroids.begin(), g.centroids.end()), g.centroids.end());
-    g.push_begin = static_cast<std::int32_t>(m.pushes.size());
+    g.push_begin = static_cast<std::int32_t>(pushes.size());
     for (auto c = g.centroids.rbegin(); c != g.centroids.rend(); ++c) {
       const auto point = static_cast<std::int32_t>(N) + *c;
       const auto& members = layout.centroids[static_cast<std::size_t>(*c)];
@@ -283,55 +304,80 @@ VolumeCorrector::VolumeCorrector(const VolumeLayout& layout, const Positions& re
         });
         if (it == keys.end() || it->point != point || it->region != r) continue;
         const std::int32_t source = slot_of_key[static_cast<std::size_t>(it - keys.begin())];
-        for (const auto member : members) m.pushes.push_back({find_slot(member, r), source, weight});
+        for (const auto member : members) pushes.push_back({find_slot(keys, slot_of_key, member, r), source, weight});
       }
     }
-    g.push_end = static_cast<std::int32_t>(m.pushes.size());
+    g.push_end = static_cast<std::int32_t>(pushes.size());
     g.fused = g.fused && g.push_begin == g.push_end;
   }
+}
 
+void VolumeCorrector::Impl::number_vertices() {
+  const std::size_t N = vertex_count;
   // Internal numbering of the mesh vertices: in slot order (group by group, breadth first), so that
   // the records each pass gathers and updates stream through memory; vertices outside the layout last.
-  m.vertex_of.reserve(N);
+  vertex_of.reserve(N);
   std::vector<std::int32_t> internal(N, -1);
-  for (const auto point : m.slot_point)
+  for (const auto point : slot_point)
     if (static_cast<std::size_t>(point) < N && internal[static_cast<std::size_t>(point)] < 0) {
-      internal[static_cast<std::size_t>(point)] = static_cast<std::int32_t>(m.vertex_of.size());
-      m.vertex_of.push_back(point);
+      internal[static_cast<std::size_t>(point)] = static_cast<std::int32_t>(vertex_of.size());
+      vertex_of.push_back(point);
     }
   for (std::size_t v = 0; v < N; ++v)
     if (internal[v] < 0) {
-      internal[v] = static_cast<std::int32_t>(m.vertex_of.size());
-      m.vertex_of.push_back(static_cast<std::int32_t>(v));
+      internal[v] = static_cast<std::int32_t>(vertex_of.size());
+      vertex_of.push_back(static_cast<std::int32_t>(v));
     }
-  m.internal_of = internal;
+  internal_of = internal;
   const auto to_internal = [&](std::int32_t point) {
     return static_cast<std::size_t>(point) < N ? internal[static_cast<std::size_t>(point)] : point;
   };
-  for (auto& point : m.slot_point) point = to_internal(point);
-  for (auto& v : m.run_vertex) v = to_internal(v);
-  for (std::size_t run = 0; run < m.run_vertex.size(); ++run) assert(m.run_vertex[run] == static_cast<std::int32_t>(run));
-  for (auto& e : m.rows) e = static_cast<std::int32_t>(record) * to_internal(e / static_cast<std::int32_t>(record));
-  m.centroid_offsets.assign(1, 0);
+  for (auto& point : slot_point) point = to_internal(point);
+  for (auto& v : run_vertex) v = to_internal(v);
+  for (std::size_t run = 0; run < run_vertex.size(); ++run) assert(run_vertex[run] == static_cast<std::int32_t>(run));
+  for (auto& e : rows) e = static_cast<std::int32_t>(record) * to_internal(e / static_cast<std::int32_t>(record));
+  centroid_offsets.assign(1, 0);
   for (const auto& members : layout.centroids) {
-    for (const auto member : members) m.centroid_members.push_back(to_internal(member));
-    m.centroid_offsets.push_back(static_cast<std::int32_t>(m.centroid_members.size()));
+    for (const auto member : members) centroid_members.push_back(to_internal(member));
+    centroid_offsets.push_back(static_cast<std::int32_t>(centroid_members.size()));
   }
   std::vector<double> permuted(N);
-  for (std::size_t i = 0; i < N; ++i) permuted[i] = m.gamma[static_cast<std::size_t>(m.vertex_of[i])];
-  m.gamma.swap(permuted);
-  for (std::size_t i = 0; i < N; ++i) permuted[i] = m.bound[static_cast<std::size_t>(m.vertex_of[i])];
-  m.bound.swap(permuted);
-  m.inv_bound_sq.resize(N);
-  for (std::size_t i = 0; i < N; ++i) m.inv_bound_sq[i] = 1 / (m.bound[i] * m.bound[i]);
+  for (std::size_t i = 0; i < N; ++i) permuted[i] = gamma[static_cast<std::size_t>(vertex_of[i])];
+  gamma.swap(permuted);
+  for (std::size_t i = 0; i < N; ++i) permuted[i] = bound[static_cast<std::size_t>(vertex_of[i])];
+  bound.swap(permuted);
+  inv_bound_sq.resize(N);
+  for (std::size_t i = 0; i < N; ++i) inv_bound_sq[i] = 1 / (bound[i] * bound[i]);
   // The groups that take the fused single-region step (as VolumeCorrector::correct decides).
-  m.fused_slot.assign(N, 0);
-  for (std::size_t gi = 0; gi < m.groups.size(); ++gi) {
-    const Group& g = m.groups[gi];
+  fused_slot.assign(N, 0);
+  for (std::size_t gi = 0; gi < groups.size(); ++gi) {
+    const Group& g = groups[gi];
     if (!g.fused) continue;
     for (auto v = g.vertex_begin; v < g.vertex_end; ++v)
-      m.fused_slot[static_cast<std::size_t>(m.vertex_of[static_cast<std::size_t>(v)])] = static_cast<std::int32_t>(gi + 1);
+      fused_slot[static_cast<std::size_t>(vertex_of[static_cast<std::size_t>(v)])] = static_cast<std::int32_t>(gi + 1);
   }
+}
+
+VolumeCorrector::VolumeCorrector(const VolumeLayout& layout, const Positions& rest, std::span<const double> gamma,
+                                 std::span<const RegionMethod> methods, CorrectorOptions options)
+    : impl_(std::make_unique<Impl>()) {
+  Impl& m = *impl_;
+  m.layout = layout;
+  m.options = options;
+  m.vertex_count = layout.vertex_count;
+  m.point_count = layout.point_count();
+  m.region_count = layout.region_count;
+  assert(gamma.size() == m.vertex_count && rest.size() == m.vertex_count && methods.size() == m.region_count);
+  m.gamma.assign(gamma.begin(), gamma.end());
+  for (const auto& rm : methods) m.method.push_back(rm.method);
+
+  std::vector<Corner> corners = layout_corners(layout);
+  const std::vector<SlotKey> keys = slot_keys(corners);
+  const std::vector<std::int32_t> group_of = m.couple_groups(keys);
+  m.bound_regions(keys, rest);
+  const std::vector<std::int32_t> slot_of_key = m.emit_slots(corners, keys, slot_order(layout, keys, group_of));
+  m.group_ranges(keys, group_of, slot_of_key);
+  m.number_vertices();
 }
 
 VolumeCorrector::~VolumeCorrector() = default;

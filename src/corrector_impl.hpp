@@ -101,6 +101,11 @@ struct Group {
   bool fused = false;                           ///< one region, no centroids, not axes: the fused gradient step
 };
 
+/// The constructor's intermediate records (src/corrector.cpp): a layout triangle's corner, and the
+/// corner range of one (point, region) pair.
+struct Corner;
+struct SlotKey;
+
 /// Gradient push from a centroid slot to a member's slot of the same region.
 struct Push {
   std::int32_t target, source;
@@ -138,6 +143,21 @@ struct VolumeCorrector::Impl {
   std::vector<std::int32_t> centroid_members;   ///< the layout's centroid members, internal ids
   std::vector<corrector_detail::Push> pushes;
   std::vector<corrector_detail::Group> groups;
+
+  // The constructor's phases after the slot keys (src/corrector.cpp), in this order.
+  /// Coupled groups (regions sharing a mesh vertex) and their methods; returns each region's group.
+  std::vector<std::int32_t> couple_groups(const std::vector<corrector_detail::SlotKey>& keys);
+  /// Region sizes, movable shares and vertex bounds, from the rest positions (mesh order).
+  void bound_regions(const std::vector<corrector_detail::SlotKey>& keys, const Positions& rest);
+  /// The slots in `order` (of keys) with their gather rows; returns each key's slot.
+  std::vector<std::int32_t> emit_slots(const std::vector<corrector_detail::Corner>& corners,
+                                       const std::vector<corrector_detail::SlotKey>& keys,
+                                       const std::vector<std::size_t>& order);
+  /// Group ranges, vertex runs, local region indices and centroid pushes.
+  void group_ranges(const std::vector<corrector_detail::SlotKey>& keys, const std::vector<std::int32_t>& group_of,
+                    const std::vector<std::int32_t>& slot_of_key);
+  /// The internal numbering of the mesh vertices (slot order), applied to every per-vertex array.
+  void number_vertices();
 
   /// Applies the position moves left pending in the direction records (fused single-region steps:
   /// Scratch::step[g] × the direction),
