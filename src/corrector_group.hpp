@@ -140,6 +140,22 @@ struct GroupSolver {
 
   /// Σ |u_i|²/γ_i over the group's moved vertices.
   double norm_sq() const;
+
+  // The phases of one group in VolumeCorrector::correct, in this order.
+  /// Clears the group's displacement when needed and gathers ∇V and V (all three components when
+  /// gather_all, else x only; the fused first pass for a fused group).
+  void start(bool gather_all);
+  /// Volumes before and targets of the group's regions; whether one that can move is off its target.
+  bool set_targets();
+  /// The regions solved for in this frame (s.active) and those held at their targets (s.held);
+  /// whether any is active, and in `held` whether any is held.
+  bool select_active(bool off_target, bool& held);
+  /// The held regions' vertices get γ = 0 for this frame (the shared ones too): in s.frame_gamma,
+  /// which frame_gamma becomes if it was not yet.
+  void hold_still(const double*& frame_gamma);
+  /// Solves for the active regions, bounds the step, sets their status; adds ‖u‖²_γ and the
+  /// optimum's to the sums when efficiency is measured.
+  void solve_active(bool gather_all, double& norm_sq_sum, double& optimal_sq_sum);
 };
 
 } // namespace volskin::corrector_detail

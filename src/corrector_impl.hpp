@@ -159,6 +159,10 @@ struct VolumeCorrector::Impl {
   /// The internal numbering of the mesh vertices (slot order), applied to every per-vertex array.
   void number_vertices();
 
+  /// Packs the frame's mesh vertices, anchors and centroids relative to its origin; false (every
+  /// region non-finite, the result filled with NaN) when a coordinate is not finite.
+  bool pack_frame(const CorrectionFrame& frame, Scratch& s, CorrectionResult& result) const;
+
   /// Applies the position moves left pending in the direction records (fused single-region steps:
   /// Scratch::step[g] × the direction),
   /// copies u out to `displacement` (when given, sized #V) and returns max_i |u_i|², one pass over

@@ -413,6 +413,124 @@ void VolumeCorrector::Impl::push_back1(const Group& g, double* ga) const {
   }
 }
 
+bool VolumeCorrector::Impl::pack_frame(const CorrectionFrame& frame, Scratch& s, CorrectionResult& result) const {
+  const auto& o = frame.origin;
+  double check = pack_vertices(*frame.positions, o, s.packed);
+  for (std::size_t a = 0; a < frame.anchors.size(); ++a) {
+    double* q = s.packed + record * (layout.anchor_begin() + a);
+    put_record(q, frame.anchors[a][0] - o[0], frame.anchors[a][1] - o[1], frame.anchors[a][2] - o[2]);
+    check += q[0] + q[1] + q[2];
+  }
+  if (!std::isfinite(check)) {
+    std::fill(result.status.begin(), result.status.end(), Status::non_finite);
+    std::fill(result.volume_before.begin(), result.volume_before.end(), nan);
+    std::fill(result.target.begin(), result.target.end(), nan);
+    std::fill(result.volume_after.begin(), result.volume_after.end(), nan);
+    if (frame.displacement) frame.displacement->assign(vertex_count, 0.0);
+    return false;
+  }
+  for (const Group& g : groups) pack_centroids(g.centroids, s.packed);
+  return true;
+}
+
+namespace corrector_detail {
+
+void GroupSolver::start(bool gather_all) {
+  const std::size_t gi = index();
+  const bool fused = g.fused;
+  if (!fused || s.dirty[gi]) {
+    std::memset(s.u + record * static_cast<std::size_t>(g.vertex_begin), 0,
+                record * static_cast<std::size_t>(g.vertex_end - g.vertex_begin) * sizeof(double));
+    s.dirty[gi] = !fused;
+  }
+  s.step[gi] = 0;
+  s.pending[gi] = fused;
+  if (fused) {
+    fused_gather(m.options.measure_efficiency);
+  } else if (gather_all) {
+    gather_full();
+  } else {
+    m.gather1(g, s.packed, 0, s.gx.data());
+    measure(0);
+    m.push_back1(g, s.gx.data());
+  }
+}
+
+bool GroupSolver::set_targets() {
+  // Every region of the group that can move is solved for as soon as one of them is off its
+  // target (a region at its target keeps it while its neighbours move the shared vertices).
+  bool off_target = false;
+  for (const auto r32 : g.regions) {
+    const auto r = static_cast<std::size_t>(r32);
+    result.volume_before[r] = s.volume[r];
+    const double rest = frame.targets.empty() ? s.volume[r] : frame.targets[r], strength = frame.strength.empty() ? 1.0 : frame.strength[r];
+    s.target[r] = strength == 1.0 ? rest : s.volume[r] + strength * (rest - s.volume[r]);
+    result.target[r] = s.target[r];
+    s.delta[r] = s.target[r] - s.volume[r];
+    if (m.gamma_zero[r]) result.status[r] = Status::gamma_zero;
+    off_target = off_target || (!m.gamma_zero[r] && std::isfinite(s.target[r]) &&
+                                !at_target(s.target[r], s.volume[r]));
+  }
+  return off_target;
+}
+
+bool GroupSolver::select_active(bool off_target, bool& held) {
+  bool any = false;
+  held = false;
+  for (const auto r32 : g.regions) {
+    const auto r = static_cast<std::size_t>(r32);
+    const bool still = g.regions.size() > 1 && std::isfinite(s.target[r]) &&
+                       relative_error(s.target[r], s.volume[r]) <= m.options.tolerance;
+    s.active[r] = off_target && !m.gamma_zero[r] && std::isfinite(s.target[r]) && !still;
+    s.held[r] = still;
+    if (still) s.delta[r] = 0;
+    any = any || s.active[r];
+    held = held || still;
+  }
+  return any;
+}
+
+void GroupSolver::hold_still(const double*& frame_gamma) {
+  if (frame_gamma != s.frame_gamma.data()) {
+    std::copy(m.gamma.begin(), m.gamma.end(), s.frame_gamma.begin());
+    frame_gamma = s.frame_gamma.data();
+  }
+  for (auto run = g.vertex_begin; run < g.vertex_end; ++run)
+    for (auto k = m.run_begin[static_cast<std::size_t>(run)]; k < run_end(run); ++k)
+      if (s.held[static_cast<std::size_t>(m.slot_region[static_cast<std::size_t>(k)])])
+        s.frame_gamma[static_cast<std::size_t>(m.run_vertex[static_cast<std::size_t>(run)])] = 0;
+  gamma = frame_gamma;
+}
+
+void GroupSolver::solve_active(bool gather_all, double& norm_sq_sum, double& optimal_sq_sum) {
+  const bool fused = g.fused;
+  const bool gram_split = g.axes && m.options.axes_split == AxesSplit::gram;
+  const double optimal = fused ? (m.options.measure_efficiency ? fused_optimum() : 0.0)
+                         : gather_all && (m.options.measure_efficiency || gram_split) ? optimum() : 0.0;
+  if (fused) fused_cubic();
+  else if (g.axes) axes();
+  else if (g.regions.size() == 1) cubic();
+  else newton(m.method[static_cast<std::size_t>(g.regions.front())] == Method::normal);
+  const bool scaled = !fused || fused_limited;
+  if (fused && scaled) {
+    settle_pending();
+    s.dirty[index()] = 1;
+  }
+  if (m.options.max_step > 0 && scaled) limit_step();
+  for (const auto r32 : g.regions) {
+    const auto r = static_cast<std::size_t>(r32);
+    if (s.active[r] && result.status[r] == Status::ok &&
+        !(relative_error(s.target[r], s.volume[r]) <= m.options.tolerance))
+      result.status[r] = Status::not_converged;
+  }
+  if (optimal > 0 && m.options.measure_efficiency) {
+    norm_sq_sum += scaled ? norm_sq() : fused_norm;
+    optimal_sq_sum += optimal;
+  }
+}
+
+} // namespace corrector_detail
+
 void VolumeCorrector::correct(const CorrectionFrame& frame, Scratch& s, CorrectionResult& result) const {
   const Impl& m = *impl_;
   const std::size_t N = m.vertex_count, R = m.region_count;
@@ -426,23 +544,7 @@ void VolumeCorrector::correct(const CorrectionFrame& frame, Scratch& s, Correcti
   result.max_displacement = 0;
   result.efficiency = nan;
   result.optimal_max_displacement = 0;
-
-  const auto& o = frame.origin;
-  double check = m.pack_vertices(p, o, s.packed);
-  for (std::size_t a = 0; a < frame.anchors.size(); ++a) {
-    double* q = s.packed + record * (m.layout.anchor_begin() + a);
-    put_record(q, frame.anchors[a][0] - o[0], frame.anchors[a][1] - o[1], frame.anchors[a][2] - o[2]);
-    check += q[0] + q[1] + q[2];
-  }
-  if (!std::isfinite(check)) {
-    std::fill(result.status.begin(), result.status.end(), Status::non_finite);
-    std::fill(result.volume_before.begin(), result.volume_before.end(), nan);
-    std::fill(result.target.begin(), result.target.end(), nan);
-    std::fill(result.volume_after.begin(), result.volume_after.end(), nan);
-    if (frame.displacement) frame.displacement->assign(N, 0.0);
-    return;
-  }
-  for (const Group& g : m.groups) m.pack_centroids(g.centroids, s.packed);
+  if (!m.pack_frame(frame, s, result)) return;
   const double* gamma = m.gamma.data();
   if (!frame.gamma.empty()) {
     assert(frame.gamma.size() == N);
@@ -455,86 +557,13 @@ void VolumeCorrector::correct(const CorrectionFrame& frame, Scratch& s, Correcti
     const Group& g = m.groups[gi];
     GroupSolver solver{m, g, s, s.solves[gi], frame, result, p, g.regions.size(), false, gamma};
     const bool full = !g.axes || m.options.axes_split == AxesSplit::gram || m.options.measure_efficiency;
-    const bool fused = g.fused;
-    if (!fused || s.dirty[gi]) {
-      std::memset(s.u + record * static_cast<std::size_t>(g.vertex_begin), 0,
-                  record * static_cast<std::size_t>(g.vertex_end - g.vertex_begin) * sizeof(double));
-      s.dirty[gi] = !fused;
-    }
-    s.step[gi] = 0;
-    s.pending[gi] = fused;
-    if (fused) {
-      solver.fused_gather(m.options.measure_efficiency);
-    } else if (full) {
-      solver.gather_full();
-    } else {
-      m.gather1(g, s.packed, 0, s.gx.data());
-      solver.measure(0);
-      m.push_back1(g, s.gx.data());
-    }
-    // Every region of the group that can move is solved for as soon as one of them is off its
-    // target (a region at its target keeps it while its neighbours move the shared vertices).
-    bool off_target = false;
-    for (const auto r32 : g.regions) {
-      const auto r = static_cast<std::size_t>(r32);
-      result.volume_before[r] = s.volume[r];
-      const double rest = frame.targets.empty() ? s.volume[r] : frame.targets[r], strength = frame.strength.empty() ? 1.0 : frame.strength[r];
-      s.target[r] = strength == 1.0 ? rest : s.volume[r] + strength * (rest - s.volume[r]);
-      result.target[r] = s.target[r];
-      s.delta[r] = s.target[r] - s.volume[r];
-      if (m.gamma_zero[r]) result.status[r] = Status::gamma_zero;
-      off_target = off_target || (!m.gamma_zero[r] && std::isfinite(s.target[r]) &&
-                                  !at_target(s.target[r], s.volume[r]));
-    }
+    solver.start(full);
+    bool off_target = solver.set_targets();
     if (frame.measure_only) off_target = false;
-    bool any = false, held = false;
-    for (const auto r32 : g.regions) {
-      const auto r = static_cast<std::size_t>(r32);
-      const bool still = g.regions.size() > 1 && std::isfinite(s.target[r]) &&
-                         relative_error(s.target[r], s.volume[r]) <= m.options.tolerance;
-      s.active[r] = off_target && !m.gamma_zero[r] && std::isfinite(s.target[r]) && !still;
-      s.held[r] = still;
-      if (still) s.delta[r] = 0;
-      any = any || s.active[r];
-      held = held || still;
-    }
-    if (any && held) {
-      // The still regions' vertices get γ = 0 for this frame (the shared ones too).
-      if (gamma != s.frame_gamma.data()) {
-        std::copy(m.gamma.begin(), m.gamma.end(), s.frame_gamma.begin());
-        gamma = s.frame_gamma.data();
-      }
-      for (auto run = g.vertex_begin; run < g.vertex_end; ++run)
-        for (auto k = m.run_begin[static_cast<std::size_t>(run)]; k < solver.run_end(run); ++k)
-          if (s.held[static_cast<std::size_t>(m.slot_region[static_cast<std::size_t>(k)])])
-            s.frame_gamma[static_cast<std::size_t>(m.run_vertex[static_cast<std::size_t>(run)])] = 0;
-      solver.gamma = gamma;
-    }
-    if (any) {
-      const bool gram_split = g.axes && m.options.axes_split == AxesSplit::gram;
-      const double optimal = fused ? (m.options.measure_efficiency ? solver.fused_optimum() : 0.0)
-                             : full && (m.options.measure_efficiency || gram_split) ? solver.optimum() : 0.0;
-      if (fused) solver.fused_cubic();
-      else if (g.axes) solver.axes();
-      else if (g.regions.size() == 1) solver.cubic();
-      else solver.newton(m.method[static_cast<std::size_t>(g.regions.front())] == Method::normal);
-      const bool scaled = !fused || solver.fused_limited;
-      if (fused && scaled) {
-        solver.settle_pending();
-        s.dirty[gi] = 1;
-      }
-      if (m.options.max_step > 0 && scaled) solver.limit_step();
-      for (const auto r32 : g.regions) {
-        const auto r = static_cast<std::size_t>(r32);
-        if (s.active[r] && result.status[r] == Status::ok &&
-            !(relative_error(s.target[r], s.volume[r]) <= m.options.tolerance))
-          result.status[r] = Status::not_converged;
-      }
-      if (optimal > 0 && m.options.measure_efficiency) {
-        norm_sq += scaled ? solver.norm_sq() : solver.fused_norm;
-        optimal_sq += optimal;
-      }
-    }
+    bool held = false;
+    const bool any = solver.select_active(off_target, held);
+    if (any && held) solver.hold_still(gamma);
+    if (any) solver.solve_active(full, norm_sq, optimal_sq);
     for (const auto r32 : g.regions) result.volume_after[static_cast<std::size_t>(r32)] = s.volume[static_cast<std::size_t>(r32)];
   }
   if (frame.displacement) frame.displacement->resize(N);

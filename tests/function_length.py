@@ -23,8 +23,6 @@ LIMIT = 80
 
 # "path:qualified name" -> why it is still long. Remove an entry when its function is cut.
 ALLOWED = {
-    'src/corrector_solve.cpp:VolumeCorrector::correct':
-        'the frame solve; bit-exactness critical (-ffp-contract=off), to be cut with care',
     'src/corrector_solve.cpp:GroupSolver::axes':
         'the axes method\'s exact steps; bit-exactness critical, to be cut with care',
     'src/pipeline/correction_model.cpp:CorrectionModel::build_labelled':
