@@ -110,6 +110,12 @@ struct GroupSolver {
   /// first-order optimum makes along it (s.share, from optimum()), the axis with the most last;
   /// the equal split ΔV/3 on x and y. The last axis takes the exact remainder.
   void axes();
+  /// axes(): the volume change of each region along each axis (s.share), and the axes in the order
+  /// of their steps (the Gram split: the axis with the largest share last).
+  std::array<int, 3> axes_order();
+  /// axes(): the exact step along axis a for one region (gradient component ga), and for coupled ones.
+  void axis_step_single(int a, const double* ga);
+  void axis_step_coupled(int a, const double* ga);
 
   /// One region: V(p + t d) along d = Γ ∇V is a cubic in t, exact from one more face pass.
   void cubic();

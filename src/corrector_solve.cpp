@@ -137,7 +137,7 @@ double GroupSolver::optimum() {
 /// Three exact steps, one per axis. The Gram split gives each axis the volume change the
 /// first-order optimum makes along it (s.share, from optimum()), the axis with the most last;
 /// the equal split ΔV/3 on x and y. The last axis takes the exact remainder.
-void GroupSolver::axes() {
+std::array<int, 3> GroupSolver::axes_order() {
   double* share = s.share.data();  // [3 r + a]: the volume change assigned to axis a
   std::array<int, 3> order{0, 1, 2};
   if (m.options.axes_split == AxesSplit::gram) {
@@ -156,8 +156,66 @@ void GroupSolver::axes() {
     for (std::size_t l = 0; l < n; ++l)
       for (std::size_t a = 0; a < 3; ++a) share[3 * region(l) + a] = s.delta[region(l)] / 3;
   }
-  double* gs[3] = {s.gx.data(), s.gy.data(), s.gz.data()};
+  return order;
+}
+
+void GroupSolver::axis_step_single(int a, const double* ga) {
   double* ps[3] = {p.x.data(), p.y.data(), p.z.data()};
+  const std::size_t r = region(0);
+  double gram = 0;
+  for (auto k = g.slot_begin; k < g.real_end; ++k) {
+    const auto i = static_cast<std::size_t>(k);
+    gram += gamma[static_cast<std::size_t>(m.slot_point[i])] * ga[i] * ga[i];
+  }
+  const double lambda = s.active[r] && gram > 0 ? 6 * s.delta[r] / gram : 0.0;
+  double change = 0;
+  for (auto k = g.slot_begin; k < g.real_end; ++k) {
+    const auto i = static_cast<std::size_t>(k);
+    const auto v = static_cast<std::size_t>(m.slot_point[i]);
+    const double gv = gamma[v];
+    if (!(gv > 0)) continue;
+    const auto w = static_cast<std::size_t>(m.vertex_of[v]);
+    const double old = ps[a][w];
+    ps[a][w] = old + gv * ga[i] * lambda;
+    const double moved = ps[a][w] - old;
+    s.u[record * v + static_cast<std::size_t>(a)] += moved;
+    double* q = s.packed + record * v;
+    q[a] += moved;
+    repeat_record(q);
+    change += ga[i] * moved;
+  }
+  s.volume[r] += change * sixth;
+}
+
+void GroupSolver::axis_step_coupled(int a, const double* ga) {
+  double* ps[3] = {p.x.data(), p.y.data(), p.z.data()};
+  gram_matrix([&](double gv, std::size_t k, std::size_t l) { return gv * ga[k] * ga[l]; });
+  for (std::size_t l = 0; l < n; ++l) solve.rhs[static_cast<Eigen::Index>(l)] = s.delta[region(l)];
+  solve_multipliers(true);
+  for (auto run = g.vertex_begin; run < g.vertex_end; ++run) {
+    const auto v = static_cast<std::size_t>(m.run_vertex[static_cast<std::size_t>(run)]);
+    const double gv = gamma[v];
+    if (!(gv > 0)) continue;
+    double u = 0;
+    for (auto k = m.run_begin[static_cast<std::size_t>(run)]; k < run_end(run); ++k)
+      u += solve.lambda[static_cast<Eigen::Index>(local(k))] * ga[static_cast<std::size_t>(k)];
+    const auto w = static_cast<std::size_t>(m.vertex_of[v]);
+    const double old = ps[a][w];
+    ps[a][w] = old + gv * u * sixth;
+    const double moved = ps[a][w] - old;
+    s.u[record * v + static_cast<std::size_t>(a)] += moved;
+    double* q = s.packed + record * v;
+    q[a] += moved;
+    repeat_record(q);
+    for (auto k = m.run_begin[static_cast<std::size_t>(run)]; k < run_end(run); ++k)
+      s.volume[region(local(k))] += ga[static_cast<std::size_t>(k)] * moved * sixth;
+  }
+}
+
+void GroupSolver::axes() {
+  const double* share = s.share.data();  // [3 r + a]: the volume change assigned to axis a
+  const std::array<int, 3> order = axes_order();
+  double* gs[3] = {s.gx.data(), s.gy.data(), s.gz.data()};
   for (int step = 0; step < 3; ++step) {
     const int a = order[static_cast<std::size_t>(step)];
     double* ga = gs[a];
@@ -169,54 +227,8 @@ void GroupSolver::axes() {
       const std::size_t r = region(l);
       s.delta[r] = !s.active[r] ? 0.0 : step < 2 ? share[3 * r + static_cast<std::size_t>(a)] : s.target[r] - s.volume[r];
     }
-    if (n == 1) {
-      const std::size_t r = region(0);
-      double gram = 0;
-      for (auto k = g.slot_begin; k < g.real_end; ++k) {
-        const auto i = static_cast<std::size_t>(k);
-        gram += gamma[static_cast<std::size_t>(m.slot_point[i])] * ga[i] * ga[i];
-      }
-      const double lambda = s.active[r] && gram > 0 ? 6 * s.delta[r] / gram : 0.0;
-      double change = 0;
-      for (auto k = g.slot_begin; k < g.real_end; ++k) {
-        const auto i = static_cast<std::size_t>(k);
-        const auto v = static_cast<std::size_t>(m.slot_point[i]);
-        const double gv = gamma[v];
-        if (!(gv > 0)) continue;
-        const auto w = static_cast<std::size_t>(m.vertex_of[v]);
-        const double old = ps[a][w];
-        ps[a][w] = old + gv * ga[i] * lambda;
-        const double moved = ps[a][w] - old;
-        s.u[record * v + static_cast<std::size_t>(a)] += moved;
-        double* q = s.packed + record * v;
-        q[a] += moved;
-        repeat_record(q);
-        change += ga[i] * moved;
-      }
-      s.volume[r] += change * sixth;
-    } else {
-      gram_matrix([&](double gv, std::size_t k, std::size_t l) { return gv * ga[k] * ga[l]; });
-      for (std::size_t l = 0; l < n; ++l) solve.rhs[static_cast<Eigen::Index>(l)] = s.delta[region(l)];
-      solve_multipliers(true);
-      for (auto run = g.vertex_begin; run < g.vertex_end; ++run) {
-        const auto v = static_cast<std::size_t>(m.run_vertex[static_cast<std::size_t>(run)]);
-        const double gv = gamma[v];
-        if (!(gv > 0)) continue;
-        double u = 0;
-        for (auto k = m.run_begin[static_cast<std::size_t>(run)]; k < run_end(run); ++k)
-          u += solve.lambda[static_cast<Eigen::Index>(local(k))] * ga[static_cast<std::size_t>(k)];
-        const auto w = static_cast<std::size_t>(m.vertex_of[v]);
-        const double old = ps[a][w];
-        ps[a][w] = old + gv * u * sixth;
-        const double moved = ps[a][w] - old;
-        s.u[record * v + static_cast<std::size_t>(a)] += moved;
-        double* q = s.packed + record * v;
-        q[a] += moved;
-        repeat_record(q);
-        for (auto k = m.run_begin[static_cast<std::size_t>(run)]; k < run_end(run); ++k)
-          s.volume[region(local(k))] += ga[static_cast<std::size_t>(k)] * moved * sixth;
-      }
-    }
+    if (n == 1) axis_step_single(a, ga);
+    else axis_step_coupled(a, ga);
     m.pack_centroids(g.centroids, s.packed);
   }
   result.iterations += 2;
