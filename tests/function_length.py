@@ -287,9 +287,11 @@ def self_check():
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
-    parser.add_argument('--source', default=str(pathlib.Path(__file__).resolve().parent.parent))
-    parser.add_argument('--limit', type=int, default=LIMIT)
-    parser.add_argument('--list', action='store_true')
+    parser.add_argument('--source', default=str(pathlib.Path(__file__).resolve().parent.parent),
+                        help='the checkout to check (default: this script\'s)')
+    parser.add_argument('--limit', type=int, default=LIMIT, help=f'longest body allowed, in lines (default {LIMIT})')
+    parser.add_argument('--list', action='store_true',
+                        help='print every function with its length, longest first, and succeed')
     args = parser.parse_args()
     if not self_check():
         return 1
