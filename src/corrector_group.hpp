@@ -110,6 +110,12 @@ struct GroupSolver {
   /// first-order optimum makes along it (s.share, from optimum()), the axis with the most last;
   /// the equal split ΔV/3 on x and y. The last axis takes the exact remainder.
   void axes();
+  /// axes(): the volume change of each region along each axis (s.share), and the axes in the order
+  /// of their steps (the Gram split: the axis with the largest share last).
+  std::array<int, 3> axes_order();
+  /// axes(): the exact step along axis a for one region (gradient component ga), and for coupled ones.
+  void axis_step_single(int a, const double* ga);
+  void axis_step_coupled(int a, const double* ga);
 
   /// One region: V(p + t d) along d = Γ ∇V is a cubic in t, exact from one more face pass.
   void cubic();
@@ -140,6 +146,22 @@ struct GroupSolver {
 
   /// Σ |u_i|²/γ_i over the group's moved vertices.
   double norm_sq() const;
+
+  // The phases of one group in VolumeCorrector::correct, in this order.
+  /// Clears the group's displacement when needed and gathers ∇V and V (all three components when
+  /// gather_all, else x only; the fused first pass for a fused group).
+  void start(bool gather_all);
+  /// Volumes before and targets of the group's regions; whether one that can move is off its target.
+  bool set_targets();
+  /// The regions solved for in this frame (s.active) and those held at their targets (s.held);
+  /// whether any is active, and in `held` whether any is held.
+  bool select_active(bool off_target, bool& held);
+  /// The held regions' vertices get γ = 0 for this frame (the shared ones too): in s.frame_gamma,
+  /// which frame_gamma becomes if it was not yet.
+  void hold_still(const double*& frame_gamma);
+  /// Solves for the active regions, bounds the step, sets their status; adds ‖u‖²_γ and the
+  /// optimum's to the sums when efficiency is measured.
+  void solve_active(bool gather_all, double& norm_sq_sum, double& optimal_sq_sum);
 };
 
 } // namespace volskin::corrector_detail

@@ -118,21 +118,11 @@ std::array<int, 3> region_colour(std::size_t r) {
 
 } // namespace
 
-RegionMesh make_region_mesh(const Topology& topology, const Influences& influences, const Segmentation& segmentation,
-                            const RegionMeshOptions& options, std::span<const double> base_gamma) {
-  RegionMesh m;
-  m.rest = topology.rest;
-  m.triangles = topology.triangles;
-  m.face_region = segmentation.face_region;
-  const std::size_t n = m.rest.size(), regions = segmentation.names.size();
-  std::vector<double> base;
-  if (base_gamma.size() == n)
-    base.assign(base_gamma.begin(), base_gamma.end());
-  else if (influences.size() == n)
-    base = gamma_from_weights(influences);
-  else
-    base.assign(n, 1.0);
+namespace {
 
+/// Each vertex takes the region most of its faces belong to (the lowest on a tie).
+void vote_vertex_regions(RegionMesh& m) {
+  const std::size_t n = m.rest.size();
   std::vector<std::map<std::int32_t, int>> votes(n);
   for (std::size_t f = 0; f < m.triangles.size(); ++f)
     for (auto v : m.triangles[f]) ++votes[v][m.face_region[f]];
@@ -142,15 +132,11 @@ RegionMesh make_region_mesh(const Topology& topology, const Influences& influenc
     for (const auto& [r, count] : votes[v])
       if (count > best) best = count, m.vertex_region[v] = r;
   }
+}
 
-  m.regions.resize(regions);
-  for (std::size_t r = 0; r < regions; ++r) {
-    auto& record = m.regions[r];
-    if (r < options.settings.size()) record.settings = options.settings[r];
-    record.gamma = {.exponent = record.settings.exponent.value_or(1.0), .floor = record.settings.floor.value_or(0.0),
-                    .smoothing_steps = record.settings.smoothing_steps.value_or(0)};
-  }
-  // One shaped copy of the whole map per distinct shaping; a vertex takes its region's.
+/// One shaped copy of the whole map per distinct shaping; a vertex takes its region's.
+void shape_region_gamma(const Topology& topology, const std::vector<double>& base, RegionMesh& m) {
+  const std::size_t n = m.rest.size();
   std::map<std::tuple<double, double, int>, std::vector<double>> shaped;
   const auto shaped_map = [&](const GammaOptions& g) -> const std::vector<double>& {
     const auto key = std::make_tuple(g.exponent, g.floor, g.smoothing_steps);
@@ -167,6 +153,12 @@ RegionMesh make_region_mesh(const Topology& topology, const Influences& influenc
     const auto r = m.vertex_region[v];
     m.gamma[v] = shaped_map(r >= 0 ? m.regions[static_cast<std::size_t>(r)].gamma : GammaOptions{})[v];
   }
+}
+
+/// Each region's rest centre (area-weighted centroid of its faces) and its rest volume about that
+/// centre (a compensated sum of the faces' signed tetrahedra).
+void rest_centres_and_volumes(RegionMesh& m) {
+  const std::size_t regions = m.regions.size();
   std::vector<double> area(regions, 0.0);
   std::vector<std::array<double, 3>> weighted(regions, {0, 0, 0});
   const auto& p = m.rest;
@@ -183,7 +175,6 @@ RegionMesh make_region_mesh(const Topology& topology, const Influences& influenc
   }
   for (std::size_t r = 0; r < regions; ++r) {
     auto& s = m.regions[r];
-    s.name = segmentation.names[r];
     if (area[r] > 0) s.rest_center = {weighted[r][0] / area[r], weighted[r][1] / area[r], weighted[r][2] / area[r]};
   }
   std::vector<double> sum(regions, 0.0), compensation(regions, 0.0);
@@ -200,6 +191,36 @@ RegionMesh make_region_mesh(const Topology& topology, const Influences& influenc
     sum[r] = next;
   }
   for (std::size_t r = 0; r < regions; ++r) m.regions[r].rest_volume = (sum[r] + compensation[r]) / 6.0;
+}
+
+} // namespace
+
+RegionMesh make_region_mesh(const Topology& topology, const Influences& influences, const Segmentation& segmentation,
+                            const RegionMeshOptions& options, std::span<const double> base_gamma) {
+  RegionMesh m;
+  m.rest = topology.rest;
+  m.triangles = topology.triangles;
+  m.face_region = segmentation.face_region;
+  const std::size_t n = m.rest.size(), regions = segmentation.names.size();
+  std::vector<double> base;
+  if (base_gamma.size() == n)
+    base.assign(base_gamma.begin(), base_gamma.end());
+  else if (influences.size() == n)
+    base = gamma_from_weights(influences);
+  else
+    base.assign(n, 1.0);
+  vote_vertex_regions(m);
+
+  m.regions.resize(regions);
+  for (std::size_t r = 0; r < regions; ++r) {
+    auto& record = m.regions[r];
+    if (r < options.settings.size()) record.settings = options.settings[r];
+    record.gamma = {.exponent = record.settings.exponent.value_or(1.0), .floor = record.settings.floor.value_or(0.0),
+                    .smoothing_steps = record.settings.smoothing_steps.value_or(0)};
+    record.name = segmentation.names[r];
+  }
+  shape_region_gamma(topology, base, m);
+  rest_centres_and_volumes(m);
   return m;
 }
 
@@ -244,7 +265,10 @@ void save_region_mesh(const RegionMesh& mesh, const std::filesystem::path& file)
   write_file_atomically(file, bytes.str());
 }
 
-RegionMesh load_region_mesh(const std::filesystem::path& file) {
+namespace {
+
+/// The bytes of an .om file, checked before OpenMesh's reader sees them (it trusts the chunk headers).
+std::string read_checked_om(const std::filesystem::path& file) {
   std::error_code ec;
   if (!std::filesystem::exists(file, ec)) throw InputError(file, "no such file");
   if (!std::filesystem::is_regular_file(file, ec)) throw InputError(file, "not a regular file");
@@ -253,9 +277,74 @@ RegionMesh load_region_mesh(const std::filesystem::path& file) {
   std::string bytes((std::istreambuf_iterator<char>(file_in)), std::istreambuf_iterator<char>());
   if (file_in.bad()) throw InputError(file, "cannot be read");
   if (!bytes.starts_with("OM")) throw InputError(file, "not an OpenMesh .om file");
-  // OpenMesh's reader trusts the chunk headers: it sees only bytes that passed the check.
   om::check_om_bytes(bytes, stored_properties, file);
+  return bytes;
+}
 
+/// Region `index` of the stored settings.
+RegionRecord region_record(const nlohmann::json& r, std::size_t index, const std::filesystem::path& file) {
+  const std::string context = fmt::format("volskin:settings: regions[{}].settings", index);
+  RegionRecord s;
+  s.name = r.at("name").get<std::string>();
+  if (r.contains("settings"))
+    s.settings = region_settings_from_json(r.at("settings"), file, context);
+  // the stored shaping obeys the same ranges as a --region-settings file
+  const std::string gamma_context = fmt::format("volskin:settings: regions[{}].gamma", index);
+  const RegionSettings g = region_settings_from_json(r.at("gamma"), file, gamma_context);
+  if (!g.exponent || !g.floor || !g.smoothing_steps)
+    throw InputError(file, gamma_context + ": needs exponent, floor and smoothing_steps");
+  s.gamma.exponent = *g.exponent;
+  s.gamma.floor = *g.floor;
+  s.gamma.smoothing_steps = *g.smoothing_steps;
+  s.rest_center = r.at("rest_center").get<std::array<double, 3>>();
+  s.rest_volume = r.at("rest_volume").get<double>();
+  if (!std::isfinite(s.rest_volume) || !std::all_of(s.rest_center.begin(), s.rest_center.end(), [](double c) { return std::isfinite(c); }))
+    throw InputError(file, fmt::format("volskin:settings: region '{}': rest centre or volume not finite", s.name));
+  return s;
+}
+
+/// The first n vertices' rest positions, regions and γ.
+void read_vertices(om::TriMesh& mesh, const Properties& props, std::size_t n, const std::filesystem::path& file, RegionMesh& m) {
+  m.rest.resize(n);
+  m.vertex_region.resize(n);
+  m.gamma.resize(n);
+  for (std::size_t v = 0; v < n; ++v) {
+    const OpenMesh::VertexHandle h(static_cast<int>(v));
+    const auto& p = mesh.property(props.vertex_rest, h);
+    if (!std::isfinite(p[0]) || !std::isfinite(p[1]) || !std::isfinite(p[2]))
+      throw InputError(file, fmt::format("vertex {}: rest position not finite", v));
+    m.rest.set(v, {p[0], p[1], p[2]});
+    m.vertex_region[v] = mesh.property(props.vertex_region, h);
+    m.gamma[v] = mesh.property(props.vertex_gamma, h);
+    if (!std::isfinite(m.gamma[v]) || m.gamma[v] < 0)
+      throw InputError(file, fmt::format("vertex {}: γ = {} (must be finite and ≥ 0)", v, m.gamma[v]));
+    if (m.vertex_region[v] < -1 || m.vertex_region[v] >= static_cast<int>(m.regions.size()))
+      throw InputError(file, fmt::format("vertex {}: region {} out of range", v, m.vertex_region[v]));
+  }
+}
+
+/// The nf faces' triangles (of the first n vertices) and regions.
+void read_faces(om::TriMesh& mesh, const Properties& props, std::size_t n, std::size_t nf, const std::filesystem::path& file,
+                RegionMesh& m) {
+  m.triangles.resize(nf);
+  m.face_region.resize(nf);
+  for (std::size_t f = 0; f < nf; ++f) {
+    const OpenMesh::FaceHandle h(static_cast<int>(f));
+    const auto& t = mesh.property(props.face_triangle, h);
+    for (int k = 0; k < 3; ++k)
+      if (t[k] < 0 || static_cast<std::size_t>(t[k]) >= n)
+        throw InputError(file, fmt::format("face {}: vertex {} out of range", f, t[k]));
+    m.triangles[f] = {t[0], t[1], t[2]};
+    m.face_region[f] = mesh.property(props.face_region, h);
+    if (m.face_region[f] < 0 || m.face_region[f] >= static_cast<int>(m.regions.size()))
+      throw InputError(file, fmt::format("face {}: region {} out of range", f, m.face_region[f]));
+  }
+}
+
+} // namespace
+
+RegionMesh load_region_mesh(const std::filesystem::path& file) {
+  std::string bytes = read_checked_om(file);
   om::QuietOpenMesh quiet;
   om::TriMesh mesh;
   Properties props(mesh);
@@ -282,55 +371,9 @@ RegionMesh load_region_mesh(const std::filesystem::path& file) {
     if (mesh.n_vertices() < n || mesh.n_faces() != nf)
       throw InputError(file, fmt::format("has {} vertices and {} faces, its settings say {} and {} (truncated?)",
                                          mesh.n_vertices(), mesh.n_faces(), n, nf));
-    for (const auto& r : settings.at("regions")) {
-      const std::string context = fmt::format("volskin:settings: regions[{}].settings", m.regions.size());
-      RegionRecord s;
-      s.name = r.at("name").get<std::string>();
-      if (r.contains("settings"))
-        s.settings = region_settings_from_json(r.at("settings"), file, context);
-      // the stored shaping obeys the same ranges as a --region-settings file
-      const std::string gamma_context = fmt::format("volskin:settings: regions[{}].gamma", m.regions.size());
-      const RegionSettings g = region_settings_from_json(r.at("gamma"), file, gamma_context);
-      if (!g.exponent || !g.floor || !g.smoothing_steps)
-        throw InputError(file, gamma_context + ": needs exponent, floor and smoothing_steps");
-      s.gamma.exponent = *g.exponent;
-      s.gamma.floor = *g.floor;
-      s.gamma.smoothing_steps = *g.smoothing_steps;
-      s.rest_center = r.at("rest_center").get<std::array<double, 3>>();
-      s.rest_volume = r.at("rest_volume").get<double>();
-      if (!std::isfinite(s.rest_volume) || !std::all_of(s.rest_center.begin(), s.rest_center.end(), [](double c) { return std::isfinite(c); }))
-        throw InputError(file, fmt::format("volskin:settings: region '{}': rest centre or volume not finite", s.name));
-      m.regions.push_back(std::move(s));
-    }
-    m.rest.resize(n);
-    m.vertex_region.resize(n);
-    m.gamma.resize(n);
-    for (std::size_t v = 0; v < n; ++v) {
-      const OpenMesh::VertexHandle h(static_cast<int>(v));
-      const auto& p = mesh.property(props.vertex_rest, h);
-      if (!std::isfinite(p[0]) || !std::isfinite(p[1]) || !std::isfinite(p[2]))
-        throw InputError(file, fmt::format("vertex {}: rest position not finite", v));
-      m.rest.set(v, {p[0], p[1], p[2]});
-      m.vertex_region[v] = mesh.property(props.vertex_region, h);
-      m.gamma[v] = mesh.property(props.vertex_gamma, h);
-      if (!std::isfinite(m.gamma[v]) || m.gamma[v] < 0)
-        throw InputError(file, fmt::format("vertex {}: γ = {} (must be finite and ≥ 0)", v, m.gamma[v]));
-      if (m.vertex_region[v] < -1 || m.vertex_region[v] >= static_cast<int>(m.regions.size()))
-        throw InputError(file, fmt::format("vertex {}: region {} out of range", v, m.vertex_region[v]));
-    }
-    m.triangles.resize(nf);
-    m.face_region.resize(nf);
-    for (std::size_t f = 0; f < nf; ++f) {
-      const OpenMesh::FaceHandle h(static_cast<int>(f));
-      const auto& t = mesh.property(props.face_triangle, h);
-      for (int k = 0; k < 3; ++k)
-        if (t[k] < 0 || static_cast<std::size_t>(t[k]) >= n)
-          throw InputError(file, fmt::format("face {}: vertex {} out of range", f, t[k]));
-      m.triangles[f] = {t[0], t[1], t[2]};
-      m.face_region[f] = mesh.property(props.face_region, h);
-      if (m.face_region[f] < 0 || m.face_region[f] >= static_cast<int>(m.regions.size()))
-        throw InputError(file, fmt::format("face {}: region {} out of range", f, m.face_region[f]));
-    }
+    for (const auto& r : settings.at("regions")) m.regions.push_back(region_record(r, m.regions.size(), file));
+    read_vertices(mesh, props, n, file, m);
+    read_faces(mesh, props, n, nf, file, m);
   } catch (const nlohmann::json::exception& e) {
     throw InputError(file, std::string("volskin:settings: ") + e.what());
   }
