@@ -247,6 +247,26 @@ BOOST_AUTO_TEST_CASE(the_library_is_the_asset_root_of_a_batch) {
   fs::remove_all(dir);
 }
 
+// A symlink in the library to an asset elsewhere: its outputs go below -o by the link's own name,
+// never beside its target.
+BOOST_AUTO_TEST_CASE(a_symlinked_asset_is_baked_into_the_output_folder_by_its_name) {
+  const auto dir = test::temp_dir("batch-symlink");
+  const auto lib = dir / "lib", out = dir / "out", elsewhere = dir / "elsewhere";
+  fs::create_directories(lib / "animals");
+  fs::create_directories(elsewhere);
+  save_gltf(test::two_bone_limb(8, 8), elsewhere / "limb.glb");
+  fs::create_symlink(elsewhere / "limb.glb", lib / "animals" / "linked.glb");
+  std::string log;
+  BOOST_TEST(run("batch " + lib.string() + " -o " + out.string() + " --format glb,pc2 --fps 4 -j 1", log) == 0, log);
+  auto files = files_by_input(read_json(out / "batch.json"));
+  BOOST_TEST(files["animals/linked.glb"]["state"] == "baked", log);
+  BOOST_TEST(fs::exists(out / "animals" / "linked" / "linked.volskin.glb"));
+  std::vector<std::string> beside;
+  for (const auto& entry : fs::recursive_directory_iterator(elsewhere)) beside.push_back(entry.path().filename().string());
+  BOOST_TEST(beside == std::vector<std::string>{"limb.glb"}, "only the asset lies beside the link's target");
+  fs::remove_all(dir);
+}
+
 // Durable outputs: the stamp records every output's size and SHA-256. After a batch, truncating an
 // output, emptying a PC2 or deleting one makes the next run bake exactly that asset again and say
 // why; `--verify` finds each case (a same-size change too, by its hash) without baking; an

@@ -270,7 +270,8 @@ std::vector<fs::path> find_assets(const fs::path& library, const fs::path& out_d
     const std::string ext = lower(it->path().extension().string());
     if (ext != ".glb" && ext != ".gltf") continue;
     if (name.ends_with(".volskin.glb") || name.ends_with(".volskin.gltf")) continue;
-    all.push_back(fs::relative(it->path(), library));
+    // Lexically: a symlink in the library names its outputs by where it lies, never by its target.
+    all.push_back(it->path().lexically_relative(library));
   }
   std::sort(all.begin(), all.end());
   std::vector<fs::path> mine;
