@@ -151,6 +151,15 @@ struct ContactResult {
   int rounds = 0;            ///< solves after the first one (exact rounds)
 };
 
+/// A frame of one part as contact handling already decided it (the per-clip plan's last solve of the
+/// frame, with the factors the bake starts from): the factors of its last solve (the vertices whose
+/// factor is below 1, by vertex) and what it measured. FramePipeline solves once with them and skips
+/// the exact check: the same inputs give the same solve, bit for bit.
+struct ContactReplay {
+  std::vector<std::pair<std::int32_t, double>> scale;
+  ContactResult contact;
+};
+
 /// The pairs in `after` that are not in `before` (both sorted).
 FacePairs added_pairs(const FacePairs& before, const FacePairs& after);
 

@@ -225,6 +225,7 @@ using ContactScale = std::vector<std::pair<std::int32_t, double>>;
 struct FrameStart {
   std::span<const ContactScale> scale;    ///< per part: the clip's factors, instead of the frame's own proximity
   std::span<const FacePairs> base_pairs;  ///< per part: the base's intersecting pairs when already measured; empty: measure
+  std::span<const ContactReplay> replay;  ///< per part: the frame as already solved and checked; empty: solve and check
 };
 
 /// Skins, corrects and measures frames of one character; one instance per thread (buffers allocated

@@ -19,8 +19,12 @@ struct ClipPlan {
   /// the clip starts from, and [frame][part] the base's intersecting pairs the plan measured.
   std::vector<ContactScale> contact;
   std::vector<std::vector<FacePairs>> base_pairs;
+  /// [frame][part]: the frame as the plan's last solve of it left it, when that solve started from
+  /// `contact` (else empty: the frame is solved and checked again).
+  std::vector<std::vector<ContactReplay>> replay;
   FrameStart start(std::size_t frame) const {
-    return {contact, base_pairs.empty() ? std::span<const FacePairs>{} : std::span<const FacePairs>(base_pairs[frame])};
+    return {contact, base_pairs.empty() ? std::span<const FacePairs>{} : std::span<const FacePairs>(base_pairs[frame]),
+            replay.empty() ? std::span<const ContactReplay>{} : std::span<const ContactReplay>(replay[frame])};
   }
 };
 

@@ -58,6 +58,10 @@ void detail::plan_contact(const Asset& asset, const Character& character, const 
   combine();
   std::fill(solve.begin(), solve.end(), 1);  // every frame once: its exact check
   std::vector<std::vector<FacePairs>> base_pairs(plan.tasks);
+  // Per task, per part: its last solve (the factors and what it measured); `fresh`: that solve
+  // started from the clip's factors as they are now.
+  std::vector<std::vector<ContactReplay>> replay(plan.tasks);
+  std::vector<std::uint8_t> fresh(plan.tasks, 0);
   for (int pass = 0; pass < options.model.contact_clip_passes; ++pass) {
     std::vector<std::uint8_t> rounds(plan.tasks, 0);
     parallel_for_each(plan.tasks, [&](std::size_t task) {
@@ -68,9 +72,16 @@ void detail::plan_contact(const Asset& asset, const Character& character, const 
       const FrameStart start = clip.start(f);
       frames.run(clip_of(task), time_of(task), options.skinning, clip.rest, &start);
       if (pass == 0) base_pairs[task].resize(parts);
+      replay[task].resize(parts);
+      fresh[task] = 1;
       thread_local std::vector<double> clip_scale;
       for (std::size_t p = 0; p < parts; ++p) {
         const PartFrame frame = frames.part(p);
+        ContactReplay& last = replay[task][p];
+        last.scale.clear();
+        for (std::size_t i = 0; i < frame.contact_scale.size(); ++i)
+          if (frame.contact_scale[i] < 1) last.scale.emplace_back(static_cast<std::int32_t>(i), frame.contact_scale[i]);
+        last.contact = *frame.contact;
         if (pass == 0 && frame.contact->measured) base_pairs[task][p] = *frame.base_pairs;
         if (frame.contact->rounds == 0 || frame.contact_scale.empty()) continue;
         rounds[task] = 1;
@@ -94,7 +105,16 @@ void detail::plan_contact(const Asset& asset, const Character& character, const 
                                std::make_move_iterator(base_pairs.begin() + static_cast<std::ptrdiff_t>(clip.first_task + clip.times.size())));
     if (std::none_of(rounds.begin(), rounds.end(), [](std::uint8_t r) { return r != 0; })) break;
     combine();
+    for (std::size_t task = 0; task < plan.tasks; ++task)
+      if (solve[task]) fresh[task] = 0;
   }
+  // The bake starts every frame from its clip's factors: a frame whose last solve did too is taken
+  // from the plan as it is (the same solve, without its exact check).
+  for (std::size_t task = 0; task < plan.tasks; ++task)
+    if (!fresh[task]) replay[task].clear();
+  for (ClipPlan& clip : plan.clips)
+    clip.replay.assign(std::make_move_iterator(replay.begin() + static_cast<std::ptrdiff_t>(clip.first_task)),
+                       std::make_move_iterator(replay.begin() + static_cast<std::ptrdiff_t>(clip.first_task + clip.times.size())));
 }
 
 } // namespace volskin

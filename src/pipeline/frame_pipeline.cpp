@@ -143,6 +143,8 @@ void FramePipeline::correct(std::span<const std::vector<double>> rest, const Fra
     const Positions& base = m.evaluator.welded(p);
     copy_positions(base, part.corrected);
     part.contact = {};
+    // Already solved and checked (the clip plan's last solve of this frame): its factors, one solve.
+    const ContactReplay* replay = start && !start->replay.empty() ? &start->replay[p] : nullptr;
     const VolumeCorrector* corrector = model.corrector();
     part.ran = corrector != nullptr;
     // A non-finite pose (overflowing joint matrices) is not measured: the corrector reports it.
@@ -172,10 +174,11 @@ void FramePipeline::correct(std::span<const std::vector<double>> rest, const Fra
       part.contact.lowered = lowered;
       gamma = part.gamma;
     };
-    if (contact && start && !start->scale.empty()) {
+    const ContactScale* from = replay ? &replay->scale : start && !start->scale.empty() ? &start->scale[p] : nullptr;
+    if (contact && from) {
       std::fill(part.scale.begin(), part.scale.end(), 1.0);
-      for (const auto& [v, s] : start->scale[p]) part.scale[static_cast<std::size_t>(v)] = s;
-      if (!start->scale[p].empty()) lower_gamma();
+      for (const auto& [v, s] : *from) part.scale[static_cast<std::size_t>(v)] = s;
+      if (!from->empty()) lower_gamma();
     } else if (contact && contact->proximity(base, part.scale) > 0) {
       lower_gamma();
     }
@@ -203,6 +206,10 @@ void FramePipeline::correct(std::span<const std::vector<double>> rest, const Fra
     if (!gamma.empty() && !exact()) {
       without_contact();
       contact = nullptr;
+    }
+    if (replay) {
+      part.contact = replay->contact;
+      continue;
     }
     if (!measure) continue;
     // The exact check: pairs the correction added get γ = 0 around them and the frame is solved again.
