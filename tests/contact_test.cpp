@@ -225,6 +225,56 @@ BOOST_AUTO_TEST_CASE(contact_off_in_one_region_setting_is_reported_as_the_reason
   fs::remove_all(dir);
 }
 
+BOOST_AUTO_TEST_CASE(a_frame_taken_from_its_last_solve_equals_the_frame_solved_and_checked) {
+  // FrameStart::replay: the clip plan hands the bake a frame's last solve when it started from the
+  // clip's factors; the frame is then solved once with that solve's factors and not checked again.
+  // Every position, volume and contact figure must equal the frame solved and checked anew.
+  const Asset limb = test::two_bone_limb(32, 24, 150.0 * std::numbers::pi / 180);
+  const Character character = build_character(limb);
+  std::vector<std::string> warnings;
+  const std::vector<CorrectionModel> models = build_models(limb, character, ModelOptions{}, warnings);
+  const std::vector<std::vector<double>> rest{models[0].bind_volumes()};
+  const Topology& topology = character.parts[0].topology;
+  FramePipeline solved(limb, character, models), taken(limb, character, models);
+  int rounds = 0, lowered = 0;
+  for (const double t : frame_times(limb, 0, 30.0)) {
+    std::vector<ContactScale> own;
+    solved.proximity(&limb.clips[0], t, Skinning::lbs, own);
+    const FrameStart plain{.scale = own, .base_pairs = {}, .replay = {}};
+    solved.run(&limb.clips[0], t, Skinning::lbs, rest, &plain);
+    const PartFrame a = solved.part(0);
+    ContactReplay last{.scale = {}, .contact = *a.contact};
+    for (std::size_t i = 0; i < a.contact_scale.size(); ++i)
+      if (a.contact_scale[i] < 1) last.scale.emplace_back(static_cast<std::int32_t>(i), a.contact_scale[i]);
+    const std::vector<ContactReplay> replay{last};
+    const std::vector<FacePairs> base{*a.base_pairs};
+    const FrameStart start{.scale = own, .base_pairs = base, .replay = replay};
+    taken.run(&limb.clips[0], t, Skinning::lbs, rest, &start);
+    const PartFrame b = taken.part(0);
+    BOOST_TEST_CONTEXT("t = " << t) {
+      for (const auto c : {&Positions::x, &Positions::y, &Positions::z}) {
+        BOOST_TEST(((*a.displacement).*c == (*b.displacement).*c));
+        BOOST_TEST(((*a.corrected).*c == (*b.corrected).*c));
+      }
+      BOOST_TEST(a.result->volume_after == b.result->volume_after);
+      BOOST_TEST((a.result->status == b.result->status));
+      BOOST_TEST(b.contact->measured);
+      BOOST_TEST(b.contact->corrected_pairs == a.contact->corrected_pairs);
+      BOOST_TEST(b.contact->added_pairs == a.contact->added_pairs);
+      BOOST_TEST(b.contact->lowered == a.contact->lowered);
+      BOOST_TEST(b.contact->rounds == a.contact->rounds);
+      // what the replayed frame reports is its own corrected frame's (exact predicates, all pairs)
+      BOOST_TEST(b.contact->corrected_pairs ==
+                 static_cast<int>(self_intersecting_pairs(*b.corrected, topology.triangles, topology.face_component).size()));
+    }
+    rounds += a.contact->rounds;
+    lowered += !last.scale.empty();
+  }
+  // Exact rounds lowered γ beyond the proximity stage in some frames: their last solve is not the first.
+  BOOST_TEST(rounds > 0);
+  BOOST_TEST(lowered > 0);
+}
+
 BOOST_AUTO_TEST_CASE(contact_decided_per_clip_lowers_the_same_gamma_in_every_frame) {
   // The 150° fold: per clip (the default), every frame starts from the clip's factors and the exact
   // rounds fold what they lower back into them, so no frame needs a round of its own in the end and
