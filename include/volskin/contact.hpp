@@ -156,8 +156,8 @@ struct ContactResult {
 /// factor is below 1, by vertex) and what it measured. FramePipeline solves once with them and skips
 /// the exact check: the same inputs give the same solve, bit for bit.
 struct ContactReplay {
-  std::vector<std::pair<std::int32_t, double>> scale;
-  ContactResult contact;
+  std::vector<std::pair<std::int32_t, double>> scale;  ///< (vertex, factor < 1) of the last solve, by vertex
+  ContactResult contact;                               ///< what that solve measured
 };
 
 /// The pairs in `after` that are not in `before` (both sorted).
