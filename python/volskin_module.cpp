@@ -431,7 +431,7 @@ public:
     const Topology& topology = character_.corrector().character().parts[part_].topology;
     CorrectiveFrames frames;
     frames.render_to_welded = topology.render_to_welded;
-    frames.scale = diagonal(topology.rest);
+    frames.scale = bounding_diagonal(topology.rest);
     frames.frames = &store_;
     for (std::size_t c = 0; c < clip_frames.size(); ++c) {
       auto& clip = frames.clips.emplace_back();
@@ -475,14 +475,6 @@ public:
   }
 
 private:
-  static double diagonal(const Positions& p) {
-    if (p.size() == 0) return 0;
-    const auto [xmin, xmax] = std::minmax_element(p.x.begin(), p.x.end());
-    const auto [ymin, ymax] = std::minmax_element(p.y.begin(), p.y.end());
-    const auto [zmin, zmax] = std::minmax_element(p.z.begin(), p.z.end());
-    return std::hypot(*xmax - *xmin, *ymax - *ymin, *zmax - *zmin);
-  }
-
   const PyCharacter& character_;
   std::size_t part_;
   CorrectionStore store_;

@@ -43,13 +43,6 @@ void sort_uses(std::vector<EdgeUse>& uses) {
   });
 }
 
-double triangle_area(const Positions& p, std::int32_t a, std::int32_t b, std::int32_t c) {
-  const auto i = static_cast<std::size_t>(a), j = static_cast<std::size_t>(b), k = static_cast<std::size_t>(c);
-  const double ux = p.x[j] - p.x[i], uy = p.y[j] - p.y[i], uz = p.z[j] - p.z[i];
-  const double vx = p.x[k] - p.x[i], vy = p.y[k] - p.y[i], vz = p.z[k] - p.z[i];
-  return 0.5 * std::hypot(uy * vz - uz * vy, uz * vx - ux * vz, ux * vy - uy * vx);
-}
-
 /// Distinct points of a closed or open run of directed edges, in walking order.
 std::vector<std::int32_t> run_points(const std::vector<Edge>& run) {
   std::vector<std::int32_t> points;
@@ -176,7 +169,7 @@ double fan_area(const Positions& rest, const BoundaryChain& chain) {
     points.set(rest.size(), {cx / n, cy / n, cz / n});
     for (auto e = chain.piece_offsets[p]; e < chain.piece_offsets[p + 1]; ++e) {
       const Edge& edge = chain.edges[static_cast<std::size_t>(e)];
-      area += triangle_area(points, c, edge[1], edge[0]);
+      area += triangle_area(points, {c, edge[1], edge[0]});
     }
   }
   return area;
@@ -329,7 +322,7 @@ VolumeLayout build_volume_layout(const Positions& rest, std::span<const Triangle
       if (t >= mesh_faces && t < hole_fans_end) continue;  // fans over mesh boundaries: not reported
       const Triangle& tri = layout.triangles[t];
       const auto region = static_cast<std::size_t>(layout.triangle_region[t]);
-      const double area = triangle_area(points, tri[0], tri[1], tri[2]);
+      const double area = triangle_area(points, tri);
       if (t < mesh_faces) areas->region_surface[region] += area;
       else areas->region_cut[region] += area;
     }

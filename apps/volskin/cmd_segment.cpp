@@ -124,10 +124,7 @@ RegionAreas region_areas(const Topology& topology, const Segmentation& segmentat
   out.faces.assign(segmentation.names.size(), 0);
   const auto& p = topology.rest;
   for (std::size_t f = 0; f < topology.triangles.size(); ++f) {
-    const auto [a, b, c] = topology.triangles[f];
-    const double ux = p.x[b] - p.x[a], uy = p.y[b] - p.y[a], uz = p.z[b] - p.z[a];
-    const double vx = p.x[c] - p.x[a], vy = p.y[c] - p.y[a], vz = p.z[c] - p.z[a];
-    const double w = 0.5 * std::hypot(uy * vz - uz * vy, uz * vx - ux * vz, ux * vy - uy * vx);
+    const double w = triangle_area(p, topology.triangles[f]);
     const auto r = static_cast<std::size_t>(segmentation.face_region[f]);
     out.area[r] += w, out.total += w, ++out.faces[r];
   }

@@ -1,6 +1,8 @@
 #pragma once
 // Flat geometry containers used by every per-frame kernel.
+#include <algorithm>
 #include <array>
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <vector>
@@ -41,5 +43,22 @@ struct Csr {
 
 /// A rigid-or-affine joint transform as a row-major 3×4 matrix [L | t] (12 doubles).
 using Affine = std::array<double, 12>;
+
+/// Area of triangle `t` of `p` (half the norm of the edges' cross product).
+inline double triangle_area(const Positions& p, const Triangle& t) {
+  const auto a = static_cast<std::size_t>(t[0]), b = static_cast<std::size_t>(t[1]), c = static_cast<std::size_t>(t[2]);
+  const double ux = p.x[b] - p.x[a], uy = p.y[b] - p.y[a], uz = p.z[b] - p.z[a];
+  const double vx = p.x[c] - p.x[a], vy = p.y[c] - p.y[a], vz = p.z[c] - p.z[a];
+  return 0.5 * std::hypot(uy * vz - uz * vy, uz * vx - ux * vz, ux * vy - uy * vx);
+}
+
+/// Diagonal of the axis-aligned bounding box of `p` (0 when empty).
+inline double bounding_diagonal(const Positions& p) {
+  if (p.size() == 0) return 0;
+  const auto [xmin, xmax] = std::minmax_element(p.x.begin(), p.x.end());
+  const auto [ymin, ymax] = std::minmax_element(p.y.begin(), p.y.end());
+  const auto [zmin, zmax] = std::minmax_element(p.z.begin(), p.z.end());
+  return std::hypot(*xmax - *xmin, *ymax - *ymin, *zmax - *zmin);
+}
 
 } // namespace volskin

@@ -164,9 +164,7 @@ void rest_centres_and_volumes(RegionMesh& m) {
   const auto& p = m.rest;
   for (std::size_t f = 0; f < m.triangles.size(); ++f) {
     const auto [a, b, c] = m.triangles[f];
-    const double ux = p.x[b] - p.x[a], uy = p.y[b] - p.y[a], uz = p.z[b] - p.z[a];
-    const double vx = p.x[c] - p.x[a], vy = p.y[c] - p.y[a], vz = p.z[c] - p.z[a];
-    const double w = 0.5 * std::hypot(uy * vz - uz * vy, uz * vx - ux * vz, ux * vy - uy * vx);
+    const double w = triangle_area(p, m.triangles[f]);
     const auto r = m.face_region[f];
     area[r] += w;
     weighted[r][0] += w * (p.x[a] + p.x[b] + p.x[c]) / 3;

@@ -399,7 +399,7 @@ FrameOutputs prepare_outputs(const Asset& asset, const Character& character, con
       c.node = part.node;
       c.mesh = part.mesh;
       c.render_to_welded = part.topology.render_to_welded;
-      c.scale = detail::diagonal(part.topology.rest);
+      c.scale = bounding_diagonal(part.topology.rest);
       c.frames = out.stores.back().get();
       for (const auto& clip : plan.clips) c.clips.push_back({.clip = clip.clip, .times = clip.times, .deltas = {}});
     }
@@ -537,7 +537,7 @@ BakeSummary bake(const std::filesystem::path& input, const std::filesystem::path
       for (std::size_t task = 0; task < plan.tasks; ++task)
         a.max_skin_displacement = std::max(a.max_skin_displacement, out.attached_moved[task * out.attached.size() + k]);
       const CharacterPart& part = character.parts[static_cast<std::size_t>(a.part)];
-      const double size = detail::diagonal(part.topology.rest) * std::cbrt(std::abs(part.volume_scale));
+      const double size = bounding_diagonal(part.topology.rest) * std::cbrt(std::abs(part.volume_scale));
       a.displacement_fraction = size > 0 ? a.max_skin_displacement / size : 0.0;
       summary.attached.push_back(a);
     }

@@ -51,8 +51,6 @@ BakePlan plan_bake(const Asset& asset, const Character& character, const std::ve
 void plan_contact(const Asset& asset, const Character& character, const std::vector<CorrectionModel>& models,
                   const BakeOptions& options, BakePlan& plan);
 
-/// Bounding-box diagonal of positions.
-double diagonal(const Positions& p);
 
 /// Per clip summaries, per region and component notes, from the frame records.
 void summarise(const Asset& asset, const Character& character, const std::vector<CorrectionModel>& models,

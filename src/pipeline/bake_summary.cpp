@@ -9,14 +9,6 @@
 
 namespace volskin::detail {
 
-double diagonal(const Positions& p) {
-  if (p.size() == 0) return 0;
-  const auto [xmin, xmax] = std::minmax_element(p.x.begin(), p.x.end());
-  const auto [ymin, ymax] = std::minmax_element(p.y.begin(), p.y.end());
-  const auto [zmin, zmax] = std::minmax_element(p.z.begin(), p.z.end());
-  return std::hypot(*xmax - *xmin, *ymax - *ymin, *zmax - *zmin);
-}
-
 namespace {
 
 bool moved(Status s) { return s != Status::gamma_zero && s != Status::non_finite; }
@@ -168,7 +160,7 @@ void summarise(const Asset& asset, const Character& character, const std::vector
                const BakePlan& plan, BakeSummary& summary) {
   // World-space size of each part: the bind shape's diagonal times the linear scale of its volume.
   std::vector<double> size;
-  for (const auto& part : character.parts) size.push_back(diagonal(part.topology.rest) * std::cbrt(std::abs(part.volume_scale)));
+  for (const auto& part : character.parts) size.push_back(bounding_diagonal(part.topology.rest) * std::cbrt(std::abs(part.volume_scale)));
 
   describe_models(models, summary);
   summary.clips.clear();

@@ -14,13 +14,6 @@ namespace {
 
 using Vec3 = std::array<double, 3>;
 
-double face_area(const Positions& p, const Triangle& t) {
-  const auto a = static_cast<std::size_t>(t[0]), b = static_cast<std::size_t>(t[1]), c = static_cast<std::size_t>(t[2]);
-  const double ux = p.x[b] - p.x[a], uy = p.y[b] - p.y[a], uz = p.z[b] - p.z[a];
-  const double vx = p.x[c] - p.x[a], vy = p.y[c] - p.y[a], vz = p.z[c] - p.z[a];
-  return 0.5 * std::hypot(uy * vz - uz * vy, uz * vx - ux * vz, ux * vy - uy * vx);
-}
-
 std::string percent(double fraction) { return fmt::format("{:.1f} %", 100 * fraction); }
 
 /// Which welded components are corrected, and which of those need virtual caps.
@@ -41,7 +34,7 @@ std::vector<ModelComponent> classify_components(const Topology& topology, const 
       continue;
     }
     double area = 0;
-    for (const auto f : faces[c]) area += face_area(topology.rest, topology.triangles[static_cast<std::size_t>(f)]);
+    for (const auto f : faces[c]) area += triangle_area(topology.rest, topology.triangles[static_cast<std::size_t>(f)]);
     mc.cap_fraction = area > 0 ? fan_area(topology.rest, chain) / area : 1.0;
     const std::string what = fmt::format("not a closed, consistently oriented surface ({} open edges in {} pieces)",
                                          chain.edges.size(), chain.pieces());
@@ -80,7 +73,7 @@ Vec3 area_centroid(const Positions& p, std::span<const Triangle> triangles, std:
   Vec3 c{0, 0, 0};
   for (const auto f : faces) {
     const Triangle& t = triangles[static_cast<std::size_t>(f)];
-    const double w = face_area(p, t);
+    const double w = triangle_area(p, t);
     area += w;
     for (const auto v : t) {
       c[0] += w * p.x[static_cast<std::size_t>(v)] / 3;
