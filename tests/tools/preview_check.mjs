@@ -12,47 +12,13 @@
 // lookup, else <project>/.deps/browser/node_modules (scripts/install-deps.sh puts it there).
 // Exit code: 0 when the page was checked (whatever it found), 2 on usage or browser failures,
 // 3 when puppeteer-core or Chromium cannot be found.
-import { existsSync } from 'node:fs';
-import path from 'node:path';
-import { pathToFileURL } from 'node:url';
-import { optionTaker, withBrowser } from './browser.mjs';
+import { openPreview, pageOptions, withBrowser } from './browser.mjs';
 
 const args = process.argv.slice(2);
-const option = optionTaker(args);
-const screenshotFile = option('--screenshot', null);
-const hash = option('--hash', '');
-const timeout = Number(option('--timeout', '240')) * 1000;
-const [width, height] = option('--size', '1400x820').split('x').map(Number);
-const viewOnlyAt = args.indexOf('--view-only');
-const viewOnly = viewOnlyAt >= 0;
-if (viewOnly) args.splice(viewOnlyAt, 1);
-const page_file = args[0];
-if (!page_file || !existsSync(page_file) || !(width > 0 && height > 0)) {
-  console.log('usage: node preview_check.mjs INDEX_HTML [--screenshot FILE.png] [--hash H] [--timeout S] [--size WxH] [--view-only]');
-  process.exit(2);
-}
+const options = pageOptions(args, 'usage: node preview_check.mjs INDEX_HTML [--screenshot FILE.png] [--hash H] [--timeout S] [--size WxH] [--view-only]');
+const {screenshotFile, viewOnly, width, height} = options;
 await withBrowser('preview check', {width, height}, async (browser) => {
-  const page = await browser.newPage();
-  const consoleErrors = [], consoleWarnings = [];
-  page.on('console', (message) => {
-    const text = message.text();
-    if (message.type() === 'error') consoleErrors.push(text);
-    else if (message.type() === 'warn' || message.type() === 'warning') consoleWarnings.push(text);
-  });
-  page.on('pageerror', (error) => consoleErrors.push(`uncaught: ${error.message}`));
-  page.on('requestfailed', (request) => consoleErrors.push(`failed to load ${request.url()}: ${request.failure()?.errorText}`));
-  const started = Date.now();
-  await page.goto(pathToFileURL(path.resolve(page_file)).href + hash, {waitUntil: 'load'});
-  await page.waitForFunction(() => {
-    try {
-      const status = JSON.parse(document.getElementById('status').textContent);
-      return 'clips' in status || 'error' in status;
-    } catch {
-      return false;
-    }
-  }, {timeout, polling: 250});
-  const seconds = (Date.now() - started) / 1000;
-  const status = JSON.parse(await page.$eval('#status', (e) => e.textContent));
+  const {page, status, consoleErrors, consoleWarnings, seconds} = await openPreview(browser, options, {failedRequests: true});
   // Let the page apply the address's state and draw it.
   await page.evaluate(() => new Promise((resolve) => requestAnimationFrame(() => requestAnimationFrame(() => setTimeout(resolve, 100)))));
   const result = {status, consoleErrors, consoleWarnings, seconds};

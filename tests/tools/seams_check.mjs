@@ -20,44 +20,18 @@
 // "zoomedOn"; --zoom-on takes such a "zoomedOn" of another run, to look at the same place).
 // Exit code: 0 when the page was measured, 2 on usage or browser failures, 3 when puppeteer-core or
 // Chromium cannot be found (browser.mjs).
-import { existsSync } from 'node:fs';
-import path from 'node:path';
-import { pathToFileURL } from 'node:url';
-import { optionTaker, withBrowser } from './browser.mjs';
+import { openPreview, optionTaker, pageOptions, withBrowser } from './browser.mjs';
 
 const args = process.argv.slice(2);
 const option = optionTaker(args);
-const screenshotFile = option('--screenshot', null);
-const hash = option('--hash', '');
 const zoom = Number(option('--zoom', '0'));
 const zoomOn = JSON.parse(option('--zoom-on', 'null'));
 const zoomFrom = option('--zoom-from', 'outside');
-const timeout = Number(option('--timeout', '240')) * 1000;
-const [width, height] = option('--size', '1400x820').split('x').map(Number);
-const viewOnlyAt = args.indexOf('--view-only');
-const viewOnly = viewOnlyAt >= 0;
-if (viewOnly) args.splice(viewOnlyAt, 1);
-const pageFile = args[0];
-if (!pageFile || !existsSync(pageFile) || !(width > 0 && height > 0)) {
-  console.log('usage: node seams_check.mjs INDEX_HTML [--screenshot FILE.png] [--hash H] [--size WxH] [--view-only] [--timeout S]');
-  process.exit(2);
-}
+const options = pageOptions(args, 'usage: node seams_check.mjs INDEX_HTML [--screenshot FILE.png] [--hash H] [--size WxH] [--view-only] [--timeout S]');
+const {screenshotFile, viewOnly, width, height} = options;
 
 await withBrowser('seams check', {width, height}, async (browser) => {
-  const page = await browser.newPage();
-  const consoleErrors = [];
-  page.on('console', (message) => { if (message.type() === 'error') consoleErrors.push(message.text()); });
-  page.on('pageerror', (error) => consoleErrors.push(`uncaught: ${error.message}`));
-  await page.goto(pathToFileURL(path.resolve(pageFile)).href + hash, {waitUntil: 'load'});
-  await page.waitForFunction(() => {
-    try {
-      const status = JSON.parse(document.getElementById('status').textContent);
-      return 'clips' in status || 'error' in status;
-    } catch {
-      return false;
-    }
-  }, {timeout, polling: 250});
-  const status = JSON.parse(await page.$eval('#status', (e) => e.textContent));
+  const {page, status, consoleErrors} = await openPreview(browser, options);
   const result = {status, consoleErrors, frames: []};
   if (!('error' in status)) {
     result.frames = await page.evaluate(() => {
