@@ -32,9 +32,11 @@ os.makedirs(work)
 work = os.path.abspath(work)
 
 
-def fox_from_fbx():
+def fox_from_fbx(output):
     """The Fox imported from the FBX Blender exports from the glTF; the add-on registered; the
-    deformed mesh selected and active."""
+    deformed mesh selected and active; the add-on set to bake into work/bake with `output`
+    (MESH_CACHE or SHAPE_KEYS). Returns the add-on, the mesh, its armature, the scene and the
+    add-on's settings."""
     if mode == "render":
         bpy.ops.wm.read_factory_settings(use_empty=True)
     else:  # keep the window's layout: empty the scene only
@@ -56,7 +58,11 @@ def fox_from_fbx():
     for o in bpy.context.scene.objects:
         o.select_set(o == obj)
     bpy.context.view_layer.objects.active = obj
-    return volskin_addon, obj, volskin_addon.armature_of(obj).object
+    scene = bpy.context.scene
+    settings = scene.volskin
+    settings.directory = os.path.join(work, "bake")
+    settings.output = output
+    return volskin_addon, obj, volskin_addon.armature_of(obj).object, scene, settings
 
 
 def actions_of():
@@ -72,11 +78,7 @@ def worst_run_frame(directory):
 
 
 def render():
-    addon, obj, armature = fox_from_fbx()
-    scene = bpy.context.scene
-    settings = scene.volskin
-    settings.directory = os.path.join(work, "bake")
-    settings.output = "MESH_CACHE"
+    addon, obj, armature, scene, settings = fox_from_fbx("MESH_CACHE")
     assert bpy.ops.volskin.bake() == {"FINISHED"}
     run, frame, loss = worst_run_frame(settings.directory)
     armature.animation_data.action = bpy.data.actions[run]
@@ -176,11 +178,7 @@ def render():
 
 
 def panel():
-    addon, obj, armature = fox_from_fbx()
-    scene = bpy.context.scene
-    settings = scene.volskin
-    settings.directory = os.path.join(work, "bake")
-    settings.output = "SHAPE_KEYS"
+    addon, obj, armature, scene, settings = fox_from_fbx("SHAPE_KEYS")
     window = bpy.context.window_manager.windows[0]
     area = max((a for a in window.screen.areas if a.type == "VIEW_3D"), key=lambda a: a.width * a.height)
     region = next(r for r in area.regions if r.type == "WINDOW")
