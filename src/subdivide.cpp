@@ -251,7 +251,7 @@ Influences subdivide_influences(const SubdivisionLevel& level, const Influences&
   return out;
 }
 
-Asset subdivide_asset(const Asset& asset, int levels, std::size_t max_vertices) {
+Asset subdivide_asset(const Asset& asset, int levels, std::size_t max_vertices, SubdivisionRule rule) {
   if (levels < 1 || levels > 6) throw OptionError(fmt::format("--levels must be between 1 and 6, got {}", levels));
   Asset out = asset;
   out.source.reset();  // the file's document no longer describes these meshes
@@ -291,7 +291,7 @@ Asset subdivide_asset(const Asset& asset, int levels, std::size_t max_vertices) 
       for (std::size_t v = 0; v < nw; ++v) (*gamma)[v] = (*mesh.gamma)[static_cast<std::size_t>(rep[v])];
     }
     for (int l = 0; l < levels; ++l) {
-      const SubdivisionLevel level = subdivision_level(positions.size(), triangles);
+      const SubdivisionLevel level = subdivision_level(positions.size(), triangles, rule);
       positions = subdivide_values(level, positions);
       if (influences.width > 0) influences = subdivide_influences(level, influences, 4);
       for (Positions& t : targets) t = subdivide_values(level, t);

@@ -7,6 +7,7 @@
 #include <CGAL/Polygon_mesh_processing/self_intersections.h>
 #include <CGAL/Surface_mesh.h>
 
+#include <limits>
 #include <random>
 
 #include "support/data.hpp"
@@ -59,7 +60,7 @@ struct Tally {
 
 /// Every frame of every clip (test::asset_clips) at up to 5 fps (test::asset_fps() in quick mode): the
 /// LBS base, the corrected frame and the corrected frame's pairs with moved faces.
-Tally every_frame(const Asset& asset) {
+Tally every_frame(const Asset& asset, std::size_t clip_limit) {
   const Character character = build_character(asset);
   std::vector<std::string> warnings;
   const std::vector<CorrectionModel> models = build_models(asset, character, ModelOptions{}, warnings);
@@ -71,7 +72,7 @@ Tally every_frame(const Asset& asset) {
     queries.emplace_back(part.topology.rest, part.topology.triangles, part.topology.face_component);
   const std::vector<std::string> clips = test::asset_clips(asset);
   Tally tally;
-  for (std::size_t c = 0; c < asset.clips.size(); ++c) {
+  for (std::size_t c = 0; c < std::min(asset.clips.size(), clip_limit); ++c) {
     if (!clips.empty() && std::find(clips.begin(), clips.end(), asset.clips[c].name) == clips.end()) continue;
     for (const double t : frame_times(asset, c, std::min(test::asset_fps(), 5.0))) {
       pipeline.run(&asset.clips[c], t, Skinning::lbs, rest);
@@ -101,12 +102,13 @@ Tally every_frame(const Asset& asset) {
   return tally;
 }
 
-void every_frame_of(const std::string& relative, int levels) {
+void every_frame_of(const std::string& relative, int levels, SubdivisionRule rule = SubdivisionRule::loop,
+                    std::size_t clip_limit = std::numeric_limits<std::size_t>::max()) {
   const auto input = test::shared_asset(relative);
   if (!input) return test::skip(relative);
   Asset asset = load_gltf(*input);
-  if (levels > 0) asset = subdivide_asset(asset, levels);
-  const Tally tally = every_frame(asset);
+  if (levels > 0) asset = subdivide_asset(asset, levels, 20'000'000, rule);
+  const Tally tally = every_frame(asset, clip_limit);
   BOOST_TEST_MESSAGE(relative << " (" << levels << " subdivisions): " << tally.frames << " frames, " << tally.pairs
                               << " intersecting pairs, " << tally.moved << " with a moved face");
   BOOST_TEST(tally.frames > 0);
@@ -196,3 +198,9 @@ BOOST_AUTO_TEST_CASE(every_frame_of_the_horse_matches_cgal, *boost::unit_test::l
 BOOST_AUTO_TEST_CASE(every_frame_of_the_wolf_matches_cgal, *boost::unit_test::label("assets")) { every_frame_of("quaternius/Wolf.glb", 0); }
 
 BOOST_AUTO_TEST_CASE(every_frame_of_the_subdivided_horse_matches_cgal, *boost::unit_test::label("assets")) { every_frame_of("quaternius/Horse.glb", 1); }
+
+// Midpoint subdivision: flat faces, patch boundaries with vertices in line (the walk's disks whose
+// boundary goes straight on at a vertex); the first three clips.
+BOOST_AUTO_TEST_CASE(every_frame_of_the_midpoint_subdivided_horse_matches_cgal, *boost::unit_test::label("assets")) {
+  every_frame_of("quaternius/Horse.glb", 1, SubdivisionRule::midpoint, 3);
+}

@@ -52,7 +52,9 @@ Influences subdivide_influences(const SubdivisionLevel& level, const Influences&
 /// render vertex are taken. Nodes, skins, clips and default weights are kept as they are (the parsed
 /// document, Asset::source, is not: it no longer describes the meshes); UVs,
 /// normals and materials are not carried. \throw OptionError when levels is not in [1, 6];
-/// InputError (naming asset.path) when a mesh would exceed `max_vertices` vertices.
-Asset subdivide_asset(const Asset& asset, int levels, std::size_t max_vertices = 20'000'000);
+/// InputError (naming asset.path) when a mesh would exceed `max_vertices` vertices. `rule`
+/// midpoint: plain midpoints instead (the old vertices kept, flat faces).
+Asset subdivide_asset(const Asset& asset, int levels, std::size_t max_vertices = 20'000'000,
+                      SubdivisionRule rule = SubdivisionRule::loop);
 
 } // namespace volskin

@@ -131,7 +131,6 @@ struct SelfIntersections::Impl {
 
   // Per frame.
   std::vector<double> box;                     ///< 6 per node: low x y z, high x y z
-  std::vector<double> face_box;                ///< 6 per tree position
   /// Per tree position, what the pair test reads, together: its box rounded outwards to floats, its
   /// triangle, component and flags (1: not collinear, 2: moved).
   struct Slot {
@@ -141,9 +140,10 @@ struct SelfIntersections::Impl {
     std::int32_t flags;
   };
   std::vector<Slot> slots;
-  std::vector<std::uint8_t> valid;             ///< per tree position: not collinear
-  std::vector<std::uint8_t> face_moved, node_moved;  ///< per tree position, per node
+  std::vector<std::uint8_t> node_moved;        ///< per node: a face below it moved
   std::vector<double> normal;                  ///< 4 per face: (b − a) × (c − a) and |b − a|₁ |c − a|₁
+  /// Per face: 1 / |normal|, or 0 when the face is too thin for its normal's direction.
+  std::vector<double> inverse_length;
   std::vector<std::uint8_t> embedded;          ///< per vertex: its star provably does not fold
   std::vector<std::uint8_t> face_valid;        ///< per face
   std::vector<std::pair<std::int32_t, std::int32_t>> stack;
@@ -182,9 +182,12 @@ struct SelfIntersections::Impl {
     contour_size.assign(nodes.size(), 0);
     ordered.resize(n);
     ordered_component.resize(n);
+    slots.resize(n);
     for (std::size_t k = 0; k < n; ++k) {
       ordered[k] = triangles[static_cast<std::size_t>(order[k])];
       ordered_component[k] = component[static_cast<std::size_t>(order[k])];
+      slots[k].triangle = ordered[k];
+      slots[k].component = ordered_component[k];
     }
   }
 
@@ -385,6 +388,7 @@ struct SelfIntersections::Impl {
   void refit(const Positions& p, std::span<const std::uint8_t> moved) {
     const std::size_t n = triangles.size();
     normal.resize(4 * n);
+    inverse_length.resize(n);
     face_valid.resize(n);
     for (std::size_t f = 0; f < n; ++f) {
       const auto a = static_cast<std::size_t>(triangles[f][0]), b = static_cast<std::size_t>(triangles[f][1]),
@@ -396,29 +400,19 @@ struct SelfIntersections::Impl {
       out[3] = l1(ux, uy, uz) * l1(vx, vy, vz);
       const bool surely = std::max({std::abs(out[0]), std::abs(out[1]), std::abs(out[2])}) > margin * out[3];
       face_valid[f] = surely || !CGAL::collinear(Point(p.x[a], p.y[a], p.z[a]), Point(p.x[b], p.y[b], p.z[b]), Point(p.x[c], p.y[c], p.z[c]));
+      const double length2 = out[0] * out[0] + out[1] * out[1] + out[2] * out[2];
+      inverse_length[f] = l1(out[0], out[1], out[2]) <= 1e-6 * out[3] || !(length2 > 0) ? 0.0 : 1 / std::sqrt(length2);
     }
-    face_box.resize(6 * n);
-    valid.resize(n);
-    face_moved.assign(n, 1);
-    slots.resize(n);
+    // The boxes rounded outwards to floats: the pair test's, and (widened so) the nodes'.
     for (std::size_t k = 0; k < n; ++k) {
       const auto f = static_cast<std::size_t>(order[k]);
-      const Triangle& t = ordered[k];
-      double* bx = &face_box[6 * k];
-      const auto a = static_cast<std::size_t>(t[0]), b = static_cast<std::size_t>(t[1]), c = static_cast<std::size_t>(t[2]);
-      bx[0] = std::min({p.x[a], p.x[b], p.x[c]}), bx[3] = std::max({p.x[a], p.x[b], p.x[c]});
-      bx[1] = std::min({p.y[a], p.y[b], p.y[c]}), bx[4] = std::max({p.y[a], p.y[b], p.y[c]});
-      bx[2] = std::min({p.z[a], p.z[b], p.z[c]}), bx[5] = std::max({p.z[a], p.z[b], p.z[c]});
-      valid[k] = face_valid[f];
-      if (!moved.empty()) face_moved[k] = moved[f] != 0;
       Slot& slot = slots[k];
-      for (int a = 0; a < 3; ++a) {
-        slot.box[a] = down(bx[a]);
-        slot.box[a + 3] = up(bx[a + 3]);
-      }
-      slot.triangle = t;
-      slot.component = ordered_component[k];
-      slot.flags = valid[k] ? 1 | (face_moved[k] ? 2 : 0) : 0;
+      const Triangle& t = slot.triangle;
+      const auto a = static_cast<std::size_t>(t[0]), b = static_cast<std::size_t>(t[1]), c = static_cast<std::size_t>(t[2]);
+      slot.box[0] = down(std::min({p.x[a], p.x[b], p.x[c]})), slot.box[3] = up(std::max({p.x[a], p.x[b], p.x[c]}));
+      slot.box[1] = down(std::min({p.y[a], p.y[b], p.y[c]})), slot.box[4] = up(std::max({p.y[a], p.y[b], p.y[c]}));
+      slot.box[2] = down(std::min({p.z[a], p.z[b], p.z[c]})), slot.box[5] = up(std::max({p.z[a], p.z[b], p.z[c]}));
+      slot.flags = face_valid[f] ? 1 | (moved.empty() || moved[f] ? 2 : 0) : 0;
     }
     box.resize(6 * nodes.size());
     cone.resize(4 * nodes.size());
@@ -431,10 +425,11 @@ struct SelfIntersections::Impl {
         bx[0] = bx[1] = bx[2] = HUGE_VAL;
         bx[3] = bx[4] = bx[5] = -HUGE_VAL;
         for (std::int32_t k = node.begin; k < node.end; ++k) {
-          if (!valid[static_cast<std::size_t>(k)]) continue;
-          const double* fb = &face_box[6 * static_cast<std::size_t>(k)];
-          for (int a = 0; a < 3; ++a) bx[a] = std::min(bx[a], fb[a]), bx[a + 3] = std::max(bx[a + 3], fb[a + 3]);
-          node_moved[i] |= face_moved[static_cast<std::size_t>(k)];
+          const Slot& slot = slots[static_cast<std::size_t>(k)];
+          if (!(slot.flags & 1)) continue;
+          for (int a = 0; a < 3; ++a)
+            bx[a] = std::min(bx[a], static_cast<double>(slot.box[a])), bx[a + 3] = std::max(bx[a + 3], static_cast<double>(slot.box[a + 3]));
+          node_moved[i] |= (slot.flags & 2) != 0;
         }
         leaf_cone(i);
       } else {
@@ -456,9 +451,10 @@ struct SelfIntersections::Impl {
     sum[0] = sum[1] = sum[2] = 0;
     bool thin = false;
     for (std::int32_t k = node.begin; k < node.end; ++k) {
-      const double* n = &normal[4 * static_cast<std::size_t>(order[static_cast<std::size_t>(k)])];
+      const auto f = static_cast<std::size_t>(order[static_cast<std::size_t>(k)]);
+      const double* n = &normal[4 * f];
       sum[0] += n[0], sum[1] += n[1], sum[2] += n[2];
-      thin = thin || l1(n[0], n[1], n[2]) <= 1e-6 * n[3];
+      thin = thin || inverse_length[f] == 0;
     }
     const double length = std::sqrt(sum[0] * sum[0] + sum[1] * sum[1] + sum[2] * sum[2]);
     c[3] = -2;
@@ -466,9 +462,9 @@ struct SelfIntersections::Impl {
     c[0] = sum[0] / length, c[1] = sum[1] / length, c[2] = sum[2] / length;
     double bound = 1;
     for (std::int32_t k = node.begin; k < node.end; ++k) {
-      const double* n = &normal[4 * static_cast<std::size_t>(order[static_cast<std::size_t>(k)])];
-      const double nl = std::sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
-      bound = std::min(bound, (n[0] * c[0] + n[1] * c[1] + n[2] * c[2]) / nl);
+      const auto f = static_cast<std::size_t>(order[static_cast<std::size_t>(k)]);
+      const double* n = &normal[4 * f];
+      bound = std::min(bound, (n[0] * c[0] + n[1] * c[1] + n[2] * c[2]) * inverse_length[f]);
     }
     c[3] = bound - 1e-12;
   }
@@ -494,6 +490,27 @@ struct SelfIntersections::Impl {
       bound = std::min(bound, cos_theta * cos_phi - sin_theta * sin_phi);
     }
     c[3] = bound - 1e-12;
+  }
+
+  /// The cone of node i from its faces' own normals (merge_cone's bound from the children's cones
+  /// widens with every level): axis the normalised sum, bound the smallest cosine to it; false when
+  /// it is no narrower than a half-space or a face is too thin for its normal's direction.
+  bool tight_cone(std::size_t i, double* c) const {
+    const double* sum = &normal_sum[3 * i];
+    const double length = std::sqrt(sum[0] * sum[0] + sum[1] * sum[1] + sum[2] * sum[2]);
+    if (!(length > 0)) return false;
+    c[0] = sum[0] / length, c[1] = sum[1] / length, c[2] = sum[2] / length;
+    double bound = 1;
+    const Node& node = nodes[i];
+    for (std::int32_t k = node.begin; k < node.end; ++k) {
+      const auto f = static_cast<std::size_t>(order[static_cast<std::size_t>(k)]);
+      const double* n = &normal[4 * f];
+      const double d = n[0] * c[0] + n[1] * c[1] + n[2] * c[2];
+      if (inverse_length[f] == 0 || !(d > 0)) return false;
+      bound = std::min(bound, d * inverse_length[f]);
+    }
+    c[3] = bound - 1e-12;
+    return c[3] > 1e-9;
   }
 
   /// Finds whether the faces below node i form a topological disk (connected, every edge on at most
@@ -593,7 +610,12 @@ struct SelfIntersections::Impl {
   /// edge positive about it, winding once), so the projection is injective on the disk.
   bool embedded_node(std::size_t i, const Positions& p) {
     const double* c = &cone[4 * i];
-    if (c[3] <= 1e-9) return false;
+    if (contour_begin[i] == not_disk) return false;
+    double exact[4];
+    if (c[3] <= 1e-9) {
+      if (nodes[i].end - nodes[i].begin > 4096 || !tight_cone(i, exact)) return false;
+      c = exact;
+    }
     if (contour_begin[i] == unknown) find_contour(i);
     if (contour_begin[i] < 0) return false;
     const std::int32_t* loop = &contour[static_cast<std::size_t>(contour_begin[i])];
@@ -638,15 +660,27 @@ struct SelfIntersections::Impl {
     return t > bound ? 1 : t < -bound ? -1 : 0;
   }
 
+  /// Projected along the unit axis d, the edge (b, c) goes on from (a, b) beyond the rounding error
+  /// (their directions' dot product positive): two such edges meet at b only, whether they turn or
+  /// lie in line (the vertices along a subdivided edge).
+  static bool onwards(const Positions& p, std::size_t a, std::size_t b, std::size_t c, const double* d) {
+    const double ux = p.x[b] - p.x[a], uy = p.y[b] - p.y[a], uz = p.z[b] - p.z[a];
+    const double wx = p.x[c] - p.x[b], wy = p.y[c] - p.y[b], wz = p.z[c] - p.z[b];
+    const double ud = ux * d[0] + uy * d[1] + uz * d[2], wd = wx * d[0] + wy * d[1] + wz * d[2];
+    const double dot = ux * wx + uy * wy + uz * wz - ud * wd;
+    return dot > 1e-9 * l1(ux, uy, uz) * l1(wx, wy, wz);
+  }
+
   /// The loop (m ≥ 3 vertices) projects along the axis d = c[0..2] to a simple polygon: consecutive
-  /// edges turn (not collinear), and every two other edges are provably apart (their projected boxes,
+  /// edges turn, or go on in line (onwards), and every two other edges are provably apart (their projected boxes,
   /// widened far beyond rounding, do not meet, or one lies strictly on one side of the other's line).
   /// A disk whose faces all project positively and whose boundary projects to a simple closed curve
   /// projects injectively (the preimages of a point number the curve's winding number about it).
   bool simple_loop(const double* c, const std::int32_t* loop, std::size_t m, const Positions& p) {
     const auto at = [&](std::size_t k) { return static_cast<std::size_t>(loop[k % m]); };
     for (std::size_t k = 0; k < m; ++k)
-      if (orientation(p, at(k + m - 1), at(k), at(k + 1), c) == 0) return false;
+      if (orientation(p, at(k + m - 1), at(k), at(k + 1), c) == 0 && !onwards(p, at(k + m - 1), at(k), at(k + 1), c))
+        return false;
     // A basis (u, w) of the plane normal to d, for the boxes.
     std::size_t axis = 0;
     for (std::size_t a = 1; a < 3; ++a)
