@@ -123,6 +123,7 @@ struct SelfIntersections::Impl {
   std::size_t vertex_count = 0;
   std::vector<Node> nodes;
   std::vector<std::int32_t> order;             ///< faces in tree order
+  std::vector<std::int32_t> position;          ///< face → its tree position (order's inverse)
   std::vector<Triangle> ordered;               ///< triangles[order[k]]
   std::vector<std::int32_t> ordered_component;
   Csr vertex_faces;                            ///< vertex → incident faces
@@ -141,8 +142,8 @@ struct SelfIntersections::Impl {
   };
   std::vector<Slot> slots;
   std::vector<std::uint8_t> node_moved;        ///< per node: a face below it moved
-  std::vector<double> normal;                  ///< 4 per face: (b − a) × (c − a) and |b − a|₁ |c − a|₁
-  /// Per face: 1 / |normal|, or 0 when the face is too thin for its normal's direction.
+  std::vector<double> normal;                  ///< 4 per tree position: (b − a) × (c − a) and |b − a|₁ |c − a|₁
+  /// Per tree position: 1 / |normal|, or 0 when the face is too thin for its normal's direction.
   std::vector<double> inverse_length;
   std::vector<std::uint8_t> embedded;          ///< per vertex: its star provably does not fold
   std::vector<std::uint8_t> face_valid;        ///< per face
@@ -183,7 +184,9 @@ struct SelfIntersections::Impl {
     ordered.resize(n);
     ordered_component.resize(n);
     slots.resize(n);
+    position.resize(n);
     for (std::size_t k = 0; k < n; ++k) {
+      position[static_cast<std::size_t>(order[k])] = static_cast<std::int32_t>(k);
       ordered[k] = triangles[static_cast<std::size_t>(order[k])];
       ordered_component[k] = component[static_cast<std::size_t>(order[k])];
       slots[k].triangle = ordered[k];
@@ -390,25 +393,22 @@ struct SelfIntersections::Impl {
     normal.resize(4 * n);
     inverse_length.resize(n);
     face_valid.resize(n);
-    for (std::size_t f = 0; f < n; ++f) {
-      const auto a = static_cast<std::size_t>(triangles[f][0]), b = static_cast<std::size_t>(triangles[f][1]),
-                 c = static_cast<std::size_t>(triangles[f][2]);
-      const double ux = p.x[b] - p.x[a], uy = p.y[b] - p.y[a], uz = p.z[b] - p.z[a];
-      const double vx = p.x[c] - p.x[a], vy = p.y[c] - p.y[a], vz = p.z[c] - p.z[a];
-      double* out = &normal[4 * f];
-      out[0] = uy * vz - uz * vy, out[1] = uz * vx - ux * vz, out[2] = ux * vy - uy * vx;
-      out[3] = l1(ux, uy, uz) * l1(vx, vy, vz);
-      const bool surely = std::max({std::abs(out[0]), std::abs(out[1]), std::abs(out[2])}) > margin * out[3];
-      face_valid[f] = surely || !CGAL::collinear(Point(p.x[a], p.y[a], p.z[a]), Point(p.x[b], p.y[b], p.z[b]), Point(p.x[c], p.y[c], p.z[c]));
-      const double length2 = out[0] * out[0] + out[1] * out[1] + out[2] * out[2];
-      inverse_length[f] = l1(out[0], out[1], out[2]) <= 1e-6 * out[3] || !(length2 > 0) ? 0.0 : 1 / std::sqrt(length2);
-    }
-    // The boxes rounded outwards to floats: the pair test's, and (widened so) the nodes'.
+    // In tree order (neighbouring faces together): normals, and the boxes rounded outwards to
+    // floats (the pair test's, and so widened the nodes').
     for (std::size_t k = 0; k < n; ++k) {
       const auto f = static_cast<std::size_t>(order[k]);
       Slot& slot = slots[k];
       const Triangle& t = slot.triangle;
       const auto a = static_cast<std::size_t>(t[0]), b = static_cast<std::size_t>(t[1]), c = static_cast<std::size_t>(t[2]);
+      const double ux = p.x[b] - p.x[a], uy = p.y[b] - p.y[a], uz = p.z[b] - p.z[a];
+      const double vx = p.x[c] - p.x[a], vy = p.y[c] - p.y[a], vz = p.z[c] - p.z[a];
+      double* out = &normal[4 * k];
+      out[0] = uy * vz - uz * vy, out[1] = uz * vx - ux * vz, out[2] = ux * vy - uy * vx;
+      out[3] = l1(ux, uy, uz) * l1(vx, vy, vz);
+      const bool surely = std::max({std::abs(out[0]), std::abs(out[1]), std::abs(out[2])}) > margin * out[3];
+      face_valid[f] = surely || !CGAL::collinear(Point(p.x[a], p.y[a], p.z[a]), Point(p.x[b], p.y[b], p.z[b]), Point(p.x[c], p.y[c], p.z[c]));
+      const double length2 = out[0] * out[0] + out[1] * out[1] + out[2] * out[2];
+      inverse_length[k] = l1(out[0], out[1], out[2]) <= 1e-6 * out[3] || !(length2 > 0) ? 0.0 : 1 / std::sqrt(length2);
       slot.box[0] = down(std::min({p.x[a], p.x[b], p.x[c]})), slot.box[3] = up(std::max({p.x[a], p.x[b], p.x[c]}));
       slot.box[1] = down(std::min({p.y[a], p.y[b], p.y[c]})), slot.box[4] = up(std::max({p.y[a], p.y[b], p.y[c]}));
       slot.box[2] = down(std::min({p.z[a], p.z[b], p.z[c]})), slot.box[5] = up(std::max({p.z[a], p.z[b], p.z[c]}));
@@ -451,7 +451,7 @@ struct SelfIntersections::Impl {
     sum[0] = sum[1] = sum[2] = 0;
     bool thin = false;
     for (std::int32_t k = node.begin; k < node.end; ++k) {
-      const auto f = static_cast<std::size_t>(order[static_cast<std::size_t>(k)]);
+      const auto f = static_cast<std::size_t>(k);
       const double* n = &normal[4 * f];
       sum[0] += n[0], sum[1] += n[1], sum[2] += n[2];
       thin = thin || inverse_length[f] == 0;
@@ -462,7 +462,7 @@ struct SelfIntersections::Impl {
     c[0] = sum[0] / length, c[1] = sum[1] / length, c[2] = sum[2] / length;
     double bound = 1;
     for (std::int32_t k = node.begin; k < node.end; ++k) {
-      const auto f = static_cast<std::size_t>(order[static_cast<std::size_t>(k)]);
+      const auto f = static_cast<std::size_t>(k);
       const double* n = &normal[4 * f];
       bound = std::min(bound, (n[0] * c[0] + n[1] * c[1] + n[2] * c[2]) * inverse_length[f]);
     }
@@ -503,7 +503,7 @@ struct SelfIntersections::Impl {
     double bound = 1;
     const Node& node = nodes[i];
     for (std::int32_t k = node.begin; k < node.end; ++k) {
-      const auto f = static_cast<std::size_t>(order[static_cast<std::size_t>(k)]);
+      const auto f = static_cast<std::size_t>(k);
       const double* n = &normal[4 * f];
       const double d = n[0] * c[0] + n[1] * c[1] + n[2] * c[2];
       if (inverse_length[f] == 0 || !(d > 0)) return false;
@@ -730,13 +730,13 @@ struct SelfIntersections::Impl {
       if (e - b < 3) continue;
       double dx = 0, dy = 0, dz = 0;
       for (std::int32_t k = b; k < e; ++k) {
-        const double* n = &normal[4 * static_cast<std::size_t>(fan[static_cast<std::size_t>(k)])];
+        const double* n = &normal[4 * static_cast<std::size_t>(position[static_cast<std::size_t>(fan[static_cast<std::size_t>(k)])])];
         dx += n[0], dy += n[1], dz += n[2];
       }
       const double dn = l1(dx, dy, dz);
       bool ok = true;
       for (std::int32_t k = b; k < e && ok; ++k) {
-        const double* n = &normal[4 * static_cast<std::size_t>(fan[static_cast<std::size_t>(k)])];
+        const double* n = &normal[4 * static_cast<std::size_t>(position[static_cast<std::size_t>(fan[static_cast<std::size_t>(k)])])];
         ok = n[0] * dx + n[1] * dy + n[2] * dz > margin * n[3] * dn;
       }
       if (!ok) continue;
@@ -792,11 +792,11 @@ struct SelfIntersections::Impl {
     return a[0] <= b[3] && b[0] <= a[3] && a[1] <= b[4] && b[1] <= a[4] && a[2] <= b[5] && b[2] <= a[5];
   }
 
-  /// The three vertices of triangle `t` lie strictly on one side of face f's plane, by a margin far
+  /// The three vertices of triangle `t` lie strictly on one side of the plane of the face at tree position i, by a margin far
   /// above the rounding error of the double expressions: the faces cannot meet.
-  bool apart(const Positions& p, std::int32_t f, const Triangle& t) const {
-    const Triangle& tf = triangles[static_cast<std::size_t>(f)];
-    const double* n = &normal[4 * static_cast<std::size_t>(f)];
+  bool apart(const Positions& p, std::size_t i, const Triangle& t) const {
+    const Triangle& tf = slots[i].triangle;
+    const double* n = &normal[4 * i];
     const auto a = static_cast<std::size_t>(tf[0]);
     int above = 0, below = 0;
     for (const std::int32_t v32 : t) {
@@ -847,7 +847,7 @@ struct SelfIntersections::Impl {
     const Triangle& b = y.triangle;
     if (share_vertex(a, b)) return;  // adjacent pairs: adjacent_pairs()
     const std::int32_t f = order[i], g = order[j];
-    if (apart(surface.p, f, b) || apart(surface.p, g, a)) return;
+    if (apart(surface.p, i, b) || apart(surface.p, j, a)) return;
     if (CGAL::do_intersect(surface.triangle(a), surface.triangle(b))) out.emplace_back(std::min(f, g), std::max(f, g));
   }
 
