@@ -146,6 +146,7 @@ struct SelfIntersections::Impl {
   /// Per tree position: 1 / |normal|, or 0 when the face is too thin for its normal's direction.
   std::vector<double> inverse_length;
   std::vector<std::uint8_t> embedded;          ///< per vertex: its star provably does not fold
+  std::vector<std::int32_t> cover;             ///< per tree position: the node found embedded that holds it, or −1
   std::vector<std::uint8_t> face_valid;        ///< per face
   std::vector<std::pair<std::int32_t, std::int32_t>> stack;
   std::vector<double> cone;                    ///< 4 per node: unit axis, lower bound of n̂ · axis over its faces
@@ -728,6 +729,17 @@ struct SelfIntersections::Impl {
     for (std::size_t v = 0; v < vertex_count; ++v) {
       const std::int32_t b = star_begin[v], e = star_begin[v + 1];
       if (e - b < 3) continue;
+      // Inside one node the walk found embedded: a part of an injective projection.
+      const std::int32_t node = cover[static_cast<std::size_t>(position[static_cast<std::size_t>(fan[static_cast<std::size_t>(b)])])];
+      if (node >= 0) {
+        bool inside = true;
+        for (std::int32_t k = b + 1; k < e && inside; ++k)
+          inside = cover[static_cast<std::size_t>(position[static_cast<std::size_t>(fan[static_cast<std::size_t>(k)])])] == node;
+        if (inside) {
+          embedded[v] = 1;
+          continue;
+        }
+      }
       double dx = 0, dy = 0, dz = 0;
       for (std::int32_t k = b; k < e; ++k) {
         const double* n = &normal[4 * static_cast<std::size_t>(position[static_cast<std::size_t>(fan[static_cast<std::size_t>(k)])])];
@@ -852,6 +864,7 @@ struct SelfIntersections::Impl {
   }
 
   void separate_pairs(const Surface& surface, FacePairs& out) {
+    cover.assign(triangles.size(), -1);
     if (nodes.empty()) return;
     stack.clear();
     stack.emplace_back(0, 0);
@@ -862,7 +875,10 @@ struct SelfIntersections::Impl {
       const Node& nb = nodes[static_cast<std::size_t>(b)];
       if (!node_moved[static_cast<std::size_t>(a)] && !node_moved[static_cast<std::size_t>(b)]) continue;
       if (a == b) {
-        if (na.right >= 0 && embedded_node(static_cast<std::size_t>(a), surface.p)) continue;
+        if (na.right >= 0 && embedded_node(static_cast<std::size_t>(a), surface.p)) {
+          std::fill(cover.begin() + na.begin, cover.begin() + na.end, a);
+          continue;
+        }
         if (na.right < 0) {
           for (auto i = na.begin; i < na.end; ++i)
             for (auto j = i + 1; j < na.end; ++j) test(surface, static_cast<std::size_t>(i), static_cast<std::size_t>(j), out);
@@ -929,9 +945,9 @@ void SelfIntersections::find(const Positions& positions, std::span<const std::ui
   assert(moved.empty() || moved.size() == m.triangles.size());
   out.clear();
   m.refit(positions, moved);
-  m.judge_stars(positions);
   const Surface surface{positions, m.triangles};
   m.separate_pairs(surface, out);
+  m.judge_stars(positions);
   m.adjacent_pairs(surface, moved, out);
   std::sort(out.begin(), out.end());
   out.erase(std::unique(out.begin(), out.end()), out.end());
