@@ -4,7 +4,6 @@
 #include <memory>
 #include <mutex>
 #include <nlohmann/json.hpp>
-#include <tbb/enumerable_thread_specific.h>
 
 #include "bake_options.hpp"
 #include "commands.hpp"

@@ -5,7 +5,6 @@
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <optional>
-#include <tbb/enumerable_thread_specific.h>
 
 #include "bake_options.hpp"
 #include "commands.hpp"
@@ -70,15 +69,14 @@ ClipVolume clip_volume(const Asset& asset, const Character& character, const Vol
   result.frames = times.size();
   if (model.corrected_components == 0 || !(model.v0 != 0.0)) return result;
   std::vector<double> lbs(times.size()), dqs(times.size());
-  tbb::enumerable_thread_specific<std::unique_ptr<FramePipeline>> pipelines;
+  PerThread<FramePipeline> pipelines([&] { return FramePipeline(asset, character, model.models); });
   parallel_for_each(times.size(), [&](std::size_t f) {
-    auto& pipeline = pipelines.local();
-    if (!pipeline) pipeline = std::make_unique<FramePipeline>(asset, character, model.models);
+    FramePipeline& pipeline = pipelines.local();
     for (const Skinning skinning : {Skinning::lbs, Skinning::dqs}) {
-      pipeline->run(&c, times[f], skinning);
+      pipeline.run(&c, times[f], skinning);
       double total = 0;
       for (std::size_t p = 0; p < model.models.size(); ++p) {
-        const PartFrame frame = pipeline->part(p);
+        const PartFrame frame = pipeline.part(p);
         if (frame.corrected_any)
           for (const double v : frame.result->volume_before) total += v;
       }

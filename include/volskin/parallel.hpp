@@ -9,6 +9,7 @@
 #include <vector>
 
 #include <tbb/blocked_range.h>
+#include <tbb/enumerable_thread_specific.h>
 #include <tbb/global_control.h>
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_pipeline.h>
@@ -97,6 +98,27 @@ void run_within_budget(const std::vector<std::size_t>& order, const std::vector<
   for (std::size_t s = 0; s < threads; ++s) group.run(slot);
   group.wait();
 }
+
+/// One T per worker thread, made by make() on the thread's first local(): the frame pipelines and
+/// scratch buffers of a parallel loop (parallel_for_each, parallel_ordered). Results must not depend on
+/// which thread's value an index gets.
+template <class T>
+class PerThread {
+public:
+  /// make() returns a T (by value); it is called once on each thread that asks for its value.
+  template <class Make>
+  explicit PerThread(Make make) : values_(std::move(make)) {}
+  /// The calling thread's value (made now if it has none yet).
+  T& local() { return values_.local(); }
+  /// Destroys every thread's value.
+  void clear() { values_.clear(); }
+  /// The values made so far, in no particular order (for reductions whose result does not depend on it).
+  auto begin() { return values_.begin(); }
+  /// The end of begin()'s range.
+  auto end() { return values_.end(); }
+private:
+  tbb::enumerable_thread_specific<T> values_;
+};
 
 /// Limits the whole process to `threads` worker threads while alive (0: all cores).
 class ThreadLimit {

@@ -10,7 +10,6 @@
 #include <fmt/core.h>
 #include <memory>
 #include <mutex>
-#include <tbb/enumerable_thread_specific.h>
 
 #include "volskin/character.hpp"
 #include "volskin/check.hpp"
@@ -510,7 +509,7 @@ BakeSummary bake(const std::filesystem::path& input, const std::filesystem::path
     FrameOutputs out = prepare_outputs(asset, character, plan, input, options, summary.memory, folder);
     find_attached(character, models, out);
     out.attached_moved.assign(plan.tasks * out.attached.size(), 0.0);
-    tbb::enumerable_thread_specific<Worker> workers([&] { return Worker(asset, character, models); });
+    PerThread<Worker> workers([&] { return Worker(asset, character, models); });
     std::size_t done = 0;
     parallel_ordered(
         plan.tasks, out.window,

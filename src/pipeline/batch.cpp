@@ -15,7 +15,6 @@
 #include <mutex>
 #include <nlohmann/json.hpp>
 #include <set>
-#include <tbb/task_group.h>
 
 #include "volskin/error.hpp"
 #include "volskin/io/atomic_file.hpp"

@@ -4,7 +4,6 @@
 
 #include <algorithm>
 #include <memory>
-#include <tbb/enumerable_thread_specific.h>
 
 #include "volskin/parallel.hpp"
 
@@ -16,12 +15,8 @@ void detail::plan_contact(const Asset& asset, const Character& character, const 
       std::none_of(models.begin(), models.end(), [](const CorrectionModel& m) { return m.contact() != nullptr; }))
     return;
   const std::size_t parts = models.size();
-  tbb::enumerable_thread_specific<std::unique_ptr<FramePipeline>> pipelines;
-  const auto pipeline = [&]() -> FramePipeline& {
-    auto& local = pipelines.local();
-    if (!local) local = std::make_unique<FramePipeline>(asset, character, models);
-    return *local;
-  };
+  PerThread<FramePipeline> pipelines([&] { return FramePipeline(asset, character, models); });
+  const auto pipeline = [&]() -> FramePipeline& { return pipelines.local(); };
   const auto clip_of = [&](std::size_t task) { return &asset.clips[static_cast<std::size_t>(plan.clips[plan.task_frame(task).first].clip)]; };
   const auto time_of = [&](std::size_t task) {
     const auto [ci, f] = plan.task_frame(task);

@@ -7,7 +7,6 @@
 #include <cmath>
 #include <cstring>
 #include <fmt/format.h>
-#include <tbb/enumerable_thread_specific.h>
 
 #include "volskin/io/atomic_file.hpp"
 #include "volskin/parallel.hpp"
@@ -63,7 +62,7 @@ double float_error(const FrameSource& source, std::size_t welded, const MorphTar
   struct Scratch {
     std::vector<double> block, worst;
   };
-  tbb::enumerable_thread_specific<Scratch> scratch([&] { return Scratch{{}, std::vector<double>(frame_count, 0.0)}; });
+  PerThread<Scratch> scratch([&] { return Scratch{{}, std::vector<double>(frame_count, 0.0)}; });
   const std::size_t blocks = (welded + pca_block_vertices - 1) / pca_block_vertices;
   parallel_for_each(blocks, [&](std::size_t b) {
     Scratch& s = scratch.local();
@@ -87,7 +86,7 @@ double float_error(const FrameSource& source, std::size_t welded, const MorphTar
     }
   });
   std::vector<double> frame_worst(frame_count, 0.0);
-  for (const Scratch& s : scratch)
+  for (const Scratch& s : scratch)  // maxima: the same in any order
     for (std::size_t f = 0; f < frame_count; ++f) frame_worst[f] = std::max(frame_worst[f], s.worst[f]);
   return frame_worst.empty() ? 0.0 : *std::max_element(frame_worst.begin(), frame_worst.end());
 }

@@ -3,7 +3,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <tbb/enumerable_thread_specific.h>
 
 #include "volskin/parallel.hpp"
 
@@ -21,16 +20,15 @@ PoseCheck check_poses(const Asset& asset, const Character& character, const Bake
   const detail::BakePlan plan = detail::plan_bake(asset, character, models, options, out.warnings);
   const std::size_t parts = character.parts.size();
   out.frames.resize(plan.tasks * parts);
-  tbb::enumerable_thread_specific<std::unique_ptr<FramePipeline>> pipelines;
+  PerThread<FramePipeline> pipelines([&] { return FramePipeline(asset, character, models); });
   parallel_for_each(plan.tasks, [&](std::size_t task) {
-    auto& pipeline = pipelines.local();
-    if (!pipeline) pipeline = std::make_unique<FramePipeline>(asset, character, models);
+    FramePipeline& pipeline = pipelines.local();
     const auto [ci, f] = plan.task_frame(task);
     const detail::ClipPlan& clip = plan.clips[ci];
     const FrameStart start = clip.start(f);
-    pipeline->run(&asset.clips[static_cast<std::size_t>(clip.clip)], clip.times[f], options.skinning, clip.rest, &start);
+    pipeline.run(&asset.clips[static_cast<std::size_t>(clip.clip)], clip.times[f], options.skinning, clip.rest, &start);
     for (std::size_t p = 0; p < parts; ++p) {
-      const PartFrame frame = pipeline->part(p);
+      const PartFrame frame = pipeline.part(p);
       PoseFrameCheck& check = out.frames[task * parts + p];
       check = {clip.clip, static_cast<int>(f), static_cast<int>(p), clip.times[f], frame.contact->base_pairs,
                frame.contact->corrected_pairs, frame.contact->added_pairs > 0, frame.contact->lowered, {}, {}};
