@@ -317,51 +317,51 @@ bool gather_fans(const std::int32_t* rows, const std::int32_t* slot_rows, std::i
 /// One region without centroids, first pass: ∇V of every slot, V = (1/3) Σ q·∇V, the direction
 /// d = Γ∇V into the packed copy, c1 = ∇V·d (also the Gram value Σ γ|∇V|²) and a bound on
 /// max |d|²/bound², each sum taken per component (lanes 0 … 2), V in plain sums over batches of
-/// slots compensated from batch to batch; ∇V kept in s.gx, gy, gz when `keep`.
+/// slots compensated from batch to batch; ∇V kept in scratch.gx, gy, gz when `keep`.
 void GroupSolver::fused_gather(bool keep) {
   GatherSums sums;
-  auto k = g.slot_begin;
+  auto k = group.slot_begin;
 #if VOLSKIN_SIMD
   if (have_avx2())
-    k = fused_gather_slots(m.rows.data(), m.slot_rows.data(), m.slot_point.data(), k, g.real_end, gamma, m.inv_bound_sq.data(),
-                           s.packed, s.dpacked, keep ? s.gx.data() : nullptr, s.gy.data(), s.gz.data(), sums);
+    k = fused_gather_slots(corrector.rows.data(), corrector.slot_rows.data(), corrector.slot_point.data(), k, group.real_end, gamma, corrector.inv_bound_sq.data(),
+                           scratch.packed, scratch.dpacked, keep ? scratch.gx.data() : nullptr, scratch.gy.data(), scratch.gz.data(), sums);
 #endif
   const auto gradient = [&](std::size_t i, double* grad) {
     grad[0] = grad[1] = grad[2] = 0;
-    for (auto row = m.slot_rows[i]; row < m.slot_rows[i + 1]; ++row)
-      row_cross3(m.rows.data() + static_cast<std::size_t>(row) * row_length, s.packed, grad[0], grad[1], grad[2]);
+    for (auto row = corrector.slot_rows[i]; row < corrector.slot_rows[i + 1]; ++row)
+      row_cross3(corrector.rows.data() + static_cast<std::size_t>(row) * row_length, scratch.packed, grad[0], grad[1], grad[2]);
   };
-  for (std::int32_t count = 0; k < g.real_end; k += count) {
-    count = std::min(batch, g.real_end - k);
+  for (std::int32_t count = 0; k < group.real_end; k += count) {
+    count = std::min(batch, group.real_end - k);
     double part[3] = {0, 0, 0};
     for (std::int32_t j = 0; j < count; ++j) {
-      const auto i = static_cast<std::size_t>(k + j), v = static_cast<std::size_t>(m.slot_point[i]);
+      const auto i = static_cast<std::size_t>(k + j), v = static_cast<std::size_t>(corrector.slot_point[i]);
       double grad[3];
       gradient(i, grad);
-      const double* q = s.packed + record * v;
+      const double* q = scratch.packed + record * v;
       const double gv = gamma[v];
-      double* d = s.dpacked + record * v;
+      double* d = scratch.dpacked + record * v;
       put_record(d, gv * grad[0], gv * grad[1], gv * grad[2]);
       d[mark_at] = gv > 0 ? mark_moves : mark_stays;
-      const double ib = m.inv_bound_sq[v];
+      const double ib = corrector.inv_bound_sq[v];
       for (std::size_t c = 0; c < 3; ++c) {
         part[c] += q[c] * grad[c];
         sums.c1.add(c, d[c] * grad[c]);
         sums.reach[c] = std::max(sums.reach[c], (d[c] * d[c]) * ib);
       }
-      if (keep) s.gx[i] = grad[0], s.gy[i] = grad[1], s.gz[i] = grad[2];
+      if (keep) scratch.gx[i] = grad[0], scratch.gy[i] = grad[1], scratch.gz[i] = grad[2];
     }
     for (std::size_t c = 0; c < 3; ++c) sums.volume.add(c, part[c]);
   }
-  for (; k < g.slot_end; ++k) {  // centroids and anchors
+  for (; k < group.slot_end; ++k) {  // centroids and anchors
     const auto i = static_cast<std::size_t>(k);
     double grad[3];
     gradient(i, grad);
-    const double* q = s.packed + record * static_cast<std::size_t>(m.slot_point[i]);
+    const double* q = scratch.packed + record * static_cast<std::size_t>(corrector.slot_point[i]);
     for (std::size_t c = 0; c < 3; ++c) sums.volume.add(c, q[c] * grad[c]);
   }
   const double c1 = sums.c1.value();
-  s.volume[region(0)] = sums.volume.value() / 3 * sixth;  // V = (1/3) Σ q·∇V
+  scratch.volume[region(0)] = sums.volume.value() / 3 * sixth;  // V = (1/3) Σ q·∇V
   fused_c1 = c1 * sixth;
   fused_gram = c1 * (sixth * sixth);
   // max_i Σ_c ≤ Σ_c max_i: an upper bound of max_i |d_i|²/bound_i² (an exact check follows a step
@@ -373,21 +373,21 @@ void GroupSolver::fused_gather(bool keep) {
 /// optimum() for fused_gather's single region (∇V kept).
 double GroupSolver::fused_optimum() {
   const std::size_t r = region(0);
-  s.optimal[r] = 0;
-  if (!s.active[r] || !(fused_gram > 0)) return 0;
-  const double lambda = s.delta[r] / fused_gram;
-  s.optimal[r] = lambda;
+  scratch.optimal[r] = 0;
+  if (!scratch.active[r] || !(fused_gram > 0)) return 0;
+  const double lambda = scratch.delta[r] / fused_gram;
+  scratch.optimal[r] = lambda;
   double max_sq = 0;
-  for (auto k = g.slot_begin; k < g.real_end; ++k) {
+  for (auto k = group.slot_begin; k < group.real_end; ++k) {
     const auto i = static_cast<std::size_t>(k);
-    const double gv = gamma[static_cast<std::size_t>(m.slot_point[i])];
+    const double gv = gamma[static_cast<std::size_t>(corrector.slot_point[i])];
     if (!(gv > 0)) continue;
     const double w = gv * lambda * sixth;
-    const double ux = w * s.gx[i], uy = w * s.gy[i], uz = w * s.gz[i];
+    const double ux = w * scratch.gx[i], uy = w * scratch.gy[i], uz = w * scratch.gz[i];
     max_sq = std::max(max_sq, ux * ux + uy * uy + uz * uz);
   }
   result.optimal_max_displacement = std::max(result.optimal_max_displacement, std::sqrt(max_sq));
-  const double optimal = s.delta[r] * lambda;
+  const double optimal = scratch.delta[r] * lambda;
   return optimal > 0 ? optimal : 0;
 }
 
@@ -397,38 +397,38 @@ void GroupSolver::fused_cubic() {
   const std::size_t r = region(0);
   const double gram = fused_norm;
   fused_norm = 0;
-  if (!s.active[r]) return;
+  if (!scratch.active[r]) return;
   const double c1 = fused_c1;
   if (!(c1 > 0)) {
-    s.active[r] = 0;
+    scratch.active[r] = 0;
     result.status[r] = Status::no_gradient;
     return;
   }
   // Plain sums: c2 and c3 weigh t² and t³ of a step t of the order of the relative volume change,
   // their round-off stays far below the volume's.
   LanePlain c2, c3;
-  auto k = g.slot_begin;
+  auto k = group.slot_begin;
 #if VOLSKIN_SIMD
   if (have_avx2())
-    k = fused_cubic_slots(m.rows.data(), m.slot_rows.data(), m.slot_point.data(), k, g.real_end, s.packed, s.dpacked, c2, c3);
+    k = fused_cubic_slots(corrector.rows.data(), corrector.slot_rows.data(), corrector.slot_point.data(), k, group.real_end, scratch.packed, scratch.dpacked, c2, c3);
 #endif
-  for (; k < g.slot_end; ++k) {
+  for (; k < group.slot_end; ++k) {
     const auto i = static_cast<std::size_t>(k);
     double h[3] = {0, 0, 0};
-    for (auto row = m.slot_rows[i]; row < m.slot_rows[i + 1]; ++row)
-      row_cross3(m.rows.data() + static_cast<std::size_t>(row) * row_length, s.dpacked, h[0], h[1], h[2]);
-    const double* q = rec(s.packed, k);
-    const double* d = rec(s.dpacked, k);
+    for (auto row = corrector.slot_rows[i]; row < corrector.slot_rows[i + 1]; ++row)
+      row_cross3(corrector.rows.data() + static_cast<std::size_t>(row) * row_length, scratch.dpacked, h[0], h[1], h[2]);
+    const double* q = rec(scratch.packed, k);
+    const double* d = rec(scratch.dpacked, k);
     for (std::size_t c = 0; c < 3; ++c) {
       c2.add(c, q[c] * h[c]);
       c3.add(c, d[c] * h[c]);
     }
   }
   const double k2 = c2.value() * sixth, k3 = c3.value() * sixth / 3;
-  const double k0 = s.volume[r] - s.target[r];
+  const double k0 = scratch.volume[r] - scratch.target[r];
   const double t = cubic_root_near_zero(k0, c1, k2, k3);
-  s.step[index()] = t;
-  s.volume[r] = s.target[r] + (k0 + t * (c1 + t * (k2 + t * k3)));
+  scratch.step[index()] = t;
+  scratch.volume[r] = scratch.target[r] + (k0 + t * (c1 + t * (k2 + t * k3)));
   // max_i |t d_i|²/bound_i², up to round-off: a step that may reach a bound takes the exact check.
   fused_limited = t * t * fused_reach > 1 - 1e-9;
   fused_norm = t * t * gram;
@@ -437,13 +437,13 @@ void GroupSolver::fused_cubic() {
 
 /// Makes fused_cubic's pending step real (positions, packed copy, displacement), as move() does.
 void GroupSolver::settle_pending() {
-  const double t = s.step[index()];
-  for (auto v = static_cast<std::size_t>(g.vertex_begin); v < static_cast<std::size_t>(g.vertex_end); ++v) {
-    const double* d = s.dpacked + record * v;
+  const double t = scratch.step[index()];
+  for (auto v = static_cast<std::size_t>(group.vertex_begin); v < static_cast<std::size_t>(group.vertex_end); ++v) {
+    const double* d = scratch.dpacked + record * v;
     if (d[mark_at] < 0 && t != 0) move(v, t * d[0], t * d[1], t * d[2]);
   }
-  s.step[index()] = 0;
-  s.pending[index()] = 0;
+  scratch.step[index()] = 0;
+  scratch.pending[index()] = 0;
 }
 } // namespace volskin::corrector_detail
 

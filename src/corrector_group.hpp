@@ -26,15 +26,15 @@ inline double relative_error(double target, double volume) {
 
 /// The per-frame work on one coupled group.
 struct GroupSolver {
-  const VolumeCorrector::Impl& m;
-  const Group& g;
-  VolumeCorrector::Scratch& s;
+  const VolumeCorrector::Impl& corrector;
+  const Group& group;
+  VolumeCorrector::Scratch& scratch;
   VolumeCorrector::Scratch::GroupSolve& solve;
   const CorrectionFrame& frame;
   CorrectionResult& result;
-  Positions& p;
-  std::size_t n;      // regions in the group
-  bool full = false;  // the three gradient components are in s.gx, gy, gz
+  Positions& positions;
+  std::size_t region_count;  // regions in the group
+  bool full = false;  // the three gradient components are in scratch.gx, gy, gz
   const double* gamma = nullptr;  // #V: γ of this frame (frame.gamma, or the corrector's own)
   // The single-region passes (fused_*): c1 = ∇V·d, the Gram value Σ γ|∇V|², a bound on
   // max_i |d_i|²/bound_i², and after the step: whether some vertex may have moved further than its
@@ -42,15 +42,15 @@ struct GroupSolver {
   double fused_c1 = 0, fused_gram = 0, fused_reach = 0, fused_norm = 0;
   bool fused_limited = false;
 
-  std::size_t index() const { return static_cast<std::size_t>(&g - m.groups.data()); }
+  std::size_t index() const { return static_cast<std::size_t>(&group - corrector.groups.data()); }
 
   std::int32_t run_end(std::int32_t run) const {
-    return run + 1 < g.vertex_end ? m.run_begin[static_cast<std::size_t>(run) + 1] : g.real_end;
+    return run + 1 < group.vertex_end ? corrector.run_begin[static_cast<std::size_t>(run) + 1] : group.real_end;
   }
-  std::size_t region(std::size_t local) const { return static_cast<std::size_t>(g.regions[local]); }
-  std::size_t local(std::int32_t slot) const { return static_cast<std::size_t>(m.slot_local[static_cast<std::size_t>(slot)]); }
+  std::size_t region(std::size_t local) const { return static_cast<std::size_t>(group.regions[local]); }
+  std::size_t local(std::int32_t slot) const { return static_cast<std::size_t>(corrector.slot_local[static_cast<std::size_t>(slot)]); }
   const double* rec(const double* packed, std::int32_t slot) const {
-    return packed + record * static_cast<std::size_t>(m.slot_point[static_cast<std::size_t>(slot)]);
+    return packed + record * static_cast<std::size_t>(corrector.slot_point[static_cast<std::size_t>(slot)]);
   }
 
   /// V_r of the group's regions from the gradients of every slot: (1/3) Σ q·∇V (V_r is homogeneous of
@@ -59,25 +59,25 @@ struct GroupSolver {
 
   void gather_full();
 
-  std::size_t vertex(std::int32_t slot) const { return static_cast<std::size_t>(m.slot_point[static_cast<std::size_t>(slot)]); }
+  std::size_t vertex(std::int32_t slot) const { return static_cast<std::size_t>(corrector.slot_point[static_cast<std::size_t>(slot)]); }
 
   double u_squared(std::size_t v) const {
-    const double* u = s.u + record * v;
+    const double* u = scratch.u + record * v;
     return u[0] * u[0] + u[1] * u[1] + u[2] * u[2];
   }
 
   /// Moves mesh vertex v by (dx, dy, dz): positions, packed copy and displacement.
   void move(std::size_t v, double dx, double dy, double dz) {
-    const auto w = static_cast<std::size_t>(m.vertex_of[v]);
-    p.x[w] += dx;
-    p.y[w] += dy;
-    p.z[w] += dz;
-    double* q = s.packed + record * v;
+    const auto w = static_cast<std::size_t>(corrector.vertex_of[v]);
+    positions.x[w] += dx;
+    positions.y[w] += dy;
+    positions.z[w] += dz;
+    double* q = scratch.packed + record * v;
     q[0] += dx;
     q[1] += dy;
     q[2] += dz;
     repeat_record(q);
-    double* u = s.u + record * v;
+    double* u = scratch.u + record * v;
     u[0] += dx;
     u[1] += dy;
     u[2] += dz;
@@ -89,11 +89,11 @@ struct GroupSolver {
   template <class Term>
   void gram_matrix(const Term& term) {
     solve.matrix.setZero();
-    for (auto run = g.vertex_begin; run < g.vertex_end; ++run) {
-      const double gv = gamma[static_cast<std::size_t>(m.run_vertex[static_cast<std::size_t>(run)])];
+    for (auto run = group.vertex_begin; run < group.vertex_end; ++run) {
+      const double gv = gamma[static_cast<std::size_t>(corrector.run_vertex[static_cast<std::size_t>(run)])];
       if (!(gv > 0)) continue;
-      for (auto k = m.run_begin[static_cast<std::size_t>(run)]; k < run_end(run); ++k)
-        for (auto l = m.run_begin[static_cast<std::size_t>(run)]; l < run_end(run); ++l)
+      for (auto k = corrector.run_begin[static_cast<std::size_t>(run)]; k < run_end(run); ++k)
+        for (auto l = corrector.run_begin[static_cast<std::size_t>(run)]; l < run_end(run); ++l)
           solve.matrix(static_cast<Eigen::Index>(local(k)), static_cast<Eigen::Index>(local(l))) +=
               term(gv, static_cast<std::size_t>(k), static_cast<std::size_t>(l)) * sixth * sixth;
     }
@@ -102,15 +102,15 @@ struct GroupSolver {
   /// Solves matrix · λ = rhs over the group's active regions (the others get λ = 0).
   void solve_multipliers(bool symmetric);
 
-  /// The first-order optimum u* = Γ Gᵀλ*, (G Γ Gᵀ) λ* = ΔV at the input frame: λ* into s.optimal
+  /// The first-order optimum u* = Γ Gᵀλ*, (G Γ Gᵀ) λ* = ΔV at the input frame: λ* into scratch.optimal
   /// (per region), max |u*| into the result; returns ‖u*‖²_γ = ΔV·λ* (0 when nothing has to move).
   double optimum();
 
   /// Three exact steps, one per axis. The Gram split gives each axis the volume change the
-  /// first-order optimum makes along it (s.share, from optimum()), the axis with the most last;
+  /// first-order optimum makes along it (scratch.share, from optimum()), the axis with the most last;
   /// the equal split ΔV/3 on x and y. The last axis takes the exact remainder.
   void axes();
-  /// axes(): the volume change of each region along each axis (s.share), and the axes in the order
+  /// axes(): the volume change of each region along each axis (scratch.share), and the axes in the order
   /// of their steps (the Gram split: the axis with the largest share last).
   std::array<int, 3> axes_order();
   /// axes(): the exact step along axis a for one region (gradient component ga), and for coupled ones.
@@ -126,7 +126,7 @@ struct GroupSolver {
 
   /// One region without centroids, first pass: ∇V of every slot, V = (1/3) Σ q·∇V, the direction
   /// d = Γ∇V into the packed copy, c1 = ∇V·d, also the Gram value (what gather_full, optimum and
-  /// cubic compute; sums per component, V compensated between batches of slots); ∇V kept in s.gx,
+  /// cubic compute; sums per component, V compensated between batches of slots); ∇V kept in scratch.gx,
   /// gy, gz when `keep`.
   void fused_gather(bool keep);
 
@@ -134,7 +134,7 @@ struct GroupSolver {
   double fused_optimum();
 
   /// cubic() after fused_gather: one pass for c2, c3 along d; the root t becomes the group's pending
-  /// step (s.step), which apply_pending makes real. Σ |u|²/γ = t² Σ γ|∇V|² and the step bound
+  /// step (scratch.step), which apply_pending makes real. Σ |u|²/γ = t² Σ γ|∇V|² and the step bound
   /// (max |t d_i|/bound_i) follow from fused_gather's sums.
   void fused_cubic();
 
@@ -153,10 +153,10 @@ struct GroupSolver {
   void start(bool gather_all);
   /// Volumes before and targets of the group's regions; whether one that can move is off its target.
   bool set_targets();
-  /// The regions solved for in this frame (s.active) and those held at their targets (s.held);
+  /// The regions solved for in this frame (scratch.active) and those held at their targets (scratch.held);
   /// whether any is active, and in `held` whether any is held.
   bool select_active(bool off_target, bool& held);
-  /// The held regions' vertices get γ = 0 for this frame (the shared ones too): in s.frame_gamma,
+  /// The held regions' vertices get γ = 0 for this frame (the shared ones too): in scratch.frame_gamma,
   /// which frame_gamma becomes if it was not yet.
   void hold_still(const double*& frame_gamma);
   /// Solves for the active regions, bounds the step, sets their status; adds ‖u‖²_γ and the

@@ -47,29 +47,29 @@ double corrector_detail::cubic_root_near_zero(double k0, double k1, double k2, d
 /// degree 3 in all its points), or Σ q_a ∂V/∂q_a along one axis (V_r is linear in each coordinate).
 void GroupSolver::measure(int axis) {
   thread_local std::vector<detail::CompensatedSum> sums;
-  sums.assign(n, {});
-  const double* gs[3] = {s.gx.data(), s.gy.data(), s.gz.data()};
-  for (auto k = g.slot_begin; k < g.slot_end; ++k) {
-    const double* q = rec(s.packed, k);
+  sums.assign(region_count, {});
+  const double* gs[3] = {scratch.gx.data(), scratch.gy.data(), scratch.gz.data()};
+  for (auto k = group.slot_begin; k < group.slot_end; ++k) {
+    const double* q = rec(scratch.packed, k);
     const auto i = static_cast<std::size_t>(k);
-    const double v = axis < 0 ? (q[0] * s.gx[i] + q[1] * s.gy[i] + q[2] * s.gz[i]) / 3 : q[axis] * gs[axis][i];
+    const double v = axis < 0 ? (q[0] * scratch.gx[i] + q[1] * scratch.gy[i] + q[2] * scratch.gz[i]) / 3 : q[axis] * gs[axis][i];
     sums[local(k)].add(v);
   }
-  for (std::size_t l = 0; l < n; ++l) s.volume[region(l)] = sums[l].value() * sixth;
+  for (std::size_t l = 0; l < region_count; ++l) scratch.volume[region(l)] = sums[l].value() * sixth;
 }
 
 void GroupSolver::gather_full() {
-  m.gather3(g, s.packed, s.gx.data(), s.gy.data(), s.gz.data());
+  corrector.gather3(group, scratch.packed, scratch.gx.data(), scratch.gy.data(), scratch.gz.data());
   measure(-1);
-  m.push_back3(g, s.gx.data(), s.gy.data(), s.gz.data());
+  corrector.push_back3(group, scratch.gx.data(), scratch.gy.data(), scratch.gz.data());
   full = true;
 }
 
 /// Solves matrix · λ = rhs over the group's active regions (the others get λ = 0).
 void GroupSolver::solve_multipliers(bool symmetric) {
-  const auto N = static_cast<Eigen::Index>(n);
+  const auto N = static_cast<Eigen::Index>(region_count);
   for (Eigen::Index l = 0; l < N; ++l) {
-    if (s.active[region(static_cast<std::size_t>(l))] && solve.matrix(l, l) > 0) continue;
+    if (scratch.active[region(static_cast<std::size_t>(l))] && solve.matrix(l, l) > 0) continue;
     solve.matrix.row(l).setZero();
     solve.matrix.col(l).setZero();
     solve.matrix(l, l) = 1;
@@ -86,48 +86,48 @@ void GroupSolver::solve_multipliers(bool symmetric) {
     if (!std::isfinite(solve.lambda[l])) solve.lambda[l] = 0;
 }
 
-/// The first-order optimum u* = Γ Gᵀλ*, (G Γ Gᵀ) λ* = ΔV at the input frame: λ* into s.optimal
+/// The first-order optimum u* = Γ Gᵀλ*, (G Γ Gᵀ) λ* = ΔV at the input frame: λ* into scratch.optimal
 /// (per region), max |u*| into the result; returns ‖u*‖²_γ = ΔV·λ* (0 when nothing has to move).
 double GroupSolver::optimum() {
-  if (n == 1) {
+  if (region_count == 1) {
     const std::size_t r = region(0);
-    s.optimal[r] = 0;
-    if (!s.active[r]) return 0;
+    scratch.optimal[r] = 0;
+    if (!scratch.active[r]) return 0;
     double gram = 0;
-    for (auto k = g.slot_begin; k < g.real_end; ++k) {
+    for (auto k = group.slot_begin; k < group.real_end; ++k) {
       const auto i = static_cast<std::size_t>(k);
-      gram += gamma[static_cast<std::size_t>(m.slot_point[i])] * (s.gx[i] * s.gx[i] + s.gy[i] * s.gy[i] + s.gz[i] * s.gz[i]);
+      gram += gamma[static_cast<std::size_t>(corrector.slot_point[i])] * (scratch.gx[i] * scratch.gx[i] + scratch.gy[i] * scratch.gy[i] + scratch.gz[i] * scratch.gz[i]);
     }
     gram *= sixth * sixth;
     if (!(gram > 0)) return 0;
-    s.optimal[r] = s.delta[r] / gram;
+    scratch.optimal[r] = scratch.delta[r] / gram;
   } else {
     gram_matrix([&](double gv, std::size_t a, std::size_t b) {
-      return gv * (s.gx[a] * s.gx[b] + s.gy[a] * s.gy[b] + s.gz[a] * s.gz[b]);
+      return gv * (scratch.gx[a] * scratch.gx[b] + scratch.gy[a] * scratch.gy[b] + scratch.gz[a] * scratch.gz[b]);
     });
-    for (std::size_t l = 0; l < n; ++l) solve.rhs[static_cast<Eigen::Index>(l)] = s.active[region(l)] ? s.delta[region(l)] : 0;
+    for (std::size_t l = 0; l < region_count; ++l) solve.rhs[static_cast<Eigen::Index>(l)] = scratch.active[region(l)] ? scratch.delta[region(l)] : 0;
     solve_multipliers(true);
-    for (std::size_t l = 0; l < n; ++l) s.optimal[region(l)] = solve.lambda[static_cast<Eigen::Index>(l)];
+    for (std::size_t l = 0; l < region_count; ++l) scratch.optimal[region(l)] = solve.lambda[static_cast<Eigen::Index>(l)];
   }
   double optimal = 0, max_sq = 0;
-  for (std::size_t l = 0; l < n; ++l) optimal += (s.active[region(l)] ? s.delta[region(l)] : 0) * s.optimal[region(l)];
-  for (std::size_t l = 0; l < n; ++l)
-    for (int a = 0; a < 3; ++a) s.share[3 * region(l) + static_cast<std::size_t>(a)] = 0;
-  for (auto run = g.vertex_begin; run < g.vertex_end; ++run) {
-    const double gv = gamma[static_cast<std::size_t>(m.run_vertex[static_cast<std::size_t>(run)])];
+  for (std::size_t l = 0; l < region_count; ++l) optimal += (scratch.active[region(l)] ? scratch.delta[region(l)] : 0) * scratch.optimal[region(l)];
+  for (std::size_t l = 0; l < region_count; ++l)
+    for (int a = 0; a < 3; ++a) scratch.share[3 * region(l) + static_cast<std::size_t>(a)] = 0;
+  for (auto run = group.vertex_begin; run < group.vertex_end; ++run) {
+    const double gv = gamma[static_cast<std::size_t>(corrector.run_vertex[static_cast<std::size_t>(run)])];
     if (!(gv > 0)) continue;
     double ux = 0, uy = 0, uz = 0;
-    for (auto k = m.run_begin[static_cast<std::size_t>(run)]; k < run_end(run); ++k) {
-      const double w = gv * s.optimal[region(local(k))] * sixth;
+    for (auto k = corrector.run_begin[static_cast<std::size_t>(run)]; k < run_end(run); ++k) {
+      const double w = gv * scratch.optimal[region(local(k))] * sixth;
       const auto i = static_cast<std::size_t>(k);
-      ux += w * s.gx[i], uy += w * s.gy[i], uz += w * s.gz[i];
+      ux += w * scratch.gx[i], uy += w * scratch.gy[i], uz += w * scratch.gz[i];
     }
     max_sq = std::max(max_sq, ux * ux + uy * uy + uz * uz);
     // Each region's volume change from each component of u*: the axes method's Gram split.
-    for (auto k = m.run_begin[static_cast<std::size_t>(run)]; k < run_end(run); ++k) {
+    for (auto k = corrector.run_begin[static_cast<std::size_t>(run)]; k < run_end(run); ++k) {
       const auto i = static_cast<std::size_t>(k);
-      double* c = s.share.data() + 3 * region(local(k));
-      c[0] += s.gx[i] * sixth * ux, c[1] += s.gy[i] * sixth * uy, c[2] += s.gz[i] * sixth * uz;
+      double* c = scratch.share.data() + 3 * region(local(k));
+      c[0] += scratch.gx[i] * sixth * ux, c[1] += scratch.gy[i] * sixth * uy, c[2] += scratch.gz[i] * sixth * uz;
     }
   }
   result.optimal_max_displacement = std::max(result.optimal_max_displacement, std::sqrt(max_sq));
@@ -135,101 +135,101 @@ double GroupSolver::optimum() {
 }
 
 /// Three exact steps, one per axis. The Gram split gives each axis the volume change the
-/// first-order optimum makes along it (s.share, from optimum()), the axis with the most last;
+/// first-order optimum makes along it (scratch.share, from optimum()), the axis with the most last;
 /// the equal split ΔV/3 on x and y. The last axis takes the exact remainder.
 std::array<int, 3> GroupSolver::axes_order() {
-  double* share = s.share.data();  // [3 r + a]: the volume change assigned to axis a
+  double* share = scratch.share.data();  // [3 r + a]: the volume change assigned to axis a
   std::array<int, 3> order{0, 1, 2};
-  if (m.options.axes_split == AxesSplit::gram) {
+  if (corrector.options.axes_split == AxesSplit::gram) {
     std::array<double, 3> score{0, 0, 0};
-    for (std::size_t l = 0; l < n; ++l) {
+    for (std::size_t l = 0; l < region_count; ++l) {
       const std::size_t r = region(l);
       const double total = std::abs(share[3 * r]) + std::abs(share[3 * r + 1]) + std::abs(share[3 * r + 2]);
-      if (s.active[r] && s.delta[r] != 0 && !(total > 0)) {
-        s.active[r] = 0;
+      if (scratch.active[r] && scratch.delta[r] != 0 && !(total > 0)) {
+        scratch.active[r] = 0;
         result.status[r] = Status::no_gradient;
       }
       for (std::size_t a = 0; a < 3; ++a) score[a] += total > 0 ? std::abs(share[3 * r + a]) / total : 0;
     }
     std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return score[static_cast<std::size_t>(a)] < score[static_cast<std::size_t>(b)]; });
   } else {
-    for (std::size_t l = 0; l < n; ++l)
-      for (std::size_t a = 0; a < 3; ++a) share[3 * region(l) + a] = s.delta[region(l)] / 3;
+    for (std::size_t l = 0; l < region_count; ++l)
+      for (std::size_t a = 0; a < 3; ++a) share[3 * region(l) + a] = scratch.delta[region(l)] / 3;
   }
   return order;
 }
 
 void GroupSolver::axis_step_single(int a, const double* ga) {
-  double* ps[3] = {p.x.data(), p.y.data(), p.z.data()};
+  double* ps[3] = {positions.x.data(), positions.y.data(), positions.z.data()};
   const std::size_t r = region(0);
   double gram = 0;
-  for (auto k = g.slot_begin; k < g.real_end; ++k) {
+  for (auto k = group.slot_begin; k < group.real_end; ++k) {
     const auto i = static_cast<std::size_t>(k);
-    gram += gamma[static_cast<std::size_t>(m.slot_point[i])] * ga[i] * ga[i];
+    gram += gamma[static_cast<std::size_t>(corrector.slot_point[i])] * ga[i] * ga[i];
   }
-  const double lambda = s.active[r] && gram > 0 ? 6 * s.delta[r] / gram : 0.0;
+  const double lambda = scratch.active[r] && gram > 0 ? 6 * scratch.delta[r] / gram : 0.0;
   double change = 0;
-  for (auto k = g.slot_begin; k < g.real_end; ++k) {
+  for (auto k = group.slot_begin; k < group.real_end; ++k) {
     const auto i = static_cast<std::size_t>(k);
-    const auto v = static_cast<std::size_t>(m.slot_point[i]);
+    const auto v = static_cast<std::size_t>(corrector.slot_point[i]);
     const double gv = gamma[v];
     if (!(gv > 0)) continue;
-    const auto w = static_cast<std::size_t>(m.vertex_of[v]);
+    const auto w = static_cast<std::size_t>(corrector.vertex_of[v]);
     const double old = ps[a][w];
     ps[a][w] = old + gv * ga[i] * lambda;
     const double moved = ps[a][w] - old;
-    s.u[record * v + static_cast<std::size_t>(a)] += moved;
-    double* q = s.packed + record * v;
+    scratch.u[record * v + static_cast<std::size_t>(a)] += moved;
+    double* q = scratch.packed + record * v;
     q[a] += moved;
     repeat_record(q);
     change += ga[i] * moved;
   }
-  s.volume[r] += change * sixth;
+  scratch.volume[r] += change * sixth;
 }
 
 void GroupSolver::axis_step_coupled(int a, const double* ga) {
-  double* ps[3] = {p.x.data(), p.y.data(), p.z.data()};
+  double* ps[3] = {positions.x.data(), positions.y.data(), positions.z.data()};
   gram_matrix([&](double gv, std::size_t k, std::size_t l) { return gv * ga[k] * ga[l]; });
-  for (std::size_t l = 0; l < n; ++l) solve.rhs[static_cast<Eigen::Index>(l)] = s.delta[region(l)];
+  for (std::size_t l = 0; l < region_count; ++l) solve.rhs[static_cast<Eigen::Index>(l)] = scratch.delta[region(l)];
   solve_multipliers(true);
-  for (auto run = g.vertex_begin; run < g.vertex_end; ++run) {
-    const auto v = static_cast<std::size_t>(m.run_vertex[static_cast<std::size_t>(run)]);
+  for (auto run = group.vertex_begin; run < group.vertex_end; ++run) {
+    const auto v = static_cast<std::size_t>(corrector.run_vertex[static_cast<std::size_t>(run)]);
     const double gv = gamma[v];
     if (!(gv > 0)) continue;
     double u = 0;
-    for (auto k = m.run_begin[static_cast<std::size_t>(run)]; k < run_end(run); ++k)
+    for (auto k = corrector.run_begin[static_cast<std::size_t>(run)]; k < run_end(run); ++k)
       u += solve.lambda[static_cast<Eigen::Index>(local(k))] * ga[static_cast<std::size_t>(k)];
-    const auto w = static_cast<std::size_t>(m.vertex_of[v]);
+    const auto w = static_cast<std::size_t>(corrector.vertex_of[v]);
     const double old = ps[a][w];
     ps[a][w] = old + gv * u * sixth;
     const double moved = ps[a][w] - old;
-    s.u[record * v + static_cast<std::size_t>(a)] += moved;
-    double* q = s.packed + record * v;
+    scratch.u[record * v + static_cast<std::size_t>(a)] += moved;
+    double* q = scratch.packed + record * v;
     q[a] += moved;
     repeat_record(q);
-    for (auto k = m.run_begin[static_cast<std::size_t>(run)]; k < run_end(run); ++k)
-      s.volume[region(local(k))] += ga[static_cast<std::size_t>(k)] * moved * sixth;
+    for (auto k = corrector.run_begin[static_cast<std::size_t>(run)]; k < run_end(run); ++k)
+      scratch.volume[region(local(k))] += ga[static_cast<std::size_t>(k)] * moved * sixth;
   }
 }
 
 void GroupSolver::axes() {
-  const double* share = s.share.data();  // [3 r + a]: the volume change assigned to axis a
+  const double* share = scratch.share.data();  // [3 r + a]: the volume change assigned to axis a
   const std::array<int, 3> order = axes_order();
-  double* gs[3] = {s.gx.data(), s.gy.data(), s.gz.data()};
+  double* gs[3] = {scratch.gx.data(), scratch.gy.data(), scratch.gz.data()};
   for (int step = 0; step < 3; ++step) {
     const int a = order[static_cast<std::size_t>(step)];
     double* ga = gs[a];
     if (step > 0) {  // step 0 uses the gradient of the input frame, gathered and pushed already
-      m.gather1(g, s.packed, a, ga);
-      m.push_back1(g, ga);
+      corrector.gather1(group, scratch.packed, a, ga);
+      corrector.push_back1(group, ga);
     }
-    for (std::size_t l = 0; l < n; ++l) {
+    for (std::size_t l = 0; l < region_count; ++l) {
       const std::size_t r = region(l);
-      s.delta[r] = !s.active[r] ? 0.0 : step < 2 ? share[3 * r + static_cast<std::size_t>(a)] : s.target[r] - s.volume[r];
+      scratch.delta[r] = !scratch.active[r] ? 0.0 : step < 2 ? share[3 * r + static_cast<std::size_t>(a)] : scratch.target[r] - scratch.volume[r];
     }
-    if (n == 1) axis_step_single(a, ga);
+    if (region_count == 1) axis_step_single(a, ga);
     else axis_step_coupled(a, ga);
-    m.pack_centroids(g.centroids, s.packed);
+    corrector.pack_centroids(group.centroids, scratch.packed);
   }
   result.iterations += 2;
 }
@@ -237,104 +237,104 @@ void GroupSolver::axes() {
 /// One region: V(p + t d) along d = Γ ∇V is a cubic in t, exact from one more face pass.
 void GroupSolver::cubic() {
   const std::size_t r = region(0);
-  if (!s.active[r]) return;
+  if (!scratch.active[r]) return;
   double c1 = 0;
-  for (auto k = g.slot_begin; k < g.real_end; ++k) {
+  for (auto k = group.slot_begin; k < group.real_end; ++k) {
     const auto i = static_cast<std::size_t>(k);
-    const auto v = static_cast<std::size_t>(m.slot_point[i]);
+    const auto v = static_cast<std::size_t>(corrector.slot_point[i]);
     const double gv = gamma[v];
-    double* d = s.dpacked + record * v;
-    put_record(d, gv * s.gx[i], gv * s.gy[i], gv * s.gz[i]);
-    c1 += d[0] * s.gx[i] + d[1] * s.gy[i] + d[2] * s.gz[i];
+    double* d = scratch.dpacked + record * v;
+    put_record(d, gv * scratch.gx[i], gv * scratch.gy[i], gv * scratch.gz[i]);
+    c1 += d[0] * scratch.gx[i] + d[1] * scratch.gy[i] + d[2] * scratch.gz[i];
   }
   c1 *= sixth;
   if (!(c1 > 0)) {
-    s.active[r] = 0;
+    scratch.active[r] = 0;
     result.status[r] = Status::no_gradient;
     return;
   }
-  m.pack_centroids(g.centroids, s.dpacked);
-  m.gather3(g, s.dpacked, s.hx.data(), s.hy.data(), s.hz.data());
+  corrector.pack_centroids(group.centroids, scratch.dpacked);
+  corrector.gather3(group, scratch.dpacked, scratch.hx.data(), scratch.hy.data(), scratch.hz.data());
   detail::CompensatedSum c2, c3;
-  for (auto k = g.slot_begin; k < g.slot_end; ++k) {
+  for (auto k = group.slot_begin; k < group.slot_end; ++k) {
     const auto i = static_cast<std::size_t>(k);
-    const double* q = rec(s.packed, k);
-    const double* d = rec(s.dpacked, k);
-    c2.add(q[0] * s.hx[i] + q[1] * s.hy[i] + q[2] * s.hz[i]);
-    c3.add(d[0] * s.hx[i] + d[1] * s.hy[i] + d[2] * s.hz[i]);
+    const double* q = rec(scratch.packed, k);
+    const double* d = rec(scratch.dpacked, k);
+    c2.add(q[0] * scratch.hx[i] + q[1] * scratch.hy[i] + q[2] * scratch.hz[i]);
+    c3.add(d[0] * scratch.hx[i] + d[1] * scratch.hy[i] + d[2] * scratch.hz[i]);
   }
   const double k2 = c2.value() * sixth, k3 = c3.value() * sixth / 3;
-  const double k0 = s.volume[r] - s.target[r];
+  const double k0 = scratch.volume[r] - scratch.target[r];
   const double t = cubic_root_near_zero(k0, c1, k2, k3);
-  for (auto k = g.slot_begin; k < g.real_end; ++k) {
-    const auto v = static_cast<std::size_t>(m.slot_point[static_cast<std::size_t>(k)]);
+  for (auto k = group.slot_begin; k < group.real_end; ++k) {
+    const auto v = static_cast<std::size_t>(corrector.slot_point[static_cast<std::size_t>(k)]);
     if (!(gamma[v] > 0)) continue;
-    const double* d = s.dpacked + record * v;
+    const double* d = scratch.dpacked + record * v;
     move(v, t * d[0], t * d[1], t * d[2]);
   }
-  s.volume[r] = s.target[r] + (k0 + t * (c1 + t * (k2 + t * k3)));
+  scratch.volume[r] = scratch.target[r] + (k0 + t * (c1 + t * (k2 + t * k3)));
   result.iterations += 1;
 }
 
 /// Coupled regions: Newton on the multipliers of the fixed directions D_s (gradient: Γ ∇V_s;
 /// normal: γ (∇V_s · n) n), J_rs = ∇V_r(p) · D_s, one face pass per step.
 void GroupSolver::newton(bool normal) {
-  for (auto run = g.vertex_begin; run < g.vertex_end; ++run) {
-    const double gv = gamma[static_cast<std::size_t>(m.run_vertex[static_cast<std::size_t>(run)])];
+  for (auto run = group.vertex_begin; run < group.vertex_end; ++run) {
+    const double gv = gamma[static_cast<std::size_t>(corrector.run_vertex[static_cast<std::size_t>(run)])];
     double nx = 0, ny = 0, nz = 0;
     if (normal) {
-      for (auto k = m.run_begin[static_cast<std::size_t>(run)]; k < run_end(run); ++k) {
+      for (auto k = corrector.run_begin[static_cast<std::size_t>(run)]; k < run_end(run); ++k) {
         const auto i = static_cast<std::size_t>(k);
-        nx += s.gx[i], ny += s.gy[i], nz += s.gz[i];
+        nx += scratch.gx[i], ny += scratch.gy[i], nz += scratch.gz[i];
       }
       const double len = std::sqrt(nx * nx + ny * ny + nz * nz);
       const double inv = len > 0 ? 1 / len : 0;
       nx *= inv, ny *= inv, nz *= inv;
     }
-    for (auto k = m.run_begin[static_cast<std::size_t>(run)]; k < run_end(run); ++k) {
+    for (auto k = corrector.run_begin[static_cast<std::size_t>(run)]; k < run_end(run); ++k) {
       const auto i = static_cast<std::size_t>(k);
       if (normal) {
-        const double h = gv * (s.gx[i] * nx + s.gy[i] * ny + s.gz[i] * nz);
-        s.dx[i] = h * nx, s.dy[i] = h * ny, s.dz[i] = h * nz;
+        const double h = gv * (scratch.gx[i] * nx + scratch.gy[i] * ny + scratch.gz[i] * nz);
+        scratch.dx[i] = h * nx, scratch.dy[i] = h * ny, scratch.dz[i] = h * nz;
       } else {
-        s.dx[i] = gv * s.gx[i], s.dy[i] = gv * s.gy[i], s.dz[i] = gv * s.gz[i];
+        scratch.dx[i] = gv * scratch.gx[i], scratch.dy[i] = gv * scratch.gy[i], scratch.dz[i] = gv * scratch.gz[i];
       }
     }
   }
   // Newton converges quadratically: one step more than the tolerance asks costs little and leaves
   // round-off, not the iteration, as the error.
-  const double stop = 0.01 * m.options.tolerance;
+  const double stop = 0.01 * corrector.options.tolerance;
   for (;;) {
     bool converged = true;
-    for (std::size_t l = 0; l < n; ++l) {
+    for (std::size_t l = 0; l < region_count; ++l) {
       const std::size_t r = region(l);
-      converged = converged && (!s.active[r] || relative_error(s.target[r], s.volume[r]) <= stop);
+      converged = converged && (!scratch.active[r] || relative_error(scratch.target[r], scratch.volume[r]) <= stop);
     }
     if (converged) break;
-    if (result.iterations >= m.options.max_iterations) break;  // the caller judges against the tolerance
+    if (result.iterations >= corrector.options.max_iterations) break;  // the caller judges against the tolerance
     solve.matrix.setZero();
-    for (auto run = g.vertex_begin; run < g.vertex_end; ++run)
-      for (auto k = m.run_begin[static_cast<std::size_t>(run)]; k < run_end(run); ++k)
-        for (auto l = m.run_begin[static_cast<std::size_t>(run)]; l < run_end(run); ++l) {
+    for (auto run = group.vertex_begin; run < group.vertex_end; ++run)
+      for (auto k = corrector.run_begin[static_cast<std::size_t>(run)]; k < run_end(run); ++k)
+        for (auto l = corrector.run_begin[static_cast<std::size_t>(run)]; l < run_end(run); ++l) {
           const auto a = static_cast<std::size_t>(k), b = static_cast<std::size_t>(l);
           solve.matrix(static_cast<Eigen::Index>(local(k)), static_cast<Eigen::Index>(local(l))) +=
-              (s.gx[a] * s.dx[b] + s.gy[a] * s.dy[b] + s.gz[a] * s.dz[b]) * sixth;
+              (scratch.gx[a] * scratch.dx[b] + scratch.gy[a] * scratch.dy[b] + scratch.gz[a] * scratch.dz[b]) * sixth;
         }
-    for (std::size_t l = 0; l < n; ++l)
-      solve.rhs[static_cast<Eigen::Index>(l)] = s.active[region(l)] ? s.target[region(l)] - s.volume[region(l)] : 0;
+    for (std::size_t l = 0; l < region_count; ++l)
+      solve.rhs[static_cast<Eigen::Index>(l)] = scratch.active[region(l)] ? scratch.target[region(l)] - scratch.volume[region(l)] : 0;
     solve_multipliers(false);
-    for (auto run = g.vertex_begin; run < g.vertex_end; ++run) {
-      const auto v = static_cast<std::size_t>(m.run_vertex[static_cast<std::size_t>(run)]);
+    for (auto run = group.vertex_begin; run < group.vertex_end; ++run) {
+      const auto v = static_cast<std::size_t>(corrector.run_vertex[static_cast<std::size_t>(run)]);
       if (!(gamma[v] > 0)) continue;
       double dx = 0, dy = 0, dz = 0;
-      for (auto k = m.run_begin[static_cast<std::size_t>(run)]; k < run_end(run); ++k) {
+      for (auto k = corrector.run_begin[static_cast<std::size_t>(run)]; k < run_end(run); ++k) {
         const auto i = static_cast<std::size_t>(k);
         const double l = solve.lambda[static_cast<Eigen::Index>(local(k))];
-        dx += l * s.dx[i], dy += l * s.dy[i], dz += l * s.dz[i];
+        dx += l * scratch.dx[i], dy += l * scratch.dy[i], dz += l * scratch.dz[i];
       }
       move(v, dx, dy, dz);
     }
-    m.pack_centroids(g.centroids, s.packed);
+    corrector.pack_centroids(group.centroids, scratch.packed);
     gather_full();
     ++result.iterations;
   }
@@ -343,30 +343,30 @@ void GroupSolver::newton(bool normal) {
 /// Scales the group's displacement back when some vertex moved further than its bound.
 void GroupSolver::limit_step() {
   double scale = 1;
-  for (auto run = g.vertex_begin; run < g.vertex_end; ++run) {
-    const auto v = static_cast<std::size_t>(m.run_vertex[static_cast<std::size_t>(run)]);
+  for (auto run = group.vertex_begin; run < group.vertex_end; ++run) {
+    const auto v = static_cast<std::size_t>(corrector.run_vertex[static_cast<std::size_t>(run)]);
     const double u = std::sqrt(u_squared(v));
-    if (u > m.bound[v]) scale = std::min(scale, m.bound[v] / u);
+    if (u > corrector.bound[v]) scale = std::min(scale, corrector.bound[v] / u);
   }
   if (!(scale < 1)) return;
-  for (auto run = g.vertex_begin; run < g.vertex_end; ++run) {
-    const auto v = static_cast<std::size_t>(m.run_vertex[static_cast<std::size_t>(run)]);
-    const double* u = s.u + record * v;
+  for (auto run = group.vertex_begin; run < group.vertex_end; ++run) {
+    const auto v = static_cast<std::size_t>(corrector.run_vertex[static_cast<std::size_t>(run)]);
+    const double* u = scratch.u + record * v;
     move(v, (scale - 1) * u[0], (scale - 1) * u[1], (scale - 1) * u[2]);
   }
-  m.pack_centroids(g.centroids, s.packed);
-  m.gather3(g, s.packed, s.gx.data(), s.gy.data(), s.gz.data());
+  corrector.pack_centroids(group.centroids, scratch.packed);
+  corrector.gather3(group, scratch.packed, scratch.gx.data(), scratch.gy.data(), scratch.gz.data());
   measure(-1);
   ++result.iterations;
-  for (std::size_t l = 0; l < n; ++l)
-    if (s.active[region(l)]) result.status[region(l)] = Status::step_limited;
+  for (std::size_t l = 0; l < region_count; ++l)
+    if (scratch.active[region(l)]) result.status[region(l)] = Status::step_limited;
 }
 
 /// Σ |u_i|²/γ_i over the group's moved vertices.
 double GroupSolver::norm_sq() const {
   double sum = 0;
-  for (auto run = g.vertex_begin; run < g.vertex_end; ++run) {
-    const auto v = static_cast<std::size_t>(m.run_vertex[static_cast<std::size_t>(run)]);
+  for (auto run = group.vertex_begin; run < group.vertex_end; ++run) {
+    const auto v = static_cast<std::size_t>(corrector.run_vertex[static_cast<std::size_t>(run)]);
     if (gamma[v] > 0) sum += (u_squared(v)) / gamma[v];
   }
   return sum;
@@ -449,22 +449,22 @@ namespace corrector_detail {
 
 void GroupSolver::start(bool gather_all) {
   const std::size_t gi = index();
-  const bool fused = g.fused;
-  if (!fused || s.dirty[gi]) {
-    std::memset(s.u + record * static_cast<std::size_t>(g.vertex_begin), 0,
-                record * static_cast<std::size_t>(g.vertex_end - g.vertex_begin) * sizeof(double));
-    s.dirty[gi] = !fused;
+  const bool fused = group.fused;
+  if (!fused || scratch.dirty[gi]) {
+    std::memset(scratch.u + record * static_cast<std::size_t>(group.vertex_begin), 0,
+                record * static_cast<std::size_t>(group.vertex_end - group.vertex_begin) * sizeof(double));
+    scratch.dirty[gi] = !fused;
   }
-  s.step[gi] = 0;
-  s.pending[gi] = fused;
+  scratch.step[gi] = 0;
+  scratch.pending[gi] = fused;
   if (fused) {
-    fused_gather(m.options.measure_efficiency);
+    fused_gather(corrector.options.measure_efficiency);
   } else if (gather_all) {
     gather_full();
   } else {
-    m.gather1(g, s.packed, 0, s.gx.data());
+    corrector.gather1(group, scratch.packed, 0, scratch.gx.data());
     measure(0);
-    m.push_back1(g, s.gx.data());
+    corrector.push_back1(group, scratch.gx.data());
   }
 }
 
@@ -472,16 +472,16 @@ bool GroupSolver::set_targets() {
   // Every region of the group that can move is solved for as soon as one of them is off its
   // target (a region at its target keeps it while its neighbours move the shared vertices).
   bool off_target = false;
-  for (const auto r32 : g.regions) {
+  for (const auto r32 : group.regions) {
     const auto r = static_cast<std::size_t>(r32);
-    result.volume_before[r] = s.volume[r];
-    const double rest = frame.targets.empty() ? s.volume[r] : frame.targets[r], strength = frame.strength.empty() ? 1.0 : frame.strength[r];
-    s.target[r] = strength == 1.0 ? rest : s.volume[r] + strength * (rest - s.volume[r]);
-    result.target[r] = s.target[r];
-    s.delta[r] = s.target[r] - s.volume[r];
-    if (m.gamma_zero[r]) result.status[r] = Status::gamma_zero;
-    off_target = off_target || (!m.gamma_zero[r] && std::isfinite(s.target[r]) &&
-                                !at_target(s.target[r], s.volume[r]));
+    result.volume_before[r] = scratch.volume[r];
+    const double rest = frame.targets.empty() ? scratch.volume[r] : frame.targets[r], strength = frame.strength.empty() ? 1.0 : frame.strength[r];
+    scratch.target[r] = strength == 1.0 ? rest : scratch.volume[r] + strength * (rest - scratch.volume[r]);
+    result.target[r] = scratch.target[r];
+    scratch.delta[r] = scratch.target[r] - scratch.volume[r];
+    if (corrector.gamma_zero[r]) result.status[r] = Status::gamma_zero;
+    off_target = off_target || (!corrector.gamma_zero[r] && std::isfinite(scratch.target[r]) &&
+                                !at_target(scratch.target[r], scratch.volume[r]));
   }
   return off_target;
 }
@@ -489,53 +489,53 @@ bool GroupSolver::set_targets() {
 bool GroupSolver::select_active(bool off_target, bool& held) {
   bool any = false;
   held = false;
-  for (const auto r32 : g.regions) {
+  for (const auto r32 : group.regions) {
     const auto r = static_cast<std::size_t>(r32);
-    const bool still = g.regions.size() > 1 && std::isfinite(s.target[r]) &&
-                       relative_error(s.target[r], s.volume[r]) <= m.options.tolerance;
-    s.active[r] = off_target && !m.gamma_zero[r] && std::isfinite(s.target[r]) && !still;
-    s.held[r] = still;
-    if (still) s.delta[r] = 0;
-    any = any || s.active[r];
+    const bool still = group.regions.size() > 1 && std::isfinite(scratch.target[r]) &&
+                       relative_error(scratch.target[r], scratch.volume[r]) <= corrector.options.tolerance;
+    scratch.active[r] = off_target && !corrector.gamma_zero[r] && std::isfinite(scratch.target[r]) && !still;
+    scratch.held[r] = still;
+    if (still) scratch.delta[r] = 0;
+    any = any || scratch.active[r];
     held = held || still;
   }
   return any;
 }
 
 void GroupSolver::hold_still(const double*& frame_gamma) {
-  if (frame_gamma != s.frame_gamma.data()) {
-    std::copy(m.gamma.begin(), m.gamma.end(), s.frame_gamma.begin());
-    frame_gamma = s.frame_gamma.data();
+  if (frame_gamma != scratch.frame_gamma.data()) {
+    std::copy(corrector.gamma.begin(), corrector.gamma.end(), scratch.frame_gamma.begin());
+    frame_gamma = scratch.frame_gamma.data();
   }
-  for (auto run = g.vertex_begin; run < g.vertex_end; ++run)
-    for (auto k = m.run_begin[static_cast<std::size_t>(run)]; k < run_end(run); ++k)
-      if (s.held[static_cast<std::size_t>(m.slot_region[static_cast<std::size_t>(k)])])
-        s.frame_gamma[static_cast<std::size_t>(m.run_vertex[static_cast<std::size_t>(run)])] = 0;
+  for (auto run = group.vertex_begin; run < group.vertex_end; ++run)
+    for (auto k = corrector.run_begin[static_cast<std::size_t>(run)]; k < run_end(run); ++k)
+      if (scratch.held[static_cast<std::size_t>(corrector.slot_region[static_cast<std::size_t>(k)])])
+        scratch.frame_gamma[static_cast<std::size_t>(corrector.run_vertex[static_cast<std::size_t>(run)])] = 0;
   gamma = frame_gamma;
 }
 
 void GroupSolver::solve_active(bool gather_all, double& norm_sq_sum, double& optimal_sq_sum) {
-  const bool fused = g.fused;
-  const bool gram_split = g.axes && m.options.axes_split == AxesSplit::gram;
-  const double optimal = fused ? (m.options.measure_efficiency ? fused_optimum() : 0.0)
-                         : gather_all && (m.options.measure_efficiency || gram_split) ? optimum() : 0.0;
+  const bool fused = group.fused;
+  const bool gram_split = group.axes && corrector.options.axes_split == AxesSplit::gram;
+  const double optimal = fused ? (corrector.options.measure_efficiency ? fused_optimum() : 0.0)
+                         : gather_all && (corrector.options.measure_efficiency || gram_split) ? optimum() : 0.0;
   if (fused) fused_cubic();
-  else if (g.axes) axes();
-  else if (g.regions.size() == 1) cubic();
-  else newton(m.method[static_cast<std::size_t>(g.regions.front())] == Method::normal);
+  else if (group.axes) axes();
+  else if (group.regions.size() == 1) cubic();
+  else newton(corrector.method[static_cast<std::size_t>(group.regions.front())] == Method::normal);
   const bool scaled = !fused || fused_limited;
   if (fused && scaled) {
     settle_pending();
-    s.dirty[index()] = 1;
+    scratch.dirty[index()] = 1;
   }
-  if (m.options.max_step > 0 && scaled) limit_step();
-  for (const auto r32 : g.regions) {
+  if (corrector.options.max_step > 0 && scaled) limit_step();
+  for (const auto r32 : group.regions) {
     const auto r = static_cast<std::size_t>(r32);
-    if (s.active[r] && result.status[r] == Status::ok &&
-        !(relative_error(s.target[r], s.volume[r]) <= m.options.tolerance))
+    if (scratch.active[r] && result.status[r] == Status::ok &&
+        !(relative_error(scratch.target[r], scratch.volume[r]) <= corrector.options.tolerance))
       result.status[r] = Status::not_converged;
   }
-  if (optimal > 0 && m.options.measure_efficiency) {
+  if (optimal > 0 && corrector.options.measure_efficiency) {
     norm_sq_sum += scaled ? norm_sq() : fused_norm;
     optimal_sq_sum += optimal;
   }
