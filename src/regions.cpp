@@ -89,6 +89,15 @@ std::vector<std::vector<Edge>> interface_segments(const std::vector<Edge>& edges
   return segments;
 }
 
+/// The distinct vertices of piece p of a boundary chain, in the order of its edges.
+std::vector<std::int32_t> piece_members(const BoundaryChain& chain, std::size_t p) {
+  std::vector<std::int32_t> members;
+  for (auto e = chain.piece_offsets[p]; e < chain.piece_offsets[p + 1]; ++e)
+    for (const auto v : chain.edges[static_cast<std::size_t>(e)])
+      if (std::find(members.begin(), members.end(), v) == members.end()) members.push_back(v);
+  return members;
+}
+
 } // namespace
 
 BoundaryChain boundary_chain(std::span<const Triangle> triangles, std::span<const std::int32_t> faces) {
@@ -149,10 +158,7 @@ BoundaryChain boundary_chain(std::span<const Triangle> triangles, std::span<cons
 double fan_area(const Positions& rest, const BoundaryChain& chain) {
   double area = 0;
   for (std::size_t p = 0; p < chain.pieces(); ++p) {
-    std::vector<std::int32_t> members;
-    for (auto e = chain.piece_offsets[p]; e < chain.piece_offsets[p + 1]; ++e)
-      for (const auto v : chain.edges[static_cast<std::size_t>(e)])
-        if (std::find(members.begin(), members.end(), v) == members.end()) members.push_back(v);
+    const std::vector<std::int32_t> members = piece_members(chain, p);
     Positions points;
     points.resize(rest.size() + 1);
     std::copy(rest.x.begin(), rest.x.end(), points.x.begin());
@@ -175,43 +181,47 @@ double fan_area(const Positions& rest, const BoundaryChain& chain) {
   return area;
 }
 
-VolumeLayout build_volume_layout(const Positions& rest, std::span<const Triangle> triangles,
-                                 std::span<const std::int32_t> face_region,
-                                 std::span<const std::int32_t> face_component, std::size_t region_count,
-                                 LayoutAreas* areas) {
-  assert(face_region.size() == triangles.size() && face_component.size() == triangles.size());
-  VolumeLayout layout;
-  layout.vertex_count = rest.size();
-  layout.region_count = region_count;
-  std::vector<std::int32_t> point_component(rest.size(), -1);
-  std::int32_t components = 0;
-  for (std::size_t f = 0; f < triangles.size(); ++f) {
-    if (face_region[f] < 0) continue;
-    assert(static_cast<std::size_t>(face_region[f]) < region_count);
-    layout.triangles.push_back(triangles[f]);
-    layout.triangle_region.push_back(face_region[f]);
-    for (const auto v : triangles[f]) point_component[static_cast<std::size_t>(v)] = face_component[f];
-    components = std::max(components, face_component[f] + 1);
-  }
-  const std::size_t mesh_faces = layout.triangles.size();
+namespace {
 
-  // Fans over the boundaries of the mesh itself (holes, odd non-manifold edges), per component.
-  std::vector<std::vector<std::int32_t>> component_faces(static_cast<std::size_t>(components));
-  for (std::size_t t = 0, f = 0; f < triangles.size(); ++f)
-    if (face_region[f] >= 0) component_faces[static_cast<std::size_t>(face_component[f])].push_back(static_cast<std::int32_t>(t++));
-  const auto new_point = [&](std::vector<std::int32_t> members, std::int32_t component) {
+/// The layout being built, with the component of each of its points (mesh vertices, then centroids).
+struct LayoutBuild {
+  VolumeLayout& layout;
+  std::vector<std::int32_t> point_component;
+  std::int32_t components = 0;
+
+  /// A centroid of `members` (mesh vertices of `component`): its point id.
+  std::int32_t new_point(std::vector<std::int32_t> members, std::int32_t component) {
     layout.centroids.push_back(std::move(members));
     point_component.push_back(component);
     return static_cast<std::int32_t>(layout.vertex_count + layout.centroids.size() - 1);
-  };
+  }
+};
+
+/// The mesh faces that belong to a region, and the component of each of their vertices.
+void add_mesh_faces(LayoutBuild& build, std::span<const Triangle> triangles, std::span<const std::int32_t> face_region,
+                    std::span<const std::int32_t> face_component) {
+  VolumeLayout& layout = build.layout;
+  for (std::size_t f = 0; f < triangles.size(); ++f) {
+    if (face_region[f] < 0) continue;
+    assert(static_cast<std::size_t>(face_region[f]) < layout.region_count);
+    layout.triangles.push_back(triangles[f]);
+    layout.triangle_region.push_back(face_region[f]);
+    for (const auto v : triangles[f]) build.point_component[static_cast<std::size_t>(v)] = face_component[f];
+    build.components = std::max(build.components, face_component[f] + 1);
+  }
+}
+
+/// Fans over the boundaries of the mesh itself (holes, odd non-manifold edges), per component.
+void add_hole_fans(LayoutBuild& build, std::span<const std::int32_t> face_region,
+                   std::span<const std::int32_t> face_component) {
+  VolumeLayout& layout = build.layout;
+  std::vector<std::vector<std::int32_t>> component_faces(static_cast<std::size_t>(build.components));
+  for (std::size_t t = 0, f = 0; f < face_region.size(); ++f)
+    if (face_region[f] >= 0) component_faces[static_cast<std::size_t>(face_component[f])].push_back(static_cast<std::int32_t>(t++));
   for (std::size_t c = 0; c < component_faces.size(); ++c) {
     const BoundaryChain chain = boundary_chain(layout.triangles, component_faces[c]);
     for (std::size_t p = 0; p < chain.pieces(); ++p) {
-      std::vector<std::int32_t> members;
-      for (auto e = chain.piece_offsets[p]; e < chain.piece_offsets[p + 1]; ++e)
-        for (const auto v : chain.edges[static_cast<std::size_t>(e)])
-          if (std::find(members.begin(), members.end(), v) == members.end()) members.push_back(v);
-      const std::int32_t centre = new_point(std::move(members), static_cast<std::int32_t>(c));
+      const std::int32_t centre = build.new_point(piece_members(chain, p), static_cast<std::int32_t>(c));
       for (auto e = chain.piece_offsets[p]; e < chain.piece_offsets[p + 1]; ++e) {
         const Edge& edge = chain.edges[static_cast<std::size_t>(e)];
         layout.triangles.push_back({centre, edge[1], edge[0]});
@@ -219,14 +229,19 @@ VolumeLayout build_volume_layout(const Positions& rest, std::span<const Triangle
       }
     }
   }
+}
 
-  // Interfaces between regions: per undirected edge, the net use of every region.
+/// (r, r') with r < r' → the edges between the two regions, as r uses them.
+using Interfaces = std::map<std::pair<std::int32_t, std::int32_t>, std::vector<Edge>>;
+
+/// Interfaces between regions: per undirected edge, the net use of every region.
+Interfaces region_interfaces(const VolumeLayout& layout) {
   std::vector<EdgeUse> uses;
   uses.reserve(3 * layout.triangles.size());
   for (std::size_t t = 0; t < layout.triangles.size(); ++t)
     add_uses(layout.triangles[t], layout.triangle_region[t], static_cast<std::int32_t>(t), uses);
   sort_uses(uses);
-  std::map<std::pair<std::int32_t, std::int32_t>, std::vector<Edge>> interfaces;  // (r, r') → edges as r uses them
+  Interfaces interfaces;
   for (std::size_t i = 0; i < uses.size();) {
     std::size_t j = i;
     std::vector<std::pair<std::int32_t, int>> positive, negative;  // (region, count)
@@ -248,25 +263,31 @@ VolumeLayout build_volume_layout(const Positions& rest, std::span<const Triangle
     }
     i = j;
   }
+  return interfaces;
+}
 
-  // Junctions: points on two or more interfaces.
-  std::vector<int> interfaces_at(point_component.size(), 0);
+/// Junctions: per point (of `points`), whether it lies on two or more interfaces.
+std::vector<std::uint8_t> junction_points(const Interfaces& interfaces, std::size_t points) {
+  std::vector<int> interfaces_at(points, 0);
   for (const auto& [pair, edges] : interfaces) {
-    std::vector<std::int32_t> points;
-    for (const Edge& e : edges) points.insert(points.end(), e.begin(), e.end());
-    std::sort(points.begin(), points.end());
-    points.erase(std::unique(points.begin(), points.end()), points.end());
-    for (const auto v : points) ++interfaces_at[static_cast<std::size_t>(v)];
+    std::vector<std::int32_t> ends;
+    for (const Edge& e : edges) ends.insert(ends.end(), e.begin(), e.end());
+    std::sort(ends.begin(), ends.end());
+    ends.erase(std::unique(ends.begin(), ends.end()), ends.end());
+    for (const auto v : ends) ++interfaces_at[static_cast<std::size_t>(v)];
   }
   std::vector<std::uint8_t> junction(interfaces_at.size(), 0);
   for (std::size_t v = 0; v < interfaces_at.size(); ++v) junction[v] = interfaces_at[v] >= 2;
+  return junction;
+}
 
-  if (areas) {
-    areas->region_surface.assign(region_count, 0.0);
-    areas->region_cut.assign(region_count, 0.0);
-    areas->region_cuts.assign(region_count, 0);
-  }
-  std::vector<std::int32_t> anchor_of(static_cast<std::size_t>(components), -1);
+/// Fans over every interface segment, one per side, and the wedges that close an open segment
+/// against its component's anchor; counts the cuts of each region into `areas`. Returns the end of
+/// the fans (the wedges follow).
+std::size_t add_cut_fans(LayoutBuild& build, const Interfaces& interfaces, const std::vector<std::uint8_t>& junction,
+                         LayoutAreas* areas) {
+  VolumeLayout& layout = build.layout;
+  std::vector<std::int32_t> anchor_of(static_cast<std::size_t>(build.components), -1);
   const auto anchor = [&](std::int32_t component) {
     auto& a = anchor_of[static_cast<std::size_t>(component)];
     if (a < 0) {
@@ -280,13 +301,12 @@ VolumeLayout build_volume_layout(const Positions& rest, std::span<const Triangle
     std::int32_t region;
   };
   std::vector<Wedge> wedges;
-  const std::size_t hole_fans_end = layout.triangles.size();
   for (const auto& [pair, edges] : interfaces) {
     const auto [r, s] = pair;
     for (const auto& run : interface_segments(edges, junction)) {
       std::vector<std::int32_t> members = run_points(run);
-      const std::int32_t component = point_component[static_cast<std::size_t>(run.front()[0])];
-      const std::int32_t centre = new_point(std::move(members), component);
+      const std::int32_t component = build.point_component[static_cast<std::size_t>(run.front()[0])];
+      const std::int32_t centre = build.new_point(std::move(members), component);
       for (const Edge& e : run) {
         layout.triangles.push_back({e[1], e[0], centre});
         layout.triangle_region.push_back(r);
@@ -314,19 +334,48 @@ VolumeLayout build_volume_layout(const Positions& rest, std::span<const Triangle
     layout.triangles.push_back(w.t);
     layout.triangle_region.push_back(w.region);
   }
+  return cut_fans_end;
+}
 
-  if (areas) {
-    Positions points;
-    layout_points(layout, rest, std::vector<std::array<double, 3>>(layout.anchor_component.size(), {0, 0, 0}), points);
-    for (std::size_t t = 0; t < cut_fans_end; ++t) {
-      if (t >= mesh_faces && t < hole_fans_end) continue;  // fans over mesh boundaries: not reported
-      const Triangle& tri = layout.triangles[t];
-      const auto region = static_cast<std::size_t>(layout.triangle_region[t]);
-      const double area = triangle_area(points, tri);
-      if (t < mesh_faces) areas->region_surface[region] += area;
-      else areas->region_cut[region] += area;
-    }
+/// Each region's surface (its mesh faces) and cut area (its interface fans) at rest, anchors at 0.
+void add_layout_areas(const VolumeLayout& layout, const Positions& rest, std::size_t mesh_faces,
+                      std::size_t hole_fans_end, std::size_t cut_fans_end, LayoutAreas& areas) {
+  Positions points;
+  layout_points(layout, rest, std::vector<std::array<double, 3>>(layout.anchor_component.size(), {0, 0, 0}), points);
+  for (std::size_t t = 0; t < cut_fans_end; ++t) {
+    if (t >= mesh_faces && t < hole_fans_end) continue;  // fans over mesh boundaries: not reported
+    const Triangle& tri = layout.triangles[t];
+    const auto region = static_cast<std::size_t>(layout.triangle_region[t]);
+    const double area = triangle_area(points, tri);
+    if (t < mesh_faces) areas.region_surface[region] += area;
+    else areas.region_cut[region] += area;
   }
+}
+
+} // namespace
+
+VolumeLayout build_volume_layout(const Positions& rest, std::span<const Triangle> triangles,
+                                 std::span<const std::int32_t> face_region,
+                                 std::span<const std::int32_t> face_component, std::size_t region_count,
+                                 LayoutAreas* areas) {
+  assert(face_region.size() == triangles.size() && face_component.size() == triangles.size());
+  VolumeLayout layout;
+  layout.vertex_count = rest.size();
+  layout.region_count = region_count;
+  LayoutBuild build{layout, std::vector<std::int32_t>(rest.size(), -1)};
+  add_mesh_faces(build, triangles, face_region, face_component);
+  const std::size_t mesh_faces = layout.triangles.size();
+  add_hole_fans(build, face_region, face_component);
+  const std::size_t hole_fans_end = layout.triangles.size();
+  const Interfaces interfaces = region_interfaces(layout);
+  const std::vector<std::uint8_t> junction = junction_points(interfaces, build.point_component.size());
+  if (areas) {
+    areas->region_surface.assign(region_count, 0.0);
+    areas->region_cut.assign(region_count, 0.0);
+    areas->region_cuts.assign(region_count, 0);
+  }
+  const std::size_t cut_fans_end = add_cut_fans(build, interfaces, junction, areas);
+  if (areas) add_layout_areas(layout, rest, mesh_faces, hole_fans_end, cut_fans_end, *areas);
   return layout;
 }
 

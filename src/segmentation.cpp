@@ -296,6 +296,78 @@ Segmentation finish(const Surface& s, std::vector<std::int32_t> label, std::size
 
 double total_area(const Surface& s) { return std::accumulate(s.area.begin(), s.area.end(), 0.0); }
 
+/// Per welded vertex: its dominant joint (the largest weight, ties to the lower joint; −1 without
+/// weight) and γ = 1 − that weight.
+void dominant_weights(const Influences& influences, std::size_t nv, std::vector<int>& dominant,
+                      std::vector<double>& gamma) {
+  const auto width = static_cast<std::size_t>(influences.width);
+  dominant.assign(nv, -1);
+  gamma.assign(nv, 1.0);
+  for (std::size_t v = 0; v < nv; ++v) {
+    double best = 0;
+    for (std::size_t k = 0; k < width; ++k) {
+      const double w = influences.weight[v * width + k];
+      const int j = influences.joint[v * width + k];
+      if (w > best || (w == best && w > 0 && j < dominant[v])) best = w, dominant[v] = j;
+    }
+    gamma[v] = 1 - best;
+  }
+}
+
+/// The candidate borders of the bone a → b: (t, mean γ) of the `owned` vertices within `half` of t
+/// along the bone (t = 0 at a, 1 at b), where at least options.min_border_vertices are; every
+/// owned vertex's t into `along`.
+struct BorderSearch {
+  const Positions& p;
+  const std::vector<double>& gamma;
+  const ZoneOptions& options;
+  std::vector<double>& along;
+  std::vector<std::pair<double, double>> candidates{};  // (t, mean γ)
+  double least = std::numeric_limits<double>::infinity();
+
+  void search(const std::array<double, 3>& a, const std::array<double, 3>& b, const std::vector<std::int32_t>& owned) {
+    const double ex = b[0] - a[0], ey = b[1] - a[1], ez = b[2] - a[2];
+    const double length_sq = ex * ex + ey * ey + ez * ez;
+    const auto window = [&](double t, double half) {
+      double sum = 0;
+      int count = 0;
+      for (const auto v : owned) {
+        const auto i = static_cast<std::size_t>(v);
+        const double tv = ((p.x[i] - a[0]) * ex + (p.y[i] - a[1]) * ey + (p.z[i] - a[2]) * ez) / length_sq;
+        along[i] = tv;
+        if (std::abs(tv - t) <= half) sum += gamma[i], ++count;
+      }
+      if (count >= options.min_border_vertices) {
+        candidates.emplace_back(t, sum / count);
+        least = std::min(least, sum / count);
+      }
+    };
+    if (length_sq > 0) {
+      for (int k = 0; k <= 10; ++k) window(0.25 + 0.05 * k, 0.1);
+      if (candidates.empty()) window(0.5, 0.25);  // a coarse mesh: one ring or two along the bone
+    }
+  }
+};
+
+/// Each face's zone: the zone most of its vertices are in (ties to the lower zone), −1 for none.
+std::vector<std::int32_t> face_zones(const Topology& topology, const std::vector<std::int32_t>& vertex_zone) {
+  std::vector<std::int32_t> label(topology.triangles.size(), -1);
+  for (std::size_t f = 0; f < label.size(); ++f) {
+    const auto& t = topology.triangles[f];
+    std::int32_t best = -1;
+    int votes = 0;
+    for (int k = 0; k < 3; ++k) {
+      const auto z = vertex_zone[static_cast<std::size_t>(t[k])];
+      if (z < 0) continue;
+      int n = 0;
+      for (int m = 0; m < 3; ++m) n += vertex_zone[static_cast<std::size_t>(t[m])] == z;
+      if (n > votes || (n == votes && z < best)) votes = n, best = z;
+    }
+    label[f] = best;
+  }
+  return label;
+}
+
 } // namespace
 
 SkeletonInfo skeleton_info(const Asset& asset, const Skin& skin) {
@@ -342,18 +414,9 @@ Segmentation segment_by_zones(const Topology& topology, const Influences& influe
     return segment_by_labels(topology, influences, skeleton, std::move(label),
                              {.min_area_fraction = 0.0, .skeleton_guide = false});
   }
-  const auto& p = topology.rest;
-  std::vector<int> dominant(nv, -1);
-  std::vector<double> gamma(nv, 1.0);
-  for (std::size_t v = 0; v < nv; ++v) {
-    double best = 0;
-    for (std::size_t k = 0; k < width; ++k) {
-      const double w = influences.weight[v * width + k];
-      const int j = influences.joint[v * width + k];
-      if (w > best || (w == best && w > 0 && j < dominant[v])) best = w, dominant[v] = j;
-    }
-    gamma[v] = 1 - best;
-  }
+  std::vector<int> dominant;
+  std::vector<double> gamma;
+  dominant_weights(influences, nv, dominant, gamma);
   std::vector<std::vector<int>> children(J);
   for (std::size_t j = 0; j < J; ++j)
     if (s.drives[j] && s.parent[j] >= 0) children[static_cast<std::size_t>(s.parent[j])].push_back(static_cast<int>(j));
@@ -377,30 +440,10 @@ Segmentation segment_by_zones(const Topology& topology, const Influences& influe
     if (children[d].size() != 1) continue;
     const auto c = static_cast<std::size_t>(children[d].front());
     out.child[d] = static_cast<int>(c);
-    const auto& a = skeleton.joint_position[d];
-    const auto& b = skeleton.joint_position[c];
-    const double ex = b[0] - a[0], ey = b[1] - a[1], ez = b[2] - a[2];
-    const double length_sq = ex * ex + ey * ey + ez * ez;
-    double least = std::numeric_limits<double>::infinity();
-    std::vector<std::pair<double, double>> candidates;  // (t, mean γ)
-    const auto window = [&](double t, double half) {
-      double sum = 0;
-      int count = 0;
-      for (const auto v : owned[d]) {
-        const auto i = static_cast<std::size_t>(v);
-        const double tv = ((p.x[i] - a[0]) * ex + (p.y[i] - a[1]) * ey + (p.z[i] - a[2]) * ez) / length_sq;
-        along[i] = tv;
-        if (std::abs(tv - t) <= half) sum += gamma[i], ++count;
-      }
-      if (count >= options.min_border_vertices) {
-        candidates.emplace_back(t, sum / count);
-        least = std::min(least, sum / count);
-      }
-    };
-    if (length_sq > 0) {
-      for (int k = 0; k <= 10; ++k) window(0.25 + 0.05 * k, 0.1);
-      if (candidates.empty()) window(0.5, 0.25);  // a coarse mesh: one ring or two along the bone
-    }
+    BorderSearch border{topology.rest, gamma, options, along};
+    border.search(skeleton.joint_position[d], skeleton.joint_position[c], owned[d]);
+    const auto& candidates = border.candidates;
+    const double least = border.least;
     if (!(least <= options.max_border_gamma)) {
       out.merged.push_back(candidates.empty()
                                ? fmt::format("bone '{}' → '{}': too short or too few vertices for a border: joined to its neighbours' zone", name(d), name(c))
@@ -422,20 +465,7 @@ Segmentation segment_by_zones(const Topology& topology, const Influences& influe
     const bool tail = !std::isnan(out.t[d]) && along[v] >= out.t[d];
     vertex_zone[v] = static_cast<std::int32_t>(zone.find(tail ? static_cast<std::size_t>(out.child[d]) : d));
   }
-  std::vector<std::int32_t> label(nf, -1);
-  for (std::size_t f = 0; f < nf; ++f) {
-    const auto& t = topology.triangles[f];
-    std::int32_t best = -1;
-    int votes = 0;
-    for (int k = 0; k < 3; ++k) {
-      const auto z = vertex_zone[static_cast<std::size_t>(t[k])];
-      if (z < 0) continue;
-      int n = 0;
-      for (int m = 0; m < 3; ++m) n += vertex_zone[static_cast<std::size_t>(t[m])] == z;
-      if (n > votes || (n == votes && z < best)) votes = n, best = z;
-    }
-    label[f] = best;
-  }
+  std::vector<std::int32_t> label = face_zones(topology, vertex_zone);
   // Zones never span components: a zone's pieces on separate components are separate labels.
   const auto components = static_cast<std::int64_t>(topology.components.size()) + 1;
   for (std::size_t f = 0; f < nf; ++f)

@@ -29,20 +29,10 @@ ALLOWED = {
         'the frame loop is being reworked to one solve that reaches its target (issue 25)',
     'src/pipeline/contact_plan.cpp:detail::plan_contact':
         'contact planning is being reworked with the frame loop (issue 25)',
-    'src/regions.cpp:build_volume_layout':
-        'regions.cpp is being changed by others; to be cut along its phases after that',
-    'src/segmentation.cpp:segment_by_zones':
-        'segmentation.cpp is being changed by others; to be cut along its phases after that',
     'src/cgal/intersections.cpp:SelfIntersections::build_patches':
         'not reached yet: the exact self-intersection patches',
     'src/cgal/intersections.cpp:SelfIntersections::find_contour':
         'not reached yet: the exact self-intersection contours',
-    'src/synth/marching_tetrahedra.cpp:marching_tetrahedra':
-        'not reached yet: the tetrahedral grid walk of the synthetic creatures',
-    'src/io/gltf_encoding.cpp:AccessorReader::read':
-        'not reached yet: one switch over the glTF component types and normalisation',
-    'src/io/gltf_read.cpp:Reader::read_mesh':
-        'not reached yet: primitives, attributes and morph targets of one glTF mesh',
 }
 
 

@@ -66,39 +66,64 @@ public:
       fail(fmt::format("accessor {} out of range (the file has {} accessors)", index, model_.accessors.size()));
     const auto& accessor = model_.accessors[static_cast<std::size_t>(index)];
     const std::string name = fmt::format("accessors[{}]", index);
-    const int components = type_components(accessor.type);
-    if (components == 0 || (!request.components.empty() &&
-                            std::find(request.components.begin(), request.components.end(), components) ==
-                                request.components.end())) {
-      std::string expected;
-      for (int c : request.components) expected += (expected.empty() ? "" : " or ") + type_name(c);
-      fail(fmt::format("{} has type {}, expected {}", name, type_name(components), expected.empty() ? "a known type" : expected));
-    }
-    const std::size_t size = component_bytes(accessor.componentType);
-    if (size == 0 || (!request.component_types.empty() &&
-                      std::find(request.component_types.begin(), request.component_types.end(),
-                                accessor.componentType) == request.component_types.end()))
-      fail(fmt::format("{} has unsupported componentType {}", name, accessor.componentType));
-    const bool normalized = accessor.componentType != float32 && accessor.componentType != float64 &&
-                            (accessor.normalized || request.normalize == Normalize::integers);
-
-    const int columns = type_columns(accessor.type);
-    const int rows = components / columns;
-    std::size_t column_bytes = static_cast<std::size_t>(rows) * size;
-    if (columns > 1) column_bytes = (column_bytes + 3) / 4 * 4;
-    const std::size_t element_bytes = column_bytes * static_cast<std::size_t>(columns);
-    const std::size_t count = accessor.count;
-
+    const ElementLayout element = element_layout(accessor, name, request);
     AccessorData out;
-    out.components = components;
-    out.count = count;
-    auto decode_element = [&](const unsigned char* p, double* dst) {
+    out.components = element.components;
+    out.count = accessor.count;
+    read_dense(accessor, name, element, out);
+    if (accessor.sparse.isSparse) read_sparse(accessor, name, element, out);
+    return out;
+  }
+
+private:
+  /// How one element of an accessor lies in its buffer (matrix columns padded to 4 bytes).
+  struct ElementLayout {
+    int components = 0, columns = 1, rows = 0, component_type = 0;
+    std::size_t size = 0, column_bytes = 0, element_bytes = 0;
+    bool normalized = false;
+
+    void decode_element(const unsigned char* p, double* dst) const {
       for (int c = 0; c < columns; ++c)
         for (int r = 0; r < rows; ++r)
           dst[c * rows + r] = decode(p + static_cast<std::size_t>(c) * column_bytes + static_cast<std::size_t>(r) * size,
-                                     accessor.componentType, normalized);
-    };
+                                     component_type, normalized);
+    }
+  };
 
+  /// The accessor's element layout, failing when its type or component type is not one requested.
+  ElementLayout element_layout(const tinygltf::Accessor& accessor, const std::string& name,
+                               const AccessorRequest& request) const {
+    ElementLayout e;
+    e.components = type_components(accessor.type);
+    if (e.components == 0 || (!request.components.empty() &&
+                              std::find(request.components.begin(), request.components.end(), e.components) ==
+                                  request.components.end())) {
+      std::string expected;
+      for (int c : request.components) expected += (expected.empty() ? "" : " or ") + type_name(c);
+      fail(fmt::format("{} has type {}, expected {}", name, type_name(e.components), expected.empty() ? "a known type" : expected));
+    }
+    e.size = component_bytes(accessor.componentType);
+    if (e.size == 0 || (!request.component_types.empty() &&
+                        std::find(request.component_types.begin(), request.component_types.end(),
+                                  accessor.componentType) == request.component_types.end()))
+      fail(fmt::format("{} has unsupported componentType {}", name, accessor.componentType));
+    e.component_type = accessor.componentType;
+    e.normalized = accessor.componentType != float32 && accessor.componentType != float64 &&
+                   (accessor.normalized || request.normalize == Normalize::integers);
+    e.columns = type_columns(accessor.type);
+    e.rows = e.components / e.columns;
+    e.column_bytes = static_cast<std::size_t>(e.rows) * e.size;
+    if (e.columns > 1) e.column_bytes = (e.column_bytes + 3) / 4 * 4;
+    e.element_bytes = e.column_bytes * static_cast<std::size_t>(e.columns);
+    return e;
+  }
+
+  /// The accessor's own elements (zeros without a buffer view) into out.values.
+  void read_dense(const tinygltf::Accessor& accessor, const std::string& name, const ElementLayout& element,
+                  AccessorData& out) const {
+    const std::size_t count = accessor.count;
+    const int components = element.components;
+    const std::size_t element_bytes = element.element_bytes;
     if (accessor.bufferView >= 0) {
       std::size_t length = 0, stride = 0;
       const unsigned char* base = view_bytes(accessor.bufferView, name, length, stride);
@@ -114,11 +139,11 @@ public:
       out.values.resize(count * static_cast<std::size_t>(components));
       const unsigned char* p = base + accessor.byteOffset;
       double* dst = out.values.data();
-      if (accessor.componentType == float32 && columns == 1) {
+      if (accessor.componentType == float32 && element.columns == 1) {
         for (std::size_t i = 0; i < count; ++i, p += stride)
           for (int c = 0; c < components; ++c) *dst++ = load<float>(p + static_cast<std::size_t>(c) * 4);
       } else {
-        for (std::size_t i = 0; i < count; ++i, p += stride, dst += components) decode_element(p, dst);
+        for (std::size_t i = 0; i < count; ++i, p += stride, dst += components) element.decode_element(p, dst);
       }
     } else {
       constexpr std::size_t max_zero_values = std::size_t{1} << 28;
@@ -126,37 +151,39 @@ public:
         fail(fmt::format("{} declares {} elements without any data", name, count));
       out.values.assign(count * static_cast<std::size_t>(components), 0.0);
     }
-
-    if (accessor.sparse.isSparse) {
-      const std::string sparse = name + ".sparse";
-      const auto& sp = accessor.sparse;
-      if (sp.count < 0 || static_cast<std::size_t>(sp.count) > count)
-        fail(fmt::format("{}.count {} exceeds the accessor count {}", sparse, sp.count, count));
-      const auto n = static_cast<std::size_t>(sp.count);
-      const std::size_t index_size = component_bytes(sp.indices.componentType);
-      if (sp.indices.componentType != ubyte && sp.indices.componentType != ushort && sp.indices.componentType != uint)
-        fail(fmt::format("{}.indices has unsupported componentType {}", sparse, sp.indices.componentType));
-      std::size_t index_length = 0, value_length = 0, unused_stride = 0;
-      const unsigned char* indices = view_bytes(sp.indices.bufferView, sparse + ".indices", index_length, unused_stride);
-      const unsigned char* values = view_bytes(sp.values.bufferView, sparse + ".values", value_length, unused_stride);
-      const auto index_offset = static_cast<std::size_t>(std::max(sp.indices.byteOffset, 0));
-      const auto value_offset = static_cast<std::size_t>(std::max(sp.values.byteOffset, 0));
-      if (index_offset > index_length || n > (index_length - index_offset) / index_size)
-        fail(fmt::format("{}.indices ({} indices from byte {}) extends beyond bufferViews[{}] ({} bytes)", sparse, n,
-                         index_offset, sp.indices.bufferView, index_length));
-      if (value_offset > value_length || n > (value_length - value_offset) / element_bytes)
-        fail(fmt::format("{}.values ({} elements from byte {}) extends beyond bufferViews[{}] ({} bytes)", sparse, n,
-                         value_offset, sp.values.bufferView, value_length));
-      for (std::size_t k = 0; k < n; ++k) {
-        const auto target = static_cast<std::size_t>(decode(indices + index_offset + k * index_size, sp.indices.componentType, false));
-        if (target >= count) fail(fmt::format("{}.indices[{}] = {} is out of range (count {})", sparse, k, target, count));
-        decode_element(values + value_offset + k * element_bytes, out.values.data() + target * static_cast<std::size_t>(components));
-      }
-    }
-    return out;
   }
 
-private:
+  /// The sparse substitution of the accessor, applied to out.values.
+  void read_sparse(const tinygltf::Accessor& accessor, const std::string& name, const ElementLayout& element,
+                   AccessorData& out) const {
+    const std::size_t count = accessor.count, element_bytes = element.element_bytes;
+    const int components = element.components;
+    const std::string sparse = name + ".sparse";
+    const auto& sp = accessor.sparse;
+    if (sp.count < 0 || static_cast<std::size_t>(sp.count) > count)
+      fail(fmt::format("{}.count {} exceeds the accessor count {}", sparse, sp.count, count));
+    const auto n = static_cast<std::size_t>(sp.count);
+    const std::size_t index_size = component_bytes(sp.indices.componentType);
+    if (sp.indices.componentType != ubyte && sp.indices.componentType != ushort && sp.indices.componentType != uint)
+      fail(fmt::format("{}.indices has unsupported componentType {}", sparse, sp.indices.componentType));
+    std::size_t index_length = 0, value_length = 0, unused_stride = 0;
+    const unsigned char* indices = view_bytes(sp.indices.bufferView, sparse + ".indices", index_length, unused_stride);
+    const unsigned char* values = view_bytes(sp.values.bufferView, sparse + ".values", value_length, unused_stride);
+    const auto index_offset = static_cast<std::size_t>(std::max(sp.indices.byteOffset, 0));
+    const auto value_offset = static_cast<std::size_t>(std::max(sp.values.byteOffset, 0));
+    if (index_offset > index_length || n > (index_length - index_offset) / index_size)
+      fail(fmt::format("{}.indices ({} indices from byte {}) extends beyond bufferViews[{}] ({} bytes)", sparse, n,
+                       index_offset, sp.indices.bufferView, index_length));
+    if (value_offset > value_length || n > (value_length - value_offset) / element_bytes)
+      fail(fmt::format("{}.values ({} elements from byte {}) extends beyond bufferViews[{}] ({} bytes)", sparse, n,
+                       value_offset, sp.values.bufferView, value_length));
+    for (std::size_t k = 0; k < n; ++k) {
+      const auto target = static_cast<std::size_t>(decode(indices + index_offset + k * index_size, sp.indices.componentType, false));
+      if (target >= count) fail(fmt::format("{}.indices[{}] = {} is out of range (count {})", sparse, k, target, count));
+      element.decode_element(values + value_offset + k * element_bytes, out.values.data() + target * static_cast<std::size_t>(components));
+    }
+  }
+
   [[noreturn]] void fail(const std::string& problem) const { throw InputError(file_, element_ + ": " + problem); }
 
   /// The bytes of buffer view `index`, validated against its buffer.

@@ -320,11 +320,9 @@ private:
     return out;
   }
 
-  Mesh read_mesh(int m) {
+  /// The triangle primitives of mesh m (other modes are skipped with a warning).
+  std::vector<PrimitiveData> read_primitives(int m, const std::string& element) {
     const auto& src = model_.meshes[static_cast<std::size_t>(m)];
-    const std::string element = fmt::format("meshes[{}]", m);
-    Mesh mesh;
-    mesh.name = src.name;
     std::vector<PrimitiveData> parts;
     for (std::size_t p = 0; p < src.primitives.size(); ++p) {
       const auto& primitive = src.primitives[p];
@@ -340,7 +338,53 @@ private:
       }
       parts.push_back(read_primitive(m, static_cast<int>(p), mode));
     }
+    return parts;
+  }
 
+  /// The primitives one after the other in one mesh: positions, triangles, influences of `width`
+  /// slots (none: 0), morph targets and, when `gamma`, _VOLSKIN_GAMMA.
+  static void join_primitives(const std::vector<PrimitiveData>& parts, int width, bool gamma, std::size_t target_count,
+                              std::size_t vertices, std::size_t triangles, Mesh& mesh) {
+    mesh.positions.resize(vertices);
+    mesh.triangles.reserve(triangles);
+    mesh.morph_targets.assign(target_count, Positions{});
+    for (auto& target : mesh.morph_targets) target.assign(vertices, 0.0);
+    if (width > 0) {
+      mesh.influences.width = width;
+      mesh.influences.joint.assign(vertices * static_cast<std::size_t>(width), 0);
+      mesh.influences.weight.assign(vertices * static_cast<std::size_t>(width), 0.0);
+    }
+    if (gamma) mesh.gamma.emplace(vertices, 0.0);
+    for (const auto& part : parts) {
+      const std::size_t first = part.range.first_vertex;
+      for (std::size_t v = 0; v < part.range.vertex_count; ++v)
+        mesh.positions.set(first + v, {part.positions[3 * v], part.positions[3 * v + 1], part.positions[3 * v + 2]});
+      const auto offset = static_cast<std::int32_t>(first);
+      for (const auto& t : part.triangles) mesh.triangles.push_back({t[0] + offset, t[1] + offset, t[2] + offset});
+      if (width > 0) {
+        const auto pw = static_cast<std::size_t>(part.width), w = static_cast<std::size_t>(width);
+        for (std::size_t v = 0; v < part.range.vertex_count; ++v)
+          for (std::size_t s = 0; s < pw; ++s) {
+            mesh.influences.joint[(first + v) * w + s] = static_cast<std::int32_t>(part.joints[v * pw + s]);
+            mesh.influences.weight[(first + v) * w + s] = part.weights[v * pw + s];
+          }
+      }
+      for (std::size_t t = 0; t < target_count; ++t) {
+        if (part.targets[t].empty()) continue;
+        for (std::size_t v = 0; v < part.range.vertex_count; ++v)
+          mesh.morph_targets[t].set(first + v, {part.targets[t][3 * v], part.targets[t][3 * v + 1], part.targets[t][3 * v + 2]});
+      }
+      if (gamma) std::copy(part.gamma->begin(), part.gamma->end(), mesh.gamma->begin() + static_cast<std::ptrdiff_t>(first));
+      mesh.primitives.push_back(part.range);
+    }
+  }
+
+  Mesh read_mesh(int m) {
+    const auto& src = model_.meshes[static_cast<std::size_t>(m)];
+    const std::string element = fmt::format("meshes[{}]", m);
+    Mesh mesh;
+    mesh.name = src.name;
+    std::vector<PrimitiveData> parts = read_primitives(m, element);
     const std::size_t target_count = src.primitives.empty() ? 0 : src.primitives[0].targets.size();
     int width = 0;
     bool all_skinned = !parts.empty(), any_skinned = false, all_gamma = !parts.empty(), any_gamma = false;
@@ -367,39 +411,7 @@ private:
       width = 0;
     }
     if (any_gamma && !all_gamma) warn(element, "only some primitives have _VOLSKIN_GAMMA; the attribute is ignored");
-
-    mesh.positions.resize(vertices);
-    mesh.triangles.reserve(triangles);
-    mesh.morph_targets.assign(target_count, Positions{});
-    for (auto& target : mesh.morph_targets) target.assign(vertices, 0.0);
-    if (width > 0) {
-      mesh.influences.width = width;
-      mesh.influences.joint.assign(vertices * static_cast<std::size_t>(width), 0);
-      mesh.influences.weight.assign(vertices * static_cast<std::size_t>(width), 0.0);
-    }
-    if (all_gamma) mesh.gamma.emplace(vertices, 0.0);
-    for (const auto& part : parts) {
-      const std::size_t first = part.range.first_vertex;
-      for (std::size_t v = 0; v < part.range.vertex_count; ++v)
-        mesh.positions.set(first + v, {part.positions[3 * v], part.positions[3 * v + 1], part.positions[3 * v + 2]});
-      const auto offset = static_cast<std::int32_t>(first);
-      for (const auto& t : part.triangles) mesh.triangles.push_back({t[0] + offset, t[1] + offset, t[2] + offset});
-      if (width > 0) {
-        const auto pw = static_cast<std::size_t>(part.width), w = static_cast<std::size_t>(width);
-        for (std::size_t v = 0; v < part.range.vertex_count; ++v)
-          for (std::size_t s = 0; s < pw; ++s) {
-            mesh.influences.joint[(first + v) * w + s] = static_cast<std::int32_t>(part.joints[v * pw + s]);
-            mesh.influences.weight[(first + v) * w + s] = part.weights[v * pw + s];
-          }
-      }
-      for (std::size_t t = 0; t < target_count; ++t) {
-        if (part.targets[t].empty()) continue;
-        for (std::size_t v = 0; v < part.range.vertex_count; ++v)
-          mesh.morph_targets[t].set(first + v, {part.targets[t][3 * v], part.targets[t][3 * v + 1], part.targets[t][3 * v + 2]});
-      }
-      if (all_gamma) std::copy(part.gamma->begin(), part.gamma->end(), mesh.gamma->begin() + static_cast<std::ptrdiff_t>(first));
-      mesh.primitives.push_back(part.range);
-    }
+    join_primitives(parts, width, all_gamma, target_count, vertices, triangles, mesh);
     mesh.default_weights = src.weights;
     if (mesh.default_weights.size() > target_count) {
       warn(element + ".weights", fmt::format("{} weights for {} morph targets; extra weights ignored",

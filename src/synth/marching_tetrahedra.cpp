@@ -87,83 +87,78 @@ struct BlockOutput {
   std::vector<std::array<std::uint64_t, 3>> triangles;
 };
 
-} // namespace
+/// The sampling lattice: `cells` cubes of side h from lo, points (i, j, k) in lattice order.
+struct Lattice {
+  Vec3 lo;
+  double h = 0;
+  std::array<std::int64_t, 3> cells{};
+  std::int64_t px = 0, py = 0;  ///< points along x and y
 
-TriangleSurface marching_tetrahedra(const std::function<double(const Vec3&)>& field, const Vec3& lo, const Vec3& hi,
-                                    double h) {
+  Vec3 point(std::int64_t i, std::int64_t j, std::int64_t k) const {
+    return Vec3(lo.x() + h * static_cast<double>(i), lo.y() + h * static_cast<double>(j), lo.z() + h * static_cast<double>(k));
+  }
+};
+
+/// The surface inside one block of cells from c0 (n cells per axis): nothing when the field at the
+/// block's centre shows the surface cannot cross it (the field is a distance bound).
+void march_block(const std::function<double(const Vec3&)>& field, const Lattice& lattice, const std::array<std::int64_t, 3>& c0,
+                 const std::array<std::int64_t, 3>& n, BlockOutput& out) {
   static const CaseTable table;
   static const KuhnTets kuhn;
-  std::array<std::int64_t, 3> cells{};
-  for (int a = 0; a < 3; ++a) cells[a] = std::max<std::int64_t>(1, static_cast<std::int64_t>(std::ceil((hi[a] - lo[a]) / h)));
-  const std::int64_t px = cells[0] + 1, py = cells[1] + 1;
-  std::array<std::int64_t, 3> blocks{};
-  for (int a = 0; a < 3; ++a) blocks[a] = (cells[a] + block_cells - 1) / block_cells;
-  const auto block_count = static_cast<std::size_t>(blocks[0] * blocks[1] * blocks[2]);
-  auto lattice_point = [&](std::int64_t i, std::int64_t j, std::int64_t k) {
-    return Vec3(lo.x() + h * static_cast<double>(i), lo.y() + h * static_cast<double>(j), lo.z() + h * static_cast<double>(k));
-  };
+  const double h = lattice.h;
+  const Vec3 centre = 0.5 * (lattice.point(c0[0], c0[1], c0[2]) + lattice.point(c0[0] + n[0], c0[1] + n[1], c0[2] + n[2]));
+  const double half_diagonal = 0.5 * h * std::sqrt(static_cast<double>(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]));
+  if (std::abs(field(centre)) > half_diagonal * (1 + 1e-9) + 1e-12) return;
 
-  std::vector<BlockOutput> outputs(block_count);
-  parallel_for_each(block_count, [&](std::size_t index) {
-    const auto b = static_cast<std::int64_t>(index);
-    const std::array<std::int64_t, 3> bi{b % blocks[0], (b / blocks[0]) % blocks[1], b / (blocks[0] * blocks[1])};
-    std::array<std::int64_t, 3> c0{}, n{};
-    for (int a = 0; a < 3; ++a) {
-      c0[a] = bi[a] * block_cells;
-      n[a] = std::min<std::int64_t>(block_cells, cells[a] - c0[a]);
-    }
-    const Vec3 centre = 0.5 * (lattice_point(c0[0], c0[1], c0[2]) + lattice_point(c0[0] + n[0], c0[1] + n[1], c0[2] + n[2]));
-    const double half_diagonal = 0.5 * h * std::sqrt(static_cast<double>(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]));
-    if (std::abs(field(centre)) > half_diagonal * (1 + 1e-9) + 1e-12) return;
+  const std::int64_t sx = n[0] + 1, sy = n[1] + 1, sz = n[2] + 1;
+  std::vector<double> values(static_cast<std::size_t>(sx * sy * sz));
+  for (std::int64_t k = 0; k < sz; ++k)
+    for (std::int64_t j = 0; j < sy; ++j)
+      for (std::int64_t i = 0; i < sx; ++i)
+        values[static_cast<std::size_t>(i + sx * (j + sy * k))] = field(lattice.point(c0[0] + i, c0[1] + j, c0[2] + k));
 
-    const std::int64_t sx = n[0] + 1, sy = n[1] + 1, sz = n[2] + 1;
-    std::vector<double> values(static_cast<std::size_t>(sx * sy * sz));
-    for (std::int64_t k = 0; k < sz; ++k)
-      for (std::int64_t j = 0; j < sy; ++j)
-        for (std::int64_t i = 0; i < sx; ++i)
-          values[static_cast<std::size_t>(i + sx * (j + sy * k))] = field(lattice_point(c0[0] + i, c0[1] + j, c0[2] + k));
-
-    BlockOutput& out = outputs[index];
-    std::vector<std::pair<std::uint64_t, Vec3>> found;
-    for (std::int64_t k = 0; k < n[2]; ++k)
-      for (std::int64_t j = 0; j < n[1]; ++j)
-        for (std::int64_t i = 0; i < n[0]; ++i) {
-          std::array<double, 8> f{};
-          bool any_in = false, any_out = false;
-          for (int c = 0; c < 8; ++c) {
-            f[static_cast<std::size_t>(c)] = values[static_cast<std::size_t>((i + (c & 1)) + sx * ((j + (c >> 1 & 1)) + sy * (k + (c >> 2 & 1))))];
-            (f[static_cast<std::size_t>(c)] < 0 ? any_in : any_out) = true;
-          }
-          if (!any_in || !any_out) continue;
-          for (const auto& tet : kuhn.corners) {
-            int mask = 0;
-            for (int c = 0; c < 4; ++c) mask |= (f[static_cast<std::size_t>(tet[static_cast<std::size_t>(c)])] < 0 ? 1 : 0) << c;
-            for (int t = 0; t < table.count[mask]; ++t) {
-              std::array<std::uint64_t, 3> tri{};
-              for (int v = 0; v < 3; ++v) {
-                const auto& e = tet_edges[static_cast<std::size_t>(table.triangles[mask][t][static_cast<std::size_t>(v)])];
-                int lower = tet[static_cast<std::size_t>(e[0])], upper = tet[static_cast<std::size_t>(e[1])];
-                if ((lower & upper) != lower) std::swap(lower, upper);  // corners of one tet are nested bit sets
-                const std::int64_t gi = c0[0] + i + (lower & 1), gj = c0[1] + j + (lower >> 1 & 1), gk = c0[2] + k + (lower >> 2 & 1);
-                const auto key = static_cast<std::uint64_t>(gi + px * (gj + py * gk)) * 7u +
-                                 static_cast<std::uint64_t>(direction_of[static_cast<std::size_t>(upper ^ lower)]);
-                const double fl = f[static_cast<std::size_t>(lower)], fu = f[static_cast<std::size_t>(upper)];
-                const double s = std::clamp(fl / (fl - fu), 0.02, 0.98);
-                const Vec3 pl = lattice_point(gi, gj, gk);
-                const int d = upper ^ lower;
-                const Vec3 pu = lattice_point(gi + (d & 1), gj + (d >> 1 & 1), gk + (d >> 2 & 1));
-                found.emplace_back(key, pl + s * (pu - pl));
-                tri[static_cast<std::size_t>(v)] = key;
-              }
-              out.triangles.push_back(tri);
+  std::vector<std::pair<std::uint64_t, Vec3>> found;
+  for (std::int64_t k = 0; k < n[2]; ++k)
+    for (std::int64_t j = 0; j < n[1]; ++j)
+      for (std::int64_t i = 0; i < n[0]; ++i) {
+        std::array<double, 8> f{};
+        bool any_in = false, any_out = false;
+        for (int c = 0; c < 8; ++c) {
+          f[static_cast<std::size_t>(c)] = values[static_cast<std::size_t>((i + (c & 1)) + sx * ((j + (c >> 1 & 1)) + sy * (k + (c >> 2 & 1))))];
+          (f[static_cast<std::size_t>(c)] < 0 ? any_in : any_out) = true;
+        }
+        if (!any_in || !any_out) continue;
+        for (const auto& tet : kuhn.corners) {
+          int mask = 0;
+          for (int c = 0; c < 4; ++c) mask |= (f[static_cast<std::size_t>(tet[static_cast<std::size_t>(c)])] < 0 ? 1 : 0) << c;
+          for (int t = 0; t < table.count[mask]; ++t) {
+            std::array<std::uint64_t, 3> tri{};
+            for (int v = 0; v < 3; ++v) {
+              const auto& e = tet_edges[static_cast<std::size_t>(table.triangles[mask][t][static_cast<std::size_t>(v)])];
+              int lower = tet[static_cast<std::size_t>(e[0])], upper = tet[static_cast<std::size_t>(e[1])];
+              if ((lower & upper) != lower) std::swap(lower, upper);  // corners of one tet are nested bit sets
+              const std::int64_t gi = c0[0] + i + (lower & 1), gj = c0[1] + j + (lower >> 1 & 1), gk = c0[2] + k + (lower >> 2 & 1);
+              const auto key = static_cast<std::uint64_t>(gi + lattice.px * (gj + lattice.py * gk)) * 7u +
+                               static_cast<std::uint64_t>(direction_of[static_cast<std::size_t>(upper ^ lower)]);
+              const double fl = f[static_cast<std::size_t>(lower)], fu = f[static_cast<std::size_t>(upper)];
+              const double s = std::clamp(fl / (fl - fu), 0.02, 0.98);
+              const Vec3 pl = lattice.point(gi, gj, gk);
+              const int d = upper ^ lower;
+              const Vec3 pu = lattice.point(gi + (d & 1), gj + (d >> 1 & 1), gk + (d >> 2 & 1));
+              found.emplace_back(key, pl + s * (pu - pl));
+              tri[static_cast<std::size_t>(v)] = key;
             }
+            out.triangles.push_back(tri);
           }
         }
-    std::sort(found.begin(), found.end(), [](const auto& l, const auto& r) { return l.first < r.first; });
-    for (const auto& [key, point] : found)
-      if (out.keys.empty() || out.keys.back() != key) out.keys.push_back(key), out.points.push_back(point);
-  });
+      }
+  std::sort(found.begin(), found.end(), [](const auto& l, const auto& r) { return l.first < r.first; });
+  for (const auto& [key, point] : found)
+    if (out.keys.empty() || out.keys.back() != key) out.keys.push_back(key), out.points.push_back(point);
+}
 
+/// One surface from the blocks' pieces: every lattice-edge point once, in key order.
+TriangleSurface join_blocks(const std::vector<BlockOutput>& outputs) {
   std::vector<std::pair<std::uint64_t, Vec3>> all;
   std::size_t triangle_total = 0;
   for (const BlockOutput& o : outputs) {
@@ -189,6 +184,31 @@ TriangleSurface marching_tetrahedra(const std::function<double(const Vec3&)>& fi
       surface.triangles.push_back(t);
     }
   return surface;
+}
+
+} // namespace
+
+TriangleSurface marching_tetrahedra(const std::function<double(const Vec3&)>& field, const Vec3& lo, const Vec3& hi,
+                                    double h) {
+  Lattice lattice{lo, h};
+  auto& cells = lattice.cells;
+  for (int a = 0; a < 3; ++a) cells[a] = std::max<std::int64_t>(1, static_cast<std::int64_t>(std::ceil((hi[a] - lo[a]) / h)));
+  lattice.px = cells[0] + 1, lattice.py = cells[1] + 1;
+  std::array<std::int64_t, 3> blocks{};
+  for (int a = 0; a < 3; ++a) blocks[a] = (cells[a] + block_cells - 1) / block_cells;
+  const auto block_count = static_cast<std::size_t>(blocks[0] * blocks[1] * blocks[2]);
+  std::vector<BlockOutput> outputs(block_count);
+  parallel_for_each(block_count, [&](std::size_t index) {
+    const auto b = static_cast<std::int64_t>(index);
+    const std::array<std::int64_t, 3> bi{b % blocks[0], (b / blocks[0]) % blocks[1], b / (blocks[0] * blocks[1])};
+    std::array<std::int64_t, 3> c0{}, n{};
+    for (int a = 0; a < 3; ++a) {
+      c0[a] = bi[a] * block_cells;
+      n[a] = std::min<std::int64_t>(block_cells, cells[a] - c0[a]);
+    }
+    march_block(field, lattice, c0, n, outputs[index]);
+  });
+  return join_blocks(outputs);
 }
 
 TriangleSurface largest_component(const TriangleSurface& surface) {
