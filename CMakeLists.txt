@@ -109,13 +109,26 @@ add_library(volskin_frame ${frame_sources})
 add_library(volskin::frame ALIAS volskin_frame)
 target_link_libraries(volskin_frame PUBLIC volskin_core volskin_io PRIVATE volskin_warnings fmt::fmt)
 
-# volskin::cgal — the only translation units that include CGAL or OpenMesh.
-file(GLOB cgal_sources CONFIGURE_DEPENDS src/cgal/*.cpp src/openmesh/*.cpp)
+# The headers of CGAL and OpenMesh do not build with volskin's warnings: the sources of the two
+# folders turn three off (as source options: they follow the warnings volskin_warnings adds).
+set(third_party_header_warnings "-Wno-conversion;-Wno-shadow;-Wno-pedantic")
+
+# volskin::openmesh — the RegionMesh store (.om files) and the OpenMesh adapter; never includes CGAL.
+file(GLOB openmesh_sources CONFIGURE_DEPENDS src/openmesh/*.cpp)
+add_library(volskin_openmesh ${openmesh_sources})
+add_library(volskin::openmesh ALIAS volskin_openmesh)
+target_link_libraries(volskin_openmesh PUBLIC volskin_core PRIVATE volskin_io volskin_warnings OpenMeshCore fmt::fmt
+  nlohmann_json::nlohmann_json)
+set_source_files_properties(${openmesh_sources} PROPERTIES COMPILE_OPTIONS "${third_party_header_warnings}")
+
+# volskin::cgal — exact checks, the SDF segmentation, remeshing: the only translation units that
+# include CGAL (on OpenMesh meshes: src/cgal/openmesh_graph.hpp).
+file(GLOB cgal_sources CONFIGURE_DEPENDS src/cgal/*.cpp)
 add_library(volskin_cgal ${cgal_sources})
 add_library(volskin::cgal ALIAS volskin_cgal)
-target_link_libraries(volskin_cgal PUBLIC volskin_core PRIVATE volskin_io volskin_warnings CGAL::CGAL OpenMeshCore fmt::fmt)
+target_link_libraries(volskin_cgal PUBLIC volskin_core PRIVATE volskin_warnings CGAL::CGAL OpenMeshCore fmt::fmt)
 target_compile_definitions(volskin_cgal PRIVATE CGAL_DISABLE_ROUNDING_MATH_CHECK=ON)
-set_source_files_properties(${cgal_sources} PROPERTIES COMPILE_OPTIONS "-Wno-conversion;-Wno-shadow;-Wno-pedantic")
+set_source_files_properties(${cgal_sources} PROPERTIES COMPILE_OPTIONS "${third_party_header_warnings}")
 
 # volskin::synth — generated creatures (implicit surfaces, marching tetrahedra, remeshing onto them).
 file(GLOB synth_sources CONFIGURE_DEPENDS src/synth/*.cpp)
@@ -130,7 +143,7 @@ list(TRANSFORM frame_sources PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/)
 list(REMOVE_ITEM pipeline_sources ${frame_sources})
 add_library(volskin_pipeline ${pipeline_sources})
 add_library(volskin::pipeline ALIAS volskin_pipeline)
-target_link_libraries(volskin_pipeline PUBLIC volskin_core volskin_io volskin_frame volskin_cgal volskin_synth
+target_link_libraries(volskin_pipeline PUBLIC volskin_core volskin_io volskin_frame volskin_openmesh volskin_cgal volskin_synth
   PRIVATE volskin_warnings fmt::fmt nlohmann_json::nlohmann_json)
 # The preview page (preview/index.html, preview/app.js) is embedded into the library; the
 # checkout's folder is where find_three() looks for .deps/three.

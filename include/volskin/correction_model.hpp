@@ -19,7 +19,7 @@
 #include "volskin/corrector.hpp"
 #include "volskin/region_settings.hpp"
 #include "volskin/regions.hpp"
-#include "volskin/segment.hpp"
+#include "volskin/segmentation.hpp"
 
 namespace volskin {
 

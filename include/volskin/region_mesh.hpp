@@ -10,7 +10,7 @@
 #include "volskin/gamma.hpp"
 #include "volskin/geometry.hpp"
 #include "volskin/region_settings.hpp"
-#include "volskin/segment.hpp"
+#include "volskin/segmentation.hpp"
 #include "volskin/topology.hpp"
 
 namespace volskin {

@@ -14,9 +14,6 @@
 
 namespace volskin {
 
-/// How a part is split into regions: shape diameter function, dominant bones, or articulation zones.
-enum class SegmentMethod { sdf, bones, joints };
-
 /// How segment() splits a part (the options of `volskin segment`).
 struct SegmentOptions {
   SegmentMethod method = SegmentMethod::sdf;  ///< the segmentation
@@ -25,7 +22,7 @@ struct SegmentOptions {
   int subdivisions = 2;              ///< Loop subdivisions before computing the SDF, at most …
   std::size_t sdf_face_budget = 40000; ///< … while the subdivided copy stays within this many faces
   int rays = 25;                     ///< rays per face of sdf_values
-  double min_area_fraction = 0.02;   ///< smaller pieces are merged into a neighbour
+  double min_area_fraction = RegionCleanupOptions{}.min_area_fraction;  ///< smaller pieces are merged into a neighbour
   bool skeleton_guide = true;        ///< sdf: merge adjacent pieces on one skeleton part
 };
 

@@ -57,6 +57,10 @@ struct Segmentation {
   std::vector<std::string> notes;         ///< zones: bones that got no border, and why
 };
 
+/// How a part is split into regions: shape diameter function (CGAL: segment() of volskin/segment.hpp),
+/// dominant bones, or articulation zones.
+enum class SegmentMethod { sdf, bones, joints };
+
 /// How a face labelling is cleaned up into regions: connected, not too small, guided by the skeleton.
 struct RegionCleanupOptions {
   double min_area_fraction = 0.02;  ///< smaller pieces are merged into a neighbour

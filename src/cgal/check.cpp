@@ -5,8 +5,7 @@
 #include "volskin/check.hpp"
 #include "../detail/union_find.hpp"
 
-#define VOLSKIN_ADAPTER_CGAL
-#include "../openmesh/openmesh_adapter.hpp"
+#include "openmesh_graph.hpp"
 
 #include <CGAL/Gmpq.h>
 #include <CGAL/Mpzf.h>

@@ -2,8 +2,7 @@
 // back to the welded faces; bones segmentation and the clean-up are in src/segmentation.cpp.
 #include "volskin/segment.hpp"
 
-#define VOLSKIN_ADAPTER_CGAL
-#include "../openmesh/openmesh_adapter.hpp"
+#include "openmesh_graph.hpp"
 
 #include <CGAL/Polygon_mesh_processing/shape_predicates.h>
 #include <CGAL/mesh_segmentation.h>

@@ -1,6 +1,6 @@
 #pragma once
-// Internal: flat arrays → OpenMesh triangle meshes with double points (volskin::cgal only).
-// Define VOLSKIN_ADAPTER_CGAL before including to also get the CGAL point map.
+// Internal: flat arrays → OpenMesh triangle meshes with double points (volskin::openmesh, and
+// volskin::cgal through src/cgal/openmesh_graph.hpp, which adds CGAL's view of these meshes).
 #include <cstdint>
 #include <mutex>
 #include <span>
@@ -111,33 +111,3 @@ inline BuiltMesh build_mesh(const Positions& positions, std::span<const Triangle
 }
 
 } // namespace volskin::om
-
-#ifdef VOLSKIN_ADAPTER_CGAL
-#include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
-#include <CGAL/boost/graph/graph_traits_TriMesh_ArrayKernelT.h>
-
-namespace volskin::om {
-
-using Kernel = CGAL::Exact_predicates_inexact_constructions_kernel;
-
-/// Vertex point map Vec3d ↔ Epick::Point_3 in double (CGAL's own OpenMesh map writes floats).
-struct PointMap {
-  using key_type = boost::graph_traits<TriMesh>::vertex_descriptor;
-  using value_type = Kernel::Point_3;
-  using reference = value_type;
-  using category = boost::read_write_property_map_tag;
-  TriMesh* mesh = nullptr;
-
-  friend value_type get(const PointMap& map, key_type v) {
-    const auto& p = map.mesh->point(v);
-    return {p[0], p[1], p[2]};
-  }
-  friend void put(const PointMap& map, key_type v, const value_type& p) {
-    map.mesh->set_point(v, TriMesh::Point(p.x(), p.y(), p.z()));
-  }
-};
-
-inline PointMap point_map(const TriMesh& mesh) { return PointMap{const_cast<TriMesh*>(&mesh)}; }
-
-} // namespace volskin::om
-#endif

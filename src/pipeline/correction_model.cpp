@@ -161,7 +161,7 @@ CorrectionModel CorrectionModel::build_labelled(const Asset& asset, const Charac
     const SkeletonInfo skeleton = part.skin >= 0 && static_cast<std::size_t>(part.skin) < asset.skins.size()
                                       ? skeleton_info(asset, asset.skins[static_cast<std::size_t>(part.skin)]) : SkeletonInfo{};
     const Segmentation s = *options.segment == SegmentMethod::bones
-                               ? segment_by_bones(topology, part.welded_influences, skeleton, SegmentOptions{}.min_area_fraction)
+                               ? segment_by_bones(topology, part.welded_influences, skeleton, RegionCleanupOptions{}.min_area_fraction)
                                : segment_by_zones(topology, part.welded_influences, skeleton);
     compact(s.face_region, s.names, {}, topology, model.components_, labels);
     warn_notes(node, s, warnings);

@@ -9,6 +9,7 @@
 #include "volskin/error.hpp"
 #include "volskin/frame_corrector.hpp"
 #include "volskin/region_mesh.hpp"
+#include "volskin/segment.hpp"
 
 namespace volskin {
 
