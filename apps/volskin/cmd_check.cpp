@@ -8,7 +8,7 @@
 #include "bake_options.hpp"
 #include "commands.hpp"
 #include "volskin/character.hpp"
-#include "volskin/check.hpp"
+#include "volskin/asset_check.hpp"
 #include "volskin/error.hpp"
 #include "volskin/io/gltf.hpp"
 #include "volskin/parallel.hpp"
@@ -87,11 +87,10 @@ void run_check(const CheckCommand& command, int& exit_code) {
   const ThreadLimit limit(command.flags.threads);
   const Asset asset = load_gltf(command.input, {.asset_root = options.asset_root});
   const Character character = build_character(asset);
-  std::vector<CheckReport> reports;
-  for (const auto& part : character.parts) reports.push_back(check_mesh(part.topology));
-  const PoseCheck poses = command.poses ? check_poses(asset, character, options) : PoseCheck{};
-  bool ok = true;
-  for (const auto& r : reports) ok = ok && r.ok();
+  const AssetCheck checked = check_asset(asset, character, options, command.poses);
+  const std::vector<CheckReport>& reports = checked.parts;
+  const PoseCheck& poses = checked.poses;
+  const bool ok = checked.rest_ok();
   const bool poses_ok = poses.ok();
 
   if (command.json) {

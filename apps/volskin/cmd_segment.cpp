@@ -1,7 +1,6 @@
 // volskin segment ASSET -o FILE.om: whole-animal segmentation into regions with per-region γ maps.
 // With several skinned parts, the part with the most faces is segmented (reported by name).
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <fmt/core.h>
 #include <map>
@@ -15,10 +14,9 @@
 #include "volskin/correction_model.hpp"
 #include "volskin/error.hpp"
 #include "volskin/io/gltf.hpp"
-#include "volskin/region_mesh.hpp"
 #include "volskin/region_pieces.hpp"
 #include "volskin/region_settings.hpp"
-#include "volskin/segment.hpp"
+#include "volskin/segment_part.hpp"
 
 namespace volskin::app {
 
@@ -209,26 +207,23 @@ void run_segment(const SegmentCommand& command, int& exit_code) {
   const std::size_t part_index = largest_part(character);
   const CharacterPart& part = character.parts[part_index];
 
-  const Skin& skin = asset.skins[static_cast<std::size_t>(part.skin)];
-  const SkeletonInfo skeleton = skeleton_info(asset, skin);
   SegmentOptions options;
   options.method = command.method == "sdf" ? SegmentMethod::sdf : command.method == "bones" ? SegmentMethod::bones : SegmentMethod::joints;
   options.clusters = command.regions;
   options.min_area_fraction = command.min_area;
-  const auto start = std::chrono::steady_clock::now();
-  const Segmentation segmentation = segment(part.topology, part.welded_influences, skeleton, options);
-  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-
   std::vector<std::string> warnings;
-  RegionMeshOptions mesh_options{.settings = stored_settings(command, segmentation.names, warnings)};
-  const RegionMesh mesh = make_region_mesh(part.topology, part.welded_influences, segmentation, mesh_options, part.welded_gamma);
+  const SegmentedPart segmented = segment_part(asset, character, part_index, options, [&](const std::vector<std::string>& names) {
+    return stored_settings(command, names, warnings);
+  });
+  const Segmentation& segmentation = segmented.segmentation;
+  const RegionMesh& mesh = segmented.mesh;
 
   ModelPieces pieces;
   if (command.json || !command.pieces.empty())
     pieces = model_pieces(command, asset, character, part_index, segmentation, mesh, warnings);
   else
     pieces.piece_of.assign(segmentation.names.size(), -1);
-  save_region_mesh(mesh, command.output);
+  save_segmented(segmented, command.output);
   if (!command.pieces.empty())
     save_pieces_ply(pieces.pieces, command.pieces,
                     fmt::format("volskin segment: closed region pieces of {} (faces, then caps), exploded by {}",
@@ -237,11 +232,11 @@ void run_segment(const SegmentCommand& command, int& exit_code) {
   if (!command.preview.empty()) {
     std::filesystem::path p(command.preview);
     gamma_preview = (p.parent_path() / (p.stem().string() + ".gamma" + p.extension().string())).string();
-    save_region_preview(mesh, p, gamma_preview);
+    save_segmented_preview(segmented, p, gamma_preview);
   }
 
   const RegionAreas areas = region_areas(part.topology, segmentation);
-  const SegmentResult result{asset, character, part_index, options.method, segmentation, seconds,
+  const SegmentResult result{asset, character, part_index, options.method, segmentation, segmented.seconds,
                              mesh, pieces, areas, warnings, gamma_preview};
   if (command.json) print_segment_json(command, result);
   else print_segment_text(command, result);
