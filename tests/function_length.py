@@ -27,12 +27,6 @@ ALLOWED = {
         'to be split into a CGAL-free core builder and pipeline steps (issue 25), in other hands',
     'src/pipeline/frame_pipeline.cpp:FramePipeline::correct':
         'the frame loop is being reworked to one solve that reaches its target (issue 25)',
-    'src/pipeline/contact_plan.cpp:detail::plan_contact':
-        'contact planning is being reworked with the frame loop (issue 25)',
-    'src/cgal/intersections.cpp:SelfIntersections::build_patches':
-        'not reached yet: the exact self-intersection patches',
-    'src/cgal/intersections.cpp:SelfIntersections::find_contour':
-        'not reached yet: the exact self-intersection contours',
 }
 
 

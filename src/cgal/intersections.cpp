@@ -195,15 +195,29 @@ struct SelfIntersections::Impl {
     }
   }
 
+  /// A patch of the rest surface while the tree is built: a face (leaf) or the join of two.
+  struct Patch {
+    std::int32_t left = -1, right = -1, face = -1, size = 1;
+    double lo[3], hi[3];
+  };
+
   /// The tree as patches of the rest surface: faces joined by their edges, level by level (each
   /// patch with the adjacent one that gives the smallest joint box), so that nodes are connected
   /// and mostly disks; patches that touch no other are joined by position at the end.
   void build_patches(const Positions& rest) {
     const std::size_t n = triangles.size();
-    struct Patch {
-      std::int32_t left = -1, right = -1, face = -1, size = 1;
-      double lo[3], hi[3];
-    };
+    std::vector<Patch> patch = face_patches(rest);
+    const std::vector<std::pair<std::int32_t, std::int32_t>> dual = faces_sharing_an_edge();
+    std::vector<std::int32_t> current(n), of(n);  // patches of this level; face → its patch's position in current
+    std::iota(current.begin(), current.end(), 0);
+    std::iota(of.begin(), of.end(), 0);
+    while (current.size() > 1) join_level(patch, dual, current, of);
+    emit_tree(patch, current[0]);
+  }
+
+  /// One patch per face, with its rest box.
+  std::vector<Patch> face_patches(const Positions& rest) const {
+    const std::size_t n = triangles.size();
     std::vector<Patch> patch(n);
     for (std::size_t f = 0; f < n; ++f) {
       Patch& q = patch[f];
@@ -215,7 +229,12 @@ struct SelfIntersections::Impl {
         for (int a = 0; a < 3; ++a) q.lo[a] = std::min(q.lo[a], c[a]), q.hi[a] = std::max(q.hi[a], c[a]);
       }
     }
-    // Faces sharing an edge.
+    return patch;
+  }
+
+  /// Pairs of faces sharing an edge.
+  std::vector<std::pair<std::int32_t, std::int32_t>> faces_sharing_an_edge() const {
+    const std::size_t n = triangles.size();
     std::vector<std::pair<std::uint64_t, std::int32_t>> edge_faces;
     edge_faces.reserve(3 * n);
     for (std::size_t f = 0; f < n; ++f)
@@ -228,9 +247,35 @@ struct SelfIntersections::Impl {
     for (std::size_t k = 0; k + 1 < edge_faces.size(); ++k)
       if (edge_faces[k].first == edge_faces[k + 1].first && edge_faces[k].second != edge_faces[k + 1].second)
         dual.emplace_back(edge_faces[k].second, edge_faces[k + 1].second);
-    std::vector<std::int32_t> current(n), of(n);  // patches of this level; face → its patch's position in current
-    std::iota(current.begin(), current.end(), 0);
-    std::iota(of.begin(), of.end(), 0);
+    return dual;
+  }
+
+  /// Partners for patches that touch no other: neighbours along the longest axis of their centres.
+  static void pair_by_position(const std::vector<Patch>& patch, std::span<const std::int32_t> current,
+                               std::vector<std::int32_t>& partner) {
+    const std::size_t m = current.size();
+    std::vector<std::int32_t> byx(m);
+    std::iota(byx.begin(), byx.end(), 0);
+    double lo[3] = {HUGE_VAL, HUGE_VAL, HUGE_VAL}, hi[3] = {-HUGE_VAL, -HUGE_VAL, -HUGE_VAL};
+    const auto centre_of = [&](std::int32_t x, int k) {
+      const Patch& q = patch[static_cast<std::size_t>(current[static_cast<std::size_t>(x)])];
+      return (q.lo[k] + q.hi[k]) / 2;
+    };
+    for (std::size_t x = 0; x < m; ++x)
+      for (int k = 0; k < 3; ++k)
+        lo[k] = std::min(lo[k], centre_of(static_cast<std::int32_t>(x), k)), hi[k] = std::max(hi[k], centre_of(static_cast<std::int32_t>(x), k));
+    int axis = 0;
+    for (int k = 1; k < 3; ++k)
+      if (hi[k] - lo[k] > hi[axis] - lo[axis]) axis = k;
+    std::stable_sort(byx.begin(), byx.end(), [&](std::int32_t x, std::int32_t y) { return centre_of(x, axis) < centre_of(y, axis); });
+    for (std::size_t k = 0; k + 1 < m; k += 2) partner[static_cast<std::size_t>(byx[k])] = byx[k + 1], partner[static_cast<std::size_t>(byx[k + 1])] = byx[k];
+  }
+
+  /// One level of the tree: every patch of `current` joined with an adjacent one (the smallest joint
+  /// box first, smaller patches choosing first), or, when no two are adjacent, with its neighbour
+  /// along the longest axis of their centres; `of` (face → its patch's position) follows.
+  void join_level(std::vector<Patch>& patch, std::span<const std::pair<std::int32_t, std::int32_t>> dual,
+                  std::vector<std::int32_t>& current, std::vector<std::int32_t>& of) const {
     const auto joint = [&](std::int32_t x, std::int32_t y) {
       const Patch& a = patch[static_cast<std::size_t>(x)];
       const Patch& b = patch[static_cast<std::size_t>(y)];
@@ -253,70 +298,58 @@ struct SelfIntersections::Impl {
       return static_cast<std::int32_t>(patch.size() - 1);
     };
     std::vector<std::pair<std::int32_t, std::int32_t>> links;
-    std::vector<std::int32_t> link_begin, partner, next, rank, position;
-    while (current.size() > 1) {
-      const std::size_t m = current.size();
-      links.clear();
-      for (const auto& [f, g] : dual) {
-        const std::int32_t x = of[static_cast<std::size_t>(f)], y = of[static_cast<std::size_t>(g)];
-        if (x != y) links.emplace_back(x, y), links.emplace_back(y, x);
-      }
-      std::sort(links.begin(), links.end());
-      links.erase(std::unique(links.begin(), links.end()), links.end());
-      link_begin.assign(m + 1, 0);
-      for (const auto& l : links) ++link_begin[static_cast<std::size_t>(l.first) + 1];
-      for (std::size_t k = 0; k < m; ++k) link_begin[k + 1] += link_begin[k];
-      partner.assign(m, -1);
-      rank.resize(m);
-      std::iota(rank.begin(), rank.end(), 0);
-      std::stable_sort(rank.begin(), rank.end(), [&](std::int32_t x, std::int32_t y) {
-        return patch[static_cast<std::size_t>(current[static_cast<std::size_t>(x)])].size <
-               patch[static_cast<std::size_t>(current[static_cast<std::size_t>(y)])].size;
-      });
-      bool joined = false;
-      for (const std::int32_t x : rank) {
-        if (partner[static_cast<std::size_t>(x)] >= 0) continue;
-        std::int32_t best = -1;
-        double best_cost = HUGE_VAL;
-        for (auto k = link_begin[static_cast<std::size_t>(x)]; k < link_begin[static_cast<std::size_t>(x) + 1]; ++k) {
-          const std::int32_t y = links[static_cast<std::size_t>(k)].second;
-          if (partner[static_cast<std::size_t>(y)] >= 0) continue;
-          const double cost = joint(current[static_cast<std::size_t>(x)], current[static_cast<std::size_t>(y)]);
-          if (cost < best_cost) best_cost = cost, best = y;
-        }
-        if (best >= 0) partner[static_cast<std::size_t>(x)] = best, partner[static_cast<std::size_t>(best)] = x, joined = true;
-      }
-      if (!joined) {  // separate pieces: join neighbours along the longest axis of their centres
-        std::vector<std::int32_t> byx(m);
-        std::iota(byx.begin(), byx.end(), 0);
-        double lo[3] = {HUGE_VAL, HUGE_VAL, HUGE_VAL}, hi[3] = {-HUGE_VAL, -HUGE_VAL, -HUGE_VAL};
-        const auto centre_of = [&](std::int32_t x, int k) {
-          const Patch& q = patch[static_cast<std::size_t>(current[static_cast<std::size_t>(x)])];
-          return (q.lo[k] + q.hi[k]) / 2;
-        };
-        for (std::size_t x = 0; x < m; ++x)
-          for (int k = 0; k < 3; ++k)
-            lo[k] = std::min(lo[k], centre_of(static_cast<std::int32_t>(x), k)), hi[k] = std::max(hi[k], centre_of(static_cast<std::int32_t>(x), k));
-        int axis = 0;
-        for (int k = 1; k < 3; ++k)
-          if (hi[k] - lo[k] > hi[axis] - lo[axis]) axis = k;
-        std::stable_sort(byx.begin(), byx.end(), [&](std::int32_t x, std::int32_t y) { return centre_of(x, axis) < centre_of(y, axis); });
-        for (std::size_t k = 0; k + 1 < m; k += 2) partner[static_cast<std::size_t>(byx[k])] = byx[k + 1], partner[static_cast<std::size_t>(byx[k + 1])] = byx[k];
-      }
-      next.clear();
-      position.assign(m, -1);
-      for (std::size_t x = 0; x < m; ++x) {
-        const std::int32_t y = partner[x];
-        if (y >= 0 && static_cast<std::size_t>(y) < x) {
-          position[x] = position[static_cast<std::size_t>(y)];
-          continue;
-        }
-        position[x] = static_cast<std::int32_t>(next.size());
-        next.push_back(y < 0 ? current[x] : join(current[x], current[static_cast<std::size_t>(y)]));
-      }
-      for (auto& x : of) x = position[static_cast<std::size_t>(x)];
-      current.swap(next);
+    std::vector<std::int32_t> link_begin, partner, next, rank, place;
+    const std::size_t m = current.size();
+    links.clear();
+    for (const auto& [f, g] : dual) {
+      const std::int32_t x = of[static_cast<std::size_t>(f)], y = of[static_cast<std::size_t>(g)];
+      if (x != y) links.emplace_back(x, y), links.emplace_back(y, x);
     }
+    std::sort(links.begin(), links.end());
+    links.erase(std::unique(links.begin(), links.end()), links.end());
+    link_begin.assign(m + 1, 0);
+    for (const auto& l : links) ++link_begin[static_cast<std::size_t>(l.first) + 1];
+    for (std::size_t k = 0; k < m; ++k) link_begin[k + 1] += link_begin[k];
+    partner.assign(m, -1);
+    rank.resize(m);
+    std::iota(rank.begin(), rank.end(), 0);
+    std::stable_sort(rank.begin(), rank.end(), [&](std::int32_t x, std::int32_t y) {
+      return patch[static_cast<std::size_t>(current[static_cast<std::size_t>(x)])].size <
+             patch[static_cast<std::size_t>(current[static_cast<std::size_t>(y)])].size;
+    });
+    bool joined = false;
+    for (const std::int32_t x : rank) {
+      if (partner[static_cast<std::size_t>(x)] >= 0) continue;
+      std::int32_t best = -1;
+      double best_cost = HUGE_VAL;
+      for (auto k = link_begin[static_cast<std::size_t>(x)]; k < link_begin[static_cast<std::size_t>(x) + 1]; ++k) {
+        const std::int32_t y = links[static_cast<std::size_t>(k)].second;
+        if (partner[static_cast<std::size_t>(y)] >= 0) continue;
+        const double cost = joint(current[static_cast<std::size_t>(x)], current[static_cast<std::size_t>(y)]);
+        if (cost < best_cost) best_cost = cost, best = y;
+      }
+      if (best >= 0) partner[static_cast<std::size_t>(x)] = best, partner[static_cast<std::size_t>(best)] = x, joined = true;
+    }
+    if (!joined) pair_by_position(patch, current, partner);  // separate pieces
+    next.clear();
+    place.assign(m, -1);
+    for (std::size_t x = 0; x < m; ++x) {
+      const std::int32_t y = partner[x];
+      if (y >= 0 && static_cast<std::size_t>(y) < x) {
+        place[x] = place[static_cast<std::size_t>(y)];
+        continue;
+      }
+      place[x] = static_cast<std::int32_t>(next.size());
+      next.push_back(y < 0 ? current[x] : join(current[x], current[static_cast<std::size_t>(y)]));
+    }
+    for (auto& x : of) x = place[static_cast<std::size_t>(x)];
+    current.swap(next);
+  }
+
+  /// The nodes in preorder from the patch `root` down (a node's left child follows it; patches of
+  /// at most leaf_size faces are leaves), and the faces in tree order.
+  void emit_tree(const std::vector<Patch>& patch, std::int32_t root_patch) {
+    const std::size_t n = triangles.size();
     // Preorder: a node's left child follows it; patches of at most leaf_size faces are leaves.
     order.reserve(n);
     std::vector<std::int32_t> faces;
@@ -343,7 +376,7 @@ struct SelfIntersections::Impl {
       nodes[static_cast<std::size_t>(index)].right = right;
       return index;
     };
-    emit(emit, current[0]);
+    emit(emit, root_patch);
   }
 
   /// Each vertex's faces as one closed fan (v, ring[k], ring[k + 1]) when they form exactly one.
@@ -514,6 +547,55 @@ struct SelfIntersections::Impl {
     return c[3] > 1e-9;
   }
 
+  /// find_contour's corners (sorted by vertex) form one fan at every vertex: the sectors
+  /// (from → to) at a vertex chain into a single path or cycle; `vertices` counts the vertices.
+  bool one_fan_per_vertex(std::size_t& vertices) const {
+    for (std::size_t a = 0; a < corners.size();) {
+      std::size_t b = a;
+      while (b < corners.size() && corners[b][0] == corners[a][0]) ++b;
+      ++vertices;
+      std::size_t start = a;
+      int open = 0;
+      for (std::size_t x = a; x < b; ++x) {
+        bool entered = false;
+        for (std::size_t y = a; y < b; ++y) entered = entered || corners[y][2] == corners[x][1];
+        if (!entered) ++open, start = x;
+      }
+      if (open > 1) return false;
+      std::size_t visited = 1, at = start;
+      for (; visited < b - a; ++visited) {
+        std::size_t next = b;
+        for (std::size_t y = a; y < b; ++y)
+          if (corners[y][1] == corners[at][2]) next = y;
+        if (next == b || next == start) break;
+        at = next;
+      }
+      if (visited != b - a) return false;
+      a = b;
+    }
+    return true;
+  }
+
+  /// find_contour's vertices (of its sorted corners) are joined through its edges into one piece.
+  bool connected() const {
+    std::vector<std::int32_t> ids, parent;
+    for (const auto& x : corners)
+      if (ids.empty() || ids.back() != x[0]) ids.push_back(x[0]);
+    parent.resize(ids.size());
+    std::iota(parent.begin(), parent.end(), 0);
+    const auto local = [&](std::int32_t v) { return static_cast<std::size_t>(std::lower_bound(ids.begin(), ids.end(), v) - ids.begin()); };
+    const auto root = [&](std::size_t x) {
+      while (parent[x] != static_cast<std::int32_t>(x)) x = static_cast<std::size_t>(parent[x] = parent[static_cast<std::size_t>(parent[x])]);
+      return x;
+    };
+    std::size_t sets = ids.size();
+    for (const auto& e : edges) {
+      const std::size_t a = root(local(e[0])), b = root(local(e[1]));
+      if (a != b) parent[a] = static_cast<std::int32_t>(b), --sets;
+    }
+    return sets == 1;
+  }
+
   /// Finds whether the faces below node i form a topological disk (connected, every edge on at most
   /// two faces traversed both ways, every vertex's faces one fan, one boundary loop, V − E + F = 1)
   /// and keeps its boundary loop, oriented as the faces traverse it.
@@ -537,32 +619,9 @@ struct SelfIntersections::Impl {
       if (!has(e[1], e[0])) boundary.push_back(e);
     if (boundary.size() < 3) return;
     const std::size_t undirected = (edges.size() + boundary.size()) / 2;
-    // One fan per vertex: the sectors (from → to) at a vertex chain into a single path or cycle.
     std::sort(corners.begin(), corners.end());
     std::size_t vertices = 0;
-    for (std::size_t a = 0; a < corners.size();) {
-      std::size_t b = a;
-      while (b < corners.size() && corners[b][0] == corners[a][0]) ++b;
-      ++vertices;
-      std::size_t start = a;
-      int open = 0;
-      for (std::size_t x = a; x < b; ++x) {
-        bool entered = false;
-        for (std::size_t y = a; y < b; ++y) entered = entered || corners[y][2] == corners[x][1];
-        if (!entered) ++open, start = x;
-      }
-      if (open > 1) return;
-      std::size_t visited = 1, at = start;
-      for (; visited < b - a; ++visited) {
-        std::size_t next = b;
-        for (std::size_t y = a; y < b; ++y)
-          if (corners[y][1] == corners[at][2]) next = y;
-        if (next == b || next == start) break;
-        at = next;
-      }
-      if (visited != b - a) return;
-      a = b;
-    }
+    if (!one_fan_per_vertex(vertices)) return;
     if (static_cast<std::int64_t>(vertices) - static_cast<std::int64_t>(undirected) + (node.end - node.begin) != 1) return;
     // One loop through every boundary edge (each boundary vertex leaves once: sorted by start).
     std::sort(boundary.begin(), boundary.end());
@@ -581,23 +640,7 @@ struct SelfIntersections::Impl {
       contour.resize(static_cast<std::size_t>(begin));
       return;
     }
-    // Connected: the vertices joined through the faces' edges (each vertex's faces are one fan).
-    std::vector<std::int32_t> ids, parent;
-    for (const auto& x : corners)
-      if (ids.empty() || ids.back() != x[0]) ids.push_back(x[0]);
-    parent.resize(ids.size());
-    std::iota(parent.begin(), parent.end(), 0);
-    const auto local = [&](std::int32_t v) { return static_cast<std::size_t>(std::lower_bound(ids.begin(), ids.end(), v) - ids.begin()); };
-    const auto root = [&](std::size_t x) {
-      while (parent[x] != static_cast<std::int32_t>(x)) x = static_cast<std::size_t>(parent[x] = parent[static_cast<std::size_t>(parent[x])]);
-      return x;
-    };
-    std::size_t sets = ids.size();
-    for (const auto& e : edges) {
-      const std::size_t a = root(local(e[0])), b = root(local(e[1]));
-      if (a != b) parent[a] = static_cast<std::int32_t>(b), --sets;
-    }
-    if (sets != 1) {
+    if (!connected()) {
       contour.resize(static_cast<std::size_t>(begin));
       return;
     }

@@ -9,6 +9,60 @@
 
 namespace volskin {
 
+namespace {
+
+/// A clip's factors: per vertex the smallest any of its frames needs (`own`). Frames of a clip whose
+/// factors changed are marked in `solve` to be solved again.
+void combine_clip_factors(const Character& character, const std::vector<CorrectionModel>& models,
+                          const std::vector<std::vector<ContactScale>>& own, detail::BakePlan& plan,
+                          std::vector<std::uint8_t>& solve) {
+  for (detail::ClipPlan& clip : plan.clips) {
+    std::vector<ContactScale> next(models.size());
+    for (std::size_t p = 0; p < models.size(); ++p) {
+      if (!models[p].contact()) continue;
+      std::vector<double> scale(character.parts[p].topology.vertex_count(), 1.0);
+      for (std::size_t f = 0; f < clip.times.size(); ++f)
+        for (const auto& [v, s] : own[clip.first_task + f][p]) {
+          double& out = scale[static_cast<std::size_t>(v)];
+          out = std::min(out, s);
+        }
+      for (std::size_t i = 0; i < scale.size(); ++i)
+        if (scale[i] < 1) next[p].emplace_back(static_cast<std::int32_t>(i), scale[i]);
+    }
+    const bool changed = clip.contact != next;
+    for (std::size_t f = 0; f < clip.times.size(); ++f) solve[clip.first_task + f] = changed;
+    clip.contact = std::move(next);
+  }
+}
+
+/// Keeps what a part's solve of a frame left (its factors and contact figures; in the first pass the
+/// base's pairs) and, when its exact rounds lowered factors below the clip's (`clip_factors`),
+/// makes them the frame's own. Returns whether it had exact rounds.
+bool keep_last_solve(const PartFrame& frame, const ContactScale& clip_factors, std::span<const double> gamma,
+                     bool first_pass, FacePairs& base_pairs, ContactReplay& last, ContactScale& own) {
+  last.scale.clear();
+  for (std::size_t i = 0; i < frame.contact_scale.size(); ++i)
+    if (frame.contact_scale[i] < 1) last.scale.emplace_back(static_cast<std::int32_t>(i), frame.contact_scale[i]);
+  last.contact = *frame.contact;
+  if (first_pass && frame.contact->measured) base_pairs = *frame.base_pairs;
+  if (frame.contact->rounds == 0 || frame.contact_scale.empty()) return false;
+  // The factors its exact rounds lowered below the clip's become the frame's own.
+  thread_local std::vector<double> clip_scale;
+  clip_scale.assign(frame.contact_scale.size(), 1.0);
+  for (const auto& [v, s] : clip_factors) clip_scale[static_cast<std::size_t>(v)] = s;
+  ContactScale merged;
+  auto mine = own.begin();
+  for (std::size_t i = 0; i < clip_scale.size(); ++i) {
+    double s = frame.contact_scale[i] < clip_scale[i] && gamma[i] > 0 ? frame.contact_scale[i] : 1.0;
+    if (mine != own.end() && static_cast<std::size_t>(mine->first) == i) s = std::min(s, (mine++)->second);
+    if (s < 1) merged.emplace_back(static_cast<std::int32_t>(i), s);
+  }
+  own = std::move(merged);
+  return true;
+}
+
+} // namespace
+
 void detail::plan_contact(const Asset& asset, const Character& character, const std::vector<CorrectionModel>& models,
                           const BakeOptions& options, BakePlan& plan) {
   if (options.model.contact_scope != ContactScope::clip ||
@@ -28,29 +82,8 @@ void detail::plan_contact(const Asset& asset, const Character& character, const 
   parallel_for_each(plan.tasks, [&](std::size_t task) {
     pipeline().proximity(clip_of(task), time_of(task), options.skinning, own[task]);
   });
-  // A clip's factors: per vertex the smallest any of its frames needs. Frames of a clip whose factors
-  // changed are solved again.
   std::vector<std::uint8_t> solve(plan.tasks, 0);
-  const auto combine = [&] {
-    for (ClipPlan& clip : plan.clips) {
-      std::vector<ContactScale> next(parts);
-      for (std::size_t p = 0; p < parts; ++p) {
-        if (!models[p].contact()) continue;
-        std::vector<double> scale(character.parts[p].topology.vertex_count(), 1.0);
-        for (std::size_t f = 0; f < clip.times.size(); ++f)
-          for (const auto& [v, s] : own[clip.first_task + f][p]) {
-            double& out = scale[static_cast<std::size_t>(v)];
-            out = std::min(out, s);
-          }
-        for (std::size_t i = 0; i < scale.size(); ++i)
-          if (scale[i] < 1) next[p].emplace_back(static_cast<std::int32_t>(i), scale[i]);
-      }
-      const bool changed = clip.contact != next;
-      for (std::size_t f = 0; f < clip.times.size(); ++f) solve[clip.first_task + f] = changed;
-      clip.contact = std::move(next);
-    }
-  };
-  combine();
+  combine_clip_factors(character, models, own, plan, solve);
   std::fill(solve.begin(), solve.end(), 1);  // every frame once: its exact check
   std::vector<std::vector<FacePairs>> base_pairs(plan.tasks);
   // Per task, per part: its last solve (the factors and what it measured); `fresh`: that solve
@@ -69,37 +102,17 @@ void detail::plan_contact(const Asset& asset, const Character& character, const 
       if (pass == 0) base_pairs[task].resize(parts);
       replay[task].resize(parts);
       fresh[task] = 1;
-      thread_local std::vector<double> clip_scale;
-      for (std::size_t p = 0; p < parts; ++p) {
-        const PartFrame frame = frames.part(p);
-        ContactReplay& last = replay[task][p];
-        last.scale.clear();
-        for (std::size_t i = 0; i < frame.contact_scale.size(); ++i)
-          if (frame.contact_scale[i] < 1) last.scale.emplace_back(static_cast<std::int32_t>(i), frame.contact_scale[i]);
-        last.contact = *frame.contact;
-        if (pass == 0 && frame.contact->measured) base_pairs[task][p] = *frame.base_pairs;
-        if (frame.contact->rounds == 0 || frame.contact_scale.empty()) continue;
-        rounds[task] = 1;
-        // The factors its exact rounds lowered below the clip's become the frame's own.
-        clip_scale.assign(frame.contact_scale.size(), 1.0);
-        for (const auto& [v, s] : clip.contact[p]) clip_scale[static_cast<std::size_t>(v)] = s;
-        const auto gamma = models[p].gamma();
-        ContactScale merged;
-        auto mine = own[task][p].begin();
-        for (std::size_t i = 0; i < clip_scale.size(); ++i) {
-          double s = frame.contact_scale[i] < clip_scale[i] && gamma[i] > 0 ? frame.contact_scale[i] : 1.0;
-          if (mine != own[task][p].end() && static_cast<std::size_t>(mine->first) == i) s = std::min(s, (mine++)->second);
-          if (s < 1) merged.emplace_back(static_cast<std::int32_t>(i), s);
-        }
-        own[task][p] = std::move(merged);
-      }
+      for (std::size_t p = 0; p < parts; ++p)
+        if (keep_last_solve(frames.part(p), clip.contact[p], models[p].gamma(), pass == 0, base_pairs[task][p], replay[task][p],
+                            own[task][p]))
+          rounds[task] = 1;
     });
     if (pass == 0)
       for (ClipPlan& clip : plan.clips)
         clip.base_pairs.assign(std::make_move_iterator(base_pairs.begin() + static_cast<std::ptrdiff_t>(clip.first_task)),
                                std::make_move_iterator(base_pairs.begin() + static_cast<std::ptrdiff_t>(clip.first_task + clip.times.size())));
     if (std::none_of(rounds.begin(), rounds.end(), [](std::uint8_t r) { return r != 0; })) break;
-    combine();
+    combine_clip_factors(character, models, own, plan, solve);
     for (std::size_t task = 0; task < plan.tasks; ++task)
       if (solve[task]) fresh[task] = 0;
   }
