@@ -17,11 +17,12 @@ RegionSettings& RegionSettings::merge(const RegionSettings& over) {
   if (over.smoothing_steps) smoothing_steps = over.smoothing_steps;
   if (over.contact) contact = over.contact;
   if (over.contact_distance) contact_distance = over.contact_distance;
+  if (over.shape) shape = over.shape;
   return *this;
 }
 
 bool RegionSettings::empty() const noexcept {
-  return !method && !strength && !exponent && !floor && !smoothing_steps && !contact && !contact_distance;
+  return !method && !strength && !exponent && !floor && !smoothing_steps && !contact && !contact_distance && !shape;
 }
 
 nlohmann::json to_json(const RegionSettings& s) {
@@ -33,6 +34,15 @@ nlohmann::json to_json(const RegionSettings& s) {
   if (s.smoothing_steps) j["smoothing_steps"] = *s.smoothing_steps;
   if (s.contact) j["contact"] = to_string(*s.contact);
   if (s.contact_distance) j["contact_distance"] = *s.contact_distance;
+  if (s.shape) {
+    if (s.shape->preset != "custom") {
+      j["shape"] = s.shape->preset;
+    } else {
+      nlohmann::json profile = nlohmann::json::array();
+      for (const auto& [place, value] : s.shape->profile) profile.push_back({place, value});
+      j["shape"] = {{"shares", s.shape->shares}, {"profile", profile}};
+    }
+  }
   return j;
 }
 
@@ -65,6 +75,34 @@ RegionSettings region_settings_from_json(const nlohmann::json& j, const std::fil
       s.contact = choice(parse_contact_mode, "off, avoid");
       continue;
     }
+    if (key == "shape") {
+      if (value.is_string()) {
+        s.shape = choice(parse_shape, "none, isotropic, rubber, muscle, folds");
+        continue;
+      }
+      if (!value.is_object() || !value.contains("shares") || !value.contains("profile") || value.size() != 2)
+        fail("expected a preset name or an object {\"shares\": [μ0, μ1, μ2], \"profile\": [[s, g], …]}");
+      ShapeControl shape;
+      const auto& shares = value["shares"];
+      if (!shares.is_array() || shares.size() != 3) fail("shares: expected three numbers");
+      for (std::size_t k = 0; k < 3; ++k) {
+        if (!shares[k].is_number()) fail("shares: expected three numbers");
+        shape.shares[k] = shares[k].get<double>();
+      }
+      shape.profile.clear();
+      for (const auto& point : value["profile"]) {
+        if (!point.is_array() || point.size() != 2 || !point[0].is_number() || !point[1].is_number())
+          fail("profile: expected [s, g] pairs of numbers");
+        shape.profile.push_back({point[0].get<double>(), point[1].get<double>()});
+      }
+      try {
+        validate(shape, "shape");
+      } catch (const OptionError& e) {
+        fail(e.what());
+      }
+      s.shape = shape;
+      continue;
+    }
     if (!value.is_number()) fail("expected a number");
     const double v = value.get<double>();
     // The ranges of the command-line options (--strength, --gamma-exponent/floor/smooth, --contact-distance).
@@ -78,7 +116,7 @@ RegionSettings region_settings_from_json(const nlohmann::json& j, const std::fil
       require(v >= 0 && v <= 1000 && v == std::floor(v), "a whole number from 0 to 1000"),
           s.smoothing_steps = static_cast<int>(v);
     else if (key == "contact_distance") require(v >= 0.1 && v <= 100, "0.1 to 100"), s.contact_distance = v;
-    else fail("unknown setting (method, strength, exponent, floor, smoothing_steps, contact, contact_distance)");
+    else fail("unknown setting (method, strength, exponent, floor, smoothing_steps, contact, contact_distance, shape)");
   }
   return s;
 }

@@ -15,6 +15,13 @@ void BakeFlags::add_to(CLI::App& cmd) {
                                  "axes (exact x/y/z steps, 'rubber'), normal (along vertex normals, 'organic') or "
                                  "none (plain LBS). Given explicitly, it applies to every region")
                       ->check(CLI::IsMember({"gradient", "axes", "normal", "none"}))->capture_default_str();
+  shape_option = cmd.add_option("--shape", shape,
+                                "Shape control (docs/shape.md): share each region's change along its articulation's "
+                                "bone, bend axis and third axis with a profile along the zone: isotropic (1/3 each, "
+                                "hat on the joint), rubber (bend axis, narrow hat on the joint), muscle (0.1/0.1/0.8, "
+                                "peak on the parent bone's middle), folds (0/0.5/0.5, peaks either side of the "
+                                "joint), or none (the method's own directions). Given, it applies to every region")
+                     ->check(CLI::IsMember({"none", "isotropic", "rubber", "muscle", "folds"}))->capture_default_str();
   cmd.add_option("--axes-split", axes_split, "axes: share each region's change by the axes' Gram values (gram) or "
                                              "the seed's literal thirds (equal, for comparison)")
       ->check(CLI::IsMember({"gram", "equal"}))->capture_default_str();
@@ -129,6 +136,8 @@ BakeOptions BakeFlags::resolve() const {
   if (given(smooth_option)) m.overrides.smoothing_steps = gamma_smooth;
   if (given(contact_option)) m.overrides.contact = m.defaults.contact;
   if (given(distance_option)) m.overrides.contact_distance = contact_distance;
+  m.defaults.shape = parse_shape(shape);
+  if (given(shape_option)) m.overrides.shape = m.defaults.shape;
   m.measure_contact = !no_intersections;
   m.contact_across_components = contact_parts == "on";
   m.contact_scope = parse_contact_scope(contact_scope);

@@ -11,6 +11,7 @@ namespace volskin::app {
 /// Raw option text before validation; resolve() turns it into BakeOptions.
 struct BakeFlags {
   std::string method = "gradient";
+  std::string shape = "none";
   std::string axes_split = "gram";
   std::string skinning = "lbs";
   std::string formats = "glb";
@@ -45,6 +46,7 @@ struct BakeFlags {
 
 private:
   /// The options whose explicit use overrides stored and file region settings.
+  CLI::Option *shape_option = nullptr;
   CLI::Option *method_option = nullptr, *strength_option = nullptr, *exponent_option = nullptr,
               *floor_option = nullptr, *smooth_option = nullptr, *contact_option = nullptr, *distance_option = nullptr;
 };

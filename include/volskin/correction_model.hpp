@@ -20,6 +20,7 @@
 #include "volskin/region_settings.hpp"
 #include "volskin/regions.hpp"
 #include "volskin/segment.hpp"
+#include "volskin/shape_control.hpp"
 
 namespace volskin {
 
@@ -134,6 +135,8 @@ public:
   const VolumeLayout& layout() const noexcept { return layout_; }
   /// Null when nothing of the part is corrected.
   const VolumeCorrector* corrector() const noexcept { return corrector_.get(); }
+  /// Null when no region of the part asks for shape control.
+  const ShapeCorrector* shape() const noexcept { return shape_.get(); }
   /// Null when no region of the part avoids contact.
   const ContactField* contact() const noexcept { return contact_.get(); }
   /// Face pairs are measured per frame: an exact query exists and measuring or contact is asked for.
@@ -188,6 +191,7 @@ private:
   PosedPoint origin_;
   std::unique_ptr<VolumeCorrector> corrector_;
   std::unique_ptr<ContactField> contact_;
+  std::unique_ptr<ShapeCorrector> shape_;
   bool measure_contact_ = true;
   PairQueryFactory exact_ = nullptr;
   int contact_rounds_ = 4, contact_rings_ = 2;

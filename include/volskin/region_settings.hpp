@@ -9,6 +9,7 @@
 
 #include "volskin/contact.hpp"
 #include "volskin/corrector.hpp"
+#include "volskin/shape_control.hpp"
 
 namespace volskin {
 
@@ -25,6 +26,9 @@ struct RegionSettings {
   std::optional<int> smoothing_steps{};    ///< Laplacian smoothing steps of γ, 0 … 1000
   std::optional<ContactMode> contact{};    ///< avoid: lower γ where the posed skin touches itself
   std::optional<double> contact_distance{};///< falloff R = this × the local mean edge length, 0.1 … 100
+  /// Shape control (shape_control.hpp): the region's change shared along its articulation's frame
+  /// with a profile along the zone, instead of its method's directions; preset "none": no shape control.
+  std::optional<ShapeControl> shape{};
 
   /// Every field set in `over` replaces this one's.
   RegionSettings& merge(const RegionSettings& over);
@@ -35,7 +39,8 @@ struct RegionSettings {
 };
 
 /// JSON object with the set fields only: {"method": "gradient", "strength": 0.5, "exponent": 2,
-/// "floor": 0, "smoothing_steps": 2, "contact": "avoid", "contact_distance": 2}.
+/// "floor": 0, "smoothing_steps": 2, "contact": "avoid", "contact_distance": 2, "shape": "rubber"}
+/// ("shape" is a preset name, "none", or {"shares": [μ0, μ1, μ2], "profile": [[s, g], …]}).
 nlohmann::json to_json(const RegionSettings& settings);
 /// Parses such an object; `context` names it in errors ("regions.leg_L").
 /// \throw InputError(file, "<context>.<key>: …") for unknown keys, wrong types, values out of range.

@@ -127,6 +127,74 @@ void warn_notes(const std::string& node, const Segmentation& s, std::vector<std:
   warnings.push_back(fmt::format("node '{}': {} bone(s) without a zone border: {}", node, s.notes.size(), list));
 }
 
+/// The articulation of each region: the joint whose skin blends most with its parent's there
+/// (summed over the region's vertices: the smaller of the two largest weights when one joint is the
+/// other's parent), else the region's dominant joint; its parent and its only driving child.
+std::vector<RegionArticulation> region_articulations(const CharacterPart& part, const SkeletonInfo& skeleton,
+                                                     std::size_t regions, std::span<const std::int32_t> vertex_region) {
+  const Influences& inf = part.welded_influences;
+  const std::size_t J = skeleton.joint_parent.size(), width = static_cast<std::size_t>(inf.width);
+  std::vector<std::vector<double>> blend(regions, std::vector<double>(J, 0.0)), total(regions, std::vector<double>(J, 0.0));
+  std::vector<double> weight_sum(J, 0.0);
+  for (std::size_t v = 0; v < vertex_region.size() && width > 0 && inf.size() == vertex_region.size(); ++v) {
+    int j1 = -1, j2 = -1;
+    double w1 = 0, w2 = 0;
+    for (std::size_t k = 0; k < width; ++k) {
+      const int j = inf.joint[v * width + k];
+      const double w = inf.weight[v * width + k];
+      if (j < 0 || static_cast<std::size_t>(j) >= J || w <= 0) continue;
+      weight_sum[static_cast<std::size_t>(j)] += w;
+      if (vertex_region[v] >= 0) total[static_cast<std::size_t>(vertex_region[v])][static_cast<std::size_t>(j)] += w;
+      if (w > w1) j2 = j1, w2 = w1, j1 = j, w1 = w;
+      else if (w > w2) j2 = j, w2 = w;
+    }
+    if (vertex_region[v] < 0 || j2 < 0) continue;
+    const auto r = static_cast<std::size_t>(vertex_region[v]);
+    if (skeleton.joint_parent[static_cast<std::size_t>(j1)] == j2) blend[r][static_cast<std::size_t>(j1)] += w2;
+    else if (skeleton.joint_parent[static_cast<std::size_t>(j2)] == j1) blend[r][static_cast<std::size_t>(j2)] += w2;
+  }
+  std::vector<std::uint8_t> drives(J, 0);
+  for (std::size_t j = 0; j < J; ++j)
+    if (weight_sum[j] > 0)
+      for (int k = static_cast<int>(j), guard = 0; k >= 0 && !drives[static_cast<std::size_t>(k)] && guard <= static_cast<int>(J);
+           k = skeleton.joint_parent[static_cast<std::size_t>(k)], ++guard)
+        drives[static_cast<std::size_t>(k)] = 1;
+  std::vector<RegionArticulation> out(regions);
+  for (std::size_t r = 0; r < regions; ++r) {
+    const auto pick = [](const std::vector<double>& score) {
+      const auto it = std::max_element(score.begin(), score.end());
+      return it == score.end() || !(*it > 0) ? -1 : static_cast<int>(it - score.begin());
+    };
+    int j = pick(blend[r]);
+    if (j < 0) j = pick(total[r]);
+    if (j < 0) continue;
+    out[r].joint = j;
+    out[r].parent = skeleton.joint_parent[static_cast<std::size_t>(j)];
+    int children = 0;
+    for (std::size_t c = 0; c < J; ++c)
+      if (skeleton.joint_parent[c] == j && drives[c]) ++children, out[r].child = static_cast<int>(c);
+    if (children != 1) out[r].child = -1;
+  }
+  return out;
+}
+
+std::unique_ptr<ShapeCorrector> build_shape_corrector(const Asset& asset, const CharacterPart& part, const VolumeLayout& layout,
+                                                      std::span<const ModelRegion> regions, std::span<const double> gamma,
+                                                      std::span<const std::int32_t> vertex_region, double tolerance,
+                                                      const std::string& node) {
+  if (part.skin < 0 || static_cast<std::size_t>(part.skin) >= asset.skins.size())
+    throw OptionError(fmt::format("node '{}': shape control follows the skeleton, and this mesh has no skin", node));
+  const SkeletonInfo skeleton = skeleton_info(asset, asset.skins[static_cast<std::size_t>(part.skin)]);
+  std::vector<std::optional<ShapeControl>> shapes(regions.size());
+  for (std::size_t r = 0; r < regions.size(); ++r) {
+    const auto& s = regions[r].settings;
+    if (s.shape && s.shape->preset != "none" && *s.method != Method::none) shapes[r] = *s.shape;
+  }
+  return std::make_unique<ShapeCorrector>(layout, part.topology.rest, gamma, std::move(shapes),
+                                          region_articulations(part, skeleton, regions.size(), vertex_region),
+                                          skeleton.joint_position, tolerance);
+}
+
 } // namespace
 
 CorrectionModel::CorrectionModel(CorrectionModel&&) noexcept = default;
@@ -280,6 +348,12 @@ CorrectionModel CorrectionModel::build_labelled(const Asset& asset, const Charac
     } catch (const OptionError& e) {
       throw OptionError(fmt::format("node '{}': {}", node, e.what()));
     }
+    // Shape control: regions whose settings ask for it are corrected along their articulation's frame.
+    if (std::any_of(model.regions_.begin(), model.regions_.end(), [](const ModelRegion& r) {
+          return r.settings.shape && r.settings.shape->preset != "none" && *r.settings.method != Method::none;
+        }))
+      model.shape_ = build_shape_corrector(asset, part, model.layout_, model.regions_, model.gamma_, model.vertex_region_,
+                                           options.corrector.tolerance, node);
     // Contact: a falloff radius at every movable vertex of a region that avoids contact.
     const std::vector<double> edge = ContactField::mean_edge_length(world_rest, topology.triangles);
     std::vector<double> radius(N, 0.0);

@@ -12,7 +12,8 @@ struct FramePipeline::Impl {
     CorrectionResult result;
     VolumeCorrector::ScratchPtr scratch;
     std::vector<std::array<double, 3>> anchors;
-    std::vector<double> strength;
+    std::vector<double> strength;        ///< per region, for the VolumeCorrector (0 where shape control corrects)
+    std::vector<double> shape_strength;  ///< per region, for shape control
     std::vector<double> scale, gamma;   ///< contact: per vertex factor and the frame's γ
     FacePairs base_pairs, corrected_pairs, changed, merged;
     std::unique_ptr<PairQuery> intersections;  ///< when the part measures contact
@@ -56,6 +57,11 @@ struct FramePipeline::Impl {
       if (const VolumeCorrector* c = models[p].corrector()) {
         parts[p].scratch = c->make_scratch();
         parts[p].strength = models[p].strengths();
+        if (const ShapeCorrector* shape = models[p].shape()) {
+          parts[p].shape_strength = parts[p].strength;
+          for (std::size_t r = 0; r < parts[p].strength.size(); ++r)
+            if (shape->controls(r)) parts[p].strength[r] = 0;
+        }
       }
       const Topology& topology = character.parts[p].topology;
       if (models[p].measure_contact())
@@ -185,6 +191,9 @@ void FramePipeline::correct(std::span<const std::vector<double>> rest, const Fra
                           .strength = part.strength, .origin = origin, .displacement = &part.displacement,
                           .gamma = gamma, .measure_only = measure_only},
                          *part.scratch, part.result);
+      if (const ShapeCorrector* shape = model.shape(); shape && !measure_only)
+        shape->correct(part.corrected, part.anchors, origin, m.evaluator.joints(p), rest[p], part.shape_strength, gamma,
+                       &part.displacement, part.result);
     };
     // Lowered γ must not cost the volume: a region it leaves off its target (no support left where
     // it needs to move, or a step beyond the bound) is solved with the model's γ instead.

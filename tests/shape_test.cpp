@@ -1,0 +1,299 @@
+#define BOOST_TEST_MODULE shape
+#include <boost/test/unit_test.hpp>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <nlohmann/json.hpp>
+
+#include "support/data.hpp"
+#include "support/procedural.hpp"
+#include "volskin/bake.hpp"
+#include "volskin/character.hpp"
+#include "volskin/correction_model.hpp"
+#include "volskin/error.hpp"
+#include "volskin/io/gltf.hpp"
+#include "volskin/io/pc2.hpp"
+#include "volskin/pose.hpp"
+#include "volskin/region_settings.hpp"
+#include "volskin/shape_control.hpp"
+
+using namespace volskin;
+namespace fs = std::filesystem;
+
+namespace {
+
+using Vec3 = std::array<double, 3>;
+
+/// A straight tube along +y, 2 long (joints a at y = 0, b at y = 1, c at y = 2), skinned to a and
+/// b with weights blending smoothly over its whole length (γ > 0 everywhere but at the ends);
+/// clip 0 bends b about z by 1.2 rad.
+Asset bent_tube() {
+  test::SurfaceMesh cyl = test::cylinder(60, 16, 0.25, 2.0);
+  Asset asset;
+  asset.path = "bent_tube";
+  Mesh mesh;
+  mesh.name = "tube";
+  mesh.positions = cyl.positions;
+  mesh.triangles = cyl.triangles;
+  mesh.primitives.push_back({0, 0, cyl.positions.size(), 0, cyl.triangles.size()});
+  mesh.influences.width = 4;
+  for (std::size_t i = 0; i < cyl.positions.size(); ++i) {
+    const double u = std::clamp(cyl.positions.y[i] / 2.0, 0.0, 1.0);
+    const double s = u * u * (3 - 2 * u);
+    mesh.influences.joint.insert(mesh.influences.joint.end(), {0, 1, 0, 0});
+    mesh.influences.weight.insert(mesh.influences.weight.end(), {1 - s, s, 0, 0});
+  }
+  asset.meshes.push_back(std::move(mesh));
+  Node body; body.name = "tube"; body.mesh = 0; body.skin = 0;
+  Node a; a.name = "a"; a.children = {2};
+  Node b; b.name = "b"; b.parent = 1; b.children = {3}; b.translation = {0, 1, 0};
+  Node c; c.name = "c"; c.parent = 2; c.translation = {0, 1, 0};
+  asset.nodes = {body, a, b, c};
+  asset.roots = {0, 1};
+  Skin skin; skin.name = "tube_skin"; skin.joints = {1, 2, 3}; skin.skeleton = 1;
+  Eigen::Matrix4d ib = Eigen::Matrix4d::Identity(), ic = Eigen::Matrix4d::Identity();
+  ib(1, 3) = -1;
+  ic(1, 3) = -2;
+  skin.inverse_bind = {Eigen::Matrix4d::Identity(), ib, ic};
+  asset.skins.push_back(skin);
+  Clip clip; clip.name = "bend";
+  Channel rot; rot.node = 2; rot.path = ChannelPath::rotation; rot.components = 4;
+  rot.times = {0.0, 0.5, 1.0};
+  for (double f : {0.0, 0.5, 1.0}) {
+    Eigen::Quaterniond q(Eigen::AngleAxisd(f * 1.2, Eigen::Vector3d::UnitZ()));
+    rot.values.insert(rot.values.end(), {q.x(), q.y(), q.z(), q.w()});
+  }
+  clip.channels.push_back(rot);
+  clip.start = 0.0; clip.end = 1.0;
+  asset.clips.push_back(clip);
+  return asset;
+}
+
+double volume_of(const Positions& p, const VolumeLayout& layout, std::span<const std::array<double, 3>> anchors) {
+  Positions points;
+  layout_points(layout, p, anchors, points);
+  double v = 0;
+  for (const double x : layout_volumes(layout, points, {0, 0, 0})) v += x;
+  return v;
+}
+
+/// The tube bent to its last frame with shape `shape` (one region: the whole tube).
+struct Bent {
+  Asset asset = bent_tube();
+  Character character = build_character(asset);
+  std::vector<CorrectionModel> models;
+  Positions base, corrected, u;
+  std::array<std::array<double, 3>, 3> frame{};
+  std::vector<std::array<double, 3>> anchors;
+  double target = 0;
+
+  explicit Bent(const ShapeControl& shape) {
+    std::vector<std::string> warnings;
+    ModelOptions options;
+    options.overrides.shape = shape;
+    options.measure_contact = false;
+    options.defaults.contact = ContactMode::off;
+    models = build_models(asset, character, options, warnings);
+    BOOST_REQUIRE(models[0].shape() != nullptr);
+    const std::vector<std::vector<double>> rest{models[0].bind_volumes()};
+    FramePipeline pipeline(asset, character, models);
+    pipeline.run(&asset.clips[0], 1.0, Skinning::lbs, rest);
+    const PartFrame f = pipeline.part(0);
+    base = *f.lbs, corrected = *f.corrected, u = *f.displacement;
+    frame = models[0].shape()->frame(0, pipeline.evaluator().joints(0));
+    std::array<double, 3> origin{};
+    models[0].pose_points(pipeline.evaluator().joints(0), anchors, origin);
+    target = rest[0][0];
+    BOOST_TEST(to_string(f.result->status[0]) == "ok");
+    // Exact: the corrected tube's volume, measured independently, is the rest volume.
+    const auto& triangles = character.parts[0].topology.triangles;
+    const double v = static_cast<double>(test::reference_volume(corrected, triangles));
+    BOOST_TEST(std::abs(v / target - 1) <= 1e-12, shape.preset << ": " << v << " against " << target);
+    const double lbs = static_cast<double>(test::reference_volume(base, triangles));
+    BOOST_TEST(std::abs(lbs / target - 1) > 1e-3, "the bend changes the volume");
+  }
+  /// Rest y of the vertex that moves most.
+  double argmax_y() const {
+    std::size_t best = 0;
+    double most = -1;
+    for (std::size_t i = 0; i < u.size(); ++i)
+      if (const double d = std::hypot(u.x[i], u.y[i], u.z[i]); d > most) most = d, best = i;
+    return character.parts[0].topology.rest.y[best];
+  }
+  /// The largest displacement among vertices whose rest y lies in [lo, hi].
+  double largest_in(double lo, double hi) const {
+    double most = 0;
+    for (std::size_t i = 0; i < u.size(); ++i) {
+      const double y = character.parts[0].topology.rest.y[i];
+      if (y >= lo && y <= hi) most = std::max(most, std::hypot(u.x[i], u.y[i], u.z[i]));
+    }
+    return most;
+  }
+  /// u's part along frame axis k, per vertex.
+  Positions along(std::size_t k) const {
+    Positions out;
+    out.resize(u.size());
+    for (std::size_t i = 0; i < u.size(); ++i) {
+      const double t = u.x[i] * frame[k][0] + u.y[i] * frame[k][1] + u.z[i] * frame[k][2];
+      out.set(i, {t * frame[k][0], t * frame[k][1], t * frame[k][2]});
+    }
+    return out;
+  }
+};
+
+Positions plus(const Positions& a, const Positions& b) {
+  Positions out = a;
+  for (std::size_t i = 0; i < a.size(); ++i) out.set(i, {a.x[i] + b.x[i], a.y[i] + b.y[i], a.z[i] + b.z[i]});
+  return out;
+}
+
+} // namespace
+
+BOOST_AUTO_TEST_CASE(presets_parse_and_bad_shapes_are_refused) {
+  for (const auto& name : shape_presets()) BOOST_CHECK_NO_THROW(validate(shape_preset(name), name));
+  BOOST_CHECK_THROW(shape_preset("balloon"), OptionError);
+  ShapeControl bad = shape_preset("rubber");
+  bad.shares = {0.5, 0.6, 0.0};
+  BOOST_CHECK_THROW(validate(bad, "x"), OptionError);
+  bad = shape_preset("rubber");
+  bad.profile = {{0.5, 1.0}, {0.2, 1.0}};
+  BOOST_CHECK_THROW(validate(bad, "x"), OptionError);
+  const nlohmann::json j = nlohmann::json::parse(R"({"shape": {"shares": [0, 1, 0], "profile": [[0, 0], [0.25, 1], [1, 0]]}})");
+  const RegionSettings s = region_settings_from_json(j, "s.json", "regions.x");
+  BOOST_REQUIRE(s.shape.has_value());
+  BOOST_TEST(s.shape->shares[1] == 1.0);
+  BOOST_TEST((region_settings_from_json(to_json(s), "s.json", "regions.x") == s));  // round trip (.om records use it)
+  BOOST_CHECK_THROW(region_settings_from_json(nlohmann::json::parse(R"({"shape": "balloon"})"), "s.json", "r"), InputError);
+}
+
+BOOST_AUTO_TEST_CASE(rubber_bulges_at_the_joint) {
+  const Bent bent(shape_preset("rubber"));
+  BOOST_TEST_MESSAGE("rubber: largest displacement at y = " << bent.argmax_y());
+  BOOST_TEST(std::abs(bent.argmax_y() - 1.0) <= 0.1);  // within 10 % of the bone length of the joint
+}
+
+BOOST_AUTO_TEST_CASE(muscle_bulges_on_the_parent_bones_middle) {
+  const Bent bent(shape_preset("muscle"));
+  BOOST_TEST_MESSAGE("muscle: largest displacement at y = " << bent.argmax_y());
+  BOOST_TEST(std::abs(bent.argmax_y() - 0.5) <= 0.1);
+}
+
+BOOST_AUTO_TEST_CASE(folds_bulge_on_either_side_of_the_joint) {
+  const Bent bent(shape_preset("folds"));
+  const double parent = bent.largest_in(0.6, 0.9), child = bent.largest_in(1.1, 1.4), joint = bent.largest_in(0.97, 1.03);
+  BOOST_TEST_MESSAGE("folds: parent side " << parent << ", joint " << joint << ", child side " << child);
+  BOOST_TEST(parent > 1.5 * joint);
+  BOOST_TEST(child > 1.5 * joint);
+}
+
+BOOST_AUTO_TEST_CASE(isotropic_shares_the_volume_equally) {
+  const Bent bent(shape_preset("isotropic"));
+  // The three directions' parts of u, applied in the corrector's order: each adds a third of ΔV.
+  const double v0 = volume_of(bent.base, bent.models[0].layout(), bent.anchors);
+  const Positions p1 = plus(bent.base, bent.along(0)), p2 = plus(p1, bent.along(1)), p3 = plus(p2, bent.along(2));
+  const double v1 = volume_of(p1, bent.models[0].layout(), bent.anchors), v2 = volume_of(p2, bent.models[0].layout(), bent.anchors),
+               v3 = volume_of(p3, bent.models[0].layout(), bent.anchors);
+  const double change = v3 - v0;
+  BOOST_TEST_MESSAGE("isotropic shares " << (v1 - v0) / change << ", " << (v2 - v1) / change << ", " << (v3 - v2) / change);
+  for (const double share : {(v1 - v0) / change, (v2 - v1) / change, (v3 - v2) / change}) BOOST_TEST(std::abs(share - 1.0 / 3) <= 0.01 / 3);
+  BOOST_TEST(std::abs(v3 / bent.target - 1) <= 1e-12);
+}
+
+BOOST_AUTO_TEST_CASE(one_share_moves_along_one_axis_only) {
+  ShapeControl shape{"custom", {0.0, 1.0, 0.0}, {{0.0, 0.0}, {0.5, 1.0}, {1.0, 0.0}}};
+  const Bent bent(shape);
+  double along_bend = 0, off = 0;
+  for (const std::size_t k : {0u, 2u}) {
+    const Positions p = bent.along(k);
+    for (std::size_t i = 0; i < p.size(); ++i) off = std::max(off, std::hypot(p.x[i], p.y[i], p.z[i]));
+  }
+  const Positions p = bent.along(1);
+  for (std::size_t i = 0; i < p.size(); ++i) along_bend = std::max(along_bend, std::hypot(p.x[i], p.y[i], p.z[i]));
+  BOOST_TEST_MESSAGE("μ = (0, 1, 0): along the bend axis " << along_bend << ", along the others " << off);
+  BOOST_TEST(along_bend > 1e-3);
+  BOOST_TEST(off <= 1e-15 * along_bend);  // round-off of the projection only
+}
+
+BOOST_AUTO_TEST_CASE(a_user_profile_puts_the_bulge_where_its_peak_is) {
+  ShapeControl shape{"custom", {0.0, 0.5, 0.5}, {{0.0, 0.0}, {0.25, 1.0}, {0.5, 0.0}, {1.0, 0.0}}};
+  const Bent bent(shape);
+  // s = 0.25 is halfway from the parent bone's middle (y = 0.5) to the joint (y = 1): y = 0.75;
+  // the zone is 1 long.
+  BOOST_TEST_MESSAGE("profile peaked at s = 0.25: largest displacement at y = " << bent.argmax_y());
+  BOOST_TEST(std::abs(bent.argmax_y() - 0.75) <= 0.05);
+}
+
+// Every preset on the shared animals, zones: every zone and the whole creature exact in double on
+// every frame, and the whole from the written PC2.
+BOOST_AUTO_TEST_CASE(every_preset_is_exact_on_the_horse_and_the_wolf) {
+  for (const char* relative : {"quaternius/Horse.glb", "quaternius/Wolf.glb"}) {
+    const auto input = test::shared_asset(relative);
+    if (!input) return;
+    const Asset asset = load_gltf(*input);
+    const Character character = build_character(asset);
+    for (const auto& preset : shape_presets()) {
+      ModelOptions options{.segment = SegmentMethod::joints};
+      options.overrides.shape = shape_preset(preset);
+      std::vector<std::string> warnings;
+      const auto models = build_models(asset, character, options, warnings);
+      const std::vector<std::vector<double>> rest{models[0].bind_volumes()};
+      FramePipeline pipeline(asset, character, models);
+      double worst_zone = 0, worst_whole = 0, v0 = 0;
+      for (const double v : rest[0]) v0 += v;
+      std::vector<Triangle> whole;
+      for (std::size_t f = 0; f < character.parts[0].topology.triangles.size(); ++f)
+        if (models[0].components()[static_cast<std::size_t>(character.parts[0].topology.face_component[f])].corrected)
+          whole.push_back(character.parts[0].topology.triangles[f]);
+      const std::size_t clips = test::quick() ? 2 : asset.clips.size();
+      for (std::size_t c = 0; c < clips && c < asset.clips.size(); ++c)
+        for (const double t : frame_times(asset, c, test::quick() ? 2.0 : 5.0)) {
+          pipeline.run(&asset.clips[c], t, Skinning::lbs, rest);
+          const PartFrame f = pipeline.part(0);
+          for (std::size_t r = 0; r < rest[0].size(); ++r)
+            worst_zone = std::max(worst_zone, std::abs(f.result->volume_after[r] / f.targets[r] - 1));
+          worst_whole = std::max(worst_whole, std::abs(static_cast<double>(test::reference_volume(*f.corrected, whole)) / v0 - 1));
+        }
+      BOOST_TEST_MESSAGE(relative << " " << preset << ": worst zone " << worst_zone << ", whole " << worst_whole);
+      BOOST_TEST(worst_zone <= 1e-12, relative << " " << preset);
+      BOOST_TEST(worst_whole <= 1e-12, relative << " " << preset);
+    }
+    // The written caches: the whole creature from the PC2 (float positions) with one preset.
+    const auto dir = test::temp_dir("shape-pc2");
+    BakeOptions options;
+    options.formats = {OutputFormat::pc2};
+    options.fps = test::quick() ? 2.0 : 5.0;
+    options.clips = test::asset_clips(asset);
+    options.model.segment = SegmentMethod::joints;
+    options.model.overrides.shape = shape_preset("folds");
+    options.validate = false;
+    const BakeSummary summary = bake(*input, dir, options);
+    BOOST_TEST(summary.clips.size() > 0u);
+    const CharacterPart& part = character.parts[0];
+    std::vector<std::string> warnings;
+    const auto models = build_models(asset, character, options.model, warnings);
+    double v0 = 0, worst = 0;
+    for (const double v : models[0].bind_volumes()) v0 += v;
+    std::vector<Triangle> whole;
+    for (std::size_t f = 0; f < part.topology.triangles.size(); ++f)
+      if (models[0].components()[static_cast<std::size_t>(part.topology.face_component[f])].corrected) whole.push_back(part.topology.triangles[f]);
+    for (const auto& clip : summary.clips) {
+      const auto c = static_cast<std::size_t>(clip.index);
+      const PointCache cache = read_pc2(dir / sanitize_file_name(clip_display_name(asset, c)) /
+                                        (sanitize_file_name(node_display_name(asset, static_cast<std::size_t>(part.node))) + ".pc2"));
+      for (int f = 0; f < cache.samples; ++f) {
+        Positions welded;
+        welded.resize(part.topology.vertex_count());
+        for (std::size_t w = 0; w < welded.size(); ++w) {
+          const float* q = cache.positions.data() + (static_cast<std::size_t>(f) * static_cast<std::size_t>(cache.points) +
+                                                     static_cast<std::size_t>(part.topology.representative[w])) * 3;
+          welded.set(w, {q[0], q[1], q[2]});
+        }
+        worst = std::max(worst, std::abs(static_cast<double>(test::reference_volume(welded, whole)) / v0 - 1));
+      }
+    }
+    BOOST_TEST_MESSAGE(relative << " folds, read back from the PC2: whole creature within " << worst);
+    BOOST_TEST(worst <= 5e-6, relative);
+    fs::remove_all(dir);
+  }
+}
