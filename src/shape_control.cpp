@@ -103,7 +103,7 @@ double profile_at(std::span<const std::array<double, 2>> g, double s) {
 
 ShapeCorrector::ShapeCorrector(const VolumeLayout& layout, const Positions& rest, std::span<const double> gamma,
                                std::vector<std::optional<ShapeControl>> shapes, std::vector<RegionArticulation> articulations,
-                               std::vector<std::array<double, 3>> joint_position, double tolerance)
+                               std::vector<std::array<double, 3>> joint_position, double tolerance, double max_step)
     : layout_(layout), gamma_(gamma.begin(), gamma.end()), shapes_(std::move(shapes)), articulations_(std::move(articulations)),
       joint_position_(std::move(joint_position)), tolerance_(tolerance) {
   const std::size_t N = layout_.vertex_count, R = layout_.region_count;
@@ -112,52 +112,66 @@ ShapeCorrector::ShapeCorrector(const VolumeLayout& layout, const Positions& rest
   // Mesh vertices of more than one region stay put (the others keep their volumes).
   std::vector<std::int32_t> owner(N, -1);
   std::vector<std::uint8_t> shared(N, 0);
+  // The step bound and γ = 0 as the VolumeCorrector has them: over every mesh vertex of the region.
+  std::vector<std::array<double, 6>> box(R, {std::numeric_limits<double>::infinity(), std::numeric_limits<double>::infinity(),
+                                             std::numeric_limits<double>::infinity(), -std::numeric_limits<double>::infinity(),
+                                             -std::numeric_limits<double>::infinity(), -std::numeric_limits<double>::infinity()});
+  gamma_zero_.assign(R, 1);
   for (std::size_t t = 0; t < layout_.triangles.size(); ++t) {
     const auto r = layout_.triangle_region[t];
-    regions_[static_cast<std::size_t>(r)].triangles.push_back(static_cast<std::int32_t>(t));
+    Region& region = regions_[static_cast<std::size_t>(r)];
+    region.triangles.push_back(static_cast<std::int32_t>(t));
     for (const auto q : layout_.triangles[t]) {
       const auto i = static_cast<std::size_t>(q);
       if (i < N) {
         if (owner[i] >= 0 && owner[i] != r) shared[i] = 1;
         owner[i] = r;
+        const Vec3 x = rest[i];
+        auto& b = box[static_cast<std::size_t>(r)];
+        for (std::size_t a = 0; a < 3; ++a) b[a] = std::min(b[a], x[a]), b[3 + a] = std::max(b[3 + a], x[a]);
+        if (i < gamma_.size() && gamma_[i] > 0) gamma_zero_[static_cast<std::size_t>(r)] = 0;
       } else if (i < layout_.anchor_begin()) {
-        auto& c = regions_[static_cast<std::size_t>(r)].centroids;
-        if (std::find(c.begin(), c.end(), static_cast<std::int32_t>(i - N)) == c.end()) c.push_back(static_cast<std::int32_t>(i - N));
+        region.centroids.push_back(static_cast<std::int32_t>(i - N));
       }
     }
   }
-  const auto at = [&](std::size_t j) {
-    return j < joint_position_.size() ? joint_position_[j] : Vec3{0, 0, 0};
-  };
+  bound_.assign(R, std::numeric_limits<double>::infinity());
+  for (std::size_t r = 0; r < R; ++r) {
+    auto& c = regions_[r].centroids;
+    std::sort(c.begin(), c.end());  // members before the centroids over them
+    c.erase(std::unique(c.begin(), c.end()), c.end());
+    const auto& b = box[r];
+    if (max_step > 0 && b[0] <= b[3]) bound_[r] = max_step * std::hypot(b[3] - b[0], b[4] - b[1], b[5] - b[2]);
+  }
   for (std::size_t v = 0; v < N; ++v) {
     const auto r = owner[v];
     if (r < 0 || shared[v] || !shapes_[static_cast<std::size_t>(r)]) continue;
-    const RegionArticulation& a = articulations_[static_cast<std::size_t>(r)];
-    const Vec3 x = rest[v];
-    double s = 0.5;
-    double parent_distance = std::numeric_limits<double>::infinity(), child_distance = parent_distance, tp = 0, tc = 0;
-    // A missing parent or child bone continues the other one through the joint.
-    const Vec3 J = a.joint >= 0 ? at(static_cast<std::size_t>(a.joint)) : Vec3{0, 0, 0};
-    const bool has_parent = a.joint >= 0 && (a.parent >= 0 || a.child >= 0), has_child = has_parent;
-    const Vec3 P = a.parent >= 0 ? at(static_cast<std::size_t>(a.parent)) : a.child >= 0 ? sub(J, sub(at(static_cast<std::size_t>(a.child)), J)) : J;
-    const Vec3 C = a.child >= 0 ? at(static_cast<std::size_t>(a.child)) : sub(J, sub(P, J));
-    if (has_parent) {
-      const Vec3 e = sub(J, P);
-      tp = dot(e, e) > 0 ? std::clamp(dot(sub(x, P), e) / dot(e, e), 0.0, 1.0) : 1.0;
-      parent_distance = norm(sub(x, {P[0] + tp * e[0], P[1] + tp * e[1], P[2] + tp * e[2]}));
-    }
-    if (has_child) {
-      const Vec3 e = sub(C, J);
-      tc = dot(e, e) > 0 ? std::clamp(dot(sub(x, J), e) / dot(e, e), 0.0, 1.0) : 0.0;
-      child_distance = norm(sub(x, {J[0] + tc * e[0], J[1] + tc * e[1], J[2] + tc * e[2]}));
-    }
-    if (parent_distance <= child_distance && std::isfinite(parent_distance)) s = std::clamp(tp - 0.5, 0.0, 0.5);
-    else if (std::isfinite(child_distance)) s = 0.5 + std::clamp(tc, 0.0, 0.5);
+    const double s = place_of(articulations_[static_cast<std::size_t>(r)], rest[v]);
     place_[v] = s;
     Region& region = regions_[static_cast<std::size_t>(r)];
     region.vertices.push_back(static_cast<std::int32_t>(v));
     region.weight.push_back(profile_at(shapes_[static_cast<std::size_t>(r)]->profile, s));
   }
+}
+
+double ShapeCorrector::place_of(const RegionArticulation& a, const std::array<double, 3>& x) const {
+  const auto at = [&](int j) {
+    return j >= 0 && static_cast<std::size_t>(j) < joint_position_.size() ? joint_position_[static_cast<std::size_t>(j)] : Vec3{0, 0, 0};
+  };
+  if (a.joint < 0 || (a.parent < 0 && a.child < 0)) return 0.5;
+  // A missing parent or child bone continues the other one through the joint.
+  const Vec3 J = at(a.joint);
+  const Vec3 P = a.parent >= 0 ? at(a.parent) : sub(J, sub(at(a.child), J));
+  const Vec3 C = a.child >= 0 ? at(a.child) : sub(J, sub(P, J));
+  // The nearer bone segment: parent (P → J, s = 0 at its middle … 0.5 at J) or child (J → C).
+  const auto nearest = [&](const Vec3& from, const Vec3& to, double empty) {
+    const Vec3 e = sub(to, from);
+    const double t = dot(e, e) > 0 ? std::clamp(dot(sub(x, from), e) / dot(e, e), 0.0, 1.0) : empty;
+    return std::pair{t, norm(sub(x, {from[0] + t * e[0], from[1] + t * e[1], from[2] + t * e[2]}))};
+  };
+  const auto [tp, parent_distance] = nearest(P, J, 1.0);
+  const auto [tc, child_distance] = nearest(J, C, 0.0);
+  return parent_distance <= child_distance ? std::clamp(tp - 0.5, 0.0, 0.5) : 0.5 + std::clamp(tc, 0.0, 0.5);
 }
 
 bool ShapeCorrector::any() const noexcept {
@@ -186,158 +200,208 @@ std::array<std::array<double, 3>, 3> ShapeCorrector::frame(std::size_t r, std::s
   return {d, b, cross(d, b)};
 }
 
+namespace {
+
+/// One region's exact steps over the frame's layout points: every movable point p moves along a
+/// direction a by t w_p a, w_p = γ g (∇_p V · a) / |∇_p V| (centroids: the mean of their members),
+/// so V is affine in t; the moves are kept, to bound and scale them back.
+class RegionSteps {
+public:
+  RegionSteps(const VolumeLayout& layout, std::span<const std::int32_t> triangles, std::span<const std::int32_t> vertices,
+              std::span<const std::int32_t> centroids, Positions& positions, Positions& points, const Vec3& origin)
+      : layout_(layout), triangles_(triangles), vertices_(vertices), centroids_(centroids), positions_(positions), points_(points),
+        origin_(origin), moved_(vertices.size(), Vec3{0, 0, 0}) {}
+
+  double volume() const {
+    detail::CompensatedSum sum;
+    for (const auto t : triangles_) {
+      const auto& tri = layout_.triangles[static_cast<std::size_t>(t)];
+      sum.add(dot(corner(tri[0]), cross(corner(tri[1]), corner(tri[2]))));
+    }
+    return sum.value() / 6;
+  }
+  /// The weights of direction a, from the region vertices' base weights γ g.
+  void direct(const Vec3& a, std::span<const double> base) {
+    full_.assign(points_.size(), Vec3{0, 0, 0});
+    for (const auto t : triangles_) {
+      const auto& tri = layout_.triangles[static_cast<std::size_t>(t)];
+      for (std::size_t c = 0; c < 3; ++c) {
+        const Vec3 g = cross(corner(tri[(c + 1) % 3]), corner(tri[(c + 2) % 3]));
+        auto& f = full_[static_cast<std::size_t>(tri[c])];
+        f = {f[0] + g[0] / 6, f[1] + g[1] / 6, f[2] + g[2] / 6};
+      }
+    }
+    gradient_.assign(points_.size(), 0.0);
+    for (std::size_t p = 0; p < points_.size(); ++p) gradient_[p] = dot(full_[p], a);
+    // The direction's share of the vertex's normal (∇V / |∇V| · a): the profile, not the mesh's
+    // local face sizes, says how far each vertex goes.
+    weight_.assign(points_.size(), 0.0);
+    for (std::size_t k = 0; k < vertices_.size(); ++k) {
+      const auto i = static_cast<std::size_t>(vertices_[k]);
+      const double length = norm(full_[i]);
+      weight_[i] = length > 0 ? base[k] * gradient_[i] / length : 0.0;
+    }
+    for (const auto c : centroids_) {
+      const auto& members = layout_.centroids[static_cast<std::size_t>(c)];
+      double w = 0;
+      for (const auto m : members) w += weight_[static_cast<std::size_t>(m)];
+      weight_[layout_.vertex_count + static_cast<std::size_t>(c)] = w / static_cast<double>(members.size());
+    }
+  }
+  /// dV/dt along the current direction: Σ_p w_p (∇_p V · a).
+  double slope() const {
+    detail::CompensatedSum sum;
+    for (std::size_t p = 0; p < points_.size(); ++p)
+      if (weight_[p] != 0) sum.add(weight_[p] * gradient_[p]);
+    return sum.value();
+  }
+  /// Moves every point by t w_p a.
+  void step(const Vec3& a, double t) {
+    for (std::size_t k = 0; k < vertices_.size(); ++k) {
+      const auto i = static_cast<std::size_t>(vertices_[k]);
+      const double w = weight_[i] * t;
+      if (w == 0) continue;
+      positions_.x[i] += w * a[0], positions_.y[i] += w * a[1], positions_.z[i] += w * a[2];
+      moved_[k] = {moved_[k][0] + w * a[0], moved_[k][1] + w * a[1], moved_[k][2] + w * a[2]};
+    }
+    for (const auto c : centroids_) {
+      const auto i = layout_.vertex_count + static_cast<std::size_t>(c);
+      const double w = weight_[i] * t;
+      points_.x[i] += w * a[0], points_.y[i] += w * a[1], points_.z[i] += w * a[2];
+    }
+    for (const auto v : vertices_) points_.set(static_cast<std::size_t>(v), positions_[static_cast<std::size_t>(v)]);
+  }
+  /// The largest move of a vertex so far.
+  double largest() const {
+    double most = 0;
+    for (const Vec3& u : moved_) most = std::max(most, norm(u));
+    return most;
+  }
+  /// Scales every move by `factor` (positions and points; centroids follow their members).
+  void scale(double factor, std::span<const std::array<double, 3>> anchors) {
+    for (std::size_t k = 0; k < vertices_.size(); ++k) {
+      const auto i = static_cast<std::size_t>(vertices_[k]);
+      const Vec3 back = scaled(moved_[k], factor - 1);
+      positions_.x[i] += back[0], positions_.y[i] += back[1], positions_.z[i] += back[2];
+      moved_[k] = scaled(moved_[k], factor);
+    }
+    layout_points(layout_, positions_, anchors, points_);
+  }
+  /// Adds the moves to u.
+  void add_to(Positions& u) const {
+    for (std::size_t k = 0; k < vertices_.size(); ++k) {
+      const auto i = static_cast<std::size_t>(vertices_[k]);
+      u.x[i] += moved_[k][0], u.y[i] += moved_[k][1], u.z[i] += moved_[k][2];
+    }
+  }
+
+private:
+  Vec3 corner(std::int32_t p) const { return sub(points_[static_cast<std::size_t>(p)], origin_); }
+
+  const VolumeLayout& layout_;
+  std::span<const std::int32_t> triangles_, vertices_, centroids_;
+  Positions& positions_;
+  Positions& points_;
+  Vec3 origin_;
+  std::vector<Vec3> moved_, full_;
+  std::vector<double> weight_, gradient_;
+};
+
+/// The shares actually used: a direction that changes the volume at less than 5 % of the best
+/// direction's rate (the bone direction of a long zone whose normals are all across it) would need
+/// huge steps, so its share goes to the others, in proportion. All 0: no direction moves the volume.
+std::array<double, 3> usable_shares(std::array<double, 3> shares, const std::array<Vec3, 3>& axes, RegionSteps& steps,
+                                    std::span<const double> base) {
+  std::array<double, 3> rate{0, 0, 0};
+  double best = 0;
+  for (std::size_t k = 0; k < 3; ++k)
+    if (shares[k] > 0) {
+      steps.direct(axes[k], base);
+      rate[k] = std::abs(steps.slope());
+      best = std::max(best, rate[k]);
+    }
+  double kept = 0;
+  for (std::size_t k = 0; k < 3; ++k) {
+    if (!(rate[k] >= 0.05 * best) || !(best > 0)) shares[k] = 0;
+    kept += shares[k];
+  }
+  if (kept > 0)
+    for (double& m : shares) m /= kept;
+  return shares;
+}
+
+} // namespace
+
+ShapeCorrector::Outcome ShapeCorrector::correct_region(std::size_t r, double target, Positions& positions, Positions& points,
+                                                       const std::array<double, 3>& origin, std::span<const Affine> joints,
+                                                       std::span<const double> gamma, Positions* displacement) const {
+  const Region& region = regions_[r];
+  // Anchors do not move during a correction: the ones in `points` are this frame's.
+  std::vector<std::array<double, 3>> anchors(layout_.anchor_component.size());
+  for (std::size_t a = 0; a < anchors.size(); ++a) anchors[a] = points[layout_.anchor_begin() + a];
+  RegionSteps steps(layout_, region.triangles, region.vertices, region.centroids, positions, points, origin);
+  Outcome out{Status::ok, steps.volume(), false};
+  if (!std::isfinite(out.volume) || !std::isfinite(target)) return {Status::non_finite, out.volume, false};
+  if (std::abs(target - out.volume) <= tolerance_ * std::abs(target)) return out;
+  if (gamma_zero_[r]) return {Status::gamma_zero, out.volume, false};
+  // Per movable vertex: γ g (the frame's γ).
+  std::vector<double> base(region.vertices.size());
+  for (std::size_t k = 0; k < region.vertices.size(); ++k) {
+    const auto i = static_cast<std::size_t>(region.vertices[k]);
+    base[k] = (gamma.empty() ? gamma_[i] : gamma[i]) * region.weight[k];
+  }
+  const auto axes = frame(r, joints);
+  const std::array<double, 3> shares = usable_shares(shapes_[r]->shares, axes, steps, base);
+  int last = -1;
+  for (int k = 0; k < 3; ++k)
+    if (shares[static_cast<std::size_t>(k)] > 0) last = k;
+  const double change = target - out.volume;
+  for (int k = 0; k <= last && out.status == Status::ok; ++k) {
+    if (!(shares[static_cast<std::size_t>(k)] > 0)) continue;
+    const Vec3& a = axes[static_cast<std::size_t>(k)];
+    // V is affine in t: the step is exact; the last direction takes the remainder (and, against
+    // round-off, up to two more exact steps).
+    for (int pass = 0; pass < (k == last ? 3 : 1); ++pass) {
+      const double want = k == last ? target - out.volume : shares[static_cast<std::size_t>(k)] * change;
+      if (k == last && std::abs(want) <= tolerance_ * std::abs(target) * 0.01) break;
+      steps.direct(a, base);
+      const double c = steps.slope();
+      if (!(std::abs(c) > 0) || !std::isfinite(c)) {
+        out.status = Status::no_gradient;
+        break;
+      }
+      steps.step(a, want / c);
+      out.volume = steps.volume();
+    }
+  }
+  if (!(std::abs(target - out.volume) <= tolerance_ * std::abs(target))) out.limited = true;
+  // The step bound: moves beyond it are scaled back, and the method takes the rest.
+  if (const double most = steps.largest(); most > bound_[r]) {
+    steps.scale(bound_[r] / most, anchors);
+    out.volume = steps.volume();
+    out.limited = true;
+  }
+  if (out.limited) out.status = Status::step_limited;
+  if (displacement) steps.add_to(*displacement);
+  return out;
+}
+
 void ShapeCorrector::correct(Positions& positions, std::span<const std::array<double, 3>> anchors, const std::array<double, 3>& origin,
                              std::span<const Affine> joints, std::span<const double> targets, std::span<const double> strength,
                              std::span<const double> gamma, Positions* displacement, CorrectionResult& result) const {
   Positions points;
   layout_points(layout_, positions, anchors, points);
-  const std::size_t N = layout_.vertex_count;
-  std::vector<double> point_weight;
+  result.shape_limited.assign(regions_.size(), 0);
   for (std::size_t r = 0; r < regions_.size(); ++r) {
     if (!shapes_[r]) continue;
-    const Region& region = regions_[r];
-    const ShapeControl& shape = *shapes_[r];
-    const auto volume = [&] {
-      detail::CompensatedSum sum;
-      for (const auto t : region.triangles) {
-        const auto& tri = layout_.triangles[static_cast<std::size_t>(t)];
-        const Vec3 a = sub(points[static_cast<std::size_t>(tri[0])], origin), b = sub(points[static_cast<std::size_t>(tri[1])], origin),
-                   c = sub(points[static_cast<std::size_t>(tri[2])], origin);
-        sum.add(dot(a, cross(b, c)));
-      }
-      return sum.value() / 6;
-    };
     const double before = result.volume_before[r];
     const double s = strength.empty() ? 1.0 : strength[r];
     const double target = before + s * (targets[r] - before);
     result.target[r] = target;
-    double v = volume();
-    if (!std::isfinite(v) || !std::isfinite(target)) {
-      result.status[r] = Status::non_finite;
-      continue;
-    }
-    // Per mesh vertex: γ g (the frame's γ); a vertex moves along a by t γ g (∇V · a), its
-    // component of the volume gradient, so a ring widens instead of shifting (the axes method's
-    // direction, in the articulation's frame); centroids move with the mean of their members.
-    std::vector<double> base_weight(region.vertices.size());
-    for (std::size_t k = 0; k < region.vertices.size(); ++k) {
-      const auto i = static_cast<std::size_t>(region.vertices[k]);
-      base_weight[k] = (gamma.empty() ? gamma_[i] : gamma[i]) * region.weight[k];
-    }
-    const auto moves = std::any_of(base_weight.begin(), base_weight.end(), [](double w) { return w > 0; });
-    if (std::abs(target - v) <= tolerance_ * std::abs(target)) {
-      result.status[r] = Status::ok, result.volume_after[r] = v;
-      continue;
-    }
-    if (!moves) {
-      result.status[r] = Status::gamma_zero, result.volume_after[r] = v;
-      continue;
-    }
-    std::vector<double> gradient;  // ∇_p V · a per point
-    std::vector<Vec3> full;        // ∇_p V per point
-    const auto set_weights = [&](const Vec3& a) {
-      full.assign(points.size(), Vec3{0, 0, 0});
-      for (const auto t : region.triangles) {
-        const auto& tri = layout_.triangles[static_cast<std::size_t>(t)];
-        for (std::size_t c = 0; c < 3; ++c) {
-          const Vec3 q = sub(points[static_cast<std::size_t>(tri[(c + 1) % 3])], origin), p = sub(points[static_cast<std::size_t>(tri[(c + 2) % 3])], origin);
-          const Vec3 g = cross(q, p);
-          auto& f = full[static_cast<std::size_t>(tri[c])];
-          f = {f[0] + g[0] / 6, f[1] + g[1] / 6, f[2] + g[2] / 6};
-        }
-      }
-      gradient.assign(points.size(), 0.0);
-      for (std::size_t p = 0; p < points.size(); ++p) gradient[p] = dot(full[p], a);
-      // The direction's share of the vertex's normal (∇V / |∇V| · a): the profile, not the mesh's
-      // local face sizes, says how far each vertex goes.
-      point_weight.assign(points.size(), 0.0);
-      for (std::size_t k = 0; k < region.vertices.size(); ++k) {
-        const auto i = static_cast<std::size_t>(region.vertices[k]);
-        const double length = norm(full[i]);
-        point_weight[i] = length > 0 ? base_weight[k] * gradient[i] / length : 0.0;
-      }
-      for (const auto c : region.centroids) {
-        const auto& members = layout_.centroids[static_cast<std::size_t>(c)];
-        double w = 0;
-        for (const auto m : members) w += point_weight[static_cast<std::size_t>(m)];
-        point_weight[N + static_cast<std::size_t>(c)] = w / static_cast<double>(members.size());
-      }
-    };
-    const auto frame_axes = frame(r, joints);
-    const double change = target - v;
-    Status status = Status::ok;
-    // dV/dt for every point moving by t w_p along the current direction: Σ_p w_p (∇_p V · a).
-    const auto slope = [&] {
-      detail::CompensatedSum sum;
-      for (std::size_t p = 0; p < points.size(); ++p)
-        if (point_weight[p] != 0) sum.add(point_weight[p] * gradient[p]);
-      return sum.value();
-    };
-    // A direction that changes the volume at less than 5 % of the best direction's rate (the bone
-    // direction of a long zone whose normals are all across it) would need huge steps: its share
-    // goes to the others, in proportion.
-    std::array<double, 3> shares = shape.shares;
-    {
-      std::array<double, 3> rate{0, 0, 0};
-      double best = 0;
-      for (std::size_t k = 0; k < 3; ++k)
-        if (shares[k] > 0) {
-          set_weights(frame_axes[k]);
-          rate[k] = std::abs(slope());
-          best = std::max(best, rate[k]);
-        }
-      double kept = 0;
-      for (std::size_t k = 0; k < 3; ++k) {
-        if (!(rate[k] >= 0.05 * best) || !(best > 0)) shares[k] = 0;
-        kept += shares[k];
-      }
-      if (kept > 0)
-        for (double& m : shares) m /= kept;
-    }
-    int last = -1;
-    for (int k = 0; k < 3; ++k)
-      if (shares[static_cast<std::size_t>(k)] > 0) last = k;
-    if (last < 0) {
-      result.status[r] = Status::no_gradient, result.volume_after[r] = v;
-      continue;
-    }
-    const auto step = [&](const Vec3& a, double t) {
-      for (const auto i32 : region.vertices) {
-        const auto i = static_cast<std::size_t>(i32);
-        const double w = point_weight[i] * t;
-        if (w == 0) continue;
-        positions.x[i] += w * a[0], positions.y[i] += w * a[1], positions.z[i] += w * a[2];
-        points.x[i] += w * a[0], points.y[i] += w * a[1], points.z[i] += w * a[2];
-        if (displacement) displacement->x[i] += w * a[0], displacement->y[i] += w * a[1], displacement->z[i] += w * a[2];
-      }
-      for (const auto c : region.centroids) {
-        const auto i = N + static_cast<std::size_t>(c);
-        const double w = point_weight[i] * t;
-        points.x[i] += w * a[0], points.y[i] += w * a[1], points.z[i] += w * a[2];
-      }
-    };
-    for (int k = 0; k <= last; ++k) {
-      const double share = shares[static_cast<std::size_t>(k)];
-      if (!(share > 0)) continue;
-      const Vec3& a = frame_axes[static_cast<std::size_t>(k)];
-      // V is affine in t: the step is exact; the last direction takes the remainder (and, against
-      // round-off, up to two more exact steps).
-      for (int pass = 0; pass < (k == last ? 3 : 1); ++pass) {
-        const double want = k == last ? target - v : share * change;
-        if (k == last && std::abs(want) <= tolerance_ * std::abs(target) * 0.01) break;
-        set_weights(a);
-        const double c = slope();
-        if (!(std::abs(c) > 0) || !std::isfinite(c)) {
-          if (k == last) status = Status::no_gradient;
-          break;
-        }
-        step(a, want / c);
-        v = volume();
-      }
-    }
-    if (status == Status::ok && !(std::abs(target - v) <= tolerance_ * std::abs(target))) status = Status::not_converged;
-    result.status[r] = status;
-    result.volume_after[r] = v;
+    const Outcome out = correct_region(r, target, positions, points, origin, joints, gamma, displacement);
+    result.status[r] = out.status;
+    result.volume_after[r] = out.volume;
+    result.shape_limited[r] = out.limited;
   }
   if (displacement) {
     double largest = result.max_displacement;

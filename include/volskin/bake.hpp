@@ -111,6 +111,9 @@ struct FrameRecord {
   double seconds = 0.0;           ///< correction time of the whole frame (not part of any comparison)
   Status status = Status::ok;  ///< the correction's outcome for the region (frames.csv's status)
   ContactResult contact{};        ///< of the part in this frame (the same on every record of the part)
+  /// Shape control was scaled back to the step bound here (or could not reach the target) and the
+  /// region's method finished it (CorrectionResult::shape_limited; counted in frames_step_limited).
+  bool shape_limited = false;
 };
 
 /// One region of one part as baked (report.json's "regions").
@@ -173,7 +176,9 @@ struct ClipSummary {
   double max_efficiency = 0.0;           ///< over frames that moved (1 = the first-order optimum)
   double mean_efficiency = 0.0;  ///< mean over frames that moved
   int frames_not_converged = 0;          ///< frames with a region not at its target (any reason)
-  int frames_step_limited = 0;  ///< frames scaled back by --max-step (Status::step_limited)
+  /// frames scaled back by --max-step: a region step_limited, or a region's shape control scaled
+  /// back and finished by its method (FrameRecord::shape_limited; exact, not counted as not converged)
+  int frames_step_limited = 0;
   /// Self-intersecting face pairs within components (exact predicates), when measured.
   bool contact_measured = false;
   /// most pairs in one frame, in the skinning base and after the correction

@@ -1,6 +1,7 @@
 #pragma once
 // Exact volume correction of skinned frames (DESIGN.md, "The mathematics").
 #include <array>
+#include <cstdint>
 #include <memory>
 #include <span>
 #include <string>
@@ -66,6 +67,10 @@ struct CorrectionResult {
   /// linear in the coordinate each step moves; gradient/normal on an independent region: the cubic
   /// V_r(p + t d) at its root), or measured by the last face pass (Newton, scaled steps).
   std::vector<double> volume_after;
+  /// Per region (empty without shape control): 1 where shape control's moves were scaled back to
+  /// the step bound, or could not reach the target, and the region's method finished it
+  /// (ShapeCorrector; counted in the report's frames_step_limited).
+  std::vector<std::uint8_t> shape_limited;
   int iterations = 0;                 ///< face passes after the first
   double max_displacement = 0.0;      ///< max_i |u_i|
   /// ‖u‖_γ / ‖u*‖_γ with ‖u‖²_γ = Σ_i |u_i|²/γ_i and u* the first-order optimum

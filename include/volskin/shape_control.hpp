@@ -14,6 +14,14 @@
 // closed form: t_k = μ_k ΔV / (dV/dt_k); the last direction with a share takes the exact remainder.
 // Vertices shared with another region (and the cut centroids over them) stay put, so each region
 // is corrected on its own and the others keep their volumes.
+//
+// The step bound of the methods holds for shape control too: a region whose shape control would
+// move a vertex further than max_step × the region's rest bounding-box diagonal is scaled back to
+// that bound (every move by the same factor, as the methods' step limit does), and so is one
+// whose frame γ × profile leaves nothing to move or whose directions do not change the volume;
+// such a region is marked in CorrectionResult::shape_limited, and the frame pipeline finishes it
+// with the region's own method (FramePipeline: a second VolumeCorrector pass holding every other
+// region), so that every zone and the whole creature still meet their targets exactly.
 #include <array>
 #include <optional>
 #include <span>
@@ -70,9 +78,11 @@ public:
   /// \param articulations  per region
   /// \param joint_position  bind position of every skin joint (stored space)
   /// \param tolerance  success: |V_r/T_r − 1| ≤ tolerance
+  /// \param max_step  no vertex moves more than max_step × its region's rest bounding-box diagonal
+  ///                  (CorrectorOptions::max_step); 0 or less: unbounded
   ShapeCorrector(const VolumeLayout& layout, const Positions& rest, std::span<const double> gamma,
                  std::vector<std::optional<ShapeControl>> shapes, std::vector<RegionArticulation> articulations,
-                 std::vector<std::array<double, 3>> joint_position, double tolerance);
+                 std::vector<std::array<double, 3>> joint_position, double tolerance, double max_step = 0.25);
 
   /// Region r is shape-controlled.
   bool controls(std::size_t r) const { return shapes_[r].has_value(); }
@@ -83,10 +93,15 @@ public:
   /// The frame (a0, a1, a2, unit, world) of region r for a frame's joint matrices.
   std::array<std::array<double, 3>, 3> frame(std::size_t r, std::span<const Affine> joints) const;
 
+  /// The step bound of region r (world units; infinite when unbounded).
+  double bound(std::size_t r) const { return bound_[r]; }
+
   /// Corrects the controlled regions of a frame in place, after the VolumeCorrector (which left them
   /// at their volume): region r aims at T_r = V_r + S_r (V0_r − V_r), V_r = result.volume_before[r].
   /// `gamma`: the frame's γ (empty: the model's). Adds the moves to `displacement` (when given) and
-  /// sets result.status, volume_after and max_displacement for those regions.
+  /// sets result.status, target, volume_after and max_displacement for those regions, and
+  /// result.shape_limited (sized to the regions): 1 where the shape's moves were scaled back to the
+  /// step bound or could not reach the target (status step_limited until the method finishes it).
   void correct(Positions& positions, std::span<const std::array<double, 3>> anchors, const std::array<double, 3>& origin,
                std::span<const Affine> joints, std::span<const double> targets, std::span<const double> strength,
                std::span<const double> gamma, Positions* displacement, CorrectionResult& result) const;
@@ -96,8 +111,19 @@ private:
     std::vector<std::int32_t> triangles;  ///< layout triangles of the region
     std::vector<std::int32_t> vertices;   ///< movable mesh vertices (in this region only)
     std::vector<double> weight;           ///< g(s) per movable vertex
-    std::vector<std::int32_t> centroids;  ///< centroid indices its triangles use
+    std::vector<std::int32_t> centroids;  ///< centroid indices its triangles use, increasing
   };
+  /// One region's outcome: its status and volume, and whether its method must finish it.
+  struct Outcome {
+    Status status = Status::ok;
+    double volume = 0;
+    bool limited = false;
+  };
+  /// Corrects region r towards `target` (points: the frame's layout points, kept in step).
+  Outcome correct_region(std::size_t r, double target, Positions& positions, Positions& points, const std::array<double, 3>& origin,
+                         std::span<const Affine> joints, std::span<const double> gamma, Positions* displacement) const;
+  /// The place s of rest point x along articulation a's zone.
+  double place_of(const RegionArticulation& a, const std::array<double, 3>& x) const;
   VolumeLayout layout_;
   std::vector<double> gamma_;
   std::vector<std::optional<ShapeControl>> shapes_;
@@ -105,6 +131,8 @@ private:
   std::vector<std::array<double, 3>> joint_position_;
   std::vector<Region> regions_;
   std::vector<double> place_;
+  std::vector<double> bound_;             ///< per region: max_step × its rest bounding-box diagonal
+  std::vector<std::uint8_t> gamma_zero_;  ///< per region: γ = 0 on every vertex (as the VolumeCorrector)
   double tolerance_ = 1e-12;
 };
 

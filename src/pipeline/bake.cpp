@@ -291,7 +291,8 @@ void bake_frame(const Asset& asset, const Character& character, const std::vecto
       summary.frames[task * plan.regions + plan.region_offset[p] + r] =
           {static_cast<int>(clip.clip), static_cast<int>(f), clip.times[f], static_cast<int>(p), static_cast<int>(r),
            clip.rest[p][r], result.target[r], result.volume_before[r], result.volume_after[r], std::sqrt(max_u),
-           0.0, result.efficiency, 0.0, result.status[r], *frame.contact};
+           0.0, result.efficiency, 0.0, result.status[r], *frame.contact,
+           r < result.shape_limited.size() && result.shape_limited[r] != 0};
     }
     const auto& map = character.parts[p].topology.render_to_welded;
     if (!out.pc2.empty()) {

@@ -83,7 +83,7 @@ FrameTotals fold_region_records(const BakePlan& plan, const std::vector<double>&
         s.max_region_volume_error = std::max(s.max_region_volume_error, std::abs(record.corrected_volume / record.target_volume - 1));
     }
     t.not_converged = t.not_converged || (record.status != Status::ok && record.status != Status::gamma_zero);
-    t.step_limited = t.step_limited || record.status == Status::step_limited;
+    t.step_limited = t.step_limited || record.status == Status::step_limited || record.shape_limited;
   }
   return t;
 }

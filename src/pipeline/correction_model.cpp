@@ -173,7 +173,7 @@ std::vector<RegionArticulation> region_articulations(const CharacterPart& part, 
 
 std::unique_ptr<ShapeCorrector> build_shape_corrector(const Asset& asset, const CharacterPart& part, const VolumeLayout& layout,
                                                       std::span<const ModelRegion> regions, std::span<const double> gamma,
-                                                      std::span<const std::int32_t> vertex_region, double tolerance,
+                                                      std::span<const std::int32_t> vertex_region, const CorrectorOptions& corrector,
                                                       const std::string& node) {
   if (part.skin < 0 || static_cast<std::size_t>(part.skin) >= asset.skins.size())
     throw OptionError(fmt::format("node '{}': shape control follows the skeleton, and this mesh has no skin", node));
@@ -185,7 +185,7 @@ std::unique_ptr<ShapeCorrector> build_shape_corrector(const Asset& asset, const 
   }
   return std::make_unique<ShapeCorrector>(layout, part.topology.rest, gamma, std::move(shapes),
                                           region_articulations(part, skeleton, regions.size(), vertex_region),
-                                          skeleton.joint_position, tolerance);
+                                          skeleton.joint_position, corrector.tolerance, corrector.max_step);
 }
 
 } // namespace
@@ -346,7 +346,7 @@ CorrectionModel CorrectionModel::build_labelled(const Asset& asset, const Charac
           return r.settings.shape && r.settings.shape->preset != "none" && *r.settings.method != Method::none;
         }))
       model.shape_ = build_shape_corrector(asset, part, model.layout_, model.regions_, model.gamma_, model.vertex_region_,
-                                           options.corrector.tolerance, node);
+                                           options.corrector, node);
     // Contact: a falloff radius at every movable vertex of a region that avoids contact.
     const std::vector<double> edge = ContactField::mean_edge_length(world_rest, topology.triangles);
     std::vector<double> radius(N, 0.0);

@@ -14,6 +14,9 @@ struct FramePipeline::Impl {
     std::vector<std::array<double, 3>> anchors;
     std::vector<double> strength;        ///< per region, for the VolumeCorrector (0 where shape control corrects)
     std::vector<double> shape_strength;  ///< per region, for shape control
+    std::vector<double> method_strength; ///< per region: 1 where the method finishes a shape-limited region
+    Positions method_u;                  ///< the method's moves there
+    CorrectionResult method_result;
     std::vector<double> scale, gamma;   ///< contact: per vertex factor and the frame's γ
     FacePairs base_pairs, corrected_pairs, changed, merged;
     std::unique_ptr<PairQuery> intersections;  ///< when the part measures contact
@@ -114,6 +117,35 @@ std::vector<std::int32_t> faces_of(const FacePairs& pairs) {
   return faces;
 }
 
+/// Regions whose shape control was scaled back to the step bound, or could not reach its target,
+/// are finished by their own method: a second VolumeCorrector pass aims them at their targets while
+/// every other region keeps its volume (strength 0: at its target, so held still), and its moves
+/// are added to the part's.
+template <class Part>
+void finish_shape_limited(const VolumeCorrector& corrector, Part& part, const std::array<double, 3>& origin,
+                          std::span<const double> gamma) {
+  const auto& limited = part.result.shape_limited;
+  if (std::find(limited.begin(), limited.end(), std::uint8_t{1}) == limited.end()) return;
+  part.method_strength.assign(limited.size(), 0.0);
+  for (std::size_t r = 0; r < limited.size(); ++r) part.method_strength[r] = limited[r] ? 1.0 : 0.0;
+  corrector.correct({.positions = &part.corrected, .anchors = part.anchors, .targets = part.result.target,
+                     .strength = part.method_strength, .origin = origin, .displacement = &part.method_u, .gamma = gamma},
+                    *part.scratch, part.method_result);
+  for (std::size_t r = 0; r < limited.size(); ++r)
+    if (limited[r]) {
+      part.result.status[r] = part.method_result.status[r];
+      part.result.volume_after[r] = part.method_result.volume_after[r];
+    }
+  part.result.iterations += part.method_result.iterations + 1;
+  Positions& u = part.displacement;
+  double largest = 0;
+  for (std::size_t i = 0; i < u.size(); ++i) {
+    u.x[i] += part.method_u.x[i], u.y[i] += part.method_u.y[i], u.z[i] += part.method_u.z[i];
+    largest = std::max(largest, std::hypot(u.x[i], u.y[i], u.z[i]));
+  }
+  part.result.max_displacement = largest;
+}
+
 } // namespace
 
 void FramePipeline::proximity(const Clip* clip, double t, Skinning skinning, std::vector<ContactScale>& out) {
@@ -194,9 +226,11 @@ void FramePipeline::correct(std::span<const std::vector<double>> rest, const Fra
                           .strength = part.strength, .origin = origin, .displacement = &part.displacement,
                           .gamma = gamma, .measure_only = measure_only},
                          *part.scratch, part.result);
-      if (const ShapeCorrector* shape = model.shape(); shape && !measure_only)
+      if (const ShapeCorrector* shape = model.shape(); shape && !measure_only) {
         shape->correct(part.corrected, part.anchors, origin, m.evaluator.joints(p), rest[p], part.shape_strength, gamma,
                        &part.displacement, part.result);
+        finish_shape_limited(*corrector, part, origin, gamma);
+      }
     };
     // Lowered γ must not cost the volume: a region it leaves off its target (no support left where
     // it needs to move, or a step beyond the bound) is solved with the model's γ instead.
