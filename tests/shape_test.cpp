@@ -87,11 +87,13 @@ struct Bent {
   std::array<std::array<double, 3>, 3> frame{};
   std::vector<std::array<double, 3>> anchors;
   double target = 0;
+  CorrectionResult result;
 
-  explicit Bent(const ShapeControl& shape) {
+  explicit Bent(const ShapeControl& shape, double max_step = 0.25) {
     std::vector<std::string> warnings;
     ModelOptions options;
     options.overrides.shape = shape;
+    options.corrector.max_step = max_step;
     options.measure_contact = false;
     options.defaults.contact = ContactMode::off;
     models = build_models(asset, character, options, warnings);
@@ -100,7 +102,7 @@ struct Bent {
     FramePipeline pipeline(asset, character, models);
     pipeline.run(&asset.clips[0], 1.0, Skinning::lbs, rest);
     const PartFrame f = pipeline.part(0);
-    base = *f.lbs, corrected = *f.corrected, u = *f.displacement;
+    base = *f.lbs, corrected = *f.corrected, u = *f.displacement, result = *f.result;
     frame = models[0].shape()->frame(0, pipeline.evaluator().joints(0));
     std::array<double, 3> origin{};
     models[0].pose_points(pipeline.evaluator().joints(0), anchors, origin);
@@ -212,7 +214,26 @@ BOOST_AUTO_TEST_CASE(one_share_moves_along_one_axis_only) {
   for (std::size_t i = 0; i < p.size(); ++i) along_bend = std::max(along_bend, std::hypot(p.x[i], p.y[i], p.z[i]));
   BOOST_TEST_MESSAGE("μ = (0, 1, 0): along the bend axis " << along_bend << ", along the others " << off);
   BOOST_TEST(along_bend > 1e-3);
-  BOOST_TEST(off <= 1e-15 * along_bend);  // round-off of the projection only
+  // The tube bends about z: the bend axis is z and the other two lie in the xy plane, so every
+  // move is along z alone and its parts along the other axes are zero, exactly.
+  BOOST_TEST(off == 0.0);
+}
+
+// A bound the shape's moves exceed: they are scaled back to it and the method (gradient) finishes
+// the region, exactly (the Bent constructor checks the volume); each moves a vertex by at most the bound.
+BOOST_AUTO_TEST_CASE(the_step_bound_scales_the_shape_back_and_the_method_finishes) {
+  const Bent free(shape_preset("rubber"));
+  BOOST_REQUIRE(!free.result.shape_limited.empty());
+  BOOST_TEST(free.result.shape_limited[0] == 0);
+  const double bound = 0.08 * std::hypot(0.5, 2.0, 0.5);  // the tube's rest bounding-box diagonal
+  BOOST_REQUIRE(free.models[0].shape()->bound(0) > 0);
+  const Bent bent(shape_preset("rubber"), 0.08);
+  BOOST_TEST(std::abs(bent.models[0].shape()->bound(0) / bound - 1) <= 1e-9);
+  BOOST_TEST(free.result.max_displacement > 2 * bound);  // the bound matters here
+  BOOST_TEST(bent.result.shape_limited[0] == 1);
+  BOOST_TEST_MESSAGE("rubber on the tube: largest move " << free.result.max_displacement << " unbounded, "
+                     << bent.result.max_displacement << " with the bound " << bound << " (shape, then the method)");
+  BOOST_TEST(bent.result.max_displacement <= 2 * bound * (1 + 1e-9));
 }
 
 BOOST_AUTO_TEST_CASE(a_user_profile_puts_the_bulge_where_its_peak_is) {
@@ -224,8 +245,85 @@ BOOST_AUTO_TEST_CASE(a_user_profile_puts_the_bulge_where_its_peak_is) {
   BOOST_TEST(std::abs(bent.argmax_y() - 0.75) <= 0.05);
 }
 
-// Every preset on the shared animals, zones: every zone and the whole creature exact in double on
-// every frame, and the whole from the written PC2.
+namespace {
+
+/// The welded positions of sample f of a PC2 cache (float), for part `part`.
+Positions welded_sample(const PointCache& cache, int f, const CharacterPart& part) {
+  Positions welded;
+  welded.resize(part.topology.vertex_count());
+  for (std::size_t w = 0; w < welded.size(); ++w) {
+    const float* q = cache.positions.data() + (static_cast<std::size_t>(f) * static_cast<std::size_t>(cache.points) +
+                                               static_cast<std::size_t>(part.topology.representative[w])) * 3;
+    welded.set(w, {q[0], q[1], q[2]});
+  }
+  return welded;
+}
+
+/// Worst relative errors of one bake: every zone and the whole creature, in double from the frame
+/// pipeline and in float from the written PC2.
+struct Exactness {
+  double pipeline_zone = 0, pipeline_whole = 0, pc2_zone = 0, pc2_whole = 0;
+  int frames = 0;
+};
+
+/// Every zone's volume and the whole creature of `p` measured anew (not the corrector's figures)
+/// against the rest volumes: folds the worst relative errors into zone and whole.
+void measure(const CorrectionModel& model, const Positions& p, std::span<const Affine> joints, std::span<const double> rest,
+             double& zone, double& whole) {
+  std::vector<std::array<double, 3>> anchors;
+  std::array<double, 3> origin{};
+  model.pose_points(joints, anchors, origin);
+  Positions points;
+  layout_points(model.layout(), p, anchors, points);
+  const std::vector<double> v = layout_volumes(model.layout(), points, origin);
+  double sum = 0, sum0 = 0;
+  for (std::size_t r = 0; r < v.size(); ++r) {
+    zone = std::max(zone, std::abs(v[r] / rest[r] - 1));
+    sum += v[r], sum0 += rest[r];
+  }
+  whole = std::max(whole, std::abs(sum / sum0 - 1));
+}
+
+/// Bakes `input` with `preset` on its articulation zones (every clip at a low frame rate) and
+/// measures every written frame, read back from the PC2, and the same frames from the pipeline.
+Exactness bake_and_measure(const fs::path& input, const Asset& asset, const Character& character, const std::string& preset) {
+  const auto dir = test::temp_dir("shape-pc2");
+  BakeOptions options;
+  options.formats = {OutputFormat::pc2};
+  options.fps = 3.0;  // every clip: the Horse's and the Wolf's run, jump, attack, death … (a few seconds)
+  options.model.segment = SegmentMethod::joints;
+  options.model.overrides.shape = shape_preset(preset);
+  options.validate = false;
+  const BakeSummary summary = bake(input, dir, options);
+  BOOST_TEST(summary.clips.size() > 0u);
+  std::vector<std::string> warnings;
+  const auto models = build_models(asset, character, options.model, warnings);
+  const CharacterPart& part = character.parts[0];
+  const std::vector<std::vector<double>> rest{models[0].bind_volumes()};
+  FramePipeline pipeline(asset, character, models);
+  Exactness e;
+  for (const auto& clip : summary.clips) {
+    const auto c = static_cast<std::size_t>(clip.index);
+    const PointCache cache = read_pc2(dir / sanitize_file_name(clip_display_name(asset, c)) /
+                                      (sanitize_file_name(node_display_name(asset, static_cast<std::size_t>(part.node))) + ".pc2"));
+    const std::vector<double> times = frame_times(asset, c, options.fps);
+    BOOST_REQUIRE_EQUAL(static_cast<std::size_t>(cache.samples), times.size());
+    for (int f = 0; f < cache.samples; ++f) {
+      pipeline.run(&asset.clips[c], times[static_cast<std::size_t>(f)], Skinning::lbs, rest);
+      const auto joints = pipeline.evaluator().joints(0);
+      measure(models[0], *pipeline.part(0).corrected, joints, rest[0], e.pipeline_zone, e.pipeline_whole);
+      measure(models[0], welded_sample(cache, f, part), joints, rest[0], e.pc2_zone, e.pc2_whole);
+      ++e.frames;
+    }
+  }
+  fs::remove_all(dir);
+  return e;
+}
+
+} // namespace
+
+// Every preset on the shared animals' articulation zones: every zone and the whole creature exact
+// on every frame, measured anew in double from the frame pipeline and in float from the PC2.
 BOOST_AUTO_TEST_CASE(every_preset_is_exact_on_the_horse_and_the_wolf) {
   for (const char* relative : {"quaternius/Horse.glb", "quaternius/Wolf.glb"}) {
     const auto input = test::shared_asset(relative);
@@ -233,67 +331,14 @@ BOOST_AUTO_TEST_CASE(every_preset_is_exact_on_the_horse_and_the_wolf) {
     const Asset asset = load_gltf(*input);
     const Character character = build_character(asset);
     for (const auto& preset : shape_presets()) {
-      ModelOptions options{.segment = SegmentMethod::joints};
-      options.overrides.shape = shape_preset(preset);
-      std::vector<std::string> warnings;
-      const auto models = build_models(asset, character, options, warnings);
-      const std::vector<std::vector<double>> rest{models[0].bind_volumes()};
-      FramePipeline pipeline(asset, character, models);
-      double worst_zone = 0, worst_whole = 0, v0 = 0;
-      for (const double v : rest[0]) v0 += v;
-      std::vector<Triangle> whole;
-      for (std::size_t f = 0; f < character.parts[0].topology.triangles.size(); ++f)
-        if (models[0].components()[static_cast<std::size_t>(character.parts[0].topology.face_component[f])].corrected)
-          whole.push_back(character.parts[0].topology.triangles[f]);
-      const std::size_t clips = test::quick() ? 2 : asset.clips.size();
-      for (std::size_t c = 0; c < clips && c < asset.clips.size(); ++c)
-        for (const double t : frame_times(asset, c, test::quick() ? 2.0 : 5.0)) {
-          pipeline.run(&asset.clips[c], t, Skinning::lbs, rest);
-          const PartFrame f = pipeline.part(0);
-          for (std::size_t r = 0; r < rest[0].size(); ++r)
-            worst_zone = std::max(worst_zone, std::abs(f.result->volume_after[r] / f.targets[r] - 1));
-          worst_whole = std::max(worst_whole, std::abs(static_cast<double>(test::reference_volume(*f.corrected, whole)) / v0 - 1));
-        }
-      BOOST_TEST_MESSAGE(relative << " " << preset << ": worst zone " << worst_zone << ", whole " << worst_whole);
-      BOOST_TEST(worst_zone <= 1e-12, relative << " " << preset);
-      BOOST_TEST(worst_whole <= 1e-12, relative << " " << preset);
+      const Exactness e = bake_and_measure(*input, asset, character, preset);
+      BOOST_TEST_MESSAGE(relative << " " << preset << ", " << e.frames << " frames: pipeline worst zone " << e.pipeline_zone
+                                  << ", whole " << e.pipeline_whole << "; PC2 worst zone " << e.pc2_zone << ", whole " << e.pc2_whole);
+      BOOST_TEST(e.frames > 0);
+      BOOST_TEST(e.pipeline_zone <= 1e-12, relative << " " << preset);
+      BOOST_TEST(e.pipeline_whole <= 1e-12, relative << " " << preset);
+      BOOST_TEST(e.pc2_zone <= 5e-6, relative << " " << preset);
+      BOOST_TEST(e.pc2_whole <= 5e-6, relative << " " << preset);
     }
-    // The written caches: the whole creature from the PC2 (float positions) with one preset.
-    const auto dir = test::temp_dir("shape-pc2");
-    BakeOptions options;
-    options.formats = {OutputFormat::pc2};
-    options.fps = test::quick() ? 2.0 : 5.0;
-    options.clips = test::asset_clips(asset);
-    options.model.segment = SegmentMethod::joints;
-    options.model.overrides.shape = shape_preset("folds");
-    options.validate = false;
-    const BakeSummary summary = bake(*input, dir, options);
-    BOOST_TEST(summary.clips.size() > 0u);
-    const CharacterPart& part = character.parts[0];
-    std::vector<std::string> warnings;
-    const auto models = build_models(asset, character, options.model, warnings);
-    double v0 = 0, worst = 0;
-    for (const double v : models[0].bind_volumes()) v0 += v;
-    std::vector<Triangle> whole;
-    for (std::size_t f = 0; f < part.topology.triangles.size(); ++f)
-      if (models[0].components()[static_cast<std::size_t>(part.topology.face_component[f])].corrected) whole.push_back(part.topology.triangles[f]);
-    for (const auto& clip : summary.clips) {
-      const auto c = static_cast<std::size_t>(clip.index);
-      const PointCache cache = read_pc2(dir / sanitize_file_name(clip_display_name(asset, c)) /
-                                        (sanitize_file_name(node_display_name(asset, static_cast<std::size_t>(part.node))) + ".pc2"));
-      for (int f = 0; f < cache.samples; ++f) {
-        Positions welded;
-        welded.resize(part.topology.vertex_count());
-        for (std::size_t w = 0; w < welded.size(); ++w) {
-          const float* q = cache.positions.data() + (static_cast<std::size_t>(f) * static_cast<std::size_t>(cache.points) +
-                                                     static_cast<std::size_t>(part.topology.representative[w])) * 3;
-          welded.set(w, {q[0], q[1], q[2]});
-        }
-        worst = std::max(worst, std::abs(static_cast<double>(test::reference_volume(welded, whole)) / v0 - 1));
-      }
-    }
-    BOOST_TEST_MESSAGE(relative << " folds, read back from the PC2: whole creature within " << worst);
-    BOOST_TEST(worst <= 5e-6, relative);
-    fs::remove_all(dir);
   }
 }

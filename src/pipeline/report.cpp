@@ -129,7 +129,7 @@ nlohmann::json report_json(const BakeSummary& s, const BakeOptions& options,
 std::string frames_csv(const BakeSummary& s) {
   std::string out = "clip,frame,time,part,region,rest_volume,target_volume,lbs_volume,corrected_volume,"
                     "lbs_ratio,corrected_relative_error,max_displacement,displacement_fraction,efficiency,status,"
-                    "base_pairs,corrected_pairs,added_pairs,contact_lowered,contact_rounds\n";
+                    "base_pairs,corrected_pairs,added_pairs,contact_lowered,contact_rounds,shape_limited\n";
   for (const auto& f : s.frames) {
     const auto clip = std::find_if(s.clips.begin(), s.clips.end(), [&](const ClipSummary& c) { return c.index == f.clip; });
     std::size_t region = 0;
@@ -137,14 +137,14 @@ std::string frames_csv(const BakeSummary& s) {
       if (s.regions[g].part == f.part) { region = g + static_cast<std::size_t>(f.region); break; }
     const double error = f.target_volume != 0 ? f.corrected_volume / f.target_volume - 1 : 0.0;
     const ContactResult& c = f.contact;
-    out += fmt::format("{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n", clip != s.clips.end() ? clip->name : "", f.frame,
+    out += fmt::format("{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n", clip != s.clips.end() ? clip->name : "", f.frame,
                        num(f.time), f.part, region < s.regions.size() ? s.regions[region].name : "",
                        num(f.rest_volume), num(f.target_volume), num(f.lbs_volume), num(f.corrected_volume),
                        num(f.rest_volume != 0 ? f.lbs_volume / f.rest_volume : 0.0), num(error),
                        num(f.max_displacement), num(f.displacement_fraction),
                        std::isfinite(f.efficiency) ? num(f.efficiency) : "", to_string(f.status),
                        c.measured ? std::to_string(c.base_pairs) : "", c.measured ? std::to_string(c.corrected_pairs) : "",
-                       c.measured ? std::to_string(c.added_pairs) : "", c.lowered, c.rounds);
+                       c.measured ? std::to_string(c.added_pairs) : "", c.lowered, c.rounds, f.shape_limited ? 1 : 0);
   }
   return out;
 }
