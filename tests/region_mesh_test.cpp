@@ -14,6 +14,7 @@
 #include "volskin/error.hpp"
 #include "volskin/gamma.hpp"
 #include "volskin/region_mesh.hpp"
+#include "volskin/shape_control.hpp"
 #include "volskin/topology.hpp"
 
 using namespace volskin;
@@ -42,6 +43,12 @@ RegionMesh random_region_mesh(const test::SurfaceMesh& surface, unsigned seed) {
     s.name = "région " + std::to_string(r) + " \"quoted\"";
     s.gamma = {.exponent = 1.0 + u(rng), .floor = 0.01 * (1 + u(rng)), .smoothing_steps = r};
     if (r == 1) s.settings = {.method = Method::normal, .strength = 0.5 + 0.5 * u(rng), .smoothing_steps = 3};
+    // Shape control: a preset, and shares and a profile that float cannot represent.
+    if (r == 0) s.settings.shape = shape_preset("muscle");
+    if (r == 2) {
+      const double a = 0.3 + 1e-9 * u(rng), b = 0.2 + 1e-9 * u(rng);
+      s.settings.shape = ShapeControl{"custom", {a, b, 1 - a - b}, {{0.0, 0.1 + 1e-9 * u(rng)}, {1.0 / 3, 1.0}, {1.0, 0.0}}};
+    }
     s.rest_center = {u(rng), u(rng), u(rng)};
     s.rest_volume = u(rng) / 3.0;
     m.regions.push_back(s);

@@ -92,7 +92,7 @@ void BakeFlags::add_region_options(CLI::App& cmd) {
       ->check(CLI::IsMember({"sdf", "bones", "joints"}));
   cmd.add_option("--region-settings", region_settings,
                  "JSON file: {\"regions\": {\"<name>\": {\"method\": .., \"strength\": .., \"exponent\": .., "
-                 "\"floor\": .., \"smoothing_steps\": .., \"contact\": .., \"contact_distance\": ..}, \"*\": {..}}}")
+                 "\"floor\": .., \"smoothing_steps\": .., \"contact\": .., \"contact_distance\": .., \"shape\": ..}, \"*\": {..}}}")
       ->check(CLI::ExistingFile);
 }
 

@@ -18,6 +18,7 @@
 #include "volskin/region_mesh.hpp"
 #include "volskin/region_pieces.hpp"
 #include "volskin/region_settings.hpp"
+#include "volskin/shape_control.hpp"
 #include "volskin/segment.hpp"
 
 namespace volskin::app {
@@ -31,7 +32,7 @@ struct SegmentCommand {
   double min_area = 0.02, explode = 0.25;
   bool json = false;
   // Correction settings to store with every region (unset: not stored, bake's own apply).
-  std::string region_settings, correction;
+  std::string region_settings, correction, shape;
   std::optional<double> strength, gamma_exponent, gamma_floor;
   std::optional<int> gamma_smooth;
 };
@@ -43,6 +44,7 @@ std::vector<RegionSettings> stored_settings(const SegmentCommand& command, const
   if (!command.region_settings.empty()) file = load_region_settings(command.region_settings);
   RegionSettings given;
   if (!command.correction.empty()) given.method = parse_method(command.correction);
+  if (!command.shape.empty()) given.shape = parse_shape(command.shape);
   given.strength = command.strength;
   given.exponent = command.gamma_exponent;
   given.floor = command.gamma_floor;
@@ -278,6 +280,8 @@ void add_segment_command(CLI::App& app, int& exit_code) {
       ->check(CLI::ExistingFile);
   cmd->add_option("--correction", command->correction, "correction method stored with every region")
       ->check(CLI::IsMember({"gradient", "axes", "normal", "none"}));
+  cmd->add_option("--shape", command->shape, "shape control preset stored with every region (docs/shape.md)")
+      ->check(CLI::IsMember({"none", "isotropic", "rubber", "muscle", "folds"}));
   cmd->add_option("--strength", command->strength, "fraction of the volume change restored, stored with every region")
       ->check(CLI::Range(0.0, 1000.0));
   cmd->add_option("--gamma-exponent", command->gamma_exponent, "gamma exponent stored with every region")
