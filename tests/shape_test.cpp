@@ -25,50 +25,10 @@ namespace {
 
 using Vec3 = std::array<double, 3>;
 
-/// A straight tube along +y, 2 long (joints a at y = 0, b at y = 1, c at y = 2), skinned to a and
-/// b with weights blending smoothly over its whole length (γ > 0 everywhere but at the ends);
-/// clip 0 bends b about z by 1.2 rad.
-Asset bent_tube() {
-  test::SurfaceMesh cyl = test::cylinder(60, 16, 0.25, 2.0);
-  Asset asset;
-  asset.path = "bent_tube";
-  Mesh mesh;
-  mesh.name = "tube";
-  mesh.positions = cyl.positions;
-  mesh.triangles = cyl.triangles;
-  mesh.primitives.push_back({0, 0, cyl.positions.size(), 0, cyl.triangles.size()});
-  mesh.influences.width = 4;
-  for (std::size_t i = 0; i < cyl.positions.size(); ++i) {
-    const double u = std::clamp(cyl.positions.y[i] / 2.0, 0.0, 1.0);
-    const double s = u * u * (3 - 2 * u);
-    mesh.influences.joint.insert(mesh.influences.joint.end(), {0, 1, 0, 0});
-    mesh.influences.weight.insert(mesh.influences.weight.end(), {1 - s, s, 0, 0});
-  }
-  asset.meshes.push_back(std::move(mesh));
-  Node body; body.name = "tube"; body.mesh = 0; body.skin = 0;
-  Node a; a.name = "a"; a.children = {2};
-  Node b; b.name = "b"; b.parent = 1; b.children = {3}; b.translation = {0, 1, 0};
-  Node c; c.name = "c"; c.parent = 2; c.translation = {0, 1, 0};
-  asset.nodes = {body, a, b, c};
-  asset.roots = {0, 1};
-  Skin skin; skin.name = "tube_skin"; skin.joints = {1, 2, 3}; skin.skeleton = 1;
-  Eigen::Matrix4d ib = Eigen::Matrix4d::Identity(), ic = Eigen::Matrix4d::Identity();
-  ib(1, 3) = -1;
-  ic(1, 3) = -2;
-  skin.inverse_bind = {Eigen::Matrix4d::Identity(), ib, ic};
-  asset.skins.push_back(skin);
-  Clip clip; clip.name = "bend";
-  Channel rot; rot.node = 2; rot.path = ChannelPath::rotation; rot.components = 4;
-  rot.times = {0.0, 0.5, 1.0};
-  for (double f : {0.0, 0.5, 1.0}) {
-    Eigen::Quaterniond q(Eigen::AngleAxisd(f * 1.2, Eigen::Vector3d::UnitZ()));
-    rot.values.insert(rot.values.end(), {q.x(), q.y(), q.z(), q.w()});
-  }
-  clip.channels.push_back(rot);
-  clip.start = 0.0; clip.end = 1.0;
-  asset.clips.push_back(clip);
-  return asset;
-}
+/// A straight tube along +y, 2 long (joints at y = 0 and y = 1), skinned to both with weights
+/// blending smoothly over its whole length (γ > 0 everywhere but at the ends); clip 0 bends the
+/// child about z by 1.2 rad.
+Asset bent_tube() { return test::two_bone_limb(60, 16, 1.2, 0.0, 1.0); }
 
 double volume_of(const Positions& p, const VolumeLayout& layout, std::span<const std::array<double, 3>> anchors) {
   Positions points;

@@ -90,7 +90,7 @@ SurfaceMesh icosphere(int subdivisions, double radius) {
   return m;
 }
 
-Asset two_bone_limb(int rings, int segments, double bend_radians) {
+Asset two_bone_limb(int rings, int segments, double bend_radians, double blend_from, double blend_to) {
   const double length = 2.0;
   SurfaceMesh cyl = cylinder(rings, segments, 0.25, length);
   Asset asset;
@@ -103,7 +103,7 @@ Asset two_bone_limb(int rings, int segments, double bend_radians) {
   mesh.influences.width = 4;
   for (std::size_t i = 0; i < cyl.positions.size(); ++i) {
     const double y = cyl.positions.y[i] / length;           // 0 … 1
-    const double w = std::clamp((y - 0.35) / 0.3, 0.0, 1.0); // blend 0.35 … 0.65
+    const double w = std::clamp((y - blend_from) / (blend_to - blend_from), 0.0, 1.0);
     const double s = w * w * (3 - 2 * w);
     mesh.influences.joint.insert(mesh.influences.joint.end(), {0, 1, 0, 0});
     mesh.influences.weight.insert(mesh.influences.weight.end(), {1 - s, s, 0, 0});

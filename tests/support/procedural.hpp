@@ -26,8 +26,10 @@ SurfaceMesh icosphere(int subdivisions, double radius);
 SurfaceMesh joined(const SurfaceMesh& a, const SurfaceMesh& b, double dx, double dy, double dz);
 
 /// A complete two-bone limb asset: the cylinder skinned to joints "upper" (root, at y = 0) and
-/// "lower" (child, at y = length/2) with smooth weights across the middle, and one clip "bend"
-/// rotating "lower" about z from 0 to `bend_radians` over one second (LINEAR, 3 keys).
-Asset two_bone_limb(int rings = 16, int segments = 16, double bend_radians = 1.2);
+/// "lower" (child, at y = length/2) with smooth weights across the middle (blending from
+/// `blend_from` to `blend_to` of the length), and one clip "bend" rotating "lower" about z from 0
+/// to `bend_radians` over one second (LINEAR, 3 keys).
+Asset two_bone_limb(int rings = 16, int segments = 16, double bend_radians = 1.2, double blend_from = 0.35,
+                    double blend_to = 0.65);
 
 } // namespace volskin::test
