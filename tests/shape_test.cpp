@@ -13,6 +13,7 @@
 #include "volskin/correction_model.hpp"
 #include "volskin/error.hpp"
 #include "volskin/io/gltf.hpp"
+#include "volskin/io/gltf_save.hpp"
 #include "volskin/io/pc2.hpp"
 #include "volskin/pose.hpp"
 #include "volskin/region_settings.hpp"
@@ -43,7 +44,9 @@ struct Bent {
   Asset asset = bent_tube();
   Character character = build_character(asset);
   std::vector<CorrectionModel> models;
-  Positions base, corrected, u;
+  Positions base, corrected, u;  ///< u: the pipeline's displacement (double)
+  Positions written;              ///< the displacement read back from the baked PC2 (float)
+  BakeSummary summary;            ///< of that bake
   std::array<std::array<double, 3>, 3> frame{};
   std::vector<std::array<double, 3>> anchors;
   double target = 0;
@@ -72,32 +75,58 @@ struct Bent {
     const auto& triangles = character.parts[0].topology.triangles;
     const double v = static_cast<double>(test::reference_volume(corrected, triangles));
     BOOST_TEST(std::abs(v / target - 1) <= 1e-12, shape.preset << ": " << v << " against " << target);
+    written = baked_displacement(options);
     const double lbs = static_cast<double>(test::reference_volume(base, triangles));
     BOOST_TEST(std::abs(lbs / target - 1) > 1e-3, "the bend changes the volume");
   }
-  /// Rest y of the vertex that moves most.
+  /// The tube baked with `options` to a PC2 cache (1 fps: t = 0 and 1), its last frame read back,
+  /// minus the LBS frame: the displacement as written.
+  Positions baked_displacement(const ModelOptions& model) {
+    const auto dir = test::temp_dir("shape-tube");
+    save_gltf(asset, dir / "tube.glb");
+    BakeOptions options;
+    options.formats = {OutputFormat::pc2};
+    options.fps = 1.0;
+    options.model = model;
+    options.validate = false;
+    summary = bake(dir / "tube.glb", dir / "out", options);
+    const CharacterPart& part = character.parts[0];
+    const PointCache cache = read_pc2(dir / "out" / sanitize_file_name(clip_display_name(asset, 0)) /
+                                      (sanitize_file_name(node_display_name(asset, static_cast<std::size_t>(part.node))) + ".pc2"));
+    BOOST_REQUIRE_EQUAL(cache.samples, 2);
+    Positions out;
+    out.resize(part.topology.vertex_count());
+    for (std::size_t w = 0; w < out.size(); ++w) {
+      const float* q = cache.positions.data() + (static_cast<std::size_t>(cache.points) +
+                                                 static_cast<std::size_t>(part.topology.representative[w])) * 3;
+      out.set(w, {q[0] - base.x[w], q[1] - base.y[w], q[2] - base.z[w]});
+    }
+    fs::remove_all(dir);
+    return out;
+  }
+  /// Rest y of the vertex that moves most (read back from the PC2).
   double argmax_y() const {
     std::size_t best = 0;
     double most = -1;
-    for (std::size_t i = 0; i < u.size(); ++i)
-      if (const double d = std::hypot(u.x[i], u.y[i], u.z[i]); d > most) most = d, best = i;
+    for (std::size_t i = 0; i < written.size(); ++i)
+      if (const double d = std::hypot(written.x[i], written.y[i], written.z[i]); d > most) most = d, best = i;
     return character.parts[0].topology.rest.y[best];
   }
-  /// The largest displacement among vertices whose rest y lies in [lo, hi].
+  /// The largest displacement (read back from the PC2) among vertices whose rest y lies in [lo, hi].
   double largest_in(double lo, double hi) const {
     double most = 0;
-    for (std::size_t i = 0; i < u.size(); ++i) {
+    for (std::size_t i = 0; i < written.size(); ++i) {
       const double y = character.parts[0].topology.rest.y[i];
-      if (y >= lo && y <= hi) most = std::max(most, std::hypot(u.x[i], u.y[i], u.z[i]));
+      if (y >= lo && y <= hi) most = std::max(most, std::hypot(written.x[i], written.y[i], written.z[i]));
     }
     return most;
   }
-  /// u's part along frame axis k, per vertex.
-  Positions along(std::size_t k) const {
+  /// The part of displacement d (the pipeline's u, or the written one) along frame axis k, per vertex.
+  Positions along(std::size_t k, const Positions& d) const {
     Positions out;
-    out.resize(u.size());
-    for (std::size_t i = 0; i < u.size(); ++i) {
-      const double t = u.x[i] * frame[k][0] + u.y[i] * frame[k][1] + u.z[i] * frame[k][2];
+    out.resize(d.size());
+    for (std::size_t i = 0; i < d.size(); ++i) {
+      const double t = d.x[i] * frame[k][0] + d.y[i] * frame[k][1] + d.z[i] * frame[k][2];
       out.set(i, {t * frame[k][0], t * frame[k][1], t * frame[k][2]});
     }
     return out;
@@ -151,15 +180,16 @@ BOOST_AUTO_TEST_CASE(folds_bulge_on_either_side_of_the_joint) {
 
 BOOST_AUTO_TEST_CASE(isotropic_shares_the_volume_equally) {
   const Bent bent(shape_preset("isotropic"));
-  // The three directions' parts of u, applied in the corrector's order: each adds a third of ΔV.
+  // The three directions' parts of the written displacement, applied in the corrector's order: each adds a third of ΔV.
   const double v0 = volume_of(bent.base, bent.models[0].layout(), bent.anchors);
-  const Positions p1 = plus(bent.base, bent.along(0)), p2 = plus(p1, bent.along(1)), p3 = plus(p2, bent.along(2));
+  const Positions p1 = plus(bent.base, bent.along(0, bent.written)), p2 = plus(p1, bent.along(1, bent.written)),
+                  p3 = plus(p2, bent.along(2, bent.written));
   const double v1 = volume_of(p1, bent.models[0].layout(), bent.anchors), v2 = volume_of(p2, bent.models[0].layout(), bent.anchors),
                v3 = volume_of(p3, bent.models[0].layout(), bent.anchors);
   const double change = v3 - v0;
   BOOST_TEST_MESSAGE("isotropic shares " << (v1 - v0) / change << ", " << (v2 - v1) / change << ", " << (v3 - v2) / change);
   for (const double share : {(v1 - v0) / change, (v2 - v1) / change, (v3 - v2) / change}) BOOST_TEST(std::abs(share - 1.0 / 3) <= 0.01 / 3);
-  BOOST_TEST(std::abs(v3 / bent.target - 1) <= 1e-12);
+  BOOST_TEST(std::abs(v3 / bent.target - 1) <= 5e-6);  // from the float PC2
 }
 
 BOOST_AUTO_TEST_CASE(one_share_moves_along_one_axis_only) {
@@ -167,10 +197,10 @@ BOOST_AUTO_TEST_CASE(one_share_moves_along_one_axis_only) {
   const Bent bent(shape);
   double along_bend = 0, off = 0;
   for (const std::size_t k : {0u, 2u}) {
-    const Positions p = bent.along(k);
+    const Positions p = bent.along(k, bent.u);
     for (std::size_t i = 0; i < p.size(); ++i) off = std::max(off, std::hypot(p.x[i], p.y[i], p.z[i]));
   }
-  const Positions p = bent.along(1);
+  const Positions p = bent.along(1, bent.u);
   for (std::size_t i = 0; i < p.size(); ++i) along_bend = std::max(along_bend, std::hypot(p.x[i], p.y[i], p.z[i]));
   BOOST_TEST_MESSAGE("μ = (0, 1, 0): along the bend axis " << along_bend << ", along the others " << off);
   BOOST_TEST(along_bend > 1e-3);
@@ -194,6 +224,11 @@ BOOST_AUTO_TEST_CASE(the_step_bound_scales_the_shape_back_and_the_method_finishe
   BOOST_TEST_MESSAGE("rubber on the tube: largest move " << free.result.max_displacement << " unbounded, "
                      << bent.result.max_displacement << " with the bound " << bound << " (shape, then the method)");
   BOOST_TEST(bent.result.max_displacement <= 2 * bound * (1 + 1e-9));
+  // The report counts the frame as step-limited, not as missing its target.
+  BOOST_REQUIRE_EQUAL(bent.summary.clips.size(), 1u);
+  BOOST_TEST(bent.summary.clips[0].frames_step_limited >= 1);
+  BOOST_TEST(bent.summary.clips[0].frames_not_converged == 0);
+  BOOST_TEST(free.summary.clips[0].frames_step_limited == 0);
 }
 
 BOOST_AUTO_TEST_CASE(a_user_profile_puts_the_bulge_where_its_peak_is) {
