@@ -322,6 +322,11 @@
             for (let i = 0; i < m.count; ++i) {
               const r = m.first + i;
               if (state.colour === 'gamma') heatColour(part.data.gamma[r], colour);
+              else if (state.colour === 'profile') {
+                const g = part.data.shapeProfile ? part.data.shapeProfile[r] : -1;
+                if (g < 0) colour.copy(greyColour);
+                else heatColour(g, colour);
+              }
               else if (state.colour === 'region') colour.copy(part.data.region[r] < 0 ? greyColour : regionColours[part.data.region[r]]);
               else colour.setRGB(0, 0, 0);
               a[3 * i] = colour.r; a[3 * i + 1] = colour.g; a[3 * i + 2] = colour.b;
@@ -361,6 +366,9 @@
       if (state.colour === 'gamma') {
         legend.innerHTML = `<div>&gamma; = how freely a vertex may move (1 &minus; max skin weight, shaped)</div>
           <div class="bar" style="background:${gradient}"></div><div class="ends"><span>0 (rigid)</span><span>0.5</span><span>1</span></div>`;
+      } else if (state.colour === 'profile') {
+        legend.innerHTML = `<div>shape control: the zone's profile g(s) over its largest value (grey: not shape-controlled)</div>
+          <div class="bar" style="background:${gradient}"></div><div class="ends"><span>0</span><span>0.5</span><span>1</span></div>`;
       } else if (state.colour === 'displacement') {
         const unit = (v) => v.toPrecision(3);
         legend.innerHTML = `<div>displacement |corrected &minus; LBS| (world units)</div>
@@ -716,7 +724,7 @@
     setClip(clipByName >= 0 ? clipByName : Math.min(Number(hash.get('clip')) || 0, Math.max(data.clips.length - 1, 0)));
     if (hash.get('frame') === 'worst') setFrame(worstFrame(data.clips[state.clip]));
     else if (hash.has('frame')) setFrame(Number(hash.get('frame')));
-    if (['material', 'gamma', 'region', 'displacement'].includes(hash.get('colour'))) {
+    if (['material', 'gamma', 'profile', 'region', 'displacement'].includes(hash.get('colour'))) {
       state.colour = hash.get('colour');
       $('colour').value = state.colour;
       applyColourMode();

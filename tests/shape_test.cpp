@@ -176,6 +176,21 @@ BOOST_AUTO_TEST_CASE(folds_bulge_on_either_side_of_the_joint) {
   BOOST_TEST_MESSAGE("folds: parent side " << parent << ", joint " << joint << ", child side " << child);
   BOOST_TEST(parent > 1.5 * joint);
   BOOST_TEST(child > 1.5 * joint);
+  // The preview page's profile colours: g(s) / max g per render vertex, 0 on the joint's ring,
+  // 1 at s = 0.3 (rest y = 0.8) and s = 0.7 (y = 1.2).
+  BOOST_REQUIRE_EQUAL(bent.summary.vertex_data.size(), 1u);
+  const auto& profile = bent.summary.vertex_data[0].shape_profile;
+  const Positions& render = bent.asset.meshes[0].positions;
+  BOOST_REQUIRE_EQUAL(profile.size(), render.size());
+  double at_joint = 0, at_peaks = 1;
+  for (std::size_t r = 0; r < render.size(); ++r) {
+    BOOST_TEST((profile[r] == -1.0F || (profile[r] >= 0.0F && profile[r] <= 1.0F)));
+    if (std::abs(render.y[r] - 1.0) < 1e-9) at_joint = std::max(at_joint, static_cast<double>(profile[r]));
+    if (std::abs(render.y[r] - 0.8) < 0.02 || std::abs(render.y[r] - 1.2) < 0.02) at_peaks = std::min(at_peaks, static_cast<double>(profile[r]));
+  }
+  BOOST_TEST_MESSAGE("folds profile colours: " << at_joint << " on the joint ring, at least " << at_peaks << " at the peaks");
+  BOOST_TEST(at_joint <= 0.01);
+  BOOST_TEST(at_peaks >= 0.9);
 }
 
 BOOST_AUTO_TEST_CASE(isotropic_shares_the_volume_equally) {

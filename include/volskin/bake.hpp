@@ -198,6 +198,9 @@ struct PartVertexData {
   int node = -1, mesh = -1;  ///< (mesh) the glTF mesh
   std::vector<PrimitiveRange> primitives;  ///< where each file primitive's vertices start
   std::vector<float> gamma;                ///< per render vertex: the γ the corrector used
+  /// Per render vertex: g(s) of its zone's shape-control profile over the profile's largest value,
+  /// −1 where the vertex is not moved by shape control; empty when no region has shape control.
+  std::vector<float> shape_profile;
   std::vector<std::int32_t> region;        ///< per render vertex: index into BakeSummary::regions, −1 when
                                            ///< in no region (left as plain LBS); first region wins at borders
   /// Render-vertex triangles (the welded faces of every region and the virtual caps of open

@@ -90,6 +90,8 @@ public:
   bool any() const noexcept;
   /// Per mesh vertex: its place s along its region's zone (NaN outside controlled regions).
   std::span<const double> place() const noexcept { return place_; }
+  /// The shape control of region r, or null.
+  const ShapeControl* control(std::size_t r) const { return shapes_[r] ? &*shapes_[r] : nullptr; }
   /// The frame (a0, a1, a2, unit, world) of region r for a frame's joint matrices.
   std::array<std::array<double, 3>, 3> frame(std::size_t r, std::span<const Affine> joints) const;
 

@@ -150,8 +150,14 @@ json part_json(const PartVertexData& part, const BakeSummary& summary) {
   std::vector<std::int32_t> triangles;
   triangles.reserve(3 * part.volume_triangles.size());
   for (const auto& t : part.volume_triangles) triangles.insert(triangles.end(), t.begin(), t.end());
-  return {{"node", part.node}, {"mesh", part.mesh}, {"targets", targets}, {"primitives", primitives},
-          {"gamma", gamma}, {"region", part.region}, {"triangles", triangles}, {"bindVolume", part.bind_volume}};
+  json out = {{"node", part.node}, {"mesh", part.mesh}, {"targets", targets}, {"primitives", primitives},
+              {"gamma", gamma}, {"region", part.region}, {"triangles", triangles}, {"bindVolume", part.bind_volume}};
+  if (!part.shape_profile.empty()) {
+    std::vector<double> profile;
+    for (const float g : part.shape_profile) profile.push_back(rounded(g, 4));
+    out["shapeProfile"] = profile;
+  }
+  return out;
 }
 
 json clips_json(const BakeSummary& summary) {

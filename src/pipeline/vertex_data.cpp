@@ -1,5 +1,8 @@
 #include "vertex_data.hpp"
 
+#include <algorithm>
+#include <cmath>
+
 #include "volskin/volume.hpp"
 
 namespace volskin::detail {
@@ -19,6 +22,18 @@ PartVertexData make_vertex_data(const Asset& asset, const CharacterPart& part, c
     const auto w = static_cast<std::size_t>(topology.render_to_welded[r]);
     data.gamma[r] = static_cast<float>(model.gamma()[w]);
     if (const auto region = model.vertex_region()[w]; region >= 0) data.region[r] = first_region + region;
+  }
+  if (const ShapeCorrector* shape = model.shape()) {
+    data.shape_profile.assign(render, -1.0F);
+    for (std::size_t r = 0; r < render; ++r) {
+      const auto w = static_cast<std::size_t>(topology.render_to_welded[r]);
+      const auto region = model.vertex_region()[w];
+      const ShapeControl* control = region >= 0 ? shape->control(static_cast<std::size_t>(region)) : nullptr;
+      if (!control || !std::isfinite(shape->place()[w])) continue;
+      double most = 0;
+      for (const auto& point : control->profile) most = std::max(most, point[1]);
+      if (most > 0) data.shape_profile[r] = static_cast<float>(profile_at(control->profile, shape->place()[w]) / most);
+    }
   }
   // The corrected components' faces: the caps between regions cancel, and caps over holes run
   // through centroids that are not vertices (left out).
