@@ -83,7 +83,7 @@ if(VOLSKIN_NATIVE)
 endif()
 
 # volskin::core — maths and per-frame kernels; neither CGAL nor OpenMesh.
-file(GLOB core_sources CONFIGURE_DEPENDS src/*.cpp)
+file(GLOB_RECURSE core_sources CONFIGURE_DEPENDS src/core/*.cpp)
 add_library(volskin_core ${core_sources})
 add_library(volskin::core ALIAS volskin_core)
 target_include_directories(volskin_core PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
@@ -91,8 +91,9 @@ target_include_directories(volskin_core PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT
 target_link_libraries(volskin_core PUBLIC volskin_flags Eigen3::Eigen TBB::tbb nlohmann_json::nlohmann_json
   PRIVATE volskin_warnings fmt::fmt)
 # The corrector gives the same bits with every kernel level (scalar, AVX2, AVX-512) and every build:
-# no fused multiply-add contracted from its multiplies and additions (AVX-512 or -march=native would).
-file(GLOB corrector_sources CONFIGURE_DEPENDS src/corrector*.cpp)
+# no fused multiply-add contracted from its multiplies and additions (AVX-512 or -march=native would),
+# in every source of its folder (src/core/corrector/).
+file(GLOB corrector_sources CONFIGURE_DEPENDS src/core/corrector/*.cpp)
 set_source_files_properties(${corrector_sources} PROPERTIES COMPILE_OPTIONS "-ffp-contract=off")
 
 # volskin::io — glTF (tinygltf, Debian's shared library), PC2, reports.
@@ -102,9 +103,9 @@ add_library(volskin::io ALIAS volskin_io)
 target_link_libraries(volskin_io PUBLIC volskin_core nlohmann_json::nlohmann_json
   PRIVATE volskin_warnings volskin_tinygltf fmt::fmt)
 
-# volskin::frame — one frame's correction for a host (include/volskin/frame_corrector.hpp): the
+# volskin::frame — one frame's correction for a host (include/volskin/frame/frame_corrector.hpp): the
 # correction model and the frame pipeline without CGAL, OpenMesh or the preview page.
-set(frame_sources src/pipeline/correction_model.cpp src/pipeline/frame_pipeline.cpp src/pipeline/frame_corrector.cpp)
+file(GLOB frame_sources CONFIGURE_DEPENDS src/frame/*.cpp)
 add_library(volskin_frame ${frame_sources})
 add_library(volskin::frame ALIAS volskin_frame)
 target_link_libraries(volskin_frame PUBLIC volskin_core volskin_io PRIVATE volskin_warnings fmt::fmt)
@@ -138,9 +139,6 @@ target_link_libraries(volskin_synth PUBLIC volskin_core PRIVATE volskin_cgal vol
 
 # volskin::pipeline — bake, batch and the commands' work, on top of everything else.
 file(GLOB pipeline_sources CONFIGURE_DEPENDS src/pipeline/*.cpp)
-list(REMOVE_ITEM pipeline_sources ${frame_sources})
-list(TRANSFORM frame_sources PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/)
-list(REMOVE_ITEM pipeline_sources ${frame_sources})
 add_library(volskin_pipeline ${pipeline_sources})
 add_library(volskin::pipeline ALIAS volskin_pipeline)
 target_link_libraries(volskin_pipeline PUBLIC volskin_core volskin_io volskin_frame volskin_openmesh volskin_cgal volskin_synth

@@ -5,8 +5,8 @@
 #include <cstdlib>
 #include <filesystem>
 
-#include "volskin/bake.hpp"
-#include "volskin/parallel.hpp"
+#include "volskin/pipeline/bake.hpp"
+#include "volskin/core/parallel.hpp"
 
 namespace {
 

@@ -8,7 +8,7 @@
 #include <map>
 #include <numbers>
 
-#include "volskin/character.hpp"
+#include "volskin/core/rig/character.hpp"
 #include "volskin/io/gltf.hpp"
 
 namespace volskin::bench {

@@ -4,8 +4,8 @@
 #include <string>
 #include <vector>
 
-#include "volskin/asset.hpp"
-#include "volskin/geometry.hpp"
+#include "volskin/core/rig/asset.hpp"
+#include "volskin/core/geometry.hpp"
 
 namespace volskin::bench {
 

@@ -6,9 +6,9 @@
 #include <map>
 #include <random>
 
-#include "volskin/check.hpp"
-#include "volskin/segment.hpp"
-#include "volskin/topology.hpp"
+#include "volskin/cgal/check.hpp"
+#include "volskin/cgal/segment.hpp"
+#include "volskin/core/mesh/topology.hpp"
 
 namespace {
 

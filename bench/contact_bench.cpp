@@ -15,17 +15,17 @@
 #include <numeric>
 
 #include "bench_assets.hpp"
-#include "detail/union_find.hpp"
-#include "volskin/character.hpp"
-#include "volskin/check.hpp"
-#include "volskin/contact.hpp"
-#include "volskin/correction_model.hpp"
-#include "volskin/gamma.hpp"
+#include "core/detail/union_find.hpp"
+#include "volskin/core/rig/character.hpp"
+#include "volskin/cgal/check.hpp"
+#include "volskin/core/corrector/contact.hpp"
+#include "volskin/frame/correction_model.hpp"
+#include "volskin/core/corrector/gamma.hpp"
 #include "volskin/io/gltf.hpp"
-#include "volskin/parallel.hpp"
-#include "volskin/pose.hpp"
-#include "volskin/skinning.hpp"
-#include "volskin/subdivide.hpp"
+#include "volskin/core/parallel.hpp"
+#include "volskin/core/rig/pose.hpp"
+#include "volskin/core/rig/skinning.hpp"
+#include "volskin/core/rig/subdivide.hpp"
 
 namespace {
 

@@ -17,11 +17,11 @@
 #include <numeric>
 
 #include "bench_assets.hpp"
-#include "detail/union_find.hpp"
-#include "volskin/corrector.hpp"
-#include "volskin/gamma.hpp"
-#include "volskin/regions.hpp"
-#include "volskin/skinning.hpp"
+#include "core/detail/union_find.hpp"
+#include "volskin/core/corrector/corrector.hpp"
+#include "volskin/core/corrector/gamma.hpp"
+#include "volskin/core/mesh/regions.hpp"
+#include "volskin/core/rig/skinning.hpp"
 
 namespace {
 

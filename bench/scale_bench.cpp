@@ -19,12 +19,12 @@
 #include <string>
 #include <vector>
 
-#include "volskin/character.hpp"
-#include "volskin/correction_model.hpp"
-#include "volskin/parallel.hpp"
-#include "volskin/pose.hpp"
-#include "volskin/synth.hpp"
-#include "volskin/volume.hpp"
+#include "volskin/core/rig/character.hpp"
+#include "volskin/frame/correction_model.hpp"
+#include "volskin/core/parallel.hpp"
+#include "volskin/core/rig/pose.hpp"
+#include "volskin/synth/synth.hpp"
+#include "volskin/core/mesh/volume.hpp"
 
 namespace {
 

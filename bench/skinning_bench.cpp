@@ -2,7 +2,7 @@
 #include <benchmark/benchmark.h>
 
 #include "bench_assets.hpp"
-#include "volskin/skinning.hpp"
+#include "volskin/core/rig/skinning.hpp"
 
 namespace {
 

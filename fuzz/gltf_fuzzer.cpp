@@ -10,8 +10,8 @@
 #include <string_view>
 
 #include "scratch.hpp"
-#include "volskin/character.hpp"
-#include "volskin/error.hpp"
+#include "volskin/core/rig/character.hpp"
+#include "volskin/core/error.hpp"
 #include "volskin/io/gltf.hpp"
 
 namespace {

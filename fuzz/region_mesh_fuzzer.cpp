@@ -5,8 +5,8 @@
 #include <cstdint>
 
 #include "scratch.hpp"
-#include "volskin/error.hpp"
-#include "volskin/region_mesh.hpp"
+#include "volskin/core/error.hpp"
+#include "volskin/openmesh/region_mesh.hpp"
 
 namespace {
 

@@ -7,8 +7,8 @@
 #include <nlohmann/json.hpp>
 
 #include "scratch.hpp"
-#include "volskin/error.hpp"
-#include "volskin/region_settings.hpp"
+#include "volskin/core/error.hpp"
+#include "volskin/core/corrector/region_settings.hpp"
 
 namespace {
 

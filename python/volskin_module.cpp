@@ -17,13 +17,13 @@
 
 #include "bake_options.hpp"
 #include "commands.hpp"
-#include "volskin/error.hpp"
-#include "volskin/frame_corrector.hpp"
+#include "volskin/core/error.hpp"
+#include "volskin/frame/frame_corrector.hpp"
 #include "volskin/io/gltf.hpp"
-#include "volskin/morph_targets.hpp"
-#include "volskin/pose.hpp"
-#include "volskin/seams.hpp"
-#include "volskin/skinning.hpp"
+#include "volskin/pipeline/morph_targets.hpp"
+#include "volskin/core/rig/pose.hpp"
+#include "volskin/core/rig/seams.hpp"
+#include "volskin/core/rig/skinning.hpp"
 
 namespace py = pybind11;
 using namespace volskin;

@@ -19,14 +19,14 @@
 #include <nlohmann/json.hpp>
 
 #include "support/data.hpp"
-#include "volskin/bake.hpp"
-#include "volskin/contact.hpp"
-#include "volskin/error.hpp"
+#include "volskin/pipeline/bake.hpp"
+#include "volskin/core/corrector/contact.hpp"
+#include "volskin/core/error.hpp"
 #include "volskin/io/atomic_file.hpp"
 #include "volskin/io/gltf_save.hpp"
 #include "volskin/io/pc2.hpp"
-#include "volskin/parallel.hpp"
-#include "volskin/synth.hpp"
+#include "volskin/core/parallel.hpp"
+#include "volskin/synth/synth.hpp"
 
 
 using namespace volskin;

@@ -17,11 +17,11 @@
 #include "support/batch_outputs.hpp"
 #include "support/data.hpp"
 #include "support/procedural.hpp"
-#include "volskin/batch.hpp"
+#include "volskin/pipeline/batch.hpp"
 #include "volskin/io/atomic_file.hpp"
 #include "volskin/io/gltf_save.hpp"
-#include "volskin/parallel.hpp"
-#include "volskin/sha256.hpp"
+#include "volskin/core/parallel.hpp"
+#include "volskin/pipeline/sha256.hpp"
 
 
 using namespace volskin;

@@ -13,11 +13,11 @@
 
 #include "support/data.hpp"
 #include "support/procedural.hpp"
-#include "volskin/character.hpp"
+#include "volskin/core/rig/character.hpp"
 #include "volskin/io/gltf.hpp"
-#include "volskin/parallel.hpp"
-#include "volskin/skinning.hpp"
-#include "volskin/volume.hpp"
+#include "volskin/core/parallel.hpp"
+#include "volskin/core/rig/skinning.hpp"
+#include "volskin/core/mesh/volume.hpp"
 
 // Counts heap allocations so that the test can check evaluate() allocates nothing per frame.
 namespace {

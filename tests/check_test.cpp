@@ -7,10 +7,10 @@
 
 #include "support/data.hpp"
 #include "support/procedural.hpp"
-#include "volskin/character.hpp"
-#include "volskin/check.hpp"
+#include "volskin/core/rig/character.hpp"
+#include "volskin/cgal/check.hpp"
 #include "volskin/io/gltf.hpp"
-#include "volskin/topology.hpp"
+#include "volskin/core/mesh/topology.hpp"
 
 using namespace volskin;
 using volskin::test::SurfaceMesh;

@@ -6,11 +6,11 @@
 
 #include "support/data.hpp"
 #include "support/procedural.hpp"
-#include "volskin/bake.hpp"
+#include "volskin/pipeline/bake.hpp"
 #include "volskin/io/gltf_create.hpp"
-#include "volskin/character.hpp"
-#include "volskin/correction_model.hpp"
-#include "volskin/pose.hpp"
+#include "volskin/core/rig/character.hpp"
+#include "volskin/frame/correction_model.hpp"
+#include "volskin/core/rig/pose.hpp"
 
 using namespace volskin;
 

@@ -8,18 +8,18 @@
 
 #include "support/data.hpp"
 #include "support/procedural.hpp"
-#include "volskin/bake.hpp"
-#include "volskin/character.hpp"
-#include "volskin/check.hpp"
-#include "volskin/contact.hpp"
-#include "volskin/correction_model.hpp"
-#include "volskin/error.hpp"
+#include "volskin/pipeline/bake.hpp"
+#include "volskin/core/rig/character.hpp"
+#include "volskin/cgal/check.hpp"
+#include "volskin/core/corrector/contact.hpp"
+#include "volskin/frame/correction_model.hpp"
+#include "volskin/core/error.hpp"
 #include "volskin/io/gltf.hpp"
 #include "volskin/io/gltf_save.hpp"
 #include "volskin/io/pc2.hpp"
-#include "volskin/parallel.hpp"
-#include "volskin/pose.hpp"
-#include "volskin/pose_check.hpp"
+#include "volskin/core/parallel.hpp"
+#include "volskin/core/rig/pose.hpp"
+#include "volskin/pipeline/pose_check.hpp"
 
 using namespace volskin;
 namespace fs = std::filesystem;

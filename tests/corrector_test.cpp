@@ -11,10 +11,10 @@
 #include <thread>
 
 #include "support/procedural.hpp"
-#include "volskin/corrector.hpp"
-#include "volskin/error.hpp"
-#include "volskin/regions.hpp"
-#include "volskin/volume.hpp"
+#include "volskin/core/corrector/corrector.hpp"
+#include "volskin/core/error.hpp"
+#include "volskin/core/mesh/regions.hpp"
+#include "volskin/core/mesh/volume.hpp"
 
 using namespace volskin;
 using volskin::test::SurfaceMesh;

@@ -23,9 +23,9 @@ LIMIT = 80
 
 # "path:qualified name" -> why it is still long. Remove an entry when its function is cut.
 ALLOWED = {
-    'src/pipeline/correction_model.cpp:CorrectionModel::build_labelled':
+    'src/frame/correction_model.cpp:CorrectionModel::build_labelled':
         'to be split into a CGAL-free core builder and pipeline steps (issue 25), in other hands',
-    'src/pipeline/frame_pipeline.cpp:FramePipeline::correct':
+    'src/frame/frame_pipeline.cpp:FramePipeline::correct':
         'the frame loop is being reworked to one solve that reaches its target (issue 25)',
 }
 

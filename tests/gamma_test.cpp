@@ -6,7 +6,7 @@
 #include <random>
 
 #include "support/procedural.hpp"
-#include "volskin/gamma.hpp"
+#include "volskin/core/corrector/gamma.hpp"
 
 using namespace volskin;
 

@@ -10,7 +10,7 @@
 
 #include "support/data.hpp"
 #include "support/procedural.hpp"
-#include "volskin/error.hpp"
+#include "volskin/core/error.hpp"
 #include "volskin/io/gltf.hpp"
 #include "volskin/io/gltf_save.hpp"
 

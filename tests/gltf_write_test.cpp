@@ -16,10 +16,10 @@
 #include "support/data.hpp"
 #include "support/procedural.hpp"
 #include "support/validator.hpp"
-#include "volskin/error.hpp"
+#include "volskin/core/error.hpp"
 #include "volskin/io/gltf.hpp"
-#include "volskin/morph_targets.hpp"
-#include "volskin/topology.hpp"
+#include "volskin/pipeline/morph_targets.hpp"
+#include "volskin/core/mesh/topology.hpp"
 
 using namespace volskin;
 namespace fs = std::filesystem;

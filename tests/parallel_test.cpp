@@ -12,7 +12,7 @@
 #include <thread>
 #include <vector>
 
-#include "volskin/parallel.hpp"
+#include "volskin/core/parallel.hpp"
 
 using namespace volskin;
 

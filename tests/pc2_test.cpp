@@ -7,14 +7,14 @@
 
 #include "support/data.hpp"
 #include "support/procedural.hpp"
-#include "volskin/bake.hpp"
-#include "volskin/character.hpp"
-#include "volskin/error.hpp"
+#include "volskin/pipeline/bake.hpp"
+#include "volskin/core/rig/character.hpp"
+#include "volskin/core/error.hpp"
 #include "volskin/io/gltf.hpp"
 #include "volskin/io/gltf_save.hpp"
 #include "volskin/io/pc2.hpp"
-#include "volskin/pose.hpp"
-#include "volskin/volume.hpp"
+#include "volskin/core/rig/pose.hpp"
+#include "volskin/core/mesh/volume.hpp"
 
 using namespace volskin;
 namespace fs = std::filesystem;

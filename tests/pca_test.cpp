@@ -5,9 +5,9 @@
 #include <cmath>
 #include <random>
 
-#include "volskin/morph_targets.hpp"
-#include "volskin/parallel.hpp"
-#include "volskin/pca.hpp"
+#include "volskin/pipeline/morph_targets.hpp"
+#include "volskin/core/parallel.hpp"
+#include "volskin/pipeline/pca.hpp"
 
 using namespace volskin;
 

@@ -6,8 +6,8 @@
 #include <random>
 
 #include "support/procedural.hpp"
-#include "volskin/error.hpp"
-#include "volskin/pose.hpp"
+#include "volskin/core/error.hpp"
+#include "volskin/core/rig/pose.hpp"
 
 using namespace volskin;
 

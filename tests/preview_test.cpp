@@ -9,11 +9,11 @@
 #include <set>
 
 #include "support/data.hpp"
-#include "volskin/bake.hpp"
-#include "volskin/character.hpp"
-#include "volskin/error.hpp"
+#include "volskin/pipeline/bake.hpp"
+#include "volskin/core/rig/character.hpp"
+#include "volskin/core/error.hpp"
 #include "volskin/io/gltf.hpp"
-#include "volskin/preview.hpp"
+#include "volskin/pipeline/preview.hpp"
 
 using namespace volskin;
 namespace fs = std::filesystem;

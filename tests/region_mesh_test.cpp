@@ -11,11 +11,11 @@
 
 #include "support/data.hpp"
 #include "support/procedural.hpp"
-#include "volskin/error.hpp"
-#include "volskin/gamma.hpp"
-#include "volskin/region_mesh.hpp"
-#include "volskin/shape_control.hpp"
-#include "volskin/topology.hpp"
+#include "volskin/core/error.hpp"
+#include "volskin/core/corrector/gamma.hpp"
+#include "volskin/openmesh/region_mesh.hpp"
+#include "volskin/core/corrector/shape_control.hpp"
+#include "volskin/core/mesh/topology.hpp"
 
 using namespace volskin;
 

@@ -5,8 +5,8 @@
 #include <nlohmann/json.hpp>
 
 #include "support/data.hpp"
-#include "volskin/error.hpp"
-#include "volskin/region_settings.hpp"
+#include "volskin/core/error.hpp"
+#include "volskin/core/corrector/region_settings.hpp"
 
 using namespace volskin;
 

@@ -11,7 +11,7 @@
 
 #include "support/data.hpp"
 #include "support/procedural.hpp"
-#include "volskin/bake.hpp"
+#include "volskin/pipeline/bake.hpp"
 #include "volskin/io/gltf_save.hpp"
 
 using namespace volskin;

@@ -10,14 +10,14 @@
 #include "support/data.hpp"
 #include "support/procedural.hpp"
 #include "support/validator.hpp"
-#include "volskin/bake.hpp"
-#include "volskin/error.hpp"
+#include "volskin/pipeline/bake.hpp"
+#include "volskin/core/error.hpp"
 #include "volskin/io/gltf.hpp"
 #include "volskin/io/gltf_create.hpp"
 #include "volskin/io/pc2.hpp"
-#include "volskin/pose.hpp"
-#include "volskin/preview.hpp"
-#include "volskin/seams.hpp"
+#include "volskin/core/rig/pose.hpp"
+#include "volskin/pipeline/preview.hpp"
+#include "volskin/core/rig/seams.hpp"
 
 using namespace volskin;
 namespace fs = std::filesystem;

@@ -9,9 +9,9 @@
 #include <sstream>
 
 #include "support/data.hpp"
-#include "volskin/character.hpp"
+#include "volskin/core/rig/character.hpp"
 #include "volskin/io/gltf.hpp"
-#include "volskin/volume.hpp"
+#include "volskin/core/mesh/volume.hpp"
 
 // `volskin segment --pieces FILE.ply`: the written pieces, read back by this test's own PLY reader,
 // are closed, each has the volume `--json` and bake's report.json give its region, and they add up

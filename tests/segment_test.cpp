@@ -12,11 +12,11 @@
 
 #include "support/data.hpp"
 #include "support/procedural.hpp"
-#include "volskin/character.hpp"
+#include "volskin/core/rig/character.hpp"
 #include "volskin/io/gltf.hpp"
-#include "volskin/region_mesh.hpp"
-#include "volskin/segment.hpp"
-#include "volskin/topology.hpp"
+#include "volskin/openmesh/region_mesh.hpp"
+#include "volskin/cgal/segment.hpp"
+#include "volskin/core/mesh/topology.hpp"
 
 using namespace volskin;
 

@@ -12,12 +12,12 @@
 
 #include "support/data.hpp"
 #include "support/procedural.hpp"
-#include "volskin/character.hpp"
-#include "volskin/contact.hpp"
-#include "volskin/correction_model.hpp"
+#include "volskin/core/rig/character.hpp"
+#include "volskin/core/corrector/contact.hpp"
+#include "volskin/frame/correction_model.hpp"
 #include "volskin/io/gltf.hpp"
-#include "volskin/pose.hpp"
-#include "volskin/subdivide.hpp"
+#include "volskin/core/rig/pose.hpp"
+#include "volskin/core/rig/subdivide.hpp"
 
 using namespace volskin;
 

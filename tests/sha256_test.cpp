@@ -4,7 +4,7 @@
 #include <random>
 #include <string>
 
-#include "volskin/sha256.hpp"
+#include "volskin/pipeline/sha256.hpp"
 
 using namespace volskin;
 

@@ -8,16 +8,16 @@
 
 #include "support/data.hpp"
 #include "support/procedural.hpp"
-#include "volskin/bake.hpp"
-#include "volskin/character.hpp"
-#include "volskin/correction_model.hpp"
-#include "volskin/error.hpp"
+#include "volskin/pipeline/bake.hpp"
+#include "volskin/core/rig/character.hpp"
+#include "volskin/frame/correction_model.hpp"
+#include "volskin/core/error.hpp"
 #include "volskin/io/gltf.hpp"
 #include "volskin/io/gltf_save.hpp"
 #include "volskin/io/pc2.hpp"
-#include "volskin/pose.hpp"
-#include "volskin/region_settings.hpp"
-#include "volskin/shape_control.hpp"
+#include "volskin/core/rig/pose.hpp"
+#include "volskin/core/corrector/region_settings.hpp"
+#include "volskin/core/corrector/shape_control.hpp"
 
 using namespace volskin;
 namespace fs = std::filesystem;

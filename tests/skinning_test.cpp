@@ -5,9 +5,9 @@
 #include <random>
 
 #include "support/procedural.hpp"
-#include "volskin/pose.hpp"
-#include "volskin/skinning.hpp"
-#include "volskin/volume.hpp"
+#include "volskin/core/rig/pose.hpp"
+#include "volskin/core/rig/skinning.hpp"
+#include "volskin/core/mesh/volume.hpp"
 
 using namespace volskin;
 

@@ -7,15 +7,15 @@
 #include "support/data.hpp"
 #include "support/procedural.hpp"
 #include "support/validator.hpp"
-#include "volskin/character.hpp"
-#include "volskin/check.hpp"
-#include "volskin/error.hpp"
+#include "volskin/core/rig/character.hpp"
+#include "volskin/cgal/check.hpp"
+#include "volskin/core/error.hpp"
 #include "volskin/io/gltf.hpp"
 #include "volskin/io/gltf_create.hpp"
-#include "volskin/pose.hpp"
-#include "volskin/subdivide.hpp"
-#include "volskin/topology.hpp"
-#include "volskin/volume.hpp"
+#include "volskin/core/rig/pose.hpp"
+#include "volskin/core/rig/subdivide.hpp"
+#include "volskin/core/mesh/topology.hpp"
+#include "volskin/core/mesh/volume.hpp"
 
 using namespace volskin;
 namespace fs = std::filesystem;

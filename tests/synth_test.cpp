@@ -8,17 +8,17 @@
 
 #include "support/data.hpp"
 #include "support/validator.hpp"
-#include "volskin/bake.hpp"
-#include "volskin/character.hpp"
-#include "volskin/check.hpp"
-#include "volskin/error.hpp"
+#include "volskin/pipeline/bake.hpp"
+#include "volskin/core/rig/character.hpp"
+#include "volskin/cgal/check.hpp"
+#include "volskin/core/error.hpp"
 #include "volskin/io/gltf.hpp"
 #include "volskin/io/gltf_create.hpp"
 #include "volskin/io/pc2.hpp"
-#include "volskin/parallel.hpp"
-#include "volskin/pose.hpp"
-#include "volskin/synth.hpp"
-#include "volskin/volume.hpp"
+#include "volskin/core/parallel.hpp"
+#include "volskin/core/rig/pose.hpp"
+#include "volskin/synth/synth.hpp"
+#include "volskin/core/mesh/volume.hpp"
 
 using namespace volskin;
 namespace fs = std::filesystem;

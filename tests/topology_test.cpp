@@ -9,9 +9,9 @@
 #include "support/data.hpp"
 #include "support/procedural.hpp"
 #include "volskin/io/gltf.hpp"
-#include "volskin/regions.hpp"
-#include "volskin/topology.hpp"
-#include "volskin/volume.hpp"
+#include "volskin/core/mesh/regions.hpp"
+#include "volskin/core/mesh/topology.hpp"
+#include "volskin/core/mesh/volume.hpp"
 
 using namespace volskin;
 

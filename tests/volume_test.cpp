@@ -6,7 +6,7 @@
 #include <random>
 
 #include "support/procedural.hpp"
-#include "volskin/volume.hpp"
+#include "volskin/core/mesh/volume.hpp"
 
 using namespace volskin;
 

@@ -9,14 +9,14 @@
 
 #include "support/data.hpp"
 #include "support/procedural.hpp"
-#include "volskin/bake.hpp"
-#include "volskin/character.hpp"
-#include "volskin/correction_model.hpp"
+#include "volskin/pipeline/bake.hpp"
+#include "volskin/core/rig/character.hpp"
+#include "volskin/frame/correction_model.hpp"
 #include "volskin/io/gltf.hpp"
 #include "volskin/io/pc2.hpp"
-#include "volskin/pose.hpp"
-#include "volskin/segmentation.hpp"
-#include "volskin/synth.hpp"
+#include "volskin/core/rig/pose.hpp"
+#include "volskin/core/rig/segmentation.hpp"
+#include "volskin/synth/synth.hpp"
 
 using namespace volskin;
 namespace fs = std::filesystem;

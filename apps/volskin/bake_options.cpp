@@ -5,7 +5,7 @@
 #include <sstream>
 #include <unistd.h>
 
-#include "volskin/error.hpp"
+#include "volskin/core/error.hpp"
 
 namespace volskin::app {
 

@@ -4,7 +4,7 @@
 #include <string>
 #include <vector>
 
-#include "volskin/bake.hpp"
+#include "volskin/pipeline/bake.hpp"
 
 namespace volskin::app {
 

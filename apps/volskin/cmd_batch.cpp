@@ -11,9 +11,9 @@
 
 #include "bake_options.hpp"
 #include "commands.hpp"
-#include "volskin/batch.hpp"
-#include "volskin/error.hpp"
-#include "volskin/parallel.hpp"
+#include "volskin/pipeline/batch.hpp"
+#include "volskin/core/error.hpp"
+#include "volskin/core/parallel.hpp"
 #include "stop_signals.hpp"
 
 namespace volskin::app {

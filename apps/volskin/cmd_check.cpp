@@ -7,12 +7,12 @@
 
 #include "bake_options.hpp"
 #include "commands.hpp"
-#include "volskin/character.hpp"
-#include "volskin/asset_check.hpp"
-#include "volskin/error.hpp"
+#include "volskin/core/rig/character.hpp"
+#include "volskin/pipeline/asset_check.hpp"
+#include "volskin/core/error.hpp"
 #include "volskin/io/gltf.hpp"
-#include "volskin/parallel.hpp"
-#include "volskin/pose_check.hpp"
+#include "volskin/core/parallel.hpp"
+#include "volskin/pipeline/pose_check.hpp"
 
 namespace volskin::app {
 

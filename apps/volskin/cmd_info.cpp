@@ -8,12 +8,12 @@
 
 #include "bake_options.hpp"
 #include "commands.hpp"
-#include "volskin/character.hpp"
-#include "volskin/correction_model.hpp"
-#include "volskin/error.hpp"
+#include "volskin/core/rig/character.hpp"
+#include "volskin/frame/correction_model.hpp"
+#include "volskin/core/error.hpp"
 #include "volskin/io/gltf.hpp"
-#include "volskin/parallel.hpp"
-#include "volskin/volume.hpp"
+#include "volskin/core/parallel.hpp"
+#include "volskin/core/mesh/volume.hpp"
 
 namespace volskin::app {
 

@@ -5,9 +5,9 @@
 
 #include "bake_options.hpp"
 #include "commands.hpp"
-#include "volskin/error.hpp"
-#include "volskin/parallel.hpp"
-#include "volskin/preview.hpp"
+#include "volskin/core/error.hpp"
+#include "volskin/core/parallel.hpp"
+#include "volskin/pipeline/preview.hpp"
 
 namespace volskin::app {
 

@@ -10,14 +10,14 @@
 
 #include "bake_options.hpp"
 #include "commands.hpp"
-#include "volskin/character.hpp"
-#include "volskin/correction_model.hpp"
-#include "volskin/error.hpp"
+#include "volskin/core/rig/character.hpp"
+#include "volskin/frame/correction_model.hpp"
+#include "volskin/core/error.hpp"
 #include "volskin/io/gltf.hpp"
-#include "volskin/region_pieces.hpp"
-#include "volskin/region_settings.hpp"
-#include "volskin/segment_part.hpp"
-#include "volskin/shape_control.hpp"
+#include "volskin/pipeline/region_pieces.hpp"
+#include "volskin/core/corrector/region_settings.hpp"
+#include "volskin/pipeline/segment_part.hpp"
+#include "volskin/core/corrector/shape_control.hpp"
 
 namespace volskin::app {
 

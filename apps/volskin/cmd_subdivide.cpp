@@ -6,11 +6,11 @@
 
 #include "bake_options.hpp"
 #include "commands.hpp"
-#include "volskin/error.hpp"
+#include "volskin/core/error.hpp"
 #include "volskin/io/gltf.hpp"
 #include "volskin/io/gltf_create.hpp"
-#include "volskin/subdivide.hpp"
-#include "volskin/topology.hpp"
+#include "volskin/core/rig/subdivide.hpp"
+#include "volskin/core/mesh/topology.hpp"
 
 namespace volskin::app {
 

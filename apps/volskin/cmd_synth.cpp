@@ -5,9 +5,9 @@
 #include <nlohmann/json.hpp>
 
 #include "commands.hpp"
-#include "volskin/error.hpp"
+#include "volskin/core/error.hpp"
 #include "volskin/io/gltf_create.hpp"
-#include "volskin/synth.hpp"
+#include "volskin/synth/synth.hpp"
 
 namespace volskin::app {
 

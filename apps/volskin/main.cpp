@@ -6,7 +6,7 @@
 #include <fmt/core.h>
 
 #include "commands.hpp"
-#include "volskin/error.hpp"
+#include "volskin/core/error.hpp"
 
 int main(int argc, char** argv) {
   CLI::App app{"volskin: gives skinned, animated creatures back the volume that linear blend "

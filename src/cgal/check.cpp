@@ -2,8 +2,8 @@
 #ifndef CGAL_LINKED_WITH_TBB
 #define CGAL_LINKED_WITH_TBB  // TBB is linked through volskin::core; lets CGAL honour Parallel_tag
 #endif
-#include "volskin/check.hpp"
-#include "../detail/union_find.hpp"
+#include "volskin/cgal/check.hpp"
+#include "../core/detail/union_find.hpp"
 
 #include "openmesh_graph.hpp"
 

@@ -1,6 +1,6 @@
 // Whole-animal segmentation, the CGAL part: SDF clusters on a Loop-subdivided OpenMesh copy, carried
-// back to the welded faces; bones segmentation and the clean-up are in src/segmentation.cpp.
-#include "volskin/segment.hpp"
+// back to the welded faces; bones segmentation and the clean-up are in src/core/rig/segmentation.cpp.
+#include "volskin/cgal/segment.hpp"
 
 #include "openmesh_graph.hpp"
 

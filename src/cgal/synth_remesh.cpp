@@ -1,12 +1,12 @@
 // Isotropic remeshing onto a smooth surface on OpenMesh (Botsch & Kobbelt 2004); see remesh.hpp.
-#include "volskin/remesh.hpp"
+#include "volskin/cgal/remesh.hpp"
 
 #include "../openmesh/openmesh_adapter.hpp"
 
 #include <algorithm>
 #include <cmath>
 
-#include "volskin/parallel.hpp"
+#include "volskin/core/parallel.hpp"
 
 namespace volskin {
 

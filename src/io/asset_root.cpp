@@ -5,7 +5,7 @@
 #include <fmt/format.h>
 
 #include "gltf_encoding.hpp"
-#include "volskin/error.hpp"
+#include "volskin/core/error.hpp"
 
 namespace volskin {
 

@@ -8,7 +8,7 @@
 #include <fcntl.h>
 #include <unistd.h>
 
-#include "volskin/error.hpp"
+#include "volskin/core/error.hpp"
 
 namespace volskin {
 

@@ -11,9 +11,9 @@
 #include <sstream>
 
 #include "gltf_encoding.hpp"
-#include "volskin/error.hpp"
+#include "volskin/core/error.hpp"
 #include "volskin/io/atomic_file.hpp"
-#include "volskin/topology.hpp"
+#include "volskin/core/mesh/topology.hpp"
 
 namespace volskin {
 

@@ -7,7 +7,7 @@
 #include <fmt/format.h>
 #include <limits>
 
-#include "volskin/error.hpp"
+#include "volskin/core/error.hpp"
 
 namespace volskin::gltf {
 

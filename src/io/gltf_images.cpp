@@ -10,7 +10,7 @@
 #include <system_error>
 
 #include "gltf_encoding.hpp"
-#include "volskin/error.hpp"
+#include "volskin/core/error.hpp"
 #include "volskin/io/atomic_file.hpp"
 
 namespace volskin::gltf {

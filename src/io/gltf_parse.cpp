@@ -13,7 +13,7 @@
 
 #include "gltf_encoding.hpp"
 #include "gltf_images.hpp"
-#include "volskin/error.hpp"
+#include "volskin/core/error.hpp"
 
 namespace volskin::gltf {
 

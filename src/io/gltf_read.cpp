@@ -8,7 +8,7 @@
 
 #include "gltf_encoding.hpp"
 #include "gltf_source.hpp"
-#include "volskin/error.hpp"
+#include "volskin/core/error.hpp"
 
 namespace volskin {
 

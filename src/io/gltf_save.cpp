@@ -8,7 +8,7 @@
 #include <string>
 
 #include "gltf_encoding.hpp"
-#include "volskin/error.hpp"
+#include "volskin/core/error.hpp"
 #include "volskin/io/atomic_file.hpp"
 
 namespace volskin {

@@ -9,7 +9,7 @@
 #include <string>
 #include <vector>
 
-#include "volskin/asset.hpp"
+#include "volskin/core/rig/asset.hpp"
 #include "volskin/io/asset_root.hpp"
 
 namespace volskin {

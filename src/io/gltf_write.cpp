@@ -13,9 +13,9 @@
 #include "gltf_encoding.hpp"
 #include "gltf_images.hpp"
 #include "gltf_source.hpp"
-#include "volskin/error.hpp"
+#include "volskin/core/error.hpp"
 #include "volskin/io/atomic_file.hpp"
-#include "volskin/pose.hpp"
+#include "volskin/core/rig/pose.hpp"
 
 namespace volskin {
 

@@ -6,7 +6,7 @@
 #include <cstring>
 #include <fstream>
 
-#include "volskin/error.hpp"
+#include "volskin/core/error.hpp"
 #include "volskin/io/atomic_file.hpp"
 
 namespace volskin {

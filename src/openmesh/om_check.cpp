@@ -10,7 +10,7 @@
 #include <string>
 #include <vector>
 
-#include "volskin/error.hpp"
+#include "volskin/core/error.hpp"
 
 namespace volskin::om {
 namespace {

@@ -9,7 +9,7 @@
 #include <OpenMesh/Core/Mesh/TriMesh_ArrayKernelT.hh>
 #include <OpenMesh/Core/System/omstream.hh>
 
-#include "volskin/geometry.hpp"
+#include "volskin/core/geometry.hpp"
 
 namespace volskin::om {
 

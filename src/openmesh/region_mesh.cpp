@@ -1,5 +1,5 @@
 // The RegionMesh store: OpenMesh .om with persistent volskin properties, and PLY previews.
-#include "volskin/region_mesh.hpp"
+#include "volskin/openmesh/region_mesh.hpp"
 
 #include "om_check.hpp"
 #include "openmesh_adapter.hpp"
@@ -18,9 +18,9 @@
 #include <tuple>
 #include <sstream>
 
-#include "volskin/error.hpp"
+#include "volskin/core/error.hpp"
 #include "volskin/io/atomic_file.hpp"
-#include "volskin/region_settings.hpp"
+#include "volskin/core/corrector/region_settings.hpp"
 
 namespace volskin {
 namespace {

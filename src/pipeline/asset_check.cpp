@@ -1,4 +1,4 @@
-#include "volskin/asset_check.hpp"
+#include "volskin/pipeline/asset_check.hpp"
 
 #include <algorithm>
 

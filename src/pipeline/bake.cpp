@@ -1,4 +1,4 @@
-#include "volskin/bake.hpp"
+#include "volskin/pipeline/bake.hpp"
 #include "bake_detail.hpp"
 #include "vertex_data.hpp"
 
@@ -11,16 +11,16 @@
 #include <memory>
 #include <mutex>
 
-#include "volskin/character.hpp"
-#include "volskin/check.hpp"
-#include "volskin/error.hpp"
+#include "volskin/core/rig/character.hpp"
+#include "volskin/cgal/check.hpp"
+#include "volskin/core/error.hpp"
 #include "volskin/io/gltf.hpp"
 #include "volskin/io/gltf_write.hpp"
-#include "volskin/pose.hpp"
+#include "volskin/core/rig/pose.hpp"
 #include "volskin/io/pc2.hpp"
-#include "volskin/parallel.hpp"
-#include "volskin/morph_targets.hpp"
-#include "volskin/skinning.hpp"
+#include "volskin/core/parallel.hpp"
+#include "volskin/pipeline/morph_targets.hpp"
+#include "volskin/core/rig/skinning.hpp"
 
 namespace volskin {
 

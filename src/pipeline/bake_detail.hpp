@@ -4,9 +4,9 @@
 #include <utility>
 #include <vector>
 
-#include "volskin/bake.hpp"
-#include "volskin/character.hpp"
-#include "volskin/correction_model.hpp"
+#include "volskin/pipeline/bake.hpp"
+#include "volskin/core/rig/character.hpp"
+#include "volskin/frame/correction_model.hpp"
 
 namespace volskin::detail {
 
@@ -45,7 +45,7 @@ struct BakePlan {
 BakePlan plan_bake(const Asset& asset, const Character& character, const std::vector<CorrectionModel>& models,
                    const BakeOptions& options, std::vector<std::string>& warnings);
 
-/// ContactScope::clip (include/volskin/contact.hpp): solves the plan's frames until no frame needs
+/// ContactScope::clip (include/volskin/core/corrector/contact.hpp): solves the plan's frames until no frame needs
 /// another exact round of contact handling and sets each clip's `contact` and `base_pairs`; nothing
 /// for ContactScope::frame or when no part avoids contact. Deterministic for any thread count.
 void plan_contact(const Asset& asset, const Character& character, const std::vector<CorrectionModel>& models,

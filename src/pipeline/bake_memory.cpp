@@ -7,10 +7,10 @@
 #include <string>
 #include <unistd.h>
 
-#include "volskin/bake.hpp"
-#include "volskin/error.hpp"
-#include "volskin/morph_targets.hpp"
-#include "volskin/pca.hpp"
+#include "volskin/pipeline/bake.hpp"
+#include "volskin/core/error.hpp"
+#include "volskin/pipeline/morph_targets.hpp"
+#include "volskin/pipeline/pca.hpp"
 
 namespace volskin {
 

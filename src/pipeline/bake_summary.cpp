@@ -4,8 +4,8 @@
 #include <cmath>
 #include <fmt/core.h>
 
-#include "volskin/error.hpp"
-#include "volskin/pose.hpp"
+#include "volskin/core/error.hpp"
+#include "volskin/core/rig/pose.hpp"
 
 namespace volskin::detail {
 

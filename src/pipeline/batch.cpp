@@ -1,4 +1,4 @@
-#include "volskin/batch.hpp"
+#include "volskin/pipeline/batch.hpp"
 
 #include "batch_stamp.hpp"
 
@@ -16,10 +16,10 @@
 #include <nlohmann/json.hpp>
 #include <set>
 
-#include "volskin/error.hpp"
+#include "volskin/core/error.hpp"
 #include "volskin/io/atomic_file.hpp"
-#include "volskin/parallel.hpp"
-#include "volskin/sha256.hpp"
+#include "volskin/core/parallel.hpp"
+#include "volskin/pipeline/sha256.hpp"
 
 #ifndef VOLSKIN_VERSION
 #error "VOLSKIN_VERSION must be defined by the build"

@@ -13,9 +13,9 @@
 #include <map>
 #include <vector>
 
-#include "volskin/error.hpp"
+#include "volskin/core/error.hpp"
 #include "volskin/io/asset_root.hpp"
-#include "volskin/sha256.hpp"
+#include "volskin/pipeline/sha256.hpp"
 
 #ifndef VOLSKIN_VERSION
 #error "VOLSKIN_VERSION must be defined by the build"

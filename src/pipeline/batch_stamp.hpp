@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-#include "volskin/bake.hpp"
+#include "volskin/pipeline/bake.hpp"
 
 namespace volskin::batch_detail {
 

@@ -5,7 +5,7 @@
 #include <algorithm>
 #include <memory>
 
-#include "volskin/parallel.hpp"
+#include "volskin/core/parallel.hpp"
 
 namespace volskin {
 

@@ -1,15 +1,15 @@
 // CorrectionModel::build with what needs CGAL or OpenMesh: a saved RegionMesh (.om), the SDF
 // segmentation, and the exact self-intersection query of contact handling. The rest of the model is
 // built without them (correction_model.cpp, volskin::frame).
-#include "volskin/correction_model.hpp"
+#include "volskin/frame/correction_model.hpp"
 
 #include <algorithm>
 #include <fmt/core.h>
 
-#include "volskin/error.hpp"
-#include "volskin/frame_corrector.hpp"
-#include "volskin/region_mesh.hpp"
-#include "volskin/segment.hpp"
+#include "volskin/core/error.hpp"
+#include "volskin/frame/frame_corrector.hpp"
+#include "volskin/openmesh/region_mesh.hpp"
+#include "volskin/cgal/segment.hpp"
 
 namespace volskin {
 

@@ -1,4 +1,4 @@
-#include "volskin/morph_targets.hpp"
+#include "volskin/pipeline/morph_targets.hpp"
 
 #include <algorithm>
 #include <array>
@@ -9,8 +9,8 @@
 #include <fmt/format.h>
 
 #include "volskin/io/atomic_file.hpp"
-#include "volskin/parallel.hpp"
-#include "volskin/pca.hpp"
+#include "volskin/core/parallel.hpp"
+#include "volskin/pipeline/pca.hpp"
 
 namespace volskin {
 

@@ -1,10 +1,10 @@
-#include "volskin/pose_check.hpp"
+#include "volskin/pipeline/pose_check.hpp"
 #include "bake_detail.hpp"
 
 #include <algorithm>
 #include <cmath>
 
-#include "volskin/parallel.hpp"
+#include "volskin/core/parallel.hpp"
 
 namespace volskin {
 

@@ -1,4 +1,4 @@
-#include "volskin/preview.hpp"
+#include "volskin/pipeline/preview.hpp"
 
 #include <algorithm>
 #include <cstdlib>
@@ -11,7 +11,7 @@
 #include <string_view>
 
 #include "preview_page.hpp"
-#include "volskin/error.hpp"
+#include "volskin/core/error.hpp"
 #include "volskin/io/atomic_file.hpp"
 
 #ifndef VOLSKIN_CHECKOUT_DIR
@@ -274,7 +274,7 @@ std::vector<fs::path> write_preview(const BakeSummary& summary, const fs::path& 
       {out_dir / "preview" / "three.js", three_script(three)},
       {out_dir / "preview" / "three-LICENSE", read_text(three / "LICENSE")},
       {out_dir / "preview" / "data.js",
-       "// The bake's report and what the page draws beside the glTF (see include/volskin/preview.hpp).\n"
+       "// The bake's report and what the page draws beside the glTF (see include/volskin/pipeline/preview.hpp).\n"
        "window.VOLSKIN_PREVIEW = " + dump(data) + ";\n"},
       {out_dir / "preview" / "model.js", model},
   };

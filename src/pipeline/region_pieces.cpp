@@ -1,4 +1,4 @@
-#include "volskin/region_pieces.hpp"
+#include "volskin/pipeline/region_pieces.hpp"
 
 #include <algorithm>
 #include <bit>
@@ -6,7 +6,7 @@
 #include <cstring>
 #include <fmt/core.h>
 
-#include "volskin/error.hpp"
+#include "volskin/core/error.hpp"
 #include "volskin/io/atomic_file.hpp"
 
 namespace volskin {

@@ -5,7 +5,7 @@
 #include <sstream>
 
 #include "bake_detail.hpp"
-#include "volskin/region_settings.hpp"
+#include "volskin/core/corrector/region_settings.hpp"
 #include "volskin/io/atomic_file.hpp"
 
 namespace volskin {

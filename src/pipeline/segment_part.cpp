@@ -1,4 +1,4 @@
-#include "volskin/segment_part.hpp"
+#include "volskin/pipeline/segment_part.hpp"
 
 #include <chrono>
 

@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
-#include "volskin/volume.hpp"
+#include "volskin/core/mesh/volume.hpp"
 
 namespace volskin::detail {
 

@@ -1,7 +1,7 @@
 #pragma once
 // Internal to the bake pipeline: the per-vertex data that viewers need (BakeSummary::vertex_data).
-#include "volskin/bake.hpp"
-#include "volskin/correction_model.hpp"
+#include "volskin/pipeline/bake.hpp"
+#include "volskin/frame/correction_model.hpp"
 
 namespace volskin::detail {
 

@@ -5,8 +5,8 @@
 #include <cmath>
 #include <cstdint>
 
-#include "../detail/union_find.hpp"
-#include "volskin/parallel.hpp"
+#include "../core/detail/union_find.hpp"
+#include "volskin/core/parallel.hpp"
 
 namespace volskin::synth {
 

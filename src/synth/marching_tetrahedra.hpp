@@ -11,7 +11,7 @@
 #include <vector>
 
 #include "implicit.hpp"
-#include "volskin/geometry.hpp"
+#include "volskin/core/geometry.hpp"
 
 namespace volskin::synth {
 

@@ -6,8 +6,8 @@
 
 #include "rig.hpp"
 #include "surface.hpp"
-#include "volskin/error.hpp"
-#include "volskin/synth.hpp"
+#include "volskin/core/error.hpp"
+#include "volskin/synth/synth.hpp"
 
 namespace volskin {
 

@@ -5,7 +5,7 @@
 #include <limits>
 #include <numbers>
 
-#include "volskin/parallel.hpp"
+#include "volskin/core/parallel.hpp"
 
 namespace volskin::synth {
 

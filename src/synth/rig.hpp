@@ -8,7 +8,7 @@
 #include <Eigen/Geometry>
 
 #include "implicit.hpp"
-#include "volskin/asset.hpp"
+#include "volskin/core/rig/asset.hpp"
 
 namespace volskin::synth {
 

@@ -4,9 +4,9 @@
 #include <cmath>
 #include <numeric>
 
-#include "volskin/parallel.hpp"
-#include "volskin/remesh.hpp"
-#include "volskin/subdivide.hpp"
+#include "volskin/core/parallel.hpp"
+#include "volskin/cgal/remesh.hpp"
+#include "volskin/core/rig/subdivide.hpp"
 
 namespace volskin::synth {
 

@@ -5,8 +5,8 @@
 #include <numbers>
 
 #include "rig.hpp"
-#include "volskin/error.hpp"
-#include "volskin/synth.hpp"
+#include "volskin/core/error.hpp"
+#include "volskin/synth/synth.hpp"
 
 namespace volskin {
 

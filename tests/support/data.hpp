@@ -7,7 +7,7 @@
 #include <string>
 #include <vector>
 
-#include "volskin/asset.hpp"
+#include "volskin/core/rig/asset.hpp"
 
 namespace volskin::test {
 

@@ -2,8 +2,8 @@
 // Tiny procedural meshes for invariant tests.
 #include <vector>
 
-#include "volskin/asset.hpp"
-#include "volskin/geometry.hpp"
+#include "volskin/core/rig/asset.hpp"
+#include "volskin/core/geometry.hpp"
 
 namespace volskin::test {
 

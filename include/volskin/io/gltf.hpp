@@ -2,7 +2,7 @@
 // Reading glTF 2.0 (.gltf with embedded or external buffers, .glb) through tinygltf.
 #include <filesystem>
 
-#include "volskin/asset.hpp"
+#include "volskin/core/rig/asset.hpp"
 
 namespace volskin {
 

@@ -5,7 +5,7 @@
 #include <filesystem>
 #include <string>
 
-#include "volskin/asset.hpp"
+#include "volskin/core/rig/asset.hpp"
 
 namespace volskin {
 

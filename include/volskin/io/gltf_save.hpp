@@ -3,7 +3,7 @@
 // edits the input file (io/gltf_write.hpp).
 #include <filesystem>
 
-#include "volskin/asset.hpp"
+#include "volskin/core/rig/asset.hpp"
 
 namespace volskin {
 

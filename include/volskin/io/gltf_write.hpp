@@ -5,12 +5,12 @@
 #include <span>
 #include <vector>
 
-#include "volskin/asset.hpp"
+#include "volskin/core/rig/asset.hpp"
 
 namespace volskin {
 
 /// K corrective morph targets of one skinned node, ready to be written, and their weights at every
-/// baked frame (compress_corrections in volskin/morph_targets.hpp makes them).
+/// baked frame (compress_corrections in volskin/pipeline/morph_targets.hpp makes them).
 struct MorphTargets {
   int node = -1;                               ///< node index in the file
   int mesh = -1;                               ///< its mesh index in the file

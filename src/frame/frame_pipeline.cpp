@@ -1,0 +1,286 @@
+#include "volskin/frame/correction_model.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <iterator>
+
+namespace volskin {
+
+struct FramePipeline::Impl {
+  struct Part {
+    Positions corrected, displacement;
+    CorrectionResult result;
+    VolumeCorrector::ScratchPtr scratch;
+    std::vector<std::array<double, 3>> anchors;
+    std::vector<double> strength;        ///< per region, for the VolumeCorrector (0 where shape control corrects)
+    std::vector<double> shape_strength;  ///< per region, for shape control
+    std::vector<double> method_strength; ///< per region: 1 where the method finishes a shape-limited region
+    Positions method_u;                  ///< the method's moves there
+    CorrectionResult method_result;
+    std::vector<double> scale, gamma;   ///< contact: per vertex factor and the frame's γ
+    FacePairs base_pairs, corrected_pairs, changed, merged;
+    std::unique_ptr<PairQuery> intersections;  ///< when the part measures contact
+    std::vector<std::uint8_t> moved;    ///< per face: a vertex of it was displaced
+    ContactResult contact;
+    bool ran = false;
+
+    /// The corrected frame's pairs: the base's pairs between faces that did not move, and the pairs
+    /// of moved faces measured anew.
+    void measure_corrected(const Topology& topology) {
+      const Positions& u = displacement;
+      moved.assign(topology.triangles.size(), 0);
+      bool any = false;
+      for (std::size_t f = 0; f < topology.triangles.size(); ++f)
+        for (const auto v : topology.triangles[f]) {
+          const auto i = static_cast<std::size_t>(v);
+          if (u.x[i] != 0 || u.y[i] != 0 || u.z[i] != 0) moved[f] = 1, any = true;
+        }
+      corrected_pairs.clear();
+      for (const auto& pair : base_pairs)
+        if (!moved[static_cast<std::size_t>(pair.first)] && !moved[static_cast<std::size_t>(pair.second)])
+          corrected_pairs.push_back(pair);
+      if (!any) return;
+      intersections->find(corrected, moved, changed);
+      merged.clear();
+      std::merge(corrected_pairs.begin(), corrected_pairs.end(), changed.begin(), changed.end(), std::back_inserter(merged));
+      std::swap(corrected_pairs, merged);
+    }
+  };
+  FrameEvaluator evaluator;
+  const Character& character;
+  std::span<const CorrectionModel> models;
+  std::vector<Part> parts;
+
+  Impl(const Asset& asset, const Character& source, std::span<const CorrectionModel> m)
+      : evaluator(asset, source), character(source), models(m), parts(m.size()) {
+    for (std::size_t p = 0; p < parts.size(); ++p) {
+      const std::size_t n = character.parts[p].topology.vertex_count();
+      parts[p].corrected.resize(n);
+      parts[p].displacement.assign(n, 0.0);
+      if (const VolumeCorrector* c = models[p].corrector()) {
+        parts[p].scratch = c->make_scratch();
+        parts[p].strength = models[p].strengths();
+        if (const ShapeCorrector* shape = models[p].shape()) {
+          parts[p].shape_strength = parts[p].strength;
+          for (std::size_t r = 0; r < parts[p].strength.size(); ++r)
+            if (shape->controls(r)) parts[p].strength[r] = 0;
+        }
+      }
+      const Topology& topology = character.parts[p].topology;
+      if (models[p].measure_contact())
+        parts[p].intersections = models[p].make_pair_query(topology);
+      if (models[p].contact()) {
+        parts[p].scale.assign(n, 1.0);
+        parts[p].gamma.assign(n, 0.0);
+      }
+    }
+  }
+};
+
+FramePipeline::FramePipeline(const Asset& asset, const Character& character, std::span<const CorrectionModel> models)
+    : impl_(std::make_unique<Impl>(asset, character, models)) {}
+
+FramePipeline::~FramePipeline() = default;
+
+namespace {
+
+void copy_positions(const Positions& from, Positions& to) {
+  std::copy(from.x.begin(), from.x.end(), to.x.begin());
+  std::copy(from.y.begin(), from.y.end(), to.y.begin());
+  std::copy(from.z.begin(), from.z.end(), to.z.begin());
+}
+
+bool all_finite(const Positions& p) {
+  for (const auto* c : {&p.x, &p.y, &p.z})
+    for (const double v : *c)
+      if (!std::isfinite(v)) return false;
+  return true;
+}
+
+/// The skinning base's pairs that count as contact (CorrectionModel::contact_counts): pairs between
+/// two components left as plain LBS are dropped (neither moves).
+template <class Part>
+void find_base_pairs(Part& part, const CorrectionModel& model, const Topology& topology, const Positions& base) {
+  part.intersections->find(base, {}, part.base_pairs);
+  const auto& fc = topology.face_component;
+  std::erase_if(part.base_pairs, [&](const std::pair<std::int32_t, std::int32_t>& pair) {
+    return !model.contact_counts(fc[static_cast<std::size_t>(pair.first)], fc[static_cast<std::size_t>(pair.second)]);
+  });
+}
+
+/// Faces of `pairs`, increasing, each once.
+std::vector<std::int32_t> faces_of(const FacePairs& pairs) {
+  std::vector<std::int32_t> faces;
+  for (const auto& [f, g] : pairs) faces.push_back(f), faces.push_back(g);
+  std::sort(faces.begin(), faces.end());
+  faces.erase(std::unique(faces.begin(), faces.end()), faces.end());
+  return faces;
+}
+
+/// Regions whose shape control was scaled back to the step bound, or could not reach its target,
+/// are finished by their own method: a second VolumeCorrector pass aims them at their targets while
+/// every other region keeps its volume (strength 0: at its target, so held still), and its moves
+/// are added to the part's.
+template <class Part>
+void finish_shape_limited(const VolumeCorrector& corrector, Part& part, const std::array<double, 3>& origin,
+                          std::span<const double> gamma) {
+  const auto& limited = part.result.shape_limited;
+  if (std::find(limited.begin(), limited.end(), std::uint8_t{1}) == limited.end()) return;
+  part.method_strength.assign(limited.size(), 0.0);
+  for (std::size_t r = 0; r < limited.size(); ++r) part.method_strength[r] = limited[r] ? 1.0 : 0.0;
+  corrector.correct({.positions = &part.corrected, .anchors = part.anchors, .targets = part.result.target,
+                     .strength = part.method_strength, .origin = origin, .displacement = &part.method_u, .gamma = gamma},
+                    *part.scratch, part.method_result);
+  for (std::size_t r = 0; r < limited.size(); ++r)
+    if (limited[r]) {
+      part.result.status[r] = part.method_result.status[r];
+      part.result.volume_after[r] = part.method_result.volume_after[r];
+    }
+  part.result.iterations += part.method_result.iterations + 1;
+  Positions& u = part.displacement;
+  double largest = 0;
+  for (std::size_t i = 0; i < u.size(); ++i) {
+    u.x[i] += part.method_u.x[i], u.y[i] += part.method_u.y[i], u.z[i] += part.method_u.z[i];
+    largest = std::max(largest, std::hypot(u.x[i], u.y[i], u.z[i]));
+  }
+  part.result.max_displacement = largest;
+}
+
+} // namespace
+
+void FramePipeline::proximity(const Clip* clip, double t, Skinning skinning, std::vector<ContactScale>& out) {
+  Impl& m = *impl_;
+  m.evaluator.evaluate(clip, t, skinning == Skinning::dqs);
+  out.assign(m.parts.size(), {});
+  for (std::size_t p = 0; p < m.parts.size(); ++p) {
+    const CorrectionModel& model = m.models[p];
+    const ContactField* contact = model.contact();
+    const Positions& base = m.evaluator.welded(p);
+    if (!contact || !model.corrector() || !all_finite(base)) continue;
+    Impl::Part& part = m.parts[p];
+    if (contact->proximity(base, part.scale) == 0) continue;
+    const auto g = model.gamma();
+    for (std::size_t i = 0; i < g.size(); ++i)
+      if (part.scale[i] < 1 && g[i] > 0) out[p].emplace_back(static_cast<std::int32_t>(i), part.scale[i]);
+  }
+}
+
+void FramePipeline::run(const Clip* clip, double t, Skinning skinning, std::span<const std::vector<double>> rest,
+                        const FrameStart* start) {
+  impl_->evaluator.evaluate(clip, t, skinning == Skinning::dqs);
+  correct(rest, start);
+}
+
+void FramePipeline::correct(std::span<const std::vector<double>> rest, const FrameStart* start) {
+  Impl& m = *impl_;
+  const bool measure_only = rest.empty();
+  for (std::size_t p = 0; p < m.parts.size(); ++p) {
+    Impl::Part& part = m.parts[p];
+    const CorrectionModel& model = m.models[p];
+    const Topology& topology = m.character.parts[p].topology;
+    const Positions& base = m.evaluator.welded(p);
+    copy_positions(base, part.corrected);
+    part.contact = {};
+    // Already solved and checked (the clip plan's last solve of this frame): its factors, one solve.
+    const ContactReplay* replay = start && !start->replay.empty() ? &start->replay[p] : nullptr;
+    const VolumeCorrector* corrector = model.corrector();
+    part.ran = corrector != nullptr;
+    // A non-finite pose (overflowing joint matrices) is not measured: the corrector reports it.
+    const bool usable = !measure_only && all_finite(base);
+    const bool measure = usable && model.measure_contact();
+    if (measure) {
+      if (start && !start->base_pairs.empty())
+        part.base_pairs = start->base_pairs[p];
+      else
+        find_base_pairs(part, model, topology, base);
+      part.contact.measured = true;
+      part.contact.base_pairs = static_cast<int>(part.base_pairs.size());
+      part.contact.corrected_pairs = part.contact.base_pairs;
+    }
+    if (!corrector) continue;
+    std::array<double, 3> origin{};
+    model.pose_points(m.evaluator.joints(p), part.anchors, origin);
+    const ContactField* contact = usable ? model.contact() : nullptr;
+    std::span<const double> gamma{};
+    const auto lower_gamma = [&] {
+      const auto g = model.gamma();
+      int lowered = 0;
+      for (std::size_t i = 0; i < g.size(); ++i) {
+        part.gamma[i] = g[i] * part.scale[i];
+        lowered += part.scale[i] < 1 && g[i] > 0;
+      }
+      part.contact.lowered = lowered;
+      gamma = part.gamma;
+    };
+    const ContactScale* from = replay ? &replay->scale : start && !start->scale.empty() ? &start->scale[p] : nullptr;
+    if (contact && from) {
+      std::fill(part.scale.begin(), part.scale.end(), 1.0);
+      for (const auto& [v, s] : *from) part.scale[static_cast<std::size_t>(v)] = s;
+      if (!from->empty()) lower_gamma();
+    } else if (contact && contact->proximity(base, part.scale) > 0) {
+      lower_gamma();
+    }
+    const auto solve = [&] {
+      corrector->correct({.positions = &part.corrected, .anchors = part.anchors,
+                          .targets = measure_only ? std::span<const double>{} : std::span<const double>(rest[p]),
+                          .strength = part.strength, .origin = origin, .displacement = &part.displacement,
+                          .gamma = gamma, .measure_only = measure_only},
+                         *part.scratch, part.result);
+      if (const ShapeCorrector* shape = model.shape(); shape && !measure_only) {
+        shape->correct(part.corrected, part.anchors, origin, m.evaluator.joints(p), rest[p], part.shape_strength, gamma,
+                       &part.displacement, part.result);
+        finish_shape_limited(*corrector, part, origin, gamma);
+      }
+    };
+    // Lowered γ must not cost the volume: a region it leaves off its target (no support left where
+    // it needs to move, or a step beyond the bound) is solved with the model's γ instead.
+    const auto exact = [&] {
+      return std::all_of(part.result.status.begin(), part.result.status.end(),
+                         [](Status s) { return s == Status::ok || s == Status::gamma_zero; });
+    };
+    const auto without_contact = [&] {
+      gamma = {};
+      part.contact.lowered = 0;
+      std::fill(part.scale.begin(), part.scale.end(), 1.0);
+      copy_positions(base, part.corrected);
+      solve();
+    };
+    solve();
+    if (!gamma.empty() && !exact()) {
+      without_contact();
+      contact = nullptr;
+    }
+    if (replay) {
+      part.contact = replay->contact;
+      continue;
+    }
+    if (!measure) continue;
+    // The exact check: pairs the correction added get γ = 0 around them and the frame is solved again.
+    for (int round = 0;; ++round) {
+      part.measure_corrected(topology);
+      const FacePairs added = added_pairs(part.base_pairs, part.corrected_pairs);
+      part.contact.corrected_pairs = static_cast<int>(part.corrected_pairs.size());
+      part.contact.added_pairs = static_cast<int>(added.size());
+      if (added.empty() || !contact || round >= model.contact_rounds()) break;
+      contact->suppress(faces_of(added), topology.triangles, model.contact_rings(), part.scale);
+      lower_gamma();
+      copy_positions(base, part.corrected);
+      solve();
+      ++part.contact.rounds;
+      if (!exact()) {
+        without_contact();
+        contact = nullptr;  // measured once more below, then reported
+      }
+    }
+  }
+}
+
+PartFrame FramePipeline::part(std::size_t p) const {
+  const Impl::Part& part = impl_->parts[p];
+  return {&impl_->evaluator.welded(p), &part.corrected, &part.displacement, &part.result, part.result.target, part.ran,
+          &part.contact, part.scale, &part.base_pairs};
+}
+
+FrameEvaluator& FramePipeline::evaluator() { return impl_->evaluator; }
+
+} // namespace volskin
