@@ -25,8 +25,6 @@ LIMIT = 80
 ALLOWED = {
     'src/frame/correction_model.cpp:CorrectionModel::build_labelled':
         'to be split into a CGAL-free core builder and pipeline steps (issue 25), in other hands',
-    'src/frame/frame_pipeline.cpp:FramePipeline::correct':
-        'the frame loop is being reworked to one solve that reaches its target (issue 25)',
 }
 
 

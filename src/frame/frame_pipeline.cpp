@@ -108,6 +108,47 @@ void find_base_pairs(Part& part, const CorrectionModel& model, const Topology& t
   });
 }
 
+/// The skinning base's pairs of a measured frame (from the clip plan when it has them) and its
+/// contact figures before the correction.
+template <class Part>
+void measure_base(Part& part, const CorrectionModel& model, const Topology& topology, const Positions& base,
+                  const FrameStart* start, std::size_t p) {
+  if (start && !start->base_pairs.empty())
+    part.base_pairs = start->base_pairs[p];
+  else
+    find_base_pairs(part, model, topology, base);
+  part.contact.measured = true;
+  part.contact.base_pairs = static_cast<int>(part.base_pairs.size());
+  part.contact.corrected_pairs = part.contact.base_pairs;
+}
+
+/// The contact factors a frame starts from: `from` when given (the clip's, or the replayed solve's),
+/// else the proximity stage's. Returns whether any factor is below 1.
+template <class Part>
+bool start_factors(Part& part, const ContactField& contact, const ContactScale* from, const Positions& base) {
+  if (from) {
+    std::fill(part.scale.begin(), part.scale.end(), 1.0);
+    for (const auto& [v, s] : *from) part.scale[static_cast<std::size_t>(v)] = s;
+    return !from->empty();
+  }
+  return contact.proximity(base, part.scale) > 0;
+}
+
+/// The frame's γ: the model's times the contact factors. Returns how many movable vertices it lowers.
+int lower(std::span<const double> model_gamma, std::span<const double> scale, std::span<double> gamma) {
+  int lowered = 0;
+  for (std::size_t i = 0; i < model_gamma.size(); ++i) {
+    gamma[i] = model_gamma[i] * scale[i];
+    lowered += scale[i] < 1 && model_gamma[i] > 0;
+  }
+  return lowered;
+}
+
+/// Every region reached its target (or may not move at all).
+bool reached(const CorrectionResult& result) {
+  return std::all_of(result.status.begin(), result.status.end(), [](Status s) { return s == Status::ok || s == Status::gamma_zero; });
+}
+
 /// Faces of `pairs`, increasing, each once.
 std::vector<std::int32_t> faces_of(const FacePairs& pairs) {
   std::vector<std::int32_t> faces;
@@ -188,38 +229,18 @@ void FramePipeline::correct(std::span<const std::vector<double>> rest, const Fra
     // A non-finite pose (overflowing joint matrices) is not measured: the corrector reports it.
     const bool usable = !measure_only && all_finite(base);
     const bool measure = usable && model.measure_contact();
-    if (measure) {
-      if (start && !start->base_pairs.empty())
-        part.base_pairs = start->base_pairs[p];
-      else
-        find_base_pairs(part, model, topology, base);
-      part.contact.measured = true;
-      part.contact.base_pairs = static_cast<int>(part.base_pairs.size());
-      part.contact.corrected_pairs = part.contact.base_pairs;
-    }
+    if (measure) measure_base(part, model, topology, base, start, p);
     if (!corrector) continue;
     std::array<double, 3> origin{};
     model.pose_points(m.evaluator.joints(p), part.anchors, origin);
     const ContactField* contact = usable ? model.contact() : nullptr;
     std::span<const double> gamma{};
     const auto lower_gamma = [&] {
-      const auto g = model.gamma();
-      int lowered = 0;
-      for (std::size_t i = 0; i < g.size(); ++i) {
-        part.gamma[i] = g[i] * part.scale[i];
-        lowered += part.scale[i] < 1 && g[i] > 0;
-      }
-      part.contact.lowered = lowered;
+      part.contact.lowered = lower(model.gamma(), part.scale, part.gamma);
       gamma = part.gamma;
     };
     const ContactScale* from = replay ? &replay->scale : start && !start->scale.empty() ? &start->scale[p] : nullptr;
-    if (contact && from) {
-      std::fill(part.scale.begin(), part.scale.end(), 1.0);
-      for (const auto& [v, s] : *from) part.scale[static_cast<std::size_t>(v)] = s;
-      if (!from->empty()) lower_gamma();
-    } else if (contact && contact->proximity(base, part.scale) > 0) {
-      lower_gamma();
-    }
+    if (contact && start_factors(part, *contact, from, base)) lower_gamma();
     const auto solve = [&] {
       corrector->correct({.positions = &part.corrected, .anchors = part.anchors,
                           .targets = measure_only ? std::span<const double>{} : std::span<const double>(rest[p]),
@@ -234,10 +255,7 @@ void FramePipeline::correct(std::span<const std::vector<double>> rest, const Fra
     };
     // Lowered γ must not cost the volume: a region it leaves off its target (no support left where
     // it needs to move, or a step beyond the bound) is solved with the model's γ instead.
-    const auto exact = [&] {
-      return std::all_of(part.result.status.begin(), part.result.status.end(),
-                         [](Status s) { return s == Status::ok || s == Status::gamma_zero; });
-    };
+    const auto exact = [&] { return reached(part.result); };
     const auto without_contact = [&] {
       gamma = {};
       part.contact.lowered = 0;
