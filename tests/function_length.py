@@ -23,8 +23,6 @@ LIMIT = 80
 
 # "path:qualified name" -> why it is still long. Remove an entry when its function is cut.
 ALLOWED = {
-    'src/frame/correction_model.cpp:CorrectionModel::build_labelled':
-        'to be split into a CGAL-free core builder and pipeline steps (issue 25), in other hands',
 }
 
 

@@ -188,6 +188,197 @@ std::unique_ptr<ShapeCorrector> build_shape_corrector(const Asset& asset, const 
                                           skeleton.joint_position, corrector.tolerance, corrector.max_step);
 }
 
+/// The region labels of the part's faces: given, segmented on the fly (bones, joints), or one region
+/// per corrected component.
+Labels region_labels(const Asset& asset, const CharacterPart& part, const ModelOptions& options, const RegionLabels* given,
+                     const std::vector<ModelComponent>& components, const std::string& node, std::vector<std::string>& warnings) {
+  const Topology& topology = part.topology;
+  Labels labels;
+  if (given) {
+    compact(given->face, given->names, given->settings, topology, components, labels);
+    if (given->gamma.size() == topology.vertex_count()) labels.stored_gamma = given->gamma;
+  } else if (!options.regions_file.empty()) {
+    throw OptionError(fmt::format("{}: a regions file is read by volskin::pipeline (OpenMesh); without it, pass "
+                                  "the region labels", options.regions_file.string()));
+  } else if (options.segment) {
+    if (*options.segment == SegmentMethod::sdf)
+      throw OptionError("the sdf segmentation needs volskin::pipeline (CGAL); without it, segment by bones or joints "
+                        "or pass the region labels");
+    const SkeletonInfo skeleton = part.skin >= 0 && static_cast<std::size_t>(part.skin) < asset.skins.size()
+                                      ? skeleton_info(asset, asset.skins[static_cast<std::size_t>(part.skin)]) : SkeletonInfo{};
+    const Segmentation s = *options.segment == SegmentMethod::bones
+                               ? segment_by_bones(topology, part.welded_influences, skeleton, RegionCleanupOptions{}.min_area_fraction)
+                               : segment_by_zones(topology, part.welded_influences, skeleton);
+    compact(s.face_region, s.names, {}, topology, components, labels);
+    warn_notes(node, s, warnings);
+  }
+  if (labels.names.empty()) {  // one region per corrected component
+    std::vector<std::int32_t> raw(topology.triangles.size(), -1);
+    std::vector<std::string> names;
+    for (const auto& c : components) names.push_back(fmt::format("component{}", c.index));
+    for (std::size_t f = 0; f < raw.size(); ++f) raw[f] = topology.face_component[f];
+    compact(raw, names, {}, topology, components, labels);
+  }
+  return labels;
+}
+
+/// Each region's effective settings: defaults < stored < file ("*", then the name) < command line;
+/// a warning for each name in the settings file that names no region.
+std::vector<ModelRegion> effective_settings(const Labels& labels, const ModelOptions& options, const std::string& node,
+                                            std::vector<std::string>& warnings) {
+  std::map<std::string, RegionSettings> file_settings;
+  if (!options.region_settings.empty()) file_settings = load_region_settings(options.region_settings);
+  std::vector<ModelRegion> regions(labels.names.size());
+  for (std::size_t r = 0; r < regions.size(); ++r) {
+    ModelRegion& region = regions[r];
+    region.name = labels.names[r];
+    region.settings = options.defaults;
+    region.settings.merge(labels.stored[r]);
+    if (const auto it = file_settings.find("*"); it != file_settings.end()) region.settings.merge(it->second);
+    if (const auto it = file_settings.find(region.name); it != file_settings.end()) region.settings.merge(it->second);
+    region.settings.merge(options.overrides);
+  }
+  for (const auto& entry : file_settings) {
+    const std::string& name = entry.first;
+    if (name != "*" && std::none_of(regions.begin(), regions.end(), [&](const ModelRegion& r) { return r.name == name; }))
+      warnings.push_back(fmt::format("{}: no region named '{}' in node '{}'", options.region_settings.string(), name, node));
+  }
+
+  return regions;
+}
+
+/// The region of each welded vertex: the one most of its faces belong to (−1: none).
+std::vector<std::int32_t> vote_vertex_regions(const Labels& labels, const Topology& topology) {
+  const std::size_t N = topology.vertex_count();
+  std::vector<std::int32_t> region(N, -1);
+  std::vector<std::map<std::int32_t, int>> count(N);
+  for (std::size_t f = 0; f < labels.face.size(); ++f)
+    if (labels.face[f] >= 0)
+      for (const auto v : topology.triangles[f]) ++count[static_cast<std::size_t>(v)][labels.face[f]];
+  for (std::size_t v = 0; v < N; ++v) {
+    int best = 0;
+    for (const auto& [r, c] : count[v])
+      if (c > best) best = c, region[v] = r;
+  }
+  return region;
+}
+
+/// γ per vertex: the stored map while its region's shaping is unchanged, else the base map shaped
+/// by the region's settings.
+std::vector<double> region_gamma(const CharacterPart& part, const Labels& labels, const std::vector<ModelRegion>& regions,
+                                 const std::vector<std::int32_t>& vertex_region) {
+  const Topology& topology = part.topology;
+  const std::size_t N = topology.vertex_count();
+  const std::vector<double> base = part.welded_gamma.empty() ? gamma_from_weights(part.welded_influences) : part.welded_gamma;
+  std::vector<double> gamma(N, 0.0);
+  std::map<std::tuple<double, double, int>, std::vector<double>> shaped;
+  for (std::size_t v = 0; v < N; ++v) {
+    const auto r = vertex_region[v];
+    if (r < 0) continue;
+    const RegionSettings& s = regions[static_cast<std::size_t>(r)].settings;
+    const RegionSettings& stored = labels.stored[static_cast<std::size_t>(r)];
+    const bool keep_stored = !labels.stored_gamma.empty() && stored.exponent == s.exponent && stored.floor == s.floor &&
+                             stored.smoothing_steps == s.smoothing_steps;
+    if (keep_stored) {
+      gamma[v] = labels.stored_gamma[v];
+      continue;
+    }
+    const auto key = std::make_tuple(*s.exponent, *s.floor, *s.smoothing_steps);
+    auto it = shaped.find(key);
+    if (it == shaped.end()) {
+      std::vector<double> g = base;
+      shape_gamma(g, topology.triangles, {.exponent = *s.exponent, .floor = *s.floor, .smoothing_steps = *s.smoothing_steps});
+      it = shaped.emplace(key, std::move(g)).first;
+    }
+    gamma[v] = it->second[v];
+  }
+  return gamma;
+}
+
+/// The contact falloff radius of each movable vertex of a region that avoids contact (0 elsewhere).
+std::vector<double> contact_radius(const Positions& world_rest, std::span<const Triangle> triangles,
+                                   const std::vector<ModelRegion>& regions, std::span<const double> gamma,
+                                   std::span<const std::int32_t> vertex_region) {
+  const std::size_t N = world_rest.size();
+  const std::vector<double> edge = ContactField::mean_edge_length(world_rest, triangles);
+  std::vector<double> radius(N, 0.0);
+  for (std::size_t v = 0; v < N; ++v) {
+    const auto r = vertex_region[v];
+    if (r < 0 || !(gamma[v] > 0)) continue;
+    const RegionSettings& s = regions[static_cast<std::size_t>(r)].settings;
+    if (*s.method == Method::none || *s.contact != ContactMode::avoid) continue;
+    radius[v] = *s.contact_distance * edge[v];
+  }
+  return radius;
+}
+
+/// What the report says about each region: its vertices, faces, surface and cut areas, movable
+/// share and closed rest volume, and warnings for little support, long cuts and a volume that is not
+/// positive.
+void describe_regions(const VolumeLayout& layout, const Positions& rest, const std::vector<Vec3>& rest_anchors,
+                      const Vec3& origin, std::span<const double> movable_share, const LayoutAreas& areas,
+                      const Labels& labels, const ModelOptions& options, const std::string& node,
+                      std::vector<ModelRegion>& regions, std::vector<std::string>& warnings) {
+  const std::size_t N = rest.size(), R = regions.size();
+  Positions points;
+  layout_points(layout, rest, rest_anchors, points);
+  const std::vector<double> volumes = layout_volumes(layout, points, origin);
+  std::vector<std::vector<std::int32_t>> region_vertices(R);
+  for (std::size_t t = 0; t < layout.triangles.size(); ++t)
+    for (const auto v : layout.triangles[t])
+      if (static_cast<std::size_t>(v) < N) region_vertices[static_cast<std::size_t>(layout.triangle_region[t])].push_back(v);
+  for (std::size_t f = 0; f < labels.face.size(); ++f)
+    if (labels.face[f] >= 0) ++regions[static_cast<std::size_t>(labels.face[f])].faces;
+  for (std::size_t r = 0; r < R; ++r) {
+    ModelRegion& region = regions[r];
+    auto& vs = region_vertices[r];
+    std::sort(vs.begin(), vs.end());
+    vs.erase(std::unique(vs.begin(), vs.end()), vs.end());
+    region.vertices = std::move(vs);
+    region.surface_area = areas.region_surface[r];
+    region.cut_area = areas.region_cut[r];
+    region.cuts = areas.region_cuts[r];
+    region.movable_share = movable_share[r];
+    region.stored_volume = volumes[r];
+    const auto where = fmt::format("node '{}' region '{}'", node, region.name);
+    if (region.movable_share < options.low_support && region.movable_share > 0)
+      warnings.push_back(fmt::format("{}: only {} of its vertices may move (γ > 0): its volume is kept by few vertices "
+                                     "with large steps; widen γ with smoothing_steps or floor for this region",
+                                     where, percent(region.movable_share)));
+    if (region.surface_area > 0 && region.cut_area > options.long_cut * region.surface_area)
+      warnings.push_back(fmt::format("{}: its cuts' caps cover {} of its surface: a long cut (regions should meet at "
+                                     "narrow places such as joints)", where, percent(region.cut_area / region.surface_area)));
+    if (!(region.stored_volume > 0))
+      warnings.push_back(fmt::format("{}: its closed rest volume is {} (inside out or flat?)", where, region.stored_volume));
+  }
+}
+
+/// A point that follows the skeleton: the area centroid of the corrected faces (of one component,
+/// or all when `component` is −1) and the mean skin weights of their vertices.
+std::pair<Vec3, std::vector<std::pair<std::int32_t, double>>> skin_point(const CharacterPart& part, const Labels& labels,
+                                                                        std::span<const std::int32_t> vertex_region,
+                                                                        std::int32_t component) {
+  const Topology& topology = part.topology;
+  std::vector<std::int32_t> faces, vertices;
+  for (std::size_t f = 0; f < labels.face.size(); ++f)
+    if (labels.face[f] >= 0 && (component < 0 || topology.face_component[f] == component)) faces.push_back(static_cast<std::int32_t>(f));
+  for (std::size_t v = 0; v < vertex_region.size(); ++v)
+    if (vertex_region[v] >= 0 && (component < 0 || topology.vertex_component[v] == component)) vertices.push_back(static_cast<std::int32_t>(v));
+  return {area_centroid(topology.rest, topology.triangles, faces), mean_weights(part.welded_influences, vertices)};
+}
+
+/// Each region's method for the corrector: its setting, or for a region set to none the default
+/// (gradient when that is none too).
+std::vector<RegionMethod> region_methods(const std::vector<ModelRegion>& regions, const ModelOptions& options) {
+  std::vector<RegionMethod> methods(regions.size());
+  const Method fallback = *options.defaults.method == Method::none ? Method::gradient : *options.defaults.method;
+  for (std::size_t r = 0; r < regions.size(); ++r) {
+    const Method m = *regions[r].settings.method;
+    methods[r].method = m == Method::none ? fallback : m;
+  }
+  return methods;
+}
+
 } // namespace
 
 CorrectionModel::CorrectionModel(CorrectionModel&&) noexcept = default;
@@ -214,122 +405,31 @@ CorrectionModel CorrectionModel::build_labelled(const Asset& asset, const Charac
   model.contact_face_groups_ = topology.face_component;
   if (model.across_) std::fill(model.contact_face_groups_.begin(), model.contact_face_groups_.end(), 0);
 
-  // Region labels.
-  Labels labels;
-  if (given) {
-    compact(given->face, given->names, given->settings, topology, model.components_, labels);
-    if (given->gamma.size() == topology.vertex_count()) labels.stored_gamma = given->gamma;
-  } else if (!options.regions_file.empty()) {
-    throw OptionError(fmt::format("{}: a regions file is read by volskin::pipeline (OpenMesh); without it, pass "
-                                  "the region labels", options.regions_file.string()));
-  } else if (options.segment) {
-    if (*options.segment == SegmentMethod::sdf)
-      throw OptionError("the sdf segmentation needs volskin::pipeline (CGAL); without it, segment by bones or joints "
-                        "or pass the region labels");
-    const SkeletonInfo skeleton = part.skin >= 0 && static_cast<std::size_t>(part.skin) < asset.skins.size()
-                                      ? skeleton_info(asset, asset.skins[static_cast<std::size_t>(part.skin)]) : SkeletonInfo{};
-    const Segmentation s = *options.segment == SegmentMethod::bones
-                               ? segment_by_bones(topology, part.welded_influences, skeleton, RegionCleanupOptions{}.min_area_fraction)
-                               : segment_by_zones(topology, part.welded_influences, skeleton);
-    compact(s.face_region, s.names, {}, topology, model.components_, labels);
-    warn_notes(node, s, warnings);
-  }
-  if (labels.names.empty()) {  // one region per corrected component
-    std::vector<std::int32_t> raw(topology.triangles.size(), -1);
-    std::vector<std::string> names;
-    for (const auto& c : model.components_) names.push_back(fmt::format("component{}", c.index));
-    for (std::size_t f = 0; f < raw.size(); ++f) raw[f] = topology.face_component[f];
-    compact(raw, names, {}, topology, model.components_, labels);
-  }
+  const Labels labels = region_labels(asset, part, options, given, model.components_, node, warnings);
   const std::size_t R = labels.names.size();
 
-  // Effective settings: defaults < stored < file ("*", then the name) < command line.
-  std::map<std::string, RegionSettings> file_settings;
-  if (!options.region_settings.empty()) file_settings = load_region_settings(options.region_settings);
-  model.regions_.resize(R);
-  for (std::size_t r = 0; r < R; ++r) {
-    ModelRegion& region = model.regions_[r];
-    region.name = labels.names[r];
-    region.settings = options.defaults;
-    region.settings.merge(labels.stored[r]);
-    if (const auto it = file_settings.find("*"); it != file_settings.end()) region.settings.merge(it->second);
-    if (const auto it = file_settings.find(region.name); it != file_settings.end()) region.settings.merge(it->second);
-    region.settings.merge(options.overrides);
-  }
-  for (const auto& entry : file_settings) {
-    const std::string& name = entry.first;
-    if (name != "*" && std::none_of(model.regions_.begin(), model.regions_.end(), [&](const ModelRegion& r) { return r.name == name; }))
-      warnings.push_back(fmt::format("{}: no region named '{}' in node '{}'", options.region_settings.string(), name, node));
-  }
+  model.regions_ = effective_settings(labels, options, node, warnings);
 
   // Closed pieces.
   LayoutAreas areas;
   model.layout_ = build_volume_layout(topology.rest, topology.triangles, labels.face, topology.face_component, R, &areas);
 
   // γ per region: the stored map while its shaping is unchanged, else the base map shaped.
-  const std::size_t N = topology.vertex_count();
-  model.vertex_region_.assign(N, -1);
-  {
-    std::vector<std::map<std::int32_t, int>> count(N);
-    for (std::size_t f = 0; f < labels.face.size(); ++f)
-      if (labels.face[f] >= 0)
-        for (const auto v : topology.triangles[f]) ++count[static_cast<std::size_t>(v)][labels.face[f]];
-    for (std::size_t v = 0; v < N; ++v) {
-      int best = 0;
-      for (const auto& [r, c] : count[v])
-        if (c > best) best = c, model.vertex_region_[v] = r;
-    }
-  }
-  const std::vector<double> base = part.welded_gamma.empty() ? gamma_from_weights(part.welded_influences) : part.welded_gamma;
-  model.gamma_.assign(N, 0.0);
-  std::map<std::tuple<double, double, int>, std::vector<double>> shaped;
-  for (std::size_t v = 0; v < N; ++v) {
-    const auto r = model.vertex_region_[v];
-    if (r < 0) continue;
-    const RegionSettings& s = model.regions_[static_cast<std::size_t>(r)].settings;
-    const RegionSettings& stored = labels.stored[static_cast<std::size_t>(r)];
-    const bool keep_stored = !labels.stored_gamma.empty() && stored.exponent == s.exponent && stored.floor == s.floor &&
-                             stored.smoothing_steps == s.smoothing_steps;
-    if (keep_stored) {
-      model.gamma_[v] = labels.stored_gamma[v];
-      continue;
-    }
-    const auto key = std::make_tuple(*s.exponent, *s.floor, *s.smoothing_steps);
-    auto it = shaped.find(key);
-    if (it == shaped.end()) {
-      std::vector<double> g = base;
-      shape_gamma(g, topology.triangles, {.exponent = *s.exponent, .floor = *s.floor, .smoothing_steps = *s.smoothing_steps});
-      it = shaped.emplace(key, std::move(g)).first;
-    }
-    model.gamma_[v] = it->second[v];
-  }
+  model.vertex_region_ = vote_vertex_regions(labels, topology);
+  model.gamma_ = region_gamma(part, labels, model.regions_, model.vertex_region_);
 
   // Points that follow the skeleton: one anchor per component with wedges, and the frame origin.
-  std::vector<std::int32_t> corrected_vertices;
-  for (std::size_t v = 0; v < N; ++v)
-    if (model.vertex_region_[v] >= 0) corrected_vertices.push_back(static_cast<std::int32_t>(v));
   {
-    std::vector<std::int32_t> faces;
-    for (std::size_t f = 0; f < labels.face.size(); ++f)
-      if (labels.face[f] >= 0) faces.push_back(static_cast<std::int32_t>(f));
-    model.origin_ = {area_centroid(topology.rest, topology.triangles, faces), mean_weights(part.welded_influences, corrected_vertices)};
+    auto [centre, weights] = skin_point(part, labels, model.vertex_region_, -1);
+    model.origin_ = {centre, std::move(weights)};
   }
   for (const auto component : model.layout_.anchor_component) {
-    std::vector<std::int32_t> faces, vertices;
-    for (std::size_t f = 0; f < labels.face.size(); ++f)
-      if (labels.face[f] >= 0 && topology.face_component[f] == component) faces.push_back(static_cast<std::int32_t>(f));
-    for (const auto v : corrected_vertices)
-      if (topology.vertex_component[static_cast<std::size_t>(v)] == component) vertices.push_back(v);
-    model.anchors_.push_back({area_centroid(topology.rest, topology.triangles, faces), mean_weights(part.welded_influences, vertices)});
+    auto [centre, weights] = skin_point(part, labels, model.vertex_region_, component);
+    model.anchors_.push_back({centre, std::move(weights)});
   }
 
   // The corrector.
-  std::vector<RegionMethod> methods(R);
-  const Method fallback = *options.defaults.method == Method::none ? Method::gradient : *options.defaults.method;
-  for (std::size_t r = 0; r < R; ++r) {
-    const Method m = *model.regions_[r].settings.method;
-    methods[r].method = m == Method::none ? fallback : m;
-  }
+  const std::vector<RegionMethod> methods = region_methods(model.regions_, options);
   if (R > 0) {
     // Frames are in world units: the regions' sizes (max_step) too.
     const double linear_scale = std::cbrt(std::abs(part.volume_scale));
@@ -348,17 +448,8 @@ CorrectionModel CorrectionModel::build_labelled(const Asset& asset, const Charac
       model.shape_ = build_shape_corrector(asset, part, model.layout_, model.regions_, model.gamma_, model.vertex_region_,
                                            options.corrector, node);
     // Contact: a falloff radius at every movable vertex of a region that avoids contact.
-    const std::vector<double> edge = ContactField::mean_edge_length(world_rest, topology.triangles);
-    std::vector<double> radius(N, 0.0);
-    bool any_contact = false;
-    for (std::size_t v = 0; v < N; ++v) {
-      const auto r = model.vertex_region_[v];
-      if (r < 0 || !(model.gamma_[v] > 0)) continue;
-      const RegionSettings& s = model.regions_[static_cast<std::size_t>(r)].settings;
-      if (*s.method == Method::none || *s.contact != ContactMode::avoid) continue;
-      radius[v] = *s.contact_distance * edge[v];
-      any_contact = any_contact || radius[v] > 0;
-    }
+    std::vector<double> radius = contact_radius(world_rest, topology.triangles, model.regions_, model.gamma_, model.vertex_region_);
+    const bool any_contact = std::any_of(radius.begin(), radius.end(), [](double r) { return r > 0; });
     if (any_contact) {
       std::vector<std::int32_t> group = topology.vertex_component;  // where a vertex looks for obstacles
       if (model.across_)
@@ -370,37 +461,9 @@ CorrectionModel CorrectionModel::build_labelled(const Asset& asset, const Charac
   // What the report says about each region.
   std::vector<Vec3> rest_anchors;
   for (const auto& a : model.anchors_) rest_anchors.push_back(a.rest);
-  Positions points;
-  layout_points(model.layout_, topology.rest, rest_anchors, points);
-  const std::vector<double> volumes = layout_volumes(model.layout_, points, model.origin_.rest);
-  std::vector<std::vector<std::int32_t>> region_vertices(R);
-  for (std::size_t t = 0; t < model.layout_.triangles.size(); ++t)
-    for (const auto v : model.layout_.triangles[t])
-      if (static_cast<std::size_t>(v) < N) region_vertices[static_cast<std::size_t>(model.layout_.triangle_region[t])].push_back(v);
-  for (std::size_t f = 0; f < labels.face.size(); ++f)
-    if (labels.face[f] >= 0) ++model.regions_[static_cast<std::size_t>(labels.face[f])].faces;
-  for (std::size_t r = 0; r < R; ++r) {
-    ModelRegion& region = model.regions_[r];
-    auto& vs = region_vertices[r];
-    std::sort(vs.begin(), vs.end());
-    vs.erase(std::unique(vs.begin(), vs.end()), vs.end());
-    region.vertices = std::move(vs);
-    region.surface_area = areas.region_surface[r];
-    region.cut_area = areas.region_cut[r];
-    region.cuts = areas.region_cuts[r];
-    region.movable_share = model.corrector_->movable_share()[r];
-    region.stored_volume = volumes[r];
-    const auto where = fmt::format("node '{}' region '{}'", node, region.name);
-    if (region.movable_share < options.low_support && region.movable_share > 0)
-      warnings.push_back(fmt::format("{}: only {} of its vertices may move (γ > 0): its volume is kept by few vertices "
-                                     "with large steps; widen γ with smoothing_steps or floor for this region",
-                                     where, percent(region.movable_share)));
-    if (region.surface_area > 0 && region.cut_area > options.long_cut * region.surface_area)
-      warnings.push_back(fmt::format("{}: its cuts' caps cover {} of its surface: a long cut (regions should meet at "
-                                     "narrow places such as joints)", where, percent(region.cut_area / region.surface_area)));
-    if (!(region.stored_volume > 0))
-      warnings.push_back(fmt::format("{}: its closed rest volume is {} (inside out or flat?)", where, region.stored_volume));
-  }
+  describe_regions(model.layout_, topology.rest, rest_anchors, model.origin_.rest,
+                   model.corrector_ ? model.corrector_->movable_share() : std::span<const double>{}, areas, labels, options,
+                   node, model.regions_, warnings);
   return model;
 }
 
