@@ -35,16 +35,16 @@ void combine_clip_factors(const Character& character, const std::vector<Correcti
   }
 }
 
-/// Keeps what a part's solve of a frame left (its factors and contact figures; in the first pass the
-/// base's pairs) and, when its exact rounds lowered factors below the clip's (`clip_factors`),
+/// Keeps what a part's solve of a frame left (its factors and contact figures; in the first pass,
+/// `base_pairs` given, the base's pairs) and, when its exact rounds lowered factors below the clip's (`clip_factors`),
 /// makes them the frame's own. Returns whether it had exact rounds.
 bool keep_last_solve(const PartFrame& frame, const ContactScale& clip_factors, std::span<const double> gamma,
-                     bool first_pass, FacePairs& base_pairs, ContactReplay& last, ContactScale& own) {
+                     FacePairs* base_pairs, ContactReplay& last, ContactScale& own) {
   last.scale.clear();
   for (std::size_t i = 0; i < frame.contact_scale.size(); ++i)
     if (frame.contact_scale[i] < 1) last.scale.emplace_back(static_cast<std::int32_t>(i), frame.contact_scale[i]);
   last.contact = *frame.contact;
-  if (first_pass && frame.contact->measured) base_pairs = *frame.base_pairs;
+  if (base_pairs && frame.contact->measured) *base_pairs = *frame.base_pairs;
   if (frame.contact->rounds == 0 || frame.contact_scale.empty()) return false;
   // The factors its exact rounds lowered below the clip's become the frame's own.
   thread_local std::vector<double> clip_scale;
@@ -103,8 +103,8 @@ void detail::plan_contact(const Asset& asset, const Character& character, const 
       replay[task].resize(parts);
       fresh[task] = 1;
       for (std::size_t p = 0; p < parts; ++p)
-        if (keep_last_solve(frames.part(p), clip.contact[p], models[p].gamma(), pass == 0, base_pairs[task][p], replay[task][p],
-                            own[task][p]))
+        if (keep_last_solve(frames.part(p), clip.contact[p], models[p].gamma(), pass == 0 ? &base_pairs[task][p] : nullptr,
+                            replay[task][p], own[task][p]))
           rounds[task] = 1;
     });
     if (pass == 0)
