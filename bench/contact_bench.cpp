@@ -1,5 +1,6 @@
 // Contact handling per frame: contact_proximity/<mesh> (stage 1: the hashed-grid distance query that
-// lowers γ), self_intersections/<mesh> (stage 2's exact check, SelfIntersections: run at least twice
+// lowers γ, with the default model's radii, over the frames of the bake_frame clip below),
+// self_intersections/<mesh> (stage 2's exact check, SelfIntersections: run at least twice
 // per frame, the skinning base and the corrected result) and self_intersections_boxes/<mesh> (the same
 // pairs by CGAL's box intersection, self_intersecting_pairs), on the LBS frame; bake_frame/<mesh>:
 // one frame of the default pipeline (FramePipeline::run: skin, proximity, solve, exact check and its
@@ -53,23 +54,6 @@ ContactSetup make_contact_setup(const BenchCase& c) {
   for (std::size_t v = 0; v < radius.size(); ++v) radius[v] = gamma[v] > 0 ? 2.0 * radius[v] : 0.0;
   s.field = std::make_unique<volskin::ContactField>(c.rest, c.triangles, std::move(radius), s.vertex_component);
   return s;
-}
-
-void proximity(benchmark::State& state, const std::string& mesh) {
-  const BenchCase* c = volskin::bench::find_bench_case(mesh);
-  if (!c) {
-    state.SkipWithError(("mesh " + mesh + " not available").c_str());
-    return;
-  }
-  const ContactSetup s = make_contact_setup(*c);
-  std::vector<double> scale(c->rest.size());
-  std::size_t lowered = 0;
-  for (auto _ : state) {
-    lowered = s.field->proximity(s.frame, scale);
-    benchmark::DoNotOptimize(scale.data());
-  }
-  state.counters["lowered"] = static_cast<double>(lowered);
-  state.counters["vertices"] = static_cast<double>(c->rest.size());
 }
 
 void self_intersections(benchmark::State& state, const std::string& mesh) {
@@ -142,6 +126,30 @@ const PipelineCase* pipeline_case(int levels) {
   return slot.get();
 }
 
+/// Stage 1 as a bake runs it: the default model's ContactField over the skinned frames of the clip.
+void proximity(benchmark::State& state, int levels) {
+  const PipelineCase* c = pipeline_case(levels);
+  if (!c || !c->models.at(0).contact()) {
+    state.SkipWithError("quaternius/Horse.glb not found (set VOLSKIN_DATA)");
+    return;
+  }
+  volskin::FramePipeline pipeline(c->asset, c->character, c->models);
+  std::vector<volskin::Positions> frames;
+  for (const double t : c->times) {
+    pipeline.evaluator().evaluate(c->clip, t, false);
+    frames.push_back(pipeline.evaluator().welded(0));
+  }
+  const volskin::ContactField& field = *c->models[0].contact();
+  std::vector<double> scale(field.vertex_count());
+  std::size_t f = 0, lowered = 0, frames_run = 0;
+  for (auto _ : state) {
+    lowered += field.proximity(frames[f++ % frames.size()], scale), ++frames_run;
+    benchmark::DoNotOptimize(scale.data());
+  }
+  state.counters["lowered_per_frame"] = frames_run > 0 ? static_cast<double>(lowered) / static_cast<double>(frames_run) : 0;
+  state.counters["vertices"] = static_cast<double>(field.vertex_count());
+}
+
 void bake_frame(benchmark::State& state, int levels) {
   const volskin::ThreadLimit one(1);
   const PipelineCase* c = pipeline_case(levels);
@@ -165,13 +173,14 @@ void bake_frame(benchmark::State& state, int levels) {
 
 const bool registered = [] {
   for (const char* mesh : {"fox", "horse", "large"}) {
-    benchmark::RegisterBenchmark((std::string("contact_proximity/") + mesh).c_str(), proximity, std::string(mesh));
     benchmark::RegisterBenchmark((std::string("self_intersections/") + mesh).c_str(), self_intersections, std::string(mesh))
         ->Unit(benchmark::kMillisecond);
     benchmark::RegisterBenchmark((std::string("self_intersections_boxes/") + mesh).c_str(), self_intersections_boxes,
                                  std::string(mesh))
         ->Unit(benchmark::kMillisecond);
   }
+  benchmark::RegisterBenchmark("contact_proximity/horse", proximity, 0);
+  benchmark::RegisterBenchmark("contact_proximity/large", proximity, 3)->Unit(benchmark::kMillisecond);
   benchmark::RegisterBenchmark("bake_frame/horse", bake_frame, 0)->Unit(benchmark::kMillisecond);
   benchmark::RegisterBenchmark("bake_frame/large", bake_frame, 3)->Unit(benchmark::kMillisecond);
   return true;
