@@ -71,6 +71,165 @@
                          '#9c755f', '#bab0ac', '#1f77b4', '#aec7e8', '#ffbb78', '#98df8a', '#c5b0d5', '#c49c94'];
   const uncorrectedColour = '#7a7f86';
 
+  // --- zone frames (shape control) ----------------------------------------------------------
+
+  const axisColours = ['#ff4f4f', '#49e04f', '#4f8fff'];  // a0 along the bone, a1 the bend axis, a2 the third axis
+  const profileColour = '#ffffff', boneColour = '#aab4bf';
+  const axisNames = ['a0 along the bone', 'a1 bend axis', 'a2 third axis'];
+
+  // Small 3-vector and 3×3 (row-major) arithmetic in double precision, as src/core/corrector/shape_control.cpp has it.
+  const sub = (a, b) => [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
+  const add = (a, b) => [a[0] + b[0], a[1] + b[1], a[2] + b[2]];
+  const scaled = (a, k) => [a[0] * k, a[1] * k, a[2] * k];
+  const dot = (a, b) => a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+  const cross = (a, b) => [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]];
+  const norm = (a) => Math.hypot(a[0], a[1], a[2]);
+  const unit = (a) => scaled(a, 1 / norm(a));
+  const times = (m, v) => m.map((row) => dot(row, v));
+  const product = (a, b) => a.map((row) => [0, 1, 2].map((c) => row[0] * b[0][c] + row[1] * b[1][c] + row[2] * b[2][c]));
+  const inverse3 = (m) => {
+    const c0 = cross(m[1], m[2]), c1 = cross(m[2], m[0]), c2 = cross(m[0], m[1]);
+    const det = dot(m[0], c0);
+    return [[c0[0] / det, c1[0] / det, c2[0] / det], [c0[1] / det, c1[1] / det, c2[1] / det], [c0[2] / det, c1[2] / det, c2[2] / det]];
+  };
+  /** A unit vector perpendicular to unit d, the same for the same d (as the bake's fallback). */
+  const perpendicular = (d) => {
+    const least = Math.abs(d[0]) <= Math.abs(d[1]) && Math.abs(d[0]) <= Math.abs(d[2]) ? 0 : Math.abs(d[1]) <= Math.abs(d[2]) ? 1 : 2;
+    const e = [0, 0, 0];
+    e[least] = 1;
+    return unit(cross(d, e));
+  };
+  /** The linear part of a THREE.Matrix4, row-major; and a point through the whole matrix. */
+  const linear = (m) => { const e = m.elements; return [[e[0], e[4], e[8]], [e[1], e[5], e[9]], [e[2], e[6], e[10]]]; };
+  const transform = (m, v) => { const e = m.elements; return [0, 1, 2].map((r) => e[r] * v[0] + e[4 + r] * v[1] + e[8 + r] * v[2] + e[12 + r]); };
+
+  /** The articulation frame (a0, a1, a2) of zone f, stored space, for the joints' linear skinning
+   *  matrices L(j): what ShapeCorrector::frame computes for the bake. */
+  function articulationFrame(f, L) {
+    const Lj = L(f.joint), Lp = f.parent >= 0 ? L(f.parent) : Lj;
+    const [, J, C] = f.axis;
+    let bone = f.child >= 0 || f.parent >= 0 ? sub(C, J) : [0, 1, 0];
+    if (!(norm(bone) > 0)) bone = [0, 1, 0];
+    const d = unit(times(f.child >= 0 ? Lj : Lp, bone));
+    // The joint's rotation relative to its parent, in bind space: its axis is the bend axis.
+    const rel = product(inverse3(Lp), Lj);
+    let axis = [rel[2][1] - rel[1][2], rel[0][2] - rel[2][0], rel[1][0] - rel[0][1]];
+    const boneUnit = unit(bone);
+    axis = sub(axis, scaled(boneUnit, dot(axis, boneUnit)));
+    if (!(norm(axis) > 1e-6)) axis = perpendicular(boneUnit);
+    let b = times(Lp, unit(axis));
+    b = unit(sub(b, scaled(d, dot(b, d))));
+    if (!(norm(b) > 0)) b = perpendicular(d);
+    return [d, b, cross(d, b)];
+  }
+
+  /** g(s) of a piecewise-linear profile, constant beyond its ends (profile_at). */
+  function profileAt(profile, s) {
+    if (s <= profile[0][0]) return profile[0][1];
+    for (let i = 1; i < profile.length; ++i)
+      if (s <= profile[i][0]) return profile[i - 1][1] + (s - profile[i - 1][0]) / (profile[i][0] - profile[i - 1][0]) * (profile[i][1] - profile[i - 1][1]);
+    return profile[profile.length - 1][1];
+  }
+
+  /** The zone frames of the shape-controlled zones (data.parts[].shapeFrames) drawn on every model
+   *  as it is posed, on top of the creature: per zone its axes a0, a1, a2 as arrows from the joint
+   *  (longer where the preset's share μ is larger), the bone through the zone (s = 0 the middle of
+   *  the parent bone, 0.5 the joint, 1 the middle of the child bone) and the profile g(s) over it,
+   *  raised along a2. `size()` is the creature's diagonal. */
+  function zoneFrames(THREE, data, models, size) {
+    const zones = [];
+    data.parts.forEach((part, p) => (part.shapeFrames || []).forEach((frame) => zones.push({p, frame})));
+    const group = new THREE.Group();
+    group.visible = false;
+    const shaft = new THREE.CylinderGeometry(1, 1, 1, 10).translate(0, 0.5, 0);
+    const head = new THREE.ConeGeometry(1, 1, 14).translate(0, 0.5, 0);
+    const material = (c) => new THREE.MeshBasicMaterial({color: c, depthTest: false, depthWrite: false, transparent: true});
+    const axisMaterials = axisColours.map(material), profileMaterial = material(profileColour), boneMaterial = material(boneColour);
+    const samples = 40;
+    const up = new THREE.Vector3(0, 1, 0), direction = new THREE.Vector3();
+    const piece = (geometry, mat, parent) => {
+      const mesh = new THREE.Mesh(geometry, mat);
+      mesh.renderOrder = 10;
+      mesh.frustumCulled = false;
+      parent.add(mesh);
+      return mesh;
+    };
+    /** Places a unit piece from a to b (world) with radius r. */
+    const place = (mesh, a, b, r) => {
+      const length = norm(sub(b, a));
+      mesh.visible = length > 0;
+      if (!mesh.visible) return;
+      mesh.position.set(a[0], a[1], a[2]);
+      mesh.quaternion.setFromUnitVectors(up, direction.set(b[0] - a[0], b[1] - a[1], b[2] - a[2]).normalize());
+      mesh.scale.set(r, length, r);
+    };
+    const drawn = models.map((model) => {
+      const holder = new THREE.Group();
+      group.add(holder);
+      return {model, holder, zones: zones.map(() => {
+        const zone = new THREE.Group();
+        holder.add(zone);
+        return {zone, shafts: axisMaterials.map((m) => piece(shaft, m, zone)), heads: axisMaterials.map((m) => piece(head, m, zone)),
+                bone: [piece(shaft, boneMaterial, zone), piece(shaft, boneMaterial, zone)],
+                profile: Array.from({length: samples}, () => piece(shaft, profileMaterial, zone))};
+      })};
+    });
+    const skinMatrix = new THREE.Matrix4();
+    /** Zone z of a model as posed: its origin, axes and bone points, world space. */
+    function posed(model, z) {
+      const {p, frame: f} = zones[z];
+      const mesh = model.parts[p].meshes[0].object;
+      const skeleton = mesh.skeleton;
+      const skin = (j) => skinMatrix.multiplyMatrices(mesh.bindMatrixInverse, skeleton.bones[j].matrixWorld)
+        .multiply(skeleton.boneInverses[j]).multiply(mesh.bindMatrix);
+      const world = mesh.matrixWorld, worldLinear = linear(world);
+      const axes = articulationFrame(f, (j) => linear(skin(j))).map((a) => unit(times(worldLinear, a)));
+      const [P, J, C] = f.axis;
+      const at = (j, x) => transform(world, transform(skin(j), x));
+      const parentSide = f.parent >= 0 ? f.parent : f.joint;
+      const origin = at(f.joint, J);
+      const start = at(parentSide, scaled(add(P, J), 0.5)), end = at(f.joint, scaled(add(J, C), 0.5));
+      const jointWorld = skeleton.bones[f.joint].getWorldPosition(new THREE.Vector3());
+      return {origin, axes, start, joint: at(parentSide, J), end, jointWorld: [jointWorld.x, jointWorld.y, jointWorld.z]};
+    }
+    /** Poses every drawn zone frame with its model's skeleton; returns the corrected model's, its
+     *  points (origin, jointWorld: the joint bone's world position) relative to the model's holder. */
+    function update() {
+      const r = 0.0032 * size();
+      const published = [];
+      for (const {model, holder, zones: pieces} of drawn) {
+        holder.visible = model.holder.visible;
+        pieces.forEach((piecesOf, z) => {
+          const f = zones[z].frame;
+          const q = posed(model, z);
+          // The zone's half-length: the arrows' and the profile's scale.
+          const half = 0.5 * (norm(sub(q.joint, q.start)) + norm(sub(q.end, q.origin))) || 0.05 * size();
+          const most = Math.max(...f.shares) || 1;
+          q.axes.forEach((a, k) => {
+            const length = half * (0.35 + 0.65 * f.shares[k] / most);
+            const tip = add(q.origin, scaled(a, length)), neck = add(q.origin, scaled(a, length - 5 * r));
+            place(piecesOf.shafts[k], q.origin, neck, r);
+            place(piecesOf.heads[k], neck, tip, 2.4 * r);
+          });
+          place(piecesOf.bone[0], q.start, q.joint, 0.6 * r);
+          place(piecesOf.bone[1], q.origin, q.end, 0.6 * r);
+          const gMost = Math.max(...f.profile.map((pt) => pt[1])) || 1;
+          const along = (s) => {
+            const base = s <= 0.5 ? add(q.start, scaled(sub(q.joint, q.start), 2 * s)) : add(q.origin, scaled(sub(q.end, q.origin), 2 * s - 1));
+            return add(base, scaled(q.axes[2], 0.6 * half * profileAt(f.profile, s) / gMost));
+          };
+          for (let i = 0; i < samples; ++i) place(piecesOf.profile[i], along(i / samples), along((i + 1) / samples), 0.7 * r);
+          const at = model.holder.position, local = (v) => [v[0] - at.x, v[1] - at.y, v[2] - at.z];
+          if (model.corrective) published.push({region: f.region, preset: f.preset, shares: f.shares, joint: f.joint,
+                                                origin: local(q.origin), axes: q.axes, jointWorld: local(q.jointWorld),
+                                                drawn: holder.visible && group.visible});
+        });
+      }
+      return published;
+    }
+    return {zones, group, update};
+  }
+
   // --- the page -----------------------------------------------------------------------------
 
   async function main() {
@@ -252,6 +411,8 @@
     }
     fitTo(box);
     const extent = box.clone();
+    const frames = zoneFrames(THREE, data, models, () => diagonal);
+    scene.add(frames.group);
 
     function layout() {
       const side = state.layout === 'side';
@@ -399,6 +560,7 @@
     const tagPoint = new THREE.Vector3();
     function render() {
       if (!renderer) return;
+      if (state.frames) frames.update();
       renderer.render(scene, camera);
       for (const [model, id] of [[lbs, 'tag-lbs'], [corrected, 'tag-corrected']]) {
         const tag = $(id);
@@ -605,6 +767,39 @@
       $('notes').innerHTML = notes.length ? '<h2>Notes</h2><ul>' + notes.map((n) => `<li class="warn">${escapeHtml(n)}</li>`).join('') + '</ul>' : '';
     }
 
+    // --- the zone frames' toggle and legend (only when a zone is shape-controlled) ---
+    function addFramesToggle() {
+      if (!frames.zones.length) return;
+      const label = document.createElement('label');
+      label.title = 'draw each shape-controlled zone\'s articulation frame and profile g(s) on the creature (#frames=1)';
+      label.innerHTML = '<input type="checkbox" id="frames" style="vertical-align:-2px"> zone frames';
+      $('layout').parentElement.after(label);
+      $('frames').addEventListener('change', (e) => setFrames(e.target.checked));
+      const legend = document.createElement('div');
+      legend.id = 'frames-legend';
+      legend.style.cssText = 'position:absolute;right:12px;bottom:12px;background:rgba(20,23,27,0.82);padding:8px 10px;' +
+                             'border-radius:6px;max-width:45%;display:none';
+      const swatch = (c) => `<span class="swatch" style="display:inline-block;width:11px;height:11px;border-radius:2px;margin-right:5px;vertical-align:-1px;background:${c}"></span>`;
+      const presets = new Map();
+      for (const {frame: f} of frames.zones) {
+        const key = `${f.preset} &mu; = (${f.shares.map((m) => +m.toFixed(3)).join(', ')})`;
+        presets.set(key, (presets.get(key) || 0) + 1);
+      }
+      legend.innerHTML = `<div>zone frames at the joints, drawn on top (arrow length grows with the share &mu;)</div><div>` +
+        axisNames.map((n, k) => `<span style="margin-right:12px;white-space:nowrap">${swatch(axisColours[k])}${n}</span>`).join('') +
+        `</div><div>${swatch(profileColour)}profile g(s) along the bone (${swatch(boneColour)}s = 0 middle of the parent bone, ` +
+        `0.5 joint, 1 middle of the child bone), raised along a2</div>` +
+        [...presets].map(([key, n]) => `<div>${key}: ${n} zone${n > 1 ? 's' : ''}</div>`).join('');
+      view.append(legend);
+    }
+    function setFrames(on) {
+      state.frames = on && frames.zones.length > 0;
+      frames.group.visible = state.frames;
+      if ($('frames')) $('frames').checked = state.frames;
+      if ($('frames-legend')) $('frames-legend').style.display = state.frames ? '' : 'none';
+      requestRender();
+    }
+
     // --- measure every baked frame of every clip, then publish ---
     // V0 of the whole creature: its bind volume (world units) with --rest bind, else the sum of the
     // regions' targets in the report (the same whenever the regions add up to the whole).
@@ -692,6 +887,7 @@
     $('colour').addEventListener('change', (e) => { state.colour = e.target.value; applyColourMode(); });
     $('layout').addEventListener('change', (e) => { state.layout = e.target.value; layout(); frameCamera(); });
     $('swap').addEventListener('click', () => { state.showCorrected = !state.showCorrected; layout(); });
+    addFramesToggle();
     const whole = (data.report.uncorrected_components || []).length ? 'all corrected regions' : 'the whole creature';
     $('curve-region').innerHTML = `<option value="-1">volume of ${whole}</option>` + (data.regions.length > 1
       ? data.regions.map((r, g) => `<option value="${g}">volume of region ${escapeHtml(r.name)}</option>`).join('') : '');
@@ -717,7 +913,7 @@
     layout();
     resize();
     frameCamera();
-    // The state asked for in the address (#clip=Run&frame=12|worst&colour=displacement&view=overlay&paused), else
+    // The state asked for in the address (#clip=Run&frame=12|worst&colour=displacement&view=overlay&frames=1&paused), else
     // play the first clip; meanwhile every baked frame is measured.
     const hash = new URLSearchParams(location.hash.slice(1));
     const clipByName = data.clips.findIndex((c) => c.name === hash.get('clip') || shortName(c.name) === hash.get('clip'));
@@ -735,13 +931,18 @@
       layout();
       frameCamera();
     }
+    if (hash.get('frames') === '1') setFrames(true);
     setPlaying(!hash.has('paused') && !hash.has('frame'));
     // For tests and scripts (tests/tools/seams_check.mjs): the page's own three.js, the two models on
     // screen and the two the measurements pose (probe.lbs, probe.corrected: pose(c, t),
     // position(part, r, out), volume(), parts), the camera and its controls.
     window.volskinPreview = {setClip, setFrame, setPlaying, state, THREE, probe, data, models: {lbs, corrected},
                              camera, controls, sun, requestRender,
-                             setColour: (mode) => { state.colour = mode; $('colour').value = mode; applyColourMode(); }};
+                             setColour: (mode) => { state.colour = mode; $('colour').value = mode; applyColourMode(); },
+                             // The zone frames as drawn on the corrected model (world space): region, preset, shares,
+                             // joint (skin joint index), origin, axes [a0, a1, a2], jointWorld (the bone's world position), drawn;
+                             // points relative to the model's holder, as position() gives them.
+                             setFrames, zoneFrames: () => frames.update()};
     requestAnimationFrame(tick);
     await measureAll();
     drawCurve();
@@ -749,7 +950,7 @@
   }
 
   const state = {clip: 0, frame: 0, time: 0, playing: false, measuring: false, colour: 'material', layout: 'side',
-                 showCorrected: true, curveRegion: -1, measured: [], results: null};
+                 showCorrected: true, curveRegion: -1, measured: [], results: null, frames: false};
 
   /** A clip's name without the "Armature|" that every clip name of the file starts with, if any. */
   function shortName(name) {

@@ -11,7 +11,9 @@
 #include "support/data.hpp"
 #include "volskin/pipeline/bake.hpp"
 #include "volskin/core/rig/character.hpp"
+#include "volskin/core/corrector/shape_control.hpp"
 #include "volskin/core/error.hpp"
+#include "volskin/frame/correction_model.hpp"
 #include "volskin/io/gltf.hpp"
 #include "volskin/pipeline/preview.hpp"
 
@@ -251,6 +253,23 @@ BOOST_AUTO_TEST_CASE(preview_and_bake_preview_commands) {
 
 namespace {
 
+/// Runs tests/tools/TOOL (node, headless Chromium) on the page `index` with `arguments` and returns
+/// the JSON it printed; nothing (logged as skipped) when Chromium or puppeteer-core is missing.
+std::optional<json> page_tool(const std::string& tool, const fs::path& index, const std::string& arguments) {
+  const fs::path script = fs::path(VOLSKIN_SOURCE_DIR) / "tests" / "tools" / tool;
+  std::string out;
+  const int status = test::run_command("node " + quoted(script.string()) + " " + quoted(index.string()) + " " + arguments +
+                                           " 2>/dev/null", out);
+  if (status == 3 || status == 127) {
+    test::skip("browser test (" + out.substr(0, out.find('\n')) + ")");
+    return std::nullopt;
+  }
+  BOOST_REQUIRE_MESSAGE(status == 0, tool << " failed (" << status << "): " << out);
+  json result = json::parse(out, nullptr, false);
+  BOOST_REQUIRE_MESSAGE(result.is_object(), tool << " printed no JSON: " << out);
+  return result;
+}
+
 /// Bakes `input` with `volskin preview`, opens the page in headless Chromium
 /// (tests/tools/preview_check.mjs) and checks what the page measured and drew.
 void check_in_browser(const fs::path& input) {
@@ -261,20 +280,13 @@ void check_in_browser(const fs::path& input) {
   std::string out;
   BOOST_REQUIRE_MESSAGE(run("preview " + quoted(input.string()) + " -o " + quoted(dir.string()) + " -q --fps " +
                                 std::to_string(test::asset_fps()) + clips, out) == 0, out);
-  const fs::path source = VOLSKIN_SOURCE_DIR;
   const fs::path screenshot = fs::current_path() / ("preview-" + input.stem().string() + ".png");
-  const int status = test::run_command("node " + quoted((source / "tests" / "tools" / "preview_check.mjs").string()) +
-                                           " " + quoted((dir / "index.html").string()) + " --screenshot " +
-                                           quoted(screenshot.string()) + " 2>/dev/null",
-                                       out);
-  if (status == 3 || status == 127) {
-    test::skip("browser test (" + out.substr(0, out.find('\n')) + ")");
+  const auto checked = page_tool("preview_check.mjs", dir / "index.html", "--screenshot " + quoted(screenshot.string()));
+  if (!checked) {
     fs::remove_all(dir);
     return;
   }
-  BOOST_REQUIRE_MESSAGE(status == 0, "preview_check.mjs failed (" << status << "): " << out);
-  const json result = json::parse(out, nullptr, false);
-  BOOST_REQUIRE_MESSAGE(result.is_object(), "preview_check.mjs printed no JSON: " << out);
+  const json& result = *checked;
   BOOST_TEST_MESSAGE("  page: " << result["status"].dump() << "\n  screenshot: " << result["screenshot"].dump()
                                 << " in " << result["seconds"] << " s");
   BOOST_TEST(result["consoleErrors"].empty(), "console errors: " << result["consoleErrors"].dump());
@@ -316,4 +328,169 @@ BOOST_AUTO_TEST_CASE(browser_plays_the_fox, *boost::unit_test::label("browser"))
 
 BOOST_AUTO_TEST_CASE(browser_plays_the_horse, *boost::unit_test::label("browser")) {
   if (const auto horse = test::shared_asset("quaternius/Horse.glb"); horse && three()) check_in_browser(*horse);
+}
+
+namespace {
+
+/// The shape-controlled zones of a report: regions whose settings have a shape other than none and
+/// a method other than none.
+std::vector<int> shape_controlled(const json& report) {
+  std::vector<int> zones;
+  for (std::size_t g = 0; g < report["regions"].size(); ++g) {
+    const json& s = report["regions"][g]["settings"];
+    if (s.contains("shape") && !s["shape"].is_null() && s["shape"] != "none" && s["method"] != "none")
+      zones.push_back(static_cast<int>(g));
+  }
+  return zones;
+}
+
+/// The largest |a_i · a_j − δ_ij| of three axes.
+double orthonormality_error(const json& axes) {
+  double worst = 0;
+  for (std::size_t i = 0; i < 3; ++i)
+    for (std::size_t j = 0; j < 3; ++j) {
+      double d = 0;
+      for (std::size_t k = 0; k < 3; ++k) d += axes[i][k].get<double>() * axes[j][k].get<double>();
+      worst = std::max(worst, std::abs(d - (i == j ? 1.0 : 0.0)));
+    }
+  return worst;
+}
+
+/// Bind position (mesh space) of skin joint j: the inverse of its inverse bind matrix on the origin.
+std::array<double, 3> bind_joint(const Skin& skin, int j) {
+  const Eigen::Vector4d at = skin.inverse_bind.at(static_cast<std::size_t>(j)).inverse() * Eigen::Vector4d(0, 0, 0, 1);
+  return {at[0] / at[3], at[1] / at[3], at[2] / at[3]};
+}
+
+/// The Horse baked as the shape tests bake it: rubber on its articulation zones, one clip.
+BakeOptions rubber_zones() {
+  BakeOptions options;
+  options.formats = {OutputFormat::pc2};
+  options.clips = {"AnimalArmature|Gallop_Jump"};
+  options.fps = 10;
+  options.model.segment = SegmentMethod::joints;
+  options.model.overrides.shape = shape_preset("rubber");
+  require_gltf_output(options);
+  return options;
+}
+
+} // namespace
+
+BOOST_AUTO_TEST_CASE(preview_data_holds_the_zone_frames_of_shape_control_only) {
+  const auto horse = test::shared_asset("quaternius/Horse.glb");
+  if (!horse || !three()) return;
+  const auto dir = test::temp_dir("preview-zone-frames");
+  const BakeSummary summary = bake(*horse, dir / "rubber", rubber_zones());
+  write_preview(summary, dir / "rubber");
+  const json data = script_object(dir / "rubber" / "preview" / "data.js", "VOLSKIN_PREVIEW");
+  const std::vector<int> zones = shape_controlled(json::parse(test::read_bytes(dir / "rubber" / "report.json")));
+  BOOST_TEST(zones.size() > 5u);
+  const Asset asset = load_gltf(*horse);
+  const Character character = build_character(asset);
+  std::vector<int> framed;
+  for (std::size_t p = 0; p < data["parts"].size(); ++p) {
+    const json& part = data["parts"][p];
+    if (!part.contains("shapeFrames")) continue;
+    const Skin& skin = asset.skins.at(static_cast<std::size_t>(character.parts.at(p).skin));
+    for (const json& f : part["shapeFrames"]) {
+      framed.push_back(f["region"].get<int>());
+      BOOST_TEST(f["preset"] == "rubber");
+      BOOST_TEST(f["shares"] == json::array({0.0, 1.0, 0.0}));
+      BOOST_TEST(orthonormality_error(f["axes"]) <= 1e-8);
+      // The origin is the joint's bind position from the glTF's inverse bind matrix; the parent's too.
+      const int joint = f["joint"].get<int>(), parent = f["parent"].get<int>();
+      BOOST_REQUIRE(joint >= 0);
+      const auto J = bind_joint(skin, joint);
+      for (std::size_t k = 0; k < 3; ++k) BOOST_TEST(std::abs(f["axis"][1][k].get<double>() - J[k]) <= 1e-9 * (1 + std::abs(J[k])));
+      if (parent >= 0) {
+        BOOST_TEST(asset.nodes.at(static_cast<std::size_t>(skin.joints.at(static_cast<std::size_t>(joint)))).parent ==
+                   skin.joints.at(static_cast<std::size_t>(parent)));
+        const auto P = bind_joint(skin, parent);
+        for (std::size_t k = 0; k < 3; ++k) BOOST_TEST(std::abs(f["axis"][0][k].get<double>() - P[k]) <= 1e-9 * (1 + std::abs(P[k])));
+      }
+    }
+  }
+  BOOST_TEST(framed == zones, boost::test_tools::per_element());  // one frame per shape-controlled zone, in order
+
+  // Without shape control nothing of it is written.
+  BakeOptions plain = rubber_zones();
+  plain.model.overrides.shape.reset();
+  const BakeSummary none = bake(*horse, dir / "none", plain);
+  write_preview(none, dir / "none");
+  for (const auto& part : none.vertex_data) BOOST_TEST(part.shape_frames.empty());
+  const std::string text = test::read_bytes(dir / "none" / "preview" / "data.js");
+  BOOST_TEST(text.find("shapeFrames") == std::string::npos);
+  BOOST_TEST(text.find("shapeProfile") == std::string::npos);
+  fs::remove_all(dir);
+}
+
+BOOST_AUTO_TEST_CASE(browser_draws_the_zone_frames_of_the_horse, *boost::unit_test::label("browser")) {
+  const auto horse = test::shared_asset("quaternius/Horse.glb");
+  if (!horse || !three()) return;
+  const auto dir = test::temp_dir("preview-browser-frames");
+  std::string out;
+  BOOST_REQUIRE_MESSAGE(run("preview " + quoted(horse->string()) + " -o " + quoted(dir.string()) +
+                                " -q --fps 10 --clip 'AnimalArmature|Gallop_Jump' --regions joints --shape rubber", out) == 0, out);
+  const int frame = 8;
+  const auto checked = page_tool("frames_check.mjs", dir / "index.html",
+                                 "--hash '#frames=1&colour=displacement&frame=" + std::to_string(frame) + "'");
+  if (!checked) {
+    fs::remove_all(dir);
+    return;
+  }
+  const json& result = *checked;
+  BOOST_TEST(result["consoleErrors"].empty(), "console errors: " << result["consoleErrors"].dump());
+  BOOST_REQUIRE_MESSAGE(!result["status"].contains("error"), "the page failed: " << result["status"].dump());
+  BOOST_TEST(result["toggle"].get<bool>());
+  const std::vector<int> zones = shape_controlled(json::parse(test::read_bytes(dir / "report.json")));
+  const json& drawn = result["frames"];
+  BOOST_REQUIRE_EQUAL(drawn.size(), zones.size());  // one drawn frame per shape-controlled zone
+
+  // The frame the bake used on this frame: ShapeCorrector::frame over the posed skeleton, at the
+  // posed joint; the page draws it from three.js's skeleton (float32).
+  const Asset asset = load_gltf(*horse);
+  const Character character = build_character(asset);
+  std::vector<std::string> warnings;
+  const auto models = build_models(asset, character, rubber_zones().model, warnings);
+  const ShapeCorrector* shape = models.at(0).shape();
+  BOOST_REQUIRE(shape != nullptr);
+  const json data = script_object(dir / "preview" / "data.js", "VOLSKIN_PREVIEW");
+  const auto clip = std::find_if(asset.clips.begin(), asset.clips.end(), [](const Clip& c) { return c.name == "AnimalArmature|Gallop_Jump"; });
+  BOOST_REQUIRE(clip != asset.clips.end());
+  FrameEvaluator evaluator(asset, character);
+  evaluator.evaluate(&*clip, data["clips"][0]["times"][frame].get<double>());
+  const auto joints = evaluator.joints(0);
+  const Skin& skin = asset.skins.at(static_cast<std::size_t>(character.parts.at(0).skin));
+  double worst_cosine = 1, worst_origin = 0, worst_orthonormality = 0;
+  for (std::size_t i = 0; i < drawn.size(); ++i) {
+    const json& f = drawn[i];
+    BOOST_TEST_INFO("zone " << f["region"] << " joint " << f["joint"]);
+    worst_orthonormality = std::max(worst_orthonormality, orthonormality_error(f["axes"]));
+    BOOST_TEST(f["region"].get<int>() == zones[i]);
+    BOOST_TEST(f["drawn"].get<bool>());
+    BOOST_TEST(orthonormality_error(f["axes"]) <= 1e-5);
+    const auto j = f["joint"].get<std::size_t>();
+    const auto J = bind_joint(skin, static_cast<int>(j));
+    const Affine& m = joints[j];
+    for (std::size_t k = 0; k < 3; ++k) {
+      // At the joint: the bone's own world position in three.js, and where the bake poses the joint.
+      const double posed = m[4 * k] * J[0] + m[4 * k + 1] * J[1] + m[4 * k + 2] * J[2] + m[4 * k + 3];
+      BOOST_TEST(std::abs(f["origin"][k].get<double>() - f["jointWorld"][k].get<double>()) <= 1e-5);
+      BOOST_TEST(std::abs(f["origin"][k].get<double>() - posed) <= 1e-4);
+      worst_origin = std::max(worst_origin, std::abs(f["origin"][k].get<double>() - posed));
+    }
+    const auto expected = shape->frame(static_cast<std::size_t>(zones[i]), joints);
+    for (std::size_t a = 0; a < 3; ++a) {
+      double d = 0;
+      for (std::size_t k = 0; k < 3; ++k) d += expected[a][k] * f["axes"][a][k].get<double>();
+      BOOST_TEST(d >= 1 - 1e-4, "axis a" << a << ": cosine " << d << " with the bake's");
+      worst_cosine = std::min(worst_cosine, d);
+    }
+  }
+  BOOST_TEST_MESSAGE("  " << drawn.size() << " zone frames; against the bake's: smallest cosine " << worst_cosine
+                          << ", origin within " << worst_origin << "; orthonormal within " << worst_orthonormality
+                          << "; " << result["differing"] << " of the view's pixels change without them");
+  // The frames are drawn: switching them off changes the picture.
+  BOOST_TEST(result["differing"].get<double>() > 0.002);
+  fs::remove_all(dir);
 }

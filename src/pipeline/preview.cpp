@@ -137,6 +137,14 @@ std::string base64(std::string_view bytes) {
 /// A double rounded to `digits` significant digits (shorter JSON for what is only drawn).
 double rounded(double v, int digits) { return std::strtod(fmt::format("{:.{}g}", v, digits).c_str(), nullptr); }
 
+/// A shape-controlled region's bind-pose frame (ShapeZoneFrame) for the page's zone frames.
+json shape_frame_json(const ShapeZoneFrame& f) {
+  const auto vector = [](const std::array<double, 3>& v) { return json::array({rounded(v[0], 9), rounded(v[1], 9), rounded(v[2], 9)}); };
+  return {{"region", f.region}, {"preset", f.preset}, {"shares", f.shares}, {"profile", f.profile}, {"joint", f.joint},
+          {"parent", f.parent}, {"child", f.child}, {"axis", {vector(f.axis[0]), vector(f.axis[1]), vector(f.axis[2])}},
+          {"axes", {vector(f.axes[0]), vector(f.axes[1]), vector(f.axes[2])}}};
+}
+
 json part_json(const PartVertexData& part, const BakeSummary& summary) {
   int targets = 0;
   if (summary.morph)
@@ -156,6 +164,11 @@ json part_json(const PartVertexData& part, const BakeSummary& summary) {
     std::vector<double> profile;
     for (const float g : part.shape_profile) profile.push_back(rounded(g, 4));
     out["shapeProfile"] = profile;
+  }
+  if (!part.shape_frames.empty()) {
+    json frames = json::array();
+    for (const auto& f : part.shape_frames) frames.push_back(shape_frame_json(f));
+    out["shapeFrames"] = frames;
   }
   return out;
 }

@@ -7,6 +7,24 @@
 
 namespace volskin::detail {
 
+namespace {
+
+/// The bind-pose frames of the model's shape-controlled regions that have an articulation.
+std::vector<ShapeZoneFrame> shape_frames(const ShapeCorrector& shape, std::size_t regions, int first_region) {
+  std::vector<ShapeZoneFrame> frames;
+  for (std::size_t r = 0; r < regions; ++r) {
+    const ShapeControl* control = shape.control(r);
+    const RegionArticulation& a = shape.articulation(r);
+    if (!control || a.joint < 0) continue;
+    frames.push_back({.region = first_region + static_cast<int>(r), .preset = control->preset, .shares = control->shares,
+                      .profile = control->profile, .joint = a.joint, .parent = a.parent, .child = a.child,
+                      .axis = shape.zone_axis(r), .axes = shape.frame(r, {})});
+  }
+  return frames;
+}
+
+} // namespace
+
 PartVertexData make_vertex_data(const Asset& asset, const CharacterPart& part, const CorrectionModel& model,
                                 int first_region) {
   const Topology& topology = part.topology;
@@ -34,6 +52,7 @@ PartVertexData make_vertex_data(const Asset& asset, const CharacterPart& part, c
       for (const auto& point : control->profile) most = std::max(most, point[1]);
       if (most > 0) data.shape_profile[r] = static_cast<float>(profile_at(control->profile, shape->place()[w]) / most);
     }
+    data.shape_frames = shape_frames(*shape, model.regions().size(), first_region);
   }
   // The corrected components' faces: the caps between regions cancel, and caps over holes run
   // through centroids that are not vertices (left out).

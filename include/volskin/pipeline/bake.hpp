@@ -191,6 +191,20 @@ struct ClipSummary {
   double seconds = 0.0;  ///< correction time of the clip's frames, summed (machine-dependent: timing.json)
 };
 
+/// A shape-controlled region's articulation frame in the bind pose, for viewers: the preview page
+/// poses it with the skeleton it plays, as ShapeCorrector::frame does for the bake.
+struct ShapeZoneFrame {
+  int region = -1;  ///< index into BakeSummary::regions
+  /// the region's shape control: its preset, shares μ and profile g(s)
+  std::string preset;
+  std::array<double, 3> shares{};                   ///< (shares) μ along a0, a1, a2
+  std::vector<std::array<double, 2>> profile;       ///< (profile) g(s) as (s, value) points
+  /// skin joints (Skin::joints order, −1: none): the articulation's joint, its parent and child
+  int joint = -1, parent = -1, child = -1;          ///< (parent, child) ShapeCorrector's RegionArticulation
+  std::array<std::array<double, 3>, 3> axis{};      ///< bind positions P, J, C (ShapeCorrector::zone_axis, stored space)
+  std::array<std::array<double, 3>, 3> axes{};      ///< a0, a1, a2 in the bind pose (ShapeCorrector::frame, unit)
+};
+
 /// What viewers need per skinned part beyond the baked glTF (`volskin preview`). Render vertices
 /// are the mesh's triangle primitives concatenated (Mesh::positions order).
 struct PartVertexData {
@@ -201,6 +215,8 @@ struct PartVertexData {
   /// Per render vertex: g(s) of its zone's shape-control profile over the profile's largest value,
   /// −1 where the vertex is not moved by shape control; empty when no region has shape control.
   std::vector<float> shape_profile;
+  /// One per shape-controlled region of the part with an articulation (empty without shape control).
+  std::vector<ShapeZoneFrame> shape_frames;
   std::vector<std::int32_t> region;        ///< per render vertex: index into BakeSummary::regions, −1 when
                                            ///< in no region (left as plain LBS); first region wins at borders
   /// Render-vertex triangles (the welded faces of every region and the virtual caps of open

@@ -154,15 +154,20 @@ ShapeCorrector::ShapeCorrector(const VolumeLayout& layout, const Positions& rest
   }
 }
 
-double ShapeCorrector::place_of(const RegionArticulation& a, const std::array<double, 3>& x) const {
+std::array<Vec3, 3> ShapeCorrector::zone_points(const RegionArticulation& a) const {
   const auto at = [&](int j) {
     return j >= 0 && static_cast<std::size_t>(j) < joint_position_.size() ? joint_position_[static_cast<std::size_t>(j)] : Vec3{0, 0, 0};
   };
-  if (a.joint < 0 || (a.parent < 0 && a.child < 0)) return 0.5;
   // A missing parent or child bone continues the other one through the joint.
   const Vec3 J = at(a.joint);
   const Vec3 P = a.parent >= 0 ? at(a.parent) : sub(J, sub(at(a.child), J));
   const Vec3 C = a.child >= 0 ? at(a.child) : sub(J, sub(P, J));
+  return {P, J, C};
+}
+
+double ShapeCorrector::place_of(const RegionArticulation& a, const std::array<double, 3>& x) const {
+  if (a.joint < 0 || (a.parent < 0 && a.child < 0)) return 0.5;
+  const auto [P, J, C] = zone_points(a);
   // The nearer bone segment: parent (P → J, s = 0 at its middle … 0.5 at J) or child (J → C).
   const auto nearest = [&](const Vec3& from, const Vec3& to, double empty) {
     const Vec3 e = sub(to, from);

@@ -92,8 +92,15 @@ public:
   std::span<const double> place() const noexcept { return place_; }
   /// The shape control of region r, or null.
   const ShapeControl* control(std::size_t r) const { return shapes_[r] ? &*shapes_[r] : nullptr; }
-  /// The frame (a0, a1, a2, unit, world) of region r for a frame's joint matrices.
+  /// The frame (a0, a1, a2, unit, world) of region r for a frame's joint matrices (none: the bind
+  /// pose, where a1 is the fallback perpendicular, since nothing bends).
   std::array<std::array<double, 3>, 3> frame(std::size_t r, std::span<const Affine> joints) const;
+  /// The articulation region r's frame follows.
+  const RegionArticulation& articulation(std::size_t r) const { return articulations_[r]; }
+  /// The bind positions (stored space) of region r's zone axis: its parent joint P, its joint J and
+  /// its child C; a missing parent or child continues the other bone through the joint. s = 0 is
+  /// the middle of P–J, 0.5 is J, 1 the middle of J–C.
+  std::array<std::array<double, 3>, 3> zone_axis(std::size_t r) const { return zone_points(articulations_[r]); }
 
   /// The step bound of region r (world units; infinite when unbounded).
   double bound(std::size_t r) const { return bound_[r]; }
@@ -124,6 +131,8 @@ private:
   /// Corrects region r towards `target` (points: the frame's layout points, kept in step).
   Outcome correct_region(std::size_t r, double target, Positions& positions, Positions& points, const std::array<double, 3>& origin,
                          std::span<const Affine> joints, std::span<const double> gamma, Positions* displacement) const;
+  /// P, J and C of articulation a (zone_axis).
+  std::array<std::array<double, 3>, 3> zone_points(const RegionArticulation& a) const;
   /// The place s of rest point x along articulation a's zone.
   double place_of(const RegionArticulation& a, const std::array<double, 3>& x) const;
   VolumeLayout layout_;
