@@ -202,8 +202,8 @@
         pieces.forEach((piecesOf, z) => {
           const f = zones[z].frame;
           const q = posed(model, z);
-          // The zone's half-length: the arrows' and the profile's scale.
-          const half = 0.5 * (norm(sub(q.joint, q.start)) + norm(sub(q.end, q.origin))) || 0.05 * size();
+          // The zone's half-length, at least 5 % of the creature: the arrows' and the profile's scale.
+          const half = Math.max(0.5 * (norm(sub(q.joint, q.start)) + norm(sub(q.end, q.origin))), 0.05 * size());
           const most = Math.max(...f.shares) || 1;
           q.axes.forEach((a, k) => {
             const length = half * (0.35 + 0.65 * f.shares[k] / most);
@@ -777,18 +777,18 @@
       $('frames').addEventListener('change', (e) => setFrames(e.target.checked));
       const legend = document.createElement('div');
       legend.id = 'frames-legend';
-      legend.style.cssText = 'position:absolute;right:12px;bottom:12px;background:rgba(20,23,27,0.82);padding:8px 10px;' +
-                             'border-radius:6px;max-width:45%;display:none';
+      legend.style.cssText = 'position:absolute;left:12px;top:44px;background:rgba(20,23,27,0.82);padding:6px 9px;' +
+                             'border-radius:6px;max-width:45%;font-size:11.5px;display:none';
       const swatch = (c) => `<span class="swatch" style="display:inline-block;width:11px;height:11px;border-radius:2px;margin-right:5px;vertical-align:-1px;background:${c}"></span>`;
       const presets = new Map();
       for (const {frame: f} of frames.zones) {
         const key = `${f.preset} &mu; = (${f.shares.map((m) => +m.toFixed(3)).join(', ')})`;
         presets.set(key, (presets.get(key) || 0) + 1);
       }
-      legend.innerHTML = `<div>zone frames at the joints, drawn on top (arrow length grows with the share &mu;)</div><div>` +
-        axisNames.map((n, k) => `<span style="margin-right:12px;white-space:nowrap">${swatch(axisColours[k])}${n}</span>`).join('') +
-        `</div><div>${swatch(profileColour)}profile g(s) along the bone (${swatch(boneColour)}s = 0 middle of the parent bone, ` +
-        `0.5 joint, 1 middle of the child bone), raised along a2</div>` +
+      legend.innerHTML = `<div>zone frames at the joints (longer arrow: larger share &mu;)</div><div>` +
+        axisNames.map((n, k) => `<span style="margin-right:10px;white-space:nowrap">${swatch(axisColours[k])}${n}</span>`).join('<br>') +
+        `</div><div>${swatch(profileColour)}profile g(s) over ${swatch(boneColour)}the bone, raised along a2</div>` +
+        `<div style="color:var(--dim)">s: 0 mid parent bone, 0.5 joint, 1 mid child bone</div>` +
         [...presets].map(([key, n]) => `<div>${key}: ${n} zone${n > 1 ? 's' : ''}</div>`).join('');
       view.append(legend);
     }

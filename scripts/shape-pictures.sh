@@ -5,6 +5,7 @@
 # bulge shows (docs/shape.md, "Known problems").
 #   docs/shape-tube.png        volskin synth tube, clip bend, frame 20
 #   docs/shape-horse-knee.png  the Quaternius Horse, Gallop_Jump frame 8, articulation zones
+#   docs/shape-frames.png      the same Horse with rubber, its zone frames drawn (#frames=1)
 # Usage: scripts/shape-pictures.sh   (after a build and scripts/install-deps.sh; needs the shared data)
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
@@ -38,4 +39,7 @@ for s in $presets; do
     --regions joints --shape "$s" --contact off -q
 done
 pictures horse-knee "#clip=Gallop_Jump&frame=8&colour=displacement&paused" --bone FrontLowerLegL --from 1,0.1,0.2 --distance 0.3
+# The zone frames of the rubber preset on the whole Horse (docs/shape.md, "Seeing a preset's effect").
+node scripts/shape_shot.mjs "$work/horse-knee-rubber/index.html" --hash "#clip=Gallop_Jump&frame=8&colour=displacement&frames=1&paused" \
+  --size 1330x780 --from -1,0.3,0.55 --distance 1.05 --screenshot docs/shape-frames.png > /dev/null
 ls -l docs/shape-*.png
