@@ -782,7 +782,7 @@
       const swatch = (c) => `<span class="swatch" style="display:inline-block;width:11px;height:11px;border-radius:2px;margin-right:5px;vertical-align:-1px;background:${c}"></span>`;
       const presets = new Map();
       for (const {frame: f} of frames.zones) {
-        const key = `${f.preset} &mu; = (${f.shares.map((m) => +m.toFixed(3)).join(', ')})`;
+        const key = `${escapeHtml(f.preset)} &mu; = (${f.shares.map((m) => +m.toFixed(3)).join(', ')})`;
         presets.set(key, (presets.get(key) || 0) + 1);
       }
       legend.innerHTML = `<div>zone frames at the joints (longer arrow: larger share &mu;)</div><div>` +

@@ -35,7 +35,8 @@ struct PreviewOptions {
 ///  - preview/three.js: the module sources of three.js (core, GLTFLoader, OrbitControls and what
 ///    they import) as strings, which app.js loads through blob: URLs; preview/three-LICENSE;
 ///  - preview/data.js: report.json, per part the γ, region and volume triangles of
-///    BakeSummary::vertex_data, per clip the baked frame times and volumes (sums over regions:
+///    BakeSummary::vertex_data (with shape control also each vertex's profile value and each
+///    zone's bind-pose frame, ShapeZoneFrame, which the page's zone frames pose), per clip the baked frame times and volumes (sums over regions:
 ///    rest V0, LBS, corrected, world units) and per region the volume ratios;
 ///  - preview/model.js: the baked glTF, base64.
 /// The page measures the volume of the drawn (morphed and skinned) mesh on every baked frame of
