@@ -18,6 +18,7 @@
 #include "volskin/core/rig/pose.hpp"
 #include "volskin/core/corrector/region_settings.hpp"
 #include "volskin/core/corrector/shape_control.hpp"
+#include "volskin/synth/synth.hpp"
 
 using namespace volskin;
 namespace fs = std::filesystem;
@@ -244,6 +245,50 @@ BOOST_AUTO_TEST_CASE(the_step_bound_scales_the_shape_back_and_the_method_finishe
   BOOST_TEST(bent.summary.clips[0].frames_step_limited >= 1);
   BOOST_TEST(bent.summary.clips[0].frames_not_converged == 0);
   BOOST_TEST(free.summary.clips[0].frames_step_limited == 0);
+}
+
+// Contact handling lowers γ where the skin folds; a shape direction left with only a few vertices
+// to move must not push them out alone (it did: isotropic on the generated tube's `bend` reached
+// the step bound, 4.7× its largest move without contact). Measured from the written PC2 caches
+// against plain LBS's, over every frame of the clip.
+BOOST_AUTO_TEST_CASE(contact_does_not_make_a_preset_spiky) {
+  const auto dir = test::temp_dir("shape-contact");
+  save_gltf(synth_tube(), dir / "tube.glb");
+  const auto positions = [&](const std::string& name, Method method, const char* preset, ContactMode contact) {
+    BakeOptions options;
+    options.formats = {OutputFormat::pc2};
+    options.clips = {"bend"};
+    options.validate = false;
+    options.model.overrides.method = method;
+    if (preset) options.model.overrides.shape = shape_preset(preset);
+    options.model.overrides.contact = contact;
+    const BakeSummary summary = bake(dir / "tube.glb", dir / name, options);
+    BOOST_REQUIRE_EQUAL(summary.clips.size(), 1u);
+    BOOST_TEST(summary.clips[0].frames_not_converged == 0, name);
+    std::vector<fs::path> caches;
+    for (const auto& entry : fs::recursive_directory_iterator(dir / name))
+      if (entry.path().extension() == ".pc2") caches.push_back(entry.path());
+    BOOST_REQUIRE_EQUAL(caches.size(), 1u);
+    return read_pc2(caches[0]);
+  };
+  const PointCache lbs = positions("lbs", Method::none, nullptr, ContactMode::off);
+  const auto largest = [&](const PointCache& c) {
+    BOOST_REQUIRE_EQUAL(c.positions.size(), lbs.positions.size());
+    double most = 0;
+    for (std::size_t k = 0; k + 2 < c.positions.size(); k += 3)
+      most = std::max(most, std::hypot(static_cast<double>(c.positions[k]) - lbs.positions[k],
+                                       static_cast<double>(c.positions[k + 1]) - lbs.positions[k + 1],
+                                       static_cast<double>(c.positions[k + 2]) - lbs.positions[k + 2]));
+    return most;
+  };
+  for (const char* preset : {"isotropic", "muscle", "folds"}) {
+    const double off = largest(positions(std::string(preset) + "-off", Method::gradient, preset, ContactMode::off));
+    const double avoid = largest(positions(std::string(preset) + "-avoid", Method::gradient, preset, ContactMode::avoid));
+    BOOST_TEST_MESSAGE("tube bend, " << preset << ": largest move " << off << " without contact, " << avoid << " with");
+    BOOST_TEST(off > 0);
+    BOOST_TEST(avoid <= 1.5 * off, preset << ": " << avoid << " with contact against " << off << " without");
+  }
+  fs::remove_all(dir);
 }
 
 BOOST_AUTO_TEST_CASE(a_user_profile_puts_the_bulge_where_its_peak_is) {

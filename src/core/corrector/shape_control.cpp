@@ -315,10 +315,14 @@ private:
 /// The shares actually used: a direction that changes the volume at less than 5 % of the best
 /// direction's rate (the bone direction of a long zone whose normals are all across it) would need
 /// huge steps, so its share goes to the others, in proportion. All 0: no direction moves the volume.
+/// A direction whose rate the frame's γ (lowered by contact, `base`) leaves below 80 % of its rate
+/// under the model's γ (`model_base`; empty: the same) would push the few vertices left to move out
+/// alone: its share is dropped and not given to the others (`whole` false), and the region's method
+/// does that part of the change.
 std::array<double, 3> usable_shares(std::array<double, 3> shares, const std::array<Vec3, 3>& axes, RegionSteps& steps,
-                                    std::span<const double> base) {
+                                    std::span<const double> base, std::span<const double> model_base, bool& whole) {
   std::array<double, 3> rate{0, 0, 0};
-  double best = 0;
+  double best = 0, dropped = 0;
   for (std::size_t k = 0; k < 3; ++k)
     if (shares[k] > 0) {
       steps.direct(axes[k], base);
@@ -332,6 +336,12 @@ std::array<double, 3> usable_shares(std::array<double, 3> shares, const std::arr
   }
   if (kept > 0)
     for (double& m : shares) m /= kept;
+  for (std::size_t k = 0; k < 3 && !model_base.empty(); ++k)
+    if (shares[k] > 0) {
+      steps.direct(axes[k], model_base);
+      if (!(rate[k] >= 0.8 * std::abs(steps.slope()))) dropped += shares[k], shares[k] = 0;
+    }
+  whole = dropped == 0;
   return shares;
 }
 
@@ -350,13 +360,18 @@ ShapeCorrector::Outcome ShapeCorrector::correct_region(std::size_t r, double tar
   if (std::abs(target - out.volume) <= tolerance_ * std::abs(target)) return out;
   if (gamma_zero_[r]) return {Status::gamma_zero, out.volume, false};
   // Per movable vertex: γ g (the frame's γ).
-  std::vector<double> base(region.vertices.size());
+  std::vector<double> base(region.vertices.size()), model_base;
   for (std::size_t k = 0; k < region.vertices.size(); ++k) {
     const auto i = static_cast<std::size_t>(region.vertices[k]);
     base[k] = (gamma.empty() ? gamma_[i] : gamma[i]) * region.weight[k];
+    if (!gamma.empty() && gamma[i] != gamma_[i]) model_base.resize(region.vertices.size());
   }
+  if (!model_base.empty())
+    for (std::size_t k = 0; k < region.vertices.size(); ++k)
+      model_base[k] = gamma_[static_cast<std::size_t>(region.vertices[k])] * region.weight[k];
   const auto axes = frame(r, joints);
-  const std::array<double, 3> shares = usable_shares(shapes_[r]->shares, axes, steps, base);
+  bool whole = true;
+  const std::array<double, 3> shares = usable_shares(shapes_[r]->shares, axes, steps, base, model_base, whole);
   int last = -1;
   for (int k = 0; k < 3; ++k)
     if (shares[static_cast<std::size_t>(k)] > 0) last = k;
@@ -366,9 +381,10 @@ ShapeCorrector::Outcome ShapeCorrector::correct_region(std::size_t r, double tar
     const Vec3& a = axes[static_cast<std::size_t>(k)];
     // V is affine in t: the step is exact; the last direction takes the remainder (and, against
     // round-off, up to two more exact steps).
-    for (int pass = 0; pass < (k == last ? 3 : 1); ++pass) {
-      const double want = k == last ? target - out.volume : shares[static_cast<std::size_t>(k)] * change;
-      if (k == last && std::abs(want) <= tolerance_ * std::abs(target) * 0.01) break;
+    const bool remainder = k == last && whole;
+    for (int pass = 0; pass < (remainder ? 3 : 1); ++pass) {
+      const double want = remainder ? target - out.volume : shares[static_cast<std::size_t>(k)] * change;
+      if (remainder && std::abs(want) <= tolerance_ * std::abs(target) * 0.01) break;
       steps.direct(a, base);
       const double c = steps.slope();
       if (!(std::abs(c) > 0) || !std::isfinite(c)) {
