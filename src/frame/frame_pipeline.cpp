@@ -149,6 +149,21 @@ bool reached(const CorrectionResult& result) {
   return std::all_of(result.status.begin(), result.status.end(), [](Status s) { return s == Status::ok || s == Status::gamma_zero; });
 }
 
+/// Gives the regions that missed their target (`result`) their model γ back: the contact factors of
+/// their vertices (by `vertex_region`) return to 1. Returns whether any factor changed.
+bool restore_missed(const CorrectionResult& result, std::span<const std::int32_t> vertex_region, std::span<double> scale) {
+  bool changed = false;
+  for (std::size_t i = 0; i < scale.size(); ++i) {
+    const auto r = vertex_region[i];
+    if (r < 0 || scale[i] == 1.0) continue;
+    const Status s = result.status[static_cast<std::size_t>(r)];
+    if (s == Status::ok || s == Status::gamma_zero) continue;
+    scale[i] = 1.0;
+    changed = true;
+  }
+  return changed;
+}
+
 /// Faces of `pairs`, increasing, each once.
 std::vector<std::int32_t> faces_of(const FacePairs& pairs) {
   std::vector<std::int32_t> faces;
@@ -241,7 +256,8 @@ void FramePipeline::correct(std::span<const std::vector<double>> rest, const Fra
     };
     const ContactScale* from = replay ? &replay->scale : start && !start->scale.empty() ? &start->scale[p] : nullptr;
     if (contact && start_factors(part, *contact, from, base)) lower_gamma();
-    const auto solve = [&] {
+    const auto solve = [&] {  // from the skinning base
+      copy_positions(base, part.corrected);
       corrector->correct({.positions = &part.corrected, .anchors = part.anchors,
                           .targets = measure_only ? std::span<const double>{} : std::span<const double>(rest[p]),
                           .strength = part.strength, .origin = origin, .displacement = &part.displacement,
@@ -253,21 +269,24 @@ void FramePipeline::correct(std::span<const std::vector<double>> rest, const Fra
         finish_shape_limited(*corrector, part, origin, gamma);
       }
     };
-    // Lowered γ must not cost the volume: a region it leaves off its target (no support left where
-    // it needs to move, or a step beyond the bound) is solved with the model's γ instead.
+    // Lowered γ must not cost the volume: the regions it leaves off their target (no support left
+    // where they need to move, or a step beyond the bound) get their model γ back and the frame is
+    // solved again; if that misses too, the whole part is solved with the model's γ.
     const auto exact = [&] { return reached(part.result); };
     const auto without_contact = [&] {
+      if (part.result.status.size() > 1 && restore_missed(part.result, model.vertex_region(), part.scale)) {
+        lower_gamma();
+        solve();
+        if (exact()) return false;
+      }
       gamma = {};
       part.contact.lowered = 0;
       std::fill(part.scale.begin(), part.scale.end(), 1.0);
-      copy_positions(base, part.corrected);
       solve();
+      return true;
     };
     solve();
-    if (!gamma.empty() && !exact()) {
-      without_contact();
-      contact = nullptr;
-    }
+    if (!gamma.empty() && !exact() && without_contact()) contact = nullptr;
     if (replay) {
       part.contact = replay->contact;
       continue;
@@ -282,13 +301,9 @@ void FramePipeline::correct(std::span<const std::vector<double>> rest, const Fra
       if (added.empty() || !contact || round >= model.contact_rounds()) break;
       contact->suppress(faces_of(added), topology.triangles, model.contact_rings(), part.scale);
       lower_gamma();
-      copy_positions(base, part.corrected);
       solve();
       ++part.contact.rounds;
-      if (!exact()) {
-        without_contact();
-        contact = nullptr;  // measured once more below, then reported
-      }
+      if (!exact() && without_contact()) contact = nullptr;  // measured once more below, then reported
     }
   }
 }
