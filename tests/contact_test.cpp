@@ -387,3 +387,47 @@ BOOST_AUTO_TEST_CASE(horse_default_bake_adds_no_intersection) { check_animal("qu
 BOOST_AUTO_TEST_CASE(wolf_default_bake_adds_no_intersection) { check_animal("quaternius/Wolf.glb"); }
 BOOST_AUTO_TEST_CASE(trex_default_bake_adds_no_intersection) { check_animal("quaternius/Trex.glb"); }
 BOOST_AUTO_TEST_CASE(fox_default_bake_adds_no_intersection) { check_animal("khronos/Fox.glb"); }
+
+// A region that the lowered γ leaves off its target gets its model γ back (in a coupled group of
+// regions, such as articulation zones, the whole group), the frame is solved again and contact
+// handling goes on with its exact rounds; before, the part was solved with the model's γ and its
+// rounds stopped, so such a frame kept the pairs it added. On the T-Rex's zones, frame by frame:
+// every region reaches its target, restores happen (a factor of 1 where the proximity stage gave
+// less: exact rounds only lower factors), and a frame that still adds pairs has used all its rounds.
+BOOST_AUTO_TEST_CASE(a_region_missing_its_target_gets_its_gamma_back_and_its_rounds_go_on) {
+  const auto input = test::shared_asset("quaternius/Trex.glb");
+  if (!input) return;
+  const Asset asset = load_gltf(*input);
+  const Character character = build_character(asset);
+  ModelOptions options;
+  options.segment = SegmentMethod::joints;
+  std::vector<std::string> warnings;
+  const auto models = build_models(asset, character, options, warnings);
+  const CorrectionModel& model = models.at(0);
+  BOOST_REQUIRE(model.contact() != nullptr);
+  const std::vector<std::vector<double>> rest{model.bind_volumes()};
+  FramePipeline pipeline(asset, character, models);
+  int restored_frames = 0, adding = 0, frames = 0;
+  std::vector<double> proximity(model.gamma().size());
+  for (std::size_t c = 0; c < asset.clips.size(); ++c)
+    for (const double t : frame_times(asset, c, 10.0)) {
+      pipeline.run(&asset.clips[c], t, Skinning::lbs, rest);
+      const PartFrame f = pipeline.part(0);
+      ++frames;
+      for (const Status s : f.result->status) BOOST_TEST((s == Status::ok || s == Status::gamma_zero), "clip " << c << " t " << t);
+      if (f.contact->added_pairs > 0) {
+        ++adding;
+        BOOST_TEST(f.contact->rounds == model.contact_rounds(), "clip " << c << " t " << t << ": adds pairs after "
+                                                                  << f.contact->rounds << " rounds");
+      }
+      if (f.contact_scale.empty()) continue;
+      model.contact()->proximity(*f.lbs, proximity);
+      bool restored = false;
+      for (std::size_t i = 0; i < proximity.size(); ++i)
+        restored = restored || (model.gamma()[i] > 0 && proximity[i] < 1 && f.contact_scale[i] == 1.0);
+      restored_frames += restored;
+    }
+  BOOST_TEST_MESSAGE("T-Rex zones, 10 fps: " << frames << " frames, " << restored_frames << " with γ given back, "
+                                             << adding << " adding pairs");
+  BOOST_TEST(restored_frames > 0);  // the case happens on this asset
+}
