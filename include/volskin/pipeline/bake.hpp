@@ -199,8 +199,9 @@ struct ShapeZoneFrame {
   std::string preset;
   std::array<double, 3> shares{};                   ///< (shares) μ along a0, a1, a2
   std::vector<std::array<double, 2>> profile;       ///< (profile) g(s) as (s, value) points
-  /// skin joints (Skin::joints order, −1: none): the articulation's joint, its parent and child
-  int joint = -1, parent = -1, child = -1;          ///< (parent, child) ShapeCorrector's RegionArticulation
+  int joint = -1;   ///< the articulation's joint (Skin::joints order, −1: none; ShapeCorrector's RegionArticulation)
+  int parent = -1;  ///< the joint's parent bone's joint (Skin::joints order, −1: none)
+  int child = -1;   ///< the joint's child bone's joint (Skin::joints order, −1: none)
   std::array<std::array<double, 3>, 3> axis{};      ///< bind positions P, J, C (ShapeCorrector::zone_axis, stored space)
   std::array<std::array<double, 3>, 3> axes{};      ///< a0, a1, a2 in the bind pose (ShapeCorrector::frame, unit)
 };
