@@ -1,4 +1,5 @@
 #include "bench_assets.hpp"
+#include <benchmark/benchmark.h>
 
 #include <algorithm>
 #include <cmath>
@@ -10,6 +11,7 @@
 
 #include "volskin/core/rig/character.hpp"
 #include "volskin/io/gltf.hpp"
+#include "volskin/synth/synth.hpp"
 
 namespace volskin::bench {
 
@@ -107,10 +109,10 @@ BenchCase generated_tube(int rings, int segments) {
   out.name = "large";
   const double length = 4.0, radius = 0.3;
   out.influences.width = 4;
-  auto push = [&](double x, double y, double z) {
-    out.rest.x.push_back(x);
-    out.rest.y.push_back(y);
-    out.rest.z.push_back(z);
+  ClosedSurface tube = capped_cylinder(rings, segments, radius, length);
+  out.rest = std::move(tube.positions);
+  out.triangles = std::move(tube.triangles);
+  for (const double y : out.rest.y) {
     double w[4];
     double sum = 0;
     for (int k = 0; k < 4; ++k) {
@@ -122,24 +124,6 @@ BenchCase generated_tube(int rings, int segments) {
       out.influences.joint.push_back(k);
       out.influences.weight.push_back(w[k] / sum);
     }
-  };
-  for (int r = 0; r <= rings; ++r)
-    for (int s = 0; s < segments; ++s) {
-      const double a = 2 * std::numbers::pi * s / segments;
-      push(radius * std::cos(a), length * r / rings, -radius * std::sin(a));
-    }
-  const auto bottom = static_cast<std::int32_t>((rings + 1) * segments);
-  push(0, 0, 0);
-  push(0, length, 0);
-  auto at = [&](int r, int s) { return static_cast<std::int32_t>(r * segments + (s % segments)); };
-  for (int r = 0; r < rings; ++r)
-    for (int s = 0; s < segments; ++s) {
-      out.triangles.push_back({at(r, s), at(r, s + 1), at(r + 1, s + 1)});
-      out.triangles.push_back({at(r, s), at(r + 1, s + 1), at(r + 1, s)});
-    }
-  for (int s = 0; s < segments; ++s) {
-    out.triangles.push_back({bottom, at(0, s + 1), at(0, s)});
-    out.triangles.push_back({bottom + 1, at(rings, s), at(rings, s + 1)});
   }
   // Joint k bends by 0.4 rad about z at y = k, chained.
   Eigen::Affine3d world = Eigen::Affine3d::Identity();
@@ -174,9 +158,10 @@ const std::vector<BenchCase>& bench_cases() {
   return cases;
 }
 
-const BenchCase* find_bench_case(const std::string& name) {
+const BenchCase* find_bench_case(benchmark::State& state, const std::string& name) {
   for (const BenchCase& c : bench_cases())
     if (c.name == name) return &c;
+  state.SkipWithError(("mesh " + name + " not available").c_str());
   return nullptr;
 }
 

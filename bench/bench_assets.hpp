@@ -7,6 +7,10 @@
 #include "volskin/core/rig/asset.hpp"
 #include "volskin/core/geometry.hpp"
 
+namespace benchmark {
+class State;
+} // namespace benchmark
+
 namespace volskin::bench {
 
 /// One welded, skinned mesh with the joint matrices of one posed frame (mid-clip).
@@ -26,7 +30,8 @@ std::filesystem::path data_dir();
 /// after 3 levels of midpoint subdivision, or a generated four-bone tube without the data).
 const std::vector<BenchCase>& bench_cases();
 
-/// The case called `name`, or nullptr when it is not available.
-const BenchCase* find_bench_case(const std::string& name);
+/// The case called `name`, or nullptr when it is not available: the benchmark `state` is then
+/// marked skipped ("mesh NAME not available").
+const BenchCase* find_bench_case(benchmark::State& state, const std::string& name);
 
 } // namespace volskin::bench

@@ -56,11 +56,8 @@ ContactSetup make_contact_setup(const BenchCase& c) {
 }
 
 void proximity(benchmark::State& state, const std::string& mesh) {
-  const BenchCase* c = volskin::bench::find_bench_case(mesh);
-  if (!c) {
-    state.SkipWithError(("mesh " + mesh + " not available").c_str());
-    return;
-  }
+  const BenchCase* c = volskin::bench::find_bench_case(state, mesh);
+  if (!c) return;
   const ContactSetup s = make_contact_setup(*c);
   std::vector<double> scale(c->rest.size());
   std::size_t lowered = 0;
@@ -73,11 +70,8 @@ void proximity(benchmark::State& state, const std::string& mesh) {
 }
 
 void self_intersections(benchmark::State& state, const std::string& mesh) {
-  const BenchCase* c = volskin::bench::find_bench_case(mesh);
-  if (!c) {
-    state.SkipWithError(("mesh " + mesh + " not available").c_str());
-    return;
-  }
+  const BenchCase* c = volskin::bench::find_bench_case(state, mesh);
+  if (!c) return;
   const ContactSetup s = make_contact_setup(*c);
   volskin::SelfIntersections query(c->rest, c->triangles, s.face_component);
   volskin::FacePairs pairs;
@@ -91,11 +85,8 @@ void self_intersections(benchmark::State& state, const std::string& mesh) {
 }
 
 void self_intersections_boxes(benchmark::State& state, const std::string& mesh) {
-  const BenchCase* c = volskin::bench::find_bench_case(mesh);
-  if (!c) {
-    state.SkipWithError(("mesh " + mesh + " not available").c_str());
-    return;
-  }
+  const BenchCase* c = volskin::bench::find_bench_case(state, mesh);
+  if (!c) return;
   const ContactSetup s = make_contact_setup(*c);
   std::size_t pairs = 0;
   for (auto _ : state) {

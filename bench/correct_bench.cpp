@@ -75,9 +75,11 @@ struct Setup {
   std::unique_ptr<volskin::VolumeCorrector> corrector;
 };
 
-Setup make_setup(const std::string& mesh, volskin::Method method, bool regions) {
+/// The case called `mesh` set up for `method`; no case (s.c null) when it is not available, the
+/// benchmark marked skipped.
+Setup make_setup(benchmark::State& state, const std::string& mesh, volskin::Method method, bool regions) {
   Setup s;
-  s.c = volskin::bench::find_bench_case(mesh);
+  s.c = volskin::bench::find_bench_case(state, mesh);
   if (!s.c) return s;
   std::vector<std::int32_t> component;
   const auto labels = face_labels(*s.c, regions, component);
@@ -119,6 +121,13 @@ Setup make_setup(const std::string& mesh, volskin::Method method, bool regions) 
   return s;
 }
 
+/// Copies `from` into `to`, of the same size, without allocating: each iteration's fresh frame.
+void copy_positions(const volskin::Positions& from, volskin::Positions& to) {
+  std::copy(from.x.begin(), from.x.end(), to.x.begin());
+  std::copy(from.y.begin(), from.y.end(), to.y.begin());
+  std::copy(from.z.begin(), from.z.end(), to.z.begin());
+}
+
 void set_counters(benchmark::State& state, const Setup& s) {
   state.counters["vertex_frames_per_s"] =
       benchmark::Counter(static_cast<double>(s.c->rest.size()), benchmark::Counter::kIsIterationInvariantRate);
@@ -127,19 +136,14 @@ void set_counters(benchmark::State& state, const Setup& s) {
 }
 
 void correct(benchmark::State& state, const std::string& mesh, volskin::Method method, bool regions) {
-  const Setup s = make_setup(mesh, method, regions);
-  if (!s.c) {
-    state.SkipWithError(("mesh " + mesh + " not available").c_str());
-    return;
-  }
+  const Setup s = make_setup(state, mesh, method, regions);
+  if (!s.c) return;
   auto scratch = s.corrector->make_scratch();
   volskin::CorrectionResult result;
   volskin::Positions work = s.frame;
   const std::array<double, 3> origin = s.anchors.empty() ? std::array<double, 3>{0, 0, 0} : s.anchors.front();
   for (auto _ : state) {
-    std::copy(s.frame.x.begin(), s.frame.x.end(), work.x.begin());
-    std::copy(s.frame.y.begin(), s.frame.y.end(), work.y.begin());
-    std::copy(s.frame.z.begin(), s.frame.z.end(), work.z.begin());
+    copy_positions(s.frame, work);
     s.corrector->correct({.positions = &work, .anchors = s.anchors, .targets = s.targets, .origin = origin}, *scratch, result);
     benchmark::DoNotOptimize(work.x.data());
     benchmark::ClobberMemory();
@@ -153,17 +157,12 @@ void correct(benchmark::State& state, const std::string& mesh, volskin::Method m
 }
 
 void frame_copy(benchmark::State& state, const std::string& mesh) {
-  const BenchCase* c = volskin::bench::find_bench_case(mesh);
-  if (!c) {
-    state.SkipWithError(("mesh " + mesh + " not available").c_str());
-    return;
-  }
+  const BenchCase* c = volskin::bench::find_bench_case(state, mesh);
+  if (!c) return;
   const volskin::Positions frame = c->rest;
   volskin::Positions work = frame;
   for (auto _ : state) {
-    std::copy(frame.x.begin(), frame.x.end(), work.x.begin());
-    std::copy(frame.y.begin(), frame.y.end(), work.y.begin());
-    std::copy(frame.z.begin(), frame.z.end(), work.z.begin());
+    copy_positions(frame, work);
     benchmark::DoNotOptimize(work.x.data());
     benchmark::ClobberMemory();
   }
@@ -172,11 +171,8 @@ void frame_copy(benchmark::State& state, const std::string& mesh) {
 }
 
 void lbs_plus_correction(benchmark::State& state, const std::string& mesh, volskin::Method method) {
-  const Setup s = make_setup(mesh, method, false);
-  if (!s.c) {
-    state.SkipWithError(("mesh " + mesh + " not available").c_str());
-    return;
-  }
+  const Setup s = make_setup(state, mesh, method, false);
+  if (!s.c) return;
   auto scratch = s.corrector->make_scratch();
   volskin::CorrectionResult result;
   volskin::Positions work = s.frame;

@@ -10,11 +10,8 @@ using volskin::bench::BenchCase;
 
 template <bool Dqs>
 void skin(benchmark::State& state, const std::string& mesh) {
-  const BenchCase* c = volskin::bench::find_bench_case(mesh);
-  if (!c) {
-    state.SkipWithError(("mesh " + mesh + " not available").c_str());
-    return;
-  }
+  const BenchCase* c = volskin::bench::find_bench_case(state, mesh);
+  if (!c) return;
   volskin::Positions out;
   out.resize(c->rest.size());
   for (auto _ : state) {

@@ -9,6 +9,16 @@
 
 namespace volskin::app {
 
+namespace {
+
+/// An option whose value is one of `choices`, its default shown in the help.
+CLI::Option* add_choice(CLI::App& cmd, const std::string& name, std::string& value,
+                        const std::vector<std::string>& choices, const std::string& help) {
+  return cmd.add_option(name, value, help)->check(CLI::IsMember(choices))->capture_default_str();
+}
+
+} // namespace
+
 void BakeFlags::add_to(CLI::App& cmd) {
   add_correction_options(cmd);
   add_region_options(cmd);
@@ -16,32 +26,30 @@ void BakeFlags::add_to(CLI::App& cmd) {
 }
 
 void BakeFlags::add_correction_options(CLI::App& cmd) {
-  method_option = cmd.add_option("--method", method,
-                                 "Correction: gradient (along the gamma-weighted volume gradient, the optimal step), "
-                                 "axes (exact x/y/z steps, 'rubber'), normal (along vertex normals, 'organic') or "
-                                 "none (plain LBS). Given explicitly, it applies to every region")
-                      ->check(CLI::IsMember({"gradient", "axes", "normal", "none"}))->capture_default_str();
-  shape_option = cmd.add_option("--shape", shape,
-                                "Shape control (docs/shape.md): share each region's change along its articulation's "
-                                "bone, bend axis and third axis with a profile along the zone: isotropic (1/3 each, "
-                                "hat on the joint), rubber (bend axis, narrow hat on the joint), muscle (0.1/0.1/0.8, "
-                                "peak on the parent bone's middle), folds (0/0.5/0.5, peaks either side of the "
-                                "joint), or none (the method's own directions). Given, it applies to every region")
-                     ->check(CLI::IsMember({"none", "isotropic", "rubber", "muscle", "folds"}))->capture_default_str();
-  cmd.add_option("--axes-split", axes_split, "axes: share each region's change by the axes' Gram values (gram) or "
-                                             "the seed's literal thirds (equal, for comparison)")
-      ->check(CLI::IsMember({"gram", "equal"}))->capture_default_str();
-  cmd.add_option("--skinning", skinning, "Skinning the correction starts from: lbs or dqs (dual quaternions)")
-      ->check(CLI::IsMember({"lbs", "dqs"}))->capture_default_str();
+  method_option = add_choice(cmd, "--method", method, {"gradient", "axes", "normal", "none"},
+                             "Correction: gradient (along the gamma-weighted volume gradient, the optimal step), "
+                             "axes (exact x/y/z steps, 'rubber'), normal (along vertex normals, 'organic') or "
+                             "none (plain LBS). Given explicitly, it applies to every region");
+  shape_option = add_choice(cmd, "--shape", shape, {"none", "isotropic", "rubber", "muscle", "folds"},
+                            "Shape control (docs/shape.md): share each region's change along its articulation's "
+                            "bone, bend axis and third axis with a profile along the zone: isotropic (1/3 each, "
+                            "hat on the joint), rubber (bend axis, narrow hat on the joint), muscle (0.1/0.1/0.8, "
+                            "peak on the parent bone's middle), folds (0/0.5/0.5, peaks either side of the "
+                            "joint), or none (the method's own directions). Given, it applies to every region");
+  add_choice(cmd, "--axes-split", axes_split, {"gram", "equal"},
+             "axes: share each region's change by the axes' Gram values (gram) or the seed's literal thirds (equal, "
+             "for comparison)");
+  add_choice(cmd, "--skinning", skinning, {"lbs", "dqs"},
+             "Skinning the correction starts from: lbs or dqs (dual quaternions)");
   cmd.add_option("--fps", fps, "Frames per second at which clips are sampled")->check(CLI::Range(0.001, 10000.0))
       ->capture_default_str();
   cmd.add_option("--clip", clips, "Bake only this clip (repeatable; default: all clips)");
   cmd.add_option("--format", formats, "Comma-separated outputs: glb, gltf, pc2")->capture_default_str();
-  cmd.add_option("--rest", rest, "Target volume: bind (bind shape), default-pose, first-frame (of each clip)")
-      ->check(CLI::IsMember({"bind", "default-pose", "first-frame"}))->capture_default_str();
-  cmd.add_option("--open", open, "Components that are not closed, consistently oriented surfaces: auto (cap small "
-                                  "holes for the volume, skip large openings), cap (always), skip (plain LBS)")
-      ->check(CLI::IsMember({"auto", "cap", "skip"}))->capture_default_str();
+  add_choice(cmd, "--rest", rest, {"bind", "default-pose", "first-frame"},
+             "Target volume: bind (bind shape), default-pose, first-frame (of each clip)");
+  add_choice(cmd, "--open", open, {"auto", "cap", "skip"},
+             "Components that are not closed, consistently oriented surfaces: auto (cap small holes for the volume, "
+             "skip large openings), cap (always), skip (plain LBS)");
   cmd.add_option("--max-cap", max_cap, "--open auto: largest cap area, as a fraction of the component's surface")
       ->check(CLI::Range(0.0, 1.0))->capture_default_str();
   cmd.add_option("--max-step", max_step, "No vertex moves more than this fraction of its region's size (bounding-box "
@@ -59,23 +67,20 @@ void BakeFlags::add_correction_options(CLI::App& cmd) {
 }
 
 void BakeFlags::add_region_options(CLI::App& cmd) {
-  contact_option = cmd.add_option("--contact", contact, "avoid: lower gamma where the posed skin touches a part of "
-                                                      "itself it was far from at rest, and re-solve where the "
-                                                      "correction would make faces intersect; off: never")
-                       ->check(CLI::IsMember({"avoid", "off"}))->capture_default_str();
+  contact_option = add_choice(cmd, "--contact", contact, {"avoid", "off"},
+                              "avoid: lower gamma where the posed skin touches a part of itself it was far from at "
+                              "rest, and re-solve where the correction would make faces intersect; off: never");
   distance_option = cmd.add_option("--contact-distance", contact_distance, "Contact falloff distance, in local mean edge "
                                                                            "lengths: gamma is lowered within it")
                         ->check(CLI::Range(0.1, 100.0))->capture_default_str();
-  cmd.add_option("--contact-scope", contact_scope, "Decide how far contact lowers gamma once per clip (clip: the same "
-                                                   "for all its frames, smoother corrections, fewer morph targets) "
-                                                   "or per frame (frame: less gamma lowered far from contact)")
-      ->check(CLI::IsMember({"clip", "frame"}))->capture_default_str();
-  cmd.add_option("--contact-parts", contact_parts, "on: intersecting face pairs between a corrected component and the "
-                                                  "other components of the same mesh (horns, eyes, teeth, open parts "
-                                                  "included) count like self-intersections in both contact stages, so "
-                                                  "the correction does not push the body through a part LBS kept clear "
-                                                  "of it; off: contact within each component only")
-      ->check(CLI::IsMember({"on", "off"}))->capture_default_str();
+  add_choice(cmd, "--contact-scope", contact_scope, {"clip", "frame"},
+             "Decide how far contact lowers gamma once per clip (clip: the same for all its frames, smoother "
+             "corrections, fewer morph targets) or per frame (frame: less gamma lowered far from contact)");
+  add_choice(cmd, "--contact-parts", contact_parts, {"on", "off"},
+             "on: intersecting face pairs between a corrected component and the other components of the same mesh "
+             "(horns, eyes, teeth, open parts included) count like self-intersections in both contact stages, so the "
+             "correction does not push the body through a part LBS kept clear of it; off: contact within each "
+             "component only");
   cmd.add_flag("--no-intersections", no_intersections, "With --contact off: do not count self-intersecting face "
                                                        "pairs per frame (faster; the report then has none)");
   cmd.add_option("--regions", regions_file,
@@ -104,12 +109,11 @@ void BakeFlags::add_output_options(CLI::App& cmd) {
   cmd.add_flag("--embed", embed, "A .gltf output embeds the input's external images as data URIs (default: copies "
                                  "them beside it; a .glb always embeds them)");
   cmd.add_flag("--no-validate", no_validate, "Skip the mesh validation before the bake");
-  cmd.add_option("--seams", seams, "Render copies of one welded vertex (UV or normal seams) that carry different skin "
-                                   "weights: weld gives them one set (their mean, top 4, renormalised) in the PC2 caches "
-                                   "and the glTF's JOINTS/WEIGHTS, so the drawn surface stays closed (the report counts "
-                                   "the changed vertices and the largest weight change); keep leaves the file's "
-                                   "weights, whose seams open under skinning. The input file is never changed")
-      ->check(CLI::IsMember({"weld", "keep"}))->capture_default_str();
+  add_choice(cmd, "--seams", seams, {"weld", "keep"},
+             "Render copies of one welded vertex (UV or normal seams) that carry different skin weights: weld gives "
+             "them one set (their mean, top 4, renormalised) in the PC2 caches and the glTF's JOINTS/WEIGHTS, so the "
+             "drawn surface stays closed (the report counts the changed vertices and the largest weight change); keep "
+             "leaves the file's weights, whose seams open under skinning. The input file is never changed");
   add_asset_root_option(cmd, asset_root, cmd.get_name() == "batch" ? "LIBRARY" : "the asset's folder");
   cmd.add_option("-j,--threads", threads, "Worker threads (default: all cores)")->check(CLI::Range(0, 1024));
   cmd.add_option("--memory", memory,

@@ -4,6 +4,7 @@
 #include <string>
 #include <vector>
 
+#include "commands.hpp"
 #include "volskin/pipeline/bake.hpp"
 
 namespace volskin::app {
@@ -54,6 +55,11 @@ private:
   CLI::Option *method_option = nullptr, *strength_option = nullptr, *exponent_option = nullptr,
               *floor_option = nullptr, *smooth_option = nullptr, *contact_option = nullptr, *distance_option = nullptr;
 };
+
+/// The arguments of bake and preview before their BakeFlags: the asset (an existing file) and
+/// -o,--output DIR.
+inline const CommandArguments bake_arguments{.input = CommandArguments::Input::existing_gltf,
+                                             .output_help = "Output folder (created if needed)"};
 
 /// Adds --asset-root DIR to a command that loads an asset (bake options do it themselves).
 /// `default_root` names the default in the help text.

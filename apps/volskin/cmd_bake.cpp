@@ -18,8 +18,7 @@ namespace volskin::app {
 
 namespace {
 
-struct BakeCommand {
-  std::string input, output;
+struct BakeCommand : CommandFiles {
   BakeFlags flags;
   bool json = false;
 };
@@ -74,55 +73,56 @@ void print_summary(const BakeSummary& s, const std::filesystem::path& out_dir) {
   fmt::print("  wrote {} files to {} in {:.2f} s\n", s.written.size(), out_dir.string(), s.seconds);
 }
 
+void run_bake(const BakeCommand& command, int& exit_code) {
+  BakeOptions options = command.flags.resolve();
+  std::filesystem::path three;
+  if (command.flags.preview) {
+    require_gltf_output(options);
+    three = find_three();
+  }
+  const ThreadLimit limit(command.flags.threads);
+  const bool show_progress = !command.flags.quiet && stderr_is_terminal();
+  if (show_progress)
+    options.progress = [](std::size_t done, std::size_t total) {
+      if (done == total || done % 8 == 0) fmt::print(stderr, "\rvolskin: frame {}/{}{}", done, total, done == total ? "\n" : "");
+    };
+  options.cancel = &stop_requested;
+  BakeSummary summary;
+  try {
+    const StopSignals signals;
+    summary = bake(command.input, command.output, options);
+  } catch (const BakeCancelled&) {
+    fmt::print(stderr, "volskin: bake stopped by {}: nothing was written\n", stop_signal == SIGINT ? "SIGINT" : "SIGTERM");
+    exit_code = 128 + static_cast<int>(stop_signal);
+    return;
+  }
+  if (command.flags.preview) write_preview(summary, command.output, {.three = three});
+  if (command.json) {
+    std::ifstream in(std::filesystem::path(command.output) / "report.json");
+    fmt::print("{}", std::string(std::istreambuf_iterator<char>(in), {}));
+  } else if (!command.flags.quiet) {
+    print_summary(summary, command.output);
+    if (command.flags.preview) fmt::print("  preview: open {} in a browser\n", (std::filesystem::path(command.output) / "index.html").string());
+  }
+  exit_code = exit_ok;
+}
+
+void add_bake_options(CLI::App& cmd, BakeCommand& command) {
+  cmd.footer("Writes DIR/<asset>.volskin.glb, DIR/<clip>/<node>.pc2, DIR/report.json, DIR/frames.csv, "
+             "DIR/volume.svg, DIR/timing.json (times and memory: estimated peak, budget, spill).\n"
+             "SIGINT/SIGTERM stop the bake cleanly (no output and no temporary file left); a second one stops at once.\n"
+             "Exit codes: 0 done, 2 bad input or option (or a bake that cannot fit in --memory), 3 output not "
+             "writable, 130/143 stopped by SIGINT/SIGTERM.");
+  command.flags.add_to(cmd);
+  command.flags.add_preview_flag(cmd);
+  cmd.add_flag("--json", command.json, "Print the summary as JSON (report.json) on stdout");
+}
+
 } // namespace
 
 void add_bake_command(CLI::App& app, int& exit_code) {
-  auto command = std::make_shared<BakeCommand>();
-  auto* cmd = app.add_subcommand("bake", "Bake one character: skin every frame of every clip, restore its volume, "
-                                         "write glTF morph targets / PC2 caches and reports");
-  cmd->add_option("asset", command->input, "Input .glb or .gltf")->required()->check(CLI::ExistingFile);
-  cmd->add_option("-o,--output", command->output, "Output folder (created if needed)")->required();
-  command->flags.add_to(*cmd);
-  command->flags.add_preview_flag(*cmd);
-  cmd->add_flag("--json", command->json, "Print the summary as JSON (report.json) on stdout");
-  cmd->footer("Writes DIR/<asset>.volskin.glb, DIR/<clip>/<node>.pc2, DIR/report.json, DIR/frames.csv, "
-              "DIR/volume.svg, DIR/timing.json (times and memory: estimated peak, budget, spill).\n"
-              "SIGINT/SIGTERM stop the bake cleanly (no output and no temporary file left); a second one stops at once.\n"
-              "Exit codes: 0 done, 2 bad input or option (or a bake that cannot fit in --memory), 3 output not "
-              "writable, 130/143 stopped by SIGINT/SIGTERM.");
-  cmd->callback([command, &exit_code] {
-    BakeOptions options = command->flags.resolve();
-    std::filesystem::path three;
-    if (command->flags.preview) {
-      require_gltf_output(options);
-      three = find_three();
-    }
-    const ThreadLimit limit(command->flags.threads);
-    const bool show_progress = !command->flags.quiet && stderr_is_terminal();
-    if (show_progress)
-      options.progress = [](std::size_t done, std::size_t total) {
-        if (done == total || done % 8 == 0) fmt::print(stderr, "\rvolskin: frame {}/{}{}", done, total, done == total ? "\n" : "");
-      };
-    options.cancel = &stop_requested;
-    BakeSummary summary;
-    try {
-      const StopSignals signals;
-      summary = bake(command->input, command->output, options);
-    } catch (const BakeCancelled&) {
-      fmt::print(stderr, "volskin: bake stopped by {}: nothing was written\n", stop_signal == SIGINT ? "SIGINT" : "SIGTERM");
-      exit_code = 128 + static_cast<int>(stop_signal);
-      return;
-    }
-    if (command->flags.preview) write_preview(summary, command->output, {.three = three});
-    if (command->json) {
-      std::ifstream in(std::filesystem::path(command->output) / "report.json");
-      fmt::print("{}", std::string(std::istreambuf_iterator<char>(in), {}));
-    } else if (!command->flags.quiet) {
-      print_summary(summary, command->output);
-      if (command->flags.preview) fmt::print("  preview: open {} in a browser\n", (std::filesystem::path(command->output) / "index.html").string());
-    }
-    exit_code = exit_ok;
-  });
+  add_command(app, exit_code, "bake", "Bake one character: skin every frame of every clip, restore its volume, write "
+              "glTF morph targets / PC2 caches and reports", bake_arguments, add_bake_options, run_bake);
 }
 
 } // namespace volskin::app

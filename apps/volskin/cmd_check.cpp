@@ -18,8 +18,7 @@ namespace volskin::app {
 
 namespace {
 
-struct CheckCommand {
-  std::string input;
+struct CheckCommand : CommandFiles {
   bool json = false;
   bool poses = false;
   BakeFlags flags;  ///< --poses corrects each frame as `bake` would with these options
@@ -160,20 +159,21 @@ void run_check(const CheckCommand& command, int& exit_code) {
   exit_code = ok && poses_ok ? exit_ok : exit_problems;
 }
 
+void add_check_options(CLI::App& cmd, CheckCommand& command) {
+  cmd.footer("--poses samples and corrects every frame exactly as `bake` with the same options would (the bake "
+             "options above), without writing anything.");
+  cmd.add_flag("--json", command.json, "machine-readable report on stdout (top-level \"ok\", one entry per component)");
+  cmd.add_flag("--poses", command.poses,
+               "also count self-intersections on sampled frames of every clip, for LBS and after the volume correction");
+  command.flags.add_to(cmd);
+}
+
 } // namespace
 
 void add_check_command(CLI::App& app, int& exit_code) {
-  auto command = std::make_shared<CheckCommand>();
-  auto* cmd = app.add_subcommand("check", "Validate an asset before a bake: closed, 2-manifold, outward, free of "
-                                          "self-intersections (exact predicates). Exit 0 clean, 1 problems, 2 unusable.");
-  cmd->add_option("asset", command->input, "glTF file (.gltf or .glb)")->required();
-  cmd->add_flag("--json", command->json, "machine-readable report on stdout (top-level \"ok\", one entry per component)");
-  cmd->add_flag("--poses", command->poses,
-                "also count self-intersections on sampled frames of every clip, for LBS and after the volume correction");
-  command->flags.add_to(*cmd);
-  cmd->footer("--poses samples and corrects every frame exactly as `bake` with the same options would (the bake "
-              "options above), without writing anything.");
-  cmd->callback([command, &exit_code] { run_check(*command, exit_code); });
+  add_command(app, exit_code, "check", "Validate an asset before a bake: closed, 2-manifold, outward, free of "
+              "self-intersections (exact predicates). Exit 0 clean, 1 problems, 2 unusable.", {}, add_check_options,
+              run_check);
 }
 
 } // namespace volskin::app

@@ -19,9 +19,7 @@ namespace volskin::app {
 
 namespace {
 
-struct InfoCommand {
-  std::string asset_root;
-  std::string input;
+struct InfoCommand : CommandFiles {
   bool json = false;
   double fps = 30.0;
 };
@@ -253,7 +251,7 @@ void print_info_text(const InfoCommand& command, const AssetInfo& info) {
   for (const std::string& w : model.warnings) fmt::print("warning: {}\n", w);
 }
 
-void run_info(const InfoCommand& command) {
+void run_info(const InfoCommand& command, int& exit_code) {
   const Asset asset = load_gltf(command.input, {.asset_root = command.asset_root});
   const Character character = build_character(asset);
   const VolumeModel model = volume_model(asset, character);
@@ -263,24 +261,22 @@ void run_info(const InfoCommand& command) {
   const AssetInfo info{asset, character, model, meshes, clips};
   if (command.json) print_info_json(command, info);
   else print_info_text(command, info);
+  exit_code = exit_ok;
+}
+
+void add_info_options(CLI::App& cmd, InfoCommand& command) {
+  cmd.add_flag("--json", command.json, "Print one JSON object on stdout");
+  cmd.add_option("--fps", command.fps, "Frame rate at which clips are sampled")
+      ->capture_default_str()
+      ->check(CLI::Range(0.001, 10000.0));
 }
 
 } // namespace
 
 void add_info_command(CLI::App& app, int& exit_code) {
-  auto command = std::make_shared<InfoCommand>();
-  auto* cmd = app.add_subcommand("info", "Describe an asset: meshes, welded topology, skins, clips and the volume "
-                                         "each clip loses under linear blend skinning");
-  cmd->add_option("asset", command->input, "Input .glb or .gltf")->required()->check(CLI::ExistingFile);
-  add_asset_root_option(*cmd, command->asset_root, "the asset's folder");
-  cmd->add_flag("--json", command->json, "Print one JSON object on stdout");
-  cmd->add_option("--fps", command->fps, "Frame rate at which clips are sampled")
-      ->capture_default_str()
-      ->check(CLI::Range(0.001, 10000.0));
-  cmd->callback([command, &exit_code] {
-    run_info(*command);
-    exit_code = exit_ok;
-  });
+  const CommandArguments arguments{.input = CommandArguments::Input::existing_gltf, .asset_root = "the asset's folder"};
+  add_command(app, exit_code, "info", "Describe an asset: meshes, welded topology, skins, clips and the volume each "
+              "clip loses under linear blend skinning", arguments, add_info_options, run_info);
 }
 
 } // namespace volskin::app

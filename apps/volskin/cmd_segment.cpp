@@ -23,9 +23,8 @@ namespace volskin::app {
 
 namespace {
 
-struct SegmentCommand {
-  std::string asset_root;
-  std::string input, output, preview, pieces, method = "sdf";
+struct SegmentCommand : CommandFiles {
+  std::string preview, pieces, method = "sdf";
   int regions = 5;
   double min_area = 0.02, explode = 0.25;
   bool json = false;
@@ -245,47 +244,46 @@ void run_segment(const SegmentCommand& command, int& exit_code) {
   exit_code = exit_ok;
 }
 
+void add_segment_options(CLI::App& cmd, SegmentCommand& command) {
+  cmd.add_option("--method", command.method, "sdf (shape diameter function, skeleton-guided), bones, or joints (articulation zones; bake --regions joints segments this way on the fly)")
+      ->capture_default_str();
+  cmd.add_option("--regions", command.regions, "clusters k of the SDF segmentation")->capture_default_str();
+  cmd.add_option("--min-area", command.min_area, "regions below this fraction of the area are merged")
+      ->capture_default_str();
+  cmd.add_option("--preview", command.preview,
+                 "also write a PLY coloured by region, and FILE.gamma.ply coloured by γ");
+  cmd.add_option("--pieces", command.pieces,
+                 "also write a PLY of each region's closed piece (its faces and the caps bake --regions measures), "
+                 "one colour per region, moved apart by --explode");
+  cmd.add_option("--explode", command.explode,
+                 "--pieces: move each piece away from the centre by this fraction of its centre's offset")
+      ->capture_default_str();
+  cmd.add_flag("--json", command.json,
+               "machine-readable summary: \"regions\": [{name, faces, area_fraction, rest_volume (of its closed "
+               "piece, world units, as in bake's report.json), piece, cap_triangles, settings}]");
+  cmd.add_option("--region-settings", command.region_settings,
+                 "JSON file as for bake ({\"regions\": {\"<name>\": {...}, \"*\": {...}}}): stored with the regions")
+      ->check(CLI::ExistingFile);
+  cmd.add_option("--correction", command.correction, "correction method stored with every region")
+      ->check(CLI::IsMember({"gradient", "axes", "normal", "none"}));
+  cmd.add_option("--shape", command.shape, "shape control preset stored with every region (docs/shape.md)")
+      ->check(CLI::IsMember({"none", "isotropic", "rubber", "muscle", "folds"}));
+  cmd.add_option("--strength", command.strength, "fraction of the volume change restored, stored with every region")
+      ->check(CLI::Range(0.0, 1000.0));
+  cmd.add_option("--gamma-exponent", command.gamma_exponent, "gamma exponent stored with every region")
+      ->check(CLI::PositiveNumber);
+  cmd.add_option("--gamma-floor", command.gamma_floor, "gamma floor stored with every region")
+      ->check(CLI::Range(0.0, 1.0));
+  cmd.add_option("--gamma-smooth", command.gamma_smooth, "gamma smoothing steps stored with every region")
+      ->check(CLI::Range(0, 1000));
+}
+
 } // namespace
 
 void add_segment_command(CLI::App& app, int& exit_code) {
-  auto command = std::make_shared<SegmentCommand>();
-  auto* cmd = app.add_subcommand("segment", "Segment the largest skinned part into body regions with their own "
-                                            "γ maps, saved as an OpenMesh .om RegionMesh.");
-  cmd->add_option("asset", command->input, "glTF file (.gltf or .glb)")->required();
-  add_asset_root_option(*cmd, command->asset_root, "the asset's folder");
-  cmd->add_option("-o,--output", command->output, "RegionMesh file to write (.om)")->required();
-  cmd->add_option("--method", command->method, "sdf (shape diameter function, skeleton-guided), bones, or joints (articulation zones; bake --regions joints segments this way on the fly)")
-      ->capture_default_str();
-  cmd->add_option("--regions", command->regions, "clusters k of the SDF segmentation")->capture_default_str();
-  cmd->add_option("--min-area", command->min_area, "regions below this fraction of the area are merged")
-      ->capture_default_str();
-  cmd->add_option("--preview", command->preview,
-                  "also write a PLY coloured by region, and FILE.gamma.ply coloured by γ");
-  cmd->add_option("--pieces", command->pieces,
-                  "also write a PLY of each region's closed piece (its faces and the caps bake --regions measures), "
-                  "one colour per region, moved apart by --explode");
-  cmd->add_option("--explode", command->explode,
-                  "--pieces: move each piece away from the centre by this fraction of its centre's offset")
-      ->capture_default_str();
-  cmd->add_flag("--json", command->json,
-                "machine-readable summary: \"regions\": [{name, faces, area_fraction, rest_volume (of its closed "
-                "piece, world units, as in bake's report.json), piece, cap_triangles, settings}]");
-  cmd->add_option("--region-settings", command->region_settings,
-                  "JSON file as for bake ({\"regions\": {\"<name>\": {...}, \"*\": {...}}}): stored with the regions")
-      ->check(CLI::ExistingFile);
-  cmd->add_option("--correction", command->correction, "correction method stored with every region")
-      ->check(CLI::IsMember({"gradient", "axes", "normal", "none"}));
-  cmd->add_option("--shape", command->shape, "shape control preset stored with every region (docs/shape.md)")
-      ->check(CLI::IsMember({"none", "isotropic", "rubber", "muscle", "folds"}));
-  cmd->add_option("--strength", command->strength, "fraction of the volume change restored, stored with every region")
-      ->check(CLI::Range(0.0, 1000.0));
-  cmd->add_option("--gamma-exponent", command->gamma_exponent, "gamma exponent stored with every region")
-      ->check(CLI::PositiveNumber);
-  cmd->add_option("--gamma-floor", command->gamma_floor, "gamma floor stored with every region")
-      ->check(CLI::Range(0.0, 1.0));
-  cmd->add_option("--gamma-smooth", command->gamma_smooth, "gamma smoothing steps stored with every region")
-      ->check(CLI::Range(0, 1000));
-  cmd->callback([command, &exit_code] { run_segment(*command, exit_code); });
+  const CommandArguments arguments{.asset_root = "the asset's folder", .output_help = "RegionMesh file to write (.om)"};
+  add_command(app, exit_code, "segment", "Segment the largest skinned part into body regions with their own γ maps, "
+              "saved as an OpenMesh .om RegionMesh.", arguments, add_segment_options, run_segment);
 }
 
 } // namespace volskin::app

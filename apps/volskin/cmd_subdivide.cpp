@@ -16,9 +16,7 @@ namespace volskin::app {
 
 namespace {
 
-struct SubdivideCommand {
-  std::string asset_root;
-  std::string input, output;
+struct SubdivideCommand : CommandFiles {
   int levels = 1;
   bool json = false;
 };
@@ -58,19 +56,20 @@ void run_subdivide(const SubdivideCommand& command, int& exit_code) {
   exit_code = exit_ok;
 }
 
+void add_subdivide_options(CLI::App& cmd, SubdivideCommand& command) {
+  cmd.add_option("--levels", command.levels, "subdivision levels, 1 to 6 (each multiplies the triangles by 4)")
+      ->capture_default_str();
+  cmd.add_flag("--json", command.json, "machine-readable summary");
+}
+
 } // namespace
 
 void add_subdivide_command(CLI::App& app, int& exit_code) {
-  auto command = std::make_shared<SubdivideCommand>();
-  auto* cmd = app.add_subcommand("subdivide", "Loop-subdivide every welded mesh of a rigged asset, interpolating skin "
-                                              "weights (4 per vertex), morph targets and γ; skeleton and clips are kept.");
-  cmd->add_option("asset", command->input, "glTF file (.gltf or .glb)")->required();
-  add_asset_root_option(*cmd, command->asset_root, "the asset's folder");
-  cmd->add_option("-o,--output", command->output, "glTF file to write (.glb or .gltf)")->required();
-  cmd->add_option("--levels", command->levels, "subdivision levels, 1 to 6 (each multiplies the triangles by 4)")
-      ->capture_default_str();
-  cmd->add_flag("--json", command->json, "machine-readable summary");
-  cmd->callback([command, &exit_code] { run_subdivide(*command, exit_code); });
+  const CommandArguments arguments{.asset_root = "the asset's folder",
+                                   .output_help = "glTF file to write (.glb or .gltf)"};
+  add_command(app, exit_code, "subdivide", "Loop-subdivide every welded mesh of a rigged asset, interpolating skin "
+              "weights (4 per vertex), morph targets and γ; skeleton and clips are kept.", arguments,
+              add_subdivide_options, run_subdivide);
 }
 
 } // namespace volskin::app

@@ -13,15 +13,17 @@ namespace volskin::app {
 
 namespace {
 
-struct SynthCommand {
-  std::string kind, output, axis = "y";
+struct SynthCommand : CommandFiles {
+  const CLI::App* cli = nullptr;  ///< the subcommand: which options were given
+  std::string kind, axis = "y";
   std::size_t vertices = 5'000;
   std::uint64_t seed = 1;
   double radius = 0.3, length = 2.0;
   bool json = false;
 };
 
-void run_synth(const SynthCommand& command, const CLI::App& cli, int& exit_code) {
+void run_synth(const SynthCommand& command, int& exit_code) {
+  const CLI::App& cli = *command.cli;
   if (command.kind != "quadruped" && command.kind != "tube")
     throw OptionError("the creature must be quadruped or tube, not '" + command.kind + "'");
   if (!has_gltf_extension(command.output))
@@ -60,23 +62,26 @@ void run_synth(const SynthCommand& command, const CLI::App& cli, int& exit_code)
   exit_code = exit_ok;
 }
 
+void add_synth_options(CLI::App& cmd, SynthCommand& command) {
+  command.cli = &cmd;
+  cmd.add_option("kind", command.kind, "quadruped or tube")->required();
+  cmd.add_option("--vertices", command.vertices,
+                 fmt::format("vertex count, {} to {} (the result is within 10 %)", synth_min_vertices, synth_max_vertices))
+      ->capture_default_str();
+  cmd.add_option("--seed", command.seed, "quadruped: proportions vary with the seed")->capture_default_str();
+  cmd.add_option("--axis", command.axis, "tube: x, y, z or diagonal")->capture_default_str();
+  cmd.add_option("--radius", command.radius, "tube radius")->capture_default_str();
+  cmd.add_option("--length", command.length, "tube length between the cap centres")->capture_default_str();
+  cmd.add_flag("--json", command.json, "machine-readable summary");
+}
+
 } // namespace
 
 void add_synth_command(CLI::App& app, int& exit_code) {
-  auto command = std::make_shared<SynthCommand>();
-  auto* cmd = app.add_subcommand("synth", "Generate a closed, skinned and animated creature: a quadruped (walk, gallop, "
-                                          "sit) or a two-bone tube (bend, twist, twist_small).");
-  cmd->add_option("kind", command->kind, "quadruped or tube")->required();
-  cmd->add_option("-o,--output", command->output, "glTF file to write (.glb or .gltf)")->required();
-  cmd->add_option("--vertices", command->vertices,
-                  fmt::format("vertex count, {} to {} (the result is within 10 %)", synth_min_vertices, synth_max_vertices))
-      ->capture_default_str();
-  cmd->add_option("--seed", command->seed, "quadruped: proportions vary with the seed")->capture_default_str();
-  cmd->add_option("--axis", command->axis, "tube: x, y, z or diagonal")->capture_default_str();
-  cmd->add_option("--radius", command->radius, "tube radius")->capture_default_str();
-  cmd->add_option("--length", command->length, "tube length between the cap centres")->capture_default_str();
-  cmd->add_flag("--json", command->json, "machine-readable summary");
-  cmd->callback([command, cmd, &exit_code] { run_synth(*command, *cmd, exit_code); });
+  // The positional "kind" is the synth's own (add_synth_options); the help lists positionals apart.
+  add_command(app, exit_code, "synth", "Generate a closed, skinned and animated creature: a quadruped (walk, gallop, "
+              "sit) or a two-bone tube (bend, twist, twist_small).", {.input = CommandArguments::Input::none,
+              .output_help = "glTF file to write (.glb or .gltf)"}, add_synth_options, run_synth);
 }
 
 } // namespace volskin::app

@@ -5,6 +5,7 @@
 #include <fmt/core.h>
 #include <map>
 
+#include "../core/detail/enum_names.hpp"
 #include "volskin/core/error.hpp"
 #include "volskin/core/corrector/gamma.hpp"
 
@@ -495,20 +496,14 @@ void CorrectionModel::pose_points(std::span<const Affine> joints, std::vector<Ve
   origin = pose(origin_);
 }
 
-std::string to_string(OpenPolicy policy) {
-  switch (policy) {
-    case OpenPolicy::skip: return "skip";
-    case OpenPolicy::cap: return "cap";
-    case OpenPolicy::automatic: return "auto";
-  }
-  return "unknown";
-}
+constexpr detail::EnumName<OpenPolicy> open_policy_names[] = {
+    {OpenPolicy::skip, "skip"}, {OpenPolicy::cap, "cap"}, {OpenPolicy::automatic, "auto"}};
+
+std::string to_string(OpenPolicy policy) { return detail::name_of(open_policy_names, policy); }
 
 OpenPolicy parse_open_policy(const std::string& text) {
-  if (text == "skip") return OpenPolicy::skip;
-  if (text == "cap") return OpenPolicy::cap;
-  if (text == "auto") return OpenPolicy::automatic;
-  throw OptionError(fmt::format("unknown open-component policy '{}' (auto, cap, skip)", text));
+  return detail::value_named(open_policy_names, text,
+                             fmt::format("unknown open-component policy '{}' (auto, cap, skip)", text));
 }
 
 std::string to_string(Skinning skinning) { return skinning == Skinning::dqs ? "dqs" : "lbs"; }

@@ -1,6 +1,7 @@
 #include "volskin/pipeline/bake.hpp"
 #include "bake_detail.hpp"
 #include "vertex_data.hpp"
+#include "../core/detail/enum_names.hpp"
 
 #include <algorithm>
 #include <cctype>
@@ -59,39 +60,25 @@ std::string unique_file_name(std::string name, int index, std::vector<std::strin
   return name;
 }
 
+constexpr detail::EnumName<OutputFormat> format_names[] = {
+    {OutputFormat::glb, "glb"}, {OutputFormat::gltf, "gltf"}, {OutputFormat::pc2, "pc2"}};
+constexpr detail::EnumName<RestReference> rest_names[] = {
+    {RestReference::bind, "bind"}, {RestReference::default_pose, "default-pose"}, {RestReference::first_frame, "first-frame"}};
+
 } // namespace
 
 OutputFormat parse_format(const std::string& text) {
-  if (text == "glb") return OutputFormat::glb;
-  if (text == "gltf") return OutputFormat::gltf;
-  if (text == "pc2") return OutputFormat::pc2;
-  throw OptionError(fmt::format("unknown output format '{}' (glb, gltf, pc2)", text));
+  return detail::value_named(format_names, text, fmt::format("unknown output format '{}' (glb, gltf, pc2)", text));
 }
 
 RestReference parse_rest(const std::string& text) {
-  if (text == "bind") return RestReference::bind;
-  if (text == "default-pose") return RestReference::default_pose;
-  if (text == "first-frame") return RestReference::first_frame;
-  throw OptionError(fmt::format("unknown rest reference '{}' (bind, default-pose, first-frame)", text));
+  return detail::value_named(rest_names, text,
+                             fmt::format("unknown rest reference '{}' (bind, default-pose, first-frame)", text));
 }
 
-std::string to_string(RestReference rest) {
-  switch (rest) {
-    case RestReference::bind: return "bind";
-    case RestReference::default_pose: return "default-pose";
-    case RestReference::first_frame: return "first-frame";
-  }
-  return "unknown";
-}
+std::string to_string(RestReference rest) { return detail::name_of(rest_names, rest); }
 
-std::string to_string(OutputFormat format) {
-  switch (format) {
-    case OutputFormat::glb: return "glb";
-    case OutputFormat::gltf: return "gltf";
-    case OutputFormat::pc2: return "pc2";
-  }
-  return "unknown";
-}
+std::string to_string(OutputFormat format) { return detail::name_of(format_names, format); }
 
 namespace {
 

@@ -4,6 +4,7 @@
 #include <fmt/core.h>
 #include <numbers>
 
+#include "../core/detail/enum_names.hpp"
 #include "rig.hpp"
 #include "volskin/core/error.hpp"
 #include "volskin/synth/synth.hpp"
@@ -103,25 +104,16 @@ TubeMesh tube_mesh(const RingLayout& layout, const Frame& frame, double radius, 
   return mesh;
 }
 
+constexpr detail::EnumName<TubeAxis> axis_names[] = {
+    {TubeAxis::x, "x"}, {TubeAxis::y, "y"}, {TubeAxis::z, "z"}, {TubeAxis::diagonal, "diagonal"}};
+
 } // namespace
 
 TubeAxis parse_tube_axis(const std::string& text) {
-  if (text == "x") return TubeAxis::x;
-  if (text == "y") return TubeAxis::y;
-  if (text == "z") return TubeAxis::z;
-  if (text == "diagonal") return TubeAxis::diagonal;
-  throw OptionError("--axis must be x, y, z or diagonal, not '" + text + "'");
+  return detail::value_named(axis_names, text, "--axis must be x, y, z or diagonal, not '" + text + "'");
 }
 
-std::string to_string(TubeAxis axis) {
-  switch (axis) {
-    case TubeAxis::x: return "x";
-    case TubeAxis::y: return "y";
-    case TubeAxis::z: return "z";
-    case TubeAxis::diagonal: return "diagonal";
-  }
-  return "y";
-}
+std::string to_string(TubeAxis axis) { return detail::name_of(axis_names, axis, "y"); }
 
 Asset synth_tube(const TubeOptions& options) {
   if (options.vertices < synth_min_vertices || options.vertices > synth_max_vertices)

@@ -3,6 +3,9 @@
 #include <cmath>
 #include <map>
 #include <numbers>
+#include <utility>
+
+#include "volskin/synth/synth.hpp"
 
 namespace volskin::test {
 
@@ -21,26 +24,8 @@ SurfaceMesh unit_cube() {
 }
 
 SurfaceMesh cylinder(int rings, int segments, double radius, double length) {
-  SurfaceMesh m;
-  for (int r = 0; r <= rings; ++r)
-    for (int s = 0; s < segments; ++s) {
-      const double a = 2 * std::numbers::pi * s / segments;
-      push(m.positions, radius * std::cos(a), length * r / rings, -radius * std::sin(a));
-    }
-  const int bottom = (rings + 1) * segments, top = bottom + 1;
-  push(m.positions, 0, 0, 0);
-  push(m.positions, 0, length, 0);
-  auto at = [&](int r, int s) { return r * segments + (s % segments); };
-  for (int r = 0; r < rings; ++r)
-    for (int s = 0; s < segments; ++s) {
-      m.triangles.push_back({at(r, s), at(r, s + 1), at(r + 1, s + 1)});
-      m.triangles.push_back({at(r, s), at(r + 1, s + 1), at(r + 1, s)});
-    }
-  for (int s = 0; s < segments; ++s) {
-    m.triangles.push_back({bottom, at(0, s + 1), at(0, s)});
-    m.triangles.push_back({top, at(rings, s), at(rings, s + 1)});
-  }
-  return m;
+  ClosedSurface c = capped_cylinder(rings, segments, radius, length);
+  return {std::move(c.positions), std::move(c.triangles)};
 }
 
 SurfaceMesh joined(const SurfaceMesh& a, const SurfaceMesh& b, double dx, double dy, double dz) {

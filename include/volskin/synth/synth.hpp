@@ -51,6 +51,16 @@ Asset synth_quadruped(const QuadrupedOptions& options = {});
 /// \throw OptionError when vertices is out of range, radius ≤ 0 or length ≤ 0.
 Asset synth_tube(const TubeOptions& options = {});
 
+/// A closed surface: positions and outward triangles.
+struct ClosedSurface {
+  Positions positions;              ///< the vertices
+  std::vector<Triangle> triangles;  ///< outward oriented
+};
+/// A closed cylinder along +y from y = 0 to y = length: `rings` + 1 rings of `segments` vertices
+/// (ring r at y = length · r / rings, vertex s at the angle 2π s / segments from +x towards −z),
+/// then the centres of the caps at y = 0 and y = length, joined to the end rings by fans.
+ClosedSurface capped_cylinder(int rings, int segments, double radius, double length);
+
 /// "x", "y", "z", "diagonal". \throw OptionError otherwise.
 TubeAxis parse_tube_axis(const std::string& text);
 /// The option spelling: "x", "y", "z", "diagonal".

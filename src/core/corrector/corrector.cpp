@@ -1,4 +1,5 @@
 #include "corrector_impl.hpp"
+#include "../detail/enum_names.hpp"
 #include "../detail/union_find.hpp"
 
 #include <algorithm>
@@ -444,42 +445,30 @@ Status CorrectionResult::worst() const noexcept {
   return w;
 }
 
-std::string to_string(Method method) {
-  switch (method) {
-    case Method::none: return "none";
-    case Method::axes: return "axes";
-    case Method::gradient: return "gradient";
-    case Method::normal: return "normal";
-  }
-  return "unknown";
-}
+namespace {
 
-std::string to_string(AxesSplit split) { return split == AxesSplit::gram ? "gram" : "equal"; }
+constexpr detail::EnumName<Method> method_names[] = {
+    {Method::none, "none"}, {Method::axes, "axes"}, {Method::gradient, "gradient"}, {Method::normal, "normal"}};
+constexpr detail::EnumName<AxesSplit> axes_split_names[] = {{AxesSplit::gram, "gram"}, {AxesSplit::equal, "equal"}};
+constexpr detail::EnumName<Status> status_names[] = {
+    {Status::ok, "ok"}, {Status::gamma_zero, "gamma_zero"}, {Status::no_gradient, "no_gradient"},
+    {Status::step_limited, "step_limited"}, {Status::not_converged, "not_converged"}, {Status::non_finite, "non_finite"}};
 
-std::string to_string(Status status) {
-  switch (status) {
-    case Status::ok: return "ok";
-    case Status::gamma_zero: return "gamma_zero";
-    case Status::no_gradient: return "no_gradient";
-    case Status::step_limited: return "step_limited";
-    case Status::not_converged: return "not_converged";
-    case Status::non_finite: return "non_finite";
-  }
-  return "unknown";
-}
+} // namespace
+
+std::string to_string(Method method) { return detail::name_of(method_names, method); }
+
+std::string to_string(AxesSplit split) { return detail::name_of(axes_split_names, split); }
+
+std::string to_string(Status status) { return detail::name_of(status_names, status); }
 
 Method parse_method(const std::string& text) {
-  if (text == "none") return Method::none;
-  if (text == "axes") return Method::axes;
-  if (text == "gradient") return Method::gradient;
-  if (text == "normal") return Method::normal;
-  throw OptionError("unknown correction method '" + text + "' (expected none, axes, gradient or normal)");
+  return detail::value_named(method_names, text,
+                             "unknown correction method '" + text + "' (expected none, axes, gradient or normal)");
 }
 
 AxesSplit parse_axes_split(const std::string& text) {
-  if (text == "gram") return AxesSplit::gram;
-  if (text == "equal") return AxesSplit::equal;
-  throw OptionError("unknown axes split '" + text + "' (expected gram or equal)");
+  return detail::value_named(axes_split_names, text, "unknown axes split '" + text + "' (expected gram or equal)");
 }
 
 } // namespace volskin

@@ -1,0 +1,19 @@
+#include "commands.hpp"
+
+#include "bake_options.hpp"
+
+namespace volskin::app {
+
+CLI::App* add_subcommand(CLI::App& app, const std::string& name, const std::string& description,
+                         const CommandArguments& arguments, CommandFiles& files) {
+  CLI::App* cmd = app.add_subcommand(name, description);
+  using Input = CommandArguments::Input;
+  if (arguments.input == Input::gltf) cmd->add_option("asset", files.input, "glTF file (.gltf or .glb)")->required();
+  if (arguments.input == Input::existing_gltf)
+    cmd->add_option("asset", files.input, "Input .glb or .gltf")->required()->check(CLI::ExistingFile);
+  if (!arguments.asset_root.empty()) add_asset_root_option(*cmd, files.asset_root, arguments.asset_root);
+  if (!arguments.output_help.empty()) cmd->add_option("-o,--output", files.output, arguments.output_help)->required();
+  return cmd;
+}
+
+} // namespace volskin::app
