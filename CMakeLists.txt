@@ -10,8 +10,17 @@ set(VOLSKIN_SANITIZE "" CACHE STRING
 option(VOLSKIN_FUZZ "Build the libFuzzer targets in fuzz/ (clang only; implies VOLSKIN_SANITIZE=address,undefined)" OFF)
 option(VOLSKIN_TINYGLTF_FROM_HEADER
   "Compile tinygltf from Debian's header into the build (instrumented by the sanitizers) instead of linking its shared library" OFF)
+option(VOLSKIN_PCH "Precompiled headers for the heavy third-party headers: CLI11, nlohmann/json and fmt in the
+  commands, Boost.Test, json and fmt in the tests (CONTRIBUTING.md: ccache needs sloppiness pch_defines,time_macros)" ON)
 set(VOLSKIN_DATA_DEFAULT "${CMAKE_CURRENT_SOURCE_DIR}/../shared/data" CACHE PATH
     "Shared test assets (overridden at run time by the VOLSKIN_DATA environment variable)")
+
+# ccache caches a translation unit that uses a precompiled header only with sloppiness
+# pch_defines,time_macros: a ccache launcher (CMAKE_CXX_COMPILER_LAUNCHER=ccache) gets them here.
+if(VOLSKIN_PCH AND CMAKE_CXX_COMPILER_LAUNCHER MATCHES "(^|/)ccache$")
+  set(CMAKE_CXX_COMPILER_LAUNCHER ${CMAKE_COMMAND} -E env CCACHE_SLOPPINESS=pch_defines,time_macros
+    ${CMAKE_CXX_COMPILER_LAUNCHER})
+endif()
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
@@ -165,6 +174,10 @@ target_link_libraries(volskin_commands PUBLIC volskin_pipeline CLI11::CLI11 fmt:
   PRIVATE volskin_warnings)
 add_executable(volskin apps/volskin/main.cpp)
 target_link_libraries(volskin PRIVATE volskin_commands volskin_warnings CLI11::CLI11 fmt::fmt nlohmann_json::nlohmann_json)
+# CLI11 alone takes about 4.5 s per translation unit here: compiled once for the commands.
+if(VOLSKIN_PCH)
+  target_precompile_headers(volskin_commands PRIVATE <CLI/CLI.hpp> <nlohmann/json.hpp> <fmt/core.h>)
+endif()
 
 # The Python module volskin (python/): build/python/volskin.
 if(VOLSKIN_PYTHON)
@@ -227,12 +240,27 @@ if(VOLSKIN_BUILD_TESTS)
   target_compile_definitions(volskin_test_support PUBLIC BOOST_TEST_DYN_LINK
     VOLSKIN_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}" VOLSKIN_DATA_DEFAULT="${VOLSKIN_DATA_DEFAULT}"
     VOLSKIN_APP="$<TARGET_FILE:volskin>")
+  # Boost.Test, json and fmt compiled once for the support library and once for the tests (the
+  # first test's, which the others reuse: executables and libraries differ in -fPIE / -fPIC). A
+  # test's `#define BOOST_TEST_MODULE` then comes after Boost.Test's headers and makes no main():
+  # tests/support/test_main.cpp gives it one (the linker takes it only where the test has none).
+  set(test_pch_headers <boost/test/unit_test.hpp> <nlohmann/json.hpp> <fmt/core.h>)
+  set(test_pch_host "")
+  if(VOLSKIN_PCH)
+    target_precompile_headers(volskin_test_support PRIVATE ${test_pch_headers})
+  endif()
   foreach(test_source ${test_sources})
     get_filename_component(test_name ${test_source} NAME_WE)
     add_executable(${test_name} ${test_source})
     target_link_libraries(${test_name} PRIVATE volskin_test_support volskin_warnings fmt::fmt
       nlohmann_json::nlohmann_json)
     add_dependencies(${test_name} volskin)
+    if(VOLSKIN_PCH AND test_pch_host STREQUAL "")
+      set(test_pch_host ${test_name})
+      target_precompile_headers(${test_name} PRIVATE ${test_pch_headers})
+    elseif(VOLSKIN_PCH)
+      target_precompile_headers(${test_name} REUSE_FROM ${test_pch_host})
+    endif()
     # A long test executable is split into CTest entries by Boost.Test labels, so that ctest -j
     # keeps every core busy to the end: the cases labelled L (`*boost::unit_test::label("L")`)
     # run as the entry <test>.L, every case without a label as <test>. An entry that matches no

@@ -36,7 +36,7 @@ void write_bytes(const fs::path& file, const std::string& bytes) {
   std::ofstream(file, std::ios::binary).write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
 }
 
-std::string quoted(const fs::path& file) { return "'" + file.string() + "'"; }
+using test::quoted;
 
 /// The limb saved as .gltf (one embedded buffer), its JSON edited by `edit`, as `name`.
 /// `replace` then substitutes text in the dump (for numbers JSON values cannot hold, like 1e400).

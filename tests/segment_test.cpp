@@ -203,7 +203,7 @@ BOOST_AUTO_TEST_CASE(fox_sdf_is_valid, *boost::unit_test::label("sdf")) {
 
 namespace {
 
-std::string quoted(const std::filesystem::path& p) { return "'" + p.string() + "'"; }
+using test::quoted;
 
 nlohmann::json read_json(const std::filesystem::path& file) {
   std::ifstream in(file);

@@ -111,4 +111,13 @@ int run_command(const std::string& command, std::string& output) {
   return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
 }
 
+std::string quoted(const std::filesystem::path& path) {
+  // Appended, not `"'" + …`: GCC 12 takes that concatenation for an overflow (-Wstringop-overflow,
+  // -Warray-bounds) once libstdc++ comes from a precompiled header.
+  std::string text = "'";
+  text += path.string();
+  text += '\'';
+  return text;
+}
+
 } // namespace volskin::test

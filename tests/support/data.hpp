@@ -46,5 +46,7 @@ std::string read_bytes(const std::filesystem::path& file);
 int spawn_app(const std::vector<std::string>& args);
 /// Runs a shell command, returns its exit status; stdout+stderr captured into output.
 int run_command(const std::string& command, std::string& output);
+/// `path` in single quotes, for a shell command line (run_command).
+std::string quoted(const std::filesystem::path& path);
 
 } // namespace volskin::test
