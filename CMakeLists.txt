@@ -221,7 +221,7 @@ if(VOLSKIN_BUILD_TESTS)
   # ctest -j starts the tests in decreasing COST (until it has timings of its own, in
   # Testing/Temporary/CTestCostData.txt): the longest first, so that no long one starts last.
   # Rough seconds in the sanitizer leg (only their order matters); the tests not named are short.
-  set(test_costs bake_regions_test.sdf_horse=130 bake_regions_test.sdf=130 bake_regions_test.capped=150
+  set(test_costs bake_regions_test.sdf_horse=70 bake_regions_test.sdf=130 bake_regions_test.capped=150
     bake_regions_test=60 segment_test.sdf=200 segment_test=50 synth_test.large=100 synth_test=60
     batch_test.signals=100 batch_test=60 slurm_test=80 preview_test.browser=100 preview_test=40
     segment_pieces_test.sdf=80 segment_pieces_test=30 bake_test=80 contact_test=60 bake_gltf_test=40
@@ -298,6 +298,15 @@ if(VOLSKIN_BUILD_TESTS)
       endif()
     endforeach()
   endforeach()
+  # The Horse's SDF segmentation, made once per ctest run for the two entries that read it
+  # (test::sdf_segmentation; a test run outside ctest makes its own).
+  set(sdf_fixtures ${CMAKE_CURRENT_BINARY_DIR}/test-fixtures/sdf)
+  add_test(NAME sdf_horse_fixture COMMAND ${CMAKE_COMMAND} -DAPP=$<TARGET_FILE:volskin>
+    -DDATA_DEFAULT=${VOLSKIN_DATA_DEFAULT} -DASSET=quaternius/Horse.glb -DOUTPUT=${sdf_fixtures}/Horse
+    -P ${CMAKE_CURRENT_SOURCE_DIR}/tests/sdf_fixture.cmake)
+  set_tests_properties(sdf_horse_fixture PROPERTIES FIXTURES_SETUP sdf_horse TIMEOUT ${test_timeout} COST 150)
+  set_tests_properties(bake_regions_test.sdf_horse segment_pieces_test.sdf PROPERTIES FIXTURES_REQUIRED sdf_horse
+    ENVIRONMENT VOLSKIN_SDF_FIXTURES=${sdf_fixtures})
   # The exact self-intersection query is checked against CGAL's own PMP::self_intersections.
   target_link_libraries(self_intersections_test PRIVATE CGAL::CGAL)
   target_compile_definitions(self_intersections_test PRIVATE CGAL_DISABLE_ROUNDING_MATH_CHECK=ON)

@@ -23,25 +23,9 @@ namespace fs = std::filesystem;
 
 namespace {
 
-/// The shape-diameter segmentation of a shared asset, made once per test process by the
-/// `segment` command and saved as a RegionMesh (.om): the slowest step of these tests (CGAL's SDF
-/// on the whole animal), shared by every case of one CTest entry that needs the same asset.
-fs::path sdf_regions(const fs::path& input) {
-  struct Saved {
-    fs::path dir = test::temp_dir("bake-regions-sdf");
-    std::map<fs::path, fs::path> files;
-    ~Saved() { fs::remove_all(dir); }
-  };
-  static Saved saved;
-  const auto found = saved.files.find(input);
-  if (found != saved.files.end()) return found->second;
-  const fs::path file = saved.dir / (std::to_string(saved.files.size()) + ".om");
-  std::string out;
-  BOOST_REQUIRE_MESSAGE(test::run_command(test::app_path().string() + " segment " + input.string() + " -o " +
-                                              file.string() + " --method sdf", out) == 0, out);
-  saved.files.emplace(input, file);
-  return file;
-}
+/// The shape-diameter segmentation of a shared asset saved as a RegionMesh (.om), made once
+/// (test::sdf_segmentation: by a CTest fixture for the Horse, else once per test process).
+fs::path sdf_regions(const fs::path& input) { return test::sdf_segmentation(input).regions; }
 
 /// The whole creature: every corrected component's welded triangles.
 std::vector<Triangle> corrected_triangles(const CorrectionModel& model, const Topology& topology) {

@@ -122,14 +122,20 @@ std::pair<double, std::size_t> whole_creature(const fs::path& asset_file) {
           part->topology.triangles.size()};
 }
 
-/// Segments `asset` with `method`, writes the pieces and checks them; with `bake_clip`, bakes one
-/// clip with the saved regions and compares the report's rest volumes.
+/// Segments `asset` with `method` (sdf: test::sdf_segmentation, the same command made once),
+/// writes the pieces and checks them; with `bake_clip`, bakes one clip with the saved regions and
+/// compares the report's rest volumes.
 void check_pieces(const fs::path& asset, const std::string& method, const std::string& bake_clip) {
   const fs::path dir = test::temp_dir("segment-pieces-" + method);
-  const fs::path om = dir / "regions.om", ply_file = dir / "pieces.ply";
+  fs::path om = dir / "regions.om", ply_file = dir / "pieces.ply";
   std::string out;
-  BOOST_REQUIRE(test::run_command(app() + " segment " + asset.string() + " -o " + om.string() + " --method " + method +
-                                      " --pieces " + ply_file.string() + " --json", out) == 0);
+  if (method == "sdf") {
+    const test::SdfSegmentation& saved = test::sdf_segmentation(asset);
+    om = saved.regions, ply_file = saved.pieces, out = test::read_bytes(saved.summary);
+  } else {
+    BOOST_REQUIRE(test::run_command(app() + " segment " + asset.string() + " -o " + om.string() + " --method " + method +
+                                        " --pieces " + ply_file.string() + " --json", out) == 0);
+  }
   const auto json = nlohmann::json::parse(out);
   const Ply ply = read_ply(ply_file);
   BOOST_REQUIRE(!ply.faces.empty());

@@ -8,6 +8,7 @@
 #include <spawn.h>
 #include <fstream>
 #include <iterator>
+#include <map>
 #include <random>
 #include <string_view>
 #include <sys/wait.h>
@@ -109,6 +110,36 @@ int run_command(const std::string& command, std::string& output) {
   while ((n = std::fread(buffer.data(), 1, buffer.size(), pipe)) > 0) output.append(buffer.data(), n);
   const int status = pclose(pipe);
   return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+const SdfSegmentation& sdf_segmentation(const std::filesystem::path& input) {
+  struct Made {
+    std::filesystem::path dir;
+    std::map<std::filesystem::path, SdfSegmentation> files;
+    ~Made() {
+      if (!dir.empty()) std::filesystem::remove_all(dir);
+    }
+  };
+  static Made made;
+  const auto found = made.files.find(input);
+  if (found != made.files.end()) return found->second;
+  const char* fixtures = std::getenv("VOLSKIN_SDF_FIXTURES");
+  if (fixtures && *fixtures) {
+    const std::filesystem::path dir = std::filesystem::path(fixtures) / input.stem();
+    const SdfSegmentation saved{dir / "regions.om", dir / "pieces.ply", dir / "summary.json"};
+    BOOST_REQUIRE_MESSAGE(std::filesystem::exists(saved.summary), "the fixture did not write " << saved.summary);
+    return made.files.emplace(input, saved).first->second;
+  }
+  if (made.dir.empty()) made.dir = temp_dir("sdf-segmentation");
+  const std::filesystem::path dir = made.dir / std::to_string(made.files.size());
+  std::filesystem::create_directories(dir);
+  const SdfSegmentation own{dir / "regions.om", dir / "pieces.ply", dir / "summary.json"};
+  std::string out;
+  BOOST_REQUIRE_MESSAGE(run_command(quoted(app_path()) + " segment " + quoted(input) + " -o " + quoted(own.regions) +
+                                        " --method sdf --pieces " + quoted(own.pieces) + " --json", out) == 0,
+                        out);
+  std::ofstream(own.summary, std::ios::binary) << out;
+  return made.files.emplace(input, own).first->second;
 }
 
 std::string quoted(const std::filesystem::path& path) {

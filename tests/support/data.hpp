@@ -49,4 +49,15 @@ int run_command(const std::string& command, std::string& output);
 /// `path` in single quotes, for a shell command line (run_command).
 std::string quoted(const std::filesystem::path& path);
 
+/// What `volskin segment INPUT -o regions.om --method sdf --pieces pieces.ply --json` writes.
+struct SdfSegmentation {
+  std::filesystem::path regions;  ///< the RegionMesh (.om)
+  std::filesystem::path pieces;   ///< the closed pieces (.ply)
+  std::filesystem::path summary;  ///< the --json summary (stdout)
+};
+/// The SDF segmentation of `input` (CGAL's SDF on a whole animal: the slowest step of the tests
+/// that need it), made once: read from $VOLSKIN_SDF_FIXTURES/<input's stem>/ when a CTest fixture
+/// (tests/sdf_fixture.cmake) has written it there for this run, else computed once per test process.
+const SdfSegmentation& sdf_segmentation(const std::filesystem::path& input);
+
 } // namespace volskin::test
