@@ -11,7 +11,8 @@ option(VOLSKIN_FUZZ "Build the libFuzzer targets in fuzz/ (clang only; implies V
 option(VOLSKIN_TINYGLTF_FROM_HEADER
   "Compile tinygltf from Debian's header into the build (instrumented by the sanitizers) instead of linking its shared library" OFF)
 option(VOLSKIN_PCH "Precompiled headers for the heavy third-party headers: CLI11, nlohmann/json and fmt in the
-  commands, Boost.Test, json and fmt in the tests (CONTRIBUTING.md: ccache needs sloppiness pch_defines,time_macros)" ON)
+  commands, Boost.Test, json and fmt in the tests (docs/development.md: not faster in the cold builds measured here;
+  ccache needs sloppiness pch_defines,time_macros)" OFF)
 set(VOLSKIN_DATA_DEFAULT "${CMAKE_CURRENT_SOURCE_DIR}/../shared/data" CACHE PATH
     "Shared test assets (overridden at run time by the VOLSKIN_DATA environment variable)")
 
