@@ -1,6 +1,7 @@
 #include "volskin/core/corrector/contact.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 
@@ -15,6 +16,13 @@ std::size_t bucket(std::int64_t x, std::int64_t y, std::int64_t z, std::size_t m
   const auto h = static_cast<std::uint64_t>(x) * 0x9E3779B97F4A7C15ull ^ static_cast<std::uint64_t>(y) * 0xC2B2AE3D27D4EB4Full ^
                  static_cast<std::uint64_t>(z) * 0x165667B19E3779F9ull;
   return static_cast<std::size_t>(h ^ (h >> 29)) & mask;
+}
+
+/// A box (min x, y, z, max x, y, z) that holds nothing yet, and the same box grown by a point.
+constexpr std::array<double, 6> empty_box{HUGE_VAL, HUGE_VAL, HUGE_VAL, -HUGE_VAL, -HUGE_VAL, -HUGE_VAL};
+void grow(std::array<double, 6>& box, double x, double y, double z) {
+  const double c[3] = {x, y, z};
+  for (std::size_t a = 0; a < 3; ++a) box[a] = std::min(box[a], c[a]), box[a + 3] = std::max(box[a + 3], c[a]);
 }
 
 double smoothstep(double x) {
@@ -114,16 +122,11 @@ void ContactField::build_rest_cells() {
   }
   std::sort(keyed.begin(), keyed.end());
   for (std::size_t k = 0; k < keyed.size(); ++k) {
-    if (k == 0 || keyed[k].first != keyed[k - 1].first) {
-      const double inf = std::numeric_limits<double>::infinity();
-      rest_box_.push_back({inf, inf, inf, -inf, -inf, -inf});
-    }
+    if (k == 0 || keyed[k].first != keyed[k - 1].first) rest_box_.push_back(empty_box);
     const auto i = static_cast<std::size_t>(keyed[k].second);
     rest_cell_[i] = static_cast<std::int32_t>(rest_box_.size() - 1);
     by_rest_cell_.push_back(keyed[k].second);
-    auto& box = rest_box_.back();
-    const double c[3] = {rest_.x[i], rest_.y[i], rest_.z[i]};
-    for (std::size_t a = 0; a < 3; ++a) box[a] = std::min(box[a], c[a]), box[a + 3] = std::max(box[a + 3], c[a]);
+    grow(rest_box_.back(), rest_.x[i], rest_.y[i], rest_.z[i]);
   }
   for (std::size_t i = 0; i < n; ++i)
     if (rest_cell_[i] < 0) by_rest_cell_.push_back(static_cast<std::int32_t>(i));
@@ -187,14 +190,10 @@ double nearest_sq(const std::array<double, 6>& box, double x, double y, double z
 /// Per rest cell, the box of the posed points of its vertices (those with finite coordinates).
 void posed_boxes(const Positions& p, std::span<const std::int32_t> rest_cell, std::size_t cells,
                  std::vector<std::array<double, 6>>& boxes) {
-  const double inf = std::numeric_limits<double>::infinity();
-  boxes.assign(cells, {inf, inf, inf, -inf, -inf, -inf});
-  for (std::size_t i = 0; i < p.size(); ++i) {
-    if (rest_cell[i] < 0 || !std::isfinite(p.x[i]) || !std::isfinite(p.y[i]) || !std::isfinite(p.z[i])) continue;
-    auto& box = boxes[static_cast<std::size_t>(rest_cell[i])];
-    const double c[3] = {p.x[i], p.y[i], p.z[i]};
-    for (std::size_t a = 0; a < 3; ++a) box[a] = std::min(box[a], c[a]), box[a + 3] = std::max(box[a + 3], c[a]);
-  }
+  boxes.assign(cells, empty_box);
+  for (std::size_t i = 0; i < p.size(); ++i)
+    if (rest_cell[i] >= 0 && std::isfinite(p.x[i]) && std::isfinite(p.y[i]) && std::isfinite(p.z[i]))
+      grow(boxes[static_cast<std::size_t>(rest_cell[i])], p.x[i], p.y[i], p.z[i]);
 }
 
 /// Fills `level` with the posed frame `p` (cell: `cell`): every vertex with finite posed

@@ -359,16 +359,16 @@ ShapeCorrector::Outcome ShapeCorrector::correct_region(std::size_t r, double tar
   if (!std::isfinite(out.volume) || !std::isfinite(target)) return {Status::non_finite, out.volume, false};
   if (std::abs(target - out.volume) <= tolerance_ * std::abs(target)) return out;
   if (gamma_zero_[r]) return {Status::gamma_zero, out.volume, false};
-  // Per movable vertex: γ g (the frame's γ).
-  std::vector<double> base(region.vertices.size()), model_base;
+  // Per movable vertex: γ g with the frame's γ, and with the model's where contact lowered it.
+  std::vector<double> base(region.vertices.size()), model_base(region.vertices.size());
+  bool lowered = false;
   for (std::size_t k = 0; k < region.vertices.size(); ++k) {
     const auto i = static_cast<std::size_t>(region.vertices[k]);
-    base[k] = (gamma.empty() ? gamma_[i] : gamma[i]) * region.weight[k];
-    if (!gamma.empty() && gamma[i] != gamma_[i]) model_base.resize(region.vertices.size());
+    model_base[k] = gamma_[i] * region.weight[k];
+    base[k] = gamma.empty() ? model_base[k] : gamma[i] * region.weight[k];
+    lowered = lowered || base[k] != model_base[k];
   }
-  if (!model_base.empty())
-    for (std::size_t k = 0; k < region.vertices.size(); ++k)
-      model_base[k] = gamma_[static_cast<std::size_t>(region.vertices[k])] * region.weight[k];
+  if (!lowered) model_base.clear();
   const auto axes = frame(r, joints);
   bool whole = true;
   const std::array<double, 3> shares = usable_shares(shapes_[r]->shares, axes, steps, base, model_base, whole);
