@@ -128,10 +128,11 @@ struct SelfIntersections::Impl {
   std::vector<std::int32_t> ordered_component;
   Csr vertex_faces;                            ///< vertex → incident faces
   std::vector<std::int32_t> star_begin;        ///< vertex → its closed fan in ring/fan (empty range: none)
-  std::vector<std::int32_t> ring, fan;         ///< fan[k] = (v, ring[k], ring[k + 1 mod m]) rotated
+  std::vector<std::int32_t> ring;              ///< the vertices around each closed fan, in order
+  std::vector<std::int32_t> fan;               ///< fan[k]: the tree position of face (v, ring[k], ring[k + 1 mod m]) rotated
 
   // Per frame.
-  std::vector<double> box;                     ///< 6 per node: low x y z, high x y z
+  std::vector<float> box;                      ///< 6 per node: low x y z, high x y z (of its faces' float boxes)
   /// Per tree position, what the pair test reads, together: its box rounded outwards to floats, its
   /// triangle, component and flags (1: not collinear, 2: moved).
   struct Slot {
@@ -141,6 +142,7 @@ struct SelfIntersections::Impl {
     std::int32_t flags;
   };
   std::vector<Slot> slots;
+  std::vector<float> vertex_box;               ///< 6 per vertex: its coordinates rounded down, then up, to floats
   std::vector<std::uint8_t> node_moved;        ///< per node: a face below it moved
   std::vector<double> normal;                  ///< 4 per tree position: (b − a) × (c − a) and |b − a|₁ |c − a|₁
   /// Per tree position: 1 / |normal|, or 0 when the face is too thin for its normal's direction.
@@ -150,6 +152,7 @@ struct SelfIntersections::Impl {
   std::vector<std::uint8_t> face_valid;        ///< per face
   std::vector<std::pair<std::int32_t, std::int32_t>> stack;
   std::vector<double> cone;                    ///< 4 per node: unit axis, lower bound of n̂ · axis over its faces
+  std::vector<double> cone_sin;                ///< per node: √(1 − bound²) when the bound is positive
   std::vector<double> normal_sum;              ///< 3 per node
 
   // Per node, found when first needed (a property of the rest topology): the boundary loop of its
@@ -419,6 +422,7 @@ struct SelfIntersections::Impl {
         fan.resize(static_cast<std::size_t>(star_begin[v]));
       }
     }
+    for (std::int32_t& f : fan) f = position[static_cast<std::size_t>(f)];
     star_begin[vertex_count] = static_cast<std::int32_t>(ring.size());
   }
 
@@ -427,8 +431,16 @@ struct SelfIntersections::Impl {
     normal.resize(4 * n);
     inverse_length.resize(n);
     face_valid.resize(n);
-    // In tree order (neighbouring faces together): normals, and the boxes rounded outwards to
-    // floats (the pair test's, and so widened the nodes').
+    // Each vertex's coordinates rounded outwards to floats, once: a face's box rounded outwards is
+    // the smallest and largest of its vertices' (rounding is monotonic).
+    vertex_box.resize(6 * vertex_count);
+    for (std::size_t v = 0; v < vertex_count; ++v) {
+      float* out = &vertex_box[6 * v];
+      out[0] = down(p.x[v]), out[1] = down(p.y[v]), out[2] = down(p.z[v]);
+      out[3] = up(p.x[v]), out[4] = up(p.y[v]), out[5] = up(p.z[v]);
+    }
+    // In tree order (neighbouring faces together): normals and the float boxes (the pair test's,
+    // and so widened the nodes').
     for (std::size_t k = 0; k < n; ++k) {
       const auto f = static_cast<std::size_t>(order[k]);
       Slot& slot = slots[k];
@@ -443,32 +455,35 @@ struct SelfIntersections::Impl {
       face_valid[f] = surely || !CGAL::collinear(Point(p.x[a], p.y[a], p.z[a]), Point(p.x[b], p.y[b], p.z[b]), Point(p.x[c], p.y[c], p.z[c]));
       const double length2 = out[0] * out[0] + out[1] * out[1] + out[2] * out[2];
       inverse_length[k] = l1(out[0], out[1], out[2]) <= 1e-6 * out[3] || !(length2 > 0) ? 0.0 : 1 / std::sqrt(length2);
-      slot.box[0] = down(std::min({p.x[a], p.x[b], p.x[c]})), slot.box[3] = up(std::max({p.x[a], p.x[b], p.x[c]}));
-      slot.box[1] = down(std::min({p.y[a], p.y[b], p.y[c]})), slot.box[4] = up(std::max({p.y[a], p.y[b], p.y[c]}));
-      slot.box[2] = down(std::min({p.z[a], p.z[b], p.z[c]})), slot.box[5] = up(std::max({p.z[a], p.z[b], p.z[c]}));
+      const float* ba = &vertex_box[6 * a];
+      const float* bb = &vertex_box[6 * b];
+      const float* bc = &vertex_box[6 * c];
+      for (int e = 0; e < 3; ++e)
+        slot.box[e] = std::min({ba[e], bb[e], bc[e]}), slot.box[e + 3] = std::max({ba[e + 3], bb[e + 3], bc[e + 3]});
       slot.flags = face_valid[f] ? 1 | (moved.empty() || moved[f] ? 2 : 0) : 0;
     }
     box.resize(6 * nodes.size());
     cone.resize(4 * nodes.size());
+    cone_sin.resize(nodes.size());
     normal_sum.resize(3 * nodes.size());
     node_moved.assign(nodes.size(), 0);
     for (std::size_t i = nodes.size(); i-- > 0;) {
       const Node& node = nodes[i];
-      double* bx = &box[6 * i];
+      float* bx = &box[6 * i];
       if (node.right < 0) {
-        bx[0] = bx[1] = bx[2] = HUGE_VAL;
-        bx[3] = bx[4] = bx[5] = -HUGE_VAL;
+        bx[0] = bx[1] = bx[2] = HUGE_VALF;
+        bx[3] = bx[4] = bx[5] = -HUGE_VALF;
         for (std::int32_t k = node.begin; k < node.end; ++k) {
           const Slot& slot = slots[static_cast<std::size_t>(k)];
           if (!(slot.flags & 1)) continue;
           for (int a = 0; a < 3; ++a)
-            bx[a] = std::min(bx[a], static_cast<double>(slot.box[a])), bx[a + 3] = std::max(bx[a + 3], static_cast<double>(slot.box[a + 3]));
+            bx[a] = std::min(bx[a], slot.box[a]), bx[a + 3] = std::max(bx[a + 3], slot.box[a + 3]);
           node_moved[i] |= (slot.flags & 2) != 0;
         }
         leaf_cone(i);
       } else {
-        const double* l = &box[6 * (i + 1)];
-        const double* r = &box[6 * static_cast<std::size_t>(node.right)];
+        const float* l = &box[6 * (i + 1)];
+        const float* r = &box[6 * static_cast<std::size_t>(node.right)];
         for (int a = 0; a < 3; ++a) bx[a] = std::min(l[a], r[a]), bx[a + 3] = std::max(l[a + 3], r[a + 3]);
         node_moved[i] = node_moved[i + 1] | node_moved[static_cast<std::size_t>(node.right)];
         merge_cone(i, i + 1, static_cast<std::size_t>(node.right));
@@ -501,6 +516,7 @@ struct SelfIntersections::Impl {
       bound = std::min(bound, (n[0] * c[0] + n[1] * c[1] + n[2] * c[2]) * inverse_length[f]);
     }
     c[3] = bound - 1e-12;
+    if (c[3] > 0) cone_sin[i] = std::sqrt(std::max(0.0, 1 - c[3] * c[3]));
   }
 
   /// A parent's cone from its children's: a face within θ of a child's axis, which is φ from the
@@ -519,11 +535,12 @@ struct SelfIntersections::Impl {
       const double cos_phi = std::clamp(k[0] * c[0] + k[1] * c[1] + k[2] * c[2], -1.0, 1.0);
       if (cos_phi <= 0) return;
       const double cos_theta = k[3];
-      const double sin_theta = std::sqrt(std::max(0.0, 1 - cos_theta * cos_theta));
+      const double sin_theta = cone_sin[child];
       const double sin_phi = std::sqrt(std::max(0.0, 1 - cos_phi * cos_phi));
       bound = std::min(bound, cos_theta * cos_phi - sin_theta * sin_phi);
     }
     c[3] = bound - 1e-12;
+    if (c[3] > 0) cone_sin[i] = std::sqrt(std::max(0.0, 1 - c[3] * c[3]));
   }
 
   /// The cone of node i from its faces' own normals (merge_cone's bound from the children's cones
@@ -773,11 +790,11 @@ struct SelfIntersections::Impl {
       const std::int32_t b = star_begin[v], e = star_begin[v + 1];
       if (e - b < 3) continue;
       // Inside one node the walk found embedded: a part of an injective projection.
-      const std::int32_t node = cover[static_cast<std::size_t>(position[static_cast<std::size_t>(fan[static_cast<std::size_t>(b)])])];
+      const std::int32_t node = cover[static_cast<std::size_t>(fan[static_cast<std::size_t>(b)])];
       if (node >= 0) {
         bool inside = true;
         for (std::int32_t k = b + 1; k < e && inside; ++k)
-          inside = cover[static_cast<std::size_t>(position[static_cast<std::size_t>(fan[static_cast<std::size_t>(k)])])] == node;
+          inside = cover[static_cast<std::size_t>(fan[static_cast<std::size_t>(k)])] == node;
         if (inside) {
           embedded[v] = 1;
           continue;
@@ -785,13 +802,13 @@ struct SelfIntersections::Impl {
       }
       double dx = 0, dy = 0, dz = 0;
       for (std::int32_t k = b; k < e; ++k) {
-        const double* n = &normal[4 * static_cast<std::size_t>(position[static_cast<std::size_t>(fan[static_cast<std::size_t>(k)])])];
+        const double* n = &normal[4 * static_cast<std::size_t>(fan[static_cast<std::size_t>(k)])];
         dx += n[0], dy += n[1], dz += n[2];
       }
       const double dn = l1(dx, dy, dz);
       bool ok = true;
       for (std::int32_t k = b; k < e && ok; ++k) {
-        const double* n = &normal[4 * static_cast<std::size_t>(position[static_cast<std::size_t>(fan[static_cast<std::size_t>(k)])])];
+        const double* n = &normal[4 * static_cast<std::size_t>(fan[static_cast<std::size_t>(k)])];
         ok = n[0] * dx + n[1] * dy + n[2] * dz > margin * n[3] * dn;
       }
       if (!ok) continue;
@@ -843,10 +860,6 @@ struct SelfIntersections::Impl {
     return a[0] <= b[3] && b[0] <= a[3] && a[1] <= b[4] && b[1] <= a[4] && a[2] <= b[5] && b[2] <= a[5];
   }
 
-  static bool overlap(const float* a, const double* b) {
-    return a[0] <= b[3] && b[0] <= a[3] && a[1] <= b[4] && b[1] <= a[4] && a[2] <= b[5] && b[2] <= a[5];
-  }
-
   /// The three vertices of triangle `t` lie strictly on one side of the plane of the face at tree position i, by a margin far
   /// above the rounding error of the double expressions: the faces cannot meet.
   bool apart(const Positions& p, std::size_t i, const Triangle& t) const {
@@ -884,10 +897,6 @@ struct SelfIntersections::Impl {
     return false;
   }
 
-  static bool overlap(const double* a, const double* b) {
-    return a[0] <= b[3] && b[0] <= a[3] && a[1] <= b[4] && b[1] <= a[4] && a[2] <= b[5] && b[2] <= a[5];
-  }
-
   static bool share_vertex(const Triangle& a, const Triangle& b) {
     return a[0] == b[0] || a[0] == b[1] || a[0] == b[2] || a[1] == b[0] || a[1] == b[1] || a[1] == b[2] ||
            a[2] == b[0] || a[2] == b[1] || a[2] == b[2];
@@ -910,13 +919,19 @@ struct SelfIntersections::Impl {
     cover.assign(triangles.size(), -1);
     if (nodes.empty()) return;
     stack.clear();
-    stack.emplace_back(0, 0);
+    // A pair of nodes is kept only when a face below either moved and (two nodes) their boxes meet.
+    const auto push = [&](std::int32_t a, std::int32_t b) {
+      const auto i = static_cast<std::size_t>(a), j = static_cast<std::size_t>(b);
+      if (!node_moved[i] && !node_moved[j]) return;
+      if (a != b && !overlap(&box[6 * i], &box[6 * j])) return;
+      stack.emplace_back(a, b);
+    };
+    push(0, 0);
     while (!stack.empty()) {
       const auto [a, b] = stack.back();
       stack.pop_back();
       const Node& na = nodes[static_cast<std::size_t>(a)];
       const Node& nb = nodes[static_cast<std::size_t>(b)];
-      if (!node_moved[static_cast<std::size_t>(a)] && !node_moved[static_cast<std::size_t>(b)]) continue;
       if (a == b) {
         if (na.right >= 0 && embedded_node(static_cast<std::size_t>(a), surface.p)) {
           std::fill(cover.begin() + na.begin, cover.begin() + na.end, a);
@@ -926,25 +941,24 @@ struct SelfIntersections::Impl {
           for (auto i = na.begin; i < na.end; ++i)
             for (auto j = i + 1; j < na.end; ++j) test(surface, static_cast<std::size_t>(i), static_cast<std::size_t>(j), out);
         } else {
-          stack.emplace_back(a + 1, a + 1);
-          stack.emplace_back(na.right, na.right);
-          stack.emplace_back(a + 1, na.right);
+          push(a + 1, a + 1);
+          push(na.right, na.right);
+          push(a + 1, na.right);
         }
         continue;
       }
-      if (!overlap(&box[6 * static_cast<std::size_t>(a)], &box[6 * static_cast<std::size_t>(b)])) continue;
       if (na.right < 0 && nb.right < 0) {
-        const double* other = &box[6 * static_cast<std::size_t>(b)];
+        const float* other = &box[6 * static_cast<std::size_t>(b)];
         for (auto i = na.begin; i < na.end; ++i) {
           if (!overlap(slots[static_cast<std::size_t>(i)].box, other)) continue;
           for (auto j = nb.begin; j < nb.end; ++j) test(surface, static_cast<std::size_t>(i), static_cast<std::size_t>(j), out);
         }
       } else if (nb.right < 0 || (na.right >= 0 && na.end - na.begin >= nb.end - nb.begin)) {
-        stack.emplace_back(a + 1, b);
-        stack.emplace_back(na.right, b);
+        push(a + 1, b);
+        push(na.right, b);
       } else {
-        stack.emplace_back(a, b + 1);
-        stack.emplace_back(a, nb.right);
+        push(a, b + 1);
+        push(a, nb.right);
       }
     }
   }
