@@ -19,14 +19,20 @@ struct FramePipeline::Impl {
     CorrectionResult method_result;
     std::vector<double> scale, gamma;   ///< contact: per vertex factor and the frame's γ
     FacePairs base_pairs, corrected_pairs, changed, merged;
-    std::unique_ptr<PairQuery> intersections;  ///< when the part measures contact
+    std::unique_ptr<PairQuery> intersections;  ///< when the part measures contact: built when first used
+                                               ///< (frames taken from the clip plan need none)
+
+    PairQuery& query(const CorrectionModel& model, const Topology& topology) {
+      if (!intersections) intersections = model.make_pair_query(topology);
+      return *intersections;
+    }
     std::vector<std::uint8_t> moved;    ///< per face: a vertex of it was displaced
     ContactResult contact;
     bool ran = false;
 
     /// The corrected frame's pairs: the base's pairs between faces that did not move, and the pairs
     /// of moved faces measured anew.
-    void measure_corrected(const Topology& topology) {
+    void measure_corrected(const CorrectionModel& model, const Topology& topology) {
       const Positions& u = displacement;
       moved.assign(topology.triangles.size(), 0);
       bool any = false;
@@ -40,7 +46,7 @@ struct FramePipeline::Impl {
         if (!moved[static_cast<std::size_t>(pair.first)] && !moved[static_cast<std::size_t>(pair.second)])
           corrected_pairs.push_back(pair);
       if (!any) return;
-      intersections->find(corrected, moved, changed);
+      query(model, topology).find(corrected, moved, changed);
       merged.clear();
       std::merge(corrected_pairs.begin(), corrected_pairs.end(), changed.begin(), changed.end(), std::back_inserter(merged));
       std::swap(corrected_pairs, merged);
@@ -66,9 +72,6 @@ struct FramePipeline::Impl {
             if (shape->controls(r)) parts[p].strength[r] = 0;
         }
       }
-      const Topology& topology = character.parts[p].topology;
-      if (models[p].measure_contact())
-        parts[p].intersections = models[p].make_pair_query(topology);
       if (models[p].contact()) {
         parts[p].scale.assign(n, 1.0);
         parts[p].gamma.assign(n, 0.0);
@@ -101,7 +104,7 @@ bool all_finite(const Positions& p) {
 /// two components left as plain LBS are dropped (neither moves).
 template <class Part>
 void find_base_pairs(Part& part, const CorrectionModel& model, const Topology& topology, const Positions& base) {
-  part.intersections->find(base, {}, part.base_pairs);
+  part.query(model, topology).find(base, {}, part.base_pairs);
   const auto& fc = topology.face_component;
   std::erase_if(part.base_pairs, [&](const std::pair<std::int32_t, std::int32_t>& pair) {
     return !model.contact_counts(fc[static_cast<std::size_t>(pair.first)], fc[static_cast<std::size_t>(pair.second)]);
@@ -294,7 +297,7 @@ void FramePipeline::correct(std::span<const std::vector<double>> rest, const Fra
     if (!measure) continue;
     // The exact check: pairs the correction added get γ = 0 around them and the frame is solved again.
     for (int round = 0;; ++round) {
-      part.measure_corrected(topology);
+      part.measure_corrected(model, topology);
       const FacePairs added = added_pairs(part.base_pairs, part.corrected_pairs);
       part.contact.corrected_pairs = static_cast<int>(part.corrected_pairs.size());
       part.contact.added_pairs = static_cast<int>(added.size());
