@@ -230,6 +230,63 @@ void FramePipeline::run(const Clip* clip, double t, Skinning skinning, std::span
   correct(rest, start);
 }
 
+namespace {
+
+/// One part's solve of one frame: the frame's γ (the model's, lowered by the contact factors in
+/// `part.scale`) and the corrector's solve from the skinning base, shape control included.
+template <class Part>
+struct PartSolve {
+  Part& part;
+  const CorrectionModel& model;
+  const VolumeCorrector& corrector;
+  const Positions& base;
+  bool measure_only;                   ///< measure the volumes, move nothing
+  std::span<const double> rest;        ///< per region: its target; empty when only measuring
+  std::span<const Affine> joints;      ///< the frame's posed joints (shape control)
+  std::array<double, 3> origin{};
+  std::span<const double> gamma{};     ///< the frame's γ; empty: the model's
+
+  /// γ = the model's times the contact factors.
+  void lower() {
+    part.contact.lowered = volskin::lower(model.gamma(), part.scale, part.gamma);
+    gamma = part.gamma;
+  }
+
+  /// From the skinning base: the corrector, then shape control and its method for the regions it left.
+  void solve() {
+    copy_positions(base, part.corrected);
+    corrector.correct({.positions = &part.corrected, .anchors = part.anchors, .targets = rest, .strength = part.strength,
+                       .origin = origin, .displacement = &part.displacement, .gamma = gamma, .measure_only = measure_only},
+                      *part.scratch, part.result);
+    if (const ShapeCorrector* shape = model.shape(); shape && !measure_only) {
+      shape->correct(part.corrected, part.anchors, origin, joints, rest, part.shape_strength, gamma, &part.displacement,
+                     part.result);
+      finish_shape_limited(corrector, part, origin, gamma);
+    }
+  }
+
+  /// Solves; lowered γ must not cost the volume: the regions it leaves off their target (no support
+  /// left where they need to move, or a step beyond the bound) get their model γ back and the frame
+  /// is solved again, and if that misses too the whole part is solved with the model's γ. Returns
+  /// false in that last case: the contact factors are gone for this frame.
+  bool solve_to_target() {
+    solve();
+    if (gamma.empty() || reached(part.result)) return true;
+    if (part.result.status.size() > 1 && restore_missed(part.result, model.vertex_region(), part.scale)) {
+      lower();
+      solve();
+      if (reached(part.result)) return true;
+    }
+    gamma = {};
+    part.contact.lowered = 0;
+    std::fill(part.scale.begin(), part.scale.end(), 1.0);
+    solve();
+    return false;
+  }
+};
+
+} // namespace
+
 void FramePipeline::correct(std::span<const std::vector<double>> rest, const FrameStart* start) {
   Impl& m = *impl_;
   const bool measure_only = rest.empty();
@@ -249,47 +306,13 @@ void FramePipeline::correct(std::span<const std::vector<double>> rest, const Fra
     const bool measure = usable && model.measure_contact();
     if (measure) measure_base(part, model, topology, base, start, p);
     if (!corrector) continue;
-    std::array<double, 3> origin{};
-    model.pose_points(m.evaluator.joints(p), part.anchors, origin);
+    PartSolve<Impl::Part> frame{part, model, *corrector, base, measure_only,
+                                measure_only ? std::span<const double>{} : std::span<const double>(rest[p]), m.evaluator.joints(p)};
+    model.pose_points(m.evaluator.joints(p), part.anchors, frame.origin);
     const ContactField* contact = usable ? model.contact() : nullptr;
-    std::span<const double> gamma{};
-    const auto lower_gamma = [&] {
-      part.contact.lowered = lower(model.gamma(), part.scale, part.gamma);
-      gamma = part.gamma;
-    };
     const ContactScale* from = replay ? &replay->scale : start && !start->scale.empty() ? &start->scale[p] : nullptr;
-    if (contact && start_factors(part, *contact, from, base)) lower_gamma();
-    const auto solve = [&] {  // from the skinning base
-      copy_positions(base, part.corrected);
-      corrector->correct({.positions = &part.corrected, .anchors = part.anchors,
-                          .targets = measure_only ? std::span<const double>{} : std::span<const double>(rest[p]),
-                          .strength = part.strength, .origin = origin, .displacement = &part.displacement,
-                          .gamma = gamma, .measure_only = measure_only},
-                         *part.scratch, part.result);
-      if (const ShapeCorrector* shape = model.shape(); shape && !measure_only) {
-        shape->correct(part.corrected, part.anchors, origin, m.evaluator.joints(p), rest[p], part.shape_strength, gamma,
-                       &part.displacement, part.result);
-        finish_shape_limited(*corrector, part, origin, gamma);
-      }
-    };
-    // Lowered γ must not cost the volume: the regions it leaves off their target (no support left
-    // where they need to move, or a step beyond the bound) get their model γ back and the frame is
-    // solved again; if that misses too, the whole part is solved with the model's γ.
-    const auto exact = [&] { return reached(part.result); };
-    const auto without_contact = [&] {
-      if (part.result.status.size() > 1 && restore_missed(part.result, model.vertex_region(), part.scale)) {
-        lower_gamma();
-        solve();
-        if (exact()) return false;
-      }
-      gamma = {};
-      part.contact.lowered = 0;
-      std::fill(part.scale.begin(), part.scale.end(), 1.0);
-      solve();
-      return true;
-    };
-    solve();
-    if (!gamma.empty() && !exact() && without_contact()) contact = nullptr;
+    if (contact && start_factors(part, *contact, from, base)) frame.lower();
+    if (!frame.solve_to_target()) contact = nullptr;
     if (replay) {
       part.contact = replay->contact;
       continue;
@@ -303,10 +326,9 @@ void FramePipeline::correct(std::span<const std::vector<double>> rest, const Fra
       part.contact.added_pairs = static_cast<int>(added.size());
       if (added.empty() || !contact || round >= model.contact_rounds()) break;
       contact->suppress(faces_of(added), topology.triangles, model.contact_rings(), part.scale);
-      lower_gamma();
-      solve();
+      frame.lower();
       ++part.contact.rounds;
-      if (!exact() && without_contact()) contact = nullptr;  // measured once more below, then reported
+      if (!frame.solve_to_target()) contact = nullptr;  // measured once more below, then reported
     }
   }
 }
