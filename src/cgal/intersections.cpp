@@ -148,7 +148,6 @@ struct SelfIntersections::Impl {
   /// Per tree position: 1 / |normal|, or 0 when the face is too thin for its normal's direction.
   std::vector<double> inverse_length;
   std::vector<std::uint8_t> embedded;          ///< per vertex: its star provably does not fold
-  std::vector<std::int32_t> cover;             ///< per tree position: the node found embedded that holds it, or −1
   std::vector<std::uint8_t> face_valid;        ///< per face
   std::vector<std::pair<std::int32_t, std::int32_t>> stack;
   std::vector<double> cone;                    ///< 4 per node: unit axis, lower bound of n̂ · axis over its faces
@@ -159,6 +158,11 @@ struct SelfIntersections::Impl {
   // faces when they form a topological disk.
   static constexpr std::int32_t unknown = -2, not_disk = -1;
   std::vector<std::int32_t> contour_begin;     ///< per node: offset into contour, or unknown / not_disk
+  /// Per node, found when first needed: its interior vertices, those with a closed fan all of whose
+  /// faces lie below the node (offset into interior, or unknown).
+  std::vector<std::int32_t> interior_begin;
+  std::vector<std::int32_t> interior_size;
+  std::vector<std::int32_t> interior;
   std::vector<std::int32_t> contour_size;
   std::vector<std::int32_t> contour;
   std::vector<std::array<std::int32_t, 3>> corners;  ///< scratch for disk()
@@ -185,6 +189,8 @@ struct SelfIntersections::Impl {
     build_patches(rest);
     contour_begin.assign(nodes.size(), unknown);
     contour_size.assign(nodes.size(), 0);
+    interior_begin.assign(nodes.size(), unknown);
+    interior_size.assign(nodes.size(), 0);
     ordered.resize(n);
     ordered_component.resize(n);
     slots.resize(n);
@@ -781,25 +787,37 @@ struct SelfIntersections::Impl {
     return true;
   }
 
+  /// Marks the stars of node i's interior vertices embedded (the node was found embedded); the
+  /// interior is found the first time and kept (a property of the rest topology).
+  void mark_interior(std::size_t i) {
+    if (interior_begin[i] == unknown) {
+      const Node& node = nodes[i];
+      interior_begin[i] = static_cast<std::int32_t>(interior.size());
+      for (std::int32_t k = node.begin; k < node.end; ++k)
+        for (const std::int32_t v : ordered[static_cast<std::size_t>(k)]) {
+          const std::int32_t b = star_begin[static_cast<std::size_t>(v)], e = star_begin[static_cast<std::size_t>(v) + 1];
+          bool inside = e - b >= 3;
+          for (std::int32_t f = b; f < e && inside; ++f) inside = fan[static_cast<std::size_t>(f)] >= node.begin && fan[static_cast<std::size_t>(f)] < node.end;
+          if (inside) interior.push_back(v);
+        }
+      const auto first = interior.begin() + interior_begin[i];
+      std::sort(first, interior.end());
+      interior.erase(std::unique(first, interior.end()), interior.end());
+      interior_size[i] = static_cast<std::int32_t>(interior.end() - first);
+    }
+    const std::int32_t* v = interior.data() + interior_begin[i];
+    for (std::int32_t k = 0; k < interior_size[i]; ++k) embedded[static_cast<std::size_t>(v[k])] = 1;
+  }
+
   /// embedded[v]: the faces of v's closed fan, projected along d = Σ their normals, are all positively
   /// oriented and wind once around v, so the projection is injective on the star: no two of its faces
   /// meet beyond the vertices and edges they share.
+  /// Stars inside a node the walk found embedded are already marked (a part of an injective
+  /// projection); judge_stars judges the others.
   void judge_stars(const Positions& p) {
-    embedded.assign(vertex_count, 0);
     for (std::size_t v = 0; v < vertex_count; ++v) {
       const std::int32_t b = star_begin[v], e = star_begin[v + 1];
-      if (e - b < 3) continue;
-      // Inside one node the walk found embedded: a part of an injective projection.
-      const std::int32_t node = cover[static_cast<std::size_t>(fan[static_cast<std::size_t>(b)])];
-      if (node >= 0) {
-        bool inside = true;
-        for (std::int32_t k = b + 1; k < e && inside; ++k)
-          inside = cover[static_cast<std::size_t>(fan[static_cast<std::size_t>(k)])] == node;
-        if (inside) {
-          embedded[v] = 1;
-          continue;
-        }
-      }
+      if (e - b < 3 || embedded[v]) continue;
       double dx = 0, dy = 0, dz = 0;
       for (std::int32_t k = b; k < e; ++k) {
         const double* n = &normal[4 * static_cast<std::size_t>(fan[static_cast<std::size_t>(k)])];
@@ -916,7 +934,7 @@ struct SelfIntersections::Impl {
   }
 
   void separate_pairs(const Surface& surface, FacePairs& out) {
-    cover.assign(triangles.size(), -1);
+    embedded.assign(vertex_count, 0);
     if (nodes.empty()) return;
     stack.clear();
     // A pair of nodes is kept only when a face below either moved and (two nodes) their boxes meet.
@@ -934,7 +952,7 @@ struct SelfIntersections::Impl {
       const Node& nb = nodes[static_cast<std::size_t>(b)];
       if (a == b) {
         if (na.right >= 0 && embedded_node(static_cast<std::size_t>(a), surface.p)) {
-          std::fill(cover.begin() + na.begin, cover.begin() + na.end, a);
+          mark_interior(static_cast<std::size_t>(a));
           continue;
         }
         if (na.right < 0) {
