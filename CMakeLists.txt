@@ -299,14 +299,21 @@ if(VOLSKIN_BUILD_TESTS)
       endif()
     endforeach()
   endforeach()
-  # The Horse's SDF segmentation, made once per ctest run for the two entries that read it
-  # (test::sdf_segmentation; a test run outside ctest makes its own).
+  # The SDF segmentations of the Horse, the Wolf and the T-Rex, each made once per ctest run for
+  # the entries that read them (test::sdf_segmentation; a test run outside ctest makes its own).
   set(sdf_fixtures ${CMAKE_CURRENT_BINARY_DIR}/test-fixtures/sdf)
-  add_test(NAME sdf_horse_fixture COMMAND ${CMAKE_COMMAND} -DAPP=$<TARGET_FILE:volskin>
-    -DDATA_DEFAULT=${VOLSKIN_DATA_DEFAULT} -DASSET=quaternius/Horse.glb -DOUTPUT=${sdf_fixtures}/Horse
-    -P ${CMAKE_CURRENT_SOURCE_DIR}/tests/sdf_fixture.cmake)
-  set_tests_properties(sdf_horse_fixture PROPERTIES FIXTURES_SETUP sdf_horse TIMEOUT ${test_timeout} COST 150)
+  foreach(asset Horse Wolf Trex)
+    string(TOLOWER ${asset} fixture)
+    add_test(NAME sdf_${fixture}_fixture COMMAND ${CMAKE_COMMAND} -DAPP=$<TARGET_FILE:volskin>
+      -DDATA_DEFAULT=${VOLSKIN_DATA_DEFAULT} -DASSET=quaternius/${asset}.glb -DOUTPUT=${sdf_fixtures}/${asset}
+      -P ${CMAKE_CURRENT_SOURCE_DIR}/tests/sdf_fixture.cmake)
+    set_tests_properties(sdf_${fixture}_fixture PROPERTIES FIXTURES_SETUP sdf_${fixture} TIMEOUT ${test_timeout} COST 150)
+  endforeach()
   set_tests_properties(bake_regions_test.sdf_horse segment_pieces_test.sdf PROPERTIES FIXTURES_REQUIRED sdf_horse
+    ENVIRONMENT VOLSKIN_SDF_FIXTURES=${sdf_fixtures})
+  set_tests_properties(bake_regions_test.sdf PROPERTIES FIXTURES_REQUIRED "sdf_wolf;sdf_trex"
+    ENVIRONMENT VOLSKIN_SDF_FIXTURES=${sdf_fixtures})
+  set_tests_properties(segment_test.sdf PROPERTIES FIXTURES_REQUIRED "sdf_horse;sdf_wolf"
     ENVIRONMENT VOLSKIN_SDF_FIXTURES=${sdf_fixtures})
   # The exact self-intersection query is checked against CGAL's own PMP::self_intersections.
   target_link_libraries(self_intersections_test PRIVATE CGAL::CGAL)

@@ -1,4 +1,4 @@
-# CTest fixture (CMakeLists.txt: sdf_horse_fixture): the SDF segmentation of one shared asset,
+# CTest fixtures (CMakeLists.txt: sdf_horse_fixture, sdf_wolf_fixture, sdf_trex_fixture): the SDF segmentation of one shared asset,
 # made once per ctest run for the entries that read it (test::sdf_segmentation, through
 # VOLSKIN_SDF_FIXTURES). Writes OUTPUT/regions.om, OUTPUT/pieces.ply and OUTPUT/summary.json:
 # `APP segment ASSET -o regions.om --method sdf --pieces pieces.ply --json`, ASSET below

@@ -61,28 +61,33 @@ struct Summary {
 
 /// The invariants every segmentation meets: a region per face, names unique, no region below the
 /// minimum area; on a one-component surface every region is connected.
-Summary require_valid(const Topology& t, const Segmentation& s, double min_area_fraction) {
+Summary require_valid_labels(const Topology& t, const std::vector<std::int32_t>& face_region,
+                             const std::vector<std::string>& names, double min_area_fraction) {
   Summary out;
-  BOOST_REQUIRE_EQUAL(s.face_region.size(), t.triangles.size());
-  const std::size_t regions = s.names.size();
-  BOOST_REQUIRE_EQUAL(s.dominant_joint.size(), regions);
-  BOOST_TEST(std::set<std::string>(s.names.begin(), s.names.end()).size() == regions);
+  BOOST_REQUIRE_EQUAL(face_region.size(), t.triangles.size());
+  const std::size_t regions = names.size();
+  BOOST_TEST(std::set<std::string>(names.begin(), names.end()).size() == regions);
   std::vector<double> area(regions, 0.0);
   double total = 0;
   for (std::size_t f = 0; f < t.triangles.size(); ++f) {
-    BOOST_REQUIRE(s.face_region[f] >= 0);
-    BOOST_REQUIRE(static_cast<std::size_t>(s.face_region[f]) < regions);
-    area[s.face_region[f]] += face_area(t, f);
+    BOOST_REQUIRE(face_region[f] >= 0);
+    BOOST_REQUIRE(static_cast<std::size_t>(face_region[f]) < regions);
+    area[face_region[f]] += face_area(t, f);
     total += face_area(t, f);
   }
   for (std::size_t r = 0; r < regions; ++r) {
     out.area_fraction.push_back(area[r] / total);
     if (regions > 1) BOOST_TEST(area[r] / total >= min_area_fraction);
   }
-  out.pieces = pieces_per_region(t, s.face_region, regions);
+  out.pieces = pieces_per_region(t, face_region, regions);
   if (t.components.size() == 1)
     for (int p : out.pieces) BOOST_TEST(p == 1);
   return out;
+}
+
+Summary require_valid(const Topology& t, const Segmentation& s, double min_area_fraction) {
+  BOOST_REQUIRE_EQUAL(s.dominant_joint.size(), s.names.size());
+  return require_valid_labels(t, s.face_region, s.names, min_area_fraction);
 }
 
 /// An icosphere rigged with a root joint in the middle band and one limb chain per side
@@ -185,13 +190,33 @@ void segment_animal(const std::string& relative, SegmentMethod method, std::size
   BOOST_TEST(s.names.size() >= at_least);
 }
 
+/// The SDF segmentation of a shared asset as `volskin segment` saved it (test::sdf_segmentation: a
+/// CTest fixture's, made once per run; the same segment() as above, through the command): it labels
+/// the welded triangles of the asset's largest part, and meets every invariant.
+void segmented_animal(const std::string& relative, std::size_t at_least) {
+  const auto file = test::shared_asset(relative);
+  if (!file) return;
+  const Character character = build_character(load_gltf(*file));
+  BOOST_REQUIRE(!character.parts.empty());
+  const auto& part = *std::max_element(character.parts.begin(), character.parts.end(), [](const auto& a, const auto& b) {
+    return a.topology.triangles.size() < b.topology.triangles.size();
+  });
+  const RegionMesh saved = load_region_mesh(test::sdf_segmentation(*file).regions);
+  BOOST_REQUIRE(saved.triangles == part.topology.triangles);
+  std::vector<std::string> names;
+  for (const auto& r : saved.regions) names.push_back(r.name);
+  require_valid_labels(part.topology, saved.face_region, names, SegmentOptions{}.min_area_fraction);
+  BOOST_TEST_MESSAGE(relative << " sdf (saved by segment): " << names.size() << " regions");
+  BOOST_TEST(names.size() >= at_least);
+}
+
 } // namespace
 
 BOOST_AUTO_TEST_CASE(horse_sdf_gives_body_parts, *boost::unit_test::label("sdf")) {
-  segment_animal("quaternius/Horse.glb", SegmentMethod::sdf, 6);
+  segmented_animal("quaternius/Horse.glb", 6);
 }
 BOOST_AUTO_TEST_CASE(wolf_sdf_gives_body_parts, *boost::unit_test::label("sdf")) {
-  segment_animal("quaternius/Wolf.glb", SegmentMethod::sdf, 6);
+  segmented_animal("quaternius/Wolf.glb", 6);
 }
 BOOST_AUTO_TEST_CASE(horse_bones_gives_body_parts) { segment_animal("quaternius/Horse.glb", SegmentMethod::bones, 6); }
 BOOST_AUTO_TEST_CASE(wolf_bones_gives_body_parts) { segment_animal("quaternius/Wolf.glb", SegmentMethod::bones, 6); }
