@@ -75,18 +75,13 @@ public:
   static std::vector<double> mean_edge_length(const Positions& rest, std::span<const Triangle> triangles);
 
 private:
-  void build_rest_cells();
+  void build_levels();
 
   Positions rest_;
   std::vector<double> radius_;
   std::vector<std::int32_t> component_;
   std::vector<std::int32_t> active_;               ///< vertices with radius > 0, increasing
   double cell_ = 0.0;                              ///< the largest radius
-  /// Rest cells (a grid over the rest positions, cell: the median radius): nearby vertices whose
-  /// rest box or posed box rules them all out of a vertex's search are passed over together.
-  std::vector<std::int32_t> rest_cell_;            ///< per vertex its rest cell (−1: rest not finite)
-  std::vector<std::int32_t> by_rest_cell_;         ///< every vertex, ordered by rest cell
-  std::vector<std::array<double, 6>> rest_box_;    ///< per rest cell: the box of its rest positions (min, max)
   std::vector<double> level_cell_;                 ///< the posed grids' cells: the largest radius, halved
   std::vector<std::uint8_t> level_of_;             ///< per vertex: the grid its search reads (cell ≥ its radius)
   std::vector<std::int32_t> ring_begin_, ring_;    ///< vertex → neighbour vertices (CSR)
