@@ -161,62 +161,84 @@ void fill_level(const Positions& p, const Positions& rest, std::span<const std::
   }
 }
 
-/// Points [k, end) of `level` against the point of posed (and rest) position `a` and component
-/// `a[6]`: the smallest squared posed distance below `best2` of a point of that component more than
-/// √far2 from it at rest (`best2` itself when there is none). Every point is tested; the minimum does
-/// not depend on the order they are met in.
-double nearest_in_bucket(const GridLevel& level, std::size_t k, std::size_t end, const std::array<double, 7>& a,
-                         double best2, double far2) {
+/// The point searched for: posed x, y, z, rest x, y, z, component.
+using Probe = std::array<double, 7>;
+
+/// `best2` lowered to the squared posed distance d2 of point k of `level` if it qualifies: the
+/// probe's component, d2 < best2 and rest distance² > far2 (the all-pairs definition's arithmetic:
+/// differences point − probe, x² + y² then + z²; these sources are built without fused multiply-add).
+double closer_point(const GridLevel& level, std::size_t k, const Probe& a, double best2, double far2) {
   const auto& c = level.coord;
+  if (c[6][k] != a[6]) return best2;
+  const double ex = c[0][k] - a[0], ey = c[1][k] - a[1], ez = c[2][k] - a[2];
+  const double d2 = ex * ex + ey * ey + ez * ez;
+  const double rx = c[3][k] - a[3], ry = c[4][k] - a[4], rz = c[5][k] - a[5];
+  return d2 < best2 && rx * rx + ry * ry + rz * rz > far2 ? d2 : best2;
+}
+
+/// The bucket ranges [first, last) of points a search reads, collected before they are scanned.
+struct Ranges {
+  static constexpr std::size_t capacity = 64;
+  std::array<std::pair<std::uint32_t, std::uint32_t>, capacity> range;
+  std::size_t count = 0;
+};
+
 #if defined(__SSE2__)
-  const __m128d far = _mm_set1_pd(far2);
-  __m128d best = _mm_set1_pd(best2);
-  for (; k + 2 <= end; k += 2) {
-    __m128d d[2];
-    for (std::size_t set = 0; set < 2; ++set) {
-      const std::size_t o = 3 * set;
-      const __m128d ex = _mm_sub_pd(_mm_loadu_pd(&c[o][k]), _mm_set1_pd(a[o]));
-      const __m128d ey = _mm_sub_pd(_mm_loadu_pd(&c[o + 1][k]), _mm_set1_pd(a[o + 1]));
-      const __m128d ez = _mm_sub_pd(_mm_loadu_pd(&c[o + 2][k]), _mm_set1_pd(a[o + 2]));
-      d[set] = _mm_add_pd(_mm_add_pd(_mm_mul_pd(ex, ex), _mm_mul_pd(ey, ey)), _mm_mul_pd(ez, ez));
-    }
-    const __m128d hit = _mm_and_pd(_mm_and_pd(_mm_cmplt_pd(d[0], best), _mm_cmpgt_pd(d[1], far)),
-                                   _mm_cmpeq_pd(_mm_loadu_pd(&c[6][k]), _mm_set1_pd(a[6])));
-    const int lanes = _mm_movemask_pd(hit);
-    if (lanes == 0) continue;
-    double d2[2];
-    _mm_storeu_pd(d2, d[0]);
-    for (int lane = 0; lane < 2; ++lane)
-      if (lanes & (1 << lane)) best2 = std::min(best2, d2[lane]);
-    best = _mm_set1_pd(best2);
+/// Whether a point of k, k + 1 may qualify (the same arithmetic as closer_point, two lanes).
+bool any_of_two(const GridLevel& level, std::size_t k, const Probe& a, double best2, double far2) {
+  const auto& c = level.coord;
+  __m128d d[2];
+  for (std::size_t set = 0; set < 2; ++set) {
+    const std::size_t o = 3 * set;
+    const __m128d ex = _mm_sub_pd(_mm_loadu_pd(&c[o][k]), _mm_set1_pd(a[o]));
+    const __m128d ey = _mm_sub_pd(_mm_loadu_pd(&c[o + 1][k]), _mm_set1_pd(a[o + 1]));
+    const __m128d ez = _mm_sub_pd(_mm_loadu_pd(&c[o + 2][k]), _mm_set1_pd(a[o + 2]));
+    d[set] = _mm_add_pd(_mm_add_pd(_mm_mul_pd(ex, ex), _mm_mul_pd(ey, ey)), _mm_mul_pd(ez, ez));
   }
+  const __m128d hit = _mm_and_pd(_mm_and_pd(_mm_cmplt_pd(d[0], _mm_set1_pd(best2)), _mm_cmpgt_pd(d[1], _mm_set1_pd(far2))),
+                                 _mm_cmpeq_pd(_mm_loadu_pd(&c[6][k]), _mm_set1_pd(a[6])));
+  return _mm_movemask_pd(hit) != 0;
+}
 #endif
-  for (; k < end; ++k) {
-    if (c[6][k] != a[6]) continue;
-    const double ex = c[0][k] - a[0], ey = c[1][k] - a[1], ez = c[2][k] - a[2];
-    const double d2 = ex * ex + ey * ey + ez * ez;
-    const double rx = c[3][k] - a[3], ry = c[4][k] - a[4], rz = c[5][k] - a[5];
-    if (d2 < best2 && rx * rx + ry * ry + rz * rz > far2) best2 = d2;
+
+/// closer_point() over every point of `ranges`, two at a time (SSE2) where a range has two: a
+/// range's last pair may overlap the one before (a point tested twice leaves the minimum as it is).
+double scan_pairs(const GridLevel& level, const Ranges& ranges, const Probe& a, double best2, double far2) {
+  for (std::size_t q = 0; q < ranges.count; ++q) {
+    const auto [k, end] = ranges.range[q];
+#if defined(__SSE2__)
+    if (end - k >= 2) {
+      for (std::size_t j = k;; j = std::min<std::size_t>(j + 2, end - 2)) {
+        if (any_of_two(level, j, a, best2, far2)) best2 = closer_point(level, j + 1, a, closer_point(level, j, a, best2, far2), far2);
+        if (j + 2 >= end) break;
+      }
+      continue;
+    }
+#endif
+    for (std::size_t j = k; j < end; ++j) best2 = closer_point(level, j, a, best2, far2);
   }
   return best2;
 }
 
-/// The squared distance to the nearest point of `level` within √best2 of `a` (posed, rest position
-/// and component) that was more than √far2 from it at rest (`best2` itself when there is none): every
-/// point of every bucket the box a ± r reaches. The vertex itself never counts (its rest distance is 0).
-double nearest_far_point(const GridLevel& level, const std::array<double, 7>& a, double r, double best2, double far2) {
+/// The squared distance to the nearest point of `level` within √best2 of `a` that was more than
+/// √far2 from it at rest (`best2` itself when there is none): every point of every bucket the box
+/// a ± r reaches. The vertex itself never counts (its rest distance is 0, or NaN).
+double nearest_far_point(const GridLevel& level, const Probe& a, double r, double best2, double far2) {
   const double wide = r * (1 + 1e-6);  // widened far beyond the rounding of x ± r
   const std::int64_t x0 = level.cell_of(a[0] - wide - 1e-12 * std::abs(a[0])), x1 = level.cell_of(a[0] + wide + 1e-12 * std::abs(a[0]));
   const std::int64_t y0 = level.cell_of(a[1] - wide - 1e-12 * std::abs(a[1])), y1 = level.cell_of(a[1] + wide + 1e-12 * std::abs(a[1]));
   const std::int64_t z0 = level.cell_of(a[2] - wide - 1e-12 * std::abs(a[2])), z1 = level.cell_of(a[2] + wide + 1e-12 * std::abs(a[2]));
+  Ranges ranges;
   for (std::int64_t cx = x0; cx <= x1; ++cx)
     for (std::int64_t cy = y0; cy <= y1; ++cy)
       for (std::int64_t cz = z0; cz <= z1; ++cz) {
         const std::size_t b = bucket(cx, cy, cz, level.mask);
-        const auto first = static_cast<std::size_t>(level.begin[b]), last = static_cast<std::size_t>(level.begin[b + 1]);
-        if (first < last) best2 = nearest_in_bucket(level, first, last, a, best2, far2);
+        const auto first = static_cast<std::uint32_t>(level.begin[b]), last = static_cast<std::uint32_t>(level.begin[b + 1]);
+        if (first == last) continue;
+        if (ranges.count == Ranges::capacity) best2 = scan_pairs(level, ranges, a, best2, far2), ranges.count = 0;
+        ranges.range[ranges.count++] = {first, last};
       }
-  return best2;
+  return scan_pairs(level, ranges, a, best2, far2);
 }
 
 } // namespace
@@ -237,7 +259,7 @@ std::size_t ContactField::proximity(const Positions& p, std::span<double> scale)
       const double r = radius_[i];
       if (!(r > 0) || level_of_[i] != l) continue;
       const double r2 = r * r;
-      std::array<double, 7> a{};
+      Probe a{};
       for (std::size_t c = 0; c < 7; ++c) a[c] = level.coord[c][k];
       const double best2 = nearest_far_point(level, a, r, r2, 9 * r2);
       if (best2 < r2) {
