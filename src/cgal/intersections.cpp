@@ -158,13 +158,13 @@ struct SelfIntersections::Impl {
   // faces when they form a topological disk.
   static constexpr std::int32_t unknown = -2, not_disk = -1;
   std::vector<std::int32_t> contour_begin;     ///< per node: offset into contour, or unknown / not_disk
+  std::vector<std::int32_t> contour_size;
+  std::vector<std::int32_t> contour;
   /// Per node, found when first needed: its interior vertices, those with a closed fan all of whose
   /// faces lie below the node (offset into interior, or unknown).
   std::vector<std::int32_t> interior_begin;
   std::vector<std::int32_t> interior_size;
   std::vector<std::int32_t> interior;
-  std::vector<std::int32_t> contour_size;
-  std::vector<std::int32_t> contour;
   std::vector<std::array<std::int32_t, 3>> corners;  ///< scratch for disk()
   std::vector<std::array<std::int32_t, 2>> edges;
   struct Span {
