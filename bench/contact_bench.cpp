@@ -19,7 +19,7 @@
 #include "core/detail/union_find.hpp"
 #include "volskin/core/rig/character.hpp"
 #include "volskin/cgal/check.hpp"
-#include "volskin/core/corrector/contact.hpp"
+#include "volskin/cgal/intersections.hpp"
 #include "volskin/frame/correction_model.hpp"
 #include "volskin/core/corrector/gamma.hpp"
 #include "volskin/io/gltf.hpp"

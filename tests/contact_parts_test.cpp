@@ -9,6 +9,7 @@
 #include "volskin/pipeline/bake.hpp"
 #include "volskin/io/gltf_create.hpp"
 #include "volskin/core/rig/character.hpp"
+#include "volskin/cgal/intersections.hpp"
 #include "volskin/frame/correction_model.hpp"
 #include "volskin/core/rig/pose.hpp"
 

@@ -11,7 +11,7 @@
 #include "volskin/pipeline/bake.hpp"
 #include "volskin/core/rig/character.hpp"
 #include "volskin/cgal/check.hpp"
-#include "volskin/core/corrector/contact.hpp"
+#include "volskin/cgal/intersections.hpp"
 #include "volskin/frame/correction_model.hpp"
 #include "volskin/core/error.hpp"
 #include "volskin/io/gltf.hpp"

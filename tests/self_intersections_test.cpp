@@ -13,7 +13,7 @@
 #include "support/data.hpp"
 #include "support/procedural.hpp"
 #include "volskin/core/rig/character.hpp"
-#include "volskin/core/corrector/contact.hpp"
+#include "volskin/cgal/intersections.hpp"
 #include "volskin/frame/correction_model.hpp"
 #include "volskin/io/gltf.hpp"
 #include "volskin/core/rig/pose.hpp"

@@ -8,7 +8,7 @@
 // the rest surface, refitted; a node whose faces form a disk projecting injectively along its normal
 // cone's axis is skipped whole; faces sharing a vertex are tested only at vertices whose star may
 // fold; other pairs are rejected by separating planes beyond the rounding error before CGAL.
-#include "volskin/core/corrector/contact.hpp"
+#include "volskin/cgal/intersections.hpp"
 #include "volskin/core/mesh/topology.hpp"
 
 #include <CGAL/Box_intersection_d/Box_with_info_d.h>

@@ -9,6 +9,7 @@
 #include "volskin/core/error.hpp"
 #include "volskin/frame/frame_corrector.hpp"
 #include "volskin/openmesh/region_mesh.hpp"
+#include "volskin/cgal/intersections.hpp"
 #include "volskin/cgal/segment.hpp"
 
 namespace volskin {
