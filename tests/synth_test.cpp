@@ -101,7 +101,8 @@ double pc2_volume(const PointCache& cache, int sample, const std::vector<Triangl
 } // namespace
 
 BOOST_AUTO_TEST_CASE(quadruped_1k_and_50k_are_clean_single_surfaces_of_the_requested_size, *boost::unit_test::label("large")) {
-  for (const std::size_t n : {std::size_t{1'000}, std::size_t{50'000}}) {
+  // Under VOLSKIN_TEST_QUICK (the sanitizer leg, 5-10x slower) the large creature has 20k vertices.
+  for (const std::size_t n : {std::size_t{1'000}, test::quick() ? std::size_t{20'000} : std::size_t{50'000}}) {
     BOOST_TEST_CONTEXT("quadruped " << n) {
       const Asset asset = synth_quadruped({.vertices = n});
       require_near_count(asset.meshes[0].positions.size(), n);
@@ -188,7 +189,8 @@ BOOST_AUTO_TEST_CASE(same_seed_same_bytes_whatever_the_threads) {
 }
 
 BOOST_AUTO_TEST_CASE(vertex_count_follows_the_request, *boost::unit_test::label("large")) {
-  for (const std::size_t n : {std::size_t{1'000}, std::size_t{3'000}, std::size_t{12'000}, std::size_t{70'000}}) {
+  for (const std::size_t n : {std::size_t{1'000}, std::size_t{3'000}, std::size_t{12'000},
+                              test::quick() ? std::size_t{25'000} : std::size_t{70'000}}) {
     require_near_count(synth_quadruped({.vertices = n, .seed = 5}).meshes[0].positions.size(), n);
     require_near_count(synth_tube({.vertices = n}).meshes[0].positions.size(), n);
   }
