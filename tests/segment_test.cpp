@@ -166,15 +166,20 @@ BOOST_AUTO_TEST_CASE(sdf_on_a_procedural_mesh_covers_every_face) {
 
 namespace {
 
+/// The part with the most triangles (the animal's body).
+const CharacterPart& largest_part(const Character& character) {
+  return *std::max_element(character.parts.begin(), character.parts.end(), [](const auto& a, const auto& b) {
+    return a.topology.triangles.size() < b.topology.triangles.size();
+  });
+}
+
 void segment_animal(const std::string& relative, SegmentMethod method, std::size_t at_least) {
   const auto file = test::shared_asset(relative);
   if (!file) return;
   const Asset asset = load_gltf(*file);
   const Character character = build_character(asset);
   BOOST_REQUIRE(!character.parts.empty());
-  const auto& part = *std::max_element(character.parts.begin(), character.parts.end(), [](const auto& a, const auto& b) {
-    return a.topology.triangles.size() < b.topology.triangles.size();
-  });
+  const CharacterPart& part = largest_part(character);
   const SegmentOptions options{.method = method};
   const auto start = std::chrono::steady_clock::now();
   const auto s = segment(part.topology, part.welded_influences, skeleton_info(asset, asset.skins[part.skin]), options);
@@ -198,9 +203,7 @@ void segmented_animal(const std::string& relative, std::size_t at_least) {
   if (!file) return;
   const Character character = build_character(load_gltf(*file));
   BOOST_REQUIRE(!character.parts.empty());
-  const auto& part = *std::max_element(character.parts.begin(), character.parts.end(), [](const auto& a, const auto& b) {
-    return a.topology.triangles.size() < b.topology.triangles.size();
-  });
+  const CharacterPart& part = largest_part(character);
   const RegionMesh saved = load_region_mesh(test::sdf_segmentation(*file).regions);
   BOOST_REQUIRE(saved.triangles == part.topology.triangles);
   std::vector<std::string> names;

@@ -295,7 +295,6 @@ void FramePipeline::correct(std::span<const std::vector<double>> rest, const Fra
     const CorrectionModel& model = m.models[p];
     const Topology& topology = m.character.parts[p].topology;
     const Positions& base = m.evaluator.welded(p);
-    copy_positions(base, part.corrected);
     part.contact = {};
     // Already solved and checked (the clip plan's last solve of this frame): its factors, one solve.
     const ContactReplay* replay = start && !start->replay.empty() ? &start->replay[p] : nullptr;
@@ -305,7 +304,10 @@ void FramePipeline::correct(std::span<const std::vector<double>> rest, const Fra
     const bool usable = !measure_only && all_finite(base);
     const bool measure = usable && model.measure_contact();
     if (measure) measure_base(part, model, topology, base, start, p);
-    if (!corrector) continue;
+    if (!corrector) {  // left as the skinning base (a solve starts from it otherwise)
+      copy_positions(base, part.corrected);
+      continue;
+    }
     PartSolve<Impl::Part> frame{part, model, *corrector, base, measure_only,
                                 measure_only ? std::span<const double>{} : std::span<const double>(rest[p]), m.evaluator.joints(p)};
     model.pose_points(m.evaluator.joints(p), part.anchors, frame.origin);

@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
-#include <limits>
 
 #if defined(__SSE2__)
 #include <emmintrin.h>
@@ -105,6 +104,14 @@ void ContactField::build_levels() {
     auto& l = level_of_[static_cast<std::size_t>(i)];
     while (l + 1u < level_cell_.size() && level_cell_[l + 1u] >= radius_[static_cast<std::size_t>(i)]) ++l;
   }
+  // A level no vertex searches is not built per frame: only the levels in use are kept.
+  std::vector<std::uint8_t> used(level_cell_.size(), 0), renumbered(level_cell_.size(), 0);
+  for (const auto i : active_) used[level_of_[static_cast<std::size_t>(i)]] = 1;
+  std::vector<double> kept;
+  for (std::size_t l = 0; l < level_cell_.size(); ++l)
+    if (used[l]) renumbered[l] = static_cast<std::uint8_t>(kept.size()), kept.push_back(level_cell_[l]);
+  for (const auto i : active_) level_of_[static_cast<std::size_t>(i)] = renumbered[level_of_[static_cast<std::size_t>(i)]];
+  level_cell_ = std::move(kept);
 }
 
 namespace {

@@ -82,7 +82,7 @@ private:
   std::vector<std::int32_t> component_;
   std::vector<std::int32_t> active_;               ///< vertices with radius > 0, increasing
   double cell_ = 0.0;                              ///< the largest radius
-  std::vector<double> level_cell_;                 ///< the posed grids' cells: the largest radius, halved
+  std::vector<double> level_cell_;                 ///< the posed grids' cells: the largest radius, halved (the levels some vertex searches)
   std::vector<std::uint8_t> level_of_;             ///< per vertex: the grid its search reads (cell ≥ its radius)
   std::vector<std::int32_t> ring_begin_, ring_;    ///< vertex → neighbour vertices (CSR)
 };
