@@ -10,12 +10,14 @@
 #include "support/data.hpp"
 #include "support/procedural.hpp"
 #include "volskin/pipeline/bake.hpp"
+#include "volskin/core/rig/articulation_pieces.hpp"
 #include "volskin/core/rig/character.hpp"
 #include "volskin/frame/correction_model.hpp"
 #include "volskin/io/gltf.hpp"
 #include "volskin/io/pc2.hpp"
 #include "volskin/core/rig/pose.hpp"
 #include "volskin/core/rig/segmentation.hpp"
+#include "volskin/core/mesh/volume.hpp"
 #include "volskin/synth/synth.hpp"
 
 using namespace volskin;
@@ -254,7 +256,7 @@ Positions read_frame(const PointCache& cache, std::size_t f, const Topology& top
 
 /// Per articulation, per clip: the largest |V/V0 − 1| of its piece between mid-bone cross-sections,
 /// for plain LBS (double positions from the frame evaluator), global and zones (the written PC2s).
-void check_articulations(const char* relative) {
+void check_articulations(const char* relative, bool meets_half) {
   const auto input = test::shared_asset(relative);
   if (!input) return;
   const Asset asset = load_gltf(*input);
@@ -344,26 +346,30 @@ void check_articulations(const char* relative) {
                                 << zones_summary.clips[ci].max_displacement_fraction << " of the diagonal; frames adding "
                                 << "intersections " << zones_summary.clips[ci].frames_added.size());
   BOOST_TEST(worst_pc2 <= 5e-6);
-  // The bar (no articulation further from rest than under LBS on any clip, and at most half
-  // of LBS's worst) is not met yet: the misses are listed above and in docs/whole-animals.md, not asserted.
+  // The goal (no articulation further from rest than under LBS on any clip, and at most half of
+  // LBS's worst) is not met on every asset: the misses are listed above and in docs/whole-animals.md.
   BOOST_TEST_MESSAGE(relative << ": " << per_clip_failures << " (articulation, clip) pairs further from rest than LBS, "
                               << half_failures << " articulations above half of LBS's worst");
   BOOST_TEST(max_zones <= max_global + floor);  // local zones never do worse than one global volume
+  // Where the bar is met (docs/whole-animals.md), it stays met; coarse frames (quick runs) miss
+  // the worst poses that it is measured at.
+  if (meets_half && !test::quick()) BOOST_TEST(max_zones <= 0.5 * max_lbs + floor);
   fs::remove_all(global_dir);
   fs::remove_all(zones_dir);
 }
 
 } // namespace
 
-BOOST_AUTO_TEST_CASE(horse_articulations_keep_their_volume) { check_articulations("quaternius/Horse.glb"); }
-BOOST_AUTO_TEST_CASE(wolf_articulations_keep_their_volume) { check_articulations("quaternius/Wolf.glb"); }
-BOOST_AUTO_TEST_CASE(trex_articulations_keep_their_volume) { check_articulations("quaternius/Trex.glb"); }
-BOOST_AUTO_TEST_CASE(fox_articulations_keep_their_volume) { check_articulations("khronos/Fox.glb"); }
+BOOST_AUTO_TEST_CASE(horse_articulations_keep_their_volume) { check_articulations("quaternius/Horse.glb", true); }
+BOOST_AUTO_TEST_CASE(wolf_articulations_keep_their_volume) { check_articulations("quaternius/Wolf.glb", false); }
+BOOST_AUTO_TEST_CASE(trex_articulations_keep_their_volume) { check_articulations("quaternius/Trex.glb", false); }
+BOOST_AUTO_TEST_CASE(fox_articulations_keep_their_volume) { check_articulations("khronos/Fox.glb", true); }
 
 namespace {
 
 /// Corrects every frame of clip 0 with the default model (zones) and returns, per welded vertex,
-/// whether any frame moved it; checks every frame's zones and whole against their targets.
+/// whether any frame moved it; checks every frame's zones against their targets and the whole
+/// against its rest volume.
 std::vector<std::uint8_t> moved_vertices(const Asset& asset, std::vector<CorrectionModel>& models_out) {
   const Character character = build_character(asset);
   std::vector<std::string> warnings;
@@ -376,8 +382,12 @@ std::vector<std::uint8_t> moved_vertices(const Asset& asset, std::vector<Correct
     pipeline.run(&asset.clips[0], t, Skinning::lbs, rest);
     const PartFrame frame = pipeline.part(0);
     BOOST_REQUIRE(frame.corrected_any);
-    for (std::size_t r = 0; r < rest[0].size(); ++r)
-      BOOST_TEST(std::abs(frame.result->volume_after[r] / rest[0][r] - 1) <= 1e-12);
+    double whole = 0, whole_rest = 0;
+    for (std::size_t r = 0; r < rest[0].size(); ++r) {
+      BOOST_TEST(std::abs(frame.result->volume_after[r] / frame.result->target[r] - 1) <= 1e-12);
+      whole += frame.result->volume_after[r], whole_rest += rest[0][r];
+    }
+    BOOST_TEST(std::abs(whole / whole_rest - 1) <= 1e-12);
     const Positions& u = *frame.displacement;
     for (std::size_t v = 0; v < moved.size(); ++v) moved[v] |= u.x[v] != 0 || u.y[v] != 0 || u.z[v] != 0;
   }
@@ -504,4 +514,69 @@ BOOST_AUTO_TEST_CASE(quadruped_bending_one_knee_moves_only_that_knees_zone) {
     }
   BOOST_TEST(moved_count > 0);
   BOOST_TEST(zones_with_moves == 1);
+}
+
+BOOST_AUTO_TEST_CASE(articulation_piece_of_a_tube_is_its_slice_between_mid_bone_planes) {
+  const Asset asset = three_bone_tube();
+  const Character character = build_character(asset);
+  const CharacterPart& part = character.parts[0];
+  const Topology& topology = part.topology;
+  std::vector<std::string> skipped;
+  const auto pieces = articulation_pieces(topology, part.welded_influences, skeleton_info(asset, asset.skins[0]), 1.0, {}, &skipped);
+  BOOST_REQUIRE_EQUAL(pieces.size(), 1u);  // joint b; c has no child bone
+  BOOST_TEST(pieces[0].name == "b");
+  BOOST_TEST(skipped.empty());
+  // A straight prism: the slice between y = 0.5 and 1.5 is a third of the tube (3 long).
+  const double whole = signed_volume(topology.rest, topology.triangles);
+  BOOST_TEST(std::abs(pieces[0].rest_volume / (whole / 3) - 1) <= 1e-12);
+
+  // A rigid motion of the whole skeleton moves the piece with it: the same volume, from any origin.
+  const Eigen::Matrix3d r = Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
+  const Eigen::Vector3d t(4, -2, 5);
+  Affine m{};
+  for (int i = 0; i < 3; ++i) {
+    for (int j = 0; j < 3; ++j) m[static_cast<std::size_t>(4 * i + j)] = r(i, j);
+    m[static_cast<std::size_t>(4 * i + 3)] = t[i];
+  }
+  Positions moved;
+  moved.resize(topology.vertex_count());
+  for (std::size_t v = 0; v < moved.size(); ++v) {
+    const Eigen::Vector3d x = r * Eigen::Vector3d(topology.rest.x[v], topology.rest.y[v], topology.rest.z[v]) + t;
+    moved.set(v, {x[0], x[1], x[2]});
+  }
+  const std::vector<Affine> joints(3, m);
+  const auto planes = pose_planes(pieces[0], joints);
+  BOOST_TEST(std::abs(piece_volume(pieces[0], topology, moved, planes) / pieces[0].rest_volume - 1) <= 1e-12);
+  BOOST_TEST(std::abs(piece_volume(pieces[0], topology, moved, planes, {-3, 7, 1}) / pieces[0].rest_volume - 1) <= 1e-12);
+
+  // Bending the joint at y = 2 leaves the slice around b as it was (its skin is rigid there).
+  FrameEvaluator evaluator(asset, character);
+  evaluator.evaluate(&asset.clips[0], 1.0);
+  const double bent = piece_volume(pieces[0], topology, evaluator.welded(0), pose_planes(pieces[0], evaluator.joints(0)));
+  BOOST_TEST(std::abs(bent / pieces[0].rest_volume - 1) <= 1e-12);
+}
+
+BOOST_AUTO_TEST_CASE(zones_aim_at_the_piece_of_the_joint_that_bends) {
+  // The tube bent at b instead of c: b's piece loses volume under LBS; the zones get it back there.
+  Asset asset = three_bone_tube();
+  asset.clips[0].channels[0].node = 2;
+  const Character character = build_character(asset);
+  std::vector<std::string> warnings;
+  const auto models = build_models(asset, character, {.segment = SegmentMethod::joints}, warnings);
+  BOOST_REQUIRE_EQUAL(models[0].pieces().size(), 1u);
+  const ArticulationPiece& piece = models[0].pieces()[0];
+  const Topology& topology = character.parts[0].topology;
+  const std::vector<std::vector<double>> rest{models[0].bind_volumes()};
+  double whole_rest = 0;
+  for (const double v : rest[0]) whole_rest += v;
+  FramePipeline pipeline(asset, character, models);
+  pipeline.run(&asset.clips[0], 1.0, Skinning::lbs, rest);
+  const PartFrame frame = pipeline.part(0);
+  const auto planes = pose_planes(piece, pipeline.evaluator().joints(0));
+  const double lbs = piece_volume(piece, topology, *frame.lbs, planes) / piece.rest_volume - 1;
+  const double corrected = piece_volume(piece, topology, *frame.corrected, planes) / piece.rest_volume - 1;
+  BOOST_TEST_MESSAGE("tube bent at b: its piece " << lbs << " under LBS, " << corrected << " corrected");
+  BOOST_TEST(lbs < -0.01);
+  BOOST_TEST(std::abs(corrected) <= 0.1 * std::abs(lbs));
+  BOOST_TEST(std::abs(signed_volume(*frame.corrected, topology.triangles) / whole_rest - 1) <= 1e-12);
 }

@@ -107,7 +107,9 @@ def test_frames_equal_the_cli_bake_bit_for_bit(fox, tmp_path, options):
             np.testing.assert_array_equal(corrected.astype(np.float32), cache[f])
             volumes = character.volumes()
             rest = volumes["rest"]
-            assert all(abs(a / r - 1) <= 1e-12 for a, r in zip(volumes["after"], rest))
+            # Each region at its frame's target (articulation zones aim at their pieces), the whole at rest.
+            assert all(abs(a / t - 1) <= 1e-12 for a, t in zip(volumes["after"], volumes["target"]))
+            assert abs(sum(volumes["after"]) / sum(rest) - 1) <= 1e-12
             whole = welded_volume(corrected, topology)
             worst = max(worst, abs(whole / sum(rest) - 1))
             frames += 1

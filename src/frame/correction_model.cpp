@@ -223,6 +223,50 @@ Labels region_labels(const Asset& asset, const CharacterPart& part, const ModelO
   return labels;
 }
 
+/// Articulation zones: the pieces their planes close, each with the zone most of its vertices lie
+/// in at rest (zones with shape control, method none or strength 0 keep their own volume); one warning
+/// lists the articulations whose planes close no piece.
+void zone_pieces(const Asset& asset, const CharacterPart& part, const std::vector<ModelComponent>& components,
+                 const std::vector<ModelRegion>& regions, std::span<const std::int32_t> vertex_region,
+                 const std::string& node, std::vector<ArticulationPiece>& pieces, std::vector<std::int32_t>& piece_region,
+                 std::vector<std::string>& warnings) {
+  if (part.skin < 0 || static_cast<std::size_t>(part.skin) >= asset.skins.size()) return;
+  const Topology& topology = part.topology;
+  const SkeletonInfo skeleton = skeleton_info(asset, asset.skins[static_cast<std::size_t>(part.skin)]);
+  std::vector<std::uint8_t> corrected(topology.triangles.size(), 0);
+  for (std::size_t f = 0; f < corrected.size(); ++f)
+    corrected[f] = components[static_cast<std::size_t>(topology.face_component[f])].corrected;
+  std::vector<std::string> skipped;
+  for (ArticulationPiece& piece : articulation_pieces(topology, part.welded_influences, skeleton, part.volume_scale, corrected, &skipped)) {
+    std::vector<std::uint8_t> inside;
+    mark_piece_vertices(piece, topology, topology.rest, piece.rest_plane, inside);
+    std::map<std::int32_t, int> votes;
+    for (std::size_t v = 0; v < inside.size(); ++v)
+      if (inside[v] && vertex_region[v] >= 0) ++votes[vertex_region[v]];
+    const auto best = std::max_element(votes.begin(), votes.end(), [](const auto& a, const auto& b) { return a.second < b.second; });
+    if (best == votes.end()) continue;
+    const auto& s = regions[static_cast<std::size_t>(best->first)].settings;
+    if ((s.shape && s.shape->preset != "none") || *s.method == Method::none || *s.strength <= 0) continue;
+    piece_region.push_back(best->first);
+    pieces.push_back(std::move(piece));
+  }
+  if (!skipped.empty()) {
+    std::string list;
+    for (const auto& name : skipped) list += (list.empty() ? "" : ", ") + name;
+    warnings.push_back(fmt::format("node '{}': {} articulation(s) whose mid-bone planes do not close a piece of the skin "
+                                   "(their zones keep their own volume): {}", node, skipped.size(), list));
+  }
+}
+
+/// Bind positions in world units (frames are, and so are the regions' sizes: max_step).
+Positions world_positions(const Positions& rest, double volume_scale) {
+  const double linear_scale = std::cbrt(std::abs(volume_scale));
+  Positions world = rest;
+  for (auto* c : {&world.x, &world.y, &world.z})
+    for (double& v : *c) v *= linear_scale;
+  return world;
+}
+
 /// Each region's effective settings: defaults < stored < file ("*", then the name) < command line;
 /// a warning for each name in the settings file that names no region.
 std::vector<ModelRegion> effective_settings(const Labels& labels, const ModelOptions& options, const std::string& node,
@@ -419,6 +463,10 @@ CorrectionModel CorrectionModel::build_labelled(const Asset& asset, const Charac
   model.vertex_region_ = vote_vertex_regions(labels, topology);
   model.gamma_ = region_gamma(part, labels, model.regions_, model.vertex_region_);
 
+  if (!given && options.regions_file.empty() && options.segment == SegmentMethod::joints && R > 1)
+    zone_pieces(asset, part, model.components_, model.regions_, model.vertex_region_, node, model.pieces_,
+                model.piece_region_, warnings);
+
   // Points that follow the skeleton: one anchor per component with wedges, and the frame origin.
   {
     auto [centre, weights] = skin_point(part, labels, model.vertex_region_, -1);
@@ -432,11 +480,7 @@ CorrectionModel CorrectionModel::build_labelled(const Asset& asset, const Charac
   // The corrector.
   const std::vector<RegionMethod> methods = region_methods(model.regions_, options);
   if (R > 0) {
-    // Frames are in world units: the regions' sizes (max_step) too.
-    const double linear_scale = std::cbrt(std::abs(part.volume_scale));
-    Positions world_rest = topology.rest;
-    for (auto* c : {&world_rest.x, &world_rest.y, &world_rest.z})
-      for (double& v : *c) v *= linear_scale;
+    const Positions world_rest = world_positions(topology.rest, part.volume_scale);
     try {
       model.corrector_ = std::make_unique<VolumeCorrector>(model.layout_, world_rest, model.gamma_, methods, options.corrector);
     } catch (const OptionError& e) {

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <iterator>
+#include <limits>
 
 namespace volskin {
 
@@ -26,6 +27,22 @@ struct FramePipeline::Impl {
       if (!intersections) intersections = model.make_pair_query(topology);
       return *intersections;
     }
+    /// Articulation zones aimed at their pieces (CorrectionModel::pieces): this frame's figures.
+    struct Pieces {
+      bool active = false;
+      std::vector<std::vector<HalfSpace>> planes;  ///< per piece: its planes, posed
+      std::vector<double> lbs;                     ///< per piece: its volume in the skinning base
+      std::vector<double> zone_lbs;                ///< per region: its volume in the skinning base
+      std::vector<double> ratio;                   ///< per region: its volume change per change of its pieces
+      std::vector<std::uint8_t> inside;            ///< per vertex: inside a piece of its own zone
+      std::vector<std::int32_t> piece_of;          ///< per vertex: that piece (−1: none)
+      std::vector<double> area;                    ///< per vertex: a third of its faces' area in the base
+      std::vector<double> share;                   ///< per piece: its factor on γ in its zone
+      /// per region: 0 holds no piece, 1 holds one, 2 holds one and has no movable vertex outside its pieces
+      std::vector<std::uint8_t> holds;
+      std::vector<double> targets, gamma;          ///< the solve's targets and γ
+      CorrectionResult probe;                      ///< the zones' volumes in the skinning base
+    } pieces;
     std::vector<std::uint8_t> moved;    ///< per face: a vertex of it was displaced
     ContactResult contact;
     bool ran = false;
@@ -245,6 +262,7 @@ struct PartSolve {
   std::span<const Affine> joints;      ///< the frame's posed joints (shape control)
   std::array<double, 3> origin{};
   std::span<const double> gamma{};     ///< the frame's γ; empty: the model's
+  const Topology* pieces_topology = nullptr;  ///< the part's (begin_pieces), when its zones are aimed at pieces
 
   /// γ = the model's times the contact factors.
   void lower() {
@@ -252,17 +270,191 @@ struct PartSolve {
     gamma = part.gamma;
   }
 
-  /// From the skinning base: the corrector, then shape control and its method for the regions it left.
+  /// From the skinning base: the corrector (zones aimed at their pieces: solve_by_pieces), then
+  /// shape control and its method for the regions it left.
   void solve() {
     copy_positions(base, part.corrected);
-    corrector.correct({.positions = &part.corrected, .anchors = part.anchors, .targets = rest, .strength = part.strength,
-                       .origin = origin, .displacement = &part.displacement, .gamma = gamma, .measure_only = measure_only},
-                      *part.scratch, part.result);
+    if (part.pieces.active)
+      solve_by_pieces();
+    else
+      corrector.correct({.positions = &part.corrected, .anchors = part.anchors, .targets = rest, .strength = part.strength,
+                         .origin = origin, .displacement = &part.displacement, .gamma = gamma, .measure_only = measure_only},
+                        *part.scratch, part.result);
     if (const ShapeCorrector* shape = model.shape(); shape && !measure_only) {
       shape->correct(part.corrected, part.anchors, origin, joints, rest, part.shape_strength, gamma, &part.displacement,
                      part.result);
       finish_shape_limited(corrector, part, origin, gamma);
     }
+  }
+
+  /// This frame's pieces (after pose_points): their planes, their and their zones' volumes in the
+  /// skinning base, and the vertices inside them. Inactive when the model has none or only measures.
+  void begin_pieces(const Topology& topology, std::span<const Affine> frame_joints) {
+    auto& pf = part.pieces;
+    const auto pieces = model.pieces();
+    pf.active = !measure_only && !pieces.empty();
+    if (!pf.active) return;
+    pieces_topology = &topology;
+    const std::size_t R = rest.size(), N = base.size();
+    const auto region = model.vertex_region();
+    pf.planes.resize(pieces.size());
+    pf.lbs.assign(pieces.size(), 0.0);
+    pf.inside.assign(N, 0);
+    pf.piece_of.assign(N, -1);
+    pf.area.assign(N, 0.0);
+    for (const Triangle& t : topology.triangles) {
+      const auto a = static_cast<std::size_t>(t[0]), b = static_cast<std::size_t>(t[1]), c = static_cast<std::size_t>(t[2]);
+      const double ux = base.x[b] - base.x[a], uy = base.y[b] - base.y[a], uz = base.z[b] - base.z[a];
+      const double vx = base.x[c] - base.x[a], vy = base.y[c] - base.y[a], vz = base.z[c] - base.z[a];
+      const double third = std::hypot(uy * vz - uz * vy, uz * vx - ux * vz, ux * vy - uy * vx) / 6;
+      pf.area[a] += third, pf.area[b] += third, pf.area[c] += third;
+    }
+    pf.holds.assign(R, 0);
+    pf.ratio.assign(R, 1.0);
+    std::vector<std::uint8_t> inside;
+    for (std::size_t a = 0; a < pieces.size(); ++a) {
+      pf.planes[a] = pose_planes(pieces[a], frame_joints);
+      pf.lbs[a] = piece_volume(pieces[a], topology, base, pf.planes[a]);
+      const auto z = model.piece_region()[a];
+      if (!std::isfinite(pf.lbs[a])) continue;
+      pf.holds[static_cast<std::size_t>(z)] = 1;
+      inside.assign(N, 0);
+      mark_piece_vertices(pieces[a], topology, base, pf.planes[a], inside);
+      for (std::size_t v = 0; v < N; ++v)
+        if (inside[v] && region[v] == z && !pf.inside[v]) pf.inside[v] = 1, pf.piece_of[v] = static_cast<std::int32_t>(a);
+    }
+    std::vector<std::uint8_t> outside(R, 0);
+    for (std::size_t v = 0; v < N; ++v)
+      if (region[v] >= 0 && !pf.inside[v] && model.gamma()[v] > 0) outside[static_cast<std::size_t>(region[v])] = 1;
+    for (std::size_t r = 0; r < R; ++r)
+      if (pf.holds[r] && !outside[r]) pf.holds[r] = 2;
+    // The zones without pieces keep the whole at its target: with none, every zone its own.
+    pf.active = std::find(pf.holds.begin(), pf.holds.end(), std::uint8_t{0}) != pf.holds.end();
+    if (!pf.active) return;
+    copy_positions(base, part.corrected);
+    corrector.correct({.positions = &part.corrected, .anchors = part.anchors, .targets = {}, .origin = origin, .measure_only = true},
+                      *part.scratch, pf.probe);
+    pf.zone_lbs = pf.probe.volume_before;
+  }
+
+  /// Zones aimed at their pieces, from the skinning base: a zone that holds pieces aims at its
+  /// volume in the base plus what its pieces lost there (times its ratio: how much the zone's
+  /// volume changes per change of its pieces, measured after a first solve), moving only the
+  /// vertices inside its pieces (all of its vertices when those cannot carry the change alone);
+  /// the deformed zones without pieces share, by rest volume, what keeps the whole at its target
+  /// (none deformed, or an aim some zone cannot reach: every zone its own target).
+  void solve_by_pieces() {
+    auto& pf = part.pieces;
+    const std::span<const double> g = gamma.empty() ? model.gamma() : gamma;
+    const auto region = model.vertex_region();
+    const auto pieces = model.pieces();
+    const std::size_t R = rest.size(), N = base.size();
+    std::vector<double> lost(R, 0.0);
+    for (std::size_t a = 0; a < pieces.size(); ++a)
+      if (std::isfinite(pf.lbs[a])) lost[static_cast<std::size_t>(model.piece_region()[a])] += pieces[a].rest_volume - pf.lbs[a];
+    // A zone takes a share when it is corrected and deformed: its volume in the skinning base is off
+    // its rest volume beyond round-off.
+    const auto deformed = [&](std::size_t r) {
+      return part.strength[r] > 0 && std::abs(rest[r] - pf.zone_lbs[r]) > 1e-9 * std::abs(rest[r]);
+    };
+    const auto run = [&] {
+      piece_shares(g, lost);
+      pf.gamma.assign(N, 0.0);
+      for (std::size_t v = 0; v < N; ++v) {
+        const auto r = region[v];
+        if (r < 0) continue;
+        const auto h = pf.holds[static_cast<std::size_t>(r)];
+        if (h != 0 && pf.inside[v]) pf.gamma[v] = g[v] * pf.share[static_cast<std::size_t>(pf.piece_of[v])];
+        else if (h != 1) pf.gamma[v] = g[v];
+      }
+      pf.targets.assign(rest.begin(), rest.end());
+      double left = 0, changed = 0;
+      for (std::size_t r = 0; r < R; ++r) {
+        if (!pf.holds[r]) {
+          changed += deformed(r) ? std::abs(rest[r]) : 0.0;
+          continue;
+        }
+        pf.targets[r] = pf.zone_lbs[r] + lost[r] * pf.ratio[r];
+        left += rest[r] - pf.targets[r];
+      }
+      // No zone without pieces deformed: every zone keeps its own volume (a zone whose skin did
+      // not deform never moves).
+      if (!(changed > 0)) {
+        pf.targets.assign(rest.begin(), rest.end());
+        std::copy(g.begin(), g.end(), pf.gamma.begin());
+      } else {
+        for (std::size_t r = 0; r < R; ++r)
+          if (!pf.holds[r] && deformed(r)) pf.targets[r] += left * std::abs(rest[r]) / changed;
+      }
+      copy_positions(base, part.corrected);
+      corrector.correct({.positions = &part.corrected, .anchors = part.anchors, .targets = pf.targets, .strength = part.strength,
+                         .origin = origin, .displacement = &part.displacement, .gamma = pf.gamma},
+                        *part.scratch, part.result);
+    };
+    run();
+    bool widened = false;
+    for (std::size_t r = 0; r < R; ++r) {
+      const Status st = part.result.status[r];
+      if (pf.holds[r] == 1 && st != Status::ok && st != Status::gamma_zero) pf.holds[r] = 2, widened = true;
+    }
+    if (widened) run();
+    if (refine_ratios(lost)) run();
+    // Aims that some zone cannot reach (its step bound, or γ lowered by contact) give way to every
+    // zone's own target: contact comes first.
+    if (!reached(part.result)) {
+      copy_positions(base, part.corrected);
+      corrector.correct({.positions = &part.corrected, .anchors = part.anchors, .targets = rest, .strength = part.strength,
+                         .origin = origin, .displacement = &part.displacement, .gamma = gamma},
+                        *part.scratch, part.result);
+      return;
+    }
+    part.result.efficiency = std::numeric_limits<double>::quiet_NaN();
+  }
+
+  /// Per piece, its factor on γ inside its zone: a zone that holds several pieces gives each a share
+  /// of its change in proportion to what that piece lost (first order: what it lost over the
+  /// γ-weighted area that can move it), the largest factor 1; a piece that changed the other way
+  /// from its zone's total gets 0 (it keeps its skinned volume).
+  void piece_shares(std::span<const double> g, std::span<const double> lost) {
+    auto& pf = part.pieces;
+    const auto pieces = model.pieces();
+    std::vector<double> reach(pieces.size(), 0.0), largest(rest.size(), 0.0);
+    for (std::size_t v = 0; v < base.size(); ++v)
+      if (pf.piece_of[v] >= 0) reach[static_cast<std::size_t>(pf.piece_of[v])] += g[v] * pf.area[v];
+    pf.share.assign(pieces.size(), 0.0);
+    for (std::size_t a = 0; a < pieces.size(); ++a) {
+      const auto z = static_cast<std::size_t>(model.piece_region()[a]);
+      const double need = std::isfinite(pf.lbs[a]) ? pieces[a].rest_volume - pf.lbs[a] : 0.0;
+      if (reach[a] > 0 && need * lost[z] > 0) pf.share[a] = std::abs(need) / reach[a];
+      largest[z] = std::max(largest[z], pf.share[a]);
+    }
+    for (std::size_t a = 0; a < pieces.size(); ++a) {
+      const auto z = static_cast<std::size_t>(model.piece_region()[a]);
+      if (largest[z] > 0) pf.share[a] /= largest[z];
+    }
+  }
+
+  /// After a first solve: each zone's ratio of its volume change to its pieces' (kept within
+  /// [1/4, 4]). Returns whether any changed.
+  bool refine_ratios(std::span<const double> lost) {
+    auto& pf = part.pieces;
+    const auto pieces = model.pieces();
+    std::vector<double> gained(rest.size(), 0.0);
+    for (std::size_t a = 0; a < pieces.size(); ++a) {
+      if (!std::isfinite(pf.lbs[a])) continue;
+      const double after = piece_volume(pieces[a], *pieces_topology, part.corrected, pf.planes[a]);
+      if (std::isfinite(after)) gained[static_cast<std::size_t>(model.piece_region()[a])] += after - pf.lbs[a];
+    }
+    bool changed = false;
+    for (std::size_t r = 0; r < rest.size(); ++r) {
+      const double zone_gain = part.result.volume_after[r] - pf.zone_lbs[r];
+      if (!pf.holds[r] || part.result.status[r] != Status::ok || !(std::abs(gained[r]) > 1e-3 * std::abs(lost[r])) ||
+          !(zone_gain / gained[r] > 0))
+        continue;
+      pf.ratio[r] = std::clamp(zone_gain / gained[r], 0.25, 4.0);
+      changed = true;
+    }
+    return changed;
   }
 
   /// Solves; lowered γ must not cost the volume: the regions it leaves off their target (no support
@@ -311,6 +503,8 @@ void FramePipeline::correct(std::span<const std::vector<double>> rest, const Fra
     PartSolve<Impl::Part> frame{part, model, *corrector, base, measure_only,
                                 measure_only ? std::span<const double>{} : std::span<const double>(rest[p]), m.evaluator.joints(p)};
     model.pose_points(m.evaluator.joints(p), part.anchors, frame.origin);
+    if (usable) frame.begin_pieces(topology, m.evaluator.joints(p));
+    else part.pieces.active = false;
     const ContactField* contact = usable ? model.contact() : nullptr;
     const ContactScale* from = replay ? &replay->scale : start && !start->scale.empty() ? &start->scale[p] : nullptr;
     if (contact && start_factors(part, *contact, from, base)) frame.lower();

@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "volskin/core/rig/articulation_pieces.hpp"
 #include "volskin/core/rig/asset.hpp"
 #include "volskin/core/rig/character.hpp"
 #include "volskin/core/corrector/contact.hpp"
@@ -131,6 +132,12 @@ public:
   std::span<const double> gamma() const noexcept { return gamma_; }   ///< per welded vertex
   /// Region of each welded vertex (the region of most of its faces), −1 when not corrected.
   std::span<const std::int32_t> vertex_region() const noexcept { return vertex_region_; }
+  /// Articulation zones made on the fly (ModelOptions::segment = joints): the articulations whose
+  /// pieces between mid-bone planes those planes close (articulation_pieces()), each zone without
+  /// shape control aiming at its pieces' rest volumes (FramePipeline). Empty otherwise.
+  std::span<const ArticulationPiece> pieces() const noexcept { return pieces_; }
+  /// Per piece: the zone (region) that holds its joint's skin.
+  std::span<const std::int32_t> piece_region() const noexcept { return piece_region_; }
   /// The closed pieces over the welded vertices that the corrector solves.
   const VolumeLayout& layout() const noexcept { return layout_; }
   /// Null when nothing of the part is corrected.
@@ -189,6 +196,8 @@ private:
   VolumeLayout layout_;
   std::vector<PosedPoint> anchors_;
   PosedPoint origin_;
+  std::vector<ArticulationPiece> pieces_;
+  std::vector<std::int32_t> piece_region_;
   std::unique_ptr<VolumeCorrector> corrector_;
   std::unique_ptr<ContactField> contact_;
   std::unique_ptr<ShapeCorrector> shape_;

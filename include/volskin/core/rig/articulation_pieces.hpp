@@ -1,0 +1,73 @@
+#pragma once
+// Articulation pieces: the body between the cross-sections through the middles of the bones that
+// meet at a joint (src/core/rig/articulation_pieces.cpp). A piece's volume is the skin clipped
+// exactly by those planes, posed with the skeleton, closed by a fan on each plane; it changes only
+// through the skin's deformation around its joint, so it is what "the volume of a joint" means to
+// an artist. Articulation zones (`--regions joints`) aim each zone at its pieces' rest volumes.
+#include <array>
+#include <cstdint>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "volskin/core/geometry.hpp"
+#include "volskin/core/mesh/topology.hpp"
+#include "volskin/core/rig/segmentation.hpp"
+#include "volskin/core/rig/asset.hpp"
+
+namespace volskin {
+
+/// A half-space {x : (x − point) · normal ≥ 0}.
+struct HalfSpace {
+  std::array<double, 3> point{}, normal{};
+};
+
+/// One articulation: a joint with its parent bone and its child bones, and the piece of the surface
+/// between the planes through the middles of those bones.
+struct ArticulationPiece {
+  int joint = -1;        ///< skin joint index
+  std::string name;      ///< the joint's display name
+  /// Per plane: the joint whose matrix poses it (the bone's head) and the plane in mesh (stored)
+  /// space, its normal along the bone towards the articulation's joint.
+  std::vector<int> plane_joint;
+  std::vector<HalfSpace> rest_plane;
+  std::vector<std::uint8_t> seed;     ///< per welded vertex: dominated by the joint
+  /// The welded faces that may belong to the piece (increasing): a corner dominated by a bone of the
+  /// articulation, on a corrected component.
+  std::vector<std::int32_t> faces;
+  /// Pairs of those faces (positions in `faces`) that share an edge, with the edge's two vertices.
+  struct Link {
+    std::int32_t f, g, a, b;
+  };
+  std::vector<Link> links;
+  double rest_volume = 0;             ///< world units (the part's volume_scale applied)
+};
+
+/// The articulations of a part whose pieces the planes close on the bind shape: every joint that
+/// drives skin with a parent bone and at least one driving child bone, each bone at least 1e-3 of
+/// the bind shape's diagonal long. A piece that the planes do not close (its allowed faces reach
+/// beyond the bones' skin, so its volume would depend on the origin) is left out and named in
+/// `skipped` (optional). `corrected` holds one flag per welded face (empty: every face).
+std::vector<ArticulationPiece> articulation_pieces(const Topology& topology, const Influences& influences,
+                                                   const SkeletonInfo& skeleton, double volume_scale,
+                                                   std::span<const std::uint8_t> corrected = {},
+                                                   std::vector<std::string>* skipped = nullptr);
+
+/// The piece's planes posed by the frame's joint matrices (world = M · stored, row-major 3 × 4).
+std::vector<HalfSpace> pose_planes(const ArticulationPiece& piece, std::span<const Affine> joints);
+
+/// The volume of the piece of `positions` inside `planes` (pose_planes): the connected part of its
+/// faces, clipped, that holds the most seed vertices, closed by a fan from each plane's
+/// point over its cut, measured from `origin`. NaN when no seed vertex lies inside.
+double piece_volume(const ArticulationPiece& piece, const Topology& topology, const Positions& positions,
+                    std::span<const HalfSpace> planes, const std::array<double, 3>& origin);
+
+/// As above, measured from the first plane's point.
+double piece_volume(const ArticulationPiece& piece, const Topology& topology, const Positions& positions,
+                    std::span<const HalfSpace> planes);
+
+/// Sets inside[v] = 1 for each vertex of the piece's faces that lies inside every plane.
+void mark_piece_vertices(const ArticulationPiece& piece, const Topology& topology, const Positions& positions,
+                         std::span<const HalfSpace> planes, std::vector<std::uint8_t>& inside);
+
+} // namespace volskin

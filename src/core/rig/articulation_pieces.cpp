@@ -1,0 +1,258 @@
+#include "volskin/core/rig/articulation_pieces.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <bit>
+#include <numeric>
+
+#include "../detail/union_find.hpp"
+
+namespace volskin {
+
+namespace {
+
+using Vec3 = std::array<double, 3>;
+
+Vec3 minus(const Vec3& a, const Vec3& b) { return {a[0] - b[0], a[1] - b[1], a[2] - b[2]}; }
+double side(const HalfSpace& h, const Vec3& x) {
+  return (x[0] - h.point[0]) * h.normal[0] + (x[1] - h.point[1]) * h.normal[1] + (x[2] - h.point[2]) * h.normal[2];
+}
+Vec3 lerp(const Vec3& a, const Vec3& b, double t) {
+  return {a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1]), a[2] + t * (b[2] - a[2])};
+}
+/// Six times the signed volume of the tetrahedron (o, a, b, c).
+double six_volume(const Vec3& o, const Vec3& a, const Vec3& b, const Vec3& c) {
+  const Vec3 u = minus(a, o), v = minus(b, o), w = minus(c, o);
+  return u[0] * (v[1] * w[2] - v[2] * w[1]) - u[1] * (v[0] * w[2] - v[2] * w[0]) + u[2] * (v[0] * w[1] - v[1] * w[0]);
+}
+Vec3 at(const Positions& p, std::int32_t v) {
+  const auto i = static_cast<std::size_t>(v);
+  return {p.x[i], p.y[i], p.z[i]};
+}
+
+/// A corner of a clipped face: its position and the planes it lies on (bit k: plane k).
+struct Corner {
+  Vec3 p;
+  unsigned on = 0;
+};
+
+/// Clips a convex polygon to one half-space (Sutherland–Hodgman); new corners lie on plane `k`.
+void clip(std::vector<Corner>& polygon, const HalfSpace& h, unsigned k, std::vector<Corner>& scratch) {
+  scratch.clear();
+  for (std::size_t i = 0; i < polygon.size(); ++i) {
+    const Corner& a = polygon[i];
+    const Corner& b = polygon[(i + 1) % polygon.size()];
+    const double sa = side(h, a.p), sb = side(h, b.p);
+    if (sa >= 0) scratch.push_back(a);
+    if ((sa >= 0) != (sb >= 0)) scratch.push_back({lerp(a.p, b.p, sa / (sa - sb)), (a.on & b.on) | (1u << k)});
+  }
+  std::swap(polygon, scratch);
+}
+
+/// Does the part of edge (u, w) inside every plane have positive length or a point?
+bool edge_kept(Vec3 u, Vec3 w, std::span<const HalfSpace> planes) {
+  for (const HalfSpace& h : planes) {
+    const double su = side(h, u), sw = side(h, w);
+    if (su < 0 && sw < 0) return false;
+    if (su < 0) u = lerp(u, w, su / (su - sw));
+    else if (sw < 0) w = lerp(u, w, su / (su - sw));
+  }
+  return true;
+}
+
+/// Per welded vertex, its dominant joint (the largest weight; −1 without weight) and per joint the
+/// sum of its weights.
+void dominance(const Influences& influences, std::size_t nv, std::size_t joints, std::vector<int>& dominant,
+               std::vector<double>& weight_sum) {
+  const auto width = static_cast<std::size_t>(influences.width);
+  dominant.assign(nv, -1);
+  weight_sum.assign(joints, 0.0);
+  for (std::size_t v = 0; v < nv && width > 0; ++v) {
+    double best = 0;
+    for (std::size_t s = 0; s < width; ++s) {
+      const double w = influences.weight[v * width + s];
+      const auto j = static_cast<std::size_t>(influences.joint[v * width + s]);
+      if (j < joints) weight_sum[j] += w;
+      if (w > best) best = w, dominant[v] = static_cast<int>(j);
+    }
+  }
+}
+
+double bind_diagonal(const Positions& p) {
+  if (p.size() == 0) return 0;
+  Vec3 lo = at(p, 0), hi = lo;
+  for (std::size_t v = 0; v < p.size(); ++v)
+    for (int a = 0; a < 3; ++a) {
+      const double x = a == 0 ? p.x[v] : a == 1 ? p.y[v] : p.z[v];
+      lo[static_cast<std::size_t>(a)] = std::min(lo[static_cast<std::size_t>(a)], x);
+      hi[static_cast<std::size_t>(a)] = std::max(hi[static_cast<std::size_t>(a)], x);
+    }
+  const Vec3 d = minus(hi, lo);
+  return std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+}
+
+/// The faces of a piece (a corner dominated by a `near` joint, on a corrected face) and the edges
+/// two of them share.
+void link_faces(const Topology& topology, const std::vector<int>& dominant, const std::vector<std::uint8_t>& near,
+                std::span<const std::uint8_t> corrected, ArticulationPiece& piece) {
+  const std::size_t nf = topology.triangles.size();
+  std::vector<std::int32_t> local(nf, -1);
+  for (std::size_t f = 0; f < nf; ++f) {
+    if (!corrected.empty() && !corrected[f]) continue;
+    const bool near_face = std::any_of(topology.triangles[f].begin(), topology.triangles[f].end(), [&](std::int32_t v) {
+      const int d = dominant[static_cast<std::size_t>(v)];
+      return d >= 0 && near[static_cast<std::size_t>(d)];
+    });
+    if (near_face) local[f] = static_cast<std::int32_t>(piece.faces.size()), piece.faces.push_back(static_cast<std::int32_t>(f));
+  }
+  const EdgeTable& edges = topology.edges;
+  for (std::size_t e = 0; e < edges.size(); ++e) {
+    const auto first = static_cast<std::size_t>(edges.faces.offsets[e]), end = static_cast<std::size_t>(edges.faces.offsets[e + 1]);
+    if (end - first < 2) continue;
+    const auto f = local[static_cast<std::size_t>(edges.faces.items[first])];
+    for (std::size_t k = first + 1; k < end; ++k) {
+      const auto g = local[static_cast<std::size_t>(edges.faces.items[k])];
+      if (f >= 0 && g >= 0) piece.links.push_back({f, g, edges.ends[e][0], edges.ends[e][1]});
+    }
+  }
+}
+
+} // namespace
+
+std::vector<HalfSpace> pose_planes(const ArticulationPiece& piece, std::span<const Affine> joints) {
+  std::vector<HalfSpace> out;
+  for (std::size_t k = 0; k < piece.rest_plane.size(); ++k) {
+    const Affine& m = joints[static_cast<std::size_t>(piece.plane_joint[k])];
+    const HalfSpace& r = piece.rest_plane[k];
+    HalfSpace h;
+    for (std::size_t i = 0; i < 3; ++i) {
+      h.point[i] = m[4 * i] * r.point[0] + m[4 * i + 1] * r.point[1] + m[4 * i + 2] * r.point[2] + m[4 * i + 3];
+      h.normal[i] = m[4 * i] * r.normal[0] + m[4 * i + 1] * r.normal[1] + m[4 * i + 2] * r.normal[2];
+    }
+    out.push_back(h);
+  }
+  return out;
+}
+
+double piece_volume(const ArticulationPiece& piece, const Topology& topology, const Positions& positions,
+                    std::span<const HalfSpace> planes, const std::array<double, 3>& origin) {
+  const std::size_t nf = piece.faces.size();
+  std::vector<std::vector<Corner>> kept(nf);
+  std::vector<Corner> scratch;
+  for (std::size_t i = 0; i < nf; ++i) {
+    const Triangle& t = topology.triangles[static_cast<std::size_t>(piece.faces[i])];
+    std::vector<Corner>& polygon = kept[i];
+    polygon = {{at(positions, t[0])}, {at(positions, t[1])}, {at(positions, t[2])}};
+    for (unsigned k = 0; k < planes.size() && !polygon.empty(); ++k) clip(polygon, planes[k], k, scratch);
+  }
+  // Kept faces meeting along a kept part of a shared edge belong to one piece.
+  detail::UnionFind sets(nf);
+  for (const auto& link : piece.links) {
+    const auto f = static_cast<std::size_t>(link.f), g = static_cast<std::size_t>(link.g);
+    if (!kept[f].empty() && !kept[g].empty() && edge_kept(at(positions, link.a), at(positions, link.b), planes)) sets.unite(f, g);
+  }
+  std::vector<int> seeds(nf, 0);
+  for (std::size_t i = 0; i < nf; ++i) {
+    if (kept[i].empty()) continue;
+    for (const auto v : topology.triangles[static_cast<std::size_t>(piece.faces[i])])
+      seeds[sets.find(i)] += piece.seed[static_cast<std::size_t>(v)] && side(planes[0], at(positions, v)) >= 0;
+  }
+  if (nf == 0) return std::numeric_limits<double>::quiet_NaN();
+  const auto best = static_cast<std::size_t>(std::max_element(seeds.begin(), seeds.end()) - seeds.begin());
+  if (seeds[best] == 0) return std::numeric_limits<double>::quiet_NaN();
+  double six = 0;
+  for (std::size_t i = 0; i < nf; ++i) {
+    if (kept[i].empty() || sets.find(i) != best) continue;
+    const std::vector<Corner>& q = kept[i];
+    for (std::size_t j = 1; j + 1 < q.size(); ++j) six += six_volume(origin, q[0].p, q[j].p, q[j + 1].p);
+    // A side on a plane is closed by the fan from that plane's point (the opposite way round).
+    for (std::size_t j = 0; j < q.size(); ++j) {
+      const Corner& a = q[j];
+      const Corner& b = q[(j + 1) % q.size()];
+      const unsigned common = a.on & b.on;
+      if (common == 0) continue;
+      const auto k = static_cast<std::size_t>(std::countr_zero(common));
+      six += six_volume(origin, planes[k].point, b.p, a.p);
+    }
+  }
+  return six / 6;
+}
+
+double piece_volume(const ArticulationPiece& piece, const Topology& topology, const Positions& positions,
+                    std::span<const HalfSpace> planes) {
+  return piece_volume(piece, topology, positions, planes, planes.front().point);
+}
+
+void mark_piece_vertices(const ArticulationPiece& piece, const Topology& topology, const Positions& positions,
+                         std::span<const HalfSpace> planes, std::vector<std::uint8_t>& inside) {
+  inside.resize(positions.size(), 0);
+  for (const auto f : piece.faces) {
+    for (const auto v : topology.triangles[static_cast<std::size_t>(f)]) {
+      const Vec3 x = at(positions, v);
+      if (std::all_of(planes.begin(), planes.end(), [&](const HalfSpace& h) { return side(h, x) >= 0; }))
+        inside[static_cast<std::size_t>(v)] = 1;
+    }
+  }
+}
+
+std::vector<ArticulationPiece> articulation_pieces(const Topology& topology, const Influences& influences,
+                                                   const SkeletonInfo& skeleton, double volume_scale,
+                                                   std::span<const std::uint8_t> corrected,
+                                                   std::vector<std::string>* skipped) {
+  const std::size_t J = skeleton.joint_parent.size(), nv = topology.vertex_count();
+  std::vector<ArticulationPiece> out;
+  if (J == 0 || skeleton.joint_position.size() < J || influences.size() != nv) return out;
+  std::vector<int> dominant;
+  std::vector<double> weight_sum;
+  dominance(influences, nv, J, dominant, weight_sum);
+  // A joint drives skin when it or a descendant carries weight.
+  std::vector<std::uint8_t> drives(J, 0);
+  for (std::size_t j = 0; j < J; ++j)
+    if (weight_sum[j] > 0)
+      for (int k = static_cast<int>(j); k >= 0 && !drives[static_cast<std::size_t>(k)]; k = skeleton.joint_parent[static_cast<std::size_t>(k)])
+        drives[static_cast<std::size_t>(k)] = 1;
+  const double diagonal = bind_diagonal(topology.rest);
+  const auto& bind = skeleton.joint_position;
+  for (std::size_t j = 0; j < J; ++j) {
+    const int parent = skeleton.joint_parent[j];
+    if (!drives[j] || parent < 0 || weight_sum[j] <= 0) continue;
+    ArticulationPiece piece;
+    piece.joint = static_cast<int>(j);
+    piece.name = j < skeleton.joint_names.size() ? skeleton.joint_names[j] : "joint" + std::to_string(j);
+    std::vector<std::uint8_t> near(J, 0);
+    // The plane through the middle of bone head → tail, its normal towards joint j.
+    const auto add_bone = [&](std::size_t head, std::size_t tail) {
+      const Vec3 e = minus(bind[tail], bind[head]);
+      const double length = std::sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2]);
+      if (!(length >= 1e-3 * diagonal)) return false;
+      const double sign = tail == j ? 1.0 : -1.0;
+      piece.plane_joint.push_back(static_cast<int>(head));
+      piece.rest_plane.push_back({lerp(bind[head], bind[tail], 0.5), {sign * e[0], sign * e[1], sign * e[2]}});
+      near[head] = near[tail] = 1;
+      return true;
+    };
+    bool ok = add_bone(static_cast<std::size_t>(parent), j);
+    int children = 0;
+    for (std::size_t c = 0; c < J && ok; ++c)
+      if (skeleton.joint_parent[c] == static_cast<int>(j) && drives[c]) ok = add_bone(j, c), ++children;
+    if (!ok || children == 0) continue;
+    piece.seed.assign(nv, 0);
+    for (std::size_t v = 0; v < nv; ++v) piece.seed[v] = dominant[v] == static_cast<int>(j);
+    link_faces(topology, dominant, near, corrected, piece);
+    // Closed by its planes: its volume does not depend on where it is measured from.
+    const double v1 = piece_volume(piece, topology, topology.rest, piece.rest_plane);
+    const Vec3 o = piece.rest_plane.front().point;
+    const double v2 = piece_volume(piece, topology, topology.rest, piece.rest_plane,
+                                   {o[0] + 0.3 * diagonal, o[1] - 0.2 * diagonal, o[2] + 0.1 * diagonal});
+    if (!(v1 > 0) || !(std::abs(v2 / v1 - 1) <= 1e-9)) {
+      if (skipped) skipped->push_back(piece.name);
+      continue;
+    }
+    piece.rest_volume = volume_scale * v1;
+    out.push_back(std::move(piece));
+  }
+  return out;
+}
+
+} // namespace volskin
