@@ -5,7 +5,8 @@
 // pairs by CGAL's box intersection, self_intersecting_pairs), on the LBS frame; bake_frame/<mesh>:
 // one frame of the default pipeline (FramePipeline::run: skin, proximity, solve, exact check and its
 // rounds), cycling through the frames of the clip the bench frame comes from ("|Gallop" at 30 Hz;
-// "large" is the Horse Loop-subdivided three times, as many vertices as the midpoint one of lbs/large).
+// "large" is the Horse Loop-subdivided three times, as many vertices as the midpoint one of lbs/large);
+// bake_frame_zones/<mesh>: the same with articulation zones (--regions joints), aimed at their pieces.
 // Compare with lbs/<mesh> in the same run.
 #include <benchmark/benchmark.h>
 
@@ -94,9 +95,9 @@ struct PipelineCase {
   std::vector<double> times;
 };
 
-const PipelineCase* pipeline_case(int levels) {
-  static std::map<int, std::unique_ptr<PipelineCase>> cases;
-  auto& slot = cases[levels];
+const PipelineCase* pipeline_case(int levels, bool zones = false) {
+  static std::map<std::pair<int, bool>, std::unique_ptr<PipelineCase>> cases;
+  auto& slot = cases[{levels, zones}];
   if (slot) return slot.get();
   const char* env = std::getenv("VOLSKIN_DATA");
   const std::filesystem::path file = std::filesystem::path(env && *env ? env : VOLSKIN_DATA_DEFAULT) / "quaternius/Horse.glb";
@@ -106,7 +107,9 @@ const PipelineCase* pipeline_case(int levels) {
   if (levels > 0) c->asset = volskin::subdivide_asset(c->asset, levels);
   c->character = volskin::build_character(c->asset);
   std::vector<std::string> warnings;
-  c->models = volskin::build_models(c->asset, c->character, volskin::ModelOptions{}, warnings);
+  volskin::ModelOptions options;
+  if (zones) options.segment = volskin::SegmentMethod::joints;
+  c->models = volskin::build_models(c->asset, c->character, options, warnings);
   for (const auto& m : c->models) c->rest.push_back(m.bind_volumes());
   for (std::size_t k = 0; k < c->asset.clips.size(); ++k) {
     const std::string& n = c->asset.clips[k].name;
@@ -144,9 +147,9 @@ void proximity(benchmark::State& state, int levels) {
   state.counters["vertices"] = static_cast<double>(field.vertex_count());
 }
 
-void bake_frame(benchmark::State& state, int levels) {
+void bake_frame(benchmark::State& state, int levels, bool zones) {
   const volskin::ThreadLimit one(1);
-  const PipelineCase* c = pipeline_case(levels);
+  const PipelineCase* c = pipeline_case(levels, zones);
   if (!c) {
     state.SkipWithError("quaternius/Horse.glb not found (set VOLSKIN_DATA)");
     return;
@@ -175,8 +178,10 @@ const bool registered = [] {
   }
   benchmark::RegisterBenchmark("contact_proximity/horse", proximity, 0);
   benchmark::RegisterBenchmark("contact_proximity/large", proximity, 3)->Unit(benchmark::kMillisecond);
-  benchmark::RegisterBenchmark("bake_frame/horse", bake_frame, 0)->Unit(benchmark::kMillisecond);
-  benchmark::RegisterBenchmark("bake_frame/large", bake_frame, 3)->Unit(benchmark::kMillisecond);
+  benchmark::RegisterBenchmark("bake_frame/horse", bake_frame, 0, false)->Unit(benchmark::kMillisecond);
+  benchmark::RegisterBenchmark("bake_frame/large", bake_frame, 3, false)->Unit(benchmark::kMillisecond);
+  benchmark::RegisterBenchmark("bake_frame_zones/horse", bake_frame, 0, true)->Unit(benchmark::kMillisecond);
+  benchmark::RegisterBenchmark("bake_frame_zones/large", bake_frame, 3, true)->Unit(benchmark::kMillisecond);
   return true;
 }();
 

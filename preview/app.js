@@ -407,7 +407,13 @@
       alongX = size.x >= size.z;
       gap = (alongX ? size.x : size.z) * 1.1 + 0.05 * diagonal;
       screenRight.set(alongX ? 1 : 0, 0, alongX ? 0 : -1);
-      viewDirection.set(alongX ? 0 : 1, 0.28, alongX ? 1 : 0).addScaledVector(screenRight, -0.12).normalize();
+      if (state.top) {  // from above: the creature's length across the view, its left side up
+        viewDirection.set(0, 1, 0);
+        camera.up.set(alongX ? 0 : -1, 0, alongX ? -1 : 0);
+      } else {
+        viewDirection.set(alongX ? 0 : 1, 0.28, alongX ? 1 : 0).addScaledVector(screenRight, -0.12).normalize();
+        camera.up.set(0, 1, 0);
+      }
     }
     fitTo(box);
     const extent = box.clone();
@@ -432,9 +438,10 @@
 
     function frameCamera() {
       const width = (state.layout === 'side' ? gap : 0) + (alongX ? size.x : size.z);
-      const depth = alongX ? size.z : size.x;
+      const across = alongX ? size.z : size.x;
+      const height = state.top ? across : size.y, depth = state.top ? size.y : across;
       const tanHalf = Math.tan(THREE.MathUtils.degToRad(camera.fov / 2));
-      const distance = 1.08 * Math.max(size.y / 2 / tanHalf, width / 2 / (tanHalf * camera.aspect)) + depth / 2;
+      const distance = 1.08 * Math.max(height / 2 / tanHalf, width / 2 / (tanHalf * camera.aspect)) + depth / 2;
       const target = new THREE.Vector3(0, centre.y, 0);
       camera.position.copy(target).addScaledVector(viewDirection, distance);
       camera.near = distance / 100;
@@ -928,6 +935,12 @@
     if (['side', 'overlay'].includes(hash.get('view'))) {
       state.layout = hash.get('view');
       $('layout').value = state.layout;
+      layout();
+      frameCamera();
+    }
+    if (hash.get('camera') === 'top') {
+      state.top = true;
+      fitTo(box);
       layout();
       frameCamera();
     }
