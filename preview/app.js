@@ -430,7 +430,7 @@
       }
       lbs.holder.visible = side || !state.showCorrected;
       corrected.holder.visible = side || state.showCorrected;
-      $('swap').hidden = side;
+      $('swap').hidden = side || state.bare;
       $('swap').textContent = state.showCorrected ? 'showing corrected' : 'showing plain LBS';
       for (const m of models) m.holder.updateMatrixWorld(true);
       requestRender();
@@ -571,8 +571,12 @@
       renderer.render(scene, camera);
       for (const [model, id] of [[lbs, 'tag-lbs'], [corrected, 'tag-corrected']]) {
         const tag = $(id);
-        tag.style.display = model.holder.visible ? '' : 'none';
-        tagPoint.copy(centre).setY(box.max.y + 0.04 * diagonal).add(model.holder.position).project(camera);
+        tag.style.display = model.holder.visible && !state.bare ? '' : 'none';
+        if (state.top)  // above the creature on screen: along the camera's up, beyond its width
+          tagPoint.copy(centre).addScaledVector(camera.up, 0.5 * (alongX ? size.z : size.x) + 0.04 * diagonal);
+        else
+          tagPoint.copy(centre).setY(box.max.y + 0.04 * diagonal);
+        tagPoint.add(model.holder.position).project(camera);
         tag.style.left = `${(tagPoint.x + 1) / 2 * view.clientWidth}px`;
         tag.style.top = `${(1 - tagPoint.y) / 2 * view.clientHeight}px`;
       }
@@ -923,6 +927,7 @@
     // The state asked for in the address (#clip=Run&frame=12|worst&colour=displacement&view=overlay&frames=1&paused), else
     // play the first clip; meanwhile every baked frame is measured.
     const hash = new URLSearchParams(location.hash.slice(1));
+    state.bare = hash.get('labels') === '0';  // pictures: no copy labels, no swap button
     const clipByName = data.clips.findIndex((c) => c.name === hash.get('clip') || shortName(c.name) === hash.get('clip'));
     setClip(clipByName >= 0 ? clipByName : Math.min(Number(hash.get('clip')) || 0, Math.max(data.clips.length - 1, 0)));
     if (hash.get('frame') === 'worst') setFrame(worstFrame(data.clips[state.clip]));

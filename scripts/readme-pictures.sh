@@ -10,6 +10,8 @@
 #   docs/horse-regions.png  that frame again: plain LBS | region mode (--regions, coloured by
 #                           region) | global mode (coloured by displacement); and, per region, the
 #                           volume errors of both modes (the global bake's glTF measured per region)
+#   docs/wolf-zones.png     the Quaternius Wolf from above, Jump_ToIdle frame 7: plain LBS | global
+#                           mode | articulation zones (--regions joints), each copy centred
 # Usage: scripts/readme-pictures.sh   (after a build and scripts/install-deps.sh; needs the shared data)
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
@@ -53,5 +55,19 @@ node tests/tools/compose_png.mjs docs/horse-regions.png --size 1200x600 \
 # targets, 1e-4 tolerance) measured region by region without correcting it.
 "$bin" bake "$work/horse/Horse.volskin.glb" -o "$work/horse-global-regions" --regions "$work/horse.om" \
   --method none --clip "$clip" --format glb -q
+# The Wolf from above: three bakes of one clip (strength 0 is plain LBS), each page's corrected copy alone.
+wolf=$data/quaternius/Wolf.glb
+for mode in lbs global zones; do
+  case $mode in
+    lbs) extra=(--strength 0) ;;
+    global) extra=() ;;
+    zones) extra=(--regions joints) ;;
+  esac
+  "$bin" preview "$wolf" -o "$work/wolf-$mode" --clip 'AnimalArmature|Jump_ToIdle' -q "${extra[@]}"
+  shot "$work/wolf-$mode" "#clip=Jump_ToIdle&frame=7&camera=top&view=overlay&labels=0&paused" "$work/wolf-$mode.png"
+done
+node tests/tools/compose_png.mjs docs/wolf-zones.png --size 1500x330 "$work/wolf-lbs.png@0.1,0.9=plain LBS" \
+  "$work/wolf-global.png@0.1,0.9=global mode (one volume)" "$work/wolf-zones.png@0.1,0.9=articulation zones" > /dev/null
+
 node scripts/readme_figures.mjs summary "$work" docs/pictures.json
 ls -l docs/*.png
