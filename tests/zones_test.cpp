@@ -5,7 +5,10 @@
 #include <array>
 #include <cmath>
 #include <map>
+#include <fstream>
 #include <numeric>
+
+#include <nlohmann/json.hpp>
 
 #include "support/data.hpp"
 #include "support/procedural.hpp"
@@ -354,6 +357,19 @@ void check_articulations(const char* relative, bool meets_half) {
   // Where the bar is met (docs/whole-animals.md), it stays met; coarse frames (quick runs) miss
   // the worst poses that it is measured at.
   if (meets_half && !test::quick()) BOOST_TEST(max_zones <= 0.5 * max_lbs + floor);
+  // The written report's articulations: the same pieces, measured by the product in double (the
+  // test measures LBS in double too, the correction from the float32 PC2).
+  std::ifstream report_file(zones_dir / "report.json");
+  const nlohmann::json report = nlohmann::json::parse(report_file);
+  int reported = 0;
+  for (const auto& entry : report.at("articulations"))
+    for (std::size_t a = 0; a < A; ++a)
+      if (entry.at("name").get<std::string>() == arts[a].name) {
+        ++reported;
+        BOOST_TEST(std::abs(entry.at("max_lbs_change").get<double>() - worst_lbs[a]) <= 1e-9);
+        BOOST_TEST(std::abs(entry.at("max_corrected_change").get<double>() - worst_zones[a]) <= 1e-4);
+      }
+  BOOST_TEST(reported == static_cast<int>(A));
   fs::remove_all(global_dir);
   fs::remove_all(zones_dir);
 }

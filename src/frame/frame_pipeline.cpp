@@ -29,7 +29,9 @@ struct FramePipeline::Impl {
     }
     /// Articulation zones aimed at their pieces (CorrectionModel::pieces): this frame's figures.
     struct Pieces {
-      bool active = false;
+      bool measured = false;                       ///< lbs and planes hold this frame's figures
+      bool active = false;                         ///< the zones aim at them in this frame's solves
+      std::vector<double> corrected;               ///< per piece: its volume after the correction
       std::vector<std::vector<HalfSpace>> planes;  ///< per piece: its planes, posed
       std::vector<double> lbs;                     ///< per piece: its volume in the skinning base
       std::vector<double> zone_lbs;                ///< per region: its volume in the skinning base
@@ -292,7 +294,7 @@ struct PartSolve {
   void begin_pieces(const Topology& topology, std::span<const Affine> frame_joints) {
     auto& pf = part.pieces;
     const auto pieces = model.pieces();
-    pf.active = !measure_only && !pieces.empty();
+    pf.measured = pf.active = !measure_only && !pieces.empty();
     if (!pf.active) return;
     pieces_topology = &topology;
     const std::size_t R = rest.size(), N = base.size();
@@ -480,6 +482,22 @@ struct PartSolve {
 } // namespace
 
 void FramePipeline::correct(std::span<const std::vector<double>> rest, const FrameStart* start) {
+  correct_parts(rest, start);
+  // The articulation pieces after the correction, for the report.
+  Impl& m = *impl_;
+  for (std::size_t p = 0; p < m.parts.size(); ++p) {
+    auto& pf = m.parts[p].pieces;
+    if (!pf.measured) continue;
+    const auto pieces = m.models[p].pieces();
+    pf.corrected.resize(pieces.size());
+    for (std::size_t a = 0; a < pieces.size(); ++a)
+      pf.corrected[a] = std::isfinite(pf.lbs[a])
+                            ? piece_volume(pieces[a], m.character.parts[p].topology, m.parts[p].corrected, pf.planes[a])
+                            : std::numeric_limits<double>::quiet_NaN();
+  }
+}
+
+void FramePipeline::correct_parts(std::span<const std::vector<double>> rest, const FrameStart* start) {
   Impl& m = *impl_;
   const bool measure_only = rest.empty();
   for (std::size_t p = 0; p < m.parts.size(); ++p) {
@@ -503,8 +521,8 @@ void FramePipeline::correct(std::span<const std::vector<double>> rest, const Fra
     PartSolve<Impl::Part> frame{part, model, *corrector, base, measure_only,
                                 measure_only ? std::span<const double>{} : std::span<const double>(rest[p]), m.evaluator.joints(p)};
     model.pose_points(m.evaluator.joints(p), part.anchors, frame.origin);
+    part.pieces.measured = part.pieces.active = false;
     if (usable) frame.begin_pieces(topology, m.evaluator.joints(p));
-    else part.pieces.active = false;
     const ContactField* contact = usable ? model.contact() : nullptr;
     const ContactScale* from = replay ? &replay->scale : start && !start->scale.empty() ? &start->scale[p] : nullptr;
     if (contact && start_factors(part, *contact, from, base)) frame.lower();
@@ -531,8 +549,10 @@ void FramePipeline::correct(std::span<const std::vector<double>> rest, const Fra
 
 PartFrame FramePipeline::part(std::size_t p) const {
   const Impl::Part& part = impl_->parts[p];
+  const bool pieces = part.pieces.measured;
   return {&impl_->evaluator.welded(p), &part.corrected, &part.displacement, &part.result, part.result.target, part.ran,
-          &part.contact, part.scale, &part.base_pairs};
+          &part.contact, part.scale, &part.base_pairs, pieces ? std::span<const double>(part.pieces.lbs) : std::span<const double>{},
+          pieces ? std::span<const double>(part.pieces.corrected) : std::span<const double>{}};
 }
 
 FrameEvaluator& FramePipeline::evaluator() { return impl_->evaluator; }

@@ -4,6 +4,7 @@
 #include "../core/detail/enum_names.hpp"
 
 #include <algorithm>
+#include <limits>
 #include <cctype>
 #include <cassert>
 #include <chrono>
@@ -142,6 +143,8 @@ BakePlan detail::plan_bake(const Asset& asset, const Character& character, const
   for (const auto& m : models) {
     plan.region_offset.push_back(plan.regions);
     plan.regions += m.regions().size();
+    plan.piece_offset.push_back(plan.pieces);
+    plan.pieces += m.pieces().size();
   }
   std::vector<std::vector<double>> fixed;
   FramePipeline pipeline(asset, character, models);
@@ -280,6 +283,8 @@ void bake_frame(const Asset& asset, const Character& character, const std::vecto
            0.0, result.efficiency, 0.0, result.status[r], *frame.contact,
            r < result.shape_limited.size() && result.shape_limited[r] != 0};
     }
+    for (std::size_t a = 0; a < frame.piece_lbs.size(); ++a)
+      summary.articulation_frames[task * plan.pieces + plan.piece_offset[p] + a] = {frame.piece_lbs[a], frame.piece_corrected[a]};
     const auto& map = character.parts[p].topology.render_to_welded;
     if (!out.pc2.empty()) {
       const Positions& render = worker.pipeline.evaluator().render(p);
@@ -492,6 +497,8 @@ BakeSummary bake(const std::filesystem::path& input, const std::filesystem::path
   assert(plan.tasks == summary.memory.shape.frames);
 
   summary.frames.resize(plan.tasks * plan.regions);
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  summary.articulation_frames.assign(plan.tasks * plan.pieces, {nan, nan});
   OutputFolder folder(out_dir);
   try {
     FrameOutputs out = prepare_outputs(asset, character, plan, input, options, summary.memory, folder);

@@ -33,6 +33,8 @@ struct BakePlan {
   std::size_t tasks = 0;                     ///< frames of every clip
   std::size_t regions = 0;                   ///< over every part
   std::vector<std::size_t> region_offset;    ///< per part: its first region in a frame's records
+  std::size_t pieces = 0;                    ///< articulation pieces over every part
+  std::vector<std::size_t> piece_offset;     ///< per part: its first piece in a frame's articulation records
   /// The (clip, frame) of a task.
   std::pair<std::size_t, std::size_t> task_frame(std::size_t task) const {
     std::size_t c = 0;

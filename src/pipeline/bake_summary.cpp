@@ -115,6 +115,33 @@ void fold_contact(const std::vector<CorrectionModel>& models, const BakePlan& pl
   }
 }
 
+/// One ArticulationInfo per articulation piece of every part's model.
+void describe_articulations(const std::vector<CorrectionModel>& models, BakeSummary& summary) {
+  summary.articulations.clear();
+  for (std::size_t p = 0; p < models.size(); ++p)
+    for (std::size_t a = 0; a < models[p].pieces().size(); ++a) {
+      const auto zone = static_cast<std::size_t>(models[p].piece_region()[a]);
+      summary.articulations.push_back({static_cast<int>(p), models[p].pieces()[a].name, models[p].regions()[zone].name,
+                                       models[p].pieces()[a].rest_volume, 0.0, 0.0});
+    }
+}
+
+/// The articulation pieces of one frame (task), folded into the clip's and the pieces' maxima.
+void fold_articulations(const BakePlan& plan, std::size_t task, BakeSummary& summary, ClipSummary& s) {
+  for (std::size_t g = 0; g < plan.pieces; ++g) {
+    const auto& [lbs, corrected] = summary.articulation_frames[task * plan.pieces + g];
+    ArticulationInfo& info = summary.articulations[g];
+    if (!std::isfinite(lbs) || !std::isfinite(corrected) || info.rest_volume == 0) continue;
+    const double lbs_change = std::abs(lbs / info.rest_volume - 1), corrected_change = std::abs(corrected / info.rest_volume - 1);
+    info.max_lbs_change = std::max(info.max_lbs_change, lbs_change);
+    info.max_corrected_change = std::max(info.max_corrected_change, corrected_change);
+    const std::string where = std::to_string(info.part) + ":" + info.name;
+    if (lbs_change > s.max_articulation_lbs_change) s.max_articulation_lbs_change = lbs_change, s.worst_lbs_articulation = where;
+    if (corrected_change > s.max_articulation_corrected_change)
+      s.max_articulation_corrected_change = corrected_change, s.worst_corrected_articulation = where;
+  }
+}
+
 /// One clip's summary from its frames' records.
 ClipSummary summarise_clip(const Asset& asset, const std::vector<CorrectionModel>& models, const BakePlan& plan,
                            const ClipPlan& clip, const std::vector<double>& size, BakeSummary& summary) {
@@ -129,6 +156,7 @@ ClipSummary summarise_clip(const Asset& asset, const std::vector<CorrectionModel
   for (std::size_t f = 0; f < clip.times.size(); ++f) {
     const std::size_t task = clip.first_task + f;
     const FrameTotals t = fold_region_records(plan, size, task, summary, s);
+    fold_articulations(plan, task, summary, s);
     // One efficiency per part and frame (the same on every record of the part).
     for (std::size_t p = 0; p < models.size(); ++p) {
       if (models[p].regions().empty()) continue;
@@ -163,6 +191,7 @@ void summarise(const Asset& asset, const Character& character, const std::vector
   for (const auto& part : character.parts) size.push_back(bounding_diagonal(part.topology.rest) * std::cbrt(std::abs(part.volume_scale)));
 
   describe_models(models, summary);
+  describe_articulations(models, summary);
   summary.clips.clear();
   for (const ClipPlan& clip : plan.clips) summary.clips.push_back(summarise_clip(asset, models, plan, clip, size, summary));
   for (std::size_t g = 0; g < summary.regions.size(); ++g) {

@@ -47,6 +47,35 @@ namespace {
 /// Shortest round-trip text of a double, for deterministic reports.
 std::string num(double v) { return fmt::format("{}", v); }
 
+/// One clip of report.json's "clips".
+nlohmann::json clip_json(const ClipSummary& c) {
+  return nlohmann::json({{"name", c.name}, {"index", c.index}, {"frames", c.frames}, {"duration", c.duration},
+                         {"lbs_volume_ratio_min", c.lbs_volume_ratio_min}, {"lbs_volume_ratio_max", c.lbs_volume_ratio_max},
+                         {"corrected_volume_ratio_min", c.corrected_volume_ratio_min},
+                         {"corrected_volume_ratio_max", c.corrected_volume_ratio_max},
+                         {"max_volume_error", c.max_volume_error}, {"max_region_volume_error", c.max_region_volume_error},
+                         {"worst_region", {{"lbs_change", c.max_region_lbs_change}, {"lbs_region", c.worst_lbs_region},
+                                           {"corrected_change", c.max_region_corrected_change},
+                                           {"corrected_region", c.worst_corrected_region}}},
+                         {"worst_articulation", c.worst_lbs_articulation.empty()
+                                                    ? nlohmann::json(nullptr)
+                                                    : nlohmann::json{{"lbs_change", c.max_articulation_lbs_change},
+                                                                     {"lbs_articulation", c.worst_lbs_articulation},
+                                                                     {"corrected_change", c.max_articulation_corrected_change},
+                                                                     {"corrected_articulation", c.worst_corrected_articulation}}},
+                         {"max_displacement", c.max_displacement}, {"max_displacement_fraction", c.max_displacement_fraction},
+                         {"efficiency", {{"max", c.max_efficiency}, {"mean", c.mean_efficiency}}},
+                         {"frames_not_converged", c.frames_not_converged}, {"frames_step_limited", c.frames_step_limited},
+                         {"self_intersections",
+                          c.contact_measured
+                              ? nlohmann::json{{"base_max", c.base_pairs_max}, {"corrected_max", c.corrected_pairs_max},
+                                               {"frames_base", c.frames_base_pairs}, {"frames_corrected", c.frames_corrected_pairs},
+                                               {"frames_contact", c.frames_contact}, {"frames_added", c.frames_added},
+                                               {"added_reason", c.frames_added.empty() ? nlohmann::json(nullptr)
+                                                                                        : nlohmann::json(c.added_reason)}}
+                              : nlohmann::json(nullptr)}});
+}
+
 nlohmann::json report_json(const BakeSummary& s, const BakeOptions& options,
                            const std::vector<std::filesystem::path>& written, const std::filesystem::path& out_dir) {
   nlohmann::json j;
@@ -55,26 +84,7 @@ nlohmann::json report_json(const BakeSummary& s, const BakeOptions& options,
   nlohmann::json settings = bake_options_json(options);
   j["settings"] = settings;
   nlohmann::json clips = nlohmann::json::array();
-  for (const auto& c : s.clips)
-    clips.push_back({{"name", c.name}, {"index", c.index}, {"frames", c.frames}, {"duration", c.duration},
-                     {"lbs_volume_ratio_min", c.lbs_volume_ratio_min}, {"lbs_volume_ratio_max", c.lbs_volume_ratio_max},
-                     {"corrected_volume_ratio_min", c.corrected_volume_ratio_min},
-                     {"corrected_volume_ratio_max", c.corrected_volume_ratio_max},
-                     {"max_volume_error", c.max_volume_error}, {"max_region_volume_error", c.max_region_volume_error},
-                     {"worst_region", {{"lbs_change", c.max_region_lbs_change}, {"lbs_region", c.worst_lbs_region},
-                                       {"corrected_change", c.max_region_corrected_change},
-                                       {"corrected_region", c.worst_corrected_region}}},
-                     {"max_displacement", c.max_displacement}, {"max_displacement_fraction", c.max_displacement_fraction},
-                     {"efficiency", {{"max", c.max_efficiency}, {"mean", c.mean_efficiency}}},
-                     {"frames_not_converged", c.frames_not_converged}, {"frames_step_limited", c.frames_step_limited},
-                     {"self_intersections",
-                      c.contact_measured
-                          ? nlohmann::json{{"base_max", c.base_pairs_max}, {"corrected_max", c.corrected_pairs_max},
-                                           {"frames_base", c.frames_base_pairs}, {"frames_corrected", c.frames_corrected_pairs},
-                                           {"frames_contact", c.frames_contact}, {"frames_added", c.frames_added},
-                                           {"added_reason", c.frames_added.empty() ? nlohmann::json(nullptr)
-                                                                                    : nlohmann::json(c.added_reason)}}
-                          : nlohmann::json(nullptr)}});
+  for (const auto& c : s.clips) clips.push_back(clip_json(c));
   j["clips"] = clips;
   nlohmann::json regions = nlohmann::json::array();
   for (const auto& r : s.regions) {
@@ -87,6 +97,11 @@ nlohmann::json report_json(const BakeSummary& s, const BakeOptions& options,
     regions.push_back(region);
   }
   j["regions"] = regions;
+  nlohmann::json articulations = nlohmann::json::array();
+  for (const auto& a : s.articulations)
+    articulations.push_back({{"part", a.part}, {"name", a.name}, {"zone", a.zone}, {"rest_volume", a.rest_volume},
+                             {"max_lbs_change", a.max_lbs_change}, {"max_corrected_change", a.max_corrected_change}});
+  j["articulations"] = articulations;
   nlohmann::json components = nlohmann::json::array(), uncorrected = nlohmann::json::array();
   for (const auto& c : s.components) {
     nlohmann::json entry = {{"part", c.part}, {"component", c.component}, {"faces", c.faces}, {"corrected", c.corrected}};

@@ -1,5 +1,6 @@
 #pragma once
 // Baking one character: every frame of every clip skinned, corrected and written out.
+#include <array>
 #include <atomic>
 #include <filesystem>
 #include <nlohmann/json_fwd.hpp>
@@ -133,6 +134,17 @@ struct RegionInfo {
   double max_corrected_change = 0.0; ///< over every baked frame: |V_r / V0_r − 1| after the correction
 };
 
+/// One articulation piece of one part (report.json's "articulations"): the body between the
+/// mid-bone planes around a joint (CorrectionModel::pieces; articulation zones made on the fly).
+struct ArticulationInfo {
+  int part = 0;                       ///< skinned part (PartVertexData order)
+  std::string name;                   ///< the joint's display name
+  std::string zone;                   ///< the zone (region) that holds it
+  double rest_volume = 0.0;           ///< world units (bind shape)
+  double max_lbs_change = 0.0;        ///< over every baked frame: |P_lbs / P0 − 1|
+  double max_corrected_change = 0.0;  ///< over every baked frame: |P / P0 − 1| after the correction
+};
+
 /// One welded component of one part: corrected or not, and why (report.json's "components").
 struct ComponentNote {
   /// skinned part and component index in its Topology
@@ -171,6 +183,11 @@ struct ClipSummary {
   double max_region_lbs_change = 0.0, max_region_corrected_change = 0.0;  ///< (corrected) after the correction
   /// the region ("part:name") where the skinning base's change is largest
   std::string worst_lbs_region, worst_corrected_region;  ///< (corrected) where the corrected change is largest
+  /// The worst articulation piece of the clip (articulation zones): max over frames of |P/P0 − 1|
+  /// under the skinning base and after the correction, and where ("part:name"; empty: none).
+  double max_articulation_lbs_change = 0.0, max_articulation_corrected_change = 0.0;  ///< (corrected) after
+  /// the articulation where the skinning base's change is largest
+  std::string worst_lbs_articulation, worst_corrected_articulation;  ///< (corrected) where the corrected one is
   double max_displacement = 0.0;         ///< world units
   double max_displacement_fraction = 0.0;///< relative to the bind shape's bounding-box diagonal
   double max_efficiency = 0.0;           ///< over frames that moved (1 = the first-order optimum)
@@ -235,6 +252,10 @@ struct BakeSummary {
   std::vector<RegionInfo> regions;  ///< every region of every part
   std::vector<ComponentNote> components;  ///< every welded component of every part
   std::vector<FrameRecord> frames;  ///< per frame and region (frames.csv)
+  std::vector<ArticulationInfo> articulations;  ///< every articulation piece of every part
+  /// Per frame and articulation piece (articulations' order): its volume under the skinning base
+  /// and after the correction (world units; NaN when not measured).
+  std::vector<std::array<double, 2>> articulation_frames;
   std::vector<std::string> warnings;  ///< one line each (report.json's "warnings"; the command prints them)
   std::optional<MorphBakeReport> morph;  ///< the morph-target compression, when a glTF was written
   double seconds = 0.0;  ///< wall-clock time of the whole bake (timing.json)
