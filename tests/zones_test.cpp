@@ -377,7 +377,7 @@ void check_articulations(const char* relative, bool meets_half) {
 } // namespace
 
 BOOST_AUTO_TEST_CASE(horse_articulations_keep_their_volume) { check_articulations("quaternius/Horse.glb", true); }
-BOOST_AUTO_TEST_CASE(wolf_articulations_keep_their_volume) { check_articulations("quaternius/Wolf.glb", false); }
+BOOST_AUTO_TEST_CASE(wolf_articulations_keep_their_volume) { check_articulations("quaternius/Wolf.glb", true); }
 BOOST_AUTO_TEST_CASE(trex_articulations_keep_their_volume) { check_articulations("quaternius/Trex.glb", false); }
 BOOST_AUTO_TEST_CASE(fox_articulations_keep_their_volume) { check_articulations("khronos/Fox.glb", true); }
 

@@ -342,7 +342,9 @@ struct PartSolve {
   /// Zones aimed at their pieces, from the skinning base: a zone that holds pieces aims at its
   /// volume in the base plus what its pieces lost there (times its ratio: how much the zone's
   /// volume changes per change of its pieces, measured after a first solve), moving only the
-  /// vertices inside its pieces (all of its vertices when those cannot carry the change alone);
+  /// vertices inside its pieces, by √γ (the piece's skin bulges as a whole rather than at its most
+  /// blended ring) times each piece's share (all of its vertices by γ when those cannot carry the
+  /// change alone);
   /// the deformed zones without pieces share, by rest volume, what keeps the whole at its target
   /// (none deformed, or an aim some zone cannot reach: every zone its own target).
   void solve_by_pieces() {
@@ -366,7 +368,7 @@ struct PartSolve {
         const auto r = region[v];
         if (r < 0) continue;
         const auto h = pf.holds[static_cast<std::size_t>(r)];
-        if (h != 0 && pf.inside[v]) pf.gamma[v] = g[v] * pf.share[static_cast<std::size_t>(pf.piece_of[v])];
+        if (h != 0 && pf.inside[v]) pf.gamma[v] = std::sqrt(g[v]) * pf.share[static_cast<std::size_t>(pf.piece_of[v])];
         else if (h != 1) pf.gamma[v] = g[v];
       }
       pf.targets.assign(rest.begin(), rest.end());
@@ -422,7 +424,7 @@ struct PartSolve {
     const auto pieces = model.pieces();
     std::vector<double> reach(pieces.size(), 0.0), largest(rest.size(), 0.0);
     for (std::size_t v = 0; v < base.size(); ++v)
-      if (pf.piece_of[v] >= 0) reach[static_cast<std::size_t>(pf.piece_of[v])] += g[v] * pf.area[v];
+      if (pf.piece_of[v] >= 0) reach[static_cast<std::size_t>(pf.piece_of[v])] += std::sqrt(g[v]) * pf.area[v];
     pf.share.assign(pieces.size(), 0.0);
     for (std::size_t a = 0; a < pieces.size(); ++a) {
       const auto z = static_cast<std::size_t>(model.piece_region()[a]);
@@ -540,6 +542,8 @@ void FramePipeline::correct_parts(std::span<const std::vector<double>> rest, con
       part.contact.added_pairs = static_cast<int>(added.size());
       if (added.empty() || !contact || round >= model.contact_rounds()) break;
       contact->suppress(faces_of(added), topology.triangles, model.contact_rings(), part.scale);
+      // Contact comes first: once the correction made pairs, the zones keep their own volumes.
+      part.pieces.active = false;
       frame.lower();
       ++part.contact.rounds;
       if (!frame.solve_to_target()) contact = nullptr;  // measured once more below, then reported
