@@ -229,10 +229,11 @@ struct PartFrame {
   /// Contact: the factor each vertex's γ was multiplied by in the last solve (empty without contact).
   std::span<const double> contact_scale;
   const FacePairs* base_pairs = nullptr;   ///< the base's intersecting pairs (when contact.measured)
-  /// Per CorrectionModel::pieces() of the part: its volume in the skinning base and after the
-  /// correction (world units; NaN where the planes hold none of its joint's skin). Empty when the
-  /// part has no pieces or the frame was not corrected.
-  std::span<const double> piece_lbs, piece_corrected;
+  /// Per CorrectionModel::pieces() of the part: its volume in the skinning base (world units; NaN
+  /// where the planes hold none of its joint's skin). Empty when the part has no pieces or the
+  /// frame was not corrected.
+  std::span<const double> piece_lbs;
+  std::span<const double> piece_corrected;  ///< the same after the correction
 };
 
 /// The vertices of one part whose γ contact handling lowers and their factors (in [0, 1)), by vertex.

@@ -19,7 +19,8 @@ namespace volskin {
 
 /// A half-space {x : (x − point) · normal ≥ 0}.
 struct HalfSpace {
-  std::array<double, 3> point{}, normal{};
+  std::array<double, 3> point{};   ///< a point of the plane
+  std::array<double, 3> normal{};  ///< towards the side kept (any length)
 };
 
 /// One articulation: a joint with its parent bone and its child bones, and the piece of the surface
@@ -27,9 +28,10 @@ struct HalfSpace {
 struct ArticulationPiece {
   int joint = -1;        ///< skin joint index
   std::string name;      ///< the joint's display name
-  /// Per plane: the joint whose matrix poses it (the bone's head) and the plane in mesh (stored)
-  /// space, its normal along the bone towards the articulation's joint.
+  /// Per plane: the joint whose matrix poses it (the bone's head).
   std::vector<int> plane_joint;
+  /// Per plane: the plane in mesh (stored) space, through the bone's middle, its normal along the
+  /// bone towards the articulation's joint.
   std::vector<HalfSpace> rest_plane;
   std::vector<std::uint8_t> seed;     ///< per welded vertex: dominated by the joint
   /// The welded faces that may belong to the piece (increasing): a corner dominated by a bone of the
@@ -37,9 +39,12 @@ struct ArticulationPiece {
   std::vector<std::int32_t> faces;
   /// Pairs of those faces (positions in `faces`) that share an edge, with the edge's two vertices.
   struct Link {
-    std::int32_t f, g, a, b;
+    std::int32_t f;  ///< one face (its position in `faces`)
+    std::int32_t g;  ///< the other face
+    std::int32_t a;  ///< the shared edge's first vertex
+    std::int32_t b;  ///< its second vertex
   };
-  std::vector<Link> links;
+  std::vector<Link> links;  ///< every edge two of the faces share
   double rest_volume = 0;             ///< world units (the part's volume_scale applied)
 };
 
