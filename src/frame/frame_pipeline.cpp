@@ -44,6 +44,8 @@ struct FramePipeline::Impl {
       std::vector<std::uint8_t> holds;
       std::vector<double> targets, gamma;          ///< the solve's targets and γ
       CorrectionResult probe;                      ///< the zones' volumes in the skinning base
+      Positions kept, kept_u;                      ///< the aimed solve's positions and moves while the plain one runs
+      CorrectionResult kept_result;                ///< and its result
     } pieces;
     std::vector<std::uint8_t> moved;    ///< per face: a vertex of it was displaced
     ContactResult contact;
@@ -333,6 +335,8 @@ struct PartSolve {
     // The zones without pieces keep the whole at its target: with none, every zone its own.
     pf.active = std::find(pf.holds.begin(), pf.holds.end(), std::uint8_t{0}) != pf.holds.end();
     if (!pf.active) return;
+    pf.kept.resize(N);
+    pf.kept_u.resize(N);
     copy_positions(base, part.corrected);
     corrector.correct({.positions = &part.corrected, .anchors = part.anchors, .targets = {}, .origin = origin, .measure_only = true},
                       *part.scratch, pf.probe);
@@ -406,13 +410,54 @@ struct PartSolve {
     // Aims that some zone cannot reach (its step bound, or γ lowered by contact) give way to every
     // zone's own target: contact comes first.
     if (!reached(part.result)) {
-      copy_positions(base, part.corrected);
-      corrector.correct({.positions = &part.corrected, .anchors = part.anchors, .targets = rest, .strength = part.strength,
-                         .origin = origin, .displacement = &part.displacement, .gamma = gamma},
-                        *part.scratch, part.result);
+      solve_plain();
       return;
     }
     part.result.efficiency = std::numeric_limits<double>::quiet_NaN();
+    // The aim is a means: when it leaves a piece further from rest than the skinning did (folded
+    // skin, where moving a piece changes it the other way), every zone's own target is tried too,
+    // and the solve whose worst piece is nearer its rest volume is kept.
+    const double aimed = worst_piece_error();
+    if (!piece_worse_than_lbs()) return;
+    copy_positions(part.corrected, pf.kept);
+    copy_positions(part.displacement, pf.kept_u);
+    std::swap(pf.kept_result, part.result);
+    solve_plain();
+    if (worst_piece_error() <= aimed) return;
+    copy_positions(pf.kept, part.corrected);
+    copy_positions(pf.kept_u, part.displacement);
+    std::swap(pf.kept_result, part.result);
+  }
+
+  /// Every zone its own target, from the skinning base, with the frame's γ.
+  void solve_plain() {
+    copy_positions(base, part.corrected);
+    corrector.correct({.positions = &part.corrected, .anchors = part.anchors, .targets = rest, .strength = part.strength,
+                       .origin = origin, .displacement = &part.displacement, .gamma = gamma},
+                      *part.scratch, part.result);
+  }
+
+  /// Does a piece of the corrected frame end further from its rest volume than the skinning left it?
+  bool piece_worse_than_lbs() const {
+    const auto pieces = model.pieces();
+    for (std::size_t a = 0; a < pieces.size(); ++a) {
+      if (!std::isfinite(part.pieces.lbs[a])) continue;
+      const double v = piece_volume(pieces[a], *pieces_topology, part.corrected, part.pieces.planes[a]);
+      if (!std::isfinite(v) || std::abs(v - pieces[a].rest_volume) > std::abs(part.pieces.lbs[a] - pieces[a].rest_volume)) return true;
+    }
+    return false;
+  }
+
+  /// The largest |P/P0 − 1| over the pieces of the corrected frame.
+  double worst_piece_error() const {
+    const auto pieces = model.pieces();
+    double worst = 0;
+    for (std::size_t a = 0; a < pieces.size(); ++a) {
+      if (!std::isfinite(part.pieces.lbs[a])) continue;
+      const double v = piece_volume(pieces[a], *pieces_topology, part.corrected, part.pieces.planes[a]);
+      worst = std::max(worst, std::isfinite(v) ? std::abs(v / pieces[a].rest_volume - 1) : 1.0);
+    }
+    return worst;
   }
 
   /// Per piece, its factor on γ inside its zone: a zone that holds several pieces gives each a share
