@@ -348,9 +348,8 @@ struct PartSolve {
   /// volume changes per change of its pieces, measured after a first solve), moving only the
   /// vertices inside its pieces, by √γ (the piece's skin bulges as a whole rather than at its most
   /// blended ring) times each piece's share (all of its vertices by γ when those cannot carry the
-  /// change alone);
-  /// the deformed zones without pieces share, by rest volume, what keeps the whole at its target
-  /// (none deformed, or an aim some zone cannot reach: every zone its own target).
+  /// change alone); the deformed zones without pieces share, by rest volume, what keeps the whole
+  /// at its target (none deformed, or an aim some zone cannot reach: every zone its own target).
   void solve_by_pieces() {
     auto& pf = part.pieces;
     const std::span<const double> g = gamma.empty() ? model.gamma() : gamma;
@@ -417,8 +416,8 @@ struct PartSolve {
     // The aim is a means: when it leaves a piece further from rest than the skinning did (folded
     // skin, where moving a piece changes it the other way), every zone's own target is tried too,
     // and the solve whose worst piece is nearer its rest volume is kept.
-    const double aimed = worst_piece_error();
     if (!piece_worse_than_lbs()) return;
+    const double aimed = worst_piece_error();
     copy_positions(part.corrected, pf.kept);
     copy_positions(part.displacement, pf.kept_u);
     std::swap(pf.kept_result, part.result);
