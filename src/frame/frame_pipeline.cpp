@@ -36,8 +36,8 @@ struct FramePipeline::Impl {
       std::vector<double> lbs;                     ///< per piece: its volume in the skinning base
       std::vector<double> zone_lbs;                ///< per region: its volume in the skinning base
       std::vector<double> ratio;                   ///< per region: its volume change per change of its pieces
-      std::vector<std::uint8_t> inside;            ///< per vertex: inside a piece of its own zone
-      std::vector<std::int32_t> piece_of;          ///< per vertex: that piece (−1: none)
+      std::vector<std::int32_t> piece_of;          ///< per vertex: the piece of its own zone it lies in (−1: none)
+      std::vector<std::uint8_t> inside;            ///< scratch: a piece's vertices inside its planes
       std::vector<double> area;                    ///< per vertex: a third of its faces' area in the base
       std::vector<double> share;                   ///< per piece: its factor on γ in its zone
       /// per region: 0 holds no piece, 1 holds one, 2 holds one and has no movable vertex outside its pieces
@@ -261,12 +261,12 @@ struct PartSolve {
   const CorrectionModel& model;
   const VolumeCorrector& corrector;
   const Positions& base;
+  const Topology& topology;            ///< the part's welded surface
   bool measure_only;                   ///< measure the volumes, move nothing
   std::span<const double> rest;        ///< per region: its target; empty when only measuring
   std::span<const Affine> joints;      ///< the frame's posed joints (shape control)
   std::array<double, 3> origin{};
   std::span<const double> gamma{};     ///< the frame's γ; empty: the model's
-  const Topology* pieces_topology = nullptr;  ///< the part's (begin_pieces), when its zones are aimed at pieces
 
   /// γ = the model's times the contact factors.
   void lower() {
@@ -277,13 +277,10 @@ struct PartSolve {
   /// From the skinning base: the corrector (zones aimed at their pieces: solve_by_pieces), then
   /// shape control and its method for the regions it left.
   void solve() {
-    copy_positions(base, part.corrected);
     if (part.pieces.active)
       solve_by_pieces();
     else
-      corrector.correct({.positions = &part.corrected, .anchors = part.anchors, .targets = rest, .strength = part.strength,
-                         .origin = origin, .displacement = &part.displacement, .gamma = gamma, .measure_only = measure_only},
-                        *part.scratch, part.result);
+      solve_plain();
     if (const ShapeCorrector* shape = model.shape(); shape && !measure_only) {
       shape->correct(part.corrected, part.anchors, origin, joints, rest, part.shape_strength, gamma, &part.displacement,
                      part.result);
@@ -293,43 +290,36 @@ struct PartSolve {
 
   /// This frame's pieces (after pose_points): their planes, their and their zones' volumes in the
   /// skinning base, and the vertices inside them. Inactive when the model has none or only measures.
-  void begin_pieces(const Topology& topology, std::span<const Affine> frame_joints) {
+  void begin_pieces(std::span<const Affine> frame_joints) {
     auto& pf = part.pieces;
     const auto pieces = model.pieces();
     pf.measured = pf.active = !measure_only && !pieces.empty();
     if (!pf.active) return;
-    pieces_topology = &topology;
     const std::size_t R = rest.size(), N = base.size();
     const auto region = model.vertex_region();
     pf.planes.resize(pieces.size());
     pf.lbs.assign(pieces.size(), 0.0);
-    pf.inside.assign(N, 0);
     pf.piece_of.assign(N, -1);
-    pf.area.assign(N, 0.0);
-    for (const Triangle& t : topology.triangles) {
-      const auto a = static_cast<std::size_t>(t[0]), b = static_cast<std::size_t>(t[1]), c = static_cast<std::size_t>(t[2]);
-      const double ux = base.x[b] - base.x[a], uy = base.y[b] - base.y[a], uz = base.z[b] - base.z[a];
-      const double vx = base.x[c] - base.x[a], vy = base.y[c] - base.y[a], vz = base.z[c] - base.z[a];
-      const double third = std::hypot(uy * vz - uz * vy, uz * vx - ux * vz, ux * vy - uy * vx) / 6;
-      pf.area[a] += third, pf.area[b] += third, pf.area[c] += third;
-    }
     pf.holds.assign(R, 0);
     pf.ratio.assign(R, 1.0);
-    std::vector<std::uint8_t> inside;
+    pf.inside.assign(N, 0);  // scratch of mark_piece_vertices, cleared piece by piece
     for (std::size_t a = 0; a < pieces.size(); ++a) {
       pf.planes[a] = pose_planes(pieces[a], frame_joints);
       pf.lbs[a] = piece_volume(pieces[a], topology, base, pf.planes[a]);
       const auto z = model.piece_region()[a];
       if (!std::isfinite(pf.lbs[a])) continue;
       pf.holds[static_cast<std::size_t>(z)] = 1;
-      inside.assign(N, 0);
-      mark_piece_vertices(pieces[a], topology, base, pf.planes[a], inside);
-      for (std::size_t v = 0; v < N; ++v)
-        if (inside[v] && region[v] == z && !pf.inside[v]) pf.inside[v] = 1, pf.piece_of[v] = static_cast<std::int32_t>(a);
+      mark_piece_vertices(pieces[a], topology, base, pf.planes[a], pf.inside);
+      for (const auto f : pieces[a].faces)
+        for (const auto v32 : topology.triangles[static_cast<std::size_t>(f)]) {
+          const auto v = static_cast<std::size_t>(v32);
+          if (pf.inside[v] && region[v] == z && pf.piece_of[v] < 0) pf.piece_of[v] = static_cast<std::int32_t>(a);
+          pf.inside[v] = 0;
+        }
     }
     std::vector<std::uint8_t> outside(R, 0);
     for (std::size_t v = 0; v < N; ++v)
-      if (region[v] >= 0 && !pf.inside[v] && model.gamma()[v] > 0) outside[static_cast<std::size_t>(region[v])] = 1;
+      if (region[v] >= 0 && pf.piece_of[v] < 0 && model.gamma()[v] > 0) outside[static_cast<std::size_t>(region[v])] = 1;
     for (std::size_t r = 0; r < R; ++r)
       if (pf.holds[r] && !outside[r]) pf.holds[r] = 2;
     // The zones without pieces keep the whole at its target: with none, every zone its own.
@@ -337,6 +327,11 @@ struct PartSolve {
     if (!pf.active) return;
     pf.kept.resize(N);
     pf.kept_u.resize(N);
+    pf.area.assign(N, 0.0);
+    for (const Triangle& t : topology.triangles) {
+      const double third = triangle_area(base, t) / 3;
+      for (const auto v : t) pf.area[static_cast<std::size_t>(v)] += third;
+    }
     copy_positions(base, part.corrected);
     corrector.correct({.positions = &part.corrected, .anchors = part.anchors, .targets = {}, .origin = origin, .measure_only = true},
                       *part.scratch, pf.probe);
@@ -371,7 +366,7 @@ struct PartSolve {
         const auto r = region[v];
         if (r < 0) continue;
         const auto h = pf.holds[static_cast<std::size_t>(r)];
-        if (h != 0 && pf.inside[v]) pf.gamma[v] = std::sqrt(g[v]) * pf.share[static_cast<std::size_t>(pf.piece_of[v])];
+        if (h != 0 && pf.piece_of[v] >= 0) pf.gamma[v] = std::sqrt(g[v]) * pf.share[static_cast<std::size_t>(pf.piece_of[v])];
         else if (h != 1) pf.gamma[v] = g[v];
       }
       pf.targets.assign(rest.begin(), rest.end());
@@ -416,47 +411,39 @@ struct PartSolve {
     // The aim is a means: when it leaves a piece further from rest than the skinning did (folded
     // skin, where moving a piece changes it the other way), every zone's own target is tried too,
     // and the solve whose worst piece is nearer its rest volume is kept.
-    if (!piece_worse_than_lbs()) return;
-    const double aimed = worst_piece_error();
+    const auto [worse, aimed] = piece_errors();
+    if (!worse) return;
     copy_positions(part.corrected, pf.kept);
     copy_positions(part.displacement, pf.kept_u);
     std::swap(pf.kept_result, part.result);
     solve_plain();
-    if (worst_piece_error() <= aimed) return;
+    if (piece_errors().second <= aimed) return;
     copy_positions(pf.kept, part.corrected);
     copy_positions(pf.kept_u, part.displacement);
     std::swap(pf.kept_result, part.result);
   }
 
-  /// Every zone its own target, from the skinning base, with the frame's γ.
+  /// Every region its own target, from the skinning base, with the frame's γ.
   void solve_plain() {
     copy_positions(base, part.corrected);
     corrector.correct({.positions = &part.corrected, .anchors = part.anchors, .targets = rest, .strength = part.strength,
-                       .origin = origin, .displacement = &part.displacement, .gamma = gamma},
+                       .origin = origin, .displacement = &part.displacement, .gamma = gamma, .measure_only = measure_only},
                       *part.scratch, part.result);
   }
 
-  /// Does a piece of the corrected frame end further from its rest volume than the skinning left it?
-  bool piece_worse_than_lbs() const {
+  /// The pieces of the corrected frame: does one end further from its rest volume than the skinning
+  /// left it, and the largest |P/P0 − 1| over them.
+  std::pair<bool, double> piece_errors() const {
     const auto pieces = model.pieces();
-    for (std::size_t a = 0; a < pieces.size(); ++a) {
-      if (!std::isfinite(part.pieces.lbs[a])) continue;
-      const double v = piece_volume(pieces[a], *pieces_topology, part.corrected, part.pieces.planes[a]);
-      if (!std::isfinite(v) || std::abs(v - pieces[a].rest_volume) > std::abs(part.pieces.lbs[a] - pieces[a].rest_volume)) return true;
-    }
-    return false;
-  }
-
-  /// The largest |P/P0 − 1| over the pieces of the corrected frame.
-  double worst_piece_error() const {
-    const auto pieces = model.pieces();
+    bool worse = false;
     double worst = 0;
     for (std::size_t a = 0; a < pieces.size(); ++a) {
       if (!std::isfinite(part.pieces.lbs[a])) continue;
-      const double v = piece_volume(pieces[a], *pieces_topology, part.corrected, part.pieces.planes[a]);
+      const double v = piece_volume(pieces[a], topology, part.corrected, part.pieces.planes[a]);
+      worse = worse || !std::isfinite(v) || std::abs(v - pieces[a].rest_volume) > std::abs(part.pieces.lbs[a] - pieces[a].rest_volume);
       worst = std::max(worst, std::isfinite(v) ? std::abs(v / pieces[a].rest_volume - 1) : 1.0);
     }
-    return worst;
+    return {worse, worst};
   }
 
   /// Per piece, its factor on γ inside its zone: a zone that holds several pieces gives each a share
@@ -490,7 +477,7 @@ struct PartSolve {
     std::vector<double> gained(rest.size(), 0.0);
     for (std::size_t a = 0; a < pieces.size(); ++a) {
       if (!std::isfinite(pf.lbs[a])) continue;
-      const double after = piece_volume(pieces[a], *pieces_topology, part.corrected, pf.planes[a]);
+      const double after = piece_volume(pieces[a], topology, part.corrected, pf.planes[a]);
       if (std::isfinite(after)) gained[static_cast<std::size_t>(model.piece_region()[a])] += after - pf.lbs[a];
     }
     bool changed = false;
@@ -564,11 +551,11 @@ void FramePipeline::correct_parts(std::span<const std::vector<double>> rest, con
       copy_positions(base, part.corrected);
       continue;
     }
-    PartSolve<Impl::Part> frame{part, model, *corrector, base, measure_only,
+    PartSolve<Impl::Part> frame{part, model, *corrector, base, topology, measure_only,
                                 measure_only ? std::span<const double>{} : std::span<const double>(rest[p]), m.evaluator.joints(p)};
     model.pose_points(m.evaluator.joints(p), part.anchors, frame.origin);
     part.pieces.measured = part.pieces.active = false;
-    if (usable) frame.begin_pieces(topology, m.evaluator.joints(p));
+    if (usable) frame.begin_pieces(m.evaluator.joints(p));
     const ContactField* contact = usable ? model.contact() : nullptr;
     const ContactScale* from = replay ? &replay->scale : start && !start->scale.empty() ? &start->scale[p] : nullptr;
     if (contact && start_factors(part, *contact, from, base)) frame.lower();

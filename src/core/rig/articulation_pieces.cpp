@@ -79,19 +79,6 @@ void dominance(const Influences& influences, std::size_t nv, std::size_t joints,
   }
 }
 
-double bind_diagonal(const Positions& p) {
-  if (p.size() == 0) return 0;
-  Vec3 lo = at(p, 0), hi = lo;
-  for (std::size_t v = 0; v < p.size(); ++v)
-    for (int a = 0; a < 3; ++a) {
-      const double x = a == 0 ? p.x[v] : a == 1 ? p.y[v] : p.z[v];
-      lo[static_cast<std::size_t>(a)] = std::min(lo[static_cast<std::size_t>(a)], x);
-      hi[static_cast<std::size_t>(a)] = std::max(hi[static_cast<std::size_t>(a)], x);
-    }
-  const Vec3 d = minus(hi, lo);
-  return std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
-}
-
 /// The faces of a piece (a corner dominated by a `near` joint, on a corrected face) and the edges
 /// two of them share.
 void link_faces(const Topology& topology, const std::vector<int>& dominant, const std::vector<std::uint8_t>& near,
@@ -212,7 +199,7 @@ std::vector<ArticulationPiece> articulation_pieces(const Topology& topology, con
     if (weight_sum[j] > 0)
       for (int k = static_cast<int>(j); k >= 0 && !drives[static_cast<std::size_t>(k)]; k = skeleton.joint_parent[static_cast<std::size_t>(k)])
         drives[static_cast<std::size_t>(k)] = 1;
-  const double diagonal = bind_diagonal(topology.rest);
+  const double diagonal = bounding_diagonal(topology.rest);
   const auto& bind = skeleton.joint_position;
   for (std::size_t j = 0; j < J; ++j) {
     const int parent = skeleton.joint_parent[j];
