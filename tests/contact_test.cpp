@@ -225,23 +225,23 @@ BOOST_AUTO_TEST_CASE(contact_off_in_one_region_setting_is_reported_as_the_reason
   fs::remove_all(dir);
 }
 
-BOOST_AUTO_TEST_CASE(a_frame_taken_from_its_last_solve_equals_the_frame_solved_and_checked) {
-  // FrameStart::replay: the clip plan hands the bake a frame's last solve when it started from the
-  // clip's factors; the frame is then solved once with that solve's factors and not checked again.
-  // Every position, volume and contact figure must equal the frame solved and checked anew.
-  const Asset limb = test::two_bone_limb(32, 24, 150.0 * std::numbers::pi / 180);
-  const Character character = build_character(limb);
+/// FrameStart::replay: the clip plan hands the bake a frame's last solve when it started from the
+/// clip's factors; the frame is then solved once with that solve's factors and not checked again.
+/// Every position, volume and contact figure must equal the frame solved and checked anew, on every
+/// frame of `clip` at `fps`.
+void check_replays(const Asset& asset, std::size_t clip, const ModelOptions& options, double fps) {
+  const Character character = build_character(asset);
   std::vector<std::string> warnings;
-  const std::vector<CorrectionModel> models = build_models(limb, character, ModelOptions{}, warnings);
+  const std::vector<CorrectionModel> models = build_models(asset, character, options, warnings);
   const std::vector<std::vector<double>> rest{models[0].bind_volumes()};
   const Topology& topology = character.parts[0].topology;
-  FramePipeline solved(limb, character, models), taken(limb, character, models);
+  FramePipeline solved(asset, character, models), taken(asset, character, models);
   int rounds = 0, lowered = 0;
-  for (const double t : frame_times(limb, 0, 30.0)) {
+  for (const double t : frame_times(asset, clip, fps)) {
     std::vector<ContactScale> own;
-    solved.proximity(&limb.clips[0], t, Skinning::lbs, own);
+    solved.proximity(&asset.clips[clip], t, Skinning::lbs, own);
     const FrameStart plain{.scale = own, .base_pairs = {}, .replay = {}};
-    solved.run(&limb.clips[0], t, Skinning::lbs, rest, &plain);
+    solved.run(&asset.clips[clip], t, Skinning::lbs, rest, &plain);
     const PartFrame a = solved.part(0);
     ContactReplay last{.scale = {}, .contact = *a.contact};
     for (std::size_t i = 0; i < a.contact_scale.size(); ++i)
@@ -249,7 +249,7 @@ BOOST_AUTO_TEST_CASE(a_frame_taken_from_its_last_solve_equals_the_frame_solved_a
     const std::vector<ContactReplay> replay{last};
     const std::vector<FacePairs> base{*a.base_pairs};
     const FrameStart start{.scale = own, .base_pairs = base, .replay = replay};
-    taken.run(&limb.clips[0], t, Skinning::lbs, rest, &start);
+    taken.run(&asset.clips[clip], t, Skinning::lbs, rest, &start);
     const PartFrame b = taken.part(0);
     BOOST_TEST_CONTEXT("t = " << t) {
       for (const auto c : {&Positions::x, &Positions::y, &Positions::z}) {
@@ -273,6 +273,22 @@ BOOST_AUTO_TEST_CASE(a_frame_taken_from_its_last_solve_equals_the_frame_solved_a
   // Exact rounds lowered γ beyond the proximity stage in some frames: their last solve is not the first.
   BOOST_TEST(rounds > 0);
   BOOST_TEST(lowered > 0);
+}
+
+BOOST_AUTO_TEST_CASE(a_frame_taken_from_its_last_solve_equals_the_frame_solved_and_checked) {
+  check_replays(test::two_bone_limb(32, 24, 150.0 * std::numbers::pi / 180), 0, ModelOptions{}, 30.0);
+}
+
+BOOST_AUTO_TEST_CASE(a_frame_of_articulation_zones_taken_from_its_last_solve_equals_the_frame_solved_and_checked) {
+  // Zones aimed at their pieces, whose exact rounds shift what a contact-limited zone cannot reach
+  // to its neighbours: the Fox's Run (frames with rounds and shifts).
+  const auto input = test::shared_asset("khronos/Fox.glb");
+  if (!input) return;
+  const Asset fox = load_gltf(*input);
+  ModelOptions options;
+  options.segment = SegmentMethod::joints;
+  for (std::size_t k = 0; k < fox.clips.size(); ++k)
+    if (fox.clips[k].name == "Run") check_replays(fox, k, options, 10.0);
 }
 
 BOOST_AUTO_TEST_CASE(contact_decided_per_clip_lowers_the_same_gamma_in_every_frame) {
@@ -388,19 +404,16 @@ BOOST_AUTO_TEST_CASE(wolf_default_bake_adds_no_intersection) { check_animal("qua
 BOOST_AUTO_TEST_CASE(trex_default_bake_adds_no_intersection) { check_animal("quaternius/Trex.glb"); }
 BOOST_AUTO_TEST_CASE(fox_default_bake_adds_no_intersection) { check_animal("khronos/Fox.glb"); }
 
-// A region that the lowered γ leaves off its target gets its model γ back (in a coupled group of
-// regions, such as articulation zones, the whole group), the frame is solved again and contact
-// handling goes on with its exact rounds; before, the part was solved with the model's γ and its
-// rounds stopped, so such a frame kept the pairs it added. On the T-Rex's zones, frame by frame:
-// every region reaches its target, restores happen (a factor of 1 where the proximity stage gave
-// less: exact rounds only lower factors), and a frame that still adds pairs has used all its rounds.
-BOOST_AUTO_TEST_CASE(a_region_missing_its_target_gets_its_gamma_back_and_its_rounds_go_on) {
+/// The T-Rex frame by frame at 10 fps with `segment` regions: every region reaches its target, and
+/// a frame that still adds pairs has used all its rounds. Returns how many frames gave some vertex
+/// its model γ back (a factor of 1 where the proximity stage gave less: exact rounds only lower).
+int trex_frames_restoring(SegmentMethod segment) {
   const auto input = test::shared_asset("quaternius/Trex.glb");
-  if (!input) return;
+  if (!input) return -1;
   const Asset asset = load_gltf(*input);
   const Character character = build_character(asset);
   ModelOptions options;
-  options.segment = SegmentMethod::joints;
+  options.segment = segment;
   std::vector<std::string> warnings;
   const auto models = build_models(asset, character, options, warnings);
   const CorrectionModel& model = models.at(0);
@@ -427,7 +440,20 @@ BOOST_AUTO_TEST_CASE(a_region_missing_its_target_gets_its_gamma_back_and_its_rou
         restored = restored || (model.gamma()[i] > 0 && proximity[i] < 1 && f.contact_scale[i] == 1.0);
       restored_frames += restored;
     }
-  BOOST_TEST_MESSAGE("T-Rex zones, 10 fps: " << frames << " frames, " << restored_frames << " with γ given back, "
-                                             << adding << " adding pairs");
-  BOOST_TEST(restored_frames > 0);  // the case happens on this asset
+  BOOST_TEST_MESSAGE("T-Rex, 10 fps, " << rest[0].size() << " regions: " << frames << " frames, " << restored_frames
+                                       << " with γ given back, " << adding << " adding pairs");
+  return restored_frames;
 }
+
+// A region that the lowered γ leaves off its target gets its model γ back (in a coupled group of
+// regions, the whole group), the frame is solved again and contact handling goes on with its exact
+// rounds; before, the part was solved with the model's γ and its rounds stopped, so such a frame
+// kept the pairs it added. The T-Rex's bone regions: restores happen.
+BOOST_AUTO_TEST_CASE(a_region_missing_its_target_gets_its_gamma_back_and_its_rounds_go_on) {
+  const int restored = trex_frames_restoring(SegmentMethod::bones);
+  if (restored >= 0) BOOST_TEST(restored > 0);  // the case happens on this asset
+}
+
+// Articulation zones instead shift what a zone cannot reach to its neighbours in the exact rounds;
+// they still reach every target.
+BOOST_AUTO_TEST_CASE(articulation_zones_missing_their_targets_reach_them_shifted) { trex_frames_restoring(SegmentMethod::joints); }

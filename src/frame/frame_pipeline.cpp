@@ -42,12 +42,15 @@ struct FramePipeline::Impl {
       std::vector<double> share;                   ///< per piece: its factor on γ in its zone
       /// per region: 0 holds no piece, 1 holds one, 2 holds one and has no movable vertex outside its pieces
       std::vector<std::uint8_t> holds;
+      std::vector<std::uint8_t> frame_holds;       ///< holds as begin_pieces found them
       std::vector<double> targets, gamma;          ///< the solve's targets and γ
       CorrectionResult probe;                      ///< the zones' volumes in the skinning base
       Positions kept, kept_u;                      ///< the aimed solve's positions and moves while the plain one runs
       CorrectionResult kept_result;                ///< and its result
     } pieces;
     std::vector<std::uint8_t> moved;    ///< per face: a vertex of it was displaced
+    std::vector<double> shift;          ///< per region: what contact moved onto its target (shift_missed)
+    std::vector<double> shifted;        ///< per region: the plain solve's targets with the shift
     ContactResult contact;
     bool ran = false;
 
@@ -267,6 +270,8 @@ struct PartSolve {
   std::span<const Affine> joints;      ///< the frame's posed joints (shape control)
   std::array<double, 3> origin{};
   std::span<const double> gamma{};     ///< the frame's γ; empty: the model's
+  bool shifted = false;                ///< part.shift is added to every target (shift_missed)
+  bool may_shift = false;              ///< solves of the exact rounds: articulation zones' missed targets may shift
 
   /// γ = the model's times the contact factors.
   void lower() {
@@ -325,6 +330,7 @@ struct PartSolve {
     // The zones without pieces keep the whole at its target: with none, every zone its own.
     pf.active = std::find(pf.holds.begin(), pf.holds.end(), std::uint8_t{0}) != pf.holds.end();
     if (!pf.active) return;
+    pf.frame_holds = pf.holds;
     pf.kept.resize(N);
     pf.kept_u.resize(N);
     pf.area.assign(N, 0.0);
@@ -351,6 +357,7 @@ struct PartSolve {
     const auto region = model.vertex_region();
     const auto pieces = model.pieces();
     const std::size_t R = rest.size(), N = base.size();
+    pf.holds = pf.frame_holds, pf.ratio.assign(R, 1.0);  // the frame's own state: a replay solves the same way
     std::vector<double> lost(R, 0.0);
     for (std::size_t a = 0; a < pieces.size(); ++a)
       if (std::isfinite(pf.lbs[a])) lost[static_cast<std::size_t>(model.piece_region()[a])] += pieces[a].rest_volume - pf.lbs[a];
@@ -388,6 +395,7 @@ struct PartSolve {
         for (std::size_t r = 0; r < R; ++r)
           if (!pf.holds[r] && deformed(r)) pf.targets[r] += left * std::abs(rest[r]) / changed;
       }
+      for (std::size_t r = 0; shifted && r < R; ++r) pf.targets[r] += part.shift[r];
       copy_positions(base, part.corrected);
       corrector.correct({.positions = &part.corrected, .anchors = part.anchors, .targets = pf.targets, .strength = part.strength,
                          .origin = origin, .displacement = &part.displacement, .gamma = pf.gamma},
@@ -426,7 +434,12 @@ struct PartSolve {
   /// Every region its own target, from the skinning base, with the frame's γ.
   void solve_plain() {
     copy_positions(base, part.corrected);
-    corrector.correct({.positions = &part.corrected, .anchors = part.anchors, .targets = rest, .strength = part.strength,
+    if (shifted) {
+      part.shifted.resize(rest.size());
+      for (std::size_t r = 0; r < rest.size(); ++r) part.shifted[r] = rest[r] + part.shift[r];
+    }
+    corrector.correct({.positions = &part.corrected, .anchors = part.anchors,
+                       .targets = shifted ? std::span<const double>(part.shifted) : rest, .strength = part.strength,
                        .origin = origin, .displacement = &part.displacement, .gamma = gamma, .measure_only = measure_only},
                       *part.scratch, part.result);
   }
@@ -492,13 +505,111 @@ struct PartSolve {
     return changed;
   }
 
+  /// Articulation zones (a model with pieces; other regions keep their own volumes): when lowered γ
+  /// leaves zones off their targets (the step bound, or no convergence), the
+  /// regions that missed (for the step bound: whose vertices met it) keep most of the change they
+  /// reached (none without a volume gradient) and the rest of their change goes to the other
+  /// deformed regions, those next to them first, by rest volume: the whole keeps its target and
+  /// contact keeps its factors. A few rounds, from every target the solve sets (zones aimed at
+  /// their pieces or not). Returns whether every region reached its shifted target; if not, the
+  /// frame is solved as before the shift.
+  bool shift_missed() {
+    const std::size_t R = rest.size();
+    const auto region = model.vertex_region();
+    std::vector<std::uint8_t> limited(R, 0), near(R, 0);
+    part.shift.assign(R, 0.0);
+    const auto deformed = [&](std::size_t r) {
+      return !limited[r] && part.strength[r] > 0 && std::abs(rest[r] - part.result.volume_before[r]) > 1e-9 * std::abs(rest[r]);
+    };
+    for (int round = 0; round < 4; ++round) {
+      if (!mark_missed(limited)) return unshift();
+      const auto& result = part.result;
+      for (std::size_t r = 0; r < R; ++r) {
+        const Status st = result.status[r];
+        if (!limited[r] || st == Status::ok || st == Status::gamma_zero) continue;
+        const double reach = st == Status::no_gradient ? 0.0 : 0.9;
+        // The solve's own target for r is result.target − shift.
+        part.shift[r] = result.volume_before[r] + reach * (result.volume_after[r] - result.volume_before[r]) -
+                        (result.target[r] - part.shift[r]);
+      }
+      std::fill(near.begin(), near.end(), std::uint8_t{0});
+      for (const Triangle& t : topology.triangles)
+        for (const auto a : t)
+          for (const auto b : t) {
+            const auto ra = region[static_cast<std::size_t>(a)], rb = region[static_cast<std::size_t>(b)];
+            if (ra >= 0 && rb >= 0 && limited[static_cast<std::size_t>(ra)]) near[static_cast<std::size_t>(rb)] = 1;
+          }
+      // Takers: regions next to the missed ones before the others, zones without pieces (their aim
+      // is their pieces) before those with.
+      double moved_on = 0;
+      for (std::size_t r = 0; r < R; ++r)
+        if (limited[r]) moved_on -= part.shift[r];
+      const auto takes = [&](std::size_t r, int tier) {
+        const bool free = !part.pieces.active || !part.pieces.holds[r];
+        return deformed(r) && (tier % 2 == 1 || near[r]) && (tier >= 2 || free);
+      };
+      double weight = 0;
+      int tier = 0;
+      for (; tier < 4 && !(weight > 0); ++tier) {
+        weight = 0;
+        for (std::size_t r = 0; r < R; ++r) weight += takes(r, tier) ? std::abs(rest[r]) : 0.0;
+      }
+      if (!(weight > 0)) return unshift();
+      --tier;
+      for (std::size_t r = 0; r < R; ++r)
+        if (!limited[r]) part.shift[r] = takes(r, tier) ? moved_on * std::abs(rest[r]) / weight : 0.0;
+      shifted = true;
+      solve();
+      if (reached(part.result)) return true;
+    }
+    return unshift();
+  }
+
+  /// Marks the regions of the last solve that missed their target: did not converge, had no
+  /// volume gradient, or (the step scaled back) hold a vertex that met the step bound. Returns
+  /// false when none can be told or a result is not finite.
+  bool mark_missed(std::vector<std::uint8_t>& limited) const {
+    const auto& result = part.result;
+    const auto region = model.vertex_region();
+    const auto bound = corrector.step_bound();
+    const Positions& u = part.displacement;
+    bool step_limited = false, any = false;
+    for (std::size_t r = 0; r < result.status.size(); ++r) {
+      const Status st = result.status[r];
+      if (st == Status::ok || st == Status::gamma_zero) continue;
+      if (st == Status::non_finite || !std::isfinite(result.volume_after[r])) return false;
+      step_limited = step_limited || st == Status::step_limited;
+      if (st != Status::step_limited) limited[r] = 1, any = true;
+    }
+    if (step_limited) {
+      const auto ratio = [&](std::size_t v) { return std::sqrt(u.x[v] * u.x[v] + u.y[v] * u.y[v] + u.z[v] * u.z[v]) / bound[v]; };
+      double worst = 0;
+      for (std::size_t v = 0; v < u.size(); ++v)
+        if (region[v] >= 0 && bound[v] > 0) worst = std::max(worst, ratio(v));
+      for (std::size_t v = 0; v < u.size(); ++v)
+        if (region[v] >= 0 && bound[v] > 0 && worst > 0 && ratio(v) >= 0.999 * worst)
+          limited[static_cast<std::size_t>(region[v])] = 1, any = true;
+    }
+    return any;
+  }
+
+  /// Every region its own target again (shift_missed failed). Returns false.
+  bool unshift() {
+    if (!shifted) return false;
+    shifted = false;
+    solve();
+    return false;
+  }
+
   /// Solves; lowered γ must not cost the volume: the regions it leaves off their target (no support
   /// left where they need to move, or a step beyond the bound) get their model γ back and the frame
   /// is solved again, and if that misses too the whole part is solved with the model's γ. Returns
   /// false in that last case: the contact factors are gone for this frame.
   bool solve_to_target() {
+    shifted = false;
     solve();
     if (gamma.empty() || reached(part.result)) return true;
+    if (may_shift && !model.pieces().empty() && shift_missed()) return true;
     if (part.result.status.size() > 1 && restore_missed(part.result, model.vertex_region(), part.scale)) {
       lower();
       solve();
@@ -559,6 +670,7 @@ void FramePipeline::correct_parts(std::span<const std::vector<double>> rest, con
     const ContactField* contact = usable ? model.contact() : nullptr;
     const ContactScale* from = replay ? &replay->scale : start && !start->scale.empty() ? &start->scale[p] : nullptr;
     if (contact && start_factors(part, *contact, from, base)) frame.lower();
+    frame.may_shift = replay && replay->contact.rounds > 0;  // a replay solves as the frame's last round did
     if (!frame.solve_to_target()) contact = nullptr;
     if (replay) {
       part.contact = replay->contact;
@@ -573,9 +685,8 @@ void FramePipeline::correct_parts(std::span<const std::vector<double>> rest, con
       part.contact.added_pairs = static_cast<int>(added.size());
       if (added.empty() || !contact || round >= model.contact_rounds()) break;
       contact->suppress(faces_of(added), topology.triangles, model.contact_rings(), part.scale);
-      // Contact comes first: once the correction made pairs, the zones keep their own volumes.
-      part.pieces.active = false;
       frame.lower();
+      frame.may_shift = true;
       ++part.contact.rounds;
       if (!frame.solve_to_target()) contact = nullptr;  // measured once more below, then reported
     }

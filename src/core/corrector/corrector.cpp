@@ -390,6 +390,7 @@ std::size_t VolumeCorrector::vertex_count() const noexcept { return impl_->verte
 const CorrectorOptions& VolumeCorrector::options() const noexcept { return impl_->options; }
 const VolumeLayout& VolumeCorrector::layout() const noexcept { return impl_->layout; }
 std::span<const double> VolumeCorrector::movable_share() const noexcept { return impl_->movable; }
+std::span<const double> VolumeCorrector::step_bound() const noexcept { return impl_->bound; }
 
 void VolumeCorrector::ScratchDeleter::operator()(Scratch* scratch) const noexcept { delete scratch; }
 

@@ -144,6 +144,8 @@ public:
   const VolumeLayout& layout() const noexcept;
   /// Per region: mesh vertices with γ > 0 over all its mesh vertices.
   std::span<const double> movable_share() const noexcept;
+  /// Per mesh vertex: the largest step it may take (CorrectorOptions::max_step; +inf: unbounded).
+  std::span<const double> step_bound() const noexcept;
 
   /// Per-thread buffers for correct(): one per thread, reused for every frame.
   ScratchPtr make_scratch() const;
