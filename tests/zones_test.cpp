@@ -15,6 +15,7 @@
 #include "volskin/pipeline/bake.hpp"
 #include "volskin/core/rig/articulation_pieces.hpp"
 #include "volskin/core/rig/character.hpp"
+#include "volskin/cgal/intersections.hpp"
 #include "volskin/frame/correction_model.hpp"
 #include "volskin/io/gltf.hpp"
 #include "volskin/io/pc2.hpp"
@@ -259,7 +260,32 @@ Positions read_frame(const PointCache& cache, std::size_t f, const Topology& top
 
 /// Per articulation, per clip: the largest |V/V0 − 1| of its piece between mid-bone cross-sections,
 /// for plain LBS (double positions from the frame evaluator), global and zones (the written PC2s).
-void check_articulations(const char* relative, bool meets_half) {
+/// The frames of the PC2 caches in `dir` whose self-intersecting pairs (exact predicates, the
+/// test's own count) include a pair that plain LBS at the same time does not have; both read as
+/// float32, as the cache stores them.
+int written_frames_adding_pairs(const Asset& asset, const Character& character, const fs::path& dir, double fps) {
+  const CharacterPart& part = character.parts.at(0);
+  const Topology& topology = part.topology;
+  FrameEvaluator evaluator(asset, character);
+  int adding = 0;
+  for (std::size_t c = 0; c < asset.clips.size(); ++c) {
+    const auto file = sanitize_file_name(node_display_name(asset, static_cast<std::size_t>(part.node))) + ".pc2";
+    const PointCache cache = read_pc2(dir / sanitize_file_name(clip_display_name(asset, c)) / file);
+    const auto times = frame_times(asset, c, fps);
+    for (std::size_t f = 0; f < times.size(); ++f) {
+      evaluator.evaluate(&asset.clips[c], times[f]);
+      Positions lbs = evaluator.welded(0);
+      for (std::size_t v = 0; v < lbs.size(); ++v)
+        lbs.set(v, {static_cast<float>(lbs.x[v]), static_cast<float>(lbs.y[v]), static_cast<float>(lbs.z[v])});
+      const FacePairs before = self_intersecting_pairs(lbs, topology.triangles, topology.face_component);
+      const FacePairs after = self_intersecting_pairs(read_frame(cache, f, topology), topology.triangles, topology.face_component);
+      adding += !added_pairs(before, after).empty();
+    }
+  }
+  return adding;
+}
+
+void check_articulations(const char* relative, bool meets_half, bool adds_no_pairs) {
   const auto input = test::shared_asset(relative);
   if (!input) return;
   const Asset asset = load_gltf(*input);
@@ -349,6 +375,11 @@ void check_articulations(const char* relative, bool meets_half) {
                                 << zones_summary.clips[ci].max_displacement_fraction << " of the diagonal; frames adding "
                                 << "intersections " << zones_summary.clips[ci].frames_added.size());
   BOOST_TEST(worst_pc2 <= 5e-6);
+  // No written frame adds self-intersecting pairs (measured here, not from the report); where met,
+  // it stays met (docs/whole-animals.md).
+  const int adding = written_frames_adding_pairs(asset, character, zones_dir, fps);
+  BOOST_TEST_MESSAGE(relative << ": written zones frames adding pairs " << adding);
+  if (adds_no_pairs && !test::quick()) BOOST_TEST(adding == 0);
   // The goal (no articulation further from rest than under LBS on any clip, and at most half of
   // LBS's worst) is not met on every asset: the misses are listed above and in docs/whole-animals.md.
   BOOST_TEST_MESSAGE(relative << ": " << per_clip_failures << " (articulation, clip) pairs further from rest than LBS, "
@@ -376,10 +407,10 @@ void check_articulations(const char* relative, bool meets_half) {
 
 } // namespace
 
-BOOST_AUTO_TEST_CASE(horse_articulations_keep_their_volume) { check_articulations("quaternius/Horse.glb", true); }
-BOOST_AUTO_TEST_CASE(wolf_articulations_keep_their_volume) { check_articulations("quaternius/Wolf.glb", true); }
-BOOST_AUTO_TEST_CASE(trex_articulations_keep_their_volume) { check_articulations("quaternius/Trex.glb", false); }
-BOOST_AUTO_TEST_CASE(fox_articulations_keep_their_volume) { check_articulations("khronos/Fox.glb", true); }
+BOOST_AUTO_TEST_CASE(horse_articulations_keep_their_volume) { check_articulations("quaternius/Horse.glb", true, true); }
+BOOST_AUTO_TEST_CASE(wolf_articulations_keep_their_volume) { check_articulations("quaternius/Wolf.glb", true, true); }
+BOOST_AUTO_TEST_CASE(trex_articulations_keep_their_volume) { check_articulations("quaternius/Trex.glb", false, false); }
+BOOST_AUTO_TEST_CASE(fox_articulations_keep_their_volume) { check_articulations("khronos/Fox.glb", true, true); }
 
 namespace {
 
