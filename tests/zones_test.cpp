@@ -376,10 +376,12 @@ void check_articulations(const char* relative, bool meets_half, bool adds_no_pai
                                 << "intersections " << zones_summary.clips[ci].frames_added.size());
   BOOST_TEST(worst_pc2 <= 5e-6);
   // No written frame adds self-intersecting pairs (measured here, not from the report); where met,
-  // it stays met (docs/whole-animals.md).
-  const int adding = written_frames_adding_pairs(asset, character, zones_dir, fps);
-  BOOST_TEST_MESSAGE(relative << ": written zones frames adding pairs " << adding);
-  if (adds_no_pairs && !test::quick()) BOOST_TEST(adding == 0);
+  // it stays met (docs/whole-animals.md). Measured at the 10 fps of the release leg only.
+  if (!test::quick()) {
+    const int adding = written_frames_adding_pairs(asset, character, zones_dir, fps);
+    BOOST_TEST_MESSAGE(relative << ": written zones frames adding pairs " << adding);
+    if (adds_no_pairs) BOOST_TEST(adding == 0);
+  }
   // The goal (no articulation further from rest than under LBS on any clip, and at most half of
   // LBS's worst) is not met on every asset: the misses are listed above and in docs/whole-animals.md.
   BOOST_TEST_MESSAGE(relative << ": " << per_clip_failures << " (articulation, clip) pairs further from rest than LBS, "
