@@ -457,3 +457,43 @@ BOOST_AUTO_TEST_CASE(a_region_missing_its_target_gets_its_gamma_back_and_its_rou
 // Articulation zones instead shift what a zone cannot reach to its neighbours in the exact rounds;
 // they still reach every target.
 BOOST_AUTO_TEST_CASE(articulation_zones_missing_their_targets_reach_them_shifted) { trex_frames_restoring(SegmentMethod::joints); }
+
+// The shift keeps the whole at its target when zones have different strengths (each zone aims at
+// V + S (V0 − V); the shift moves target volume, not V0): the Fox's zones with the hips at strength
+// 0.5, frame by frame at 10 fps, every clip (zone targets off their own: aimed at pieces, or shifted).
+BOOST_AUTO_TEST_CASE(shifted_zone_targets_keep_the_whole_at_its_target_with_mixed_strengths) {
+  const auto input = test::shared_asset("khronos/Fox.glb");
+  if (!input) return;
+  const auto dir = test::temp_dir("shift-strength");
+  std::ofstream(dir / "settings.json") << R"({"regions": {"b_Hip_01": {"strength": 0.5}}})";
+  const Asset asset = load_gltf(*input);
+  const Character character = build_character(asset);
+  ModelOptions options;
+  options.segment = SegmentMethod::joints;
+  options.region_settings = dir / "settings.json";
+  std::vector<std::string> warnings;
+  const auto models = build_models(asset, character, options, warnings);
+  const std::vector<std::vector<double>> rest{models[0].bind_volumes()};
+  const std::vector<double> strength = models[0].strengths();
+  BOOST_REQUIRE(std::find(strength.begin(), strength.end(), 0.5) != strength.end());
+  FramePipeline pipeline(asset, character, models);
+  int shifted = 0;
+  for (std::size_t c = 0; c < asset.clips.size(); ++c)
+    for (const double t : frame_times(asset, c, 10.0)) {
+      pipeline.run(&asset.clips[c], t, Skinning::lbs, rest);
+      const CorrectionResult& r = *pipeline.part(0).result;
+      double whole = 0, aimed = 0, reached = 0;
+      bool own = true;
+      for (std::size_t k = 0; k < r.target.size(); ++k) {
+        const double target = r.volume_before[k] + strength[k] * (rest[0][k] - r.volume_before[k]);
+        whole += target, aimed += r.target[k], reached += r.volume_after[k];
+        own = own && std::abs(r.target[k] - target) <= 1e-9 * std::abs(target);
+      }
+      BOOST_TEST(std::abs(aimed / whole - 1) <= 1e-12, "clip " << c << " t " << t);
+      BOOST_TEST(std::abs(reached / whole - 1) <= 1e-12, "clip " << c << " t " << t);
+      shifted += !own;
+    }
+  BOOST_TEST_MESSAGE("Fox zones, hips at strength 0.5: " << shifted << " frames with zone targets off their own (aimed or shifted)");
+  BOOST_TEST(shifted > 0);
+  fs::remove_all(dir);
+}

@@ -384,7 +384,7 @@ struct PartSolve {
           continue;
         }
         pf.targets[r] = pf.zone_lbs[r] + lost[r] * pf.ratio[r];
-        left += rest[r] - pf.targets[r];
+        left += part.strength[r] * (rest[r] - pf.targets[r]);  // the corrector aims at V + S (target − V)
       }
       // No zone without pieces deformed: every zone keeps its own volume (a zone whose skin did
       // not deform never moves).
@@ -393,9 +393,9 @@ struct PartSolve {
         std::copy(g.begin(), g.end(), pf.gamma.begin());
       } else {
         for (std::size_t r = 0; r < R; ++r)
-          if (!pf.holds[r] && deformed(r)) pf.targets[r] += left * std::abs(rest[r]) / changed;
+          if (!pf.holds[r] && deformed(r)) pf.targets[r] += left * std::abs(rest[r]) / changed / part.strength[r];
       }
-      for (std::size_t r = 0; shifted && r < R; ++r) pf.targets[r] += part.shift[r];
+      for (std::size_t r = 0; shifted && r < R; ++r) pf.targets[r] += shift_of(r);
       copy_positions(base, part.corrected);
       corrector.correct({.positions = &part.corrected, .anchors = part.anchors, .targets = pf.targets, .strength = part.strength,
                          .origin = origin, .displacement = &part.displacement, .gamma = pf.gamma},
@@ -436,7 +436,7 @@ struct PartSolve {
     copy_positions(base, part.corrected);
     if (shifted) {
       part.shifted.resize(rest.size());
-      for (std::size_t r = 0; r < rest.size(); ++r) part.shifted[r] = rest[r] + part.shift[r];
+      for (std::size_t r = 0; r < rest.size(); ++r) part.shifted[r] = rest[r] + shift_of(r);
     }
     corrector.correct({.positions = &part.corrected, .anchors = part.anchors,
                        .targets = shifted ? std::span<const double>(part.shifted) : rest, .strength = part.strength,
@@ -526,7 +526,7 @@ struct PartSolve {
       const auto& result = part.result;
       for (std::size_t r = 0; r < R; ++r) {
         const Status st = result.status[r];
-        if (!limited[r] || st == Status::ok || st == Status::gamma_zero) continue;
+        if (!limited[r] || st == Status::ok || st == Status::gamma_zero || !(part.strength[r] > 0)) continue;
         const double reach = st == Status::no_gradient ? 0.0 : 0.9;
         // The solve's own target for r is result.target − shift.
         part.shift[r] = result.volume_before[r] + reach * (result.volume_after[r] - result.volume_before[r]) -
@@ -592,6 +592,10 @@ struct PartSolve {
     }
     return any;
   }
+
+  /// What the shift adds to region r's volume to aim at (the corrector aims at V + S (that − V), so
+  /// the shift of its target is divided by the region's strength S).
+  double shift_of(std::size_t r) const { return part.strength[r] > 0 ? part.shift[r] / part.strength[r] : 0.0; }
 
   /// Every region its own target again (shift_missed failed). Returns false.
   bool unshift() {
