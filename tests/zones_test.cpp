@@ -260,6 +260,12 @@ Positions read_frame(const PointCache& cache, std::size_t f, const Topology& top
 
 /// Per articulation, per clip: the largest |V/V0 − 1| of its piece between mid-bone cross-sections,
 /// for plain LBS (double positions from the frame evaluator), global and zones (the written PC2s).
+/// The PC2 cache a bake into `dir` writes for `part` and clip c.
+fs::path pc2_file(const fs::path& dir, const Asset& asset, const CharacterPart& part, std::size_t c) {
+  return dir / sanitize_file_name(clip_display_name(asset, c)) /
+         (sanitize_file_name(node_display_name(asset, static_cast<std::size_t>(part.node))) + ".pc2");
+}
+
 /// The frames of the PC2 caches in `dir` whose self-intersecting pairs (exact predicates, the
 /// test's own count) include a pair that plain LBS at the same time does not have; both read as
 /// float32, as the cache stores them.
@@ -269,8 +275,7 @@ int written_frames_adding_pairs(const Asset& asset, const Character& character, 
   FrameEvaluator evaluator(asset, character);
   int adding = 0;
   for (std::size_t c = 0; c < asset.clips.size(); ++c) {
-    const auto file = sanitize_file_name(node_display_name(asset, static_cast<std::size_t>(part.node))) + ".pc2";
-    const PointCache cache = read_pc2(dir / sanitize_file_name(clip_display_name(asset, c)) / file);
+    const PointCache cache = read_pc2(pc2_file(dir, asset, part, c));
     const auto times = frame_times(asset, c, fps);
     for (std::size_t f = 0; f < times.size(); ++f) {
       evaluator.evaluate(&asset.clips[c], times[f]);
@@ -320,9 +325,7 @@ void check_articulations(const char* relative, bool meets_half, bool adds_no_pai
   const double floor = 1e-4;  // float32 PC2 positions and the clip planes: below this, errors are not resolved
   for (std::size_t ci = 0; ci < zones_summary.clips.size(); ++ci) {
     const auto c = static_cast<std::size_t>(zones_summary.clips[ci].index);
-    const auto folder = sanitize_file_name(clip_display_name(asset, c));
-    const auto file = sanitize_file_name(node_display_name(asset, static_cast<std::size_t>(part.node))) + ".pc2";
-    const PointCache zc = read_pc2(zones_dir / folder / file), gc = read_pc2(global_dir / folder / file);
+    const PointCache zc = read_pc2(pc2_file(zones_dir, asset, part, c)), gc = read_pc2(pc2_file(global_dir, asset, part, c));
     const auto times = frame_times(asset, c, fps);
     BOOST_REQUIRE_EQUAL(zc.samples, static_cast<int>(times.size()));
     std::vector<double> clip_lbs(A, 0.0), clip_global(A, 0.0), clip_zones(A, 0.0);

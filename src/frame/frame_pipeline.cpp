@@ -50,7 +50,7 @@ struct FramePipeline::Impl {
     } pieces;
     std::vector<std::uint8_t> moved;    ///< per face: a vertex of it was displaced
     std::vector<double> shift;          ///< per region: what contact moved onto its target (shift_missed)
-    std::vector<double> shifted;        ///< per region: the plain solve's targets with the shift
+    std::vector<double> shifted_targets;  ///< per region: the plain solve's targets with the shift
     ContactResult contact;
     bool ran = false;
 
@@ -363,9 +363,7 @@ struct PartSolve {
       if (std::isfinite(pf.lbs[a])) lost[static_cast<std::size_t>(model.piece_region()[a])] += pieces[a].rest_volume - pf.lbs[a];
     // A zone takes a share when it is corrected and deformed: its volume in the skinning base is off
     // its rest volume beyond round-off.
-    const auto deformed = [&](std::size_t r) {
-      return part.strength[r] > 0 && std::abs(rest[r] - pf.zone_lbs[r]) > 1e-9 * std::abs(rest[r]);
-    };
+    const auto deformed = [&](std::size_t r) { return zone_deformed(r, pf.zone_lbs); };
     const auto run = [&] {
       piece_shares(g, lost);
       pf.gamma.assign(N, 0.0);
@@ -435,11 +433,11 @@ struct PartSolve {
   void solve_plain() {
     copy_positions(base, part.corrected);
     if (shifted) {
-      part.shifted.resize(rest.size());
-      for (std::size_t r = 0; r < rest.size(); ++r) part.shifted[r] = rest[r] + shift_of(r);
+      part.shifted_targets.resize(rest.size());
+      for (std::size_t r = 0; r < rest.size(); ++r) part.shifted_targets[r] = rest[r] + shift_of(r);
     }
     corrector.correct({.positions = &part.corrected, .anchors = part.anchors,
-                       .targets = shifted ? std::span<const double>(part.shifted) : rest, .strength = part.strength,
+                       .targets = shifted ? std::span<const double>(part.shifted_targets) : rest, .strength = part.strength,
                        .origin = origin, .displacement = &part.displacement, .gamma = gamma, .measure_only = measure_only},
                       *part.scratch, part.result);
   }
@@ -518,9 +516,16 @@ struct PartSolve {
     const auto region = model.vertex_region();
     std::vector<std::uint8_t> limited(R, 0), near(R, 0);
     part.shift.assign(R, 0.0);
-    const auto deformed = [&](std::size_t r) {
-      return !limited[r] && part.strength[r] > 0 && std::abs(rest[r] - part.result.volume_before[r]) > 1e-9 * std::abs(rest[r]);
-    };
+    const auto deformed = [&](std::size_t r) { return !limited[r] && zone_deformed(r, part.result.volume_before); };
+    // The pairs of regions that share a face (their borders), once: the rounds look up neighbours.
+    std::vector<std::pair<std::int32_t, std::int32_t>> borders;
+    for (const Triangle& t : topology.triangles)
+      for (std::size_t k = 0; k < 3; ++k) {
+        const auto ra = region[static_cast<std::size_t>(t[k])], rb = region[static_cast<std::size_t>(t[(k + 1) % 3])];
+        if (ra >= 0 && rb >= 0 && ra != rb) borders.emplace_back(std::min(ra, rb), std::max(ra, rb));
+      }
+    std::sort(borders.begin(), borders.end());
+    borders.erase(std::unique(borders.begin(), borders.end()), borders.end());
     for (int round = 0; round < 4; ++round) {
       if (!mark_missed(limited)) return unshift();
       const auto& result = part.result;
@@ -533,12 +538,10 @@ struct PartSolve {
                         (result.target[r] - part.shift[r]);
       }
       std::fill(near.begin(), near.end(), std::uint8_t{0});
-      for (const Triangle& t : topology.triangles)
-        for (const auto a : t)
-          for (const auto b : t) {
-            const auto ra = region[static_cast<std::size_t>(a)], rb = region[static_cast<std::size_t>(b)];
-            if (ra >= 0 && rb >= 0 && limited[static_cast<std::size_t>(ra)]) near[static_cast<std::size_t>(rb)] = 1;
-          }
+      for (const auto& [a, b] : borders) {
+        if (limited[static_cast<std::size_t>(a)]) near[static_cast<std::size_t>(b)] = 1;
+        if (limited[static_cast<std::size_t>(b)]) near[static_cast<std::size_t>(a)] = 1;
+      }
       // Takers: regions next to the missed ones before the others, zones without pieces (their aim
       // is their pieces) before those with.
       double moved_on = 0;
@@ -591,6 +594,12 @@ struct PartSolve {
           limited[static_cast<std::size_t>(region[v])] = 1, any = true;
     }
     return any;
+  }
+
+  /// Region r is corrected and deformed: its volume in the skinning base (`before`) is off its
+  /// target beyond round-off.
+  bool zone_deformed(std::size_t r, std::span<const double> before) const {
+    return part.strength[r] > 0 && std::abs(rest[r] - before[r]) > 1e-9 * std::abs(rest[r]);
   }
 
   /// What the shift adds to region r's volume to aim at (the corrector aims at V + S (that − V), so
