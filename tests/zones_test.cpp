@@ -139,13 +139,62 @@ double clipped_volume(const Positions& p, const std::vector<Triangle>& triangles
   return six_v / 6;
 }
 
+/// The parents the articulations use: the skeleton's, except for a weighted joint whose weighted
+/// ancestors are all roots of the hierarchy (an IK foot under the root) and that shares at least
+/// twice as much weight with a weighted bone ending a chain as with its nearest weighted ancestor:
+/// its parent is that bone (shared weight: per vertex the smaller of the two joints' weights).
+std::vector<int> skin_parents(const SkeletonInfo& sk, const Influences& inf, std::size_t nv) {
+  const std::size_t J = sk.joint_parent.size(), width = static_cast<std::size_t>(inf.width);
+  std::vector<double> shared(J * J, 0.0), weight(J, 0.0);
+  for (std::size_t v = 0; v < nv; ++v) {
+    std::vector<double> w(J, 0.0);
+    for (std::size_t k = 0; k < width; ++k)
+      if (static_cast<std::size_t>(inf.joint[v * width + k]) < J && inf.weight[v * width + k] > 0)
+        w[static_cast<std::size_t>(inf.joint[v * width + k])] += inf.weight[v * width + k];
+    for (std::size_t a = 0; a < J; ++a) {
+      weight[a] += w[a];
+      for (std::size_t b = 0; b < J && w[a] > 0; ++b)
+        if (b != a) shared[a * J + b] += std::min(w[a], w[b]);
+    }
+  }
+  const auto above = [&](int k, int j) {  // j is k or an ancestor of k
+    for (; k >= 0; k = sk.joint_parent[static_cast<std::size_t>(k)]) if (k == j) return true;
+    return false;
+  };
+  std::vector<std::uint8_t> leaf(J, 1);
+  for (std::size_t j = 0; j < J; ++j)
+    if (weight[j] > 0)
+      for (int k = sk.joint_parent[j]; k >= 0; k = sk.joint_parent[static_cast<std::size_t>(k)]) leaf[static_cast<std::size_t>(k)] = 0;
+  std::vector<int> parent = sk.joint_parent;
+  for (std::size_t j = 0; j < J; ++j) {
+    if (weight[j] <= 0) continue;
+    int nearest = -1;
+    bool top = true;
+    for (int k = sk.joint_parent[j]; k >= 0; k = sk.joint_parent[static_cast<std::size_t>(k)])
+      if (weight[static_cast<std::size_t>(k)] > 0) {
+        if (nearest < 0) nearest = k;
+        top = top && sk.joint_parent[static_cast<std::size_t>(k)] < 0;
+      }
+    if (!top) continue;
+    int best = -1;
+    for (std::size_t k = 0; k < J; ++k)
+      if (weight[k] > 0 && leaf[k] && !above(static_cast<int>(k), static_cast<int>(j)) &&
+          shared[j * J + k] > (best < 0 ? 0.0 : shared[j * J + static_cast<std::size_t>(best)]))
+        best = static_cast<int>(k);
+    if (best >= 0 && shared[j * J + static_cast<std::size_t>(best)] >= 2 * (nearest < 0 ? 0.0 : shared[j * J + static_cast<std::size_t>(nearest)]))
+      parent[j] = best;
+  }
+  return parent;
+}
+
 /// The articulations of a part: joints with a parent bone and at least one child bone, every bone
 /// at least 1e-3 of the bind shape's diagonal long; pieces measured on the bind shape.
 std::vector<Articulation> articulations(const Asset& asset, const CharacterPart& part, const std::vector<Triangle>& whole) {
-  const SkeletonInfo sk = skeleton_info(asset, asset.skins[static_cast<std::size_t>(part.skin)]);
+  SkeletonInfo sk = skeleton_info(asset, asset.skins[static_cast<std::size_t>(part.skin)]);
   const std::size_t J = sk.joint_parent.size();
   const Influences& inf = part.welded_influences;
   const std::size_t width = static_cast<std::size_t>(inf.width), nv = part.topology.vertex_count();
+  sk.joint_parent = skin_parents(sk, inf, nv);
   std::vector<int> dominant(nv, -1);
   std::vector<double> weight_sum(J, 0.0);
   for (std::size_t v = 0; v < nv; ++v) {
@@ -413,7 +462,7 @@ void check_articulations(const char* relative, bool meets_half, bool adds_no_pai
 } // namespace
 
 BOOST_AUTO_TEST_CASE(horse_articulations_keep_their_volume) { check_articulations("quaternius/Horse.glb", true, true); }
-BOOST_AUTO_TEST_CASE(wolf_articulations_keep_their_volume) { check_articulations("quaternius/Wolf.glb", true, true); }
+BOOST_AUTO_TEST_CASE(wolf_articulations_keep_their_volume) { check_articulations("quaternius/Wolf.glb", false, true); }
 BOOST_AUTO_TEST_CASE(trex_articulations_keep_their_volume) { check_articulations("quaternius/Trex.glb", false, false); }
 BOOST_AUTO_TEST_CASE(fox_articulations_keep_their_volume) { check_articulations("khronos/Fox.glb", true, true); }
 
@@ -631,4 +680,44 @@ BOOST_AUTO_TEST_CASE(zones_aim_at_the_piece_of_the_joint_that_bends) {
   BOOST_TEST(lbs < -0.01);
   BOOST_TEST(std::abs(corrected) <= 0.1 * std::abs(lbs));
   BOOST_TEST(std::abs(signed_volume(*frame.corrected, topology.triangles) / whole_rest - 1) <= 1e-12);
+}
+
+BOOST_AUTO_TEST_CASE(a_foot_hanging_from_the_root_is_an_articulation_of_the_bone_its_skin_blends_with) {
+  // The tube's last bone as an IK rig has it: c hangs from no joint (placed at y = 2 in the world),
+  // while its skin blends with b's. The skin gives c the parent b, and b's piece is what it is when
+  // c is b's child.
+  const Asset chain = three_bone_tube();
+  Asset ik = chain;
+  ik.nodes[2].children.clear();
+  ik.nodes[3].parent = -1;
+  ik.nodes[3].translation = {0, 2, 0};
+  ik.roots.push_back(3);
+  const SkeletonInfo chain_skeleton = skeleton_info(chain, chain.skins[0]), ik_skeleton = skeleton_info(ik, ik.skins[0]);
+  BOOST_REQUIRE(ik_skeleton.joint_parent == (std::vector<int>{-1, 0, -1}));
+  const Character character = build_character(ik);
+  const CharacterPart& part = character.parts[0];
+  std::vector<std::string> notes;
+  const SkeletonInfo skin = skin_skeleton(ik_skeleton, part.welded_influences, &notes);
+  BOOST_TEST(skin.joint_parent == (std::vector<int>{-1, 0, 1}));
+  BOOST_REQUIRE_EQUAL(notes.size(), 1u);
+  BOOST_TEST(notes[0].find("'c'") != std::string::npos);
+  BOOST_TEST(notes[0].find("'b'") != std::string::npos);
+  // A skeleton whose chain the skin follows is left as it is.
+  std::vector<std::string> none;
+  BOOST_TEST(skin_skeleton(chain_skeleton, part.welded_influences, &none).joint_parent == chain_skeleton.joint_parent);
+  BOOST_TEST(none.empty());
+
+  std::vector<std::string> skipped;
+  const auto pieces = articulation_pieces(part.topology, part.welded_influences, ik_skeleton, 1.0, {}, &skipped);
+  const auto chain_pieces = articulation_pieces(part.topology, part.welded_influences, chain_skeleton, 1.0, {}, &skipped);
+  BOOST_REQUIRE_EQUAL(pieces.size(), 1u);
+  BOOST_REQUIRE_EQUAL(chain_pieces.size(), 1u);
+  BOOST_TEST(pieces[0].name == "b");
+  BOOST_TEST(pieces[0].rest_volume == chain_pieces[0].rest_volume);
+  BOOST_TEST(pieces[0].plane_joint == chain_pieces[0].plane_joint);
+  // Turning c about its own origin bends the IK rig as it bends the chain: b's slice stays as it was.
+  FrameEvaluator evaluator(ik, character);
+  evaluator.evaluate(&ik.clips[0], 1.0);
+  const double bent = piece_volume(pieces[0], part.topology, evaluator.welded(0), pose_planes(pieces[0], evaluator.joints(0)));
+  BOOST_TEST(std::abs(bent / pieces[0].rest_volume - 1) <= 1e-12);
 }

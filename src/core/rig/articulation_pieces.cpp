@@ -184,9 +184,10 @@ void mark_piece_vertices(const ArticulationPiece& piece, const Topology& topolog
 }
 
 std::vector<ArticulationPiece> articulation_pieces(const Topology& topology, const Influences& influences,
-                                                   const SkeletonInfo& skeleton, double volume_scale,
+                                                   const SkeletonInfo& given, double volume_scale,
                                                    std::span<const std::uint8_t> corrected,
                                                    std::vector<std::string>* skipped) {
+  const SkeletonInfo skeleton = skin_skeleton(given, influences);
   const std::size_t J = skeleton.joint_parent.size(), nv = topology.vertex_count();
   std::vector<ArticulationPiece> out;
   if (J == 0 || skeleton.joint_position.size() < J || influences.size() != nv) return out;

@@ -399,6 +399,80 @@ Segmentation segment_by_bones(const Topology& topology, const Influences& influe
   return finish(s, std::move(label), regions, skeleton);
 }
 
+namespace {
+
+/// Per joint: the weight each other joint shares with it, summed over the vertices (the smaller of
+/// the two weights at each vertex).
+std::vector<std::map<int, double>> shared_weights(const Influences& influences, std::size_t joints) {
+  std::vector<std::map<int, double>> shared(joints);
+  const std::size_t width = static_cast<std::size_t>(influences.width);
+  std::vector<std::pair<int, double>> at;
+  for (std::size_t v = 0; width > 0 && v < influences.size(); ++v) {
+    at.clear();
+    for (std::size_t k = 0; k < width; ++k) {
+      const int j = influences.joint[v * width + k];
+      const double w = influences.weight[v * width + k];
+      if (j < 0 || static_cast<std::size_t>(j) >= joints || !(w > 0)) continue;
+      const auto it = std::find_if(at.begin(), at.end(), [&](const auto& e) { return e.first == j; });
+      if (it == at.end()) at.emplace_back(j, w);
+      else it->second += w;
+    }
+    for (const auto& [a, wa] : at)
+      for (const auto& [b, wb] : at)
+        if (a != b) shared[static_cast<std::size_t>(a)][b] += std::min(wa, wb);
+  }
+  return shared;
+}
+
+bool descends_from(const std::vector<int>& parent, int k, int j) {
+  for (std::size_t guard = 0; k >= 0 && guard <= parent.size(); k = parent[static_cast<std::size_t>(k)], ++guard)
+    if (k == j) return true;
+  return false;
+}
+
+} // namespace
+
+SkeletonInfo skin_skeleton(SkeletonInfo skeleton, const Influences& influences, std::vector<std::string>* notes) {
+  const std::size_t J = skeleton.joint_parent.size();
+  const auto shared = shared_weights(influences, J);
+  std::vector<double> weight(J, 0.0);
+  const std::size_t width = static_cast<std::size_t>(influences.width);
+  for (std::size_t i = 0; width > 0 && i < influences.weight.size(); ++i)
+    if (influences.joint[i] >= 0 && static_cast<std::size_t>(influences.joint[i]) < J && influences.weight[i] > 0)
+      weight[static_cast<std::size_t>(influences.joint[i])] += influences.weight[i];
+  const std::vector<int> original = skeleton.joint_parent;
+  std::vector<std::uint8_t> drives_child(J, 0);  // a weighted descendant below a child
+  for (std::size_t j = 0; j < J; ++j)
+    if (weight[j] > 0)
+      for (int k = original[j], guard = 0; k >= 0 && guard <= static_cast<int>(J); k = original[static_cast<std::size_t>(k)], ++guard)
+        drives_child[static_cast<std::size_t>(k)] = 1;
+  const auto name = [&](std::size_t j) { return j < skeleton.joint_names.size() ? skeleton.joint_names[j] : "joint" + std::to_string(j); };
+  for (std::size_t j = 0; j < J; ++j) {
+    if (!(weight[j] > 0)) continue;
+    int ancestor = -1;  // the nearest weighted ancestor
+    bool top = true;
+    for (int k = original[j], guard = 0; k >= 0 && guard <= static_cast<int>(J); k = original[static_cast<std::size_t>(k)], ++guard) {
+      if (!(weight[static_cast<std::size_t>(k)] > 0)) continue;
+      if (ancestor < 0) ancestor = k;
+      if (original[static_cast<std::size_t>(k)] >= 0) top = false;
+    }
+    if (!top) continue;
+    int best = -1;
+    double most = 0;
+    for (const auto& [k, w] : shared[j])
+      if (w > most && !drives_child[static_cast<std::size_t>(k)] && !descends_from(original, k, static_cast<int>(j)))
+        best = k, most = w;
+    const auto with_ancestor = ancestor >= 0 && shared[j].count(ancestor) ? shared[j].at(ancestor) : 0.0;
+    if (best < 0 || !(most >= 2 * with_ancestor) || descends_from(skeleton.joint_parent, best, static_cast<int>(j))) continue;
+    skeleton.joint_parent[j] = best;
+    if (notes)
+      notes->push_back(fmt::format("joint '{}' hangs from {} and its skin blends with '{}': taken as its parent", name(j),
+                                   original[j] < 0 ? std::string("no joint") : "'" + name(static_cast<std::size_t>(original[j])) + "'",
+                                   name(static_cast<std::size_t>(best))));
+  }
+  return skeleton;
+}
+
 Segmentation segment_by_zones(const Topology& topology, const Influences& influences, const SkeletonInfo& skeleton,
                               const ZoneOptions& options, ZoneBorders* borders) {
   const std::size_t nf = topology.triangles.size(), nv = topology.rest.size();

@@ -49,7 +49,7 @@ struct ArticulationPiece {
 };
 
 /// The articulations of a part whose pieces the planes close on the bind shape: every joint that
-/// drives skin with a parent bone and at least one driving child bone, each bone at least 1e-3 of
+/// drives skin with a parent bone (parents as skin_skeleton() gives them) and at least one driving child bone, each bone at least 1e-3 of
 /// the bind shape's diagonal long. A piece that the planes do not close (its allowed faces reach
 /// beyond the bones' skin, so its volume would depend on the origin) is left out and named in
 /// `skipped` (optional). `corrected` holds one flag per welded face (empty: every face).

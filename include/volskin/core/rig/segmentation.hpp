@@ -47,6 +47,15 @@ struct SkeletonInfo {
 /// The joints of `skin` with their display names and parents within the skin.
 SkeletonInfo skeleton_info(const Asset& asset, const Skin& skin);
 
+/// The skeleton as the skin moves it, for articulation zones and pieces. A weighted joint that
+/// hangs from the top of the hierarchy (none of its ancestors but a root carries weight) and whose
+/// skin blends at least twice as much with a bone that ends a chain (a weighted joint that drives no
+/// child) as with its weighted ancestor gets that bone as its parent: the IK feet of many rigs, whose
+/// leg chain ends at the lower leg while the foot hangs from the root. "Blends" is the sum over the
+/// vertices of the smaller of the two joints' weights; influences are per welded vertex. `notes`
+/// (optional) receives one line per joint given a parent this way.
+SkeletonInfo skin_skeleton(SkeletonInfo skeleton, const Influences& influences, std::vector<std::string>* notes = nullptr);
+
 /// Named regions over the welded faces of one part.
 struct Segmentation {
   std::vector<std::int32_t> face_region;  ///< #welded triangles
