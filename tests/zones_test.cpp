@@ -339,7 +339,11 @@ int written_frames_adding_pairs(const Asset& asset, const Character& character, 
   return adding;
 }
 
-void check_articulations(const char* relative, bool meets_half, bool adds_no_pairs) {
+/// The bar an asset's worst articulation (zones, over every clip) meets: at most half of plain LBS's
+/// worst, no further from rest than plain LBS's worst, or neither yet.
+enum class Bar { half_of_lbs, lbs, none };
+
+void check_articulations(const char* relative, Bar bar, bool adds_no_pairs) {
   const auto input = test::shared_asset(relative);
   if (!input) return;
   const Asset asset = load_gltf(*input);
@@ -441,7 +445,8 @@ void check_articulations(const char* relative, bool meets_half, bool adds_no_pai
   BOOST_TEST(max_zones <= max_global + floor);  // local zones never do worse than one global volume
   // Where the bar is met (docs/whole-animals.md), it stays met; coarse frames (quick runs) miss
   // the worst poses that it is measured at.
-  if (meets_half && !test::quick()) BOOST_TEST(max_zones <= 0.5 * max_lbs + floor);
+  if (bar == Bar::half_of_lbs && !test::quick()) BOOST_TEST(max_zones <= 0.5 * max_lbs + floor);
+  if (bar == Bar::lbs && !test::quick()) BOOST_TEST(max_zones <= max_lbs + floor);
   // The written report's articulations: the same pieces, measured by the product in double (the
   // test measures LBS in double too, the correction from the float32 PC2).
   std::ifstream report_file(zones_dir / "report.json");
@@ -461,10 +466,10 @@ void check_articulations(const char* relative, bool meets_half, bool adds_no_pai
 
 } // namespace
 
-BOOST_AUTO_TEST_CASE(horse_articulations_keep_their_volume) { check_articulations("quaternius/Horse.glb", true, true); }
-BOOST_AUTO_TEST_CASE(wolf_articulations_keep_their_volume) { check_articulations("quaternius/Wolf.glb", false, true); }
-BOOST_AUTO_TEST_CASE(trex_articulations_keep_their_volume) { check_articulations("quaternius/Trex.glb", false, false); }
-BOOST_AUTO_TEST_CASE(fox_articulations_keep_their_volume) { check_articulations("khronos/Fox.glb", true, true); }
+BOOST_AUTO_TEST_CASE(horse_articulations_keep_their_volume) { check_articulations("quaternius/Horse.glb", Bar::half_of_lbs, true); }
+BOOST_AUTO_TEST_CASE(wolf_articulations_keep_their_volume) { check_articulations("quaternius/Wolf.glb", Bar::lbs, true); }
+BOOST_AUTO_TEST_CASE(trex_articulations_keep_their_volume) { check_articulations("quaternius/Trex.glb", Bar::none, false); }
+BOOST_AUTO_TEST_CASE(fox_articulations_keep_their_volume) { check_articulations("khronos/Fox.glb", Bar::half_of_lbs, true); }
 
 namespace {
 

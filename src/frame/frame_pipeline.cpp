@@ -272,6 +272,7 @@ struct PartSolve {
   std::span<const double> gamma{};     ///< the frame's γ; empty: the model's
   bool shifted = false;                ///< part.shift is added to every target (shift_missed)
   bool may_shift = false;              ///< solves of the exact rounds: articulation zones' missed targets may shift
+  bool aims_first = false;             ///< an aim a zone misses is left for shift_missed, not solved plain
 
   /// γ = the model's times the contact factors.
   void lower() {
@@ -410,7 +411,7 @@ struct PartSolve {
     // Aims that some zone cannot reach (its step bound, or γ lowered by contact) give way to every
     // zone's own target: contact comes first.
     if (!reached(part.result)) {
-      solve_plain();
+      if (!aims_first) solve_plain();
       return;
     }
     part.result.efficiency = std::numeric_limits<double>::quiet_NaN();
@@ -619,6 +620,15 @@ struct PartSolve {
   /// is solved again, and if that misses too the whole part is solved with the model's γ. Returns
   /// false in that last case: the contact factors are gone for this frame.
   bool solve_to_target() {
+    // Zones aimed at their pieces that lowered γ leaves short of their aims shift the rest of their
+    // change to other zones before every zone falls back to its own target.
+    if (may_shift && part.pieces.active && !gamma.empty()) {
+      aims_first = true, shifted = false;
+      solve();
+      const bool aimed = reached(part.result) || shift_missed();
+      aims_first = false;
+      if (aimed) return true;
+    }
     shifted = false;
     solve();
     if (gamma.empty() || reached(part.result)) return true;
