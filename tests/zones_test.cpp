@@ -307,8 +307,6 @@ Positions read_frame(const PointCache& cache, std::size_t f, const Topology& top
   return welded;
 }
 
-/// Per articulation, per clip: the largest |V/V0 − 1| of its piece between mid-bone cross-sections,
-/// for plain LBS (double positions from the frame evaluator), global and zones (the written PC2s).
 /// The PC2 cache a bake into `dir` writes for `part` and clip c.
 fs::path pc2_file(const fs::path& dir, const Asset& asset, const CharacterPart& part, std::size_t c) {
   return dir / sanitize_file_name(clip_display_name(asset, c)) /
@@ -343,6 +341,8 @@ int written_frames_adding_pairs(const Asset& asset, const Character& character, 
 /// worst, no further from rest than plain LBS's worst, or neither yet.
 enum class Bar { half_of_lbs, lbs, none };
 
+/// Per articulation, per clip: the largest |V/V0 − 1| of its piece between mid-bone cross-sections,
+/// for plain LBS (double positions from the frame evaluator), global and zones (the written PC2s).
 void check_articulations(const char* relative, Bar bar, bool adds_no_pairs) {
   const auto input = test::shared_asset(relative);
   if (!input) return;

@@ -237,14 +237,8 @@ void zone_pieces(const Asset& asset, const CharacterPart& part, const std::vecto
   for (std::size_t f = 0; f < corrected.size(); ++f)
     corrected[f] = components[static_cast<std::size_t>(topology.face_component[f])].corrected;
   std::vector<std::string> skipped, attached;
-  skin_skeleton(skeleton, part.welded_influences, &attached);
-  if (!attached.empty()) {
-    std::string list;
-    for (const auto& note : attached) list += (list.empty() ? "" : "; ") + note;
-    warnings.push_back(fmt::format("node '{}': {} joint(s) given a parent by their skin for the articulation pieces: {}",
-                                   node, attached.size(), list));
-  }
-  for (ArticulationPiece& piece : articulation_pieces(topology, part.welded_influences, skeleton, part.volume_scale, corrected, &skipped)) {
+  for (ArticulationPiece& piece :
+       articulation_pieces(topology, part.welded_influences, skeleton, part.volume_scale, corrected, &skipped, &attached)) {
     std::vector<std::uint8_t> inside;
     mark_piece_vertices(piece, topology, topology.rest, piece.rest_plane, inside);
     std::map<std::int32_t, int> votes;
@@ -256,6 +250,12 @@ void zone_pieces(const Asset& asset, const CharacterPart& part, const std::vecto
     if ((s.shape && s.shape->preset != "none") || *s.method == Method::none || *s.strength <= 0) continue;
     piece_region.push_back(best->first);
     pieces.push_back(std::move(piece));
+  }
+  if (!attached.empty()) {
+    std::string list;
+    for (const auto& note : attached) list += (list.empty() ? "" : "; ") + note;
+    warnings.push_back(fmt::format("node '{}': {} joint(s) given a parent by their skin for the articulation pieces: {}",
+                                   node, attached.size(), list));
   }
   if (!skipped.empty()) {
     std::string list;

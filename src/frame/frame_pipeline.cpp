@@ -51,6 +51,8 @@ struct FramePipeline::Impl {
     std::vector<std::uint8_t> moved;    ///< per face: a vertex of it was displaced
     std::vector<double> shift;          ///< per region: what contact moved onto its target (shift_missed)
     std::vector<double> shifted_targets;  ///< per region: the plain solve's targets with the shift
+    /// The pairs of regions that share a face (shift_missed), found once: the labels are the model's.
+    std::vector<std::pair<std::int32_t, std::int32_t>> borders;
     ContactResult contact;
     bool ran = false;
 
@@ -514,19 +516,10 @@ struct PartSolve {
   /// frame is solved as before the shift.
   bool shift_missed() {
     const std::size_t R = rest.size();
-    const auto region = model.vertex_region();
     std::vector<std::uint8_t> limited(R, 0), near(R, 0);
     part.shift.assign(R, 0.0);
     const auto deformed = [&](std::size_t r) { return !limited[r] && zone_deformed(r, part.result.volume_before); };
-    // The pairs of regions that share a face (their borders), once: the rounds look up neighbours.
-    std::vector<std::pair<std::int32_t, std::int32_t>> borders;
-    for (const Triangle& t : topology.triangles)
-      for (std::size_t k = 0; k < 3; ++k) {
-        const auto ra = region[static_cast<std::size_t>(t[k])], rb = region[static_cast<std::size_t>(t[(k + 1) % 3])];
-        if (ra >= 0 && rb >= 0 && ra != rb) borders.emplace_back(std::min(ra, rb), std::max(ra, rb));
-      }
-    std::sort(borders.begin(), borders.end());
-    borders.erase(std::unique(borders.begin(), borders.end()), borders.end());
+    const auto& borders = region_borders();
     for (int round = 0; round < 4; ++round) {
       if (!mark_missed(limited)) return unshift();
       const auto& result = part.result;
@@ -569,6 +562,21 @@ struct PartSolve {
     return unshift();
   }
 
+  /// The pairs of regions that share a face (their borders), found the first time they are needed.
+  const std::vector<std::pair<std::int32_t, std::int32_t>>& region_borders() {
+    auto& borders = part.borders;
+    if (!borders.empty()) return borders;
+    const auto region = model.vertex_region();
+    for (const Triangle& t : topology.triangles)
+      for (std::size_t k = 0; k < 3; ++k) {
+        const auto ra = region[static_cast<std::size_t>(t[k])], rb = region[static_cast<std::size_t>(t[(k + 1) % 3])];
+        if (ra >= 0 && rb >= 0 && ra != rb) borders.emplace_back(std::min(ra, rb), std::max(ra, rb));
+      }
+    std::sort(borders.begin(), borders.end());
+    borders.erase(std::unique(borders.begin(), borders.end()), borders.end());
+    return borders;
+  }
+
   /// Marks the regions of the last solve that missed their target: did not converge, had no
   /// volume gradient, or (the step scaled back) hold a vertex that met the step bound. Returns
   /// false when none can be told or a result is not finite.
@@ -607,11 +615,12 @@ struct PartSolve {
   /// the shift of its target is divided by the region's strength S).
   double shift_of(std::size_t r) const { return part.strength[r] > 0 ? part.shift[r] / part.strength[r] : 0.0; }
 
-  /// Every region its own target again (shift_missed failed). Returns false.
+  /// Every region its own target again (shift_missed failed). Returns false. With the aims first,
+  /// solve_to_target solves the frame again itself.
   bool unshift() {
     if (!shifted) return false;
     shifted = false;
-    solve();
+    if (!aims_first) solve();
     return false;
   }
 

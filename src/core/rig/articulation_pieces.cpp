@@ -186,8 +186,8 @@ void mark_piece_vertices(const ArticulationPiece& piece, const Topology& topolog
 std::vector<ArticulationPiece> articulation_pieces(const Topology& topology, const Influences& influences,
                                                    const SkeletonInfo& given, double volume_scale,
                                                    std::span<const std::uint8_t> corrected,
-                                                   std::vector<std::string>* skipped) {
-  const SkeletonInfo skeleton = skin_skeleton(given, influences);
+                                                   std::vector<std::string>* skipped, std::vector<std::string>* attached) {
+  const SkeletonInfo skeleton = skin_skeleton(given, influences, attached);
   const std::size_t J = skeleton.joint_parent.size(), nv = topology.vertex_count();
   std::vector<ArticulationPiece> out;
   if (J == 0 || skeleton.joint_position.size() < J || influences.size() != nv) return out;

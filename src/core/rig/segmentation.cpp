@@ -402,9 +402,10 @@ Segmentation segment_by_bones(const Topology& topology, const Influences& influe
 namespace {
 
 /// Per joint: the weight each other joint shares with it, summed over the vertices (the smaller of
-/// the two weights at each vertex).
-std::vector<std::map<int, double>> shared_weights(const Influences& influences, std::size_t joints) {
+/// the two weights at each vertex); `weight` receives each joint's weight summed over the vertices.
+std::vector<std::map<int, double>> shared_weights(const Influences& influences, std::size_t joints, std::vector<double>& weight) {
   std::vector<std::map<int, double>> shared(joints);
+  weight.assign(joints, 0.0);
   const std::size_t width = static_cast<std::size_t>(influences.width);
   std::vector<std::pair<int, double>> at;
   for (std::size_t v = 0; width > 0 && v < influences.size(); ++v) {
@@ -417,9 +418,11 @@ std::vector<std::map<int, double>> shared_weights(const Influences& influences, 
       if (it == at.end()) at.emplace_back(j, w);
       else it->second += w;
     }
-    for (const auto& [a, wa] : at)
+    for (const auto& [a, wa] : at) {
+      weight[static_cast<std::size_t>(a)] += wa;
       for (const auto& [b, wb] : at)
         if (a != b) shared[static_cast<std::size_t>(a)][b] += std::min(wa, wb);
+    }
   }
   return shared;
 }
@@ -434,12 +437,8 @@ bool descends_from(const std::vector<int>& parent, int k, int j) {
 
 SkeletonInfo skin_skeleton(SkeletonInfo skeleton, const Influences& influences, std::vector<std::string>* notes) {
   const std::size_t J = skeleton.joint_parent.size();
-  const auto shared = shared_weights(influences, J);
-  std::vector<double> weight(J, 0.0);
-  const std::size_t width = static_cast<std::size_t>(influences.width);
-  for (std::size_t i = 0; width > 0 && i < influences.weight.size(); ++i)
-    if (influences.joint[i] >= 0 && static_cast<std::size_t>(influences.joint[i]) < J && influences.weight[i] > 0)
-      weight[static_cast<std::size_t>(influences.joint[i])] += influences.weight[i];
+  std::vector<double> weight;
+  const auto shared = shared_weights(influences, J, weight);
   const std::vector<int> original = skeleton.joint_parent;
   std::vector<std::uint8_t> drives_child(J, 0);  // a weighted descendant below a child
   for (std::size_t j = 0; j < J; ++j)

@@ -49,14 +49,16 @@ struct ArticulationPiece {
 };
 
 /// The articulations of a part whose pieces the planes close on the bind shape: every joint that
-/// drives skin with a parent bone (parents as skin_skeleton() gives them) and at least one driving child bone, each bone at least 1e-3 of
+/// drives skin with a parent bone and at least one driving child bone (parents as
+/// skin_skeleton() gives them; its notes go to `attached`, optional), each bone at least 1e-3 of
 /// the bind shape's diagonal long. A piece that the planes do not close (its allowed faces reach
 /// beyond the bones' skin, so its volume would depend on the origin) is left out and named in
 /// `skipped` (optional). `corrected` holds one flag per welded face (empty: every face).
 std::vector<ArticulationPiece> articulation_pieces(const Topology& topology, const Influences& influences,
                                                    const SkeletonInfo& skeleton, double volume_scale,
                                                    std::span<const std::uint8_t> corrected = {},
-                                                   std::vector<std::string>* skipped = nullptr);
+                                                   std::vector<std::string>* skipped = nullptr,
+                                                   std::vector<std::string>* attached = nullptr);
 
 /// The piece's planes posed by the frame's joint matrices (world = M · stored, row-major 3 × 4).
 std::vector<HalfSpace> pose_planes(const ArticulationPiece& piece, std::span<const Affine> joints);
