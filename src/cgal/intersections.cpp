@@ -875,7 +875,8 @@ struct SelfIntersections::Impl {
   }
 
   static bool overlap(const float* a, const float* b) {
-    return a[0] <= b[3] && b[0] <= a[3] && a[1] <= b[4] && b[1] <= a[4] && a[2] <= b[5] && b[2] <= a[5];
+    // Without branches: whether two boxes meet is rarely predictable.
+    return static_cast<bool>((a[0] <= b[3]) & (b[0] <= a[3]) & (a[1] <= b[4]) & (b[1] <= a[4]) & (a[2] <= b[5]) & (b[2] <= a[5]));
   }
 
   /// The three vertices of triangle `t` lie strictly on one side of the plane of the face at tree position i, by a margin far
@@ -938,7 +939,7 @@ struct SelfIntersections::Impl {
     if (nodes.empty()) return;
     stack.clear();
     // A pair of nodes is kept only when a face below either moved and (two nodes) their boxes meet.
-    const auto push = [&](std::int32_t a, std::int32_t b) {
+    const auto push = [&](std::int32_t a, std::int32_t b) __attribute__((always_inline)) {
       const auto i = static_cast<std::size_t>(a), j = static_cast<std::size_t>(b);
       if (!node_moved[i] && !node_moved[j]) return;
       if (a != b && !overlap(&box[6 * i], &box[6 * j])) return;
@@ -966,10 +967,16 @@ struct SelfIntersections::Impl {
         continue;
       }
       if (na.right < 0 && nb.right < 0) {
-        const float* other = &box[6 * static_cast<std::size_t>(b)];
+        // Only faces whose boxes meet the other leaf's box can meet a face of it.
+        std::int32_t near[leaf_size];
+        std::size_t count = 0;
+        const float* at_a = &box[6 * static_cast<std::size_t>(a)];
+        for (auto j = nb.begin; j < nb.end; ++j) near[count] = j, count += overlap(slots[static_cast<std::size_t>(j)].box, at_a);
+        if (count == 0) continue;
+        const float* at_b = &box[6 * static_cast<std::size_t>(b)];
         for (auto i = na.begin; i < na.end; ++i) {
-          if (!overlap(slots[static_cast<std::size_t>(i)].box, other)) continue;
-          for (auto j = nb.begin; j < nb.end; ++j) test(surface, static_cast<std::size_t>(i), static_cast<std::size_t>(j), out);
+          if (!overlap(slots[static_cast<std::size_t>(i)].box, at_b)) continue;
+          for (std::size_t k = 0; k < count; ++k) test(surface, static_cast<std::size_t>(i), static_cast<std::size_t>(near[k]), out);
         }
       } else if (nb.right < 0 || (na.right >= 0 && na.end - na.begin >= nb.end - nb.begin)) {
         push(a + 1, b);
