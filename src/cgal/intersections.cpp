@@ -916,19 +916,23 @@ struct SelfIntersections::Impl {
     return false;
   }
 
-  static bool share_vertex(const Triangle& a, const Triangle& b) {
-    return a[0] == b[0] || a[0] == b[1] || a[0] == b[2] || a[1] == b[0] || a[1] == b[1] || a[1] == b[2] ||
-           a[2] == b[0] || a[2] == b[1] || a[2] == b[2];
+  /// The pair at tree positions x, y goes on to the geometric tests: both faces valid, one of them
+  /// moved, one component, boxes that meet, no shared vertex (adjacent pairs: adjacent_pairs()).
+  /// Without branches: at the leaves, where most pairs are neighbours, the outcome is rarely
+  /// predictable.
+  static bool candidate(const Slot& x, const Slot& y) {
+    const Triangle& a = x.triangle;
+    const Triangle& b = y.triangle;
+    const bool shared = (a[0] == b[0]) | (a[0] == b[1]) | (a[0] == b[2]) | (a[1] == b[0]) | (a[1] == b[1]) | (a[1] == b[2]) |
+                        (a[2] == b[0]) | (a[2] == b[1]) | (a[2] == b[2]);
+    const bool valid = (x.flags & y.flags & 1) != 0, moved = ((x.flags | y.flags) & 2) != 0;
+    return static_cast<bool>(valid & moved & (x.component == y.component) & overlap(x.box, y.box) & !shared);
   }
 
   void test(const Surface& surface, std::size_t i, std::size_t j, FacePairs& out) const {
-    const Slot& x = slots[i];
-    const Slot& y = slots[j];
-    if (!(x.flags & y.flags & 1) || !((x.flags | y.flags) & 2) || x.component != y.component) return;
-    if (!overlap(x.box, y.box)) return;
-    const Triangle& a = x.triangle;
-    const Triangle& b = y.triangle;
-    if (share_vertex(a, b)) return;  // adjacent pairs: adjacent_pairs()
+    if (!candidate(slots[i], slots[j])) return;
+    const Triangle& a = slots[i].triangle;
+    const Triangle& b = slots[j].triangle;
     const std::int32_t f = order[i], g = order[j];
     if (apart(surface.p, i, b) || apart(surface.p, j, a)) return;
     if (CGAL::do_intersect(surface.triangle(a), surface.triangle(b))) out.emplace_back(std::min(f, g), std::max(f, g));
@@ -937,18 +941,20 @@ struct SelfIntersections::Impl {
   void separate_pairs(const Surface& surface, FacePairs& out) {
     embedded.assign(vertex_count, 0);
     if (nodes.empty()) return;
-    stack.clear();
-    // A pair of nodes is kept only when a face below either moved and (two nodes) their boxes meet.
+    // A pair of nodes is kept only when a face below either moved and (two nodes) their boxes meet:
+    // written at the top and kept by moving the top, without a branch (the outcome is rarely
+    // predictable). Every pop pushes at most three.
+    std::size_t top = 0;
     const auto push = [&](std::int32_t a, std::int32_t b) __attribute__((always_inline)) {
       const auto i = static_cast<std::size_t>(a), j = static_cast<std::size_t>(b);
-      if (!node_moved[i] && !node_moved[j]) return;
-      if (a != b && !overlap(&box[6 * i], &box[6 * j])) return;
-      stack.emplace_back(a, b);
+      stack[top] = {a, b};
+      top += static_cast<std::size_t>((node_moved[i] | node_moved[j]) & ((a == b) | overlap(&box[6 * i], &box[6 * j])));
     };
+    stack.resize(64);
     push(0, 0);
-    while (!stack.empty()) {
-      const auto [a, b] = stack.back();
-      stack.pop_back();
+    while (top > 0) {
+      if (stack.size() < top + 3) stack.resize(2 * stack.size());
+      const auto [a, b] = stack[--top];
       const Node& na = nodes[static_cast<std::size_t>(a)];
       const Node& nb = nodes[static_cast<std::size_t>(b)];
       if (a == b) {
@@ -968,16 +974,16 @@ struct SelfIntersections::Impl {
       }
       if (na.right < 0 && nb.right < 0) {
         // Only faces whose boxes meet the other leaf's box can meet a face of it.
-        std::int32_t near[leaf_size];
-        std::size_t count = 0;
+        std::int32_t near_b[leaf_size], near_a[leaf_size];
+        std::size_t count_b = 0, count_a = 0;
         const float* at_a = &box[6 * static_cast<std::size_t>(a)];
-        for (auto j = nb.begin; j < nb.end; ++j) near[count] = j, count += overlap(slots[static_cast<std::size_t>(j)].box, at_a);
-        if (count == 0) continue;
+        for (auto j = nb.begin; j < nb.end; ++j) near_b[count_b] = j, count_b += overlap(slots[static_cast<std::size_t>(j)].box, at_a);
+        if (count_b == 0) continue;
         const float* at_b = &box[6 * static_cast<std::size_t>(b)];
-        for (auto i = na.begin; i < na.end; ++i) {
-          if (!overlap(slots[static_cast<std::size_t>(i)].box, at_b)) continue;
-          for (std::size_t k = 0; k < count; ++k) test(surface, static_cast<std::size_t>(i), static_cast<std::size_t>(near[k]), out);
-        }
+        for (auto i = na.begin; i < na.end; ++i) near_a[count_a] = i, count_a += overlap(slots[static_cast<std::size_t>(i)].box, at_b);
+        for (std::size_t h = 0; h < count_a; ++h)
+          for (std::size_t k = 0; k < count_b; ++k)
+            test(surface, static_cast<std::size_t>(near_a[h]), static_cast<std::size_t>(near_b[k]), out);
       } else if (nb.right < 0 || (na.right >= 0 && na.end - na.begin >= nb.end - nb.begin)) {
         push(a + 1, b);
         push(na.right, b);
