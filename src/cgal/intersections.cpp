@@ -856,6 +856,8 @@ struct SelfIntersections::Impl {
   }
 
   /// The float at or below (above) x; ±infinity beyond the float range, so that the boxes only grow.
+  /// Without branches (whether x rounds up or down is a coin toss): the float x rounds to, or the
+  /// next one towards −∞ (+∞) when that is beyond x.
   static float down(double x) {
     const float f = static_cast<float>(x);
     return static_cast<double>(f) > x ? step(f, -1) : f;
@@ -864,12 +866,14 @@ struct SelfIntersections::Impl {
     const float f = static_cast<float>(x);
     return static_cast<double>(f) < x ? step(f, 1) : f;
   }
-  /// The next float after the finite f towards +∞ (direction 1) or −∞ (−1), as std::nextafter.
+  /// The next float after f towards +∞ (direction 1) or −∞ (−1), as std::nextafter, for the floats
+  /// down() and up() step from: not NaN, not −0 towards +∞ nor +0 towards −∞ (a float that rounds
+  /// a double beyond it has that double's sign). Its bits as a signed integer move away from zero
+  /// for a step away from zero; −0 steps to −denorm_min, +0 to +denorm_min, ±∞ to ±max.
   static float step(float f, int direction) {
-    if (f == 0) return direction > 0 ? std::numeric_limits<float>::denorm_min() : -std::numeric_limits<float>::denorm_min();
-    std::uint32_t bits;
+    std::int32_t bits;
     std::memcpy(&bits, &f, sizeof bits);
-    bits = (f > 0) == (direction > 0) ? bits + 1 : bits - 1;
+    bits += (bits < 0) == (direction < 0) ? 1 : -1;
     std::memcpy(&f, &bits, sizeof bits);
     return f;
   }
