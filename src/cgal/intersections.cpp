@@ -883,22 +883,25 @@ struct SelfIntersections::Impl {
     return static_cast<bool>((a[0] <= b[3]) & (b[0] <= a[3]) & (a[1] <= b[4]) & (b[1] <= a[4]) & (a[2] <= b[5]) & (b[2] <= a[5]));
   }
 
+  /// The side of the plane of the face at tree position i that vertex v lies on: +1 / −1 beyond a
+  /// margin far above the rounding error of the double expressions, else 0.
+  int side_of_plane(const Positions& p, std::size_t i, std::size_t v) const {
+    const double* n = &normal[4 * i];
+    const auto a = static_cast<std::size_t>(slots[i].triangle[0]);
+    const double wx = p.x[v] - p.x[a], wy = p.y[v] - p.y[a], wz = p.z[v] - p.z[a];
+    const double d = n[0] * wx + n[1] * wy + n[2] * wz;
+    const double bound = margin * n[3] * l1(wx, wy, wz);
+    return d > bound ? 1 : d < -bound ? -1 : 0;
+  }
+
   /// The three vertices of triangle `t` lie strictly on one side of the plane of the face at tree position i, by a margin far
   /// above the rounding error of the double expressions: the faces cannot meet.
   bool apart(const Positions& p, std::size_t i, const Triangle& t) const {
     const Triangle& tf = slots[i].triangle;
     const double* n = &normal[4 * i];
-    const auto a = static_cast<std::size_t>(tf[0]);
-    int above = 0, below = 0;
-    for (const std::int32_t v32 : t) {
-      const auto v = static_cast<std::size_t>(v32);
-      const double wx = p.x[v] - p.x[a], wy = p.y[v] - p.y[a], wz = p.z[v] - p.z[a];
-      const double d = n[0] * wx + n[1] * wy + n[2] * wz;
-      const double bound = margin * n[3] * l1(wx, wy, wz);
-      above += d > bound;
-      below += d < -bound;
-    }
-    if (above == 3 || below == 3) return true;
+    int sides = 0;
+    for (const std::int32_t v : t) sides += side_of_plane(p, i, static_cast<std::size_t>(v));
+    if (sides == 3 || sides == -3) return true;
     // The planes through an edge of f along its normal (the in-plane separating lines of coplanar
     // faces): f's third vertex strictly inside, t's three strictly outside.
     for (std::size_t k = 0; k < 3; ++k) {
@@ -998,6 +1001,24 @@ struct SelfIntersections::Impl {
     }
   }
 
+  /// Faces f and g that share one or two vertices provably meet only there: the vertices of one that
+  /// the other lacks lie strictly on one side of the other's plane (two such faces meet beyond what
+  /// they share only across it, or in it). A shortcut of Surface::intersect, which decides the rest.
+  bool apart_adjacent(const Positions& p, std::int32_t f, std::int32_t g) const {
+    const Triangle& a = triangles[static_cast<std::size_t>(f)];
+    const Triangle& b = triangles[static_cast<std::size_t>(g)];
+    const auto off = [&](const Triangle& t, const Triangle& other, std::int32_t face_other) {
+      const auto i = static_cast<std::size_t>(position[static_cast<std::size_t>(face_other)]);
+      int sides = 0, count = 0;
+      for (const std::int32_t v : t) {
+        if (std::find(other.begin(), other.end(), v) != other.end()) continue;
+        sides += side_of_plane(p, i, static_cast<std::size_t>(v)), ++count;
+      }
+      return count > 0 && (sides == count || sides == -count);
+    };
+    return off(b, a, f) || off(a, b, g);
+  }
+
   /// Pairs of faces that share a vertex, tested exactly at vertices whose star may fold (each pair at
   /// the lowest such vertex it shares; a pair sharing an embedded star cannot intersect).
   void adjacent_pairs(const Surface& surface, std::span<const std::uint8_t> moved, FacePairs& out) const {
@@ -1017,7 +1038,7 @@ struct SelfIntersections::Impl {
           for (const std::int32_t w : tf)
             if (w != static_cast<std::int32_t>(v) && std::find(tg.begin(), tg.end(), w) != tg.end())
               skip = skip || embedded[static_cast<std::size_t>(w)] || w < static_cast<std::int32_t>(v);
-          if (!skip && surface.intersect(f, g)) out.emplace_back(std::min(f, g), std::max(f, g));
+          if (!skip && !apart_adjacent(surface.p, f, g) && surface.intersect(f, g)) out.emplace_back(std::min(f, g), std::max(f, g));
         }
       }
     }
