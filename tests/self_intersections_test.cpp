@@ -56,10 +56,21 @@ struct Tally {
   int frames = 0;
   std::size_t pairs = 0;     ///< reference pairs summed over the frames (base and corrected)
   std::size_t moved = 0;     ///< pairs with a moved face
+  int enveloped = 0;         ///< finds of the prepared query inside its envelope (its candidates)
+  int walked = 0;            ///< and outside it (the whole tree)
 };
 
+/// `base` plus `scale` times the displacement.
+Positions beyond(const Positions& base, const Positions& u, double scale) {
+  Positions p = base;
+  for (std::size_t v = 0; v < p.size(); ++v) p.x[v] += scale * u.x[v], p.y[v] += scale * u.y[v], p.z[v] += scale * u.z[v];
+  return p;
+}
+
 /// Every frame of every clip (test::asset_clips) at up to 5 fps (test::asset_fps() in quick mode): the
-/// LBS base, the corrected frame and the corrected frame's pairs with moved faces.
+/// LBS base, the corrected frame and the corrected frame's pairs with moved faces; and a second query
+/// prepared on the base and the corrected frame (its envelope), asked for the corrected frame, the
+/// correction scaled by 1.3 (inside the envelope where the frame moved) and by 3 (outside).
 Tally every_frame(const Asset& asset, std::size_t clip_limit) {
   const Character character = build_character(asset);
   std::vector<std::string> warnings;
@@ -67,9 +78,11 @@ Tally every_frame(const Asset& asset, std::size_t clip_limit) {
   FramePipeline pipeline(asset, character, models);
   std::vector<std::vector<double>> rest;
   for (const CorrectionModel& m : models) rest.push_back(m.bind_volumes());
-  std::vector<SelfIntersections> queries;
-  for (const auto& part : character.parts)
+  std::vector<SelfIntersections> queries, prepared;
+  for (const auto& part : character.parts) {
     queries.emplace_back(part.topology.rest, part.topology.triangles, part.topology.face_component);
+    prepared.emplace_back(part.topology.rest, part.topology.triangles, part.topology.face_component);
+  }
   const std::vector<std::string> clips = test::asset_clips(asset);
   Tally tally;
   for (std::size_t c = 0; c < std::min(asset.clips.size(), clip_limit); ++c) {
@@ -96,6 +109,17 @@ Tally every_frame(const Asset& asset, std::size_t clip_limit) {
         BOOST_TEST((queries[p].find(*frame.corrected, moved) == some), asset.clips[c].name << " t=" << t << " moved");
         tally.pairs += base.size() + corrected.size();
         tally.moved += some.size();
+        FacePairs from_prepare;
+        prepared[p].prepare(*frame.lbs, *frame.corrected, from_prepare);
+        BOOST_TEST((from_prepare == base), asset.clips[c].name << " t=" << t << " prepared base");
+        BOOST_TEST((prepared[p].find(*frame.corrected, moved) == some), asset.clips[c].name << " t=" << t << " prepared moved");
+        BOOST_TEST(prepared[p].enveloped());  // the corrected frame is inside its own envelope
+        for (const double scale : {1.3, 3.0}) {
+          const Positions q = beyond(*frame.lbs, *frame.displacement, scale);
+          const FacePairs want = reference(q, topology.triangles, topology.face_component);
+          BOOST_TEST((prepared[p].find(q) == want), asset.clips[c].name << " t=" << t << " correction x" << scale);
+          (prepared[p].enveloped() ? tally.enveloped : tally.walked) += 1;
+        }
       }
     }
   }
@@ -110,8 +134,11 @@ void every_frame_of(const std::string& relative, int levels, SubdivisionRule rul
   if (levels > 0) asset = subdivide_asset(asset, levels, 20'000'000, rule);
   const Tally tally = every_frame(asset, clip_limit);
   BOOST_TEST_MESSAGE(relative << " (" << levels << " subdivisions): " << tally.frames << " frames, " << tally.pairs
-                              << " intersecting pairs, " << tally.moved << " with a moved face");
+                              << " intersecting pairs, " << tally.moved << " with a moved face; prepared: "
+                              << tally.enveloped << " frames inside the envelope, " << tally.walked << " outside");
   BOOST_TEST(tally.frames > 0);
+  BOOST_TEST(tally.enveloped > 0);  // both paths of the prepared query were taken
+  BOOST_TEST(tally.walked > 0);
 }
 
 /// A flat n × n grid in z = 0 (every star coplanar: the exact predicates' hardest case).
@@ -137,6 +164,7 @@ void compare_perturbed(const test::SurfaceMesh& mesh, double amplitude, bool in_
   std::uniform_real_distribution<double> offset(-amplitude, amplitude);
   std::uniform_int_distribution<std::size_t> vertex(0, mesh.positions.size() - 1);
   std::size_t total = 0;
+  Positions previous = mesh.positions;
   for (int r = 0; r < repeats; ++r) {
     Positions p = mesh.positions;
     for (int k = 0; k < 6; ++k) {
@@ -154,6 +182,19 @@ void compare_perturbed(const test::SurfaceMesh& mesh, double amplitude, bool in_
     BOOST_TEST((query.find(p) == all), "repeat " << r);
     BOOST_TEST((query.find(p, moved) == reference(p, mesh.triangles, component, moved)), "repeat " << r);
     total += all.size();
+    // Prepared on the previous perturbation and this one: this one's pairs, then each frame of the
+    // way from the previous one to this one and a little beyond, inside the envelope.
+    FacePairs prepared;
+    query.prepare(previous, p, prepared);
+    BOOST_TEST((prepared == reference(previous, mesh.triangles, component)), "repeat " << r << " prepared");
+    for (const double t : {0.5, 1.0, 1.2}) {
+      Positions q = previous;
+      for (std::size_t v = 0; v < q.size(); ++v)
+        q.x[v] += t * (p.x[v] - previous.x[v]), q.y[v] += t * (p.y[v] - previous.y[v]), q.z[v] += t * (p.z[v] - previous.z[v]);
+      BOOST_TEST((query.find(q, moved) == reference(q, mesh.triangles, component, moved)), "repeat " << r << " t=" << t);
+      BOOST_TEST(query.enveloped());
+    }
+    previous = p;
   }
   BOOST_TEST(total > 0u);  // the perturbations do fold the surface
 }

@@ -150,6 +150,17 @@ struct SelfIntersections::Impl {
   std::vector<std::uint8_t> embedded;          ///< per vertex: its star provably does not fold
   std::vector<std::uint8_t> face_valid;        ///< per face
   std::vector<std::pair<std::int32_t, std::int32_t>> stack;
+  /// prepare()'s envelope: boxes around two frames that later frames are tested against, and what a
+  /// walk over them found; find() takes its candidates for a frame inside it.
+  struct Envelope {
+    bool valid = false;
+    std::vector<float> vertex;                       ///< 6 per vertex: low x y z, high x y z
+    std::vector<float> face;                         ///< 6 per tree position: of its vertices' boxes
+    std::vector<float> node;                         ///< 6 per node: of its faces' boxes
+    std::vector<std::int32_t> disks;                 ///< nodes the walk skipped (embedded in the frame it ran on)
+    std::vector<std::pair<std::int32_t, std::int32_t>> pairs;  ///< tree positions: face pairs whose boxes meet
+  } envelope;
+  bool enveloped = false;                            ///< the last find() took the envelope's candidates
   std::vector<double> cone;                    ///< 4 per node: unit axis, lower bound of n̂ · axis over its faces
   std::vector<double> cone_sin;                ///< per node: √(1 − bound²) when the bound is positive
   std::vector<double> normal_sum;              ///< 3 per node
@@ -947,7 +958,33 @@ struct SelfIntersections::Impl {
 
   void separate_pairs(const Surface& surface, FacePairs& out) {
     embedded.assign(vertex_count, 0);
-    if (nodes.empty()) return;
+    if (!nodes.empty()) walk<false>(surface, 0, out);
+  }
+
+  /// The envelope's faces at tree positions i, j may meet in a frame inside it: one component, no
+  /// shared vertex, boxes that meet (whether the faces are valid or moved is the frame's).
+  bool envelope_candidate(std::size_t i, std::size_t j) const {
+    const Slot& x = slots[i];
+    const Slot& y = slots[j];
+    const Triangle& a = x.triangle;
+    const Triangle& b = y.triangle;
+    const bool shared = (a[0] == b[0]) | (a[0] == b[1]) | (a[0] == b[2]) | (a[1] == b[0]) | (a[1] == b[1]) | (a[1] == b[2]) |
+                        (a[2] == b[0]) | (a[2] == b[1]) | (a[2] == b[2]);
+    return static_cast<bool>((x.component == y.component) & overlap(&envelope.face[6 * i], &envelope.face[6 * j]) & !shared);
+  }
+
+  /// The pairs of faces below the node pair (root, root) of the frame `surface` (refitted). With
+  /// `Record`, the walk prunes by the envelope's boxes instead of the frame's (and not by moved
+  /// faces), keeps the face pairs whose envelope boxes meet and the nodes it found embedded in this
+  /// frame (envelope.pairs, envelope.disks), and tests each pair in this frame as it goes.
+  template <bool Record>
+  void walk(const Surface& surface, std::int32_t root, FacePairs& out) {
+    const float* node_box = Record ? envelope.node.data() : box.data();
+    const auto face_box = [&](std::size_t k) { return Record ? &envelope.face[6 * k] : slots[k].box; };
+    const auto pair = [&](std::size_t i, std::size_t j) __attribute__((always_inline)) {
+      if (Record && envelope_candidate(i, j)) envelope.pairs.emplace_back(static_cast<std::int32_t>(i), static_cast<std::int32_t>(j));
+      test(surface, i, j, out);
+    };
     // A pair of nodes is kept only when a face below either moved and (two nodes) their boxes meet:
     // written at the top and kept by moving the top, without a branch (the outcome is rarely
     // predictable). Every pop pushes at most three.
@@ -955,10 +992,11 @@ struct SelfIntersections::Impl {
     const auto push = [&](std::int32_t a, std::int32_t b) __attribute__((always_inline)) {
       const auto i = static_cast<std::size_t>(a), j = static_cast<std::size_t>(b);
       stack[top] = {a, b};
-      top += static_cast<std::size_t>((node_moved[i] | node_moved[j]) & ((a == b) | overlap(&box[6 * i], &box[6 * j])));
+      const bool moved = Record || (node_moved[i] | node_moved[j]);
+      top += static_cast<std::size_t>(moved & ((a == b) | overlap(&node_box[6 * i], &node_box[6 * j])));
     };
     stack.resize(64);
-    push(0, 0);
+    push(root, root);
     while (top > 0) {
       if (stack.size() < top + 3) stack.resize(2 * stack.size());
       const auto [a, b] = stack[--top];
@@ -967,11 +1005,12 @@ struct SelfIntersections::Impl {
       if (a == b) {
         if (na.right >= 0 && embedded_node(static_cast<std::size_t>(a), surface.p)) {
           mark_interior(static_cast<std::size_t>(a));
+          if (Record) envelope.disks.push_back(a);
           continue;
         }
         if (na.right < 0) {
           for (auto i = na.begin; i < na.end; ++i)
-            for (auto j = i + 1; j < na.end; ++j) test(surface, static_cast<std::size_t>(i), static_cast<std::size_t>(j), out);
+            for (auto j = i + 1; j < na.end; ++j) pair(static_cast<std::size_t>(i), static_cast<std::size_t>(j));
         } else {
           push(a + 1, a + 1);
           push(na.right, na.right);
@@ -983,14 +1022,13 @@ struct SelfIntersections::Impl {
         // Only faces whose boxes meet the other leaf's box can meet a face of it.
         std::int32_t near_b[leaf_size], near_a[leaf_size];
         std::size_t count_b = 0, count_a = 0;
-        const float* at_a = &box[6 * static_cast<std::size_t>(a)];
-        for (auto j = nb.begin; j < nb.end; ++j) near_b[count_b] = j, count_b += overlap(slots[static_cast<std::size_t>(j)].box, at_a);
+        const float* at_a = &node_box[6 * static_cast<std::size_t>(a)];
+        for (auto j = nb.begin; j < nb.end; ++j) near_b[count_b] = j, count_b += overlap(face_box(static_cast<std::size_t>(j)), at_a);
         if (count_b == 0) continue;
-        const float* at_b = &box[6 * static_cast<std::size_t>(b)];
-        for (auto i = na.begin; i < na.end; ++i) near_a[count_a] = i, count_a += overlap(slots[static_cast<std::size_t>(i)].box, at_b);
+        const float* at_b = &node_box[6 * static_cast<std::size_t>(b)];
+        for (auto i = na.begin; i < na.end; ++i) near_a[count_a] = i, count_a += overlap(face_box(static_cast<std::size_t>(i)), at_b);
         for (std::size_t h = 0; h < count_a; ++h)
-          for (std::size_t k = 0; k < count_b; ++k)
-            test(surface, static_cast<std::size_t>(near_a[h]), static_cast<std::size_t>(near_b[k]), out);
+          for (std::size_t k = 0; k < count_b; ++k) pair(static_cast<std::size_t>(near_a[h]), static_cast<std::size_t>(near_b[k]));
       } else if (nb.right < 0 || (na.right >= 0 && na.end - na.begin >= nb.end - nb.begin)) {
         push(a + 1, b);
         push(na.right, b);
@@ -999,6 +1037,68 @@ struct SelfIntersections::Impl {
         push(a, nb.right);
       }
     }
+  }
+
+  /// The envelope around the frames p and q: per vertex the box of its two positions widened by
+  /// half their distance (along the largest axis; the frames between and a little beyond, e.g. the
+  /// same correction scaled up), rounded outwards to floats; its faces' and nodes' boxes.
+  void build_envelope(const Positions& p, const Positions& q) {
+    envelope.vertex.resize(6 * vertex_count);
+    for (std::size_t v = 0; v < vertex_count; ++v) {
+      const double a[3] = {p.x[v], p.y[v], p.z[v]}, b[3] = {q.x[v], q.y[v], q.z[v]};
+      const double slack = 0.5 * std::max({std::abs(a[0] - b[0]), std::abs(a[1] - b[1]), std::abs(a[2] - b[2])});
+      float* out = &envelope.vertex[6 * v];
+      for (int c = 0; c < 3; ++c) out[c] = down(std::min(a[c], b[c]) - slack), out[c + 3] = up(std::max(a[c], b[c]) + slack);
+    }
+    const std::size_t n = triangles.size();
+    envelope.face.resize(6 * n);
+    for (std::size_t k = 0; k < n; ++k) {
+      const Triangle& t = slots[k].triangle;
+      const float* ba = &envelope.vertex[6 * static_cast<std::size_t>(t[0])];
+      const float* bb = &envelope.vertex[6 * static_cast<std::size_t>(t[1])];
+      const float* bc = &envelope.vertex[6 * static_cast<std::size_t>(t[2])];
+      float* out = &envelope.face[6 * k];
+      for (int e = 0; e < 3; ++e) out[e] = std::min({ba[e], bb[e], bc[e]}), out[e + 3] = std::max({ba[e + 3], bb[e + 3], bc[e + 3]});
+    }
+    envelope.node.resize(6 * nodes.size());
+    for (std::size_t i = nodes.size(); i-- > 0;) {
+      const Node& node = nodes[i];
+      float* bx = &envelope.node[6 * i];
+      if (node.right < 0) {
+        bx[0] = bx[1] = bx[2] = HUGE_VALF;
+        bx[3] = bx[4] = bx[5] = -HUGE_VALF;
+        for (std::int32_t k = node.begin; k < node.end; ++k) {
+          const float* f = &envelope.face[6 * static_cast<std::size_t>(k)];
+          for (int a = 0; a < 3; ++a) bx[a] = std::min(bx[a], f[a]), bx[a + 3] = std::max(bx[a + 3], f[a + 3]);
+        }
+      } else {
+        const float* l = &envelope.node[6 * (i + 1)];
+        const float* r = &envelope.node[6 * static_cast<std::size_t>(node.right)];
+        for (int a = 0; a < 3; ++a) bx[a] = std::min(l[a], r[a]), bx[a + 3] = std::max(l[a + 3], r[a + 3]);
+      }
+    }
+  }
+
+  /// Every vertex of the refitted frame lies inside the envelope (its float box within the
+  /// envelope's): every pair of faces whose boxes meet is then one of the envelope's pairs or lies
+  /// below one of its disks.
+  bool inside_envelope() const {
+    if (!envelope.valid) return false;
+    bool inside = true;
+    for (std::size_t k = 0; k < 6 * vertex_count; k += 6) {
+      const float* b = &vertex_box[k];
+      const float* e = &envelope.vertex[k];
+      inside &= static_cast<bool>((e[0] <= b[0]) & (e[1] <= b[1]) & (e[2] <= b[2]) & (b[3] <= e[3]) & (b[4] <= e[4]) & (b[5] <= e[5]));
+    }
+    return inside;
+  }
+
+  /// The pairs of faces that share no vertex, of a refitted frame inside the envelope: below each of
+  /// its disks (proved embedded again, or walked), and its face pairs tested in this frame.
+  void enveloped_pairs(const Surface& surface, FacePairs& out) {
+    embedded.assign(vertex_count, 0);
+    for (const std::int32_t a : envelope.disks) walk<false>(surface, a, out);
+    for (const auto& [i, j] : envelope.pairs) test(surface, static_cast<std::size_t>(i), static_cast<std::size_t>(j), out);
   }
 
   /// Faces f and g that share one or two vertices provably meet only there: the vertices of one that
@@ -1059,11 +1159,44 @@ void SelfIntersections::find(const Positions& positions, std::span<const std::ui
   out.clear();
   m.refit(positions, moved);
   const Surface surface{positions, m.triangles};
-  m.separate_pairs(surface, out);
+  m.enveloped = m.inside_envelope();
+  if (m.enveloped)
+    m.enveloped_pairs(surface, out);
+  else
+    m.separate_pairs(surface, out);
   m.judge_stars(positions);
   m.adjacent_pairs(surface, moved, out);
   std::sort(out.begin(), out.end());
   out.erase(std::unique(out.begin(), out.end()), out.end());
 }
+
+void SelfIntersections::prepare(const Positions& p, const Positions& q, FacePairs& out) {
+  Impl& m = *impl_;
+  assert(p.size() == m.vertex_count && q.size() == m.vertex_count);
+  m.envelope.valid = false;
+  const auto finite = [](const Positions& x) {
+    for (const auto* c : {&x.x, &x.y, &x.z})
+      for (const double v : *c)
+        if (!std::isfinite(v)) return false;
+    return true;
+  };
+  if (m.nodes.empty() || !finite(p) || !finite(q)) return find(p, {}, out);
+  out.clear();
+  m.refit(p, {});
+  m.build_envelope(p, q);
+  m.envelope.disks.clear();
+  m.envelope.pairs.clear();
+  const Surface surface{p, m.triangles};
+  m.embedded.assign(m.vertex_count, 0);
+  m.walk<true>(surface, 0, out);
+  m.envelope.valid = true;
+  m.enveloped = false;
+  m.judge_stars(p);
+  m.adjacent_pairs(surface, {}, out);
+  std::sort(out.begin(), out.end());
+  out.erase(std::unique(out.begin(), out.end()), out.end());
+}
+
+bool SelfIntersections::enveloped() const { return impl_->enveloped; }
 
 } // namespace volskin

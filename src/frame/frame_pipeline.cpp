@@ -20,6 +20,7 @@ struct FramePipeline::Impl {
     CorrectionResult method_result;
     std::vector<double> scale, gamma;   ///< contact: per vertex factor and the frame's γ
     FacePairs base_pairs, corrected_pairs, changed, merged;
+    bool base_pending = false;  ///< base_pairs are found with the frame's first correction (finish_base)
     std::unique_ptr<PairQuery> intersections;  ///< when the part measures contact: built when first used
                                                ///< (frames taken from the clip plan need none)
 
@@ -127,28 +128,46 @@ bool all_finite(const Positions& p) {
 }
 
 /// The skinning base's pairs that count as contact (CorrectionModel::contact_counts): pairs between
-/// two components left as plain LBS are dropped (neither moves).
+/// two components left as plain LBS are dropped (neither moves). With `corrected` (the frame's first
+/// correction), the query is readied for the frame's corrections too (PairQuery::prepare).
 template <class Part>
-void find_base_pairs(Part& part, const CorrectionModel& model, const Topology& topology, const Positions& base) {
-  part.query(model, topology).find(base, {}, part.base_pairs);
+void find_base_pairs(Part& part, const CorrectionModel& model, const Topology& topology, const Positions& base,
+                     const Positions* corrected) {
+  if (corrected)
+    part.query(model, topology).prepare(base, *corrected, part.base_pairs);
+  else
+    part.query(model, topology).find(base, {}, part.base_pairs);
   const auto& fc = topology.face_component;
   std::erase_if(part.base_pairs, [&](const std::pair<std::int32_t, std::int32_t>& pair) {
     return !model.contact_counts(fc[static_cast<std::size_t>(pair.first)], fc[static_cast<std::size_t>(pair.second)]);
   });
 }
 
-/// The skinning base's pairs of a measured frame (from the clip plan when it has them) and its
-/// contact figures before the correction.
+/// The skinning base's pair count of a measured frame before the correction.
 template <class Part>
-void measure_base(Part& part, const CorrectionModel& model, const Topology& topology, const Positions& base,
-                  const FrameStart* start, std::size_t p) {
-  if (start && !start->base_pairs.empty())
-    part.base_pairs = start->base_pairs[p];
-  else
-    find_base_pairs(part, model, topology, base);
-  part.contact.measured = true;
+void count_base(Part& part) {
   part.contact.base_pairs = static_cast<int>(part.base_pairs.size());
   part.contact.corrected_pairs = part.contact.base_pairs;
+}
+
+/// A measured frame: the skinning base's pairs from the clip plan when it has them; else they are
+/// found with the frame's first correction (finish_base), in one walk with it.
+template <class Part>
+void measure_base(Part& part, const FrameStart* start, std::size_t p) {
+  part.contact.measured = true;
+  part.base_pending = !start || start->base_pairs.empty();
+  if (!part.base_pending) part.base_pairs = start->base_pairs[p];
+  count_base(part);
+}
+
+/// The skinning base's pairs measure_base left to find (with `corrected`: the frame's first correction).
+template <class Part>
+void finish_base(Part& part, const CorrectionModel& model, const Topology& topology, const Positions& base,
+                 const Positions* corrected) {
+  if (!part.base_pending) return;
+  part.base_pending = false;
+  find_base_pairs(part, model, topology, base, corrected);
+  count_base(part);
 }
 
 /// The contact factors a frame starts from: `from` when given (the clip's, or the replayed solve's),
@@ -689,8 +708,10 @@ void FramePipeline::correct_parts(std::span<const std::vector<double>> rest, con
     // A non-finite pose (overflowing joint matrices) is not measured: the corrector reports it.
     const bool usable = !measure_only && all_finite(base);
     const bool measure = usable && model.measure_contact();
-    if (measure) measure_base(part, model, topology, base, start, p);
+    part.base_pending = false;
+    if (measure) measure_base(part, start, p);
     if (!corrector) {  // left as the skinning base (a solve starts from it otherwise)
+      finish_base(part, model, topology, base, nullptr);
       copy_positions(base, part.corrected);
       continue;
     }
@@ -705,12 +726,14 @@ void FramePipeline::correct_parts(std::span<const std::vector<double>> rest, con
     frame.may_shift = replay && replay->contact.rounds > 0;  // a replay solves as the frame's last round did
     if (!frame.solve_to_target()) contact = nullptr;
     if (replay) {
+      finish_base(part, model, topology, base, nullptr);
       part.contact = replay->contact;
       continue;
     }
     if (!measure) continue;
     // The exact check: pairs the correction added get γ = 0 around them and the frame is solved again.
     for (int round = 0;; ++round) {
+      if (round == 0) finish_base(part, model, topology, base, &part.corrected);
       part.measure_corrected(model, topology);
       const FacePairs added = added_pairs(part.base_pairs, part.corrected_pairs);
       part.contact.corrected_pairs = static_cast<int>(part.corrected_pairs.size());

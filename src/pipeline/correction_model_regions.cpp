@@ -23,6 +23,7 @@ public:
   void find(const Positions& positions, std::span<const std::uint8_t> moved, FacePairs& out) override {
     query_.find(positions, moved, out);
   }
+  void prepare(const Positions& p, const Positions& q, FacePairs& out) override { query_.prepare(p, q, out); }
 
 private:
   SelfIntersections query_;

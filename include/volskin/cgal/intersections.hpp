@@ -43,6 +43,15 @@ public:
   /// per face) only the pairs with at least one moved face. Equal to
   /// self_intersecting_pairs(positions, triangles, face_component, moved).
   void find(const Positions& positions, std::span<const std::uint8_t> moved, FacePairs& out);
+  /// The intersecting pairs of `p` (as find(p)), and an envelope for the frames near p and q (a
+  /// corrected frame q of the skinning base p): per vertex the box of its two positions widened by
+  /// half their distance. A later find() of a frame whose every vertex lies inside the envelope
+  /// tests only the face pairs whose envelope boxes meet and the nodes found embedded in p (a walk
+  /// over them, far cheaper than the tree's); any other frame is walked as before. Either way the
+  /// pairs are the same. The envelope stays until the next prepare().
+  void prepare(const Positions& p, const Positions& q, FacePairs& out);
+  /// Whether the last find() took the envelope's candidates (the frame lay inside it).
+  bool enveloped() const;
   /// As find() above, returning the pairs.
   FacePairs find(const Positions& positions, std::span<const std::uint8_t> moved = {}) {
     FacePairs out;

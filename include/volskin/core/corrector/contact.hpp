@@ -97,6 +97,12 @@ public:
   /// The intersecting pairs of `positions`, sorted; with `moved` only pairs with a moved face
   /// (SelfIntersections::find).
   virtual void find(const Positions& positions, std::span<const std::uint8_t> moved, FacePairs& out) = 0;
+  /// The pairs of `p` (as find(p)), readying the query for frames near p and q, such as p's
+  /// corrections (SelfIntersections::prepare); by default simply find(p).
+  virtual void prepare(const Positions& p, const Positions& q, FacePairs& out) {
+    (void)q;
+    find(p, {}, out);
+  }
 };
 
 /// Makes the PairQuery of one part's surface (rest positions, faces, component per face).
