@@ -934,6 +934,13 @@ struct SelfIntersections::Impl {
     return false;
   }
 
+  /// Whether faces a and b share a vertex, without branches (nine comparisons summed as integers).
+  static bool shares_vertex(const Triangle& a, const Triangle& b) {
+    int shared = 0;
+    for (std::size_t i = 0; i < 3; ++i) shared += int{a[i] == b[0]} + int{a[i] == b[1]} + int{a[i] == b[2]};
+    return shared != 0;
+  }
+
   /// The pair at tree positions x, y goes on to the geometric tests: both faces valid, one of them
   /// moved, one component, boxes that meet, no shared vertex (adjacent pairs: adjacent_pairs()).
   /// Without branches: at the leaves, where most pairs are neighbours, the outcome is rarely
@@ -941,8 +948,7 @@ struct SelfIntersections::Impl {
   static bool candidate(const Slot& x, const Slot& y) {
     const Triangle& a = x.triangle;
     const Triangle& b = y.triangle;
-    const bool shared = (a[0] == b[0]) | (a[0] == b[1]) | (a[0] == b[2]) | (a[1] == b[0]) | (a[1] == b[1]) | (a[1] == b[2]) |
-                        (a[2] == b[0]) | (a[2] == b[1]) | (a[2] == b[2]);
+    const bool shared = shares_vertex(a, b);
     const bool valid = (x.flags & y.flags & 1) != 0, moved = ((x.flags | y.flags) & 2) != 0;
     return static_cast<bool>(valid & moved & (x.component == y.component) & overlap(x.box, y.box) & !shared);
   }
@@ -968,8 +974,7 @@ struct SelfIntersections::Impl {
     const Slot& y = slots[j];
     const Triangle& a = x.triangle;
     const Triangle& b = y.triangle;
-    const bool shared = (a[0] == b[0]) | (a[0] == b[1]) | (a[0] == b[2]) | (a[1] == b[0]) | (a[1] == b[1]) | (a[1] == b[2]) |
-                        (a[2] == b[0]) | (a[2] == b[1]) | (a[2] == b[2]);
+    const bool shared = shares_vertex(a, b);
     return static_cast<bool>((x.component == y.component) & overlap(&envelope.face[6 * i], &envelope.face[6 * j]) & !shared);
   }
 
