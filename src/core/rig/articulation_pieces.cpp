@@ -125,23 +125,45 @@ std::vector<HalfSpace> pose_planes(const ArticulationPiece& piece, std::span<con
 double piece_volume(const ArticulationPiece& piece, const Topology& topology, const Positions& positions,
                     std::span<const HalfSpace> planes, const std::array<double, 3>& origin) {
   const std::size_t nf = piece.faces.size();
-  std::vector<std::vector<Corner>> kept(nf);
-  std::vector<Corner> scratch;
+  // The clipped faces one after the other (face i: corners[first[i], first[i + 1]), empty when
+  // clipped away), in buffers kept per thread: the zones measure their pieces several times a frame.
+  thread_local std::vector<Corner> corners, polygon, scratch;
+  thread_local std::vector<std::size_t> first;
+  thread_local std::vector<int> seeds;
+  thread_local detail::UnionFind sets;
+  corners.clear();
+  first.assign(1, 0);
   for (std::size_t i = 0; i < nf; ++i) {
     const Triangle& t = topology.triangles[static_cast<std::size_t>(piece.faces[i])];
-    std::vector<Corner>& polygon = kept[i];
-    polygon = {{at(positions, t[0])}, {at(positions, t[1])}, {at(positions, t[2])}};
-    for (unsigned k = 0; k < planes.size() && !polygon.empty(); ++k) clip(polygon, planes[k], k, scratch);
+    polygon.assign({{at(positions, t[0])}, {at(positions, t[1])}, {at(positions, t[2])}});
+    // While the face is whole, a plane with all three corners on one side keeps or drops it as
+    // clip() would, without clipping (most faces lie inside every plane).
+    bool whole = true;
+    for (unsigned k = 0; k < planes.size() && !polygon.empty(); ++k) {
+      if (whole) {
+        const double s0 = side(planes[k], polygon[0].p), s1 = side(planes[k], polygon[1].p), s2 = side(planes[k], polygon[2].p);
+        if (s0 >= 0 && s1 >= 0 && s2 >= 0) continue;
+        if (s0 < 0 && s1 < 0 && s2 < 0) {
+          polygon.clear();
+          break;
+        }
+        whole = false;
+      }
+      clip(polygon, planes[k], k, scratch);
+    }
+    corners.insert(corners.end(), polygon.begin(), polygon.end());
+    first.push_back(corners.size());
   }
+  const auto kept = [&](std::size_t i) { return first[i + 1] > first[i]; };
   // Kept faces meeting along a kept part of a shared edge belong to one piece.
-  detail::UnionFind sets(nf);
+  sets.reset(nf);
   for (const auto& link : piece.links) {
     const auto f = static_cast<std::size_t>(link.f), g = static_cast<std::size_t>(link.g);
-    if (!kept[f].empty() && !kept[g].empty() && edge_kept(at(positions, link.a), at(positions, link.b), planes)) sets.unite(f, g);
+    if (kept(f) && kept(g) && edge_kept(at(positions, link.a), at(positions, link.b), planes)) sets.unite(f, g);
   }
-  std::vector<int> seeds(nf, 0);
+  seeds.assign(nf, 0);
   for (std::size_t i = 0; i < nf; ++i) {
-    if (kept[i].empty()) continue;
+    if (!kept(i)) continue;
     for (const auto v : topology.triangles[static_cast<std::size_t>(piece.faces[i])])
       seeds[sets.find(i)] += piece.seed[static_cast<std::size_t>(v)] && side(planes[0], at(positions, v)) >= 0;
   }
@@ -150,13 +172,14 @@ double piece_volume(const ArticulationPiece& piece, const Topology& topology, co
   if (seeds[best] == 0) return std::numeric_limits<double>::quiet_NaN();
   double six = 0;
   for (std::size_t i = 0; i < nf; ++i) {
-    if (kept[i].empty() || sets.find(i) != best) continue;
-    const std::vector<Corner>& q = kept[i];
-    for (std::size_t j = 1; j + 1 < q.size(); ++j) six += six_volume(origin, q[0].p, q[j].p, q[j + 1].p);
+    if (!kept(i) || sets.find(i) != best) continue;
+    const Corner* q = corners.data() + first[i];
+    const std::size_t m = first[i + 1] - first[i];
+    for (std::size_t j = 1; j + 1 < m; ++j) six += six_volume(origin, q[0].p, q[j].p, q[j + 1].p);
     // A side on a plane is closed by the fan from that plane's point (the opposite way round).
-    for (std::size_t j = 0; j < q.size(); ++j) {
+    for (std::size_t j = 0; j < m; ++j) {
       const Corner& a = q[j];
-      const Corner& b = q[(j + 1) % q.size()];
+      const Corner& b = q[(j + 1) % m];
       const unsigned common = a.on & b.on;
       if (common == 0) continue;
       const auto k = static_cast<std::size_t>(std::countr_zero(common));
