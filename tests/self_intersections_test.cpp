@@ -182,18 +182,27 @@ void compare_perturbed(const test::SurfaceMesh& mesh, double amplitude, bool in_
     BOOST_TEST((query.find(p) == all), "repeat " << r);
     BOOST_TEST((query.find(p, moved) == reference(p, mesh.triangles, component, moved)), "repeat " << r);
     total += all.size();
-    // Prepared on the previous perturbation and this one: this one's pairs, then each frame of the
-    // way from the previous one to this one and a little beyond, inside the envelope.
-    FacePairs prepared;
-    query.prepare(previous, p, prepared);
-    BOOST_TEST((prepared == reference(previous, mesh.triangles, component)), "repeat " << r << " prepared");
-    for (const double t : {0.5, 1.0, 1.2}) {
+    // Prepared on the previous perturbation and a tenth of the way to this one (a correction-sized
+    // move): the previous one's pairs, then frames along that move and a little beyond, inside the
+    // envelope; prepared on the whole way (wider than the envelope takes: walked), this one's pairs.
+    const auto towards = [&](double t) {
       Positions q = previous;
       for (std::size_t v = 0; v < q.size(); ++v)
         q.x[v] += t * (p.x[v] - previous.x[v]), q.y[v] += t * (p.y[v] - previous.y[v]), q.z[v] += t * (p.z[v] - previous.z[v]);
+      return q;
+    };
+    const FacePairs before = reference(previous, mesh.triangles, component);
+    FacePairs prepared;
+    query.prepare(previous, towards(0.1), prepared);
+    BOOST_TEST((prepared == before), "repeat " << r << " prepared");
+    for (const double t : {0.05, 0.1, 0.12}) {
+      const Positions q = towards(t);
       BOOST_TEST((query.find(q, moved) == reference(q, mesh.triangles, component, moved)), "repeat " << r << " t=" << t);
       BOOST_TEST(query.enveloped());
     }
+    query.prepare(previous, p, prepared);
+    BOOST_TEST((prepared == before), "repeat " << r << " prepared, whole way");
+    BOOST_TEST((query.find(p, moved) == reference(p, mesh.triangles, component, moved)), "repeat " << r << " whole way");
     previous = p;
   }
   BOOST_TEST(total > 0u);  // the perturbations do fold the surface

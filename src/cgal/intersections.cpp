@@ -160,6 +160,7 @@ struct SelfIntersections::Impl {
     std::vector<std::int32_t> disks;                 ///< nodes the walk skipped (embedded in the frame it ran on)
     std::vector<std::pair<std::int32_t, std::int32_t>> pairs;  ///< tree positions: face pairs whose boxes meet
   } envelope;
+  std::size_t envelope_cap = 0;                      ///< the most pairs an envelope keeps: 64 per face
   bool enveloped = false;                            ///< the last find() took the envelope's candidates
   std::vector<double> cone;                    ///< 4 per node: unit axis, lower bound of n̂ · axis over its faces
   std::vector<double> cone_sin;                ///< per node: √(1 − bound²) when the bound is positive
@@ -879,12 +880,13 @@ struct SelfIntersections::Impl {
   }
   /// The next float after f towards +∞ (direction 1) or −∞ (−1), as std::nextafter, for the floats
   /// down() and up() step from: not NaN, not −0 towards +∞ nor +0 towards −∞ (a float that rounds
-  /// a double beyond it has that double's sign). Its bits as a signed integer move away from zero
-  /// for a step away from zero; −0 steps to −denorm_min, +0 to +denorm_min, ±∞ to ±max.
+  /// a double beyond it has that double's sign). Its magnitude bits move up by one for a step away
+  /// from zero (the sign bit set and a step towards −∞, or clear and towards +∞), else down;
+  /// −0 steps to −denorm_min, +0 to +denorm_min, ±∞ to ±max.
   static float step(float f, int direction) {
-    std::int32_t bits;
+    std::uint32_t bits;  // unsigned: the step wraps instead of overflowing
     std::memcpy(&bits, &f, sizeof bits);
-    bits += (bits < 0) == (direction < 0) ? 1 : -1;
+    bits += (bits >> 31 != 0) == (direction < 0) ? 1u : ~0u;
     std::memcpy(&f, &bits, sizeof bits);
     return f;
   }
@@ -987,7 +989,8 @@ struct SelfIntersections::Impl {
     const float* node_box = Record ? envelope.node.data() : box.data();
     const auto face_box = [&](std::size_t k) { return Record ? &envelope.face[6 * k] : slots[k].box; };
     const auto pair = [&](std::size_t i, std::size_t j) __attribute__((always_inline)) {
-      if (Record && envelope_candidate(i, j)) envelope.pairs.emplace_back(static_cast<std::int32_t>(i), static_cast<std::int32_t>(j));
+      if (Record && envelope.pairs.size() < envelope_cap && envelope_candidate(i, j))
+        envelope.pairs.emplace_back(static_cast<std::int32_t>(i), static_cast<std::int32_t>(j));
       test(surface, i, j, out);
     };
     // A pair of nodes is kept only when a face below either moved and (two nodes) their boxes meet:
@@ -1185,16 +1188,29 @@ void SelfIntersections::prepare(const Positions& p, const Positions& q, FacePair
         if (!std::isfinite(v)) return false;
     return true;
   };
-  if (m.nodes.empty() || !finite(p) || !finite(q)) return find(p, {}, out);
+  // An envelope only for a correction of the frame, small beside it (the step bound keeps it so):
+  // a wide one (a diverged correction, the step bound off) would make every pair a candidate.
+  const auto wide = [&] {
+    double lo[3] = {HUGE_VAL, HUGE_VAL, HUGE_VAL}, hi[3] = {-HUGE_VAL, -HUGE_VAL, -HUGE_VAL}, move = 0;
+    for (std::size_t v = 0; v < p.size(); ++v) {
+      const double a[3] = {p.x[v], p.y[v], p.z[v]}, b[3] = {q.x[v], q.y[v], q.z[v]};
+      for (int c = 0; c < 3; ++c) lo[c] = std::min(lo[c], a[c]), hi[c] = std::max(hi[c], a[c]), move = std::max(move, std::abs(a[c] - b[c]));
+    }
+    return !(move <= 0.1 * std::max({hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]}));
+  };
+  if (m.nodes.empty() || q.size() != p.size() || !finite(p) || !finite(q) || wide()) return find(p, {}, out);
   out.clear();
   m.refit(p, {});
   m.build_envelope(p, q);
   m.envelope.disks.clear();
   m.envelope.pairs.clear();
+  m.envelope_cap = 64 * m.triangles.size() + 1024;
   const Surface surface{p, m.triangles};
   m.embedded.assign(m.vertex_count, 0);
   m.walk<true>(surface, 0, out);
-  m.envelope.valid = true;
+  // Candidates beyond the cap were not kept: no envelope then (a safety net; a frame's own
+  // correction keeps about one pair per two faces).
+  m.envelope.valid = m.envelope.pairs.size() < m.envelope_cap;
   m.enveloped = false;
   m.judge_stars(p);
   m.adjacent_pairs(surface, {}, out);
