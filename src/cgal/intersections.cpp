@@ -160,7 +160,6 @@ struct SelfIntersections::Impl {
     std::vector<std::int32_t> disks;                 ///< nodes the walk skipped (embedded in the frame it ran on)
     std::vector<std::pair<std::int32_t, std::int32_t>> pairs;  ///< tree positions: face pairs whose boxes meet
   } envelope;
-  std::size_t envelope_cap = 0;                      ///< the most pairs an envelope keeps: 64 per face
   bool enveloped = false;                            ///< the last find() took the envelope's candidates
   std::vector<double> cone;                    ///< 4 per node: unit axis, lower bound of n̂ · axis over its faces
   std::vector<double> cone_sin;                ///< per node: √(1 − bound²) when the bound is positive
@@ -444,6 +443,20 @@ struct SelfIntersections::Impl {
     star_begin[vertex_count] = static_cast<std::int32_t>(ring.size());
   }
 
+  /// out = the box of the three boxes a, b, c (6 floats each: low x y z, high x y z).
+  static void box_of(const float* a, const float* b, const float* c, float* out) {
+    for (int e = 0; e < 3; ++e) out[e] = std::min({a[e], b[e], c[e]}), out[e + 3] = std::max({a[e + 3], b[e + 3], c[e + 3]});
+  }
+  /// Widens `box` to hold `other`.
+  static void grow(float* box, const float* other) {
+    for (int e = 0; e < 3; ++e) box[e] = std::min(box[e], other[e]), box[e + 3] = std::max(box[e + 3], other[e + 3]);
+  }
+  /// An empty box (grows to the first it is given).
+  static void empty_box(float* box) {
+    box[0] = box[1] = box[2] = HUGE_VALF;
+    box[3] = box[4] = box[5] = -HUGE_VALF;
+  }
+
   void refit(const Positions& p, std::span<const std::uint8_t> moved) {
     const std::size_t n = triangles.size();
     normal.resize(4 * n);
@@ -473,11 +486,7 @@ struct SelfIntersections::Impl {
       face_valid[f] = surely || !CGAL::collinear(Point(p.x[a], p.y[a], p.z[a]), Point(p.x[b], p.y[b], p.z[b]), Point(p.x[c], p.y[c], p.z[c]));
       const double length2 = out[0] * out[0] + out[1] * out[1] + out[2] * out[2];
       inverse_length[k] = l1(out[0], out[1], out[2]) <= 1e-6 * out[3] || !(length2 > 0) ? 0.0 : 1 / std::sqrt(length2);
-      const float* ba = &vertex_box[6 * a];
-      const float* bb = &vertex_box[6 * b];
-      const float* bc = &vertex_box[6 * c];
-      for (int e = 0; e < 3; ++e)
-        slot.box[e] = std::min({ba[e], bb[e], bc[e]}), slot.box[e + 3] = std::max({ba[e + 3], bb[e + 3], bc[e + 3]});
+      box_of(&vertex_box[6 * a], &vertex_box[6 * b], &vertex_box[6 * c], slot.box);
       slot.flags = face_valid[f] ? 1 | (moved.empty() || moved[f] ? 2 : 0) : 0;
     }
     box.resize(6 * nodes.size());
@@ -489,20 +498,17 @@ struct SelfIntersections::Impl {
       const Node& node = nodes[i];
       float* bx = &box[6 * i];
       if (node.right < 0) {
-        bx[0] = bx[1] = bx[2] = HUGE_VALF;
-        bx[3] = bx[4] = bx[5] = -HUGE_VALF;
+        empty_box(bx);
         for (std::int32_t k = node.begin; k < node.end; ++k) {
           const Slot& slot = slots[static_cast<std::size_t>(k)];
           if (!(slot.flags & 1)) continue;
-          for (int a = 0; a < 3; ++a)
-            bx[a] = std::min(bx[a], slot.box[a]), bx[a + 3] = std::max(bx[a + 3], slot.box[a + 3]);
+          grow(bx, slot.box);
           node_moved[i] |= (slot.flags & 2) != 0;
         }
         leaf_cone(i);
       } else {
-        const float* l = &box[6 * (i + 1)];
-        const float* r = &box[6 * static_cast<std::size_t>(node.right)];
-        for (int a = 0; a < 3; ++a) bx[a] = std::min(l[a], r[a]), bx[a + 3] = std::max(l[a + 3], r[a + 3]);
+        std::copy_n(&box[6 * (i + 1)], 6, bx);
+        grow(bx, &box[6 * static_cast<std::size_t>(node.right)]);
         node_moved[i] = node_moved[i + 1] | node_moved[static_cast<std::size_t>(node.right)];
         merge_cone(i, i + 1, static_cast<std::size_t>(node.right));
       }
@@ -948,11 +954,13 @@ struct SelfIntersections::Impl {
   /// Without branches: at the leaves, where most pairs are neighbours, the outcome is rarely
   /// predictable.
   static bool candidate(const Slot& x, const Slot& y) {
-    const Triangle& a = x.triangle;
-    const Triangle& b = y.triangle;
-    const bool shared = shares_vertex(a, b);
     const bool valid = (x.flags & y.flags & 1) != 0, moved = ((x.flags | y.flags) & 2) != 0;
-    return static_cast<bool>(valid & moved & (x.component == y.component) & overlap(x.box, y.box) & !shared);
+    return static_cast<bool>(valid & moved & may_meet(x, y, x.box, y.box));
+  }
+
+  /// Faces x and y of one component that share no vertex, whose boxes bx, by meet.
+  static bool may_meet(const Slot& x, const Slot& y, const float* bx, const float* by) {
+    return static_cast<bool>((x.component == y.component) & overlap(bx, by) & !shares_vertex(x.triangle, y.triangle));
   }
 
   void test(const Surface& surface, std::size_t i, std::size_t j, FacePairs& out) const {
@@ -972,12 +980,7 @@ struct SelfIntersections::Impl {
   /// The envelope's faces at tree positions i, j may meet in a frame inside it: one component, no
   /// shared vertex, boxes that meet (whether the faces are valid or moved is the frame's).
   bool envelope_candidate(std::size_t i, std::size_t j) const {
-    const Slot& x = slots[i];
-    const Slot& y = slots[j];
-    const Triangle& a = x.triangle;
-    const Triangle& b = y.triangle;
-    const bool shared = shares_vertex(a, b);
-    return static_cast<bool>((x.component == y.component) & overlap(&envelope.face[6 * i], &envelope.face[6 * j]) & !shared);
+    return may_meet(slots[i], slots[j], &envelope.face[6 * i], &envelope.face[6 * j]);
   }
 
   /// The pairs of faces below the node pair (root, root) of the frame `surface` (refitted). With
@@ -989,7 +992,7 @@ struct SelfIntersections::Impl {
     const float* node_box = Record ? envelope.node.data() : box.data();
     const auto face_box = [&](std::size_t k) { return Record ? &envelope.face[6 * k] : slots[k].box; };
     const auto pair = [&](std::size_t i, std::size_t j) __attribute__((always_inline)) {
-      if (Record && envelope.pairs.size() < envelope_cap && envelope_candidate(i, j))
+      if (Record && envelope.pairs.size() < envelope_cap() && envelope_candidate(i, j))
         envelope.pairs.emplace_back(static_cast<std::int32_t>(i), static_cast<std::int32_t>(j));
       test(surface, i, j, out);
     };
@@ -1003,7 +1006,7 @@ struct SelfIntersections::Impl {
       const bool moved = Record || (node_moved[i] | node_moved[j]);
       top += static_cast<std::size_t>(moved & ((a == b) | overlap(&node_box[6 * i], &node_box[6 * j])));
     };
-    stack.resize(64);
+    if (stack.size() < 64) stack.resize(64);
     push(root, root);
     while (top > 0) {
       if (stack.size() < top + 3) stack.resize(2 * stack.size());
@@ -1062,27 +1065,19 @@ struct SelfIntersections::Impl {
     envelope.face.resize(6 * n);
     for (std::size_t k = 0; k < n; ++k) {
       const Triangle& t = slots[k].triangle;
-      const float* ba = &envelope.vertex[6 * static_cast<std::size_t>(t[0])];
-      const float* bb = &envelope.vertex[6 * static_cast<std::size_t>(t[1])];
-      const float* bc = &envelope.vertex[6 * static_cast<std::size_t>(t[2])];
-      float* out = &envelope.face[6 * k];
-      for (int e = 0; e < 3; ++e) out[e] = std::min({ba[e], bb[e], bc[e]}), out[e + 3] = std::max({ba[e + 3], bb[e + 3], bc[e + 3]});
+      const auto at = [&](std::size_t c) { return &envelope.vertex[6 * static_cast<std::size_t>(t[c])]; };
+      box_of(at(0), at(1), at(2), &envelope.face[6 * k]);
     }
     envelope.node.resize(6 * nodes.size());
     for (std::size_t i = nodes.size(); i-- > 0;) {
       const Node& node = nodes[i];
       float* bx = &envelope.node[6 * i];
       if (node.right < 0) {
-        bx[0] = bx[1] = bx[2] = HUGE_VALF;
-        bx[3] = bx[4] = bx[5] = -HUGE_VALF;
-        for (std::int32_t k = node.begin; k < node.end; ++k) {
-          const float* f = &envelope.face[6 * static_cast<std::size_t>(k)];
-          for (int a = 0; a < 3; ++a) bx[a] = std::min(bx[a], f[a]), bx[a + 3] = std::max(bx[a + 3], f[a + 3]);
-        }
+        empty_box(bx);
+        for (std::int32_t k = node.begin; k < node.end; ++k) grow(bx, &envelope.face[6 * static_cast<std::size_t>(k)]);
       } else {
-        const float* l = &envelope.node[6 * (i + 1)];
-        const float* r = &envelope.node[6 * static_cast<std::size_t>(node.right)];
-        for (int a = 0; a < 3; ++a) bx[a] = std::min(l[a], r[a]), bx[a + 3] = std::max(l[a + 3], r[a + 3]);
+        std::copy_n(&envelope.node[6 * (i + 1)], 6, bx);
+        grow(bx, &envelope.node[6 * static_cast<std::size_t>(node.right)]);
       }
     }
   }
@@ -1099,6 +1094,19 @@ struct SelfIntersections::Impl {
       inside &= static_cast<bool>((e[0] <= b[0]) & (e[1] <= b[1]) & (e[2] <= b[2]) & (b[3] <= e[3]) & (b[4] <= e[4]) & (b[5] <= e[5]));
     }
     return inside;
+  }
+
+  /// The most candidate pairs an envelope keeps: 64 per face (a frame's own correction keeps about
+  /// one per two faces).
+  std::size_t envelope_cap() const { return 64 * triangles.size() + 1024; }
+
+  /// After the pairs of faces that share no vertex: the stars, the pairs of faces that share one
+  /// (adjacent_pairs), and `out` sorted without repeats.
+  void finish(const Surface& surface, std::span<const std::uint8_t> moved, FacePairs& out) {
+    judge_stars(surface.p);
+    adjacent_pairs(surface, moved, out);
+    std::sort(out.begin(), out.end());
+    out.erase(std::unique(out.begin(), out.end()), out.end());
   }
 
   /// The pairs of faces that share no vertex, of a refitted frame inside the envelope: below each of
@@ -1172,50 +1180,33 @@ void SelfIntersections::find(const Positions& positions, std::span<const std::ui
     m.enveloped_pairs(surface, out);
   else
     m.separate_pairs(surface, out);
-  m.judge_stars(positions);
-  m.adjacent_pairs(surface, moved, out);
-  std::sort(out.begin(), out.end());
-  out.erase(std::unique(out.begin(), out.end()), out.end());
+  m.finish(surface, moved, out);
 }
 
 void SelfIntersections::prepare(const Positions& p, const Positions& q, FacePairs& out) {
   Impl& m = *impl_;
   assert(p.size() == m.vertex_count && q.size() == m.vertex_count);
   m.envelope.valid = false;
-  const auto finite = [](const Positions& x) {
-    for (const auto* c : {&x.x, &x.y, &x.z})
-      for (const double v : *c)
-        if (!std::isfinite(v)) return false;
-    return true;
-  };
   // An envelope only for a correction of the frame, small beside it (the step bound keeps it so):
   // a wide one (a diverged correction, the step bound off) would make every pair a candidate.
-  const auto wide = [&] {
-    double lo[3] = {HUGE_VAL, HUGE_VAL, HUGE_VAL}, hi[3] = {-HUGE_VAL, -HUGE_VAL, -HUGE_VAL}, move = 0;
-    for (std::size_t v = 0; v < p.size(); ++v) {
-      const double a[3] = {p.x[v], p.y[v], p.z[v]}, b[3] = {q.x[v], q.y[v], q.z[v]};
-      for (int c = 0; c < 3; ++c) lo[c] = std::min(lo[c], a[c]), hi[c] = std::max(hi[c], a[c]), move = std::max(move, std::abs(a[c] - b[c]));
-    }
-    return !(move <= 0.1 * std::max({hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]}));
+  const auto small_move = [&] {
+    double move = 0;
+    for (std::size_t v = 0; v < p.size(); ++v)
+      move = std::max({move, std::abs(p.x[v] - q.x[v]), std::abs(p.y[v] - q.y[v]), std::abs(p.z[v] - q.z[v])});
+    return move <= 0.1 * bounding_diagonal(p);
   };
-  if (m.nodes.empty() || q.size() != p.size() || !finite(p) || !finite(q) || wide()) return find(p, {}, out);
+  if (m.nodes.empty() || q.size() != p.size() || !all_finite(p) || !all_finite(q) || !small_move()) return find(p, {}, out);
   out.clear();
   m.refit(p, {});
   m.build_envelope(p, q);
   m.envelope.disks.clear();
   m.envelope.pairs.clear();
-  m.envelope_cap = 64 * m.triangles.size() + 1024;
   const Surface surface{p, m.triangles};
   m.embedded.assign(m.vertex_count, 0);
   m.walk<true>(surface, 0, out);
-  // Candidates beyond the cap were not kept: no envelope then (a safety net; a frame's own
-  // correction keeps about one pair per two faces).
-  m.envelope.valid = m.envelope.pairs.size() < m.envelope_cap;
+  m.envelope.valid = m.envelope.pairs.size() < m.envelope_cap();  // else some candidates were not kept
   m.enveloped = false;
-  m.judge_stars(p);
-  m.adjacent_pairs(surface, {}, out);
-  std::sort(out.begin(), out.end());
-  out.erase(std::unique(out.begin(), out.end()), out.end());
+  m.finish(surface, {}, out);
 }
 
 bool SelfIntersections::enveloped() const { return impl_->enveloped; }

@@ -120,13 +120,6 @@ void copy_positions(const Positions& from, Positions& to) {
   std::copy(from.z.begin(), from.z.end(), to.z.begin());
 }
 
-bool all_finite(const Positions& p) {
-  for (const auto* c : {&p.x, &p.y, &p.z})
-    for (const double v : *c)
-      if (!std::isfinite(v)) return false;
-  return true;
-}
-
 /// The skinning base's pairs that count as contact (CorrectionModel::contact_counts): pairs between
 /// two components left as plain LBS are dropped (neither moves). With `corrected` (the frame's first
 /// correction), the query is readied for the frame's corrections too (PairQuery::prepare).

@@ -49,7 +49,7 @@ public:
   /// tests only the face pairs whose envelope boxes meet and the nodes found embedded in p (a walk
   /// over them, far cheaper than the tree's); any other frame is walked as before. Either way the
   /// pairs are the same. The envelope stays until the next prepare(). Without an envelope (as
-  /// find(p)) when q is not finite or moves a vertex by more than a tenth of p's largest extent
+  /// find(p)) when q is not finite or moves a vertex by more than a tenth of p's bounding-box diagonal
   /// (a diverged correction would make every pair a candidate).
   void prepare(const Positions& p, const Positions& q, FacePairs& out);
   /// Whether the last find() took the envelope's candidates (the frame lay inside it).

@@ -52,6 +52,14 @@ inline double triangle_area(const Positions& p, const Triangle& t) {
   return 0.5 * std::hypot(uy * vz - uz * vy, uz * vx - ux * vz, ux * vy - uy * vx);
 }
 
+/// Every coordinate of `p` is finite.
+inline bool all_finite(const Positions& p) {
+  for (const auto* c : {&p.x, &p.y, &p.z})
+    for (const double v : *c)
+      if (!std::isfinite(v)) return false;
+  return true;
+}
+
 /// Diagonal of the axis-aligned bounding box of `p` (0 when empty).
 inline double bounding_diagonal(const Positions& p) {
   if (p.size() == 0) return 0;
