@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <iterator>
 #include <limits>
 
@@ -48,6 +49,10 @@ struct FramePipeline::Impl {
       CorrectionResult probe;                      ///< the zones' volumes in the skinning base
       Positions kept, kept_u;                      ///< the aimed solve's positions and moves while the plain one runs
       CorrectionResult kept_result;                ///< and its result
+      /// The pieces' volumes piece_errors measured last, and the positions it measured them on: the
+      /// report's (`corrected`) when the frame ends there.
+      std::vector<double> last_volume;
+      Positions last_at;
     } pieces;
     std::vector<std::uint8_t> moved;    ///< per face: a vertex of it was displaced
     std::vector<double> shift;          ///< per region: what contact moved onto its target (shift_missed)
@@ -113,6 +118,14 @@ FramePipeline::FramePipeline(const Asset& asset, const Character& character, std
 FramePipeline::~FramePipeline() = default;
 
 namespace {
+
+/// The same positions bit for bit.
+bool same_bits(const Positions& a, const Positions& b) {
+  const auto same = [](const std::vector<double>& u, const std::vector<double>& v) {
+    return u.size() == v.size() && (u.empty() || std::memcmp(u.data(), v.data(), u.size() * sizeof(double)) == 0);
+  };
+  return same(a.x, b.x) && same(a.y, b.y) && same(a.z, b.z);
+}
 
 void copy_positions(const Positions& from, Positions& to) {
   std::copy(from.x.begin(), from.x.end(), to.x.begin());
@@ -463,9 +476,13 @@ struct PartSolve {
     const auto pieces = model.pieces();
     bool worse = false;
     double worst = 0;
+    auto& last = part.pieces.last_volume;
+    last.assign(pieces.size(), std::numeric_limits<double>::quiet_NaN());
+    part.pieces.last_at.resize(part.corrected.size());
+    copy_positions(part.corrected, part.pieces.last_at);
     for (std::size_t a = 0; a < pieces.size(); ++a) {
       if (!std::isfinite(part.pieces.lbs[a])) continue;
-      const double v = piece_volume(pieces[a], topology, part.corrected, part.pieces.planes[a]);
+      const double v = last[a] = piece_volume(pieces[a], topology, part.corrected, part.pieces.planes[a]);
       worse = worse || !std::isfinite(v) || std::abs(v - pieces[a].rest_volume) > std::abs(part.pieces.lbs[a] - pieces[a].rest_volume);
       worst = std::max(worst, std::isfinite(v) ? std::abs(v / pieces[a].rest_volume - 1) : 1.0);
     }
@@ -677,6 +694,11 @@ void FramePipeline::correct(std::span<const std::vector<double>> rest, const Fra
     auto& pf = m.parts[p].pieces;
     if (!pf.measured) continue;
     const auto pieces = m.models[p].pieces();
+    const Positions& corrected = m.parts[p].corrected;
+    if (pf.last_volume.size() == pieces.size() && same_bits(pf.last_at, corrected)) {
+      pf.corrected = pf.last_volume;  // measured on these positions already
+      continue;
+    }
     pf.corrected.resize(pieces.size());
     for (std::size_t a = 0; a < pieces.size(); ++a)
       pf.corrected[a] = std::isfinite(pf.lbs[a])
@@ -712,6 +734,7 @@ void FramePipeline::correct_parts(std::span<const std::vector<double>> rest, con
                                 measure_only ? std::span<const double>{} : std::span<const double>(rest[p]), m.evaluator.joints(p)};
     model.pose_points(m.evaluator.joints(p), part.anchors, frame.origin);
     part.pieces.measured = part.pieces.active = false;
+    part.pieces.last_volume.clear();
     if (usable) frame.begin_pieces(m.evaluator.joints(p));
     const ContactField* contact = usable ? model.contact() : nullptr;
     const ContactScale* from = replay ? &replay->scale : start && !start->scale.empty() ? &start->scale[p] : nullptr;

@@ -72,6 +72,11 @@ struct GroupSolver {
     positions.x[w] += dx;
     positions.y[w] += dy;
     positions.z[w] += dz;
+    step_records(v, dx, dy, dz);
+  }
+
+  /// move() without the positions: the packed copy and the displacement of vertex v.
+  void step_records(std::size_t v, double dx, double dy, double dz) {
     double* q = scratch.packed + record * v;
     q[0] += dx;
     q[1] += dy;
@@ -123,6 +128,8 @@ struct GroupSolver {
   /// Coupled regions: Newton on the multipliers of the fixed directions D_s (gradient: Γ ∇V_s;
   /// normal: γ (∇V_s · n) n), J_rs = ∇V_r(p) · D_s, one face pass per step.
   void newton(bool normal);
+  /// newton(): J_rs = ∇V_r · D_s over the group's slots, into solve.matrix.
+  void jacobian();
 
   /// One region without centroids, first pass: ∇V of every slot, V = (1/3) Σ q·∇V, the direction
   /// d = Γ∇V into the packed copy, c1 = ∇V·d, also the Gram value (what gather_full, optimum and

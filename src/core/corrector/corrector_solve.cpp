@@ -304,6 +304,16 @@ void GroupSolver::newton(bool normal) {
   // Newton converges quadratically: one step more than the tolerance asks costs little and leaves
   // round-off, not the iteration, as the error.
   const double stop = 0.01 * corrector.options.tolerance;
+  // The movable vertices' positions in run order while Newton steps, written back when it stops:
+  // the steps stream through them instead of scattering into the mesh's arrays (the same sums).
+  thread_local std::vector<double> held;
+  held.resize(3 * static_cast<std::size_t>(group.vertex_end - group.vertex_begin));
+  for (auto run = group.vertex_begin; run < group.vertex_end; ++run) {
+    const auto v = static_cast<std::size_t>(corrector.run_vertex[static_cast<std::size_t>(run)]);
+    const auto w = static_cast<std::size_t>(corrector.vertex_of[v]);
+    const std::size_t j = 3 * static_cast<std::size_t>(run - group.vertex_begin);
+    held[j] = positions.x[w], held[j + 1] = positions.y[w], held[j + 2] = positions.z[w];
+  }
   for (;;) {
     bool converged = true;
     for (std::size_t l = 0; l < region_count; ++l) {
@@ -312,14 +322,7 @@ void GroupSolver::newton(bool normal) {
     }
     if (converged) break;
     if (result.iterations >= corrector.options.max_iterations) break;  // the caller judges against the tolerance
-    solve.matrix.setZero();
-    for (auto run = group.vertex_begin; run < group.vertex_end; ++run)
-      for (auto k = corrector.run_begin[static_cast<std::size_t>(run)]; k < run_end(run); ++k)
-        for (auto l = corrector.run_begin[static_cast<std::size_t>(run)]; l < run_end(run); ++l) {
-          const auto a = static_cast<std::size_t>(k), b = static_cast<std::size_t>(l);
-          solve.matrix(static_cast<Eigen::Index>(local(k)), static_cast<Eigen::Index>(local(l))) +=
-              (scratch.gx[a] * scratch.dx[b] + scratch.gy[a] * scratch.dy[b] + scratch.gz[a] * scratch.dz[b]) * sixth;
-        }
+    jacobian();
     for (std::size_t l = 0; l < region_count; ++l)
       solve.rhs[static_cast<Eigen::Index>(l)] = scratch.active[region(l)] ? scratch.target[region(l)] - scratch.volume[region(l)] : 0;
     solve_multipliers(false);
@@ -332,12 +335,53 @@ void GroupSolver::newton(bool normal) {
         const double l = solve.lambda[static_cast<Eigen::Index>(local(k))];
         dx += l * scratch.dx[i], dy += l * scratch.dy[i], dz += l * scratch.dz[i];
       }
-      move(v, dx, dy, dz);
+      const std::size_t j = 3 * static_cast<std::size_t>(run - group.vertex_begin);
+      held[j] += dx, held[j + 1] += dy, held[j + 2] += dz;
+      step_records(v, dx, dy, dz);
     }
     corrector.pack_centroids(group.centroids, scratch.packed);
     gather_full();
     ++result.iterations;
   }
+  for (auto run = group.vertex_begin; run < group.vertex_end; ++run) {
+    const auto v = static_cast<std::size_t>(corrector.run_vertex[static_cast<std::size_t>(run)]);
+    if (!(gamma[v] > 0)) continue;
+    const auto w = static_cast<std::size_t>(corrector.vertex_of[v]);
+    const std::size_t j = 3 * static_cast<std::size_t>(run - group.vertex_begin);
+    positions.x[w] = held[j], positions.y[w] = held[j + 1], positions.z[w] = held[j + 2];
+  }
+}
+
+/// J_rs = Σ ∇V_r · D_s / 6 over every pair of slots of one vertex, into solve.matrix. A vertex of one
+/// region (most of them) adds to a diagonal element, which stays in a register while the vertices
+/// that follow add to the same one: each element sees the same additions in the same order as
+/// element-by-element accumulation, so the matrix is the same bit for bit.
+void GroupSolver::jacobian() {
+  solve.matrix.setZero();
+  double* m = solve.matrix.data();
+  const auto rows = static_cast<std::size_t>(solve.matrix.rows());
+  const auto term = [&](std::size_t a, std::size_t b) {
+    return (scratch.gx[a] * scratch.dx[b] + scratch.gy[a] * scratch.dy[b] + scratch.gz[a] * scratch.dz[b]) * sixth;
+  };
+  std::size_t held = std::numeric_limits<std::size_t>::max();
+  double acc = 0;
+  for (auto run = group.vertex_begin; run < group.vertex_end; ++run) {
+    const auto begin = corrector.run_begin[static_cast<std::size_t>(run)], end = run_end(run);
+    if (end - begin == 1) {
+      const auto a = static_cast<std::size_t>(begin);
+      const std::size_t at = local(begin) * (rows + 1);
+      if (at != held) {
+        if (held != std::numeric_limits<std::size_t>::max()) m[held] = acc;
+        held = at, acc = m[at];
+      }
+      acc += term(a, a);
+      continue;
+    }
+    if (held != std::numeric_limits<std::size_t>::max()) m[held] = acc, held = std::numeric_limits<std::size_t>::max();
+    for (auto k = begin; k < end; ++k)
+      for (auto l = begin; l < end; ++l) m[local(k) + rows * local(l)] += term(static_cast<std::size_t>(k), static_cast<std::size_t>(l));
+  }
+  if (held != std::numeric_limits<std::size_t>::max()) m[held] = acc;
 }
 
 /// Scales the group's displacement back when some vertex moved further than its bound.
