@@ -130,28 +130,33 @@ double piece_volume(const ArticulationPiece& piece, const Topology& topology, co
   thread_local std::vector<Corner> corners, polygon, scratch;
   thread_local std::vector<std::size_t> first;
   thread_local std::vector<int> seeds;
+  thread_local std::vector<std::uint8_t> whole;  // per face: kept whole (every corner inside every plane)
   thread_local detail::UnionFind sets;
   corners.clear();
   first.assign(1, 0);
+  whole.assign(nf, 0);
   for (std::size_t i = 0; i < nf; ++i) {
     const Triangle& t = topology.triangles[static_cast<std::size_t>(piece.faces[i])];
-    polygon.assign({{at(positions, t[0])}, {at(positions, t[1])}, {at(positions, t[2])}});
+    const Vec3 a = at(positions, t[0]), b = at(positions, t[1]), c = at(positions, t[2]);
     // While the face is whole, a plane with all three corners on one side keeps or drops it as
-    // clip() would, without clipping (most faces lie inside every plane).
-    bool whole = true;
-    for (unsigned k = 0; k < planes.size() && !polygon.empty(); ++k) {
-      if (whole) {
-        const double s0 = side(planes[k], polygon[0].p), s1 = side(planes[k], polygon[1].p), s2 = side(planes[k], polygon[2].p);
-        if (s0 >= 0 && s1 >= 0 && s2 >= 0) continue;
-        if (s0 < 0 && s1 < 0 && s2 < 0) {
-          polygon.clear();
-          break;
-        }
-        whole = false;
-      }
-      clip(polygon, planes[k], k, scratch);
+    // clip() would, without clipping (most faces lie inside every plane): kept whole, its corners
+    // go straight to the list.
+    unsigned k = 0;
+    bool dropped = false;
+    for (; k < planes.size(); ++k) {
+      const double s0 = side(planes[k], a), s1 = side(planes[k], b), s2 = side(planes[k], c);
+      if (s0 >= 0 && s1 >= 0 && s2 >= 0) continue;
+      dropped = s0 < 0 && s1 < 0 && s2 < 0;
+      break;
     }
-    corners.insert(corners.end(), polygon.begin(), polygon.end());
+    if (k == planes.size()) {
+      corners.push_back({a}), corners.push_back({b}), corners.push_back({c});
+      whole[i] = 1;
+    } else if (!dropped) {
+      polygon.assign({{a}, {b}, {c}});
+      for (; k < planes.size() && !polygon.empty(); ++k) clip(polygon, planes[k], k, scratch);
+      corners.insert(corners.end(), polygon.begin(), polygon.end());
+    }
     first.push_back(corners.size());
   }
   const auto kept = [&](std::size_t i) { return first[i + 1] > first[i]; };
@@ -159,13 +164,15 @@ double piece_volume(const ArticulationPiece& piece, const Topology& topology, co
   sets.reset(nf);
   for (const auto& link : piece.links) {
     const auto f = static_cast<std::size_t>(link.f), g = static_cast<std::size_t>(link.g);
-    if (kept(f) && kept(g) && edge_kept(at(positions, link.a), at(positions, link.b), planes)) sets.unite(f, g);
+    // An edge of a face kept whole lies inside every plane.
+    if (kept(f) && kept(g) && (whole[f] || whole[g] || edge_kept(at(positions, link.a), at(positions, link.b), planes))) sets.unite(f, g);
   }
   seeds.assign(nf, 0);
   for (std::size_t i = 0; i < nf; ++i) {
     if (!kept(i)) continue;
+    const std::size_t set = sets.find(i);
     for (const auto v : topology.triangles[static_cast<std::size_t>(piece.faces[i])])
-      seeds[sets.find(i)] += piece.seed[static_cast<std::size_t>(v)] && side(planes[0], at(positions, v)) >= 0;
+      seeds[set] += piece.seed[static_cast<std::size_t>(v)] && (whole[i] || side(planes[0], at(positions, v)) >= 0);
   }
   if (nf == 0) return std::numeric_limits<double>::quiet_NaN();
   const auto best = static_cast<std::size_t>(std::max_element(seeds.begin(), seeds.end()) - seeds.begin());
