@@ -285,12 +285,12 @@ std::vector<Plane> posed_planes(const Articulation& a, std::span<const Affine> j
 
 /// Bakes `relative` to PC2 with the model options given and returns its folder.
 fs::path bake_pc2(const fs::path& input, const Asset& asset, const std::string& name, const ModelOptions& model,
-                  double fps, BakeSummary& summary) {
+                  double fps, BakeSummary& summary, bool every_clip = false) {
   const auto dir = test::temp_dir("zones-" + name);
   BakeOptions options;
   options.formats = {OutputFormat::pc2};
   options.fps = fps;
-  options.clips = test::asset_clips(asset);
+  if (!every_clip) options.clips = test::asset_clips(asset);
   options.model = model;
   options.validate = false;
   summary = bake(input, dir, options);
@@ -343,7 +343,7 @@ enum class Bar { half_of_lbs, lbs, none };
 
 /// Per articulation, per clip: the largest |V/V0 − 1| of its piece between mid-bone cross-sections,
 /// for plain LBS (double positions from the frame evaluator), global and zones (the written PC2s).
-void check_articulations(const char* relative, Bar bar, bool adds_no_pairs) {
+void check_articulations(const char* relative, Bar bar, bool adds_no_pairs, double over_global = 0) {
   const auto input = test::shared_asset(relative);
   if (!input) return;
   const Asset asset = load_gltf(*input);
@@ -442,7 +442,9 @@ void check_articulations(const char* relative, Bar bar, bool adds_no_pairs) {
   // LBS's worst) is not met on every asset: the misses are listed above and in docs/whole-animals.md.
   BOOST_TEST_MESSAGE(relative << ": " << per_clip_failures << " (articulation, clip) pairs further from rest than LBS, "
                               << half_failures << " articulations above half of LBS's worst");
-  BOOST_TEST(max_zones <= max_global + floor);  // local zones never do worse than one global volume
+  // Local zones do no worse than one global volume (by `over_global` where a frame's zones cannot
+  // keep contact and it falls back to the whole creature's volume with the zones' lowered γ).
+  BOOST_TEST(max_zones <= max_global + over_global + floor);
   // Where the bar is met (docs/whole-animals.md), it stays met; coarse frames (quick runs) miss
   // the worst poses that it is measured at.
   if (bar == Bar::half_of_lbs && !test::quick()) BOOST_TEST(max_zones <= 0.5 * max_lbs + floor);
@@ -468,8 +470,28 @@ void check_articulations(const char* relative, Bar bar, bool adds_no_pairs) {
 
 BOOST_AUTO_TEST_CASE(horse_articulations_keep_their_volume) { check_articulations("quaternius/Horse.glb", Bar::half_of_lbs, true); }
 BOOST_AUTO_TEST_CASE(wolf_articulations_keep_their_volume) { check_articulations("quaternius/Wolf.glb", Bar::lbs, true); }
-BOOST_AUTO_TEST_CASE(trex_articulations_keep_their_volume) { check_articulations("quaternius/Trex.glb", Bar::none, false); }
+// The T-Rex's Death at 0.7 s: its zones cannot keep contact (84 pairs added before the whole-creature
+// fallback), and the fallback leaves the folded neck 89.8 % off its rest volume, global mode 88.8 %.
+BOOST_AUTO_TEST_CASE(trex_articulations_keep_their_volume) { check_articulations("quaternius/Trex.glb", Bar::none, true, 0.02); }
 BOOST_AUTO_TEST_CASE(fox_articulations_keep_their_volume) { check_articulations("khronos/Fox.glb", Bar::half_of_lbs, true); }
+
+// At the bake's default 30 fps the clip plan's factors differ from 10 fps (a clip's are the smallest
+// over its frames) and so do the frames where the zones' exact rounds cannot keep contact: there
+// the whole creature keeps its volume alone (CorrectionModel::whole). No written frame of any clip
+// adds pairs, measured from the PC2 caches (before that fallback: four frames of the Fox's Run,
+// one of the Horse's Death). The Horse in the release leg only (770 frames, two exact checks each).
+BOOST_AUTO_TEST_CASE(zones_at_30_fps_add_no_pairs) {
+  for (const char* relative : {"khronos/Fox.glb", "quaternius/Horse.glb"}) {
+    if (test::quick() && std::string(relative) != "khronos/Fox.glb") continue;
+    const auto input = test::shared_asset(relative);
+    if (!input) return;
+    const Asset asset = load_gltf(*input);
+    const Character character = build_character(asset);
+    BakeSummary summary;
+    const fs::path dir = bake_pc2(*input, asset, "joints-30", {.segment = SegmentMethod::joints}, 30.0, summary, true);
+    BOOST_TEST(written_frames_adding_pairs(asset, character, dir, 30.0) == 0, relative);
+  }
+}
 
 namespace {
 

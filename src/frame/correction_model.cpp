@@ -507,6 +507,7 @@ CorrectionModel CorrectionModel::build_labelled(const Asset& asset, const Charac
       if (model.across_)
         for (auto& g : group) g = g >= 0 ? 0 : g;
       model.contact_ = std::make_unique<ContactField>(world_rest, topology.triangles, std::move(radius), group);
+      model.build_whole(topology, labels.face, world_rest, methods.front().method, options.corrector);
     }
   }
 
@@ -517,6 +518,32 @@ CorrectionModel CorrectionModel::build_labelled(const Asset& asset, const Charac
                    model.corrector_ ? model.corrector_->movable_share() : std::span<const double>{}, areas, labels, options,
                    node, model.regions_, warnings);
   return model;
+}
+
+void CorrectionModel::build_whole(const Topology& topology, std::span<const std::int32_t> face_region,
+                                  const Positions& world_rest, Method method, const CorrectorOptions& options) {
+  // Zones aimed at pieces, one method and strength for all, no shape control.
+  const auto same = [&](const ModelRegion& r) {
+    const auto& a = r.settings;
+    const auto& b = regions_.front().settings;
+    return *a.method == *b.method && *a.strength == *b.strength && !(a.shape && a.shape->preset != "none");
+  };
+  if (pieces_.empty() || !std::all_of(regions_.begin(), regions_.end(), same)) return;
+  std::vector<std::int32_t> id(topology.components.size(), -1), face(face_region.size(), -1);
+  whole_region_.assign(regions_.size(), -1);
+  std::int32_t count = 0;
+  for (std::size_t f = 0; f < face_region.size(); ++f) {
+    const auto r = face_region[f];
+    if (r < 0) continue;
+    auto& c = id[static_cast<std::size_t>(topology.face_component[f])];
+    if (c < 0) c = count++;
+    face[f] = c;
+    whole_region_[static_cast<std::size_t>(r)] = c;
+  }
+  whole_layout_ = build_volume_layout(topology.rest, topology.triangles, face, topology.face_component, static_cast<std::size_t>(count));
+  if (!whole_layout_.anchor_component.empty()) return;  // a component's caps need anchors: no fallback
+  whole_ = std::make_unique<VolumeCorrector>(whole_layout_, world_rest, gamma_,
+                                             std::vector<RegionMethod>(static_cast<std::size_t>(count), RegionMethod{method}), options);
 }
 
 std::vector<double> CorrectionModel::bind_volumes() const {

@@ -13,6 +13,18 @@ struct FramePipeline::Impl {
     Positions corrected, displacement;
     CorrectionResult result;
     VolumeCorrector::ScratchPtr scratch;
+    /// CorrectionModel::whole(): its buffers (made when first used), result and per-region targets
+    VolumeCorrector::ScratchPtr whole_scratch;
+    CorrectionResult whole_result, whole_probe;
+    std::vector<double> whole_targets, whole_strength;
+    /// The last exact round's frame while PartSolve::last_resort tries the whole creature's volume
+    struct {
+      Positions corrected, displacement;
+      CorrectionResult result;
+      ContactResult contact;
+      FacePairs corrected_pairs;
+      std::vector<double> scale;
+    } last_round;
     std::vector<std::array<double, 3>> anchors;
     std::vector<double> strength;        ///< per region, for the VolumeCorrector (0 where shape control corrects)
     std::vector<double> shape_strength;  ///< per region, for shape control
@@ -131,6 +143,12 @@ void copy_positions(const Positions& from, Positions& to) {
   std::copy(from.x.begin(), from.x.end(), to.x.begin());
   std::copy(from.y.begin(), from.y.end(), to.y.begin());
   std::copy(from.z.begin(), from.z.end(), to.z.begin());
+}
+
+/// `to` = `from`, sized as it.
+void copy_to(const Positions& from, Positions& to) {
+  to.resize(from.size());
+  copy_positions(from, to);
 }
 
 /// The skinning base's pairs that count as contact (CorrectionModel::contact_counts): pairs between
@@ -644,6 +662,78 @@ struct PartSolve {
   /// the shift of its target is divided by the region's strength S).
   double shift_of(std::size_t r) const { return part.strength[r] > 0 ? part.shift[r] / part.strength[r] : 0.0; }
 
+  /// The exact rounds' last resort before contact gives way: the whole creature keeps its volume
+  /// with the frame's γ, one region per corrected component (CorrectionModel::whole, as global mode
+  /// does), and each zone's target is the volume that leaves it. Returns whether that reached its
+  /// targets (false without such a model).
+  bool solve_whole() {
+    const VolumeCorrector* whole = model.whole();
+    if (!whole || gamma.empty() || measure_only) return false;
+    const auto map = model.whole_region();
+    const std::size_t W = whole->region_count();
+    part.whole_targets.assign(W, 0.0);
+    part.whole_strength.assign(W, 0.0);
+    for (std::size_t r = 0; r < rest.size(); ++r) {
+      if (map[r] < 0) continue;
+      part.whole_targets[static_cast<std::size_t>(map[r])] += rest[r];
+      part.whole_strength[static_cast<std::size_t>(map[r])] = part.strength[r];
+    }
+    if (!part.whole_scratch) part.whole_scratch = whole->make_scratch();
+    copy_positions(base, part.corrected);
+    corrector.correct({.positions = &part.corrected, .anchors = part.anchors, .targets = {}, .origin = origin, .measure_only = true},
+                      *part.scratch, part.whole_probe);
+    whole->correct({.positions = &part.corrected, .targets = part.whole_targets, .strength = part.whole_strength, .origin = origin,
+                    .displacement = &part.displacement, .gamma = gamma},
+                   *part.whole_scratch, part.whole_result);
+    if (!reached(part.whole_result)) return false;
+    const std::vector<double> before = part.whole_probe.volume_before;
+    corrector.correct({.positions = &part.corrected, .anchors = part.anchors, .targets = {}, .origin = origin, .measure_only = true},
+                      *part.scratch, part.whole_probe);
+    CorrectionResult& out = part.result;
+    out.status.assign(rest.size(), Status::ok);
+    out.volume_before = before;
+    out.volume_after = part.whole_probe.volume_before;
+    out.target = out.volume_after;
+    out.shape_limited.clear();
+    out.iterations = part.whole_result.iterations;
+    out.max_displacement = part.whole_result.max_displacement;
+    out.efficiency = std::numeric_limits<double>::quiet_NaN();
+    out.optimal_max_displacement = part.whole_result.optimal_max_displacement;
+    part.contact.whole = true;
+    return true;
+  }
+
+  /// After the last exact round of articulation zones, when the correction still adds pairs
+  /// (`added`): the whole creature's volume kept alone (solve_whole, which spreads the change over
+  /// the creature as global mode does), in as many rounds again, γ lowered around the pairs left
+  /// before each. The frame keeps the solve that adds the fewest pairs, the zones' last round when
+  /// none adds fewer (a whole solve kept is the frame's last solve, replayed as such).
+  void last_resort(const ContactField& contact, FacePairs added) {
+    if (!model.whole()) return;
+    auto& best = part.last_round;
+    const auto keep = [&](auto& to, const auto& from) {
+      copy_to(from.corrected, to.corrected), copy_to(from.displacement, to.displacement);
+      to.result = from.result, to.contact = from.contact, to.corrected_pairs = from.corrected_pairs, to.scale = from.scale;
+    };
+    keep(best, part);
+    std::size_t fewest = added.size();
+    for (int round = 0; round < model.contact_rounds() && !added.empty(); ++round) {
+      contact.suppress(faces_of(added), topology.triangles, model.contact_rings(), part.scale);
+      lower();
+      ++part.contact.rounds;
+      if (!solve_whole()) break;
+      part.measure_corrected(model, topology);
+      added = added_pairs(part.base_pairs, part.corrected_pairs);
+      part.contact.corrected_pairs = static_cast<int>(part.corrected_pairs.size());
+      part.contact.added_pairs = static_cast<int>(added.size());
+      if (added.size() < fewest) fewest = added.size(), keep(best, part);
+    }
+    copy_to(best.corrected, part.corrected), copy_to(best.displacement, part.displacement);
+    part.result = best.result, part.corrected_pairs = best.corrected_pairs, part.scale = best.scale;
+    lower();
+    part.contact = best.contact;
+  }
+
   /// Every region its own target again (shift_missed failed). Returns false. With the aims first,
   /// solve_to_target solves the frame again itself.
   bool unshift() {
@@ -655,9 +745,13 @@ struct PartSolve {
 
   /// Solves; lowered γ must not cost the volume: the regions it leaves off their target (no support
   /// left where they need to move, or a step beyond the bound) get their model γ back and the frame
-  /// is solved again, and if that misses too the whole part is solved with the model's γ. Returns
-  /// false in that last case: the contact factors are gone for this frame.
+  /// is solved again, and if that misses too the whole part is solved with the model's γ. Articulation
+  /// zones first try to shift what they miss to other zones, then (CorrectionModel::whole) to keep
+  /// the whole creature's volume alone with the lowered γ: in the exact rounds before any factor
+  /// returns, in the first solve before the model's γ. Returns false when the model's γ solved it:
+  /// the contact factors are gone for this frame.
   bool solve_to_target() {
+    part.contact.whole = false;
     // Zones aimed at their pieces that lowered γ leaves short of their aims shift the rest of their
     // change to other zones before every zone falls back to its own target.
     if (may_shift && part.pieces.active && !gamma.empty()) {
@@ -671,11 +765,13 @@ struct PartSolve {
     solve();
     if (gamma.empty() || reached(part.result)) return true;
     if (may_shift && !model.pieces().empty() && shift_missed()) return true;
+    if (may_shift && solve_whole()) return true;
     if (part.result.status.size() > 1 && restore_missed(part.result, model.vertex_region(), part.scale)) {
       lower();
       solve();
       if (reached(part.result)) return true;
     }
+    if (!may_shift && solve_whole()) return true;  // before the contact factors give way
     gamma = {};
     part.contact.lowered = 0;
     std::fill(part.scale.begin(), part.scale.end(), 1.0);
@@ -740,7 +836,8 @@ void FramePipeline::correct_parts(std::span<const std::vector<double>> rest, con
     const ContactScale* from = replay ? &replay->scale : start && !start->scale.empty() ? &start->scale[p] : nullptr;
     if (contact && start_factors(part, *contact, from, base)) frame.lower();
     frame.may_shift = replay && replay->contact.rounds > 0;  // a replay solves as the frame's last round did
-    if (!frame.solve_to_target()) contact = nullptr;
+    // A replay of a frame whose last solve kept the whole creature's volume solves that way again.
+    if (replay && replay->contact.whole ? !frame.solve_whole() : !frame.solve_to_target()) contact = nullptr;
     if (replay) {
       finish_base(part, model, topology, base, nullptr);
       part.contact = replay->contact;
@@ -754,7 +851,11 @@ void FramePipeline::correct_parts(std::span<const std::vector<double>> rest, con
       const FacePairs added = added_pairs(part.base_pairs, part.corrected_pairs);
       part.contact.corrected_pairs = static_cast<int>(part.corrected_pairs.size());
       part.contact.added_pairs = static_cast<int>(added.size());
-      if (added.empty() || !contact || round >= model.contact_rounds()) break;
+      if (added.empty() || !contact) break;
+      if (round >= model.contact_rounds()) {
+        frame.last_resort(*contact, added);
+        break;
+      }
       contact->suppress(faces_of(added), topology.triangles, model.contact_rings(), part.scale);
       frame.lower();
       frame.may_shift = true;

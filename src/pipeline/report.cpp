@@ -71,6 +71,7 @@ nlohmann::json clip_json(const ClipSummary& c) {
                               ? nlohmann::json{{"base_max", c.base_pairs_max}, {"corrected_max", c.corrected_pairs_max},
                                                {"frames_base", c.frames_base_pairs}, {"frames_corrected", c.frames_corrected_pairs},
                                                {"frames_contact", c.frames_contact}, {"frames_added", c.frames_added},
+                                               {"frames_whole_volume", c.frames_whole_volume},
                                                {"added_reason", c.frames_added.empty() ? nlohmann::json(nullptr)
                                                                                         : nlohmann::json(c.added_reason)}}
                               : nlohmann::json(nullptr)}});

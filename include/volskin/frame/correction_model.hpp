@@ -142,6 +142,13 @@ public:
   const VolumeLayout& layout() const noexcept { return layout_; }
   /// Null when nothing of the part is corrected.
   const VolumeCorrector* corrector() const noexcept { return corrector_.get(); }
+  /// Articulation zones that avoid contact (one method and strength for all, no shape control):
+  /// the same surface with one region per corrected component, as in global mode. The exact rounds
+  /// of contact handling fall back to it when the lowered γ leaves zones short of their targets
+  /// (FramePipeline). Null otherwise.
+  const VolumeCorrector* whole() const noexcept { return whole_.get(); }
+  /// Per region: its component's region in whole() (−1: none).
+  std::span<const std::int32_t> whole_region() const noexcept { return whole_region_; }
   /// Null when no region of the part asks for shape control.
   const ShapeCorrector* shape() const noexcept { return shape_.get(); }
   /// Null when no region of the part avoids contact.
@@ -183,6 +190,10 @@ public:
 
 private:
   CorrectionModel() = default;
+  /// whole(): one region per corrected component of the faces `face_region` labels, for zones
+  /// aimed at pieces that share one method and strength without shape control (else none).
+  void build_whole(const Topology& topology, std::span<const std::int32_t> face_region, const Positions& world_rest,
+                   Method method, const CorrectorOptions& options);
   struct PosedPoint {
     std::array<double, 3> rest{};
     std::vector<std::pair<std::int32_t, double>> joint_weights;  ///< skin joint, mean weight
@@ -199,6 +210,9 @@ private:
   std::vector<ArticulationPiece> pieces_;
   std::vector<std::int32_t> piece_region_;
   std::unique_ptr<VolumeCorrector> corrector_;
+  VolumeLayout whole_layout_;
+  std::unique_ptr<VolumeCorrector> whole_;
+  std::vector<std::int32_t> whole_region_;
   std::unique_ptr<ContactField> contact_;
   std::unique_ptr<ShapeCorrector> shape_;
   bool measure_contact_ = true;

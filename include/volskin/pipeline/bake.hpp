@@ -205,6 +205,9 @@ struct ClipSummary {
   int frames_contact = 0;                ///< frames where contact handling lowered γ
   std::vector<int> frames_added;         ///< frames where the corrected result has pairs the base has not
   std::string added_reason;              ///< why, when frames_added is not empty
+  /// Frames where articulation zones could not keep contact and the whole creature kept its
+  /// volume alone (CorrectionModel::whole; the zones' own volumes are then what that leaves them)
+  std::vector<int> frames_whole_volume;
   double seconds = 0.0;  ///< correction time of the clip's frames, summed (machine-dependent: timing.json)
 };
 

@@ -117,6 +117,9 @@ struct ContactResult {
   int added_pairs = 0;       ///< pairs of the corrected frame the base does not have
   int lowered = 0;           ///< vertices whose γ was lowered (proximity or exact rounds)
   int rounds = 0;            ///< solves after the first one (exact rounds)
+  /// Articulation zones: the last solve kept only the whole creature's volume (CorrectionModel::whole),
+  /// as the lowered γ left zones short of their targets.
+  bool whole = false;
 };
 
 /// A frame of one part as contact handling already decided it (the per-clip plan's last solve of the
