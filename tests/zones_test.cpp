@@ -337,6 +337,22 @@ int written_frames_adding_pairs(const Asset& asset, const Character& character, 
   return adding;
 }
 
+/// The largest change of a clip's correction u = written − skinned between consecutive frames,
+/// over the vertices, fed frame by frame.
+struct FrameChange {
+  Positions last;
+  double largest = 0;
+  void add(const Positions& written, const Positions& skinned) {
+    Positions u;
+    u.resize(written.size());
+    for (std::size_t v = 0; v < u.size(); ++v)
+      u.set(v, {written.x[v] - skinned.x[v], written.y[v] - skinned.y[v], written.z[v] - skinned.z[v]});
+    for (std::size_t v = 0; v < last.size(); ++v)
+      largest = std::max(largest, std::hypot(u.x[v] - last.x[v], u.y[v] - last.y[v], u.z[v] - last.z[v]));
+    last = std::move(u);
+  }
+};
+
 /// The bar an asset's worst articulation (zones, over every clip) meets: at most half of plain LBS's
 /// worst, no further from rest than plain LBS's worst, or neither yet.
 enum class Bar { half_of_lbs, lbs, none };
@@ -382,10 +398,15 @@ void check_articulations(const char* relative, Bar bar, bool adds_no_pairs, doub
     const auto times = frame_times(asset, c, fps);
     BOOST_REQUIRE_EQUAL(zc.samples, static_cast<int>(times.size()));
     std::vector<double> clip_lbs(A, 0.0), clip_global(A, 0.0), clip_zones(A, 0.0);
+    FrameChange zones_change, global_change;
+    double diagonal = 0;  // of the clip's first skinned frame
     for (std::size_t f = 0; f < times.size(); ++f) {
       evaluator.evaluate(&asset.clips[c], times[f]);
       const Positions& lbs = evaluator.welded(0);
       const Positions zones = read_frame(zc, f, part.topology), glob = read_frame(gc, f, part.topology);
+      if (f == 0) diagonal = bounding_diagonal(lbs);
+      zones_change.add(zones, lbs);
+      global_change.add(glob, lbs);
       worst_pc2 = std::max(worst_pc2, std::abs(static_cast<double>(test::reference_volume(zones, whole)) / v0 - 1));
       for (std::size_t a = 0; a < A; ++a) {
         const auto planes = posed_planes(arts[a], evaluator.joints(0));
@@ -398,6 +419,13 @@ void check_articulations(const char* relative, Bar bar, bool adds_no_pairs, doub
         clip_zones[a] = std::max(clip_zones[a], err(zones));
       }
     }
+    // The report's largest change of the correction between consecutive frames is what the caches
+    // hold (their float32 positions: within 1e-5 of the diagonal).
+    BOOST_TEST(std::abs(zones_summary.clips[ci].max_frame_change - zones_change.largest) <= 1e-5 * diagonal);
+    BOOST_TEST(std::abs(global_summary.clips[ci].max_frame_change - global_change.largest) <= 1e-5 * diagonal);
+    BOOST_TEST_MESSAGE(relative << " " << zones_summary.clips[ci].name << ": largest frame-to-frame change of the correction global "
+                                << global_change.largest / diagonal << ", zones " << zones_change.largest / diagonal
+                                << " of the diagonal");
     for (std::size_t a = 0; a < A; ++a) {
       if (!(clip_zones[a] <= clip_lbs[a] + floor)) {
         ++per_clip_failures;

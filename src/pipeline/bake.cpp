@@ -208,6 +208,8 @@ struct FrameOutputs {
   std::vector<AttachedPart> attached;                         ///< parts on corrected skin
   std::vector<std::vector<std::int32_t>> attached_skin;       ///< per attached part: the skin under it (welded)
   std::vector<double> attached_moved;                         ///< [task × attached + k]: its skin's largest correction
+  std::vector<std::vector<std::vector<float>>> moves;         ///< [slot][part]: the frame's correction u (welded × 3)
+  std::vector<std::vector<float>> last_move;                  ///< [part]: u of the frame emitted last
 };
 
 /// Components left as plain LBS that sit on corrected skin: corrected vertices within two of their
@@ -270,6 +272,10 @@ void bake_frame(const Asset& asset, const Character& character, const std::vecto
     const PartFrame frame = worker.pipeline.part(p);
     const Positions& u = *frame.displacement;
     const CorrectionModel& model = models[p];
+    std::vector<float>& move = out.moves[task % out.window][p];
+    move.resize(3 * u.size());
+    for (std::size_t i = 0; i < u.size(); ++i)
+      move[3 * i] = static_cast<float>(u.x[i]), move[3 * i + 1] = static_cast<float>(u.y[i]), move[3 * i + 2] = static_cast<float>(u.z[i]);
     for (std::size_t r = 0; r < model.regions().size(); ++r) {
       double max_u = 0;
       for (const auto v : model.regions()[r].vertices) {
@@ -401,9 +407,22 @@ FrameOutputs prepare_outputs(const Asset& asset, const Character& character, con
 
 /// The frame `task` is done: its PC2 samples go to their clip's caches, in frame order.
 void emit_frame(const Asset& asset, const Character& character, const BakeOptions& options, const BakePlan& plan,
-                std::size_t task, FrameOutputs& out) {
-  if (out.pc2.empty()) return;
+                std::size_t task, FrameOutputs& out, BakeSummary& summary) {
   const auto [ci, f] = plan.task_frame(task);
+  // In task order: how far the correction changed since the clip's previous frame.
+  for (std::size_t p = 0; p < out.last_move.size(); ++p) {
+    const std::vector<float>& move = out.moves[task % out.window][p];
+    std::vector<float>& last = out.last_move[p];
+    double change = 0;
+    if (f > 0 && last.size() == move.size())
+      for (std::size_t i = 0; i < move.size(); i += 3) {
+        const double dx = double(move[i]) - last[i], dy = double(move[i + 1]) - last[i + 1], dz = double(move[i + 2]) - last[i + 2];
+        change = std::max(change, dx * dx + dy * dy + dz * dz);
+      }
+    summary.frame_change[task * out.last_move.size() + p] = std::sqrt(change);
+    last = move;
+  }
+  if (out.pc2.empty()) return;
   const detail::ClipPlan& clip = plan.clips[ci];
   auto& writers = out.pc2[ci];
   for (std::size_t p = 0; p < writers.size(); ++p) {
@@ -504,6 +523,9 @@ BakeSummary bake(const std::filesystem::path& input, const std::filesystem::path
     FrameOutputs out = prepare_outputs(asset, character, plan, input, options, summary.memory, folder);
     find_attached(character, models, out);
     out.attached_moved.assign(plan.tasks * out.attached.size(), 0.0);
+    out.moves.assign(out.window, std::vector<std::vector<float>>(models.size()));
+    out.last_move.assign(models.size(), {});
+    summary.frame_change.assign(plan.tasks * models.size(), 0.0);
     PerThread<Worker> workers([&] { return Worker(asset, character, models); });
     std::size_t done = 0;
     parallel_ordered(
@@ -513,7 +535,7 @@ BakeSummary bake(const std::filesystem::path& input, const std::filesystem::path
         },
         [&](std::size_t task) {
           if (cancelled(options)) return;
-          emit_frame(asset, character, options, plan, task, out);
+          emit_frame(asset, character, options, plan, task, out, summary);
           if (options.progress) options.progress(++done, plan.tasks);
         });
     workers.clear();

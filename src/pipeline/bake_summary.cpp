@@ -171,6 +171,13 @@ ClipSummary summarise_clip(const Asset& asset, const std::vector<CorrectionModel
     s.frames_not_converged += t.not_converged;
     s.frames_step_limited += t.step_limited;
     fold_contact(models, plan, task, f, summary, s);
+    for (std::size_t p = 0; p < models.size() && task * models.size() + p < summary.frame_change.size(); ++p) {
+      const double change = summary.frame_change[task * models.size() + p];
+      if (!(change > s.max_frame_change)) continue;
+      s.max_frame_change = change;
+      s.max_frame_change_fraction = size[p] > 0 ? change / size[p] : 0.0;
+      s.max_frame_change_frame = static_cast<int>(f);
+    }
     if (plan.regions == 0 || t.v0 == 0) continue;
     const double lbs_ratio = t.lbs / t.v0, corrected_ratio = t.corrected / t.v0;
     s.lbs_volume_ratio_min = first ? lbs_ratio : std::min(s.lbs_volume_ratio_min, lbs_ratio);

@@ -64,6 +64,8 @@ nlohmann::json clip_json(const ClipSummary& c) {
                                                                      {"corrected_change", c.max_articulation_corrected_change},
                                                                      {"corrected_articulation", c.worst_corrected_articulation}}},
                          {"max_displacement", c.max_displacement}, {"max_displacement_fraction", c.max_displacement_fraction},
+                         {"max_frame_change",
+                          {{"world", c.max_frame_change}, {"fraction", c.max_frame_change_fraction}, {"frame", c.max_frame_change_frame}}},
                          {"efficiency", {{"max", c.max_efficiency}, {"mean", c.mean_efficiency}}},
                          {"frames_not_converged", c.frames_not_converged}, {"frames_step_limited", c.frames_step_limited},
                          {"self_intersections",

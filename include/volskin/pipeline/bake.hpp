@@ -190,6 +190,13 @@ struct ClipSummary {
   std::string worst_lbs_articulation, worst_corrected_articulation;  ///< (corrected) where the corrected one is
   double max_displacement = 0.0;         ///< world units
   double max_displacement_fraction = 0.0;///< relative to the bind shape's bounding-box diagonal
+  /// The largest change of the correction between consecutive frames: max over frames f ≥ 1 and
+  /// vertices of |u_f − u_{f−1}| (u = corrected − skinned), world units and relative to the bind
+  /// shape's diagonal, and the frame f where it is. A correction that follows the motion changes
+  /// little from frame to frame; a large value is a visible jump (popping) in playback.
+  double max_frame_change = 0.0;
+  double max_frame_change_fraction = 0.0;
+  int max_frame_change_frame = 0;
   double max_efficiency = 0.0;           ///< over frames that moved (1 = the first-order optimum)
   double mean_efficiency = 0.0;  ///< mean over frames that moved
   int frames_not_converged = 0;          ///< frames with a region not at its target (any reason)
@@ -255,6 +262,8 @@ struct BakeSummary {
   std::vector<RegionInfo> regions;  ///< every region of every part
   std::vector<ComponentNote> components;  ///< every welded component of every part
   std::vector<FrameRecord> frames;  ///< per frame and region (frames.csv)
+  /// Per frame and part: max over its vertices of |u_f − u_{f−1}| (0 at a clip's first frame)
+  std::vector<double> frame_change;
   std::vector<ArticulationInfo> articulations;  ///< every articulation piece of every part
   /// Per frame and articulation piece (articulations' order): its volume under the skinning base
   /// and after the correction (world units; NaN when not measured).
