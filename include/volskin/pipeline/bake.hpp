@@ -195,8 +195,8 @@ struct ClipSummary {
   /// shape's diagonal, and the frame f where it is. A correction that follows the motion changes
   /// little from frame to frame; a large value is a visible jump (popping) in playback.
   double max_frame_change = 0.0;
-  double max_frame_change_fraction = 0.0;
-  int max_frame_change_frame = 0;
+  double max_frame_change_fraction = 0.0;  ///< max_frame_change relative to the bind shape's diagonal
+  int max_frame_change_frame = 0;          ///< the frame f where max_frame_change is
   double max_efficiency = 0.0;           ///< over frames that moved (1 = the first-order optimum)
   double mean_efficiency = 0.0;  ///< mean over frames that moved
   int frames_not_converged = 0;          ///< frames with a region not at its target (any reason)
