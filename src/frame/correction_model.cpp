@@ -540,9 +540,10 @@ void CorrectionModel::build_whole(const Topology& topology, std::span<const std:
     face[f] = c;
     whole_region_[static_cast<std::size_t>(r)] = c;
   }
-  whole_layout_ = build_volume_layout(topology.rest, topology.triangles, face, topology.face_component, static_cast<std::size_t>(count));
-  if (!whole_layout_.anchor_component.empty()) return;  // a component's caps need anchors: no fallback
-  whole_ = std::make_unique<VolumeCorrector>(whole_layout_, world_rest, gamma_,
+  const VolumeLayout layout = build_volume_layout(topology.rest, topology.triangles, face, topology.face_component,
+                                                  static_cast<std::size_t>(count));
+  if (!layout.anchor_component.empty()) return;  // a component's caps need anchors: no fallback
+  whole_ = std::make_unique<VolumeCorrector>(layout, world_rest, gamma_,
                                              std::vector<RegionMethod>(static_cast<std::size_t>(count), RegionMethod{method}), options);
 }
 

@@ -13,10 +13,12 @@ struct FramePipeline::Impl {
     Positions corrected, displacement;
     CorrectionResult result;
     VolumeCorrector::ScratchPtr scratch;
-    /// CorrectionModel::whole(): its buffers (made when first used), result and per-region targets
+    /// CorrectionModel::whole(): its buffers (made when first used), result and per-region targets;
+    /// the zones' volumes in this frame's skinning base (measured when first needed: `whole_base`)
     VolumeCorrector::ScratchPtr whole_scratch;
     CorrectionResult whole_result, whole_probe;
-    std::vector<double> whole_targets, whole_strength;
+    std::vector<double> whole_targets, whole_strength, whole_base;
+    bool whole_base_measured = false;
     /// The last exact round's frame while PartSolve::last_resort tries the whole creature's volume
     struct {
       Positions corrected, displacement;
@@ -143,12 +145,6 @@ void copy_positions(const Positions& from, Positions& to) {
   std::copy(from.x.begin(), from.x.end(), to.x.begin());
   std::copy(from.y.begin(), from.y.end(), to.y.begin());
   std::copy(from.z.begin(), from.z.end(), to.z.begin());
-}
-
-/// `to` = `from`, sized as it.
-void copy_to(const Positions& from, Positions& to) {
-  to.resize(from.size());
-  copy_positions(from, to);
 }
 
 /// The skinning base's pairs that count as contact (CorrectionModel::contact_counts): pairs between
@@ -496,8 +492,7 @@ struct PartSolve {
     double worst = 0;
     auto& last = part.pieces.last_volume;
     last.assign(pieces.size(), std::numeric_limits<double>::quiet_NaN());
-    part.pieces.last_at.resize(part.corrected.size());
-    copy_positions(part.corrected, part.pieces.last_at);
+    part.pieces.last_at = part.corrected;
     for (std::size_t a = 0; a < pieces.size(); ++a) {
       if (!std::isfinite(part.pieces.lbs[a])) continue;
       const double v = last[a] = piece_volume(pieces[a], topology, part.corrected, part.pieces.planes[a]);
@@ -680,18 +675,21 @@ struct PartSolve {
     }
     if (!part.whole_scratch) part.whole_scratch = whole->make_scratch();
     copy_positions(base, part.corrected);
-    corrector.correct({.positions = &part.corrected, .anchors = part.anchors, .targets = {}, .origin = origin, .measure_only = true},
-                      *part.scratch, part.whole_probe);
+    if (!part.whole_base_measured) {
+      corrector.correct({.positions = &part.corrected, .anchors = part.anchors, .targets = {}, .origin = origin, .measure_only = true},
+                        *part.scratch, part.whole_probe);
+      part.whole_base = part.whole_probe.volume_before;
+      part.whole_base_measured = true;
+    }
     whole->correct({.positions = &part.corrected, .targets = part.whole_targets, .strength = part.whole_strength, .origin = origin,
                     .displacement = &part.displacement, .gamma = gamma},
                    *part.whole_scratch, part.whole_result);
     if (!reached(part.whole_result)) return false;
-    const std::vector<double> before = part.whole_probe.volume_before;
     corrector.correct({.positions = &part.corrected, .anchors = part.anchors, .targets = {}, .origin = origin, .measure_only = true},
                       *part.scratch, part.whole_probe);
     CorrectionResult& out = part.result;
     out.status.assign(rest.size(), Status::ok);
-    out.volume_before = before;
+    out.volume_before = part.whole_base;
     out.volume_after = part.whole_probe.volume_before;
     out.target = out.volume_after;
     out.shape_limited.clear();
@@ -711,9 +709,9 @@ struct PartSolve {
   void last_resort(const ContactField& contact, FacePairs added) {
     if (!model.whole()) return;
     auto& best = part.last_round;
-    const auto keep = [&](auto& to, const auto& from) {
-      copy_to(from.corrected, to.corrected), copy_to(from.displacement, to.displacement);
-      to.result = from.result, to.contact = from.contact, to.corrected_pairs = from.corrected_pairs, to.scale = from.scale;
+    const auto keep = [](auto& to, const auto& from) {
+      to.corrected = from.corrected, to.displacement = from.displacement, to.result = from.result, to.contact = from.contact;
+      to.corrected_pairs = from.corrected_pairs, to.scale = from.scale;
     };
     keep(best, part);
     std::size_t fewest = added.size();
@@ -728,10 +726,9 @@ struct PartSolve {
       part.contact.added_pairs = static_cast<int>(added.size());
       if (added.size() < fewest) fewest = added.size(), keep(best, part);
     }
-    copy_to(best.corrected, part.corrected), copy_to(best.displacement, part.displacement);
-    part.result = best.result, part.corrected_pairs = best.corrected_pairs, part.scale = best.scale;
+    keep(part, best);
     lower();
-    part.contact = best.contact;
+    part.contact = best.contact;  // lower() recounted `lowered`: the kept solve's figures stand
   }
 
   /// Every region its own target again (shift_missed failed). Returns false. With the aims first,
@@ -831,6 +828,7 @@ void FramePipeline::correct_parts(std::span<const std::vector<double>> rest, con
     model.pose_points(m.evaluator.joints(p), part.anchors, frame.origin);
     part.pieces.measured = part.pieces.active = false;
     part.pieces.last_volume.clear();
+    part.whole_base_measured = false;
     if (usable) frame.begin_pieces(m.evaluator.joints(p));
     const ContactField* contact = usable ? model.contact() : nullptr;
     const ContactScale* from = replay ? &replay->scale : start && !start->scale.empty() ? &start->scale[p] : nullptr;

@@ -210,7 +210,6 @@ private:
   std::vector<ArticulationPiece> pieces_;
   std::vector<std::int32_t> piece_region_;
   std::unique_ptr<VolumeCorrector> corrector_;
-  VolumeLayout whole_layout_;
   std::unique_ptr<VolumeCorrector> whole_;
   std::vector<std::int32_t> whole_region_;
   std::unique_ptr<ContactField> contact_;
