@@ -240,7 +240,7 @@ void check_replays(const Asset& asset, std::size_t clip, const ModelOptions& opt
   for (const double t : frame_times(asset, clip, fps)) {
     std::vector<ContactScale> own;
     solved.proximity(&asset.clips[clip], t, Skinning::lbs, own);
-    const FrameStart plain{.scale = own, .base_pairs = {}, .replay = {}};
+    const FrameStart plain{.scale = own, .base_pairs = {}, .replay = {}, .ramp = {}};
     solved.run(&asset.clips[clip], t, Skinning::lbs, rest, &plain);
     const PartFrame a = solved.part(0);
     ContactReplay last{.scale = {}, .contact = *a.contact};
@@ -248,7 +248,7 @@ void check_replays(const Asset& asset, std::size_t clip, const ModelOptions& opt
       if (a.contact_scale[i] < 1) last.scale.emplace_back(static_cast<std::int32_t>(i), a.contact_scale[i]);
     const std::vector<ContactReplay> replay{last};
     const std::vector<FacePairs> base{*a.base_pairs};
-    const FrameStart start{.scale = own, .base_pairs = base, .replay = replay};
+    const FrameStart start{.scale = own, .base_pairs = base, .replay = replay, .ramp = {}};
     taken.run(&asset.clips[clip], t, Skinning::lbs, rest, &start);
     const PartFrame b = taken.part(0);
     BOOST_TEST_CONTEXT("t = " << t) {

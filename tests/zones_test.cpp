@@ -353,6 +353,28 @@ struct FrameChange {
   }
 };
 
+/// Per clip of the PC2 caches in `dir`: the largest change of the correction between consecutive
+/// frames (FrameChange, the test's own figure from the written float32 positions), over the
+/// diagonal of the clip's first skinned frame.
+std::vector<double> written_frame_changes(const Asset& asset, const Character& character, const fs::path& dir, double fps) {
+  const CharacterPart& part = character.parts.at(0);
+  FrameEvaluator evaluator(asset, character);
+  std::vector<double> out;
+  for (std::size_t c = 0; c < asset.clips.size(); ++c) {
+    const PointCache cache = read_pc2(pc2_file(dir, asset, part, c));
+    const auto times = frame_times(asset, c, fps);
+    FrameChange change;
+    double diagonal = 0;
+    for (std::size_t f = 0; f < times.size(); ++f) {
+      evaluator.evaluate(&asset.clips[c], times[f]);
+      if (f == 0) diagonal = bounding_diagonal(evaluator.welded(0));
+      change.add(read_frame(cache, f, part.topology), evaluator.welded(0));
+    }
+    out.push_back(change.largest / diagonal);
+  }
+  return out;
+}
+
 /// The bar an asset's worst articulation (zones, over every clip) meets: at most half of plain LBS's
 /// worst, no further from rest than plain LBS's worst, or neither yet.
 enum class Bar { half_of_lbs, lbs, none };
@@ -519,6 +541,24 @@ BOOST_AUTO_TEST_CASE(zones_at_30_fps_add_no_pairs) {
     BakeSummary summary;
     const fs::path dir = bake_pc2(*input, asset, "joints-30", {.segment = SegmentMethod::joints}, 30.0, summary, true);
     BOOST_TEST(written_frames_adding_pairs(asset, character, dir, 30.0) == 0, relative);
+    if (std::string(relative) != "khronos/Fox.glb") continue;
+    // The zones' ramp (ModelOptions::zone_ramp): where contact keeps the Fox's shoulder zone short
+    // of its target at the start and end of Run, the frames around give up their share gradually.
+    // Its correction changes less between frames than the same bake with every frame on its own,
+    // measured from both bakes' caches.
+    BakeSummary plain;
+    const fs::path own = bake_pc2(*input, asset, "joints-30-own", {.segment = SegmentMethod::joints, .zone_ramp = 0}, 30.0, plain, true);
+    BOOST_TEST(written_frames_adding_pairs(asset, character, own, 30.0) == 0);
+    const auto ramped = written_frame_changes(asset, character, dir, 30.0), alone = written_frame_changes(asset, character, own, 30.0);
+    std::size_t frames_ramped = 0, frames_alone = 0;
+    for (const auto& clip : summary.clips) frames_ramped += clip.frames_ramped.size();
+    for (const auto& clip : plain.clips) frames_alone += clip.frames_ramped.size();
+    BOOST_TEST(frames_ramped > 0u);
+    BOOST_TEST(frames_alone == 0u);
+    for (std::size_t c = 0; c < ramped.size(); ++c)
+      BOOST_TEST_MESSAGE("Fox " << asset.clips[c].name << " at 30 fps: largest frame-to-frame change, zones ramped " << ramped[c]
+                                << ", every frame on its own " << alone[c] << " of the diagonal");
+    BOOST_TEST(*std::max_element(ramped.begin(), ramped.end()) < 0.9 * *std::max_element(alone.begin(), alone.end()));
   }
 }
 
@@ -776,4 +816,55 @@ BOOST_AUTO_TEST_CASE(a_foot_hanging_from_the_root_is_an_articulation_of_the_bone
   evaluator.evaluate(&ik.clips[0], 1.0);
   const double bent = piece_volume(pieces[0], part.topology, evaluator.welded(0), pose_planes(pieces[0], evaluator.joints(0)));
   BOOST_TEST(std::abs(bent / pieces[0].rest_volume - 1) <= 1e-12);
+}
+
+BOOST_AUTO_TEST_CASE(a_capped_zone_keeps_its_share_and_the_whole_keeps_its_volume) {
+  // The tube bent at b and a little at c; b's zone's change capped at a quarter (FrameStart::ramp,
+  // as the clip plan sets it): the zone reaches a quarter of its own change, the whole creature
+  // stays exact and the deformed zone next to it takes the rest.
+  Asset asset = three_bone_tube();
+  Channel at_c = asset.clips[0].channels[0];
+  for (std::size_t k = 0; k < at_c.times.size(); ++k) {
+    const Eigen::Quaterniond q(Eigen::AngleAxisd(at_c.times[k] * 0.4, Eigen::Vector3d::UnitZ()));
+    std::copy_n(std::array<double, 4>{q.x(), q.y(), q.z(), q.w()}.begin(), 4, at_c.values.begin() + static_cast<std::ptrdiff_t>(4 * k));
+  }
+  asset.clips[0].channels[0].node = 2;
+  asset.clips[0].channels.push_back(at_c);
+  const Character character = build_character(asset);
+  std::vector<std::string> warnings;
+  const auto models = build_models(asset, character, {.segment = SegmentMethod::joints}, warnings);
+  const std::vector<std::vector<double>> rest{models[0].bind_volumes()};
+  const std::size_t R = rest[0].size();
+  BOOST_REQUIRE_GE(R, 2u);
+  FramePipeline pipeline(asset, character, models);
+  pipeline.run(&asset.clips[0], 1.0, Skinning::lbs, rest);
+  const PartFrame free = pipeline.part(0);
+  BOOST_REQUIRE_EQUAL(free.zone_reach.size(), R);
+  const std::vector<double> before = free.result->volume_before, after = free.result->volume_after;
+  std::size_t bent = 0;
+  for (std::size_t r = 0; r < R; ++r) {
+    BOOST_TEST(std::abs(free.zone_reach[r] - 1) <= 1e-9);
+    if (std::abs(after[r] - before[r]) > std::abs(after[bent] - before[bent])) bent = r;
+  }
+  std::vector<ZoneRamp> ramp(1);
+  ramp[0].keep.assign(R, 1.0);
+  ramp[0].keep[bent] = 0.25;
+  const FrameStart start{.scale = {}, .base_pairs = {}, .replay = {}, .ramp = ramp};
+  pipeline.run(&asset.clips[0], 1.0, Skinning::lbs, rest, &start);
+  const PartFrame capped = pipeline.part(0);
+  BOOST_TEST(capped.contact->ramped);
+  BOOST_TEST(std::abs(capped.zone_reach[bent] - 0.25) <= 1e-9);
+  double whole = 0, whole_rest = 0, others = 0;
+  for (std::size_t r = 0; r < R; ++r) {
+    BOOST_TEST(capped.result->volume_before[r] == before[r]);
+    whole += capped.result->volume_after[r], whole_rest += rest[0][r];
+    if (r != bent) others += capped.result->volume_after[r] - after[r];
+  }
+  BOOST_TEST(std::abs(whole / whole_rest - 1) <= 1e-12);
+  const double change = capped.result->volume_after[bent] - before[bent], free_change = after[bent] - before[bent];
+  BOOST_TEST(std::abs(change - 0.25 * free_change) <= 1e-9 * std::abs(free_change));
+  // The others took exactly what the capped zone gave up.
+  BOOST_TEST(std::abs(others - 0.75 * free_change) <= 1e-9 * whole_rest);
+  BOOST_TEST_MESSAGE("tube bent at b, zone " << bent << " capped at 0.25: its change " << change << " (free " << free_change
+                                             << "), the others' " << others << " more");
 }

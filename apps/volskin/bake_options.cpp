@@ -76,6 +76,11 @@ void BakeFlags::add_region_options(CLI::App& cmd) {
   add_choice(cmd, "--contact-scope", contact_scope, {"clip", "frame"},
              "Decide how far contact lowers gamma once per clip (clip: the same for all its frames, smoother "
              "corrections, fewer morph targets) or per frame (frame: less gamma lowered far from contact)");
+  cmd.add_option("--zone-ramp", zone_ramp,
+                 "Articulation zones with contact scope clip: seconds over which the share of its own change a zone "
+                 "keeps may go from none to all, so that where contact keeps a zone short of its target on some "
+                 "frames the correction does not jump between frames (0: every frame on its own)")
+      ->check(CLI::Range(0.0, 3600.0))->capture_default_str();
   add_choice(cmd, "--contact-parts", contact_parts, {"on", "off"},
              "on: intersecting face pairs between a corrected component and the other components of the same mesh "
              "(horns, eyes, teeth, open parts included) count like self-intersections in both contact stages, so the "
@@ -157,6 +162,7 @@ BakeOptions BakeFlags::resolve() const {
   m.measure_contact = !no_intersections;
   m.contact_across_components = contact_parts == "on";
   m.contact_scope = parse_contact_scope(contact_scope);
+  m.zone_ramp = zone_ramp;
   m.corrector.axes_split = parse_axes_split(axes_split);
   m.corrector.max_step = max_step;
   m.open = parse_open_policy(open);

@@ -27,6 +27,7 @@ struct BakeFlags {
   double max_cap = 0.05, max_step = 0.25;
   double contact_distance = 2.0;
   std::string contact_scope = "clip";
+  double zone_ramp = 0.25;
   bool no_intersections = false;
   double tolerance = 1e-4;
   int max_targets = 64;

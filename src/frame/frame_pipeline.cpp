@@ -25,7 +25,7 @@ struct FramePipeline::Impl {
       CorrectionResult result;
       ContactResult contact;
       FacePairs corrected_pairs;
-      std::vector<double> scale;
+      std::vector<double> scale, own;
     } last_round;
     std::vector<std::array<double, 3>> anchors;
     std::vector<double> strength;        ///< per region, for the VolumeCorrector (0 where shape control corrects)
@@ -56,6 +56,7 @@ struct FramePipeline::Impl {
       std::vector<std::uint8_t> inside;            ///< scratch: a piece's vertices inside its planes
       std::vector<double> area;                    ///< per vertex: a third of its faces' area in the base
       std::vector<double> share;                   ///< per piece: its factor on γ in its zone
+      std::vector<double> outside;                 ///< per region: the factor on γ outside its pieces (holds 1)
       /// per region: 0 holds no piece, 1 holds one, 2 holds one and has no movable vertex outside its pieces
       std::vector<std::uint8_t> holds;
       std::vector<std::uint8_t> frame_holds;       ///< holds as begin_pieces found them
@@ -63,6 +64,7 @@ struct FramePipeline::Impl {
       CorrectionResult probe;                      ///< the zones' volumes in the skinning base
       Positions kept, kept_u;                      ///< the aimed solve's positions and moves while the plain one runs
       CorrectionResult kept_result;                ///< and its result
+      std::vector<double> kept_own;                ///< and its own targets (Part::own)
       /// The pieces' volumes piece_errors measured last, and the positions it measured them on: the
       /// report's (`corrected`) when the frame ends there.
       std::vector<double> last_volume;
@@ -71,6 +73,9 @@ struct FramePipeline::Impl {
     std::vector<std::uint8_t> moved;    ///< per face: a vertex of it was displaced
     std::vector<double> shift;          ///< per region: what contact moved onto its target (shift_missed)
     std::vector<double> shifted_targets;  ///< per region: the plain solve's targets with the shift
+    /// Articulation zones: per region, the target its last zones solve set before any cap or shift
+    /// (`own`), and the share of that change the frame's final solve reached (`reach`: zone_reach).
+    std::vector<double> own, reach;
     /// The pairs of regions that share a face (shift_missed), found once: the labels are the model's.
     std::vector<std::pair<std::int32_t, std::int32_t>> borders;
     ContactResult contact;
@@ -314,6 +319,7 @@ struct PartSolve {
   bool shifted = false;                ///< part.shift is added to every target (shift_missed)
   bool may_shift = false;              ///< solves of the exact rounds: articulation zones' missed targets may shift
   bool aims_first = false;             ///< an aim a zone misses is left for shift_missed, not solved plain
+  std::span<const double> cap{};       ///< per region: the share of its own change a zone keeps (ZoneRamp::keep); empty: all
 
   /// γ = the model's times the contact factors.
   void lower() {
@@ -388,11 +394,13 @@ struct PartSolve {
 
   /// Zones aimed at their pieces, from the skinning base: a zone that holds pieces aims at its
   /// volume in the base plus what its pieces lost there (times its ratio: how much the zone's
-  /// volume changes per change of its pieces, measured after a first solve), moving only the
-  /// vertices inside its pieces, by √γ (the piece's skin bulges as a whole rather than at its most
-  /// blended ring) times each piece's share (all of its vertices by γ when those cannot carry the
-  /// change alone); the deformed zones without pieces share, by rest volume, what keeps the whole
-  /// at its target (none deformed, or an aim some zone cannot reach: every zone its own target).
+  /// volume changes per change of its pieces, measured after a first solve), moving the vertices
+  /// inside its pieces, by √γ (the piece's skin bulges as a whole rather than at its most blended
+  /// ring) times each piece's share, and its other vertices by γ times what the pieces that can
+  /// move leave of the change (piece_shares; all of them by γ when a first solve misses); the
+  /// deformed zones without pieces share, by rest volume, what keeps the whole at its target (none
+  /// deformed, or an aim some zone cannot reach: every zone its own target). Under the clip's ramp
+  /// (`cap`) a zone keeps only a share of that change (cap_targets).
   void solve_by_pieces() {
     auto& pf = part.pieces;
     const std::span<const double> g = gamma.empty() ? model.gamma() : gamma;
@@ -414,7 +422,7 @@ struct PartSolve {
         if (r < 0) continue;
         const auto h = pf.holds[static_cast<std::size_t>(r)];
         if (h != 0 && pf.piece_of[v] >= 0) pf.gamma[v] = std::sqrt(g[v]) * pf.share[static_cast<std::size_t>(pf.piece_of[v])];
-        else if (h != 1) pf.gamma[v] = g[v];
+        else pf.gamma[v] = h == 1 ? g[v] * pf.outside[static_cast<std::size_t>(r)] : g[v];
       }
       pf.targets.assign(rest.begin(), rest.end());
       double left = 0, changed = 0;
@@ -435,6 +443,7 @@ struct PartSolve {
         for (std::size_t r = 0; r < R; ++r)
           if (!pf.holds[r] && deformed(r)) pf.targets[r] += left * std::abs(rest[r]) / changed / part.strength[r];
       }
+      cap_targets(pf.targets);
       for (std::size_t r = 0; shifted && r < R; ++r) pf.targets[r] += shift_of(r);
       copy_positions(base, part.corrected);
       corrector.correct({.positions = &part.corrected, .anchors = part.anchors, .targets = pf.targets, .strength = part.strength,
@@ -464,22 +473,26 @@ struct PartSolve {
     copy_positions(part.corrected, pf.kept);
     copy_positions(part.displacement, pf.kept_u);
     std::swap(pf.kept_result, part.result);
+    pf.kept_own = part.own;
     solve_plain();
     if (piece_errors().second <= aimed) return;
     copy_positions(pf.kept, part.corrected);
     copy_positions(pf.kept_u, part.displacement);
     std::swap(pf.kept_result, part.result);
+    std::swap(pf.kept_own, part.own);
   }
 
   /// Every region its own target, from the skinning base, with the frame's γ.
   void solve_plain() {
-    copy_positions(base, part.corrected);
-    if (shifted) {
-      part.shifted_targets.resize(rest.size());
-      for (std::size_t r = 0; r < rest.size(); ++r) part.shifted_targets[r] = rest[r] + shift_of(r);
+    const bool own = !measure_only && !model.pieces().empty();
+    if (shifted || own) {
+      part.shifted_targets.assign(rest.begin(), rest.end());
+      if (own) cap_targets(part.shifted_targets);
+      for (std::size_t r = 0; shifted && r < rest.size(); ++r) part.shifted_targets[r] += shift_of(r);
     }
+    copy_positions(base, part.corrected);
     corrector.correct({.positions = &part.corrected, .anchors = part.anchors,
-                       .targets = shifted ? std::span<const double>(part.shifted_targets) : rest, .strength = part.strength,
+                       .targets = shifted || own ? std::span<const double>(part.shifted_targets) : rest, .strength = part.strength,
                        .origin = origin, .displacement = &part.displacement, .gamma = gamma, .measure_only = measure_only},
                       *part.scratch, part.result);
   }
@@ -504,20 +517,35 @@ struct PartSolve {
 
   /// Per piece, its factor on γ inside its zone: a zone that holds several pieces gives each a share
   /// of its change in proportion to what that piece lost (first order: what it lost over the
-  /// γ-weighted area that can move it), the largest factor 1; a piece that changed the other way
-  /// from its zone's total gets 0 (it keeps its skinned volume).
+  /// γ-weighted area that can move it); a piece that changed the other way from its zone's total
+  /// gets 0 (it keeps its skinned volume). What the pieces that can move do not carry of the zone's
+  /// change (pieces whose skin cannot move) goes, the same way, to the zone's vertices outside its
+  /// pieces (`outside`: their factor on γ), so a piece that lost little is not made to carry
+  /// another's loss. The largest factor of a zone is 1.
   void piece_shares(std::span<const double> g, std::span<const double> lost) {
     auto& pf = part.pieces;
     const auto pieces = model.pieces();
-    std::vector<double> reach(pieces.size(), 0.0), largest(rest.size(), 0.0);
-    for (std::size_t v = 0; v < base.size(); ++v)
+    const auto region = model.vertex_region();
+    const std::size_t R = rest.size();
+    std::vector<double> reach(pieces.size(), 0.0), largest(R, 0.0), carried(R, 0.0), outside(R, 0.0);
+    for (std::size_t v = 0; v < base.size(); ++v) {
       if (pf.piece_of[v] >= 0) reach[static_cast<std::size_t>(pf.piece_of[v])] += std::sqrt(g[v]) * pf.area[v];
+      else if (region[v] >= 0) outside[static_cast<std::size_t>(region[v])] += g[v] * pf.area[v];
+    }
     pf.share.assign(pieces.size(), 0.0);
     for (std::size_t a = 0; a < pieces.size(); ++a) {
       const auto z = static_cast<std::size_t>(model.piece_region()[a]);
       const double need = std::isfinite(pf.lbs[a]) ? pieces[a].rest_volume - pf.lbs[a] : 0.0;
-      if (reach[a] > 0 && need * lost[z] > 0) pf.share[a] = std::abs(need) / reach[a];
+      if (reach[a] > 0 && need * lost[z] > 0) pf.share[a] = std::abs(need) / reach[a], carried[z] += need;
       largest[z] = std::max(largest[z], pf.share[a]);
+    }
+    pf.outside.assign(R, 0.0);
+    for (std::size_t z = 0; z < R; ++z) {
+      const double left = lost[z] - carried[z];
+      if (!(left * lost[z] > 0) || !(outside[z] > 0)) continue;
+      pf.outside[z] = std::abs(left) / outside[z];
+      largest[z] = std::max(largest[z], pf.outside[z]);
+      pf.outside[z] /= largest[z];
     }
     for (std::size_t a = 0; a < pieces.size(); ++a) {
       const auto z = static_cast<std::size_t>(model.piece_region()[a]);
@@ -578,14 +606,14 @@ struct PartSolve {
         if (limited[static_cast<std::size_t>(a)]) near[static_cast<std::size_t>(b)] = 1;
         if (limited[static_cast<std::size_t>(b)]) near[static_cast<std::size_t>(a)] = 1;
       }
-      // Takers: regions next to the missed ones before the others, zones without pieces (their aim
-      // is their pieces) before those with.
+      // Takers: regions next to the missed ones before the others (the volume stays near where it
+      // was lost), and among each, zones without pieces (their aim is their pieces) before those with.
       double moved_on = 0;
       for (std::size_t r = 0; r < R; ++r)
         if (limited[r]) moved_on -= part.shift[r];
       const auto takes = [&](std::size_t r, int tier) {
         const bool free = !part.pieces.active || !part.pieces.holds[r];
-        return deformed(r) && (tier % 2 == 1 || near[r]) && (tier >= 2 || free);
+        return deformed(r) && (tier >= 2 || near[r]) && (tier % 2 == 1 || free);
       };
       double weight = 0;
       int tier = 0;
@@ -653,6 +681,72 @@ struct PartSolve {
     return part.strength[r] > 0 && std::abs(rest[r] - before[r]) > 1e-9 * std::abs(rest[r]);
   }
 
+  /// Articulation zones: keeps `t` as the regions' own targets (part.own) and, under the clip's ramp
+  /// (`cap`), keeps a capped region at B + c (t − B) of its volume B in the skinning base; what the
+  /// capped regions leave goes by rest volume to the deformed ones that are not capped (those next to
+  /// a capped one first, zones without pieces before those with), so the whole keeps its target.
+  /// With no such region the targets stay as they were.
+  void cap_targets(std::vector<double>& t) {
+    if (measure_only || model.pieces().empty()) return;
+    part.own = t;
+    if (cap.empty()) return;
+    const std::size_t R = rest.size();
+    const std::vector<double>& before = base_volumes();
+    std::vector<std::uint8_t> capped(R, 0), near(R, 0);
+    double left = 0;
+    for (std::size_t r = 0; r < R; ++r)
+      if (cap[r] < 1 && part.strength[r] > 0) capped[r] = 1, left += part.strength[r] * (1 - cap[r]) * (t[r] - before[r]);
+    for (const auto& [a, b] : region_borders()) {
+      if (capped[static_cast<std::size_t>(a)]) near[static_cast<std::size_t>(b)] = 1;
+      if (capped[static_cast<std::size_t>(b)]) near[static_cast<std::size_t>(a)] = 1;
+    }
+    const auto takes = [&](std::size_t r, int tier) {
+      const bool free = !part.pieces.active || !part.pieces.holds[r];
+      return !capped[r] && zone_deformed(r, before) && (tier >= 2 || near[r]) && (tier % 2 == 1 || free);
+    };
+    double weight = 0;
+    int tier = 0;
+    for (; tier < 4 && !(weight > 0); ++tier) {
+      weight = 0;
+      for (std::size_t r = 0; r < R; ++r) weight += takes(r, tier) ? std::abs(rest[r]) : 0.0;
+    }
+    if (!(weight > 0) || !std::isfinite(left)) return;
+    --tier;
+    for (std::size_t r = 0; r < R; ++r) {
+      if (capped[r]) t[r] = before[r] + cap[r] * (t[r] - before[r]);
+      else if (takes(r, tier)) t[r] += left * std::abs(rest[r]) / weight / part.strength[r];
+    }
+  }
+
+  /// The regions' volumes in this frame's skinning base, measured once per frame.
+  const std::vector<double>& base_volumes() {
+    if (!part.whole_base_measured) {
+      copy_positions(base, part.corrected);
+      corrector.correct({.positions = &part.corrected, .anchors = part.anchors, .targets = {}, .origin = origin, .measure_only = true},
+                        *part.scratch, part.whole_probe);
+      part.whole_base = part.whole_probe.volume_before;
+      part.whole_base_measured = true;
+    }
+    return part.whole_base;
+  }
+
+  /// Articulation zones, after the frame's last solve: per region, the share of its own change
+  /// (part.own, from the skinning base, times its strength) the result reached, in [0, 1]; 1 where it
+  /// asked for none.
+  void record_reach() {
+    part.reach.clear();
+    const std::size_t R = rest.size();
+    const CorrectionResult& out = part.result;
+    if (measure_only || model.pieces().empty() || part.own.size() != R || out.volume_after.size() != R) return;
+    part.reach.assign(R, 1.0);
+    if (part.contact.whole) return;  // the zones' volumes are what the whole creature's solve left
+    for (std::size_t r = 0; r < R; ++r) {
+      const double want = part.strength[r] * (part.own[r] - out.volume_before[r]);
+      const double got = out.volume_after[r] - out.volume_before[r];
+      if (std::abs(want) > 1e-6 * std::abs(rest[r]) && std::isfinite(got)) part.reach[r] = std::clamp(got / want, 0.0, 1.0);
+    }
+  }
+
   /// What the shift adds to region r's volume to aim at (the corrector aims at V + S (that − V), so
   /// the shift of its target is divided by the region's strength S).
   double shift_of(std::size_t r) const { return part.strength[r] > 0 ? part.shift[r] / part.strength[r] : 0.0; }
@@ -674,13 +768,8 @@ struct PartSolve {
       part.whole_strength[static_cast<std::size_t>(map[r])] = part.strength[r];
     }
     if (!part.whole_scratch) part.whole_scratch = whole->make_scratch();
+    base_volumes();
     copy_positions(base, part.corrected);
-    if (!part.whole_base_measured) {
-      corrector.correct({.positions = &part.corrected, .anchors = part.anchors, .targets = {}, .origin = origin, .measure_only = true},
-                        *part.scratch, part.whole_probe);
-      part.whole_base = part.whole_probe.volume_before;
-      part.whole_base_measured = true;
-    }
     whole->correct({.positions = &part.corrected, .targets = part.whole_targets, .strength = part.whole_strength, .origin = origin,
                     .displacement = &part.displacement, .gamma = gamma},
                    *part.whole_scratch, part.whole_result);
@@ -711,7 +800,7 @@ struct PartSolve {
     auto& best = part.last_round;
     const auto keep = [](auto& to, const auto& from) {
       to.corrected = from.corrected, to.displacement = from.displacement, to.result = from.result, to.contact = from.contact;
-      to.corrected_pairs = from.corrected_pairs, to.scale = from.scale;
+      to.corrected_pairs = from.corrected_pairs, to.scale = from.scale, to.own = from.own;
     };
     keep(best, part);
     std::size_t fewest = added.size();
@@ -809,6 +898,7 @@ void FramePipeline::correct_parts(std::span<const std::vector<double>> rest, con
     const Topology& topology = m.character.parts[p].topology;
     const Positions& base = m.evaluator.welded(p);
     part.contact = {};
+    part.reach.clear();
     // Already solved and checked (the clip plan's last solve of this frame): its factors, one solve.
     const ContactReplay* replay = start && !start->replay.empty() ? &start->replay[p] : nullptr;
     const VolumeCorrector* corrector = model.corrector();
@@ -833,6 +923,8 @@ void FramePipeline::correct_parts(std::span<const std::vector<double>> rest, con
     const ContactField* contact = usable ? model.contact() : nullptr;
     const ContactScale* from = replay ? &replay->scale : start && !start->scale.empty() ? &start->scale[p] : nullptr;
     if (contact && start_factors(part, *contact, from, base)) frame.lower();
+    if (start && p < start->ramp.size()) frame.cap = start->ramp[p].keep;
+    part.contact.ramped = !frame.cap.empty();
     frame.may_shift = replay && replay->contact.rounds > 0;  // a replay solves as the frame's last round did
     // A replay of a frame whose last solve kept the whole creature's volume solves that way again.
     if (replay && replay->contact.whole ? !frame.solve_whole() : !frame.solve_to_target()) contact = nullptr;
@@ -841,7 +933,10 @@ void FramePipeline::correct_parts(std::span<const std::vector<double>> rest, con
       part.contact = replay->contact;
       continue;
     }
-    if (!measure) continue;
+    if (!measure) {
+      frame.record_reach();
+      continue;
+    }
     // The exact check: pairs the correction added get γ = 0 around them and the frame is solved again.
     for (int round = 0;; ++round) {
       if (round == 0) finish_base(part, model, topology, base, &part.corrected);
@@ -860,6 +955,7 @@ void FramePipeline::correct_parts(std::span<const std::vector<double>> rest, con
       ++part.contact.rounds;
       if (!frame.solve_to_target()) contact = nullptr;  // measured once more below, then reported
     }
+    frame.record_reach();
   }
 }
 
@@ -868,7 +964,7 @@ PartFrame FramePipeline::part(std::size_t p) const {
   const bool pieces = part.pieces.measured;
   return {&impl_->evaluator.welded(p), &part.corrected, &part.displacement, &part.result, part.result.target, part.ran,
           &part.contact, part.scale, &part.base_pairs, pieces ? std::span<const double>(part.pieces.lbs) : std::span<const double>{},
-          pieces ? std::span<const double>(part.pieces.corrected) : std::span<const double>{}};
+          pieces ? std::span<const double>(part.pieces.corrected) : std::span<const double>{}, part.reach};
 }
 
 FrameEvaluator& FramePipeline::evaluator() { return impl_->evaluator; }

@@ -22,9 +22,12 @@ struct ClipPlan {
   /// [frame][part]: the frame as the plan's last solve of it left it, when that solve started from
   /// `contact` (else empty: the frame is solved and checked again).
   std::vector<std::vector<ContactReplay>> replay;
+  /// [frame][part]: the zones' ramp (FrameStart::ramp), empty where none.
+  std::vector<std::vector<ZoneRamp>> ramp;
   FrameStart start(std::size_t frame) const {
     return {contact, base_pairs.empty() ? std::span<const FacePairs>{} : std::span<const FacePairs>(base_pairs[frame]),
-            replay.empty() ? std::span<const ContactReplay>{} : std::span<const ContactReplay>(replay[frame])};
+            replay.empty() ? std::span<const ContactReplay>{} : std::span<const ContactReplay>(replay[frame]),
+            ramp.empty() ? std::span<const ZoneRamp>{} : std::span<const ZoneRamp>(ramp[frame])};
   }
 };
 

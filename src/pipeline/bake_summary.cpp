@@ -92,7 +92,7 @@ FrameTotals fold_region_records(const BakePlan& plan, const std::vector<double>&
 void fold_contact(const std::vector<CorrectionModel>& models, const BakePlan& plan, std::size_t task, std::size_t f,
                   const BakeSummary& summary, ClipSummary& s) {
   int base_pairs = 0, corrected_pairs = 0;
-  bool added = false, contact = false, contact_off = false, whole = false;
+  bool added = false, contact = false, contact_off = false, whole = false, ramped = false;
   for (std::size_t p = 0; p < models.size(); ++p) {
     if (models[p].regions().empty()) continue;
     const ContactResult& c = summary.frames[task * plan.regions + plan.region_offset[p]].contact;
@@ -102,6 +102,7 @@ void fold_contact(const std::vector<CorrectionModel>& models, const BakePlan& pl
     added = added || c.added_pairs > 0;
     contact = contact || c.lowered > 0;
     whole = whole || c.whole;
+    ramped = ramped || c.ramped;
     contact_off = contact_off || (c.added_pairs > 0 && !models[p].contact());
   }
   s.base_pairs_max = std::max(s.base_pairs_max, base_pairs);
@@ -110,6 +111,7 @@ void fold_contact(const std::vector<CorrectionModel>& models, const BakePlan& pl
   s.frames_corrected_pairs += corrected_pairs > 0;
   s.frames_contact += contact;
   if (whole) s.frames_whole_volume.push_back(static_cast<int>(f));
+  if (ramped) s.frames_ramped.push_back(static_cast<int>(f));
   if (added) {
     s.frames_added.push_back(static_cast<int>(f));
     s.added_reason = contact_off ? "contact handling is off"

@@ -61,6 +61,49 @@ bool keep_last_solve(const PartFrame& frame, const ContactScale& clip_factors, s
   return true;
 }
 
+/// The largest envelope under `c` (per frame, at `times`) that changes by at most (time between
+/// frames) / ramp from one frame to the next.
+void envelope(std::vector<double>& c, std::span<const double> times, double ramp) {
+  for (std::size_t f = 1; f < c.size(); ++f) c[f] = std::min(c[f], c[f - 1] + std::abs(times[f] - times[f - 1]) / ramp);
+  for (std::size_t f = c.size() - 1; f-- > 0;) c[f] = std::min(c[f], c[f + 1] + std::abs(times[f + 1] - times[f]) / ramp);
+}
+
+/// Articulation zones (ModelOptions::zone_ramp): per clip, part and zone, the share of its own change
+/// a frame keeps is at most what the frame reached itself (`own`, [task][part]: PartFrame::zone_reach)
+/// and changes by at most (time between frames) / ramp from one frame to the next. The frames where
+/// that lowers it below 1 get the ramp and are solved again by the bake (`fresh` cleared).
+void ramp_zones(const std::vector<std::vector<ZoneRamp>>& own, double ramp, detail::BakePlan& plan,
+                std::vector<std::uint8_t>& fresh) {
+  if (!(ramp > 0)) return;
+  for (detail::ClipPlan& clip : plan.clips) {
+    const std::size_t F = clip.times.size();
+    clip.ramp.assign(F, {});
+    bool any = false;
+    const std::size_t parts = F > 0 ? own[clip.first_task].size() : 0;
+    for (std::size_t p = 0; p < parts; ++p) {
+      std::size_t R = 0;
+      for (std::size_t f = 0; f < F; ++f) R = std::max(R, own[clip.first_task + f][p].keep.size());
+      std::vector<double> c(F);
+      for (std::size_t r = 0; r < R; ++r) {
+        for (std::size_t f = 0; f < F; ++f) {
+          const auto& mine = own[clip.first_task + f][p].keep;
+          c[f] = r < mine.size() ? mine[r] : 1.0;
+        }
+        envelope(c, clip.times, ramp);
+        for (std::size_t f = 0; f < F; ++f) {
+          if (!(c[f] < 1 - 1e-9)) continue;
+          auto& frame = clip.ramp[f];
+          frame.resize(parts);
+          frame[p].keep.resize(R, 1.0);
+          frame[p].keep[r] = c[f];
+          fresh[clip.first_task + f] = 0, any = true;
+        }
+      }
+    }
+    if (!any) clip.ramp.clear();
+  }
+}
+
 } // namespace
 
 void detail::plan_contact(const Asset& asset, const Character& character, const std::vector<CorrectionModel>& models,
@@ -90,6 +133,7 @@ void detail::plan_contact(const Asset& asset, const Character& character, const 
   // started from the clip's factors as they are now.
   std::vector<std::vector<ContactReplay>> replay(plan.tasks);
   std::vector<std::uint8_t> fresh(plan.tasks, 0);
+  std::vector<std::vector<ZoneRamp>> zones(plan.tasks);  // [task][part]: PartFrame::zone_reach
   for (int pass = 0; pass < options.model.contact_clip_passes; ++pass) {
     std::vector<std::uint8_t> rounds(plan.tasks, 0);
     parallel_for_each(plan.tasks, [&](std::size_t task) {
@@ -101,11 +145,15 @@ void detail::plan_contact(const Asset& asset, const Character& character, const 
       frames.run(clip_of(task), time_of(task), options.skinning, clip.rest, &start);
       if (pass == 0) base_pairs[task].resize(parts);
       replay[task].resize(parts);
+      zones[task].resize(parts);
       fresh[task] = 1;
-      for (std::size_t p = 0; p < parts; ++p)
+      for (std::size_t p = 0; p < parts; ++p) {
+        const PartFrame part = frames.part(p);
+        zones[task][p] = {{part.zone_reach.begin(), part.zone_reach.end()}};
         if (keep_last_solve(frames.part(p), clip.contact[p], models[p].gamma(), pass == 0 ? &base_pairs[task][p] : nullptr,
                             replay[task][p], own[task][p]))
           rounds[task] = 1;
+      }
     });
     if (pass == 0)
       for (ClipPlan& clip : plan.clips)
@@ -116,6 +164,7 @@ void detail::plan_contact(const Asset& asset, const Character& character, const 
     for (std::size_t task = 0; task < plan.tasks; ++task)
       if (solve[task]) fresh[task] = 0;
   }
+  ramp_zones(zones, options.model.zone_ramp, plan, fresh);
   // The bake starts every frame from its clip's factors: a frame whose last solve did too is taken
   // from the plan as it is (the same solve, without its exact check).
   for (std::size_t task = 0; task < plan.tasks; ++task)

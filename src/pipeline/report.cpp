@@ -25,7 +25,7 @@ nlohmann::json bake_options_json(const BakeOptions& o) {
           {"open", to_string(m.open)},
           {"max_cap_fraction", m.max_cap_fraction},
           {"contact", {{"rounds", m.contact_rounds}, {"rings", m.contact_rings}, {"measure", m.measure_contact},
-                       {"scope", to_string(m.contact_scope)}, {"clip_passes", m.contact_clip_passes},
+                       {"scope", to_string(m.contact_scope)}, {"clip_passes", m.contact_clip_passes}, {"zone_ramp", m.zone_ramp},
                        {"across_components", m.contact_across_components}}},
           {"clips", o.clips},
           {"segment", m.segment ? nlohmann::json(*m.segment == SegmentMethod::bones ? "bones" : *m.segment == SegmentMethod::sdf ? "sdf" : "joints") : nlohmann::json(nullptr)},
@@ -74,6 +74,7 @@ nlohmann::json clip_json(const ClipSummary& c) {
                                                {"frames_base", c.frames_base_pairs}, {"frames_corrected", c.frames_corrected_pairs},
                                                {"frames_contact", c.frames_contact}, {"frames_added", c.frames_added},
                                                {"frames_whole_volume", c.frames_whole_volume},
+                                               {"frames_ramped", c.frames_ramped},
                                                {"added_reason", c.frames_added.empty() ? nlohmann::json(nullptr)
                                                                                         : nlohmann::json(c.added_reason)}}
                               : nlohmann::json(nullptr)}});

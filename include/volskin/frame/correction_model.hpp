@@ -60,6 +60,11 @@ struct ModelOptions {
   int contact_rings = 2;                   ///< ramp of γ around faces the correction made intersect
   ContactScope contact_scope = ContactScope::clip;  ///< γ lowered per clip or per frame (contact.hpp)
   int contact_clip_passes = 4;             ///< scope clip: at most this many solves of a clip before the bake's own
+  /// Articulation zones, contact scope clip (`--zone-ramp`): the seconds over which the share of its
+  /// own change a zone keeps may go from none to all. Where contact leaves a zone short of its target
+  /// on some frames, its neighbouring frames give up their share gradually, so the correction does
+  /// not jump between frames. 0: every frame on its own.
+  double zone_ramp = 0.25;
   /// Measure self-intersecting face pairs of every frame (base and corrected) even where contact is
   /// off; contact avoid always measures them.
   bool measure_contact = true;
@@ -247,6 +252,16 @@ struct PartFrame {
   /// frame was not corrected.
   std::span<const double> piece_lbs;
   std::span<const double> piece_corrected;  ///< the same after the correction
+  /// Articulation zones: per region, the share (in [0, 1]) of its own change (its target before any
+  /// shift to other zones) the frame's last solve reached; empty for other models.
+  std::span<const double> zone_reach;
+};
+
+/// Articulation zones under their clip's ramp (ModelOptions::zone_ramp).
+struct ZoneRamp {
+  /// Per region (empty: all 1): the share of its own change a zone keeps; what it gives up goes to
+  /// other zones.
+  std::vector<double> keep;
 };
 
 /// The vertices of one part whose γ contact handling lowers and their factors (in [0, 1)), by vertex.
@@ -257,6 +272,8 @@ struct FrameStart {
   std::span<const ContactScale> scale;    ///< per part: the clip's factors, instead of the frame's own proximity
   std::span<const FacePairs> base_pairs;  ///< per part: the base's intersecting pairs when already measured; empty: measure
   std::span<const ContactReplay> replay;  ///< per part: the frame as already solved and checked; empty: solve and check
+  /// Per part (empty: none): its zones' ramp in this frame (ModelOptions::zone_ramp).
+  std::span<const ZoneRamp> ramp;
 };
 
 /// Skins, corrects and measures frames of one character; one instance per thread (buffers allocated

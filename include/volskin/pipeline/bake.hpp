@@ -215,6 +215,9 @@ struct ClipSummary {
   /// Frames where articulation zones could not keep contact and the whole creature kept its
   /// volume alone (CorrectionModel::whole; the zones' own volumes are then what that leaves them)
   std::vector<int> frames_whole_volume;
+  /// Frames solved under the clip's zone ramp (ModelOptions::zone_ramp): some zone kept only a share
+  /// of its own change, because contact kept it (or a frame near it) short of its target
+  std::vector<int> frames_ramped;
   double seconds = 0.0;  ///< correction time of the clip's frames, summed (machine-dependent: timing.json)
 };
 

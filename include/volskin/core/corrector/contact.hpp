@@ -120,6 +120,9 @@ struct ContactResult {
   /// Articulation zones: the last solve kept only the whole creature's volume (CorrectionModel::whole),
   /// as the lowered γ left zones short of their targets.
   bool whole = false;
+  /// Articulation zones: the frame was solved under its clip's ramp (FrameStart::caps): some zone
+  /// kept only a share of its own change, the rest went to other zones.
+  bool ramped = false;
 };
 
 /// A frame of one part as contact handling already decided it (the per-clip plan's last solve of the
