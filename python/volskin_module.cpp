@@ -41,6 +41,7 @@ struct Cli {
     app::add_segment_command(app, exit_code);
     app::add_bake_command(app, exit_code);
     app::add_batch_command(app, exit_code);
+    app::require_finite_numbers(app);
   }
 };
 

@@ -47,6 +47,17 @@ BOOST_AUTO_TEST_CASE(bad_input_is_one_line_with_exit_code_2) {
   BOOST_TEST(run("info " + (dir / "garbage.glb").string(), out) == 2);
   BOOST_TEST(lines(out) == 1u);
   BOOST_TEST(run("bake " + (dir / "garbage.glb").string() + " -o " + (dir / "out").string() + " --format obj", out) == 2);
+  // A number that is not finite is refused by every floating-point option, before any file is read
+  // (range checks alone let NaN through).
+  for (const std::string option : {"--strength nan", "--max-step NaN", "--gamma-floor nan", "--tolerance inf",
+                                   "--zone-ramp nan", "--contact-distance -inf"}) {
+    BOOST_TEST(run("bake " + (dir / "garbage.glb").string() + " -o " + (dir / "out").string() + " " + option, out) == 2, option);
+    BOOST_TEST(out.find(option.substr(0, option.find(' ')) + ":") != std::string::npos, option << ": " << out);
+    if (option.find("nan") != std::string::npos || option.find("NaN") != std::string::npos)
+      BOOST_TEST(out.find("not a finite number") != std::string::npos, option << ": " << out);
+    BOOST_TEST(lines(out) == 1u);
+  }
+  BOOST_TEST(!fs::exists(dir / "out"));
   fs::remove_all(dir);
 }
 

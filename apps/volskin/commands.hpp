@@ -50,4 +50,9 @@ void add_preview_command(CLI::App& app, int& exit_code);
 void add_synth_command(CLI::App& app, int& exit_code);
 void add_subdivide_command(CLI::App& app, int& exit_code);
 
+/// Every floating-point option of `app` and its subcommands (CLI11 type FLOAT) refuses a value
+/// that is not a finite number (nan, inf): range checks alone let NaN through. Call after the
+/// commands are added.
+void require_finite_numbers(CLI::App& app);
+
 } // namespace volskin::app

@@ -22,6 +22,7 @@ int main(int argc, char** argv) {
   volskin::app::add_preview_command(app, exit_code);
   volskin::app::add_synth_command(app, exit_code);
   volskin::app::add_subdivide_command(app, exit_code);
+  volskin::app::require_finite_numbers(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
