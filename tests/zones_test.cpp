@@ -529,10 +529,10 @@ BOOST_AUTO_TEST_CASE(fox_articulations_keep_their_volume) { check_articulations(
 // over its frames) and so do the frames where the zones' exact rounds cannot keep contact: there
 // the whole creature keeps its volume alone (CorrectionModel::whole). No written frame of any clip
 // adds pairs, measured from the PC2 caches (before that fallback: four frames of the Fox's Run,
-// one of the Horse's Death, five of the T-Rex's Death). The Horse and the T-Rex in the release leg
-// only (770 and 277 frames, two exact checks each).
+// one of the Horse's Death, five of the T-Rex's Death). The Horse, the Wolf and the T-Rex in the
+// release leg only (770, 633 and 277 frames, two exact checks each).
 BOOST_AUTO_TEST_CASE(zones_at_30_fps_add_no_pairs) {
-  for (const char* relative : {"khronos/Fox.glb", "quaternius/Horse.glb", "quaternius/Trex.glb"}) {
+  for (const char* relative : {"khronos/Fox.glb", "quaternius/Horse.glb", "quaternius/Wolf.glb", "quaternius/Trex.glb"}) {
     if (test::quick() && std::string(relative) != "khronos/Fox.glb") continue;
     const auto input = test::shared_asset(relative);
     if (!input) return;
