@@ -586,10 +586,8 @@ struct PartSolve {
   /// frame is solved as before the shift.
   bool shift_missed() {
     const std::size_t R = rest.size();
-    std::vector<std::uint8_t> limited(R, 0), near(R, 0);
+    std::vector<std::uint8_t> limited(R, 0);
     part.shift.assign(R, 0.0);
-    const auto deformed = [&](std::size_t r) { return !limited[r] && zone_deformed(r, part.result.volume_before); };
-    const auto& borders = region_borders();
     for (int round = 0; round < 4; ++round) {
       if (!mark_missed(limited)) return unshift();
       const auto& result = part.result;
@@ -601,35 +599,46 @@ struct PartSolve {
         part.shift[r] = result.volume_before[r] + reach * (result.volume_after[r] - result.volume_before[r]) -
                         (result.target[r] - part.shift[r]);
       }
-      std::fill(near.begin(), near.end(), std::uint8_t{0});
-      for (const auto& [a, b] : borders) {
-        if (limited[static_cast<std::size_t>(a)]) near[static_cast<std::size_t>(b)] = 1;
-        if (limited[static_cast<std::size_t>(b)]) near[static_cast<std::size_t>(a)] = 1;
-      }
-      // Takers: regions next to the missed ones before the others (the volume stays near where it
-      // was lost), and among each, zones without pieces (their aim is their pieces) before those with.
       double moved_on = 0;
       for (std::size_t r = 0; r < R; ++r)
         if (limited[r]) moved_on -= part.shift[r];
-      const auto takes = [&](std::size_t r, int tier) {
-        const bool free = !part.pieces.active || !part.pieces.holds[r];
-        return deformed(r) && (tier >= 2 || near[r]) && (tier % 2 == 1 || free);
-      };
-      double weight = 0;
-      int tier = 0;
-      for (; tier < 4 && !(weight > 0); ++tier) {
-        weight = 0;
-        for (std::size_t r = 0; r < R; ++r) weight += takes(r, tier) ? std::abs(rest[r]) : 0.0;
-      }
-      if (!(weight > 0)) return unshift();
-      --tier;
+      const Takers takers = find_takers(limited, part.result.volume_before);
+      if (!(takers.weight > 0)) return unshift();
       for (std::size_t r = 0; r < R; ++r)
-        if (!limited[r]) part.shift[r] = takes(r, tier) ? moved_on * std::abs(rest[r]) / weight : 0.0;
+        if (!limited[r]) part.shift[r] = takers.takes[r] ? moved_on * std::abs(rest[r]) / takers.weight : 0.0;
       shifted = true;
       solve();
       if (reached(part.result)) return true;
     }
     return unshift();
+  }
+
+  /// The regions that take what `givers` give up (shift_missed, cap_targets) and their rest volume
+  /// in total (`weight`, 0: none takes).
+  struct Takers {
+    std::vector<std::uint8_t> takes;
+    double weight = 0;
+  };
+
+  /// Takers of what `givers` give up: regions that are not givers and are deformed (their volume in
+  /// the skinning base, `before`, off their target); those next to a giver before the others (the
+  /// volume stays near where it was lost) and, among each, zones without pieces (their aim is their
+  /// pieces) before those with: the first of those four tiers that holds any.
+  Takers find_takers(std::span<const std::uint8_t> givers, std::span<const double> before) {
+    const std::size_t R = rest.size();
+    std::vector<std::uint8_t> near(R, 0);
+    for (const auto& [a, b] : region_borders()) {
+      if (givers[static_cast<std::size_t>(a)]) near[static_cast<std::size_t>(b)] = 1;
+      if (givers[static_cast<std::size_t>(b)]) near[static_cast<std::size_t>(a)] = 1;
+    }
+    Takers out{std::vector<std::uint8_t>(R, 0), 0.0};
+    for (int tier = 0; tier < 4 && !(out.weight > 0); ++tier)
+      for (std::size_t r = 0; r < R; ++r) {
+        const bool free = !part.pieces.active || !part.pieces.holds[r];
+        out.takes[r] = !givers[r] && zone_deformed(r, before) && (tier >= 2 || near[r]) && (tier % 2 == 1 || free);
+        out.weight += out.takes[r] ? std::abs(rest[r]) : 0.0;
+      }
+    return out;
   }
 
   /// The pairs of regions that share a face (their borders), found the first time they are needed.
@@ -692,29 +701,15 @@ struct PartSolve {
     if (cap.empty()) return;
     const std::size_t R = rest.size();
     const std::vector<double>& before = base_volumes();
-    std::vector<std::uint8_t> capped(R, 0), near(R, 0);
+    std::vector<std::uint8_t> capped(R, 0);
     double left = 0;
     for (std::size_t r = 0; r < R; ++r)
       if (cap[r] < 1 && part.strength[r] > 0) capped[r] = 1, left += part.strength[r] * (1 - cap[r]) * (t[r] - before[r]);
-    for (const auto& [a, b] : region_borders()) {
-      if (capped[static_cast<std::size_t>(a)]) near[static_cast<std::size_t>(b)] = 1;
-      if (capped[static_cast<std::size_t>(b)]) near[static_cast<std::size_t>(a)] = 1;
-    }
-    const auto takes = [&](std::size_t r, int tier) {
-      const bool free = !part.pieces.active || !part.pieces.holds[r];
-      return !capped[r] && zone_deformed(r, before) && (tier >= 2 || near[r]) && (tier % 2 == 1 || free);
-    };
-    double weight = 0;
-    int tier = 0;
-    for (; tier < 4 && !(weight > 0); ++tier) {
-      weight = 0;
-      for (std::size_t r = 0; r < R; ++r) weight += takes(r, tier) ? std::abs(rest[r]) : 0.0;
-    }
-    if (!(weight > 0) || !std::isfinite(left)) return;
-    --tier;
+    const Takers takers = find_takers(capped, before);
+    if (!(takers.weight > 0) || !std::isfinite(left)) return;
     for (std::size_t r = 0; r < R; ++r) {
       if (capped[r]) t[r] = before[r] + cap[r] * (t[r] - before[r]);
-      else if (takes(r, tier)) t[r] += left * std::abs(rest[r]) / weight / part.strength[r];
+      else if (takers.takes[r]) t[r] += left * std::abs(rest[r]) / takers.weight / part.strength[r];
     }
   }
 

@@ -150,7 +150,7 @@ void detail::plan_contact(const Asset& asset, const Character& character, const 
       for (std::size_t p = 0; p < parts; ++p) {
         const PartFrame part = frames.part(p);
         zones[task][p] = {{part.zone_reach.begin(), part.zone_reach.end()}};
-        if (keep_last_solve(frames.part(p), clip.contact[p], models[p].gamma(), pass == 0 ? &base_pairs[task][p] : nullptr,
+        if (keep_last_solve(part, clip.contact[p], models[p].gamma(), pass == 0 ? &base_pairs[task][p] : nullptr,
                             replay[task][p], own[task][p]))
           rounds[task] = 1;
       }
