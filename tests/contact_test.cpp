@@ -13,6 +13,7 @@
 #include "volskin/cgal/check.hpp"
 #include "volskin/cgal/intersections.hpp"
 #include "volskin/frame/correction_model.hpp"
+#include "volskin/core/corrector/corrector.hpp"
 #include "volskin/core/error.hpp"
 #include "volskin/io/gltf.hpp"
 #include "volskin/io/gltf_save.hpp"
@@ -132,7 +133,14 @@ BOOST_AUTO_TEST_CASE(proximity_equals_the_all_pairs_definition_with_radii_of_eve
     posed.z[i] = posed.z[i] * 0.5 + jitter(random);
   }
   std::vector<double> scale(n);
+  // The scan's kernels (scalar and SSE2 pairs, AVX-512 eight at a time) give the same factors.
+  limit_kernels(Kernels::scalar);
+  const std::size_t narrow = field.proximity(posed, scale);
+  const std::vector<double> narrow_scale = scale;
+  limit_kernels(Kernels::avx512);
   const std::size_t lowered = field.proximity(posed, scale);
+  BOOST_TEST(lowered == narrow);
+  BOOST_TEST(scale == narrow_scale);
   std::size_t expected_lowered = 0;
   for (std::size_t i = 0; i < n; ++i) {
     double best2 = radius[i] * radius[i];

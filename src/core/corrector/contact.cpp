@@ -7,7 +7,12 @@
 #if defined(__SSE2__)
 #include <emmintrin.h>
 #endif
+#if defined(__x86_64__) && defined(__GNUC__)
+#include <immintrin.h>
+#define VOLSKIN_CONTACT_AVX512 1
+#endif
 
+#include "volskin/core/corrector/corrector.hpp"
 #include "volskin/core/error.hpp"
 
 namespace volskin {
@@ -227,25 +232,92 @@ double scan_pairs(const GridLevel& level, const Ranges& ranges, const Probe& a, 
   return best2;
 }
 
+#if VOLSKIN_CONTACT_AVX512
+#define VOLSKIN_AVX512_TARGET __attribute__((target("avx2,avx512f")))
+#if !defined(__clang__)
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"  // GCC 12's AVX-512 headers (a known false positive)
+#endif
+/// scan_pairs() eight points at a time (AVX-512): each lane does any_of_two's arithmetic (this
+/// source is built without fused multiply-add), a lane that may qualify is decided by closer_point.
+VOLSKIN_AVX512_TARGET double scan_pairs_avx512(const GridLevel& level, const Ranges& ranges, const Probe& a, double best2,
+                                               double far2) {
+  const auto& c = level.coord;
+  __m512d probe[7];
+  for (std::size_t k = 0; k < 7; ++k) probe[k] = _mm512_set1_pd(a[k]);
+  const __m512d far = _mm512_set1_pd(far2);
+  for (std::size_t q = 0; q < ranges.count; ++q) {
+    const auto [first, end] = ranges.range[q];
+    for (std::size_t j = first; j < end; j += 8) {
+      const auto lanes = static_cast<__mmask8>(end - j >= 8 ? 0xFF : (1u << (end - j)) - 1);
+      __m512d d[2];
+      for (std::size_t set = 0; set < 2; ++set) {
+        const std::size_t o = 3 * set;
+        const __m512d ex = _mm512_sub_pd(_mm512_maskz_loadu_pd(lanes, &c[o][j]), probe[o]);
+        const __m512d ey = _mm512_sub_pd(_mm512_maskz_loadu_pd(lanes, &c[o + 1][j]), probe[o + 1]);
+        const __m512d ez = _mm512_sub_pd(_mm512_maskz_loadu_pd(lanes, &c[o + 2][j]), probe[o + 2]);
+        d[set] = _mm512_add_pd(_mm512_add_pd(_mm512_mul_pd(ex, ex), _mm512_mul_pd(ey, ey)), _mm512_mul_pd(ez, ez));
+      }
+      __mmask8 hit = _mm512_mask_cmp_pd_mask(lanes, d[0], _mm512_set1_pd(best2), _CMP_LT_OQ);
+      hit = _mm512_mask_cmp_pd_mask(hit, d[1], far, _CMP_GT_OQ);
+      hit = _mm512_mask_cmp_pd_mask(hit, _mm512_maskz_loadu_pd(lanes, &c[6][j]), probe[6], _CMP_EQ_OQ);
+      for (unsigned m = hit; m != 0; m &= m - 1) best2 = closer_point(level, j + static_cast<std::size_t>(__builtin_ctz(m)), a, best2, far2);
+    }
+  }
+  return best2;
+}
+#if !defined(__clang__)
+#pragma GCC diagnostic pop
+#endif
+#endif
+
+/// The bucket ranges a search of the box a ± r reads (`cells`: its cells, low x y z, high x y z):
+/// kept from the search before when it read the same cells (neighbouring vertices, in bucket order).
+struct Search {
+  std::array<std::int64_t, 6> cells{1, 1, 1, 0, 0, 0};  // none yet
+  Ranges ranges;
+  bool complete = false;  ///< every range of the cells is in `ranges` (at most Ranges::capacity)
+  bool wide = false;      ///< scan eight points at a time
+};
+
+double scan(const GridLevel& level, const Ranges& ranges, const Probe& a, double best2, double far2, bool wide) {
+#if VOLSKIN_CONTACT_AVX512
+  if (wide) return scan_pairs_avx512(level, ranges, a, best2, far2);
+#else
+  (void)wide;
+#endif
+  return scan_pairs(level, ranges, a, best2, far2);
+}
+
 /// The squared distance to the nearest point of `level` within √best2 of `a` that was more than
 /// √far2 from it at rest (`best2` itself when there is none): every point of every bucket the box
 /// a ± r reaches. The vertex itself never counts (its rest distance is 0, or NaN).
-double nearest_far_point(const GridLevel& level, const Probe& a, double r, double best2, double far2) {
+double nearest_far_point(const GridLevel& level, const Probe& a, double r, double best2, double far2, Search& search) {
   const double wide = r * (1 + 1e-6);  // widened far beyond the rounding of x ± r
-  const std::int64_t x0 = level.cell_of(a[0] - wide - 1e-12 * std::abs(a[0])), x1 = level.cell_of(a[0] + wide + 1e-12 * std::abs(a[0]));
-  const std::int64_t y0 = level.cell_of(a[1] - wide - 1e-12 * std::abs(a[1])), y1 = level.cell_of(a[1] + wide + 1e-12 * std::abs(a[1]));
-  const std::int64_t z0 = level.cell_of(a[2] - wide - 1e-12 * std::abs(a[2])), z1 = level.cell_of(a[2] + wide + 1e-12 * std::abs(a[2]));
-  Ranges ranges;
-  for (std::int64_t cx = x0; cx <= x1; ++cx)
-    for (std::int64_t cy = y0; cy <= y1; ++cy)
-      for (std::int64_t cz = z0; cz <= z1; ++cz) {
+  const std::array<std::int64_t, 6> cells = {level.cell_of(a[0] - wide - 1e-12 * std::abs(a[0])),
+                                             level.cell_of(a[1] - wide - 1e-12 * std::abs(a[1])),
+                                             level.cell_of(a[2] - wide - 1e-12 * std::abs(a[2])),
+                                             level.cell_of(a[0] + wide + 1e-12 * std::abs(a[0])),
+                                             level.cell_of(a[1] + wide + 1e-12 * std::abs(a[1])),
+                                             level.cell_of(a[2] + wide + 1e-12 * std::abs(a[2]))};
+  Ranges& ranges = search.ranges;
+  if (search.complete && cells == search.cells) return scan(level, ranges, a, best2, far2, search.wide);
+  search.cells = cells;
+  search.complete = true;
+  ranges.count = 0;
+  for (std::int64_t cx = cells[0]; cx <= cells[3]; ++cx)
+    for (std::int64_t cy = cells[1]; cy <= cells[4]; ++cy)
+      for (std::int64_t cz = cells[2]; cz <= cells[5]; ++cz) {
         const std::size_t b = bucket(cx, cy, cz, level.mask);
         const auto first = static_cast<std::uint32_t>(level.begin[b]), last = static_cast<std::uint32_t>(level.begin[b + 1]);
         if (first == last) continue;
-        if (ranges.count == Ranges::capacity) best2 = scan_pairs(level, ranges, a, best2, far2), ranges.count = 0;
+        if (ranges.count == Ranges::capacity) {
+          best2 = scan(level, ranges, a, best2, far2, search.wide), ranges.count = 0;
+          search.complete = false;
+        }
         ranges.range[ranges.count++] = {first, last};
       }
-  return scan_pairs(level, ranges, a, best2, far2);
+  return scan(level, ranges, a, best2, far2, search.wide);
 }
 
 } // namespace
@@ -258,9 +330,12 @@ std::size_t ContactField::proximity(const Positions& p, std::span<double> scale)
   // Each vertex searches the level whose cell is the smallest at least its radius, in that level's
   // bucket order (neighbouring vertices read the same buckets).
   std::size_t lowered = 0;
+  Search search;
+  search.wide = kernels() == Kernels::avx512;
   for (std::size_t l = 0; l < level_cell_.size(); ++l) {
     GridLevel& level = levels[l];
     fill_level(p, rest_, component_, level_cell_[l], level);
+    search.complete = false;
     for (std::size_t k = 0; k < level.stored; ++k) {
       const auto i = static_cast<std::size_t>(level.index[k]);
       const double r = radius_[i];
@@ -268,7 +343,7 @@ std::size_t ContactField::proximity(const Positions& p, std::span<double> scale)
       const double r2 = r * r;
       Probe a{};
       for (std::size_t c = 0; c < 7; ++c) a[c] = level.coord[c][k];
-      const double best2 = nearest_far_point(level, a, r, r2, 9 * r2);
+      const double best2 = nearest_far_point(level, a, r, r2, 9 * r2, search);
       if (best2 < r2) {
         scale[i] = smoothstep(std::sqrt(best2) / r);
         ++lowered;
