@@ -7,6 +7,8 @@
 // rounds), cycling through the frames of the clip the bench frame comes from ("|Gallop" at 30 Hz;
 // "large" is the Horse Loop-subdivided three times, as many vertices as the midpoint one of lbs/large);
 // bake_frame_zones/<mesh>: the same with articulation zones (--regions joints), aimed at their pieces.
+// solve_frame/<mesh> and solve_frame_zones/<mesh>: the same frames with contact off and no
+// self-intersection count (skin and solve only: what the coupled solve over the zones costs).
 // Compare with lbs/<mesh> in the same run.
 #include <benchmark/benchmark.h>
 
@@ -15,6 +17,7 @@
 #include <map>
 #include <memory>
 #include <numeric>
+#include <tuple>
 
 #include "bench_assets.hpp"
 #include "core/detail/union_find.hpp"
@@ -95,9 +98,9 @@ struct PipelineCase {
   std::vector<double> times;
 };
 
-const PipelineCase* pipeline_case(int levels, bool zones = false) {
-  static std::map<std::pair<int, bool>, std::unique_ptr<PipelineCase>> cases;
-  auto& slot = cases[{levels, zones}];
+const PipelineCase* pipeline_case(int levels, bool zones = false, bool contact = true) {
+  static std::map<std::tuple<int, bool, bool>, std::unique_ptr<PipelineCase>> cases;
+  auto& slot = cases[{levels, zones, contact}];
   if (slot) return slot.get();
   const char* env = std::getenv("VOLSKIN_DATA");
   const std::filesystem::path file = std::filesystem::path(env && *env ? env : VOLSKIN_DATA_DEFAULT) / "quaternius/Horse.glb";
@@ -109,6 +112,7 @@ const PipelineCase* pipeline_case(int levels, bool zones = false) {
   std::vector<std::string> warnings;
   volskin::ModelOptions options;
   if (zones) options.segment = volskin::SegmentMethod::joints;
+  if (!contact) options.defaults.contact = volskin::ContactMode::off, options.measure_contact = false;
   c->models = volskin::build_models(c->asset, c->character, options, warnings);
   for (const auto& m : c->models) c->rest.push_back(m.bind_volumes());
   for (std::size_t k = 0; k < c->asset.clips.size(); ++k) {
@@ -147,9 +151,9 @@ void proximity(benchmark::State& state, int levels) {
   state.counters["vertices"] = static_cast<double>(field.vertex_count());
 }
 
-void bake_frame(benchmark::State& state, int levels, bool zones) {
+void bake_frame(benchmark::State& state, int levels, bool zones, bool contact) {
   const volskin::ThreadLimit one(1);
-  const PipelineCase* c = pipeline_case(levels, zones);
+  const PipelineCase* c = pipeline_case(levels, zones, contact);
   if (!c) {
     state.SkipWithError("quaternius/Horse.glb not found (set VOLSKIN_DATA)");
     return;
@@ -161,7 +165,7 @@ void bake_frame(benchmark::State& state, int levels, bool zones) {
   double rounds = 0, frames = 0;
   for (auto _ : state) {
     pipeline.run(c->clip, c->times[f++ % c->times.size()], volskin::Skinning::lbs, c->rest);
-    rounds += pipeline.part(0).contact->rounds, ++frames;
+    rounds += contact ? pipeline.part(0).contact->rounds : 0, ++frames;
     benchmark::ClobberMemory();
   }
   state.counters["vertices"] = static_cast<double>(c->character.parts.at(0).topology.vertex_count());
@@ -178,10 +182,14 @@ const bool registered = [] {
   }
   benchmark::RegisterBenchmark("contact_proximity/horse", proximity, 0);
   benchmark::RegisterBenchmark("contact_proximity/large", proximity, 3)->Unit(benchmark::kMillisecond);
-  benchmark::RegisterBenchmark("bake_frame/horse", bake_frame, 0, false)->Unit(benchmark::kMillisecond);
-  benchmark::RegisterBenchmark("bake_frame/large", bake_frame, 3, false)->Unit(benchmark::kMillisecond);
-  benchmark::RegisterBenchmark("bake_frame_zones/horse", bake_frame, 0, true)->Unit(benchmark::kMillisecond);
-  benchmark::RegisterBenchmark("bake_frame_zones/large", bake_frame, 3, true)->Unit(benchmark::kMillisecond);
+  benchmark::RegisterBenchmark("bake_frame/horse", bake_frame, 0, false, true)->Unit(benchmark::kMillisecond);
+  benchmark::RegisterBenchmark("bake_frame/large", bake_frame, 3, false, true)->Unit(benchmark::kMillisecond);
+  benchmark::RegisterBenchmark("bake_frame_zones/horse", bake_frame, 0, true, true)->Unit(benchmark::kMillisecond);
+  benchmark::RegisterBenchmark("bake_frame_zones/large", bake_frame, 3, true, true)->Unit(benchmark::kMillisecond);
+  benchmark::RegisterBenchmark("solve_frame/horse", bake_frame, 0, false, false)->Unit(benchmark::kMillisecond);
+  benchmark::RegisterBenchmark("solve_frame/large", bake_frame, 3, false, false)->Unit(benchmark::kMillisecond);
+  benchmark::RegisterBenchmark("solve_frame_zones/horse", bake_frame, 0, true, false)->Unit(benchmark::kMillisecond);
+  benchmark::RegisterBenchmark("solve_frame_zones/large", bake_frame, 3, true, false)->Unit(benchmark::kMillisecond);
   return true;
 }();
 

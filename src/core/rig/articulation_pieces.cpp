@@ -93,6 +93,13 @@ void link_faces(const Topology& topology, const std::vector<int>& dominant, cons
     });
     if (near_face) local[f] = static_cast<std::int32_t>(piece.faces.size()), piece.faces.push_back(static_cast<std::int32_t>(f));
   }
+  std::vector<std::int32_t> at_vertex(topology.vertex_count(), -1);
+  for (const auto f : piece.faces)
+    for (const auto v : topology.triangles[static_cast<std::size_t>(f)]) at_vertex[static_cast<std::size_t>(v)] = 0;
+  for (std::size_t v = 0; v < at_vertex.size(); ++v)
+    if (at_vertex[v] == 0) at_vertex[v] = static_cast<std::int32_t>(piece.vertices.size()), piece.vertices.push_back(static_cast<std::int32_t>(v));
+  for (const auto f : piece.faces)
+    for (const auto v : topology.triangles[static_cast<std::size_t>(f)]) piece.corners.push_back(at_vertex[static_cast<std::size_t>(v)]);
   const EdgeTable& edges = topology.edges;
   for (std::size_t e = 0; e < edges.size(); ++e) {
     const auto first = static_cast<std::size_t>(edges.faces.offsets[e]), end = static_cast<std::size_t>(edges.faces.offsets[e + 1]);
@@ -122,43 +129,68 @@ std::vector<HalfSpace> pose_planes(const ArticulationPiece& piece, std::span<con
   return out;
 }
 
-double piece_volume(const ArticulationPiece& piece, const Topology& topology, const Positions& positions,
-                    std::span<const HalfSpace> planes, const std::array<double, 3>& origin) {
-  const std::size_t nf = piece.faces.size();
-  // The clipped faces one after the other (face i: corners[first[i], first[i + 1]), empty when
-  // clipped away), in buffers kept per thread: the zones measure their pieces several times a frame.
-  thread_local std::vector<Corner> corners, polygon, scratch;
-  thread_local std::vector<std::size_t> first;
-  thread_local std::vector<int> seeds;
-  thread_local std::vector<std::uint8_t> whole;  // per face: kept whole (every corner inside every plane)
-  thread_local detail::UnionFind sets;
-  corners.clear();
-  first.assign(1, 0);
-  whole.assign(nf, 0);
-  for (std::size_t i = 0; i < nf; ++i) {
-    const Triangle& t = topology.triangles[static_cast<std::size_t>(piece.faces[i])];
-    const Vec3 a = at(positions, t[0]), b = at(positions, t[1]), c = at(positions, t[2]);
-    // While the face is whole, a plane with all three corners on one side keeps or drops it as
-    // clip() would, without clipping (most faces lie inside every plane): kept whole, its corners
-    // go straight to the list.
-    unsigned k = 0;
-    bool dropped = false;
-    for (; k < planes.size(); ++k) {
-      const double s0 = side(planes[k], a), s1 = side(planes[k], b), s2 = side(planes[k], c);
-      if (s0 >= 0 && s1 >= 0 && s2 >= 0) continue;
-      dropped = s0 < 0 && s1 < 0 && s2 < 0;
-      break;
+namespace {
+
+/// A piece's faces clipped by its planes, in buffers kept per thread (the zones measure their
+/// pieces several times a frame).
+struct ClippedFaces {
+  std::vector<Corner> corners, polygon, scratch;  ///< face i: corners[first[i], first[i + 1]), empty when clipped away
+  std::vector<std::size_t> first;
+  std::vector<std::uint8_t> whole;  ///< per face: kept whole (every corner inside every plane)
+  std::vector<Vec3> point;          ///< per vertex of the piece: its position
+  std::vector<double> sides;        ///< per vertex of the piece and plane: its side (a vertex has about six faces)
+
+  void clip_faces(const ArticulationPiece& piece, const Positions& positions, std::span<const HalfSpace> planes) {
+    const std::size_t nf = piece.faces.size(), nv = piece.vertices.size(), np = planes.size();
+    point.resize(nv);
+    sides.resize(nv * np);
+    for (std::size_t u = 0; u < nv; ++u) {
+      point[u] = at(positions, piece.vertices[u]);
+      for (std::size_t k = 0; k < np; ++k) sides[u * np + k] = side(planes[k], point[u]);
     }
-    if (k == planes.size()) {
-      corners.push_back({a}), corners.push_back({b}), corners.push_back({c});
-      whole[i] = 1;
-    } else if (!dropped) {
-      polygon.assign({{a}, {b}, {c}});
-      for (; k < planes.size() && !polygon.empty(); ++k) clip(polygon, planes[k], k, scratch);
-      corners.insert(corners.end(), polygon.begin(), polygon.end());
+    corners.clear();
+    first.assign(1, 0);
+    whole.assign(nf, 0);
+    for (std::size_t i = 0; i < nf; ++i) {
+      const std::array<std::size_t, 3> u = {static_cast<std::size_t>(piece.corners[3 * i]), static_cast<std::size_t>(piece.corners[3 * i + 1]),
+                                            static_cast<std::size_t>(piece.corners[3 * i + 2])};
+      // While the face is whole, a plane with all three corners on one side keeps or drops it as
+      // clip() would, without clipping (most faces lie inside every plane): kept whole, its corners
+      // go straight to the list.
+      unsigned k = 0;
+      bool dropped = false;
+      for (; k < np; ++k) {
+        const double s0 = sides[u[0] * np + k], s1 = sides[u[1] * np + k], s2 = sides[u[2] * np + k];
+        if (s0 >= 0 && s1 >= 0 && s2 >= 0) continue;
+        dropped = s0 < 0 && s1 < 0 && s2 < 0;
+        break;
+      }
+      if (k == np) {
+        for (const std::size_t c : u) corners.push_back({point[c]});
+        whole[i] = 1;
+      } else if (!dropped) {
+        polygon.assign({{point[u[0]]}, {point[u[1]]}, {point[u[2]]}});
+        for (; k < np && !polygon.empty(); ++k) clip(polygon, planes[k], k, scratch);
+        corners.insert(corners.end(), polygon.begin(), polygon.end());
+      }
+      first.push_back(corners.size());
     }
-    first.push_back(corners.size());
   }
+};
+
+} // namespace
+
+double piece_volume(const ArticulationPiece& piece, [[maybe_unused]] const Topology& topology, const Positions& positions,
+                    std::span<const HalfSpace> planes, const std::array<double, 3>& origin) {
+  const std::size_t nf = piece.faces.size(), np = planes.size();
+  thread_local ClippedFaces clipped;
+  thread_local std::vector<int> seeds;
+  thread_local detail::UnionFind sets;
+  clipped.clip_faces(piece, positions, planes);
+  const auto& corners = clipped.corners;
+  const auto& first = clipped.first;
+  const auto& whole = clipped.whole;
+  const auto& sides = clipped.sides;
   const auto kept = [&](std::size_t i) { return first[i + 1] > first[i]; };
   // Kept faces meeting along a kept part of a shared edge belong to one piece.
   sets.reset(nf);
@@ -171,8 +203,10 @@ double piece_volume(const ArticulationPiece& piece, const Topology& topology, co
   for (std::size_t i = 0; i < nf; ++i) {
     if (!kept(i)) continue;
     const std::size_t set = sets.find(i);
-    for (const auto v : topology.triangles[static_cast<std::size_t>(piece.faces[i])])
-      seeds[set] += piece.seed[static_cast<std::size_t>(v)] && (whole[i] || side(planes[0], at(positions, v)) >= 0);
+    for (std::size_t j = 0; j < 3; ++j) {
+      const auto u = static_cast<std::size_t>(piece.corners[3 * i + j]);
+      seeds[set] += piece.seed[static_cast<std::size_t>(piece.vertices[u])] && (whole[i] || sides[u * np] >= 0);
+    }
   }
   if (nf == 0) return std::numeric_limits<double>::quiet_NaN();
   const auto best = static_cast<std::size_t>(std::max_element(seeds.begin(), seeds.end()) - seeds.begin());

@@ -45,6 +45,8 @@ struct ArticulationPiece {
     std::int32_t b;  ///< its second vertex
   };
   std::vector<Link> links;  ///< every edge two of the faces share
+  std::vector<std::int32_t> vertices;  ///< the welded vertices of `faces`, increasing, each once
+  std::vector<std::int32_t> corners;   ///< per face of `faces`: its three vertices' positions in `vertices`
   double rest_volume = 0;             ///< world units (the part's volume_scale applied)
 };
 
