@@ -363,12 +363,11 @@ struct PartSolve {
       if (!std::isfinite(pf.lbs[a])) continue;
       pf.holds[static_cast<std::size_t>(z)] = 1;
       mark_piece_vertices(pieces[a], topology, base, pf.planes[a], pf.inside);
-      for (const auto f : pieces[a].faces)
-        for (const auto v32 : topology.triangles[static_cast<std::size_t>(f)]) {
-          const auto v = static_cast<std::size_t>(v32);
-          if (pf.inside[v] && region[v] == z && pf.piece_of[v] < 0) pf.piece_of[v] = static_cast<std::int32_t>(a);
-          pf.inside[v] = 0;
-        }
+      for (const auto v32 : pieces[a].vertices) {
+        const auto v = static_cast<std::size_t>(v32);
+        if (pf.inside[v] && region[v] == z && pf.piece_of[v] < 0) pf.piece_of[v] = static_cast<std::int32_t>(a);
+        pf.inside[v] = 0;
+      }
     }
     std::vector<std::uint8_t> outside(R, 0);
     for (std::size_t v = 0; v < N; ++v)

@@ -235,15 +235,12 @@ double piece_volume(const ArticulationPiece& piece, const Topology& topology, co
   return piece_volume(piece, topology, positions, planes, planes.front().point);
 }
 
-void mark_piece_vertices(const ArticulationPiece& piece, const Topology& topology, const Positions& positions,
+void mark_piece_vertices(const ArticulationPiece& piece, [[maybe_unused]] const Topology& topology, const Positions& positions,
                          std::span<const HalfSpace> planes, std::vector<std::uint8_t>& inside) {
   inside.resize(positions.size(), 0);
-  for (const auto f : piece.faces) {
-    for (const auto v : topology.triangles[static_cast<std::size_t>(f)]) {
-      const Vec3 x = at(positions, v);
-      if (std::all_of(planes.begin(), planes.end(), [&](const HalfSpace& h) { return side(h, x) >= 0; }))
-        inside[static_cast<std::size_t>(v)] = 1;
-    }
+  for (const auto v : piece.vertices) {
+    const Vec3 x = at(positions, v);
+    if (std::all_of(planes.begin(), planes.end(), [&](const HalfSpace& h) { return side(h, x) >= 0; })) inside[static_cast<std::size_t>(v)] = 1;
   }
 }
 
