@@ -134,9 +134,10 @@ namespace {
 /// A piece's faces clipped by its planes, in buffers kept per thread (the zones measure their
 /// pieces several times a frame).
 struct ClippedFaces {
-  std::vector<Corner> corners, polygon, scratch;  ///< face i: corners[first[i], first[i + 1]), empty when clipped away
+  std::vector<Corner> corners, polygon, scratch;  ///< a face clipped: corners[first[i], first[i + 1])
   std::vector<std::size_t> first;
-  std::vector<std::uint8_t> whole;  ///< per face: kept whole (every corner inside every plane)
+  std::vector<std::uint8_t> whole;  ///< per face: kept whole (every corner inside every plane; no corners listed)
+  std::vector<std::uint8_t> kept;   ///< per face: some of it is inside every plane
   std::vector<Vec3> point;          ///< per vertex of the piece: its position
   std::vector<double> sides;        ///< per vertex of the piece and plane: its side (a vertex has about six faces)
 
@@ -151,6 +152,7 @@ struct ClippedFaces {
     corners.clear();
     first.assign(1, 0);
     whole.assign(nf, 0);
+    kept.assign(nf, 0);
     for (std::size_t i = 0; i < nf; ++i) {
       const std::array<std::size_t, 3> u = {static_cast<std::size_t>(piece.corners[3 * i]), static_cast<std::size_t>(piece.corners[3 * i + 1]),
                                             static_cast<std::size_t>(piece.corners[3 * i + 2])};
@@ -166,12 +168,12 @@ struct ClippedFaces {
         break;
       }
       if (k == np) {
-        for (const std::size_t c : u) corners.push_back({point[c]});
-        whole[i] = 1;
+        whole[i] = kept[i] = 1;
       } else if (!dropped) {
         polygon.assign({{point[u[0]]}, {point[u[1]]}, {point[u[2]]}});
         for (; k < np && !polygon.empty(); ++k) clip(polygon, planes[k], k, scratch);
         corners.insert(corners.end(), polygon.begin(), polygon.end());
+        kept[i] = !polygon.empty();
       }
       first.push_back(corners.size());
     }
@@ -191,7 +193,7 @@ double piece_volume(const ArticulationPiece& piece, [[maybe_unused]] const Topol
   const auto& first = clipped.first;
   const auto& whole = clipped.whole;
   const auto& sides = clipped.sides;
-  const auto kept = [&](std::size_t i) { return first[i + 1] > first[i]; };
+  const auto kept = [&](std::size_t i) { return clipped.kept[i] != 0; };
   // Kept faces meeting along a kept part of a shared edge belong to one piece.
   sets.reset(nf);
   for (const auto& link : piece.links) {
@@ -214,6 +216,12 @@ double piece_volume(const ArticulationPiece& piece, [[maybe_unused]] const Topol
   double six = 0;
   for (std::size_t i = 0; i < nf; ++i) {
     if (!kept(i) || sets.find(i) != best) continue;
+    if (whole[i]) {  // its corners as listed when clipped: (a, b, c), on no plane
+      const std::int32_t* u = &piece.corners[3 * i];
+      six += six_volume(origin, clipped.point[static_cast<std::size_t>(u[0])], clipped.point[static_cast<std::size_t>(u[1])],
+                        clipped.point[static_cast<std::size_t>(u[2])]);
+      continue;
+    }
     const Corner* q = corners.data() + first[i];
     const std::size_t m = first[i + 1] - first[i];
     for (std::size_t j = 1; j + 1 < m; ++j) six += six_volume(origin, q[0].p, q[j].p, q[j + 1].p);
