@@ -819,9 +819,32 @@ struct PartSolve {
   bool unshift() {
     if (!shifted) return false;
     shifted = false;
-    if (!aims_first) solve();
+    if (aims_first) return false;
+    if (unshifted.valid) unshifted.restore(part);
+    else solve();
     return false;
   }
+
+  /// What a solve left, to be taken again instead of the same solve repeated (solve_to_target):
+  /// kept only when the model has no shape control, whose solve writes more.
+  struct Kept {
+    bool valid = false;
+    Positions corrected, displacement;
+    CorrectionResult result;
+    std::vector<double> own, shifted_targets;
+    typename std::remove_reference_t<Part>::Pieces pieces;
+    void keep(const Part& from) {
+      corrected = from.corrected, displacement = from.displacement, result = from.result, own = from.own;
+      shifted_targets = from.shifted_targets, pieces = from.pieces;
+      valid = true;
+    }
+    void restore(Part& to) const {
+      to.corrected = corrected, to.displacement = displacement, to.result = result, to.own = own;
+      to.shifted_targets = shifted_targets, to.pieces = pieces;
+    }
+  };
+  Kept unshifted{};   ///< the solve before shift_missed(), without the shift: what unshift() returns to
+  Kept aimed_runs{};  ///< the aims' solve that missed, before its shift: the plain solve starts from it
 
   /// Solves; lowered γ must not cost the volume: the regions it leaves off their target (no support
   /// left where they need to move, or a step beyond the bound) get their model γ back and the frame
@@ -832,19 +855,34 @@ struct PartSolve {
   /// the contact factors are gone for this frame.
   bool solve_to_target() {
     part.contact.whole = false;
+    aimed_runs.valid = unshifted.valid = false;
     // Zones aimed at their pieces that lowered γ leaves short of their aims shift the rest of their
     // change to other zones before every zone falls back to its own target.
     if (may_shift && part.pieces.active && !gamma.empty()) {
       aims_first = true, shifted = false;
       solve();
-      const bool aimed = reached(part.result) || shift_missed();
+      const bool first = reached(part.result);
+      if (!first && !model.shape()) aimed_runs.keep(part);
+      const bool aimed = first || shift_missed();
       aims_first = false;
       if (aimed) return true;
     }
     shifted = false;
-    solve();
+    if (aimed_runs.valid) {
+      // The same zones' solve as the aims' one that missed, which then gives way to every zone's own
+      // target (solve_by_pieces).
+      aimed_runs.restore(part), aimed_runs.valid = false;
+      solve_plain();
+    } else {
+      solve();
+    }
     if (gamma.empty() || reached(part.result)) return true;
-    if (may_shift && !model.pieces().empty() && shift_missed()) return true;
+    if (may_shift && !model.pieces().empty()) {
+      if (!model.shape()) unshifted.keep(part);
+      const bool moved_on = shift_missed();
+      unshifted.valid = false;
+      if (moved_on) return true;
+    }
     if (may_shift && solve_whole()) return true;
     if (part.result.status.size() > 1 && restore_missed(part.result, model.vertex_region(), part.scale)) {
       lower();
