@@ -7,11 +7,7 @@
 #if defined(__SSE2__)
 #include <emmintrin.h>
 #endif
-#if defined(__x86_64__) && defined(__GNUC__)
-#include <immintrin.h>
-#define VOLSKIN_CONTACT_AVX512 1
-#endif
-
+#include "simd.hpp"
 #include "volskin/core/corrector/corrector.hpp"
 #include "volskin/core/error.hpp"
 
@@ -232,16 +228,12 @@ double scan_pairs(const GridLevel& level, const Ranges& ranges, const Probe& a, 
   return best2;
 }
 
-#if VOLSKIN_CONTACT_AVX512
-#define VOLSKIN_AVX512_TARGET __attribute__((target("avx2,avx512f")))
-#if !defined(__clang__)
-#pragma GCC diagnostic push
-#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"  // GCC 12's AVX-512 headers (a known false positive)
-#endif
+#if VOLSKIN_SIMD
+VOLSKIN_AVX512_WARNINGS_OFF
 /// scan_pairs() eight points at a time (AVX-512): each lane does any_of_two's arithmetic (this
 /// source is built without fused multiply-add), a lane that may qualify is decided by closer_point.
-VOLSKIN_AVX512_TARGET double scan_pairs_avx512(const GridLevel& level, const Ranges& ranges, const Probe& a, double best2,
-                                               double far2) {
+VOLSKIN_AVX512 double scan_pairs_avx512(const GridLevel& level, const Ranges& ranges, const Probe& a, double best2,
+                                        double far2) {
   const auto& c = level.coord;
   __m512d probe[7];
   for (std::size_t k = 0; k < 7; ++k) probe[k] = _mm512_set1_pd(a[k]);
@@ -266,9 +258,7 @@ VOLSKIN_AVX512_TARGET double scan_pairs_avx512(const GridLevel& level, const Ran
   }
   return best2;
 }
-#if !defined(__clang__)
-#pragma GCC diagnostic pop
-#endif
+VOLSKIN_AVX512_WARNINGS_ON
 #endif
 
 /// The bucket ranges a search of the box a ± r reads (`cells`: its cells, low x y z, high x y z):
@@ -281,7 +271,7 @@ struct Search {
 };
 
 double scan(const GridLevel& level, const Ranges& ranges, const Probe& a, double best2, double far2, bool wide) {
-#if VOLSKIN_CONTACT_AVX512
+#if VOLSKIN_SIMD
   if (wide) return scan_pairs_avx512(level, ranges, a, best2, far2);
 #else
   (void)wide;

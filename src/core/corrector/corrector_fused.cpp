@@ -3,15 +3,12 @@
 // AVX-512 kernels chosen at run time that give the same bits as the scalar loops (records [x y z x],
 // see corrector_impl.hpp); the fan gather serves the general passes too (gather_fans).
 #include "corrector_group.hpp"
+#include "simd.hpp"
 #include "../detail/compensated_sum.hpp"
 
 #include <algorithm>
 #include <atomic>
 #include <cmath>
-
-#if defined(__x86_64__) && defined(__GNUC__)
-#include <immintrin.h>
-#endif
 
 namespace volskin::corrector_detail {
 
@@ -43,13 +40,11 @@ struct LanePlain {
   double value() const { return (sum[0] + sum[1]) + (sum[2] + sum[3]); }
 };
 
-// Vector kernels, chosen at run time (and capped by limit_kernels). A slot's three components in
-// lanes 0 … 2 (lane 3 is dropped from every sum), each lane doing the scalar code's operations in
-// its order (multiplies, subtractions and additions; the corrector's sources are built with
-// -ffp-contract=off): the results are the same bits as the scalar loops'.
-#if defined(__x86_64__) && defined(__GNUC__)
-#define VOLSKIN_SIMD 1
-#define VOLSKIN_AVX2 __attribute__((target("avx2")))
+// Vector kernels, chosen at run time (and capped by limit_kernels; simd.hpp). A slot's three
+// components in lanes 0 … 2 (lane 3 is dropped from every sum), each lane doing the scalar code's
+// operations in its order (multiplies, subtractions and additions; the corrector's sources are built
+// with -ffp-contract=off): the results are the same bits as the scalar loops'.
+#if VOLSKIN_SIMD
 
 std::atomic<int> kernel_limit{static_cast<int>(Kernels::avx512)};
 
@@ -83,13 +78,7 @@ VOLSKIN_AVX2 inline __m256d fan(const std::int32_t* rows, std::int32_t row, std:
 /// slot to slot and keep every register; the sums' chains run in a loop of their own.
 constexpr std::int32_t batch = 64;
 
-#define VOLSKIN_AVX512 __attribute__((target("avx2,avx512f")))
-// GCC 12's AVX-512 intrinsics start from _mm512_undefined_pd(), which its own -Wmaybe-uninitialized
-// reports (a known false positive of the compiler's headers).
-#if !defined(__clang__)
-#pragma GCC diagnostic push
-#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
-#endif
+VOLSKIN_AVX512_WARNINGS_OFF
 
 bool have_avx512() {
   static const bool yes = __builtin_cpu_supports("avx512f");
@@ -129,9 +118,7 @@ VOLSKIN_AVX512 void fans_avx512(const std::int32_t* rows, const std::int32_t* sl
   }
   for (; j < n; ++j) _mm256_store_pd(out + 4 * j, fan(rows, slot_rows[k + j], slot_rows[k + j + 1], packed));
 }
-#if !defined(__clang__)
-#pragma GCC diagnostic pop
-#endif
+VOLSKIN_AVX512_WARNINGS_ON
 
 /// fan() of the slots k … k + n − 1 into out (n records [gx gy gz gx]).
 VOLSKIN_AVX2 inline void fans(const std::int32_t* rows, const std::int32_t* slot_rows, std::int32_t k, std::int32_t n,
