@@ -743,13 +743,13 @@ BOOST_AUTO_TEST_CASE(articulation_piece_of_a_tube_is_its_slice_between_mid_bone_
   }
   const std::vector<Affine> joints(3, m);
   const auto planes = pose_planes(pieces[0], joints);
-  BOOST_TEST(std::abs(piece_volume(pieces[0], topology, moved, planes) / pieces[0].rest_volume - 1) <= 1e-12);
-  BOOST_TEST(std::abs(piece_volume(pieces[0], topology, moved, planes, {-3, 7, 1}) / pieces[0].rest_volume - 1) <= 1e-12);
+  BOOST_TEST(std::abs(piece_volume(pieces[0], moved, planes) / pieces[0].rest_volume - 1) <= 1e-12);
+  BOOST_TEST(std::abs(piece_volume(pieces[0], moved, planes, {-3, 7, 1}) / pieces[0].rest_volume - 1) <= 1e-12);
 
   // Bending the joint at y = 2 leaves the slice around b as it was (its skin is rigid there).
   FrameEvaluator evaluator(asset, character);
   evaluator.evaluate(&asset.clips[0], 1.0);
-  const double bent = piece_volume(pieces[0], topology, evaluator.welded(0), pose_planes(pieces[0], evaluator.joints(0)));
+  const double bent = piece_volume(pieces[0], evaluator.welded(0), pose_planes(pieces[0], evaluator.joints(0)));
   BOOST_TEST(std::abs(bent / pieces[0].rest_volume - 1) <= 1e-12);
 }
 
@@ -770,8 +770,8 @@ BOOST_AUTO_TEST_CASE(zones_aim_at_the_piece_of_the_joint_that_bends) {
   pipeline.run(&asset.clips[0], 1.0, Skinning::lbs, rest);
   const PartFrame frame = pipeline.part(0);
   const auto planes = pose_planes(piece, pipeline.evaluator().joints(0));
-  const double lbs = piece_volume(piece, topology, *frame.lbs, planes) / piece.rest_volume - 1;
-  const double corrected = piece_volume(piece, topology, *frame.corrected, planes) / piece.rest_volume - 1;
+  const double lbs = piece_volume(piece, *frame.lbs, planes) / piece.rest_volume - 1;
+  const double corrected = piece_volume(piece, *frame.corrected, planes) / piece.rest_volume - 1;
   BOOST_TEST_MESSAGE("tube bent at b: its piece " << lbs << " under LBS, " << corrected << " corrected");
   BOOST_TEST(lbs < -0.01);
   BOOST_TEST(std::abs(corrected) <= 0.1 * std::abs(lbs));
@@ -814,7 +814,7 @@ BOOST_AUTO_TEST_CASE(a_foot_hanging_from_the_root_is_an_articulation_of_the_bone
   // Turning c about its own origin bends the IK rig as it bends the chain: b's slice stays as it was.
   FrameEvaluator evaluator(ik, character);
   evaluator.evaluate(&ik.clips[0], 1.0);
-  const double bent = piece_volume(pieces[0], part.topology, evaluator.welded(0), pose_planes(pieces[0], evaluator.joints(0)));
+  const double bent = piece_volume(pieces[0], evaluator.welded(0), pose_planes(pieces[0], evaluator.joints(0)));
   BOOST_TEST(std::abs(bent / pieces[0].rest_volume - 1) <= 1e-12);
 }
 

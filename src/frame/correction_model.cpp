@@ -240,7 +240,7 @@ void zone_pieces(const Asset& asset, const CharacterPart& part, const std::vecto
   for (ArticulationPiece& piece :
        articulation_pieces(topology, part.welded_influences, skeleton, part.volume_scale, corrected, &skipped, &attached)) {
     std::vector<std::uint8_t> inside;
-    mark_piece_vertices(piece, topology, topology.rest, piece.rest_plane, inside);
+    mark_piece_vertices(piece, topology.rest, piece.rest_plane, inside);
     std::map<std::int32_t, int> votes;
     for (std::size_t v = 0; v < inside.size(); ++v)
       if (inside[v] && vertex_region[v] >= 0) ++votes[vertex_region[v]];

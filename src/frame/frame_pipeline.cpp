@@ -358,11 +358,11 @@ struct PartSolve {
     pf.inside.assign(N, 0);  // scratch of mark_piece_vertices, cleared piece by piece
     for (std::size_t a = 0; a < pieces.size(); ++a) {
       pf.planes[a] = pose_planes(pieces[a], frame_joints);
-      pf.lbs[a] = piece_volume(pieces[a], topology, base, pf.planes[a]);
+      pf.lbs[a] = piece_volume(pieces[a], base, pf.planes[a]);
       const auto z = model.piece_region()[a];
       if (!std::isfinite(pf.lbs[a])) continue;
       pf.holds[static_cast<std::size_t>(z)] = 1;
-      mark_piece_vertices(pieces[a], topology, base, pf.planes[a], pf.inside);
+      mark_piece_vertices(pieces[a], base, pf.planes[a], pf.inside);
       for (const auto v32 : pieces[a].vertices) {
         const auto v = static_cast<std::size_t>(v32);
         if (pf.inside[v] && region[v] == z && pf.piece_of[v] < 0) pf.piece_of[v] = static_cast<std::int32_t>(a);
@@ -507,7 +507,7 @@ struct PartSolve {
     part.pieces.last_at = part.corrected;
     for (std::size_t a = 0; a < pieces.size(); ++a) {
       if (!std::isfinite(part.pieces.lbs[a])) continue;
-      const double v = last[a] = piece_volume(pieces[a], topology, part.corrected, part.pieces.planes[a]);
+      const double v = last[a] = piece_volume(pieces[a], part.corrected, part.pieces.planes[a]);
       worse = worse || !std::isfinite(v) || std::abs(v - pieces[a].rest_volume) > std::abs(part.pieces.lbs[a] - pieces[a].rest_volume);
       worst = std::max(worst, std::isfinite(v) ? std::abs(v / pieces[a].rest_volume - 1) : 1.0);
     }
@@ -560,7 +560,7 @@ struct PartSolve {
     std::vector<double> gained(rest.size(), 0.0);
     for (std::size_t a = 0; a < pieces.size(); ++a) {
       if (!std::isfinite(pf.lbs[a])) continue;
-      const double after = piece_volume(pieces[a], topology, part.corrected, pf.planes[a]);
+      const double after = piece_volume(pieces[a], part.corrected, pf.planes[a]);
       if (std::isfinite(after)) gained[static_cast<std::size_t>(model.piece_region()[a])] += after - pf.lbs[a];
     }
     bool changed = false;
@@ -916,7 +916,7 @@ void FramePipeline::correct(std::span<const std::vector<double>> rest, const Fra
     pf.corrected.resize(pieces.size());
     for (std::size_t a = 0; a < pieces.size(); ++a)
       pf.corrected[a] = std::isfinite(pf.lbs[a])
-                            ? piece_volume(pieces[a], m.character.parts[p].topology, m.parts[p].corrected, pf.planes[a])
+                            ? piece_volume(pieces[a], m.parts[p].corrected, pf.planes[a])
                             : std::numeric_limits<double>::quiet_NaN();
   }
 }

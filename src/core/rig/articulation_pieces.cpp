@@ -182,7 +182,7 @@ struct ClippedFaces {
 
 } // namespace
 
-double piece_volume(const ArticulationPiece& piece, [[maybe_unused]] const Topology& topology, const Positions& positions,
+double piece_volume(const ArticulationPiece& piece, const Positions& positions,
                     std::span<const HalfSpace> planes, const std::array<double, 3>& origin) {
   const std::size_t nf = piece.faces.size(), np = planes.size();
   thread_local ClippedFaces clipped;
@@ -238,12 +238,12 @@ double piece_volume(const ArticulationPiece& piece, [[maybe_unused]] const Topol
   return six / 6;
 }
 
-double piece_volume(const ArticulationPiece& piece, const Topology& topology, const Positions& positions,
+double piece_volume(const ArticulationPiece& piece, const Positions& positions,
                     std::span<const HalfSpace> planes) {
-  return piece_volume(piece, topology, positions, planes, planes.front().point);
+  return piece_volume(piece, positions, planes, planes.front().point);
 }
 
-void mark_piece_vertices(const ArticulationPiece& piece, [[maybe_unused]] const Topology& topology, const Positions& positions,
+void mark_piece_vertices(const ArticulationPiece& piece, const Positions& positions,
                          std::span<const HalfSpace> planes, std::vector<std::uint8_t>& inside) {
   inside.resize(positions.size(), 0);
   for (const auto v : piece.vertices) {
@@ -298,9 +298,9 @@ std::vector<ArticulationPiece> articulation_pieces(const Topology& topology, con
     for (std::size_t v = 0; v < nv; ++v) piece.seed[v] = dominant[v] == static_cast<int>(j);
     link_faces(topology, dominant, near, corrected, piece);
     // Closed by its planes: its volume does not depend on where it is measured from.
-    const double v1 = piece_volume(piece, topology, topology.rest, piece.rest_plane);
+    const double v1 = piece_volume(piece, topology.rest, piece.rest_plane);
     const Vec3 o = piece.rest_plane.front().point;
-    const double v2 = piece_volume(piece, topology, topology.rest, piece.rest_plane,
+    const double v2 = piece_volume(piece, topology.rest, piece.rest_plane,
                                    {o[0] + 0.3 * diagonal, o[1] - 0.2 * diagonal, o[2] + 0.1 * diagonal});
     if (!(v1 > 0) || !(std::abs(v2 / v1 - 1) <= 1e-9)) {
       if (skipped) skipped->push_back(piece.name);

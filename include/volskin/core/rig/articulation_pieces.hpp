@@ -65,18 +65,19 @@ std::vector<ArticulationPiece> articulation_pieces(const Topology& topology, con
 /// The piece's planes posed by the frame's joint matrices (world = M · stored, row-major 3 × 4).
 std::vector<HalfSpace> pose_planes(const ArticulationPiece& piece, std::span<const Affine> joints);
 
-/// The volume of the piece of `positions` inside `planes` (pose_planes): the connected part of its
+/// The volume of the piece of `positions` (the welded positions of the surface it was built on) inside
+/// `planes` (pose_planes): the connected part of its
 /// faces, clipped, that holds the most seed vertices, closed by a fan from each plane's
 /// point over its cut, measured from `origin`. NaN when no seed vertex lies inside.
-double piece_volume(const ArticulationPiece& piece, const Topology& topology, const Positions& positions,
+double piece_volume(const ArticulationPiece& piece, const Positions& positions,
                     std::span<const HalfSpace> planes, const std::array<double, 3>& origin);
 
 /// As above, measured from the first plane's point.
-double piece_volume(const ArticulationPiece& piece, const Topology& topology, const Positions& positions,
+double piece_volume(const ArticulationPiece& piece, const Positions& positions,
                     std::span<const HalfSpace> planes);
 
 /// Sets inside[v] = 1 for each vertex of the piece's faces that lies inside every plane.
-void mark_piece_vertices(const ArticulationPiece& piece, const Topology& topology, const Positions& positions,
+void mark_piece_vertices(const ArticulationPiece& piece, const Positions& positions,
                          std::span<const HalfSpace> planes, std::vector<std::uint8_t>& inside);
 
 } // namespace volskin
