@@ -110,6 +110,10 @@ void link_faces(const Topology& topology, const std::vector<int>& dominant, cons
       if (f >= 0 && g >= 0) piece.links.push_back({f, g, edges.ends[e][0], edges.ends[e][1]});
     }
   }
+  std::stable_sort(piece.links.begin(), piece.links.end(), [](const auto& a, const auto& b) { return a.f < b.f; });
+  piece.link_first.assign(piece.faces.size() + 1, 0);
+  for (const auto& link : piece.links) ++piece.link_first[static_cast<std::size_t>(link.f) + 1];
+  std::partial_sum(piece.link_first.begin(), piece.link_first.end(), piece.link_first.begin());
 }
 
 } // namespace
@@ -138,44 +142,54 @@ struct ClippedFaces {
   std::vector<std::size_t> first;
   std::vector<std::uint8_t> whole;  ///< per face: kept whole (every corner inside every plane; no corners listed)
   std::vector<std::uint8_t> kept;   ///< per face: some of it is inside every plane
+  std::vector<std::uint32_t> listed;  ///< the faces kept, increasing
   std::vector<Vec3> point;          ///< per vertex of the piece: its position
   std::vector<double> sides;        ///< per vertex of the piece and plane: its side (a vertex has about six faces)
+  std::vector<std::uint32_t> open;  ///< per vertex of the piece: bit k when it is not inside plane k (side not ≥ 0)
+  std::vector<std::uint32_t> out;   ///< per vertex of the piece: bit k when it is outside plane k (side < 0)
 
   void clip_faces(const ArticulationPiece& piece, const Positions& positions, std::span<const HalfSpace> planes) {
     const std::size_t nf = piece.faces.size(), nv = piece.vertices.size(), np = planes.size();
     point.resize(nv);
     sides.resize(nv * np);
+    open.resize(nv);
+    out.resize(nv);
     for (std::size_t u = 0; u < nv; ++u) {
       point[u] = at(positions, piece.vertices[u]);
-      for (std::size_t k = 0; k < np; ++k) sides[u * np + k] = side(planes[k], point[u]);
+      std::uint32_t o = 0, b = 0;
+      for (std::size_t k = 0; k < np; ++k) {
+        const double s = sides[u * np + k] = side(planes[k], point[u]);
+        o |= static_cast<std::uint32_t>(!(s >= 0)) << k;
+        b |= static_cast<std::uint32_t>(s < 0) << k;
+      }
+      open[u] = o, out[u] = b;
     }
     corners.clear();
-    first.assign(1, 0);
-    whole.assign(nf, 0);
-    kept.assign(nf, 0);
+    first.resize(nf + 1);
+    first[0] = 0;
+    whole.resize(nf);
+    kept.resize(nf);
+    listed.clear();
     for (std::size_t i = 0; i < nf; ++i) {
       const std::array<std::size_t, 3> u = {static_cast<std::size_t>(piece.corners[3 * i]), static_cast<std::size_t>(piece.corners[3 * i + 1]),
                                             static_cast<std::size_t>(piece.corners[3 * i + 2])};
       // While the face is whole, a plane with all three corners on one side keeps or drops it as
-      // clip() would, without clipping (most faces lie inside every plane): kept whole, its corners
-      // go straight to the list.
-      unsigned k = 0;
-      bool dropped = false;
-      for (; k < np; ++k) {
-        const double s0 = sides[u[0] * np + k], s1 = sides[u[1] * np + k], s2 = sides[u[2] * np + k];
-        if (s0 >= 0 && s1 >= 0 && s2 >= 0) continue;
-        dropped = s0 < 0 && s1 < 0 && s2 < 0;
-        break;
+      // clip() would, without clipping (most faces lie inside every plane): the first plane that
+      // some corner is not inside (bit k of `open`) drops it when all three are outside it, else
+      // clipping starts there.
+      const std::uint32_t o = open[u[0]] | open[u[1]] | open[u[2]];
+      whole[i] = kept[i] = o == 0;
+      if (o != 0) {
+        const auto k0 = static_cast<unsigned>(std::countr_zero(o));
+        if (!((out[u[0]] & out[u[1]] & out[u[2]]) >> k0 & 1)) {
+          polygon.assign({{point[u[0]]}, {point[u[1]]}, {point[u[2]]}});
+          for (unsigned k = k0; k < np && !polygon.empty(); ++k) clip(polygon, planes[k], k, scratch);
+          corners.insert(corners.end(), polygon.begin(), polygon.end());
+          kept[i] = !polygon.empty();
+        }
       }
-      if (k == np) {
-        whole[i] = kept[i] = 1;
-      } else if (!dropped) {
-        polygon.assign({{point[u[0]]}, {point[u[1]]}, {point[u[2]]}});
-        for (; k < np && !polygon.empty(); ++k) clip(polygon, planes[k], k, scratch);
-        corners.insert(corners.end(), polygon.begin(), polygon.end());
-        kept[i] = !polygon.empty();
-      }
-      first.push_back(corners.size());
+      first[i + 1] = corners.size();
+      if (kept[i]) listed.push_back(static_cast<std::uint32_t>(i));
     }
   }
 };
@@ -194,16 +208,21 @@ double piece_volume(const ArticulationPiece& piece, const Positions& positions,
   const auto& whole = clipped.whole;
   const auto& sides = clipped.sides;
   const auto kept = [&](std::size_t i) { return clipped.kept[i] != 0; };
-  // Kept faces meeting along a kept part of a shared edge belong to one piece.
+  const auto& listed = clipped.listed;
+  // Kept faces meeting along a kept part of a shared edge belong to one piece (a set's
+  // representative is its smallest face, whatever the order of the unions).
   sets.reset(nf);
-  for (const auto& link : piece.links) {
-    const auto f = static_cast<std::size_t>(link.f), g = static_cast<std::size_t>(link.g);
-    // An edge of a face kept whole lies inside every plane.
-    if (kept(f) && kept(g) && (whole[f] || whole[g] || edge_kept(at(positions, link.a), at(positions, link.b), planes))) sets.unite(f, g);
+  for (const std::size_t i : listed) {
+    const auto f = static_cast<std::size_t>(i);
+    for (auto l = piece.link_first[f]; l < piece.link_first[f + 1]; ++l) {
+      const auto& link = piece.links[static_cast<std::size_t>(l)];
+      const auto g = static_cast<std::size_t>(link.g);
+      // An edge of a face kept whole lies inside every plane.
+      if (kept(g) && (whole[f] || whole[g] || edge_kept(at(positions, link.a), at(positions, link.b), planes))) sets.unite(f, g);
+    }
   }
   seeds.assign(nf, 0);
-  for (std::size_t i = 0; i < nf; ++i) {
-    if (!kept(i)) continue;
+  for (const std::size_t i : listed) {
     const std::size_t set = sets.find(i);
     for (std::size_t j = 0; j < 3; ++j) {
       const auto u = static_cast<std::size_t>(piece.corners[3 * i + j]);
@@ -214,8 +233,8 @@ double piece_volume(const ArticulationPiece& piece, const Positions& positions,
   const auto best = static_cast<std::size_t>(std::max_element(seeds.begin(), seeds.end()) - seeds.begin());
   if (seeds[best] == 0) return std::numeric_limits<double>::quiet_NaN();
   double six = 0;
-  for (std::size_t i = 0; i < nf; ++i) {
-    if (!kept(i) || sets.find(i) != best) continue;
+  for (const std::size_t i : listed) {
+    if (sets.find(i) != best) continue;
     if (whole[i]) {  // its corners as listed when clipped: (a, b, c), on no plane
       const std::int32_t* u = &piece.corners[3 * i];
       six += six_volume(origin, clipped.point[static_cast<std::size_t>(u[0])], clipped.point[static_cast<std::size_t>(u[1])],
@@ -294,6 +313,10 @@ std::vector<ArticulationPiece> articulation_pieces(const Topology& topology, con
     for (std::size_t c = 0; c < J && ok; ++c)
       if (skeleton.joint_parent[c] == static_cast<int>(j) && drives[c]) ok = add_bone(j, c), ++children;
     if (!ok || children == 0) continue;
+    if (piece.rest_plane.size() > 32) {  // a corner records its planes in 32 bits
+      if (skipped) skipped->push_back(piece.name);
+      continue;
+    }
     piece.seed.assign(nv, 0);
     for (std::size_t v = 0; v < nv; ++v) piece.seed[v] = dominant[v] == static_cast<int>(j);
     link_faces(topology, dominant, near, corrected, piece);

@@ -44,7 +44,8 @@ struct ArticulationPiece {
     std::int32_t a;  ///< the shared edge's first vertex
     std::int32_t b;  ///< its second vertex
   };
-  std::vector<Link> links;  ///< every edge two of the faces share
+  std::vector<Link> links;  ///< every edge two of the faces share, by increasing `f`
+  std::vector<std::int32_t> link_first;  ///< per face of `faces`: its links as `f` are links[link_first[i], link_first[i + 1])
   std::vector<std::int32_t> vertices;  ///< the welded vertices of `faces`, increasing, each once
   std::vector<std::int32_t> corners;   ///< per face of `faces`: its three vertices' positions in `vertices`
   double rest_volume = 0;             ///< world units (the part's volume_scale applied)
