@@ -14,6 +14,7 @@
 #include "support/procedural.hpp"
 #include "volskin/core/rig/character.hpp"
 #include "volskin/cgal/intersections.hpp"
+#include "volskin/core/corrector/corrector.hpp"
 #include "volskin/frame/correction_model.hpp"
 #include "volskin/io/gltf.hpp"
 #include "volskin/core/rig/pose.hpp"
@@ -241,6 +242,53 @@ BOOST_AUTO_TEST_CASE(separate_pieces_of_one_component_match_cgal) {
   BOOST_TEST(!pairs.empty());
   BOOST_TEST((query.find(mesh.positions) == pairs));
   compare_perturbed(mesh, 0.4, false, 19, 20);
+}
+
+namespace {
+
+/// A strip coiled like a spiral ramp (radius 1 to 2, `steps` faces round 1.25 turns), rising for a
+/// turn and then falling steeply through its first quarter turn: every face faces up (a narrow normal
+/// cone) but the strip meets itself, and its boundary seen from above crosses itself.
+test::SurfaceMesh coiled_strip(int steps) {
+  test::SurfaceMesh mesh;
+  const double turn = 2 * std::acos(-1.0), rise = 0.02;
+  for (int i = 0; i <= steps; ++i) {
+    const double theta = 1.25 * turn * i / steps;
+    const double z = theta <= turn ? rise * theta : rise * turn - 8 * rise * (theta - turn);
+    for (const double r : {1.0, 1.5, 2.0}) {
+      mesh.positions.x.push_back(r * std::cos(theta));
+      mesh.positions.y.push_back(r * std::sin(theta));
+      mesh.positions.z.push_back(z);
+    }
+  }
+  for (int i = 0; i < steps; ++i)
+    for (int j = 0; j < 2; ++j) {
+      const auto a = static_cast<std::int32_t>(3 * i + j), b = a + 1, c = a + 3, d = a + 4;
+      mesh.triangles.push_back({a, b, d});
+      mesh.triangles.push_back({a, d, c});
+    }
+  return mesh;
+}
+
+} // namespace
+
+// The walk may skip a node whose faces face one way only when its boundary, seen along them, is a
+// simple curve (SelfIntersections' disk proof; its edges compared eight at a time, or sorted and
+// swept): a coiled strip's boundary is not, so the strip is walked and its pairs found, with either
+// comparison and boundaries of 84 and 204 vertices.
+BOOST_AUTO_TEST_CASE(a_coiled_strip_is_not_taken_for_an_embedded_disk) {
+  for (const Kernels most : {Kernels::avx512, Kernels::scalar}) {
+    limit_kernels(most);
+    for (const int steps : {40, 100}) {
+      const test::SurfaceMesh strip = coiled_strip(steps);
+      const std::vector<std::int32_t> component(strip.triangles.size(), 0);
+      const FacePairs pairs = reference(strip.positions, strip.triangles, component);
+      BOOST_TEST(!pairs.empty());
+      SelfIntersections query(strip.positions, strip.triangles, component);
+      BOOST_TEST((query.find(strip.positions) == pairs), "steps " << steps);
+    }
+  }
+  limit_kernels(Kernels::avx512);
 }
 
 BOOST_AUTO_TEST_CASE(every_frame_of_the_horse_matches_cgal, *boost::unit_test::label("assets")) { every_frame_of("quaternius/Horse.glb", 0); }

@@ -9,7 +9,9 @@
 // cone's axis is skipped whole; faces sharing a vertex are tested only at vertices whose star may
 // fold; other pairs are rejected by separating planes beyond the rounding error before CGAL.
 #include "volskin/cgal/intersections.hpp"
+#include "volskin/core/corrector/corrector.hpp"
 #include "volskin/core/mesh/topology.hpp"
+#include "../core/corrector/simd.hpp"
 
 #include <CGAL/Box_intersection_d/Box_with_info_d.h>
 #include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
@@ -111,6 +113,42 @@ double l1(double x, double y, double z) { return std::abs(x) + std::abs(y) + std
 
 } // namespace
 
+namespace {
+
+/// A loop's edges' projected boxes, coordinate by coordinate (simple_loop): edge k's low and high u
+/// and w, each array padded to a multiple of 8.
+struct LoopBoxes {
+  std::vector<double> u0, u1, w0, w1;
+};
+
+#if VOLSKIN_SIMD
+VOLSKIN_AVX512_WARNINGS_OFF
+/// Every two edges i < j of a loop of m edges, not consecutive (j ≠ i + 1, and not 0 and m − 1),
+/// whose boxes meet widened by tol (the boxes' comparisons of simple_loop's sweep, eight j at a
+/// time), appended to `out`.
+VOLSKIN_AVX512 void meeting_edges_avx512(const LoopBoxes& b, std::size_t m, double tol,
+                                         std::vector<std::pair<std::uint32_t, std::uint32_t>>& out) {
+  for (std::size_t i = 0; i + 2 < m; ++i) {
+    const __m512d iu1 = _mm512_set1_pd(b.u1[i] + tol), iw1 = _mm512_set1_pd(b.w1[i] + tol);
+    const __m512d iu0 = _mm512_set1_pd(b.u0[i]), iw0 = _mm512_set1_pd(b.w0[i]);
+    const std::size_t last = i == 0 ? m - 1 : m;  // edge 0 and edge m − 1 are consecutive
+    for (std::size_t j = i + 2; j < last; j += 8) {
+      const auto lanes = static_cast<__mmask8>(last - j >= 8 ? 0xFF : (1u << (last - j)) - 1);
+      // u: j starts before i ends and i before j ends; w: neither lies beyond the other.
+      __mmask8 meet = _mm512_mask_cmp_pd_mask(lanes, _mm512_loadu_pd(&b.u0[j]), iu1, _CMP_LE_OQ);
+      meet = _mm512_mask_cmp_pd_mask(meet, iu0, _mm512_add_pd(_mm512_loadu_pd(&b.u1[j]), _mm512_set1_pd(tol)), _CMP_LE_OQ);
+      meet = _mm512_mask_cmp_pd_mask(meet, _mm512_loadu_pd(&b.w0[j]), iw1, _CMP_NGT_UQ);
+      meet = _mm512_mask_cmp_pd_mask(meet, iw0, _mm512_add_pd(_mm512_loadu_pd(&b.w1[j]), _mm512_set1_pd(tol)), _CMP_NGT_UQ);
+      for (unsigned k = meet; k != 0; k &= k - 1)
+        out.emplace_back(static_cast<std::uint32_t>(i), static_cast<std::uint32_t>(j + static_cast<std::size_t>(__builtin_ctz(k))));
+    }
+  }
+}
+VOLSKIN_AVX512_WARNINGS_ON
+#endif
+
+} // namespace
+
 struct SelfIntersections::Impl {
   struct Node {
     std::int32_t begin = 0, end = 0;  ///< faces order[begin, end) below the node
@@ -183,6 +221,8 @@ struct SelfIntersections::Impl {
     std::size_t k;          ///< the edge (loop[k], loop[k + 1])
   };
   std::vector<Span> spans;
+  LoopBoxes loop_boxes;                                         ///< simple_loop's spans, coordinate by coordinate
+  std::vector<std::pair<std::uint32_t, std::uint32_t>> meeting;  ///< simple_loop's edges whose boxes meet
 
   Impl(const Positions& rest, std::span<const Triangle> t, std::span<const std::int32_t> c)
       : triangles(t.begin(), t.end()), component(c.begin(), c.end()), vertex_count(rest.size()) {
@@ -786,6 +826,28 @@ struct SelfIntersections::Impl {
       scale = std::max({scale, l1(p.x[a], p.y[a], p.z[a])});
     }
     const double tol = 1e-9 * scale;
+    // Edges k and l whose boxes meet are apart when one lies strictly on one side of the other's line.
+    const auto apart = [&](std::size_t k, std::size_t l) {
+      const std::size_t p1 = at(k), p2 = at(k + 1), q1 = at(l), q2 = at(l + 1);
+      const int s1 = orientation(p, p1, p2, q1, c), s2 = orientation(p, p1, p2, q2, c);
+      if (s1 != 0 && s1 == s2) return true;
+      const int t1 = orientation(p, q1, q2, p1, c), t2 = orientation(p, q1, q2, p2, c);
+      return t1 != 0 && t1 == t2;
+    };
+#if VOLSKIN_SIMD
+    // A short loop: every two edges' boxes compared eight at a time, without sorting (the same pairs
+    // as the sweep below finds, for finite boxes).
+    if (m <= 128 && kernels() == Kernels::avx512 &&
+        std::all_of(spans.begin(), spans.end(), [](const Span& x) { return std::isfinite(x.u0 + x.u1 + x.w0 + x.w1); })) {
+      const std::size_t padded = (m + 7) / 8 * 8;
+      for (auto* v : {&loop_boxes.u0, &loop_boxes.u1, &loop_boxes.w0, &loop_boxes.w1}) v->resize(padded);
+      for (std::size_t k = 0; k < m; ++k)
+        loop_boxes.u0[k] = spans[k].u0, loop_boxes.u1[k] = spans[k].u1, loop_boxes.w0[k] = spans[k].w0, loop_boxes.w1[k] = spans[k].w1;
+      meeting.clear();
+      meeting_edges_avx512(loop_boxes, m, tol, meeting);
+      return std::all_of(meeting.begin(), meeting.end(), [&](const auto& edge) { return apart(edge.first, edge.second); });
+    }
+#endif
     std::sort(spans.begin(), spans.end(), [](const Span& x, const Span& y) { return x.u0 < y.u0 || (x.u0 == y.u0 && x.k < y.k); });
     for (std::size_t i = 0; i < m; ++i) {
       const Span& x = spans[i];
@@ -794,12 +856,7 @@ struct SelfIntersections::Impl {
         const std::size_t gap = x.k > y.k ? x.k - y.k : y.k - x.k;
         if (gap == 1 || gap == m - 1) continue;  // consecutive: they turn at the shared vertex
         if (y.w0 > x.w1 + tol || x.w0 > y.w1 + tol) continue;
-        const std::size_t p1 = at(x.k), p2 = at(x.k + 1), q1 = at(y.k), q2 = at(y.k + 1);
-        const int s1 = orientation(p, p1, p2, q1, c), s2 = orientation(p, p1, p2, q2, c);
-        if (s1 != 0 && s1 == s2) continue;
-        const int t1 = orientation(p, q1, q2, p1, c), t2 = orientation(p, q1, q2, p2, c);
-        if (t1 != 0 && t1 == t2) continue;
-        return false;
+        if (!apart(x.k, y.k)) return false;
       }
     }
     return true;

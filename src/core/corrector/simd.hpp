@@ -1,8 +1,9 @@
 #pragma once
-// The vector kernels' target attributes, for the sources of src/core/corrector/ that choose AVX2 or
-// AVX-512 at run time (corrector_fused.cpp, contact.cpp; kernels() and limit_kernels() say which).
-// Each lane does the scalar code's operations in its order, and this folder is built with
-// -ffp-contract=off, so every kernel gives the scalar loops' bits.
+// The vector kernels' target attributes, for the sources that choose AVX2 or AVX-512 at run time
+// (kernels() and limit_kernels() say which): corrector_fused.cpp and contact.cpp in this folder, and
+// the exact self-intersection query's edge comparisons (src/cgal/intersections.cpp). Each lane does
+// the scalar code's operations in its order, and this folder is built with -ffp-contract=off, so
+// every kernel gives the scalar loops' bits; the query's kernel only adds and compares.
 #if defined(__x86_64__) && defined(__GNUC__)
 #include <immintrin.h>
 #define VOLSKIN_SIMD 1
