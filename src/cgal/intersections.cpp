@@ -159,6 +159,7 @@ struct SelfIntersections::Impl {
   std::vector<Triangle> triangles;
   std::vector<std::int32_t> component;
   std::size_t vertex_count = 0;
+  std::vector<std::size_t> subtree_end;  ///< per node: the end of its subtree, nodes [i, subtree_end[i])
   std::vector<Node> nodes;
   std::vector<std::int32_t> order;             ///< faces in tree order
   std::vector<std::int32_t> position;          ///< face → its tree position (order's inverse)
@@ -253,6 +254,9 @@ struct SelfIntersections::Impl {
       slots[k].triangle = ordered[k];
       slots[k].component = ordered_component[k];
     }
+    subtree_end.resize(nodes.size());
+    for (std::size_t i = nodes.size(); i-- > 0;)
+      subtree_end[i] = nodes[i].right < 0 ? i + 1 : subtree_end[static_cast<std::size_t>(nodes[i].right)];
   }
 
   /// A patch of the rest surface while the tree is built: a face (leaf) or the join of two.
@@ -497,7 +501,8 @@ struct SelfIntersections::Impl {
     box[3] = box[4] = box[5] = -HUGE_VALF;
   }
 
-  void refit(const Positions& p, std::span<const std::uint8_t> moved) {
+  /// The faces of frame `p` (normals, float boxes, flags with `moved`), without the nodes above them.
+  void refit_faces(const Positions& p, std::span<const std::uint8_t> moved) {
     const std::size_t n = triangles.size();
     normal.resize(4 * n);
     inverse_length.resize(n);
@@ -533,11 +538,23 @@ struct SelfIntersections::Impl {
     cone.resize(4 * nodes.size());
     cone_sin.resize(nodes.size());
     normal_sum.resize(3 * nodes.size());
-    node_moved.assign(nodes.size(), 0);
-    for (std::size_t i = nodes.size(); i-- > 0;) {
+    node_moved.resize(nodes.size());
+  }
+
+  /// The refit of every node.
+  void refit(const Positions& p, std::span<const std::uint8_t> moved) {
+    refit_faces(p, moved);
+    refit_nodes(0, nodes.size());
+  }
+
+  /// The nodes [first, end) (a subtree, or the tree) from their faces after refit_faces: boxes,
+  /// whether a face below moved, normal cones.
+  void refit_nodes(std::size_t first, std::size_t end) {
+    for (std::size_t i = end; i-- > first;) {
       const Node& node = nodes[i];
       float* bx = &box[6 * i];
       if (node.right < 0) {
+        node_moved[i] = 0;
         empty_box(bx);
         for (std::int32_t k = node.begin; k < node.end; ++k) {
           const Slot& slot = slots[static_cast<std::size_t>(k)];
@@ -741,6 +758,11 @@ struct SelfIntersections::Impl {
       if (nodes[i].end - nodes[i].begin > 4096 || !tight_cone(i, exact)) return false;
       c = exact;
     }
+    return embedded_in_cone(i, c, p);
+  }
+
+  /// embedded_node() with the cone c (unit axis, bound) of node i's faces.
+  bool embedded_in_cone(std::size_t i, const double* c, const Positions& p) {
     if (contour_begin[i] == unknown) find_contour(i);
     if (contour_begin[i] < 0) return false;
     const std::int32_t* loop = &contour[static_cast<std::size_t>(contour_begin[i])];
@@ -1168,9 +1190,31 @@ struct SelfIntersections::Impl {
 
   /// The pairs of faces that share no vertex, of a refitted frame inside the envelope: below each of
   /// its disks (proved embedded again, or walked), and its face pairs tested in this frame.
+  /// The nodes above the faces are refitted only where needed (after refit_faces): a disk is first
+  /// proved again with the cone of its own faces (refit_nodes would merge one from its children),
+  /// and only a disk that is no longer proved has its subtree refitted and walked.
   void enveloped_pairs(const Surface& surface, FacePairs& out) {
     embedded.assign(vertex_count, 0);
-    for (const std::int32_t a : envelope.disks) walk<false>(surface, a, out);
+    for (const std::int32_t a : envelope.disks) {
+      const auto i = static_cast<std::size_t>(a);
+      const Node& node = nodes[i];
+      std::uint8_t moved = 0;
+      double* sum = &normal_sum[3 * i];
+      sum[0] = sum[1] = sum[2] = 0;
+      for (std::int32_t k = node.begin; k < node.end; ++k) {
+        const auto f = static_cast<std::size_t>(k);
+        moved |= slots[f].flags & 2;
+        sum[0] += normal[4 * f], sum[1] += normal[4 * f + 1], sum[2] += normal[4 * f + 2];
+      }
+      if (!moved) continue;  // no face below it moved: nothing to find (as the walk's first push)
+      double c[4];
+      if (contour_begin[i] != not_disk && tight_cone(i, c) && embedded_in_cone(i, c, surface.p)) {
+        mark_interior(i);
+        continue;
+      }
+      refit_nodes(i, subtree_end[i]);
+      walk<false>(surface, a, out);
+    }
     for (const auto& [i, j] : envelope.pairs) test(surface, static_cast<std::size_t>(i), static_cast<std::size_t>(j), out);
   }
 
@@ -1230,13 +1274,15 @@ void SelfIntersections::find(const Positions& positions, std::span<const std::ui
   assert(positions.size() == m.vertex_count);
   assert(moved.empty() || moved.size() == m.triangles.size());
   out.clear();
-  m.refit(positions, moved);
+  m.refit_faces(positions, moved);
   const Surface surface{positions, m.triangles};
   m.enveloped = m.inside_envelope();
-  if (m.enveloped)
+  if (m.enveloped) {
     m.enveloped_pairs(surface, out);
-  else
+  } else {
+    m.refit_nodes(0, m.nodes.size());
     m.separate_pairs(surface, out);
+  }
   m.finish(surface, moved, out);
 }
 
