@@ -275,11 +275,11 @@ test::SurfaceMesh coiled_strip(int steps) {
 // The walk may skip a node whose faces face one way only when its boundary, seen along them, is a
 // simple curve (SelfIntersections' disk proof; its edges compared eight at a time, or sorted and
 // swept): a coiled strip's boundary is not, so the strip is walked and its pairs found, with either
-// comparison and boundaries of 84 and 204 vertices.
+// comparison and boundaries of 84, 204 and 604 vertices.
 BOOST_AUTO_TEST_CASE(a_coiled_strip_is_not_taken_for_an_embedded_disk) {
   for (const Kernels most : {Kernels::avx512, Kernels::scalar}) {
     limit_kernels(most);
-    for (const int steps : {40, 100}) {
+    for (const int steps : {40, 100, 300}) {
       const test::SurfaceMesh strip = coiled_strip(steps);
       const std::vector<std::int32_t> component(strip.triangles.size(), 0);
       const FacePairs pairs = reference(strip.positions, strip.triangles, component);

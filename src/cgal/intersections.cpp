@@ -857,9 +857,10 @@ struct SelfIntersections::Impl {
       return t1 != 0 && t1 == t2;
     };
 #if VOLSKIN_SIMD
-    // A short loop: every two edges' boxes compared eight at a time, without sorting (the same pairs
-    // as the sweep below finds, for finite boxes).
-    if (m <= 128 && kernels() == Kernels::avx512 &&
+    // A loop of at most 512 edges: every two edges' boxes compared eight at a time, without sorting
+    // (faster than sorting up to about that size), the same pairs as the sweep below finds for finite
+    // boxes.
+    if (m <= 512 && kernels() == Kernels::avx512 &&
         std::all_of(spans.begin(), spans.end(), [](const Span& x) { return std::isfinite(x.u0 + x.u1 + x.w0 + x.w1); })) {
       const std::size_t padded = (m + 7) / 8 * 8;
       for (auto* v : {&loop_boxes.u0, &loop_boxes.u1, &loop_boxes.w0, &loop_boxes.w1}) v->resize(padded);
