@@ -135,10 +135,13 @@ VOLSKIN_AVX512 void meeting_edges_avx512(const LoopBoxes& b, std::size_t m, doub
     for (std::size_t j = i + 2; j < last; j += 8) {
       const auto lanes = static_cast<__mmask8>(last - j >= 8 ? 0xFF : (1u << (last - j)) - 1);
       // u: j starts before i ends and i before j ends; w: neither lies beyond the other.
-      __mmask8 meet = _mm512_mask_cmp_pd_mask(lanes, _mm512_loadu_pd(&b.u0[j]), iu1, _CMP_LE_OQ);
-      meet = _mm512_mask_cmp_pd_mask(meet, iu0, _mm512_add_pd(_mm512_loadu_pd(&b.u1[j]), _mm512_set1_pd(tol)), _CMP_LE_OQ);
-      meet = _mm512_mask_cmp_pd_mask(meet, _mm512_loadu_pd(&b.w0[j]), iw1, _CMP_NGT_UQ);
-      meet = _mm512_mask_cmp_pd_mask(meet, iw0, _mm512_add_pd(_mm512_loadu_pd(&b.w1[j]), _mm512_set1_pd(tol)), _CMP_NGT_UQ);
+      // (masked loads: the lanes past the loop's last edge read nothing)
+      const __m512d ju0 = _mm512_maskz_loadu_pd(lanes, &b.u0[j]), ju1 = _mm512_maskz_loadu_pd(lanes, &b.u1[j]);
+      const __m512d jw0 = _mm512_maskz_loadu_pd(lanes, &b.w0[j]), jw1 = _mm512_maskz_loadu_pd(lanes, &b.w1[j]);
+      __mmask8 meet = _mm512_mask_cmp_pd_mask(lanes, ju0, iu1, _CMP_LE_OQ);
+      meet = _mm512_mask_cmp_pd_mask(meet, iu0, _mm512_add_pd(ju1, _mm512_set1_pd(tol)), _CMP_LE_OQ);
+      meet = _mm512_mask_cmp_pd_mask(meet, jw0, iw1, _CMP_NGT_UQ);
+      meet = _mm512_mask_cmp_pd_mask(meet, iw0, _mm512_add_pd(jw1, _mm512_set1_pd(tol)), _CMP_NGT_UQ);
       for (unsigned k = meet; k != 0; k &= k - 1)
         out.emplace_back(static_cast<std::uint32_t>(i), static_cast<std::uint32_t>(j + static_cast<std::size_t>(__builtin_ctz(k))));
     }
