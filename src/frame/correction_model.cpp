@@ -260,8 +260,9 @@ void zone_pieces(const Asset& asset, const CharacterPart& part, const std::vecto
   if (!skipped.empty()) {
     std::string list;
     for (const auto& name : skipped) list += (list.empty() ? "" : ", ") + name;
-    warnings.push_back(fmt::format("node '{}': {} articulation(s) whose mid-bone planes do not close a piece of the skin "
-                                   "(their zones keep their own volume): {}", node, skipped.size(), list));
+    warnings.push_back(fmt::format("node '{}': {} articulation(s) whose mid-bone planes do not close a piece of the skin, "
+                                   "or where more than 32 bones meet (their zones keep their own volume): {}",
+                                   node, skipped.size(), list));
   }
 }
 

@@ -1,6 +1,7 @@
 #include "volskin/core/rig/articulation_pieces.hpp"
 
 #include <algorithm>
+#include <cassert>
 #include <cmath>
 #include <limits>
 #include <bit>
@@ -199,6 +200,7 @@ struct ClippedFaces {
 double piece_volume(const ArticulationPiece& piece, const Positions& positions,
                     std::span<const HalfSpace> planes, const std::array<double, 3>& origin) {
   const std::size_t nf = piece.faces.size(), np = planes.size();
+  assert(np <= 32);  // a corner records its planes in 32 bits (articulation_pieces() keeps no more)
   thread_local ClippedFaces clipped;
   thread_local std::vector<int> seeds;
   thread_local detail::UnionFind sets;

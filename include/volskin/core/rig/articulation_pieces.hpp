@@ -56,7 +56,8 @@ struct ArticulationPiece {
 /// skin_skeleton() gives them; its notes go to `attached`, optional), each bone at least 1e-3 of
 /// the bind shape's diagonal long. A piece that the planes do not close (its allowed faces reach
 /// beyond the bones' skin, so its volume would depend on the origin) is left out and named in
-/// `skipped` (optional). `corrected` holds one flag per welded face (empty: every face).
+/// `skipped` (optional), as is one where more than 32 bones meet. `corrected` holds one flag per
+/// welded face (empty: every face).
 std::vector<ArticulationPiece> articulation_pieces(const Topology& topology, const Influences& influences,
                                                    const SkeletonInfo& skeleton, double volume_scale,
                                                    std::span<const std::uint8_t> corrected = {},
@@ -69,7 +70,7 @@ std::vector<HalfSpace> pose_planes(const ArticulationPiece& piece, std::span<con
 /// The volume of the piece of `positions` (the welded positions of the surface it was built on) inside
 /// `planes` (pose_planes): the connected part of its
 /// faces, clipped, that holds the most seed vertices, closed by a fan from each plane's
-/// point over its cut, measured from `origin`. NaN when no seed vertex lies inside.
+/// point over its cut, measured from `origin`. NaN when no seed vertex lies inside. At most 32 planes.
 double piece_volume(const ArticulationPiece& piece, const Positions& positions,
                     std::span<const HalfSpace> planes, const std::array<double, 3>& origin);
 
