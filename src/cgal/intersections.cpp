@@ -116,7 +116,7 @@ double l1(double x, double y, double z) { return std::abs(x) + std::abs(y) + std
 namespace {
 
 /// A loop's edges' projected boxes, coordinate by coordinate (simple_loop): edge k's low and high u
-/// and w, each array padded to a multiple of 8.
+/// and w.
 struct LoopBoxes {
   std::vector<double> u0, u1, w0, w1;
 };
@@ -842,12 +842,16 @@ struct SelfIntersections::Impl {
     for (double& x : u) x /= ul;
     const double w[3] = {c[1] * u[2] - c[2] * u[1], c[2] * u[0] - c[0] * u[2], c[0] * u[1] - c[1] * u[0]};
     double scale = 0;
+    bool finite = true;
     spans.resize(m);
+    for (auto* v : {&loop_boxes.u0, &loop_boxes.u1, &loop_boxes.w0, &loop_boxes.w1}) v->resize(m);
     for (std::size_t k = 0; k < m; ++k) {
       const std::size_t a = at(k), b = at(k + 1);
       const double au = p.x[a] * u[0] + p.y[a] * u[1] + p.z[a] * u[2], aw = p.x[a] * w[0] + p.y[a] * w[1] + p.z[a] * w[2];
       const double bu = p.x[b] * u[0] + p.y[b] * u[1] + p.z[b] * u[2], bw = p.x[b] * w[0] + p.y[b] * w[1] + p.z[b] * w[2];
       spans[k] = {std::min(au, bu), std::max(au, bu), std::min(aw, bw), std::max(aw, bw), k};
+      loop_boxes.u0[k] = spans[k].u0, loop_boxes.u1[k] = spans[k].u1, loop_boxes.w0[k] = spans[k].w0, loop_boxes.w1[k] = spans[k].w1;
+      finite = finite && std::isfinite(au + bu + aw + bw);
       scale = std::max({scale, l1(p.x[a], p.y[a], p.z[a])});
     }
     const double tol = 1e-9 * scale;
@@ -863,12 +867,7 @@ struct SelfIntersections::Impl {
     // A loop of at most 512 edges: every two edges' boxes compared eight at a time, without sorting
     // (faster than sorting up to about that size), the same pairs as the sweep below finds for finite
     // boxes.
-    if (m <= 512 && kernels() == Kernels::avx512 &&
-        std::all_of(spans.begin(), spans.end(), [](const Span& x) { return std::isfinite(x.u0 + x.u1 + x.w0 + x.w1); })) {
-      const std::size_t padded = (m + 7) / 8 * 8;
-      for (auto* v : {&loop_boxes.u0, &loop_boxes.u1, &loop_boxes.w0, &loop_boxes.w1}) v->resize(padded);
-      for (std::size_t k = 0; k < m; ++k)
-        loop_boxes.u0[k] = spans[k].u0, loop_boxes.u1[k] = spans[k].u1, loop_boxes.w0[k] = spans[k].w0, loop_boxes.w1[k] = spans[k].w1;
+    if (m <= 512 && finite && kernels() == Kernels::avx512) {
       meeting.clear();
       meeting_edges_avx512(loop_boxes, m, tol, meeting);
       return std::all_of(meeting.begin(), meeting.end(), [&](const auto& edge) { return apart(edge.first, edge.second); });

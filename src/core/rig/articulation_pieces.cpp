@@ -214,8 +214,7 @@ double piece_volume(const ArticulationPiece& piece, const Positions& positions,
   // Kept faces meeting along a kept part of a shared edge belong to one piece (a set's
   // representative is its smallest face, whatever the order of the unions).
   sets.reset(nf);
-  for (const std::size_t i : listed) {
-    const auto f = static_cast<std::size_t>(i);
+  for (const std::size_t f : listed) {
     for (auto l = piece.link_first[f]; l < piece.link_first[f + 1]; ++l) {
       const auto& link = piece.links[static_cast<std::size_t>(l)];
       const auto g = static_cast<std::size_t>(link.g);
