@@ -165,6 +165,37 @@ BOOST_AUTO_TEST_CASE(proximity_equals_the_all_pairs_definition_with_radii_of_eve
   BOOST_TEST(lowered > n / 8);
 }
 
+BOOST_AUTO_TEST_CASE(proximity_keeps_the_points_on_the_last_double_inside_its_bounds) {
+  // The eight-wide scan skips a grid bucket by its boxes; these points sit on the bounds' last
+  // double. Vertex 0 (radius 1) searches; the others are obstacles only (radius 0).
+  //  - far at rest by one ulp: rest 3⁺ away (9 = 9 r² does not count, 3⁺ does), posed 0.75 away, in
+  //    the cell below the probe's; a point at rest exactly 3 away sits nearer, posed 0.5 away;
+  //  - near by one ulp: posed 1⁻ away (1 = r does not count), in the cell below.
+  const double below_one = std::nextafter(1.0, 0.0), above_three = std::nextafter(3.0, 4.0);
+  const auto run = [](const std::vector<std::array<double, 3>>& rest, const std::vector<std::array<double, 3>>& posed) {
+    Positions r, p;
+    r.resize(rest.size()), p.resize(rest.size());
+    for (std::size_t i = 0; i < rest.size(); ++i) r.set(i, rest[i]), p.set(i, posed[i]);
+    std::vector<double> radius(rest.size(), 0.0);
+    radius[0] = 1.0;
+    const ContactField field(r, std::vector<Triangle>{}, radius, std::vector<std::int32_t>(rest.size(), 0));
+    std::array<double, 2> factor{};
+    for (const Kernels k : {Kernels::scalar, Kernels::avx512}) {
+      limit_kernels(k);
+      std::vector<double> scale(rest.size());
+      BOOST_TEST(field.proximity(p, scale) == 1u);
+      factor[k == Kernels::scalar ? 0 : 1] = scale[0];
+    }
+    limit_kernels(Kernels::avx512);
+    BOOST_TEST(factor[0] == factor[1]);
+    return factor[1];
+  };
+  const auto smooth = [](double x) { return x * x * (3 - 2 * x); };
+  BOOST_TEST(run({{0, 0, 0}, {3, 0, 0}, {above_three, 0, 0}}, {{0, 0, 0}, {0.5, 0, 0}, {0, -0.75, 0}}) == smooth(0.75));
+  BOOST_TEST(run({{0, 0, 0}, {0, 0, 5}, {0, 0, -5}}, {{0, 0, 0}, {0, -below_one, 0}, {0, -1, 0}}) ==
+             smooth(std::sqrt(below_one * below_one)));
+}
+
 BOOST_AUTO_TEST_CASE(a_tube_folded_to_150_degrees_keeps_its_volume_and_adds_no_intersection) {
   const Asset limb = test::two_bone_limb(32, 24, 150.0 * std::numbers::pi / 180);
   const FoldRun off = fold(limb, ContactMode::off);

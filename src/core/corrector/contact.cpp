@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <limits>
 
 #if defined(__SSE2__)
 #include <emmintrin.h>
@@ -124,6 +125,9 @@ struct GridLevel {
   std::vector<std::int32_t> begin;   ///< per bucket: its first point
   std::vector<std::int32_t> index;   ///< per point: its vertex
   std::array<std::vector<double>, 7> coord;  ///< per point: posed x, y, z, rest x, y, z, component
+  /// At 12 × a bucket's first point (filled for the eight-wide scan only): the box of its points'
+  /// posed coordinates (low x y z, high x y z), then of their rest ones.
+  std::vector<double> box;
   std::size_t mask = 0, stored = 0;
   double inv = 0;
 
@@ -169,6 +173,7 @@ void fill_level(const Positions& p, const Positions& rest, std::span<const std::
   }
 }
 
+
 /// The point searched for: posed x, y, z, rest x, y, z, component.
 using Probe = std::array<double, 7>;
 
@@ -188,6 +193,8 @@ double closer_point(const GridLevel& level, std::size_t k, const Probe& a, doubl
 struct Ranges {
   static constexpr std::size_t capacity = 64;
   std::array<std::pair<std::uint32_t, std::uint32_t>, capacity> range;
+  /// Per range, coordinate by coordinate: its bucket's GridLevel::box (the eight-wide scan only).
+  std::array<std::array<double, capacity>, 12> box;
   std::size_t count = 0;
 };
 
@@ -230,6 +237,59 @@ double scan_pairs(const GridLevel& level, const Ranges& ranges, const Probe& a, 
 
 #if VOLSKIN_SIMD
 VOLSKIN_AVX512_WARNINGS_OFF
+/// GridLevel::box of every bucket of `level` (AVX-512, eight points at a time). A point whose
+/// coordinate is NaN never qualifies (its rest distance compares false; posed ones are finite), and
+/// the minimum and maximum drop it (their second operand is returned when one is NaN); a bucket of
+/// such points only has an empty box, whose bounds (±∞) skip nothing.
+VOLSKIN_AVX512 void fill_boxes_avx512(GridLevel& level) {
+  level.box.resize(12 * level.stored);
+  const __m512d inf = _mm512_set1_pd(std::numeric_limits<double>::infinity()), minus_inf = _mm512_sub_pd(_mm512_setzero_pd(), inf);
+  for (std::size_t first = 0; first < level.stored;) {
+    const auto end = static_cast<std::size_t>(level.begin[level.slot[static_cast<std::size_t>(level.index[first])] + 1]);
+    double* box = &level.box[12 * first];
+    for (std::size_t c = 0; c < 6; ++c) {
+      const double* coord = level.coord[c].data();
+      __m512d lo = inf, hi = minus_inf;
+      for (std::size_t k = first; k < end; k += 8) {
+        const auto lanes = static_cast<__mmask8>(end - k >= 8 ? 0xFF : (1u << (end - k)) - 1);
+        lo = _mm512_min_pd(_mm512_mask_loadu_pd(inf, lanes, coord + k), lo);
+        hi = _mm512_max_pd(_mm512_mask_loadu_pd(minus_inf, lanes, coord + k), hi);
+      }
+      const std::size_t o = (c / 3) * 6 + c % 3;
+      box[o] = _mm512_reduce_min_pd(lo);
+      box[o + 3] = _mm512_reduce_max_pd(hi);
+    }
+    first = end;
+  }
+}
+
+/// Of the ranges q0 … q0 + 7 of `ranges`, those whose bucket may hold a point that qualifies for
+/// closer_point (bit k: range q0 + k): its posed box nearer the probe than √best2 and its rest box
+/// not within √far2 of it. Exact, without a margin: each bound takes the coordinate differences at
+/// the box's sides that give closer_point's extreme (rounding is monotone: p in [lo, hi] gives
+/// p − a rounded within lo − a and hi − a rounded), then the same squares and sums in the same
+/// order, so no point's rounded distance passes a test its bucket's bound fails. A NaN bound (a NaN
+/// probe) skips nothing.
+VOLSKIN_AVX512 unsigned may_qualify_avx512(const Ranges& ranges, std::size_t q0, const __m512d* probe, double best2,
+                                           __m512d far) {
+  const auto lanes = static_cast<__mmask8>(ranges.count - q0 >= 8 ? 0xFF : (1u << (ranges.count - q0)) - 1);
+  const __m512d zero = _mm512_setzero_pd();
+  __m512d near2 = zero, far_bound2 = zero;
+  for (std::size_t c = 0; c < 3; ++c) {
+    const __m512d lo = _mm512_sub_pd(_mm512_maskz_loadu_pd(lanes, &ranges.box[c][q0]), probe[c]);
+    const __m512d hi = _mm512_sub_pd(_mm512_maskz_loadu_pd(lanes, &ranges.box[c + 3][q0]), probe[c]);
+    const __m512d nearest = _mm512_max_pd(_mm512_max_pd(lo, _mm512_sub_pd(zero, hi)), zero);
+    near2 = _mm512_add_pd(near2, _mm512_mul_pd(nearest, nearest));
+    const __m512d rlo = _mm512_sub_pd(_mm512_maskz_loadu_pd(lanes, &ranges.box[c + 6][q0]), probe[c + 3]);
+    const __m512d rhi = _mm512_sub_pd(_mm512_maskz_loadu_pd(lanes, &ranges.box[c + 9][q0]), probe[c + 3]);
+    const __m512d farthest = _mm512_max_pd(_mm512_abs_pd(rlo), _mm512_abs_pd(rhi));
+    far_bound2 = _mm512_add_pd(far_bound2, _mm512_mul_pd(farthest, farthest));
+  }
+  __mmask8 may = _mm512_mask_cmp_pd_mask(lanes, near2, _mm512_set1_pd(best2), _CMP_NGE_UQ);
+  may = _mm512_mask_cmp_pd_mask(may, far_bound2, far, _CMP_NLE_UQ);
+  return may;
+}
+
 /// scan_pairs() eight points at a time (AVX-512): each lane does any_of_two's arithmetic (this
 /// source is built without fused multiply-add), a lane that may qualify is decided by closer_point.
 VOLSKIN_AVX512 double scan_pairs_avx512(const GridLevel& level, const Ranges& ranges, const Probe& a, double best2,
@@ -238,7 +298,9 @@ VOLSKIN_AVX512 double scan_pairs_avx512(const GridLevel& level, const Ranges& ra
   __m512d probe[7];
   for (std::size_t k = 0; k < 7; ++k) probe[k] = _mm512_set1_pd(a[k]);
   const __m512d far = _mm512_set1_pd(far2);
-  for (std::size_t q = 0; q < ranges.count; ++q) {
+  for (std::size_t q0 = 0; q0 < ranges.count; q0 += 8) {
+   for (unsigned may = may_qualify_avx512(ranges, q0, probe, best2, far); may != 0; may &= may - 1) {
+    const std::size_t q = q0 + static_cast<std::size_t>(__builtin_ctz(may));
     const auto [first, end] = ranges.range[q];
     for (std::size_t j = first; j < end; j += 8) {
       const auto lanes = static_cast<__mmask8>(end - j >= 8 ? 0xFF : (1u << (end - j)) - 1);
@@ -255,6 +317,7 @@ VOLSKIN_AVX512 double scan_pairs_avx512(const GridLevel& level, const Ranges& ra
       hit = _mm512_mask_cmp_pd_mask(hit, _mm512_maskz_loadu_pd(lanes, &c[6][j]), probe[6], _CMP_EQ_OQ);
       for (unsigned m = hit; m != 0; m &= m - 1) best2 = closer_point(level, j + static_cast<std::size_t>(__builtin_ctz(m)), a, best2, far2);
     }
+   }
   }
   return best2;
 }
@@ -284,14 +347,24 @@ double scan(const GridLevel& level, const Ranges& ranges, const Probe& a, double
 /// a ± r reaches. The vertex itself never counts (its rest distance is 0, or NaN).
 double nearest_far_point(const GridLevel& level, const Probe& a, double r, double best2, double far2, Search& search) {
   const double wide = r * (1 + 1e-6);  // widened far beyond the rounding of x ± r
-  const std::array<std::int64_t, 6> cells = {level.cell_of(a[0] - wide - 1e-12 * std::abs(a[0])),
+  std::array<std::int64_t, 6> cells = {level.cell_of(a[0] - wide - 1e-12 * std::abs(a[0])),
                                              level.cell_of(a[1] - wide - 1e-12 * std::abs(a[1])),
                                              level.cell_of(a[2] - wide - 1e-12 * std::abs(a[2])),
                                              level.cell_of(a[0] + wide + 1e-12 * std::abs(a[0])),
                                              level.cell_of(a[1] + wide + 1e-12 * std::abs(a[1])),
                                              level.cell_of(a[2] + wide + 1e-12 * std::abs(a[2]))};
   Ranges& ranges = search.ranges;
-  if (search.complete && cells == search.cells) return scan(level, ranges, a, best2, far2, search.wide);
+  const auto& kept = search.cells;
+  if (search.complete && cells[0] >= kept[0] && cells[1] >= kept[1] && cells[2] >= kept[2] && cells[3] <= kept[3] &&
+      cells[4] <= kept[4] && cells[5] <= kept[5])
+    return scan(level, ranges, a, best2, far2, search.wide);
+  // The eight-wide scan skips buckets by their boxes, so it reads the cells around the probe's own
+  // too: the vertices after it in bucket order, in the same cell, find theirs among them.
+  if (search.wide)
+    for (std::size_t c = 0; c < 3; ++c) {
+      const std::int64_t own = level.cell_of(a[c]);
+      cells[c] = std::min(cells[c], own - 1), cells[c + 3] = std::max(cells[c + 3], own + 1);
+    }
   search.cells = cells;
   search.complete = true;
   ranges.count = 0;
@@ -305,6 +378,8 @@ double nearest_far_point(const GridLevel& level, const Probe& a, double r, doubl
           best2 = scan(level, ranges, a, best2, far2, search.wide), ranges.count = 0;
           search.complete = false;
         }
+        if (search.wide)
+          for (std::size_t c = 0; c < 12; ++c) ranges.box[c][ranges.count] = level.box[12 * std::size_t{first} + c];
         ranges.range[ranges.count++] = {first, last};
       }
   return scan(level, ranges, a, best2, far2, search.wide);
@@ -325,6 +400,9 @@ std::size_t ContactField::proximity(const Positions& p, std::span<double> scale)
   for (std::size_t l = 0; l < level_cell_.size(); ++l) {
     GridLevel& level = levels[l];
     fill_level(p, rest_, component_, level_cell_[l], level);
+#if VOLSKIN_SIMD
+    if (search.wide) fill_boxes_avx512(level);
+#endif
     search.complete = false;
     for (std::size_t k = 0; k < level.stored; ++k) {
       const auto i = static_cast<std::size_t>(level.index[k]);
