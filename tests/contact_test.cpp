@@ -169,8 +169,9 @@ BOOST_AUTO_TEST_CASE(proximity_keeps_the_points_on_the_last_double_inside_its_bo
   // The eight-wide scan skips a grid bucket by its boxes; these points sit on the bounds' last
   // double. Vertex 0 (radius 1) searches; the others are obstacles only (radius 0).
   //  - far at rest by one ulp: rest 3⁺ away (9 = 9 r² does not count, 3⁺ does), posed 0.75 away, in
-  //    the cell below the probe's; a point at rest exactly 3 away sits nearer, posed 0.5 away;
-  //  - near by one ulp: posed 1⁻ away (1 = r does not count), in the cell below.
+  //    the cell below the probe's with a point near at rest (so its box's far side is the one that
+  //    counts); a point at rest exactly 3 away sits nearer, posed 0.5 away;
+  //  - near by one ulp: posed 1⁻ away (1 = r does not count), in the cell below with a point 1 away.
   const double below_one = std::nextafter(1.0, 0.0), above_three = std::nextafter(3.0, 4.0);
   const auto run = [](const std::vector<std::array<double, 3>>& rest, const std::vector<std::array<double, 3>>& posed) {
     Positions r, p;
@@ -187,11 +188,13 @@ BOOST_AUTO_TEST_CASE(proximity_keeps_the_points_on_the_last_double_inside_its_bo
       factor[k == Kernels::scalar ? 0 : 1] = scale[0];
     }
     limit_kernels(Kernels::avx512);
+    BOOST_WARN_MESSAGE(kernels() == Kernels::avx512, "no AVX-512 here: the buckets' boxes are not used");
     BOOST_TEST(factor[0] == factor[1]);
     return factor[1];
   };
   const auto smooth = [](double x) { return x * x * (3 - 2 * x); };
-  BOOST_TEST(run({{0, 0, 0}, {3, 0, 0}, {above_three, 0, 0}}, {{0, 0, 0}, {0.5, 0, 0}, {0, -0.75, 0}}) == smooth(0.75));
+  BOOST_TEST(run({{0, 0, 0}, {3, 0, 0}, {above_three, 0, 0}, {1, 0, 0}}, {{0, 0, 0}, {0.5, 0, 0}, {0, -0.75, 0}, {0.2, -0.9, 0}}) ==
+             smooth(0.75));
   BOOST_TEST(run({{0, 0, 0}, {0, 0, 5}, {0, 0, -5}}, {{0, 0, 0}, {0, -below_one, 0}, {0, -1, 0}}) ==
              smooth(std::sqrt(below_one * below_one)));
 }
