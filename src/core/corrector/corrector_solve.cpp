@@ -49,12 +49,23 @@ void GroupSolver::measure(int axis) {
   thread_local std::vector<detail::CompensatedSum> sums;
   sums.assign(region_count, {});
   const double* gs[3] = {scratch.gx.data(), scratch.gy.data(), scratch.gz.data()};
+  // The sum of the region of the slots being added is held in registers until the region changes
+  // (slots come region by region): the same additions in the same order.
+  constexpr std::size_t none = std::numeric_limits<std::size_t>::max();
+  std::size_t at = none;
+  detail::CompensatedSum held;
   for (auto k = group.slot_begin; k < group.slot_end; ++k) {
     const double* q = rec(scratch.packed, k);
     const auto i = static_cast<std::size_t>(k);
     const double v = axis < 0 ? (q[0] * scratch.gx[i] + q[1] * scratch.gy[i] + q[2] * scratch.gz[i]) / 3 : q[axis] * gs[axis][i];
-    sums[local(k)].add(v);
+    const std::size_t l = local(k);
+    if (l != at) {
+      if (at != none) sums[at] = held;
+      at = l, held = sums[l];
+    }
+    held.add(v);
   }
+  if (at != none) sums[at] = held;
   for (std::size_t l = 0; l < region_count; ++l) scratch.volume[region(l)] = sums[l].value() * sixth;
 }
 
