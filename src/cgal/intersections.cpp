@@ -1074,8 +1074,12 @@ struct SelfIntersections::Impl {
     const float* node_box = Record ? envelope.node.data() : box.data();
     const auto face_box = [&](std::size_t k) { return Record ? &envelope.face[6 * k] : slots[k].box; };
     const auto pair = [&](std::size_t i, std::size_t j) __attribute__((always_inline)) {
-      if (Record && envelope.pairs.size() < envelope_cap() && envelope_candidate(i, j))
-        envelope.pairs.emplace_back(static_cast<std::int32_t>(i), static_cast<std::int32_t>(j));
+      if constexpr (Record) {
+        // A face's box in the frame lies inside its envelope box (the envelope holds the frame):
+        // faces whose envelope boxes do not meet are no candidates in the frame either.
+        if (!envelope_candidate(i, j)) return;
+        if (envelope.pairs.size() < envelope_cap()) envelope.pairs.emplace_back(static_cast<std::int32_t>(i), static_cast<std::int32_t>(j));
+      }
       test(surface, i, j, out);
     };
     // A pair of nodes is kept only when a face below either moved and (two nodes) their boxes meet:
