@@ -843,14 +843,13 @@ struct SelfIntersections::Impl {
     const double w[3] = {c[1] * u[2] - c[2] * u[1], c[2] * u[0] - c[0] * u[2], c[0] * u[1] - c[1] * u[0]};
     double scale = 0;
     bool finite = true;
-    spans.resize(m);
-    for (auto* v : {&loop_boxes.u0, &loop_boxes.u1, &loop_boxes.w0, &loop_boxes.w1}) v->resize(m);
+    LoopBoxes& lb = loop_boxes;
+    for (auto* v : {&lb.u0, &lb.u1, &lb.w0, &lb.w1}) v->resize(m);
     for (std::size_t k = 0; k < m; ++k) {
       const std::size_t a = at(k), b = at(k + 1);
       const double au = p.x[a] * u[0] + p.y[a] * u[1] + p.z[a] * u[2], aw = p.x[a] * w[0] + p.y[a] * w[1] + p.z[a] * w[2];
       const double bu = p.x[b] * u[0] + p.y[b] * u[1] + p.z[b] * u[2], bw = p.x[b] * w[0] + p.y[b] * w[1] + p.z[b] * w[2];
-      spans[k] = {std::min(au, bu), std::max(au, bu), std::min(aw, bw), std::max(aw, bw), k};
-      loop_boxes.u0[k] = spans[k].u0, loop_boxes.u1[k] = spans[k].u1, loop_boxes.w0[k] = spans[k].w0, loop_boxes.w1[k] = spans[k].w1;
+      lb.u0[k] = std::min(au, bu), lb.u1[k] = std::max(au, bu), lb.w0[k] = std::min(aw, bw), lb.w1[k] = std::max(aw, bw);
       finite = finite && std::isfinite(au + bu + aw + bw);
       scale = std::max({scale, l1(p.x[a], p.y[a], p.z[a])});
     }
@@ -869,10 +868,12 @@ struct SelfIntersections::Impl {
     // boxes.
     if (m <= 512 && finite && kernels() == Kernels::avx512) {
       meeting.clear();
-      meeting_edges_avx512(loop_boxes, m, tol, meeting);
+      meeting_edges_avx512(lb, m, tol, meeting);
       return std::all_of(meeting.begin(), meeting.end(), [&](const auto& edge) { return apart(edge.first, edge.second); });
     }
 #endif
+    spans.resize(m);
+    for (std::size_t k = 0; k < m; ++k) spans[k] = {lb.u0[k], lb.u1[k], lb.w0[k], lb.w1[k], k};
     std::sort(spans.begin(), spans.end(), [](const Span& x, const Span& y) { return x.u0 < y.u0 || (x.u0 == y.u0 && x.k < y.k); });
     for (std::size_t i = 0; i < m; ++i) {
       const Span& x = spans[i];

@@ -173,7 +173,6 @@ void fill_level(const Positions& p, const Positions& rest, std::span<const std::
   }
 }
 
-
 /// The point searched for: posed x, y, z, rest x, y, z, component.
 using Probe = std::array<double, 7>;
 
@@ -243,7 +242,7 @@ VOLSKIN_AVX512_WARNINGS_OFF
 /// such points only has an empty box, whose bounds (±∞) skip nothing.
 VOLSKIN_AVX512 void fill_boxes_avx512(GridLevel& level) {
   level.box.resize(12 * level.stored);
-  const __m512d inf = _mm512_set1_pd(std::numeric_limits<double>::infinity()), minus_inf = _mm512_sub_pd(_mm512_setzero_pd(), inf);
+  const __m512d inf = _mm512_set1_pd(std::numeric_limits<double>::infinity()), minus_inf = _mm512_set1_pd(-std::numeric_limits<double>::infinity());
   for (std::size_t first = 0; first < level.stored;) {
     const auto end = static_cast<std::size_t>(level.begin[level.slot[static_cast<std::size_t>(level.index[first])] + 1]);
     double* box = &level.box[12 * first];
@@ -298,34 +297,33 @@ VOLSKIN_AVX512 double scan_pairs_avx512(const GridLevel& level, const Ranges& ra
   __m512d probe[7];
   for (std::size_t k = 0; k < 7; ++k) probe[k] = _mm512_set1_pd(a[k]);
   const __m512d far = _mm512_set1_pd(far2);
-  for (std::size_t q0 = 0; q0 < ranges.count; q0 += 8) {
-   for (unsigned may = may_qualify_avx512(ranges, q0, probe, best2, far); may != 0; may &= may - 1) {
-    const std::size_t q = q0 + static_cast<std::size_t>(__builtin_ctz(may));
-    const auto [first, end] = ranges.range[q];
-    for (std::size_t j = first; j < end; j += 8) {
-      const auto lanes = static_cast<__mmask8>(end - j >= 8 ? 0xFF : (1u << (end - j)) - 1);
-      __m512d d[2];
-      for (std::size_t set = 0; set < 2; ++set) {
-        const std::size_t o = 3 * set;
-        const __m512d ex = _mm512_sub_pd(_mm512_maskz_loadu_pd(lanes, &c[o][j]), probe[o]);
-        const __m512d ey = _mm512_sub_pd(_mm512_maskz_loadu_pd(lanes, &c[o + 1][j]), probe[o + 1]);
-        const __m512d ez = _mm512_sub_pd(_mm512_maskz_loadu_pd(lanes, &c[o + 2][j]), probe[o + 2]);
-        d[set] = _mm512_add_pd(_mm512_add_pd(_mm512_mul_pd(ex, ex), _mm512_mul_pd(ey, ey)), _mm512_mul_pd(ez, ez));
+  for (std::size_t q0 = 0; q0 < ranges.count; q0 += 8)
+    for (unsigned may = may_qualify_avx512(ranges, q0, probe, best2, far); may != 0; may &= may - 1) {
+      const auto [first, end] = ranges.range[q0 + static_cast<std::size_t>(__builtin_ctz(may))];
+      for (std::size_t j = first; j < end; j += 8) {
+        const auto lanes = static_cast<__mmask8>(end - j >= 8 ? 0xFF : (1u << (end - j)) - 1);
+        __m512d d[2];
+        for (std::size_t set = 0; set < 2; ++set) {
+          const std::size_t o = 3 * set;
+          const __m512d ex = _mm512_sub_pd(_mm512_maskz_loadu_pd(lanes, &c[o][j]), probe[o]);
+          const __m512d ey = _mm512_sub_pd(_mm512_maskz_loadu_pd(lanes, &c[o + 1][j]), probe[o + 1]);
+          const __m512d ez = _mm512_sub_pd(_mm512_maskz_loadu_pd(lanes, &c[o + 2][j]), probe[o + 2]);
+          d[set] = _mm512_add_pd(_mm512_add_pd(_mm512_mul_pd(ex, ex), _mm512_mul_pd(ey, ey)), _mm512_mul_pd(ez, ez));
+        }
+        __mmask8 hit = _mm512_mask_cmp_pd_mask(lanes, d[0], _mm512_set1_pd(best2), _CMP_LT_OQ);
+        hit = _mm512_mask_cmp_pd_mask(hit, d[1], far, _CMP_GT_OQ);
+        hit = _mm512_mask_cmp_pd_mask(hit, _mm512_maskz_loadu_pd(lanes, &c[6][j]), probe[6], _CMP_EQ_OQ);
+        for (unsigned m = hit; m != 0; m &= m - 1) best2 = closer_point(level, j + static_cast<std::size_t>(__builtin_ctz(m)), a, best2, far2);
       }
-      __mmask8 hit = _mm512_mask_cmp_pd_mask(lanes, d[0], _mm512_set1_pd(best2), _CMP_LT_OQ);
-      hit = _mm512_mask_cmp_pd_mask(hit, d[1], far, _CMP_GT_OQ);
-      hit = _mm512_mask_cmp_pd_mask(hit, _mm512_maskz_loadu_pd(lanes, &c[6][j]), probe[6], _CMP_EQ_OQ);
-      for (unsigned m = hit; m != 0; m &= m - 1) best2 = closer_point(level, j + static_cast<std::size_t>(__builtin_ctz(m)), a, best2, far2);
     }
-   }
-  }
   return best2;
 }
 VOLSKIN_AVX512_WARNINGS_ON
 #endif
 
-/// The bucket ranges a search of the box a ± r reads (`cells`: its cells, low x y z, high x y z):
-/// kept from the search before when it read the same cells (neighbouring vertices, in bucket order).
+/// The bucket ranges a search reads (`cells`: the cells they cover, low x y z, high x y z): kept
+/// from the search before when its box a ± r lies inside those cells (neighbouring vertices, in
+/// bucket order).
 struct Search {
   std::array<std::int64_t, 6> cells{1, 1, 1, 0, 0, 0};  // none yet
   Ranges ranges;
@@ -348,11 +346,11 @@ double scan(const GridLevel& level, const Ranges& ranges, const Probe& a, double
 double nearest_far_point(const GridLevel& level, const Probe& a, double r, double best2, double far2, Search& search) {
   const double wide = r * (1 + 1e-6);  // widened far beyond the rounding of x ± r
   std::array<std::int64_t, 6> cells = {level.cell_of(a[0] - wide - 1e-12 * std::abs(a[0])),
-                                             level.cell_of(a[1] - wide - 1e-12 * std::abs(a[1])),
-                                             level.cell_of(a[2] - wide - 1e-12 * std::abs(a[2])),
-                                             level.cell_of(a[0] + wide + 1e-12 * std::abs(a[0])),
-                                             level.cell_of(a[1] + wide + 1e-12 * std::abs(a[1])),
-                                             level.cell_of(a[2] + wide + 1e-12 * std::abs(a[2]))};
+                                       level.cell_of(a[1] - wide - 1e-12 * std::abs(a[1])),
+                                       level.cell_of(a[2] - wide - 1e-12 * std::abs(a[2])),
+                                       level.cell_of(a[0] + wide + 1e-12 * std::abs(a[0])),
+                                       level.cell_of(a[1] + wide + 1e-12 * std::abs(a[1])),
+                                       level.cell_of(a[2] + wide + 1e-12 * std::abs(a[2]))};
   Ranges& ranges = search.ranges;
   const auto& kept = search.cells;
   if (search.complete && cells[0] >= kept[0] && cells[1] >= kept[1] && cells[2] >= kept[2] && cells[3] <= kept[3] &&
