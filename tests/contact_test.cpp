@@ -277,12 +277,12 @@ void check_replays(const Asset& asset, std::size_t clip, const ModelOptions& opt
   const std::vector<CorrectionModel> models = build_models(asset, character, options, warnings);
   const std::vector<std::vector<double>> rest{models[0].bind_volumes()};
   const Topology& topology = character.parts[0].topology;
-  FramePipeline solved(asset, character, models), taken(asset, character, models);
+  FramePipeline solved(asset, character, models), taken(asset, character, models), again(asset, character, models);
   int rounds = 0, lowered = 0;
   for (const double t : frame_times(asset, clip, fps)) {
     std::vector<ContactScale> own;
     solved.proximity(&asset.clips[clip], t, Skinning::lbs, own);
-    const FrameStart plain{.scale = own, .base_pairs = {}, .replay = {}, .ramp = {}};
+    const FrameStart plain{.scale = own, .base_pairs = {}, .replay = {}, .ramp = {}, .envelopes = {}};
     solved.run(&asset.clips[clip], t, Skinning::lbs, rest, &plain);
     const PartFrame a = solved.part(0);
     ContactReplay last{.scale = {}, .contact = *a.contact};
@@ -290,10 +290,23 @@ void check_replays(const Asset& asset, std::size_t clip, const ModelOptions& opt
       if (a.contact_scale[i] < 1) last.scale.emplace_back(static_cast<std::int32_t>(i), a.contact_scale[i]);
     const std::vector<ContactReplay> replay{last};
     const std::vector<FacePairs> base{*a.base_pairs};
-    const FrameStart start{.scale = own, .base_pairs = base, .replay = replay, .ramp = {}};
+    const FrameStart start{.scale = own, .base_pairs = base, .replay = replay, .ramp = {}, .envelopes = {}};
     taken.run(&asset.clips[clip], t, Skinning::lbs, rest, &start);
     const PartFrame b = taken.part(0);
+    // Solved again from the same factors with the base's pairs and the exact check's envelope that
+    // the first solve readied (as the plan's later passes are): the same frame, checked in full.
+    const std::vector<std::shared_ptr<const PairQueryEnvelope>> kept{solved.envelope(0)};
+    const FrameStart repeat{.scale = own, .base_pairs = base, .replay = {}, .ramp = {}, .envelopes = kept};
+    again.run(&asset.clips[clip], t, Skinning::lbs, rest, &repeat);
+    const PartFrame resolved = again.part(0);
     BOOST_TEST_CONTEXT("t = " << t) {
+      BOOST_TEST(kept[0] != nullptr);
+      BOOST_TEST(!again.envelope(0));  // it found no base pairs itself
+      for (const auto co : {&Positions::x, &Positions::y, &Positions::z})
+        BOOST_TEST(((*a.corrected).*co == (*resolved.corrected).*co));
+      BOOST_TEST(resolved.contact->corrected_pairs == a.contact->corrected_pairs);
+      BOOST_TEST(resolved.contact->added_pairs == a.contact->added_pairs);
+      BOOST_TEST(resolved.contact->rounds == a.contact->rounds);
       for (const auto c : {&Positions::x, &Positions::y, &Positions::z}) {
         BOOST_TEST(((*a.displacement).*c == (*b.displacement).*c));
         BOOST_TEST(((*a.corrected).*c == (*b.corrected).*c));

@@ -8,6 +8,7 @@
 #include <CGAL/Surface_mesh.h>
 
 #include <limits>
+#include <tuple>
 #include <random>
 
 #include "support/data.hpp"
@@ -79,10 +80,11 @@ Tally every_frame(const Asset& asset, std::size_t clip_limit) {
   FramePipeline pipeline(asset, character, models);
   std::vector<std::vector<double>> rest;
   for (const CorrectionModel& m : models) rest.push_back(m.bind_volumes());
-  std::vector<SelfIntersections> queries, prepared;
+  std::vector<SelfIntersections> queries, prepared, restored;
   for (const auto& part : character.parts) {
     queries.emplace_back(part.topology.rest, part.topology.triangles, part.topology.face_component);
     prepared.emplace_back(part.topology.rest, part.topology.triangles, part.topology.face_component);
+    restored.emplace_back(part.topology.rest, part.topology.triangles, part.topology.face_component);
   }
   const std::vector<std::string> clips = test::asset_clips(asset);
   Tally tally;
@@ -115,10 +117,19 @@ Tally every_frame(const Asset& asset, std::size_t clip_limit) {
         BOOST_TEST((from_prepare == base), asset.clips[c].name << " t=" << t << " prepared base");
         BOOST_TEST((prepared[p].find(*frame.corrected, moved) == some), asset.clips[c].name << " t=" << t << " prepared moved");
         BOOST_TEST(prepared[p].enveloped());  // the corrected frame is inside its own envelope
+        // The envelope kept and handed to another query of the surface (as the clip plan does)
+        // readies it as prepare() did.
+        const auto kept = prepared[p].envelope();
+        BOOST_TEST(kept != nullptr);
+        restored[p].restore(kept);
+        BOOST_TEST((restored[p].find(*frame.corrected, moved) == some), asset.clips[c].name << " t=" << t << " restored moved");
+        BOOST_TEST(restored[p].enveloped());
         for (const double scale : {1.3, 3.0}) {
           const Positions q = beyond(*frame.lbs, *frame.displacement, scale);
           const FacePairs want = reference(q, topology.triangles, topology.face_component);
           BOOST_TEST((prepared[p].find(q) == want), asset.clips[c].name << " t=" << t << " correction x" << scale);
+          BOOST_TEST((restored[p].find(q) == want), asset.clips[c].name << " t=" << t << " restored, correction x" << scale);
+          BOOST_TEST(restored[p].enveloped() == prepared[p].enveloped());
           (prepared[p].enveloped() ? tally.enveloped : tally.walked) += 1;
         }
       }
@@ -161,6 +172,11 @@ test::SurfaceMesh grid(int n) {
 void compare_perturbed(const test::SurfaceMesh& mesh, double amplitude, bool in_plane, unsigned seed, int repeats) {
   const std::vector<std::int32_t> component(mesh.triangles.size(), 0);
   SelfIntersections query(mesh.positions, mesh.triangles, component);
+  // Another query of the surface, which takes the envelopes `query` readies, and one of the same
+  // surface with its faces listed backwards (another tree), which must refuse them.
+  SelfIntersections other(mesh.positions, mesh.triangles, component);
+  const std::vector<Triangle> backwards(mesh.triangles.rbegin(), mesh.triangles.rend());
+  SelfIntersections reversed(mesh.positions, backwards, component);
   std::mt19937 random(seed);
   std::uniform_real_distribution<double> offset(-amplitude, amplitude);
   std::uniform_int_distribution<std::size_t> vertex(0, mesh.positions.size() - 1);
@@ -196,10 +212,26 @@ void compare_perturbed(const test::SurfaceMesh& mesh, double amplitude, bool in_
     FacePairs prepared;
     query.prepare(previous, towards(0.1), prepared);
     BOOST_TEST((prepared == before), "repeat " << r << " prepared");
+    const auto kept = query.envelope();
+    BOOST_TEST(kept != nullptr);
+    other.restore(kept);
+    reversed.restore(kept);
     for (const double t : {0.05, 0.1, 0.12}) {
       const Positions q = towards(t);
-      BOOST_TEST((query.find(q, moved) == reference(q, mesh.triangles, component, moved)), "repeat " << r << " t=" << t);
+      const FacePairs want = reference(q, mesh.triangles, component, moved);
+      BOOST_TEST((query.find(q, moved) == want), "repeat " << r << " t=" << t);
       BOOST_TEST(query.enveloped());
+      BOOST_TEST((other.find(q, moved) == want), "repeat " << r << " t=" << t << " restored");
+      BOOST_TEST(other.enveloped());
+      const FacePairs all_q = reference(q, mesh.triangles, component);
+      FacePairs from_reversed = reversed.find(q);
+      for (auto& [f, g] : from_reversed) {  // back to the faces' numbers in `mesh`
+        const auto n = static_cast<std::int32_t>(mesh.triangles.size()) - 1;
+        std::tie(f, g) = std::pair{std::min(n - f, n - g), std::max(n - f, n - g)};
+      }
+      std::sort(from_reversed.begin(), from_reversed.end());
+      BOOST_TEST((from_reversed == all_q), "repeat " << r << " t=" << t << " another tree");
+      BOOST_TEST(!reversed.enveloped());
     }
     query.prepare(previous, p, prepared);
     BOOST_TEST((prepared == before), "repeat " << r << " prepared, whole way");

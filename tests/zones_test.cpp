@@ -849,7 +849,7 @@ BOOST_AUTO_TEST_CASE(a_capped_zone_keeps_its_share_and_the_whole_keeps_its_volum
   std::vector<ZoneRamp> ramp(1);
   ramp[0].keep.assign(R, 1.0);
   ramp[0].keep[bent] = 0.25;
-  const FrameStart start{.scale = {}, .base_pairs = {}, .replay = {}, .ramp = ramp};
+  const FrameStart start{.scale = {}, .base_pairs = {}, .replay = {}, .ramp = ramp, .envelopes = {}};
   pipeline.run(&asset.clips[0], 1.0, Skinning::lbs, rest, &start);
   const PartFrame capped = pipeline.part(0);
   BOOST_TEST(capped.contact->ramped);

@@ -193,15 +193,25 @@ struct SelfIntersections::Impl {
   std::vector<std::uint8_t> face_valid;        ///< per face
   std::vector<std::pair<std::int32_t, std::int32_t>> stack;
   /// prepare()'s envelope: boxes around two frames that later frames are tested against, and what a
-  /// walk over them found; find() takes its candidates for a frame inside it.
-  struct Envelope {
+  /// walk over them found; find() takes its candidates for a frame inside it. envelope() hands out a
+  /// copy (the clip plan keeps it to restore() for a later solve of the frame).
+  struct Envelope final : PairQueryEnvelope {
+    std::uint64_t tree = 0;                          ///< the tree it was made on (Impl::tree_id)
     bool valid = false;
     std::vector<float> vertex;                       ///< 6 per vertex: low x y z, high x y z
-    std::vector<float> face;                         ///< 6 per tree position: of its vertices' boxes
-    std::vector<float> node;                         ///< 6 per node: of its faces' boxes
     std::vector<std::int32_t> disks;                 ///< nodes the walk skipped (embedded in the frame it ran on)
     std::vector<std::pair<std::int32_t, std::int32_t>> pairs;  ///< tree positions: face pairs whose boxes meet
-  } envelope;
+    std::size_t bytes() const override {
+      return sizeof *this + vertex.capacity() * sizeof(float) + disks.capacity() * sizeof(std::int32_t) +
+             pairs.capacity() * sizeof pairs[0];
+    }
+  };
+  Envelope prepared;                                 ///< the last prepare()'s (its buffers reused)
+  std::shared_ptr<const Envelope> restored;          ///< the last restore()'s
+  const Envelope* envelope = nullptr;                ///< the one find() takes: either, or none
+  /// The envelope's faces' and nodes' boxes (6 per tree position, per node), which prepare()'s walk prunes by.
+  std::vector<float> envelope_face, envelope_node;
+  std::uint64_t tree_id = 0;                         ///< of the tree's faces (in its order) and nodes (FNV-1a)
   bool enveloped = false;                            ///< the last find() took the envelope's candidates
   std::vector<double> cone;                    ///< 4 per node: unit axis, lower bound of n̂ · axis over its faces
   std::vector<double> cone_sin;                ///< per node: √(1 − bound²) when the bound is positive
@@ -233,6 +243,12 @@ struct SelfIntersections::Impl {
     assert(component.size() == triangles.size());
     build_tree(rest);
     build_stars();
+    const auto mix = [&](std::uint64_t x) { tree_id = (tree_id ^ x) * 0x100000001b3ull; };
+    tree_id = 0xcbf29ce484222325ull;
+    mix(vertex_count), mix(order.size()), mix(nodes.size());
+    for (const Slot& slot : slots)  // the faces in tree order: their vertices and components
+      for (const std::int32_t x : {slot.triangle[0], slot.triangle[1], slot.triangle[2], slot.component}) mix(static_cast<std::uint32_t>(x));
+    for (const Node& node : nodes) mix(static_cast<std::uint32_t>(node.begin)), mix(static_cast<std::uint32_t>(node.right));
   }
 
   void build_tree(const Positions& rest) {
@@ -1063,7 +1079,7 @@ struct SelfIntersections::Impl {
   /// The envelope's faces at tree positions i, j may meet in a frame inside it: one component, no
   /// shared vertex, boxes that meet (whether the faces are valid or moved is the frame's).
   bool envelope_candidate(std::size_t i, std::size_t j) const {
-    return may_meet(slots[i], slots[j], &envelope.face[6 * i], &envelope.face[6 * j]);
+    return may_meet(slots[i], slots[j], &envelope_face[6 * i], &envelope_face[6 * j]);
   }
 
   /// The pairs of faces below the node pair (root, root) of the frame `surface` (refitted). With
@@ -1071,15 +1087,15 @@ struct SelfIntersections::Impl {
   /// faces), keeps the face pairs whose envelope boxes meet and the nodes it found embedded in this
   /// frame (envelope.pairs, envelope.disks), and tests each pair in this frame as it goes.
   template <bool Record>
-  void walk(const Surface& surface, std::int32_t root, FacePairs& out) {
-    const float* node_box = Record ? envelope.node.data() : box.data();
-    const auto face_box = [&](std::size_t k) { return Record ? &envelope.face[6 * k] : slots[k].box; };
+  void walk(const Surface& surface, std::int32_t root, FacePairs& out, Envelope* record = nullptr) {
+    const float* node_box = Record ? envelope_node.data() : box.data();
+    const auto face_box = [&](std::size_t k) { return Record ? &envelope_face[6 * k] : slots[k].box; };
     const auto pair = [&](std::size_t i, std::size_t j) __attribute__((always_inline)) {
       if constexpr (Record) {
         // A face's box in the frame lies inside its envelope box (the envelope holds the frame):
         // faces whose envelope boxes do not meet are no candidates in the frame either.
         if (!envelope_candidate(i, j)) return;
-        if (envelope.pairs.size() < envelope_cap()) envelope.pairs.emplace_back(static_cast<std::int32_t>(i), static_cast<std::int32_t>(j));
+        if (record->pairs.size() < envelope_cap()) record->pairs.emplace_back(static_cast<std::int32_t>(i), static_cast<std::int32_t>(j));
       }
       test(surface, i, j, out);
     };
@@ -1103,7 +1119,7 @@ struct SelfIntersections::Impl {
       if (a == b) {
         if (na.right >= 0 && embedded_node(static_cast<std::size_t>(a), surface.p)) {
           mark_interior(static_cast<std::size_t>(a));
-          if (Record) envelope.disks.push_back(a);
+          if (Record) record->disks.push_back(a);
           continue;
         }
         if (na.right < 0) {
@@ -1140,7 +1156,7 @@ struct SelfIntersections::Impl {
   /// The envelope around the frames p and q: per vertex the box of its two positions widened by
   /// half their distance (along the largest axis; the frames between and a little beyond, e.g. the
   /// same correction scaled up), rounded outwards to floats; its faces' and nodes' boxes.
-  void build_envelope(const Positions& p, const Positions& q) {
+  void build_envelope(const Positions& p, const Positions& q, Envelope& envelope) {
     envelope.vertex.resize(6 * vertex_count);
     for (std::size_t v = 0; v < vertex_count; ++v) {
       const double a[3] = {p.x[v], p.y[v], p.z[v]}, b[3] = {q.x[v], q.y[v], q.z[v]};
@@ -1149,22 +1165,22 @@ struct SelfIntersections::Impl {
       for (int c = 0; c < 3; ++c) out[c] = down(std::min(a[c], b[c]) - slack), out[c + 3] = up(std::max(a[c], b[c]) + slack);
     }
     const std::size_t n = triangles.size();
-    envelope.face.resize(6 * n);
+    envelope_face.resize(6 * n);
     for (std::size_t k = 0; k < n; ++k) {
       const Triangle& t = slots[k].triangle;
       const auto at = [&](std::size_t c) { return &envelope.vertex[6 * static_cast<std::size_t>(t[c])]; };
-      box_of(at(0), at(1), at(2), &envelope.face[6 * k]);
+      box_of(at(0), at(1), at(2), &envelope_face[6 * k]);
     }
-    envelope.node.resize(6 * nodes.size());
+    envelope_node.resize(6 * nodes.size());
     for (std::size_t i = nodes.size(); i-- > 0;) {
       const Node& node = nodes[i];
-      float* bx = &envelope.node[6 * i];
+      float* bx = &envelope_node[6 * i];
       if (node.right < 0) {
         empty_box(bx);
-        for (std::int32_t k = node.begin; k < node.end; ++k) grow(bx, &envelope.face[6 * static_cast<std::size_t>(k)]);
+        for (std::int32_t k = node.begin; k < node.end; ++k) grow(bx, &envelope_face[6 * static_cast<std::size_t>(k)]);
       } else {
-        std::copy_n(&envelope.node[6 * (i + 1)], 6, bx);
-        grow(bx, &envelope.node[6 * static_cast<std::size_t>(node.right)]);
+        std::copy_n(&envelope_node[6 * (i + 1)], 6, bx);
+        grow(bx, &envelope_node[6 * static_cast<std::size_t>(node.right)]);
       }
     }
   }
@@ -1173,11 +1189,11 @@ struct SelfIntersections::Impl {
   /// envelope's): every pair of faces whose boxes meet is then one of the envelope's pairs or lies
   /// below one of its disks.
   bool inside_envelope() const {
-    if (!envelope.valid) return false;
+    if (!envelope || !envelope->valid) return false;
     bool inside = true;
     for (std::size_t k = 0; k < 6 * vertex_count; k += 6) {
       const float* b = &vertex_box[k];
-      const float* e = &envelope.vertex[k];
+      const float* e = &envelope->vertex[k];
       inside &= static_cast<bool>((e[0] <= b[0]) & (e[1] <= b[1]) & (e[2] <= b[2]) & (b[3] <= e[3]) & (b[4] <= e[4]) & (b[5] <= e[5]));
     }
     return inside;
@@ -1203,7 +1219,7 @@ struct SelfIntersections::Impl {
   /// and only a disk that is no longer proved has its subtree refitted and walked.
   void enveloped_pairs(const Surface& surface, FacePairs& out) {
     embedded.assign(vertex_count, 0);
-    for (const std::int32_t a : envelope.disks) {
+    for (const std::int32_t a : envelope->disks) {
       const auto i = static_cast<std::size_t>(a);
       const Node& node = nodes[i];
       std::uint8_t moved = 0;
@@ -1223,7 +1239,7 @@ struct SelfIntersections::Impl {
       refit_nodes(i, subtree_end[i]);
       walk<false>(surface, a, out);
     }
-    for (const auto& [i, j] : envelope.pairs) test(surface, static_cast<std::size_t>(i), static_cast<std::size_t>(j), out);
+    for (const auto& [i, j] : envelope->pairs) test(surface, static_cast<std::size_t>(i), static_cast<std::size_t>(j), out);
   }
 
   /// Faces f and g that share one or two vertices provably meet only there: the vertices of one that
@@ -1297,7 +1313,8 @@ void SelfIntersections::find(const Positions& positions, std::span<const std::ui
 void SelfIntersections::prepare(const Positions& p, const Positions& q, FacePairs& out) {
   Impl& m = *impl_;
   assert(p.size() == m.vertex_count && q.size() == m.vertex_count);
-  m.envelope.valid = false;
+  m.envelope = nullptr;
+  m.restored.reset();
   // An envelope only for a correction of the frame, small beside it (the step bound keeps it so):
   // a wide one (a diverged correction, the step bound off) would make every pair a candidate.
   const auto small_move = [&] {
@@ -1308,18 +1325,35 @@ void SelfIntersections::prepare(const Positions& p, const Positions& q, FacePair
   };
   if (m.nodes.empty() || q.size() != p.size() || !all_finite(p) || !all_finite(q) || !small_move()) return find(p, {}, out);
   out.clear();
+  Impl::Envelope& envelope = m.prepared;
+  envelope.tree = m.tree_id;
   m.refit(p, {});
-  m.build_envelope(p, q);
-  m.envelope.disks.clear();
-  m.envelope.pairs.clear();
+  m.build_envelope(p, q, envelope);
+  envelope.disks.clear();
+  envelope.pairs.clear();
   const Surface surface{p, m.triangles};
   m.embedded.assign(m.vertex_count, 0);
-  m.walk<true>(surface, 0, out);
-  m.envelope.valid = m.envelope.pairs.size() < m.envelope_cap();  // else some candidates were not kept
+  m.walk<true>(surface, 0, out, &envelope);
+  envelope.valid = envelope.pairs.size() < m.envelope_cap();  // else some candidates were not kept
+  m.envelope = &envelope;
   m.enveloped = false;
   m.finish(surface, {}, out);
 }
 
 bool SelfIntersections::enveloped() const { return impl_->enveloped; }
+
+std::shared_ptr<const PairQueryEnvelope> SelfIntersections::envelope() const {
+  const Impl& m = *impl_;
+  if (!m.envelope || !m.envelope->valid) return nullptr;
+  if (m.envelope == m.restored.get()) return m.restored;
+  return std::make_shared<const Impl::Envelope>(*m.envelope);  // vectors copied at their sizes
+}
+
+void SelfIntersections::restore(std::shared_ptr<const PairQueryEnvelope> envelope) {
+  Impl& m = *impl_;
+  auto mine = std::dynamic_pointer_cast<const Impl::Envelope>(std::move(envelope));
+  // Another surface's (or tree's) envelope would name other faces: kept out.
+  if (mine && mine->tree == m.tree_id && mine->vertex.size() == 6 * m.vertex_count) m.restored = std::move(mine), m.envelope = m.restored.get();
+}
 
 } // namespace volskin

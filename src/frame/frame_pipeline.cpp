@@ -36,6 +36,7 @@ struct FramePipeline::Impl {
     std::vector<double> scale, gamma;   ///< contact: per vertex factor and the frame's γ
     FacePairs base_pairs, corrected_pairs, changed, merged;
     bool base_pending = false;  ///< base_pairs are found with the frame's first correction (finish_base)
+    bool prepared = false;      ///< finding them readied the query's envelope (FramePipeline::envelope)
     std::unique_ptr<PairQuery> intersections;  ///< when the part measures contact: built when first used
                                                ///< (frames taken from the clip plan need none)
 
@@ -158,9 +159,11 @@ void copy_positions(const Positions& from, Positions& to) {
 template <class Part>
 void find_base_pairs(Part& part, const CorrectionModel& model, const Topology& topology, const Positions& base,
                      const Positions* corrected) {
-  if (corrected)
-    part.query(model, topology).prepare(base, *corrected, part.base_pairs);
-  else
+  if (corrected) {
+    PairQuery& query = part.query(model, topology);
+    query.prepare(base, *corrected, part.base_pairs);
+    part.prepared = true;
+  } else
     part.query(model, topology).find(base, {}, part.base_pairs);
   const auto& fc = topology.face_component;
   std::erase_if(part.base_pairs, [&](const std::pair<std::int32_t, std::int32_t>& pair) {
@@ -939,7 +942,11 @@ void FramePipeline::correct_parts(std::span<const std::vector<double>> rest, con
     const bool usable = !measure_only && all_finite(base);
     const bool measure = usable && model.measure_contact();
     part.base_pending = false;
+    part.prepared = false;
     if (measure) measure_base(part, start, p);
+    // Base pairs given: an envelope an earlier solve of the frame readied spares the check its walk.
+    if (measure && !part.base_pending && p < start->envelopes.size() && start->envelopes[p])
+      part.query(model, topology).restore(start->envelopes[p]);
     if (!corrector) {  // left as the skinning base (a solve starts from it otherwise)
       finish_base(part, model, topology, base, nullptr);
       copy_positions(base, part.corrected);
@@ -997,6 +1004,11 @@ PartFrame FramePipeline::part(std::size_t p) const {
   return {&impl_->evaluator.welded(p), &part.corrected, &part.displacement, &part.result, part.result.target, part.ran,
           &part.contact, part.scale, &part.base_pairs, pieces ? std::span<const double>(part.pieces.lbs) : std::span<const double>{},
           pieces ? std::span<const double>(part.pieces.corrected) : std::span<const double>{}, part.reach};
+}
+
+std::shared_ptr<const PairQueryEnvelope> FramePipeline::envelope(std::size_t p) const {
+  const Impl::Part& part = impl_->parts[p];
+  return part.prepared && part.intersections ? part.intersections->envelope() : nullptr;
 }
 
 FrameEvaluator& FramePipeline::evaluator() { return impl_->evaluator; }

@@ -481,7 +481,9 @@ BakeShape bake_shape(const Asset& asset, const Character& character, const std::
   for (const auto& m : models) regions += m.regions().size();
   BakeShape shape{.frames = frames, .regions = regions, .pc2 = wants(options, OutputFormat::pc2),
                   .gltf = wants(options, OutputFormat::glb) || wants(options, OutputFormat::gltf),
-                  .max_targets = options.morph.max_targets, .threads = parallel_threads()};
+                  .max_targets = options.morph.max_targets, .threads = parallel_threads(),
+                  .contact_plan = options.model.contact_scope == ContactScope::clip &&
+                                  std::any_of(models.begin(), models.end(), [](const CorrectionModel& m) { return m.contact() != nullptr; })};
   for (const auto& part : character.parts) {
     shape.render_vertices += asset.meshes[static_cast<std::size_t>(part.mesh)].positions.size();
     shape.welded_vertices += part.topology.vertex_count();

@@ -1,6 +1,8 @@
 #pragma once
 // Internal to the bake pipeline: the plan of frames, the summaries and the report writers.
 #include <filesystem>
+#include <memory>
+#include <type_traits>
 #include <utility>
 #include <vector>
 
@@ -24,10 +26,15 @@ struct ClipPlan {
   std::vector<std::vector<ContactReplay>> replay;
   /// [frame][part]: the zones' ramp (FrameStart::ramp), empty where none.
   std::vector<std::vector<ZoneRamp>> ramp;
+  /// [frame][part]: the exact check's envelope the frame's first solve readied (FrameStart::envelopes),
+  /// for the frames solved again; empty (or null) where none is kept.
+  std::vector<std::vector<std::shared_ptr<const PairQueryEnvelope>>> envelopes;
   FrameStart start(std::size_t frame) const {
-    return {contact, base_pairs.empty() ? std::span<const FacePairs>{} : std::span<const FacePairs>(base_pairs[frame]),
-            replay.empty() ? std::span<const ContactReplay>{} : std::span<const ContactReplay>(replay[frame]),
-            ramp.empty() ? std::span<const ZoneRamp>{} : std::span<const ZoneRamp>(ramp[frame])};
+    const auto at = [frame](const auto& per_frame) {
+      using Item = typename std::decay_t<decltype(per_frame)>::value_type::value_type;
+      return frame < per_frame.size() ? std::span<const Item>(per_frame[frame]) : std::span<const Item>{};
+    };
+    return {contact, at(base_pairs), at(replay), at(ramp), at(envelopes)};
   }
 };
 

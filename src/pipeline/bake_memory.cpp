@@ -45,7 +45,8 @@ MemoryPlan plan_memory(const BakeShape& shape, double budget) {
                       threads * (per_thread_welded_vertex * welded + per_thread_render_vertex * render) +
                       per_frame_record * frames * static_cast<double>(std::max<std::size_t>(shape.regions, 1)) +
                       (shape.pc2 ? 12.0 * render * static_cast<double>(plan.window) : 0.0) +
-                      12.0 * welded * static_cast<double>(plan.window + 1);  // the corrections in flight (frame change)
+                      12.0 * welded * static_cast<double>(plan.window + 1) +  // the corrections in flight (frame change)
+                      (shape.contact_plan ? std::min(static_cast<double>(contact_envelope_budget), 32.0 * welded * frames) : 0.0);
   if (!shape.gltf) {
     plan.in_memory = plan.peak = base;
   } else {

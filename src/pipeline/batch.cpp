@@ -350,7 +350,8 @@ std::vector<double> memory_needs(const std::vector<AssetScan>& scans, const Bake
                     .pc2 = std::find(bake_options.formats.begin(), bake_options.formats.end(), OutputFormat::pc2) != bake_options.formats.end(),
                     .gltf = std::any_of(bake_options.formats.begin(), bake_options.formats.end(),
                                         [](OutputFormat f) { return f != OutputFormat::pc2; }),
-                    .max_targets = bake_options.morph.max_targets, .threads = parallel_threads()};
+                    .max_targets = bake_options.morph.max_targets, .threads = parallel_threads(),
+                    .contact_plan = bake_options.model.contact_scope == ContactScope::clip};  // unless every region turns contact off
     need[i] = plan_memory(shape, std::numeric_limits<double>::infinity()).in_memory;
   }
   return need;

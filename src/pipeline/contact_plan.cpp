@@ -3,6 +3,8 @@
 #include "bake_detail.hpp"
 
 #include <algorithm>
+#include <atomic>
+#include <cstdint>
 #include <memory>
 
 #include "volskin/core/parallel.hpp"
@@ -11,12 +13,47 @@ namespace volskin {
 
 namespace {
 
+/// The exact-check envelopes (PairQueryEnvelope) the plan holds at once for the frames it solves
+/// again (about 2 MB a frame of a 70,000-vertex part): clips are planned in groups whose frames'
+/// envelopes fit; beyond it (a clip alone) they are not kept, and those frames' checks walk their
+/// whole tree when solved again.
+constexpr std::size_t envelope_budget = contact_envelope_budget;
+
+/// The envelope bytes of one frame, estimated: 24 per vertex and 4 per face of every part with
+/// contact handling (the kept face pairs are about one per three faces, 8 bytes each).
+std::size_t envelope_estimate(const Character& character, const std::vector<CorrectionModel>& models) {
+  std::size_t bytes = 0;
+  for (std::size_t p = 0; p < models.size(); ++p)
+    if (models[p].contact())
+      bytes += 24 * character.parts[p].topology.vertex_count() + 4 * character.parts[p].topology.triangles.size();
+  return bytes;
+}
+
+/// Clips [first, end) of the plan.
+struct ClipRange {
+  std::size_t first = 0, end = 0;
+};
+
+/// The plan's clips in groups of consecutive clips whose frames' envelopes (`per_frame` bytes each)
+/// fit in envelope_budget.
+std::vector<ClipRange> clip_groups(const detail::BakePlan& plan, std::size_t per_frame) {
+  std::vector<ClipRange> groups;
+  std::size_t bytes = 0;
+  for (std::size_t c = 0; c < plan.clips.size(); ++c) {
+    const std::size_t clip = per_frame * plan.clips[c].times.size();
+    if (groups.empty() || bytes + clip > envelope_budget) groups.push_back({c, c}), bytes = 0;
+    groups.back().end = c + 1, bytes += clip;
+  }
+  return groups;
+}
+
 /// A clip's factors: per vertex the smallest any of its frames needs (`own`). Frames of a clip whose
-/// factors changed are marked in `solve` to be solved again.
+/// factors changed are marked in `solve` to be solved again. The clips `range` of the plan.
 void combine_clip_factors(const Character& character, const std::vector<CorrectionModel>& models,
                           const std::vector<std::vector<ContactScale>>& own, detail::BakePlan& plan,
-                          std::vector<std::uint8_t>& solve) {
-  for (detail::ClipPlan& clip : plan.clips) {
+                          std::vector<std::uint8_t>& solve, ClipRange range) {
+  for (std::size_t c = range.first; c < range.end; ++c) {
+    detail::ClipPlan& clip = plan.clips[c];
     std::vector<ContactScale> next(models.size());
     for (std::size_t p = 0; p < models.size(); ++p) {
       if (!models[p].contact()) continue;
@@ -106,12 +143,89 @@ void ramp_zones(const std::vector<std::vector<ZoneRamp>>& own, double ramp, deta
 
 } // namespace
 
+namespace {
+
+/// What plan_contact keeps per task while it plans the clips (each [task][part]).
+struct PlanState {
+  std::vector<std::vector<ContactScale>> own;     ///< what the frame needs itself: proximity, then its exact rounds
+  std::vector<std::uint8_t> solve;                ///< per task: solve the frame in the next pass
+  std::vector<std::vector<FacePairs>> base_pairs; ///< the base's pairs, from the frame's first solve
+  /// The frame's last solve (the factors and what it measured); `fresh`: that solve started from the
+  /// clip's factors as they are now.
+  std::vector<std::vector<ContactReplay>> replay;
+  std::vector<std::uint8_t> fresh;
+  std::vector<std::vector<ZoneRamp>> zones;       ///< PartFrame::zone_reach
+  /// The exact check's envelope of the frame's first solve, for its solves after that (a pass that
+  /// solves it again, or the bake).
+  std::vector<std::vector<std::shared_ptr<const PairQueryEnvelope>>> envelopes;
+};
+
+/// The passes over the clips `group` (ContactScope::clip): their frames solved until none needs
+/// another exact round (at most contact_clip_passes), each clip's `base_pairs` and `envelopes` set.
+template <class Pipeline, class ClipOf, class TimeOf>
+void plan_group(const Character& character, const std::vector<CorrectionModel>& models, const BakeOptions& options,
+                ClipRange group, detail::BakePlan& plan, PlanState& state, Pipeline&& pipeline, ClipOf&& clip_of,
+                TimeOf&& time_of) {
+  const std::size_t parts = models.size();
+  const std::size_t first = plan.clips[group.first].first_task;
+  const std::size_t end = plan.clips[group.end - 1].first_task + plan.clips[group.end - 1].times.size();
+  std::atomic<std::size_t> kept{0};  // envelope bytes: a clip alone may hold more frames than fit
+  for (int pass = 0; pass < options.model.contact_clip_passes; ++pass) {
+    std::vector<std::uint8_t> rounds(end - first, 0);
+    parallel_for_each(end - first, [&](std::size_t i) {
+      const std::size_t task = first + i;
+      if (!state.solve[task]) return;
+      const auto [ci, f] = plan.task_frame(task);
+      const detail::ClipPlan& clip = plan.clips[ci];
+      FramePipeline& frames = pipeline();
+      const FrameStart start = clip.start(f);
+      frames.run(clip_of(task), time_of(task), options.skinning, clip.rest, &start);
+      if (pass == 0) state.base_pairs[task].resize(parts), state.envelopes[task].resize(parts);
+      state.replay[task].resize(parts);
+      state.zones[task].resize(parts);
+      state.fresh[task] = 1;
+      for (std::size_t p = 0; p < parts; ++p) {
+        const PartFrame part = frames.part(p);
+        state.zones[task][p] = {{part.zone_reach.begin(), part.zone_reach.end()}};
+        if (pass == 0 && kept.load() < envelope_budget)
+          if (auto envelope = frames.envelope(p); envelope && kept.fetch_add(envelope->bytes()) + envelope->bytes() <= envelope_budget)
+            state.envelopes[task][p] = std::move(envelope);
+        if (keep_last_solve(part, clip.contact[p], models[p].gamma(), pass == 0 ? &state.base_pairs[task][p] : nullptr,
+                            state.replay[task][p], state.own[task][p]))
+          rounds[i] = 1;
+      }
+    });
+    const auto move_range = [&](auto& from, auto& to, const detail::ClipPlan& clip) {
+      to.assign(std::make_move_iterator(from.begin() + static_cast<std::ptrdiff_t>(clip.first_task)),
+                std::make_move_iterator(from.begin() + static_cast<std::ptrdiff_t>(clip.first_task + clip.times.size())));
+    };
+    if (pass == 0)
+      for (std::size_t c = group.first; c < group.end; ++c) {
+        move_range(state.envelopes, plan.clips[c].envelopes, plan.clips[c]);
+        move_range(state.base_pairs, plan.clips[c].base_pairs, plan.clips[c]);
+      }
+    if (std::none_of(rounds.begin(), rounds.end(), [](std::uint8_t r) { return r != 0; })) break;
+    combine_clip_factors(character, models, state.own, plan, state.solve, group);
+    for (std::size_t task = first; task < end; ++task)
+      if (state.solve[task]) state.fresh[task] = 0;
+  }
+  // A frame whose last solve started from its clip's factors is taken as it is (its envelope is
+  // needed no more); the others keep theirs for the bake (ramp_zones may add frames to solve again,
+  // which then walk).
+  for (std::size_t task = first; task < end; ++task)
+    if (state.fresh[task]) {
+      const auto [ci, f] = plan.task_frame(task);
+      plan.clips[ci].envelopes[f].clear();
+    }
+}
+
+} // namespace
+
 void detail::plan_contact(const Asset& asset, const Character& character, const std::vector<CorrectionModel>& models,
                           const BakeOptions& options, BakePlan& plan) {
   if (options.model.contact_scope != ContactScope::clip ||
       std::none_of(models.begin(), models.end(), [](const CorrectionModel& m) { return m.contact() != nullptr; }))
     return;
-  const std::size_t parts = models.size();
   PerThread<FramePipeline> pipelines([&] { return FramePipeline(asset, character, models); });
   const auto pipeline = [&]() -> FramePipeline& { return pipelines.local(); };
   const auto clip_of = [&](std::size_t task) { return &asset.clips[static_cast<std::size_t>(plan.clips[plan.task_frame(task).first].clip)]; };
@@ -120,58 +234,31 @@ void detail::plan_contact(const Asset& asset, const Character& character, const 
     return plan.clips[ci].times[f];
   };
 
-  // What each frame needs itself, per part: its proximity stage, then what its exact rounds lowered.
-  std::vector<std::vector<ContactScale>> own(plan.tasks);
+  PlanState state;
+  state.own.resize(plan.tasks);
   parallel_for_each(plan.tasks, [&](std::size_t task) {
-    pipeline().proximity(clip_of(task), time_of(task), options.skinning, own[task]);
+    pipeline().proximity(clip_of(task), time_of(task), options.skinning, state.own[task]);
   });
-  std::vector<std::uint8_t> solve(plan.tasks, 0);
-  combine_clip_factors(character, models, own, plan, solve);
-  std::fill(solve.begin(), solve.end(), 1);  // every frame once: its exact check
-  std::vector<std::vector<FacePairs>> base_pairs(plan.tasks);
-  // Per task, per part: its last solve (the factors and what it measured); `fresh`: that solve
-  // started from the clip's factors as they are now.
-  std::vector<std::vector<ContactReplay>> replay(plan.tasks);
-  std::vector<std::uint8_t> fresh(plan.tasks, 0);
-  std::vector<std::vector<ZoneRamp>> zones(plan.tasks);  // [task][part]: PartFrame::zone_reach
-  for (int pass = 0; pass < options.model.contact_clip_passes; ++pass) {
-    std::vector<std::uint8_t> rounds(plan.tasks, 0);
-    parallel_for_each(plan.tasks, [&](std::size_t task) {
-      if (!solve[task]) return;
-      const auto [ci, f] = plan.task_frame(task);
-      const ClipPlan& clip = plan.clips[ci];
-      FramePipeline& frames = pipeline();
-      const FrameStart start = clip.start(f);
-      frames.run(clip_of(task), time_of(task), options.skinning, clip.rest, &start);
-      if (pass == 0) base_pairs[task].resize(parts);
-      replay[task].resize(parts);
-      zones[task].resize(parts);
-      fresh[task] = 1;
-      for (std::size_t p = 0; p < parts; ++p) {
-        const PartFrame part = frames.part(p);
-        zones[task][p] = {{part.zone_reach.begin(), part.zone_reach.end()}};
-        if (keep_last_solve(part, clip.contact[p], models[p].gamma(), pass == 0 ? &base_pairs[task][p] : nullptr,
-                            replay[task][p], own[task][p]))
-          rounds[task] = 1;
-      }
-    });
-    if (pass == 0)
-      for (ClipPlan& clip : plan.clips)
-        clip.base_pairs.assign(std::make_move_iterator(base_pairs.begin() + static_cast<std::ptrdiff_t>(clip.first_task)),
-                               std::make_move_iterator(base_pairs.begin() + static_cast<std::ptrdiff_t>(clip.first_task + clip.times.size())));
-    if (std::none_of(rounds.begin(), rounds.end(), [](std::uint8_t r) { return r != 0; })) break;
-    combine_clip_factors(character, models, own, plan, solve);
-    for (std::size_t task = 0; task < plan.tasks; ++task)
-      if (solve[task]) fresh[task] = 0;
-  }
-  ramp_zones(zones, options.model.zone_ramp, plan, fresh);
+  state.solve.assign(plan.tasks, 0);
+  combine_clip_factors(character, models, state.own, plan, state.solve, ClipRange{0, plan.clips.size()});
+  std::fill(state.solve.begin(), state.solve.end(), 1);  // every frame once: its exact check
+  state.base_pairs.resize(plan.tasks);
+  state.replay.resize(plan.tasks);
+  state.fresh.assign(plan.tasks, 0);
+  state.zones.resize(plan.tasks);
+  state.envelopes.resize(plan.tasks);
+  // Clip by clip (in groups, so that the envelopes kept between passes stay within the budget): the
+  // factors of a clip depend on its own frames only.
+  for (const ClipRange group : clip_groups(plan, envelope_estimate(character, models)))
+    plan_group(character, models, options, group, plan, state, pipeline, clip_of, time_of);
+  ramp_zones(state.zones, options.model.zone_ramp, plan, state.fresh);
   // The bake starts every frame from its clip's factors: a frame whose last solve did too is taken
   // from the plan as it is (the same solve, without its exact check).
   for (std::size_t task = 0; task < plan.tasks; ++task)
-    if (!fresh[task]) replay[task].clear();
+    if (!state.fresh[task]) state.replay[task].clear();
   for (ClipPlan& clip : plan.clips)
-    clip.replay.assign(std::make_move_iterator(replay.begin() + static_cast<std::ptrdiff_t>(clip.first_task)),
-                       std::make_move_iterator(replay.begin() + static_cast<std::ptrdiff_t>(clip.first_task + clip.times.size())));
+    clip.replay.assign(std::make_move_iterator(state.replay.begin() + static_cast<std::ptrdiff_t>(clip.first_task)),
+                       std::make_move_iterator(state.replay.begin() + static_cast<std::ptrdiff_t>(clip.first_task + clip.times.size())));
 }
 
 } // namespace volskin

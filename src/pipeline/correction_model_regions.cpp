@@ -24,6 +24,8 @@ public:
     query_.find(positions, moved, out);
   }
   void prepare(const Positions& p, const Positions& q, FacePairs& out) override { query_.prepare(p, q, out); }
+  std::shared_ptr<const PairQueryEnvelope> envelope() const override { return query_.envelope(); }
+  void restore(std::shared_ptr<const PairQueryEnvelope> envelope) override { query_.restore(std::move(envelope)); }
 
 private:
   SelfIntersections query_;

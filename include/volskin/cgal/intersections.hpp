@@ -54,6 +54,13 @@ public:
   void prepare(const Positions& p, const Positions& q, FacePairs& out);
   /// Whether the last find() took the envelope's candidates (the frame lay inside it).
   bool enveloped() const;
+  /// The last prepare()'s envelope (null when it made none, or kept too many candidates), to keep
+  /// beyond the next prepare(): the clip plan keeps a frame's to solve the frame again later.
+  std::shared_ptr<const PairQueryEnvelope> envelope() const;
+  /// Makes `envelope` (envelope() of this query or of another built from the same rest positions,
+  /// triangles and components) the one find() tests frames against, until the next prepare() or
+  /// restore(); another surface's is ignored. find()'s pairs are the same with any envelope.
+  void restore(std::shared_ptr<const PairQueryEnvelope> envelope);
   /// As find() above, returning the pairs.
   FacePairs find(const Positions& positions, std::span<const std::uint8_t> moved = {}) {
     FacePairs out;

@@ -274,6 +274,9 @@ struct FrameStart {
   std::span<const ContactReplay> replay;  ///< per part: the frame as already solved and checked; empty: solve and check
   /// Per part (empty: none): its zones' ramp in this frame (ModelOptions::zone_ramp).
   std::span<const ZoneRamp> ramp;
+  /// Per part (empty, or null: none): the envelope an earlier solve of this frame readied
+  /// (FramePipeline::envelope), for the exact check of a frame whose base pairs are given.
+  std::span<const std::shared_ptr<const PairQueryEnvelope>> envelopes;
 };
 
 /// Skins, corrects and measures frames of one character; one instance per thread (buffers allocated
@@ -296,6 +299,10 @@ public:
   void proximity(const Clip* clip, double t, Skinning skinning, std::vector<ContactScale>& out);
   /// Part `p` of the last run(): views into this pipeline's buffers, valid until the next run().
   PartFrame part(std::size_t p) const;
+  /// Part `p`'s exact-check envelope (PairQuery::envelope), when the last run() found the base's
+  /// pairs itself: kept and handed back in FrameStart::envelopes, it spares a later solve of the
+  /// frame the check's whole walk. Null otherwise.
+  std::shared_ptr<const PairQueryEnvelope> envelope(std::size_t p) const;
   /// Corrects (and measures) what the evaluator holds now (after FrameEvaluator::evaluate_joints or
   /// set_render on evaluator()), as run() does after posing.
   void correct(std::span<const std::vector<double>> rest = {}, const FrameStart* start = nullptr);

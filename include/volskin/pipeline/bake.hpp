@@ -64,7 +64,16 @@ struct BakeShape {
   bool pc2 = false, gltf = true;  ///< (gltf) a glTF is written, whose morph targets are compressed
   int max_targets = 64;  ///< MorphBakeOptions::max_targets
   std::size_t threads = 1;  ///< worker threads (each holds its own frame state)
+  /// The clip plan of contact handling runs (ContactScope::clip with some part's contact on): it
+  /// keeps exact-check envelopes between its passes (about 32 bytes per welded vertex and frame, up
+  /// to contact_envelope_budget).
+  bool contact_plan = false;
 };
+
+/// About the most bytes of exact-check envelopes the clip plan of contact handling holds at once:
+/// it plans its clips in groups whose envelopes fit (one clip at least; a clip's frames beyond it
+/// walk their whole check when solved again).
+inline constexpr std::size_t contact_envelope_budget = std::size_t{64} << 20;
 
 /// The memory a bake expects to need, decided before its first frame (BakeSummary::memory, timing.json).
 struct MemoryPlan {

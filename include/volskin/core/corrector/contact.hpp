@@ -87,6 +87,15 @@ private:
   std::vector<std::int32_t> ring_begin_, ring_;    ///< vertex → neighbour vertices (CSR)
 };
 
+/// What a PairQuery's prepare() readied for the frames near its two frames, kept to hand to a query
+/// of the same surface later (PairQuery::restore): the clip plan keeps a frame's to solve it again.
+/// Opaque; immutable once made.
+struct PairQueryEnvelope {
+  virtual ~PairQueryEnvelope() = default;
+  /// The bytes it holds.
+  virtual std::size_t bytes() const = 0;
+};
+
 /// An exact self-intersection query as the frame pipeline holds it (one per thread): the interface
 /// lets code built without CGAL carry one that volskin::pipeline made (SelfIntersections, in
 /// volskin/cgal/intersections.hpp, behind it).
@@ -103,6 +112,11 @@ public:
     (void)q;
     find(p, {}, out);
   }
+  /// What the last prepare() readied (SelfIntersections::envelope); null when nothing.
+  virtual std::shared_ptr<const PairQueryEnvelope> envelope() const { return nullptr; }
+  /// Readies the query again with what envelope() gave, on this query or another of the same
+  /// surface (SelfIntersections::restore); the pairs find() returns are the same either way.
+  virtual void restore(std::shared_ptr<const PairQueryEnvelope> envelope) { (void)envelope; }
 };
 
 /// Makes the PairQuery of one part's surface (rest positions, faces, component per face).
