@@ -21,6 +21,7 @@
 #include <algorithm>
 #include <cassert>
 #include <cmath>
+#include <cstddef>
 #include <cstring>
 #include <limits>
 #include <numeric>
@@ -520,23 +521,45 @@ struct SelfIntersections::Impl {
     box[3] = box[4] = box[5] = -HUGE_VALF;
   }
 
-  /// The faces of frame `p` (normals, float boxes, flags with `moved`), without the nodes above them.
-  void refit_faces(const Positions& p, std::span<const std::uint8_t> moved) {
+  /// The faces of frame `p` (normals, float boxes, flags with `moved`), without the nodes above them;
+  /// with `vertex_boxes` also each vertex's box (vertex_box: what inside_envelope() tests).
+  void refit_faces(const Positions& p, std::span<const std::uint8_t> moved, bool vertex_boxes = true) {
     const std::size_t n = triangles.size();
     normal.resize(4 * n);
     inverse_length.resize(n);
     face_valid.resize(n);
+    // The AVX-512 kernel takes whole blocks of eight faces of a finite frame from the vertices'
+    // doubles; the faces after them (or all) are refitted below from the vertices' float boxes.
+    std::size_t first = 0;
+#if VOLSKIN_SIMD
+    if (kernels() == Kernels::avx512 && n < (std::size_t{1} << 27) && all_finite(p)) first = refit_blocks_avx512(p, moved);
+#endif
     // Each vertex's coordinates rounded outwards to floats, once: a face's box rounded outwards is
     // the smallest and largest of its vertices' (rounding is monotonic).
+    if (first < n || vertex_boxes) round_vertices(p);
+    assert(first == 0 || matches_scalar_refit(p, moved, first));
+    refit_face_range(p, moved, first, n);
+    box.resize(6 * nodes.size());
+    cone.resize(4 * nodes.size());
+    cone_sin.resize(nodes.size());
+    normal_sum.resize(3 * nodes.size());
+    node_moved.resize(nodes.size());
+  }
+
+  /// Each vertex's coordinates rounded outwards to floats (vertex_box).
+  void round_vertices(const Positions& p) {
     vertex_box.resize(6 * vertex_count);
     for (std::size_t v = 0; v < vertex_count; ++v) {
       float* out = &vertex_box[6 * v];
       out[0] = down(p.x[v]), out[1] = down(p.y[v]), out[2] = down(p.z[v]);
       out[3] = up(p.x[v]), out[4] = up(p.y[v]), out[5] = up(p.z[v]);
     }
-    // In tree order (neighbouring faces together): normals and the float boxes (the pair test's,
-    // and so widened the nodes').
-    for (std::size_t k = 0; k < n; ++k) {
+  }
+
+  /// Faces [first, end) of refit_faces in tree order (neighbouring faces together): normals and the
+  /// float boxes (the pair test's, and so widened the nodes'), from vertex_box.
+  void refit_face_range(const Positions& p, std::span<const std::uint8_t> moved, std::size_t first, std::size_t end) {
+    for (std::size_t k = first; k < end; ++k) {
       const auto f = static_cast<std::size_t>(order[k]);
       Slot& slot = slots[k];
       const Triangle& t = slot.triangle;
@@ -553,16 +576,103 @@ struct SelfIntersections::Impl {
       box_of(&vertex_box[6 * a], &vertex_box[6 * b], &vertex_box[6 * c], slot.box);
       slot.flags = face_valid[f] ? 1 | (moved.empty() || moved[f] ? 2 : 0) : 0;
     }
-    box.resize(6 * nodes.size());
-    cone.resize(4 * nodes.size());
-    cone_sin.resize(nodes.size());
-    normal_sum.resize(3 * nodes.size());
-    node_moved.resize(nodes.size());
   }
+
+  /// Debug builds: the AVX-512 kernel's faces [0, first) equal refit_face_range's (boxes compared as
+  /// floats: a box side of a face with corners at −0 and +0 may take either zero).
+  bool matches_scalar_refit(const Positions& p, std::span<const std::uint8_t> moved, std::size_t first) {
+    const std::vector<double> kernel_normal(normal.begin(), normal.begin() + static_cast<std::ptrdiff_t>(4 * first));
+    const std::vector<double> kernel_inverse(inverse_length.begin(), inverse_length.begin() + static_cast<std::ptrdiff_t>(first));
+    const std::vector<Slot> kernel_slots(slots.begin(), slots.begin() + static_cast<std::ptrdiff_t>(first));
+    std::vector<std::uint8_t> kernel_valid(first);
+    for (std::size_t k = 0; k < first; ++k) kernel_valid[k] = face_valid[static_cast<std::size_t>(order[k])];
+    round_vertices(p);
+    refit_face_range(p, moved, 0, first);
+    bool same = true;
+    for (std::size_t k = 0; k < first; ++k) {
+      for (int e = 0; e < 4; ++e) same = same && std::memcmp(&normal[4 * k + e], &kernel_normal[4 * k + e], sizeof(double)) == 0;
+      same = same && std::memcmp(&inverse_length[k], &kernel_inverse[k], sizeof(double)) == 0;
+      for (int e = 0; e < 6; ++e) same = same && slots[k].box[e] == kernel_slots[k].box[e];
+      same = same && slots[k].flags == kernel_slots[k].flags && face_valid[static_cast<std::size_t>(order[k])] == kernel_valid[k];
+    }
+    return same;
+  }
+
+  /// Whether the corners of t are collinear (exact).
+  static bool collinear(const Positions& p, const Triangle& t) {
+    const auto point = [&](std::int32_t v) {
+      const auto i = static_cast<std::size_t>(v);
+      return Point(p.x[i], p.y[i], p.z[i]);
+    };
+    return CGAL::collinear(point(t[0]), point(t[1]), point(t[2]));
+  }
+
+#if VOLSKIN_SIMD
+  VOLSKIN_AVX512_WARNINGS_OFF
+  /// l1() of eight vectors: |x| + |y| + |z| in that order.
+  VOLSKIN_AVX512 static __m512d l1_avx512(__m512d x, __m512d y, __m512d z) {
+    return _mm512_add_pd(_mm512_add_pd(_mm512_abs_pd(x), _mm512_abs_pd(y)), _mm512_abs_pd(z));
+  }
+  /// refit_face_range for the faces [0, n rounded down to 8) of a finite frame, eight at a time, from
+  /// the vertices' doubles: the same operations in the same order, and the boxes' sides rounded
+  /// outwards from the smallest and largest coordinate (rounding is monotonic, so that is the side
+  /// of the vertices' rounded boxes). Returns the first face it left.
+  VOLSKIN_AVX512 std::size_t refit_blocks_avx512(const Positions& p, std::span<const std::uint8_t> moved) {
+    const std::size_t blocks = triangles.size() / 8 * 8;
+    constexpr int slot_ints = sizeof(Slot) / sizeof(std::int32_t);
+    static_assert(sizeof(Slot) % sizeof(std::int32_t) == 0);
+    const auto* corner_of = reinterpret_cast<const int*>(slots.data()) + offsetof(Slot, triangle) / sizeof(std::int32_t);
+    const __m256i lane = _mm256_mullo_epi32(_mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7), _mm256_set1_epi32(slot_ints));
+    const __m512d margins = _mm512_set1_pd(margin), thin = _mm512_set1_pd(1e-6);
+    const __m512d one = _mm512_set1_pd(1.0), zero = _mm512_setzero_pd();
+    alignas(64) double n[4][8];
+    alignas(32) float bx[6][8];
+    for (std::size_t k = 0; k < blocks; k += 8) {
+      const __m256i at = _mm256_add_epi32(_mm256_set1_epi32(static_cast<int>(k) * slot_ints), lane);
+      const __m256i ia = _mm256_i32gather_epi32(corner_of, at, 4), ib = _mm256_i32gather_epi32(corner_of + 1, at, 4),
+                    ic = _mm256_i32gather_epi32(corner_of + 2, at, 4);
+      const __m512d ax = _mm512_i32gather_pd(ia, p.x.data(), 8), ay = _mm512_i32gather_pd(ia, p.y.data(), 8), az = _mm512_i32gather_pd(ia, p.z.data(), 8);
+      const __m512d bx_ = _mm512_i32gather_pd(ib, p.x.data(), 8), by = _mm512_i32gather_pd(ib, p.y.data(), 8), bz = _mm512_i32gather_pd(ib, p.z.data(), 8);
+      const __m512d cx = _mm512_i32gather_pd(ic, p.x.data(), 8), cy = _mm512_i32gather_pd(ic, p.y.data(), 8), cz = _mm512_i32gather_pd(ic, p.z.data(), 8);
+      const __m512d ux = _mm512_sub_pd(bx_, ax), uy = _mm512_sub_pd(by, ay), uz = _mm512_sub_pd(bz, az);
+      const __m512d vx = _mm512_sub_pd(cx, ax), vy = _mm512_sub_pd(cy, ay), vz = _mm512_sub_pd(cz, az);
+      const __m512d n0 = _mm512_sub_pd(_mm512_mul_pd(uy, vz), _mm512_mul_pd(uz, vy));
+      const __m512d n1 = _mm512_sub_pd(_mm512_mul_pd(uz, vx), _mm512_mul_pd(ux, vz));
+      const __m512d n2 = _mm512_sub_pd(_mm512_mul_pd(ux, vy), _mm512_mul_pd(uy, vx));
+      const __m512d n3 = _mm512_mul_pd(l1_avx512(ux, uy, uz), l1_avx512(vx, vy, vz));
+      const __m512d largest = _mm512_max_pd(_mm512_max_pd(_mm512_abs_pd(n0), _mm512_abs_pd(n1)), _mm512_abs_pd(n2));
+      const __mmask8 surely = _mm512_cmp_pd_mask(largest, _mm512_mul_pd(margins, n3), _CMP_GT_OQ);
+      const __m512d length2 = _mm512_add_pd(_mm512_add_pd(_mm512_mul_pd(n0, n0), _mm512_mul_pd(n1, n1)), _mm512_mul_pd(n2, n2));
+      const __mmask8 none = _mm512_cmp_pd_mask(l1_avx512(n0, n1, n2), _mm512_mul_pd(thin, n3), _CMP_LE_OQ) |
+                            _mm512_cmp_pd_mask(length2, zero, _CMP_NGT_UQ);
+      _mm512_storeu_pd(&inverse_length[k], _mm512_mask_blend_pd(none, _mm512_div_pd(one, _mm512_sqrt_pd(length2)), zero));
+      _mm512_store_pd(n[0], n0), _mm512_store_pd(n[1], n1), _mm512_store_pd(n[2], n2), _mm512_store_pd(n[3], n3);
+      constexpr int down_to = _MM_FROUND_TO_NEG_INF | _MM_FROUND_NO_EXC, up_to = _MM_FROUND_TO_POS_INF | _MM_FROUND_NO_EXC;
+      _mm256_store_ps(bx[0], _mm512_cvt_roundpd_ps(_mm512_min_pd(_mm512_min_pd(ax, bx_), cx), down_to));
+      _mm256_store_ps(bx[1], _mm512_cvt_roundpd_ps(_mm512_min_pd(_mm512_min_pd(ay, by), cy), down_to));
+      _mm256_store_ps(bx[2], _mm512_cvt_roundpd_ps(_mm512_min_pd(_mm512_min_pd(az, bz), cz), down_to));
+      _mm256_store_ps(bx[3], _mm512_cvt_roundpd_ps(_mm512_max_pd(_mm512_max_pd(ax, bx_), cx), up_to));
+      _mm256_store_ps(bx[4], _mm512_cvt_roundpd_ps(_mm512_max_pd(_mm512_max_pd(ay, by), cy), up_to));
+      _mm256_store_ps(bx[5], _mm512_cvt_roundpd_ps(_mm512_max_pd(_mm512_max_pd(az, bz), cz), up_to));
+      for (std::size_t j = 0; j < 8; ++j) {
+        const std::size_t q = k + j;
+        Slot& slot = slots[q];
+        for (int e = 0; e < 4; ++e) normal[4 * q + static_cast<std::size_t>(e)] = n[e][j];
+        for (int e = 0; e < 6; ++e) slot.box[e] = bx[e][j];
+        const auto f = static_cast<std::size_t>(order[q]);
+        const Triangle& t = slot.triangle;
+        face_valid[f] = (surely >> j & 1) || !collinear(p, t);
+        slot.flags = face_valid[f] ? 1 | (moved.empty() || moved[f] ? 2 : 0) : 0;
+      }
+    }
+    return blocks;
+  }
+  VOLSKIN_AVX512_WARNINGS_ON
+#endif
 
   /// The refit of every node.
   void refit(const Positions& p, std::span<const std::uint8_t> moved) {
-    refit_faces(p, moved);
+    refit_faces(p, moved, false);
     refit_nodes(0, nodes.size());
   }
 
@@ -1156,19 +1266,19 @@ struct SelfIntersections::Impl {
   /// The envelope around the frames p and q: per vertex the box of its two positions widened by
   /// half their distance (along the largest axis; the frames between and a little beyond, e.g. the
   /// same correction scaled up), rounded outwards to floats; its faces' and nodes' boxes.
-  void build_envelope(const Positions& p, const Positions& q, Envelope& envelope) {
-    envelope.vertex.resize(6 * vertex_count);
+  void build_envelope(const Positions& p, const Positions& q, Envelope& made) {
+    made.vertex.resize(6 * vertex_count);
     for (std::size_t v = 0; v < vertex_count; ++v) {
       const double a[3] = {p.x[v], p.y[v], p.z[v]}, b[3] = {q.x[v], q.y[v], q.z[v]};
       const double slack = 0.5 * std::max({std::abs(a[0] - b[0]), std::abs(a[1] - b[1]), std::abs(a[2] - b[2])});
-      float* out = &envelope.vertex[6 * v];
+      float* out = &made.vertex[6 * v];
       for (int c = 0; c < 3; ++c) out[c] = down(std::min(a[c], b[c]) - slack), out[c + 3] = up(std::max(a[c], b[c]) + slack);
     }
     const std::size_t n = triangles.size();
     envelope_face.resize(6 * n);
     for (std::size_t k = 0; k < n; ++k) {
       const Triangle& t = slots[k].triangle;
-      const auto at = [&](std::size_t c) { return &envelope.vertex[6 * static_cast<std::size_t>(t[c])]; };
+      const auto at = [&](std::size_t c) { return &made.vertex[6 * static_cast<std::size_t>(t[c])]; };
       box_of(at(0), at(1), at(2), &envelope_face[6 * k]);
     }
     envelope_node.resize(6 * nodes.size());
