@@ -139,10 +139,10 @@ add_library(volskin_cgal ${cgal_sources})
 add_library(volskin::cgal ALIAS volskin_cgal)
 target_link_libraries(volskin_cgal PUBLIC volskin_core PRIVATE volskin_warnings CGAL::CGAL OpenMeshCore fmt::fmt)
 target_compile_definitions(volskin_cgal PRIVATE CGAL_DISABLE_ROUNDING_MATH_CHECK=ON)
-# No fused multiply-add contracted here either (-march=native would): the query's AVX-512 refit gives
-# the scalar refit's bits (src/cgal/intersections.cpp), and CGAL's filters bound plain roundings.
-target_compile_options(volskin_cgal PRIVATE -ffp-contract=off)
 set_source_files_properties(${cgal_sources} PROPERTIES COMPILE_OPTIONS "${third_party_header_warnings}")
+# The exact query: no fused multiply-add contracted from its multiplies and additions either
+# (-march=native would, even in its AVX-512 kernels), so that its refit kernel gives the scalar refit's bits.
+set_source_files_properties(src/cgal/intersections.cpp PROPERTIES COMPILE_OPTIONS "${third_party_header_warnings};-ffp-contract=off")
 
 # volskin::synth — generated creatures (implicit surfaces, marching tetrahedra, remeshing onto them).
 file(GLOB synth_sources CONFIGURE_DEPENDS src/synth/*.cpp)

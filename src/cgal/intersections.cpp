@@ -197,7 +197,7 @@ struct SelfIntersections::Impl {
   /// walk over them found; find() takes its candidates for a frame inside it. envelope() hands out a
   /// copy (the clip plan keeps it to restore() for a later solve of the frame).
   struct Envelope final : PairQueryEnvelope {
-    std::uint64_t tree = 0;                          ///< the tree it was made on (Impl::tree_id)
+    std::shared_ptr<const std::vector<std::int32_t>> tree;  ///< the tree it was made on (Impl::tree)
     bool valid = false;
     std::vector<float> vertex;                       ///< 6 per vertex: low x y z, high x y z
     std::vector<std::int32_t> disks;                 ///< nodes the walk skipped (embedded in the frame it ran on)
@@ -212,7 +212,9 @@ struct SelfIntersections::Impl {
   const Envelope* envelope = nullptr;                ///< the one find() takes: either, or none
   /// The envelope's faces' and nodes' boxes (6 per tree position, per node), which prepare()'s walk prunes by.
   std::vector<float> envelope_face, envelope_node;
-  std::uint64_t tree_id = 0;                         ///< of the tree's faces (in its order) and nodes (FNV-1a)
+  /// The tree, as an envelope names it: its faces in tree order (corners, component) and its nodes
+  /// (begin, right). A restored envelope is taken only when made on an equal one.
+  std::shared_ptr<const std::vector<std::int32_t>> tree;
   bool enveloped = false;                            ///< the last find() took the envelope's candidates
   std::vector<double> cone;                    ///< 4 per node: unit axis, lower bound of n̂ · axis over its faces
   std::vector<double> cone_sin;                ///< per node: √(1 − bound²) when the bound is positive
@@ -244,12 +246,13 @@ struct SelfIntersections::Impl {
     assert(component.size() == triangles.size());
     build_tree(rest);
     build_stars();
-    const auto mix = [&](std::uint64_t x) { tree_id = (tree_id ^ x) * 0x100000001b3ull; };
-    tree_id = 0xcbf29ce484222325ull;
-    mix(vertex_count), mix(order.size()), mix(nodes.size());
-    for (const Slot& slot : slots)  // the faces in tree order: their vertices and components
-      for (const std::int32_t x : {slot.triangle[0], slot.triangle[1], slot.triangle[2], slot.component}) mix(static_cast<std::uint32_t>(x));
-    for (const Node& node : nodes) mix(static_cast<std::uint32_t>(node.begin)), mix(static_cast<std::uint32_t>(node.right));
+    auto named = std::make_shared<std::vector<std::int32_t>>();
+    named->reserve(4 * slots.size() + 2 * nodes.size() + 3);
+    named->insert(named->end(), {static_cast<std::int32_t>(vertex_count), static_cast<std::int32_t>(slots.size()),
+                                 static_cast<std::int32_t>(nodes.size())});
+    for (const Slot& slot : slots) named->insert(named->end(), {slot.triangle[0], slot.triangle[1], slot.triangle[2], slot.component});
+    for (const Node& node : nodes) named->insert(named->end(), {node.begin, node.right});
+    tree = std::move(named);
   }
 
   void build_tree(const Positions& rest) {
@@ -579,13 +582,16 @@ struct SelfIntersections::Impl {
   }
 
   /// Debug builds: the AVX-512 kernel's faces [0, first) equal refit_face_range's (boxes compared as
-  /// floats: a box side of a face with corners at −0 and +0 may take either zero).
+  /// floats: a box side of a face with corners at −0 and +0 may take either zero). Leaves the
+  /// kernel's results and vertex_box as they were.
   bool matches_scalar_refit(const Positions& p, std::span<const std::uint8_t> moved, std::size_t first) {
     const std::vector<double> kernel_normal(normal.begin(), normal.begin() + static_cast<std::ptrdiff_t>(4 * first));
     const std::vector<double> kernel_inverse(inverse_length.begin(), inverse_length.begin() + static_cast<std::ptrdiff_t>(first));
     const std::vector<Slot> kernel_slots(slots.begin(), slots.begin() + static_cast<std::ptrdiff_t>(first));
     std::vector<std::uint8_t> kernel_valid(first);
     for (std::size_t k = 0; k < first; ++k) kernel_valid[k] = face_valid[static_cast<std::size_t>(order[k])];
+    std::vector<float> vertex_box_before;
+    std::swap(vertex_box_before, vertex_box);
     round_vertices(p);
     refit_face_range(p, moved, 0, first);
     bool same = true;
@@ -595,6 +601,12 @@ struct SelfIntersections::Impl {
       for (int e = 0; e < 6; ++e) same = same && slots[k].box[e] == kernel_slots[k].box[e];
       same = same && slots[k].flags == kernel_slots[k].flags && face_valid[static_cast<std::size_t>(order[k])] == kernel_valid[k];
     }
+    // What follows takes the kernel's results, and the vertices' boxes as they were.
+    std::copy(kernel_normal.begin(), kernel_normal.end(), normal.begin());
+    std::copy(kernel_inverse.begin(), kernel_inverse.end(), inverse_length.begin());
+    std::copy(kernel_slots.begin(), kernel_slots.end(), slots.begin());
+    for (std::size_t k = 0; k < first; ++k) face_valid[static_cast<std::size_t>(order[k])] = kernel_valid[k];
+    std::swap(vertex_box_before, vertex_box);
     return same;
   }
 
@@ -1195,7 +1207,7 @@ struct SelfIntersections::Impl {
   /// The pairs of faces below the node pair (root, root) of the frame `surface` (refitted). With
   /// `Record`, the walk prunes by the envelope's boxes instead of the frame's (and not by moved
   /// faces), keeps the face pairs whose envelope boxes meet and the nodes it found embedded in this
-  /// frame (envelope.pairs, envelope.disks), and tests each pair in this frame as it goes.
+  /// frame (record->pairs, record->disks), and tests each pair in this frame as it goes.
   template <bool Record>
   void walk(const Surface& surface, std::int32_t root, FacePairs& out, Envelope* record = nullptr) {
     const float* node_box = Record ? envelope_node.data() : box.data();
@@ -1310,7 +1322,7 @@ struct SelfIntersections::Impl {
   }
 
   /// The most candidate pairs an envelope keeps: 64 per face (a frame's own correction keeps about
-  /// one per two faces).
+  /// one per two faces on the Horse, one per three on the Horse subdivided three times).
   std::size_t envelope_cap() const { return 64 * triangles.size() + 1024; }
 
   /// After the pairs of faces that share no vertex: the stars, the pairs of faces that share one
@@ -1436,7 +1448,7 @@ void SelfIntersections::prepare(const Positions& p, const Positions& q, FacePair
   if (m.nodes.empty() || q.size() != p.size() || !all_finite(p) || !all_finite(q) || !small_move()) return find(p, {}, out);
   out.clear();
   Impl::Envelope& envelope = m.prepared;
-  envelope.tree = m.tree_id;
+  envelope.tree = m.tree;
   m.refit(p, {});
   m.build_envelope(p, q, envelope);
   envelope.disks.clear();
@@ -1463,7 +1475,7 @@ void SelfIntersections::restore(std::shared_ptr<const PairQueryEnvelope> envelop
   Impl& m = *impl_;
   auto mine = std::dynamic_pointer_cast<const Impl::Envelope>(std::move(envelope));
   // Another surface's (or tree's) envelope would name other faces: kept out.
-  if (mine && mine->tree == m.tree_id && mine->vertex.size() == 6 * m.vertex_count) m.restored = std::move(mine), m.envelope = m.restored.get();
+  if (mine && (mine->tree == m.tree || *mine->tree == *m.tree)) m.restored = std::move(mine), m.envelope = m.restored.get();
 }
 
 } // namespace volskin

@@ -15,12 +15,13 @@ namespace {
 
 /// The exact-check envelopes (PairQueryEnvelope) the plan holds at once for the frames it solves
 /// again (about 2 MB a frame of a 70,000-vertex part): clips are planned in groups whose frames'
-/// envelopes fit; beyond it (a clip alone) they are not kept, and those frames' checks walk their
-/// whole tree when solved again.
+/// envelopes fit, and a group releases those of the frames the bake takes as they are. An envelope
+/// beyond it (a clip alone, or the envelopes the bake still needs) is not kept: that frame's check
+/// walks its whole tree when solved again.
 constexpr std::size_t envelope_budget = contact_envelope_budget;
 
 /// The envelope bytes of one frame, estimated: 24 per vertex and 4 per face of every part with
-/// contact handling (the kept face pairs are about one per three faces, 8 bytes each).
+/// contact handling (the kept face pairs are one per two or three faces, 8 bytes each).
 std::size_t envelope_estimate(const Character& character, const std::vector<CorrectionModel>& models) {
   std::size_t bytes = 0;
   for (std::size_t p = 0; p < models.size(); ++p)
@@ -156,8 +157,10 @@ struct PlanState {
   std::vector<std::uint8_t> fresh;
   std::vector<std::vector<ZoneRamp>> zones;       ///< PartFrame::zone_reach
   /// The exact check's envelope of the frame's first solve, for its solves after that (a pass that
-  /// solves it again, or the bake).
+  /// solves it again, or the bake), and the bytes of those kept (in `envelopes` or in the plan's
+  /// clips), at most envelope_budget.
   std::vector<std::vector<std::shared_ptr<const PairQueryEnvelope>>> envelopes;
+  std::atomic<std::size_t> kept{0};
 };
 
 /// The passes over the clips `group` (ContactScope::clip): their frames solved until none needs
@@ -169,7 +172,6 @@ void plan_group(const Character& character, const std::vector<CorrectionModel>& 
   const std::size_t parts = models.size();
   const std::size_t first = plan.clips[group.first].first_task;
   const std::size_t end = plan.clips[group.end - 1].first_task + plan.clips[group.end - 1].times.size();
-  std::atomic<std::size_t> kept{0};  // envelope bytes: a clip alone may hold more frames than fit
   for (int pass = 0; pass < options.model.contact_clip_passes; ++pass) {
     std::vector<std::uint8_t> rounds(end - first, 0);
     parallel_for_each(end - first, [&](std::size_t i) {
@@ -187,9 +189,12 @@ void plan_group(const Character& character, const std::vector<CorrectionModel>& 
       for (std::size_t p = 0; p < parts; ++p) {
         const PartFrame part = frames.part(p);
         state.zones[task][p] = {{part.zone_reach.begin(), part.zone_reach.end()}};
-        if (pass == 0 && kept.load() < envelope_budget)
-          if (auto envelope = frames.envelope(p); envelope && kept.fetch_add(envelope->bytes()) + envelope->bytes() <= envelope_budget)
-            state.envelopes[task][p] = std::move(envelope);
+        if (pass == 0 && state.kept.load() < envelope_budget)
+          if (auto envelope = frames.envelope(p)) {
+            const std::size_t bytes = envelope->bytes();
+            if (state.kept.fetch_add(bytes) + bytes <= envelope_budget) state.envelopes[task][p] = std::move(envelope);
+            else state.kept.fetch_sub(bytes);
+          }
         if (keep_last_solve(part, clip.contact[p], models[p].gamma(), pass == 0 ? &state.base_pairs[task][p] : nullptr,
                             state.replay[task][p], state.own[task][p]))
           rounds[i] = 1;
@@ -215,6 +220,8 @@ void plan_group(const Character& character, const std::vector<CorrectionModel>& 
   for (std::size_t task = first; task < end; ++task)
     if (state.fresh[task]) {
       const auto [ci, f] = plan.task_frame(task);
+      for (const auto& envelope : plan.clips[ci].envelopes[f])
+        if (envelope) state.kept -= envelope->bytes();
       plan.clips[ci].envelopes[f].clear();
     }
 }

@@ -2,8 +2,8 @@
 // The vector kernels' target attributes, for the sources that choose AVX2 or AVX-512 at run time
 // (kernels() and limit_kernels() say which): corrector_fused.cpp and contact.cpp in this folder, and
 // the exact self-intersection query's edge comparisons and refit (src/cgal/intersections.cpp). Each
-// lane does the scalar code's operations in its order, and this folder and src/cgal are built with
-// -ffp-contract=off, so every kernel gives the scalar loops' bits.
+// lane does the scalar code's operations in its order, and this folder and intersections.cpp are
+// built with -ffp-contract=off, so every kernel gives the scalar loops' bits.
 #if defined(__x86_64__) && defined(__GNUC__)
 #include <immintrin.h>
 #define VOLSKIN_SIMD 1
