@@ -19,6 +19,10 @@ namespace {
 /// beyond it (a clip alone, or the envelopes the bake still needs) is not kept: that frame's check
 /// walks its whole tree when solved again.
 constexpr std::size_t envelope_budget = contact_envelope_budget;
+/// A group closes after this many frames per thread too (128 at least), so that the next group
+/// reuses the memory of the envelopes the last one released instead of taking fresh pages (the
+/// Horse's bake: 0.94× the CPU time of one group for all its 770 frames).
+constexpr std::size_t group_frames_per_thread = 16, group_frames_least = 128;
 
 /// The envelope bytes of one frame, estimated: 24 per vertex and 4 per face of every part with
 /// contact handling (the kept face pairs are one per two or three faces, 8 bytes each).
@@ -36,14 +40,16 @@ struct ClipRange {
 };
 
 /// The plan's clips in groups of consecutive clips whose frames' envelopes (`per_frame` bytes each)
-/// fit in envelope_budget.
+/// fit in envelope_budget, of about group_frames_per_thread frames per thread at most (a clip longer
+/// than that is a group of its own).
 std::vector<ClipRange> clip_groups(const detail::BakePlan& plan, std::size_t per_frame) {
   std::vector<ClipRange> groups;
-  std::size_t bytes = 0;
+  const std::size_t group_frames = std::max(group_frames_least, group_frames_per_thread * parallel_threads());
+  std::size_t bytes = 0, frames = 0;
   for (std::size_t c = 0; c < plan.clips.size(); ++c) {
     const std::size_t clip = per_frame * plan.clips[c].times.size();
-    if (groups.empty() || bytes + clip > envelope_budget) groups.push_back({c, c}), bytes = 0;
-    groups.back().end = c + 1, bytes += clip;
+    if (groups.empty() || bytes + clip > envelope_budget || frames >= group_frames) groups.push_back({c, c}), bytes = 0, frames = 0;
+    groups.back().end = c + 1, bytes += clip, frames += plan.clips[c].times.size();
   }
   return groups;
 }
