@@ -531,11 +531,11 @@ struct SelfIntersections::Impl {
     normal.resize(4 * n);
     inverse_length.resize(n);
     face_valid.resize(n);
-    // The AVX-512 kernel takes whole blocks of eight faces of a finite frame from the vertices'
+    // The AVX-512 kernel takes whole blocks of eight faces with finite corners from the vertices'
     // doubles; the faces after them (or all) are refitted below from the vertices' float boxes.
     std::size_t first = 0;
 #if VOLSKIN_SIMD
-    if (kernels() == Kernels::avx512 && n < (std::size_t{1} << 27) && all_finite(p)) first = refit_blocks_avx512(p, moved);
+    if (kernels() == Kernels::avx512 && n < (std::size_t{1} << 27)) first = refit_blocks_avx512(p, moved);
 #endif
     // Each vertex's coordinates rounded outwards to floats, once: a face's box rounded outwards is
     // the smallest and largest of its vertices' (rounding is monotonic).
@@ -563,7 +563,6 @@ struct SelfIntersections::Impl {
   /// float boxes (the pair test's, and so widened the nodes'), from vertex_box.
   void refit_face_range(const Positions& p, std::span<const std::uint8_t> moved, std::size_t first, std::size_t end) {
     for (std::size_t k = first; k < end; ++k) {
-      const auto f = static_cast<std::size_t>(order[k]);
       Slot& slot = slots[k];
       const Triangle& t = slot.triangle;
       const auto a = static_cast<std::size_t>(t[0]), b = static_cast<std::size_t>(t[1]), c = static_cast<std::size_t>(t[2]);
@@ -573,12 +572,24 @@ struct SelfIntersections::Impl {
       out[0] = uy * vz - uz * vy, out[1] = uz * vx - ux * vz, out[2] = ux * vy - uy * vx;
       out[3] = l1(ux, uy, uz) * l1(vx, vy, vz);
       const bool surely = std::max({std::abs(out[0]), std::abs(out[1]), std::abs(out[2])}) > margin * out[3];
-      face_valid[f] = surely || !CGAL::collinear(Point(p.x[a], p.y[a], p.z[a]), Point(p.x[b], p.y[b], p.z[b]), Point(p.x[c], p.y[c], p.z[c]));
       const double length2 = out[0] * out[0] + out[1] * out[1] + out[2] * out[2];
       inverse_length[k] = l1(out[0], out[1], out[2]) <= 1e-6 * out[3] || !(length2 > 0) ? 0.0 : 1 / std::sqrt(length2);
       box_of(&vertex_box[6 * a], &vertex_box[6 * b], &vertex_box[6 * c], slot.box);
-      slot.flags = face_valid[f] ? 1 | (moved.empty() || moved[f] ? 2 : 0) : 0;
+      mark_face(p, moved, k, surely);
     }
+  }
+
+  /// The face at tree position k valid (`surely` its normal's direction is far above rounding, else
+  /// its corners are not collinear, exactly) and its slot's flags (valid, moved).
+  void mark_face(const Positions& p, std::span<const std::uint8_t> moved, std::size_t k, bool surely) {
+    const auto f = static_cast<std::size_t>(order[k]);
+    Slot& slot = slots[k];
+    const auto point = [&](std::int32_t v) {
+      const auto i = static_cast<std::size_t>(v);
+      return Point(p.x[i], p.y[i], p.z[i]);
+    };
+    face_valid[f] = surely || !CGAL::collinear(point(slot.triangle[0]), point(slot.triangle[1]), point(slot.triangle[2]));
+    slot.flags = face_valid[f] ? 1 | (moved.empty() || moved[f] ? 2 : 0) : 0;
   }
 
   /// Debug builds: the AVX-512 kernel's faces [0, first) equal refit_face_range's (boxes compared as
@@ -610,25 +621,17 @@ struct SelfIntersections::Impl {
     return same;
   }
 
-  /// Whether the corners of t are collinear (exact).
-  static bool collinear(const Positions& p, const Triangle& t) {
-    const auto point = [&](std::int32_t v) {
-      const auto i = static_cast<std::size_t>(v);
-      return Point(p.x[i], p.y[i], p.z[i]);
-    };
-    return CGAL::collinear(point(t[0]), point(t[1]), point(t[2]));
-  }
-
 #if VOLSKIN_SIMD
   VOLSKIN_AVX512_WARNINGS_OFF
   /// l1() of eight vectors: |x| + |y| + |z| in that order.
   VOLSKIN_AVX512 static __m512d l1_avx512(__m512d x, __m512d y, __m512d z) {
     return _mm512_add_pd(_mm512_add_pd(_mm512_abs_pd(x), _mm512_abs_pd(y)), _mm512_abs_pd(z));
   }
-  /// refit_face_range for the faces [0, n rounded down to 8) of a finite frame, eight at a time, from
-  /// the vertices' doubles: the same operations in the same order, and the boxes' sides rounded
-  /// outwards from the smallest and largest coordinate (rounding is monotonic, so that is the side
-  /// of the vertices' rounded boxes). Returns the first face it left.
+  /// refit_face_range for the faces [0, n rounded down to 8), eight at a time, from the vertices'
+  /// doubles: the same operations in the same order, and the boxes' sides rounded outwards from the
+  /// smallest and largest coordinate (rounding is monotonic, so that is the side of the vertices'
+  /// rounded boxes). Stops before a block with a corner that is not finite (where the order of
+  /// std::min and the vector minimum differ). Returns the first face it left.
   VOLSKIN_AVX512 std::size_t refit_blocks_avx512(const Positions& p, std::span<const std::uint8_t> moved) {
     const std::size_t blocks = triangles.size() / 8 * 8;
     constexpr int slot_ints = sizeof(Slot) / sizeof(std::int32_t);
@@ -637,6 +640,7 @@ struct SelfIntersections::Impl {
     const __m256i lane = _mm256_mullo_epi32(_mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7), _mm256_set1_epi32(slot_ints));
     const __m512d margins = _mm512_set1_pd(margin), thin = _mm512_set1_pd(1e-6);
     const __m512d one = _mm512_set1_pd(1.0), zero = _mm512_setzero_pd();
+    const __m512d inf = _mm512_set1_pd(std::numeric_limits<double>::infinity());
     alignas(64) double n[4][8];
     alignas(32) float bx[6][8];
     for (std::size_t k = 0; k < blocks; k += 8) {
@@ -646,6 +650,9 @@ struct SelfIntersections::Impl {
       const __m512d ax = _mm512_i32gather_pd(ia, p.x.data(), 8), ay = _mm512_i32gather_pd(ia, p.y.data(), 8), az = _mm512_i32gather_pd(ia, p.z.data(), 8);
       const __m512d bx_ = _mm512_i32gather_pd(ib, p.x.data(), 8), by = _mm512_i32gather_pd(ib, p.y.data(), 8), bz = _mm512_i32gather_pd(ib, p.z.data(), 8);
       const __m512d cx = _mm512_i32gather_pd(ic, p.x.data(), 8), cy = _mm512_i32gather_pd(ic, p.y.data(), 8), cz = _mm512_i32gather_pd(ic, p.z.data(), 8);
+      __mmask8 finite = 0xFF;
+      for (const __m512d v : {ax, ay, az, bx_, by, bz, cx, cy, cz}) finite = _mm512_mask_cmp_pd_mask(finite, _mm512_abs_pd(v), inf, _CMP_LT_OQ);
+      if (finite != 0xFF) return k;
       const __m512d ux = _mm512_sub_pd(bx_, ax), uy = _mm512_sub_pd(by, ay), uz = _mm512_sub_pd(bz, az);
       const __m512d vx = _mm512_sub_pd(cx, ax), vy = _mm512_sub_pd(cy, ay), vz = _mm512_sub_pd(cz, az);
       const __m512d n0 = _mm512_sub_pd(_mm512_mul_pd(uy, vz), _mm512_mul_pd(uz, vy));
@@ -668,13 +675,9 @@ struct SelfIntersections::Impl {
       _mm256_store_ps(bx[5], _mm512_cvt_roundpd_ps(_mm512_max_pd(_mm512_max_pd(az, bz), cz), up_to));
       for (std::size_t j = 0; j < 8; ++j) {
         const std::size_t q = k + j;
-        Slot& slot = slots[q];
         for (int e = 0; e < 4; ++e) normal[4 * q + static_cast<std::size_t>(e)] = n[e][j];
-        for (int e = 0; e < 6; ++e) slot.box[e] = bx[e][j];
-        const auto f = static_cast<std::size_t>(order[q]);
-        const Triangle& t = slot.triangle;
-        face_valid[f] = (surely >> j & 1) || !collinear(p, t);
-        slot.flags = face_valid[f] ? 1 | (moved.empty() || moved[f] ? 2 : 0) : 0;
+        for (int e = 0; e < 6; ++e) slots[q].box[e] = bx[e][j];
+        mark_face(p, moved, q, (surely >> j & 1) != 0);
       }
     }
     return blocks;

@@ -13,12 +13,12 @@ namespace volskin {
 
 namespace {
 
-/// The exact-check envelopes (PairQueryEnvelope) the plan holds at once for the frames it solves
-/// again (about 2 MB a frame of a 70,000-vertex part): clips are planned in groups whose frames'
-/// envelopes fit, and a group releases those of the frames the bake takes as they are. An envelope
-/// beyond it (a clip alone, or the envelopes the bake still needs) is not kept: that frame's check
-/// walks its whole tree when solved again.
-constexpr std::size_t envelope_budget = contact_envelope_budget;
+// The exact-check envelopes (PairQueryEnvelope) the plan holds at once for the frames it solves
+// again (about 2 MB a frame of a 70,000-vertex part), at most contact_envelope_budget: clips are
+// planned in groups whose frames' envelopes fit, and a group releases those of the frames the bake
+// takes as they are. An envelope beyond it (a clip alone, or the envelopes the bake still needs) is
+// not kept: that frame's check walks its whole tree when solved again.
+
 /// A group closes after this many frames per thread too (128 at least), so that the next group
 /// reuses the memory of the envelopes the last one released instead of taking fresh pages (the
 /// Horse's bake: 0.94× the CPU time of one group for all its 770 frames).
@@ -39,16 +39,23 @@ struct ClipRange {
   std::size_t first = 0, end = 0;
 };
 
+/// The per-task items of `clip`'s frames in `from` ([task]), moved into a per-frame list of the clip.
+template <class Item>
+void take_clip_frames(std::vector<Item>& from, const detail::ClipPlan& clip, std::vector<Item>& to) {
+  const auto begin = from.begin() + static_cast<std::ptrdiff_t>(clip.first_task);
+  to.assign(std::make_move_iterator(begin), std::make_move_iterator(begin + static_cast<std::ptrdiff_t>(clip.times.size())));
+}
+
 /// The plan's clips in groups of consecutive clips whose frames' envelopes (`per_frame` bytes each)
-/// fit in envelope_budget, of about group_frames_per_thread frames per thread at most (a clip longer
-/// than that is a group of its own).
+/// fit in contact_envelope_budget, of about group_frames_per_thread frames per thread at most (a
+/// clip longer than that is a group of its own).
 std::vector<ClipRange> clip_groups(const detail::BakePlan& plan, std::size_t per_frame) {
   std::vector<ClipRange> groups;
   const std::size_t group_frames = std::max(group_frames_least, group_frames_per_thread * parallel_threads());
   std::size_t bytes = 0, frames = 0;
   for (std::size_t c = 0; c < plan.clips.size(); ++c) {
     const std::size_t clip = per_frame * plan.clips[c].times.size();
-    if (groups.empty() || bytes + clip > envelope_budget || frames >= group_frames) groups.push_back({c, c}), bytes = 0, frames = 0;
+    if (groups.empty() || bytes + clip > contact_envelope_budget || frames >= group_frames) groups.push_back({c, c}), bytes = 0, frames = 0;
     groups.back().end = c + 1, bytes += clip, frames += plan.clips[c].times.size();
   }
   return groups;
@@ -148,10 +155,6 @@ void ramp_zones(const std::vector<std::vector<ZoneRamp>>& own, double ramp, deta
   }
 }
 
-} // namespace
-
-namespace {
-
 /// What plan_contact keeps per task while it plans the clips (each [task][part]).
 struct PlanState {
   std::vector<std::vector<ContactScale>> own;     ///< what the frame needs itself: proximity, then its exact rounds
@@ -164,7 +167,7 @@ struct PlanState {
   std::vector<std::vector<ZoneRamp>> zones;       ///< PartFrame::zone_reach
   /// The exact check's envelope of the frame's first solve, for its solves after that (a pass that
   /// solves it again, or the bake), and the bytes of those kept (in `envelopes` or in the plan's
-  /// clips), at most envelope_budget.
+  /// clips), at most contact_envelope_budget.
   std::vector<std::vector<std::shared_ptr<const PairQueryEnvelope>>> envelopes;
   std::atomic<std::size_t> kept{0};
 };
@@ -195,10 +198,10 @@ void plan_group(const Character& character, const std::vector<CorrectionModel>& 
       for (std::size_t p = 0; p < parts; ++p) {
         const PartFrame part = frames.part(p);
         state.zones[task][p] = {{part.zone_reach.begin(), part.zone_reach.end()}};
-        if (pass == 0 && state.kept.load() < envelope_budget)
+        if (pass == 0 && state.kept.load() < contact_envelope_budget)
           if (auto envelope = frames.envelope(p)) {
             const std::size_t bytes = envelope->bytes();
-            if (state.kept.fetch_add(bytes) + bytes <= envelope_budget) state.envelopes[task][p] = std::move(envelope);
+            if (state.kept.fetch_add(bytes) + bytes <= contact_envelope_budget) state.envelopes[task][p] = std::move(envelope);
             else state.kept.fetch_sub(bytes);
           }
         if (keep_last_solve(part, clip.contact[p], models[p].gamma(), pass == 0 ? &state.base_pairs[task][p] : nullptr,
@@ -206,14 +209,10 @@ void plan_group(const Character& character, const std::vector<CorrectionModel>& 
           rounds[i] = 1;
       }
     });
-    const auto move_range = [&](auto& from, auto& to, const detail::ClipPlan& clip) {
-      to.assign(std::make_move_iterator(from.begin() + static_cast<std::ptrdiff_t>(clip.first_task)),
-                std::make_move_iterator(from.begin() + static_cast<std::ptrdiff_t>(clip.first_task + clip.times.size())));
-    };
     if (pass == 0)
       for (std::size_t c = group.first; c < group.end; ++c) {
-        move_range(state.envelopes, plan.clips[c].envelopes, plan.clips[c]);
-        move_range(state.base_pairs, plan.clips[c].base_pairs, plan.clips[c]);
+        take_clip_frames(state.envelopes, plan.clips[c], plan.clips[c].envelopes);
+        take_clip_frames(state.base_pairs, plan.clips[c], plan.clips[c].base_pairs);
       }
     if (std::none_of(rounds.begin(), rounds.end(), [](std::uint8_t r) { return r != 0; })) break;
     combine_clip_factors(character, models, state.own, plan, state.solve, group);
@@ -269,9 +268,7 @@ void detail::plan_contact(const Asset& asset, const Character& character, const 
   // from the plan as it is (the same solve, without its exact check).
   for (std::size_t task = 0; task < plan.tasks; ++task)
     if (!state.fresh[task]) state.replay[task].clear();
-  for (ClipPlan& clip : plan.clips)
-    clip.replay.assign(std::make_move_iterator(state.replay.begin() + static_cast<std::ptrdiff_t>(clip.first_task)),
-                       std::make_move_iterator(state.replay.begin() + static_cast<std::ptrdiff_t>(clip.first_task + clip.times.size())));
+  for (ClipPlan& clip : plan.clips) take_clip_frames(state.replay, clip, clip.replay);
 }
 
 } // namespace volskin
