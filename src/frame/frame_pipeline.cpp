@@ -583,15 +583,28 @@ struct PartSolve {
   /// regions that missed (for the step bound: whose vertices met it) keep most of the change they
   /// reached (none without a volume gradient) and the rest of their change goes to the other
   /// deformed regions, those next to them first, by rest volume: the whole keeps its target and
-  /// contact keeps its factors. A few rounds, from every target the solve sets (zones aimed at
-  /// their pieces or not). Returns whether every region reached its shifted target; if not, the
-  /// frame is solved as before the shift.
-  bool shift_missed() {
+  /// contact keeps its factors. Up to four rounds, from every target the solve sets (zones aimed at
+  /// their pieces or not). With `settle` (the aims' shift, which every zone's own target follows
+  /// when it fails), a round that finds no region missing beyond those before gives up unless the
+  /// round before at least halved the solve's miss (its distance from the targets in all): such
+  /// repeats seldom reach the targets. Returns whether every region reached its shifted target; if
+  /// not, the frame is solved as before the shift.
+  bool shift_missed(bool settle) {
     const std::size_t R = rest.size();
     std::vector<std::uint8_t> limited(R, 0);
     part.shift.assign(R, 0.0);
+    const auto miss = [&] {
+      double off = 0;
+      for (std::size_t r = 0; r < R; ++r) off += std::abs(part.result.target[r] - part.result.volume_after[r]);
+      return off;
+    };
+    double before = settle ? miss() : 0.0, after = before;
+    std::ptrdiff_t givers = 0;
     for (int round = 0; round < 4; ++round) {
       if (!mark_missed(limited)) return unshift();
+      const std::ptrdiff_t missed = std::count(limited.begin(), limited.end(), std::uint8_t{1});
+      if (settle && round > 0 && missed == givers && !(after <= 0.5 * before)) return unshift();
+      givers = missed;
       const auto& result = part.result;
       for (std::size_t r = 0; r < R; ++r) {
         const Status st = result.status[r];
@@ -611,6 +624,7 @@ struct PartSolve {
       shifted = true;
       solve();
       if (reached(part.result)) return true;
+      if (settle) before = after, after = miss();
     }
     return unshift();
   }
@@ -866,7 +880,7 @@ struct PartSolve {
       solve();
       const bool first = reached(part.result);
       if (!first && !model.shape()) aimed_runs.keep(part);
-      const bool aimed = first || shift_missed();
+      const bool aimed = first || shift_missed(true);
       aims_first = false;
       if (aimed) return true;
     }
@@ -882,7 +896,7 @@ struct PartSolve {
     if (gamma.empty() || reached(part.result)) return true;
     if (may_shift && !model.pieces().empty()) {
       if (!model.shape()) unshifted.keep(part);
-      const bool moved_on = shift_missed();
+      const bool moved_on = shift_missed(false);
       unshifted.valid = false;
       if (moved_on) return true;
     }
